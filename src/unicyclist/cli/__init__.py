@@ -1,0 +1,66 @@
+"""The ``unicyclist`` command line: a thin layer that parses, calls the public API, prints.
+
+Each subcommand lives in its own module of this package with two functions,
+``register(subparsers)`` and ``run(args) -> int``. Errors in the input are printed as
+one line on standard error, with exit status 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+from unicyclist.errors import UnicyclistError
+
+__all__ = ["main"]
+
+# subcommand modules, in the order `unicyclist --help` lists them
+COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"unicyclist: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from unicyclist import __version__
+
+    parser = _Parser(
+        prog="unicyclist",
+        description="Model, design, simulate and verify the controllers of a turntable unicycle.",
+    )
+    parser.add_argument("--version", action="version", version=f"unicyclist {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"unicyclist.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"unicyclist.cli.{name}":
+                raise
+            continue  # command not built yet in this checkout
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except UnicyclistError as exc:
+        print(f"unicyclist: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("unicyclist: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
