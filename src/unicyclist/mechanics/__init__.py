@@ -1,0 +1,30 @@
+"""Equations of motion by Kane's method (thesis appendix 1) and their numeric models.
+
+:mod:`.derive` holds the symbolic derivation (sympy, run on demand), :mod:`.codegen`
+writes the committed numeric module :mod:`.generated.equations`, :mod:`.models` wraps it
+(see there for the state and input order).
+"""
+
+from unicyclist.mechanics.models import (
+    FULL_STATES,
+    INPUTS,
+    THESIS_STATES,
+    Linearisation,
+    NonlinearModel,
+    full_model,
+    linearise,
+    param_vector,
+    thesis_model,
+)
+
+__all__ = [
+    "FULL_STATES",
+    "INPUTS",
+    "THESIS_STATES",
+    "Linearisation",
+    "NonlinearModel",
+    "full_model",
+    "linearise",
+    "param_vector",
+    "thesis_model",
+]
