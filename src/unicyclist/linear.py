@@ -35,6 +35,7 @@ from unicyclist.params import Parameters
 
 __all__ = [
     "SecondOrderForm",
+    "check_operating_point",
     "full",
     "full_matrices",
     "lateral",
@@ -42,7 +43,6 @@ __all__ = [
     "lateral_reduced",
     "longitudinal",
     "longitudinal_reduced",
-    "check_operating_point",
 ]
 
 Matrix = NDArray[np.float64]
@@ -58,11 +58,11 @@ class SecondOrderForm:
 
     @property
     def A(self) -> Matrix:
-        return -np.linalg.solve(self.M, self.K) + 0.0  # + 0.0 turns -0.0 into 0.0
+        return np.asarray(-np.linalg.solve(self.M, self.K) + 0.0, dtype=np.float64)  # -0.0 -> 0.0
 
     @property
     def B(self) -> Matrix:
-        return -np.linalg.solve(self.M, self.B1) + 0.0
+        return np.asarray(-np.linalg.solve(self.M, self.B1) + 0.0, dtype=np.float64)
 
 
 def check_operating_point(wheel_speed: float, turntable_speed: float = 0.0) -> None:

@@ -26,7 +26,7 @@ from typing import Any
 
 from unicyclist.errors import ParameterError
 
-__all__ = ["Parameters", "load", "loads", "preset", "preset_names", "save", "dumps"]
+__all__ = ["Parameters", "dumps", "load", "loads", "preset", "preset_names", "save"]
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,9 @@ class Parameters:
     def from_dict(cls, data: dict[str, Any], *, source: str = "parameters") -> Parameters:
         """Build from a mapping with exactly one entry per field; errors name the key."""
         if not isinstance(data, dict):
-            raise ParameterError(f"{source}: expected a table of parameters, got {type(data).__name__}")
+            raise ParameterError(
+                f"{source}: expected a table of parameters, got {type(data).__name__}"
+            )
         unknown = [k for k in data if k not in FIELD_NAMES]
         if unknown:
             k = unknown[0]

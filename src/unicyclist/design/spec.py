@@ -120,9 +120,7 @@ class LongitudinalSpec:
             v = getattr(self, nm)
             if not isinstance(v, list | tuple) or len(v) != 2:
                 raise DesignError(f"longitudinal.{nm} = {v!r} must be two coefficients [c1, c0]")
-            object.__setattr__(
-                self, nm, tuple(_scalar(c, f"longitudinal.{nm}") for c in v)
-            )
+            object.__setattr__(self, nm, tuple(_scalar(c, f"longitudinal.{nm}") for c in v))
         a0, a1 = self.lag_denominator
         if a0 == 0:
             raise DesignError("longitudinal.lag_denominator must be first order (a0 != 0)")
@@ -155,9 +153,7 @@ class LateralSpec:
     feedback of 4.8.2)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "wheel_speed", _scalar(self.wheel_speed, "lateral.wheel_speed")
-        )
+        object.__setattr__(self, "wheel_speed", _scalar(self.wheel_speed, "lateral.wheel_speed"))
         object.__setattr__(self, "Q", _matrix(self.Q, "lateral.Q", (3, 3), definite="semi"))
         object.__setattr__(self, "R", _scalar(self.R, "lateral.R", positive=True))
         object.__setattr__(
@@ -202,8 +198,10 @@ class DesignSpec:
             out: dict[str, Any] = {}
             for f in fields(obj):
                 v = getattr(obj, f.name)
-                out[f.name] = v.tolist() if isinstance(v, np.ndarray) else (
-                    list(v) if isinstance(v, tuple) else v
+                out[f.name] = (
+                    v.tolist()
+                    if isinstance(v, np.ndarray)
+                    else (list(v) if isinstance(v, tuple) else v)
                 )
             return out
 

@@ -200,8 +200,8 @@ def _html(report: Report, params: Parameters) -> str:
         parts.append(f"<li><a href='#{s.id}'>{html.escape(s.title)}</a></li>")
     parts.append("</ul>")
     parts.append("<details><summary>Robot parameters used</summary><table>")
-    for k, v in params.to_dict().items():
-        parts.append(f"<tr><td>{k}</td><td>{v:g}</td></tr>")
+    for name, value in params.to_dict().items():
+        parts.append(f"<tr><td>{name}</td><td>{value:g}</td></tr>")
     parts.append("</table></details>")
     for s in report.sections:
         parts.append(f"<h2 id='{s.id}'>{html.escape(s.title)}</h2>")
@@ -228,5 +228,12 @@ def _html(report: Report, params: Parameters) -> str:
                 f"<figcaption><b>{html.escape(f.title)}</b> {html.escape(f.caption)}"
                 "</figcaption></figure>"
             )
+    # Marks on <body> how many figures loaded, for a headless browser check.
+    parts.append(
+        "<script>window.addEventListener('load',function(){var im=document.images,ok=0;"
+        "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
+        "document.body.setAttribute('data-images-loaded',ok);"
+        "document.body.setAttribute('data-images-total',im.length);});</script>"
+    )
     parts.append("</body></html>")
     return "\n".join(parts)

@@ -11,14 +11,16 @@ from functools import cache
 from importlib import resources
 from typing import Any
 
-__all__ = ["published", "lookup"]
+__all__ = ["lookup", "published"]
 
 
 @cache
 def published() -> dict[str, Any]:
     """The whole reference table, parsed once."""
-    text = resources.files("unicyclist.report").joinpath("data/published.toml").read_text(
-        encoding="utf-8"
+    text = (
+        resources.files("unicyclist.report")
+        .joinpath("data/published.toml")
+        .read_text(encoding="utf-8")
     )
     return tomllib.loads(text)
 

@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["Comparison", "Verdict", "compare", "compare_set", "as_complex_list"]
+__all__ = ["Comparison", "Verdict", "as_complex_list", "compare", "compare_set"]
 
 Verdict = Literal["match", "misprint", "read-off-plot", "differs"]
 
@@ -88,11 +88,14 @@ def compare(
     misprint: bool = False,
     read_off_plot: bool = False,
     plot_tolerance: float | None = None,
+    corrected: Any = None,
 ) -> Comparison:
     """Compare element-wise within an absolute tolerance.
 
     ``misprint=True`` declares that a mismatch is explained by a known misprint (the
-    note must say which); ``read_off_plot=True`` marks values read off a figure, still
+    note must say which). With ``corrected`` (the published value with the misprint
+    undone) the verdict is ``misprint`` only if the corrected value matches, so that a
+    misprint cannot hide a second discrepancy. ``read_off_plot=True`` marks values read off a figure, still
     checked against ``plot_tolerance`` when given (a wider band) so that a wildly wrong
     value reads ``differs``.
     """
@@ -102,6 +105,8 @@ def compare(
         band = plot_tolerance if plot_tolerance is not None else tolerance
         verdict: Verdict = "read-off-plot" if diff <= band else "differs"
     else:
+        if not ok and misprint and corrected is not None:
+            misprint = _max_abs_diff(corrected, computed) <= tolerance * (1 + 1e-9)
         verdict = _verdict(ok, misprint, False)
     return Comparison(
         id, section, quantity, _plain(published), _plain(computed), tolerance, verdict, note

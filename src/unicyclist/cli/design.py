@@ -1,0 +1,135 @@
+"""``unicyclist design``: the longitudinal and lateral designs of chapters 3 and 4."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from unicyclist.cli.common import add_params_option, pairs, params_from, print_json, spec_from
+from unicyclist.design.lateral import LateralDesign, design_lateral
+from unicyclist.design.longitudinal import LongitudinalDesign, design_longitudinal
+from unicyclist.linear import check_operating_point
+
+__all__ = ["design_summary", "register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "design",
+        help="design the longitudinal and lateral controllers and print them",
+        description="Design the chapter 3 and 4 controllers for a robot and print the "
+        "models, gains and closed-loop poles, and whether every loop is stable.",
+    )
+    add_params_option(p)
+    p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
+    p.add_argument(
+        "--wheel-speed",
+        type=float,
+        metavar="W",
+        help="lateral design wheel speed Omega_o, rad/s (default: the design file's, 2.0)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.set_defaults(func=run)
+
+
+def _long(d: LongitudinalDesign) -> dict[str, Any]:
+    return {
+        "A": np.asarray(d.plant.A).tolist(),
+        "B": np.asarray(d.plant.B).tolist(),
+        "open_loop_eigenvalues": pairs(np.linalg.eigvals(np.asarray(d.plant.A))),
+        "lqr": {"gain": d.lqr.gain.tolist(), "poles": pairs(d.lqr.poles)},
+        "kalman": {"gain": d.kalman.gain.tolist(), "poles": pairs(d.kalman.poles)},
+        "outer_loop": {
+            "gain": d.outer_gain,
+            "closed_loop_poles": pairs(d.outer_loop_poles),
+            "closed_loop_poles_with_filter": pairs(d.closed_loop_poles),
+        },
+        "stable": d.stable,
+    }
+
+
+def _lat(d: LateralDesign) -> dict[str, Any]:
+    lat_A = np.asarray(d.plant.A)[:4, :4]
+    return {
+        "wheel_speed": d.wheel_speed,
+        "A": lat_A.tolist(),
+        "B": np.asarray(d.plant.B)[:4].tolist(),
+        "open_loop_eigenvalues": pairs(np.linalg.eigvals(lat_A)),
+        "lqr": {"gain": d.lqr.gain.tolist(), "poles": pairs(d.lqr.poles)},
+        "kalman": {"gain": d.kalman.gain.tolist(), "poles": pairs(d.kalman.poles)},
+        "heading_loop": {
+            "gain": d.heading_gain,
+            "closed_loop_poles": pairs(d.heading_loop_poles),
+            "closed_loop_poles_with_filter": pairs(d.closed_loop_poles),
+        },
+        "stable": d.stable,
+    }
+
+
+def design_summary(args: argparse.Namespace) -> dict[str, Any]:
+    params, spec = params_from(args), spec_from(args)
+    if args.wheel_speed is not None:
+        check_operating_point(args.wheel_speed)
+        spec = spec.with_wheel_speed(args.wheel_speed)
+    lon = design_longitudinal(params, spec.longitudinal)
+    lat = design_lateral(params, spec.lateral)
+    return {"longitudinal": _long(lon), "lateral": _lat(lat)}
+
+
+def _fmt_c(z: list[float]) -> str:
+    re, im = z
+    return f"{re:.4g}" if abs(im) < 1e-9 else f"{re:.4g}{im:+.4g}j"
+
+
+def _rows(m: list[list[float]]) -> str:
+    return "\n".join("    [" + "  ".join(f"{v:10.4g}" for v in row) + " ]" for row in m)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = design_summary(args)
+    if args.json:
+        print_json(out)
+    else:
+        for name, key in (
+            ("Longitudinal (chapter 3)", "outer_loop"),
+            ("Lateral (chapter 4)", "heading_loop"),
+        ):
+            d = out[name.split()[0].lower()]
+            title = (
+                name if key == "outer_loop" else f"{name} at Omega_o = {d['wheel_speed']:g} rad/s"
+            )
+            print(title)
+            print("  A =\n" + _rows(d["A"]))
+            print("  B =\n" + _rows(d["B"]))
+            print(
+                "  open-loop eigenvalues: "
+                + ", ".join(_fmt_c(z) for z in d["open_loop_eigenvalues"])
+            )
+            print("  LQR gain:    " + _rows(d["lqr"]["gain"]).strip())
+            print("  LQR poles:   " + ", ".join(_fmt_c(z) for z in d["lqr"]["poles"]))
+            print("  Kalman gain =\n" + _rows(d["kalman"]["gain"]))
+            print("  Kalman poles: " + ", ".join(_fmt_c(z) for z in d["kalman"]["poles"]))
+            print(f"  outer gain:  {d[key]['gain']:g}")
+            print(
+                "  closed-loop poles: " + ", ".join(_fmt_c(z) for z in d[key]["closed_loop_poles"])
+            )
+            print(
+                "  STABLE"
+                if d["stable"]
+                else "  *** UNSTABLE: this closed loop is unstable; "
+                "do not use these gains on this robot ***"
+            )
+            print()
+    unstable = [k for k in ("longitudinal", "lateral") if not out[k]["stable"]]
+    if unstable:
+        import sys
+
+        print(
+            f"unicyclist: warning: the {' and '.join(unstable)} closed loop is UNSTABLE "
+            "with these design choices",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

@@ -1,0 +1,33 @@
+"""Shared fixtures and hypothesis settings."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+from unicyclist import preset
+from unicyclist.design.spec import thesis_spec
+
+settings.register_profile(
+    "default",
+    max_examples=25,
+    deadline=None,
+    derandomize=True,  # reproducible: the same examples on every run
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile("thorough", max_examples=300, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+@pytest.fixture(scope="session")
+def thesis():
+    """The thesis's robot (appendix 3)."""
+    return preset("thesis")
+
+
+@pytest.fixture(scope="session")
+def spec():
+    """The thesis's design choices (3.5.2, 3.6, 3.7, 4.7.2, 4.8.2)."""
+    return thesis_spec()
