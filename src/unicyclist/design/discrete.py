@@ -1,0 +1,359 @@
+"""Discrete-time controllers (thesis 3.12, 4.10): zero-order hold and discrete LQG.
+
+The controllers run on a computer that samples every ``T`` seconds and holds its
+output constant in between. The thesis gives two ways to get a digital controller:
+
+1. discretise the continuous compensator exactly for a zero-order hold
+   (:func:`zoh`, :func:`discretise`, eq. 3.12.1);
+2. design the LQ regulator and the Kalman filter again on the zero-order-hold plant,
+   with the continuous weights carried over as in eq. 3.12.2 (:func:`discrete_lqr`,
+   :func:`discrete_kalman`).
+
+Discrete Kalman gains: two forms
+--------------------------------
+Libraries disagree on what "the" discrete Kalman gain is. With ``P`` the stationary
+a-priori error covariance (the solution of the filter DARE),
+
+* the **filter** (current-estimate) gain ``M = P C' (C P C' + V)^-1`` corrects the
+  prediction with the newest measurement, ``x[k|k] = x[k|k-1] + M (y[k] - C x[k|k-1])``,
+  then predicts ``x[k+1|k] = Phi x[k|k] + Gamma u[k]`` (MATLAB's ``dlqe`` returns ``M``);
+* the **predictor** gain ``L = Phi M`` updates the prediction directly,
+  ``x[k+1|k] = Phi x[k|k-1] + Gamma u[k] + L (y[k] - C x[k|k-1])``
+  (python-control's :func:`control.dlqe` returns ``L``).
+
+Both have the same error poles, ``eig(Phi - L C) = eig(Phi (I - M C))``.
+:class:`DiscreteKalman` carries both and says which one ``gain`` is.
+
+Noise weights (3.12.2 and its dual)
+-----------------------------------
+The thesis carries the LQR weights over as ``Q_dt = Q T`` and
+``R_dt = (R + B' Q B T^2 / 3) T`` and the filter weights "by duality" as
+``Xi_dt = Xi T`` (process noise entering through ``Gamma``) and
+``V_dt = (V + B' Xi B T^2 / 3) T``. The printed ``B' Xi B`` does not conform (``B`` is
+n x m and ``Xi`` is m x m); the dual of the LQR term ``B' Q B`` (LQR ``B`` -> filter
+``C'``, LQR ``Q`` -> filter ``B Xi B'``) is ``C B Xi B' C'``, a p x p matrix like ``V``,
+and that is what :func:`discrete_noise` uses. Why the weights work: the stationary
+filter gain depends only on the ratio of process to sensor covariance, and
+``Gamma Xi T Gamma' / (V T) ~ B Xi B' T^2 / V`` is, to leading order in ``T``, the ratio of
+the exact sampled covariances ``B Xi B' T`` and ``V / T``; so the discrete filter's
+poles map to the continuous ones as ``T -> 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import control
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from unicyclist.errors import DesignError
+
+__all__ = [
+    "ZOH",
+    "DiscreteKalman",
+    "DiscreteLQR",
+    "DiscreteNoise",
+    "DiscreteWeights",
+    "KalmanForm",
+    "check_sample_period",
+    "discrete_kalman",
+    "discrete_lqr",
+    "discrete_noise",
+    "discrete_weights",
+    "discretise",
+    "equivalent_continuous",
+    "spectral_radius",
+    "zoh",
+]
+
+Matrix = NDArray[np.float64]
+KalmanForm = Literal["filter", "predictor"]
+KALMAN_FORMS: tuple[str, ...] = ("filter", "predictor")
+
+
+def check_sample_period(T: float) -> float:
+    """``T`` as a float; a clear :class:`DesignError` unless it is finite and positive."""
+    if isinstance(T, bool) or not isinstance(T, int | float | np.floating):
+        raise DesignError(f"sample period T = {T!r} must be a number of seconds")
+    t = float(T)
+    if not math.isfinite(t) or t <= 0:
+        raise DesignError(f"sample period T = {t!r} s must be finite and positive")
+    return t
+
+
+def _as_matrix(value: ArrayLike, name: str) -> Matrix:
+    a = np.array(value, dtype=float)
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    if a.ndim == 1:
+        a = a.reshape(-1, 1)
+    if a.ndim != 2 or not np.all(np.isfinite(a)):
+        raise DesignError(f"{name} must be a finite 2-D matrix, got {np.shape(value)}")
+    return a
+
+
+def _check_square(a: Matrix, n: int, name: str) -> None:
+    if a.shape != (n, n):
+        raise DesignError(f"{name} has shape {a.shape}, expected {(n, n)}")
+
+
+@dataclass(frozen=True)
+class ZOH:
+    """Zero-order-hold equivalent ``x[k+1] = Phi x[k] + Gamma u[k]`` of ``x' = A x + B u``."""
+
+    Phi: Matrix
+    Gamma: Matrix
+    T: float
+
+
+def zoh(A: ArrayLike, B: ArrayLike, T: float) -> ZOH:
+    """Exact zero-order-hold discretisation (3.12.1).
+
+    ``Phi = expm(A T)`` and ``Gamma = int_0^T expm(A s) ds B``, both read off one
+    exponential of the augmented matrix ``[[A, B], [0, 0]] T`` (Van Loan), which also
+    works when ``A`` is singular.
+    """
+    t = check_sample_period(T)
+    a = _as_matrix(A, "A")
+    n = a.shape[0]
+    _check_square(a, n, "A")
+    b = _as_matrix(B, "B")
+    if b.shape[0] != n:
+        raise DesignError(f"B has shape {b.shape}, expected ({n}, m) to match A")
+    m = b.shape[1]
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a
+    aug[:n, n:] = b
+    E = scipy.linalg.expm(aug * t)  # 3.12.1
+    return ZOH(Phi=E[:n, :n], Gamma=E[:n, n:], T=t)
+
+
+def discretise(sys: control.StateSpace, T: float) -> control.StateSpace:
+    """The zero-order-hold equivalent of a continuous system, keeping its signal names.
+
+    Method (1) of 3.12: a continuous compensator (or plant) becomes
+    ``x[k+1] = Phi x[k] + Gamma u[k]``, ``y[k] = C x[k] + D u[k]`` with sample time ``T``.
+    """
+    if not isinstance(sys, control.StateSpace):
+        raise DesignError(f"discretise needs a control.StateSpace, got {type(sys).__name__}")
+    if sys.dt not in (0, None):
+        raise DesignError(f"{sys.name} is already discrete (dt = {sys.dt})")
+    d = zoh(np.asarray(sys.A), np.asarray(sys.B), T)
+    return control.ss(
+        d.Phi,
+        d.Gamma,
+        np.asarray(sys.C),
+        np.asarray(sys.D),
+        d.T,
+        states=list(sys.state_labels),
+        inputs=list(sys.input_labels),
+        outputs=list(sys.output_labels),
+        name=f"{sys.name}_zoh",
+    )
+
+
+@dataclass(frozen=True)
+class DiscreteWeights:
+    """LQR weights carried over to discrete time (3.12.2)."""
+
+    Q: Matrix
+    R: Matrix
+    T: float
+
+
+def discrete_weights(B: ArrayLike, Q: ArrayLike, R: ArrayLike, T: float) -> DiscreteWeights:
+    """``Q_dt = Q T`` and ``R_dt = (R + B' Q B T^2 / 3) T`` (3.12.2), with the
+    continuous ``B`` (n x m), ``Q`` (n x n) and ``R`` (m x m)."""
+    t = check_sample_period(T)
+    b = _as_matrix(B, "B")
+    n, m = b.shape
+    q = _as_matrix(Q, "Q")
+    _check_square(q, n, "Q")
+    r = _as_matrix(R, "R")
+    _check_square(r, m, "R")
+    return DiscreteWeights(Q=q * t, R=(r + b.T @ q @ b * t**2 / 3.0) * t, T=t)  # 3.12.2
+
+
+@dataclass(frozen=True)
+class DiscreteNoise:
+    """Filter weights carried over to discrete time (dual of 3.12.2).
+
+    ``process`` is the covariance of the discrete process noise ``w[k]`` entering as
+    ``Gamma w[k]`` (``Xi T``); ``sensor`` the measurement-noise covariance
+    (``(V + C B Xi B' C' T^2 / 3) T``).
+    """
+
+    process: Matrix
+    sensor: Matrix
+    T: float
+
+
+def discrete_noise(
+    B: ArrayLike, C: ArrayLike, Xi: ArrayLike, V: ArrayLike, T: float
+) -> DiscreteNoise:
+    """``Xi_dt = Xi T`` and ``V_dt = (V + C B Xi B' C' T^2 / 3) T`` (3.12, dual of 3.12.2).
+
+    The printed ``B' Xi B`` is read as its conformable dual ``C B Xi B' C'`` (see the
+    module notes); with all states measured (``C = I``) the two differ only in the
+    transposes.
+    """
+    t = check_sample_period(T)
+    b = _as_matrix(B, "B")
+    n, m = b.shape
+    c = _as_matrix(C, "C")
+    if c.shape[1] != n:
+        raise DesignError(f"C has shape {c.shape}, expected (p, {n}) to match B")
+    p = c.shape[0]
+    xi = _as_matrix(Xi, "Xi (process noise intensity)")
+    _check_square(xi, m, "Xi (process noise intensity)")
+    v = _as_matrix(V, "V (sensor noise intensity)")
+    _check_square(v, p, "V (sensor noise intensity)")
+    cb = c @ b
+    return DiscreteNoise(process=xi * t, sensor=(v + cb @ xi @ cb.T * t**2 / 3.0) * t, T=t)
+
+
+@dataclass(frozen=True)
+class DiscreteLQR:
+    """A discrete LQ regulator ``u[k] = -gain x[k]`` on a zero-order-hold plant."""
+
+    gain: Matrix
+    """m x n state-feedback gain."""
+    poles: NDArray[np.complex128]
+    """Closed-loop eigenvalues ``eig(Phi - Gamma gain)`` (z-plane)."""
+    T: float
+    weights: DiscreteWeights
+    cost: Matrix
+    """Stationary solution of the DARE."""
+
+    @property
+    def continuous_poles(self) -> NDArray[np.complex128]:
+        """The poles mapped to the s-plane, ``log(z) / T``."""
+        return equivalent_continuous(self.poles, self.T)
+
+
+@dataclass(frozen=True)
+class DiscreteKalman:
+    """A stationary discrete Kalman filter; ``gain`` is in the form named by ``form``."""
+
+    gain: Matrix
+    """n x p gain in the form ``form``."""
+    form: KalmanForm
+    """``"filter"`` (current estimate, ``M``) or ``"predictor"`` (``L = Phi M``)."""
+    filter_gain: Matrix
+    """``M = P C' (C P C' + V)^-1``: ``x[k|k] = x[k|k-1] + M (y[k] - C x[k|k-1])``."""
+    predictor_gain: Matrix
+    """``L = Phi M``: ``x[k+1|k] = Phi x[k|k-1] + Gamma u[k] + L (y[k] - C x[k|k-1])``."""
+    poles: NDArray[np.complex128]
+    """Error-dynamics eigenvalues ``eig(Phi - L C)`` (z-plane), the same for both forms."""
+    T: float
+    noise: DiscreteNoise
+    covariance: Matrix
+    """Stationary a-priori error covariance ``P`` (filter DARE)."""
+
+    @property
+    def continuous_poles(self) -> NDArray[np.complex128]:
+        """The poles mapped to the s-plane, ``log(z) / T``."""
+        return equivalent_continuous(self.poles, self.T)
+
+
+def _dare(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, what: str) -> Matrix:
+    try:
+        X = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(
+            f"no stabilising solution of the discrete Riccati equation for the {what} "
+            f"(is the plant stabilisable / detectable with these weights?): {exc}"
+        ) from None
+    if not np.all(np.isfinite(X)):
+        raise DesignError(f"the discrete Riccati equation for the {what} has no finite solution")
+    return np.asarray(X)
+
+
+def _check_stabilising(poles: NDArray[np.complex128], what: str) -> None:
+    rho = float(np.max(np.abs(poles)))
+    if not rho < 1.0 - 1e-12:
+        raise DesignError(
+            f"the discrete Riccati equation for the {what} has no stabilising solution "
+            f"(closed-loop spectral radius {rho:.6g} >= 1): a mode that the input cannot "
+            "reach, or the sensors cannot see, is not stable"
+        )
+
+
+def discrete_lqr(
+    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, T: float, *, what: str = "plant"
+) -> DiscreteLQR:
+    """Discrete LQ regulator on the zero-order-hold plant with the weights of 3.12.2.
+
+    ``A``, ``B``, ``Q``, ``R`` are the continuous plant and weights; the plant is
+    discretised with :func:`zoh` and the weights with :func:`discrete_weights`, and
+    ``J = sum x' Q_dt x + u' R_dt u`` is minimised.
+    """
+    d = zoh(A, B, T)
+    w = discrete_weights(B, Q, R, d.T)
+    X = _dare(d.Phi, d.Gamma, w.Q, w.R, f"LQ regulator of the {what}")
+    G = np.asarray(
+        np.linalg.solve(w.R + d.Gamma.T @ X @ d.Gamma, d.Gamma.T @ X @ d.Phi), dtype=float
+    )
+    poles = np.linalg.eigvals(d.Phi - d.Gamma @ G).astype(complex)
+    _check_stabilising(poles, f"LQ regulator of the {what}")
+    return DiscreteLQR(gain=G, poles=poles, T=d.T, weights=w, cost=X)
+
+
+def discrete_kalman(
+    A: ArrayLike,
+    B: ArrayLike,
+    C: ArrayLike,
+    Xi: ArrayLike,
+    V: ArrayLike,
+    T: float,
+    *,
+    form: KalmanForm = "filter",
+    what: str = "plant",
+) -> DiscreteKalman:
+    """Discrete stationary Kalman filter on the zero-order-hold plant (3.12).
+
+    Process noise of intensity ``Xi`` enters with the input (through ``B``, so through
+    ``Gamma`` in discrete time); ``V`` is the sensor-noise intensity. The weights are
+    those of :func:`discrete_noise`. ``form`` picks which gain ``gain`` holds; both are
+    returned.
+    """
+    if form not in KALMAN_FORMS:
+        raise DesignError(f"Kalman form {form!r} must be one of {KALMAN_FORMS}")
+    d = zoh(A, B, T)
+    c = _as_matrix(C, "C")
+    nz = discrete_noise(B, c, Xi, V, d.T)
+    Qw = d.Gamma @ nz.process @ d.Gamma.T
+    # filter DARE: the dual of the regulator one (Phi -> Phi', Gamma -> C')
+    P = _dare(d.Phi.T, c.T, Qw, nz.sensor, f"Kalman filter of the {what}")
+    S = c @ P @ c.T + nz.sensor
+    M = np.asarray(np.linalg.solve(S, c @ P).T, dtype=float)  # M = P C' S^-1 (S, P symmetric)
+    L = np.asarray(d.Phi @ M, dtype=float)
+    poles = np.linalg.eigvals(d.Phi - L @ c).astype(complex)
+    _check_stabilising(poles, f"Kalman filter of the {what}")
+    return DiscreteKalman(
+        gain=M if form == "filter" else L,
+        form=form,
+        filter_gain=M,
+        predictor_gain=L,
+        poles=poles,
+        T=d.T,
+        noise=nz,
+        covariance=P,
+    )
+
+
+def equivalent_continuous(z: ArrayLike, T: float) -> NDArray[np.complex128]:
+    """Map z-plane eigenvalues to the s-plane, ``s = log(z) / T`` (principal branch)."""
+    t = check_sample_period(T)
+    zz = np.asarray(z, dtype=complex)
+    with np.errstate(divide="ignore"):
+        return np.log(zz) / t
+
+
+def spectral_radius(A: ArrayLike) -> float:
+    """Largest eigenvalue modulus of a square matrix."""
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))))
