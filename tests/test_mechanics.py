@@ -19,6 +19,7 @@ from unicyclist.mechanics import (
     param_vector,
     thesis_model,
 )
+from unicyclist.mechanics.checks import large_motion
 from unicyclist.params import Parameters, preset
 
 THESIS = preset("thesis")
@@ -161,22 +162,13 @@ def _simulate(model, p, x0, u, T=10.0, n=401):
     return sol
 
 
-def _large_motion(model, W=8.0, E=5.0):
-    x0 = model.upright(W, E)
-    i = model.state_names.index
-    x0[i("theta_dot")], x0[i("theta")] = 0.6, 0.4
-    x0[i("phi_dot")], x0[i("phi")] = -0.5, 0.3
-    x0[i("psi_dot")] = 1.5
-    return x0
-
-
 @pytest.mark.parametrize(
     "p",
     [THESIS.replace(f_psi=0.0), THESIS.replace(f_psi=0.0, I1_W=0.03, I3_W=0.015, I2_T=0.45)],
     ids=["thesis-robot", "unbalanced-rotors"],
 )
 def test_energy_conserved_without_torques(p):
-    sol = _simulate(FULL, p, _large_motion(FULL), np.zeros(3))
+    sol = _simulate(FULL, p, large_motion(FULL), np.zeros(3))
     E = np.array([FULL.energy(x, p) for x in sol.y.T])
     assert np.abs(E - E[0]).max() / abs(E[0]) < 1e-8
     # large angles and rates really happened
@@ -187,7 +179,7 @@ def test_energy_conserved_without_torques(p):
 def test_work_of_constant_motor_torques():
     p = THESIS.replace(f_psi=0.0)
     u = np.array([0.4, -0.05, 0.0])
-    x0 = _large_motion(FULL, 3.0, 1.0)
+    x0 = large_motion(FULL, 3.0, 1.0)
     pv = param_vector(p)
 
     def f(t, z):  # state plus the accumulated motor work
@@ -209,7 +201,7 @@ def test_work_of_yaw_torque_and_friction():
     # times the wheel's vertical spin psi_dot + Omega sin(phi)
     p = THESIS.replace(f_psi=0.3)
     u = np.array([0.0, 0.0, 0.7])
-    x0 = _large_motion(FULL, 2.0, 0.0)
+    x0 = large_motion(FULL, 2.0, 0.0)
     pv = param_vector(p)
     i = FULL_STATES.index
 
@@ -239,7 +231,7 @@ def _rot(x):
 
 def test_rolling_constraints_hold_along_trajectory():
     p = THESIS.replace(f_psi=0.0)
-    sol = _simulate(FULL, p, _large_motion(FULL, 5.0, 2.0), np.zeros(3), T=3.0, n=301)
+    sol = _simulate(FULL, p, large_motion(FULL, 5.0, 2.0), np.zeros(3), T=3.0, n=301)
     pv = param_vector(p)
     i = FULL_STATES.index
     res = np.empty(2)
@@ -251,11 +243,8 @@ def test_rolling_constraints_hold_along_trajectory():
         worst = max(worst, float(np.abs(res).max()))
         # independent check: the wheel's material contact point is at rest
         R = _rot(x)
-        wz = np.array([0, 0, 1.0])
-        omega_w = x[i("psi_dot")] * wz + x[i("phi_dot")] * (R[:, 0] @ np.eye(3)) * 0
-        omega_axle = x[i("psi_dot")] * wz + x[i("phi_dot")] * np.array(
-            [np.cos(x[i("psi")]), np.sin(x[i("psi")]), 0.0]
-        )
+        heading = np.array([np.cos(x[i("psi")]), np.sin(x[i("psi")]), 0.0])
+        omega_axle = x[i("psi_dot")] * np.array([0, 0, 1.0]) + x[i("phi_dot")] * heading
         omega_w = omega_axle + x[i("Omega")] * R[:, 1]
         v_contact = np.array([xd[i("x")], xd[i("y")], 0.0])
         v_centre = v_contact + np.cross(omega_axle, p.r_w * R[:, 2])

@@ -1,0 +1,115 @@
+"""``unicyclist model``: the linearised equations of motion at an operating point.
+
+Prints A and B of x' = A x + B u in the seven A.14 perturbation states and three
+inputs, from the printed-and-corrected linear model (``--model linear``) or from the
+linearisation of one of the Kane-derived nonlinear models (``full``, ``thesis``), so that
+the three can be put side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from unicyclist import linear, states
+from unicyclist.cli.common import add_params_option, pairs, params_from, print_json
+from unicyclist.linear import check_operating_point
+from unicyclist.params import Parameters
+
+__all__ = ["MODELS", "model_summary", "register", "run"]
+
+MODELS: tuple[str, ...] = ("full", "thesis", "linear")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "model",
+        help="print the linearised equations of motion at an operating point",
+        description="Print A and B of the linear model in the seven A.14 states "
+        "(Omega, theta_dot, theta, phi_dot, phi, psi_dot, eta_dot) and three inputs "
+        "(Gamma_w, Gamma_t, F) at upright rolling, with the eigenvalues of A. "
+        "'linear' is A.14 itself; 'full' and 'thesis' linearise the Kane-derived "
+        "nonlinear model and the thesis's A.12 model.",
+    )
+    add_params_option(p)
+    p.add_argument(
+        "--model",
+        choices=MODELS,
+        default="full",
+        help="which model to linearise (default: full)",
+    )
+    p.add_argument(
+        "--wheel-speed",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="wheel speed Omega_o of the operating point, rad/s (default 0)",
+    )
+    p.add_argument(
+        "--turntable-speed",
+        type=float,
+        default=0.0,
+        metavar="E",
+        help="turntable speed eta_dot_o relative to the frame, rad/s (default 0)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run)
+
+
+def linear_matrices(
+    model: str, params: Parameters, wheel_speed: float, turntable_speed: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A, B of ``model`` ("full", "thesis" or "linear") at the operating point."""
+    check_operating_point(wheel_speed, turntable_speed)
+    if model == "linear":
+        sys = linear.full(params, wheel_speed, turntable_speed)
+        return np.asarray(sys.A), np.asarray(sys.B)
+    from unicyclist.mechanics import full_model, linearise, thesis_model
+
+    m = full_model() if model == "full" else thesis_model()
+    A, B = linearise(m, params, wheel_speed, turntable_speed)
+    return A, B
+
+
+def model_summary(args: argparse.Namespace) -> dict[str, Any]:
+    params = params_from(args)
+    A, B = linear_matrices(args.model, params, args.wheel_speed, args.turntable_speed)
+    return {
+        "model": args.model,
+        "wheel_speed": float(args.wheel_speed),
+        "turntable_speed": float(args.turntable_speed),
+        "states": list(states.FULL_STATES),
+        "inputs": list(states.FULL_INPUTS),
+        "A": A.tolist(),
+        "B": B.tolist(),
+        "eigenvalues": pairs(np.linalg.eigvals(A)),
+    }
+
+
+def _fmt_c(z: list[float]) -> str:
+    re, im = z
+    return f"{re:.5g}" if abs(im) < 1e-12 else f"{re:.5g}{im:+.5g}j"
+
+
+def run(args: argparse.Namespace) -> int:
+    out = model_summary(args)
+    if args.json:
+        print_json(out)
+        return 0
+    names = {"full": "fully nonlinear model", "thesis": "thesis A.12 model", "linear": "A.14"}
+    print(
+        f"Linearisation of the {names[out['model']]} at Omega_o = {out['wheel_speed']:g} rad/s, "
+        f"eta_dot_o = {out['turntable_speed']:g} rad/s  (x' = A x + B u)"
+    )
+    width = 11
+    head = " " * 11 + "".join(f"{s:>{width}}" for s in out["states"])
+    head += "  |" + "".join(f"{s:>{width}}" for s in out["inputs"])
+    print(head)
+    for name, arow, brow in zip(out["states"], out["A"], out["B"], strict=True):
+        line = f"{name + chr(39):>10} " + "".join(f"{v:>{width}.5g}" for v in arow)
+        line += "  |" + "".join(f"{v:>{width}.5g}" for v in brow)
+        print(line)
+    print("eigenvalues of A: " + ", ".join(_fmt_c(z) for z in out["eigenvalues"]))
+    return 0
