@@ -256,4 +256,38 @@ def build(ctx: ReportContext) -> Section:
                    "Figure 3.8.2: Omega/Omega_c with and without the Kalman filter"),
         "fig-3.8.2", "Figure 3.8.2",
         "The two curves coincide: the filter modes cancel in the outer loop (appendix 2)."))  # fmt: skip
+    S_lqg = control.ss([], [], [], [[1.0]]) - cl
+    figs.append(ctx.savefig(
+        plots.magnitude([S, S_lqg], ["without filter (3.6.5)", "with LQG inner loop"],
+                        "Figure 3.8.3a: wheel-speed loop sensitivity, LQG inner loop closed",
+                        hline_db=0.0, lo=1e-2, hi=1e3),
+        "fig-3.8.3a", "Figure 3.8.3a", "S = 1 - T; identical with and without the filter."))  # fmt: skip
+    figs.append(ctx.savefig(
+        plots.magnitude([T, cl], ["without filter (3.6.6)", "with LQG inner loop"],
+                        "Figure 3.8.3b: closed wheel-speed loop, LQG inner loop closed"),
+        "fig-3.8.3b", "Figure 3.8.3b", "Omega/Omega_c."))  # fmt: skip
+    sec.blocks.append(state_space_block("3.11: compensator state-space form", d.compensator))
     return sec
+
+
+def state_space_block(title: str, sys: control.StateSpace) -> str:
+    """HTML tables of A, B, C, D with the signal names as row and column labels."""
+
+    def table(name: str, m: np.ndarray, rows: list[str], cols: list[str]) -> str:
+        head = "".join(f"<th>{c}</th>" for c in cols)
+        body = "".join(
+            f"<tr><th>{r}</th>" + "".join(f"<td>{v:.5g}</td>" for v in row) + "</tr>"
+            for r, row in zip(rows, m, strict=True)
+        )
+        return f"<p><b>{name}</b></p><table><tr><th></th>{head}</tr>{body}</table>"
+
+    st, ins, outs = list(sys.state_labels), list(sys.input_labels), list(sys.output_labels)
+    return (
+        f"<h3>{title}</h3><p>States {', '.join(st)}; inputs {', '.join(ins)}; "
+        f"output {', '.join(outs)}. The loops are closed by connecting the inputs to the "
+        "plant's sensors and the output to its motor.</p>"
+        + table("A_k", np.asarray(sys.A), [f"d{s}/dt" for s in st], st)
+        + table("B_k", np.asarray(sys.B), [f"d{s}/dt" for s in st], ins)
+        + table("C_k", np.asarray(sys.C), outs, st)
+        + table("D_k", np.asarray(sys.D), outs, ins)
+    )

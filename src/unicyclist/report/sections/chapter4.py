@@ -12,6 +12,7 @@ from unicyclist import analysis, linear
 from unicyclist.design.lateral import design_lateral
 from unicyclist.report import plots
 from unicyclist.report.build import ReportContext, Section
+from unicyclist.report.sections.chapter3 import state_space_block
 from unicyclist.report.reference import lookup
 from unicyclist.report.values import Comparison, compare, compare_set
 
@@ -224,6 +225,7 @@ def build(ctx: ReportContext) -> Section:
     figs.append(ctx.savefig(
         plots.magnitude([T], ["psi/psi_c"], "Figure 4.8.2.4: closed heading loop", hline_db=-3.0),
         "fig-4.8.2.4", "Figure 4.8.2.4", f"-3 dB bandwidth {analysis.bandwidth(T):.2f} rad/s."))  # fmt: skip
+    sec.blocks.append(state_space_block("4.9: compensator state-space form", d.compensator))
     return sec
 
 
