@@ -54,7 +54,14 @@ from sympy.physics import mechanics as me
 
 from unicyclist.params import FIELD_NAMES
 
-__all__ = ["Equations", "derive", "param_symbols", "thesis_equations"]
+__all__ = [
+    "Equations",
+    "SymbolicLinearForm",
+    "derive",
+    "linear_form",
+    "param_symbols",
+    "thesis_equations",
+]
 
 
 def param_symbols() -> dict[str, sp.Symbol]:
@@ -326,3 +333,49 @@ def thesis_equations(eq: Equations) -> Equations:
         y_dot=eq.y_dot,
         seconds=time.perf_counter() - t0,
     )
+
+
+@dataclass
+class SymbolicLinearForm:
+    """A.14's ``M x' + K x + B1 u = 0`` derived symbolically (states of A.14)."""
+
+    M: sp.Matrix
+    K: sp.Matrix
+    B1: sp.Matrix
+    states: list[sp.Symbol]
+    inputs: list[sp.Symbol]
+
+
+def linear_form(eq: Equations) -> SymbolicLinearForm:
+    """Linearise ``M u_dot = f`` about upright rolling at ``Omega_o``, ``eta_dot_o``.
+
+    The rows are the Kane equations of the five speeds (``Fr + Fr* = 0``, so that
+    ``M = -M_kane``, ``K`` and ``B1`` the derivatives of the forcing) and the two
+    kinematic rows, with A.14's signs (``theta' - theta_dot = 0``,
+    ``-phi' + phi_dot = 0``).
+    """
+    S = sp.Symbol
+    names = ["Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "eta_dot"]
+    xs = [S(n) for n in names]
+    point = {c: 0 for c in eq.coords}
+    point.update({s: 0 for s in eq.speeds})
+    point[S("Omega")] = S("Omega_o")
+    point[S("eta_dot")] = S("eta_dot_o")
+    point.update({v: 0 for v in eq.inputs})
+    speed_names = [s.name for s in eq.speeds]
+    M = sp.zeros(7, 7)
+    K = sp.zeros(7, 7)
+    B1 = sp.zeros(7, 3)
+    for i, n in enumerate(names):
+        if n in speed_names:
+            r = speed_names.index(n)
+            for j, m in enumerate(names):
+                if m in speed_names:
+                    M[i, j] = sp.factor(-eq.mass[r, speed_names.index(m)].subs(point))
+                K[i, j] = sp.factor(sp.diff(eq.forcing[r], xs[j]).subs(point))
+            for j, v in enumerate(eq.inputs):
+                B1[i, j] = sp.factor(sp.diff(eq.forcing[r], v).subs(point))
+    i_th, i_ph = names.index("theta"), names.index("phi")
+    M[i_th, i_th], K[i_th, names.index("theta_dot")] = 1, -1
+    M[i_ph, i_ph], K[i_ph, names.index("phi_dot")] = -1, 1
+    return SymbolicLinearForm(M=M, K=K, B1=B1, states=xs, inputs=list(eq.inputs))

@@ -34,6 +34,7 @@ __all__ = [
 SECTIONS: list[str] = [
     "chapter3",
     "chapter4",
+    "appendix1",
 ]
 
 

@@ -1,0 +1,519 @@
+"""Report section: appendix 1, the equations of motion by Kane's method.
+
+Shows the linearised equations derived symbolically from the Kane equations (sympy),
+compares them with the printed A.13/A.14 (every misprint of the reference notes with what
+the derivation gives), checks the nonlinear model's energy conservation, the classic
+rolling disc, and the roll critical speed of the lateral model (cf. figure 4.5.1).
+"""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import brentq
+
+from unicyclist import linear, states
+from unicyclist.mechanics import derive, full_model, linearise, thesis_model
+from unicyclist.mechanics.checks import (
+    disc_critical_speed,
+    disc_fall_rate,
+    energy_run,
+    large_motion,
+    roll_critical_speed,
+    roll_growth,
+    thin_disc,
+)
+from unicyclist.params import Parameters
+from unicyclist.report.build import Figure, ReportContext, Section
+from unicyclist.report.reference import lookup
+from unicyclist.report.values import Comparison, compare
+
+__all__ = ["build"]
+
+_S = sp.Symbol
+
+
+def _display() -> dict[sp.Symbol, sp.Symbol]:
+    """Plain symbols -> TeX-named symbols for printing."""
+    out: dict[sp.Symbol, sp.Symbol] = {}
+    ps = derive.param_symbols()
+    for k, s in ps.items():
+        if k[0] == "I":
+            out[s] = _S(f"I^{{{k[3]}}}_{{{k[1]}}}")
+        elif k == "f_psi":
+            out[s] = _S(r"f_{\psi}")
+        else:
+            out[s] = _S(k)
+    out[_S("Omega_o")] = _S(r"\Omega_o")
+    out[_S("eta_dot_o")] = _S(r"\dot{\eta}_o")
+    return out
+
+
+_STATE_TEX = {
+    "Omega": (r"\Omega", r"\dot{\Omega}"),
+    "theta_dot": (r"\dot{\theta}", r"\ddot{\theta}"),
+    "theta": (r"\theta", r"\dot{\theta}"),
+    "phi_dot": (r"\dot{\phi}", r"\ddot{\phi}"),
+    "phi": (r"\phi", r"\dot{\phi}"),
+    "psi_dot": (r"\dot{\psi}", r"\ddot{\psi}"),
+    "eta_dot": (r"\dot{\eta}", r"\ddot{\eta}"),
+}
+_INPUT_TEX = {"Gamma_w": r"\Gamma_w", "Gamma_t": r"\Gamma_t", "F": "F"}
+_ROW_NAME = {0: r"\Omega", 1: r"\dot{\theta}", 3: r"\dot{\phi}", 5: r"\dot{\psi}", 6: r"\dot{\eta}"}
+
+
+def _equations(lf: derive.SymbolicLinearForm, disp: dict[sp.Symbol, sp.Symbol]) -> list[str]:
+    """The five linearised Kane equations (A.13 form) as TeX strings."""
+    names = [s.name for s in lf.states]
+    x = [_S(_STATE_TEX[n][0]) for n in names]
+    xd = [_S(_STATE_TEX[n][1]) for n in names]
+    u = [_S(_INPUT_TEX[v.name]) for v in lf.inputs]
+    out = []
+    for i in _ROW_NAME:
+        e = sum((lf.M[i, j] * xd[j] + lf.K[i, j] * x[j] for j in range(7)), sp.Integer(0))
+        e += sum((lf.B1[i, j] * u[j] for j in range(3)), sp.Integer(0))
+        e = sp.collect(sp.expand(e.xreplace(disp)), xd + x + u)
+        out.append(sp.latex(e, order="none") + " = 0")
+    return out
+
+
+def _equation_figure(ctx: ReportContext, eqs: list[str]) -> Figure:
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(13.5, 0.62 * len(eqs) + 0.3))
+    for k, (row, tex) in enumerate(zip(_ROW_NAME.values(), eqs, strict=True)):
+        y = 1 - (k + 0.5) / len(eqs)
+        fig.text(0.005, y, f"${row}$:", fontsize=10, va="center")
+        fig.text(0.04, y, f"${tex}$", fontsize=9.5, va="center")
+    return ctx.savefig(
+        fig,
+        "appendix1_equations",
+        "A.13 re-derived: the linearised Kane equations",
+        "One equation per generalized speed, derived with sympy.physics.mechanics from the "
+        "nonlinear Kane equations (rolling constraints as nonholonomic constraints) and "
+        "linearised about upright rolling at wheel speed Omega_o with the turntable at "
+        "eta_dot_o. Rendered with matplotlib mathtext.",
+    )
+
+
+def _printed_a14(p: dict[str, sp.Symbol]) -> dict[tuple[str, int, int], sp.Expr]:
+    """The nonzero entries of A.14 as printed (transcribed formulas)."""
+    mw, mf, mt, rw, rf, lt, g = (p[k] for k in ("m_w", "m_f", "m_t", "r_w", "r_f", "l_t", "g"))
+    Oo, Eo, psid = _S("Omega_o"), _S("eta_dot_o"), _S("psi_dot")
+    return {
+        ("M", 0, 0): -((mw + mf + mt) * rw**2 + p["I2_W"]),
+        ("M", 0, 1): -(mf * rf + mt * lt) * rw,
+        ("M", 1, 0): -(mf * rf + mt * lt) * rw,
+        ("M", 1, 1): -(mf * rf**2 + mt * lt**2 + p["I2_T"] + p["I2_F"]),
+        ("M", 2, 2): sp.Integer(1),
+        ("M", 3, 3): -(mw * rw**2 + mf * (rw + rf) ** 2 + p["I1_W"])
+        - (mt * (rw + lt) ** 2 + p["I1_F"] + p["I1_T"]),
+        ("M", 4, 4): sp.Integer(-1),
+        ("M", 5, 5): -(p["I3_W"] + p["I3_F"] + p["I3_T"]),
+        ("M", 5, 6): -p["I3_T"],
+        ("M", 6, 5): -p["I3_T"],
+        ("M", 6, 6): -p["I3_T"],
+        ("K", 1, 2): (mf * rf + mt * lt) * g,
+        ("K", 2, 1): sp.Integer(-1),
+        ("K", 1, 3): p["I3_T"] * Eo,
+        ("K", 3, 1): -p["I3_T"] * Eo,
+        ("K", 3, 4): (mw * rw + mf * rf) * g + (mf * rw + mt * (rw + lt)) * g,
+        ("K", 3, 5): rw * (mw * rw + mf * (rw + rf)) * Oo + (rw * mt * (rw + lt) + p["I2_W"]) * Oo,
+        ("K", 4, 3): sp.Integer(1),
+        ("K", 5, 3): -p["I2_W"] * Oo,
+        ("K", 5, 5): -p["f_psi"] * psid,  # printed "-f psi_dot"
+        ("B1", 0, 0): p["n_w"],
+        ("B1", 1, 0): -p["n_w"],
+        ("B1", 5, 2): sp.Integer(1),
+        ("B1", 6, 1): -p["n_t"],
+    }
+
+
+def _a14_table(
+    lf: derive.SymbolicLinearForm, disp: dict[sp.Symbol, sp.Symbol]
+) -> tuple[str, list[tuple[str, int, int]]]:
+    """HTML table: every entry of M, K, B1 as printed and as derived; the differing ones."""
+    printed = _printed_a14(derive.param_symbols())
+    mats = {"M": lf.M, "K": lf.K, "B1": lf.B1}
+    keys = set(printed)
+    for name, mat in mats.items():
+        for i in range(mat.rows):
+            for j in range(mat.cols):
+                if mat[i, j] != 0:
+                    keys.add((name, i, j))
+    rows = []
+    differ = []
+    for key in sorted(keys, key=lambda k: ("M", "K", "B1").index(k[0]) * 100 + k[1] * 10 + k[2]):
+        name, i, j = key
+        d = mats[name][i, j]
+        pr = printed.get(key, sp.Integer(0))
+        same = sp.simplify(d - pr) == 0
+        if not same:
+            differ.append(key)
+        rows.append(
+            f"<tr class='{'match' if same else 'misprint'}'><td>{name}({i + 1},{j + 1})</td>"
+            f"<td><code>{html.escape(sp.latex(pr.xreplace(disp)))}</code></td>"
+            f"<td><code>{html.escape(sp.latex(d.xreplace(disp)))}</code></td>"
+            f"<td>{'same' if same else 'DIFFERS'}</td></tr>"
+        )
+    table = (
+        "<h3>A.14 entry by entry: printed and derived (TeX)</h3>"
+        "<table><tr><th>entry</th><th>printed A.14</th><th>derived (Kane, sympy)</th>"
+        "<th>symbolic difference</th></tr>" + "".join(rows) + "</table>"
+    )
+    return table, differ
+
+
+def _num(e: sp.Expr, p: Parameters, **extra: float) -> float:
+    vals: dict[sp.Symbol, float] = {s: getattr(p, k) for k, s in derive.param_symbols().items()}
+    vals.update({_S(k): v for k, v in extra.items()})
+    return float(e.xreplace(vals))
+
+
+def _misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
+    """The misprints of the reference notes (and of A.13 as transcribed), numerically."""
+    notes = lookup("appendix1.notes")
+    ps = derive.param_symbols()
+    K, M = lf.K, lf.M
+    i = states.FULL_STATES.index
+    out: list[Comparison] = []
+    # 3.2 M(1,2) with m_w for m_f
+    printed = -(p.m_w * p.r_f + p.m_t * p.l_t) * p.r_w
+    derived = _num(M[0, 1], p)
+    out.append(
+        compare("appendix1.M12", "3.2, A.14", "M(1,2), kg m^2", printed, derived, 1e-9,
+                misprint=True, note=notes[0] + f" Derived: -(m_f r_f + m_t l_t) r_w = {derived:.4f}.")
+    )  # fmt: skip
+    # A.13 pitch equation: the turntable coupling on psi_dot instead of phi_dot
+    row = [_num(K[i("theta_dot"), i("phi_dot")], p, eta_dot_o=1.0),
+           _num(K[i("theta_dot"), i("psi_dot")], p, eta_dot_o=1.0)]  # fmt: skip
+    out.append(
+        compare("appendix1.A13_pitch_turntable", "A.13",
+                "pitch equation: coefficients of [phi_dot, psi_dot] per unit eta_dot_o",
+                [0.0, p.I3_T], row, 1e-9, misprint=True,
+                note=notes[1] + " Derived: +I3_T eta_dot_o phi_dot, nothing on psi_dot.")
+    )  # fmt: skip
+    # A.13 roll equation: -I3_W eta_dot_o theta_ddot printed, -I3_T eta_dot_o theta_dot derived
+    row = [_num(M[i("phi_dot"), i("theta_dot")], p), _num(K[i("phi_dot"), i("theta_dot")], p,
+                                                          eta_dot_o=1.0)]  # fmt: skip
+    out.append(
+        compare("appendix1.A13_roll_turntable", "A.13",
+                "roll equation: coefficients of [theta_ddot, theta_dot] per unit eta_dot_o",
+                [-p.I3_W, 0.0], row, 1e-9, misprint=True,
+                note=notes[2] + " Derived: -I3_T eta_dot_o theta_dot, no theta_ddot term.")
+    )  # fmt: skip
+    # A.13 roll equation: the yaw-rate coupling printed on phi_dot
+    row = [_num(K[i("phi_dot"), i("phi_dot")], p, Omega_o=1.0),
+           _num(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)]  # fmt: skip
+    printed_k = _num(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)
+    out.append(
+        compare("appendix1.A13_roll_yaw_rate", "A.13",
+                "roll equation: coefficients of [phi_dot, psi_dot] per unit Omega_o",
+                [printed_k, 0.0], row, 1e-9, misprint=True,
+                note="A.13 (as transcribed) multiplies the centripetal-plus-gyroscopic "
+                "moment (m_w r_w^2 + m_f r_w (r_w + r_f) + m_t r_w (r_w + l_t) + I2_W) Omega_o "
+                "by phi_dot; A.12, A.14 (K22(1,3)) and the derivation put it on psi_dot.")
+    )  # fmt: skip
+    # A.13 yaw equation: -I2_W Omega_o psi_dot printed, on phi_dot derived
+    row = [_num(K[i("psi_dot"), i("phi_dot")], p, Omega_o=1.0),
+           _num(K[i("psi_dot"), i("psi_dot")] + ps["f_psi"], p, Omega_o=1.0)]  # fmt: skip
+    out.append(
+        compare("appendix1.A13_yaw_gyro", "A.13",
+                "yaw equation: coefficients of [phi_dot, psi_dot] per unit Omega_o "
+                "(friction aside)", [0.0, -p.I2_W], row, 1e-9, misprint=True,
+                note="A.13 (as transcribed) prints the wheel's gyroscopic yaw moment as "
+                "-I2_W Omega_o psi_dot; A.12, A.14 (K22(3,1)) and the derivation give "
+                "-I2_W Omega_o phi_dot.")
+    )  # fmt: skip
+    # A.13 turntable equation: eta_ddot + phi_ddot printed
+    row = [_num(M[i("eta_dot"), i("phi_dot")], p), _num(M[i("eta_dot"), i("psi_dot")], p)]
+    out.append(
+        compare("appendix1.A13_turntable", "A.13",
+                "turntable equation: coefficients of [phi_ddot, psi_ddot]",
+                [-p.I3_T, 0.0], row, 1e-9, misprint=True,
+                note="A.13 (as transcribed) prints -I3_T (eta_ddot + phi_ddot); A.12, A.14 "
+                "(M22(4,3)) and the derivation give -I3_T (eta_ddot + psi_ddot).")
+    )  # fmt: skip
+    out.append(
+        Comparison(
+            "appendix1.K22_33", "A.14", "K22(3,3), N m s/rad", "-f psi_dot",
+            _num(K[i("psi_dot"), i("psi_dot")], p), 0.0, "misprint",
+            notes[3] + " Derived: -f_psi, the coefficient of psi_dot in the yaw equation.",
+        )
+    )  # fmt: skip
+    return out
+
+
+def _published_models(p: Parameters) -> list[Comparison]:
+    """3.2 and 4.2's published matrices against the nonlinear model's linearisation."""
+    out: list[Comparison] = []
+    A, B = linearise(full_model(), p, 0.0, 0.0)
+    lon = lookup("longitudinal.model")
+    si = states.index(states.FULL_STATES, *states.LONGITUDINAL_STATES)
+    out.append(compare("appendix1.kane_longitudinal.A", "3.2", "A from the full Kane model",
+                       lon["A"], A[np.ix_(si, si)], lon["tol"]))  # fmt: skip
+    out.append(compare("appendix1.kane_longitudinal.B", "3.2", "B from the full Kane model",
+                       lon["B"], B[si, 0], lon["tol"]))  # fmt: skip
+    lat = lookup("lateral.model")
+    A, B = linearise(full_model(), p, float(lat["wheel_speed"]), 0.0)
+    li = states.index(states.FULL_STATES, *states.LATERAL_STATES)
+    ii = states.index(states.FULL_INPUTS, *states.LATERAL_INPUTS)
+    Al = A[np.ix_(li, li)]
+    corrected = np.array(lat["A"], dtype=float)
+    corrected[2, 2], corrected[3, 2] = -corrected[2, 2], -corrected[3, 2]
+    out.append(compare("appendix1.kane_lateral.A", "4.2", "A from the full Kane model",
+                       lat["A"], Al, lat["tol"], misprint=True, corrected=corrected,
+                       note=lat["note"]))  # fmt: skip
+    out.append(compare("appendix1.kane_lateral.B", "4.2", "B from the full Kane model",
+                       lat["B"], B[np.ix_(li, ii)], lat["tol"]))  # fmt: skip
+    return out
+
+
+def _energy_figure(ctx: ReportContext) -> tuple[Figure, float]:
+    import matplotlib.pyplot as plt
+
+    p = ctx.params.replace(f_psi=0.0)
+    model = full_model()
+    run = energy_run(model, p, large_motion(model), duration=10.0, n=201 if ctx.quick else 1001)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    a1.plot(run.t, (run.energy - run.energy[0]) / abs(run.energy[0]))
+    a1.set_ylabel("(E - E0) / E0")
+    a1.set_title("Appendix 1: energy of the fully nonlinear model, no torques or friction")
+    a1.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    i = model.state_names.index
+    for n, lab in (("theta", "pitch theta"), ("phi", "roll phi"), ("psi", "yaw psi")):
+        a2.plot(run.t, run.states[:, i(n)], label=lab)
+    a2.set_xlabel("time t (s)")
+    a2.set_ylabel("angle (rad)")
+    a2.legend()
+    fig.tight_layout()
+    f = ctx.savefig(
+        fig,
+        "appendix1_energy",
+        "Energy conservation of the Kane model",
+        f"Thesis robot without yaw friction, released from upright rolling at "
+        f"Omega = 8 rad/s, eta_dot = 5 rad/s with pitch 0.4 rad, roll 0.3 rad, pitch rate "
+        f"0.6, roll rate -0.5 and yaw rate 1.5 rad/s; DOP853, rtol = atol = 1e-12. "
+        f"Largest relative energy drift {run.relative_drift:.1e}.",
+    )
+    return f, run.relative_drift
+
+
+def _disc(ctx: ReportContext) -> tuple[Figure, str, list[Comparison]]:
+    import matplotlib.pyplot as plt
+
+    m, r = 2.0, 0.3
+    p = thin_disc(m, r, g=ctx.params.g)
+    A, C = m * r**2 / 4, m * r**2 / 2
+    Wc = disc_critical_speed(m, r, A, C, p.g)
+    model = full_model()
+    Wn = brentq(lambda W: roll_growth(model, p, W), 0.3 * Wc, 3 * Wc, xtol=1e-14)
+    lat = states.index(states.FULL_STATES, *states.LATERAL_STATES)
+    A0, _ = linearise(model, p, 0.0, 0.0)
+    fall = float(np.linalg.eigvals(A0[np.ix_(lat, lat)]).real.max())
+    fall_exact = disc_fall_rate(m, r, A, p.g)
+    W = np.linspace(0, 2 * Wc, 9 if ctx.quick else 41)
+    s2 = np.array([roll_growth(model, p, w) for w in W])
+    Wf = np.linspace(0, 2 * Wc, 200)
+    s2_exact = (m * p.g * r - C * (C + m * r**2) * Wf**2 / A) / (A + m * r**2)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(Wf, s2_exact, "-", label="closed form (thin disc)")
+    ax.plot(W, s2, "o", label="full Kane model, linearised")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.axvline(Wc, color="C3", ls="--", label=f"sqrt(g / 3r) = {Wc:.4f} rad/s")
+    ax.set_xlabel("wheel spin rate Omega (rad/s)")
+    ax.set_ylabel("roll mode s^2 (1/s^2)")
+    ax.set_title("Rolling disc (Routh; McDonald 2000): roll stability vs spin")
+    ax.legend()
+    fig.tight_layout()
+    f = ctx.savefig(
+        fig,
+        "appendix1_disc",
+        "The classic rolling disc through the Kane model",
+        f"Thin uniform disc, m = {m} kg, r = {r} m; frame and turntable reduced to 1e-9 of "
+        "the wheel's mass and inertia. Positive s^2: a real unstable root (falling); "
+        "negative: neutral oscillation. The model's crossing is at the analytic speed.",
+    )
+    table = (
+        "<h3>Rolling disc</h3><table><tr><th>quantity</th><th>closed form</th>"
+        "<th>Kane model</th><th>relative difference</th></tr>"
+        f"<tr><td>neutral-stability spin rate Omega_c = sqrt(A m g r / (C (C + m r^2))) "
+        f"(rad/s)</td><td>{Wc:.8f}</td><td>{Wn:.8f}</td><td>{abs(Wn / Wc - 1):.1e}</td></tr>"
+        f"<tr><td>static fall rate sqrt(4 g / (5 r)) (1/s)</td><td>{fall_exact:.8f}</td>"
+        f"<td>{fall:.8f}</td><td>{abs(fall / fall_exact - 1):.1e}</td></tr></table>"
+    )
+    rows = [
+        compare("appendix1.disc.critical_speed", "A.1 check", "thin disc Omega_c (rad/s)",
+                Wc, Wn, 1e-6 * Wc,
+                note="Closed form g / (3 r) (McDonald 2000); frame and turntable 1e-9 of the "
+                "wheel."),
+        compare("appendix1.disc.fall_rate", "A.1 check", "thin disc fall rate (1/s)",
+                fall_exact, fall, 1e-6 * fall_exact, note="Closed form sqrt(4 g / (5 r))."),
+    ]  # fmt: skip
+    return f, table, rows
+
+
+def _critical(ctx: ReportContext) -> tuple[Figure, str]:
+    import matplotlib.pyplot as plt
+
+    p = ctx.params
+    Wc = roll_critical_speed(p)
+    full, th = full_model(), thesis_model()
+    Wn = brentq(lambda W: roll_growth(full, p, W), 0.2 * Wc, 3 * Wc, xtol=1e-12)
+    Wt = brentq(lambda W: roll_growth(th, p, W), 0.2 * Wc, 3 * Wc, xtol=1e-12)
+    lat = states.index(states.FULL_STATES, *states.LATERAL_STATES)
+    Ws = np.linspace(0.0, 1.6 * Wc, 25 if ctx.quick else 121)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for fpsi, mark, lab in ((0.0, "o", "f_psi = 0"), (p.f_psi, ".", f"f_psi = {p.f_psi:g}")):
+        pts = []
+        for W in Ws:
+            A, _ = linearise(full, p.replace(f_psi=fpsi), float(W), 0.0)
+            pts.append(np.linalg.eigvals(A[np.ix_(lat, lat)]))
+        ev = np.array(pts)
+        a1.plot(ev.real.ravel(), ev.imag.ravel(), mark, ms=3, label=lab)
+    a1.set_xlabel("real part (1/s)")
+    a1.set_ylabel("imaginary part (rad/s)")
+    a1.set_title(f"Lateral open-loop poles, Omega_o = 0 to {Ws[-1]:.0f} rad/s (cf. fig. 4.5.1)")
+    a1.legend()
+    s2 = [roll_growth(full, p, float(W)) for W in Ws]
+    a2.plot(Ws, s2, label="full Kane model, linearised (f_psi = 0)")
+    a2.axhline(0, color="k", lw=0.6)
+    a2.axvline(Wc, color="C3", ls="--", label=f"closed form Omega_c = {Wc:.3f} rad/s")
+    a2.set_xlabel("wheel speed Omega_o (rad/s)")
+    a2.set_ylabel("roll mode s^2 (1/s^2)")
+    a2.set_title("Roll instability vanishes at the closed-form speed")
+    a2.legend()
+    fig.tight_layout()
+    f = ctx.savefig(
+        fig,
+        "appendix1_roll_critical",
+        "Roll critical speed of the lateral model (4.2, 4.5)",
+        "Left: eigenvalues of the lateral block of the full model's linearisation as the "
+        "wheel speed rises (free turntable), with and without yaw friction; the roll pair "
+        "meets at the origin and leaves along the imaginary axis. Right: s^2 of the roll "
+        "pair; it crosses zero at Omega_c^2 = -a12 Omega^2 / (a13 a31) from the lateral "
+        "coefficients.",
+    )
+    # with friction the roll mode keeps a slow real root above Omega_c
+    A, _ = linearise(full, p, 1.2 * Wc, 0.0)
+    slow = float(np.linalg.eigvals(A[np.ix_(lat, lat)]).real.max())
+    G = (p.m_w * p.r_w + p.m_f * (p.r_w + p.r_f) + p.m_t * (p.r_w + p.l_t)) * p.g
+    table = (
+        "<h3>Roll critical speed</h3><p>With the turntable free and no yaw friction the "
+        "lateral model is phi'' = a12 phi + a13 psi', psi'' = a31 phi', so the roll modes "
+        "are s^2 = a12 + a13 a31 with a13, a31 proportional to the wheel speed. They become "
+        "neutral at Omega_c^2 = -a12 Omega^2 / (a13 a31) = K_phi (I3_W + I3_F) / (I2_W k), "
+        "K_phi the roll gravity stiffness and k Omega_o the yaw-rate moment of A.14 "
+        "(K22(1,2), K22(1,3)); for a bare disc this is Routh's speed above.</p>"
+        "<table><tr><th>quantity</th><th>value</th></tr>"
+        f"<tr><td>closed form Omega_c (rad/s)</td><td>{Wc:.6f}</td></tr>"
+        f"<tr><td>forward speed r_w Omega_c (m/s)</td><td>{p.r_w * Wc:.4f}</td></tr>"
+        f"<tr><td>crossing of the full Kane model's linearisation (rad/s)</td>"
+        f"<td>{Wn:.6f}</td></tr>"
+        f"<tr><td>crossing of the thesis (A.12) model's linearisation (rad/s)</td>"
+        f"<td>{Wt:.6f}</td></tr>"
+        f"<tr><td>roll gravity stiffness K_phi (N m/rad)</td><td>{G:.4f}</td></tr>"
+        f"<tr><td>largest real part at 1.2 Omega_c with f_psi = {p.f_psi:g} (1/s)</td>"
+        f"<td>{slow:.3e}</td></tr></table>"
+        "<p>With yaw friction the constant term of the characteristic polynomial, "
+        "-K_phi f_psi, stays negative, so a slow real root remains above Omega_c: "
+        "friction turns the neutral gyroscopic stabilisation into a slow divergence.</p>"
+    )
+    return f, table
+
+
+def _tex_block(lf: derive.SymbolicLinearForm, disp: dict[sp.Symbol, sp.Symbol]) -> str:
+    parts = []
+    for name, mat in (("M", lf.M), ("K", lf.K), ("B_1", lf.B1)):
+        parts.append(f"{name} = " + sp.latex(mat.xreplace(disp), mat_delim="["))
+    return (
+        "<h3>Derived A.14 matrices (TeX source)</h3><p>M x' + K x + B_1 u = 0 with "
+        "x = [Omega, theta_dot, theta, phi_dot, phi, psi_dot, eta_dot], "
+        "u = [Gamma_w, Gamma_t, F].</p><pre style='white-space:pre-wrap'>"
+        + html.escape("\n\n".join(parts))
+        + "</pre>"
+    )
+
+
+def _intro(stats: dict[str, Any]) -> str:
+    return (
+        "<p>The equations of motion are derived in the project with "
+        "<code>sympy.physics.mechanics.KanesMethod</code>: wheel, frame and turntable as "
+        "rigid bodies, the wheel rolling without slip (two nonholonomic velocity "
+        "constraints), coordinates theta, phi, psi, eta, chi (wheel angle) and the contact "
+        "point x, y, independent speeds Omega (wheel spin relative to the axle frame), "
+        "theta_dot, phi_dot, psi_dot, eta_dot. Two models are generated as numba code "
+        "(<code>python -m unicyclist.mechanics.codegen</code>): the fully nonlinear model "
+        "with exact rigid bodies, and the thesis's A.12, first order in every perturbation "
+        "except the yaw rate, with the rotor inertias in their carriers' axes as A.8 "
+        "writes them. Both linearise to A.14 (corrected) to rounding error for any robot "
+        "with an axisymmetric wheel and turntable (the A.12 model for any robot). "
+        f"Derivation time here: full model {stats['full']:.1f} s, A.12 model "
+        f"{stats['thesis']:.1f} s, symbolic linearisation {stats['linear']:.1f} s.</p>"
+        "<p>Conventions: positive roll leans to the right of the heading, positive pitch "
+        "leans the frame forward, positive yaw turns left; Gamma_t drives the frame "
+        "positively and the turntable negatively (A.14's B). The yaw torque F and the "
+        "friction -f_psi psi_dot act on the wheel about the vertical; note that the "
+        "thesis's friction law uses psi_dot, not the wheel's spin about the contact "
+        "normal psi_dot + Omega sin(phi), so in a leaning roll it can do positive work.</p>"
+    )
+
+
+def build(ctx: ReportContext) -> Section:
+    """The appendix 1 section."""
+    import time
+
+    t0 = time.perf_counter()
+    full_eq = derive.derive(exact=True)
+    t1 = time.perf_counter()
+    carrier = derive.derive(exact=False)
+    derive.thesis_equations(carrier)
+    t2 = time.perf_counter()
+    lf = derive.linear_form(carrier)
+    t3 = time.perf_counter()
+    del full_eq
+    disp = _display()
+    eqs = _equations(lf, disp)
+    figures = [_equation_figure(ctx, eqs)]
+    table, differ = _a14_table(lf, disp)
+    comparisons = _misprints(lf, ctx.params) + _published_models(ctx.params)
+    # the derived linear form against the package's A.14 model, numerically
+    W, E = 2.0, 3.0
+    ref = linear.full_matrices(ctx.params, W, E)
+    for name, mat, num in (("M", lf.M, ref.M), ("K", lf.K, ref.K), ("B1", lf.B1, ref.B1)):
+        val = np.array([[_num(e, ctx.params, Omega_o=W, eta_dot_o=E) for e in mat.row(i)]
+                        for i in range(mat.rows)])  # fmt: skip
+        comparisons.append(
+            compare(f"appendix1.derived_vs_linear.{name}", "A.14",
+                    f"{name} derived vs unicyclist.linear (Omega_o = {W}, eta_dot_o = {E})",
+                    num, val, 1e-9, note="unicyclist.linear implements A.14 with the two "
+                    "corrections; the derivation reproduces it entry by entry.")
+        )  # fmt: skip
+    ef, drift = _energy_figure(ctx)
+    figures.append(ef)
+    df, disc_table, disc_rows = _disc(ctx)
+    figures.append(df)
+    comparisons += disc_rows
+    cf, crit_table = _critical(ctx)
+    figures.append(cf)
+    differ_txt = ", ".join(f"{k[0]}({k[1] + 1},{k[2] + 1})" for k in differ) or "none"
+    blocks = [
+        _tex_block(lf, disp),
+        table,
+        f"<p>Entries of the printed A.14 that differ from the derivation: {differ_txt} "
+        "(the printed '-f psi_dot' is a coefficient written with its variable).</p>",
+        f"<p>Energy drift of the nonlinear model over 10 s: {drift:.2e} (relative).</p>",
+        disc_table,
+        crit_table,
+    ]
+    return Section(
+        id="appendix1",
+        title="Appendix 1: equations of motion by Kane's method",
+        intro=_intro({"full": t1 - t0, "thesis": t2 - t1, "linear": t3 - t2}),
+        comparisons=comparisons,
+        figures=figures,
+        blocks=blocks,
+    )
