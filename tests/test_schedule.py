@@ -396,3 +396,24 @@ def test_cli_summary(capsys):
     assert main(["schedule", "--range", "1", "5", "--points", "6"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["domain"] == [1.0, 5.0] and out["knots"] == 6
+
+
+# ----------------------------------------------------------------- report section
+
+
+def test_report_section_covers_the_schedule_table(tmp_path):
+    from unicyclist.report.build import build_report
+
+    rep = build_report(tmp_path, P, thesis_spec(), sections=["chapter5"], quick=True)
+    ids = {c.id for c in rep.comparisons}
+    numbers = [k for k, v in lookup("schedule").items() if not isinstance(v, str)]
+    assert all(f"schedule.{k}" in ids for k in numbers)
+    assert all(f"schedule.{k}.values" in ids for k in numbers if k[0] in "gh")
+    verdicts = {c.id: c.verdict for c in rep.comparisons}
+    for k in ("g1", "g2", "g3", "Phi_3_1", "Gamma_2_1", "sample_period"):
+        assert verdicts[f"schedule.{k}"] == "match", k
+    assert verdicts["schedule.Phi_4_3"] == "misprint"
+    values = json.loads((tmp_path / "values.json").read_text())
+    assert len(values) == len(rep.comparisons)
+    for f in rep.sections[0].figures:
+        assert (tmp_path / f.path).stat().st_size > 10_000

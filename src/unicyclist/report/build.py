@@ -35,6 +35,7 @@ SECTIONS: list[str] = [
     "chapter3",
     "chapter4",
     "appendix1",
+    "chapter5",
 ]
 
 

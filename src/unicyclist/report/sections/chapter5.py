@@ -1,0 +1,576 @@
+"""Report section: sections 3.12 and 4.10 and chapter 5, the discrete controller and its
+gain schedule over wheel speed."""
+
+from __future__ import annotations
+
+import html
+from dataclasses import replace
+from decimal import Decimal
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from unicyclist import states
+from unicyclist.design import discrete
+from unicyclist.design import schedule as S
+from unicyclist.design.lateral import design_lateral, drop_turntable_mode
+from unicyclist.design.loops import close_loop
+from unicyclist.errors import DesignError
+from unicyclist.report.build import ReportContext, Section
+from unicyclist.report.reference import lookup
+from unicyclist.report.values import Comparison, Verdict, compare
+
+__all__ = ["THESIS_FIT_GRID", "build", "comparisons", "half_unit", "printed_schedule"]
+
+THESIS_FIT_GRID = np.arange(1.0, 21.0)
+"""Omega = 1, 2, ..., 20 rad/s: the grid that reproduces the printed g1, g2, g3 and
+Phi/Gamma coefficients to every printed digit. 5.3 does not state its grid; this one was
+found by trying grids, and the match of 30 printed coefficients identifies it."""
+
+VALUE_SPEEDS = (1.0, 2.0, 3.0, 4.0)
+"""Wheel speeds (rad/s) at which the polynomials' values are compared: where the printed
+polynomials are still trustworthy (see the reference notes)."""
+
+GAINS = ("g1", "g2", "g3", "h1", "h2", "h3", "h4", "h5", "h6", "h7", "h8", "h9")
+MODEL = ("Phi_3_1", "Phi_4_1", "Phi_5_1", "Phi_3_2", "Phi_4_2", "Phi_5_2", "Phi_1_3",
+         "Phi_2_3", "Phi_4_3", "Gamma_1_1", "Gamma_2_1")  # fmt: skip
+
+
+def half_unit(x: float) -> float:
+    """Half a unit of the last digit of a transcribed number (0.146 -> 5e-4)."""
+    exponent = Decimal(repr(float(x))).as_tuple().exponent
+    if not isinstance(exponent, int):  # nan or infinity: nothing printed to round
+        return 0.0
+    return 0.5 * 10.0**exponent
+
+
+def rounding_bound(coefs: list[float], w: float) -> float:
+    """How far a polynomial printed with rounded coefficients can be from the one
+    fitted: sum_k (half a unit of c_k) Omega^k."""
+    n = len(coefs) - 1
+    return float(sum(half_unit(c) * w ** (n - k) for k, c in enumerate(coefs)))
+
+
+def _sym(name: str) -> str:
+    if name.startswith(("Phi_", "Gamma_")):
+        m, i, j = name.split("_")
+        return f"{m}({i},{j})"
+    return name
+
+
+def _fits(ctx: ReportContext, form: str) -> dict[str, S.PolynomialFit]:
+    orders = {k: len(lookup(f"schedule.{k}")) - 1 for k in GAINS + MODEL}
+    for k in MODEL:  # printed as c Omega: fitted with an intercept that the thesis drops
+        orders[k] = max(orders[k], 1)
+    return S.fit_polynomials(ctx.params, THESIS_FIT_GRID, ctx.spec, form=form, orders=orders)  # type: ignore[arg-type]
+
+
+def printed_schedule(ctx: ReportContext, T: float) -> Any:
+    """The thesis's printed gain polynomials as a gains function (exact Phi, Gamma)."""
+    coefs = {k: lookup(f"schedule.{k}") for k in GAINS}
+
+    def gains(w: float) -> S.ScheduledGains:
+        m = S.lateral_discrete_model(ctx.params, w, T)
+        g = np.array([[np.polyval(coefs[f"g{j}"], w) for j in (1, 2, 3)]])
+        h = np.array([[np.polyval(coefs[f"h{3 * i + j}"], w) for j in (1, 2, 3)]
+                      for i in range(3)])  # fmt: skip
+        return S.ScheduledGains(w, g, h, "filter", m.Phi, m.Gamma)
+
+    return gains
+
+
+def comparisons(ctx: ReportContext) -> list[Comparison]:
+    """Every number of the [schedule] table beside the computed one."""
+    ref = lookup("schedule")
+    fits = _fits(ctx, "filter")
+    pred = _fits(ctx, "predictor")
+    out: list[Comparison] = []
+    out.append(compare("schedule.sample_period", "3.12", "sample period T (s)",
+                       ref["sample_period"], ctx.spec.sample_period, 0.0))  # fmt: skip
+    values = np.array([S.design_point(ctx.params, w, ctx.spec).vector() for w in THESIS_FIT_GRID])
+    varying = S.varying_elements(values)
+    out.append(compare("schedule.varying_elements", "5.2.2",
+                       "number of Phi and Gamma elements varying with Omega (nine + two)",
+                       [9, 2], [sum(v.startswith("Phi") for v in varying),
+                                sum(v.startswith("Gamma") for v in varying)], 0.0,
+                       note="varying: " + ", ".join(_sym(v) for v in varying) + "; the "
+                       "others change by less than 1e-3 of their value over 1-20 rad/s."))  # fmt: skip
+    for k in MODEL:
+        pub = ref[k]
+        c = fits[k].coefficients
+        if len(pub) == 2:
+            out.append(compare(f"schedule.{k}", "5.2.2", f"{_sym(k)} slope in Omega",
+                               pub[0], c[0], half_unit(pub[0]),
+                               note=f"least-squares intercept {c[1]:.3g}, dropped in print "
+                               "(a fit through the origin gives a slope that rounds "
+                               "differently)."))  # fmt: skip
+        else:
+            # judged coefficient by coefficient, each to its own last printed digit
+            fixed = [pub[0], 1.9646e-9, pub[2]]
+            ok = [abs(a - b) <= half_unit(a) * (1 + 1e-9) for a, b in zip(pub, c, strict=True)]
+            ok_fixed = [abs(a - b) <= half_unit(a) * (1 + 1e-9)
+                        for a, b in zip(fixed, c, strict=True)]  # fmt: skip
+            verdict: Verdict = "match" if all(ok) else ("misprint" if all(ok_fixed) else "differs")
+            row = compare(f"schedule.{k}", "5.2.2", f"{_sym(k)} quadratic in Omega", pub, c,
+                          half_unit(pub[1]),
+                          note="1.9464e-9 is a transposition of the fitted 1.9646e-9; the "
+                          "other coefficients match every printed digit; each coefficient is "
+                          "judged to half a unit of its own last printed digit.")  # fmt: skip
+            out.append(replace(row, verdict=verdict))
+    for k in GAINS:
+        pub = ref[k]
+        c = fits[k].coefficients
+        cp = pred[k].coefficients
+        units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
+        tol = max(2 * half_unit(x) for x in pub)
+        gain = k.startswith("g")
+        note = (f"order {len(pub) - 1}; coefficient by coefficient within "
+                f"{max(units):.2f} units of the last printed digit")  # fmt: skip
+        if not gain:
+            note += (f"; predictor form {np.array2string(cp, precision=4)}. "
+                     + ref["kalman_note"])  # fmt: skip
+        row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
+                      note=note + "; verdict: every coefficient within one unit of its own "
+                      "last printed digit")  # fmt: skip
+        out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
+        pv = [float(np.polyval(pub, w)) for w in VALUE_SPEEDS]
+        cv = [float(fits[k](w)) for w in VALUE_SPEEDS]
+        ex = [float(S.design_point(ctx.params, w, ctx.spec).vector()[S.ELEMENT_NAMES.index(k)])
+              for w in VALUE_SPEEDS]  # fmt: skip
+        bound = max(rounding_bound(pub, w) for w in VALUE_SPEEDS)
+        vtol = max(bound, 1e-4 * max(abs(v) for v in ex))
+        note = (f"values at Omega = {list(VALUE_SPEEDS)} rad/s; tolerance = what the printed "
+                f"rounding allows there (up to {bound:.2g}); exact designs "
+                f"{np.array2string(np.array(ex), precision=5)}")  # fmt: skip
+        if not gain:
+            pe = [float(pred[k](w)) for w in VALUE_SPEEDS]
+            note += (f"; predictor form {np.array2string(np.array(pe), precision=5)}. "
+                     "The filter (current-estimate) form is the closer one (h3, h7 slopes, "
+                     "h9); the offsets in h1, h2, h4, h5, h7, h8 remain unexplained.")  # fmt: skip
+        out.append(compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
+                           pv, cv, vtol, note=note))  # fmt: skip
+    g1 = values[:, S.ELEMENT_NAMES.index("g1")]
+    r7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7).residual_max
+    r9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9).residual_max
+    out.append(compare("schedule.seventh_order_note", "5.3", "figure 5.3.1: 7th-order fit "
+                       "of g1 inadequate, 9th adequate (1 = yes)", 1.0,
+                       1.0 if r7 > 3 * r9 else 0.0, 0.0,
+                       note=f"largest residual over the grid: 7th order {r7:.3g}, 9th order "
+                       f"{r9:.3g} (g1 from {g1.min():.3g} to {g1.max():.3g}). "
+                       + ref["seventh_order_note"]))  # fmt: skip
+    return out
+
+
+# ----------------------------------------------------------------------- figures
+
+
+def _fig_model(ctx: ReportContext) -> Any:
+    ref = lookup("schedule")
+    w = np.linspace(0.0, 20.0, 11 if ctx.quick else 41)
+    vals = np.array([S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Phi
+                     for x in w])  # fmt: skip
+    gam = np.array([S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Gamma
+                    for x in w])  # fmt: skip
+    fig, axes = plt.subplots(3, 4, figsize=(12, 7.5))
+    for ax, k in zip(axes.ravel(), MODEL, strict=False):
+        m, i, j = k.split("_")
+        y = (vals if m == "Phi" else gam)[:, int(i) - 1, int(j) - 1]
+        ax.plot(w, y, "k.", label="exact ZOH")
+        ax.plot(w, np.polyval(ref[k], w), "r-", lw=1, label="thesis 5.2.2")
+        ax.set_title(_sym(k), fontsize=9)
+        ax.set_xlabel("wheel speed Omega (rad/s)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    axes.ravel()[-1].axis("off")
+    axes.ravel()[0].legend(fontsize=7)
+    fig.suptitle("Section 5.2.2: time-varying elements of the discrete lateral model "
+                 f"(T = {ctx.spec.sample_period:g} s; Phi(i,j) in units of state i per unit "
+                 "of state j, Gamma(i,1) in units of state i per N m)")  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+def _fig_531(ctx: ReportContext) -> Any:
+    values = np.array([S.design_point(ctx.params, w, ctx.spec).vector() for w in THESIS_FIT_GRID])
+    g1 = values[:, S.ELEMENT_NAMES.index("g1")]
+    f9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9)
+    f7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7)
+    w = np.linspace(1.0, 20.0, 400)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(THESIS_FIT_GRID, g1, "k*", label="discrete LQ design at each speed")
+    ax.plot(w, f9(w), "b-", label="9th-order least-squares fit")
+    ax.plot(w, f7(w), "g--", label="7th-order least-squares fit")
+    ax.plot(w, np.polyval(lookup("schedule.g1"), w), "r:", label="thesis's printed 9th order")
+    ax.set_ylim(-1.0, 4.5)
+    ax.set_xlabel("wheel speed Omega (rad/s)")
+    ax.set_ylabel("regulator gain g1 (N m per rad/s)")
+    ax.set_title("Figure 5.3.1: regulator gain g1 against wheel speed")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+_UNITS = {"g1": "N m per rad/s of roll rate", "g2": "N m per rad of roll",
+          "h3": "roll-rate estimate per yaw-rate residual, 1"}  # fmt: skip
+
+
+def _fig_wide(ctx: ReportContext, sched: S.GainSchedule, fits: dict[str, Any]) -> Any:
+    lo, hi = sched.domain
+    w = np.geomspace(lo, hi, 40 if ctx.quick else 160)
+    exact = np.array([S.design_point(ctx.params, x, ctx.spec).vector() for x in w])
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True)
+    for col, k in enumerate(("g1", "g2", "h3")):
+        j = S.ELEMENT_NAMES.index(k)
+        sp = sched.element(k, w)
+        pr = np.polyval(lookup(f"schedule.{k}"), w)
+        ft = fits[k](w)
+        ax = axes[0, col]
+        ax.plot(w, exact[:, j], "k-", lw=2, alpha=0.4, label="exact designs")
+        ax.plot(w, sp, "b--", label="spline in ln(Omega) (this project)")
+        ax.plot(w, ft, "g:", label="9th-order refit over 1-20 rad/s" if k != "h3" else
+                "2nd-order refit")  # fmt: skip
+        ax.plot(w, pr, "r-", lw=0.8, label="thesis's printed polynomial")
+        span = np.ptp(exact[:, j])
+        ax.set_ylim(exact[:, j].min() - 0.3 * span, exact[:, j].max() + 0.3 * span)
+        ax.set_xscale("log")
+        ax.set_title(f"{k}")
+        ax.set_ylabel(f"{k} ({_UNITS[k]})")
+        ax.grid(alpha=0.3, which="both")
+        scale = np.max(np.abs(exact[:, j]))
+        ax2 = axes[1, col]
+        for y, st, lab in ((sp, "b--", "spline"), (ft, "g:", "refit"), (pr, "r-", "printed")):
+            ax2.semilogy(w, np.abs(y - exact[:, j]) / scale + 1e-16, st, label=lab)
+        ax2.axvspan(1.0, 4.0, color="y", alpha=0.15, label="thesis's trusted range")
+        ax2.set_xlabel("wheel speed Omega (rad/s)")
+        ax2.set_ylabel(f"|error| / max|{k}|")
+        ax2.set_ylim(1e-9, 10)
+        ax2.grid(alpha=0.3, which="both")
+    axes[0, 0].legend(fontsize=7)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle("Beyond figure 5.3.1: schedule representations over "
+                 f"{lo:g}-{hi:g} rad/s against exact discrete designs")  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+def _fig_stability(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str, float]]:
+    lo, hi = sched.domain
+    T = sched.T
+    w = np.geomspace(lo, hi, 40 if ctx.quick else 200)
+    K = ctx.spec.lateral.heading_gain
+    W0 = ctx.spec.lateral.wheel_speed
+    fixed = S.ScheduledGains.from_design(S.design_point(ctx.params, W0, ctx.spec))
+    printed = printed_schedule(ctx, T)
+    rho: dict[str, list[float]] = {"scheduled": [], "fixed": [], "printed": []}
+    for x in w:
+        pl = S.lateral_discrete_model(ctx.params, x, T)
+        for name, g in (("scheduled", sched(x)), ("fixed", fixed), ("printed", printed(x))):
+            rho[name].append(float(np.max(np.abs(S.frozen_eigenvalues(pl, g, K)))))
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    ax.semilogx(w, rho["scheduled"], "b-", label="spline schedule")
+    ax.semilogx(w, rho["fixed"], "r--", label=f"fixed gains designed at {W0:g} rad/s")
+    ax.semilogx(w, rho["printed"], "m:", label="thesis's printed polynomials")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_ylim(0.97, 1.05)
+    ax.set_xlabel("wheel speed Omega (rad/s)")
+    ax.set_ylabel("closed-loop spectral radius max|z|")
+    ax.set_title("Frozen-time stability of the discrete lateral loop over wheel speed")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+
+    def edge(name: str, side: int) -> float:
+        r = np.array(rho[name])
+        bad = w[(r >= 1.0) & ((w < W0) if side < 0 else (w > W0))]
+        if bad.size == 0:
+            return float("nan")
+        return float(bad.max() if side < 0 else bad.min())
+
+    info = {
+        "scheduled_max": max(rho["scheduled"]),
+        "fixed_unstable_below": edge("fixed", -1),
+        "fixed_unstable_above": edge("fixed", +1),
+        "printed_unstable_above": edge("printed", +1),
+    }
+    return fig, info
+
+
+def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
+    """3.12: closed-loop poles of both discrete methods mapped by log(z)/T against T."""
+    lat = ctx.spec.lateral
+    W = lat.wheel_speed
+    d = design_lateral(ctx.params, lat)
+    cont = d.closed_loop_poles
+    plant = drop_turntable_mode(d.plant)
+    Ts = np.unique(np.append(np.geomspace(1e-3, 0.25, 8 if ctx.quick else 40),
+                             ctx.spec.sample_period))  # fmt: skip
+    e1: list[float] = []
+    e2: list[float] = []
+    r1: list[float] = []
+    r2: list[float] = []
+    re2: list[np.ndarray] = []
+    for T in Ts:
+        cl = close_loop(discrete.discretise(plant, T), discrete.discretise(d.compensator, T))
+        z1 = np.linalg.eigvals(np.asarray(cl.A))
+        try:
+            g = S.ScheduledGains.from_design(S.design_point(ctx.params, W, ctx.spec, T=T))
+            z2 = S.frozen_eigenvalues(S.lateral_discrete_model(ctx.params, W, T), g,
+                                      lat.heading_gain)  # fmt: skip
+        except DesignError:  # no stabilising design at this T: leave a gap
+            z2 = np.full(len(cont), np.nan, dtype=complex)
+        for z, err, rad in ((z1, e1, r1), (z2, e2, r2)):
+            s = discrete.equivalent_continuous(z, T)
+            rad.append(float(np.max(np.abs(z))))
+            err.append(_pole_distance(cont, s) / float(np.max(np.abs(cont))))
+        re2.append(np.sort(_match(cont, discrete.equivalent_continuous(z2, T)).real))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.6))
+    R = np.array(re2)
+    for i in range(R.shape[1]):
+        a1.semilogx(Ts, R[:, i], "b.-", ms=3, lw=0.8, label="discrete redesign (method 2)"
+                    if i == 0 else None)  # fmt: skip
+    for c in np.sort(cont.real):
+        a1.axhline(c, color="k", ls=":", lw=0.8)
+    a1.set_xlabel("sample period T (s)")
+    a1.set_ylabel("Re log(z)/T (1/s)")
+    a1.set_title("Closed-loop poles mapped to the s-plane (dotted: continuous)")
+    a1.grid(alpha=0.3, which="both")
+    a1.legend(fontsize=8)
+    a2.loglog(Ts, e1, "r.-", label="ZOH of the continuous compensator (method 1)")
+    a2.loglog(Ts, e2, "b.-", label="discrete LQG redesign, weights 3.12.2 (method 2)")
+    for r, col in ((r1, "r"), (r2, "b")):
+        unstable = Ts[np.array(r) >= 1.0]
+        if unstable.size:
+            a2.axvline(unstable.min(), color=col, ls="--", lw=0.8)
+    a2.axvline(ctx.spec.sample_period, color="k", lw=0.6)
+    a2.set_xlabel("sample period T (s)  (dashed: first unstable T; solid: design T)")
+    a2.set_ylabel("max |log(z)/T - s| / max|s|")
+    a2.set_title("Distance from the continuous closed loop")
+    a2.grid(alpha=0.3, which="both")
+    a2.legend(fontsize=8)
+    fig.suptitle(f"Section 3.12: discrete lateral loop at Omega = {W:g} rad/s against T")
+    fig.tight_layout()
+    i = int(np.argmin(np.abs(Ts - ctx.spec.sample_period)))
+    first = {}
+    for name, r in (("method1", r1), ("method2", r2)):
+        bad = Ts[np.array(r) >= 1.0]
+        first[f"{name}_first_unstable_T"] = float(bad.min()) if bad.size else float("nan")
+    return fig, {"T": float(Ts[i]), "method1": e1[i], "method2": e2[i], **first}
+
+
+def _match(ref: np.ndarray, s: np.ndarray) -> np.ndarray:
+    rem = list(s)
+    out = []
+    for r in ref:
+        j = int(np.argmin([abs(r - x) if np.isfinite(x) else np.inf for x in rem]))
+        out.append(rem.pop(j))
+    return np.array(out)
+
+
+def _pole_distance(ref: np.ndarray, s: np.ndarray) -> float:
+    if not np.all(np.isfinite(s)):
+        return float("nan")
+    return float(np.max(np.abs(_match(ref, s) - ref)))
+
+
+def _fig_step(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, S.HeadingRun]:
+    lat = ctx.spec.lateral
+    ctrl = S.ScheduledController(sched, lat.heading_gain)
+    run = S.simulate_heading(ctx.params, ctrl, wheel_speed=lat.wheel_speed, heading_command=1.0,
+                             duration=6.0 if ctx.quick else 12.0, T=sched.T)  # fmt: skip
+    ix = {n: states.LATERAL_HEADING_STATES.index(n) for n in states.LATERAL_HEADING_STATES}
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    t = run.time
+    a = axes[0, 0]
+    for k, n in enumerate(("phi_dot", "phi", "psi_dot")):
+        a.plot(t, run.estimates[:, k], label=f"{n}_hat")
+    a.set_title("(a) Kalman filter estimates")
+    a.set_ylabel("rad, rad/s")
+    a = axes[0, 1]
+    for n in ("phi_dot", "phi", "psi_dot"):
+        a.plot(t, run.states[:, ix[n]], label=n)
+    a.set_title("(b) plant states")
+    a.set_ylabel("rad, rad/s")
+    a = axes[1, 0]
+    a.plot(t, run.states[:, ix["psi"]], label="heading psi (rad)")
+    a.plot(t, run.states[:, ix["eta_dot"]], label="turntable rate eta_dot (rad/s)")
+    a.plot(t, run.heading_command, "k:", label="command psi_c (rad)")
+    a.set_title("(c) heading and turntable rate")
+    a.set_xlabel("time (s)")
+    a = axes[1, 1]
+    a.step(t, run.torque, where="post", label="Gamma_t (motor side)")
+    a.set_title("turntable motor torque, held over each 10 ms sample")
+    a.set_ylabel("torque (N m)")
+    a.set_xlabel("time (s)")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle(f"Figure 5.3.3: heading step with the scheduled discrete controller "
+                 f"({1 / sched.T:g} Hz, Omega = {lat.wheel_speed:g} rad/s, linear ZOH plant)")  # fmt: skip
+    fig.tight_layout()
+    return fig, run
+
+
+def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str, Any]]:
+    lat = ctx.spec.lateral
+    W0 = lat.wheel_speed
+    top = min(sched.domain[1], 20.0)
+    dur = 50.0
+
+    def speed(t: float) -> float:
+        return W0 + (top - W0) * min(t / (0.8 * dur), 1.0)
+
+    def command(t: float) -> float:
+        return 0.5 if (t // 10) % 2 == 0 else -0.5
+
+    runs = {}
+    for name, g in (("scheduled", sched),
+                    ("fixed", S.ScheduledController.fixed(S.design_point(ctx.params, W0, ctx.spec)))):  # fmt: skip
+        runs[name] = S.simulate_heading(ctx.params, S.ScheduledController(g, lat.heading_gain),
+                                        wheel_speed=speed, heading_command=command,
+                                        duration=dur, T=sched.T)  # fmt: skip
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    ip, ir = states.LATERAL_HEADING_STATES.index("psi"), states.LATERAL_HEADING_STATES.index("phi")
+    r = runs["scheduled"]
+    axes[0].plot(r.time, r.wheel_speed, "k-")
+    axes[0].set_ylabel("wheel speed Omega (rad/s)")
+    for name, st in (("scheduled", "b-"), ("fixed", "r--")):
+        r = runs[name]
+        lab = "scheduled" if name == "scheduled" else f"fixed gains ({W0:g} rad/s design)"
+        if r.diverged:
+            lab += f", |phi| > 0.5 rad at t = {r.time[-1]:.1f} s"
+        axes[1].plot(r.time, r.states[:, ip], st, label=lab)
+        axes[2].plot(r.time, r.states[:, ir], st, label=lab)
+    axes[1].plot(runs["scheduled"].time, runs["scheduled"].heading_command, "k:", label="command")
+    axes[1].set_ylabel("heading psi (rad)")
+    axes[2].set_ylabel("roll phi (rad)")
+    axes[2].set_xlabel("time (s)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    axes[1].legend(fontsize=8)
+    axes[2].set_ylim(-0.6, 0.6)
+    fig.suptitle(f"Wheel speed ramp {W0:g} to {top:g} rad/s with heading changes "
+                 "(linear-parameter-varying ZOH plant)")  # fmt: skip
+    fig.tight_layout()
+    info = {
+        name: {"diverged": r.diverged, "t_end": float(r.time[-1]),
+               "W_end": float(r.wheel_speed[-1]),
+               "max_roll": float(np.max(np.abs(r.states[:, ir])))}
+        for name, r in runs.items()
+    }  # fmt: skip
+    return fig, info
+
+
+# ----------------------------------------------------------------------- section
+
+
+def build(ctx: ReportContext) -> Section:
+    T = ctx.spec.sample_period
+    sched = S.build_schedule(ctx.params, ctx.spec, lo=0.5, hi=20.0,
+                             points=16 if ctx.quick else 40)  # fmt: skip
+    acc = sched.accuracy
+    assert acc is not None
+    fits = _fits(ctx, "filter")
+    sec = Section(
+        id="chapter5",
+        title="Sections 3.12, 4.10 and chapter 5: discrete controller and gain schedule",
+        intro="<p>The digital lateral controller runs at "
+        f"{1 / T:g} Hz (T = {T:g} s). Its LQ and Kalman gains are designed on the exact "
+        "zero-order-hold plant with the weights of 3.12.2, Q<sub>dt</sub> = Q T, "
+        "R<sub>dt</sub> = (R + B'QB T<sup>2</sup>/3) T, and for the filter "
+        "Xi<sub>dt</sub> = Xi T (through Gamma) and V<sub>dt</sub> = (V + C B Xi B' C' "
+        "T<sup>2</sup>/3) T. The printed filter term B'XiB does not conform (B is 3 x 1, "
+        "Xi 1 x 1); its dual C B Xi B' C' is used. Because the stationary gain depends only "
+        "on the ratio of process to sensor covariance, Gamma Xi T Gamma' / (V T) matches the "
+        "exact sampled ratio B Xi B' T / (V / T) to leading order in T.</p>"
+        "<p><b>Kalman gain form.</b> The scheduled h1..h9 are the <b>filter</b> "
+        "(current-estimate) gain M: x[k|k] = x[k|k-1] + M (y[k] - x[k|k-1]), then "
+        "x[k+1|k] = Phi x[k|k] + Gamma u[k]; u[k] uses x[k|k]. The <b>predictor</b> gain is "
+        "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). The "
+        "thesis does not say which it printed; its h3 and h7 slopes and h9 are closer to "
+        "M. Both are available (<code>--form predictor</code>).</p>"
+        "<p><b>The fit grid.</b> 5.3 does not give its grid. Fitting exact designs at "
+        "Omega = 1, 2, ..., 20 rad/s reproduces all 22 printed g1, g2 coefficients to within "
+        "one unit of the last printed digit, and the 5.2.2 slopes to all five digits, so "
+        "that is taken as the thesis's grid. The printed polynomials then go wrong beyond "
+        "about 5 rad/s only because their coefficients are rounded to 3-4 digits: a 9th-"
+        "order polynomial in Omega multiplies the rounding of c<sub>9</sub> by "
+        "Omega<sup>9</sup>. Values are therefore compared at 1-4 rad/s, with the tolerance "
+        "that this rounding allows there, and the coefficients are compared too.</p>",
+        comparisons=comparisons(ctx),
+    )
+    rows = "".join(
+        f"<tr><td>{k}</td><td>{html.escape(str(lookup(f'schedule.{k}')))}</td>"
+        f"<td>{np.array2string(fits[k].coefficients, precision=4)}</td>"
+        f"<td>{fits[k].residual_max:.2g}</td></tr>"
+        for k in GAINS
+    )
+    sec.blocks.append(
+        "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s)"
+        "</h3><table><tr><th>gain</th><th>thesis (highest power first)</th><th>fitted</th>"
+        f"<th>largest residual on the grid</th></tr>{rows}</table>"
+    )
+    worst = sorted(((v, k) for k, v in acc.max_rel_error.items() if k[0] in "gh"), reverse=True)
+    sec.blocks.append(
+        "<h3>A schedule for the whole range: cubic spline in ln(Omega)</h3>"
+        "<p>The roll gains behave like c/Omega (the turntable reaches roll only through "
+        "the gyroscopic coupling, proportional to Omega), which no polynomial in Omega "
+        "follows over a wide range. In x = ln(Omega) the gains are c e<sup>-x</sup> and the "
+        "model elements a + b e<sup>x</sup>: smooth and slowly varying, so a not-a-knot "
+        "cubic spline in x through exact designs on a geometric grid is accurate with few "
+        "knots, cheap to evaluate (one logarithm, a bisection, a cubic per element) and "
+        "easy to put in firmware (the <code>unicyclist schedule --out</code> tables). Outside "
+        "its domain it refuses by default (or clamps, on request). Omega = 0 cannot be a "
+        "knot: roll is uncontrollable there and no stabilising design exists.</p>"
+        f"<p>Domain {sched.domain[0]:g}-{sched.domain[1]:g} rad/s, {len(sched.knots)} knots. "
+        f"Largest error against exact designs at {len(acc.check_points)} points between the "
+        f"knots (1/4, 1/2, 3/4 of each interval in ln Omega): <b>"
+        f"{acc.worst_gain_rel_error:.2g}</b> of each gain's largest magnitude over the gains "
+        f"(worst: {', '.join(f'{k} {v:.2g}' for v, k in worst[:3])}), "
+        f"<b>{acc.worst_model_rel_error:.2g}</b> of the matrix's largest element for Phi and "
+        "Gamma.</p>"
+    )
+    figs = sec.figures
+    figs.append(ctx.savefig(_fig_model(ctx), "fig-5.2.2", "Section 5.2.2",
+                            "Exact zero-order-hold elements against the thesis's fits."))  # fmt: skip
+    figs.append(ctx.savefig(_fig_531(ctx), "fig-5.3.1", "Figure 5.3.1",
+                            "Least-squares fits of g1 over the 1-20 rad/s grid; the thesis's "
+                            "printed polynomial leaves the data beyond about 5 rad/s because "
+                            "of coefficient rounding."))  # fmt: skip
+    figs.append(ctx.savefig(_fig_wide(ctx, sched, fits), "fig-5-wide-schedule",
+                            "Schedule representations over the wide range",
+                            "Top: gains; bottom: error relative to each gain's largest "
+                            "magnitude (log scale)."))  # fmt: skip
+    fig, stab = _fig_stability(ctx, sched)
+    figs.append(ctx.savefig(fig, "fig-5-stability", "Frozen-time closed-loop stability",
+                            f"Scheduled: largest |z| = {stab['scheduled_max']:.5f} over the "
+                            "domain (turntable-rate mode at z = 1 excluded: nothing can move "
+                            f"it). Fixed {ctx.spec.lateral.wheel_speed:g} rad/s design: "
+                            f"unstable below {stab['fixed_unstable_below']:.3g} and above "
+                            f"{stab['fixed_unstable_above']:.3g} rad/s. Printed thesis "
+                            f"polynomials: unstable above {stab['printed_unstable_above']:.3g} "
+                            "rad/s."))  # fmt: skip
+    fig, conv = _fig_convergence(ctx)
+    figs.append(ctx.savefig(fig, "fig-3.12-convergence", "Section 3.12: discrete against "
+                            "continuous", f"At T = {conv['T']:.3g} s the poles are within "
+                            f"{conv['method2']:.2%} (redesign) and {conv['method1']:.2%} "
+                            "(ZOH of the compensator) of the largest continuous pole. Method 1 "
+                            "loses the 30 rad/s filter pole first; first unstable T: method 1 "
+                            f"{conv['method1_first_unstable_T']:.3g} s, method 2 "
+                            f"{conv['method2_first_unstable_T']:.3g} s."))  # fmt: skip
+    fig, run = _fig_step(ctx, sched)
+    ipsi = states.LATERAL_HEADING_STATES.index("psi")
+    figs.append(ctx.savefig(fig, "fig-5.3.3", "Figure 5.3.3",
+                            f"Heading after {run.time[-1]:g} s: {run.states[-1, ipsi]:.4f} rad "
+                            f"(command 1 rad); largest motor torque "
+                            f"{np.max(np.abs(run.torque)):.3f} N m; the steady turntable "
+                            "rate is the uncontrolled turntable mode (4.8.2.5b)."))  # fmt: skip
+    fig, ramp = _fig_ramp(ctx, sched)
+    f = ramp["fixed"]
+    figs.append(ctx.savefig(fig, "fig-5-ramp", "Scheduled against fixed gains on a speed ramp",
+                            "Scheduled: largest roll "
+                            f"{ramp['scheduled']['max_roll']:.3f} rad, "
+                            f"{'diverged' if ramp['scheduled']['diverged'] else 'holds'}. "
+                            "Fixed: "
+                            + (f"diverges at t = {f['t_end']:.1f} s, Omega = {f['W_end']:.1f} "
+                               "rad/s." if f["diverged"] else "holds.")))  # fmt: skip
+    return sec
