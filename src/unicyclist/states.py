@@ -19,6 +19,7 @@ __all__ = [
     "LONGITUDINAL_INPUTS",
     "LONGITUDINAL_REDUCED_STATES",
     "LONGITUDINAL_STATES",
+    "SIMULATION_STATES",
     "UNITS",
     "index",
 ]
@@ -68,3 +69,10 @@ def index(names: tuple[str, ...], *wanted: str) -> list[int]:
         except ValueError:
             raise KeyError(f"{w!r} is not one of {names}") from None
     return out
+
+
+# Simulator (issue 4): the order of state columns in result files; the full nonlinear
+# model adds the contact point's ground position x, y (m).
+SIMULATION_STATES: tuple[str, ...] = (
+    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot", "x", "y",
+)  # fmt: skip

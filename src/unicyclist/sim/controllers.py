@@ -1,0 +1,374 @@
+"""Digital controllers for the sampled-data loop, and the interface they share.
+
+Interface. A controller is *bound* to a plant (:meth:`LinearController.bind`), which gives
+a :class:`BoundController`: a compiled step function with the signature
+:data:`unicyclist.sim.engine.CONTROLLER_SIG`, its constant vector, its initial state, the
+names of its states and of the references it reads. Once per sample the engine calls
+``step(t, z, y, r, c, u)``: measurements ``y`` (every plant state, in the plant's order,
+after the sensors), references ``r``; it writes the motor commands ``u`` (one per plant
+input) and replaces its state ``z``. Any controller that provides such a step function
+(discrete LQG, gain-scheduled, bang-bang) runs in the same loop.
+
+Here: linear time-invariant compensators. The continuous designs of chapters 3 and 4 are
+discretised exactly for a zero-order hold at the sample period ``T`` (3.12.1, 4.10):
+``Phi = expm(A T)``, ``Gamma = int_0^T expm(A s) ds B`` from one exponential of the
+augmented matrix; with ``z`` the compensator state,
+
+    u[k] = C z[k] + D v[k],      z[k+1] = Phi z[k] + Gamma v[k],
+
+where ``v`` gathers the references and measurements the compensator reads, by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import control
+import numba as nb
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from unicyclist.errors import SimulationError
+from unicyclist.sim.engine import CONTROLLER_SIG
+from unicyclist.sim.plants import Plant
+
+__all__ = [
+    "BoundController",
+    "Controller",
+    "LinearController",
+    "combine",
+    "lateral_lqg",
+    "lateral_lqg_inner",
+    "lateral_lqr",
+    "longitudinal_lqg",
+    "longitudinal_lqg_inner",
+    "longitudinal_lqr",
+    "longitudinal_lqr_outer",
+    "zero_controller",
+    "zoh",
+]
+
+Matrix = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BoundController:
+    """A controller ready for the engine: compiled step, constants, initial state."""
+
+    name: str
+    step: Any = field(repr=False)
+    constants: NDArray[np.float64] = field(repr=False)
+    initial_state: NDArray[np.float64] = field(repr=False)
+    """z at t = 0; may be longer than ``state_names`` (scratch space for the step)."""
+    state_names: tuple[str, ...]
+    reference_names: tuple[str, ...]
+    description: dict[str, Any] = field(default_factory=dict, repr=False)
+    """What to record in result files so that the run can be reproduced."""
+
+
+class Controller(Protocol):
+    """Anything that can be bound to a plant."""
+
+    @property
+    def name(self) -> str: ...
+
+    def bind(self, plant: Plant) -> BoundController: ...
+
+
+@nb.cfunc(CONTROLLER_SIG, cache=True)
+def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
+    """u = C z + D v; z <- Phi z + Gamma v; v gathered from [r, y] (layout: see pack)."""
+    nz = int(c[0])
+    nv = int(c[1])
+    nw = int(c[2])
+    nr = r.size
+    o_a = 3
+    o_b = o_a + nz * nz
+    o_c = o_b + nz * nv
+    o_d = o_c + nw * nz
+    o_g = o_d + nw * nv
+    o_s = o_g + nv
+    v = z[nz : nz + nv]  # scratch space after the state (see bind)
+    zn = z[nz + nv : nz + nv + nz]
+    for i in range(nv):
+        g = int(c[o_g + i])
+        v[i] = r[g] if g < nr else y[g - nr]
+    for j in range(u.size):
+        u[j] = 0.0
+    for j in range(nw):
+        s = 0.0
+        for i in range(nz):
+            s += c[o_c + j * nz + i] * z[i]
+        for i in range(nv):
+            s += c[o_d + j * nv + i] * v[i]
+        u[int(c[o_s + j])] += s
+    for i in range(nz):
+        s = 0.0
+        for q in range(nz):
+            s += c[o_a + i * nz + q] * z[q]
+        for q in range(nv):
+            s += c[o_b + i * nv + q] * v[q]
+        zn[i] = s
+    for i in range(nz):
+        z[i] = zn[i]
+
+
+def zoh(A: Any, B: Any, T: float) -> tuple[Matrix, Matrix]:
+    """Exact zero-order-hold equivalent (Phi, Gamma) of x' = A x + B u (3.12.1)."""
+    A = np.atleast_2d(np.asarray(A, float))
+    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    n, m = B.shape
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = A
+    aug[:n, n:] = B
+    E = scipy.linalg.expm(aug * T)
+    return E[:n, :n], E[:n, n:]
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """A discrete LTI compensator with named inputs (references or plant states),
+    outputs (plant inputs) and states."""
+
+    name: str
+    Phi: Matrix
+    Gamma: Matrix
+    C: Matrix
+    D: Matrix
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    sample_period: float
+
+    @classmethod
+    def from_continuous(
+        cls, sys: control.StateSpace, T: float, *, name: str | None = None
+    ) -> LinearController:
+        """Discretise a continuous compensator for a zero-order hold at period ``T``."""
+        if not T > 0:
+            raise SimulationError(f"sample period T = {T!r} s must be positive")
+        A, B = np.asarray(sys.A, float), np.asarray(sys.B, float)
+        nz = A.shape[0]
+        if nz:
+            Phi, Gam = zoh(A, B, T)
+        else:
+            Phi, Gam = np.zeros((0, 0)), np.zeros((0, B.shape[1]))
+        return cls(
+            name=name or str(sys.name),
+            Phi=Phi,
+            Gamma=Gam,
+            C=np.asarray(sys.C, float).reshape(-1, nz),
+            D=np.asarray(sys.D, float),
+            input_names=tuple(sys.input_labels),
+            output_names=tuple(sys.output_labels),
+            state_names=tuple(sys.state_labels) if nz else (),
+            sample_period=float(T),
+        )
+
+    def bind(self, plant: Plant) -> BoundController:
+        """Resolve inputs against the plant's states (the rest are references)."""
+        refs = tuple(s for s in self.input_names if s not in plant.state_names)
+        for s in refs:
+            if not s.endswith("_c"):
+                raise SimulationError(
+                    f"controller {self.name!r} reads {s!r}, which the {plant.kind} plant "
+                    f"does not have (states: {', '.join(plant.state_names)})"
+                )
+        for o in self.output_names:
+            if o not in plant.input_names:
+                raise SimulationError(
+                    f"controller {self.name!r} drives {o!r}, not an input of the "
+                    f"{plant.kind} plant ({', '.join(plant.input_names)})"
+                )
+        nr = len(refs)
+        gather = [
+            refs.index(s) if s in refs else nr + plant.state_names.index(s)
+            for s in self.input_names
+        ]
+        scatter = [plant.input_names.index(o) for o in self.output_names]
+        nz, nv, nw = len(self.state_names), len(self.input_names), len(self.output_names)
+        c = np.concatenate(
+            [
+                [nz, nv, nw],
+                self.Phi.ravel(),
+                self.Gamma.ravel(),
+                self.C.ravel(),
+                self.D.ravel(),
+                gather,
+                scatter,
+            ]
+        ).astype(float)
+        return BoundController(
+            name=self.name,
+            step=lti_step,
+            constants=c,
+            initial_state=np.zeros(nz + nv + nz),  # state, then scratch for the step
+            state_names=self.state_names,
+            reference_names=refs,
+            description=self.to_dict(),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "type": "linear time-invariant, zero-order-hold discretised",
+            "sample_period": self.sample_period,
+            "inputs": list(self.input_names),
+            "outputs": list(self.output_names),
+            "states": list(self.state_names),
+            "Phi": self.Phi.tolist(),
+            "Gamma": self.Gamma.tolist(),
+            "C": self.C.tolist(),
+            "D": self.D.tolist(),
+        }
+
+
+def combine(*controllers: LinearController, name: str | None = None) -> LinearController:
+    """Run several compensators side by side (block-diagonal; inputs concatenated)."""
+    if not controllers:
+        raise SimulationError("combine needs at least one controller")
+    T = controllers[0].sample_period
+    if any(abs(c.sample_period - T) > 1e-15 for c in controllers):
+        raise SimulationError("combined controllers must share one sample period")
+    outs = [o for c in controllers for o in c.output_names]
+    if len(set(outs)) != len(outs):
+        raise SimulationError(f"combined controllers drive the same input twice: {outs}")
+    return LinearController(
+        name=name or "+".join(c.name for c in controllers),
+        Phi=scipy.linalg.block_diag(*[c.Phi for c in controllers]),
+        Gamma=scipy.linalg.block_diag(*[c.Gamma for c in controllers]),
+        C=scipy.linalg.block_diag(*[c.C for c in controllers]),
+        D=scipy.linalg.block_diag(*[c.D for c in controllers]),
+        input_names=tuple(s for c in controllers for s in c.input_names),
+        output_names=tuple(outs),
+        state_names=tuple(s for c in controllers for s in c.state_names),
+        sample_period=T,
+    )
+
+
+def zero_controller(outputs: Sequence[str], T: float) -> LinearController:
+    """Commands zero on ``outputs`` (open loop; feed-forward torques still apply)."""
+    k = len(outputs)
+    return LinearController(
+        name="open_loop",
+        Phi=np.zeros((0, 0)),
+        Gamma=np.zeros((0, 0)),
+        C=np.zeros((k, 0)),
+        D=np.zeros((k, 0)),
+        input_names=(),
+        output_names=tuple(outputs),
+        state_names=(),
+        sample_period=float(T),
+    )
+
+
+# ------------------------------------------------------------------ the thesis's loops
+
+
+def _ss(A: Any, B: Any, C: Any, D: Any, states: Sequence[str], inputs: Sequence[str],
+        outputs: Sequence[str], name: str) -> control.StateSpace:  # fmt: skip
+    A = np.asarray(A, float).reshape(len(states), len(states))
+    return control.ss(
+        A,
+        np.asarray(B, float).reshape(len(states), len(inputs)),
+        np.asarray(C, float).reshape(len(outputs), len(states)),
+        np.asarray(D, float).reshape(len(outputs), len(inputs)),
+        states=list(states) or None,
+        inputs=list(inputs),
+        outputs=list(outputs),
+        name=name,
+    )
+
+
+def _feedback(gain: Any, measured: Sequence[str], output: str, name: str, T: float):
+    g = np.asarray(gain, float).reshape(1, -1)
+    return LinearController(
+        name=name,
+        Phi=np.zeros((0, 0)),
+        Gamma=np.zeros((0, len(measured))),
+        C=np.zeros((1, 0)),
+        D=-g,
+        input_names=tuple(measured),
+        output_names=(output,),
+        state_names=(),
+        sample_period=float(T),
+    )
+
+
+def _lqg_inner(reduced: control.StateSpace, gain: Any, H: Any, output: str, name: str):
+    """Observer-based regulator u = -g x_hat, x_hat' = (A - B g - H) x_hat + H y (C = I)."""
+    A, B = np.asarray(reduced.A, float), np.asarray(reduced.B, float)
+    g = np.asarray(gain, float).reshape(1, -1)
+    H = np.asarray(H, float)
+    meas = list(reduced.state_labels)
+    return _ss(
+        A - B @ g - H,
+        H,
+        -g,
+        np.zeros((1, len(meas))),
+        [f"{s}_hat" for s in meas],
+        meas,
+        [output],
+        name,
+    )
+
+
+def longitudinal_lqr(design: Any, T: float) -> LinearController:
+    """Gamma_w = -g [theta_dot, theta] (3.5.2; figure 3.5.2.2)."""
+    return _feedback(design.lqr.gain, ("theta_dot", "theta"), "Gamma_w", "longitudinal_lqr", T)
+
+
+def longitudinal_lqr_outer(design: Any, T: float) -> LinearController:
+    """LQR inner loop on the true states and the lag-compensated wheel-speed loop
+    Gamma_w = K0 K1(s) (Omega_c - Omega) - g x_lr (3.6; figures 3.6.7, 3.6.8)."""
+    lag = design.lag
+    k0 = float(design.outer_gain)
+    g = np.asarray(design.lqr.gain, float).reshape(1, 2)
+    Ac, Bc, Cc, Dc = (np.asarray(m, float) for m in (lag.A, lag.B, lag.C, lag.D))
+    sys = _ss(
+        Ac,
+        np.hstack([Bc * k0, -Bc * k0, np.zeros((1, 2))]),
+        Cc,
+        np.hstack([Dc * k0, -Dc * k0, -g]),
+        ["x_c"],
+        ["Omega_c", "Omega", "theta_dot", "theta"],
+        ["Gamma_w"],
+        "longitudinal_lqr_outer",
+    )
+    return LinearController.from_continuous(sys, T)
+
+
+def longitudinal_lqg_inner(design: Any, T: float) -> LinearController:
+    """LQG inner regulator only: Kalman filter and LQR on [theta_dot, theta] (3.7; 3.7.2)."""
+    sys = _lqg_inner(
+        design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_w",
+        "longitudinal_lqg_inner",
+    )  # fmt: skip
+    return LinearController.from_continuous(sys, T)
+
+
+def longitudinal_lqg(design: Any, T: float) -> LinearController:
+    """The complete longitudinal compensator of 3.11 (figures 3.8.4, 3.9.2)."""
+    return LinearController.from_continuous(design.compensator, T, name="longitudinal_lqg")
+
+
+def lateral_lqr(design: Any, T: float) -> LinearController:
+    """Gamma_t = -G [phi_dot, phi, psi_dot] (4.7.2.1; figure 4.7.2.1.1)."""
+    return _feedback(design.lqr.gain, ("phi_dot", "phi", "psi_dot"), "Gamma_t", "lateral_lqr", T)
+
+
+def lateral_lqg_inner(design: Any, T: float) -> LinearController:
+    """LQG inner regulator on [phi_dot, phi, psi_dot] (4.8.1; figure 4.8.1.3)."""
+    sys = _lqg_inner(
+        design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_t",
+        "lateral_lqg_inner",
+    )  # fmt: skip
+    return LinearController.from_continuous(sys, T)
+
+
+def lateral_lqg(design: Any, T: float) -> LinearController:
+    """The complete lateral compensator with the heading loop (4.9; figure 4.8.2.5)."""
+    return LinearController.from_continuous(design.compensator, T, name="lateral_lqg")

@@ -1,0 +1,128 @@
+"""Figures of simulation results: one panel per group of quantities, plants overlaid."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from unicyclist import states as st
+from unicyclist.sim.results import SimulationResult
+from unicyclist.sim.scenarios import Scenario
+
+__all__ = ["plot_scenario", "quantity", "unit_of"]
+
+_LABELS = {
+    "Omega": r"$\Omega$",
+    "theta_dot": r"$\dot\theta$",
+    "theta": r"$\theta$",
+    "phi_dot": r"$\dot\phi$",
+    "phi": r"$\phi$",
+    "psi_dot": r"$\dot\psi$",
+    "psi": r"$\psi$",
+    "eta_dot": r"$\dot\eta$",
+    "Gamma_w": r"$\Gamma_w$",
+    "Gamma_t": r"$\Gamma_t$",
+    "Gamma": r"$\Gamma$",
+    "F": "$F$",
+    "tau": r"$\tau$",
+    "x": "$x$",
+    "y": "$y$",
+}
+_EXTRA_UNITS = {"Gamma": "N m", "tau": "N m", "ramp": "N m/s"}
+_STYLES = ("-", "--", ":", "-.")
+
+
+def unit_of(name: str) -> str:
+    base = name.removesuffix("_hat").removesuffix("_cmd")
+    return st.UNITS.get(base, _EXTRA_UNITS.get(base, ""))
+
+
+def label_of(name: str) -> str:
+    if name.endswith("_hat"):
+        base = _LABELS.get(name[:-4], name[:-4])
+        return r"$\hat{" + base.strip("$") + "}$"
+    if name.endswith("_cmd"):
+        return _LABELS.get(name[:-4], name[:-4]) + " command"
+    return _LABELS.get(name, name)
+
+
+def quantity(result: SimulationResult, name: str) -> np.ndarray | None:
+    """A named quantity of a result (state, estimate, torque, command), None if absent."""
+    if name in result.state_names:
+        return result.state(name)
+    if name in result.estimate_names:
+        return result.estimate(name)
+    if name in result.input_names:
+        return result.torque(name)
+    if name.endswith("_cmd") and name[:-4] in result.input_names:
+        return result.torque(name[:-4], commanded=True)
+    return None
+
+
+def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -> Figure:
+    """The scenario's panels with every result overlaid (legend: plant label)."""
+    panels = list(scenario.panels)
+    extra = 1 if scenario.ground_path else 0
+    n = len(panels) + extra
+    ncol = 2 if n > 2 else 1
+    nrow = int(np.ceil(n / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.2 * ncol, 2.6 * nrow + 0.6), squeeze=False)
+    flat = axes.ravel()
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, names in zip(flat, panels, strict=False):
+        units: list[str] = []
+        for qi, q in enumerate(names):
+            u = unit_of(q)
+            if u and u not in units:
+                units.append(u)
+            for ri, res in enumerate(results.values()):
+                v = quantity(res, q)
+                if v is None:
+                    continue
+                ax.plot(res.time, v, _STYLES[ri % len(_STYLES)], color=colours[qi % 10],
+                        label=label_of(q) if ri == 0 else None, lw=1.4)  # fmt: skip
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(", ".join(label_of(q) for q in names) + (f" ({', '.join(units)})"
+                      if units else ""))  # fmt: skip
+        ax.grid(alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7, loc="best")
+        for res in results.values():
+            for e in res.events:
+                if e.stops_run:
+                    ax.axvline(e.time, color="red", lw=0.8, ls=":")
+    if scenario.ground_path:
+        ax = flat[len(panels)]
+        for ri, (label, res) in enumerate(results.items()):
+            if "x" in res.state_names:
+                ax.plot(res.state("x"), res.state("y"), _STYLES[ri % 4], label=label)
+                ax.plot(res.state("x")[0], res.state("y")[0], "ko", ms=4)
+        ax.set_xlabel("ground position x (m)")
+        ax.set_ylabel("ground position y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title("ground path of the contact point", fontsize=9)
+        ax.grid(alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7)
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    fig.suptitle(scenario.title, fontsize=10)
+    fig.tight_layout()
+    if len(results) > 1:
+        from matplotlib.lines import Line2D
+
+        handles = [
+            Line2D([], [], color="k", ls=_STYLES[i % len(_STYLES)], label=f"{k} plant")
+            for i, k in enumerate(results)
+        ]
+        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
+                   bbox_to_anchor=(0.5, -0.02), frameon=False)  # fmt: skip
+        fig.subplots_adjust(bottom=0.08 + 0.1 / nrow)
+    return fig

@@ -1,0 +1,283 @@
+"""Setting up and running one sampled-data simulation (the Python side of the engine).
+
+:func:`prepare` checks and packs everything one run needs into a :class:`Simulation`;
+:func:`simulate` runs it through the compiled loop of :mod:`unicyclist.sim.engine` and
+returns a :class:`unicyclist.sim.results.SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from unicyclist.errors import SimulationError
+from unicyclist.sim import engine
+from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.controllers import BoundController, Controller
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.plants import Plant
+from unicyclist.sim.results import Event, SimulationResult
+from unicyclist.sim.sensors import SensorConfig
+
+__all__ = ["LoopSettings", "Signal", "Simulation", "prepare", "simulate"]
+
+Signal = float | Callable[[NDArray[np.float64]], Any]
+"""A reference or feed-forward signal: a constant from t = 0, or a function of the sample
+times returning one value per time."""
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """Numerical settings of the loop."""
+
+    sample_period: float = 0.01
+    """Controller sample period T, s (3.12)."""
+    substeps: int = 2
+    """Runge-Kutta substeps per sample period (raised automatically for fast motor lags)."""
+    pitch_limit: float = math.radians(45.0)
+    """|theta| beyond which the robot has fallen, rad."""
+    roll_limit: float = math.radians(45.0)
+    """|phi| beyond which the robot has fallen, rad."""
+    event_capacity: int = 10000
+    """Most events kept per run (later ones are counted only)."""
+
+    def __post_init__(self) -> None:
+        for name in ("sample_period", "pitch_limit", "roll_limit"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+                raise SimulationError(f"{name} = {v!r} must be a positive number")
+        if (
+            isinstance(self.substeps, bool)
+            or not isinstance(self.substeps, int)
+            or (self.substeps < 1)
+        ):
+            raise SimulationError(f"substeps = {self.substeps!r} must be a positive integer")
+
+    def to_dict(self) -> dict[str, float]:
+        return {
+            "sample_period": self.sample_period,
+            "substeps": self.substeps,
+            "pitch_limit": self.pitch_limit,
+            "roll_limit": self.roll_limit,
+            "event_capacity": self.event_capacity,
+        }
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Everything one run needs, packed for the engine."""
+
+    plant: Plant
+    controller: BoundController
+    duration: float
+    x0: NDArray[np.float64]
+    references: NDArray[np.float64]
+    """(n_steps, n_references), the value held over each sample period."""
+    feedforward: NDArray[np.float64]
+    """(n_steps, n_inputs) torques added to the commands (before the limits)."""
+    friction: YawFriction
+    sensors: SensorConfig
+    actuators: ActuatorConfig
+    settings: LoopSettings
+    seed: int | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.references.shape[0])
+
+    @property
+    def substeps(self) -> int:
+        T = self.settings.sample_period
+        tau = self.actuators.min_time_constant()
+        need = math.ceil(2.0 * T / tau) if math.isfinite(tau) else 1
+        return max(self.settings.substeps, need)
+
+    def with_(self, **changes: Any) -> Simulation:
+        return replace(self, **changes)
+
+    def engine_args(self) -> dict[str, Any]:
+        """The engine's arguments (shared by single runs and batches)."""
+        p = self.plant
+        std, q = self.sensors.arrays(p.state_names)
+        lim, tau = self.actuators.arrays(p.input_names)
+        s = self.settings
+        return {
+            "rhs": p.rhs,
+            "p": p.p,
+            "ctrl": self.controller.step,
+            "cp": self.controller.constants,
+            "x0": self.x0,
+            "z0": self.controller.initial_state,
+            "T": s.sample_period,
+            "n_steps": self.n_steps,
+            "n_sub": self.substeps,
+            "refs": self.references,
+            "uff": self.feedforward,
+            "meas": np.arange(p.n, dtype=np.int64),
+            "noise_std": std,
+            "quant": q,
+            "seed": -1 if self.seed is None else int(self.seed),
+            "limits": lim,
+            "tau": tau,
+            "yaw": p.index("psi_dot"),
+            "fidx": p.input_index("F"),
+            "Fk": self.friction.kinematic,
+            "Fs": self.friction.stiction,
+            "pitch_idx": p.index("theta"),
+            "roll_idx": p.index("phi"),
+            "psi_idx": p.index("psi"),
+            "pitch_limit": s.pitch_limit,
+            "roll_limit": s.roll_limit,
+        }
+
+
+def _signal_table(
+    names: tuple[str, ...], signals: Mapping[str, Signal], t: NDArray[Any], what: str
+) -> NDArray[np.float64]:
+    out = np.zeros((t.size, len(names)))
+    for k, v in signals.items():
+        if k not in names:
+            raise SimulationError(f"{what} {k!r} is not one of {', '.join(names) or '(none)'}")
+        if callable(v):
+            col = np.asarray(v(t), dtype=float)
+            if col.shape != t.shape:
+                col = np.broadcast_to(col, t.shape)
+        else:
+            col = np.full(t.shape, float(v))
+        if not np.all(np.isfinite(col)):
+            raise SimulationError(f"{what} {k!r} has non-finite values")
+        out[:, names.index(k)] = col
+    return out
+
+
+def prepare(
+    plant: Plant,
+    controller: Controller | BoundController,
+    duration: float,
+    *,
+    initial: Mapping[str, float] | NDArray[np.float64] | None = None,
+    references: Mapping[str, Signal] | None = None,
+    feedforward: Mapping[str, Signal] | None = None,
+    friction: YawFriction | None = None,
+    sensors: SensorConfig | None = None,
+    actuators: ActuatorConfig | None = None,
+    settings: LoopSettings | None = None,
+    seed: int | None = None,
+    metadata: Mapping[str, Any] | None = None,
+) -> Simulation:
+    """Check and pack one closed-loop run.
+
+    ``initial`` sets states by name (the rest at the plant's upright operating point) or
+    gives the whole state vector. ``references`` are held per sample (e.g.
+    ``{"psi_c": 0.5}``); unset references are zero. ``feedforward`` adds open-loop torques
+    to plant inputs by name (for example an external yaw torque on ``F``).
+    """
+    settings = settings or LoopSettings()
+    T = settings.sample_period
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, int | float)
+        or not (math.isfinite(duration) and duration > 0)
+    ):
+        raise SimulationError(f"duration = {duration!r} s must be a positive number")
+    n_steps = max(1, round(duration / T))
+    bound = controller if isinstance(controller, BoundController) else controller.bind(plant)
+    if isinstance(initial, np.ndarray):
+        x0 = np.ascontiguousarray(initial, dtype=float)
+        if x0.shape != (plant.n,):
+            raise SimulationError(f"initial state has shape {x0.shape}, expected ({plant.n},)")
+    else:
+        x0 = plant.initial_state(dict(initial or {}))
+    if not np.all(np.isfinite(x0)):
+        raise SimulationError("initial state must be finite")
+    t = np.arange(n_steps) * T
+    refs = _signal_table(bound.reference_names, references or {}, t, "reference")
+    ff = _signal_table(plant.input_names, feedforward or {}, t, "feed-forward input")
+    if refs.shape[1] == 0:
+        refs = np.zeros((n_steps, 0))
+    return Simulation(
+        plant=plant,
+        controller=bound,
+        duration=n_steps * T,
+        x0=x0,
+        references=np.ascontiguousarray(refs),
+        feedforward=np.ascontiguousarray(ff),
+        friction=friction or YawFriction(),
+        sensors=sensors or SensorConfig(),
+        actuators=actuators or ActuatorConfig(),
+        settings=settings,
+        seed=seed,
+        metadata=dict(metadata or {}),
+    )
+
+
+def simulate(sim: Simulation) -> SimulationResult:
+    """Run one simulation and collect its full time history."""
+    a = sim.engine_args()
+    N = sim.n_steps + 2
+    n, m, nz = sim.plant.n, sim.plant.m, sim.controller.initial_state.size
+    X = np.zeros((N, n))
+    Z = np.zeros((N, nz))
+    C = np.zeros((N, m))
+    A = np.zeros((N, m))
+    FF = np.zeros(N)
+    MODE = np.zeros(N, dtype=np.int8)
+    cap = sim.settings.event_capacity
+    ev_t = np.zeros(cap)
+    ev_c = np.zeros(cap, dtype=np.int16)
+    summary = np.zeros(engine.N_SUMMARY)
+    run_one: Any = engine.run_one
+    rows, n_ev = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary)
+    T = sim.settings.sample_period
+    time = np.arange(rows) * T
+    if summary[0] != 0:
+        time[-1] = summary[1]  # the fall's own time
+    events = [
+        Event(time=float(ev_t[i]), kind=engine.EVENT_NAMES[int(ev_c[i])])
+        for i in range(min(n_ev, cap))
+    ]
+    return SimulationResult(
+        time=time,
+        states=X[:rows],
+        state_names=sim.plant.state_names,
+        estimates=Z[:rows, : len(sim.controller.state_names)],
+        estimate_names=sim.controller.state_names,
+        commands=C[:rows],
+        applied=A[:rows],
+        input_names=sim.plant.input_names,
+        friction_torque=FF[:rows],
+        friction_mode=MODE[:rows],
+        events=events,
+        events_dropped=max(0, n_ev - cap),
+        summary=dict(zip(engine.SUMMARY_FIELDS, summary.tolist(), strict=True)),
+        metadata=describe(sim),
+    )
+
+
+def describe(sim: Simulation) -> dict[str, Any]:
+    """Everything needed to reproduce the run, as plain data."""
+    meta = {
+        "plant": {
+            "kind": sim.plant.kind,
+            "description": sim.plant.description,
+            "wheel_speed": sim.plant.wheel_speed,
+            "states": list(sim.plant.state_names),
+            "inputs": list(sim.plant.input_names),
+        },
+        "controller": sim.controller.description,
+        "duration": sim.duration,
+        "initial_state": dict(zip(sim.plant.state_names, sim.x0.tolist(), strict=True)),
+        "friction": sim.friction.to_dict(),
+        "sensors": sim.sensors.to_dict(),
+        "actuators": sim.actuators.to_dict(),
+        "settings": {**sim.settings.to_dict(), "substeps_used": sim.substeps},
+        "seed": sim.seed,
+    }
+    meta.update(sim.metadata)
+    return meta

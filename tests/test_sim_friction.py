@@ -1,0 +1,132 @@
+"""Stick-slip friction against closed-form solutions (thesis 6.2, figure 6.2.1).
+
+A rigid body of yaw inertia I on a contact with viscous coefficient f, kinematic
+friction Fk and stiction Fs, driven by a torque that is constant or ramps up linearly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from unicyclist.errors import SimulationError
+from unicyclist.sim import controllers, loop, plants
+from unicyclist.sim.friction import YawFriction
+
+I_YAW = 0.4  # kg m^2
+
+
+def yaw_body(viscous: float = 0.0) -> plants.Plant:
+    """psi_ddot = (tau + Gamma + F - f psi_dot) / I;  psi' = psi_dot;  tau' = ramp rate."""
+    A = [[-viscous / I_YAW, 0.0, 1.0 / I_YAW], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    B = [[1.0 / I_YAW, 1.0 / I_YAW, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    return plants.linear_plant(
+        A, B, ("psi_dot", "psi", "tau"), ("Gamma", "F", "ramp"), kind="yaw body"
+    )
+
+
+def run(plant, duration, friction, *, torque=0.0, ramp=0.0, psi_dot0=0.0, substeps=2):
+    ctrl = controllers.zero_controller(["Gamma"], 0.01)
+    sim = loop.prepare(
+        plant,
+        ctrl,
+        duration,
+        initial={"psi_dot": psi_dot0},
+        feedforward={"Gamma": torque, "ramp": ramp},
+        friction=friction,
+        settings=loop.LoopSettings(substeps=substeps),
+    )
+    return loop.simulate(sim)
+
+
+def test_constant_torque_below_breakaway_never_moves():
+    r = run(yaw_body(0.02), 5.0, YawFriction(0.3, 0.45), torque=0.449)
+    assert np.all(r.state("psi_dot") == 0.0)
+    assert np.all(r.state("psi") == 0.0)
+    assert np.allclose(r.friction_torque, -0.449, rtol=0, atol=1e-12)
+    assert set(r.friction_mode.tolist()) == {1}
+    assert not r.events
+
+
+@pytest.mark.parametrize("viscous", [0.0, 0.05])
+def test_constant_torque_above_breakaway(viscous):
+    G, Fk, Fs = 0.6, 0.3, 0.45
+    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, Fs), torque=G)
+    t = r.time
+    if viscous == 0:
+        expected = (G - Fk) / I_YAW * t
+    else:
+        expected = (G - Fk) / viscous * (1.0 - np.exp(-viscous * t / I_YAW))
+    assert np.max(np.abs(r.state("psi_dot") - expected)) < 1e-9
+    assert r.events[0].kind == "breakaway" and r.events[0].time == 0.0
+    assert len(r.events) == 1
+
+
+@pytest.mark.parametrize("viscous", [0.0, 0.05])
+def test_time_to_stop_under_kinematic_friction(viscous):
+    w0, Fk = 1.3, 0.25
+    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, 1.5 * Fk), psi_dot0=w0)
+    if viscous == 0:
+        t_stop = I_YAW * w0 / Fk
+    else:
+        t_stop = I_YAW / viscous * math.log(1.0 + viscous * w0 / Fk)
+    stops = [e for e in r.events if e.kind == "stick"]
+    assert len(stops) == 1 and len(r.events) == 1
+    assert abs(stops[0].time - t_stop) < 1e-10
+    after = r.time > t_stop + 1e-9
+    assert np.all(r.state("psi_dot")[after] == 0.0)  # stays stuck: no chattering
+    assert np.all(r.state("psi_dot")[r.time < t_stop - 1e-9] > 0.0)
+    # heading travelled, closed form for the Coulomb-only case
+    if viscous == 0:
+        assert abs(r.state("psi")[-1] - 0.5 * w0 * t_stop) < 1e-10
+
+
+def test_stick_slip_under_ramped_torque():
+    k, Fk, Fs = 0.5, 0.3, 0.45  # torque k t breaks free at t_b = Fs / k = 0.9 s
+    r = run(yaw_body(0.0), 2.0, YawFriction(Fk, Fs), ramp=k)
+    t_b = Fs / k
+    assert [e.kind for e in r.events] == ["breakaway"]
+    assert abs(r.events[0].time - t_b) < 1e-10
+    t = r.time
+    expected = np.where(t > t_b, (0.5 * k * (t**2 - t_b**2) - Fk * (t - t_b)) / I_YAW, 0.0)
+    assert np.max(np.abs(r.state("psi_dot") - expected)) < 1e-9
+    assert np.all(r.state("psi_dot")[t < t_b - 1e-9] == 0.0)
+
+
+def test_reversing_torque_sticks_then_reverses():
+    # a body spinning against a steady opposing torque larger than stiction: it stops and
+    # slips backwards at once (a "reverse" event), with no chattering around zero
+    Fk, Fs, G = 0.2, 0.3, -0.5
+    r = run(yaw_body(0.0), 3.0, YawFriction(Fk, Fs), torque=G, psi_dot0=0.7)
+    t_rev = 0.7 * I_YAW / (Fk - G)  # decelerates at (G - Fk) / I
+    assert [e.kind for e in r.events] == ["reverse"]
+    assert abs(r.events[0].time - t_rev) < 1e-10
+    late = r.time > t_rev
+    expected = (G + Fk) / I_YAW * (r.time[late] - t_rev)
+    assert np.max(np.abs(r.state("psi_dot")[late] - expected)) < 1e-9
+
+
+def test_no_nan_and_mode_bookkeeping_with_sinusoidal_torque():
+    # many stick-slip cycles: the run stays finite and every transition alternates sensibly
+    def torque(t):
+        return 0.6 * np.sin(2 * np.pi * 0.7 * t)
+
+    r = run(yaw_body(0.03), 10.0, YawFriction(0.3, 0.45), torque=torque)
+    assert np.all(np.isfinite(r.states))
+    kinds = [e.kind for e in r.events]
+    assert kinds.count("breakaway") >= 5 and kinds.count("stick") >= 5
+    stuck = r.friction_mode == 1
+    assert np.all(r.state("psi_dot")[stuck] == 0.0)
+    assert np.all(np.abs(r.friction_torque[stuck]) <= 0.45 + 1e-12)
+
+
+def test_friction_validation():
+    with pytest.raises(SimulationError, match="stiction"):
+        YawFriction(kinematic=0.5, stiction=0.2)
+    with pytest.raises(SimulationError, match="kinematic"):
+        YawFriction(kinematic=-1.0)
+    with pytest.raises(SimulationError, match="ratio"):
+        YawFriction.from_ratio(0.3, 0.5)
+    assert YawFriction.from_ratio(0.2, 1.5).stiction == pytest.approx(0.3)
