@@ -268,3 +268,12 @@ def test_generated_code_is_current():
     assert codegen.GENERATED.read_text(encoding="utf-8") == codegen.generate(), (
         "generated equations are stale: run python -m unicyclist.mechanics.codegen"
     )
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(p=robots(axisymmetric=False), W=st.floats(-15, 15), E=st.floats(-15, 15))
+def test_energy_conserved_random_robots(p, W, E):
+    p = p.replace(f_psi=0.0)
+    sol = _simulate(FULL, p, large_motion(FULL, W, E), np.zeros(3), T=3.0, n=61)
+    En = np.array([FULL.energy(x, p) for x in sol.y.T])
+    assert np.abs(En - En[0]).max() / abs(En[0]) < 1e-8

@@ -21,7 +21,10 @@ Two models share one interface, :class:`NonlinearModel`:
     from the same Kane equations with the wheel's and turntable's inertia written in their
     carriers' axes (A.8). State (:data:`THESIS_STATES`, 14 entries): the 12 above, with
     the same meanings (total rates), followed by the two reference rates ``Omega_o`` and
-    ``eta_dot_o`` of the expansion, which stay constant.
+    ``eta_dot_o`` of the expansion, which stay constant. Like the thesis's, the
+    expansion treats the pitch, roll, wheel and turntable accelerations as small: it is
+    meant for a controlled robot near upright, not for free falls or steady turns at a
+    large yaw rate without the matching lean.
 
 Inputs (both models, :data:`INPUTS`): ``Gamma_w`` wheel motor torque (times ``n_w``,
 between frame and wheel), ``Gamma_t`` turntable motor torque (times ``n_t``, between

@@ -425,6 +425,37 @@ def _critical(ctx: ReportContext) -> tuple[Figure, str]:
     return f, table
 
 
+def _thesis_tex(th: derive.Equations, disp: dict[sp.Symbol, sp.Symbol]) -> str:
+    """The derived A.12 equations (first order except in yaw rate) as TeX source."""
+    acc = {s.name: _S(_STATE_TEX[s.name][1]) for s in th.speeds}
+    sub = {_S(n): _S(_STATE_TEX[n][0]) for n in ("theta_dot", "theta", "phi_dot", "phi",
+                                                  "psi_dot")}  # fmt: skip
+    # the thesis writes Omega and eta_dot for the perturbations about the reference rates
+    sub[_S("Omega")] = _S(r"\Omega_o") + _S(r"\Omega")
+    sub[_S("eta_dot")] = _S(r"\dot{\eta}_o") + _S(r"\dot{\eta}")
+    sub.update({v: _S(_INPUT_TEX[v.name]) for v in th.inputs})
+    sub.update(disp)
+    lines = []
+    names = [s.name for s in th.speeds]
+    for i, n in enumerate(names):
+        e = -sum((th.mass[i, j] * acc[names[j]] for j in range(len(names))), sp.Integer(0))
+        e = sp.expand((e + th.forcing[i]).xreplace(sub))
+        e = sp.collect(e, [*acc.values(), _S(r"\dot{\psi}")])
+        lines.append(f"% generalized speed {n}\n" + sp.latex(e, order="none") + " = 0")
+    return (
+        "<h3>Derived A.12: first order in every perturbation except the yaw rate (TeX)</h3>"
+        "<p>Omega and eta_dot here are the perturbations about Omega_o and eta_dot_o, as "
+        "in the thesis. The derivation has two first-order terms that the printed A.12 "
+        "lacks (the print was not checked term by term beyond these): in the yaw equation -(m_f r_f + m_t l_t) r_w Omega_o theta psi_dot (the "
+        "centripetal force on the pitched-forward frame and turntable acting with the "
+        "lever arm of the pitch offset), and in the wheel equation -f_psi phi psi_dot (the "
+        "yaw friction torque acts on the wheel about the vertical, which has a component "
+        "along the leaning axle).</p><pre style='white-space:pre-wrap'>"
+        + html.escape("\n\n".join(lines))
+        + "</pre>"
+    )
+
+
 def _tex_block(lf: derive.SymbolicLinearForm, disp: dict[sp.Symbol, sp.Symbol]) -> str:
     parts = []
     for name, mat in (("M", lf.M), ("K", lf.K), ("B_1", lf.B1)):
@@ -470,7 +501,7 @@ def build(ctx: ReportContext) -> Section:
     full_eq = derive.derive(exact=True)
     t1 = time.perf_counter()
     carrier = derive.derive(exact=False)
-    derive.thesis_equations(carrier)
+    th = derive.thesis_equations(carrier)
     t2 = time.perf_counter()
     lf = derive.linear_form(carrier)
     t3 = time.perf_counter()
@@ -502,6 +533,7 @@ def build(ctx: ReportContext) -> Section:
     differ_txt = ", ".join(f"{k[0]}({k[1] + 1},{k[2] + 1})" for k in differ) or "none"
     blocks = [
         _tex_block(lf, disp),
+        _thesis_tex(th, disp),
         table,
         f"<p>Entries of the printed A.14 that differ from the derivation: {differ_txt} "
         "(the printed '-f psi_dot' is a coefficient written with its variable).</p>",
