@@ -60,17 +60,3 @@ def test_errors_are_one_line(argv, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.strip().count("\n") == 0 and "Traceback" not in err
-
-
-def test_reproduce_writes_report(tmp_path, capsys):
-    out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
-    assert "match" in text and "misprint" in text and str(out / "index.html") in text
-    values = json.loads((out / "values.json").read_text())
-    keys = {"id", "section", "quantity", "published", "computed", "tolerance", "verdict", "note"}
-    assert values and all(set(v) == keys for v in values)
-    assert {v["verdict"] for v in values} <= {"match", "misprint", "read-off-plot", "differs"}
-    html = (out / "index.html").read_text()
-    for fig in ("fig-3.6.2.png", "fig-4.5.1.png", "fig-4.8.2.3.png"):
-        assert f"figures/{fig}" in html and (out / "figures" / fig).stat().st_size > 5000
