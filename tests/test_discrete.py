@@ -258,3 +258,88 @@ def test_zoh_semigroup(a, b, T):
     np.testing.assert_allclose(two.Phi, one.Phi @ one.Phi, rtol=1e-9, atol=1e-11)
     np.testing.assert_allclose(two.Gamma, one.Phi @ one.Gamma + one.Gamma, rtol=1e-9, atol=1e-11)
     np.testing.assert_allclose(one.Phi, scipy.linalg.expm(A * T), rtol=1e-12, atol=1e-14)
+
+
+# ----------------------------------------------------------------- method (2) compensators
+
+
+def _sorted_poles(sys) -> np.ndarray:
+    return np.sort_complex(np.linalg.eigvals(np.asarray(sys.A)))
+
+
+def test_observer_compensator_matches_the_schedule_closed_loop():
+    """Two independent assemblies of the discrete lateral loop agree: the generic
+    observer compensator with a heading loop, closed by signal names, and the closed-loop
+    matrix of :func:`unicyclist.design.schedule.frozen_closed_loop`."""
+    from unicyclist.design import schedule as S
+    from unicyclist.design.lateral import drop_turntable_mode
+    from unicyclist.design.loops import close_loop
+
+    p = preset("thesis")
+    k = -0.06
+    for form in ("filter", "predictor"):
+        d = S.design_point(p, 3.0, form=form)
+        red = D.zoh(*(np.asarray(m) for m in (linear.lateral_reduced(p, 3.0).A,
+                                                linear.lateral_reduced(p, 3.0).B)), 0.01)  # fmt: skip
+        inner = D.observer_compensator(
+            red, d.lqr, d.kalman, measured=["phi_dot", "phi", "psi_dot"], output="Gamma_t"
+        )
+        # heading loop: v = k (psi_c - psi)
+        A, B, C, Dm = (np.asarray(m) for m in (inner.A, inner.B, inner.C, inner.D))
+        comp = control.ss(
+            A, np.hstack([B[:, :1] * k, B[:, 1:], -B[:, :1] * k]), C,
+            np.hstack([Dm[:, :1] * k, Dm[:, 1:], -Dm[:, :1] * k]), 0.01,
+            inputs=["psi_c", "phi_dot", "phi", "psi_dot", "psi"], outputs=["Gamma_t"],
+            states=list(inner.state_labels),
+        )  # fmt: skip
+        plant = D.discretise(drop_turntable_mode(linear.lateral_heading(p, 3.0)), 0.01)
+        cl = close_loop(plant, comp)
+        z = S.frozen_eigenvalues(S.lateral_discrete_model(p, 3.0, 0.01),
+                                 S.ScheduledGains.from_design(d), k)  # fmt: skip
+        np.testing.assert_allclose(_sorted_poles(cl), np.sort_complex(z), atol=1e-10)
+
+
+def test_longitudinal_method_2_converges_and_keeps_the_filter_poles():
+    """3.12 for the chapter 3 controller: the discrete redesign tends to the continuous
+    closed loop, and at 100 Hz its filter poles (-9.34, -7.12 continuous, 3.7) sit where
+    the continuous ones are."""
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.design.loops import close_loop
+
+    p = preset("thesis")
+    d = design_longitudinal(p)
+    cont = d.closed_loop_poles
+    errs = []
+    for T in (0.04, 0.01, 0.0025):
+        dl = D.discrete_longitudinal(p, None, T)
+        assert dl.compensator.dt == T
+        cl = close_loop(D.discretise(d.plant, T), dl.compensator)
+        z = np.linalg.eigvals(np.asarray(cl.A))
+        assert np.max(np.abs(z)) < 1
+        s = D.equivalent_continuous(z, T)
+        errs.append(max(min(abs(c - x) for x in s) for c in cont))
+        if T == 0.01:
+            for f in d.kalman.poles:
+                assert min(abs(f - x) for x in s) < 0.01 * abs(f)
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.05 * np.max(np.abs(cont))
+
+
+def test_longitudinal_method_1_stable_at_100_hz_converges_slowly():
+    """The ZOH'd chapter 3 compensator is stable at 100 Hz but its closely spaced poles
+    (-9.34, -8.07, -7.12) are far off there; it reaches the continuous loop only at very
+    small T."""
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.design.loops import close_loop
+
+    d = design_longitudinal(preset("thesis"))
+    cont = d.closed_loop_poles
+    err = {}
+    for T in (0.01, 1e-5):
+        cl = close_loop(D.discretise(d.plant, T), D.discretise(d.compensator, T))
+        z = np.linalg.eigvals(np.asarray(cl.A))
+        assert np.max(np.abs(z)) < 1
+        s = D.equivalent_continuous(z, T)
+        err[T] = max(min(abs(c - x) for x in s) for c in cont)
+    assert err[0.01] > 0.5
+    assert err[1e-5] < 0.02 * np.max(np.abs(cont))

@@ -42,6 +42,7 @@ poles map to the continuous ones as ``T -> 0``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -50,22 +51,29 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from unicyclist import linear
+from unicyclist.design.longitudinal import lag_network
+from unicyclist.design.spec import LongitudinalSpec
 from unicyclist.errors import DesignError
+from unicyclist.params import Parameters
 
 __all__ = [
     "ZOH",
     "DiscreteKalman",
     "DiscreteLQR",
+    "DiscreteLongitudinal",
     "DiscreteNoise",
     "DiscreteWeights",
     "KalmanForm",
     "check_sample_period",
     "discrete_kalman",
+    "discrete_longitudinal",
     "discrete_lqr",
     "discrete_noise",
     "discrete_weights",
     "discretise",
     "equivalent_continuous",
+    "observer_compensator",
     "spectral_radius",
     "zoh",
 ]
@@ -357,3 +365,118 @@ def equivalent_continuous(z: ArrayLike, T: float) -> NDArray[np.complex128]:
 def spectral_radius(A: ArrayLike) -> float:
     """Largest eigenvalue modulus of a square matrix."""
     return float(np.max(np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))))
+
+
+# ----------------------------------------------------------------------- method (2) compensators
+
+
+def observer_compensator(
+    model: ZOH,
+    lqr: DiscreteLQR,
+    kalman: DiscreteKalman,
+    *,
+    measured: Sequence[str],
+    output: str,
+    name: str = "discrete_lqg",
+) -> control.StateSpace:
+    """The discrete LQG inner loop as a compensator (3.12 method (2), 3.11).
+
+    Inputs ``["v", *measured]`` (``v`` an additive command torque from an outer loop,
+    ``measured`` all the plant's states, C = I), output ``output``; states the a-priori
+    estimates ``x_hat[k|k-1]`` named ``<measured>_hat``. With the filter gain M
+    (``kalman.form == "filter"``) the control uses the current estimate::
+
+        x_hat[k|k] = (I - M) x_hat[k|k-1] + M y[k],   u[k] = v[k] - G x_hat[k|k]
+        x_hat[k+1|k] = Phi x_hat[k|k] + Gamma u[k]
+
+    and with the predictor gain L it uses the prediction, ``u[k] = v[k] - G x_hat[k|k-1]``,
+    ``x_hat[k+1|k] = Phi x_hat[k|k-1] + Gamma u[k] + L (y[k] - x_hat[k|k-1])``.
+    """
+    Phi, Gam = model.Phi, model.Gamma
+    n = Phi.shape[0]
+    if len(measured) != n:
+        raise DesignError(f"measured = {list(measured)} must name all {n} states (C = I)")
+    G = lqr.gain
+    I = np.eye(n)
+    if kalman.form == "filter":
+        M = kalman.gain
+        F = Phi - Gam @ G
+        A = F @ (I - M)
+        B = np.hstack([Gam, F @ M])
+        C = -G @ (I - M)
+        D = np.hstack([np.ones((1, 1)), -G @ M])
+    else:
+        L = kalman.gain
+        A = Phi - Gam @ G - L
+        B = np.hstack([Gam, L])
+        C = -G
+        D = np.hstack([np.ones((1, 1)), np.zeros((1, n))])
+    return control.ss(
+        A, B, C, D, model.T,
+        states=[f"{s}_hat" for s in measured],
+        inputs=["v", *measured],
+        outputs=[output],
+        name=name,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class DiscreteLongitudinal:
+    """The chapter 3 controller in discrete time by method (2) of 3.12."""
+
+    lqr: DiscreteLQR
+    """On the reduced plant [theta_dot, theta] (3.5.2 weights through 3.12.2)."""
+    kalman: DiscreteKalman
+    """On the reduced plant (3.7 intensities through the dual of 3.12.2)."""
+    lag: control.StateSpace
+    """The lag network K1, zero-order-hold discretised (3.12.1)."""
+    compensator: control.StateSpace
+    """Inputs Omega_c, Omega, theta_dot, theta; output Gamma_w; sample time T."""
+    T: float
+
+
+def discrete_longitudinal(
+    p: Parameters,
+    spec: LongitudinalSpec | None = None,
+    T: float = 0.01,
+    *,
+    form: KalmanForm = "filter",
+) -> DiscreteLongitudinal:
+    """3.12 method (2) for the chapter 3 controller: discrete LQ and Kalman gains on the
+    zero-order-hold reduced plant, the lag network discretised with 3.12.1, and the
+    compensator of 3.11 assembled around them (K0 on Omega_c - Omega)."""
+    spec = spec or LongitudinalSpec()
+    t = check_sample_period(T)
+    red = linear.longitudinal_reduced(p)
+    A, B = np.asarray(red.A), np.asarray(red.B)
+    what = "reduced longitudinal plant"
+    reg = discrete_lqr(A, B, spec.Q, spec.R, t, what=what)
+    filt = discrete_kalman(
+        A, B, np.eye(2), spec.process_intensity, spec.sensor_covariance, t, form=form,
+        what=what,
+    )  # fmt: skip
+    inner = observer_compensator(
+        zoh(A, B, t), reg, filt, measured=list(red.state_labels), output="Gamma_w",
+    )  # fmt: skip
+    lag = discretise(lag_network(spec), t)
+    k0 = spec.outer_gain
+    Pc, Gc, Cc, Dc = (np.asarray(m, float) for m in (lag.A, lag.B, lag.C, lag.D))
+    Ai, Bi, Ci, Di = (np.asarray(m, float) for m in (inner.A, inner.B, inner.C, inner.D))
+    Bv, By, Dv, Dy = Bi[:, :1], Bi[:, 1:], Di[:, :1], Di[:, 1:]
+    nc, ni = Pc.shape[0], Ai.shape[0]
+    # e = Omega_c - Omega drives the lag: x_c+ = Phi_c x_c + Gamma_c K0 e, v = C_c x_c + D_c K0 e
+    Ak = np.block([[Pc, np.zeros((nc, ni))], [Bv @ Cc, Ai]])
+    Bk = np.block(
+        [[Gc * k0, -Gc * k0, np.zeros((nc, By.shape[1]))],
+         [Bv @ Dc * k0, -Bv @ Dc * k0, By]]
+    )  # fmt: skip
+    Ck = np.hstack([Dv @ Cc, Ci])
+    Dk = np.hstack([Dv @ Dc * k0, -Dv @ Dc * k0, Dy])
+    comp = control.ss(
+        Ak, Bk, Ck, Dk, t,
+        states=list(lag.state_labels) + list(inner.state_labels),
+        inputs=["Omega_c", "Omega", *red.state_labels],
+        outputs=["Gamma_w"],
+        name="longitudinal_compensator_dt",
+    )  # fmt: skip
+    return DiscreteLongitudinal(lqr=reg, kalman=filt, lag=lag, compensator=comp, T=t)

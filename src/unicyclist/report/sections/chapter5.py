@@ -15,6 +15,7 @@ from unicyclist import states
 from unicyclist.design import discrete
 from unicyclist.design import schedule as S
 from unicyclist.design.lateral import design_lateral, drop_turntable_mode
+from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.loops import close_loop
 from unicyclist.errors import DesignError
 from unicyclist.report.build import ReportContext, Section
@@ -118,6 +119,7 @@ def comparisons(ctx: ReportContext) -> list[Comparison]:
                           "other coefficients match every printed digit; each coefficient is "
                           "judged to half a unit of its own last printed digit.")  # fmt: skip
             out.append(replace(row, verdict=verdict))
+    exact_at = {w: S.design_point(ctx.params, w, ctx.spec).vector() for w in VALUE_SPEEDS}
     for k in GAINS:
         pub = ref[k]
         c = fits[k].coefficients
@@ -136,8 +138,7 @@ def comparisons(ctx: ReportContext) -> list[Comparison]:
         out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
         pv = [float(np.polyval(pub, w)) for w in VALUE_SPEEDS]
         cv = [float(fits[k](w)) for w in VALUE_SPEEDS]
-        ex = [float(S.design_point(ctx.params, w, ctx.spec).vector()[S.ELEMENT_NAMES.index(k)])
-              for w in VALUE_SPEEDS]  # fmt: skip
+        ex = [float(exact_at[w][S.ELEMENT_NAMES.index(k)]) for w in VALUE_SPEEDS]
         bound = max(rounding_bound(pub, w) for w in VALUE_SPEEDS)
         vtol = max(bound, 1e-4 * max(abs(v) for v in ex))
         note = (f"values at Omega = {list(VALUE_SPEEDS)} rad/s; tolerance = what the printed "
@@ -295,66 +296,95 @@ def _fig_stability(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict
     return fig, info
 
 
-def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
-    """3.12: closed-loop poles of both discrete methods mapped by log(z)/T against T."""
-    lat = ctx.spec.lateral
-    W = lat.wheel_speed
-    d = design_lateral(ctx.params, lat)
-    cont = d.closed_loop_poles
-    plant = drop_turntable_mode(d.plant)
-    Ts = np.unique(np.append(np.geomspace(1e-3, 0.25, 8 if ctx.quick else 40),
-                             ctx.spec.sample_period))  # fmt: skip
-    e1: list[float] = []
-    e2: list[float] = []
-    r1: list[float] = []
-    r2: list[float] = []
-    re2: list[np.ndarray] = []
+def _convergence_series(
+    cont: np.ndarray, Ts: np.ndarray, method1: Any, method2: Any
+) -> dict[str, Any]:
+    """Pole distance and spectral radius of both methods against T; real parts of
+    method 2's poles matched to the continuous ones."""
+    out: dict[str, Any] = {"e1": [], "e2": [], "r1": [], "r2": [], "re2": []}
     for T in Ts:
-        cl = close_loop(discrete.discretise(plant, T), discrete.discretise(d.compensator, T))
-        z1 = np.linalg.eigvals(np.asarray(cl.A))
+        z1 = method1(T)
         try:
-            g = S.ScheduledGains.from_design(S.design_point(ctx.params, W, ctx.spec, T=T))
-            z2 = S.frozen_eigenvalues(S.lateral_discrete_model(ctx.params, W, T), g,
-                                      lat.heading_gain)  # fmt: skip
+            z2 = method2(T)
         except DesignError:  # no stabilising design at this T: leave a gap
             z2 = np.full(len(cont), np.nan, dtype=complex)
-        for z, err, rad in ((z1, e1, r1), (z2, e2, r2)):
-            s = discrete.equivalent_continuous(z, T)
-            rad.append(float(np.max(np.abs(z))))
-            err.append(_pole_distance(cont, s) / float(np.max(np.abs(cont))))
-        re2.append(np.sort(_match(cont, discrete.equivalent_continuous(z2, T)).real))
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.6))
-    R = np.array(re2)
-    for i in range(R.shape[1]):
-        a1.semilogx(Ts, R[:, i], "b.-", ms=3, lw=0.8, label="discrete redesign (method 2)"
-                    if i == 0 else None)  # fmt: skip
-    for c in np.sort(cont.real):
-        a1.axhline(c, color="k", ls=":", lw=0.8)
-    a1.set_xlabel("sample period T (s)")
-    a1.set_ylabel("Re log(z)/T (1/s)")
-    a1.set_title("Closed-loop poles mapped to the s-plane (dotted: continuous)")
-    a1.grid(alpha=0.3, which="both")
-    a1.legend(fontsize=8)
-    a2.loglog(Ts, e1, "r.-", label="ZOH of the continuous compensator (method 1)")
-    a2.loglog(Ts, e2, "b.-", label="discrete LQG redesign, weights 3.12.2 (method 2)")
-    for r, col in ((r1, "r"), (r2, "b")):
-        unstable = Ts[np.array(r) >= 1.0]
-        if unstable.size:
-            a2.axvline(unstable.min(), color=col, ls="--", lw=0.8)
-    a2.axvline(ctx.spec.sample_period, color="k", lw=0.6)
-    a2.set_xlabel("sample period T (s)  (dashed: first unstable T; solid: design T)")
-    a2.set_ylabel("max |log(z)/T - s| / max|s|")
-    a2.set_title("Distance from the continuous closed loop")
-    a2.grid(alpha=0.3, which="both")
-    a2.legend(fontsize=8)
-    fig.suptitle(f"Section 3.12: discrete lateral loop at Omega = {W:g} rad/s against T")
+        for z, e, r in ((z1, "e1", "r1"), (z2, "e2", "r2")):
+            sp = discrete.equivalent_continuous(z, T)
+            out[r].append(float(np.max(np.abs(z))))
+            out[e].append(_pole_distance(cont, sp) / float(np.max(np.abs(cont))))
+        out["re2"].append(np.sort(_match(cont, discrete.equivalent_continuous(z2, T)).real))
+    return out
+
+
+def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
+    """3.12: closed-loop poles of both discrete methods mapped by log(z)/T against T,
+    for the lateral loop (at the design wheel speed) and the longitudinal one."""
+    lat = ctx.spec.lateral
+    W = lat.wheel_speed
+    Ts = np.unique(np.append(np.geomspace(1e-5, 0.25, 10 if ctx.quick else 45),
+                             ctx.spec.sample_period))  # fmt: skip
+    dl = design_lateral(ctx.params, lat)
+    lat_plant = drop_turntable_mode(dl.plant)
+
+    def lat1(T: float) -> np.ndarray:
+        cl = close_loop(discrete.discretise(lat_plant, T), discrete.discretise(dl.compensator, T))
+        return np.linalg.eigvals(np.asarray(cl.A))
+
+    def lat2(T: float) -> np.ndarray:
+        g = S.ScheduledGains.from_design(S.design_point(ctx.params, W, ctx.spec, T=T))
+        return S.frozen_eigenvalues(S.lateral_discrete_model(ctx.params, W, T), g,
+                                    lat.heading_gain)  # fmt: skip
+
+    dg = design_longitudinal(ctx.params, ctx.spec.longitudinal)
+
+    def lon1(T: float) -> np.ndarray:
+        cl = close_loop(discrete.discretise(dg.plant, T), discrete.discretise(dg.compensator, T))
+        return np.linalg.eigvals(np.asarray(cl.A))
+
+    def lon2(T: float) -> np.ndarray:
+        comp = discrete.discrete_longitudinal(ctx.params, ctx.spec.longitudinal, T).compensator
+        cl = close_loop(discrete.discretise(dg.plant, T), comp)
+        return np.linalg.eigvals(np.asarray(cl.A))
+
+    rows = (
+        (f"lateral loop, Omega = {W:g} rad/s", dl.closed_loop_poles, lat1, lat2),
+        ("longitudinal loop", dg.closed_loop_poles, lon1, lon2),
+    )
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
+    info: dict[str, float] = {}
+    i0 = int(np.argmin(np.abs(Ts - ctx.spec.sample_period)))
+    for (label, cont, m1, m2), (a1, a2), key in zip(rows, axes, ("lat", "lon"), strict=True):
+        r = _convergence_series(cont, Ts, m1, m2)
+        R = np.array(r["re2"])
+        for i in range(R.shape[1]):
+            a1.semilogx(Ts, R[:, i], "b.-", ms=3, lw=0.8,
+                        label="discrete redesign (method 2)" if i == 0 else None)  # fmt: skip
+        for c in np.sort(cont.real):
+            a1.axhline(c, color="k", ls=":", lw=0.8)
+        a1.set_xlabel("sample period T (s)")
+        a1.set_ylabel("Re log(z)/T (1/s)")
+        a1.set_title(f"{label}: poles mapped to the s-plane (dotted: continuous)", fontsize=10)
+        a1.grid(alpha=0.3, which="both")
+        a1.legend(fontsize=8)
+        a2.loglog(Ts, r["e1"], "r.-", label="ZOH of the continuous compensator (method 1)")
+        a2.loglog(Ts, r["e2"], "b.-", label="discrete LQG redesign, weights 3.12.2 (method 2)")
+        for rr, col, name in ((r["r1"], "r", "method1"), (r["r2"], "b", "method2")):
+            bad = Ts[np.array(rr) >= 1.0]
+            if bad.size:
+                a2.axvline(bad.min(), color=col, ls="--", lw=0.8)
+            info[f"{key}_{name}_first_unstable_T"] = float(bad.min()) if bad.size else np.nan
+        info[f"{key}_method1"] = r["e1"][i0]
+        info[f"{key}_method2"] = r["e2"][i0]
+        a2.axvline(ctx.spec.sample_period, color="k", lw=0.6)
+        a2.set_xlabel("sample period T (s)  (dashed: first unstable T; solid: design T)")
+        a2.set_ylabel("max |log(z)/T - s| / max|s|")
+        a2.set_title(f"{label}: distance from the continuous closed loop", fontsize=10)
+        a2.grid(alpha=0.3, which="both")
+        a2.legend(fontsize=8)
+    fig.suptitle("Section 3.12: discrete closed loops against the continuous ones as T varies")
     fig.tight_layout()
-    i = int(np.argmin(np.abs(Ts - ctx.spec.sample_period)))
-    first = {}
-    for name, r in (("method1", r1), ("method2", r2)):
-        bad = Ts[np.array(r) >= 1.0]
-        first[f"{name}_first_unstable_T"] = float(bad.min()) if bad.size else float("nan")
-    return fig, {"T": float(Ts[i]), "method1": e1[i], "method2": e2[i], **first}
+    info["T"] = float(Ts[i0])
+    return fig, info
 
 
 def _match(ref: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -551,12 +581,21 @@ def build(ctx: ReportContext) -> Section:
                             "rad/s."))  # fmt: skip
     fig, conv = _fig_convergence(ctx)
     figs.append(ctx.savefig(fig, "fig-3.12-convergence", "Section 3.12: discrete against "
-                            "continuous", f"At T = {conv['T']:.3g} s the poles are within "
-                            f"{conv['method2']:.2%} (redesign) and {conv['method1']:.2%} "
-                            "(ZOH of the compensator) of the largest continuous pole. Method 1 "
-                            "loses the 30 rad/s filter pole first; first unstable T: method 1 "
-                            f"{conv['method1_first_unstable_T']:.3g} s, method 2 "
-                            f"{conv['method2_first_unstable_T']:.3g} s."))  # fmt: skip
+                            "continuous closed loops",
+                            f"At T = {conv['T']:.3g} s the redesigned loops (method 2) are "
+                            f"within {conv['lat_method2']:.1%} (lateral) and "
+                            f"{conv['lon_method2']:.1%} (longitudinal) of the largest "
+                            "continuous pole; the zero-order-hold compensators (method 1) "
+                            f"{conv['lat_method1']:.0%} and {conv['lon_method1']:.0%}: they "
+                            "lose the fast filter poles first, and in the longitudinal loop, with "
+                            "its three real poles close together, they approach "
+                            "the continuous loop only below T = 1e-4 s. First unstable T, "
+                            "method 1 / "
+                            f"2: lateral {conv['lat_method1_first_unstable_T']:.3g} / "
+                            f"{conv['lat_method2_first_unstable_T']:.3g} s, longitudinal "
+                            f"{conv['lon_method1_first_unstable_T']:.3g} / "
+                            f"{conv['lon_method2_first_unstable_T']:.3g} s (nan: stable over "
+                            "the range)."))  # fmt: skip
     fig, run = _fig_step(ctx, sched)
     ipsi = states.LATERAL_HEADING_STATES.index("psi")
     figs.append(ctx.savefig(fig, "fig-5.3.3", "Figure 5.3.3",
