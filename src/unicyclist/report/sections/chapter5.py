@@ -146,9 +146,11 @@ def comparisons(ctx: ReportContext) -> list[Comparison]:
                 f"{np.array2string(np.array(ex), precision=5)}")  # fmt: skip
         if not gain:
             pe = [float(pred[k](w)) for w in VALUE_SPEEDS]
-            note += (f"; predictor form {np.array2string(np.array(pe), precision=5)}. "
-                     "The filter (current-estimate) form is the closer one (h3, h7 slopes, "
-                     "h9); the offsets in h1, h2, h4, h5, h7, h8 remain unexplained.")  # fmt: skip
+            closer = "filter" if np.mean(np.abs(np.subtract(cv, pv))) <= np.mean(
+                np.abs(np.subtract(pe, pv))) else "predictor"  # fmt: skip
+            note += (f"; predictor form {np.array2string(np.array(pe), precision=5)}; the "
+                     f"{closer} form is the closer here. Neither form, nor the other noise "
+                     "discretisations tried, explains the offsets of most h.")  # fmt: skip
         out.append(compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
                            pv, cv, vtol, note=note))  # fmt: skip
     g1 = values[:, S.ELEMENT_NAMES.index("g1")]
@@ -500,6 +502,14 @@ def build(ctx: ReportContext) -> Section:
     acc = sched.accuracy
     assert acc is not None
     fits = _fits(ctx, "filter")
+    pred = _fits(ctx, "predictor")
+    closer: dict[str, list[str]] = {"filter": [], "predictor": []}
+    w4 = np.array(VALUE_SPEEDS)
+    for k in GAINS[3:]:
+        pv = np.polyval(lookup(f"schedule.{k}"), w4)
+        df = np.mean(np.abs(fits[k](w4) - pv))
+        dp = np.mean(np.abs(pred[k](w4) - pv))
+        closer["filter" if df <= dp else "predictor"].append(k)
     sec = Section(
         id="chapter5",
         title="Sections 3.12, 4.10 and chapter 5: discrete controller and gain schedule",
@@ -516,8 +526,12 @@ def build(ctx: ReportContext) -> Section:
         "(current-estimate) gain M: x[k|k] = x[k|k-1] + M (y[k] - x[k|k-1]), then "
         "x[k+1|k] = Phi x[k|k] + Gamma u[k]; u[k] uses x[k|k]. The <b>predictor</b> gain is "
         "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). The "
-        "thesis does not say which it printed; its h3 and h7 slopes and h9 are closer to "
-        "M. Both are available (<code>--form predictor</code>).</p>"
+        "thesis does not say which it printed, and its h1..h9 match neither closely: the "
+        f"filter form is the closer for {', '.join(closer['filter']) or 'none'}, the "
+        f"predictor form for {', '.join(closer['predictor']) or 'none'} (mean distance over "
+        "1-4 rad/s). The filter form is the default since MATLAB, the thesis's likely tool, "
+        "returns it, and the largest and best-matched gain h9 and the h3 slope favour it. "
+        "Both are available (<code>--form predictor</code>).</p>"
         "<p><b>The fit grid.</b> 5.3 does not give its grid. Fitting exact designs at "
         "Omega = 1, 2, ..., 20 rad/s reproduces all 22 printed g1, g2 coefficients to within "
         "one unit of the last printed digit, and the 5.2.2 slopes to all five digits, so "
