@@ -400,6 +400,8 @@ def _critical(ctx: ReportContext) -> tuple[Figure, str]:
     # with friction the roll mode keeps a slow real root above Omega_c
     A, _ = linearise(full, p, 1.2 * Wc, 0.0)
     slow = float(np.linalg.eigvals(A[np.ix_(lat, lat)]).real.max())
+    A, _ = linearise(full, p, 0.0, 0.0)
+    standstill = float(np.linalg.eigvals(A[np.ix_(lat, lat)]).real.max())
     G = (p.m_w * p.r_w + p.m_f * (p.r_w + p.r_f) + p.m_t * (p.r_w + p.l_t)) * p.g
     table = (
         "<h3>Roll critical speed</h3><p>With the turntable free and no yaw friction the "
@@ -419,7 +421,9 @@ def _critical(ctx: ReportContext) -> tuple[Figure, str]:
         f"<tr><td>largest real part at 1.2 Omega_c with f_psi = {p.f_psi:g} (1/s)</td>"
         f"<td>{slow:.3e}</td></tr></table>"
         "<p>With yaw friction the constant term of the characteristic polynomial, "
-        "-K_phi f_psi, stays negative, so a slow real root remains above Omega_c: "
+        "-K_phi f_psi, stays negative, so a real unstable root remains above Omega_c "
+        f"({slow:.3g} 1/s at 1.2 Omega_c against {standstill:.3g} 1/s at standstill), "
+        "shrinking roughly as K_phi f_psi / (Omega^2 I2_W k - K_phi (I3_W + I3_F)): "
         "friction turns the neutral gyroscopic stabilisation into a slow divergence.</p>"
     )
     return f, table
