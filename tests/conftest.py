@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import os
 
+# The models are small (at most tens of states): a multi-threaded BLAS only adds
+# thread hand-offs, and on a loaded 2-core machine made each design ~20x slower.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import pytest
 from hypothesis import HealthCheck, settings
 

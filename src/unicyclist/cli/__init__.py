@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+# Before numpy loads: the matrices here are small, and a multi-threaded BLAS makes each
+# Riccati solve many times slower on a busy machine. A user's own setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from collections.abc import Sequence
 from typing import NoReturn
 
