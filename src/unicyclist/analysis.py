@@ -17,6 +17,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist.errors import UnicyclistError
+from unicyclist.params import Parameters
 
 __all__ = [
     "Eigenstructure",
@@ -34,6 +35,7 @@ __all__ = [
     "modal_controllability",
     "modal_controllability_naive",
     "observability_rank",
+    "roll_critical_speed",
     "root_locus",
     "siso_system",
     "siso_tf",
@@ -463,3 +465,33 @@ def _follow(prev: NDArray[np.complex128], new: NDArray[np.complex128]) -> NDArra
     out = np.empty_like(new)
     out[r] = new[c]
     return out
+
+
+# ----------------------------------------------------------------------------- wheel speed
+
+
+def roll_critical_speed(params: Parameters) -> float:
+    """Wheel speed (rad/s) at which the open-loop roll instability vanishes (4.5).
+
+    With the turntable free (Gamma_t = 0) and no yaw friction the lateral model
+    phi_ddot = a12 phi + a13 psi_dot, psi_ddot = a31 phi_dot has the roll modes
+    s^2 = a12 + a13 a31, where a13 and a31 are proportional to the wheel speed. They
+    become neutrally stable where a12 + a13 a31 = 0:
+
+        Omega_c^2 = -a12 Omega^2 / (a13 a31) = K_phi (I3_W + I3_F) / (I2_W K_psi),
+
+    K_phi the roll stiffness (gravity) and K_psi Omega the yaw-rate coupling of A.14.
+    The gyroscopic stabilisation of the rolling disc, for the whole robot.
+    """
+    from unicyclist import linear, states
+
+    W = 1.0
+    A = np.asarray(linear.lateral(params.replace(f_psi=0.0), W).A)
+    i = states.LATERAL_STATES.index
+    a12 = A[i("phi_dot"), i("phi")]
+    a13 = A[i("phi_dot"), i("psi_dot")]
+    a31 = A[i("psi_dot"), i("phi_dot")]
+    ratio = -a12 / (a13 * a31)
+    if not ratio > 0:
+        raise UnicyclistError(f"no roll critical speed: -a12 / (a13 a31) = {ratio:g} <= 0")
+    return W * float(np.sqrt(ratio))

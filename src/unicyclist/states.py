@@ -52,6 +52,7 @@ UNITS: dict[str, str] = {
     "psi": "rad",
     "eta_dot": "rad/s",
     "eta": "rad",
+    "chi": "rad",
     "Gamma_w": "N m",
     "Gamma_t": "N m",
     "F": "N m",

@@ -4,7 +4,7 @@
 - :func:`thin_disc`: a robot that is a thin uniform disc (frame and turntable of
   negligible mass and inertia), the classic rolling disc (Routh; McDonald 2000);
 - :func:`disc_critical_speed`, :func:`disc_fall_rate`: the disc's closed forms;
-- :func:`roll_critical_speed`: the wheel speed at which the open-loop roll instability
+- :func:`roll_critical_speed` (from :mod:`unicyclist.analysis`): the wheel speed at which the open-loop roll instability
   of the lateral model (4.2, no yaw friction, free turntable) vanishes, in closed form
   from its coefficients;
 - :func:`roll_growth`: the square of the roll mode's rate from a model's linearisation.
@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from unicyclist import linear, states
+from unicyclist import states
+from unicyclist.analysis import roll_critical_speed
 from unicyclist.errors import SimulationError, UnicyclistError
 from unicyclist.mechanics.models import NonlinearModel, linearise, param_vector
 from unicyclist.params import Parameters
@@ -118,31 +119,6 @@ def disc_critical_speed(mass: float, radius: float, A: float, C: float, g: float
 def disc_fall_rate(mass: float, radius: float, A: float, g: float) -> float:
     """Rate of the static disc's fall, sqrt(m g r / (A + m r^2)); sqrt(4 g / (5 r)) thin."""
     return math.sqrt(mass * g * radius / (A + mass * radius**2))
-
-
-def roll_critical_speed(params: Parameters) -> float:
-    """Wheel speed at which the lateral model's roll instability vanishes (4.2).
-
-    With the turntable free (Gamma_t = 0) and no yaw friction the lateral model
-    phi_ddot = a12 phi + a13 psi_dot, psi_ddot = a31 phi_dot has the roll modes
-    s^2 = a12 + a13 a31, where a13 and a31 are proportional to the wheel speed. They
-    become neutrally stable where a12 + a13 a31 = 0:
-
-        Omega_c^2 = -a12 Omega^2 / (a13 a31) = K_phi (I3_W + I3_F) / (I2_W K_psi),
-
-    K_phi the roll stiffness (gravity) and K_psi Omega the yaw-rate coupling of A.14.
-    """
-    W = 1.0
-    lat = linear.lateral(params.replace(f_psi=0.0), W)
-    A = np.asarray(lat.A)
-    i = states.LATERAL_STATES.index
-    a12 = A[i("phi_dot"), i("phi")]
-    a13 = A[i("phi_dot"), i("psi_dot")]
-    a31 = A[i("psi_dot"), i("phi_dot")]
-    ratio = -a12 / (a13 * a31)
-    if not ratio > 0:
-        raise UnicyclistError(f"no roll critical speed: -a12 / (a13 a31) = {ratio:g} <= 0")
-    return W * math.sqrt(ratio)
 
 
 def roll_growth(model: NonlinearModel, params: Parameters, wheel_speed: float) -> float:

@@ -12,8 +12,8 @@ from unicyclist import analysis, linear
 from unicyclist.design.lateral import design_lateral
 from unicyclist.report import plots
 from unicyclist.report.build import ReportContext, Section
-from unicyclist.report.sections.chapter3 import state_space_block
 from unicyclist.report.reference import lookup
+from unicyclist.report.sections.chapter3 import state_space_block
 from unicyclist.report.values import Comparison, compare, compare_set
 
 __all__ = ["build", "comparisons", "controllability_demo"]
@@ -193,10 +193,21 @@ def build(ctx: ReportContext) -> Section:
         f"{demo['rank_with_friction']}.</p>"
     )
     figs = sec.figures
-    speeds = np.linspace(0.0, 1.6 * _critical_speed_estimate(ctx), 25 if ctx.quick else 161)
-    figs.append(ctx.savefig(_wheel_speed_locus(ctx, speeds), "fig-4.5.1", "Figure 4.5.1",
+    Wc = analysis.roll_critical_speed(ctx.params)
+    Ws = _self_stable_speed(ctx, Wc)
+    speeds = np.linspace(0.0, 1.6 * Wc, 25 if ctx.quick else 161)
+    figs.append(ctx.savefig(_wheel_speed_locus(ctx, speeds, Wc), "fig-4.5.1", "Figure 4.5.1",
                             "Open-loop lateral poles as the wheel speed rises; the roll pair "
-                            "meets and leaves the real axis, the gyroscopic effect."))  # fmt: skip
+                            "meets and leaves the real axis, the gyroscopic effect. Red: the "
+                            f"poles at the closed-form critical speed {Wc:.2f} rad/s "
+                            f"({Wc * ctx.params.r_w:.2f} m/s), where the frictionless roll "
+                            "modes become neutrally stable (see appendix 1). With the viscous "
+                            "yaw friction a slow real root is still unstable there"
+                            + (f"; it crosses into the left half plane at {Ws:.2f} rad/s."
+                               if np.isfinite(Ws) else
+                               " and stays so (ever slower) at every higher wheel speed "
+                               f"checked, up to {100 * Wc:.0f} rad/s: viscous yaw friction "
+                               "defeats the gyroscopic stabilisation.")))  # fmt: skip
     Li = analysis.siso_system(d.inner_loop_lqr, "u", "psi_dot")
     Lg = analysis.siso_system(d.inner_loop_lqg, "u", "psi_dot")
     figs.append(ctx.savefig(
@@ -229,15 +240,27 @@ def build(ctx: ReportContext) -> Section:
     return sec
 
 
-def _critical_speed_estimate(ctx: ReportContext) -> float:
-    """Wheel speed near which gyroscopic coupling cancels the roll instability:
-    s^2 = A(1,2) + A(1,3) A(3,1), with A(1,3) and A(3,1) proportional to Omega_o."""
-    A1 = np.asarray(linear.lateral(ctx.params, 1.0).A)
-    coupling = A1[0, 2] * A1[2, 0]
-    return float(np.sqrt(A1[0, 1] / -coupling)) if coupling < 0 else 20.0
+def _self_stable_speed(ctx: ReportContext, critical: float) -> float:
+    """Lowest wheel speed above which the lateral model (with its friction) has no
+    unstable pole, by bisection between the critical speed and a stable speed."""
+
+    def growth(w: float) -> float:
+        ev = np.linalg.eigvals(np.asarray(linear.lateral(ctx.params, w).A))
+        ev = ev[np.abs(ev) > 1e-9]  # the turntable integrator sits at 0
+        return float(ev.real.max())
+
+    lo, hi = critical, critical
+    while growth(hi) >= 0 and hi < 100 * critical:
+        hi *= 1.25
+    if growth(hi) >= 0:
+        return float("nan")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if growth(mid) >= 0 else (lo, mid)
+    return hi
 
 
-def _wheel_speed_locus(ctx: ReportContext, speeds: np.ndarray) -> Any:
+def _wheel_speed_locus(ctx: ReportContext, speeds: np.ndarray, critical: float) -> Any:
     vals = np.array(
         [np.linalg.eigvals(np.asarray(linear.lateral(ctx.params, w).A)) for w in speeds]
     )
@@ -245,6 +268,11 @@ def _wheel_speed_locus(ctx: ReportContext, speeds: np.ndarray) -> Any:
     sc = None
     for j in range(vals.shape[1]):
         sc = ax.scatter(vals[:, j].real, vals[:, j].imag, c=speeds, cmap="viridis", s=12)
+    pc = np.linalg.eigvals(np.asarray(linear.lateral(ctx.params, critical).A))
+    ax.plot(
+        pc.real, pc.imag, "rx", ms=10, mew=2, label=f"Omega_o = {critical:.2f} rad/s (critical)"
+    )
+    ax.legend(fontsize=8, loc="upper left")
     ax.axhline(0, color="k", lw=0.5)
     ax.axvline(0, color="k", lw=0.5)
     if sc is not None:
