@@ -117,8 +117,8 @@ def test_pitch_fall_is_an_event_not_an_error(lon):
     assert r.fell and r.stop_event is not None and r.stop_event.kind == "fall_pitch"
     # theta grows like 0.01 cosh(8.127 t) from rest: crossing 30 deg near t = 0.72 s
     t_cross = math.acosh(math.radians(30) / 0.01) / 8.1272
-    assert abs(r.stop_event.time - t_cross) < T / 4 + 2e-3
-    assert r.time[-1] == pytest.approx(r.stop_event.time)
+    assert abs(r.stop_event.time - t_cross) < 2e-3
+    assert r.time[-2] < r.stop_event.time <= r.time[-1]
     assert abs(r.state("theta")[-1]) > math.radians(30)
     assert r.summary["status"] == 10
 
@@ -127,7 +127,7 @@ def test_non_finite_state_is_caught():
     A = [[1e6]]  # explodes within a few steps
     plant = plants.linear_plant(A, [[0.0]], ("theta",), ("Gamma_w",))
     c = ctl.zero_controller(["Gamma_w"], T)
-    settings = loop.LoopSettings(pitch_limit=1e308)
+    settings = loop.LoopSettings(pitch_limit=1e308, integrator="rk4")
     r = loop.simulate(loop.prepare(plant, c, 1.0, initial={"theta": 1.0}, settings=settings))
     assert r.stop_event is not None and r.stop_event.kind == "non_finite"
     assert r.stop_event.time < 0.5 and not np.isfinite(r.state("theta")[-1])

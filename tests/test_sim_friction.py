@@ -27,7 +27,7 @@ def yaw_body(viscous: float = 0.0) -> plants.Plant:
     )
 
 
-def run(plant, duration, friction, *, torque=0.0, ramp=0.0, psi_dot0=0.0, substeps=2):
+def run(plant, duration, friction, *, torque=0.0, ramp=0.0, psi_dot0=0.0, integrator="auto"):
     ctrl = controllers.zero_controller(["Gamma"], 0.01)
     sim = loop.prepare(
         plant,
@@ -36,7 +36,7 @@ def run(plant, duration, friction, *, torque=0.0, ramp=0.0, psi_dot0=0.0, subste
         initial={"psi_dot": psi_dot0},
         feedforward={"Gamma": torque, "ramp": ramp},
         friction=friction,
-        settings=loop.LoopSettings(substeps=substeps),
+        settings=loop.LoopSettings(integrator=integrator),
     )
     return loop.simulate(sim)
 
@@ -50,10 +50,15 @@ def test_constant_torque_below_breakaway_never_moves():
     assert not r.events
 
 
+# "auto": exact zero-order-hold steps of the linear plant; "rk4": Runge-Kutta substeps
+INTEGRATORS = pytest.mark.parametrize("integrator", ["auto", "rk4"])
+
+
+@INTEGRATORS
 @pytest.mark.parametrize("viscous", [0.0, 0.05])
-def test_constant_torque_above_breakaway(viscous):
+def test_constant_torque_above_breakaway(viscous, integrator):
     G, Fk, Fs = 0.6, 0.3, 0.45
-    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, Fs), torque=G)
+    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, Fs), torque=G, integrator=integrator)
     t = r.time
     if viscous == 0:
         expected = (G - Fk) / I_YAW * t
@@ -64,10 +69,11 @@ def test_constant_torque_above_breakaway(viscous):
     assert len(r.events) == 1
 
 
+@INTEGRATORS
 @pytest.mark.parametrize("viscous", [0.0, 0.05])
-def test_time_to_stop_under_kinematic_friction(viscous):
+def test_time_to_stop_under_kinematic_friction(viscous, integrator):
     w0, Fk = 1.3, 0.25
-    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, 1.5 * Fk), psi_dot0=w0)
+    r = run(yaw_body(viscous), 4.0, YawFriction(Fk, 1.5 * Fk), psi_dot0=w0, integrator=integrator)
     if viscous == 0:
         t_stop = I_YAW * w0 / Fk
     else:
@@ -83,9 +89,10 @@ def test_time_to_stop_under_kinematic_friction(viscous):
         assert abs(r.state("psi")[-1] - 0.5 * w0 * t_stop) < 1e-10
 
 
-def test_stick_slip_under_ramped_torque():
+@INTEGRATORS
+def test_stick_slip_under_ramped_torque(integrator):
     k, Fk, Fs = 0.5, 0.3, 0.45  # torque k t breaks free at t_b = Fs / k = 0.9 s
-    r = run(yaw_body(0.0), 2.0, YawFriction(Fk, Fs), ramp=k)
+    r = run(yaw_body(0.0), 2.0, YawFriction(Fk, Fs), ramp=k, integrator=integrator)
     t_b = Fs / k
     assert [e.kind for e in r.events] == ["breakaway"]
     assert abs(r.events[0].time - t_b) < 1e-10
@@ -95,11 +102,12 @@ def test_stick_slip_under_ramped_torque():
     assert np.all(r.state("psi_dot")[t < t_b - 1e-9] == 0.0)
 
 
-def test_reversing_torque_sticks_then_reverses():
+@INTEGRATORS
+def test_reversing_torque_sticks_then_reverses(integrator):
     # a body spinning against a steady opposing torque larger than stiction: it stops and
     # slips backwards at once (a "reverse" event), with no chattering around zero
     Fk, Fs, G = 0.2, 0.3, -0.5
-    r = run(yaw_body(0.0), 3.0, YawFriction(Fk, Fs), torque=G, psi_dot0=0.7)
+    r = run(yaw_body(0.0), 3.0, YawFriction(Fk, Fs), torque=G, psi_dot0=0.7, integrator=integrator)
     t_rev = 0.7 * I_YAW / (Fk - G)  # decelerates at (G - Fk) / I
     assert [e.kind for e in r.events] == ["reverse"]
     assert abs(r.events[0].time - t_rev) < 1e-10
@@ -108,12 +116,13 @@ def test_reversing_torque_sticks_then_reverses():
     assert np.max(np.abs(r.state("psi_dot")[late] - expected)) < 1e-9
 
 
-def test_no_nan_and_mode_bookkeeping_with_sinusoidal_torque():
+@INTEGRATORS
+def test_no_nan_and_mode_bookkeeping_with_sinusoidal_torque(integrator):
     # many stick-slip cycles: the run stays finite and every transition alternates sensibly
     def torque(t):
         return 0.6 * np.sin(2 * np.pi * 0.7 * t)
 
-    r = run(yaw_body(0.03), 10.0, YawFriction(0.3, 0.45), torque=torque)
+    r = run(yaw_body(0.03), 10.0, YawFriction(0.3, 0.45), torque=torque, integrator=integrator)
     assert np.all(np.isfinite(r.states))
     kinds = [e.kind for e in r.events]
     assert kinds.count("breakaway") >= 5 and kinds.count("stick") >= 5

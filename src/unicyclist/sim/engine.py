@@ -217,9 +217,15 @@ def _new_mode_at_rest(F_req, Fs):
 def run_one(
     rhs, p, ctrl, cp, x0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seed,
     limits, tau, yaw, fidx, Fk, Fs, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary,
+    exact, PH, GA, record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary,
 ):  # fmt: skip
     """Run one closed loop for ``n_steps`` samples; returns the number of recorded rows.
+
+    ``exact``: the plant is linear and ``PH[0], GA[0]`` (free or slipping) and
+    ``PH[1], GA[1]`` (stuck: yaw-rate row constrained) are its exact zero-order-hold
+    transition matrices over one sample period; a sample without a friction event is
+    then one exact step (``n_sub`` is ignored), and a sample with an event is finished
+    by Runge-Kutta steps from the event on.
 
     Rows of ``X`` (states), ``Z`` (controller states), ``C`` (commands), ``A`` (applied
     input torques), ``FF`` (friction torque), ``MODE`` (friction mode) are written at each
@@ -253,6 +259,8 @@ def run_one(
     if seed >= 0:
         np.random.seed(seed)  # noqa: NPY002 - numba: per-thread generator, seeded per run
     friction = yaw >= 0 and fidx >= 0 and Fs > 0.0
+    if exact:
+        n_sub = 1
     h = T / n_sub
     n_ev = 0
     n_trans = 0
@@ -367,8 +375,30 @@ def run_one(
         for _q in range(n_sub):
             remaining = h
             guard = 0
+            t_prev = tt
+            p_prev = abs(x[pitch_idx]) if pitch_idx >= 0 else 0.0
+            r_prev = abs(x[roll_idx]) if roll_idx >= 0 else 0.0
             while remaining > 0.0:
-                _rk4(rhs, p, x, a, remaining, cmd, tau, mode, s, yaw, fidx, Fk, W, xn, an)
+                if exact and guard == 0:
+                    # exact zero-order-hold step of the linear plant in the current mode
+                    ms = 1 if mode == STUCK else 0
+                    for j in range(m):
+                        ub[j] = a[j]
+                    if mode == SLIP:
+                        ub[fidx] = a[fidx] - Fk * s
+                    for i in range(n):
+                        acc = 0.0
+                        for q in range(n):
+                            acc += PH[ms, i, q] * x[q]
+                        for q in range(m):
+                            acc += GA[ms, i, q] * ub[q]
+                        xn[i] = acc
+                    if mode == STUCK:
+                        xn[yaw] = 0.0
+                    for j in range(m):
+                        an[j] = a[j]
+                else:
+                    _rk4(rhs, p, x, a, remaining, cmd, tau, mode, s, yaw, fidx, Fk, W, xn, an)
                 g_end = 1.0
                 if friction and mode != FREE:
                     g_end = _event_value(rhs, p, xn, an, mode, s, yaw, fidx, Fs, ub, f0b, f1b)
@@ -447,15 +477,23 @@ def run_one(
             for i in range(n):
                 if not math.isfinite(x[i]):
                     bad = EV_NONFINITE
+            t_fall = tt
             if bad == 0 and pitch_idx >= 0 and abs(x[pitch_idx]) > pitch_limit:
                 bad = EV_PITCH
+                # crossing time by linear interpolation within the substep
+                t_fall = t_prev + (tt - t_prev) * (pitch_limit - p_prev) / (
+                    abs(x[pitch_idx]) - p_prev
+                )
             if bad == 0 and roll_idx >= 0 and abs(x[roll_idx]) > roll_limit:
                 bad = EV_ROLL
+                t_fall = t_prev + (tt - t_prev) * (roll_limit - r_prev) / (
+                    abs(x[roll_idx]) - r_prev
+                )
             if bad != 0:
                 status = bad
                 t_end = tt
                 if n_ev < ev_t.size:
-                    ev_t[n_ev] = tt
+                    ev_t[n_ev] = t_fall
                     ev_code[n_ev] = bad
                 n_ev += 1
                 stop = True
@@ -500,10 +538,11 @@ def run_one(
 def run_batch(
     rhs, P, ctrl, CP, X0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seeds,
     limits, tau, yaw, fidx, FK, FS, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    summaries,
+    exact, PH, GA, summaries,
 ):  # fmt: skip
     """Many runs in parallel (summary only): row ``i`` of ``P`` (plant parameters), ``CP``
-    (controller constants), ``X0``, ``FK``, ``FS`` and ``seeds`` defines run ``i``."""
+    (controller constants), ``X0``, ``FK``, ``FS``, ``seeds``, ``PH`` and ``GA`` defines
+    run ``i``."""
     R = X0.shape[0]
     n = X0.shape[1]
     m = limits.size
@@ -520,6 +559,6 @@ def run_batch(
         run_one(
             rhs, P[i], ctrl, CP[i], X0[i], z0, T, n_steps, n_sub, refs, uff, meas, noise_std,
             quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx, roll_idx,
-            psi_idx, pitch_limit, roll_limit, False, X, Z, C, A, FF, MODE, ev_t, ev_c,
-            summaries[i],
+            psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], False, X, Z, C, A, FF, MODE,
+            ev_t, ev_c, summaries[i],
         )  # fmt: skip

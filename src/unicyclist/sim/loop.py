@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from unicyclist.errors import SimulationError
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
-from unicyclist.sim.controllers import BoundController, Controller
+from unicyclist.sim.controllers import BoundController, Controller, zoh
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.plants import Plant
 from unicyclist.sim.results import Event, SimulationResult
@@ -45,6 +45,10 @@ class LoopSettings:
     """|phi| beyond which the robot has fallen, rad."""
     event_capacity: int = 10000
     """Most events kept per run (later ones are counted only)."""
+    integrator: str = "auto"
+    """``"auto"``: a linear plant without motor lags steps exactly (zero-order-hold
+    transition matrices per friction mode), others by Runge-Kutta substeps;
+    ``"rk4"``: Runge-Kutta substeps for every plant."""
 
     def __post_init__(self) -> None:
         for name in ("sample_period", "pitch_limit", "roll_limit"):
@@ -57,14 +61,17 @@ class LoopSettings:
             or (self.substeps < 1)
         ):
             raise SimulationError(f"substeps = {self.substeps!r} must be a positive integer")
+        if self.integrator not in ("auto", "rk4"):
+            raise SimulationError(f"integrator = {self.integrator!r}: expected 'auto' or 'rk4'")
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "sample_period": self.sample_period,
             "substeps": self.substeps,
             "pitch_limit": self.pitch_limit,
             "roll_limit": self.roll_limit,
             "event_capacity": self.event_capacity,
+            "integrator": self.integrator,
         }
 
 
@@ -86,6 +93,7 @@ class Simulation:
     settings: LoopSettings
     seed: int | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_steps(self) -> int:
@@ -98,8 +106,46 @@ class Simulation:
         need = math.ceil(2.0 * T / tau) if math.isfinite(tau) else 1
         return max(self.settings.substeps, need)
 
+    @property
+    def exact(self) -> bool:
+        """Whether the engine steps this plant exactly (see LoopSettings.integrator)."""
+        return (
+            self.settings.integrator == "auto"
+            and self.plant.is_linear
+            and not math.isfinite(self.actuators.min_time_constant())
+        )
+
+    def transition_matrices(
+        self, plant: Plant | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Exact ZOH matrices (free/slipping, stuck) of a linear plant; dummies otherwise."""
+        pl = plant or self.plant
+        key = f"zoh-{id(pl)}"
+        if key not in self._cache:
+            self._cache[key] = (pl, self._transition_matrices(pl))
+        return self._cache[key][1]
+
+    def _transition_matrices(self, pl: Plant) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        n, m = pl.n, pl.m
+        if not (self.exact and pl.matrices is not None):
+            return np.zeros((2, n, n)), np.zeros((2, n, m))
+        A, B = pl.matrices
+        T = self.settings.sample_period
+        PH = np.zeros((2, n, n))
+        GA = np.zeros((2, n, m))
+        PH[0], GA[0] = zoh(A, B, T)
+        k, f = pl.index("psi_dot"), pl.input_index("F")
+        if k >= 0 and f >= 0 and B[k, f] != 0.0:
+            # stuck: F = -(A_k x + B_k u) / b_k keeps psi_ddot = 0, i.e. x' = Pr (A x + B u)
+            b = B[:, f]
+            Pr = np.eye(n) - np.outer(b, np.eye(n)[k]) / b[k]
+            PH[1], GA[1] = zoh(Pr @ A, Pr @ B, T)
+        else:
+            PH[1], GA[1] = PH[0], GA[0]
+        return PH, GA
+
     def with_(self, **changes: Any) -> Simulation:
-        return replace(self, **changes)
+        return replace(self, _cache={}, **changes)
 
     def engine_args(self) -> dict[str, Any]:
         """The engine's arguments (shared by single runs and batches)."""
@@ -107,6 +153,7 @@ class Simulation:
         std, q = self.sensors.arrays(p.state_names)
         lim, tau = self.actuators.arrays(p.input_names)
         s = self.settings
+        PH, GA = self.transition_matrices()
         return {
             "rhs": p.rhs,
             "p": p.p,
@@ -134,6 +181,9 @@ class Simulation:
             "psi_idx": p.index("psi"),
             "pitch_limit": s.pitch_limit,
             "roll_limit": s.roll_limit,
+            "exact": self.exact,
+            "PH": PH,
+            "GA": GA,
         }
 
 
@@ -237,7 +287,7 @@ def simulate(sim: Simulation) -> SimulationResult:
     T = sim.settings.sample_period
     time = np.arange(rows) * T
     if summary[0] != 0:
-        time[-1] = summary[1]  # the fall's own time
+        time[-1] = summary[1]  # the end of the substep in which it fell
     events = [
         Event(time=float(ev_t[i]), kind=engine.EVENT_NAMES[int(ev_c[i])])
         for i in range(min(n_ev, cap))
@@ -276,7 +326,11 @@ def describe(sim: Simulation) -> dict[str, Any]:
         "friction": sim.friction.to_dict(),
         "sensors": sim.sensors.to_dict(),
         "actuators": sim.actuators.to_dict(),
-        "settings": {**sim.settings.to_dict(), "substeps_used": sim.substeps},
+        "settings": {
+            **sim.settings.to_dict(),
+            "substeps_used": 1 if sim.exact else sim.substeps,
+            "exact_linear_steps": sim.exact,
+        },
         "seed": sim.seed,
     }
     meta.update(sim.metadata)

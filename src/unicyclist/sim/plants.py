@@ -74,6 +74,14 @@ class Plant:
     description: str = ""
     model: Any = field(default=None, repr=False, compare=False)
     """The NonlinearModel behind a nonlinear plant (None for linear ones)."""
+    matrices: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(
+        default=None, repr=False, compare=False
+    )
+    """(A, B) of a linear plant, for the exact zero-order-hold step."""
+
+    @property
+    def is_linear(self) -> bool:
+        return self.matrices is not None
 
     def index(self, name: str) -> int:
         """Position of a state, -1 if the plant has none of that name."""
@@ -150,6 +158,7 @@ def linear_plant(
         p=_linear_vector(A, B),
         wheel_speed=float(wheel_speed),
         description=description,
+        matrices=(A, B),
     )
 
 

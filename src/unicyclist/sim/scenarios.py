@@ -122,7 +122,7 @@ class Scenario:
 
 
 SCENARIOS: dict[str, Scenario] = {}
-PLUGIN_MODULES: list[str] = []
+PLUGIN_MODULES: list[str] = ["unicyclist.sim.scenario_bangbang"]
 """Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
 
 

@@ -1,0 +1,213 @@
+"""Many runs of one scenario at once: arrays of friction levels, parameters, seeds.
+
+:func:`run_batch` takes a prepared :class:`unicyclist.sim.loop.Simulation` and runs it
+for every row of the given arrays (scalars broadcast), in parallel over the machine's
+cores (numba ``prange``), keeping only the summary metrics of each run
+(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 12 numbers), so that 100,000 runs need
+about 10 MB. Long batches show a progress bar.
+
+Parameter variations rebuild the plant only (the controller stays the one designed for
+the nominal robot: a robustness study); ``plant_for`` says how to build the plant for a
+robot when it is not one of the nonlinear models.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba.core.errors import NumbaExperimentalFeatureWarning
+from numpy.typing import ArrayLike, NDArray
+
+from unicyclist.errors import SimulationError
+from unicyclist.params import Parameters
+from unicyclist.sim import engine
+from unicyclist.sim.loop import Simulation
+from unicyclist.sim.plants import Plant, params_vector
+
+__all__ = ["BatchResult", "run_batch"]
+
+
+@dataclass
+class BatchResult:
+    """Summary metrics of every run (rows) and the inputs that defined them."""
+
+    summary: NDArray[np.float64]
+    fields: tuple[str, ...]
+    inputs: dict[str, NDArray[Any]] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def runs(self) -> int:
+        return int(self.summary.shape[0])
+
+    def column(self, name: str) -> NDArray[np.float64]:
+        return self.summary[:, self.fields.index(name)]
+
+    @property
+    def fell(self) -> NDArray[np.bool_]:
+        return self.column("status") != 0
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.summary.nbytes + sum(v.nbytes for v in self.inputs.values()))
+
+    @property
+    def bytes_per_run(self) -> float:
+        return self.nbytes / max(self.runs, 1)
+
+    def to_dataframe(self) -> Any:
+        import pandas as pd
+
+        df = pd.DataFrame({k: v for k, v in self.inputs.items() if v.ndim == 1})
+        for i, f in enumerate(self.fields):
+            df[f] = self.summary[:, i]
+        return df
+
+
+def _broadcast(values: dict[str, ArrayLike | None], default_len: int) -> tuple[int, dict]:
+    arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in values.items() if v is not None}
+    lengths = {len(a) for a in arrays.values() if len(a) != 1}
+    if len(lengths) > 1:
+        raise SimulationError(
+            "batch arrays must have one common length (or length 1): got "
+            + ", ".join(f"{k}: {len(a)}" for k, a in arrays.items())
+        )
+    R = lengths.pop() if lengths else default_len
+    return R, arrays
+
+
+def run_batch(
+    sim: Simulation,
+    *,
+    kinematic: ArrayLike | None = None,
+    stiction: ArrayLike | None = None,
+    seeds: ArrayLike | None = None,
+    params: Sequence[Parameters] | None = None,
+    plant_for: Callable[[Parameters], Plant] | None = None,
+    initial: ArrayLike | None = None,
+    runs: int = 1,
+    chunk: int = 8192,
+    progress: bool | None = None,
+) -> BatchResult:
+    """Run ``sim`` once per row of the arrays given (summary metrics only).
+
+    ``kinematic``/``stiction``: Coulomb friction levels, N m (default: the simulation's);
+    ``seeds``: sensor-noise seeds; ``params``: robots (the plant rebuilt by ``plant_for``,
+    or by the nonlinear model's parameter vector); ``initial``: rows of initial states.
+    ``progress``: show a progress bar (default: when the batch will take over 3 s).
+    """
+    R, arr = _broadcast(
+        {"kinematic": kinematic, "stiction": stiction, "seeds": seeds, "initial_row": None},
+        runs,
+    )
+    if params is not None:
+        if len(params) not in (1, R) and R != runs:
+            raise SimulationError(f"{len(params)} parameter sets for {R} runs")
+        R = len(params) if R in (1, runs) and len(params) > 1 else R
+    if initial is not None:
+        X0 = np.atleast_2d(np.asarray(initial, float))
+        if X0.shape[1] != sim.plant.n:
+            raise SimulationError(
+                f"initial states have {X0.shape[1]} columns, the plant has {sim.plant.n}"
+            )
+        if X0.shape[0] not in (1, R):
+            if R in (1, runs):
+                R = X0.shape[0]
+            else:
+                raise SimulationError(f"{X0.shape[0]} initial states for {R} runs")
+    else:
+        X0 = sim.x0[None, :]
+    a = sim.engine_args()
+
+    def col(name: str, default: float) -> NDArray[np.float64]:
+        v = arr.get(name)
+        return np.broadcast_to(np.asarray(default if v is None else v, float), (R,)).copy()
+
+    FK = col("kinematic", sim.friction.kinematic)
+    FS = col("stiction", sim.friction.stiction)
+    if np.any(FS < FK) or np.any(FK < 0):
+        raise SimulationError("batch friction levels need 0 <= kinematic <= stiction")
+    seed0 = -1 if sim.seed is None else sim.seed
+    SEEDS = np.broadcast_to(np.asarray(arr.get("seeds", seed0), np.int64), (R,)).copy()
+    plants_list: list[Plant] | None = None
+    if params is not None:
+        if plant_for is not None:
+            plants_list = [plant_for(p) for p in params]
+            vecs = [pl.p for pl in plants_list]
+        elif sim.plant.kind in ("thesis", "full"):
+            vecs = [params_vector(p) for p in params]
+        else:
+            raise SimulationError(
+                "parameter batches on a linear plant need plant_for (how to build it)"
+            )
+        P_all = np.array(vecs)
+    else:
+        P_all = sim.plant.p[None, :]
+    PH0, GA0 = sim.transition_matrices()
+    if plants_list is not None and sim.exact:
+        mats = [sim.transition_matrices(pl) for pl in plants_list]
+        PH_all = np.array([m[0] for m in mats])
+        GA_all = np.array([m[1] for m in mats])
+    else:
+        PH_all, GA_all = PH0[None], GA0[None]
+    X0_all = X0
+    CP_all = a["cp"][None, :]
+    out = np.zeros((R, engine.N_SUMMARY))
+
+    def rows(arr_: NDArray[Any], lo: int, hi: int) -> NDArray[Any]:
+        if arr_.shape[0] == 1:
+            return np.repeat(arr_, hi - lo, axis=0)
+        return np.ascontiguousarray(arr_[lo:hi])
+
+    runner: Any = engine.run_batch
+
+    def go(lo: int, hi: int) -> None:
+        with warnings.catch_warnings():
+            # numba flags first-class functions inside prange as experimental
+            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+            runner(
+                a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
+                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"],
+                a["uff"], a["meas"], a["noise_std"], a["quant"], SEEDS[lo:hi], a["limits"],
+                a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
+                a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],
+                rows(PH_all, lo, hi), rows(GA_all, lo, hi), out[lo:hi],
+            )  # fmt: skip
+
+    t0 = time.perf_counter()
+    go(0, 1)  # compiles on first use
+    first = min(R, 257)
+    t1 = time.perf_counter()
+    if first > 1:
+        go(1, first)
+    per_run = (time.perf_counter() - t1) / max(first - 1, 1)
+    show = progress if progress is not None else per_run * (R - first) > 3.0
+    if show and R > first:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        with Progress(
+            TextColumn("simulating"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} runs"),
+            TimeRemainingColumn(),
+        ) as bar:
+            task = bar.add_task("batch", total=R, completed=first)
+            for lo in range(first, R, chunk):
+                hi = min(R, lo + chunk)
+                go(lo, hi)
+                bar.update(task, completed=hi)
+    else:
+        for lo in range(first, R, chunk):
+            go(lo, min(R, lo + chunk))
+    inputs: dict[str, NDArray[Any]] = {"kinematic": FK, "stiction": FS, "seed": SEEDS}
+    return BatchResult(
+        summary=out,
+        fields=engine.SUMMARY_FIELDS,
+        inputs=inputs,
+        seconds=time.perf_counter() - t0,
+    )

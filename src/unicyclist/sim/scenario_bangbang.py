@@ -1,0 +1,394 @@
+"""Chapter 6 scenarios and analyses: the bang-bang controller under stick-slip yaw friction.
+
+Registers the scenario ``fig-6.6.1`` (figure 6.6.1 a to j: a heading step with the
+pulse-width-modulated bang-bang controller of :mod:`unicyclist.design.bangbang` wrapped
+around the discrete lateral LQG controller, scheduled on the wheel speed, against yaw
+friction with stiction) and provides the analyses of the chapter 6 report section:
+
+* :func:`run_bang_bang`: one closed-loop run, any plant kind;
+* :func:`contrast`: the linear heading loop of 4.8.2 and the bang-bang loop under the
+  same Coulomb friction;
+* :func:`sweep`: unknown friction levels by hold intervals, summarised per run
+  (:class:`SweepRow`);
+* :func:`limit_cycle_table`: the limit cycle of 6.6.1 predicted against measured
+  (:class:`LimitCycleRow`).
+
+On a nonlinear plant the wheel is balanced and held at the lateral design speed by the
+complete longitudinal LQG compensator, packed into the same compiled step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from unicyclist.design.bangbang import (
+    BangBangController,
+    BangBangSettings,
+    measure_limit_cycle,
+    predict_limit_cycle,
+)
+from unicyclist.design.longitudinal import design_longitudinal
+from unicyclist.design.schedule import build_schedule
+from unicyclist.design.spec import DesignSpec
+from unicyclist.errors import SimulationError
+from unicyclist.params import Parameters
+from unicyclist.sim import controllers as ctl
+from unicyclist.sim import plants
+from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.loop import LoopSettings, Simulation, prepare, simulate
+from unicyclist.sim.results import SimulationResult
+from unicyclist.sim.scenarios import Option, Scenario, ScenarioContext, register
+from unicyclist.sim.sensors import SensorConfig
+
+__all__ = [
+    "DEFAULT_KINEMATIC",
+    "DEFAULT_STICTION_RATIO",
+    "PANELS",
+    "LimitCycleRow",
+    "SweepRow",
+    "bang_bang_controller",
+    "build_simulation",
+    "contrast",
+    "limit_cycle_table",
+    "run_bang_bang",
+    "sweep",
+]
+
+DEFAULT_KINEMATIC = 2.0
+"""Kinematic yaw friction of the scenario when none is given, N m at the contact. The
+thesis states no level. With the default stiction ratio the breakaway torque is 3 N m,
+above the largest torque the linear heading loop exerts at the frame for a 1 rad step
+(|K_psi| x 1 rad x n_t = 2.16 N m, figure 4.8.2.5c), so the linear loop stalls, while one
+pulse (n_t Gamma_f = 36 N m) breaks free at once."""
+DEFAULT_STICTION_RATIO = 1.5
+"""Stiction / kinematic friction when only the kinematic level is given (6.6 assumes
+about 1.5)."""
+
+PANELS: tuple[tuple[str, ...], ...] = (
+    ("psi", "psi_c"),  # a
+    ("phi_dot_hat",),  # b
+    ("phi_hat",),  # c
+    ("psi_dot_hat",),  # d
+    ("phi_dot",),  # e
+    ("phi",),  # f
+    ("psi_dot",),  # g
+    ("eta_dot",),  # h
+    ("Gamma_t",),  # i
+    ("friction_estimate", "F"),  # j (estimate, and the friction torque acting)
+)
+"""Figure 6.6.1 a to j, one panel each."""
+
+
+def bang_bang_controller(
+    params: Parameters,
+    spec: DesignSpec,
+    plant: plants.Plant,
+    settings: BangBangSettings,
+    *,
+    gains: str = "scheduled",
+) -> BangBangController:
+    """The bang-bang controller for ``plant``: scheduled (chapter 5) or fixed gains, with
+    the longitudinal LQG packed in on a plant that has a wheel."""
+    T = settings.sample_period
+    longitudinal = None
+    if "theta" in plant.state_names:
+        longitudinal = ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T)
+    if gains == "scheduled":
+        W = spec.lateral.wheel_speed
+        sch = build_schedule(params, spec, lo=0.25 * W, hi=4.0 * W, points=16, T=T, check=False)
+        return BangBangController.scheduled(params, spec, sch, settings, longitudinal=longitudinal)
+    if gains == "fixed":
+        return BangBangController.fixed(params, spec, settings, longitudinal=longitudinal)
+    raise SimulationError(f"gains = {gains!r} must be 'scheduled' or 'fixed'")
+
+
+def _plant(kind: str, params: Parameters, W: float) -> plants.Plant:
+    if kind == "linear":
+        return plants.linear_lateral(params, W)
+    return plants.make_plant(kind, params, W)
+
+
+def build_simulation(
+    params: Parameters,
+    spec: DesignSpec,
+    *,
+    plant: str = "full",
+    friction: YawFriction | None = None,
+    settings: BangBangSettings | None = None,
+    duration: float = 10.0,
+    heading_step: float = 1.0,
+    step_time: float = 0.0,
+    gains: str = "scheduled",
+    initial: dict[str, float] | None = None,
+    sensors: SensorConfig | None = None,
+    actuators: ActuatorConfig | None = None,
+    seed: int | None = None,
+) -> Simulation:
+    """One bang-bang closed loop, ready to run: a heading step of ``heading_step`` rad at
+    ``step_time`` s, at the lateral design wheel speed."""
+    s = settings or BangBangSettings(sample_period=spec.sample_period)
+    W = spec.lateral.wheel_speed
+    pl = _plant(plant, params, W)
+    if actuators is not None and "Gamma_t" in actuators.limits:
+        s.check_limit(actuators.limits["Gamma_t"])
+    c = bang_bang_controller(params, spec, pl, s, gains=gains)
+    refs: dict[str, Any] = {"psi_c": lambda t: heading_step * (t >= step_time)}
+    if "theta" in pl.state_names:
+        refs["Omega_c"] = W
+    fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)
+    return prepare(
+        pl,
+        c,
+        duration,
+        initial=initial,
+        references=refs,
+        friction=fr,
+        sensors=sensors,
+        actuators=actuators,
+        settings=LoopSettings(sample_period=s.sample_period),
+        seed=seed,
+        metadata={"bang_bang": s.to_dict(), "heading_step": heading_step},
+    )
+
+
+def run_bang_bang(params: Parameters, spec: DesignSpec, **kw: Any) -> SimulationResult:
+    """Build (:func:`build_simulation`) and run one bang-bang closed loop."""
+    return simulate(build_simulation(params, spec, **kw))
+
+
+def _settings_from(ctx: ScenarioContext) -> BangBangSettings:
+    return BangBangSettings(
+        amplitude=float(ctx.option("amplitude", 1.0)),
+        hold_interval=float(ctx.option("hold_interval", 0.05)),
+        sample_period=ctx.sample_period,
+    )
+
+
+def _build(ctx: ScenarioContext) -> Simulation:
+    return build_simulation(
+        ctx.params,
+        ctx.spec,
+        plant=ctx.plant,
+        friction=ctx.friction,
+        settings=_settings_from(ctx),
+        duration=ctx.duration,
+        heading_step=float(ctx.option("heading_step", 1.0)),
+        gains=str(ctx.option("gains", "scheduled")),
+        sensors=ctx.sensors,
+        actuators=ctx.actuators,
+        seed=ctx.seed,
+    )
+
+
+register(
+    Scenario(
+        "fig-6.6.1",
+        "Figure 6.6.1: heading step, gain-scheduled bang-bang controller, stick-slip friction",
+        "step of 1 rad in psi_c, 1 N m pulses over 0.05 s, friction estimated online",
+        10.0,
+        _build,
+        PANELS,
+        default_plant="full",
+        group="thesis",
+        options=(
+            Option("hold_interval", float, 0.05, "fig-6.6.1: hold interval Delta t_c, s"),
+            Option("amplitude", float, 1.0, "fig-6.6.1: pulse amplitude Gamma_f, motor N m"),
+            Option("heading_step", float, 1.0, "fig-6.6.1: heading step, rad"),
+            Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed"),
+        ),
+        compare_linear=False,
+    )
+)
+
+
+# ----------------------------------------------------------------------- analyses
+
+
+def contrast(
+    params: Parameters,
+    spec: DesignSpec,
+    *,
+    plant: str = "full",
+    friction: YawFriction | None = None,
+    duration: float = 15.0,
+    heading_step: float = 1.0,
+) -> dict[str, SimulationResult]:
+    """The linear heading controller of 4.8.2 and the bang-bang controller, same plant,
+    same Coulomb friction, same heading step (keys ``"linear"`` and ``"bang-bang"``)."""
+    fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)
+    T = spec.sample_period
+    W = spec.lateral.wheel_speed
+    pl = _plant(plant, params, W)
+    from unicyclist.design.lateral import design_lateral
+
+    lin = ctl.lateral_lqg(design_lateral(params, spec.lateral), T)
+    refs: dict[str, Any] = {"psi_c": heading_step}
+    if "theta" in pl.state_names:
+        lon = ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T)
+        lin = ctl.combine(lon, lin)
+        refs["Omega_c"] = W
+    r_lin = simulate(
+        prepare(pl, lin, duration, references=refs, friction=fr,
+                settings=LoopSettings(sample_period=T))
+    )  # fmt: skip
+    r_bb = run_bang_bang(
+        params, spec, plant=plant, friction=fr, duration=duration, heading_step=heading_step
+    )
+    return {"linear": r_lin, "bang-bang": r_bb}
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """One run of :func:`sweep`, measured over its last ``window`` seconds."""
+
+    friction: float
+    """Kinematic friction, N m at the contact (stiction 1.5 times it by default)."""
+    hold_interval: float
+    """Delta t_c, s."""
+    fell: bool
+    heading_error: float
+    """Mean |psi_c - psi| over the window, rad."""
+    limit_cycle_amplitude: float
+    """Half the peak-to-peak heading swing over the window, rad."""
+    friction_estimate: float
+    """Mean friction estimate over the window, N m."""
+    friction_estimate_error: float
+    """(estimate - kinematic level) / kinematic level."""
+    stuck_fraction: float
+    """Fraction of samples with the yaw motion stuck."""
+
+
+def _tail(r: SimulationResult, window: float) -> Any:
+    return r.time >= r.time[-1] - window
+
+
+def sweep(
+    params: Parameters,
+    spec: DesignSpec,
+    frictions: Sequence[float],
+    hold_intervals: Sequence[float],
+    *,
+    plant: str = "linear",
+    duration: float = 10.0,
+    window: float = 3.0,
+    heading_step: float = 1.0,
+    stiction_ratio: float = DEFAULT_STICTION_RATIO,
+) -> list[SweepRow]:
+    """Heading steps under friction levels the controller does not know in advance,
+    for each hold interval (the controller starts with a zero friction estimate)."""
+    rows = []
+    for dtc in hold_intervals:
+        s = BangBangSettings(hold_interval=float(dtc), sample_period=spec.sample_period)
+        for F in frictions:
+            r = run_bang_bang(
+                params, spec, plant=plant, friction=YawFriction.from_ratio(F, stiction_ratio),
+                settings=s, duration=duration, heading_step=heading_step, gains="fixed",
+            )  # fmt: skip
+            fell = r.fell
+            sel = _tail(r, window)
+            psi = r.state("psi")[sel]
+            est = r.estimate("friction_estimate")[sel]
+            mode = r.friction_mode[sel]
+            e = float(np.mean(est)) if not fell else math.nan
+            rows.append(
+                SweepRow(
+                    friction=float(F),
+                    hold_interval=float(dtc),
+                    fell=fell,
+                    heading_error=float(np.mean(np.abs(heading_step - psi)))
+                    if not fell
+                    else math.nan,
+                    limit_cycle_amplitude=0.5 * float(np.ptp(psi)) if not fell else math.nan,
+                    friction_estimate=e,
+                    friction_estimate_error=(e - F) / F if F > 0 else math.nan,
+                    stuck_fraction=float(np.mean(mode == 1)),
+                )
+            )
+    return rows
+
+
+@dataclass(frozen=True)
+class LimitCycleRow:
+    """Predicted (6.6.1) and measured limit cycle for one amplitude and friction."""
+
+    amplitude: float
+    """Gamma_f, motor N m."""
+    friction: float
+    """Kinematic friction, N m at the contact."""
+    predicted_frequency: float
+    """1 / Delta t_c (6.6.1), Hz."""
+    predicted_alternating_frequency: float
+    """1 / (2 Delta t_c), Hz."""
+    measured_frequency: float
+    """Dominant frequency of the simulated yaw rate, Hz."""
+    predicted_rate: float
+    """Yaw rate before a one-sample pulse, rad/s (6.6.1.1)."""
+    measured_rate: float
+    """Median |yaw rate| where a pulse starts, rad/s."""
+    predicted_heading_amplitude: float
+    """rad."""
+    measured_heading_amplitude: float
+    """rad."""
+    pulse_fraction: float
+    """Fraction of hold intervals with a pulse in the window."""
+    typical_width: float
+    """Median pulse width, s."""
+    slides: bool
+    """Whether the prediction's alternating cycle exists (friction does not stop it)."""
+
+
+def limit_cycle_table(
+    params: Parameters,
+    spec: DesignSpec,
+    amplitudes: Sequence[float],
+    frictions: Sequence[float],
+    *,
+    plant: str = "linear",
+    hold_interval: float = 0.05,
+    duration: float = 8.0,
+    window: float = 4.0,
+    stiction_ratio: float = DEFAULT_STICTION_RATIO,
+) -> list[LimitCycleRow]:
+    """Hold the heading (psi_c = 0) from a small roll error and measure the cycle the
+    pulses settle into, against :func:`unicyclist.design.bangbang.predict_limit_cycle`."""
+    rows = []
+    for A in amplitudes:
+        s = BangBangSettings(
+            amplitude=float(A), hold_interval=hold_interval, sample_period=spec.sample_period
+        )
+        for F in frictions:
+            r = run_bang_bang(
+                params, spec, plant=plant, friction=YawFriction.from_ratio(F, stiction_ratio),
+                settings=s, duration=duration, heading_step=0.0, gains="fixed",
+                initial={"phi": 0.02},
+            )  # fmt: skip
+            if r.fell:
+                raise SimulationError(f"limit-cycle run fell (Gamma_f = {A:g}, F = {F:g})")
+            m = measure_limit_cycle(
+                r.time, r.state("psi"), r.state("psi_dot"), r.torque("Gamma_t"), s,
+                window=window,
+            )  # fmt: skip
+            pr = predict_limit_cycle(params, s, F)
+            rows.append(
+                LimitCycleRow(
+                    amplitude=float(A),
+                    friction=float(F),
+                    predicted_frequency=pr.frequency_thesis,
+                    predicted_alternating_frequency=pr.frequency_alternating,
+                    measured_frequency=m.frequency,
+                    predicted_rate=pr.rate_before_pulse,
+                    measured_rate=m.rate_before_pulse,
+                    predicted_heading_amplitude=pr.heading_amplitude,
+                    measured_heading_amplitude=m.heading_amplitude,
+                    pulse_fraction=m.pulse_fraction,
+                    typical_width=m.typical_width,
+                    slides=pr.slides,
+                )
+            )
+    return rows
