@@ -136,9 +136,10 @@ class BangBangSettings:
     """Weight of each new interval's friction measurement in the running estimate,
     in (0, 1]: 1 uses the newest measurement alone (the thesis), smaller values average
     sensor noise over about 1 / gain intervals."""
-    rate_threshold: float = 0.005
-    """|yaw rate| below which a sample counts as stuck (no slope measured), rad/s; set it
-    above the gyro noise."""
+    rate_threshold: float = 0.01
+    """|yaw rate| below which a sample counts as stuck (no slope measured), rad/s. Set it
+    well above the gyro noise: the default is about four times the rate-gyro resolution
+    of chapter 2 (0.15 deg/s), so that a stuck wheel is rarely read as moving."""
     initial_estimate: float = 0.0
     """Friction estimate before the first measurement, N m at the contact."""
     max_estimate: float | None = None

@@ -36,6 +36,7 @@ SECTIONS: list[str] = [
     "chapter4",
     "appendix1",
     "chapter5",
+    "chapter6",
 ]
 
 

@@ -1,0 +1,334 @@
+"""Report section: chapter 6, the pulse-width-modulated bang-bang controller with online
+friction estimation, under stick-slip yaw friction."""
+
+from __future__ import annotations
+
+import html
+import math
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from unicyclist.design.bangbang import BangBangSettings, predict_limit_cycle, yaw_inertia
+from unicyclist.report.build import ReportContext, Section
+from unicyclist.report.reference import lookup
+from unicyclist.report.values import Comparison, compare
+from unicyclist.sim import scenario_bangbang as SB
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.results import SimulationResult
+
+__all__ = ["build"]
+
+_LETTERS = "abcdefghij"
+_PANEL_TEXT = {
+    "psi": (r"heading $\psi$, command $\psi_c$", "rad"),
+    "phi_dot_hat": (r"estimated roll rate $\hat{\dot\phi}$", "rad/s"),
+    "phi_hat": (r"estimated roll $\hat\phi$", "rad"),
+    "psi_dot_hat": (r"estimated yaw rate $\hat{\dot\psi}$", "rad/s"),
+    "phi_dot": (r"roll rate $\dot\phi$", "rad/s"),
+    "phi": (r"roll $\phi$", "rad"),
+    "psi_dot": (r"yaw rate $\dot\psi$", "rad/s"),
+    "eta_dot": (r"turntable rate $\dot\eta$", "rad/s"),
+    "Gamma_t": (r"turntable motor torque $\Gamma_t$", "N m"),
+    "friction_estimate": ("friction estimate, friction torque $F$", "N m"),
+}
+
+
+def _fig_661(r: SimulationResult, title: str) -> Any:
+    fig, axes = plt.subplots(5, 2, figsize=(11, 12.5), sharex=True)
+    t = r.time
+    for ax, names, letter in zip(axes.ravel(), SB.PANELS, _LETTERS, strict=True):
+        head = names[0]
+        text, unit = _PANEL_TEXT[head]
+        if head == "psi":
+            ax.plot(t, r.estimate("psi_c"), color="0.5", lw=1.0, label=r"$\psi_c$")
+            ax.plot(t, r.state("psi"), lw=1.2, label=r"$\psi$")
+        elif head.endswith("_hat"):
+            ax.plot(t, r.state(head[:-4]), color="0.6", lw=2.0, label="true")
+            ax.plot(t, r.estimate(head), lw=1.0, label="estimate")
+        elif head == "friction_estimate":
+            ax.plot(t, -r.friction_torque, color="0.6", lw=0.8, label="$-F$ acting")
+            ax.plot(t, r.estimate(head), lw=1.5, label="estimate")
+        elif head == "Gamma_t":
+            ax.plot(t, r.torque("Gamma_t"), lw=0.8)
+        else:
+            ax.plot(t, r.state(head), lw=1.0)
+        ax.set_title(f"6.6.1{letter}: {text}", fontsize=9)
+        ax.set_ylabel(unit)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("time t (s)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_contrast(runs: dict[str, SimulationResult], fr: YawFriction, n_t: float) -> Any:
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    brk = fr.stiction / n_t
+    for j, (label, r) in enumerate(runs.items()):
+        a = axes[:, j]
+        a[0].plot(r.time, np.full_like(r.time, float(r.metadata.get("heading_step", 1.0)))
+                  if "psi_c" not in r.estimate_names else r.estimate("psi_c"),
+                  color="0.5", lw=1.0, label=r"$\psi_c$")  # fmt: skip
+        a[0].plot(r.time, r.state("psi"), lw=1.2, label=r"$\psi$")
+        a[0].set_ylabel("heading (rad)")
+        a[0].legend(fontsize=7)
+        a[1].plot(r.time, r.state("psi_dot"), lw=1.0)
+        a[1].set_ylabel(r"yaw rate $\dot\psi$ (rad/s)")
+        a[2].plot(r.time, r.torque("Gamma_t"), lw=0.8, label=r"$\Gamma_t$")
+        for s in (1, -1):
+            a[2].axhline(s * brk, color="r", ls=":", lw=1.0,
+                         label="breakaway / $n_t$" if s == 1 else None)  # fmt: skip
+        a[2].set_ylabel(r"turntable motor torque (N m)")
+        a[2].legend(fontsize=7, loc="lower right")
+        a[2].set_xlabel("time t (s)")
+        name = "linear heading loop of 4.8.2" if label == "linear" else "bang-bang (chapter 6)"
+        a[0].set_title(name, fontsize=9)
+        for ax in a:
+            ax.grid(alpha=0.3)
+    for row in axes[:2]:
+        lo = min(ax.get_ylim()[0] for ax in row)
+        hi = max(ax.get_ylim()[1] for ax in row)
+        for ax in row:
+            ax.set_ylim(lo, hi)
+    fig.suptitle(
+        "Figure 4.8.2.5c against chapter 6: heading step under Coulomb yaw friction "
+        f"(kinematic {fr.kinematic:g} N m, stiction {fr.stiction:g} N m at the contact)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _fig_sweep(rows: list[SB.SweepRow], frictions: list[float], dtcs: list[float]) -> Any:
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for dtc in dtcs:
+        sub = [r for r in rows if r.hold_interval == dtc]
+        F = np.array([r.friction for r in sub])
+        ok = np.array([not r.fell for r in sub])
+        for ax, key in zip(
+            axes,
+            ("heading_error", "limit_cycle_amplitude", "friction_estimate_error"),
+            strict=True,
+        ):
+            v = np.array([getattr(r, key) for r in sub])
+            if key == "friction_estimate_error":
+                v = np.abs(v)
+            (ln,) = ax.plot(F[ok], v[ok], "o-", ms=3, label=rf"$\Delta t_c$ = {dtc:g} s")
+            if (~ok).any():
+                ax.plot(F[~ok], np.full((~ok).sum(), np.nan), "x")
+                top = ax.get_ylim()[1] if ax.lines else 1.0
+                ax.plot(F[~ok], np.full((~ok).sum(), top), "x", color=ln.get_color(), ms=7)
+    labels = ("mean heading error (rad)", "limit-cycle amplitude (rad)",
+              "|friction estimate error| (relative)")  # fmt: skip
+    for ax, lab in zip(axes, labels, strict=True):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("kinematic friction at the contact (N m)")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Chapter 6: unknown friction levels and hold intervals (x: the robot fell)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+def _fig_limit_cycle(rows: list[SB.LimitCycleRow]) -> Any:
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    amps = sorted({r.amplitude for r in rows})
+    for A in amps:
+        sub = [r for r in rows if r.amplitude == A]
+        F = [r.friction for r in sub]
+        for ax, pk, mk in (
+            (axes[0], "predicted_rate", "measured_rate"),
+            (axes[1], "predicted_heading_amplitude", "measured_heading_amplitude"),
+            (axes[2], "predicted_frequency", "measured_frequency"),
+        ):
+            (ln,) = ax.plot(F, [getattr(r, mk) for r in sub], "o-", ms=4,
+                            label=rf"simulated, $\Gamma_f$ = {A:g} N m")  # fmt: skip
+            ax.plot(F, [getattr(r, pk) for r in sub], "--", color=ln.get_color(),
+                    label=rf"6.6.1 predicted, $\Gamma_f$ = {A:g} N m")  # fmt: skip
+    axes[2].plot([rows[0].friction, rows[-1].friction],
+                 [rows[0].predicted_alternating_frequency] * 2, ":", color="k",
+                 label=r"$1 / (2 \Delta t_c)$")  # fmt: skip
+    axes[0].set_ylabel("|yaw rate| before a pulse (rad/s)")
+    axes[1].set_ylabel("heading limit-cycle amplitude (rad)")
+    axes[1].set_yscale("log")
+    axes[2].set_ylabel("limit-cycle frequency (Hz)")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("kinematic friction at the contact (N m)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=6)
+    axes[2].legend(fontsize=6)
+    fig.suptitle("6.6.1: limit cycle, impulse-balance prediction against simulation "
+                 r"(heading held, $\Delta t_c$ = 0.05 s)", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+def _fmt(v: float, nd: int = 3) -> str:
+    if isinstance(v, float) and math.isnan(v):
+        return "-"
+    return f"{v:.{nd}g}"
+
+
+def build(ctx: ReportContext) -> Section:
+    p, spec = ctx.params, ctx.spec
+    quick = ctx.quick
+    s = BangBangSettings(sample_period=spec.sample_period)
+    plant = "linear" if quick else "full"
+    fr = YawFriction.from_ratio(SB.DEFAULT_KINEMATIC, SB.DEFAULT_STICTION_RATIO)
+    sec = Section(
+        id="chapter6",
+        title="Chapter 6: pulse-width-modulated bang-bang controller, friction estimation",
+        intro=(
+            "The discrete lateral LQG controller (gains scheduled on the measured wheel speed) "
+            "computes a turntable torque each hold interval; the actuator block delivers the "
+            "same impulse as a pulse of fixed amplitude, quantised to whole samples (the "
+            "undelivered remainder carried to the next interval), measures the friction from "
+            "the yaw-rate slope while the torque is zero and stretches the pulse to make up "
+            f"for it. Simulations run on the {plant} plant with stick-slip yaw friction "
+            f"(stiction {SB.DEFAULT_STICTION_RATIO:g} times the kinematic level) that the "
+            "controller does not know in advance (its estimate starts at zero)."
+        ),
+    )
+    # ---- figure 6.6.1 a-j
+    dur = 4.0 if quick else 10.0
+    r = SB.run_bang_bang(p, spec, plant=plant, friction=fr, duration=dur)
+    sec.figures.append(ctx.savefig(
+        _fig_661(r, f"Figure 6.6.1 a-j: gain-scheduled bang-bang controller, 1 rad heading "
+                    f"step, {plant} plant, kinematic friction {fr.kinematic:g} N m"),
+        "fig-6.6.1", "Figure 6.6.1 a-j: heading step with the bang-bang controller",
+        f"Pulses of {s.amplitude:g} N m (motor) within hold intervals of "
+        f"{s.hold_interval:g} s at T = {s.sample_period:g} s. The heading moves in discrete "
+        "increments; the friction estimate (j) settles on the kinematic level plus the "
+        "viscous part within a few intervals.",
+    ))  # fmt: skip
+    sel = r.time >= r.time[-1] - min(3.0, 0.3 * dur)
+    est = float(np.mean(r.estimate("friction_estimate")[sel]))
+    # ---- contrast with the linear loop
+    runs = SB.contrast(p, spec, plant=plant, friction=fr, duration=dur + 5.0)
+    sec.figures.append(ctx.savefig(
+        _fig_contrast(runs, fr, p.n_t), "bang-bang-contrast",
+        "The linear heading loop stalls under friction; the bang-bang loop does not",
+        "Left: the complete lateral LQG controller of 4.8.2 (figure 4.8.2.5c). Its motor "
+        "torque stays below breakaway / n_t, the wheel never breaks free and the heading "
+        "does not move. Right: the bang-bang controller, same plant and friction.",
+    ))  # fmt: skip
+    lin_err = abs(1.0 - float(runs["linear"].state("psi")[-1]))
+    bb_err = abs(1.0 - float(runs["bang-bang"].state("psi")[-1]))
+    # ---- sweep
+    frictions = [0.01, 0.1, 1.0, 5.0] if quick else [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0]
+    dtcs = [0.05, 0.1, 0.2] if quick else [0.02, 0.05, 0.1, 0.2]
+    rows = SB.sweep(p, spec, frictions, dtcs, plant="linear", duration=6.0 if quick else 10.0)
+    sec.figures.append(ctx.savefig(
+        _fig_sweep(rows, frictions, dtcs), "bang-bang-sweep",
+        "Unknown friction and hold interval: heading error, limit cycle, estimate error",
+        "Linear lateral plant with stick-slip friction, 1 rad heading step, fixed gains; "
+        "measured over the last 3 s of 10 s. Estimate error relative to the kinematic "
+        "level (the estimate also holds the viscous and roll-coupling deceleration, which "
+        "dominate at the lowest levels).",
+    ))  # fmt: skip
+    trs = "".join(
+        f"<tr><td>{r_.friction:g}</td><td>{r_.hold_interval:g}</td>"
+        f"<td>{'yes' if r_.fell else 'no'}</td><td>{_fmt(r_.heading_error)}</td>"
+        f"<td>{_fmt(r_.limit_cycle_amplitude)}</td><td>{_fmt(r_.friction_estimate)}</td>"
+        f"<td>{_fmt(r_.friction_estimate_error)}</td><td>{r_.stuck_fraction:.2f}</td></tr>"
+        for r_ in rows
+    )
+    sec.blocks.append(
+        "<h3>Friction and hold-interval sweep</h3><table><tr><th>kinematic friction (N m)</th>"
+        "<th>Delta t_c (s)</th><th>fell</th><th>mean |heading error| (rad)</th>"
+        "<th>limit-cycle amplitude (rad)</th><th>friction estimate (N m)</th>"
+        "<th>estimate error (relative)</th><th>stuck fraction</th></tr>" + trs + "</table>"
+    )
+    # "no degradation": no fall and a mean heading error below 0.2 rad at every friction
+    # level up to 2 N m (the range of the issue)
+    ok_dtc = [
+        d for d in dtcs
+        if all(not r_.fell and r_.heading_error < 0.2
+               for r_ in rows if r_.hold_interval == d and r_.friction <= 2.0)
+    ]  # fmt: skip
+    # ---- limit cycle
+    amps = [0.5, 1.0] if quick else [0.25, 0.5, 1.0]
+    lfr = [0.05, 0.5, 2.0] if quick else [0.02, 0.05, 0.2, 0.5, 1.0, 2.0]
+    lc = SB.limit_cycle_table(p, spec, amps, lfr, duration=6.0 if quick else 10.0)
+    sec.figures.append(ctx.savefig(
+        _fig_limit_cycle(lc), "bang-bang-limit-cycle",
+        "6.6.1: limit cycle predicted from the impulse balance against simulation",
+        "Heading held at zero after a small roll error, linear plant, fixed gains, "
+        "measured over the last 4 s. Prediction: one-sample pulses reversing the yaw "
+        "rate every interval (6.6.1.1 with psi_dot_2 = -psi_dot_1).",
+    ))  # fmt: skip
+    lrows = "".join(
+        f"<tr><td>{x.amplitude:g}</td><td>{x.friction:g}</td>"
+        f"<td>{x.predicted_frequency:g} / {x.predicted_alternating_frequency:g}</td>"
+        f"<td>{x.measured_frequency:.3g}</td><td>{x.predicted_rate:.3g}</td>"
+        f"<td>{x.measured_rate:.3g}</td><td>{x.predicted_heading_amplitude:.3g}</td>"
+        f"<td>{x.measured_heading_amplitude:.3g}</td><td>{x.pulse_fraction:.2f}</td>"
+        f"<td>{x.typical_width:g}</td></tr>"
+        for x in lc
+    )
+    sec.blocks.append(
+        "<h3>Limit cycle (6.6.1): predicted against measured</h3><table><tr>"
+        "<th>Gamma_f (N m)</th><th>friction (N m)</th><th>predicted frequency 1/Dt_c / "
+        "1/(2 Dt_c) (Hz)</th><th>measured (Hz)</th><th>predicted |yaw rate| before pulse "
+        "(rad/s)</th><th>measured</th><th>predicted heading amplitude (rad)</th>"
+        "<th>measured</th><th>intervals with a pulse</th><th>pulse width (s)</th></tr>"
+        + lrows + "</table>"
+        "<p>" + html.escape(
+            "The impulse balance predicts the yaw rate at which the pulses reverse the yaw "
+            "motion well where friction is small (one-sample pulses from about -b to +a). "
+            "The closed loop does not reverse every interval, though: the linear controller "
+            "asks for pulses only in some intervals (the fraction above), so the heading "
+            "oscillation is slower and larger than the per-interval cycle the thesis's "
+            "F_lc = 1 / Delta t_c assumes."
+        ) + "</p>"
+    )  # fmt: skip
+    # ---- comparisons
+    lc_ref = next((x for x in lc if x.amplitude == 1.0 and x.friction == 0.05), lc[0])
+    pred = predict_limit_cycle(p, s, lc_ref.friction)
+    comps: list[Comparison] = [
+        compare("bang_bang.sample_period", "6.6", "sample period T (s)",
+                lookup("bang_bang.sample_period"), s.sample_period, 0.0),
+        compare("bang_bang.hold_interval", "6.6", "hold interval Delta t_c (s)",
+                lookup("bang_bang.hold_interval"), s.hold_interval, 0.0),
+        compare("bang_bang.torque_amplitude", "6.6", "pulse amplitude Gamma_f (N m, motor)",
+                lookup("bang_bang.torque_amplitude"), s.amplitude, 0.0),
+        compare("bang_bang.stiction_over_kinematic", "6.6", "stiction / kinematic friction",
+                lookup("bang_bang.stiction_over_kinematic"), SB.DEFAULT_STICTION_RATIO, 0.0),
+        compare("bang_bang.limit_cycle_frequency", "6.6.1",
+                "limit-cycle frequency (Hz): F_lc = 1 / Delta t_c against the simulated",
+                lookup("bang_bang.limit_cycle_frequency"), lc_ref.measured_frequency, 1.0,
+                note=f"prediction {pred.frequency_thesis:g} Hz; the simulated heading "
+                f"oscillates at {lc_ref.measured_frequency:.3g} Hz (Gamma_f = 1 N m, "
+                f"friction {lc_ref.friction:g} N m): pulses come only in "
+                f"{100 * lc_ref.pulse_fraction:.0f}% of the intervals, so the cycle spans "
+                "several intervals; a cycle reversing every interval would have period "
+                "2 Delta t_c (10 Hz)."),
+        compare("bang_bang.hold_interval_also_fine", "6.6",
+                "largest hold interval without degradation (s)",
+                lookup("bang_bang.hold_interval_also_fine"), max(ok_dtc) if ok_dtc else 0.0,
+                0.0, note="largest Delta t_c of the sweep (" + ", ".join(f"{d:g}" for d in dtcs)
+                + " s) at which no run up to 2 N m fell or kept a mean heading error above 0.2 rad; "
+                "at 0.2 s roll and yaw errors grow between pulses and the heading is lost."),
+    ]  # fmt: skip
+    sec.comparisons.extend(comps)
+    sec.blocks.append(
+        "<h3>Measured</h3><table><tr><th>quantity</th><th>value</th></tr>"
+        f"<tr><td>yaw inertia I3 = I3_W + I3_F (kg m^2)</td><td>{yaw_inertia(p):g}</td></tr>"
+        f"<tr><td>friction estimate at the end of figure 6.6.1 (N m; true kinematic "
+        f"{fr.kinematic:g})</td><td>{est:.4g}</td></tr>"
+        f"<tr><td>final heading error, linear loop of 4.8.2 (rad)</td><td>{lin_err:.3g}</td></tr>"
+        f"<tr><td>final heading error, bang-bang (rad)</td><td>{bb_err:.3g}</td></tr>"
+        f"<tr><td>largest linear-loop motor torque (N m) against breakaway / n_t</td>"
+        f"<td>{float(np.max(np.abs(runs['linear'].torque('Gamma_t')))):.3g} &lt; "
+        f"{fr.stiction / p.n_t:.3g}</td></tr></table>"
+    )
+    return sec
