@@ -35,6 +35,7 @@ SECTIONS: list[str] = [
     "chapter3",
     "chapter4",
     "appendix1",
+    "time_responses",
     "chapter5",
     "chapter6",
 ]

@@ -382,7 +382,7 @@ def _friction_case(kind: str) -> Callable[[ScenarioContext], Simulation]:
 _THETA0 = 10.0 * DEG
 _PHI0 = 10.0 * DEG
 _LONG_STATES = ("theta", "theta_dot")
-_LAT_STATES = ("phi", "phi_dot", "psi_dot")
+_LAT_STATES = (("phi", "phi_dot"), ("psi_dot",))
 
 register(
     Scenario(
@@ -451,7 +451,7 @@ register(
         "roll/yaw LQR on the true states at the design wheel speed, phi(0) = 10 deg",
         4.0,
         _lateral(ctl.lateral_lqr, phi0=_PHI0),
-        (_LAT_STATES, ("Gamma_t",)),
+        (*_LAT_STATES, ("Gamma_t",)),
     )
 )
 register(
@@ -462,8 +462,9 @@ register(
         4.0,
         _lateral(ctl.lateral_lqg_inner, phi0=_PHI0),
         (
-            ("phi_hat", "phi_dot_hat", "psi_dot_hat"),
-            _LAT_STATES,
+            ("phi_hat", "phi_dot_hat"),
+            ("psi_dot_hat",),
+            *_LAT_STATES,
             ("Gamma_t",),
         ),
     )
