@@ -71,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             p.add_argument(
                 "--" + opt.name.replace("_", "-"),
                 dest=f"opt_{opt.name}",
+                metavar=opt.name.upper(),
                 type=opt.type,
                 default=None,
                 help=opt.help + f" (default {opt.default})",
