@@ -152,10 +152,23 @@ def test_report_section(tmp_path):
     assert "chapter6" in SECTIONS
     rep = build_report(tmp_path, P, SPEC, sections=["chapter6"], quick=True)
     (sec,) = rep.sections
-    assert len(sec.figures) == 4
+    assert len(sec.figures) == 5
     for f in sec.figures:
         assert (tmp_path / f.path).stat().st_size > 10_000
     verdicts = {c.id: c.verdict for c in sec.comparisons}
     for k in ("sample_period", "hold_interval", "torque_amplitude", "stiction_over_kinematic"):
         assert verdicts[f"bang_bang.{k}"] == "match"
     assert "bang_bang.limit_cycle_frequency" in verdicts
+
+
+def test_friction_map_from_batch_runs():
+    """Batch runs (summary only): beyond stiction > n_t Gamma_f the pulses cannot move the
+    wheel; the linear loop's error grows with friction until it stalls."""
+    top = 1.2 * P.n_t * 1.0 / SB.DEFAULT_STICTION_RATIO
+    m = SB.friction_map(P, SPEC, [0.1, 1.0, top], [0.05, 0.1], duration=6.0)
+    assert m.fell.shape == (3, 2)
+    assert not m.fell[:2].any()
+    assert np.all(m.final_heading_error[:2] < 0.3)
+    assert np.allclose(m.final_heading_error[2], 1.0)  # stuck: no pulse breaks free
+    assert m.linear_final_heading_error[1] > 0.5 > m.linear_final_heading_error[0]
+    assert m.linear_final_heading_error[2] == pytest.approx(1.0)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from unicyclist.design.bangbang import (
     BangBangController,
@@ -50,11 +51,13 @@ __all__ = [
     "DEFAULT_KINEMATIC",
     "DEFAULT_STICTION_RATIO",
     "PANELS",
+    "FrictionMap",
     "LimitCycleRow",
     "SweepRow",
     "bang_bang_controller",
     "build_simulation",
     "contrast",
+    "friction_map",
     "limit_cycle_table",
     "run_bang_bang",
     "sweep",
@@ -392,3 +395,83 @@ def limit_cycle_table(
                 )
             )
     return rows
+
+
+@dataclass(frozen=True)
+class FrictionMap:
+    """Summary metrics over a grid of friction levels (rows) and hold intervals
+    (columns), from the simulator's batch runs (:func:`unicyclist.sim.batch.run_batch`)."""
+
+    frictions: Any
+    """Kinematic friction levels, N m at the contact."""
+    hold_intervals: Any
+    """Delta t_c, s."""
+    fell: Any
+    """bool (frictions x hold intervals)."""
+    final_heading_error: Any
+    """|psi_c - psi| at the end of the run, rad (NaN where it fell)."""
+    stuck_fraction: Any
+    """Fraction of samples with the yaw motion stuck."""
+    linear_final_heading_error: Any
+    """The same for the linear heading loop of 4.8.2 (one value per friction level)."""
+    linear_stuck_fraction: Any
+
+
+def friction_map(
+    params: Parameters,
+    spec: DesignSpec,
+    frictions: ArrayLike,
+    hold_intervals: ArrayLike,
+    *,
+    plant: str = "linear",
+    duration: float = 10.0,
+    heading_step: float = 1.0,
+    stiction_ratio: float = DEFAULT_STICTION_RATIO,
+) -> FrictionMap:
+    """Falls and final heading error of the bang-bang loop on a friction x hold-interval
+    grid, and of the linear heading loop per friction level (batch runs: summary only)."""
+    from unicyclist.design.lateral import design_lateral
+    from unicyclist.sim.batch import run_batch
+
+    F = np.asarray(frictions, float)
+    D = np.asarray(hold_intervals, float)
+    fell = np.zeros((F.size, D.size), bool)
+    err = np.full((F.size, D.size), np.nan)
+    stuck = np.zeros((F.size, D.size))
+
+    def metrics(sim: Simulation) -> Any:
+        b = run_batch(sim, kinematic=F, stiction=stiction_ratio * F, progress=False)
+        fl = b.fell
+        e = np.abs(heading_step - b.column("final_heading"))
+        return fl, np.where(fl, np.nan, e), b.column("stuck_fraction")
+
+    for j, dtc in enumerate(D):
+        s = BangBangSettings(hold_interval=float(dtc), sample_period=spec.sample_period)
+        sim = build_simulation(
+            params, spec, plant=plant, settings=s, duration=duration,
+            heading_step=heading_step, gains="fixed",
+        )  # fmt: skip
+        fell[:, j], err[:, j], stuck[:, j] = metrics(sim)
+    T = spec.sample_period
+    W = spec.lateral.wheel_speed
+    pl = _plant(plant, params, W)
+    lin: Any = ctl.lateral_lqg(design_lateral(params, spec.lateral), T)
+    refs: dict[str, Any] = {"psi_c": heading_step}
+    if "theta" in pl.state_names:
+        lon = ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T)
+        lin = ctl.combine(lon, lin)
+        refs["Omega_c"] = W
+    sim_lin = prepare(
+        pl, lin, duration, references=refs, friction=YawFriction.from_ratio(1.0, 1.0),
+        settings=LoopSettings(sample_period=T),
+    )  # fmt: skip
+    _, lerr, lstuck = metrics(sim_lin)
+    return FrictionMap(
+        frictions=F,
+        hold_intervals=D,
+        fell=fell,
+        final_heading_error=err,
+        stuck_fraction=stuck,
+        linear_final_heading_error=lerr,
+        linear_stuck_fraction=lstuck,
+    )

@@ -138,6 +138,42 @@ def _fig_sweep(rows: list[SB.SweepRow], frictions: list[float], dtcs: list[float
     return fig
 
 
+def _fig_map(m: SB.FrictionMap) -> Any:
+    from matplotlib.colors import LogNorm
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.3, 1]})
+    ax = axes[0]
+    err = np.where(m.fell, np.nan, np.maximum(m.final_heading_error, 1e-3))
+    im = ax.pcolormesh(m.hold_intervals, m.frictions, err, shading="nearest",
+                       norm=LogNorm(1e-3, 10.0), cmap="viridis")  # fmt: skip
+    fi, dj = np.nonzero(m.fell)
+    ax.plot(m.hold_intervals[dj], m.frictions[fi], "rx", ms=7, label="fell")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"hold interval $\Delta t_c$ (s)")
+    ax.set_ylabel("kinematic friction at the contact (N m)")
+    ax.set_title("bang-bang: final |heading error| after a 1 rad step", fontsize=9)
+    fig.colorbar(im, ax=ax, label="final |heading error| (rad)")
+    if len(fi):
+        ax.legend(fontsize=7, loc="upper left")
+    ax = axes[1]
+    j = int(np.argmin(np.abs(m.hold_intervals - 0.05)))
+    ax.plot(m.frictions, np.maximum(m.linear_final_heading_error, 1e-4), "o-", ms=3,
+            label="linear heading loop (4.8.2)")  # fmt: skip
+    ax.plot(m.frictions, np.maximum(m.final_heading_error[:, j], 1e-4), "s-", ms=3,
+            label=rf"bang-bang, $\Delta t_c$ = {m.hold_intervals[j]:.2g} s")  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("kinematic friction at the contact (N m)")
+    ax.set_ylabel("final |heading error| (rad)")
+    ax.set_title("1 rad heading step: linear loop against bang-bang", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.suptitle("Chapter 6: where the bang-bang loop works (simulator batch runs, linear "
+                 "plant, stiction 1.5 x kinematic)", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
 def _fig_limit_cycle(rows: list[SB.LimitCycleRow]) -> Any:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     amps = sorted({r.amplitude for r in rows})
@@ -250,6 +286,22 @@ def build(ctx: ReportContext) -> Section:
     )
     # "no degradation": no fall and a mean heading error below 0.2 rad at every friction
     # level up to 2 N m (the range of the issue)
+    fm = SB.friction_map(
+        p, spec,
+        np.geomspace(0.01, 30.0, 8 if quick else 25),
+        np.arange(0.02, 0.2001, 0.06 if quick else 0.01),
+        duration=6.0 if quick else 10.0,
+    )  # fmt: skip
+    sec.figures.append(ctx.savefig(
+        _fig_map(fm), "bang-bang-map",
+        "Friction level by hold interval: final heading error and falls (batch runs)",
+        "Summary-only batch runs of the simulator (final state after 10 s). The pulses "
+        f"exert n_t Gamma_f = {p.n_t * s.amplitude:g} N m at the frame: with stiction "
+        f"{SB.DEFAULT_STICTION_RATIO:g} times the kinematic level the wheel cannot break "
+        f"free beyond a kinematic level of {p.n_t * s.amplitude / SB.DEFAULT_STICTION_RATIO:.3g} "
+        "N m. Right: the linear heading loop's error reaches the whole step once its "
+        "torques stay below breakaway.",
+    ))  # fmt: skip
     ok_dtc = [
         d for d in dtcs
         if all(not r_.fell and r_.heading_error < 0.2
