@@ -135,6 +135,14 @@ def main() -> None:
         f"heading agreement {agree:.2e} rad, roll {np.max(np.abs(X_pc[:, jr] - r_lin.states[:, jr])):.2e} rad"
     )
 
+    smooth = lin.with_(friction=YawFriction())
+    X_s, _ = python_control_run(smooth)
+    agree_s = float(np.max(np.abs(X_s[:, ip] - loop.simulate(smooth).states[:, ip])))
+    print(
+        f"  without Coulomb friction the two agree to {agree_s:.2e} rad in heading (the "
+        "difference above is the Karnopp band against located stick-slip events)"
+    )
+
     # accuracy against a tight reference
     errs = []
     for sim, r in ((lin, r_lin), (full, r_full)):

@@ -75,3 +75,22 @@ def test_nonlinear_engine_agrees_with_reference():
     r = loop.simulate(sim)
     i = sim.plant.index("psi")
     assert np.max(np.abs(r.states[:, i] - X[:, i])) < 1e-8
+
+
+@pytest.mark.parametrize("kind", ["thesis", "full"])
+def test_stick_slip_on_nonlinear_plants(kind):
+    """Stuck yaw on a coupled nonlinear plant: the constraint torque (from the model's
+    acceleration, affine in F) holds psi_dot at exactly zero; the run agrees with the
+    tight reference, events included."""
+    sim = scenarios.build(
+        "heading-stick-slip", P, SPEC, plant=kind, duration=3.0,
+        friction=YawFriction.from_ratio(0.5, 1.5),
+    )  # fmt: skip
+    r = loop.simulate(sim)
+    stuck = r.friction_mode == 1
+    assert stuck.any() and np.all(r.state("psi_dot")[stuck] == 0.0)
+    assert np.all(np.abs(r.friction_torque[stuck]) <= 0.75 + 1e-12)
+    X, events = reference.reference_states(sim)
+    i = sim.plant.index("psi")
+    assert np.max(np.abs(r.states[:, i] - X[:, i])) < 1e-8
+    assert [e.kind for e in r.events] == [k for _, k in events]

@@ -11,7 +11,10 @@ plant ``x' = f(x, u)`` under a controller that is called once per sample period 
    (zero-order hold), optionally through a first-order motor lag;
 4. the plant is integrated from ``t_k`` to ``t_{k+1}`` with a fixed number of classical
    fourth-order Runge-Kutta substeps, never with a variable-step solver that steps over
-   a sample instant.
+   a sample instant. A linear plant without motor lags is instead stepped exactly, by
+   its zero-order-hold transition matrices for the current friction mode (computed once
+   per run); a sample in which a friction event occurs is finished by Runge-Kutta steps
+   from the located event on.
 
 Yaw friction (thesis 6.2, figure 6.2.1): the viscous part lives in the plant (``f_psi``);
 Coulomb friction enters through the plant input ``F`` as a hybrid system with three
