@@ -127,3 +127,21 @@ def test_cli_errors(capsys, tmp_path):
     assert main(["simulate", "heading-stick-slip", "--friction", "0.5",
                  "--stiction-ratio", "0.5"]) == 2  # fmt: skip
     assert "stiction ratio" in capsys.readouterr().err
+
+
+def test_rerun_from_netcdf_reproduces_the_run(tmp_path):
+    from unicyclist.sim.results import load_netcdf
+    from unicyclist.sim.sensors import sensor_preset
+
+    r = scenarios.run(
+        "heading-stick-slip", P.replace(m_t=22.0), SPEC.with_wheel_speed(2.5), plant="thesis",
+        duration=3.0, seed=7, sensors=sensor_preset("thesis", P),
+        friction=YawFriction.from_ratio(0.4, 1.3),
+    )  # fmt: skip
+    r.to_netcdf(tmp_path / "run.nc")
+    back = load_netcdf(tmp_path / "run.nc")
+    again = scenarios.rerun(back.metadata)
+    assert np.array_equal(again.states, r.states)
+    assert [e.time for e in again.events] == [e.time for e in r.events]
+    with pytest.raises(SimulationError, match="lacks"):
+        scenarios.rerun({"scenario": {"name": "fig-3.6.7"}})

@@ -47,6 +47,7 @@ __all__ = [
     "get",
     "names",
     "register",
+    "rerun",
     "run",
 ]
 
@@ -183,6 +184,44 @@ def run(
             sensors=sensors, actuators=actuators, settings=settings, options=options,
         )
     )  # fmt: skip
+
+
+def rerun(metadata: dict[str, Any]) -> SimulationResult:
+    """Run again the scenario recorded in a result's metadata (e.g. read back from a
+    NetCDF file with :func:`unicyclist.sim.results.load_netcdf`)."""
+    from unicyclist.design.spec import LateralSpec, LongitudinalSpec
+
+    try:
+        sc = metadata["scenario"]
+        d = metadata["design_spec"]
+        spec = DesignSpec(
+            longitudinal=LongitudinalSpec(**d["longitudinal"]),
+            lateral=LateralSpec(**d["lateral"]),
+            sample_period=d["sample_period"],
+        )
+        params = Parameters.from_dict(dict(metadata["parameters"]), source="recorded run")
+        st = {k: v for k, v in metadata["settings"].items() if k in _SETTINGS_KEYS}
+        sens = metadata["sensors"]
+        act = metadata["actuators"]
+        return run(
+            sc["name"],
+            params,
+            spec,
+            plant=metadata["plant"]["kind"],
+            duration=metadata["duration"],
+            seed=metadata["seed"],
+            friction=YawFriction(**metadata["friction"]),
+            sensors=SensorConfig(noise_std=sens["noise_std"], resolution=sens["resolution"]),
+            actuators=ActuatorConfig(limits=act["limits"], time_constants=act["time_constants"]),
+            settings=LoopSettings(**st),
+            options=sc.get("options", {}),
+        )
+    except KeyError as exc:
+        raise SimulationError(f"the recorded run lacks {exc.args[0]!r}; cannot rerun it") from None
+
+
+_SETTINGS_KEYS = ("sample_period", "substeps", "pitch_limit", "roll_limit", "event_capacity",
+                  "integrator")  # fmt: skip
 
 
 def build(
