@@ -106,14 +106,16 @@ def test_sweep_rows():
     assert all(r.heading_error < 0.2 for r in rows)
 
 
-def test_limit_cycle_rate_matches_the_impulse_balance_at_low_friction():
-    """6.6.1.1: where the pulses reverse the yaw motion, the yaw rate met by a one-sample
-    pulse is the predicted b."""
+def test_closed_loop_limit_cycle_is_made_of_one_sample_pulses():
+    """Holding the heading, the closed loop settles into a cycle of one-sample pulses (the
+    smallest impulse there is) with a heading swing of a few hundredths of a radian."""
     (row,) = SB.limit_cycle_table(P, SPEC, [1.0], [0.05])
     pred = predict_limit_cycle(P, BangBangSettings(), 0.05)
     assert row.predicted_rate == pytest.approx(pred.rate_before_pulse)
-    assert row.measured_rate == pytest.approx(pred.rate_before_pulse, rel=0.1)
     assert row.typical_width == pytest.approx(0.01)
+    assert 0.0 < row.pulse_fraction < 1.0
+    assert pred.heading_amplitude < row.measured_heading_amplitude < 0.2
+    assert row.train_rate == pytest.approx(pred.rate_before_pulse, rel=0.03)
 
 
 def test_cli_runs_the_scenario(tmp_path, capsys):
@@ -172,3 +174,18 @@ def test_friction_map_from_batch_runs():
     assert np.allclose(m.final_heading_error[2], 1.0)  # stuck: no pulse breaks free
     assert m.linear_final_heading_error[1] > 0.5 > m.linear_final_heading_error[0]
     assert m.linear_final_heading_error[2] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(("amplitude", "friction"), [(0.25, 0.02), (1.0, 0.5), (1.0, 2.0)])
+def test_open_loop_pulse_train_is_the_predicted_cycle(amplitude, friction):
+    """6.6.1 driven open loop: one-sample pulses alternating every interval reproduce the
+    impulse balance (yaw rate before a pulse, heading amplitude) and oscillate at
+    1 / (2 Delta t_c)."""
+    s = BangBangSettings(amplitude=amplitude)
+    m = SB.pulse_train(P, s, friction)
+    pred = predict_limit_cycle(P, s, friction)
+    assert m.frequency == pytest.approx(pred.frequency_alternating, rel=0.02)
+    assert m.rate_before_pulse == pytest.approx(pred.rate_before_pulse, rel=0.03)
+    assert m.heading_amplitude == pytest.approx(pred.heading_amplitude, rel=0.1)
+    assert m.pulse_fraction == 1.0
+    assert m.typical_width == pytest.approx(s.sample_period)

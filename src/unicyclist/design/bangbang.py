@@ -958,19 +958,29 @@ def measure_limit_cycle(
     spec = np.abs(np.fft.rfft(ww * np.hanning(ww.size)))
     freqs = np.fft.rfftfreq(ww.size, T)
     spec[0] = 0.0
-    f = float(freqs[int(np.argmax(spec))]) if spec.max() > 0 else 0.0
+    f = 0.0
+    if spec.max() > 0:
+        i = int(np.argmax(spec))
+        f = float(freqs[i])
+        if 0 < i < spec.size - 1 and spec[i - 1] > 0 and spec[i + 1] > 0:
+            # parabolic interpolation of the log spectrum around its peak
+            a, b, c = np.log(spec[i - 1 : i + 2])
+            den = a - 2 * b + c
+            if den < 0:
+                f += 0.5 * (a - c) / den * float(freqs[1] - freqs[0])
     N = settings.samples_per_interval
     k = np.rint(ts / T).astype(int)
     starts = k % N == 0
+    starts[-1] = False  # the last row ends the run: no interval starts there
     on = np.abs(us) > 1e-12
     n_int = max(int(starts.sum()), 1)
     pulse_starts = starts & on
     widths = []
-    for i in np.flatnonzero(pulse_starts):
-        j = i
-        while j < on.size and on[j] and (j == i or k[j] % N != 0):
+    for i0 in np.flatnonzero(pulse_starts):
+        j = int(i0)
+        while j < on.size and on[j] and (j == i0 or k[j] % N != 0):
             j += 1
-        widths.append((j - i) * T)
+        widths.append((j - int(i0)) * T)
     return LimitCycleMeasurement(
         frequency=f,
         heading_amplitude=0.5 * float(xs.max() - xs.min()),

@@ -59,6 +59,7 @@ __all__ = [
     "contrast",
     "friction_map",
     "limit_cycle_table",
+    "pulse_train",
     "run_bang_bang",
     "sweep",
 ]
@@ -344,6 +345,13 @@ class LimitCycleRow:
     """Median pulse width, s."""
     slides: bool
     """Whether the prediction's alternating cycle exists (friction does not stop it)."""
+    train_frequency: float = math.nan
+    """The same three measured on the open-loop pulse train of :func:`pulse_train` (the
+    cycle 6.6.1 describes): dominant yaw-rate frequency, Hz, ..."""
+    train_rate: float = math.nan
+    """... |yaw rate| before a pulse, rad/s, ..."""
+    train_heading_amplitude: float = math.nan
+    """... and heading amplitude, rad."""
 
 
 def limit_cycle_table(
@@ -378,6 +386,7 @@ def limit_cycle_table(
                 window=window,
             )  # fmt: skip
             pr = predict_limit_cycle(params, s, F)
+            tr = pulse_train(params, s, F, stiction_ratio=stiction_ratio)
             rows.append(
                 LimitCycleRow(
                     amplitude=float(A),
@@ -392,6 +401,9 @@ def limit_cycle_table(
                     pulse_fraction=m.pulse_fraction,
                     typical_width=m.typical_width,
                     slides=pr.slides,
+                    train_frequency=tr.frequency,
+                    train_rate=tr.rate_before_pulse,
+                    train_heading_amplitude=tr.heading_amplitude,
                 )
             )
     return rows
@@ -475,3 +487,48 @@ def friction_map(
         linear_final_heading_error=lerr,
         linear_stuck_fraction=lstuck,
     )
+
+
+def pulse_train(
+    params: Parameters,
+    settings: BangBangSettings,
+    friction: float,
+    *,
+    intervals: int = 40,
+    stiction_ratio: float = DEFAULT_STICTION_RATIO,
+) -> Any:
+    """The cycle 6.6.1 analyses, driven open loop: one-sample pulses of alternating sign
+    at the start of every hold interval on the yaw motion of wheel and frame alone
+    (I3 psi_ddot = n_t Gamma_t + F - f_psi psi_dot, stick-slip F), started on the
+    predicted cycle (yaw rate -b). Returns the
+    :class:`unicyclist.design.bangbang.LimitCycleMeasurement` of the second half."""
+    from unicyclist.design.bangbang import yaw_inertia
+
+    I3 = yaw_inertia(params)
+    nt = params.n_t
+    pl = plants.linear_plant(
+        [[-params.f_psi / I3, 0.0], [1.0, 0.0]], [[nt / I3, 1.0 / I3], [0.0, 0.0]],
+        ("psi_dot", "psi"), ("Gamma_t", "F"), kind="yaw of wheel and frame",
+    )  # fmt: skip
+    T = settings.sample_period
+    N = settings.samples_per_interval
+    A = settings.amplitude
+
+    def train(t: Any) -> Any:
+        k = np.rint(np.asarray(t) / T).astype(int)
+        first = (k % N) == 0
+        sign = np.where((k // N) % 2 == 0, 1.0, -1.0)
+        return A * sign * first
+
+    pred = predict_limit_cycle(params, settings, friction)
+    sim = prepare(
+        pl, ctl.zero_controller(["Gamma_t"], T), intervals * settings.hold_interval,
+        initial={"psi_dot": -pred.rate_before_pulse}, feedforward={"Gamma_t": train},
+        friction=YawFriction.from_ratio(friction, stiction_ratio),
+        settings=LoopSettings(sample_period=T),
+    )  # fmt: skip
+    r = simulate(sim)
+    return measure_limit_cycle(
+        r.time, r.state("psi"), r.state("psi_dot"), r.torque("Gamma_t"), settings,
+        window=0.5 * intervals * settings.hold_interval,
+    )  # fmt: skip

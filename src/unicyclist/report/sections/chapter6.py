@@ -175,18 +175,21 @@ def _fig_map(m: SB.FrictionMap) -> Any:
 
 
 def _fig_limit_cycle(rows: list[SB.LimitCycleRow]) -> Any:
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.0))
     amps = sorted({r.amplitude for r in rows})
     for A in amps:
         sub = [r for r in rows if r.amplitude == A]
         F = [r.friction for r in sub]
-        for ax, pk, mk in (
-            (axes[0], "predicted_rate", "measured_rate"),
-            (axes[1], "predicted_heading_amplitude", "measured_heading_amplitude"),
-            (axes[2], "predicted_frequency", "measured_frequency"),
-        ):
+        for ax, pk, mk, tk in (
+            (axes[0], "predicted_rate", "measured_rate", "train_rate"),
+            (axes[1], "predicted_heading_amplitude", "measured_heading_amplitude",
+             "train_heading_amplitude"),
+            (axes[2], "predicted_frequency", "measured_frequency", "train_frequency"),
+        ):  # fmt: skip
             (ln,) = ax.plot(F, [getattr(r, mk) for r in sub], "o-", ms=4,
-                            label=rf"simulated, $\Gamma_f$ = {A:g} N m")  # fmt: skip
+                            label=rf"closed loop, $\Gamma_f$ = {A:g} N m")  # fmt: skip
+            ax.plot(F, [getattr(r, tk) for r in sub], "^", ms=6, mfc="none",
+                    color=ln.get_color(), label=rf"open-loop pulse train, $\Gamma_f$ = {A:g}")  # fmt: skip
             ax.plot(F, [getattr(r, pk) for r in sub], "--", color=ln.get_color(),
                     label=rf"6.6.1 predicted, $\Gamma_f$ = {A:g} N m")  # fmt: skip
     axes[2].plot([rows[0].friction, rows[-1].friction],
@@ -200,11 +203,14 @@ def _fig_limit_cycle(rows: list[SB.LimitCycleRow]) -> Any:
         ax.set_xscale("log")
         ax.set_xlabel("kinematic friction at the contact (N m)")
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize=6)
-    axes[2].legend(fontsize=6)
+    h0, l0 = axes[0].get_legend_handles_labels()
+    h2, l2 = axes[2].get_legend_handles_labels()
+    fig.legend(h0 + h2[-1:], l0 + l2[-1:], loc="lower center", ncol=4, fontsize=7,
+               frameon=False, bbox_to_anchor=(0.5, -0.01))  # fmt: skip
     fig.suptitle("6.6.1: limit cycle, impulse-balance prediction against simulation "
                  r"(heading held, $\Delta t_c$ = 0.05 s)", fontsize=10)  # fmt: skip
     fig.tight_layout()
+    fig.subplots_adjust(bottom=0.24)
     return fig
 
 
@@ -321,26 +327,54 @@ def build(ctx: ReportContext) -> Section:
     lrows = "".join(
         f"<tr><td>{x.amplitude:g}</td><td>{x.friction:g}</td>"
         f"<td>{x.predicted_frequency:g} / {x.predicted_alternating_frequency:g}</td>"
-        f"<td>{x.measured_frequency:.3g}</td><td>{x.predicted_rate:.3g}</td>"
+        f"<td>{x.train_frequency:.3g}</td><td>{x.measured_frequency:.3g}</td>"
+        f"<td>{x.predicted_rate:.3g}</td><td>{x.train_rate:.3g}</td>"
         f"<td>{x.measured_rate:.3g}</td><td>{x.predicted_heading_amplitude:.3g}</td>"
+        f"<td>{x.train_heading_amplitude:.3g}</td>"
         f"<td>{x.measured_heading_amplitude:.3g}</td><td>{x.pulse_fraction:.2f}</td>"
         f"<td>{x.typical_width:g}</td></tr>"
         for x in lc
     )
     sec.blocks.append(
-        "<h3>Limit cycle (6.6.1): predicted against measured</h3><table><tr>"
-        "<th>Gamma_f (N m)</th><th>friction (N m)</th><th>predicted frequency 1/Dt_c / "
-        "1/(2 Dt_c) (Hz)</th><th>measured (Hz)</th><th>predicted |yaw rate| before pulse "
-        "(rad/s)</th><th>measured</th><th>predicted heading amplitude (rad)</th>"
-        "<th>measured</th><th>intervals with a pulse</th><th>pulse width (s)</th></tr>"
-        + lrows + "</table>"
+        "<h3>Limit cycle (6.6.1): predicted, open-loop pulse train, closed loop</h3>"
+        "<table><tr><th>Gamma_f (N m)</th><th>friction (N m)</th>"
+        "<th>predicted frequency 1/Dt_c / 1/(2 Dt_c) (Hz)</th><th>train (Hz)</th>"
+        "<th>closed loop (Hz)</th><th>predicted |yaw rate| before pulse (rad/s)</th>"
+        "<th>train</th><th>closed loop</th><th>predicted heading amplitude (rad)</th>"
+        "<th>train</th><th>closed loop</th><th>closed loop: intervals with a pulse</th>"
+        "<th>pulse width (s)</th></tr>" + lrows + "</table>"
         "<p>" + html.escape(
-            "The impulse balance predicts the yaw rate at which the pulses reverse the yaw "
-            "motion well where friction is small (one-sample pulses from about -b to +a). "
-            "The closed loop does not reverse every interval, though: the linear controller "
-            "asks for pulses only in some intervals (the fraction above), so the heading "
-            "oscillation is slower and larger than the per-interval cycle the thesis's "
-            "F_lc = 1 / Delta t_c assumes."
+            "The open-loop train (one-sample pulses of alternating sign every interval, "
+            "started on the predicted cycle, stick-slip friction) is the cycle the impulse "
+            "balance describes, and it reproduces the predicted yaw rate and heading "
+            "amplitude to a few percent while friction lets the yaw motion slide through "
+            "the interval. Its yaw rate reverses every interval, so its period is "
+            "2 Delta t_c: it oscillates at 1 / (2 Delta t_c); 1 / Delta t_c is the rate of "
+            "the pulses. In closed loop the linear controller asks for a pulse only in some "
+            "intervals (the fraction above), so the oscillation is slower and its heading "
+            "amplitude several times larger; a pulse meets the yaw motion at rest, near the "
+            "predicted b or near 2b, depending on the case: there is no single "
+            "per-interval cycle."
+        ) + "</p>"
+    )  # fmt: skip
+    # ---- implementation notes
+    dead = s.amplitude * s.sample_period / (2 * s.hold_interval)
+    sec.blocks.append(
+        "<h3>Implementation notes</h3><p>" + html.escape(
+            "Units and signs of 6.5: Gamma_c and Gamma_f are motor torques and the friction "
+            "estimate is a torque at the contact, so the pulse is stretched by "
+            f"F / n_t (n_t = {p.n_t:g}) in the direction of the yaw rate expected over the "
+            "interval; the estimate is kept as a non-negative level "
+            "F = -I3 (d psi_dot/dt) sign(psi_dot), fitted by least squares over the "
+            "zero-torque samples, and the Kalman filter's time update is given the torque "
+            "actually applied plus the estimated friction (A.14 makes the contact torque "
+            "act on the lateral states as the turntable torque does, divided by n_t). "
+            "Quantisation: rounding each pulse to the nearest sample alone leaves a dead "
+            f"band |Gamma_c| < Gamma_f T / (2 Delta t_c) = {dead:.3g} N m, wider than the "
+            f"heading loop's command for a 1 rad error (|K_psi| = {abs(spec.lateral.heading_gain):g} "
+            "N m/rad): with it the robot never turns. The controller therefore carries "
+            "the undelivered impulse to the next interval (quantisation='carry'); "
+            "'nearest' and 'ceil' (at least one sample) are available for comparison."
         ) + "</p>"
     )  # fmt: skip
     # ---- comparisons
@@ -356,14 +390,17 @@ def build(ctx: ReportContext) -> Section:
         compare("bang_bang.stiction_over_kinematic", "6.6", "stiction / kinematic friction",
                 lookup("bang_bang.stiction_over_kinematic"), SB.DEFAULT_STICTION_RATIO, 0.0),
         compare("bang_bang.limit_cycle_frequency", "6.6.1",
-                "limit-cycle frequency (Hz): F_lc = 1 / Delta t_c against the simulated",
-                lookup("bang_bang.limit_cycle_frequency"), lc_ref.measured_frequency, 1.0,
-                note=f"prediction {pred.frequency_thesis:g} Hz; the simulated heading "
-                f"oscillates at {lc_ref.measured_frequency:.3g} Hz (Gamma_f = 1 N m, "
-                f"friction {lc_ref.friction:g} N m): pulses come only in "
-                f"{100 * lc_ref.pulse_fraction:.0f}% of the intervals, so the cycle spans "
-                "several intervals; a cycle reversing every interval would have period "
-                "2 Delta t_c (10 Hz)."),
+                "limit-cycle frequency (Hz), F_lc = 1 / Delta t_c, against the open-loop "
+                "pulse train of the 6.6.1 cycle",
+                lookup("bang_bang.limit_cycle_frequency"), lc_ref.train_frequency, 1.0,
+                note=f"the cycle of 6.6.1 reverses the yaw rate every interval, so its period "
+                f"is 2 Delta t_c: the simulated train oscillates at "
+                f"{lc_ref.train_frequency:.3g} Hz (prediction 1 / (2 Delta t_c) = "
+                f"{pred.frequency_alternating:g} Hz; the pulses repeat at "
+                f"{pred.frequency_thesis:g} Hz). In closed loop (Gamma_f = 1 N m, friction "
+                f"{lc_ref.friction:g} N m) the heading oscillates at "
+                f"{lc_ref.measured_frequency:.3g} Hz: pulses come in only "
+                f"{100 * lc_ref.pulse_fraction:.0f}% of the intervals."),
         compare("bang_bang.hold_interval_also_fine", "6.6",
                 "largest hold interval without degradation (s)",
                 lookup("bang_bang.hold_interval_also_fine"), max(ok_dtc) if ok_dtc else 0.0,
