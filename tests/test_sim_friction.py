@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from unicyclist.errors import SimulationError
 from unicyclist.sim import controllers, loop, plants
@@ -139,3 +141,35 @@ def test_friction_validation():
     with pytest.raises(SimulationError, match="ratio"):
         YawFriction.from_ratio(0.3, 0.5)
     assert YawFriction.from_ratio(0.2, 1.5).stiction == pytest.approx(0.3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    kinematic=st.floats(0.05, 1.0),
+    ratio=st.floats(1.0, 2.5),
+    amplitude=st.floats(0.0, 3.0),
+    frequency=st.floats(0.1, 3.0),
+    viscous=st.floats(0.0, 0.2),
+    yaw_rate0=st.floats(-2.0, 2.0),
+)
+def test_stick_slip_invariants(kinematic, ratio, amplitude, frequency, viscous, yaw_rate0):
+    """For any friction levels and sinusoidal torque: finite, stuck means psi_dot == 0 and
+    |F| <= stiction, slipping means F = -kinematic sign(psi_dot); both integrators agree."""
+    fr = YawFriction.from_ratio(kinematic, ratio)
+
+    def torque(t):
+        return amplitude * np.sin(2 * np.pi * frequency * t)
+
+    runs = [
+        run(yaw_body(viscous), 3.0, fr, torque=torque, psi_dot0=yaw_rate0, integrator=i)
+        for i in ("auto", "rk4")
+    ]
+    for r in runs:
+        assert np.all(np.isfinite(r.states))
+        stuck = r.friction_mode == 1
+        w = r.state("psi_dot")
+        assert np.all(w[stuck] == 0.0)
+        assert np.all(np.abs(r.friction_torque[stuck]) <= fr.stiction * (1 + 1e-12))
+        slip = (r.friction_mode >= 2) & (w != 0.0)
+        assert np.allclose(r.friction_torque[slip], -fr.kinematic * np.sign(w[slip]))
+    assert np.max(np.abs(runs[0].state("psi") - runs[1].state("psi"))) < 1e-6
