@@ -17,6 +17,7 @@ from unicyclist.report.values import Comparison, compare
 from unicyclist.sim import scenario_bangbang as SB
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.results import SimulationResult
+from unicyclist.sim.sensors import sensor_preset
 
 __all__ = ["build"]
 
@@ -254,6 +255,10 @@ def build(ctx: ReportContext) -> Section:
     ))  # fmt: skip
     sel = r.time >= r.time[-1] - min(3.0, 0.3 * dur)
     est = float(np.mean(r.estimate("friction_estimate")[sel]))
+    rn = SB.run_bang_bang(p, spec, plant=plant, friction=fr, duration=dur,
+                          sensors=sensor_preset("thesis", p), seed=11)  # fmt: skip
+    est_noisy = float(np.mean(rn.estimate("friction_estimate")[sel[: rn.time.size]]))
+    err_noisy = float(np.mean(np.abs(1.0 - rn.state("psi")[sel[: rn.time.size]])))
     # ---- contrast with the linear loop
     runs = SB.contrast(p, spec, plant=plant, friction=fr, duration=dur + 5.0)
     sec.figures.append(ctx.savefig(
@@ -414,6 +419,9 @@ def build(ctx: ReportContext) -> Section:
         f"<tr><td>yaw inertia I3 = I3_W + I3_F (kg m^2)</td><td>{yaw_inertia(p):g}</td></tr>"
         f"<tr><td>friction estimate at the end of figure 6.6.1 (N m; true kinematic "
         f"{fr.kinematic:g})</td><td>{est:.4g}</td></tr>"
+        f"<tr><td>the same with the chapter 2 sensor noise (seed 11); mean |heading "
+        f"error| over the last seconds (rad)</td><td>{est_noisy:.4g}; {err_noisy:.3g}"
+        f"{' (fell)' if rn.fell else ''}</td></tr>"
         f"<tr><td>final heading error, linear loop of 4.8.2 (rad)</td><td>{lin_err:.3g}</td></tr>"
         f"<tr><td>final heading error, bang-bang (rad)</td><td>{bb_err:.3g}</td></tr>"
         f"<tr><td>largest linear-loop motor torque (N m) against breakaway / n_t</td>"
