@@ -134,7 +134,7 @@ def test_estimate_is_exact_for_linear_decay(thesis, spec):
     interval's measurement is F (estimator gain 1, 6.5)."""
     F = 0.7
     I3 = yaw_inertia(thesis)
-    c = _controller(thesis, spec, estimator_gain=1.0, compensate=False)
+    c = _controller(thesis, spec, estimator_gain=1.0, compensate=False, subtract_model=False)
     k = Kernel(c)
     us = _drive(k, 0.01, lambda t: 0.8 - F / I3 * t, 6)
     assert np.count_nonzero(us[:5]) < 4  # a zero-torque part exists
@@ -145,7 +145,9 @@ def test_estimator_smoothing(thesis, spec):
     """Gain g: after each interval the estimate moves the fraction g to the measurement."""
     F = 0.4
     I3 = yaw_inertia(thesis)
-    k = Kernel(_controller(thesis, spec, estimator_gain=0.25, compensate=False))
+    k = Kernel(
+        _controller(thesis, spec, estimator_gain=0.25, compensate=False, subtract_model=False)
+    )
     _drive(k, 0.01, lambda t: 2.0 - F / I3 * t, 11)  # two intervals finished
     assert k.friction == pytest.approx(F * (1 - 0.75**2), rel=1e-9)
 
@@ -159,7 +161,7 @@ def test_stuck_interval_keeps_the_estimate(thesis, spec):
 
 def test_stop_gives_a_lower_bound(thesis, spec):
     """The yaw rate reaches zero within the zero-torque part: friction at least
-    I3 w0 / (t_stop - t0)."""
+    I3 (w0 - threshold) / (t_stop - t0)."""
     I3 = yaw_inertia(thesis)
     k = Kernel(_controller(thesis, spec, estimator_gain=1.0, compensate=False))
     # 0.5 rad/s, then stuck from t = 0.02 s on
@@ -167,7 +169,7 @@ def test_stop_gives_a_lower_bound(thesis, spec):
     first_zero = int(np.flatnonzero(us[:5] == 0)[0])
     t0 = first_zero * 0.01
     assert t0 < 0.02
-    assert k.friction >= I3 * 0.5 / (0.02 - t0) - 1e-9
+    assert k.friction >= I3 * (0.5 - 0.01) / (0.02 - t0) - 1e-9
 
 
 def test_no_zero_torque_part_keeps_the_estimate(thesis, spec):

@@ -51,8 +51,7 @@ def test_heading_step_under_stick_slip_friction():
     r = SB.run_bang_bang(P, SPEC, plant="linear", friction=fr, duration=10.0)
     assert not r.fell
     est = _final(r, "friction_estimate")
-    # the estimate lumps the viscous part f_psi |psi_dot| (a few hundredths of N m)
-    assert np.mean(est) == pytest.approx(2.0, rel=0.03)
+    assert np.mean(est) == pytest.approx(2.0, rel=0.02)
     assert np.mean(np.abs(1.0 - _final(r, "psi"))) < 0.1
     # pulses of the fixed amplitude, nothing in between
     u = r.torque("Gamma_t")
@@ -189,3 +188,23 @@ def test_open_loop_pulse_train_is_the_predicted_cycle(amplitude, friction):
     assert m.heading_amplitude == pytest.approx(pred.heading_amplitude, rel=0.1)
     assert m.pulse_fraction == 1.0
     assert m.typical_width == pytest.approx(s.sample_period)
+
+
+@pytest.mark.parametrize("friction", [0.01, 0.2, 2.0])
+def test_estimate_without_the_modelled_deceleration(friction):
+    """With the model's unforced deceleration subtracted, the estimate is the kinematic
+    level; the thesis's lumped estimate adds viscous friction and roll coupling, which
+    dominate at low levels."""
+    fr = YawFriction.from_ratio(friction, 1.5)
+
+    def estimate(sub: bool) -> float:
+        r = SB.run_bang_bang(
+            P, SPEC, plant="linear", friction=fr, duration=8.0, gains="fixed",
+            settings=BangBangSettings(subtract_model=sub),
+        )  # fmt: skip
+        assert not r.fell
+        return float(np.mean(r.estimate("friction_estimate")[r.time >= 5.0]))
+
+    assert estimate(True) == pytest.approx(friction, rel=0.05)
+    if friction == 0.01:
+        assert estimate(False) > 2 * friction

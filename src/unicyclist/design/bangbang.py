@@ -39,9 +39,9 @@ Robustness of the estimator (settings of :class:`BangBangSettings`):
 * *no zero-torque part* (a pulse over the whole interval, or one sample left): nothing is
   measured and the previous estimate is kept;
 * *stuck intervals* (the yaw rate at or near zero, ``rate_threshold``): no slope exists.
-  If the yaw rate fell to zero within the zero-torque part, the friction was at least the
-  torque that stops the measured yaw rate in that time, and the estimate is raised to
-  that lower bound; an interval stuck from the start tells nothing and keeps the estimate.
+  If the yaw rate fell below the threshold within the zero-torque part, the friction was
+  at least the torque that takes the measured yaw rate down to the threshold in that
+  time, and the estimate is raised to that lower bound; an interval stuck from the start tells nothing and keeps the estimate.
   No division by a zero time or rate occurs;
 * *bounded*: the estimate stays in ``[0, max_estimate]`` (by default the torque the pulse
   exerts at the frame, ``n_t Gamma_f``: beyond it the pulses cannot move the robot).
@@ -148,6 +148,11 @@ class BangBangSettings:
     observer_friction: bool = True
     """Feed the friction estimate to the Kalman filter's time update as a known yaw
     torque (so that the estimator and the plant see the same net torque)."""
+    subtract_model: bool = True
+    """Measure only the friction the linear model does not already contain: subtract
+    the yaw deceleration the discrete model predicts without torque (viscous friction
+    f_psi and the roll coupling) from the measured slope. ``False`` lumps everything into
+    the estimate, as the thesis does (figure 6.6.1j)."""
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "hold_interval", "sample_period"):
@@ -252,18 +257,19 @@ STATE_NAMES: tuple[str, ...] = (
     "seg_w0",
     "seg_t_stop",  # time of the first stuck point after motion (-1: none)
     "seg_state",  # 0 open, 1 stuck from the start, 2 stopped after motion
+    "seg_sa",  # sum over the moving points of the model's unforced yaw acceleration
 )
 """Names of the bang-bang controller's own states (a longitudinal compensator's, if one
 is included, follow)."""
 NS = len(STATE_NAMES)
 _Z = {n: i for i, n in enumerate(STATE_NAMES)}
 Z_XP, Z_PSIC, Z_GC, Z_F, Z_LEVEL, Z_NP, Z_PH, Z_RES = 0, 3, 4, 5, 6, 7, 8, 9
-Z_SN, Z_SM, Z_ST, Z_SW, Z_STT, Z_STW, Z_T0, Z_W0, Z_TSTOP, Z_SSTATE = range(10, 20)
+Z_SN, Z_SM, Z_ST, Z_SW, Z_STT, Z_STW, Z_T0, Z_W0, Z_TSTOP, Z_SSTATE, Z_SA = range(10, 21)
 
 # constants layout
 C_N, C_T, C_GF, C_QUANT, C_COMP, C_ALPHA, C_THR, C_FMAX, C_I3, C_NT, C_KPSI = range(11)
 C_IPD, C_IPHI, C_IYAW, C_IPSI, C_IOM, C_OMOFF, C_IGT, C_SCHED, C_OBSF, C_FORM = range(11, 21)
-C_NK, C_LONG, C_NU, C_LONG_NZ, C_LONG_NR = range(21, 26)
+C_NK, C_LONG, C_NU, C_LONG_NZ, C_LONG_NR, C_DRIFT = range(21, 27)
 HEADER = 32
 _QCODE = {"nearest": 0.0, "carry": 1.0, "ceil": 2.0}
 _NE = len(ELEMENT_NAMES)
@@ -324,13 +330,16 @@ def _finish_segment(z, c):  # pragma: no cover - compiled
     bound = 0.0
     have_bound = False
     if z[Z_SSTATE] == 2.0 and z[Z_TSTOP] > z[Z_T0]:
-        # the yaw rate fell to zero within the segment: at least this much friction
-        bound = I3 * abs(z[Z_W0]) / (z[Z_TSTOP] - z[Z_T0])
+        # the yaw rate fell from |w0| to below the threshold within the segment: at
+        # least the friction that takes off |w0| - threshold in that time
+        bound = I3 * max(abs(z[Z_W0]) - c[C_THR], 0.0) / (z[Z_TSTOP] - z[Z_T0])
         have_bound = True
     if m >= 2.0:
         den = m * z[Z_STT] - z[Z_ST] * z[Z_ST]
         if den > 0.0:
             slope = (m * z[Z_STW] - z[Z_ST] * z[Z_SW]) / den  # least squares d psi_dot / dt
+            if c[C_DRIFT] != 0.0:
+                slope -= z[Z_SA] / m  # less what the linear model expects unforced
             Fs = -I3 * slope * _sgn(z[Z_W0])  # 6.5: F = I3 (psi_dot_i - psi_dot_f) / dt
             if have_bound and Fs < bound:
                 Fs = bound
@@ -345,8 +354,9 @@ def _finish_segment(z, c):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _segment_point(z, t, w, thr):  # pragma: no cover - compiled
-    """Add one zero-torque sample (time t, measured yaw rate w) to the segment."""
+def _segment_point(z, t, w, thr, a_model):  # pragma: no cover - compiled
+    """Add one zero-torque sample (time t, measured yaw rate w, model's unforced yaw
+    acceleration a_model) to the segment."""
     if z[Z_SN] == 0.0:
         z[Z_T0] = t
         z[Z_W0] = w
@@ -364,11 +374,12 @@ def _segment_point(z, t, w, thr):  # pragma: no cover - compiled
     z[Z_SW] += w
     z[Z_STT] += tt * tt
     z[Z_STW] += tt * w
+    z[Z_SA] += a_model
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _segment_reset(z):  # pragma: no cover - compiled
-    for i in range(Z_SN, Z_SSTATE + 1):
+    for i in range(Z_SN, Z_SA + 1):
         z[i] = 0.0
     z[Z_TSTOP] = -1.0
 
@@ -414,15 +425,17 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
                 s += g[15 + 3 * i + j] * inn[j]  # x_hat[k|k] = x_hat[k|k-1] + M (y - x_hat)
         xh[i] = s
     # ---- friction measurement over the zero-torque part of the interval
+    # the yaw acceleration the discrete model predicts without torque (row psi_dot)
+    am = (g[6] * xh[0] + g[7] * xh[1] + g[8] * xh[2] - xh[2]) / T
     ph = int(z[Z_PH])
     npulse = int(z[Z_NP])
     if ph == 0:
         if z[Z_SN] > 0.0:
-            _segment_point(z, t, yr2, thr)  # the end point of the last interval's segment
+            _segment_point(z, t, yr2, thr, am)  # the end point of the last interval's segment
             _finish_segment(z, c)
         _segment_reset(z)
     elif ph >= npulse:
-        _segment_point(z, t, yr2, thr)
+        _segment_point(z, t, yr2, thr, am)
     # ---- a new hold interval: linear command, compensation, pulse width (6.4, 6.5)
     if ph == 0:
         gc = -(g[12] * xh[0] + g[13] * xh[1] + g[14] * xh[2]) + c[C_KPSI] * (psi_c - psi)
@@ -458,7 +471,7 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         z[Z_RES] = res
         npulse = n
         if n == 0:
-            _segment_point(z, t, yr2, thr)  # the whole interval is unforced
+            _segment_point(z, t, yr2, thr, am)  # the whole interval is unforced
     z[Z_PSIC] = psi_c
     ut = z[Z_LEVEL] if ph < npulse else 0.0
     u[int(c[C_IGT])] = ut
@@ -661,6 +674,7 @@ class BangBangController:
         h[C_OMOFF] = plant.wheel_speed if (plant.kind == "linear" or "Omega" not in names) else 0.0
         h[C_IGT] = plant.input_names.index("Gamma_t")
         h[C_OBSF] = 1.0 if s.observer_friction else 0.0
+        h[C_DRIFT] = 1.0 if s.subtract_model else 0.0
         h[C_FORM] = 0.0 if self.kalman_form == "filter" else 1.0
         h[C_NU] = len(plant.input_names)
         if self.schedule is not None:
@@ -756,7 +770,7 @@ class BangBangReference:
         self.width = 0
         self.phase = 0
         self.residual = 0.0
-        self.segment: list[tuple[float, float]] = []
+        self.segment: list[tuple[float, float, float]] = []
 
     def _gains(self, wheel_speed: float) -> ScheduledGains:
         if self.ctrl.gains is not None:
@@ -772,24 +786,26 @@ class BangBangReference:
         pts = self.segment
         if not pts:
             return
-        t0, w0 = pts[0]
+        t0, w0, _ = pts[0]
         if abs(w0) <= s.rate_threshold:
             return  # stuck from the start: nothing learnt
         moving = []
         t_stop = None
-        for t, w in pts:
+        for t, w, a in pts:
             if abs(w) <= s.rate_threshold or np.sign(w) != np.sign(w0):
                 t_stop = t
                 break
-            moving.append((t - t0, w))
+            moving.append((t - t0, w, a))
         bound = None
         if t_stop is not None and t_stop > t0:
-            bound = self.I3 * abs(w0) / (t_stop - t0)
+            bound = self.I3 * max(abs(w0) - s.rate_threshold, 0.0) / (t_stop - t0)
         F = self.friction
         if len(moving) >= 2:
             tt = np.array([m[0] for m in moving])
             ww = np.array([m[1] for m in moving])
             slope = float(np.polyfit(tt, ww, 1)[0])
+            if s.subtract_model:
+                slope -= float(np.mean([m[2] for m in moving]))
             Fs = -self.I3 * slope * float(np.sign(w0))
             if bound is not None:
                 Fs = max(Fs, bound)
@@ -809,13 +825,14 @@ class BangBangReference:
         innov = yr - self.x_pred
         xh = self.x_pred + g.kalman_gain @ innov if g.kalman_form == "filter" else self.x_pred
         w = y["psi_dot"]
+        am = float((Pr[2] @ xh - xh[2]) / self.T)  # model's unforced yaw acceleration
         if self.phase == 0:
             if self.segment:
-                self.segment.append((t, w))
+                self.segment.append((t, w, am))
                 self._measure()
             self.segment = []
         elif self.phase >= self.width:
-            self.segment.append((t, w))
+            self.segment.append((t, w, am))
         if self.phase == 0:
             gc = float(-(g.lqr_gain @ xh)[0] + self.ctrl.heading_gain * (psi_c - y["psi"]))
             dtc = self.N * self.T
@@ -840,7 +857,7 @@ class BangBangReference:
                 self.residual = min(max(imp - lev * n * self.T, -lim), lim)
             self.gamma_c, self.level, self.width = gc, lev, n
             if n == 0:
-                self.segment.append((t, w))
+                self.segment.append((t, w, am))
         u = self.level if self.phase < self.width else 0.0
         um = u
         if s.observer_friction and abs(xh[2]) > s.rate_threshold:

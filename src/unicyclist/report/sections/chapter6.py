@@ -250,8 +250,10 @@ def build(ctx: ReportContext) -> Section:
         "fig-6.6.1", "Figure 6.6.1 a-j: heading step with the bang-bang controller",
         f"Pulses of {s.amplitude:g} N m (motor) within hold intervals of "
         f"{s.hold_interval:g} s at T = {s.sample_period:g} s. The heading moves in discrete "
-        "increments; the friction estimate (j) settles on the kinematic level plus the "
-        "viscous part within a few intervals.",
+        "increments; the friction estimate (j) settles on the kinematic level within a "
+        "few intervals (the deceleration the linear model already predicts, viscous "
+        "friction and roll coupling, is subtracted; the thesis's lumped estimate "
+        "includes it, hence its steps in figure 6.6.1j).",
     ))  # fmt: skip
     sel = r.time >= r.time[-1] - min(3.0, 0.3 * dur)
     est = float(np.mean(r.estimate("friction_estimate")[sel]))
@@ -279,8 +281,7 @@ def build(ctx: ReportContext) -> Section:
         "Unknown friction and hold interval: heading error, limit cycle, estimate error",
         "Linear lateral plant with stick-slip friction, 1 rad heading step, fixed gains; "
         "measured over the last 3 s of 10 s. Estimate error relative to the kinematic "
-        "level (the estimate also holds the viscous and roll-coupling deceleration, which "
-        "dominate at the lowest levels).",
+        "level.",
     ))  # fmt: skip
     trs = "".join(
         f"<tr><td>{r_.friction:g}</td><td>{r_.hold_interval:g}</td>"
@@ -360,6 +361,28 @@ def build(ctx: ReportContext) -> Section:
             "amplitude several times larger; a pulse meets the yaw motion at rest, near the "
             "predicted b or near 2b, depending on the case: there is no single "
             "per-interval cycle."
+        ) + "</p>"
+    )  # fmt: skip
+    # ---- the estimator: model-subtracted against the thesis's lumped form
+    est_rows = []
+    for Fk in [0.01, 0.1, 1.0] if quick else [0.01, 0.03, 0.1, 0.3, 1.0, 3.0]:
+        vals = []
+        for sub in (True, False):
+            rr = SB.run_bang_bang(
+                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, 1.5),
+                settings=s.with_(subtract_model=sub), duration=6.0, gains="fixed",
+            )  # fmt: skip
+            vals.append(float(np.mean(rr.estimate("friction_estimate")[rr.time >= 3.0])))
+        est_rows.append(f"<tr><td>{Fk:g}</td><td>{vals[0]:.4g}</td><td>{vals[1]:.4g}</td></tr>")
+    sec.blocks.append(
+        "<h3>Friction estimate: model deceleration subtracted against lumped (6.5)</h3>"
+        "<table><tr><th>kinematic friction (N m)</th><th>estimate, model subtracted "
+        "(default)</th><th>estimate, lumped as in the thesis</th></tr>"
+        + "".join(est_rows) + "</table><p>" + html.escape(
+            "Linear plant, fixed gains, 1 rad heading step, mean over 3-6 s. The lumped "
+            "estimate also holds the viscous friction f_psi |psi_dot| and the roll coupling "
+            "that the linear model (and so the Kalman filter) already contains; at low "
+            "friction levels these dominate it."
         ) + "</p>"
     )  # fmt: skip
     # ---- implementation notes
