@@ -23,7 +23,13 @@ the contact* and is kept as a non-negative *level*: the kinematic friction oppos
 yaw rate, so the plant's friction input is ``-F sign(psi_dot)`` (see
 :mod:`unicyclist.sim.friction`). The compensation in motor torque is therefore
 ``s F / n_t`` with ``s`` the sign of the yaw rate expected over the interval, and the
-estimate is ``F = -I3 (d psi_dot / dt) sign(psi_dot)`` over the zero-torque samples.
+estimate is ``F = -I3 (d psi_dot / dt - a_model) sign(psi_dot)`` over the zero-torque
+samples, where ``a_model`` is the yaw acceleration the discrete linear model itself
+predicts without torque (its viscous friction and roll coupling), so that the estimate
+holds only what the model lacks (``subtract_model``; the thesis lumps it in, ``a_model =
+0``). The Kalman filter's time update gets the applied torque plus the estimated friction
+as ``-F sign(psi_dot) / n_t`` of motor torque (``observer_friction``): in A.14 a yaw torque
+at the contact acts on the lateral states as the turntable torque does, divided by n_t.
 
 Quantisation. A pulse can only last whole samples. With ``"nearest"`` rounding, commands
 below ``Gamma_f T / (2 Delta t_c)`` give no pulse at all (a dead band in which friction
@@ -41,8 +47,8 @@ Robustness of the estimator (settings of :class:`BangBangSettings`):
 * *stuck intervals* (the yaw rate at or near zero, ``rate_threshold``): no slope exists.
   If the yaw rate fell below the threshold within the zero-torque part, the friction was
   at least the torque that takes the measured yaw rate down to the threshold in that
-  time, and the estimate is raised to that lower bound; an interval stuck from the start tells nothing and keeps the estimate.
-  No division by a zero time or rate occurs;
+  time, and the estimate is raised to that lower bound; an interval stuck from the
+  start tells nothing and keeps the estimate. No division by a zero time or rate occurs;
 * *bounded*: the estimate stays in ``[0, max_estimate]`` (by default the torque the pulse
   exerts at the frame, ``n_t Gamma_f``: beyond it the pulses cannot move the robot).
 

@@ -51,6 +51,8 @@ __all__ = [
     "DEFAULT_KINEMATIC",
     "DEFAULT_STICTION_RATIO",
     "PANELS",
+    "SCHEDULE_POINTS",
+    "SCHEDULE_SPAN",
     "FrictionMap",
     "LimitCycleRow",
     "SweepRow",
@@ -73,6 +75,11 @@ pulse (n_t Gamma_f = 36 N m) breaks free at once."""
 DEFAULT_STICTION_RATIO = 1.5
 """Stiction / kinematic friction when only the kinematic level is given (6.6 assumes
 about 1.5)."""
+
+SCHEDULE_SPAN = (0.25, 4.0)
+"""The gain schedule of ``fig-6.6.1`` covers these multiples of the design wheel speed."""
+SCHEDULE_POINTS = 16
+"""Knots of that schedule (geometric grid)."""
 
 PANELS: tuple[tuple[str, ...], ...] = (
     ("psi", "psi_c"),  # a
@@ -105,7 +112,10 @@ def bang_bang_controller(
         longitudinal = ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T)
     if gains == "scheduled":
         W = spec.lateral.wheel_speed
-        sch = build_schedule(params, spec, lo=0.25 * W, hi=4.0 * W, points=16, T=T, check=False)
+        lo, hi = SCHEDULE_SPAN
+        sch = build_schedule(
+            params, spec, lo=lo * W, hi=hi * W, points=SCHEDULE_POINTS, T=T, check=False
+        )
         return BangBangController.scheduled(params, spec, sch, settings, longitudinal=longitudinal)
     if gains == "fixed":
         return BangBangController.fixed(params, spec, settings, longitudinal=longitudinal)
