@@ -398,13 +398,19 @@ def _friction_case(kind: str) -> Callable[[ScenarioContext], Simulation]:
         else:  # torque ramp tau = k t past breakaway, then released: stick, slip, stop
             d = ctx.duration
             rate = fr.stiction / (0.3 * d)  # breaks free at 0.3 d
-            peak = rate * 0.4 * d
+            # Released at the sample nearest 0.4 d. Sample instants k T carry rounding
+            # error (240 * 0.01 may fall just below 2.4), so switch half a sample early:
+            # the ramp stops and the release starts at the same instant, and the released
+            # torque cancels the ramped one exactly.
+            n_ramp = max(1, round(0.4 * d / ctx.sample_period))
+            t_release = (n_ramp - 0.5) * ctx.sample_period
+            peak = rate * n_ramp * ctx.sample_period
 
             def ramp(t: Any) -> Any:
-                return rate * (t < 0.4 * d)
+                return rate * (t < t_release)
 
             def release(t: Any) -> Any:
-                return -peak * (t >= 0.4 * d)
+                return -peak * (t >= t_release)
 
             ff = {"ramp": ramp, "Gamma": release}
             init = {}

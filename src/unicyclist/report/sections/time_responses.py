@@ -40,39 +40,59 @@ def _difference(a: SimulationResult, b: SimulationResult, name: str) -> float:
     return float(np.max(np.abs(a.state(name)[:n] - b.state(name)[:n])))
 
 
+def _phi1(x: np.ndarray) -> np.ndarray:
+    """(1 - exp(-x)) / x, continuous at x = 0 (value 1)."""
+    x = np.asarray(x, float)
+    small = np.abs(x) < 1e-8
+    safe = np.where(small, 1.0, x)
+    return np.where(small, 1.0 - x / 2, -np.expm1(-safe) / safe)
+
+
+def _phi2(x: np.ndarray) -> np.ndarray:
+    """(x - 1 + exp(-x)) / x^2, continuous at x = 0 (value 1/2)."""
+    x = np.asarray(x, float)
+    small = np.abs(x) < 1e-4
+    safe = np.where(small, 1.0, x)
+    return np.where(small, 0.5 - x / 6 + x**2 / 24, (safe + np.expm1(-safe)) / safe**2)
+
+
 def friction_closed_form(
     kind: str, t: np.ndarray, inertia: float, viscous: float, Fk: float, Fs: float, d: float,
-    yaw_rate0: float = 1.0,
+    yaw_rate0: float = 1.0, release: float | None = None,
 ) -> np.ndarray:  # fmt: skip
     """Yaw rate of the friction test cases in closed form (the scenarios' settings).
 
-    With a = f / I, a body under a net constant torque G relaxes as
-    psi_dot = G / f + (psi_dot_0 - G / f) exp(-a t); under a ramp k t it follows
-    psi_dot = (k / f)(t - 1/a) - Fk / f + C exp(-a t).
+    A body of yaw inertia I with viscous friction f (a = f / I) under a net torque
+    G(t) = G0 + k (t - t0) from rest at t0 has
+    psi_dot = (G0 tau / I) phi1(a tau) + (k tau^2 / I) phi2(a tau), tau = t - t0, with
+    phi1(x) = (1 - e^-x)/x and phi2(x) = (x - 1 + e^-x)/x^2; written this way the
+    expressions stay exact as f -> 0 (a robot without viscous yaw friction). ``release``
+    is when the ramp case lets go (default 0.4 d, the sample nearest it in the scenario).
     """
     a = viscous / inertia
     w = np.zeros_like(t)
     if kind == "breakaway":
         hi = 1.2 * Fs
         on = t >= d / 2
-        w[on] = (hi - Fk) / viscous * (1.0 - np.exp(-a * (t[on] - d / 2)))
+        tau = t[on] - d / 2
+        w[on] = (hi - Fk) * tau / inertia * _phi1(a * tau)
     elif kind == "stop":
-        w = (yaw_rate0 + Fk / viscous) * np.exp(-a * t) - Fk / viscous
+        w = yaw_rate0 * np.exp(-a * t) - Fk * t / inertia * _phi1(a * t)
         w[w < 0] = 0.0
     elif kind == "ramp":
         k = Fs / (0.3 * d)
-        tb, t1 = 0.3 * d, 0.4 * d
+        tb, t1 = 0.3 * d, release if release is not None else 0.4 * d
 
         def ramp_part(tt: np.ndarray) -> np.ndarray:
-            base = (k / viscous) * (tt - 1.0 / a) - Fk / viscous
-            c = -((k / viscous) * (tb - 1.0 / a) - Fk / viscous) * math.exp(a * tb)
-            return base + c * np.exp(-a * tt)
+            tau = tt - tb
+            return ((k * tb - Fk) * tau * _phi1(a * tau) + k * tau**2 * _phi2(a * tau)) / inertia
 
         slip = (t > tb) & (t <= t1)
         w[slip] = ramp_part(t[slip])
         w1 = float(ramp_part(np.array([t1]))[0])
         after = t > t1
-        w[after] = (w1 + Fk / viscous) * np.exp(-a * (t[after] - t1)) - Fk / viscous
+        tau = t[after] - t1
+        w[after] = w1 * np.exp(-a * tau) - Fk * tau / inertia * _phi1(a * tau)
         w[w < 0] = 0.0
     return w
 

@@ -1,0 +1,24 @@
+"""The report and its closed-form checks for robots other than the thesis's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from unicyclist.report.sections.time_responses import friction_closed_form
+from unicyclist.sim import scenarios
+
+
+@pytest.mark.parametrize("kind", ["breakaway", "stop", "ramp"])
+@pytest.mark.parametrize("f_psi", [0.0, 0.0245, 0.2])
+def test_friction_cases_match_closed_form(thesis, spec, kind, f_psi):
+    # without viscous yaw friction the closed forms take their f -> 0 limits
+    p = thesis.replace(f_psi=f_psi)
+    r = scenarios.run(f"friction-{kind}", p, spec)
+    fr = r.metadata["friction"]
+    exact = friction_closed_form(
+        kind, r.time, p.I3_W + p.I3_F + p.I3_T, p.f_psi, fr["kinematic"], fr["stiction"],
+        r.time[-1],
+    )  # fmt: skip
+    assert np.all(np.isfinite(exact))
+    np.testing.assert_allclose(r.state("psi_dot"), exact, atol=1e-6)
