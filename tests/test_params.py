@@ -123,3 +123,14 @@ def test_triangle_equality_is_allowed(thesis):
     # a thin flat plate: I3 = I1 + I2 exactly is a real body
     p = thesis.replace(I1_T=0.3, I2_T=0.3, I3_T=0.6)
     assert p.I3_T == 0.6
+
+
+def test_numpy_scalars_become_plain_floats(thesis, tmp_path):
+    # a robot built from numpy arrays must still save as valid TOML
+    import numpy as np
+
+    p = Parameters(**{k: np.float64(v) for k, v in thesis.to_dict().items()})
+    assert all(type(v) is float for v in p.to_dict().values())
+    save(p, tmp_path / "robot.toml")
+    assert "np." not in (tmp_path / "robot.toml").read_text()
+    assert load(tmp_path / "robot.toml") == thesis

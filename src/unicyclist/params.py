@@ -74,6 +74,8 @@ class Parameters:
 
     def __post_init__(self) -> None:
         _validate(self)
+        for k in FIELD_NAMES:  # plain floats: numpy scalars would leak into TOML and JSON
+            object.__setattr__(self, k, float(getattr(self, k)))
 
     # convenience aggregates used by several models
     @property
@@ -258,7 +260,7 @@ def dumps(params: Parameters) -> str:
     """TOML text with a ``[parameters]`` table, one key per quantity, units as comments."""
     lines = ["[parameters]"]
     for k in FIELD_NAMES:
-        lines.append(f"{k} = {getattr(params, k)!r}  # {_DOC[k]}")
+        lines.append(f"{k} = {float(getattr(params, k))!r}  # {_DOC[k]}")
     return "\n".join(lines) + "\n"
 
 
