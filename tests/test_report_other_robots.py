@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 from unicyclist.report.sections.time_responses import friction_closed_form
 from unicyclist.sim import scenarios
+
+from .strategies import robots
 
 
 @pytest.mark.parametrize("kind", ["breakaway", "stop", "ramp"])
@@ -22,3 +25,20 @@ def test_friction_cases_match_closed_form(thesis, spec, kind, f_psi):
     )  # fmt: skip
     assert np.all(np.isfinite(exact))
     np.testing.assert_allclose(r.state("psi_dot"), exact, atol=1e-6)
+
+
+@settings(max_examples=10)
+@given(p=robots())
+def test_chapter_3_and_4_comparisons_for_random_robots(p, tmp_path_factory):
+    # the report's comparisons run for any valid robot: no exception, no warning (the
+    # suite turns warnings into errors), and a verdict for every published number
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.report.build import ReportContext
+    from unicyclist.report.sections import chapter3, chapter4
+
+    ctx = ReportContext(params=p, spec=thesis_spec(), out_dir=tmp_path_factory.mktemp("r"))
+    rows = chapter3.comparisons(ctx) + chapter4.comparisons(ctx)
+    assert len(rows) == 53
+    assert all(r.verdict in {"match", "misprint", "read-off-plot", "differs"} for r in rows)
+    demo = chapter4.controllability_demo(ctx)
+    assert demo["rank_without_friction"] == 3  # reaction-wheel actuation, any robot

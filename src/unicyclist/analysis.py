@@ -131,12 +131,13 @@ class ModalTest:
     """rank [lambda I - A, B]; the mode is controllable when it equals n (PBH test)."""
     controllable: bool
     naive_input_coupling: float = 0.0
-    """Smallest |w_i^T B| over the cluster from numpy's left eigenvectors (the naive
-    modal test), for comparison."""
+    """Smallest |w_i^H B| over the cluster's unit left eigenvectors from the
+    eigen-solver (the naive modal test), for comparison."""
 
 
 def modal_controllability_naive(A: ArrayLike, B: ArrayLike, tol: float = 1e-9) -> bool:
-    """The naive modal test of 4.3.2: all |w_i^T B| > 0 with w_i the rows of V^-1.
+    """The naive modal test of 4.3.2: all |w_i^H B| > 0 over the unit left eigenvectors
+    that an eigen-solver returns.
 
     This is *wrong* for repeated eigenvalues with more independent eigenvectors than
     inputs: any basis of the eigenspace gives non-zero couplings, yet a single input can
@@ -145,9 +146,8 @@ def modal_controllability_naive(A: ArrayLike, B: ArrayLike, tol: float = 1e-9) -
     """
     a = np.asarray(A, float)
     b = np.asarray(B, float).reshape(a.shape[0], -1)
-    _, v = np.linalg.eig(a)
-    w = np.linalg.inv(v)  # rows: left eigenvectors
-    coupling = np.linalg.norm(w @ b, axis=1)
+    _, wl = sla.eig(a, left=True, right=False)  # columns: unit left eigenvectors
+    coupling = np.linalg.norm(wl.conj().T @ b, axis=1)
     return bool(np.all(coupling > tol * max(1.0, float(np.abs(b).max()))))
 
 
@@ -171,15 +171,14 @@ def modal_controllability(
     a = np.asarray(A, float)
     b = np.asarray(B, float).reshape(a.shape[0], -1)
     n = a.shape[0]
-    w, v = np.linalg.eig(a)
-    winv = np.linalg.pinv(v)
+    w, wl = sla.eig(a, left=True, right=False)  # columns of wl: unit left eigenvectors
     out = []
     for g in _clusters(w, cluster_tol):
         lam = complex(np.mean(w[g]))
         pbh = np.hstack([lam * np.eye(n) - a, b])
         r = _rank(pbh, rtol)
         geo = n - _rank(lam * np.eye(n) - a, rtol)
-        naive = float(np.min(np.linalg.norm(winv[g] @ b, axis=1)))
+        naive = float(np.min(np.linalg.norm(wl[:, g].conj().T @ b, axis=1)))
         out.append(
             ModalTest(
                 eigenvalue=lam,
