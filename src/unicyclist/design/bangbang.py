@@ -83,6 +83,7 @@ from unicyclist.design.schedule import (
 from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import DesignError, SimulationError
 from unicyclist.params import Parameters
+from unicyclist.sim.controllers import lti_accumulate
 
 __all__ = [
     "QUANTISATIONS",
@@ -499,43 +500,8 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     if ol >= 0:
         nz = int(c[C_LONG_NZ])
         nr = int(c[C_LONG_NR])
-        _lti(z[NS : NS + nz], y, r[1 : 1 + nr], c[ol:], u)
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _lti(z, y, r, c, u):  # pragma: no cover - compiled
-    """u += C z + D v; z <- Phi z + Gamma v (the packing of sim.controllers.lti_step)."""
-    nz = int(c[0])
-    nv = int(c[1])
-    nw = int(c[2])
-    nr = r.size
-    o_a = 3
-    o_b = o_a + nz * nz
-    o_c = o_b + nz * nv
-    o_d = o_c + nw * nz
-    o_g = o_d + nw * nv
-    o_s = o_g + nv
-    v = np.empty(nv)
-    for i in range(nv):
-        gi = int(c[o_g + i])
-        v[i] = r[gi] if gi < nr else y[gi - nr]
-    for j in range(nw):
-        s = 0.0
-        for i in range(nz):
-            s += c[o_c + j * nz + i] * z[i]
-        for i in range(nv):
-            s += c[o_d + j * nv + i] * v[i]
-        u[int(c[o_s + j])] += s
-    zn = np.empty(nz)
-    for i in range(nz):
-        s = 0.0
-        for q in range(nz):
-            s += c[o_a + i * nz + q] * z[q]
-        for q in range(nv):
-            s += c[o_b + i * nv + q] * v[q]
-        zn[i] = s
-    for i in range(nz):
-        z[i] = zn[i]
+        nv = int(c[ol + 1])
+        lti_accumulate(z[NS : NS + nz], np.empty(nv), np.empty(nz), y, r[1 : 1 + nr], c[ol:], u)
 
 
 _V = types.float64[::1]

@@ -47,6 +47,7 @@ __all__ = [
     "longitudinal_lqg_inner",
     "longitudinal_lqr",
     "longitudinal_lqr_outer",
+    "lti_accumulate",
     "zero_controller",
     "zoh",
 ]
@@ -78,9 +79,14 @@ class Controller(Protocol):
     def bind(self, plant: Plant) -> BoundController: ...
 
 
-@nb.cfunc(CONTROLLER_SIG, cache=True)
-def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
-    """u = C z + D v; z <- Phi z + Gamma v; v gathered from [r, y] (layout: see pack)."""
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def lti_accumulate(z, v, zn, y, r, c, u):  # pragma: no cover - compiled
+    """u[sel] += C z + D v;  z <- Phi z + Gamma v,  v gathered from [r, y].
+
+    ``c`` holds the packed compensator (layout: see :meth:`LinearController.bind`);
+    ``v`` (length nv) and ``zn`` (length nz) are scratch space. Shared by every compiled
+    controller that runs a linear compensator (this module's and chapter 6's).
+    """
     nz = int(c[0])
     nv = int(c[1])
     nw = int(c[2])
@@ -91,13 +97,9 @@ def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
     o_d = o_c + nw * nz
     o_g = o_d + nw * nv
     o_s = o_g + nv
-    v = z[nz : nz + nv]  # scratch space after the state (see bind)
-    zn = z[nz + nv : nz + nv + nz]
     for i in range(nv):
         g = int(c[o_g + i])
         v[i] = r[g] if g < nr else y[g - nr]
-    for j in range(u.size):
-        u[j] = 0.0
     for j in range(nw):
         s = 0.0
         for i in range(nz):
@@ -114,6 +116,17 @@ def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
         zn[i] = s
     for i in range(nz):
         z[i] = zn[i]
+
+
+@nb.cfunc(CONTROLLER_SIG, cache=True)
+def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
+    """u = C z + D v; z <- Phi z + Gamma v; v gathered from [r, y] (layout: see pack)."""
+    nz = int(c[0])
+    nv = int(c[1])
+    for j in range(u.size):
+        u[j] = 0.0
+    # scratch space for v and the next state lies after the state (see bind)
+    lti_accumulate(z[:nz], z[nz : nz + nv], z[nz + nv : nz + nv + nz], y, r, c, u)
 
 
 def zoh(A: Any, B: Any, T: float) -> tuple[Matrix, Matrix]:
