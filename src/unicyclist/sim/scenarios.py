@@ -123,7 +123,7 @@ class Scenario:
 
 
 SCENARIOS: dict[str, Scenario] = {}
-PLUGIN_MODULES: list[str] = ["unicyclist.sim.scenario_bangbang"]
+PLUGIN_MODULES: list[str] = ["unicyclist.sim.scenario_bangbang", "unicyclist.sim.scenario_schedule"]
 """Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
 
 

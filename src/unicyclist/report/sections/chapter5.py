@@ -492,6 +492,20 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
     return fig, info
 
 
+def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
+    """The ``schedule-ramp`` scenario on the full nonlinear plant (and, outside quick
+    mode, the thesis plant's outcomes for the caption)."""
+    from unicyclist.sim import scenario_schedule as SS
+
+    runs = SS.compare_ramp(ctx.params, ctx.spec, plant="full")
+    fig = SS.plot_ramp(runs, plant="full")
+    out: dict[str, Any] = {"full": {g: o for g, (_, o) in runs.items()}}
+    if not ctx.quick:
+        out["thesis"] = {g: o for g, (_, o) in SS.compare_ramp(ctx.params, ctx.spec,
+                                                                plant="thesis").items()}  # fmt: skip
+    return fig, out
+
+
 # ----------------------------------------------------------------------- section
 
 
@@ -626,4 +640,18 @@ def build(ctx: ReportContext) -> Section:
                             "Fixed: "
                             + (f"diverges at t = {f['t_end']:.1f} s, Omega = {f['W_end']:.1f} "
                                "rad/s." if f["diverged"] else "holds.")))  # fmt: skip
+    from unicyclist.sim.scenario_schedule import describe_outcome
+
+    fig, nl = _fig_ramp_nonlinear(ctx)
+    cap = " ".join(
+        f"{plant.capitalize()} plant: scheduled {describe_outcome(o['scheduled'])}; fixed "
+        f"{describe_outcome(o['fixed'])}."
+        for plant, o in nl.items()
+    )
+    figs.append(ctx.savefig(fig, "fig-5-ramp-nonlinear",
+                            "Scheduled against fixed gains on a speed ramp, nonlinear plant",
+                            "The same discrete lateral LQG looking its gains up at the "
+                            "measured wheel speed, or frozen at the design speed, with the "
+                            "longitudinal LQG riding the commanded ramp (scenario "
+                            "schedule-ramp). " + cap))  # fmt: skip
     return sec
