@@ -135,6 +135,9 @@ def test_ramp_scheduled_holds_fixed_falls_on_the_full_plant(ramp_runs):
     assert 10.0 < o_f.fall_time < 30.0
     assert o_f.onset_speed > 5.0  # it fails at speed, not at its design point
     assert o_f.onset_time < o_f.fall_time and o_f.max_roll > 0.4
+    # before it falls it already steers badly: the heading settles far from the command
+    assert o_s.heading_error < 0.1
+    assert o_f.heading_error > 3.0 * o_s.heading_error
 
 
 def test_ramp_on_the_thesis_plant():

@@ -41,6 +41,7 @@ __all__ = [
     "PANELS",
     "SCHEDULE_POINTS",
     "SCHEDULE_SPAN",
+    "SETTLE_FRACTION",
     "RampOutcome",
     "RampSettings",
     "build_ramp",
@@ -58,6 +59,9 @@ SCHEDULE_POINTS = 24
 """Knots of that schedule (geometric grid)."""
 ONSET_ROLL = 0.2
 """|phi|, rad, taken as the onset of a roll divergence in :class:`RampOutcome`."""
+SETTLE_FRACTION = 0.4
+"""The part of each heading hold over which :class:`RampOutcome` measures the heading
+error (its end, once the turn should be over)."""
 
 PANELS: tuple[tuple[str, ...], ...] = (
     ("Omega", "schedule_speed"),
@@ -256,6 +260,9 @@ class RampOutcome:
     """Commanded wheel speed then, rad/s (NaN if never)."""
     final_speed: float
     """Measured wheel speed in the last row, rad/s."""
+    heading_error: float
+    """Mean |psi_c - psi| over the last :data:`SETTLE_FRACTION` of every heading hold
+    that ended before the run stopped, rad (NaN if none did): how well it still steers."""
 
 
 def outcome(result: SimulationResult, ramp: RampSettings, W: float) -> RampOutcome:
@@ -266,6 +273,11 @@ def outcome(result: SimulationResult, ramp: RampSettings, W: float) -> RampOutco
     on = np.flatnonzero(phi > ONSET_ROLL)
     i = int(on[0]) if on.size else -1
     nan = math.nan
+    t = result.time
+    P = ramp.heading_period
+    t_end = float(t[-1]) if stop is None else float(stop.time)
+    settled = ((t % P) >= (1.0 - SETTLE_FRACTION) * P) & (np.floor(t / P) + 1.0 <= t_end / P)
+    err = np.abs(ramp.heading()(t) - result.state("psi"))[settled]
     return RampOutcome(
         gains=str(result.metadata.get("gains", "")),
         held=stop is None,
@@ -277,6 +289,7 @@ def outcome(result: SimulationResult, ramp: RampSettings, W: float) -> RampOutco
         onset_speed=float(Om[i]) if i >= 0 else nan,
         onset_command=float(ramp.wheel_speed(W)(result.time[i])) if i >= 0 else nan,
         final_speed=float(Om[-1]),
+        heading_error=float(np.mean(err)) if err.size else nan,
     )
 
 
@@ -300,9 +313,10 @@ def compare_ramp(
 
 def describe_outcome(o: RampOutcome) -> str:
     """One line: held, or how and where it fell."""
+    he = f"settled heading error {o.heading_error:.3f} rad"
     if o.held:
-        return f"held (largest roll {o.max_roll:.3f} rad)"
-    s = f"fell ({o.fall_kind} at t = {o.fall_time:.2f} s"
+        return f"held (largest roll {o.max_roll:.3f} rad, {he})"
+    s = f"fell ({o.fall_kind} at t = {o.fall_time:.2f} s, {he} before"
     if math.isfinite(o.onset_time):
         s += (
             f"; |phi| > {ONSET_ROLL:g} rad from t = {o.onset_time:.2f} s, "
