@@ -677,17 +677,12 @@ class BangBangController:
 
     def bind(self, plant: Any) -> Any:
         """A :class:`unicyclist.sim.controllers.BoundController` for ``plant``."""
-        from unicyclist.sim.controllers import BoundController
+        from unicyclist.sim.controllers import BoundController, pack_behind
 
         c = self.constants(plant)
-        z0 = self.initial_state()
-        snames = STATE_NAMES
-        refs: tuple[str, ...] = ("psi_c",)
-        if self.longitudinal is not None:
-            bl = self.longitudinal.bind(plant)
-            z0 = np.concatenate([z0, bl.initial_state])
-            snames = snames + tuple(bl.state_names)
-            refs = refs + tuple(bl.reference_names)
+        z0, snames, refs = pack_behind(
+            self.longitudinal, plant, self.initial_state(), STATE_NAMES, ("psi_c",)
+        )
         return BoundController(
             name=self.name,
             step=bang_bang_step,

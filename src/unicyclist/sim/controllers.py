@@ -48,6 +48,7 @@ __all__ = [
     "longitudinal_lqr",
     "longitudinal_lqr_outer",
     "lti_accumulate",
+    "pack_behind",
     "zero_controller",
     "zoh",
 ]
@@ -127,6 +128,25 @@ def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
         u[j] = 0.0
     # scratch space for v and the next state lies after the state (see bind)
     lti_accumulate(z[:nz], z[nz : nz + nv], z[nz + nv : nz + nv + nz], y, r, c, u)
+
+
+def pack_behind(
+    longitudinal: Controller | None,
+    plant: Plant,
+    initial_state: NDArray[np.float64],
+    state_names: tuple[str, ...],
+    reference_names: tuple[str, ...],
+) -> tuple[NDArray[np.float64], tuple[str, ...], tuple[str, ...]]:
+    """Append a controller packed behind another one (its state and references), as the
+    chapter 5 and 6 lateral controllers carry the longitudinal LQG."""
+    if longitudinal is None:
+        return initial_state, state_names, reference_names
+    bl = longitudinal.bind(plant)
+    return (
+        np.concatenate([initial_state, bl.initial_state]),
+        state_names + tuple(bl.state_names),
+        reference_names + tuple(bl.reference_names),
+    )
 
 
 def zoh(A: Any, B: Any, T: float) -> tuple[Matrix, Matrix]:

@@ -35,7 +35,7 @@ from unicyclist.errors import DesignError, SimulationError
 from unicyclist.params import Parameters
 from unicyclist.sim import controllers as ctl
 from unicyclist.sim import plants
-from unicyclist.sim.controllers import BoundController, lti_accumulate
+from unicyclist.sim.controllers import BoundController, lti_accumulate, pack_behind
 from unicyclist.sim.engine import CONTROLLER_SIG
 
 __all__ = [
@@ -256,13 +256,7 @@ class ScheduledLQG:
         c = self.constants(plant)
         z0 = np.zeros(NS)
         z0[_WS] = plant.wheel_speed  # before the first sample: the operating point
-        snames = STATE_NAMES
-        refs: tuple[str, ...] = ("psi_c",)
-        if self.longitudinal is not None:
-            bl = self.longitudinal.bind(plant)
-            z0 = np.concatenate([z0, bl.initial_state])
-            snames = snames + tuple(bl.state_names)
-            refs = refs + tuple(bl.reference_names)
+        z0, snames, refs = pack_behind(self.longitudinal, plant, z0, STATE_NAMES, ("psi_c",))
         return BoundController(
             name=self.name,
             step=scheduled_lqg_step,
