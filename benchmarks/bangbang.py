@@ -16,11 +16,11 @@ from types import SimpleNamespace
 import numpy as np
 
 from unicyclist import preset
-from unicyclist.design import bangbang as bb
+from unicyclist.controllers import bangbang as bb
 from unicyclist.design.spec import thesis_spec
 from unicyclist.report.build import build_report
-from unicyclist.sim import scenario_bangbang as SB
 from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.scenarios import bangbang as SB
 
 
 def best(fn, number: int, repeat: int = 5) -> float:

@@ -23,6 +23,7 @@ import timeit  # noqa: E402
 import numpy as np  # noqa: E402
 
 from unicyclist import preset  # noqa: E402
+from unicyclist.controllers.reference import ScheduledController  # noqa: E402
 from unicyclist.design import schedule as S  # noqa: E402
 from unicyclist.design.spec import thesis_spec  # noqa: E402
 
@@ -34,7 +35,7 @@ def best(fn, number: int, repeat: int = 5) -> float:
 def main() -> None:
     p, s = preset(), thesis_spec()
     sched = S.build_schedule(p, s, lo=0.5, hi=20.0, points=40, check=False)
-    ctrl = S.ScheduledController(sched, s.lateral.heading_gain)
+    ctrl = ScheduledController(sched, s.lateral.heading_gain)
     rng = np.random.default_rng(0)
     speeds = iter(np.exp(rng.uniform(np.log(0.5), np.log(20.0), 10**7)))
     y = np.array([0.01, 0.02, 0.0])

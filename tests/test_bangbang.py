@@ -11,10 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from unicyclist.design import bangbang as bb
+from unicyclist.controllers import bangbang as bb
+from unicyclist.controllers.bangbang import BangBangController
+from unicyclist.controllers.reference import BangBangReference
 from unicyclist.design.bangbang import (
-    BangBangController,
-    BangBangReference,
     BangBangSettings,
     predict_limit_cycle,
     yaw_inertia,

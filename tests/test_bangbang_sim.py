@@ -11,16 +11,17 @@ import pandas as pd
 import pytest
 
 from unicyclist.cli import main
-from unicyclist.design import bangbang as bb
+from unicyclist.controllers import bangbang as bb
 from unicyclist.design.bangbang import BangBangSettings, predict_limit_cycle
 from unicyclist.design.spec import thesis_spec
 from unicyclist.errors import DesignError
 from unicyclist.params import preset
-from unicyclist.sim import scenario_bangbang as SB
 from unicyclist.sim import scenarios
 from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.scenarios import bangbang as SB
 from unicyclist.sim.sensors import sensor_preset
+from unicyclist.studies import bangbang as BS
 
 P = preset("thesis")
 SPEC = thesis_spec()
@@ -60,7 +61,7 @@ def test_heading_step_under_stick_slip_friction():
 
 def test_linear_loop_stalls_where_bang_bang_does_not():
     """4.8.2.5c: the linear loop's torques stay below breakaway and the heading stalls."""
-    runs = SB.contrast(P, SPEC, plant="linear", duration=8.0)
+    runs = BS.contrast(P, SPEC, plant="linear", duration=8.0)
     lin, bbr = runs["linear"], runs["bang-bang"]
     fr = YawFriction.from_ratio(SB.DEFAULT_KINEMATIC, SB.DEFAULT_STICTION_RATIO)
     assert np.max(np.abs(lin.torque("Gamma_t"))) * P.n_t < fr.stiction
@@ -98,7 +99,7 @@ def test_amplitude_must_stay_below_the_motor_limit():
 
 
 def test_sweep_rows():
-    rows = SB.sweep(P, SPEC, [0.1, 1.0], [0.05], duration=6.0)
+    rows = BS.sweep(P, SPEC, [0.1, 1.0], [0.05], duration=6.0)
     assert [(r.friction, r.hold_interval) for r in rows] == [(0.1, 0.05), (1.0, 0.05)]
     assert not any(r.fell for r in rows)
     assert abs(rows[1].friction_estimate_error) < 0.05
@@ -108,7 +109,7 @@ def test_sweep_rows():
 def test_closed_loop_limit_cycle_is_made_of_one_sample_pulses():
     """Holding the heading, the closed loop settles into a cycle of one-sample pulses (the
     smallest impulse there is) with a heading swing of a few hundredths of a radian."""
-    (row,) = SB.limit_cycle_table(P, SPEC, [1.0], [0.05])
+    (row,) = BS.limit_cycle_table(P, SPEC, [1.0], [0.05])
     pred = predict_limit_cycle(P, BangBangSettings(), 0.05)
     assert row.predicted_rate == pytest.approx(pred.rate_before_pulse)
     assert row.typical_width == pytest.approx(0.01)
@@ -166,7 +167,7 @@ def test_friction_map_from_batch_runs():
     """Batch runs (summary only): beyond stiction > n_t Gamma_f the pulses cannot move the
     wheel; the linear loop's error grows with friction until it stalls."""
     top = 1.2 * P.n_t * 1.0 / SB.DEFAULT_STICTION_RATIO
-    m = SB.friction_map(P, SPEC, [0.1, 1.0, top], [0.05, 0.1], duration=6.0)
+    m = BS.friction_map(P, SPEC, [0.1, 1.0, top], [0.05, 0.1], duration=6.0)
     assert m.fell.shape == (3, 2)
     assert not m.fell[:2].any()
     assert np.all(m.final_heading_error[:2] < 0.3)
@@ -181,7 +182,7 @@ def test_open_loop_pulse_train_is_the_predicted_cycle(amplitude, friction):
     impulse balance (yaw rate before a pulse, heading amplitude) and oscillate at
     1 / (2 Delta t_c)."""
     s = BangBangSettings(amplitude=amplitude)
-    m = SB.pulse_train(P, s, friction)
+    m = BS.pulse_train(P, s, friction)
     pred = predict_limit_cycle(P, s, friction)
     assert m.frequency == pytest.approx(pred.frequency_alternating, rel=0.02)
     assert m.rate_before_pulse == pytest.approx(pred.rate_before_pulse, rel=0.03)

@@ -14,11 +14,13 @@ from hypothesis import strategies as st
 
 from unicyclist import states
 from unicyclist.cli import main
+from unicyclist.controllers.reference import ScheduledController
 from unicyclist.design import schedule as S
 from unicyclist.design.spec import thesis_spec
-from unicyclist.errors import ScheduleError
+from unicyclist.errors import ScheduleError, SimulationError
 from unicyclist.params import preset
 from unicyclist.report.reference import lookup
+from unicyclist.sim.lpv import simulate_heading
 
 P = preset("thesis")
 K_PSI = thesis_spec().lateral.heading_gain
@@ -243,8 +245,8 @@ def test_controller_steps_match_frozen_closed_loop(form):
     g = S.ScheduledGains.from_design(d)
     pl = S.lateral_discrete_model(P, 3.0, 0.01)
     x0 = np.array([0.0, 0.05, 0.0, 0.0, 0.0])
-    run = S.simulate_heading(
-        P, S.ScheduledController(S.ScheduledController.fixed(d), K_PSI),
+    run = simulate_heading(
+        P, ScheduledController(ScheduledController.fixed(d), K_PSI),
         wheel_speed=3.0, heading_command=0.0, duration=0.5, T=0.01, initial_state=x0,
     )  # fmt: skip
     A = S.frozen_closed_loop(pl, g, K_PSI)
@@ -257,8 +259,8 @@ def test_controller_steps_match_frozen_closed_loop(form):
 def test_heading_step_figure_5_3_3(sched):
     """Figure 5.3.3: the scheduled controller at 100 Hz turns the unicycle to the new
     heading with a small roll excursion and tiny motor torque."""
-    run = S.simulate_heading(
-        P, S.ScheduledController(sched, K_PSI), wheel_speed=2.0, heading_command=1.0,
+    run = simulate_heading(
+        P, ScheduledController(sched, K_PSI), wheel_speed=2.0, heading_command=1.0,
         duration=10.0, T=0.01,
     )  # fmt: skip
     psi = run.states[:, states.LATERAL_HEADING_STATES.index("psi")]
@@ -267,8 +269,8 @@ def test_heading_step_figure_5_3_3(sched):
     assert psi[5] < 0  # non-minimum phase: heading first moves the wrong way (4.8.2)
     assert np.max(np.abs(run.torque)) < 0.1  # N m at the motor (figure 4.8.2.5c scale)
     # at the design speed the scheduled gains are the frozen ones: same run
-    fixed = S.ScheduledController(S.ScheduledController.fixed(S.design_point(P, 2.0)), K_PSI)
-    run2 = S.simulate_heading(P, fixed, wheel_speed=2.0, heading_command=1.0,
+    fixed = ScheduledController(ScheduledController.fixed(S.design_point(P, 2.0)), K_PSI)
+    run2 = simulate_heading(P, fixed, wheel_speed=2.0, heading_command=1.0,
                               duration=10.0, T=0.01)  # fmt: skip
     np.testing.assert_allclose(run.states, run2.states, atol=1e-6)
 
@@ -283,10 +285,10 @@ def test_wheel_speed_ramp_scheduled_holds_fixed_fails(sched):
     runs = {}
     for name, gains in (
         ("scheduled", sched),
-        ("fixed", S.ScheduledController.fixed(S.design_point(P, 2.0))),
+        ("fixed", ScheduledController.fixed(S.design_point(P, 2.0))),
     ):
-        runs[name] = S.simulate_heading(
-            P, S.ScheduledController(gains, K_PSI), wheel_speed=ramp,
+        runs[name] = simulate_heading(
+            P, ScheduledController(gains, K_PSI), wheel_speed=ramp,
             heading_command=command, duration=50.0, T=0.01,
         )  # fmt: skip
     assert not runs["scheduled"].diverged
@@ -294,14 +296,14 @@ def test_wheel_speed_ramp_scheduled_holds_fixed_fails(sched):
 
 
 def test_simulation_bad_input(sched):
-    c = S.ScheduledController(sched, K_PSI)
-    with pytest.raises(ScheduleError, match="duration"):
-        S.simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=-1, T=0.01)
-    with pytest.raises(ScheduleError, match="initial_state"):
-        S.simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=1, T=0.01,
+    c = ScheduledController(sched, K_PSI)
+    with pytest.raises(SimulationError, match="duration"):
+        simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=-1, T=0.01)
+    with pytest.raises(SimulationError, match="initial_state"):
+        simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=1, T=0.01,
                            initial_state=[0.0, 0.0])  # fmt: skip
     with pytest.raises(ScheduleError, match="outside"):
-        S.simulate_heading(P, c, wheel_speed=40.0, heading_command=0.0, duration=1, T=0.01)
+        simulate_heading(P, c, wheel_speed=40.0, heading_command=0.0, duration=1, T=0.01)
 
 
 @settings(max_examples=5, deadline=None)

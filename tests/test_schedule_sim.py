@@ -11,15 +11,17 @@ import numpy as np
 import pytest
 
 from unicyclist.cli import main
+from unicyclist.controllers import lti as ctl
+from unicyclist.controllers.lateral import STATE_NAMES, ScheduledLQG, scheduled_lqg_kernel
+from unicyclist.controllers.reference import ScheduledController
 from unicyclist.design import schedule as S
 from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.spec import thesis_spec
 from unicyclist.errors import DesignError, SimulationError
 from unicyclist.params import preset
-from unicyclist.sim import controllers as ctl
 from unicyclist.sim import plants, scenarios
-from unicyclist.sim import scenario_schedule as SS
-from unicyclist.sim.scheduled import STATE_NAMES, ScheduledLQG, scheduled_lqg_kernel
+from unicyclist.sim.scenarios import schedule_ramp as SS
+from unicyclist.studies import schedule_ramp as RS
 
 P = preset("thesis")
 SPEC = thesis_spec()
@@ -34,7 +36,7 @@ def sched():
 
 @pytest.fixture(scope="module")
 def ramp_runs():
-    return SS.compare_ramp(P, SPEC, plant="full")
+    return RS.compare_ramp(P, SPEC, plant="full")
 
 
 def _one_step(c: ScheduledLQG, plant, y: np.ndarray, x_pred: np.ndarray, psi_c: float):
@@ -68,7 +70,7 @@ def test_compiled_step_equals_the_python_schedule(sched, form):
         y[plant.index("Omega")] = w
         x_pred = rng.normal(scale=0.05, size=3)
         u, z = _one_step(c, plant, y, x_pred, 0.7)
-        ref = S.ScheduledController(sc, K_PSI)
+        ref = ScheduledController(sc, K_PSI)
         ref.reset(x_pred)
         u_ref = ref.step(min(max(w, lo), hi), red, 0.2, 0.7)
         assert u[plant.input_index("Gamma_t")] == pytest.approx(u_ref, rel=1e-11, abs=1e-13)
@@ -86,12 +88,12 @@ def test_compiled_step_equals_the_python_schedule(sched, form):
 def test_fixed_gains_ignore_the_wheel_speed_and_equal_the_design():
     c = ScheduledLQG.fixed(P, SPEC)
     plant = plants.make_plant("thesis", P, 2.0)
-    ref_gains = S.ScheduledController.fixed(S.design_point(P, 2.0, SPEC))
+    ref_gains = ScheduledController.fixed(S.design_point(P, 2.0, SPEC))
     y = plant.initial_state({"phi": 0.05, "phi_dot": -0.1, "psi_dot": 0.02, "psi": 0.1})
     for w in (2.0, 9.0):
         y[plant.index("Omega")] = w
         u, z = _one_step(c, plant, y, np.array([0.01, 0.04, 0.0]), -0.3)
-        ref = S.ScheduledController(ref_gains, K_PSI)
+        ref = ScheduledController(ref_gains, K_PSI)
         ref.reset([0.01, 0.04, 0.0])
         u_ref = ref.step(w, [-0.1, 0.05, 0.02], 0.1, -0.3)
         assert u[plant.input_index("Gamma_t")] == pytest.approx(u_ref, rel=1e-11)
@@ -141,7 +143,7 @@ def test_ramp_scheduled_holds_fixed_falls_on_the_full_plant(ramp_runs):
 
 
 def test_ramp_on_the_thesis_plant():
-    runs = SS.compare_ramp(P, SPEC, plant="thesis")
+    runs = RS.compare_ramp(P, SPEC, plant="thesis")
     assert runs["scheduled"][1].held
     assert not runs["fixed"][1].held
 
@@ -149,7 +151,7 @@ def test_ramp_on_the_thesis_plant():
 def test_ramp_figure(ramp_runs):
     import matplotlib.pyplot as plt
 
-    fig = SS.plot_ramp(ramp_runs, plant="full")
+    fig = RS.plot_ramp(ramp_runs, plant="full")
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any(t.startswith("scheduled: held") for t in texts)
     assert any("fell (fall_" in t for t in texts)

@@ -13,12 +13,12 @@ import scipy.linalg
 import scipy.signal
 
 from unicyclist import linear
+from unicyclist.controllers import lti as ctl
 from unicyclist.design.lateral import design_lateral
 from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.spec import thesis_spec
 from unicyclist.errors import SimulationError
 from unicyclist.params import preset
-from unicyclist.sim import controllers as ctl
 from unicyclist.sim import loop, plants
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
 from unicyclist.sim.friction import YawFriction

@@ -13,8 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from unicyclist.controllers import lti as controllers
 from unicyclist.errors import SimulationError
-from unicyclist.sim import controllers, loop, plants
+from unicyclist.sim import loop, plants
 from unicyclist.sim.friction import YawFriction
 
 I_YAW = 0.4  # kg m^2

@@ -1,14 +1,48 @@
-"""Exceptions raised for bad input. All subclass :class:`UnicyclistError` (a ValueError),
-so that the command line can report any of them in one line."""
+"""Exceptions raised for bad input, one class per layer.
+
+Every exception here subclasses :class:`UnicyclistError` (a :class:`ValueError`), so that
+the command line reports any of them in one line with exit status 2. Each layer raises
+its own class and never another layer's:
+
+=====================  ==========================================================
+class                  raised by
+=====================  ==========================================================
+:class:`ParameterError`   ``params``: a parameter file or value that is no robot
+:class:`ModelError`       ``mechanics``, ``linear``, ``analysis``: a model asked for
+                          something it cannot give (unknown state, operating point)
+:class:`DesignError`      ``design``: a malformed specification, an impossible design
+:class:`ScheduleError`    ``design.schedule``: a schedule used outside its domain
+:class:`ControllerError`  ``controllers``: a controller that cannot be built from its
+                          designs or bound to a plant
+:class:`SimulationError`  ``sim``, ``studies``: inconsistent or non-physical settings
+=====================  ==========================================================
+
+:class:`UnicyclistTypeError` (a :class:`TypeError` as well) marks an argument of the
+wrong type; the layer classes have ``TypeError`` counterparts derived from both.
+:class:`UnicyclistError` itself is only a base class and is never raised.
+
+A :class:`ControllerError` is both a :class:`DesignError` and a :class:`SimulationError`:
+a controller is built from designs and bound to a simulated plant, and callers of either
+layer catch it as theirs.
+"""
 
 from __future__ import annotations
 
 __all__ = [
+    "ControllerError",
+    "ControllerTypeError",
     "DesignError",
+    "DesignTypeError",
+    "ModelError",
+    "ModelTypeError",
     "ParameterError",
+    "ParameterTypeError",
     "ScheduleError",
+    "ScheduleTypeError",
     "SimulationError",
+    "SimulationTypeError",
     "UnicyclistError",
+    "UnicyclistTypeError",
 ]
 
 
@@ -16,8 +50,17 @@ class UnicyclistError(ValueError):
     """Base class: a quantity, its value and what was expected, in one message."""
 
 
+class UnicyclistTypeError(UnicyclistError, TypeError):
+    """Base class of the errors for an argument of the wrong type."""
+
+
 class ParameterError(UnicyclistError):
     """A parameter file or value that describes no physical robot."""
+
+
+class ModelError(UnicyclistError):
+    """A model (equations of motion, linearisation, analysis) asked for something it
+    cannot give: an unknown state or input, an invalid operating point."""
 
 
 class DesignError(UnicyclistError):
@@ -30,3 +73,31 @@ class ScheduleError(UnicyclistError):
 
 class SimulationError(UnicyclistError):
     """A simulation set up with inconsistent or non-physical settings."""
+
+
+class ControllerError(DesignError, SimulationError):
+    """A runtime controller that cannot be built from its designs or bound to a plant."""
+
+
+class ParameterTypeError(ParameterError, UnicyclistTypeError):
+    """A parameter of the wrong type."""
+
+
+class ModelTypeError(ModelError, UnicyclistTypeError):
+    """A model argument of the wrong type."""
+
+
+class DesignTypeError(DesignError, UnicyclistTypeError):
+    """A design argument of the wrong type."""
+
+
+class ScheduleTypeError(ScheduleError, UnicyclistTypeError):
+    """A schedule argument of the wrong type."""
+
+
+class ControllerTypeError(ControllerError, UnicyclistTypeError):
+    """A controller argument of the wrong type."""
+
+
+class SimulationTypeError(SimulationError, UnicyclistTypeError):
+    """A simulation argument of the wrong type."""

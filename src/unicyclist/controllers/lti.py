@@ -1,15 +1,7 @@
-"""Digital controllers for the sampled-data loop, and the interface they share.
+"""Linear time-invariant compensators: one compiled step for every LTI controller.
 
-Interface. A controller is *bound* to a plant (:meth:`LinearController.bind`), which gives
-a :class:`BoundController`: a compiled step function with the signature
-:data:`unicyclist.sim.engine.CONTROLLER_SIG`, its constant vector, its initial state, the
-names of its states and of the references it reads. Once per sample the engine calls
-``step(t, z, y, r, c, u)``: measurements ``y`` (every plant state, in the plant's order,
-after the sensors), references ``r``; it writes the motor commands ``u`` (one per plant
-input) and replaces its state ``z``. Any controller that provides such a step function
-(discrete LQG, gain-scheduled, bang-bang) runs in the same loop.
-
-Here: linear time-invariant compensators. The continuous designs of chapters 3 and 4 are
+The interface every runtime controller follows is described in
+:mod:`unicyclist.controllers.interface`. The continuous designs of chapters 3 and 4 are
 discretised exactly for a zero-order hold at the sample period ``T`` (3.12.1, 4.10):
 ``Phi = expm(A T)``, ``Gamma = int_0^T expm(A s) ds B`` from one exponential of the
 augmented matrix; with ``z`` the compensator state,
@@ -22,8 +14,8 @@ where ``v`` gathers the references and measurements the compensator reads, by na
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any
 
 import control
 import numba as nb
@@ -31,9 +23,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from unicyclist.errors import SimulationError
-from unicyclist.sim.engine import CONTROLLER_SIG
-from unicyclist.sim.plants import Plant
+from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController, Controller
+from unicyclist.design.discrete import zoh as _zoh
+from unicyclist.errors import ControllerError
 
 __all__ = [
     "BoundController",
@@ -54,30 +46,6 @@ __all__ = [
 ]
 
 Matrix = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class BoundController:
-    """A controller ready for the engine: compiled step, constants, initial state."""
-
-    name: str
-    step: Any = field(repr=False)
-    constants: NDArray[np.float64] = field(repr=False)
-    initial_state: NDArray[np.float64] = field(repr=False)
-    """z at t = 0; may be longer than ``state_names`` (scratch space for the step)."""
-    state_names: tuple[str, ...]
-    reference_names: tuple[str, ...]
-    description: dict[str, Any] = field(default_factory=dict, repr=False)
-    """What to record in result files so that the run can be reproduced."""
-
-
-class Controller(Protocol):
-    """Anything that can be bound to a plant."""
-
-    @property
-    def name(self) -> str: ...
-
-    def bind(self, plant: Plant) -> BoundController: ...
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -132,7 +100,7 @@ def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
 
 def pack_behind(
     longitudinal: Controller | None,
-    plant: Plant,
+    plant: Any,
     initial_state: NDArray[np.float64],
     state_names: tuple[str, ...],
     reference_names: tuple[str, ...],
@@ -150,15 +118,24 @@ def pack_behind(
 
 
 def zoh(A: Any, B: Any, T: float) -> tuple[Matrix, Matrix]:
-    """Exact zero-order-hold equivalent (Phi, Gamma) of x' = A x + B u (3.12.1)."""
+    """Exact zero-order-hold equivalent (Phi, Gamma) of x' = A x + B u (3.12.1).
+
+    Parameters
+    ----------
+    A, B : array_like
+        Continuous state and input matrices (n x n, n x m; a vector B is one column).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(Phi, Gamma)`` of :func:`unicyclist.design.discrete.zoh`.
+    """
     A = np.atleast_2d(np.asarray(A, float))
     B = np.asarray(B, float).reshape(A.shape[0], -1)
-    n, m = B.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = A
-    aug[:n, n:] = B
-    E = scipy.linalg.expm(aug * T)
-    return E[:n, :n], E[:n, n:]
+    d = _zoh(A, B, T)
+    return d.Phi, d.Gamma
 
 
 @dataclass(frozen=True)
@@ -182,7 +159,7 @@ class LinearController:
     ) -> LinearController:
         """Discretise a continuous compensator for a zero-order hold at period ``T``."""
         if not T > 0:
-            raise SimulationError(f"sample period T = {T!r} s must be positive")
+            raise ControllerError(f"sample period T = {T!r} s must be positive")
         A, B = np.asarray(sys.A, float), np.asarray(sys.B, float)
         nz = A.shape[0]
         if nz:
@@ -201,18 +178,18 @@ class LinearController:
             sample_period=float(T),
         )
 
-    def bind(self, plant: Plant) -> BoundController:
+    def bind(self, plant: Any) -> BoundController:
         """Resolve inputs against the plant's states (the rest are references)."""
         refs = tuple(s for s in self.input_names if s not in plant.state_names)
         for s in refs:
             if not s.endswith("_c"):
-                raise SimulationError(
+                raise ControllerError(
                     f"controller {self.name!r} reads {s!r}, which the {plant.kind} plant "
                     f"does not have (states: {', '.join(plant.state_names)})"
                 )
         for o in self.output_names:
             if o not in plant.input_names:
-                raise SimulationError(
+                raise ControllerError(
                     f"controller {self.name!r} drives {o!r}, not an input of the "
                     f"{plant.kind} plant ({', '.join(plant.input_names)})"
                 )
@@ -262,13 +239,13 @@ class LinearController:
 def combine(*controllers: LinearController, name: str | None = None) -> LinearController:
     """Run several compensators side by side (block-diagonal; inputs concatenated)."""
     if not controllers:
-        raise SimulationError("combine needs at least one controller")
+        raise ControllerError("combine needs at least one controller")
     T = controllers[0].sample_period
     if any(abs(c.sample_period - T) > 1e-15 for c in controllers):
-        raise SimulationError("combined controllers must share one sample period")
+        raise ControllerError("combined controllers must share one sample period")
     outs = [o for c in controllers for o in c.output_names]
     if len(set(outs)) != len(outs):
-        raise SimulationError(f"combined controllers drive the same input twice: {outs}")
+        raise ControllerError(f"combined controllers drive the same input twice: {outs}")
     return LinearController(
         name=name or "+".join(c.name for c in controllers),
         Phi=scipy.linalg.block_diag(*[c.Phi for c in controllers]),

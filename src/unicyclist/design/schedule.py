@@ -21,10 +21,11 @@ This module
   the knots where the curvature is, at low speed. The schedule's error against exact
   designs between knots is measured (:class:`ScheduleAccuracy`), and outside its domain
   it refuses (default) or clamps;
-* evaluates the schedule cheaply each sample (:class:`ScheduledController`, no Riccati
-  solve), closes frozen-time loops and simulates the scheduled discrete controller on
-  the exact zero-order-hold linear plant with a time-varying wheel speed
-  (:func:`simulate_heading`).
+* evaluates the schedule cheaply (no Riccati solve) and closes frozen-time loops
+  (:func:`frozen_closed_loop`). The controller that runs each sample is in
+  :mod:`unicyclist.controllers` (compiled :mod:`~unicyclist.controllers.lateral`, plain
+  Python :mod:`~unicyclist.controllers.reference`); the linear-parameter-varying
+  simulation of it is :func:`unicyclist.sim.lpv.simulate_heading`.
 
 Why the grid cannot reach Omega = 0: the turntable torque reaches roll only through the
 gyroscopic coupling A(1,3), proportional to Omega; at Omega = 0 roll is uncontrollable and
@@ -36,7 +37,6 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -62,11 +62,9 @@ from unicyclist.params import Parameters
 __all__ = [
     "ELEMENT_NAMES",
     "GainSchedule",
-    "HeadingRun",
     "LateralDesignPoint",
     "PolynomialFit",
     "ScheduleAccuracy",
-    "ScheduledController",
     "ScheduledGains",
     "build_schedule",
     "choose_order",
@@ -77,7 +75,6 @@ __all__ = [
     "frozen_eigenvalues",
     "geometric_grid",
     "lateral_discrete_model",
-    "simulate_heading",
     "varying_elements",
 ]
 
@@ -676,133 +673,3 @@ def frozen_eigenvalues(
     A = frozen_closed_loop(plant, gains, heading_gain)
     keep = [i for i in range(A.shape[0]) if i != _ETA_DOT]
     return np.linalg.eigvals(A[np.ix_(keep, keep)]).astype(complex)
-
-
-# ----------------------------------------------------------------------- controller + simulation
-
-
-class ScheduledController:
-    """The discrete lateral controller of figure 5.3.2 with scheduled gains and model.
-
-    Each sample: :meth:`step` takes the measured wheel speed, [phi_dot, phi, psi_dot],
-    the heading psi and the command psi_c, looks the gains and model up (``gains``),
-    updates the estimate and returns the turntable motor torque. ``gains`` is any
-    callable ``wheel_speed -> ScheduledGains``: a :class:`GainSchedule`, or a constant
-    one (:meth:`fixed`) for a frozen-gain comparison.
-    """
-
-    def __init__(self, gains: Callable[[float], ScheduledGains], heading_gain: float) -> None:
-        self.gains = gains
-        self.heading_gain = float(heading_gain)
-        self.x_pred = np.zeros(_NR)  # x_hat[k|k-1]
-        self.x_hat = np.zeros(_NR)  # the estimate the control law used last
-
-    @staticmethod
-    def fixed(point: LateralDesignPoint) -> Callable[[float], ScheduledGains]:
-        """A gains function that ignores the wheel speed: frozen at ``point``."""
-        g = ScheduledGains.from_design(point)
-        return lambda _w: g
-
-    def reset(self, estimate: ArrayLike | None = None) -> None:
-        self.x_pred = np.zeros(_NR) if estimate is None else np.asarray(estimate, float).copy()
-        self.x_hat = self.x_pred.copy()
-
-    def step(self, wheel_speed: float, y: ArrayLike, psi: float, psi_c: float) -> float:
-        """One sample: the turntable motor torque Gamma_t to hold until the next one."""
-        s = self.gains(wheel_speed)
-        yy = np.asarray(y, dtype=float)
-        Pr = s.Phi[np.ix_(_REDUCED, _REDUCED)]
-        Gr = s.Gamma[_REDUCED, 0]
-        H = s.kalman_gain
-        innov = yy - self.x_pred
-        if s.kalman_form == "filter":
-            xh = self.x_pred + H @ innov  # measurement update, x_hat[k|k]
-            u = float(-(s.lqr_gain @ xh)[0] + self.heading_gain * (psi_c - psi))
-            self.x_pred = Pr @ xh + Gr * u  # time update, x_hat[k+1|k]
-        else:
-            xh = self.x_pred
-            u = float(-(s.lqr_gain @ xh)[0] + self.heading_gain * (psi_c - psi))
-            self.x_pred = Pr @ xh + Gr * u + H @ innov
-        self.x_hat = xh
-        return u
-
-
-@dataclass(frozen=True)
-class HeadingRun:
-    """A discrete closed-loop run on the exact zero-order-hold linear plant."""
-
-    time: Matrix
-    wheel_speed: Matrix
-    states: Matrix
-    """Plant states at the samples, columns :data:`states.LATERAL_HEADING_STATES`."""
-    estimates: Matrix
-    """Estimates x_hat used by the control law, columns [phi_dot, phi, psi_dot]."""
-    torque: Matrix
-    """Turntable motor torque Gamma_t held over each sample, N m."""
-    heading_command: Matrix
-    diverged: bool
-    """True when |phi| exceeded the run's roll limit and the run stopped."""
-
-
-def simulate_heading(
-    p: Parameters,
-    controller: ScheduledController,
-    *,
-    wheel_speed: float | Callable[[float], float],
-    heading_command: float | Callable[[float], float],
-    duration: float,
-    T: float,
-    initial_state: Sequence[float] | None = None,
-    roll_limit: float = 0.5,
-) -> HeadingRun:
-    """Run the scheduled discrete controller against the linear lateral plant.
-
-    Each sample the plant is the exact zero-order-hold discretisation of
-    :func:`unicyclist.linear.lateral_heading` at the current wheel speed (a
-    linear-parameter-varying plant), the controller measures [phi_dot, phi, psi_dot],
-    psi and the wheel speed perfectly (as the thesis's simulations do, 5.3) and the
-    torque is held over the sample. The run stops, marked ``diverged``, if |phi|
-    exceeds ``roll_limit`` rad (where the linear model is no longer meaningful).
-    """
-    t = check_sample_period(T)
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise ScheduleError(f"duration = {duration!r} s must be finite and positive")
-    steps = round(duration / t)
-    Wf = wheel_speed if callable(wheel_speed) else (lambda _t, v=float(wheel_speed): v)
-    Cf = heading_command if callable(heading_command) else (lambda _t, v=float(heading_command): v)
-    x = np.zeros(_N) if initial_state is None else np.asarray(initial_state, float).copy()
-    if x.shape != (_N,):
-        raise ScheduleError(f"initial_state must have {_N} entries {states.LATERAL_HEADING_STATES}")
-    controller.reset()
-    cache: dict[float, ZOH] = {}
-    ts, ws, xs, xh, us, cs = [], [], [], [], [], []
-    diverged = False
-    for k in range(steps + 1):
-        tk = k * t
-        W = float(Wf(tk))
-        c = float(Cf(tk))
-        u = controller.step(W, x[_REDUCED], float(x[_PSI]), c)
-        ts.append(tk)
-        ws.append(W)
-        xs.append(x.copy())
-        xh.append(controller.x_hat.copy())
-        us.append(u)
-        cs.append(c)
-        if abs(x[_PHI]) > roll_limit or not np.all(np.isfinite(x)):
-            diverged = True
-            break
-        if W not in cache:
-            if len(cache) > 4096:
-                cache.clear()
-            cache[W] = lateral_discrete_model(p, W, t)
-        d = cache[W]
-        x = d.Phi @ x + d.Gamma[:, 0] * u
-    return HeadingRun(
-        time=np.array(ts),
-        wheel_speed=np.array(ws),
-        states=np.array(xs),
-        estimates=np.array(xh),
-        torque=np.array(us),
-        heading_command=np.array(cs),
-        diverged=diverged,
-    )

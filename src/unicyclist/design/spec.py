@@ -211,6 +211,25 @@ class DesignSpec:
             "lateral": conv(self.lateral),
         }
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DesignSpec:
+        """The spec :meth:`to_dict` recorded.
+
+        Parameters
+        ----------
+        data : dict
+            ``{"sample_period", "longitudinal": {...}, "lateral": {...}}``.
+
+        Returns
+        -------
+        DesignSpec
+        """
+        return cls(
+            longitudinal=LongitudinalSpec(**data["longitudinal"]),
+            lateral=LateralSpec(**data["lateral"]),
+            sample_period=data["sample_period"],
+        )
+
 
 def thesis_spec() -> DesignSpec:
     """The thesis's design choices (3.5.2, 3.6, 3.7, 4.7.2.1, 4.7.2.2, 4.8.2, 3.12)."""

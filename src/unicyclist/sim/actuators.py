@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,6 +71,21 @@ class ActuatorConfig:
 
     def to_dict(self) -> dict[str, dict[str, float]]:
         return {"limits": dict(self.limits), "time_constants": dict(self.time_constants)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ActuatorConfig:
+        """The actuators :meth:`to_dict` recorded.
+
+        Parameters
+        ----------
+        data : dict
+            ``{"limits": {...}, "time_constants": {...}}`` by input name.
+
+        Returns
+        -------
+        ActuatorConfig
+        """
+        return cls(limits=data["limits"], time_constants=data["time_constants"])
 
 
 def actuator_preset(name: str, *, limits: dict[str, float] | None = None) -> ActuatorConfig:

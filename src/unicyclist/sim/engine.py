@@ -39,6 +39,8 @@ import numba as nb
 import numpy as np
 from numba import types
 
+from unicyclist.controllers.interface import CONTROLLER_SIG
+
 __all__ = [
     "CONTROLLER_SIG",
     "EVENT_NAMES",
@@ -53,10 +55,6 @@ _V = types.float64[::1]
 RHS_SIG = types.void(_V, _V, _V, _V)
 """Plant right-hand side ``rhs(x, u, p, xdot)``: writes ``xdot`` for state ``x``, input
 ``u`` (the plant's inputs, e.g. Gamma_w, Gamma_t, F) and parameter vector ``p``."""
-CONTROLLER_SIG = types.void(types.float64, _V, _V, _V, _V, _V)
-"""Controller step ``step(t, z, y, r, c, u)``: reads measurements ``y`` and references
-``r`` at time ``t``, writes the commands ``u`` (one per plant input, zero for those it does
-not drive) and replaces its state ``z`` by the next one. ``c`` holds its constants."""
 
 # friction modes
 FREE = 0

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from unicyclist.errors import SimulationError
 
@@ -75,3 +76,18 @@ class YawFriction:
 
     def to_dict(self) -> dict[str, float]:
         return {"kinematic": self.kinematic, "stiction": self.stiction}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> YawFriction:
+        """The friction :meth:`to_dict` recorded.
+
+        Parameters
+        ----------
+        data : dict
+            ``{"kinematic": ..., "stiction": ...}``, N m.
+
+        Returns
+        -------
+        YawFriction
+        """
+        return cls(**data)

@@ -9,16 +9,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from unicyclist.controllers.interface import BoundController, Controller
+from unicyclist.controllers.lti import zoh
 from unicyclist.errors import SimulationError
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
-from unicyclist.sim.controllers import BoundController, Controller, zoh
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.plants import Plant
 from unicyclist.sim.results import Event, SimulationResult
@@ -73,6 +74,22 @@ class LoopSettings:
             "event_capacity": self.event_capacity,
             "integrator": self.integrator,
         }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LoopSettings:
+        """The settings :meth:`to_dict` recorded (other keys, such as what a result adds
+        about the run, are ignored).
+
+        Parameters
+        ----------
+        data : dict
+            At least the fields of :class:`LoopSettings` that differ from the defaults.
+
+        Returns
+        -------
+        LoopSettings
+        """
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
 
 @dataclass(frozen=True)

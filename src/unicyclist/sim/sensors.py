@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -66,6 +67,21 @@ class SensorConfig:
 
     def to_dict(self) -> dict[str, dict[str, float]]:
         return {"noise_std": dict(self.noise_std), "resolution": dict(self.resolution)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SensorConfig:
+        """The sensors :meth:`to_dict` recorded.
+
+        Parameters
+        ----------
+        data : dict
+            ``{"noise_std": {...}, "resolution": {...}}`` by state name.
+
+        Returns
+        -------
+        SensorConfig
+        """
+        return cls(noise_std=data["noise_std"], resolution=data["resolution"])
 
 
 def sensor_preset(name: str, params: Parameters, *, quantise: bool = False) -> SensorConfig:

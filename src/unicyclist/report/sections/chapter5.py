@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from unicyclist import states
+from unicyclist.controllers.reference import ScheduledController
 from unicyclist.design import discrete
 from unicyclist.design import schedule as S
 from unicyclist.design.lateral import design_lateral, drop_turntable_mode
@@ -21,6 +22,7 @@ from unicyclist.errors import DesignError
 from unicyclist.report.build import ReportContext, Section
 from unicyclist.report.reference import lookup
 from unicyclist.report.values import Comparison, Verdict, compare
+from unicyclist.sim.lpv import HeadingRun, simulate_heading
 
 __all__ = ["THESIS_FIT_GRID", "build", "comparisons", "half_unit", "printed_schedule"]
 
@@ -404,10 +406,10 @@ def _pole_distance(ref: np.ndarray, s: np.ndarray) -> float:
     return float(np.max(np.abs(_match(ref, s) - ref)))
 
 
-def _fig_step(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, S.HeadingRun]:
+def _fig_step(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, HeadingRun]:
     lat = ctx.spec.lateral
-    ctrl = S.ScheduledController(sched, lat.heading_gain)
-    run = S.simulate_heading(ctx.params, ctrl, wheel_speed=lat.wheel_speed, heading_command=1.0,
+    ctrl = ScheduledController(sched, lat.heading_gain)
+    run = simulate_heading(ctx.params, ctrl, wheel_speed=lat.wheel_speed, heading_command=1.0,
                              duration=6.0 if ctx.quick else 12.0, T=sched.T)  # fmt: skip
     ix = {n: states.LATERAL_HEADING_STATES.index(n) for n in states.LATERAL_HEADING_STATES}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
@@ -456,8 +458,8 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
 
     runs = {}
     for name, g in (("scheduled", sched),
-                    ("fixed", S.ScheduledController.fixed(S.design_point(ctx.params, W0, ctx.spec)))):  # fmt: skip
-        runs[name] = S.simulate_heading(ctx.params, S.ScheduledController(g, lat.heading_gain),
+                    ("fixed", ScheduledController.fixed(S.design_point(ctx.params, W0, ctx.spec)))):  # fmt: skip
+        runs[name] = simulate_heading(ctx.params, ScheduledController(g, lat.heading_gain),
                                         wheel_speed=speed, heading_command=command,
                                         duration=dur, T=sched.T)  # fmt: skip
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
@@ -495,13 +497,13 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
 def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
     """The ``schedule-ramp`` scenario on the full nonlinear plant (and, outside quick
     mode, the thesis plant's outcomes for the caption)."""
-    from unicyclist.sim import scenario_schedule as SS
+    from unicyclist.studies import schedule_ramp as RS
 
-    runs = SS.compare_ramp(ctx.params, ctx.spec, plant="full")
-    fig = SS.plot_ramp(runs, plant="full")
+    runs = RS.compare_ramp(ctx.params, ctx.spec, plant="full")
+    fig = RS.plot_ramp(runs, plant="full")
     out: dict[str, Any] = {"full": {g: o for g, (_, o) in runs.items()}}
     if not ctx.quick:
-        out["thesis"] = {g: o for g, (_, o) in SS.compare_ramp(ctx.params, ctx.spec,
+        out["thesis"] = {g: o for g, (_, o) in RS.compare_ramp(ctx.params, ctx.spec,
                                                                 plant="thesis").items()}  # fmt: skip
     return fig, out
 
@@ -640,7 +642,7 @@ def build(ctx: ReportContext) -> Section:
                             "Fixed: "
                             + (f"diverges at t = {f['t_end']:.1f} s, Omega = {f['W_end']:.1f} "
                                "rad/s." if f["diverged"] else "holds.")))  # fmt: skip
-    from unicyclist.sim.scenario_schedule import describe_outcome
+    from unicyclist.studies.schedule_ramp import describe_outcome
 
     fig, nl = _fig_ramp_nonlinear(ctx)
     cap = " ".join(

@@ -14,10 +14,11 @@ from unicyclist.design.bangbang import BangBangSettings, predict_limit_cycle, ya
 from unicyclist.report.build import ReportContext, Section
 from unicyclist.report.reference import lookup
 from unicyclist.report.values import Comparison, compare
-from unicyclist.sim import scenario_bangbang as SB
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.results import SimulationResult
+from unicyclist.sim.scenarios import bangbang as SB
 from unicyclist.sim.sensors import sensor_preset
+from unicyclist.studies import bangbang as BS
 
 __all__ = ["build"]
 
@@ -105,7 +106,7 @@ def _fig_contrast(runs: dict[str, SimulationResult], fr: YawFriction, n_t: float
     return fig
 
 
-def _fig_sweep(rows: list[SB.SweepRow], frictions: list[float], dtcs: list[float]) -> Any:
+def _fig_sweep(rows: list[BS.SweepRow], frictions: list[float], dtcs: list[float]) -> Any:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for dtc in dtcs:
         sub = [r for r in rows if r.hold_interval == dtc]
@@ -139,7 +140,7 @@ def _fig_sweep(rows: list[SB.SweepRow], frictions: list[float], dtcs: list[float
     return fig
 
 
-def _fig_map(m: SB.FrictionMap) -> Any:
+def _fig_map(m: BS.FrictionMap) -> Any:
     from matplotlib.colors import LogNorm
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.3, 1]})
@@ -175,7 +176,7 @@ def _fig_map(m: SB.FrictionMap) -> Any:
     return fig
 
 
-def _fig_limit_cycle(rows: list[SB.LimitCycleRow]) -> Any:
+def _fig_limit_cycle(rows: list[BS.LimitCycleRow]) -> Any:
     fig, axes = plt.subplots(1, 3, figsize=(13, 5.0))
     amps = sorted({r.amplitude for r in rows})
     for A in amps:
@@ -262,7 +263,7 @@ def build(ctx: ReportContext) -> Section:
     est_noisy = float(np.mean(rn.estimate("friction_estimate")[sel[: rn.time.size]]))
     err_noisy = float(np.mean(np.abs(1.0 - rn.state("psi")[sel[: rn.time.size]])))
     # ---- contrast with the linear loop
-    runs = SB.contrast(p, spec, plant=plant, friction=fr, duration=dur + 5.0)
+    runs = BS.contrast(p, spec, plant=plant, friction=fr, duration=dur + 5.0)
     sec.figures.append(ctx.savefig(
         _fig_contrast(runs, fr, p.n_t), "bang-bang-contrast",
         "The linear heading loop stalls under friction; the bang-bang loop does not",
@@ -275,7 +276,7 @@ def build(ctx: ReportContext) -> Section:
     # ---- sweep
     frictions = [0.01, 0.1, 1.0, 5.0] if quick else [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0]
     dtcs = [0.05, 0.1, 0.2] if quick else [0.02, 0.05, 0.1, 0.2]
-    rows = SB.sweep(p, spec, frictions, dtcs, plant="linear", duration=6.0 if quick else 10.0)
+    rows = BS.sweep(p, spec, frictions, dtcs, plant="linear", duration=6.0 if quick else 10.0)
     sec.figures.append(ctx.savefig(
         _fig_sweep(rows, frictions, dtcs), "bang-bang-sweep",
         "Unknown friction and hold interval: heading error, limit cycle, estimate error",
@@ -298,7 +299,7 @@ def build(ctx: ReportContext) -> Section:
     )
     # "no degradation": no fall and a mean heading error below 0.2 rad at every friction
     # level up to 2 N m (the range of the issue)
-    fm = SB.friction_map(
+    fm = BS.friction_map(
         p, spec,
         np.geomspace(0.01, 30.0, 8 if quick else 25),
         np.arange(0.02, 0.2001, 0.06 if quick else 0.01),
@@ -322,7 +323,7 @@ def build(ctx: ReportContext) -> Section:
     # ---- limit cycle
     amps = [0.5, 1.0] if quick else [0.25, 0.5, 1.0]
     lfr = [0.05, 0.5, 2.0] if quick else [0.02, 0.05, 0.2, 0.5, 1.0, 2.0]
-    lc = SB.limit_cycle_table(p, spec, amps, lfr, duration=6.0 if quick else 10.0)
+    lc = BS.limit_cycle_table(p, spec, amps, lfr, duration=6.0 if quick else 10.0)
     sec.figures.append(ctx.savefig(
         _fig_limit_cycle(lc), "bang-bang-limit-cycle",
         "6.6.1: limit cycle predicted from the impulse balance against simulation",

@@ -1,274 +1,32 @@
-"""Named simulation scenarios: the thesis's time responses and a few beyond them.
+"""The thesis's time-response scenarios of chapters 3 and 4, and the friction cases.
 
-A :class:`Scenario` builds a :class:`unicyclist.sim.loop.Simulation` for a robot, a
-design spec and a plant kind (``linear`` as the thesis simulated, ``thesis`` for the
-A.12 model nonlinear in yaw rate, ``full`` for the fully nonlinear model), and says which
-quantities its figure shows. Scenarios that reproduce a thesis figure are named after it
-(``fig-3.6.7``). On a nonlinear plant the robot must balance in both planes, so:
+Scenarios that reproduce a thesis figure are named after it (``fig-3.6.7``). On a
+nonlinear plant the robot must balance in both planes, so:
 
 - chapter 3 scenarios (wheel speed 0) run the longitudinal loop of the figure; the
   turntable is idle and the roll stays exactly zero by symmetry (a reaction wheel about
   the vertical cannot act on roll at wheel speed 0);
 - chapter 4 scenarios ride at the lateral design wheel speed with the complete
   longitudinal LQG holding it, beside the lateral loop of the figure.
-
-Other modules add scenarios with :func:`register` (list the module in
-:data:`PLUGIN_MODULES`); a scenario may declare its own command-line options
-(:class:`Option`), which ``unicyclist simulate`` adds to its parser.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
-from unicyclist.design.lateral import LateralDesign, design_lateral
-from unicyclist.design.longitudinal import LongitudinalDesign, design_longitudinal
-from unicyclist.design.spec import DesignSpec
-from unicyclist.errors import SimulationError
-from unicyclist.params import Parameters
-from unicyclist.sim import controllers as ctl
+from unicyclist.controllers import lti as ctl
+from unicyclist.design.lateral import LateralDesign
+from unicyclist.design.longitudinal import LongitudinalDesign
 from unicyclist.sim import plants
-from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.friction import YawFriction
-from unicyclist.sim.loop import LoopSettings, Simulation, prepare, simulate
-from unicyclist.sim.results import SimulationResult
-from unicyclist.sim.sensors import SensorConfig
+from unicyclist.sim.loop import Simulation, prepare
+from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
 
-__all__ = [
-    "PLUGIN_MODULES",
-    "SCENARIOS",
-    "Option",
-    "Scenario",
-    "ScenarioContext",
-    "get",
-    "names",
-    "register",
-    "rerun",
-    "run",
-]
+__all__: list[str] = []
 
 DEG = math.pi / 180.0
-
-
-@dataclass(frozen=True)
-class Option:
-    """A scenario-specific setting, offered on the command line as ``--NAME``."""
-
-    name: str
-    """Python identifier; the command line spells it with dashes."""
-    type: type
-    default: Any
-    help: str
-
-
-@dataclass
-class ScenarioContext:
-    """What a scenario's builder receives."""
-
-    params: Parameters
-    spec: DesignSpec
-    plant: str
-    duration: float
-    seed: int | None = None
-    friction: YawFriction | None = None
-    """None: the scenario's own friction (usually none)."""
-    sensors: SensorConfig | None = None
-    actuators: ActuatorConfig | None = None
-    settings: LoopSettings | None = None
-    options: dict[str, Any] = field(default_factory=dict)
-
-    def option(self, name: str, default: Any = None) -> Any:
-        return self.options.get(name, default)
-
-    @property
-    def sample_period(self) -> float:
-        return self.settings.sample_period if self.settings else self.spec.sample_period
-
-    def loop_settings(self) -> LoopSettings:
-        return self.settings or LoopSettings(sample_period=self.spec.sample_period)
-
-    def longitudinal(self) -> LongitudinalDesign:
-        return design_longitudinal(self.params, self.spec.longitudinal)
-
-    def lateral(self) -> LateralDesign:
-        return design_lateral(self.params, self.spec.lateral)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A named, reproducible simulation."""
-
-    name: str
-    title: str
-    """Figure title (the thesis figure it reproduces, where it does)."""
-    summary: str
-    """One line for ``unicyclist simulate --list``."""
-    duration: float
-    build: Callable[[ScenarioContext], Simulation] = field(repr=False)
-    panels: tuple[tuple[str, ...], ...]
-    """Quantities per figure panel: state names, ``<state>_hat`` estimates, input names
-    (applied torques) and ``<input>_cmd`` (commands)."""
-    plants: tuple[str, ...] = plants.PLANT_KINDS
-    default_plant: str = "linear"
-    group: str = "thesis"
-    """``thesis`` (a thesis figure), ``beyond`` or ``friction``."""
-    ground_path: bool = False
-    options: tuple[Option, ...] = ()
-    compare_linear: bool = True
-    """Whether figures on a nonlinear plant show the linear plant's response beside."""
-
-
-SCENARIOS: dict[str, Scenario] = {}
-PLUGIN_MODULES: list[str] = ["unicyclist.sim.scenario_bangbang", "unicyclist.sim.scenario_schedule"]
-"""Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
-
-
-def register(scenario: Scenario) -> Scenario:
-    """Add a scenario to the registry (an existing name is an error)."""
-    if scenario.name in SCENARIOS:
-        raise SimulationError(f"scenario {scenario.name!r} is already registered")
-    SCENARIOS[scenario.name] = scenario
-    return scenario
-
-
-def _load_plugins() -> None:
-    for mod in PLUGIN_MODULES:
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
-
-
-def names() -> list[str]:
-    _load_plugins()
-    return list(SCENARIOS)
-
-
-def get(name: str) -> Scenario:
-    _load_plugins()
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        import difflib
-
-        close = difflib.get_close_matches(name, list(SCENARIOS), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise SimulationError(
-            f"unknown scenario {name!r}{hint}; 'unicyclist simulate --list' lists them"
-        ) from None
-
-
-def run(
-    name: str,
-    params: Parameters,
-    spec: DesignSpec,
-    *,
-    plant: str | None = None,
-    duration: float | None = None,
-    seed: int | None = None,
-    friction: YawFriction | None = None,
-    sensors: SensorConfig | None = None,
-    actuators: ActuatorConfig | None = None,
-    settings: LoopSettings | None = None,
-    options: dict[str, Any] | None = None,
-) -> SimulationResult:
-    """Build and run a scenario; the result's metadata records everything used."""
-    return simulate(
-        build(
-            name, params, spec, plant=plant, duration=duration, seed=seed, friction=friction,
-            sensors=sensors, actuators=actuators, settings=settings, options=options,
-        )
-    )  # fmt: skip
-
-
-def rerun(metadata: dict[str, Any]) -> SimulationResult:
-    """Run again the scenario recorded in a result's metadata (e.g. read back from a
-    NetCDF file with :func:`unicyclist.sim.results.load_netcdf`)."""
-    from unicyclist.design.spec import LateralSpec, LongitudinalSpec
-
-    try:
-        sc = metadata["scenario"]
-        d = metadata["design_spec"]
-        spec = DesignSpec(
-            longitudinal=LongitudinalSpec(**d["longitudinal"]),
-            lateral=LateralSpec(**d["lateral"]),
-            sample_period=d["sample_period"],
-        )
-        params = Parameters.from_dict(dict(metadata["parameters"]), source="recorded run")
-        st = {k: v for k, v in metadata["settings"].items() if k in _SETTINGS_KEYS}
-        sens = metadata["sensors"]
-        act = metadata["actuators"]
-        return run(
-            sc["name"],
-            params,
-            spec,
-            plant=metadata["plant"]["kind"],
-            duration=metadata["duration"],
-            seed=metadata["seed"],
-            friction=YawFriction(**metadata["friction"]),
-            sensors=SensorConfig(noise_std=sens["noise_std"], resolution=sens["resolution"]),
-            actuators=ActuatorConfig(limits=act["limits"], time_constants=act["time_constants"]),
-            settings=LoopSettings(**st),
-            options=sc.get("options", {}),
-        )
-    except KeyError as exc:
-        raise SimulationError(f"the recorded run lacks {exc.args[0]!r}; cannot rerun it") from None
-
-
-_SETTINGS_KEYS = ("sample_period", "substeps", "pitch_limit", "roll_limit", "event_capacity",
-                  "integrator")  # fmt: skip
-
-
-def build(
-    name: str,
-    params: Parameters,
-    spec: DesignSpec,
-    *,
-    plant: str | None = None,
-    duration: float | None = None,
-    seed: int | None = None,
-    friction: YawFriction | None = None,
-    sensors: SensorConfig | None = None,
-    actuators: ActuatorConfig | None = None,
-    settings: LoopSettings | None = None,
-    options: dict[str, Any] | None = None,
-) -> Simulation:
-    """The :class:`Simulation` of a scenario, not yet run."""
-    sc = get(name)
-    kind = plant or sc.default_plant
-    if kind not in sc.plants:
-        raise SimulationError(
-            f"scenario {name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
-        )
-    opts = {o.name: o.default for o in sc.options}
-    opts.update(options or {})
-    ctx = ScenarioContext(
-        params=params,
-        spec=spec,
-        plant=kind,
-        duration=float(duration if duration is not None else sc.duration),
-        seed=seed,
-        friction=friction,
-        sensors=sensors,
-        actuators=actuators,
-        settings=settings,
-        options=opts,
-    )
-    sim = sc.build(ctx)
-    sim.metadata.update(
-        {
-            "scenario": {"name": sc.name, "title": sc.title, "options": opts},
-            "parameters": params.to_dict(),
-            "design_spec": spec.to_dict(),
-        }
-    )
-    return sim
-
 
 # ---------------------------------------------------------------------- builders
 

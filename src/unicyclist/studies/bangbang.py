@@ -1,20 +1,18 @@
-"""Chapter 6 scenarios and analyses: the bang-bang controller under stick-slip yaw friction.
+"""Chapter 6 studies of the bang-bang controller over many runs.
 
-Registers the scenario ``fig-6.6.1`` (figure 6.6.1 a to j: a heading step with the
-pulse-width-modulated bang-bang controller of :mod:`unicyclist.design.bangbang` wrapped
-around the discrete lateral LQG controller, scheduled on the wheel speed, against yaw
-friction with stiction) and provides the analyses of the chapter 6 report section:
-
-* :func:`run_bang_bang`: one closed-loop run, any plant kind;
 * :func:`contrast`: the linear heading loop of 4.8.2 and the bang-bang loop under the
   same Coulomb friction;
 * :func:`sweep`: unknown friction levels by hold intervals, summarised per run
   (:class:`SweepRow`);
 * :func:`limit_cycle_table`: the limit cycle of 6.6.1 predicted against measured
-  (:class:`LimitCycleRow`).
+  (:class:`LimitCycleRow`), measured by :func:`measure_limit_cycle`;
+* :func:`friction_map`: friction level by hold interval from batch runs
+  (:class:`FrictionMap`);
+* :func:`pulse_train`: the open-loop pulse train that validates the impulse balance of
+  6.6.1.
 
-On a nonlinear plant the wheel is balanced and held at the lateral design speed by the
-complete longitudinal LQG compensator, packed into the same compiled step.
+Each closed loop is the scenario ``fig-6.6.1`` of
+:mod:`unicyclist.sim.scenarios.bangbang`.
 """
 
 from __future__ import annotations
@@ -27,201 +25,115 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from unicyclist.design.bangbang import (
-    BangBangController,
-    BangBangSettings,
-    measure_limit_cycle,
-    predict_limit_cycle,
-)
+from unicyclist.controllers import lti as ctl
+from unicyclist.design.bangbang import BangBangSettings, predict_limit_cycle, yaw_inertia
+from unicyclist.design.lateral import design_lateral
 from unicyclist.design.longitudinal import design_longitudinal
-from unicyclist.design.schedule import build_schedule
 from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
-from unicyclist.sim import controllers as ctl
 from unicyclist.sim import plants
-from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.batch import run_batch
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import LoopSettings, Simulation, prepare, simulate
 from unicyclist.sim.results import SimulationResult
-from unicyclist.sim.scenarios import Option, Scenario, ScenarioContext, register
-from unicyclist.sim.sensors import SensorConfig
+from unicyclist.sim.scenarios.bangbang import (
+    DEFAULT_KINEMATIC,
+    DEFAULT_STICTION_RATIO,
+    build_simulation,
+    run_bang_bang,
+    scenario_plant,
+)
 
 __all__ = [
-    "DEFAULT_KINEMATIC",
-    "DEFAULT_STICTION_RATIO",
-    "PANELS",
-    "SCHEDULE_POINTS",
-    "SCHEDULE_SPAN",
     "FrictionMap",
+    "LimitCycleMeasurement",
     "LimitCycleRow",
     "SweepRow",
-    "bang_bang_controller",
-    "build_simulation",
     "contrast",
     "friction_map",
     "limit_cycle_table",
+    "measure_limit_cycle",
     "pulse_train",
-    "run_bang_bang",
     "sweep",
 ]
 
-DEFAULT_KINEMATIC = 2.0
-"""Kinematic yaw friction of the scenario when none is given, N m at the contact. The
-thesis states no level. With the default stiction ratio the breakaway torque is 3 N m,
-above the largest torque the linear heading loop exerts at the frame for a 1 rad step
-(|K_psi| x 1 rad x n_t = 2.16 N m, figure 4.8.2.5c), so the linear loop stalls, while one
-pulse (n_t Gamma_f = 36 N m) breaks free at once."""
-DEFAULT_STICTION_RATIO = 1.5
-"""Stiction / kinematic friction when only the kinematic level is given (6.6 assumes
-about 1.5)."""
 
-SCHEDULE_SPAN = (0.25, 4.0)
-"""The gain schedule of ``fig-6.6.1`` covers these multiples of the design wheel speed."""
-SCHEDULE_POINTS = 16
-"""Knots of that schedule (geometric grid)."""
+@dataclass(frozen=True)
+class LimitCycleMeasurement:
+    """A limit cycle measured on the tail of a simulated run."""
 
-PANELS: tuple[tuple[str, ...], ...] = (
-    ("psi", "psi_c"),  # a
-    ("phi_dot_hat",),  # b
-    ("phi_hat",),  # c
-    ("psi_dot_hat",),  # d
-    ("phi_dot",),  # e
-    ("phi",),  # f
-    ("psi_dot",),  # g
-    ("eta_dot",),  # h
-    ("Gamma_t",),  # i
-    ("friction_estimate", "F"),  # j (estimate, and the friction torque acting)
-)
-"""Figure 6.6.1 a to j, one panel each."""
+    frequency: float
+    """Dominant frequency of the yaw rate, Hz (largest FFT peak)."""
+    heading_amplitude: float
+    """Half the peak-to-peak heading swing about its mean, rad."""
+    rate_amplitude: float
+    """Largest |yaw rate|, rad/s."""
+    rate_before_pulse: float
+    """Median |yaw rate| at the sample instants where a pulse starts, rad/s."""
+    pulse_fraction: float
+    """Fraction of hold intervals with a pulse."""
+    typical_width: float
+    """Median width of the pulses, s."""
+    heading_mean: float
+    """Mean heading over the window, rad."""
 
 
-def bang_bang_controller(
-    params: Parameters,
-    spec: DesignSpec,
-    plant: plants.Plant,
+def measure_limit_cycle(
+    time: ArrayLike,
+    psi: ArrayLike,
+    psi_dot: ArrayLike,
+    torque: ArrayLike,
     settings: BangBangSettings,
     *,
-    gains: str = "scheduled",
-) -> BangBangController:
-    """The bang-bang controller for ``plant``: scheduled (chapter 5) or fixed gains, with
-    the longitudinal LQG packed in on a plant that has a wheel."""
+    window: float,
+) -> LimitCycleMeasurement:
+    """Measure the limit cycle over the last ``window`` seconds of a run."""
+    t = np.asarray(time, float)
+    x = np.asarray(psi, float)
+    w = np.asarray(psi_dot, float)
+    u = np.asarray(torque, float)
+    sel = t >= t[-1] - window
+    if sel.sum() < 4:
+        raise SimulationError(f"limit-cycle window {window:g} s holds fewer than 4 samples")
     T = settings.sample_period
-    longitudinal = None
-    if "theta" in plant.state_names:
-        longitudinal = ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T)
-    if gains == "scheduled":
-        W = spec.lateral.wheel_speed
-        lo, hi = SCHEDULE_SPAN
-        sch = build_schedule(
-            params, spec, lo=lo * W, hi=hi * W, points=SCHEDULE_POINTS, T=T, check=False
-        )
-        return BangBangController.scheduled(params, spec, sch, settings, longitudinal=longitudinal)
-    if gains == "fixed":
-        return BangBangController.fixed(params, spec, settings, longitudinal=longitudinal)
-    raise SimulationError(f"gains = {gains!r} must be 'scheduled' or 'fixed'")
-
-
-def _plant(kind: str, params: Parameters, W: float) -> plants.Plant:
-    if kind == "linear":
-        return plants.linear_lateral(params, W)
-    return plants.make_plant(kind, params, W)
-
-
-def build_simulation(
-    params: Parameters,
-    spec: DesignSpec,
-    *,
-    plant: str = "full",
-    friction: YawFriction | None = None,
-    settings: BangBangSettings | None = None,
-    duration: float = 10.0,
-    heading_step: float = 1.0,
-    step_time: float = 0.0,
-    gains: str = "scheduled",
-    initial: dict[str, float] | None = None,
-    sensors: SensorConfig | None = None,
-    actuators: ActuatorConfig | None = None,
-    seed: int | None = None,
-) -> Simulation:
-    """One bang-bang closed loop, ready to run: a heading step of ``heading_step`` rad at
-    ``step_time`` s, at the lateral design wheel speed."""
-    s = settings or BangBangSettings(sample_period=spec.sample_period)
-    W = spec.lateral.wheel_speed
-    pl = _plant(plant, params, W)
-    if actuators is not None and "Gamma_t" in actuators.limits:
-        s.check_limit(actuators.limits["Gamma_t"])
-    c = bang_bang_controller(params, spec, pl, s, gains=gains)
-    refs: dict[str, Any] = {"psi_c": lambda t: heading_step * (t >= step_time)}
-    if "theta" in pl.state_names:
-        refs["Omega_c"] = W
-    fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)
-    return prepare(
-        pl,
-        c,
-        duration,
-        initial=initial,
-        references=refs,
-        friction=fr,
-        sensors=sensors,
-        actuators=actuators,
-        settings=LoopSettings(sample_period=s.sample_period),
-        seed=seed,
-        metadata={"bang_bang": s.to_dict(), "heading_step": heading_step},
+    ts, xs, ws, us = t[sel], x[sel], w[sel], u[sel]
+    ww = ws - ws.mean()
+    spec = np.abs(np.fft.rfft(ww * np.hanning(ww.size)))
+    freqs = np.fft.rfftfreq(ww.size, T)
+    spec[0] = 0.0
+    f = 0.0
+    if spec.max() > 0:
+        i = int(np.argmax(spec))
+        f = float(freqs[i])
+        if 0 < i < spec.size - 1 and spec[i - 1] > 0 and spec[i + 1] > 0:
+            # parabolic interpolation of the log spectrum around its peak
+            a, b, c = np.log(spec[i - 1 : i + 2])
+            den = a - 2 * b + c
+            if den < 0:
+                f += 0.5 * (a - c) / den * float(freqs[1] - freqs[0])
+    N = settings.samples_per_interval
+    k = np.rint(ts / T).astype(int)
+    starts = k % N == 0
+    starts[-1] = False  # the last row ends the run: no interval starts there
+    on = np.abs(us) > 1e-12
+    n_int = max(int(starts.sum()), 1)
+    pulse_starts = starts & on
+    widths = []
+    for i0 in np.flatnonzero(pulse_starts):
+        j = int(i0)
+        while j < on.size and on[j] and (j == i0 or k[j] % N != 0):
+            j += 1
+        widths.append((j - int(i0)) * T)
+    return LimitCycleMeasurement(
+        frequency=f,
+        heading_amplitude=0.5 * float(xs.max() - xs.min()),
+        rate_amplitude=float(np.max(np.abs(ws))),
+        rate_before_pulse=float(np.median(np.abs(ws[pulse_starts]))) if widths else 0.0,
+        pulse_fraction=float(pulse_starts.sum()) / n_int,
+        typical_width=float(np.median(widths)) if widths else 0.0,
+        heading_mean=float(xs.mean()),
     )
-
-
-def run_bang_bang(params: Parameters, spec: DesignSpec, **kw: Any) -> SimulationResult:
-    """Build (:func:`build_simulation`) and run one bang-bang closed loop."""
-    return simulate(build_simulation(params, spec, **kw))
-
-
-def _settings_from(ctx: ScenarioContext) -> BangBangSettings:
-    return BangBangSettings(
-        amplitude=float(ctx.option("amplitude", 1.0)),
-        hold_interval=float(ctx.option("hold_interval", 0.05)),
-        sample_period=ctx.sample_period,
-    )
-
-
-def _build(ctx: ScenarioContext) -> Simulation:
-    return build_simulation(
-        ctx.params,
-        ctx.spec,
-        plant=ctx.plant,
-        friction=ctx.friction,
-        settings=_settings_from(ctx),
-        duration=ctx.duration,
-        heading_step=float(ctx.option("heading_step", 1.0)),
-        gains=str(ctx.option("gains", "scheduled")),
-        sensors=ctx.sensors,
-        actuators=ctx.actuators,
-        seed=ctx.seed,
-    )
-
-
-register(
-    Scenario(
-        "fig-6.6.1",
-        "Figure 6.6.1: heading step, gain-scheduled bang-bang controller, stick-slip friction",
-        "step of 1 rad in psi_c, 1 N m pulses over 0.05 s, friction estimated online",
-        10.0,
-        _build,
-        PANELS,
-        default_plant="full",
-        group="thesis",
-        options=(
-            Option("hold_interval", float, 0.05, "fig-6.6.1: hold interval Delta t_c, s"),
-            Option("amplitude", float, 1.0, "fig-6.6.1: pulse amplitude Gamma_f, motor N m"),
-            Option("heading_step", float, 1.0, "fig-6.6.1: heading step, rad"),
-            Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed"),
-        ),
-        compare_linear=False,
-    )
-)
-
-
-# ----------------------------------------------------------------------- analyses
 
 
 def contrast(
@@ -238,9 +150,7 @@ def contrast(
     fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)
     T = spec.sample_period
     W = spec.lateral.wheel_speed
-    pl = _plant(plant, params, W)
-    from unicyclist.design.lateral import design_lateral
-
+    pl = scenario_plant(plant, params, W)
     lin = ctl.lateral_lqg(design_lateral(params, spec.lateral), T)
     refs: dict[str, Any] = {"psi_c": heading_step}
     if "theta" in pl.state_names:
@@ -452,8 +362,6 @@ def friction_map(
 ) -> FrictionMap:
     """Falls and final heading error of the bang-bang loop on a friction x hold-interval
     grid, and of the linear heading loop per friction level (batch runs: summary only)."""
-    from unicyclist.design.lateral import design_lateral
-    from unicyclist.sim.batch import run_batch
 
     F = np.asarray(frictions, float)
     D = np.asarray(hold_intervals, float)
@@ -476,7 +384,7 @@ def friction_map(
         fell[:, j], err[:, j], stuck[:, j] = metrics(sim)
     T = spec.sample_period
     W = spec.lateral.wheel_speed
-    pl = _plant(plant, params, W)
+    pl = scenario_plant(plant, params, W)
     lin: Any = ctl.lateral_lqg(design_lateral(params, spec.lateral), T)
     refs: dict[str, Any] = {"psi_c": heading_step}
     if "theta" in pl.state_names:
@@ -511,8 +419,7 @@ def pulse_train(
     at the start of every hold interval on the yaw motion of wheel and frame alone
     (I3 psi_ddot = n_t Gamma_t + F - f_psi psi_dot, stick-slip F), started on the
     predicted cycle (yaw rate -b). Returns the
-    :class:`unicyclist.design.bangbang.LimitCycleMeasurement` of the second half."""
-    from unicyclist.design.bangbang import yaw_inertia
+    :class:`LimitCycleMeasurement` of the second half."""
 
     I3 = yaw_inertia(params)
     nt = params.n_t

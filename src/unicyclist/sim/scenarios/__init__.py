@@ -1,0 +1,54 @@
+"""Named simulation scenarios: the thesis's time responses and a few beyond them.
+
+:mod:`~unicyclist.sim.scenarios.registry` says what a scenario is and builds, runs and
+reruns one; each family is one module that registers its scenarios when imported:
+
+* :mod:`~unicyclist.sim.scenarios.thesis`: chapters 3 and 4, the friction cases;
+* :mod:`~unicyclist.sim.scenarios.bangbang`: chapter 6, ``fig-6.6.1``;
+* :mod:`~unicyclist.sim.scenarios.schedule_ramp`: chapter 5, ``schedule-ramp``.
+
+Typical use::
+
+    from unicyclist.sim import scenarios
+    result = scenarios.run("fig-4.8.2.5", params, spec, plant="linear")
+    result.to_dataframe()
+"""
+
+from __future__ import annotations
+
+# isort: off
+# each family registers its scenarios on import, in this order (``--list`` shows it)
+from unicyclist.sim.scenarios import thesis
+from unicyclist.sim.scenarios import bangbang, schedule_ramp
+
+# isort: on
+from unicyclist.sim.scenarios.registry import (
+    DEG,
+    SCENARIOS,
+    Option,
+    Scenario,
+    ScenarioContext,
+    build,
+    get,
+    names,
+    register,
+    rerun,
+    run,
+)
+
+__all__ = [
+    "DEG",
+    "SCENARIOS",
+    "Option",
+    "Scenario",
+    "ScenarioContext",
+    "bangbang",
+    "build",
+    "get",
+    "names",
+    "register",
+    "rerun",
+    "run",
+    "schedule_ramp",
+    "thesis",
+]
