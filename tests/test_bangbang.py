@@ -21,7 +21,7 @@ from unicyclist.design.bangbang import (
 )
 from unicyclist.design.schedule import build_schedule, lateral_discrete_model
 from unicyclist.errors import DesignError
-from unicyclist.report.reference import lookup
+from unicyclist.verify.reference import lookup
 
 from .strategies import robots
 

@@ -12,8 +12,8 @@ from unicyclist.design.lateral import design_lateral
 from unicyclist.design.longitudinal import design_longitudinal, design_ltr
 from unicyclist.design.lqr import lqr
 from unicyclist.design.spec import LateralSpec, loads_spec
-from unicyclist.report.reference import lookup
-from unicyclist.report.values import as_complex_list
+from unicyclist.verify.reference import lookup
+from unicyclist.verify.values import as_complex_list
 
 from .strategies import robots
 
@@ -108,7 +108,7 @@ def test_appendix2_random_robots(p):
 
 def test_inner_loop_shows_the_filter(thesis, spec):
     # 3.9: from a reference on the filter input the filter poles do not cancel
-    from unicyclist.report.sections.chapter3 import _inner_loop_tfs
+    from unicyclist.verify.chapter3 import _inner_loop_tfs
 
     d = design_longitudinal(thesis, spec.longitudinal)
     for tf in _inner_loop_tfs(d):

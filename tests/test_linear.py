@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from unicyclist import UnicyclistError, linear, states
-from unicyclist.report.reference import lookup
+from unicyclist.verify.reference import lookup
 
 from .strategies import robots
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from unicyclist.design.spec import thesis_spec
 from unicyclist.params import preset
 from unicyclist.report.build import SECTIONS, build_report
-from unicyclist.report.reference import lookup
+from unicyclist.verify.reference import lookup
 
 
 def test_appendix1_section(tmp_path):

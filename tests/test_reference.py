@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from unicyclist.report.build import ReportContext
-from unicyclist.report.sections import chapter3, chapter4
+from unicyclist.verify import chapter3, chapter4
 
 # verdicts other than "match", each explained in the comparison's note
 EXPECTED_NOT_MATCH = {
@@ -36,13 +35,12 @@ EXPECTED_NOT_MATCH = {
 
 
 @pytest.fixture(scope="module")
-def rows(thesis, spec, tmp_path_factory):
-    ctx = ReportContext(params=thesis, spec=spec, out_dir=tmp_path_factory.mktemp("r"))
-    return {c.id: c for c in chapter3.comparisons(ctx) + chapter4.comparisons(ctx)}
+def rows(thesis, spec):
+    return {c.id: c for c in chapter3.comparisons(thesis, spec) + chapter4.comparisons(thesis, spec)}
 
 
 def test_every_chapter_3_and_4_value_is_compared(rows):
-    from unicyclist.report.reference import published
+    from unicyclist.verify.reference import published
 
     ref = published()
     expected = set()

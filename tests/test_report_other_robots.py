@@ -29,16 +29,15 @@ def test_friction_cases_match_closed_form(thesis, spec, kind, f_psi):
 
 @settings(max_examples=10)
 @given(p=robots())
-def test_chapter_3_and_4_comparisons_for_random_robots(p, tmp_path_factory):
+def test_chapter_3_and_4_comparisons_for_random_robots(p):
     # the report's comparisons run for any valid robot: no exception, no warning (the
     # suite turns warnings into errors), and a verdict for every published number
     from unicyclist.design.spec import thesis_spec
-    from unicyclist.report.build import ReportContext
-    from unicyclist.report.sections import chapter3, chapter4
+    from unicyclist.verify import chapter3, chapter4
 
-    ctx = ReportContext(params=p, spec=thesis_spec(), out_dir=tmp_path_factory.mktemp("r"))
-    rows = chapter3.comparisons(ctx) + chapter4.comparisons(ctx)
+    spec = thesis_spec()
+    rows = chapter3.comparisons(p, spec) + chapter4.comparisons(p, spec)
     assert len(rows) == 53
     assert all(r.verdict in {"match", "misprint", "read-off-plot", "differs"} for r in rows)
-    demo = chapter4.controllability_demo(ctx)
+    demo = chapter4.controllability_demo(p, spec)
     assert demo["rank_without_friction"] == 3  # reaction-wheel actuation, any robot

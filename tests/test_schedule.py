@@ -19,8 +19,8 @@ from unicyclist.design import schedule as S
 from unicyclist.design.spec import thesis_spec
 from unicyclist.errors import ScheduleError, SimulationError
 from unicyclist.params import preset
-from unicyclist.report.reference import lookup
 from unicyclist.sim.lpv import simulate_heading
+from unicyclist.verify.reference import lookup
 
 P = preset("thesis")
 K_PSI = thesis_spec().lateral.heading_gain

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.params import Parameters
 
-from unicyclist.design.spec import DesignSpec, load_spec, thesis_spec
-from unicyclist.params import Parameters, load, preset
 
 __all__ = [
     "add_params_option",
@@ -30,17 +30,23 @@ def add_params_option(p: argparse.ArgumentParser) -> None:
 
 
 def params_from(args: argparse.Namespace) -> Parameters:
+    from unicyclist.params import load, preset
+
     path = getattr(args, "params", None)
     return load(path) if path else preset("thesis")
 
 
 def spec_from(args: argparse.Namespace) -> DesignSpec:
+    from unicyclist.design.spec import load_spec, thesis_spec
+
     path = getattr(args, "design", None)
     return load_spec(path) if path else thesis_spec()
 
 
 def jsonable(obj: Any) -> Any:
     """Convert numpy values for JSON: complex numbers become [re, im] pairs."""
+    import numpy as np
+
     if isinstance(obj, dict):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -62,5 +68,43 @@ def print_json(obj: Any) -> None:
 
 def pairs(values: Any) -> list[list[float]]:
     """Poles, zeros or eigenvalues as a list of [re, im] pairs (real ones too)."""
+    import numpy as np
+
     arr = np.atleast_1d(np.asarray(values, dtype=complex))
     return [[float(z.real), float(z.imag)] for z in arr]
+
+
+_ANNOUNCED = False
+
+
+def simulator_compiled() -> bool:
+    """Whether numba's on-disk cache holds the compiled simulation loop.
+
+    Looks for the cache index of :func:`unicyclist.sim.engine.run_one` beside the source
+    (``__pycache__``) and under ``NUMBA_CACHE_DIR``, without importing numba.
+    """
+    import os
+    from pathlib import Path
+
+    sim_dir = Path(__file__).resolve().parent.parent / "sim"
+    pattern = "engine.run_one-*.nbi"
+    if any((sim_dir / "__pycache__").glob(pattern)):
+        return True
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    return bool(cache_dir) and any(Path(cache_dir).rglob(pattern))
+
+
+def announce_compilation() -> None:
+    """Say in one line on standard error that the simulator is about to be compiled,
+    when numba has not cached it yet (the first run after an install)."""
+    import sys
+
+    global _ANNOUNCED
+    if _ANNOUNCED or simulator_compiled():
+        return
+    _ANNOUNCED = True
+    print(
+        "unicyclist: compiling the simulator (numba, first run after an install; this "
+        "takes a minute or so, later runs start at once)",
+        file=sys.stderr,
+    )

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from unicyclist.cli.common import add_params_option, pairs, params_from, print_json, spec_from
-from unicyclist.design.lateral import LateralDesign, design_lateral
-from unicyclist.design.longitudinal import LongitudinalDesign, design_longitudinal
-from unicyclist.linear import check_operating_point
+
+if TYPE_CHECKING:
+    from unicyclist.design.lateral import LateralDesign
+    from unicyclist.design.longitudinal import LongitudinalDesign
 
 __all__ = ["design_summary", "register", "run"]
 
@@ -35,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _long(d: LongitudinalDesign) -> dict[str, Any]:
+    import numpy as np
+
     return {
         "A": np.asarray(d.plant.A).tolist(),
         "B": np.asarray(d.plant.B).tolist(),
@@ -51,6 +52,8 @@ def _long(d: LongitudinalDesign) -> dict[str, Any]:
 
 
 def _lat(d: LateralDesign) -> dict[str, Any]:
+    import numpy as np
+
     lat_A = np.asarray(d.plant.A)[:4, :4]
     return {
         "wheel_speed": d.wheel_speed,
@@ -69,6 +72,10 @@ def _lat(d: LateralDesign) -> dict[str, Any]:
 
 
 def design_summary(args: argparse.Namespace) -> dict[str, Any]:
+    from unicyclist.design.lateral import design_lateral
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.linear import check_operating_point
+
     params, spec = params_from(args), spec_from(args)
     if args.wheel_speed is not None:
         check_operating_point(args.wheel_speed)

@@ -9,14 +9,14 @@ the three can be put side by side.
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from unicyclist import linear, states
 from unicyclist.cli.common import add_params_option, pairs, params_from, print_json
-from unicyclist.linear import check_operating_point
-from unicyclist.params import Parameters
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from unicyclist.params import Parameters
 
 __all__ = ["MODELS", "model_summary", "register", "run"]
 
@@ -62,6 +62,11 @@ def linear_matrices(
     model: str, params: Parameters, wheel_speed: float, turntable_speed: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """A, B of ``model`` ("full", "thesis" or "linear") at the operating point."""
+    import numpy as np
+
+    from unicyclist import linear
+    from unicyclist.linear import check_operating_point
+
     check_operating_point(wheel_speed, turntable_speed)
     if model == "linear":
         sys = linear.full(params, wheel_speed, turntable_speed)
@@ -74,6 +79,10 @@ def linear_matrices(
 
 
 def model_summary(args: argparse.Namespace) -> dict[str, Any]:
+    import numpy as np
+
+    from unicyclist import states
+
     params = params_from(args)
     A, B = linear_matrices(args.model, params, args.wheel_speed, args.turntable_speed)
     return {

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from unicyclist.cli.common import add_params_option, params_from, spec_from
+from unicyclist.cli.common import add_params_option, announce_compilation, params_from, spec_from
 
 __all__ = ["register", "run"]
 
@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
 
     params, spec = params_from(args), spec_from(args)
     out = Path(args.out)
+    announce_compilation()
     console = Console(stderr=True)
     with Progress(
         TextColumn("[bold]reproduce[/bold] {task.description}"),

@@ -11,11 +11,13 @@ import argparse
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
-from unicyclist.design.schedule import build_schedule
 from unicyclist.errors import ScheduleError
+
+if TYPE_CHECKING:
+    pass
 
 __all__ = ["register", "run"]
 
@@ -92,6 +94,8 @@ def _toml(table: dict[str, Any], prefix: str = "") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from unicyclist.design.schedule import build_schedule
+
     params = params_from(args)
     spec = spec_from(args)
     lo, hi = args.range

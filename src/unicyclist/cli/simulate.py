@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from unicyclist.cli.common import add_params_option, params_from, spec_from
+from unicyclist.cli.common import add_params_option, announce_compilation, params_from, spec_from
 from unicyclist.errors import SimulationError
 
 __all__ = ["register", "run"]
@@ -98,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         raise SimulationError(
             f"scenario {sc.name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
         )
+    announce_compilation()
     friction = None
     if args.friction is not None:
         from unicyclist.sim.friction import YawFriction

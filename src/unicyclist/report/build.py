@@ -19,7 +19,7 @@ from typing import Any
 
 from unicyclist.design.spec import DesignSpec
 from unicyclist.params import Parameters
-from unicyclist.report.values import Comparison
+from unicyclist.verify.values import Comparison
 
 __all__ = [
     "SECTIONS",

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-from numpy.typing import NDArray
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
 
 from unicyclist.errors import SimulationError
 
@@ -61,6 +63,8 @@ class ActuatorConfig:
 
     def arrays(self, inputs: tuple[str, ...]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Limits and time constants in the order of the plant's inputs."""
+        import numpy as np
+
         lim = np.array([float(self.limits.get(n, math.inf)) for n in inputs])
         tau = np.array([float(self.time_constants.get(n, 0.0)) for n in inputs])
         return lim, tau

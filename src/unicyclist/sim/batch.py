@@ -122,7 +122,7 @@ def run_batch(
                 raise SimulationError(f"{X0.shape[0]} initial states for {R} runs")
     else:
         X0 = sim.x0[None, :]
-    a = sim.engine_args()
+    plant, controller, loop, sensors, motors, _ = sim.engine_inputs()
 
     def col(name: str, default: float) -> NDArray[np.float64]:
         v = arr.get(name)
@@ -156,7 +156,7 @@ def run_batch(
     else:
         PH_all, GA_all = PH0[None], GA0[None]
     X0_all = X0
-    CP_all = a["cp"][None, :]
+    CP_all = controller.c[None, :]
     out = np.zeros((R, engine.N_SUMMARY))
 
     def rows(arr_: NDArray[Any], lo: int, hi: int) -> NDArray[Any]:
@@ -170,13 +170,19 @@ def run_batch(
         with warnings.catch_warnings():
             # numba flags first-class functions inside prange as experimental
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+            batch_rows = engine.BatchRows(
+                P=rows(P_all, lo, hi),
+                CP=rows(CP_all, lo, hi),
+                X0=rows(X0_all, lo, hi),
+                FK=FK[lo:hi],
+                FS=FS[lo:hi],
+                seeds=SEEDS[lo:hi],
+                PH=rows(PH_all, lo, hi),
+                GA=rows(GA_all, lo, hi),
+            )
             runner(
-                a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
-                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"],
-                a["uff"], a["meas"], a["noise_std"], a["quant"], SEEDS[lo:hi], a["limits"],
-                a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
-                a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],
-                rows(PH_all, lo, hi), rows(GA_all, lo, hi), out[lo:hi],
+                sim.plant.rhs, sim.controller.step, plant, controller.z0, loop, sensors, motors,
+                batch_rows, out[lo:hi],
             )  # fmt: skip
 
     t0 = time.perf_counter()

@@ -34,10 +34,12 @@ the loop serves every plant and every controller.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 from numba import types
+from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import CONTROLLER_SIG
 
@@ -47,9 +49,125 @@ __all__ = [
     "MODE_NAMES",
     "RHS_SIG",
     "SUMMARY_FIELDS",
+    "BatchRows",
+    "ControllerData",
+    "FrictionData",
+    "LoopData",
+    "MotorData",
+    "PlantData",
+    "Recording",
+    "SensorData",
     "run_batch",
     "run_one",
 ]
+
+_F64 = NDArray[np.float64]
+
+
+class PlantData(NamedTuple):
+    """The plant as the loop sees it (indices are -1 where the plant lacks the state)."""
+
+    p: _F64
+    """Parameter vector passed to the right-hand side."""
+    x0: _F64
+    """Initial state."""
+    yaw: int
+    """Index of the yaw rate psi_dot."""
+    fidx: int
+    """Index of the Coulomb friction input F."""
+    pitch_idx: int
+    """Index of theta (falls in pitch)."""
+    roll_idx: int
+    """Index of phi (falls in roll)."""
+    psi_idx: int
+    """Index of the heading psi (summary)."""
+    exact: bool
+    """Step the linear plant exactly by ``PH``, ``GA`` (see :func:`run_one`)."""
+    PH: NDArray[np.float64]
+    """(2, n, n) transition matrices: free or slipping, stuck."""
+    GA: NDArray[np.float64]
+    """(2, n, m) input matrices, same modes."""
+
+
+class ControllerData(NamedTuple):
+    """The bound controller's constants and initial state."""
+
+    c: _F64
+    z0: _F64
+
+
+class LoopData(NamedTuple):
+    """Timing, fall limits and the signals held over each sample."""
+
+    T: float
+    """Sample period, s."""
+    n_steps: int
+    """Samples to run."""
+    n_sub: int
+    """Runge-Kutta substeps per sample."""
+    pitch_limit: float
+    """|theta| beyond which the robot has fallen, rad."""
+    roll_limit: float
+    """|phi| beyond which the robot has fallen, rad."""
+    refs: NDArray[np.float64]
+    """(n_steps, n_references) references."""
+    uff: NDArray[np.float64]
+    """(n_steps, n_inputs) feed-forward torques."""
+
+
+class SensorData(NamedTuple):
+    """What the sensors measure and how badly."""
+
+    meas: NDArray[np.int64]
+    """Plant state index of each measurement."""
+    noise_std: _F64
+    """Gaussian noise standard deviation per measurement."""
+    quant: _F64
+    """Quantisation step per measurement (0: none)."""
+    seed: int
+    """Noise seed (-1: the generator is not reseeded)."""
+
+
+class MotorData(NamedTuple):
+    """Torque limits and first-order lags per plant input."""
+
+    limits: _F64
+    tau: _F64
+
+
+class FrictionData(NamedTuple):
+    """Coulomb yaw friction levels at the contact, N m."""
+
+    kinematic: float
+    stiction: float
+
+
+class Recording(NamedTuple):
+    """Where one run writes its history (rows of zero length when ``record`` is false)."""
+
+    record: bool
+    X: _F64
+    Z: _F64
+    C: _F64
+    A: _F64
+    FF: _F64
+    MODE: NDArray[np.int8]
+    ev_t: _F64
+    ev_code: NDArray[np.int16]
+    summary: _F64
+
+
+class BatchRows(NamedTuple):
+    """What varies from run to run of a batch: row ``i`` of each array is run ``i``."""
+
+    P: NDArray[np.float64]
+    CP: NDArray[np.float64]
+    X0: NDArray[np.float64]
+    FK: _F64
+    FS: _F64
+    seeds: NDArray[np.int64]
+    PH: NDArray[np.float64]
+    GA: NDArray[np.float64]
 
 _V = types.float64[::1]
 RHS_SIG = types.void(_V, _V, _V, _V)
@@ -215,14 +333,16 @@ def _new_mode_at_rest(F_req, Fs):
 
 
 @_jit
-def run_one(
-    rhs, p, ctrl, cp, x0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seed,
-    limits, tau, yaw, fidx, Fk, Fs, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    exact, PH, GA, record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary,
-):  # fmt: skip
-    """Run one closed loop for ``n_steps`` samples; returns the number of recorded rows.
+def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
+    """Run one closed loop for ``loop.n_steps`` samples; returns (rows, events).
 
-    ``exact``: the plant is linear and ``PH[0], GA[0]`` (free or slipping) and
+    ``rhs`` and ``ctrl`` are the plant's right-hand side (:data:`RHS_SIG`) and the
+    controller's step (:data:`CONTROLLER_SIG`); the other arguments are the typed
+    structures :class:`PlantData`, :class:`ControllerData`, :class:`LoopData`,
+    :class:`SensorData`, :class:`MotorData`, :class:`FrictionData` and
+    :class:`Recording`.
+
+    ``plant.exact``: the plant is linear and ``PH[0], GA[0]`` (free or slipping) and
     ``PH[1], GA[1]`` (stuck: yaw-rate row constrained) are its exact zero-order-hold
     transition matrices over one sample period; a sample without a friction event is
     then one exact step (``n_sub`` is ignored), and a sample with an event is finished
@@ -232,8 +352,19 @@ def run_one(
     input torques), ``FF`` (friction torque), ``MODE`` (friction mode) are written at each
     sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
-    ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
+    ``summary`` receives the :data:`SUMMARY_FIELDS`.
     """
+    p, x0, yaw, fidx = plant.p, plant.x0, plant.yaw, plant.fidx
+    pitch_idx, roll_idx, psi_idx = plant.pitch_idx, plant.roll_idx, plant.psi_idx
+    exact, PH, GA = plant.exact, plant.PH, plant.GA
+    cp, z0 = controller.c, controller.z0
+    T, n_steps, n_sub = loop.T, loop.n_steps, loop.n_sub
+    pitch_limit, roll_limit, refs, uff = loop.pitch_limit, loop.roll_limit, loop.refs, loop.uff
+    meas, noise_std, quant, seed = sensors.meas, sensors.noise_std, sensors.quant, sensors.seed
+    limits, tau = motors.limits, motors.tau
+    Fk, Fs = friction.kinematic, friction.stiction
+    record, X, Z, C, A, FF, MODE = out.record, out.X, out.Z, out.C, out.A, out.FF, out.MODE
+    ev_t, ev_code, summary = out.ev_t, out.ev_code, out.summary
     n = x0.size
     m = limits.size
     ny = meas.size
@@ -536,30 +667,27 @@ def run_one(
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
-def run_batch(
-    rhs, P, ctrl, CP, X0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seeds,
-    limits, tau, yaw, fidx, FK, FS, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    exact, PH, GA, summaries,
-):  # fmt: skip
-    """Many runs in parallel (summary only): row ``i`` of ``P`` (plant parameters), ``CP``
-    (controller constants), ``X0``, ``FK``, ``FS``, ``seeds``, ``PH`` and ``GA`` defines
-    run ``i``."""
-    R = X0.shape[0]
-    n = X0.shape[1]
-    m = limits.size
+def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
+    """Many runs in parallel (summary only): row ``i`` of each array of ``rows``
+    (:class:`BatchRows`: plant parameters, controller constants, initial state, friction
+    levels, seed, transition matrices) defines run ``i``; ``plant`` gives the indices
+    (its own arrays are not used), ``summaries[i]`` receives run ``i``'s summary."""
+    R = rows.X0.shape[0]
+    n = rows.X0.shape[1]
+    m = motors.limits.size
     nz = z0.size
     for i in nb.prange(R):
-        X = np.empty((0, n))
-        Z = np.empty((0, nz))
-        C = np.empty((0, m))
-        A = np.empty((0, m))
-        FF = np.empty(0)
-        MODE = np.empty(0, dtype=np.int8)
-        ev_t = np.empty(0)
-        ev_c = np.empty(0, dtype=np.int16)
+        out = Recording(
+            False, np.empty((0, n)), np.empty((0, nz)), np.empty((0, m)), np.empty((0, m)),
+            np.empty(0), np.empty(0, dtype=np.int8), np.empty(0), np.empty(0, dtype=np.int16),
+            summaries[i],
+        )  # fmt: skip
+        pl = PlantData(
+            rows.P[i], rows.X0[i], plant.yaw, plant.fidx, plant.pitch_idx, plant.roll_idx,
+            plant.psi_idx, plant.exact, rows.PH[i], rows.GA[i],
+        )  # fmt: skip
+        sens = SensorData(sensors.meas, sensors.noise_std, sensors.quant, rows.seeds[i])
         run_one(
-            rhs, P[i], ctrl, CP[i], X0[i], z0, T, n_steps, n_sub, refs, uff, meas, noise_std,
-            quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx, roll_idx,
-            psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], False, X, Z, C, A, FF, MODE,
-            ev_t, ev_c, summaries[i],
+            rhs, ctrl, pl, ControllerData(rows.CP[i], z0), loop, sens, motors,
+            FrictionData(rows.FK[i], rows.FS[i]), out,
         )  # fmt: skip

@@ -164,44 +164,54 @@ class Simulation:
     def with_(self, **changes: Any) -> Simulation:
         return replace(self, _cache={}, **changes)
 
-    def engine_args(self) -> dict[str, Any]:
-        """The engine's arguments (shared by single runs and batches)."""
+    def engine_inputs(
+        self,
+    ) -> tuple[
+        engine.PlantData,
+        engine.ControllerData,
+        engine.LoopData,
+        engine.SensorData,
+        engine.MotorData,
+        engine.FrictionData,
+    ]:
+        """The engine's typed inputs (shared by single runs and batches)."""
         p = self.plant
         std, q = self.sensors.arrays(p.state_names)
         lim, tau = self.actuators.arrays(p.input_names)
         s = self.settings
         PH, GA = self.transition_matrices()
-        return {
-            "rhs": p.rhs,
-            "p": p.p,
-            "ctrl": self.controller.step,
-            "cp": self.controller.constants,
-            "x0": self.x0,
-            "z0": self.controller.initial_state,
-            "T": s.sample_period,
-            "n_steps": self.n_steps,
-            "n_sub": self.substeps,
-            "refs": self.references,
-            "uff": self.feedforward,
-            "meas": np.arange(p.n, dtype=np.int64),
-            "noise_std": std,
-            "quant": q,
-            "seed": -1 if self.seed is None else int(self.seed),
-            "limits": lim,
-            "tau": tau,
-            "yaw": p.index("psi_dot"),
-            "fidx": p.input_index("F"),
-            "Fk": self.friction.kinematic,
-            "Fs": self.friction.stiction,
-            "pitch_idx": p.index("theta"),
-            "roll_idx": p.index("phi"),
-            "psi_idx": p.index("psi"),
-            "pitch_limit": s.pitch_limit,
-            "roll_limit": s.roll_limit,
-            "exact": self.exact,
-            "PH": PH,
-            "GA": GA,
-        }
+        return (
+            engine.PlantData(
+                p=p.p,
+                x0=self.x0,
+                yaw=p.index("psi_dot"),
+                fidx=p.input_index("F"),
+                pitch_idx=p.index("theta"),
+                roll_idx=p.index("phi"),
+                psi_idx=p.index("psi"),
+                exact=self.exact,
+                PH=PH,
+                GA=GA,
+            ),
+            engine.ControllerData(c=self.controller.constants, z0=self.controller.initial_state),
+            engine.LoopData(
+                T=s.sample_period,
+                n_steps=self.n_steps,
+                n_sub=self.substeps,
+                pitch_limit=s.pitch_limit,
+                roll_limit=s.roll_limit,
+                refs=self.references,
+                uff=self.feedforward,
+            ),
+            engine.SensorData(
+                meas=np.arange(p.n, dtype=np.int64),
+                noise_std=std,
+                quant=q,
+                seed=-1 if self.seed is None else int(self.seed),
+            ),
+            engine.MotorData(limits=lim, tau=tau),
+            engine.FrictionData(kinematic=self.friction.kinematic, stiction=self.friction.stiction),
+        )
 
 
 def _signal_table(
@@ -286,7 +296,7 @@ def prepare(
 
 def simulate(sim: Simulation) -> SimulationResult:
     """Run one simulation and collect its full time history."""
-    a = sim.engine_args()
+    plant, controller, loop, sensors, motors, friction = sim.engine_inputs()
     N = sim.n_steps + 2
     n, m, nz = sim.plant.n, sim.plant.m, sim.controller.initial_state.size
     X = np.zeros((N, n))
@@ -299,8 +309,11 @@ def simulate(sim: Simulation) -> SimulationResult:
     ev_t = np.zeros(cap)
     ev_c = np.zeros(cap, dtype=np.int16)
     summary = np.zeros(engine.N_SUMMARY)
+    out = engine.Recording(True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary)
     run_one: Any = engine.run_one
-    rows, n_ev = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary)
+    rows, n_ev = run_one(
+        sim.plant.rhs, sim.controller.step, plant, controller, loop, sensors, motors, friction, out
+    )
     T = sim.settings.sample_period
     time = np.arange(rows) * T
     if summary[0] != 0:

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from unicyclist import linear
 from unicyclist.errors import SimulationError
 from unicyclist.params import FIELD_NAMES, Parameters
+from unicyclist.sim import PLANT_KINDS
 from unicyclist.sim.engine import RHS_SIG
 
 __all__ = [
@@ -40,7 +41,6 @@ __all__ = [
     "params_vector",
 ]
 
-PLANT_KINDS: tuple[str, ...] = ("linear", "thesis", "full")
 
 
 @nb.cfunc(RHS_SIG, cache=True)

@@ -15,25 +15,22 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import brentq
 
-from unicyclist import linear, states
+from unicyclist import states
 from unicyclist.mechanics import derive, full_model, linearise, thesis_model
 from unicyclist.mechanics.checks import (
-    disc_critical_speed,
-    disc_fall_rate,
     energy_run,
     large_motion,
     roll_critical_speed,
     roll_growth,
-    thin_disc,
 )
-from unicyclist.params import Parameters
 from unicyclist.report.build import Figure, ReportContext, Section
-from unicyclist.report.reference import lookup
-from unicyclist.report.values import Comparison, compare
+from unicyclist.verify.appendix1 import DiscCheck, disc_check
+from unicyclist.verify.appendix1 import comparisons as verify_comparisons
 
 __all__ = ["build"]
 
 _S = sp.Symbol
+
 
 
 def _display() -> dict[sp.Symbol, sp.Symbol]:
@@ -167,109 +164,10 @@ def _a14_table(
     return table, differ
 
 
-def _num(e: sp.Expr, p: Parameters, **extra: float) -> float:
-    vals: dict[sp.Symbol, float] = {s: getattr(p, k) for k, s in derive.param_symbols().items()}
-    vals.update({_S(k): v for k, v in extra.items()})
-    return float(e.xreplace(vals))
 
 
-def _misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
-    """The misprints of the reference notes (and of A.13 as transcribed), numerically."""
-    notes = lookup("appendix1.notes")
-    ps = derive.param_symbols()
-    K, M = lf.K, lf.M
-    i = states.FULL_STATES.index
-    out: list[Comparison] = []
-    # 3.2 M(1,2) with m_w for m_f
-    printed = -(p.m_w * p.r_f + p.m_t * p.l_t) * p.r_w
-    derived = _num(M[0, 1], p)
-    out.append(
-        compare("appendix1.M12", "3.2, A.14", "M(1,2), kg m^2", printed, derived, 1e-9,
-                misprint=True, note=notes[0] + f" Derived: -(m_f r_f + m_t l_t) r_w = {derived:.4f}.")
-    )  # fmt: skip
-    # A.13 pitch equation: the turntable coupling on psi_dot instead of phi_dot
-    row = [_num(K[i("theta_dot"), i("phi_dot")], p, eta_dot_o=1.0),
-           _num(K[i("theta_dot"), i("psi_dot")], p, eta_dot_o=1.0)]  # fmt: skip
-    out.append(
-        compare("appendix1.A13_pitch_turntable", "A.13",
-                "pitch equation: coefficients of [phi_dot, psi_dot] per unit eta_dot_o",
-                [0.0, p.I3_T], row, 1e-9, misprint=True,
-                note=notes[1] + " Derived: +I3_T eta_dot_o phi_dot, nothing on psi_dot.")
-    )  # fmt: skip
-    # A.13 roll equation: -I3_W eta_dot_o theta_ddot printed, -I3_T eta_dot_o theta_dot derived
-    row = [_num(M[i("phi_dot"), i("theta_dot")], p), _num(K[i("phi_dot"), i("theta_dot")], p,
-                                                          eta_dot_o=1.0)]  # fmt: skip
-    out.append(
-        compare("appendix1.A13_roll_turntable", "A.13",
-                "roll equation: coefficients of [theta_ddot, theta_dot] per unit eta_dot_o",
-                [-p.I3_W, 0.0], row, 1e-9, misprint=True,
-                note=notes[2] + " Derived: -I3_T eta_dot_o theta_dot, no theta_ddot term.")
-    )  # fmt: skip
-    # A.13 roll equation: the yaw-rate coupling printed on phi_dot
-    row = [_num(K[i("phi_dot"), i("phi_dot")], p, Omega_o=1.0),
-           _num(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)]  # fmt: skip
-    printed_k = _num(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)
-    out.append(
-        compare("appendix1.A13_roll_yaw_rate", "A.13",
-                "roll equation: coefficients of [phi_dot, psi_dot] per unit Omega_o",
-                [printed_k, 0.0], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) multiplies the centripetal-plus-gyroscopic "
-                "moment (m_w r_w^2 + m_f r_w (r_w + r_f) + m_t r_w (r_w + l_t) + I2_W) Omega_o "
-                "by phi_dot; A.12, A.14 (K22(1,3)) and the derivation put it on psi_dot.")
-    )  # fmt: skip
-    # A.13 yaw equation: -I2_W Omega_o psi_dot printed, on phi_dot derived
-    row = [_num(K[i("psi_dot"), i("phi_dot")], p, Omega_o=1.0),
-           _num(K[i("psi_dot"), i("psi_dot")] + ps["f_psi"], p, Omega_o=1.0)]  # fmt: skip
-    out.append(
-        compare("appendix1.A13_yaw_gyro", "A.13",
-                "yaw equation: coefficients of [phi_dot, psi_dot] per unit Omega_o "
-                "(friction aside)", [0.0, -p.I2_W], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) prints the wheel's gyroscopic yaw moment as "
-                "-I2_W Omega_o psi_dot; A.12, A.14 (K22(3,1)) and the derivation give "
-                "-I2_W Omega_o phi_dot.")
-    )  # fmt: skip
-    # A.13 turntable equation: eta_ddot + phi_ddot printed
-    row = [_num(M[i("eta_dot"), i("phi_dot")], p), _num(M[i("eta_dot"), i("psi_dot")], p)]
-    out.append(
-        compare("appendix1.A13_turntable", "A.13",
-                "turntable equation: coefficients of [phi_ddot, psi_ddot]",
-                [-p.I3_T, 0.0], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) prints -I3_T (eta_ddot + phi_ddot); A.12, A.14 "
-                "(M22(4,3)) and the derivation give -I3_T (eta_ddot + psi_ddot).")
-    )  # fmt: skip
-    out.append(
-        Comparison(
-            "appendix1.K22_33", "A.14", "K22(3,3), N m s/rad", "-f psi_dot",
-            _num(K[i("psi_dot"), i("psi_dot")], p), 0.0, "misprint",
-            notes[3] + " Derived: -f_psi, the coefficient of psi_dot in the yaw equation.",
-        )
-    )  # fmt: skip
-    return out
 
 
-def _published_models(p: Parameters) -> list[Comparison]:
-    """3.2 and 4.2's published matrices against the nonlinear model's linearisation."""
-    out: list[Comparison] = []
-    A, B = linearise(full_model(), p, 0.0, 0.0)
-    lon = lookup("longitudinal.model")
-    si = states.index(states.FULL_STATES, *states.LONGITUDINAL_STATES)
-    out.append(compare("appendix1.kane_longitudinal.A", "3.2", "A from the full Kane model",
-                       lon["A"], A[np.ix_(si, si)], lon["tol"]))  # fmt: skip
-    out.append(compare("appendix1.kane_longitudinal.B", "3.2", "B from the full Kane model",
-                       lon["B"], B[si, 0], lon["tol"]))  # fmt: skip
-    lat = lookup("lateral.model")
-    A, B = linearise(full_model(), p, float(lat["wheel_speed"]), 0.0)
-    li = states.index(states.FULL_STATES, *states.LATERAL_STATES)
-    ii = states.index(states.FULL_INPUTS, *states.LATERAL_INPUTS)
-    Al = A[np.ix_(li, li)]
-    corrected = np.array(lat["A"], dtype=float)
-    corrected[2, 2], corrected[3, 2] = -corrected[2, 2], -corrected[3, 2]
-    out.append(compare("appendix1.kane_lateral.A", "4.2", "A from the full Kane model",
-                       lat["A"], Al, lat["tol"], misprint=True, corrected=corrected,
-                       note=lat["note"]))  # fmt: skip
-    out.append(compare("appendix1.kane_lateral.B", "4.2", "B from the full Kane model",
-                       lat["B"], B[np.ix_(li, ii)], lat["tol"]))  # fmt: skip
-    return out
 
 
 def _energy_figure(ctx: ReportContext) -> tuple[Figure, float]:
@@ -302,26 +200,16 @@ def _energy_figure(ctx: ReportContext) -> tuple[Figure, float]:
     return f, run.relative_drift
 
 
-def _disc(ctx: ReportContext) -> tuple[Figure, str, list[Comparison]]:
+def _disc(ctx: ReportContext, c: DiscCheck) -> tuple[Figure, str]:
     import matplotlib.pyplot as plt
 
-    m, r = 2.0, 0.3
-    p = thin_disc(m, r, g=ctx.params.g)
+    m, r, Wc = c.mass, c.radius, c.critical_speed
     A, C = m * r**2 / 4, m * r**2 / 2
-    Wc = disc_critical_speed(m, r, A, C, p.g)
-    model = full_model()
-    Wn = brentq(lambda W: roll_growth(model, p, W), 0.3 * Wc, 3 * Wc, xtol=1e-14)
-    lat = states.index(states.FULL_STATES, *states.LATERAL_STATES)
-    A0, _ = linearise(model, p, 0.0, 0.0)
-    fall = float(np.linalg.eigvals(A0[np.ix_(lat, lat)]).real.max())
-    fall_exact = disc_fall_rate(m, r, A, p.g)
-    W = np.linspace(0, 2 * Wc, 9 if ctx.quick else 41)
-    s2 = np.array([roll_growth(model, p, w) for w in W])
     Wf = np.linspace(0, 2 * Wc, 200)
-    s2_exact = (m * p.g * r - C * (C + m * r**2) * Wf**2 / A) / (A + m * r**2)
+    s2_exact = (m * ctx.params.g * r - C * (C + m * r**2) * Wf**2 / A) / (A + m * r**2)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(Wf, s2_exact, "-", label="closed form (thin disc)")
-    ax.plot(W, s2, "o", label="full Kane model, linearised")
+    ax.plot(c.spin_rates, c.roll_mode, "o", label="full Kane model, linearised")
     ax.axhline(0, color="k", lw=0.6)
     ax.axvline(Wc, color="C3", ls="--", label=f"sqrt(g / 3r) = {Wc:.4f} rad/s")
     ax.set_xlabel("wheel spin rate Omega (rad/s)")
@@ -337,6 +225,7 @@ def _disc(ctx: ReportContext) -> tuple[Figure, str, list[Comparison]]:
         "the wheel's mass and inertia. Positive s^2: a real unstable root (falling); "
         "negative: neutral oscillation. The model's crossing is at the analytic speed.",
     )
+    Wn, fall, fall_exact = c.critical_speed_model, c.fall_rate_model, c.fall_rate
     table = (
         "<h3>Rolling disc</h3><table><tr><th>quantity</th><th>closed form</th>"
         "<th>Kane model</th><th>relative difference</th></tr>"
@@ -345,15 +234,7 @@ def _disc(ctx: ReportContext) -> tuple[Figure, str, list[Comparison]]:
         f"<tr><td>static fall rate sqrt(4 g / (5 r)) (1/s)</td><td>{fall_exact:.8f}</td>"
         f"<td>{fall:.8f}</td><td>{abs(fall / fall_exact - 1):.1e}</td></tr></table>"
     )
-    rows = [
-        compare("appendix1.disc.critical_speed", "A.1 check", "thin disc Omega_c (rad/s)",
-                Wc, Wn, 1e-6 * Wc,
-                note="Closed form g / (3 r) (McDonald 2000); frame and turntable 1e-9 of the "
-                "wheel."),
-        compare("appendix1.disc.fall_rate", "A.1 check", "thin disc fall rate (1/s)",
-                fall_exact, fall, 1e-6 * fall_exact, note="Closed form sqrt(4 g / (5 r))."),
-    ]  # fmt: skip
-    return f, table, rows
+    return f, table
 
 
 def _critical(ctx: ReportContext) -> tuple[Figure, str]:
@@ -514,24 +395,14 @@ def build(ctx: ReportContext) -> Section:
     eqs = _equations(lf, disp)
     figures = [_equation_figure(ctx, eqs)]
     table, differ = _a14_table(lf, disp)
-    comparisons = _misprints(lf, ctx.params) + _published_models(ctx.params)
-    # the derived linear form against the package's A.14 model, numerically
-    W, E = 2.0, 3.0
-    ref = linear.full_matrices(ctx.params, W, E)
-    for name, mat, num in (("M", lf.M, ref.M), ("K", lf.K, ref.K), ("B1", lf.B1, ref.B1)):
-        val = np.array([[_num(e, ctx.params, Omega_o=W, eta_dot_o=E) for e in mat.row(i)]
-                        for i in range(mat.rows)])  # fmt: skip
-        comparisons.append(
-            compare(f"appendix1.derived_vs_linear.{name}", "A.14",
-                    f"{name} derived vs unicyclist.linear (Omega_o = {W}, eta_dot_o = {E})",
-                    num, val, 1e-9, note="unicyclist.linear implements A.14 with the two "
-                    "corrections; the derivation reproduces it entry by entry.")
-        )  # fmt: skip
     ef, drift = _energy_figure(ctx)
     figures.append(ef)
-    df, disc_table, disc_rows = _disc(ctx)
+    disc = disc_check(ctx.params, quick=ctx.quick)
+    df, disc_table = _disc(ctx, disc)
     figures.append(df)
-    comparisons += disc_rows
+    comparisons = verify_comparisons(
+        ctx.params, ctx.spec, quick=ctx.quick, linear_form=lf, disc=disc
+    )
     cf, crit_table = _critical(ctx)
     figures.append(cf)
     differ_txt = ", ".join(f"{k[0]}({k[1] + 1},{k[2] + 1})" for k in differ) or "none"

@@ -10,15 +10,14 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from unicyclist.design.bangbang import BangBangSettings, predict_limit_cycle, yaw_inertia
+from unicyclist.design.bangbang import BangBangSettings, yaw_inertia
 from unicyclist.report.build import ReportContext, Section
-from unicyclist.report.reference import lookup
-from unicyclist.report.values import Comparison, compare
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.scenarios import bangbang as SB
 from unicyclist.sim.sensors import sensor_preset
 from unicyclist.studies import bangbang as BS
+from unicyclist.verify import chapter6 as V
 
 __all__ = ["build"]
 
@@ -274,9 +273,8 @@ def build(ctx: ReportContext) -> Section:
     lin_err = abs(1.0 - float(runs["linear"].state("psi")[-1]))
     bb_err = abs(1.0 - float(runs["bang-bang"].state("psi")[-1]))
     # ---- sweep
-    frictions = [0.01, 0.1, 1.0, 5.0] if quick else [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0]
-    dtcs = [0.05, 0.1, 0.2] if quick else [0.02, 0.05, 0.1, 0.2]
-    rows = BS.sweep(p, spec, frictions, dtcs, plant="linear", duration=6.0 if quick else 10.0)
+    ev = V.evidence(p, spec, quick=quick)
+    frictions, dtcs, rows = ev.frictions, ev.hold_intervals, ev.sweep
     sec.figures.append(ctx.savefig(
         _fig_sweep(rows, frictions, dtcs), "bang-bang-sweep",
         "Unknown friction and hold interval: heading error, limit cycle, estimate error",
@@ -315,15 +313,7 @@ def build(ctx: ReportContext) -> Section:
         "N m. Right: the linear heading loop's error reaches the whole step once its "
         "torques stay below breakaway.",
     ))  # fmt: skip
-    ok_dtc = [
-        d for d in dtcs
-        if all(not r_.fell and r_.heading_error < 0.2
-               for r_ in rows if r_.hold_interval == d and r_.friction <= 2.0)
-    ]  # fmt: skip
-    # ---- limit cycle
-    amps = [0.5, 1.0] if quick else [0.25, 0.5, 1.0]
-    lfr = [0.05, 0.5, 2.0] if quick else [0.02, 0.05, 0.2, 0.5, 1.0, 2.0]
-    lc = BS.limit_cycle_table(p, spec, amps, lfr, duration=6.0 if quick else 10.0)
+    lc = ev.limit_cycles
     sec.figures.append(ctx.savefig(
         _fig_limit_cycle(lc), "bang-bang-limit-cycle",
         "6.6.1: limit cycle predicted from the impulse balance against simulation",
@@ -407,36 +397,7 @@ def build(ctx: ReportContext) -> Section:
         ) + "</p>"
     )  # fmt: skip
     # ---- comparisons
-    lc_ref = next((x for x in lc if x.amplitude == 1.0 and x.friction == 0.05), lc[0])
-    pred = predict_limit_cycle(p, s, lc_ref.friction)
-    comps: list[Comparison] = [
-        compare("bang_bang.sample_period", "6.6", "sample period T (s)",
-                lookup("bang_bang.sample_period"), s.sample_period, 0.0),
-        compare("bang_bang.hold_interval", "6.6", "hold interval Delta t_c (s)",
-                lookup("bang_bang.hold_interval"), s.hold_interval, 0.0),
-        compare("bang_bang.torque_amplitude", "6.6", "pulse amplitude Gamma_f (N m, motor)",
-                lookup("bang_bang.torque_amplitude"), s.amplitude, 0.0),
-        compare("bang_bang.stiction_over_kinematic", "6.6", "stiction / kinematic friction",
-                lookup("bang_bang.stiction_over_kinematic"), SB.DEFAULT_STICTION_RATIO, 0.0),
-        compare("bang_bang.limit_cycle_frequency", "6.6.1",
-                "limit-cycle frequency (Hz), F_lc = 1 / Delta t_c, against the open-loop "
-                "pulse train of the 6.6.1 cycle",
-                lookup("bang_bang.limit_cycle_frequency"), lc_ref.train_frequency, 1.0,
-                note=f"the cycle of 6.6.1 reverses the yaw rate every interval, so its period "
-                f"is 2 Delta t_c: the simulated train oscillates at "
-                f"{lc_ref.train_frequency:.3g} Hz (prediction 1 / (2 Delta t_c) = "
-                f"{pred.frequency_alternating:g} Hz; the pulses repeat at "
-                f"{pred.frequency_thesis:g} Hz). In closed loop (Gamma_f = 1 N m, friction "
-                f"{lc_ref.friction:g} N m) the heading oscillates at "
-                f"{lc_ref.measured_frequency:.3g} Hz: pulses come in only "
-                f"{100 * lc_ref.pulse_fraction:.0f}% of the intervals."),
-        compare("bang_bang.hold_interval_also_fine", "6.6",
-                "largest hold interval without degradation (s)",
-                lookup("bang_bang.hold_interval_also_fine"), max(ok_dtc) if ok_dtc else 0.0,
-                0.0, note="largest Delta t_c of the sweep (" + ", ".join(f"{d:g}" for d in dtcs)
-                + " s) at which no run up to 2 N m fell or kept a mean heading error above 0.2 rad; "
-                "at 0.2 s roll and yaw errors grow between pulses and the heading is lost."),
-    ]  # fmt: skip
+    comps = V.comparisons(p, spec, quick=quick, evidence_=ev)
     sec.comparisons.extend(comps)
     sec.blocks.append(
         "<h3>Measured</h3><table><tr><th>quantity</th><th>value</th></tr>"

@@ -13,23 +13,22 @@ complete longitudinal LQG compensator, packed into the same compiled step.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from unicyclist.controllers import lti as ctl
-from unicyclist.controllers.bangbang import BangBangController
 from unicyclist.design.bangbang import BangBangSettings
-from unicyclist.design.longitudinal import design_longitudinal
-from unicyclist.design.schedule import build_schedule
-from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
-from unicyclist.sim import plants
 from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.friction import YawFriction
-from unicyclist.sim.loop import LoopSettings, Simulation, prepare, simulate
-from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
-from unicyclist.sim.sensors import SensorConfig
+
+if TYPE_CHECKING:
+    from unicyclist.controllers.bangbang import BangBangController
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.sim import plants
+    from unicyclist.sim.loop import Simulation
+    from unicyclist.sim.results import SimulationResult
+    from unicyclist.sim.sensors import SensorConfig
 
 __all__ = [
     "DEFAULT_KINEMATIC",
@@ -83,6 +82,11 @@ def bang_bang_controller(
 ) -> BangBangController:
     """The bang-bang controller for ``plant``: scheduled (chapter 5) or fixed gains, with
     the longitudinal LQG packed in on a plant that has a wheel."""
+    from unicyclist.controllers import lti as ctl
+    from unicyclist.controllers.bangbang import BangBangController
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.design.schedule import build_schedule
+
     T = settings.sample_period
     longitudinal = None
     if "theta" in plant.state_names:
@@ -101,6 +105,8 @@ def bang_bang_controller(
 
 def scenario_plant(kind: str, params: Parameters, W: float) -> plants.Plant:
     """The plant ``kind`` at wheel speed ``W``: the linear lateral plant for ``linear``."""
+    from unicyclist.sim import plants
+
     if kind == "linear":
         return plants.linear_lateral(params, W)
     return plants.make_plant(kind, params, W)
@@ -124,6 +130,8 @@ def build_simulation(
 ) -> Simulation:
     """One bang-bang closed loop, ready to run: a heading step of ``heading_step`` rad at
     ``step_time`` s, at the lateral design wheel speed."""
+    from unicyclist.sim.loop import LoopSettings, prepare
+
     s = settings or BangBangSettings(sample_period=spec.sample_period)
     W = spec.lateral.wheel_speed
     pl = scenario_plant(plant, params, W)
@@ -151,6 +159,8 @@ def build_simulation(
 
 def run_bang_bang(params: Parameters, spec: DesignSpec, **kw: Any) -> SimulationResult:
     """Build (:func:`build_simulation`) and run one bang-bang closed loop."""
+    from unicyclist.sim.loop import simulate
+
     return simulate(build_simulation(params, spec, **kw))
 
 

@@ -14,21 +14,26 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from unicyclist.design.lateral import LateralDesign, design_lateral
-from unicyclist.design.longitudinal import LongitudinalDesign, design_longitudinal
-from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
-from unicyclist.sim import plants
-from unicyclist.sim.actuators import ActuatorConfig
-from unicyclist.sim.friction import YawFriction
-from unicyclist.sim.loop import LoopSettings, Simulation, simulate
-from unicyclist.sim.results import SimulationResult
-from unicyclist.sim.sensors import SensorConfig
+from unicyclist.sim import PLANT_KINDS
+
+# The registry is imported to list scenarios and their options (``unicyclist simulate
+# --help``): what builds and runs them is imported when a scenario is built.
+if TYPE_CHECKING:
+    from unicyclist.design.lateral import LateralDesign
+    from unicyclist.design.longitudinal import LongitudinalDesign
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.sim.actuators import ActuatorConfig
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import LoopSettings, Simulation
+    from unicyclist.sim.results import SimulationResult
+    from unicyclist.sim.sensors import SensorConfig
 
 __all__ = [
+    "PLANT_KINDS",
     "SCENARIOS",
     "Option",
     "Scenario",
@@ -78,12 +83,18 @@ class ScenarioContext:
         return self.settings.sample_period if self.settings else self.spec.sample_period
 
     def loop_settings(self) -> LoopSettings:
+        from unicyclist.sim.loop import LoopSettings
+
         return self.settings or LoopSettings(sample_period=self.spec.sample_period)
 
     def longitudinal(self) -> LongitudinalDesign:
+        from unicyclist.design.longitudinal import design_longitudinal
+
         return design_longitudinal(self.params, self.spec.longitudinal)
 
     def lateral(self) -> LateralDesign:
+        from unicyclist.design.lateral import design_lateral
+
         return design_lateral(self.params, self.spec.lateral)
 
 
@@ -101,7 +112,7 @@ class Scenario:
     panels: tuple[tuple[str, ...], ...]
     """Quantities per figure panel: state names, ``<state>_hat`` estimates, input names
     (applied torques) and ``<input>_cmd`` (commands)."""
-    plants: tuple[str, ...] = plants.PLANT_KINDS
+    plants: tuple[str, ...] = PLANT_KINDS
     default_plant: str = "linear"
     group: str = "thesis"
     """``thesis`` (a thesis figure), ``beyond`` or ``friction``."""
@@ -167,6 +178,8 @@ def run(
     options: dict[str, Any] | None = None,
 ) -> SimulationResult:
     """Build and run a scenario; the result's metadata records everything used."""
+    from unicyclist.sim.loop import simulate
+
     return simulate(
         build(
             name, params, spec, plant=plant, duration=duration, seed=seed, friction=friction,
@@ -196,6 +209,12 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
     SimulationError
         When the metadata lacks an entry needed to rerun.
     """
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.sim.actuators import ActuatorConfig
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import LoopSettings
+    from unicyclist.sim.sensors import SensorConfig
+
     try:
         sc = metadata["scenario"]
         return run(

@@ -14,20 +14,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from unicyclist.controllers import lti as ctl
-from unicyclist.controllers.lateral import ScheduledLQG
-from unicyclist.design.longitudinal import design_longitudinal
-from unicyclist.design.schedule import build_schedule
-from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
-from unicyclist.sim import plants
-from unicyclist.sim.loop import LoopSettings, Simulation, prepare
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
+
+if TYPE_CHECKING:
+    from unicyclist.controllers.lateral import ScheduledLQG
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.sim import plants
+    from unicyclist.sim.loop import LoopSettings, Simulation
 
 __all__ = [
     "PANELS",
@@ -84,6 +81,8 @@ class RampSettings:
 
     def wheel_speed(self, W: float) -> Any:
         """Omega_c(t) for lateral design speed ``W``."""
+        import numpy as np
+
         top = self.top_ratio * W
         T_r = self.ramp_time
 
@@ -94,6 +93,8 @@ class RampSettings:
 
     def heading(self) -> Any:
         """psi_c(t)."""
+        import numpy as np
+
         a, P = self.heading_step, self.heading_period
 
         def psi_c(t: Any) -> Any:
@@ -116,6 +117,11 @@ def ramp_controller(
     """The lateral controller of ``schedule-ramp``, scheduled over
     :data:`SCHEDULE_SPAN` or frozen at the lateral design speed, with the complete
     longitudinal LQG packed in on a plant that has a wheel."""
+    from unicyclist.controllers import lti as ctl
+    from unicyclist.controllers.lateral import ScheduledLQG
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.design.schedule import build_schedule
+
     T = spec.sample_period
     lon = None
     if "theta" in plant.state_names:
@@ -146,6 +152,9 @@ def build_ramp(
 ) -> Simulation:
     """One ``schedule-ramp`` closed loop on a nonlinear plant, ready to run
     (``kw``: friction, sensors, actuators for :func:`unicyclist.sim.loop.prepare`)."""
+    from unicyclist.sim import plants
+    from unicyclist.sim.loop import LoopSettings, prepare
+
     if plant not in ("full", "thesis"):
         raise SimulationError(f"schedule-ramp runs on the plants full, thesis, not {plant!r}")
     rs = ramp or RampSettings()

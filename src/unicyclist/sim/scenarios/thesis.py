@@ -14,15 +14,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from unicyclist.controllers import lti as ctl
-from unicyclist.design.lateral import LateralDesign
-from unicyclist.design.longitudinal import LongitudinalDesign
-from unicyclist.sim import plants
 from unicyclist.sim.friction import YawFriction
-from unicyclist.sim.loop import Simulation, prepare
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
+
+if TYPE_CHECKING:
+    from unicyclist.controllers import lti as ctl
+    from unicyclist.design.lateral import LateralDesign
+    from unicyclist.design.longitudinal import LongitudinalDesign
+    from unicyclist.sim import plants
+    from unicyclist.sim.loop import Simulation
 
 __all__: list[str] = []
 
@@ -32,6 +34,8 @@ DEG = math.pi / 180.0
 
 
 def _prepare(ctx: ScenarioContext, plant: plants.Plant, controller: Any, **kw: Any) -> Simulation:
+    from unicyclist.sim.loop import prepare
+
     return prepare(
         plant,
         controller,
@@ -45,8 +49,21 @@ def _prepare(ctx: ScenarioContext, plant: plants.Plant, controller: Any, **kw: A
     )
 
 
-LongBuilder = Callable[[LongitudinalDesign, float], ctl.LinearController]
-LatBuilder = Callable[[LateralDesign, float], ctl.LinearController]
+LongBuilder = Callable[["LongitudinalDesign", float], "ctl.LinearController"]
+LatBuilder = Callable[["LateralDesign", float], "ctl.LinearController"]
+
+
+def _loop(name: str) -> Callable[[Any, float], ctl.LinearController]:
+    """The compensator builder :mod:`unicyclist.controllers.lti` ``.name``, imported when
+    a scenario is built (listing the scenarios imports no controller)."""
+
+    def make(design: Any, T: float) -> ctl.LinearController:
+        from unicyclist.controllers import lti
+
+        return getattr(lti, name)(design, T)
+
+    make.__name__ = name
+    return make
 
 
 def _longitudinal(
@@ -55,6 +72,8 @@ def _longitudinal(
     """A chapter 3 loop at wheel speed 0: linear plant 3.2, or a nonlinear plant."""
 
     def build(ctx: ScenarioContext) -> Simulation:
+        from unicyclist.sim import plants
+
         T = ctx.sample_period
         c = make(ctx.longitudinal(), T)
         if ctx.plant == "linear":
@@ -74,6 +93,9 @@ def _lateral(
     nonlinear plant ridden at that speed by the longitudinal LQG."""
 
     def build(ctx: ScenarioContext) -> Simulation:
+        from unicyclist.controllers import lti as ctl
+        from unicyclist.sim import plants
+
         T = ctx.sample_period
         W = ctx.spec.lateral.wheel_speed
         c = make(ctx.lateral(), T)
@@ -91,6 +113,9 @@ def _lateral(
 
 def _ride(ctx: ScenarioContext) -> Simulation:
     """Both controllers on a nonlinear plant: a heading change, then a speed change."""
+    from unicyclist.controllers import lti as ctl
+    from unicyclist.sim import plants
+
     T = ctx.sample_period
     W = ctx.spec.lateral.wheel_speed
     turn = float(ctx.option("turn", 1.5))
@@ -110,7 +135,8 @@ def _ride(ctx: ScenarioContext) -> Simulation:
 
 def _heading_friction(ctx: ScenarioContext) -> Simulation:
     """Figure 4.8.2.5's loop with Coulomb yaw friction (the thesis's reason for ch. 6)."""
-    sim = _lateral(ctl.lateral_lqg, psi_step=float(ctx.option("heading_step", 1.0)))(ctx)
+
+    sim = _lateral(_loop("lateral_lqg"), psi_step=float(ctx.option("heading_step", 1.0)))(ctx)
     if ctx.friction is None:
         k = float(ctx.option("kinematic", 0.5))
         sim = sim.with_(friction=YawFriction.from_ratio(k, 1.5))
@@ -120,6 +146,8 @@ def _heading_friction(ctx: ScenarioContext) -> Simulation:
 def _yaw_body(ctx: ScenarioContext) -> plants.Plant:
     """The robot's yaw degree of freedom alone: I psi_ddot = tau + Gamma + F - f psi_dot,
     with tau ramping at the rate given on input ``ramp``."""
+    from unicyclist.sim import plants
+
     p = ctx.params
     inertia = p.I3_W + p.I3_F + p.I3_T
     A = [[-p.f_psi / inertia, 0.0, 1.0 / inertia], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
@@ -138,6 +166,9 @@ def _friction_levels(ctx: ScenarioContext) -> YawFriction:
 
 def _friction_case(kind: str) -> Callable[[ScenarioContext], Simulation]:
     def build(ctx: ScenarioContext) -> Simulation:
+        from unicyclist.controllers import lti as ctl
+        from unicyclist.sim.loop import prepare
+
         fr = _friction_levels(ctx)
         plant = _yaw_body(ctx)
         c = ctl.zero_controller(["Gamma"], ctx.sample_period)
@@ -193,7 +224,7 @@ register(
         "Figure 3.5.2.2: two-state LQ regulator, initial pitch error 10 deg",
         "pitch LQR on the true states, theta(0) = 10 deg",
         2.0,
-        _longitudinal(ctl.longitudinal_lqr, theta0=_THETA0),
+        _longitudinal(_loop("longitudinal_lqr"), theta0=_THETA0),
         (_LONG_STATES, ("Gamma_w",)),
     )
 )
@@ -203,7 +234,7 @@ register(
         "Figure 3.6.7: wheel-speed step, LQR inner loop and lag-compensated outer loop",
         "step of 1 rad/s in Omega_c, LQR inner loop (no filter) and lag outer loop",
         10.0,
-        _longitudinal(ctl.longitudinal_lqr_outer, omega_step=1.0),
+        _longitudinal(_loop("longitudinal_lqr_outer"), omega_step=1.0),
         (("Omega",), ("Gamma_w",), _LONG_STATES),
     )
 )
@@ -213,7 +244,7 @@ register(
         "Figure 3.6.8: initial pitch error 10 deg, LQR inner loop and lag outer loop",
         "theta(0) = 10 deg, LQR inner loop (no filter) and lag outer loop",
         6.0,
-        _longitudinal(ctl.longitudinal_lqr_outer, theta0=_THETA0),
+        _longitudinal(_loop("longitudinal_lqr_outer"), theta0=_THETA0),
         (("Omega",), ("Gamma_w",), _LONG_STATES),
     )
 )
@@ -223,7 +254,7 @@ register(
         "Figure 3.7.2: LQG inner loop (Kalman filter), initial pitch error 10 deg",
         "theta(0) = 10 deg, LQG inner loop alone: states and estimates",
         2.0,
-        _longitudinal(ctl.longitudinal_lqg_inner, theta0=_THETA0),
+        _longitudinal(_loop("longitudinal_lqg_inner"), theta0=_THETA0),
         (("theta", "theta_hat"), ("theta_dot", "theta_dot_hat"), ("Gamma_w",)),
     )
 )
@@ -233,7 +264,7 @@ register(
         "Figure 3.8.4: wheel-speed step, complete longitudinal LQG controller",
         "step of 1 rad/s in Omega_c, LQG inner loop and lag outer loop",
         10.0,
-        _longitudinal(ctl.longitudinal_lqg, omega_step=1.0),
+        _longitudinal(_loop("longitudinal_lqg"), omega_step=1.0),
         (("Omega",), ("Gamma_w",), _LONG_STATES),
     )
 )
@@ -243,7 +274,7 @@ register(
         "Figure 3.9.2: initial pitch error 10 deg, complete longitudinal LQG controller",
         "theta(0) = 10 deg, LQG inner loop and lag outer loop, with estimates",
         6.0,
-        _longitudinal(ctl.longitudinal_lqg, theta0=_THETA0),
+        _longitudinal(_loop("longitudinal_lqg"), theta0=_THETA0),
         (("Omega",), ("Gamma_w",), ("theta", "theta_hat"), ("theta_dot", "theta_dot_hat")),
     )
 )
@@ -253,7 +284,7 @@ register(
         "Figure 4.7.2.1.1: lateral LQ regulator, initial roll error 10 deg",
         "roll/yaw LQR on the true states at the design wheel speed, phi(0) = 10 deg",
         4.0,
-        _lateral(ctl.lateral_lqr, phi0=_PHI0),
+        _lateral(_loop("lateral_lqr"), phi0=_PHI0),
         (*_LAT_STATES, ("Gamma_t",)),
     )
 )
@@ -263,7 +294,7 @@ register(
         "Figure 4.8.1.3: lateral LQG inner loop, initial roll error 10 deg",
         "phi(0) = 10 deg, lateral LQG inner loop: estimates, true states, torque",
         4.0,
-        _lateral(ctl.lateral_lqg_inner, phi0=_PHI0),
+        _lateral(_loop("lateral_lqg_inner"), phi0=_PHI0),
         (
             ("phi_hat", "phi_dot_hat"),
             ("psi_dot_hat",),
@@ -278,7 +309,7 @@ register(
         "Figure 4.8.2.5: heading step, lateral LQG inner loop and heading loop",
         "step of 1 rad in psi_c with the complete lateral LQG controller",
         15.0,
-        _lateral(ctl.lateral_lqg, psi_step=1.0),
+        _lateral(_loop("lateral_lqg"), psi_step=1.0),
         (
             ("phi_hat", "phi_dot_hat", "psi_dot_hat"),
             ("phi", "phi_dot", "psi_dot"),

@@ -1,6 +1,6 @@
 """The thesis's published numbers, as transcribed in the packaged ``published.toml``.
 
-The table lives inside the package (``report/data/published.toml``) so that the report
+The table lives inside the package (``verify/data/published.toml``) so that the report
 and the tests never read anything outside the installed project.
 """
 
@@ -18,7 +18,7 @@ __all__ = ["lookup", "published"]
 def published() -> dict[str, Any]:
     """The whole reference table, parsed once."""
     text = (
-        resources.files("unicyclist.report")
+        resources.files("unicyclist.verify")
         .joinpath("data/published.toml")
         .read_text(encoding="utf-8")
     )
