@@ -19,8 +19,8 @@ from unicyclist.mechanics import (
     param_vector,
     thesis_model,
 )
-from unicyclist.mechanics.checks import large_motion
 from unicyclist.params import Parameters, preset
+from unicyclist.verify.model_checks import large_motion
 
 THESIS = preset("thesis")
 FULL = full_model()

@@ -13,7 +13,8 @@ from scipy.optimize import brentq
 
 from unicyclist import linear, states
 from unicyclist.mechanics import full_model, linearise, thesis_model
-from unicyclist.mechanics.checks import (
+from unicyclist.params import preset
+from unicyclist.verify.model_checks import (
     disc_critical_speed,
     disc_fall_rate,
     energy_run,
@@ -21,7 +22,6 @@ from unicyclist.mechanics.checks import (
     roll_growth,
     thin_disc,
 )
-from unicyclist.params import preset
 
 FULL = full_model()
 TH = thesis_model()

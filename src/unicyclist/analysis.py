@@ -16,7 +16,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from unicyclist.errors import UnicyclistError
+from unicyclist.errors import ModelError
 from unicyclist.params import Parameters
 
 __all__ = [
@@ -439,14 +439,14 @@ def root_locus(sys: control.StateSpace, gains: ArrayLike) -> NDArray[np.complex1
     """
     A, B, C, D = _mats(sys)
     if B.shape[1] != 1 or C.shape[0] != 1:
-        raise UnicyclistError("root_locus needs a single-input single-output system")
+        raise ModelError("root_locus needs a single-input single-output system")
     ks = np.asarray(gains, float)
     rows = []
     prev: NDArray[np.complex128] | None = None
     for k in ks:
         den = 1.0 + k * D[0, 0]
         if den == 0:
-            raise UnicyclistError(f"loop gain k = {k} makes 1 + k D singular")
+            raise ModelError(f"loop gain k = {k} makes 1 + k D singular")
         acl = A - k * B @ C / den
         p = np.linalg.eigvals(acl).astype(complex)
         if prev is not None:
@@ -492,5 +492,5 @@ def roll_critical_speed(params: Parameters) -> float:
     a31 = A[i("psi_dot"), i("phi_dot")]
     ratio = -a12 / (a13 * a31)
     if not ratio > 0:
-        raise UnicyclistError(f"no roll critical speed: -a12 / (a13 a31) = {ratio:g} <= 0")
+        raise ModelError(f"no roll critical speed: -a12 / (a13 a31) = {ratio:g} <= 0")
     return W * float(np.sqrt(ratio))

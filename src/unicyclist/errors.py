@@ -15,6 +15,7 @@ class                  raised by
 :class:`ControllerError`  ``controllers``: a controller that cannot be built from its
                           designs or bound to a plant
 :class:`SimulationError`  ``sim``, ``studies``: inconsistent or non-physical settings
+:class:`CommandLineError` ``cli``: arguments that make no command
 =====================  ==========================================================
 
 :class:`UnicyclistTypeError` (a :class:`TypeError` as well) marks an argument of the
@@ -29,6 +30,7 @@ layer catch it as theirs.
 from __future__ import annotations
 
 __all__ = [
+    "CommandLineError",
     "ControllerError",
     "ControllerTypeError",
     "DesignError",
@@ -73,6 +75,11 @@ class ScheduleError(UnicyclistError):
 
 class SimulationError(UnicyclistError):
     """A simulation set up with inconsistent or non-physical settings."""
+
+
+class CommandLineError(UnicyclistError):
+    """Command-line arguments that make no command (a file name of the wrong kind, a
+    missing scenario name)."""
 
 
 class ControllerError(DesignError, SimulationError):

@@ -22,7 +22,6 @@ With ``eta_dot_o = 0`` the full model is block diagonal: :func:`longitudinal` an
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import control
@@ -30,12 +29,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist import states
-from unicyclist.errors import UnicyclistError
+from unicyclist.mechanics.models import check_operating_point
 from unicyclist.params import Parameters
 
 __all__ = [
     "SecondOrderForm",
-    "check_operating_point",
     "full",
     "full_matrices",
     "lateral",
@@ -63,13 +61,6 @@ class SecondOrderForm:
     @property
     def B(self) -> Matrix:
         return np.asarray(-np.linalg.solve(self.M, self.B1) + 0.0, dtype=np.float64)
-
-
-def check_operating_point(wheel_speed: float, turntable_speed: float = 0.0) -> None:
-    """Raise a clear error for a non-finite operating point."""
-    for name, v in (("wheel speed Omega_o", wheel_speed), ("turntable speed", turntable_speed)):
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise UnicyclistError(f"{name} = {v!r} rad/s must be a finite number")
 
 
 def full_matrices(

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from unicyclist.errors import ParameterError
+from unicyclist.errors import ParameterError, ParameterTypeError
 
 __all__ = ["Parameters", "dumps", "load", "loads", "preset", "preset_names", "save"]
 
@@ -169,7 +169,7 @@ def _validate(p: Parameters) -> None:
     for k in FIELD_NAMES:
         v = getattr(p, k)
         if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ParameterError(f"parameter {k!r} = {v!r} is not a number ({_DOC[k]})")
+            raise ParameterTypeError(f"parameter {k!r} = {v!r} is not a number ({_DOC[k]})")
         if not math.isfinite(v):
             raise ParameterError(f"parameter {k!r} = {v!r} must be a finite number ({_DOC[k]})")
     for k in _POSITIVE:

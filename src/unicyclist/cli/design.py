@@ -74,7 +74,7 @@ def _lat(d: LateralDesign) -> dict[str, Any]:
 def design_summary(args: argparse.Namespace) -> dict[str, Any]:
     from unicyclist.design.lateral import design_lateral
     from unicyclist.design.longitudinal import design_longitudinal
-    from unicyclist.linear import check_operating_point
+    from unicyclist.mechanics.models import check_operating_point
 
     params, spec = params_from(args), spec_from(args)
     if args.wheel_speed is not None:

@@ -65,7 +65,7 @@ def linear_matrices(
     import numpy as np
 
     from unicyclist import linear
-    from unicyclist.linear import check_operating_point
+    from unicyclist.mechanics.models import check_operating_point
 
     check_operating_point(wheel_speed, turntable_speed)
     if model == "linear":

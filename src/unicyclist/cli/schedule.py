@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
-from unicyclist.errors import ScheduleError
+from unicyclist.errors import CommandLineError
 
 if TYPE_CHECKING:
     pass
@@ -64,35 +63,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int | float):
-        f = float(v)
-        if not math.isfinite(f):
-            raise ScheduleError(f"cannot write the non-finite value {f!r} to TOML")
-        return repr(f) if isinstance(v, float) else str(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ScheduleError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _toml(table: dict[str, Any], prefix: str = "") -> str:
-    lines, subs = [], []
-    for k, v in table.items():
-        if isinstance(v, dict):
-            subs.append((k, v))
-        else:
-            lines.append(f"{k} = {_toml_value(v)}")
-    out = "\n".join(lines)
-    for k, v in subs:
-        name = f"{prefix}.{k}" if prefix else k
-        out += f"\n\n[{name}]\n" + _toml(v, name)
-    return out.strip("\n") + "\n"
-
-
 def run(args: argparse.Namespace) -> int:
     from unicyclist.design.schedule import build_schedule
 
@@ -102,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         suffix = Path(args.out).suffix.lower()
         if suffix not in (".toml", ".json"):
-            raise ScheduleError(f"--out {args.out!r}: the file name must end in .toml or .json")
+            raise CommandLineError(f"--out {args.out!r}: the file name must end in .toml or .json")
     sched = build_schedule(
         params,
         spec,
@@ -149,10 +119,15 @@ def run(args: argparse.Namespace) -> int:
         )
         return 0
     path = Path(args.out)
-    text = _toml(table) if path.suffix.lower() == ".toml" else json.dumps(table, indent=1)
+    if path.suffix.lower() == ".toml":
+        import tomli_w
+
+        text = tomli_w.dumps(table)
+    else:
+        text = json.dumps(table, indent=1)
     try:
         path.write_text(text, encoding="utf-8")
     except OSError as exc:
-        raise ScheduleError(f"cannot write {str(path)!r}: {exc}") from None
+        raise CommandLineError(f"cannot write {str(path)!r}: {exc}") from None
     print(f"wrote {path} ({len(sched.knots)} knots, domain {lo:g} to {hi:g} rad/s)")
     return 0

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from unicyclist.cli.common import add_params_option, announce_compilation, params_from, spec_from
-from unicyclist.errors import SimulationError
+from unicyclist.errors import CommandLineError
 
 __all__ = ["register", "run"]
 
@@ -89,13 +89,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}  [{plants}]  {sc.summary}")
         return 0
     if not args.scenario:
-        raise SimulationError("name a scenario, or use --list to see them")
+        raise CommandLineError("name a scenario, or use --list to see them")
     sc = scenarios.get(args.scenario)
     params = params_from(args)
     spec = spec_from(args)
     kind = args.plant or sc.default_plant
     if kind not in sc.plants:
-        raise SimulationError(
+        raise CommandLineError(
             f"scenario {sc.name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
         )
     announce_compilation()

@@ -65,7 +65,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
-from unicyclist.errors import DesignError
+from unicyclist.errors import DesignError, DesignTypeError
 from unicyclist.params import Parameters
 
 __all__ = [
@@ -144,7 +144,7 @@ class BangBangSettings:
             if v <= 0:
                 raise DesignError(f"bang-bang {name} = {v!r} must be positive")
         if isinstance(self.saturation, bool) or not isinstance(self.saturation, int | float):
-            raise DesignError(f"bang-bang saturation = {self.saturation!r} must be a number")
+            raise DesignTypeError(f"bang-bang saturation = {self.saturation!r} must be a number")
         if not self.saturation > 0:
             raise DesignError(f"bang-bang saturation = {self.saturation!r} N m must be positive")
         if self.amplitude >= self.saturation:

@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from unicyclist import linear
 from unicyclist.design.longitudinal import lag_network
 from unicyclist.design.spec import LongitudinalSpec
-from unicyclist.errors import DesignError
+from unicyclist.errors import DesignError, DesignTypeError
 from unicyclist.params import Parameters
 
 __all__ = [
@@ -86,7 +86,7 @@ KALMAN_FORMS: tuple[str, ...] = ("filter", "predictor")
 def check_sample_period(T: float) -> float:
     """``T`` as a float; a clear :class:`DesignError` unless it is finite and positive."""
     if isinstance(T, bool) or not isinstance(T, int | float | np.floating):
-        raise DesignError(f"sample period T = {T!r} must be a number of seconds")
+        raise DesignTypeError(f"sample period T = {T!r} must be a number of seconds")
     t = float(T)
     if not math.isfinite(t) or t <= 0:
         raise DesignError(f"sample period T = {t!r} s must be finite and positive")
@@ -147,7 +147,7 @@ def discretise(sys: control.StateSpace, T: float) -> control.StateSpace:
     ``x[k+1] = Phi x[k] + Gamma u[k]``, ``y[k] = C x[k] + D u[k]`` with sample time ``T``.
     """
     if not isinstance(sys, control.StateSpace):
-        raise DesignError(f"discretise needs a control.StateSpace, got {type(sys).__name__}")
+        raise DesignTypeError(f"discretise needs a control.StateSpace, got {type(sys).__name__}")
     if sys.dt not in (0, None):
         raise DesignError(f"{sys.name} is already discrete (dt = {sys.dt})")
     d = zoh(np.asarray(sys.A), np.asarray(sys.B), T)

@@ -56,7 +56,8 @@ from unicyclist.design.discrete import (
     zoh,
 )
 from unicyclist.design.spec import DesignSpec, LateralSpec, thesis_spec
-from unicyclist.errors import DesignError, ScheduleError
+from unicyclist.errors import DesignTypeError, ScheduleError, ScheduleTypeError
+from unicyclist.mechanics.models import check_operating_point
 from unicyclist.params import Parameters
 
 __all__ = [
@@ -161,7 +162,7 @@ def _lateral_spec(spec: DesignSpec | LateralSpec | None) -> tuple[LateralSpec, f
         return spec.lateral, spec.sample_period
     if isinstance(spec, LateralSpec):
         return spec, thesis_spec().sample_period
-    raise DesignError(f"spec must be a DesignSpec or LateralSpec, got {type(spec).__name__}")
+    raise DesignTypeError(f"spec must be a DesignSpec or LateralSpec, got {type(spec).__name__}")
 
 
 def design_point(
@@ -179,7 +180,7 @@ def design_point(
     """
     lat, T0 = _lateral_spec(spec)
     t = check_sample_period(T0 if T is None else T)
-    linear.check_operating_point(wheel_speed)
+    check_operating_point(wheel_speed)
     W = float(wheel_speed)
     A5, B5 = _lateral_matrices(p, W)
     A, B = A5[np.ix_(_REDUCED, _REDUCED)], B5[_REDUCED, :]  # reduced plant of 4.7.2
@@ -479,7 +480,7 @@ class GainSchedule:
         try:
             w = float(wheel_speed)
         except (TypeError, ValueError):
-            raise ScheduleError(f"wheel speed {wheel_speed!r} is not a number") from None
+            raise ScheduleTypeError(f"wheel speed {wheel_speed!r} is not a number") from None
         lo, hi = self.domain
         if not math.isfinite(w):
             raise ScheduleError(f"wheel speed {w!r} rad/s is not finite")

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from unicyclist.errors import DesignError
+from unicyclist.errors import DesignError, DesignTypeError
 
 __all__ = [
     "DesignSpec",
@@ -67,7 +67,7 @@ def _matrix(value: Any, name: str, shape: tuple[int, int], *, definite: str) -> 
 
 def _scalar(value: Any, name: str, *, positive: bool = False, nonzero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise DesignError(f"{name} = {value!r} is not a number")
+        raise DesignTypeError(f"{name} = {value!r} is not a number")
     v = float(value)
     if not math.isfinite(v):
         raise DesignError(f"{name} = {v!r} must be finite")

@@ -59,6 +59,7 @@ the full model's linearisation is taken at ``chi = eta = 0`` and differs from A.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -68,8 +69,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist import states
-from unicyclist.errors import UnicyclistError
-from unicyclist.linear import check_operating_point
+from unicyclist.errors import ModelError, ModelTypeError
 from unicyclist.mechanics.generated import equations as _gen
 from unicyclist.params import FIELD_NAMES, Parameters
 
@@ -79,6 +79,7 @@ __all__ = [
     "THESIS_STATES",
     "Linearisation",
     "NonlinearModel",
+    "check_operating_point",
     "full_model",
     "linearise",
     "param_vector",
@@ -98,10 +99,17 @@ if tuple(_gen.PARAM_NAMES) != tuple(FIELD_NAMES):  # pragma: no cover - guards a
     )
 
 
+def check_operating_point(wheel_speed: float, turntable_speed: float = 0.0) -> None:
+    """Raise a clear error for a non-finite operating point."""
+    for name, v in (("wheel speed Omega_o", wheel_speed), ("turntable speed", turntable_speed)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ModelError(f"{name} = {v!r} rad/s must be a finite number")
+
+
 def param_vector(params: Parameters) -> Array:
     """The parameters as the ``p`` array of the generated functions (FIELD_NAMES order)."""
     if not isinstance(params, Parameters):
-        raise UnicyclistError(f"params must be a Parameters value, got {type(params).__name__}")
+        raise ModelTypeError(f"params must be a Parameters value, got {type(params).__name__}")
     return np.array([float(getattr(params, k)) for k in FIELD_NAMES])
 
 
@@ -139,13 +147,13 @@ class NonlinearModel:
     def _check(self, x: ArrayLike, u: ArrayLike | None = None) -> tuple[Array, Array]:
         xa = np.asarray(x, dtype=float)
         if xa.shape != (self.n_states,):
-            raise UnicyclistError(
+            raise ModelError(
                 f"state of the {self.name} model must have {self.n_states} entries "
                 f"{self.state_names}, got shape {xa.shape}"
             )
         ua = np.zeros(3) if u is None else np.asarray(u, dtype=float)
         if ua.shape != (3,):
-            raise UnicyclistError(
+            raise ModelError(
                 f"input must have 3 entries {self.input_names}, got shape {ua.shape}"
             )
         return np.ascontiguousarray(xa), np.ascontiguousarray(ua)
@@ -162,7 +170,7 @@ class NonlinearModel:
         Xa = np.ascontiguousarray(np.asarray(X, dtype=float))
         Ua = np.ascontiguousarray(np.asarray(U, dtype=float))
         if Xa.ndim != 2 or Xa.shape[1] != self.n_states or Ua.shape != (Xa.shape[0], 3):
-            raise UnicyclistError(
+            raise ModelError(
                 f"rhs_batch needs X of shape (k, {self.n_states}) and U of shape (k, 3), "
                 f"got {Xa.shape} and {Ua.shape}"
             )
@@ -206,7 +214,7 @@ class NonlinearModel:
             )
         else:
             if wheel_speed is None:
-                raise UnicyclistError(
+                raise ModelError(
                     "perturbation of the full model needs the reference wheel speed"
                 )
             W, E = wheel_speed, 0.0 if turntable_speed is None else turntable_speed

@@ -13,13 +13,13 @@ from scipy.optimize import brentq
 from unicyclist import linear, states
 from unicyclist.design.spec import DesignSpec
 from unicyclist.mechanics import derive, full_model, linearise
-from unicyclist.mechanics.checks import (
+from unicyclist.params import Parameters
+from unicyclist.verify.model_checks import (
     disc_critical_speed,
     disc_fall_rate,
     roll_growth,
     thin_disc,
 )
-from unicyclist.params import Parameters
 from unicyclist.verify.reference import lookup
 from unicyclist.verify.values import Comparison, compare
 

@@ -17,15 +17,15 @@ from scipy.optimize import brentq
 
 from unicyclist import states
 from unicyclist.mechanics import derive, full_model, linearise, thesis_model
-from unicyclist.mechanics.checks import (
+from unicyclist.report.build import Figure, ReportContext, Section
+from unicyclist.verify.appendix1 import DiscCheck, disc_check
+from unicyclist.verify.appendix1 import comparisons as verify_comparisons
+from unicyclist.verify.model_checks import (
     energy_run,
     large_motion,
     roll_critical_speed,
     roll_growth,
 )
-from unicyclist.report.build import Figure, ReportContext, Section
-from unicyclist.verify.appendix1 import DiscCheck, disc_check
-from unicyclist.verify.appendix1 import comparisons as verify_comparisons
 
 __all__ = ["build"]
 

@@ -21,7 +21,7 @@ from scipy.integrate import solve_ivp
 
 from unicyclist import states
 from unicyclist.analysis import roll_critical_speed
-from unicyclist.errors import SimulationError, UnicyclistError
+from unicyclist.errors import ModelError
 from unicyclist.mechanics.models import NonlinearModel, linearise, param_vector
 from unicyclist.params import Parameters
 
@@ -71,7 +71,7 @@ def energy_run(
 ) -> EnergyRun:
     """Integrate with no inputs (DOP853) and record the energy along the way."""
     if duration <= 0 or not math.isfinite(duration):
-        raise UnicyclistError(f"duration = {duration!r} s must be positive and finite")
+        raise ModelError(f"duration = {duration!r} s must be positive and finite")
     pv = param_vector(params)
     u = np.zeros(3)
 
@@ -85,7 +85,7 @@ def energy_run(
         f, (0.0, duration), np.asarray(x0, float), method="DOP853", rtol=rtol, atol=rtol, t_eval=t
     )
     if sol.status != 0:
-        raise SimulationError(f"energy run failed: {sol.message}")
+        raise ModelError(f"energy run failed: {sol.message}")
     X = sol.y.T
     E = np.array([model.energy(x, params) for x in X])
     drift = float(np.max(np.abs(E - E[0])) / abs(E[0]))
