@@ -12,8 +12,12 @@ from scipy.integrate import solve_ivp
 from unicyclist import linear, states
 from unicyclist.errors import UnicyclistError
 from unicyclist.mechanics import (
-    FULL_STATES,
-    THESIS_STATES,
+    A12_STATES as THESIS_STATES,
+)
+from unicyclist.mechanics import (
+    NONLINEAR_STATES as FULL_STATES,
+)
+from unicyclist.mechanics import (
     full_model,
     linearise,
     param_vector,
@@ -265,7 +269,7 @@ def _gen_constraints(x, xd, pv, out):
 def test_generated_code_is_current():
     from unicyclist.mechanics import codegen
 
-    assert codegen.GENERATED.read_text(encoding="utf-8") == codegen.generate(), (
+    assert codegen.is_current(), (
         "generated equations are stale: run python -m unicyclist.mechanics.codegen"
     )
 

@@ -9,6 +9,8 @@ eta turntable angle relative to the frame.
 from __future__ import annotations
 
 __all__ = [
+    "A12_STATES",
+    "NONLINEAR_STATES",
     "FULL_INPUTS",
     "FULL_STATES",
     "LATERAL_DISCRETE_STATES",
@@ -29,6 +31,16 @@ FULL_STATES: tuple[str, ...] = (
     "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "eta_dot",
 )  # fmt: skip
 FULL_INPUTS: tuple[str, ...] = ("Gamma_w", "Gamma_t", "F")
+
+# Appendix 1, A.8-A.12: the state of the nonlinear models. Rates of the independent
+# speeds, their angles, the wheel's angle and the contact point; Omega and eta_dot are
+# total rates (not perturbations).
+NONLINEAR_STATES: tuple[str, ...] = (
+    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi",
+    "eta_dot", "eta", "chi", "x", "y",
+)  # fmt: skip
+# The thesis's A.12 model carries its reference rates as two constant states.
+A12_STATES: tuple[str, ...] = (*NONLINEAR_STATES, "Omega_o", "eta_dot_o")
 
 # 3.2 and 3.5.1: longitudinal model and its reduced (inner-loop) plant.
 LONGITUDINAL_STATES: tuple[str, ...] = ("Omega", "theta_dot", "theta")

@@ -6,9 +6,9 @@ writes the committed numeric module :mod:`.generated.equations`, :mod:`.models` 
 """
 
 from unicyclist.mechanics.models import (
-    FULL_STATES,
+    NONLINEAR_STATES,
     INPUTS,
-    THESIS_STATES,
+    A12_STATES,
     Linearisation,
     NonlinearModel,
     full_model,
@@ -18,9 +18,9 @@ from unicyclist.mechanics.models import (
 )
 
 __all__ = [
-    "FULL_STATES",
+    "NONLINEAR_STATES",
     "INPUTS",
-    "THESIS_STATES",
+    "A12_STATES",
     "Linearisation",
     "NonlinearModel",
     "full_model",

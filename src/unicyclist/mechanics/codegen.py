@@ -1,8 +1,10 @@
 """Write the numeric module generated from the Kane derivation.
 
 Run ``python -m unicyclist.mechanics.codegen`` after changing :mod:`.derive`; it rewrites
-``generated/equations.py`` (committed, so that nothing is derived at import time). A test
-re-derives the equations and fails when the committed file is stale.
+``generated/equations.py`` (committed, so that nothing is derived at import time). The
+generated module records the digest of the sources it was made from (:data:`SOURCES`);
+``--check`` (and a test) fail when the sources have changed since, whatever sympy
+version is installed.
 
 The generated functions are plain arithmetic on scalars (common subexpressions
 eliminated by :func:`sympy.cse`), with the linear solve for the accelerations unrolled
@@ -16,6 +18,8 @@ complex-step derivatives.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import re
 import sys
 from pathlib import Path
 
@@ -24,20 +28,40 @@ from sympy.printing.numpy import NumPyPrinter
 
 from unicyclist.mechanics.derive import Equations, derive, thesis_equations
 from unicyclist.params import FIELD_NAMES
+from unicyclist.states import A12_STATES, FULL_INPUTS, NONLINEAR_STATES
 
-__all__ = ["FULL_STATES", "GENERATED", "THESIS_STATES", "generate", "main"]
+__all__ = ["GENERATED", "SOURCES", "generate", "is_current", "main", "source_digest"]
 
 GENERATED = Path(__file__).parent / "generated" / "equations.py"
 
-# state vector of the nonlinear models: rates of the independent speeds, their angles,
-# the wheel's angle and the contact point. Omega and eta_dot are total rates.
-FULL_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi",
-    "eta_dot", "eta", "chi", "x", "y",
-)  # fmt: skip
-# the thesis's model carries its reference rates as two constant states
-THESIS_STATES: tuple[str, ...] = (*FULL_STATES, "Omega_o", "eta_dot_o")
-INPUTS: tuple[str, ...] = ("Gamma_w", "Gamma_t", "F")
+INPUTS: tuple[str, ...] = FULL_INPUTS
+SOURCES: tuple[Path, ...] = (Path(__file__).parent / "derive.py", Path(__file__))
+"""The code the generated module is made from (with the parameter, state and input
+names): its digest changes when any of them does."""
+
+
+def source_digest() -> str:
+    """SHA-256 of :data:`SOURCES` (line endings normalised) and of the parameter, state
+    and input names: the generated module records it and :func:`is_current` compares it,
+    so that the staleness check needs neither sympy nor its version to agree."""
+    h = hashlib.sha256()
+    for path in SOURCES:
+        h.update(path.read_text(encoding="utf-8").replace("\r\n", "\n").encode("utf-8"))
+    h.update(repr((tuple(FIELD_NAMES), NONLINEAR_STATES, A12_STATES, INPUTS)).encode("utf-8"))
+    return h.hexdigest()
+
+
+def recorded_digest(text: str) -> str | None:
+    """The ``SOURCE_DIGEST`` a generated module's text records, if any."""
+    m = re.search(r'^SOURCE_DIGEST = "([0-9a-f]{64})"$', text, re.M)
+    return m.group(1) if m else None
+
+
+def is_current() -> bool:
+    """Whether the committed generated module was made from the current sources."""
+    if not GENERATED.exists():
+        return False
+    return recorded_digest(GENERATED.read_text(encoding="utf-8")) == source_digest()
 
 _PRINTER = NumPyPrinter({"fully_qualified_modules": False})
 
@@ -147,10 +171,9 @@ def generate() -> str:
     parts = [
         '"""Equations of motion generated from the Kane derivation. DO NOT EDIT.',
         "",
-        "Regenerate with ``python -m unicyclist.mechanics.codegen``",
-        f"(sympy {sp.__version__}). Arguments: state ``x``, inputs ``u`` = (Gamma_w,",
-        "Gamma_t, F), parameters ``p`` in the order of ``PARAM_NAMES``; ``out`` receives",
-        "the state derivative.",
+        "Regenerate with ``python -m unicyclist.mechanics.codegen``. Arguments: state",
+        "``x``, inputs ``u`` = (Gamma_w, Gamma_t, F), parameters ``p`` in the order of",
+        "``PARAM_NAMES``; ``out`` receives the state derivative.",
         '"""',
         "",
         "# ruff: noqa",
@@ -158,23 +181,24 @@ def generate() -> str:
         "from numpy import cos, sin",
         "",
         f"PARAM_NAMES = {tuple(FIELD_NAMES)!r}",
-        f"FULL_STATES = {FULL_STATES!r}",
-        f"THESIS_STATES = {THESIS_STATES!r}",
+        f'SOURCE_DIGEST = "{source_digest()}"',
+        f"NONLINEAR_STATES = {NONLINEAR_STATES!r}",
+        f"A12_STATES = {A12_STATES!r}",
         f"INPUTS = {INPUTS!r}",
         "",
         "",
         _rhs_function(
             "full_rhs",
             full,
-            FULL_STATES,
-            "Fully nonlinear model: d/dt of the FULL_STATES vector.",
+            NONLINEAR_STATES,
+            "Fully nonlinear model: d/dt of the NONLINEAR_STATES vector.",
         ),
         "",
         _scalar_function(
             "full_energy",
             "x, p",
             [full.energy],
-            FULL_STATES,
+            NONLINEAR_STATES,
             "Kinetic plus gravitational energy of the full model (J).",
         ),
         "",
@@ -182,7 +206,7 @@ def generate() -> str:
             "full_constraints",
             "x, xdot, p, out",
             [full.constraints[0], full.constraints[1]],
-            FULL_STATES,
+            NONLINEAR_STATES,
             "Velocity of the wheel's contact material point along and across the heading"
             " (m/s), given the contact point's ground velocity xdot[10], xdot[11].",
             extra="    x_dot = xdot[10]\n    y_dot = xdot[11]",
@@ -191,16 +215,16 @@ def generate() -> str:
         _rhs_function(
             "thesis_rhs",
             thesis,
-            THESIS_STATES,
+            A12_STATES,
             "The thesis's A.12 model (first order in all perturbations except yaw rate):"
-            " d/dt of the THESIS_STATES vector.",
+            " d/dt of the A12_STATES vector.",
         ),
         "",
         _scalar_function(
             "thesis_energy",
             "x, p",
             [carrier.energy],
-            THESIS_STATES,
+            A12_STATES,
             "Energy of the carrier-axes (A.8) model at this state (J).",
         ),
     ]
@@ -212,14 +236,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m unicyclist.mechanics.codegen")
     ap.add_argument("--check", action="store_true", help="exit 1 if the committed file is stale")
     args = ap.parse_args(argv)
-    text = generate()
     if args.check:
-        current = GENERATED.read_text(encoding="utf-8") if GENERATED.exists() else ""
-        if current != text:
+        if not is_current():
             print(f"{GENERATED} is stale; run python -m unicyclist.mechanics.codegen")
             return 1
         print(f"{GENERATED} is up to date")
         return 0
+    text = generate()
     GENERATED.parent.mkdir(parents=True, exist_ok=True)
     GENERATED.write_text(text, encoding="utf-8")
     print(f"wrote {GENERATED}")

@@ -5,7 +5,7 @@ Two models share one interface, :class:`NonlinearModel`:
 ``full_model()``
     Nonlinear in every angle and rate (thesis appendix 1 without its approximations):
     exact rigid wheel, frame and turntable, the wheel rolling without slip. State
-    (:data:`FULL_STATES`, 12 entries)::
+    (:data:`NONLINEAR_STATES`, 12 entries)::
 
         Omega, theta_dot, theta, phi_dot, phi, psi_dot, psi, eta_dot, eta, chi, x, y
 
@@ -19,7 +19,7 @@ Two models share one interface, :class:`NonlinearModel`:
 ``thesis_model()``
     The thesis's A.12: first order in every perturbation except the yaw rate, derived
     from the same Kane equations with the wheel's and turntable's inertia written in their
-    carriers' axes (A.8). State (:data:`THESIS_STATES`, 14 entries): the 12 above, with
+    carriers' axes (A.8). State (:data:`A12_STATES`, 14 entries): the 12 above, with
     the same meanings (total rates), followed by the two reference rates ``Omega_o`` and
     ``eta_dot_o`` of the expansion, which stay constant. Like the thesis's, the
     expansion treats the pitch, roll, wheel and turntable accelerations as small: it is
@@ -48,7 +48,7 @@ API (for the simulator and the report)::
 
 :func:`linearise` differentiates the generated right-hand side by complex steps (exact
 to rounding) about upright rolling and returns ``A`` (7x7) and ``B`` (7x3) in the A.14
-states :data:`unicyclist.states.FULL_STATES` and inputs
+states :data:`unicyclist.states.NONLINEAR_STATES` and inputs
 :data:`unicyclist.states.FULL_INPUTS`. Nothing is derived at import time; the generated
 code lives in :mod:`unicyclist.mechanics.generated.equations`.
 
@@ -74,9 +74,9 @@ from unicyclist.mechanics.generated import equations as _gen
 from unicyclist.params import FIELD_NAMES, Parameters
 
 __all__ = [
-    "FULL_STATES",
+    "NONLINEAR_STATES",
     "INPUTS",
-    "THESIS_STATES",
+    "A12_STATES",
     "Linearisation",
     "NonlinearModel",
     "check_operating_point",
@@ -88,8 +88,9 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-FULL_STATES: tuple[str, ...] = tuple(_gen.FULL_STATES)
-THESIS_STATES: tuple[str, ...] = tuple(_gen.THESIS_STATES)
+NONLINEAR_STATES: tuple[str, ...] = tuple(_gen.NONLINEAR_STATES)
+A12_STATES: tuple[str, ...] = tuple(_gen.A12_STATES)
+assert NONLINEAR_STATES == states.NONLINEAR_STATES and A12_STATES == states.A12_STATES
 INPUTS: tuple[str, ...] = tuple(_gen.INPUTS)
 
 if tuple(_gen.PARAM_NAMES) != tuple(FIELD_NAMES):  # pragma: no cover - guards a stale file
@@ -202,7 +203,7 @@ class NonlinearModel:
         turntable_speed: float | None = None,
     ) -> Array:
         """The seven A.14 perturbation states of ``x`` (order
-        :data:`unicyclist.states.FULL_STATES`): wheel and turntable rates less the
+        :data:`unicyclist.states.NONLINEAR_STATES`): wheel and turntable rates less the
         reference rates. The thesis model defaults to its carried reference rates."""
         xa, _ = self._check(x)
         if self.name == "thesis":
@@ -218,10 +219,10 @@ class NonlinearModel:
                     "perturbation of the full model needs the reference wheel speed"
                 )
             W, E = wheel_speed, 0.0 if turntable_speed is None else turntable_speed
-        idx = [self.state_names.index(n) for n in states.FULL_STATES]
+        idx = [self.state_names.index(n) for n in states.NONLINEAR_STATES]
         d = xa[idx].copy()
-        d[states.FULL_STATES.index("Omega")] -= W
-        d[states.FULL_STATES.index("eta_dot")] -= E
+        d[states.NONLINEAR_STATES.index("Omega")] -= W
+        d[states.NONLINEAR_STATES.index("eta_dot")] -= E
         return d
 
 
@@ -239,7 +240,7 @@ def full_model() -> NonlinearModel:
     """The fully nonlinear model (exact rigid bodies, rolling without slip)."""
     return NonlinearModel(
         name="full",
-        state_names=FULL_STATES,
+        state_names=NONLINEAR_STATES,
         input_names=INPUTS,
         jit_rhs=_gen.full_rhs,
         jit_energy=_gen.full_energy,
@@ -251,7 +252,7 @@ def thesis_model() -> NonlinearModel:
     """The thesis's A.12 model: linear in all perturbations except the yaw rate."""
     return NonlinearModel(
         name="thesis",
-        state_names=THESIS_STATES,
+        state_names=A12_STATES,
         input_names=INPUTS,
         jit_rhs=_gen.thesis_rhs,
         jit_energy=_gen.thesis_energy,
@@ -282,7 +283,7 @@ def linearise(
     u0 = np.zeros(3, dtype=complex)
     fn = model.jit_rhs.py_func
     h = 1e-30
-    idx = [model.state_names.index(n) for n in states.FULL_STATES]
+    idx = [model.state_names.index(n) for n in states.NONLINEAR_STATES]
     A = np.zeros((7, 7))
     B = np.zeros((7, 3))
     out = np.zeros(model.n_states, dtype=complex)

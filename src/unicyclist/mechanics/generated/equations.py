@@ -1,9 +1,8 @@
 """Equations of motion generated from the Kane derivation. DO NOT EDIT.
 
-Regenerate with ``python -m unicyclist.mechanics.codegen``
-(sympy 1.14.0). Arguments: state ``x``, inputs ``u`` = (Gamma_w,
-Gamma_t, F), parameters ``p`` in the order of ``PARAM_NAMES``; ``out`` receives
-the state derivative.
+Regenerate with ``python -m unicyclist.mechanics.codegen``. Arguments: state
+``x``, inputs ``u`` = (Gamma_w, Gamma_t, F), parameters ``p`` in the order of
+``PARAM_NAMES``; ``out`` receives the state derivative.
 """
 
 # ruff: noqa
@@ -11,14 +10,15 @@ from numba import njit
 from numpy import cos, sin
 
 PARAM_NAMES = ('m_w', 'r_w', 'I1_W', 'I2_W', 'I3_W', 'm_f', 'r_f', 'I1_F', 'I2_F', 'I3_F', 'm_t', 'l_t', 'I1_T', 'I2_T', 'I3_T', 'f_psi', 'n_w', 'n_t', 'g')
-FULL_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y')
-THESIS_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y', 'Omega_o', 'eta_dot_o')
+SOURCE_DIGEST = "a0dc2e1fc7d2f7bfda40f25e02fdb4eb48d466be714a50a83189a0ef1c1f04df"
+NONLINEAR_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y')
+A12_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y', 'Omega_o', 'eta_dot_o')
 INPUTS = ('Gamma_w', 'Gamma_t', 'F')
 
 
 @njit(cache=True)
 def full_rhs(x, u, p, out):
-    """Fully nonlinear model: d/dt of the FULL_STATES vector."""
+    """Fully nonlinear model: d/dt of the NONLINEAR_STATES vector."""
     Omega = x[0]
     theta_dot = x[1]
     theta = x[2]
@@ -396,7 +396,7 @@ def full_constraints(x, xdot, p, out):
 
 @njit(cache=True)
 def thesis_rhs(x, u, p, out):
-    """The thesis's A.12 model (first order in all perturbations except yaw rate): d/dt of the THESIS_STATES vector."""
+    """The thesis's A.12 model (first order in all perturbations except yaw rate): d/dt of the A12_STATES vector."""
     Omega = x[0]
     theta_dot = x[1]
     theta = x[2]
