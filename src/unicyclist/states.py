@@ -10,7 +10,6 @@ from __future__ import annotations
 
 __all__ = [
     "A12_STATES",
-    "NONLINEAR_STATES",
     "FULL_INPUTS",
     "FULL_STATES",
     "LATERAL_DISCRETE_STATES",
@@ -21,6 +20,7 @@ __all__ = [
     "LONGITUDINAL_INPUTS",
     "LONGITUDINAL_REDUCED_STATES",
     "LONGITUDINAL_STATES",
+    "NONLINEAR_STATES",
     "SIMULATION_STATES",
     "UNITS",
     "index",

@@ -6,9 +6,9 @@ writes the committed numeric module :mod:`.generated.equations`, :mod:`.models` 
 """
 
 from unicyclist.mechanics.models import (
-    NONLINEAR_STATES,
-    INPUTS,
     A12_STATES,
+    INPUTS,
+    NONLINEAR_STATES,
     Linearisation,
     NonlinearModel,
     full_model,
@@ -18,9 +18,9 @@ from unicyclist.mechanics.models import (
 )
 
 __all__ = [
-    "NONLINEAR_STATES",
-    "INPUTS",
     "A12_STATES",
+    "INPUTS",
+    "NONLINEAR_STATES",
     "Linearisation",
     "NonlinearModel",
     "full_model",

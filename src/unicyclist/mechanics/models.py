@@ -74,9 +74,9 @@ from unicyclist.mechanics.generated import equations as _gen
 from unicyclist.params import FIELD_NAMES, Parameters
 
 __all__ = [
-    "NONLINEAR_STATES",
-    "INPUTS",
     "A12_STATES",
+    "INPUTS",
+    "NONLINEAR_STATES",
     "Linearisation",
     "NonlinearModel",
     "check_operating_point",
