@@ -32,11 +32,25 @@ The thesis carries the LQR weights over as ``Q_dt = Q T`` and
 ``V_dt = (V + B' Xi B T^2 / 3) T``. The printed ``B' Xi B`` does not conform (``B`` is
 n x m and ``Xi`` is m x m); the dual of the LQR term ``B' Q B`` (LQR ``B`` -> filter
 ``C'``, LQR ``Q`` -> filter ``B Xi B'``) is ``C B Xi B' C'``, a p x p matrix like ``V``,
-and that is what :func:`discrete_noise` uses. Why the weights work: the stationary
+and that is what :func:`discrete_noise` uses by default (``noise="dual"``). Why the
+weights work: the stationary
 filter gain depends only on the ratio of process to sensor covariance, and
 ``Gamma Xi T Gamma' / (V T) ~ B Xi B' T^2 / V`` is, to leading order in ``T``, the ratio of
 the exact sampled covariances ``B Xi B' T`` and ``V / T``; so the discrete filter's
 poles map to the continuous ones as ``T -> 0``.
+
+The thesis's own reading (``noise="thesis-literal"``)
+----------------------------------------------------
+For a single input, ``B' Xi B`` *can* be evaluated: ``Xi`` times the scalar ``B' B``.
+Added to the matrix ``V`` the way an array language adds a scalar to a matrix, it lands
+on **every** element: ``V_dt = (V + Xi (B' B) T^2 / 3 * ones) T``. This literal reading
+reproduces the chapter 5 Kalman polynomials h1-h5 and h7-h9 to their last printed digit
+(fitted on Omega = 1, 2, ..., 20 rad/s, filter form), where the dual reading misses most
+of them; the clue is that at Omega -> 0 roll and yaw decouple, so with independent sensor
+noises the cross gains (h3, h7, h8) would vanish there, and the printed ones do not. It
+is offered to reproduce the print, not as a design choice: the broadcast scalar makes
+independent sensors correlated (off-diagonal ``Xi B' B T^3 / 3``), which no physical
+noise model gives, and it is not defined for several inputs.
 """
 
 from __future__ import annotations
@@ -65,6 +79,7 @@ __all__ = [
     "DiscreteNoise",
     "DiscreteWeights",
     "KalmanForm",
+    "NoiseReading",
     "check_sample_period",
     "discrete_kalman",
     "discrete_longitudinal",
@@ -81,6 +96,8 @@ __all__ = [
 Matrix = NDArray[np.float64]
 KalmanForm = Literal["filter", "predictor"]
 KALMAN_FORMS: tuple[str, ...] = ("filter", "predictor")
+NoiseReading = Literal["dual", "thesis-literal"]
+NOISE_READINGS: tuple[str, ...] = ("dual", "thesis-literal")
 
 
 def check_sample_period(T: float) -> float:
@@ -192,23 +209,61 @@ class DiscreteNoise:
 
     ``process`` is the covariance of the discrete process noise ``w[k]`` entering as
     ``Gamma w[k]`` (``Xi T``); ``sensor`` the measurement-noise covariance
-    (``(V + C B Xi B' C' T^2 / 3) T``).
+    (``(V + C B Xi B' C' T^2 / 3) T`` in the dual reading); ``reading`` says which
+    reading of 3.12.2 made ``sensor``.
     """
 
     process: Matrix
     sensor: Matrix
     T: float
+    reading: NoiseReading = "dual"
 
 
 def discrete_noise(
-    B: ArrayLike, C: ArrayLike, Xi: ArrayLike, V: ArrayLike, T: float
+    B: ArrayLike,
+    C: ArrayLike,
+    Xi: ArrayLike,
+    V: ArrayLike,
+    T: float,
+    *,
+    noise: NoiseReading = "dual",
 ) -> DiscreteNoise:
-    """``Xi_dt = Xi T`` and ``V_dt = (V + C B Xi B' C' T^2 / 3) T`` (3.12, dual of 3.12.2).
+    """Discrete filter weights ``Xi_dt = Xi T`` and ``V_dt`` (3.12, dual of 3.12.2).
 
-    The printed ``B' Xi B`` is read as its conformable dual ``C B Xi B' C'`` (see the
-    module notes); with all states measured (``C = I``) the two differ only in the
-    transposes.
+    Parameters
+    ----------
+    B : array_like
+        n x m input matrix of the continuous plant (process noise enters with the input).
+    C : array_like
+        p x n measurement matrix.
+    Xi : array_like
+        m x m process-noise intensity.
+    V : array_like
+        p x p sensor-noise intensity.
+    T : float
+        Sample period, s.
+    noise : {"dual", "thesis-literal"}
+        ``"dual"`` (default): ``V_dt = (V + C B Xi B' C' T^2 / 3) T``, the conformable dual
+        of the LQR term. ``"thesis-literal"``: ``V_dt = (V + Xi (B' B) T^2 / 3) T`` with the
+        scalar added to every element of ``V`` (single input only), the reading that
+        reproduces the printed h1-h9 of 5.3 (see the module notes).
+
+    Returns
+    -------
+    DiscreteNoise
+
+    Raises
+    ------
+    DesignError
+        Non-conforming shapes, an unknown ``noise``, or ``"thesis-literal"`` with more than
+        one input.
+
+    References
+    ----------
+    Thesis 3.12 (eq. 3.12.2 and its dual), 5.3 (the printed h1-h9).
     """
+    if noise not in NOISE_READINGS:
+        raise DesignError(f"noise reading {noise!r} must be one of {NOISE_READINGS}")
     t = check_sample_period(T)
     b = _as_matrix(B, "B")
     n, m = b.shape
@@ -220,8 +275,18 @@ def discrete_noise(
     _check_square(xi, m, "Xi (process noise intensity)")
     v = _as_matrix(V, "V (sensor noise intensity)")
     _check_square(v, p, "V (sensor noise intensity)")
-    cb = c @ b
-    return DiscreteNoise(process=xi * t, sensor=(v + cb @ xi @ cb.T * t**2 / 3.0) * t, T=t)
+    if noise == "thesis-literal":
+        if m != 1:
+            raise DesignError(
+                f"the thesis-literal noise reading needs a single input (B' Xi B a scalar); "
+                f"B has {m} columns"
+            )
+        scalar = float(xi[0, 0] * (b.T @ b)[0, 0])  # B' Xi B, a scalar for one input
+        sensor = (v + scalar * t**2 / 3.0) * t  # broadcast onto every element of V
+    else:
+        cb = c @ b
+        sensor = (v + cb @ xi @ cb.T * t**2 / 3.0) * t
+    return DiscreteNoise(process=xi * t, sensor=sensor, T=t, reading=noise)
 
 
 @dataclass(frozen=True)
@@ -320,20 +385,22 @@ def discrete_kalman(
     T: float,
     *,
     form: KalmanForm = "filter",
+    noise: NoiseReading = "dual",
     what: str = "plant",
 ) -> DiscreteKalman:
     """Discrete stationary Kalman filter on the zero-order-hold plant (3.12).
 
     Process noise of intensity ``Xi`` enters with the input (through ``B``, so through
     ``Gamma`` in discrete time); ``V`` is the sensor-noise intensity. The weights are
-    those of :func:`discrete_noise`. ``form`` picks which gain ``gain`` holds; both are
-    returned.
+    those of :func:`discrete_noise` in the reading ``noise`` (``"dual"`` by default;
+    ``"thesis-literal"`` reproduces the printed gains of 5.3). ``form`` picks which gain
+    ``gain`` holds; both are returned.
     """
     if form not in KALMAN_FORMS:
         raise DesignError(f"Kalman form {form!r} must be one of {KALMAN_FORMS}")
     d = zoh(A, B, T)
     c = _as_matrix(C, "C")
-    nz = discrete_noise(B, c, Xi, V, d.T)
+    nz = discrete_noise(B, c, Xi, V, d.T, noise=noise)
     Qw = d.Gamma @ nz.process @ d.Gamma.T
     # filter DARE: the dual of the regulator one (Phi -> Phi', Gamma -> C')
     P = _dare(d.Phi.T, c.T, Qw, nz.sensor, f"Kalman filter of the {what}")

@@ -37,7 +37,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -50,6 +50,7 @@ from unicyclist.design.discrete import (
     DiscreteKalman,
     DiscreteLQR,
     KalmanForm,
+    NoiseReading,
     check_sample_period,
     discrete_kalman,
     discrete_lqr,
@@ -174,11 +175,14 @@ def design_point(
     *,
     T: float | None = None,
     form: KalmanForm = "filter",
+    noise: NoiseReading = "dual",
 ) -> LateralDesignPoint:
     """Discrete LQ and Kalman design (3.12 method 2) frozen at one wheel speed.
 
     The weights are the lateral ones of ``spec`` (4.7.2.1, 4.7.2.2) carried to discrete
-    time with 3.12.2; ``T`` defaults to ``spec.sample_period``.
+    time with 3.12.2; ``T`` defaults to ``spec.sample_period``. ``noise`` is the reading
+    of the filter weights (:func:`unicyclist.design.discrete.discrete_noise`):
+    ``"thesis-literal"`` reproduces the printed h1-h9 of 5.3.
     """
     lat, T0 = _lateral_spec(spec)
     t = check_sample_period(T0 if T is None else T)
@@ -190,7 +194,15 @@ def design_point(
     g = discrete_lqr(A, B, lat.Q, lat.R, t, what=what)
     C = np.eye(A.shape[0])  # all three reduced states measured (4.7.2)
     h = discrete_kalman(
-        A, B, C, lat.process_intensity, lat.sensor_covariance, t, form=form, what=what
+        A,
+        B,
+        C,
+        lat.process_intensity,
+        lat.sensor_covariance,
+        t,
+        form=form,
+        noise=noise,
+        what=what,
     )
     return LateralDesignPoint(wheel_speed=W, model=zoh(A5, B5, t), lqr=g, kalman=h)
 
@@ -248,8 +260,11 @@ def _designs(
     spec: DesignSpec | LateralSpec | None,
     T: float | None,
     form: KalmanForm,
+    noise: NoiseReading = "dual",
 ) -> Matrix:
-    return np.array([design_point(p, float(w), spec, T=T, form=form).vector() for w in grid])
+    return np.array(
+        [design_point(p, float(w), spec, T=T, form=form, noise=noise).vector() for w in grid]
+    )
 
 
 # ----------------------------------------------------------------------- polynomial fits
@@ -359,6 +374,7 @@ def fit_polynomials(
     *,
     T: float | None = None,
     form: KalmanForm = "filter",
+    noise: NoiseReading = "dual",
     max_order: int = 9,
     rtol: float = 1e-3,
     orders: dict[str, int] | None = None,
@@ -368,10 +384,11 @@ def fit_polynomials(
     Exact designs at the ``grid`` wheel speeds are fitted; each element gets the
     lowest order (up to ``max_order``) that meets ``rtol`` (:func:`choose_order`), or
     the order given in ``orders`` by name (e.g. ``{"g1": 9}``). Model elements that do
-    not vary get order 0.
+    not vary get order 0. ``noise`` is the reading of the Kalman weights
+    (:func:`design_point`).
     """
     w = _check_grid(grid, min_points=2)
-    values = _designs(p, w, spec, T, form)
+    values = _designs(p, w, spec, T, form, noise)
     orders = dict(orders or {})
     for k in orders:
         if k not in ELEMENT_NAMES:
@@ -468,6 +485,8 @@ class GainSchedule:
     out_of_range: OutOfRange
     accuracy: ScheduleAccuracy | None = None
     names: tuple[str, ...] = field(default=ELEMENT_NAMES)
+    kalman_noise: NoiseReading = "dual"
+    """Reading of the Kalman weights the knots were designed with (:func:`design_point`)."""
 
     def __post_init__(self) -> None:
         if self.out_of_range not in ("refuse", "clamp"):
@@ -523,6 +542,7 @@ class GainSchedule:
             "knots[i+1]) with d = x - ln(knots[i]): value = ((c3 d + c2) d + c1) d + c0",
             "sample_period": self.T,
             "kalman_form": self.kalman_form,
+            "kalman_noise": self.kalman_noise,
             "out_of_range": self.out_of_range,
             "domain": list(self.domain),
             "knots": self.knots.tolist(),
@@ -550,7 +570,7 @@ def _accuracy(
     # three points per interval, at 1/4, 1/2 and 3/4 of it in log(Omega)
     mids = np.exp(np.concatenate([lk[:-1] + f * np.diff(lk) for f in (0.25, 0.5, 0.75)]))
     mids.sort()
-    exact = _designs(p, mids, spec, sched.T, sched.kalman_form)
+    exact = _designs(p, mids, spec, sched.T, sched.kalman_form, sched.kalman_noise)
     approx = np.array([sched.vector(float(w)) for w in mids])
     err = np.max(np.abs(approx - exact), axis=0)
     allv = np.vstack([sched.values, exact])
@@ -579,6 +599,7 @@ def build_schedule(
     grid: ArrayLike | None = None,
     T: float | None = None,
     form: KalmanForm = "filter",
+    noise: NoiseReading = "dual",
     out_of_range: OutOfRange = "refuse",
     check: bool = True,
 ) -> GainSchedule:
@@ -596,6 +617,9 @@ def build_schedule(
         Sample period, s; ``spec.sample_period`` by default.
     form
         Kalman gain form scheduled: ``"filter"`` (current estimate) or ``"predictor"``.
+    noise
+        Reading of the Kalman weights (:func:`design_point`): ``"dual"`` (default) or
+        ``"thesis-literal"`` (the one that reproduces the printed h1-h9).
     out_of_range
         ``"refuse"`` (raise :class:`ScheduleError`) or ``"clamp"`` outside [lo, hi].
     check
@@ -606,7 +630,7 @@ def build_schedule(
     knots = _check_grid(grid) if grid is not None else geometric_grid(lo, hi, points)
     _, T0 = _lateral_spec(spec)
     t = check_sample_period(T0 if T is None else T)
-    values = _designs(p, knots, spec, t, form)
+    values = _designs(p, knots, spec, t, form, noise)
     sched = GainSchedule(
         knots=knots,
         values=values,
@@ -614,17 +638,10 @@ def build_schedule(
         T=t,
         kalman_form=form,
         out_of_range=out_of_range,
+        kalman_noise=noise,
     )
     if check:
-        sched = GainSchedule(
-            knots=sched.knots,
-            values=sched.values,
-            coefficients=sched.coefficients,
-            T=sched.T,
-            kalman_form=sched.kalman_form,
-            out_of_range=sched.out_of_range,
-            accuracy=_accuracy(sched, p, spec),
-        )
+        sched = replace(sched, accuracy=_accuracy(sched, p, spec))
     return sched
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from unicyclist import states
 from unicyclist.design import discrete
 from unicyclist.design import schedule as S
+from unicyclist.design.discrete import NoiseReading
 from unicyclist.design.lateral import design_lateral, drop_turntable_mode
 from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.loops import close_loop
@@ -60,11 +61,47 @@ def _sym(name: str) -> str:
     return name
 
 
-def _fits(ctx: ReportContext, form: str) -> dict[str, S.PolynomialFit]:
+def _fits(ctx: ReportContext, form: str, noise: NoiseReading = "dual") -> dict[str, S.PolynomialFit]:
     orders = {k: len(lookup(f"schedule.{k}")) - 1 for k in GAINS + MODEL}
     for k in MODEL:  # printed as c Omega: fitted with an intercept that the thesis drops
         orders[k] = max(orders[k], 1)
-    return S.fit_polynomials(ctx.params, THESIS_FIT_GRID, ctx.spec, form=form, orders=orders)  # type: ignore[arg-type]
+    return S.fit_polynomials(ctx.params, THESIS_FIT_GRID, ctx.spec, form=form, noise=noise,  # type: ignore[arg-type]
+                             orders=orders)  # fmt: skip
+
+
+LITERAL: NoiseReading = "thesis-literal"
+"""The reading of the 3.12.2 filter weights that reproduces the printed h1..h9."""
+
+
+def _kalman_row(k: str, pub: list[float], lit: S.PolynomialFit, dual: S.PolynomialFit,
+                pred: S.PolynomialFit, exact_lit: np.ndarray) -> Comparison:  # fmt: skip
+    """One h polynomial: judged on the thesis-literal fit, the other readings in the note."""
+    c = lit.coefficients
+    units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
+    tol = max(2 * half_unit(x) for x in pub)
+    note = (f"order {len(pub) - 1}; thesis-literal noise reading (V + Xi B'B T^2/3 added to "
+            f"every element of V, filter gain M, grid 1-20 rad/s): within {max(units):.2f} "
+            f"units of the last printed digit; the project's dual reading gives "
+            f"{np.array2string(dual.coefficients, precision=4)}, its predictor form "
+            f"{np.array2string(pred.coefficients, precision=4)}")  # fmt: skip
+    row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
+                  note=note + "; verdict: every coefficient within one unit of its own last "
+                  "printed digit")  # fmt: skip
+    if max(units) <= 1.0 + 1e-9:
+        return replace(row, verdict="match")
+    lo, hi = float(exact_lit.min()), float(exact_lit.max())
+    if len(pub) == 1 and lo <= pub[0] <= hi:
+        # a constant that the exact gains pass through, but not their least-squares fit
+        d = exact_lit - pub[0]
+        i = int(np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0])  # first crossing
+        w0 = float(THESIS_FIT_GRID[i] - d[i] * np.diff(THESIS_FIT_GRID[i:i + 2])[0]
+                   / (d[i + 1] - d[i]))  # fmt: skip
+        return replace(row, verdict="misprint", note=(
+            f"the thesis-literal reading refits the constant as {c[0]:.3g}; the exact gain "
+            f"runs from {hi:.3g} to {lo:.3g} over the 1-20 rad/s grid and equals the printed "
+            f"{pub[0]:g} only near Omega = {w0:.1f} rad/s: most likely a misprint (every other "
+            "h reproduces to its last digit with the same reading)"))  # fmt: skip
+    return replace(row, verdict="differs")
 
 
 def printed_schedule(ctx: ReportContext, T: float) -> Any:
@@ -120,39 +157,49 @@ def comparisons(ctx: ReportContext) -> list[Comparison]:
                           "judged to half a unit of its own last printed digit.")  # fmt: skip
             out.append(replace(row, verdict=verdict))
     exact_at = {w: S.design_point(ctx.params, w, ctx.spec).vector() for w in VALUE_SPEEDS}
+    lit = _fits(ctx, "filter", LITERAL)
+    lit_values = np.array([S.design_point(ctx.params, w, ctx.spec, noise=LITERAL).vector()
+                           for w in THESIS_FIT_GRID])  # fmt: skip
+    lit_at = {w: S.design_point(ctx.params, w, ctx.spec, noise=LITERAL).vector()
+              for w in VALUE_SPEEDS}  # fmt: skip
     for k in GAINS:
         pub = ref[k]
-        c = fits[k].coefficients
-        cp = pred[k].coefficients
-        units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
-        tol = max(2 * half_unit(x) for x in pub)
+        j = S.ELEMENT_NAMES.index(k)
         gain = k.startswith("g")
-        note = (f"order {len(pub) - 1}; coefficient by coefficient within "
-                f"{max(units):.2f} units of the last printed digit")  # fmt: skip
-        if not gain:
-            note += (f"; predictor form {np.array2string(cp, precision=4)}. "
-                     + ref["kalman_note"])  # fmt: skip
-        row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
-                      note=note + "; verdict: every coefficient within one unit of its own "
-                      "last printed digit")  # fmt: skip
-        out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
+        if gain:
+            c = fits[k].coefficients
+            units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
+            tol = max(2 * half_unit(x) for x in pub)
+            note = (f"order {len(pub) - 1}; coefficient by coefficient within "
+                    f"{max(units):.2f} units of the last printed digit")  # fmt: skip
+            row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
+                          note=note + "; verdict: every coefficient within one unit of its "
+                          "own last printed digit")  # fmt: skip
+            out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
+        else:
+            out.append(_kalman_row(k, pub, lit[k], fits[k], pred[k], lit_values[:, j]))
+        fit = fits[k] if gain else lit[k]
         pv = [float(np.polyval(pub, w)) for w in VALUE_SPEEDS]
-        cv = [float(fits[k](w)) for w in VALUE_SPEEDS]
-        ex = [float(exact_at[w][S.ELEMENT_NAMES.index(k)]) for w in VALUE_SPEEDS]
+        cv = [float(fit(w)) for w in VALUE_SPEEDS]
+        ex = [float((exact_at if gain else lit_at)[w][j]) for w in VALUE_SPEEDS]
         bound = max(rounding_bound(pub, w) for w in VALUE_SPEEDS)
         vtol = max(bound, 1e-4 * max(abs(v) for v in ex))
         note = (f"values at Omega = {list(VALUE_SPEEDS)} rad/s; tolerance = what the printed "
                 f"rounding allows there (up to {bound:.2g}); exact designs "
                 f"{np.array2string(np.array(ex), precision=5)}")  # fmt: skip
         if not gain:
-            pe = [float(pred[k](w)) for w in VALUE_SPEEDS]
-            closer = "filter" if np.mean(np.abs(np.subtract(cv, pv))) <= np.mean(
-                np.abs(np.subtract(pe, pv))) else "predictor"  # fmt: skip
-            note += (f"; predictor form {np.array2string(np.array(pe), precision=5)}; the "
-                     f"{closer} form is the closer here. Neither form, nor the other noise "
-                     "discretisations tried, explains the offsets of most h.")  # fmt: skip
-        out.append(compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
-                           pv, cv, vtol, note=note))  # fmt: skip
+            dv = [float(fits[k](w)) for w in VALUE_SPEEDS]
+            note += (" (thesis-literal noise reading); the project's dual reading gives "
+                     f"{np.array2string(np.array(dv), precision=5)}")  # fmt: skip
+        vrow = compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
+                       pv, cv, vtol, note=note)  # fmt: skip
+        if vrow.verdict == "differs" and out[-1].verdict == "misprint":
+            vrow = replace(
+                vrow,
+                verdict="misprint",
+                note=vrow.note + f"; follows from the misprinted constant of {k}",
+            )
+        out.append(vrow)
     g1 = values[:, S.ELEMENT_NAMES.index("g1")]
     r7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7).residual_max
     r9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9).residual_max
@@ -509,6 +556,86 @@ def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
 # ----------------------------------------------------------------------- section
 
 
+INITIAL_ROLL = 0.02
+"""Initial roll (rad) unknown to the filters in the side-by-side heading step."""
+
+READING_SPEEDS = (1.0, 2.0, 5.0, 10.0, 20.0)
+"""Wheel speeds (rad/s) at which the two noise readings' filters are tabulated."""
+
+
+def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict[str, float]]:
+    """The dual and thesis-literal filter weights side by side: gains, filter poles and
+    the heading step of the two scheduled controllers."""
+    lat = ctx.spec.lateral
+    lit_sched = S.build_schedule(ctx.params, ctx.spec, lo=sched.domain[0], hi=sched.domain[1],
+                                 grid=sched.knots, noise=LITERAL, check=False)  # fmt: skip
+    rows = []
+    for w in READING_SPEEDS:
+        if not sched.domain[0] <= w <= sched.domain[1]:
+            continue
+        d = S.design_point(ctx.params, w, ctx.spec)
+        t = S.design_point(ctx.params, w, ctx.spec, noise=LITERAL)
+        pd = np.sort_complex(d.kalman.continuous_poles)
+        pt = np.sort_complex(t.kalman.continuous_poles)
+        rows.append(f"<tr><td>{w:g}</td><td>{np.array2string(pd, precision=2)}</td>"
+                    f"<td>{np.array2string(pt, precision=2)}</td></tr>")  # fmt: skip
+    W0 = lat.wheel_speed
+    hd = S.design_point(ctx.params, W0, ctx.spec).kalman.gain
+    ht = S.design_point(ctx.params, W0, ctx.spec, noise=LITERAL).kalman.gain
+    table = (
+        "<h3>The two readings of the filter weights side by side</h3>"
+        f"<p>Filter gain M at the design speed {W0:g} rad/s: dual reading "
+        f"<code>{html.escape(np.array2string(hd, precision=4))}</code>, thesis-literal "
+        f"<code>{html.escape(np.array2string(ht, precision=4))}</code>. The literal "
+        "reading's sensor covariance has off-diagonal elements "
+        f"{float(S.design_point(ctx.params, W0, ctx.spec, noise=LITERAL).kalman.noise.sensor[0, 1] / ctx.spec.sample_period):.4g}"
+        " (per unit T), which couple the roll and yaw-rate corrections.</p>"
+        "<table><tr><th>Omega (rad/s)</th><th>filter poles, dual (s-plane, 1/s)</th>"
+        f"<th>filter poles, thesis-literal</th></tr>{''.join(rows)}</table>"
+    )
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    ipsi = states.LATERAL_HEADING_STATES.index("psi")
+    iphi = states.LATERAL_HEADING_STATES.index("phi")
+    stats: dict[str, float] = {}
+    duration = 6.0 if ctx.quick else 12.0
+    speeds = [w for w in (W0, 5.0 * W0) if sched.domain[0] <= w <= sched.domain[1]]
+    # the filters start at zero while the plant starts rolled: with perfect measurements
+    # this initial estimation error is the only thing the two filters treat differently
+    x0 = np.zeros(len(states.LATERAL_HEADING_STATES))
+    x0[states.LATERAL_HEADING_STATES.index("phi")] = INITIAL_ROLL
+    for r, w in enumerate(speeds):
+        runs = {}
+        for name, sc in (("dual", sched), ("thesis-literal", lit_sched)):
+            ctrl = S.ScheduledController(sc, lat.heading_gain)
+            runs[name] = S.simulate_heading(ctx.params, ctrl, wheel_speed=w, heading_command=1.0,
+                                            duration=duration, T=sc.T,
+                                            initial_state=x0.tolist())  # fmt: skip
+        for name, run in runs.items():
+            style = "-" if name == "dual" else "--"
+            axes[r, 0].plot(run.time, run.states[:, ipsi], style, label=name)
+            axes[r, 1].plot(run.time, run.states[:, iphi], style, label=name)
+            axes[r, 2].step(run.time, run.torque, style, where="post", label=name)
+        a, b = runs["dual"], runs["thesis-literal"]
+        stats[f"heading_diff_{w:g}"] = float(np.max(np.abs(a.states[:, ipsi] - b.states[:, ipsi])))
+        stats[f"roll_max_dual_{w:g}"] = float(np.max(np.abs(a.states[:, iphi])))
+        stats[f"roll_max_literal_{w:g}"] = float(np.max(np.abs(b.states[:, iphi])))
+        axes[r, 0].set_ylabel(f"Omega = {w:g} rad/s\nheading psi (rad)")
+        axes[r, 1].set_ylabel("roll phi (rad)")
+        axes[r, 2].set_ylabel("Gamma_t (N m)")
+    for a in axes[-1]:
+        a.set_xlabel("time (s)")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    if len(speeds) < 2:
+        for a in axes[1]:
+            a.set_visible(False)
+    fig.suptitle("Heading step of 1 rad from an initial roll unknown to the filters, scheduled "
+                 "discrete LQG: dual against thesis-literal filter weights (linear ZOH plant)")  # fmt: skip
+    fig.tight_layout()
+    return table, fig, stats
+
+
 def build(ctx: ReportContext) -> Section:
     T = ctx.spec.sample_period
     sched = S.build_schedule(ctx.params, ctx.spec, lo=0.5, hi=20.0,
@@ -516,14 +643,7 @@ def build(ctx: ReportContext) -> Section:
     acc = sched.accuracy
     assert acc is not None
     fits = _fits(ctx, "filter")
-    pred = _fits(ctx, "predictor")
-    closer: dict[str, list[str]] = {"filter": [], "predictor": []}
-    w4 = np.array(VALUE_SPEEDS)
-    for k in GAINS[3:]:
-        pv = np.polyval(lookup(f"schedule.{k}"), w4)
-        df = np.mean(np.abs(fits[k](w4) - pv))
-        dp = np.mean(np.abs(pred[k](w4) - pv))
-        closer["filter" if df <= dp else "predictor"].append(k)
+    lit = _fits(ctx, "filter", LITERAL)
     sec = Section(
         id="chapter5",
         title="Sections 3.12, 4.10 and chapter 5: discrete controller and gain schedule",
@@ -539,13 +659,23 @@ def build(ctx: ReportContext) -> Section:
         "<p><b>Kalman gain form.</b> The scheduled h1..h9 are the <b>filter</b> "
         "(current-estimate) gain M: x[k|k] = x[k|k-1] + M (y[k] - x[k|k-1]), then "
         "x[k+1|k] = Phi x[k|k] + Gamma u[k]; u[k] uses x[k|k]. The <b>predictor</b> gain is "
-        "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). The "
-        "thesis does not say which it printed, and its h1..h9 match neither closely: the "
-        f"filter form is the closer for {', '.join(closer['filter']) or 'none'}, the "
-        f"predictor form for {', '.join(closer['predictor']) or 'none'} (mean distance over "
-        "1-4 rad/s). The filter form is the default since MATLAB, the thesis's likely tool, "
-        "returns it, and the largest and best-matched gain h9 and the h3 slope favour it. "
+        "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). "
         "Both are available (<code>--form predictor</code>).</p>"
+        "<p><b>Which filter weights the thesis used.</b> Its h1..h9 match neither form with "
+        "the dual weights above. They are reproduced, h1-h5 and h7-h9 to the last printed "
+        "digit, by reading 3.12.2 literally: for the single input, B'XiB is the scalar "
+        "Xi B'B (about 8975 here), and added to V the way an array language adds a scalar "
+        "to a matrix it lands on <i>every</i> element, V<sub>dt</sub> = (V + Xi B'B "
+        "T<sup>2</sup>/3 &middot; 1 1') T, with the filter gain M fitted on the grid below. "
+        "What gives it away: at Omega &rarr; 0 roll and yaw decouple (the couplings A(1,3), "
+        "A(3,1) are proportional to Omega), so with independent sensor noises the cross gains "
+        "h3, h7, h8 must vanish there; the printed h8(0) = -0.050 needs correlated sensor "
+        "noise, which is exactly what the broadcast scalar makes. The h rows below are "
+        'judged on this reading (<code>noise="thesis-literal"</code> in '
+        "<code>design_point</code>, <code>fit_polynomials</code>, <code>build_schedule</code>). "
+        "It is not a physical noise model (it correlates independent sensors and is "
+        "undefined for several inputs), so the project's designs keep the dual reading; "
+        "the two are compared side by side at the end of this section.</p>"
         "<p><b>The fit grid.</b> 5.3 does not give its grid. Fitting exact designs at "
         "Omega = 1, 2, ..., 20 rad/s reproduces all 22 printed g1, g2 coefficients to within "
         "one unit of the last printed digit, and the 5.2.2 slopes to all five digits, so "
@@ -558,13 +688,14 @@ def build(ctx: ReportContext) -> Section:
     )
     rows = "".join(
         f"<tr><td>{k}</td><td>{html.escape(str(lookup(f'schedule.{k}')))}</td>"
-        f"<td>{np.array2string(fits[k].coefficients, precision=4)}</td>"
-        f"<td>{fits[k].residual_max:.2g}</td></tr>"
+        f"<td>{np.array2string((fits if k[0] == 'g' else lit)[k].coefficients, precision=4)}"
+        f"</td><td>{(fits if k[0] == 'g' else lit)[k].residual_max:.2g}</td></tr>"
         for k in GAINS
     )
     sec.blocks.append(
-        "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s)"
-        "</h3><table><tr><th>gain</th><th>thesis (highest power first)</th><th>fitted</th>"
+        "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s; "
+        "h1..h9 with the thesis-literal noise reading)</h3><table><tr><th>gain</th>"
+        "<th>thesis (highest power first)</th><th>fitted</th>"
         f"<th>largest residual on the grid</th></tr>{rows}</table>"
     )
     worst = sorted(((v, k) for k, v in acc.max_rel_error.items() if k[0] in "gh"), reverse=True)
@@ -631,6 +762,21 @@ def build(ctx: ReportContext) -> Section:
                             f"(command 1 rad); largest motor torque "
                             f"{np.max(np.abs(run.torque)):.3f} N m; the steady turntable "
                             "rate is the uncontrolled turntable mode (4.8.2.5b)."))  # fmt: skip
+    table, fig, rd = _readings(ctx, sched)
+    sec.blocks.append(table)
+    diffs = ", ".join(f"{v:.2g} rad at Omega = {k.split('_')[-1]} rad/s"
+                      for k, v in rd.items() if k.startswith("heading_diff"))  # fmt: skip
+    figs.append(ctx.savefig(fig, "fig-5-noise-readings", "Dual against thesis-literal filter "
+                            "weights in the closed loop",
+                            f"Heading step of 1 rad from an initial roll of {INITIAL_ROLL:g} "
+                            "rad that neither filter knows (perfect measurements: the initial "
+                            "estimation error is the only thing the filters treat differently). "
+                            f"Largest heading difference between the two controllers: {diffs}. "
+                            "Largest roll, dual / literal: " + "; ".join(
+                                f"{rd['roll_max_dual_' + w]:.3g} / "
+                                f"{rd['roll_max_literal_' + w]:.3g} rad at {w} rad/s"
+                                for w in [k.split('_')[-1] for k in rd
+                                          if k.startswith('heading_diff')]) + "."))  # fmt: skip
     fig, ramp = _fig_ramp(ctx, sched)
     f = ramp["fixed"]
     figs.append(ctx.savefig(fig, "fig-5-ramp", "Scheduled against fixed gains on a speed ramp",
