@@ -9,6 +9,7 @@ from decimal import Decimal
 import numpy as np
 
 from unicyclist.design import schedule as S
+from unicyclist.design.discrete import NoiseReading
 from unicyclist.design.spec import DesignSpec
 from unicyclist.params import Parameters
 from unicyclist.verify.reference import lookup
@@ -16,6 +17,7 @@ from unicyclist.verify.values import Comparison, Verdict, compare
 
 __all__ = [
     "GAINS",
+    "LITERAL",
     "MODEL",
     "THESIS_FIT_GRID",
     "VALUE_SPEEDS",
@@ -63,12 +65,49 @@ def symbol(name: str) -> str:
     return name
 
 
-def polynomial_fits(params: Parameters, spec: DesignSpec, form: str) -> dict[str, S.PolynomialFit]:
+def polynomial_fits(
+    params: Parameters, spec: DesignSpec, form: str, noise: NoiseReading = "dual"
+) -> dict[str, S.PolynomialFit]:
     """The thesis's polynomial fits over :data:`THESIS_FIT_GRID`, of the printed orders."""
     orders = {k: len(lookup(f"schedule.{k}")) - 1 for k in GAINS + MODEL}
     for k in MODEL:  # printed as c Omega: fitted with an intercept that the thesis drops
         orders[k] = max(orders[k], 1)
-    return S.fit_polynomials(params, THESIS_FIT_GRID, spec, form=form, orders=orders)  # type: ignore[arg-type]
+    return S.fit_polynomials(params, THESIS_FIT_GRID, spec, form=form, noise=noise,  # type: ignore[arg-type]
+                             orders=orders)  # fmt: skip
+
+
+LITERAL: NoiseReading = "thesis-literal"
+
+
+def _kalman_row(k: str, pub: list[float], lit: S.PolynomialFit, dual: S.PolynomialFit,
+                pred: S.PolynomialFit, exact_lit: np.ndarray) -> Comparison:  # fmt: skip
+    """One h polynomial: judged on the thesis-literal fit, the other readings in the note."""
+    c = lit.coefficients
+    units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
+    tol = max(2 * half_unit(x) for x in pub)
+    note = (f"order {len(pub) - 1}; thesis-literal noise reading (V + Xi B'B T^2/3 added to "
+            f"every element of V, filter gain M, grid 1-20 rad/s): within {max(units):.2f} "
+            f"units of the last printed digit; the project's dual reading gives "
+            f"{np.array2string(dual.coefficients, precision=4)}, its predictor form "
+            f"{np.array2string(pred.coefficients, precision=4)}")  # fmt: skip
+    row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
+                  note=note + "; verdict: every coefficient within one unit of its own last "
+                  "printed digit")  # fmt: skip
+    if max(units) <= 1.0 + 1e-9:
+        return replace(row, verdict="match")
+    lo, hi = float(exact_lit.min()), float(exact_lit.max())
+    if len(pub) == 1 and lo <= pub[0] <= hi:
+        # a constant that the exact gains pass through, but not their least-squares fit
+        d = exact_lit - pub[0]
+        i = int(np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0])  # first crossing
+        w0 = float(THESIS_FIT_GRID[i] - d[i] * np.diff(THESIS_FIT_GRID[i:i + 2])[0]
+                   / (d[i + 1] - d[i]))  # fmt: skip
+        return replace(row, verdict="misprint", note=(
+            f"the thesis-literal reading refits the constant as {c[0]:.3g}; the exact gain "
+            f"runs from {hi:.3g} to {lo:.3g} over the 1-20 rad/s grid and equals the printed "
+            f"{pub[0]:g} only near Omega = {w0:.1f} rad/s: most likely a misprint (every other "
+            "h reproduces to its last digit with the same reading)"))  # fmt: skip
+    return replace(row, verdict="differs")
 
 
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
@@ -110,39 +149,49 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                           "judged to half a unit of its own last printed digit.")  # fmt: skip
             out.append(replace(row, verdict=verdict))
     exact_at = {w: S.design_point(params, w, spec).vector() for w in VALUE_SPEEDS}
+    lit = polynomial_fits(params, spec, "filter", LITERAL)
+    lit_values = np.array([S.design_point(params, w, spec, noise=LITERAL).vector()
+                           for w in THESIS_FIT_GRID])  # fmt: skip
+    lit_at = {w: S.design_point(params, w, spec, noise=LITERAL).vector()
+              for w in VALUE_SPEEDS}  # fmt: skip
     for k in GAINS:
         pub = ref[k]
-        c = fits[k].coefficients
-        cp = pred[k].coefficients
-        units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
-        tol = max(2 * half_unit(x) for x in pub)
+        j = S.ELEMENT_NAMES.index(k)
         gain = k.startswith("g")
-        note = (f"order {len(pub) - 1}; coefficient by coefficient within "
-                f"{max(units):.2f} units of the last printed digit")  # fmt: skip
-        if not gain:
-            note += (f"; predictor form {np.array2string(cp, precision=4)}. "
-                     + ref["kalman_note"])  # fmt: skip
-        row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
-                      note=note + "; verdict: every coefficient within one unit of its own "
-                      "last printed digit")  # fmt: skip
-        out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
+        if gain:
+            c = fits[k].coefficients
+            units = [abs(a - b) / (2 * half_unit(a)) for a, b in zip(pub, c, strict=True)]
+            tol = max(2 * half_unit(x) for x in pub)
+            note = (f"order {len(pub) - 1}; coefficient by coefficient within "
+                    f"{max(units):.2f} units of the last printed digit")  # fmt: skip
+            row = compare(f"schedule.{k}", "5.3", f"{k} polynomial coefficients", pub, c, tol,
+                          note=note + "; verdict: every coefficient within one unit of its "
+                          "own last printed digit")  # fmt: skip
+            out.append(replace(row, verdict="match" if max(units) <= 1.0 + 1e-9 else "differs"))
+        else:
+            out.append(_kalman_row(k, pub, lit[k], fits[k], pred[k], lit_values[:, j]))
+        fit = fits[k] if gain else lit[k]
         pv = [float(np.polyval(pub, w)) for w in VALUE_SPEEDS]
-        cv = [float(fits[k](w)) for w in VALUE_SPEEDS]
-        ex = [float(exact_at[w][S.ELEMENT_NAMES.index(k)]) for w in VALUE_SPEEDS]
+        cv = [float(fit(w)) for w in VALUE_SPEEDS]
+        ex = [float((exact_at if gain else lit_at)[w][j]) for w in VALUE_SPEEDS]
         bound = max(rounding_bound(pub, w) for w in VALUE_SPEEDS)
         vtol = max(bound, 1e-4 * max(abs(v) for v in ex))
         note = (f"values at Omega = {list(VALUE_SPEEDS)} rad/s; tolerance = what the printed "
                 f"rounding allows there (up to {bound:.2g}); exact designs "
                 f"{np.array2string(np.array(ex), precision=5)}")  # fmt: skip
         if not gain:
-            pe = [float(pred[k](w)) for w in VALUE_SPEEDS]
-            closer = "filter" if np.mean(np.abs(np.subtract(cv, pv))) <= np.mean(
-                np.abs(np.subtract(pe, pv))) else "predictor"  # fmt: skip
-            note += (f"; predictor form {np.array2string(np.array(pe), precision=5)}; the "
-                     f"{closer} form is the closer here. Neither form, nor the other noise "
-                     "discretisations tried, explains the offsets of most h.")  # fmt: skip
-        out.append(compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
-                           pv, cv, vtol, note=note))  # fmt: skip
+            dv = [float(fits[k](w)) for w in VALUE_SPEEDS]
+            note += (" (thesis-literal noise reading); the project's dual reading gives "
+                     f"{np.array2string(np.array(dv), precision=5)}")  # fmt: skip
+        vrow = compare(f"schedule.{k}.values", "5.3", f"{k}(Omega) at 1, 2, 3, 4 rad/s",
+                       pv, cv, vtol, note=note)  # fmt: skip
+        if vrow.verdict == "differs" and out[-1].verdict == "misprint":
+            vrow = replace(
+                vrow,
+                verdict="misprint",
+                note=vrow.note + f"; follows from the misprinted constant of {k}",
+            )
+        out.append(vrow)
     g1 = values[:, S.ELEMENT_NAMES.index("g1")]
     r7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7).residual_max
     r9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9).residual_max

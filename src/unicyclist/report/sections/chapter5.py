@@ -21,9 +21,9 @@ from unicyclist.report.build import ReportContext, Section
 from unicyclist.sim.lpv import HeadingRun, simulate_heading
 from unicyclist.verify.chapter5 import (
     GAINS,
+    LITERAL,
     MODEL,
     THESIS_FIT_GRID,
-    VALUE_SPEEDS,
     comparisons,
     polynomial_fits,
     symbol,
@@ -45,6 +45,11 @@ polynomials are still trustworthy (see the reference notes)."""
 
 
 
+
+
+
+
+"""The reading of the 3.12.2 filter weights that reproduces the printed h1..h9."""
 
 
 
@@ -409,6 +414,86 @@ def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
 # ----------------------------------------------------------------------- section
 
 
+INITIAL_ROLL = 0.02
+"""Initial roll (rad) unknown to the filters in the side-by-side heading step."""
+
+READING_SPEEDS = (1.0, 2.0, 5.0, 10.0, 20.0)
+"""Wheel speeds (rad/s) at which the two noise readings' filters are tabulated."""
+
+
+def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict[str, float]]:
+    """The dual and thesis-literal filter weights side by side: gains, filter poles and
+    the heading step of the two scheduled controllers."""
+    lat = ctx.spec.lateral
+    lit_sched = S.build_schedule(ctx.params, ctx.spec, lo=sched.domain[0], hi=sched.domain[1],
+                                 grid=sched.knots, noise=LITERAL, check=False)  # fmt: skip
+    rows = []
+    for w in READING_SPEEDS:
+        if not sched.domain[0] <= w <= sched.domain[1]:
+            continue
+        d = S.design_point(ctx.params, w, ctx.spec)
+        t = S.design_point(ctx.params, w, ctx.spec, noise=LITERAL)
+        pd = np.sort_complex(d.kalman.continuous_poles)
+        pt = np.sort_complex(t.kalman.continuous_poles)
+        rows.append(f"<tr><td>{w:g}</td><td>{np.array2string(pd, precision=2)}</td>"
+                    f"<td>{np.array2string(pt, precision=2)}</td></tr>")  # fmt: skip
+    W0 = lat.wheel_speed
+    hd = S.design_point(ctx.params, W0, ctx.spec).kalman.gain
+    ht = S.design_point(ctx.params, W0, ctx.spec, noise=LITERAL).kalman.gain
+    table = (
+        "<h3>The two readings of the filter weights side by side</h3>"
+        f"<p>Filter gain M at the design speed {W0:g} rad/s: dual reading "
+        f"<code>{html.escape(np.array2string(hd, precision=4))}</code>, thesis-literal "
+        f"<code>{html.escape(np.array2string(ht, precision=4))}</code>. The literal "
+        "reading's sensor covariance has off-diagonal elements "
+        f"{float(S.design_point(ctx.params, W0, ctx.spec, noise=LITERAL).kalman.noise.sensor[0, 1] / ctx.spec.sample_period):.4g}"
+        " (per unit T), which couple the roll and yaw-rate corrections.</p>"
+        "<table><tr><th>Omega (rad/s)</th><th>filter poles, dual (s-plane, 1/s)</th>"
+        f"<th>filter poles, thesis-literal</th></tr>{''.join(rows)}</table>"
+    )
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    ipsi = states.LATERAL_HEADING_STATES.index("psi")
+    iphi = states.LATERAL_HEADING_STATES.index("phi")
+    stats: dict[str, float] = {}
+    duration = 6.0 if ctx.quick else 12.0
+    speeds = [w for w in (W0, 5.0 * W0) if sched.domain[0] <= w <= sched.domain[1]]
+    # the filters start at zero while the plant starts rolled: with perfect measurements
+    # this initial estimation error is the only thing the two filters treat differently
+    x0 = np.zeros(len(states.LATERAL_HEADING_STATES))
+    x0[states.LATERAL_HEADING_STATES.index("phi")] = INITIAL_ROLL
+    for r, w in enumerate(speeds):
+        runs = {}
+        for name, sc in (("dual", sched), ("thesis-literal", lit_sched)):
+            ctrl = ScheduledController(sc, lat.heading_gain)
+            runs[name] = simulate_heading(ctx.params, ctrl, wheel_speed=w, heading_command=1.0,
+                                            duration=duration, T=sc.T,
+                                            initial_state=x0.tolist())  # fmt: skip
+        for name, run in runs.items():
+            style = "-" if name == "dual" else "--"
+            axes[r, 0].plot(run.time, run.states[:, ipsi], style, label=name)
+            axes[r, 1].plot(run.time, run.states[:, iphi], style, label=name)
+            axes[r, 2].step(run.time, run.torque, style, where="post", label=name)
+        a, b = runs["dual"], runs["thesis-literal"]
+        stats[f"heading_diff_{w:g}"] = float(np.max(np.abs(a.states[:, ipsi] - b.states[:, ipsi])))
+        stats[f"roll_max_dual_{w:g}"] = float(np.max(np.abs(a.states[:, iphi])))
+        stats[f"roll_max_literal_{w:g}"] = float(np.max(np.abs(b.states[:, iphi])))
+        axes[r, 0].set_ylabel(f"Omega = {w:g} rad/s\nheading psi (rad)")
+        axes[r, 1].set_ylabel("roll phi (rad)")
+        axes[r, 2].set_ylabel("Gamma_t (N m)")
+    for a in axes[-1]:
+        a.set_xlabel("time (s)")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    if len(speeds) < 2:
+        for a in axes[1]:
+            a.set_visible(False)
+    fig.suptitle("Heading step of 1 rad from an initial roll unknown to the filters, scheduled "
+                 "discrete LQG: dual against thesis-literal filter weights (linear ZOH plant)")  # fmt: skip
+    fig.tight_layout()
+    return table, fig, stats
+
+
 def build(ctx: ReportContext) -> Section:
     T = ctx.spec.sample_period
     sched = S.build_schedule(ctx.params, ctx.spec, lo=0.5, hi=20.0,
@@ -416,14 +501,7 @@ def build(ctx: ReportContext) -> Section:
     acc = sched.accuracy
     assert acc is not None
     fits = polynomial_fits(ctx.params, ctx.spec, "filter")
-    pred = polynomial_fits(ctx.params, ctx.spec, "predictor")
-    closer: dict[str, list[str]] = {"filter": [], "predictor": []}
-    w4 = np.array(VALUE_SPEEDS)
-    for k in GAINS[3:]:
-        pv = np.polyval(lookup(f"schedule.{k}"), w4)
-        df = np.mean(np.abs(fits[k](w4) - pv))
-        dp = np.mean(np.abs(pred[k](w4) - pv))
-        closer["filter" if df <= dp else "predictor"].append(k)
+    lit = polynomial_fits(ctx.params, ctx.spec, "filter", LITERAL)
     sec = Section(
         id="chapter5",
         title="Sections 3.12, 4.10 and chapter 5: discrete controller and gain schedule",
@@ -439,13 +517,23 @@ def build(ctx: ReportContext) -> Section:
         "<p><b>Kalman gain form.</b> The scheduled h1..h9 are the <b>filter</b> "
         "(current-estimate) gain M: x[k|k] = x[k|k-1] + M (y[k] - x[k|k-1]), then "
         "x[k+1|k] = Phi x[k|k] + Gamma u[k]; u[k] uses x[k|k]. The <b>predictor</b> gain is "
-        "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). The "
-        "thesis does not say which it printed, and its h1..h9 match neither closely: the "
-        f"filter form is the closer for {', '.join(closer['filter']) or 'none'}, the "
-        f"predictor form for {', '.join(closer['predictor']) or 'none'} (mean distance over "
-        "1-4 rad/s). The filter form is the default since MATLAB, the thesis's likely tool, "
-        "returns it, and the largest and best-matched gain h9 and the h3 slope favour it. "
+        "L = Phi M (python-control's <code>dlqe</code> returns L; MATLAB's returns M). "
         "Both are available (<code>--form predictor</code>).</p>"
+        "<p><b>Which filter weights the thesis used.</b> Its h1..h9 match neither form with "
+        "the dual weights above. They are reproduced, h1-h5 and h7-h9 to the last printed "
+        "digit, by reading 3.12.2 literally: for the single input, B'XiB is the scalar "
+        "Xi B'B (about 8975 here), and added to V the way an array language adds a scalar "
+        "to a matrix it lands on <i>every</i> element, V<sub>dt</sub> = (V + Xi B'B "
+        "T<sup>2</sup>/3 &middot; 1 1') T, with the filter gain M fitted on the grid below. "
+        "What gives it away: at Omega &rarr; 0 roll and yaw decouple (the couplings A(1,3), "
+        "A(3,1) are proportional to Omega), so with independent sensor noises the cross gains "
+        "h3, h7, h8 must vanish there; the printed h8(0) = -0.050 needs correlated sensor "
+        "noise, which is exactly what the broadcast scalar makes. The h rows below are "
+        'judged on this reading (<code>noise="thesis-literal"</code> in '
+        "<code>design_point</code>, <code>fit_polynomials</code>, <code>build_schedule</code>). "
+        "It is not a physical noise model (it correlates independent sensors and is "
+        "undefined for several inputs), so the project's designs keep the dual reading; "
+        "the two are compared side by side at the end of this section.</p>"
         "<p><b>The fit grid.</b> 5.3 does not give its grid. Fitting exact designs at "
         "Omega = 1, 2, ..., 20 rad/s reproduces all 22 printed g1, g2 coefficients to within "
         "one unit of the last printed digit, and the 5.2.2 slopes to all five digits, so "
@@ -458,13 +546,14 @@ def build(ctx: ReportContext) -> Section:
     )
     rows = "".join(
         f"<tr><td>{k}</td><td>{html.escape(str(lookup(f'schedule.{k}')))}</td>"
-        f"<td>{np.array2string(fits[k].coefficients, precision=4)}</td>"
-        f"<td>{fits[k].residual_max:.2g}</td></tr>"
+        f"<td>{np.array2string((fits if k[0] == 'g' else lit)[k].coefficients, precision=4)}"
+        f"</td><td>{(fits if k[0] == 'g' else lit)[k].residual_max:.2g}</td></tr>"
         for k in GAINS
     )
     sec.blocks.append(
-        "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s)"
-        "</h3><table><tr><th>gain</th><th>thesis (highest power first)</th><th>fitted</th>"
+        "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s; "
+        "h1..h9 with the thesis-literal noise reading)</h3><table><tr><th>gain</th>"
+        "<th>thesis (highest power first)</th><th>fitted</th>"
         f"<th>largest residual on the grid</th></tr>{rows}</table>"
     )
     worst = sorted(((v, k) for k, v in acc.max_rel_error.items() if k[0] in "gh"), reverse=True)
@@ -531,6 +620,21 @@ def build(ctx: ReportContext) -> Section:
                             f"(command 1 rad); largest motor torque "
                             f"{np.max(np.abs(run.torque)):.3f} N m; the steady turntable "
                             "rate is the uncontrolled turntable mode (4.8.2.5b)."))  # fmt: skip
+    table, fig, rd = _readings(ctx, sched)
+    sec.blocks.append(table)
+    diffs = ", ".join(f"{v:.2g} rad at Omega = {k.split('_')[-1]} rad/s"
+                      for k, v in rd.items() if k.startswith("heading_diff"))  # fmt: skip
+    figs.append(ctx.savefig(fig, "fig-5-noise-readings", "Dual against thesis-literal filter "
+                            "weights in the closed loop",
+                            f"Heading step of 1 rad from an initial roll of {INITIAL_ROLL:g} "
+                            "rad that neither filter knows (perfect measurements: the initial "
+                            "estimation error is the only thing the filters treat differently). "
+                            f"Largest heading difference between the two controllers: {diffs}. "
+                            "Largest roll, dual / literal: " + "; ".join(
+                                f"{rd['roll_max_dual_' + w]:.3g} / "
+                                f"{rd['roll_max_literal_' + w]:.3g} rad at {w} rad/s"
+                                for w in [k.split('_')[-1] for k in rd
+                                          if k.startswith('heading_diff')]) + "."))  # fmt: skip
     fig, ramp = _fig_ramp(ctx, sched)
     f = ramp["fixed"]
     figs.append(ctx.savefig(fig, "fig-5-ramp", "Scheduled against fixed gains on a speed ramp",
