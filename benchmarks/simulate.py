@@ -1,4 +1,4 @@
-"""Speed, accuracy and memory of the sampled-data simulator (issue 4).
+"""Speed, accuracy and memory of the sampled-data simulator.
 
 Run:  python benchmarks/simulate.py
 Measures, for the thesis robot:

@@ -55,7 +55,7 @@ def test_dual_reading_does_not_reproduce_the_print(thesis, spec):
 
 
 def test_literal_reading_correlates_the_sensors(thesis, spec):
-    """The broadcast scalar B'XiB = Xi |B|^2 lands on every element of V (issue finding:
+    """The broadcast scalar B'XiB = Xi |B|^2 lands on every element of V (measured:
     off-diagonal 0.2992 before the final factor T for the thesis robot at 2 rad/s)."""
     d = S.design_point(thesis, 2.0, spec, noise="thesis-literal")
     T = spec.sample_period

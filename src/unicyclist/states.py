@@ -84,7 +84,7 @@ def index(names: tuple[str, ...], *wanted: str) -> list[int]:
     return out
 
 
-# Simulator (issue 4): the order of state columns in result files; the full nonlinear
+# Simulator: the order of state columns in result files; the full nonlinear
 # model adds the contact point's ground position x, y (m).
 SIMULATION_STATES: tuple[str, ...] = (
     "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot", "x", "y",

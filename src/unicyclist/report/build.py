@@ -30,7 +30,7 @@ __all__ = [
     "build_report",
 ]
 
-# Section modules in report order. Each later issue adds its chapter here.
+# Section modules in report order; a new part of the report adds its module here.
 SECTIONS: list[str] = [
     "chapter3",
     "chapter4",

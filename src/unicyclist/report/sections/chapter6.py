@@ -296,7 +296,7 @@ def build(ctx: ReportContext) -> Section:
         "<th>estimate error (relative)</th><th>stuck fraction</th></tr>" + trs + "</table>"
     )
     # "no degradation": no fall and a mean heading error below 0.2 rad at every friction
-    # level up to 2 N m (the range of the issue)
+    # level up to 2 N m
     fm = BS.friction_map(
         p, spec,
         np.geomspace(0.01, 30.0, 8 if quick else 25),
