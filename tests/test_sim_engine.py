@@ -14,6 +14,7 @@ import scipy.signal
 
 from unicyclist import linear
 from unicyclist.controllers import lti as ctl
+from unicyclist.design.discrete import zoh
 from unicyclist.design.lateral import design_lateral
 from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.spec import thesis_spec
@@ -45,7 +46,7 @@ def exact_loop(plant_ss, comp, x0, n, refs):
     A, B = np.asarray(plant_ss.A), np.asarray(plant_ss.B)
     names = list(plant_ss.state_labels)
     inputs = list(plant_ss.input_labels)
-    Phi, Gam = ctl.zoh(A, B, T)
+    Phi, Gam = zoh(A, B, T)
     x = np.array(x0, float)
     z = np.zeros(len(comp.state_names))
     xs = [x.copy()]
@@ -75,7 +76,7 @@ def test_linear_plant_matches_exact_discretisation(lat):
 
 def test_zoh_matches_scipy_cont2discrete(lon):
     sys = lon.compensator
-    Phi, Gam = ctl.zoh(sys.A, sys.B, T)
+    Phi, Gam = zoh(sys.A, sys.B, T)
 
     Ad, Bd, *_ = scipy.signal.cont2discrete((sys.A, sys.B, sys.C, sys.D), T, method="zoh")
     assert np.allclose(Phi, Ad, atol=1e-13) and np.allclose(Gam, Bd, atol=1e-13)

@@ -24,7 +24,6 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController, Controller
-from unicyclist.design.discrete import zoh as _zoh
 from unicyclist.errors import ControllerError
 
 __all__ = [
@@ -42,7 +41,6 @@ __all__ = [
     "lti_accumulate",
     "pack_behind",
     "zero_controller",
-    "zoh",
 ]
 
 Matrix = NDArray[np.float64]
@@ -117,27 +115,6 @@ def pack_behind(
     )
 
 
-def zoh(A: Any, B: Any, T: float) -> tuple[Matrix, Matrix]:
-    """Exact zero-order-hold equivalent (Phi, Gamma) of x' = A x + B u (3.12.1).
-
-    Parameters
-    ----------
-    A, B : array_like
-        Continuous state and input matrices (n x n, n x m; a vector B is one column).
-    T : float
-        Sample period, s.
-
-    Returns
-    -------
-    tuple of ndarray
-        ``(Phi, Gamma)`` of :func:`unicyclist.design.discrete.zoh`.
-    """
-    A = np.atleast_2d(np.asarray(A, float))
-    B = np.asarray(B, float).reshape(A.shape[0], -1)
-    d = _zoh(A, B, T)
-    return d.Phi, d.Gamma
-
-
 @dataclass(frozen=True)
 class LinearController:
     """A discrete LTI compensator with named inputs (references or plant states),
@@ -160,10 +137,11 @@ class LinearController:
         """Discretise a continuous compensator for a zero-order hold at period ``T``."""
         if not T > 0:
             raise ControllerError(f"sample period T = {T!r} s must be positive")
-        A, B = np.asarray(sys.A, float), np.asarray(sys.B, float)
-        nz = A.shape[0]
+        B = np.asarray(sys.B, float)
+        nz = np.asarray(sys.A).shape[0]
         if nz:
-            Phi, Gam = zoh(A, B, T)
+            d = sys.sample(T, method="zoh")  # keeps the signal names
+            Phi, Gam = np.asarray(d.A, float), np.asarray(d.B, float)
         else:
             Phi, Gam = np.zeros((0, 0)), np.zeros((0, B.shape[1]))
         return cls(

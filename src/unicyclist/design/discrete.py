@@ -56,7 +56,7 @@ noise model gives, and it is not defined for several inputs.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -134,6 +134,10 @@ class ZOH:
     Gamma: Matrix
     T: float
 
+    def __iter__(self) -> Iterator[Matrix]:
+        """``Phi, Gamma = zoh(A, B, T)`` unpacks the two matrices."""
+        return iter((self.Phi, self.Gamma))
+
 
 def zoh(A: ArrayLike, B: ArrayLike, T: float) -> ZOH:
     """Exact zero-order-hold discretisation (3.12.1).
@@ -167,18 +171,10 @@ def discretise(sys: control.StateSpace, T: float) -> control.StateSpace:
         raise DesignTypeError(f"discretise needs a control.StateSpace, got {type(sys).__name__}")
     if sys.dt not in (0, None):
         raise DesignError(f"{sys.name} is already discrete (dt = {sys.dt})")
-    d = zoh(np.asarray(sys.A), np.asarray(sys.B), T)
-    return control.ss(
-        d.Phi,
-        d.Gamma,
-        np.asarray(sys.C),
-        np.asarray(sys.D),
-        d.T,
-        states=list(sys.state_labels),
-        inputs=list(sys.input_labels),
-        outputs=list(sys.output_labels),
-        name=f"{sys.name}_zoh",
-    )
+    t = check_sample_period(T)
+    # python-control's zero-order hold is the exponential of the augmented matrix, as
+    # :func:`zoh`, and keeps the signal names
+    return sys.sample(t, method="zoh", name=f"{sys.name}_zoh")
 
 
 @dataclass(frozen=True)

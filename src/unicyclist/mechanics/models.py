@@ -48,7 +48,7 @@ API (for the simulator and the report)::
 
 :func:`linearise` differentiates the generated right-hand side by complex steps (exact
 to rounding) about upright rolling and returns ``A`` (7x7) and ``B`` (7x3) in the A.14
-states :data:`unicyclist.states.NONLINEAR_STATES` and inputs
+states :data:`unicyclist.states.FULL_STATES` and inputs
 :data:`unicyclist.states.FULL_INPUTS`. Nothing is derived at import time; the generated
 code lives in :mod:`unicyclist.mechanics.generated.equations`.
 
@@ -203,7 +203,7 @@ class NonlinearModel:
         turntable_speed: float | None = None,
     ) -> Array:
         """The seven A.14 perturbation states of ``x`` (order
-        :data:`unicyclist.states.NONLINEAR_STATES`): wheel and turntable rates less the
+        :data:`unicyclist.states.FULL_STATES`): wheel and turntable rates less the
         reference rates. The thesis model defaults to its carried reference rates."""
         xa, _ = self._check(x)
         if self.name == "thesis":
@@ -219,10 +219,10 @@ class NonlinearModel:
                     "perturbation of the full model needs the reference wheel speed"
                 )
             W, E = wheel_speed, 0.0 if turntable_speed is None else turntable_speed
-        idx = [self.state_names.index(n) for n in states.NONLINEAR_STATES]
+        idx = [self.state_names.index(n) for n in states.FULL_STATES]
         d = xa[idx].copy()
-        d[states.NONLINEAR_STATES.index("Omega")] -= W
-        d[states.NONLINEAR_STATES.index("eta_dot")] -= E
+        d[states.FULL_STATES.index("Omega")] -= W
+        d[states.FULL_STATES.index("eta_dot")] -= E
         return d
 
 
@@ -283,7 +283,7 @@ def linearise(
     u0 = np.zeros(3, dtype=complex)
     fn = model.jit_rhs.py_func
     h = 1e-30
-    idx = [model.state_names.index(n) for n in states.NONLINEAR_STATES]
+    idx = [model.state_names.index(n) for n in states.FULL_STATES]
     A = np.zeros((7, 7))
     B = np.zeros((7, 3))
     out = np.zeros(model.n_states, dtype=complex)

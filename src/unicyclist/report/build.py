@@ -8,12 +8,12 @@ under ``figures/`` and ``values.json`` (every published number beside the comput
 
 from __future__ import annotations
 
-import html
 import importlib
 import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -155,6 +155,7 @@ def _finite(obj: Any) -> Any:
 
 
 def _fmt(v: Any) -> str:
+    """A published or computed value as text (the template escapes it)."""
     if isinstance(v, float):
         return f"{v:.6g}"
     if isinstance(v, dict) and set(v) == {"re", "im"}:
@@ -162,82 +163,26 @@ def _fmt(v: Any) -> str:
         return f"{re:.4g}{'+' if im >= 0 else '-'}{abs(im):.4g}j"
     if isinstance(v, list):
         return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return html.escape(str(v))
-
-
-_CSS = """
-body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
-color:#222;line-height:1.45}
-h1{border-bottom:2px solid #333}h2{margin-top:2em;border-bottom:1px solid #aaa}
-table{border-collapse:collapse;margin:1em 0;font-size:90%;width:100%}
-td,th{border:1px solid #ccc;padding:3px 6px;vertical-align:top;text-align:left}
-th{background:#eee}
-.match{background:#e6f4e6}.misprint{background:#fff4d6}.read-off-plot{background:#e8eefc}
-.differs{background:#fde2e2}
-figure{margin:1.5em 0}figure img{max-width:100%;border:1px solid #ddd}
-figcaption{font-size:90%;color:#444}
-.summary span{display:inline-block;margin-right:1.5em;padding:2px 8px;border-radius:4px}
-code,pre{background:#f6f6f6}
-"""
+    return str(v)
 
 
 def _html(report: Report, params: Parameters) -> str:
-    counts = report.counts()
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<title>unicyclist: reproduction of the thesis</title>",
-        f"<style>{_CSS}</style>",
-        # MathJax is optional: equations stay readable as TeX source when offline.
-        "</head><body>",
-        "<h1>Dynamics and control of an autonomous unicycle: reproduction report</h1>",
-        "<p>Every number the thesis publishes beside what <code>unicyclist</code> computes "
-        "for the same robot, and every figure regenerated. Verdicts: <b>match</b> (within "
-        "the printed rounding), <b>misprint</b> (the print contradicts the thesis's own "
-        "model; the note says how), <b>read-off-plot</b> (approximate by nature), "
-        "<b>differs</b> (explained in the note).</p>",
-        "<p class='summary'>",
-    ]
-    for k, v in counts.items():
-        parts.append(f"<span class='{k}'>{k}: {v}</span>")
-    parts.append("</p><h2>Contents</h2><ul>")
-    for s in report.sections:
-        parts.append(f"<li><a href='#{s.id}'>{html.escape(s.title)}</a></li>")
-    parts.append("</ul>")
-    parts.append("<details><summary>Robot parameters used</summary><table>")
-    for name, value in params.to_dict().items():
-        parts.append(f"<tr><td>{name}</td><td>{value:g}</td></tr>")
-    parts.append("</table></details>")
-    for s in report.sections:
-        parts.append(f"<h2 id='{s.id}'>{html.escape(s.title)}</h2>")
-        if s.intro:
-            parts.append(s.intro)
-        if s.comparisons:
-            parts.append(
-                "<table><tr><th>id</th><th>section</th><th>quantity</th><th>published</th>"
-                "<th>computed</th><th>tol</th><th>verdict</th><th>note</th></tr>"
-            )
-            for c in s.comparisons:
-                parts.append(
-                    f"<tr class='{c.verdict}'><td>{html.escape(c.id)}</td>"
-                    f"<td>{html.escape(c.section)}</td><td>{html.escape(c.quantity)}</td>"
-                    f"<td>{_fmt(c.published)}</td><td>{_fmt(c.computed)}</td>"
-                    f"<td>{c.tolerance:g}</td><td>{c.verdict}</td>"
-                    f"<td>{html.escape(c.note)}</td></tr>"
-                )
-            parts.append("</table>")
-        parts.extend(s.blocks)
-        for f in s.figures:
-            parts.append(
-                f"<figure><img src='{html.escape(f.path)}' alt='{html.escape(f.title)}'>"
-                f"<figcaption><b>{html.escape(f.title)}</b> {html.escape(f.caption)}"
-                "</figcaption></figure>"
-            )
-    # Marks on <body> how many figures loaded, for a headless browser check.
-    parts.append(
-        "<script>window.addEventListener('load',function(){var im=document.images,ok=0;"
-        "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
-        "document.body.setAttribute('data-images-loaded',ok);"
-        "document.body.setAttribute('data-images-total',im.length);});</script>"
+    """The report page from the package's template (autoescaped; the sections' intros
+    and blocks are HTML fragments they built with their own escaping)."""
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("unicyclist.report", "templates"),
+        autoescape=jinja2.select_autoescape(["html", "html.j2"], default_for_string=True),
+        keep_trailing_newline=True,
     )
-    parts.append("</body></html>")
-    return "\n".join(parts)
+    env.filters["value"] = _fmt
+    css = (resources.files("unicyclist.report") / "templates" / "report.css").read_text(
+        encoding="utf-8"
+    )
+    return env.get_template("report.html.j2").render(
+        css=css,
+        counts=report.counts(),
+        sections=report.sections,
+        parameters=params.to_dict(),
+    )

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import BoundController, Controller
-from unicyclist.controllers.lti import zoh
+from unicyclist.design.discrete import zoh
 from unicyclist.errors import SimulationError
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
@@ -150,13 +150,15 @@ class Simulation:
         T = self.settings.sample_period
         PH = np.zeros((2, n, n))
         GA = np.zeros((2, n, m))
-        PH[0], GA[0] = zoh(A, B, T)
+        d = zoh(A, B, T)
+        PH[0], GA[0] = d.Phi, d.Gamma
         k, f = pl.index("psi_dot"), pl.input_index("F")
         if k >= 0 and f >= 0 and B[k, f] != 0.0:
             # stuck: F = -(A_k x + B_k u) / b_k keeps psi_ddot = 0, i.e. x' = Pr (A x + B u)
             b = B[:, f]
             Pr = np.eye(n) - np.outer(b, np.eye(n)[k]) / b[k]
-            PH[1], GA[1] = zoh(Pr @ A, Pr @ B, T)
+            d = zoh(Pr @ A, Pr @ B, T)
+            PH[1], GA[1] = d.Phi, d.Gamma
         else:
             PH[1], GA[1] = PH[0], GA[0]
         return PH, GA

@@ -18,6 +18,7 @@ from scipy.optimize import brentq
 from unicyclist import states
 from unicyclist.mechanics import derive, full_model, linearise, thesis_model
 from unicyclist.report.build import Figure, ReportContext, Section
+from unicyclist.report.mathml import equations
 from unicyclist.verify.appendix1 import DiscCheck, disc_check
 from unicyclist.verify.appendix1 import comparisons as verify_comparisons
 from unicyclist.verify.model_checks import (
@@ -326,31 +327,27 @@ def _thesis_tex(th: derive.Equations, disp: dict[sp.Symbol, sp.Symbol]) -> str:
         e = -sum((th.mass[i, j] * acc[names[j]] for j in range(len(names))), sp.Integer(0))
         e = sp.expand((e + th.forcing[i]).xreplace(sub))
         e = sp.collect(e, [*acc.values(), _S(r"\dot{\psi}")])
-        lines.append(f"% generalized speed {n}\n" + sp.latex(e, order="none") + " = 0")
+        lines.append((f"generalized speed {n}", sp.latex(e, order="none") + " = 0"))
     return (
-        "<h3>Derived A.12: first order in every perturbation except the yaw rate (TeX)</h3>"
+        "<h3>Derived A.12: first order in every perturbation except the yaw rate</h3>"
         "<p>Omega and eta_dot here are the perturbations about Omega_o and eta_dot_o, as "
         "in the thesis. The derivation has two first-order terms that the printed A.12 "
         "lacks (the print was not checked term by term beyond these): in the yaw equation -(m_f r_f + m_t l_t) r_w Omega_o theta psi_dot (the "
         "centripetal force on the pitched-forward frame and turntable acting with the "
         "lever arm of the pitch offset), and in the wheel equation -f_psi phi psi_dot (the "
         "yaw friction torque acts on the wheel about the vertical, which has a component "
-        "along the leaning axle).</p><pre style='white-space:pre-wrap'>"
-        + html.escape("\n\n".join(lines))
-        + "</pre>"
+        "along the leaning axle).</p>" + equations(lines)
     )
 
 
 def _tex_block(lf: derive.SymbolicLinearForm, disp: dict[sp.Symbol, sp.Symbol]) -> str:
     parts = []
     for name, mat in (("M", lf.M), ("K", lf.K), ("B_1", lf.B1)):
-        parts.append(f"{name} = " + sp.latex(mat.xreplace(disp), mat_delim="["))
+        parts.append(("", f"{name} = " + sp.latex(mat.xreplace(disp), mat_delim="[")))
     return (
-        "<h3>Derived A.14 matrices (TeX source)</h3><p>M x' + K x + B_1 u = 0 with "
+        "<h3>Derived A.14 matrices</h3><p>M x' + K x + B_1 u = 0 with "
         "x = [Omega, theta_dot, theta, phi_dot, phi, psi_dot, eta_dot], "
-        "u = [Gamma_w, Gamma_t, F].</p><pre style='white-space:pre-wrap'>"
-        + html.escape("\n\n".join(parts))
-        + "</pre>"
+        "u = [Gamma_w, Gamma_t, F].</p>" + equations(parts)
     )
 
 
