@@ -1,0 +1,42 @@
+site_name: unicyclist
+site_description: Model, design, simulate and verify the controllers of a robotic unicycle with a turntable rider
+repo_url: https://example.invalid/unicyclist
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Getting started: index.md
+  - Bring your own robot: own-robot.md
+  - Command line: cli.md
+  - Architecture: architecture.md
+  - API reference:
+      - Parameters and states: api/params.md
+      - Models and analysis: api/models.md
+      - Design: api/design.md
+      - Runtime controllers: api/controllers.md
+      - Simulation: api/sim.md
+      - Studies: api/studies.md
+      - Verification: api/verify.md
+      - Errors: api/errors.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+            show_if_no_docstring: false
+markdown_extensions:
+  - admonition
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - toc:
+      permalink: true
