@@ -91,7 +91,7 @@ def simulator_compiled() -> bool:
     if any((sim_dir / "__pycache__").glob(pattern)):
         return True
     cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    return bool(cache_dir) and any(Path(cache_dir).rglob(pattern))
+    return cache_dir is not None and any(Path(cache_dir).rglob(pattern))
 
 
 def announce_compilation() -> None:

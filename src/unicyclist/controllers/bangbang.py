@@ -326,7 +326,25 @@ class BangBangController:
         wheel_speed: float | None = None,
         longitudinal: LinearController | None = None,
     ) -> BangBangController:
-        """Discrete LQG gains frozen at ``wheel_speed`` (default the spec's, 4.7)."""
+        """Discrete LQG gains frozen at ``wheel_speed`` (4.7).
+
+        Parameters
+        ----------
+        params : Parameters
+            The robot.
+        spec : DesignSpec
+            Lateral weights, heading gain, sample period.
+        settings : BangBangSettings, optional
+            The actuator block (default the thesis's, at the spec's sample period).
+        wheel_speed : float, optional
+            Design wheel speed, rad/s (default the spec's lateral design speed).
+        longitudinal : LinearController, optional
+            A wheel controller packed into the same step.
+
+        Returns
+        -------
+        BangBangController
+        """
         settings = settings or BangBangSettings(sample_period=spec.sample_period)
         W = spec.lateral.wheel_speed if wheel_speed is None else float(wheel_speed)
         point: LateralDesignPoint = design_point(params, W, spec, T=settings.sample_period)
@@ -350,7 +368,25 @@ class BangBangController:
         longitudinal: LinearController | None = None,
     ) -> BangBangController:
         """Gains and model scheduled on the measured wheel speed (chapter 5); outside the
-        schedule's domain the compiled step holds the end values."""
+        schedule's domain the compiled step holds the end values.
+
+        Parameters
+        ----------
+        params : Parameters
+            The robot.
+        spec : DesignSpec
+            Gives the heading gain.
+        schedule : GainSchedule
+            The gain schedule (its sample period must be the settings').
+        settings : BangBangSettings, optional
+            The actuator block (default the thesis's, at the schedule's sample period).
+        longitudinal : LinearController, optional
+            A wheel controller packed into the same step.
+
+        Returns
+        -------
+        BangBangController
+        """
         settings = settings or BangBangSettings(sample_period=schedule.T)
         return cls(
             params=params,
@@ -370,7 +406,22 @@ class BangBangController:
         return self.gains.kalman_form
 
     def constants(self, plant: Any) -> Matrix:
-        """The constant vector of the compiled step for ``plant`` (a sim Plant)."""
+        """The constant vector of the compiled step for ``plant`` (module docstring).
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant to bind to.
+
+        Returns
+        -------
+        ndarray
+
+        Raises
+        ------
+        ControllerError
+            When the plant lacks a state or input the controller needs.
+        """
         s = self.settings
         h, parts = lateral_header(
             plant,
@@ -402,7 +453,17 @@ class BangBangController:
         return z
 
     def bind(self, plant: Any) -> BoundController:
-        """A :class:`unicyclist.controllers.interface.BoundController` for ``plant``."""
+        """A :class:`unicyclist.controllers.interface.BoundController` for ``plant``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant to bind to.
+
+        Returns
+        -------
+        BoundController
+        """
         c = self.constants(plant)
         z0, snames, refs = pack_behind(
             self.longitudinal, plant, self.initial_state(), STATE_NAMES, ("psi_c",)

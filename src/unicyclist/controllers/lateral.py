@@ -263,7 +263,17 @@ def scheduled_lqg_step(t, z, y, r, c, u):  # pragma: no cover - compiled
 
 
 def gain_vector(g: ScheduledGains) -> Matrix:
-    """The :data:`NG` reduced gains of ``g`` in the layout ``G_*``."""
+    """The :data:`NG` reduced gains of ``g`` in the layout ``G_*``.
+
+    Parameters
+    ----------
+    g : ScheduledGains
+        Gains and five-state model at one wheel speed.
+
+    Returns
+    -------
+    ndarray
+    """
     Pr = g.Phi[np.ix_(_RED, _RED)]
     Gr = g.Gamma[_RED, 0]
     return np.concatenate([Pr.ravel(), Gr, g.lqr_gain.ravel(), g.kalman_gain.ravel()])

@@ -39,15 +39,40 @@ _S = sp.Symbol
 
 
 def symbolic_number(e: sp.Expr, p: Parameters, **extra: float) -> float:
-    """A symbolic entry of the linear form evaluated for robot ``p`` (and ``extra``
-    operating-point values by symbol name)."""
+    """A symbolic entry of the linear form evaluated for a robot.
+
+    Parameters
+    ----------
+    e : sympy.Expr
+        The entry.
+    p : Parameters
+        The robot.
+    **extra : float
+        Operating-point values by symbol name (``Omega_o``, ``eta_dot_o``).
+
+    Returns
+    -------
+    float
+    """
     vals: dict[sp.Symbol, float] = {s: getattr(p, k) for k, s in derive.param_symbols().items()}
     vals.update({_S(k): v for k, v in extra.items()})
     return float(e.xreplace(vals))
 
 
 def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
-    """Each misprint of the printed A.13/A.14 beside what the derivation ``lf`` gives."""
+    """Each misprint of the printed A.13/A.14 beside what the derivation gives.
+
+    Parameters
+    ----------
+    lf : SymbolicLinearForm
+        The derived linear form.
+    p : Parameters
+        The robot.
+
+    Returns
+    -------
+    list of Comparison
+    """
     """The misprints of the reference notes (and of A.13 as transcribed), numerically."""
     notes = lookup("appendix1.notes")
     ps = derive.param_symbols()
@@ -122,7 +147,17 @@ def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
 
 
 def published_models(p: Parameters) -> list[Comparison]:
-    """The published linear models of 3.2 and 4.2 against the full Kane model."""
+    """The published linear models of 3.2 and 4.2 against the full Kane model.
+
+    Parameters
+    ----------
+    p : Parameters
+        The robot.
+
+    Returns
+    -------
+    list of Comparison
+    """
     """3.2 and 4.2's published matrices against the nonlinear model's linearisation."""
     out: list[Comparison] = []
     A, B = linearise(full_model(), p, 0.0, 0.0)
@@ -149,7 +184,19 @@ def published_models(p: Parameters) -> list[Comparison]:
 
 def derived_vs_linear(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
     """The derived linear form against :func:`unicyclist.linear.full_matrices`, entry by
-    entry at one operating point (A.14)."""
+    entry at one operating point (A.14).
+
+    Parameters
+    ----------
+    lf : SymbolicLinearForm
+        The derived linear form.
+    p : Parameters
+        The robot.
+
+    Returns
+    -------
+    list of Comparison
+    """
     out = []
     W, E = 2.0, 3.0
     ref = linear.full_matrices(p, W, E)
@@ -187,7 +234,19 @@ class DiscCheck:
 
 def disc_check(p: Parameters, *, quick: bool = False) -> DiscCheck:
     """A thin uniform disc (m = 2 kg, r = 0.3 m; frame and turntable 1e-9 of the wheel)
-    in gravity ``p.g`` through the full Kane model (Routh; McDonald 2000)."""
+    through the full Kane model (Routh; McDonald 2000).
+
+    Parameters
+    ----------
+    p : Parameters
+        Gives the gravity ``g``.
+    quick : bool
+        Fewer spin rates for the curve.
+
+    Returns
+    -------
+    DiscCheck
+    """
     m, r = 2.0, 0.3
     d = thin_disc(m, r, g=p.g)
     A, C = m * r**2 / 4, m * r**2 / 2
@@ -211,7 +270,17 @@ def disc_check(p: Parameters, *, quick: bool = False) -> DiscCheck:
 
 
 def disc_comparisons(c: DiscCheck) -> list[Comparison]:
-    """The rolling disc's two closed forms beside the model."""
+    """The rolling disc's two closed forms beside the model.
+
+    Parameters
+    ----------
+    c : DiscCheck
+        The check.
+
+    Returns
+    -------
+    list of Comparison
+    """
     return [
         compare("appendix1.disc.critical_speed", "A.1 check", "thin disc Omega_c (rad/s)",
                 c.critical_speed, c.critical_speed_model, 1e-6 * c.critical_speed,

@@ -60,7 +60,17 @@ def evidence(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> Ev
 
 def largest_good_hold_interval(ev: Evidence) -> list[float]:
     """Hold intervals at which no sweep run up to 2 N m fell or kept a mean heading
-    error above 0.2 rad ("no degradation")."""
+    error above 0.2 rad ("no degradation").
+
+    Parameters
+    ----------
+    ev : Evidence
+        The sweep.
+
+    Returns
+    -------
+    list of float
+    """
     return [
         d for d in ev.hold_intervals
         if all(not r_.fell and r_.heading_error < 0.2
