@@ -31,8 +31,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"unicyclist: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv`` naming a command, only that command is set up in full
+    (the others are listed but import nothing)."""
     from unicyclist import __version__
+
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")]
+    chosen = words[0] if words and words[0] in COMMANDS else None
 
     parser = _Parser(
         prog="unicyclist",
@@ -41,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"unicyclist {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
+        if chosen is not None and name != chosen:
+            sub.add_parser(name)  # listed for "invalid choice" messages only
+            continue
         try:
             module = importlib.import_module(f"unicyclist.cli.{name}")
         except ModuleNotFoundError as exc:
@@ -52,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
