@@ -19,6 +19,7 @@ from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.design.spec import thesis_spec
 from unicyclist.errors import DesignError, SimulationError
 from unicyclist.params import preset
+from unicyclist.report.scenario_figures import plot_ramp
 from unicyclist.sim import plants, scenarios
 from unicyclist.sim.scenarios import schedule_ramp as SS
 from unicyclist.studies import schedule_ramp as RS
@@ -151,7 +152,7 @@ def test_ramp_on_the_thesis_plant():
 def test_ramp_figure(ramp_runs):
     import matplotlib.pyplot as plt
 
-    fig = RS.plot_ramp(ramp_runs, plant="full")
+    fig = plot_ramp(ramp_runs, plant="full")
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any(t.startswith("scheduled: held") for t in texts)
     assert any("fell (fall_" in t for t in texts)

@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out or f"sim-{sc.name}")
     out.mkdir(parents=True, exist_ok=True)
-    from unicyclist.sim.figures import plot_scenario
+    from unicyclist.report.scenario_figures import plot_scenario
 
     fig = plot_scenario(sc, runs)
     png = out / f"{sc.name}.png"

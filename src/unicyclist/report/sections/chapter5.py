@@ -400,10 +400,11 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
 def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
     """The ``schedule-ramp`` scenario on the full nonlinear plant (and, outside quick
     mode, the thesis plant's outcomes for the caption)."""
+    from unicyclist.report.scenario_figures import plot_ramp
     from unicyclist.studies import schedule_ramp as RS
 
     runs = RS.compare_ramp(ctx.params, ctx.spec, plant="full")
-    fig = RS.plot_ramp(runs, plant="full")
+    fig = plot_ramp(runs, plant="full")
     out: dict[str, Any] = {"full": {g: o for g, (_, o) in runs.items()}}
     if not ctx.quick:
         out["thesis"] = {g: o for g, (_, o) in RS.compare_ramp(ctx.params, ctx.spec,

@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from unicyclist.report.build import ReportContext, Section
+from unicyclist.report.scenario_figures import plot_scenario
 from unicyclist.sim import scenarios
-from unicyclist.sim.figures import plot_scenario
 from unicyclist.sim.loop import simulate
 from unicyclist.sim.results import SimulationResult
 

@@ -15,8 +15,10 @@ from matplotlib.figure import Figure
 from unicyclist import states as st
 from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.scenarios import Scenario
+from unicyclist.sim.scenarios.schedule_ramp import RampSettings
+from unicyclist.studies.schedule_ramp import RampOutcome, describe_outcome
 
-__all__ = ["plot_scenario", "quantity", "unit_of"]
+__all__ = ["plot_ramp", "plot_scenario", "quantity", "unit_of"]
 
 _LABELS = {
     "Omega": r"$\Omega$",
@@ -125,4 +127,50 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
         fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
                    bbox_to_anchor=(0.5, -0.02), frameon=False)  # fmt: skip
         fig.subplots_adjust(bottom=0.08 + 0.1 / nrow)
+    return fig
+
+
+def plot_ramp(
+    runs: dict[str, tuple[SimulationResult, RampOutcome]], *, plant: str, title: str = ""
+) -> Figure:
+    """Wheel speed, heading, roll and pitch of both runs; each legend says held or fell."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    styles = {"scheduled": "b-", "fixed": "r--"}
+    for g, (r, o) in runs.items():
+        W0 = r.metadata.get("controller", {}).get("design_wheel_speed")
+        lab = "scheduled" if g == "scheduled" else f"fixed ({W0:g} rad/s design)"
+        lab += ": " + describe_outcome(o)
+        st = styles.get(g, "k-")
+        axes[0].plot(r.time, r.state("Omega"), st, lw=1.2, label=lab)
+        axes[1].plot(r.time, r.state("psi"), st, lw=1.2, label=lab)
+        axes[2].plot(r.time, r.state("phi"), st, lw=1.2, label=lab)
+        axes[3].plot(r.time, r.state("theta"), st, lw=1.2, label=lab)
+        for e in r.events:
+            if e.stops_run:
+                for a in axes:
+                    a.axvline(e.time, color="r", lw=0.8, ls=":")
+                axes[2].annotate(e.kind.replace("_", " "), (e.time, 0.0), fontsize=8,
+                                 color="r", xytext=(-40, 20), textcoords="offset points")  # fmt: skip
+    r0 = runs["scheduled"][0] if "scheduled" in runs else next(iter(runs.values()))[0]
+    ramp = RampSettings(**r0.metadata["ramp"])
+    W = float(r0.metadata["plant"]["wheel_speed"])
+    axes[0].plot(r0.time, ramp.wheel_speed(W)(r0.time), "k:", lw=1.0, label="command")
+    axes[1].plot(r0.time, ramp.heading()(r0.time), "k:", lw=1.0, label="command")
+    axes[0].set_ylabel(r"wheel speed $\Omega$ (rad/s)")
+    axes[1].set_ylabel(r"heading $\psi$ (rad)")
+    axes[2].set_ylabel(r"roll $\phi$ (rad)")
+    axes[3].set_ylabel(r"pitch $\theta$ (rad)")
+    axes[3].set_xlabel("time t (s)")
+    top = ramp.top_ratio * W
+    axes[0].set_ylim(0.0, 1.6 * top)
+    axes[1].set_ylim(-2.0 * abs(ramp.heading_step) - 0.1, 2.0 * abs(ramp.heading_step) + 0.1)
+    axes[2].set_ylim(-0.8, 0.8)
+    axes[3].set_ylim(-0.8, 0.8)
+    for a in axes:
+        a.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle(title or f"Wheel-speed ramp {W:g} to {top:g} rad/s with heading steps, "
+                 f"scheduled against fixed lateral gains ({plant} nonlinear plant)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
     return fig
