@@ -9,6 +9,19 @@ augmented matrix; with ``z`` the compensator state,
     u[k] = C z[k] + D v[k],      z[k+1] = Phi z[k] + Gamma v[k],
 
 where ``v`` gathers the references and measurements the compensator reads, by name.
+
+Layout of :func:`lti_step` (``nz`` states, ``nv`` inputs, ``nw`` outputs), built by
+:meth:`LinearController.bind`:
+
+* constants ``c``: ``[nz, nv, nw]``, then ``Phi`` (nz x nz), ``Gamma`` (nz x nv), ``C``
+  (nw x nz), ``D`` (nw x nv), each row by row, then ``gather`` (nv: index into
+  ``[r, y]`` of each input) and ``scatter`` (nw: index into ``u`` of each output);
+* state ``z``: the compensator state (nz), then scratch space for ``v`` (nv) and for
+  the next state (nz);
+* references ``r``: the inputs that are not plant states (names ending in ``_c``).
+
+:func:`lti_accumulate` is the same update adding into ``u``, for the compensators packed
+behind the lateral controllers (:mod:`unicyclist.controllers.lateral`).
 """
 
 from __future__ import annotations
