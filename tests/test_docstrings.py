@@ -22,6 +22,18 @@ import pytest
 import unicyclist
 
 DOCUMENTED = (
+    "unicyclist.controllers.lti",
+    "unicyclist.sim.scenarios.registry",
+    "unicyclist.verify.chapter3",
+    "unicyclist.verify.chapter4",
+    "unicyclist.verify.chapter5",
+    "unicyclist.verify.values",
+    "unicyclist.verify.reference",
+    "unicyclist.studies.bangbang",
+    "unicyclist.studies.schedule_ramp",
+    "unicyclist.design.bangbang",
+    "unicyclist.sim.engine",
+    "unicyclist.sim.loop",
     "unicyclist.controllers.bangbang",
     "unicyclist.controllers.lateral",
     "unicyclist.controllers.reference",

@@ -117,7 +117,27 @@ def pack_behind(
     reference_names: tuple[str, ...],
 ) -> tuple[NDArray[np.float64], tuple[str, ...], tuple[str, ...]]:
     """Append a controller packed behind another one (its state and references), as the
-    chapter 5 and 6 lateral controllers carry the longitudinal LQG."""
+    chapter 5 and 6 lateral controllers carry the longitudinal LQG.
+
+    Parameters
+    ----------
+    longitudinal : Controller or None
+        The controller packed behind (None: nothing to append).
+    plant : Plant
+        The plant both are bound to.
+    initial_state : ndarray
+        The front controller's initial state.
+    state_names : tuple of str
+        Its state names.
+    reference_names : tuple of str
+        Its reference names.
+
+    Returns
+    -------
+    tuple
+        ``(initial_state, state_names, reference_names)`` with the packed controller's
+        appended.
+    """
     if longitudinal is None:
         return initial_state, state_names, reference_names
     bl = longitudinal.bind(plant)
@@ -147,7 +167,21 @@ class LinearController:
     def from_continuous(
         cls, sys: control.StateSpace, T: float, *, name: str | None = None
     ) -> LinearController:
-        """Discretise a continuous compensator for a zero-order hold at period ``T``."""
+        """Discretise a continuous compensator for a zero-order hold at period ``T``.
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            The continuous compensator (named inputs, outputs and states).
+        T : float
+            Sample period, s.
+        name : str, optional
+            Name of the controller (default the system's).
+
+        Returns
+        -------
+        LinearController
+        """
         if not T > 0:
             raise ControllerError(f"sample period T = {T!r} s must be positive")
         B = np.asarray(sys.B, float)
@@ -170,7 +204,18 @@ class LinearController:
         )
 
     def bind(self, plant: Any) -> BoundController:
-        """Resolve inputs against the plant's states (the rest are references)."""
+        """Resolve inputs against the plant's states (the rest are references).
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant to bind to: inputs that are its states are measured, the others
+            (names ending in ``_c``) are references.
+
+        Returns
+        -------
+        BoundController
+        """
         refs = tuple(s for s in self.input_names if s not in plant.state_names)
         for s in refs:
             if not s.endswith("_c"):
@@ -228,7 +273,19 @@ class LinearController:
 
 
 def combine(*controllers: LinearController, name: str | None = None) -> LinearController:
-    """Run several compensators side by side (block-diagonal; inputs concatenated)."""
+    """Run several compensators side by side (block-diagonal; inputs concatenated).
+
+    Parameters
+    ----------
+    *controllers : LinearController
+        Compensators sharing one sample period and driving different inputs.
+    name : str, optional
+        Name of the combination (default the names joined by ``+``).
+
+    Returns
+    -------
+    LinearController
+    """
     if not controllers:
         raise ControllerError("combine needs at least one controller")
     T = controllers[0].sample_period
@@ -251,7 +308,19 @@ def combine(*controllers: LinearController, name: str | None = None) -> LinearCo
 
 
 def zero_controller(outputs: Sequence[str], T: float) -> LinearController:
-    """Commands zero on ``outputs`` (open loop; feed-forward torques still apply)."""
+    """Commands zero on ``outputs`` (open loop; feed-forward torques still apply).
+
+    Parameters
+    ----------
+    outputs : sequence of str
+        The plant inputs to command (zero).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     k = len(outputs)
     return LinearController(
         name="open_loop",
@@ -318,13 +387,37 @@ def _lqg_inner(reduced: control.StateSpace, gain: Any, H: Any, output: str, name
 
 
 def longitudinal_lqr(design: Any, T: float) -> LinearController:
-    """Gamma_w = -g [theta_dot, theta] (3.5.2; figure 3.5.2.2)."""
+    """Gamma_w = -g [theta_dot, theta] (3.5.2; figure 3.5.2.2).
+
+    Parameters
+    ----------
+    design : LongitudinalDesign
+        The chapter 3 design.
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     return _feedback(design.lqr.gain, ("theta_dot", "theta"), "Gamma_w", "longitudinal_lqr", T)
 
 
 def longitudinal_lqr_outer(design: Any, T: float) -> LinearController:
     """LQR inner loop on the true states and the lag-compensated wheel-speed loop
-    Gamma_w = K0 K1(s) (Omega_c - Omega) - g x_lr (3.6; figures 3.6.7, 3.6.8)."""
+    Gamma_w = K0 K1(s) (Omega_c - Omega) - g x_lr (3.6; figures 3.6.7, 3.6.8).
+
+    Parameters
+    ----------
+    design : LongitudinalDesign
+        The chapter 3 design (LQR gain, lag network, outer gain).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     lag = design.lag
     k0 = float(design.outer_gain)
     g = np.asarray(design.lqr.gain, float).reshape(1, 2)
@@ -343,7 +436,19 @@ def longitudinal_lqr_outer(design: Any, T: float) -> LinearController:
 
 
 def longitudinal_lqg_inner(design: Any, T: float) -> LinearController:
-    """LQG inner regulator only: Kalman filter and LQR on [theta_dot, theta] (3.7; 3.7.2)."""
+    """LQG inner regulator only: Kalman filter and LQR on [theta_dot, theta] (3.7; 3.7.2).
+
+    Parameters
+    ----------
+    design : LongitudinalDesign
+        The chapter 3 design (reduced plant, LQR and Kalman gains).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     sys = _lqg_inner(
         design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_w",
         "longitudinal_lqg_inner",
@@ -352,17 +457,53 @@ def longitudinal_lqg_inner(design: Any, T: float) -> LinearController:
 
 
 def longitudinal_lqg(design: Any, T: float) -> LinearController:
-    """The complete longitudinal compensator of 3.11 (figures 3.8.4, 3.9.2)."""
+    """The complete longitudinal compensator of 3.11 (figures 3.8.4, 3.9.2).
+
+    Parameters
+    ----------
+    design : LongitudinalDesign
+        The chapter 3 design (its complete compensator).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     return LinearController.from_continuous(design.compensator, T, name="longitudinal_lqg")
 
 
 def lateral_lqr(design: Any, T: float) -> LinearController:
-    """Gamma_t = -G [phi_dot, phi, psi_dot] (4.7.2.1; figure 4.7.2.1.1)."""
+    """Gamma_t = -G [phi_dot, phi, psi_dot] (4.7.2.1; figure 4.7.2.1.1).
+
+    Parameters
+    ----------
+    design : LateralDesign
+        The chapter 4 design.
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     return _feedback(design.lqr.gain, ("phi_dot", "phi", "psi_dot"), "Gamma_t", "lateral_lqr", T)
 
 
 def lateral_lqg_inner(design: Any, T: float) -> LinearController:
-    """LQG inner regulator on [phi_dot, phi, psi_dot] (4.8.1; figure 4.8.1.3)."""
+    """LQG inner regulator on [phi_dot, phi, psi_dot] (4.8.1; figure 4.8.1.3).
+
+    Parameters
+    ----------
+    design : LateralDesign
+        The chapter 4 design (reduced plant, LQR and Kalman gains).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     sys = _lqg_inner(
         design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_t",
         "lateral_lqg_inner",
@@ -371,5 +512,17 @@ def lateral_lqg_inner(design: Any, T: float) -> LinearController:
 
 
 def lateral_lqg(design: Any, T: float) -> LinearController:
-    """The complete lateral compensator with the heading loop (4.9; figure 4.8.2.5)."""
+    """The complete lateral compensator with the heading loop (4.9; figure 4.8.2.5).
+
+    Parameters
+    ----------
+    design : LateralDesign
+        The chapter 4 design (its complete compensator with the heading loop).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    LinearController
+    """
     return LinearController.from_continuous(design.compensator, T, name="lateral_lqg")

@@ -84,7 +84,18 @@ _TOL = 1e-9  # relative tolerance for "a whole number of samples"
 
 def yaw_inertia(p: Parameters) -> float:
     """``I3 = I3_W + I3_F``: yaw inertia of wheel and frame about the vertical (6.5),
-    kg m^2 (the turntable, on its bearing, does not take part when its torque is zero)."""
+    kg m^2 (the turntable, on its bearing, does not take part when its torque is zero).
+
+    Parameters
+    ----------
+    p : Parameters
+        The robot.
+
+    Returns
+    -------
+    float
+        kg m^2.
+    """
     return float(p.I3_W + p.I3_F)
 
 
@@ -196,11 +207,28 @@ class BangBangSettings:
         return round(self.hold_interval / self.sample_period)
 
     def estimate_bound(self, p: Parameters) -> float:
-        """Upper bound of the friction estimate for robot ``p``, N m at the contact."""
+        """Upper bound of the friction estimate for robot ``p``, N m at the contact.
+
+        Parameters
+        ----------
+        p : Parameters
+            The robot (its turntable gearing n_t).
+
+        Returns
+        -------
+        float
+            N m at the contact.
+        """
         return float(self.max_estimate) if self.max_estimate is not None else p.n_t * self.amplitude
 
     def check_limit(self, limit: float) -> None:
-        """A :class:`DesignError` unless the amplitude is below a motor torque ``limit``."""
+        """A :class:`DesignError` unless the amplitude is below a motor torque ``limit``.
+
+        Parameters
+        ----------
+        limit : float
+            The turntable motor's torque limit, N m.
+        """
         if self.amplitude >= limit:
             raise DesignError(
                 f"bang-bang amplitude Gamma_f = {self.amplitude:g} N m is at or above the "
@@ -252,7 +280,23 @@ def predict_limit_cycle(
     p: Parameters, settings: BangBangSettings, friction: float, *, width: float | None = None
 ) -> LimitCyclePrediction:
     """Predicted limit cycle for robot ``p`` under kinematic friction ``friction`` (N m
-    at the contact) with pulses of ``width`` s (default: one sample)."""
+    at the contact) with pulses of ``width`` s (default: one sample).
+
+    Parameters
+    ----------
+    p : Parameters
+        The robot.
+    settings : BangBangSettings
+        Pulse amplitude, hold interval, sample period.
+    friction : float
+        Kinematic friction at the contact, N m (>= 0).
+    width : float, optional
+        Pulse width, s (default one sample).
+
+    Returns
+    -------
+    LimitCyclePrediction
+    """
     if not (math.isfinite(friction) and friction >= 0):
         raise DesignError(f"friction = {friction!r} N m must be finite and >= 0")
     I3 = yaw_inertia(p)

@@ -135,7 +135,19 @@ class Simulation:
     def transition_matrices(
         self, plant: Plant | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Exact ZOH matrices (free/slipping, stuck) of a linear plant; dummies otherwise."""
+        """Exact ZOH matrices (free/slipping, stuck) of a linear plant; dummies otherwise.
+
+        Parameters
+        ----------
+        plant : Plant, optional
+            Another plant of the same shape (a batch over robots); default this
+            simulation's.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(PH, GA)``, shapes (2, n, n) and (2, n, m).
+        """
         pl = plant or self.plant
         key = f"zoh-{id(pl)}"
         if key not in self._cache:
@@ -256,6 +268,37 @@ def prepare(
     gives the whole state vector. ``references`` are held per sample (e.g.
     ``{"psi_c": 0.5}``); unset references are zero. ``feedforward`` adds open-loop torques
     to plant inputs by name (for example an external yaw torque on ``F``).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller or BoundController
+        The controller (bound to ``plant`` here if it is not yet).
+    duration : float
+        Simulated time, s.
+    initial : mapping or ndarray, optional
+        Initial states by name, or the whole state vector.
+    references : mapping, optional
+        Reference signals by name (constants or functions of time).
+    feedforward : mapping, optional
+        Open-loop torques added to plant inputs by name.
+    friction : YawFriction, optional
+        Coulomb yaw friction (default none).
+    sensors : SensorConfig, optional
+        Sensor noise and quantisation (default ideal).
+    actuators : ActuatorConfig, optional
+        Motor limits and lags (default ideal).
+    settings : LoopSettings, optional
+        Sample period, substeps, fall limits.
+    seed : int, optional
+        Seed of the sensor noise.
+    metadata : mapping, optional
+        Recorded in the result.
+
+    Returns
+    -------
+    Simulation
     """
     settings = settings or LoopSettings()
     T = settings.sample_period
@@ -297,7 +340,17 @@ def prepare(
 
 
 def simulate(sim: Simulation) -> SimulationResult:
-    """Run one simulation and collect its full time history."""
+    """Run one simulation and collect its full time history.
+
+    Parameters
+    ----------
+    sim : Simulation
+        A prepared run (:func:`prepare`).
+
+    Returns
+    -------
+    SimulationResult
+    """
     plant, controller, loop, sensors, motors, friction = sim.engine_inputs()
     N = sim.n_steps + 2
     n, m, nz = sim.plant.n, sim.plant.m, sim.controller.initial_state.size

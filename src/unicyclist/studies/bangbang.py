@@ -88,7 +88,27 @@ def measure_limit_cycle(
     *,
     window: float,
 ) -> LimitCycleMeasurement:
-    """Measure the limit cycle over the last ``window`` seconds of a run."""
+    """Measure the limit cycle over the last ``window`` seconds of a run.
+
+    Parameters
+    ----------
+    time : array_like
+        Sample times, s.
+    psi : array_like
+        Heading, rad.
+    psi_dot : array_like
+        Yaw rate, rad/s.
+    torque : array_like
+        Turntable motor torque applied, N m.
+    settings : BangBangSettings
+        The actuator block of the run (sample period, hold interval).
+    window : float
+        Length of the tail measured, s.
+
+    Returns
+    -------
+    LimitCycleMeasurement
+    """
     t = np.asarray(time, float)
     x = np.asarray(psi, float)
     w = np.asarray(psi_dot, float)
@@ -146,7 +166,28 @@ def contrast(
     heading_step: float = 1.0,
 ) -> dict[str, SimulationResult]:
     """The linear heading controller of 4.8.2 and the bang-bang controller, same plant,
-    same Coulomb friction, same heading step (keys ``"linear"`` and ``"bang-bang"``)."""
+    same Coulomb friction, same heading step (keys ``"linear"`` and ``"bang-bang"``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    plant : str
+        Plant kind.
+    friction : YawFriction, optional
+        Coulomb yaw friction (default the scenario's).
+    duration : float
+        Simulated time, s.
+    heading_step : float
+        Heading command, rad.
+
+    Returns
+    -------
+    dict of SimulationResult
+        Keyed ``"linear"`` and ``"bang-bang"``.
+    """
     fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)
     T = spec.sample_period
     W = spec.lateral.wheel_speed
@@ -205,7 +246,33 @@ def sweep(
     stiction_ratio: float = DEFAULT_STICTION_RATIO,
 ) -> list[SweepRow]:
     """Heading steps under friction levels the controller does not know in advance,
-    for each hold interval (the controller starts with a zero friction estimate)."""
+    for each hold interval (the controller starts with a zero friction estimate).
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    frictions : sequence of float
+        Kinematic friction levels, N m.
+    hold_intervals : sequence of float
+        Hold intervals Delta t_c, s.
+    plant : str
+        Plant kind.
+    duration : float
+        Simulated time per run, s.
+    window : float
+        Tail over which each run is measured, s.
+    heading_step : float
+        Heading command, rad.
+    stiction_ratio : float
+        Stiction / kinematic friction.
+
+    Returns
+    -------
+    list of SweepRow
+    """
     rows = []
     for dtc in hold_intervals:
         s = BangBangSettings(hold_interval=float(dtc), sample_period=spec.sample_period)
@@ -287,7 +354,33 @@ def limit_cycle_table(
     stiction_ratio: float = DEFAULT_STICTION_RATIO,
 ) -> list[LimitCycleRow]:
     """Hold the heading (psi_c = 0) from a small roll error and measure the cycle the
-    pulses settle into, against :func:`unicyclist.design.bangbang.predict_limit_cycle`."""
+    pulses settle into, against :func:`unicyclist.design.bangbang.predict_limit_cycle`.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    amplitudes : sequence of float
+        Pulse amplitudes Gamma_f, N m (motor).
+    frictions : sequence of float
+        Kinematic friction levels, N m.
+    plant : str
+        Plant kind.
+    hold_interval : float
+        Delta t_c, s.
+    duration : float
+        Simulated time per run, s.
+    window : float
+        Tail over which each cycle is measured, s.
+    stiction_ratio : float
+        Stiction / kinematic friction.
+
+    Returns
+    -------
+    list of LimitCycleRow
+    """
     rows = []
     for A in amplitudes:
         s = BangBangSettings(
@@ -361,7 +454,31 @@ def friction_map(
     stiction_ratio: float = DEFAULT_STICTION_RATIO,
 ) -> FrictionMap:
     """Falls and final heading error of the bang-bang loop on a friction x hold-interval
-    grid, and of the linear heading loop per friction level (batch runs: summary only)."""
+    grid, and of the linear heading loop per friction level (batch runs: summary only).
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    frictions : array_like
+        Kinematic friction levels, N m.
+    hold_intervals : array_like
+        Hold intervals Delta t_c, s.
+    plant : str
+        Plant kind.
+    duration : float
+        Simulated time per run, s.
+    heading_step : float
+        Heading command, rad.
+    stiction_ratio : float
+        Stiction / kinematic friction.
+
+    Returns
+    -------
+    FrictionMap
+    """
 
     F = np.asarray(frictions, float)
     D = np.asarray(hold_intervals, float)
@@ -419,7 +536,26 @@ def pulse_train(
     at the start of every hold interval on the yaw motion of wheel and frame alone
     (I3 psi_ddot = n_t Gamma_t + F - f_psi psi_dot, stick-slip F), started on the
     predicted cycle (yaw rate -b). Returns the
-    :class:`LimitCycleMeasurement` of the second half."""
+    :class:`LimitCycleMeasurement` of the second half.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    settings : BangBangSettings
+        Pulse amplitude, hold interval, sample period.
+    friction : float
+        Kinematic friction at the contact, N m.
+    intervals : int
+        Hold intervals simulated.
+    stiction_ratio : float
+        Stiction / kinematic friction.
+
+    Returns
+    -------
+    LimitCycleMeasurement
+        Of the second half of the train.
+    """
 
     I3 = yaw_inertia(params)
     nt = params.n_t

@@ -64,7 +64,21 @@ class RampOutcome:
 
 
 def outcome(result: SimulationResult, ramp: RampSettings, W: float) -> RampOutcome:
-    """Summarise a ``schedule-ramp`` run (``W``: the lateral design wheel speed)."""
+    """Summarise a ``schedule-ramp`` run (``W``: the lateral design wheel speed).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A ``schedule-ramp`` run.
+    ramp : RampSettings
+        Its ramp and heading steps.
+    W : float
+        The lateral design wheel speed, rad/s.
+
+    Returns
+    -------
+    RampOutcome
+    """
     phi = np.abs(result.state("phi"))
     Om = result.state("Omega")
     stop = result.stop_event
@@ -99,7 +113,26 @@ def compare_ramp(
     ramp: RampSettings | None = None,
     duration: float = 40.0,
 ) -> dict[str, tuple[SimulationResult, RampOutcome]]:
-    """The ramp with scheduled and with fixed gains (keys ``"scheduled"``, ``"fixed"``)."""
+    """The ramp with scheduled and with fixed gains (keys ``"scheduled"``, ``"fixed"``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    plant : str
+        Plant kind (nonlinear).
+    ramp : RampSettings, optional
+        The ramp (default :class:`RampSettings`).
+    duration : float
+        Simulated time, s.
+
+    Returns
+    -------
+    dict
+        ``{gains: (result, outcome)}``.
+    """
     rs = ramp or RampSettings()
     W = spec.lateral.wheel_speed
     out = {}
@@ -110,7 +143,17 @@ def compare_ramp(
 
 
 def describe_outcome(o: RampOutcome) -> str:
-    """One line: held, or how and where it fell."""
+    """One line: held, or how and where it fell.
+
+    Parameters
+    ----------
+    o : RampOutcome
+        What the run did.
+
+    Returns
+    -------
+    str
+    """
     he = f"settled heading error {o.heading_error:.3f} rad"
     if o.held:
         return f"held (largest roll {o.max_roll:.3f} rad, {he})"

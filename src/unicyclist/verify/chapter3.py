@@ -26,7 +26,21 @@ def _damping(p: complex) -> float:
 
 
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
-    """Every chapter 3 number of the reference table beside the computed one."""
+    """Every chapter 3 number of the reference table beside the computed one.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    quick : bool
+        Cheaper settings (for tests); the same rows.
+
+    Returns
+    -------
+    list of Comparison
+    """
     d = design_longitudinal(params, spec.longitudinal)
     A, B = np.asarray(d.plant.A), np.asarray(d.plant.B).ravel()
     ref = lookup("longitudinal")

@@ -21,10 +21,21 @@ def _up_to_sign(published: list[float], computed: np.ndarray) -> np.ndarray:
     return -v if np.dot(v, published) < 0 else v
 
 
-def controllability_demo(
-    params: Parameters, spec: DesignSpec, *, quick: bool = False
-) -> dict[str, object]:
-    """4.3.2: the naive modal test against the rank and PBH tests, without friction."""
+def controllability_demo(params: Parameters, spec: DesignSpec) -> dict[str, object]:
+    """4.3.2: the naive modal test against the rank and PBH tests, without friction.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        Gives the lateral design wheel speed.
+
+    Returns
+    -------
+    dict
+        Ranks and test results by name.
+    """
     W = spec.lateral.wheel_speed
     frictionless = params.replace(f_psi=0.0)
     lat0 = linear.lateral(frictionless, W)
@@ -41,7 +52,21 @@ def controllability_demo(
 
 
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
-    """Every chapter 4 number of the reference table beside the computed one."""
+    """Every chapter 4 number of the reference table beside the computed one.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    quick : bool
+        Cheaper settings (for tests); the same rows.
+
+    Returns
+    -------
+    list of Comparison
+    """
     ref = lookup("lateral")
     W = float(ref["model"]["wheel_speed"])
     lspec = spec.lateral

@@ -43,7 +43,17 @@ MODEL = ("Phi_3_1", "Phi_4_1", "Phi_5_1", "Phi_3_2", "Phi_4_2", "Phi_5_2", "Phi_
 
 
 def half_unit(x: float) -> float:
-    """Half a unit of the last digit of a transcribed number (0.146 -> 5e-4)."""
+    """Half a unit of the last digit of a transcribed number (0.146 -> 5e-4).
+
+    Parameters
+    ----------
+    x : float
+        The number as transcribed.
+
+    Returns
+    -------
+    float
+    """
     exponent = Decimal(repr(float(x))).as_tuple().exponent
     if not isinstance(exponent, int):  # nan or infinity: nothing printed to round
         return 0.0
@@ -52,13 +62,35 @@ def half_unit(x: float) -> float:
 
 def rounding_bound(coefs: list[float], w: float) -> float:
     """How far a polynomial printed with rounded coefficients can be from the one
-    fitted: sum_k (half a unit of c_k) Omega^k."""
+    fitted: sum_k (half a unit of c_k) Omega^k.
+
+    Parameters
+    ----------
+    coefs : list of float
+        Printed coefficients, highest power first.
+    w : float
+        Wheel speed Omega, rad/s.
+
+    Returns
+    -------
+    float
+    """
     n = len(coefs) - 1
     return float(sum(half_unit(c) * w ** (n - k) for k, c in enumerate(coefs)))
 
 
 def symbol(name: str) -> str:
-    """The thesis's spelling of a scheduled element: Phi(3,1), g1."""
+    """The thesis's spelling of a scheduled element: Phi(3,1), g1.
+
+    Parameters
+    ----------
+    name : str
+        An element of :data:`unicyclist.design.schedule.ELEMENT_NAMES`.
+
+    Returns
+    -------
+    str
+    """
     if name.startswith(("Phi_", "Gamma_")):
         m, i, j = name.split("_")
         return f"{m}({i},{j})"
@@ -68,7 +100,24 @@ def symbol(name: str) -> str:
 def polynomial_fits(
     params: Parameters, spec: DesignSpec, form: str, noise: NoiseReading = "dual"
 ) -> dict[str, S.PolynomialFit]:
-    """The thesis's polynomial fits over :data:`THESIS_FIT_GRID`, of the printed orders."""
+    """The thesis's polynomial fits over :data:`THESIS_FIT_GRID`, of the printed orders.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    form : str
+        Kalman gain form, "filter" or "predictor".
+    noise : NoiseReading
+        Reading of the 3.12.2 filter weights ("dual" or "thesis-literal").
+
+    Returns
+    -------
+    dict of PolynomialFit
+        By element name.
+    """
     orders = {k: len(lookup(f"schedule.{k}")) - 1 for k in GAINS + MODEL}
     for k in MODEL:  # printed as c Omega: fitted with an intercept that the thesis drops
         orders[k] = max(orders[k], 1)
@@ -111,7 +160,21 @@ def _kalman_row(k: str, pub: list[float], lit: S.PolynomialFit, dual: S.Polynomi
 
 
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
-    """Every number of the [schedule] table beside the computed one."""
+    """Every number of the [schedule] table beside the computed one.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    quick : bool
+        Cheaper settings (for tests); the same rows.
+
+    Returns
+    -------
+    list of Comparison
+    """
     ref = lookup("schedule")
     fits = polynomial_fits(params, spec, "filter")
     pred = polynomial_fits(params, spec, "predictor")

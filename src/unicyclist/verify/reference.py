@@ -26,7 +26,18 @@ def published() -> dict[str, Any]:
 
 
 def lookup(path: str) -> Any:
-    """A value by dotted path, e.g. ``lookup("longitudinal.lqr.gain")``."""
+    """A value by dotted path, e.g. ``lookup("longitudinal.lqr.gain")``.
+
+    Parameters
+    ----------
+    path : str
+        Dotted path into ``published.toml``.
+
+    Returns
+    -------
+    object
+        The value (number, list or table).
+    """
     node: Any = published()
     for part in path.split("."):
         node = node[part]

@@ -50,7 +50,17 @@ def _plain(x: Any) -> Any:
 
 
 def as_complex_list(values: Any) -> list[complex]:
-    """Parse the reference table's pole lists: numbers or ``{re, im}`` tables."""
+    """Parse the reference table's pole lists: numbers or ``{re, im}`` tables.
+
+    Parameters
+    ----------
+    values : iterable
+        Numbers, or tables with ``re`` and ``im``.
+
+    Returns
+    -------
+    list of complex
+    """
     out = []
     for v in values:
         if isinstance(v, dict):
@@ -98,6 +108,35 @@ def compare(
     misprint cannot hide a second discrepancy. ``read_off_plot=True`` marks values read off a figure, still
     checked against ``plot_tolerance`` when given (a wider band) so that a wildly wrong
     value reads ``differs``.
+
+    Parameters
+    ----------
+    id : str
+        Stable identifier of the row (``chapter.quantity``).
+    section : str
+        Thesis section of the published value.
+    quantity : str
+        What is compared, with its unit.
+    published : object
+        The printed number, list or matrix.
+    computed : object
+        The computed one, of the same shape.
+    tolerance : float
+        Largest absolute difference counted as a match.
+    note : str
+        Explanation shown beside the row.
+    misprint : bool
+        A mismatch is explained by a known misprint.
+    read_off_plot : bool
+        The published value was read off a figure.
+    plot_tolerance : float, optional
+        Wider band for values read off a plot.
+    corrected : object, optional
+        The published value with the misprint undone.
+
+    Returns
+    -------
+    Comparison
     """
     diff = _max_abs_diff(published, computed)
     ok = diff <= tolerance * (1 + 1e-9)
@@ -134,7 +173,29 @@ def compare_set(
     tolerance: float,
     **kw: Any,
 ) -> Comparison:
-    """Compare unordered sets (eigenvalues, poles, zeros), pairing nearest neighbours."""
+    """Compare unordered sets (eigenvalues, poles, zeros), pairing nearest neighbours.
+
+    Parameters
+    ----------
+    id : str
+        Stable identifier of the row.
+    section : str
+        Thesis section.
+    quantity : str
+        What is compared.
+    published : iterable
+        Printed values (numbers or ``{re, im}``).
+    computed : iterable of complex
+        Computed values, in any order.
+    tolerance : float
+        Largest absolute difference counted as a match.
+    **kw : object
+        Passed to :func:`compare`.
+
+    Returns
+    -------
+    Comparison
+    """
     pub = as_complex_list(list(published))
     com = [complex(c) for c in computed]
     com = _match_sets(pub, com)

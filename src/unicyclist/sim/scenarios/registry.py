@@ -76,6 +76,19 @@ class ScenarioContext:
     options: dict[str, Any] = field(default_factory=dict)
 
     def option(self, name: str, default: Any = None) -> Any:
+        """A scenario option's value.
+
+        Parameters
+        ----------
+        name : str
+            The option's name.
+        default : object, optional
+            Returned when the option is not set.
+
+        Returns
+        -------
+        object
+        """
         return self.options.get(name, default)
 
     @property
@@ -127,7 +140,18 @@ SCENARIOS: dict[str, Scenario] = {}
 
 
 def register(scenario: Scenario) -> Scenario:
-    """Add a scenario to the registry (an existing name is an error)."""
+    """Add a scenario to the registry (an existing name is an error).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its name must be new).
+
+    Returns
+    -------
+    Scenario
+        The same scenario.
+    """
     if scenario.name in SCENARIOS:
         raise SimulationError(f"scenario {scenario.name!r} is already registered")
     SCENARIOS[scenario.name] = scenario
@@ -177,7 +201,37 @@ def run(
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
 ) -> SimulationResult:
-    """Build and run a scenario; the result's metadata records everything used."""
+    """Build and run a scenario; the result's metadata records everything used.
+
+    Parameters
+    ----------
+    name : str
+        Scenario name.
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        The design choices.
+    plant : str, optional
+        Plant kind (default the scenario's).
+    duration : float, optional
+        Simulated time, s (default the scenario's).
+    seed : int, optional
+        Seed of the sensor noise.
+    friction : YawFriction, optional
+        Coulomb yaw friction (default the scenario's).
+    sensors : SensorConfig, optional
+        Sensor model.
+    actuators : ActuatorConfig, optional
+        Motor limits and lags.
+    settings : LoopSettings, optional
+        Loop settings.
+    options : dict, optional
+        Scenario-specific options by name.
+
+    Returns
+    -------
+    SimulationResult
+    """
     from unicyclist.sim.loop import simulate
 
     return simulate(
