@@ -8,6 +8,7 @@ under ``figures/`` and ``values.json`` (every published number beside the comput
 
 from __future__ import annotations
 
+import html
 import importlib
 import json
 import math
@@ -170,6 +171,7 @@ def _html(report: Report, params: Parameters) -> str:
     """The report page from the package's template (autoescaped; the sections' intros
     and blocks are HTML fragments they built with their own escaping)."""
     import jinja2
+    import markupsafe
 
     env = jinja2.Environment(
         loader=jinja2.PackageLoader("unicyclist.report", "templates"),
@@ -177,6 +179,8 @@ def _html(report: Report, params: Parameters) -> str:
         keep_trailing_newline=True,
     )
     env.filters["value"] = _fmt
+    # the standard library's escaping (``&#x27;`` for an apostrophe), as the sections use
+    env.filters["text"] = lambda v: markupsafe.Markup(html.escape(str(v), quote=True))
     css = (resources.files("unicyclist.report") / "templates" / "report.css").read_text(
         encoding="utf-8"
     )
