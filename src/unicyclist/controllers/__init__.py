@@ -13,4 +13,19 @@ step ``step(t, z, y, r, c, u)`` over flat float64 arrays
   friction estimation (chapter 6);
 * :mod:`~unicyclist.controllers.reference`: plain-Python references of the shared
   pieces, against which the compiled steps are tested.
+
+The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrapped in a
+``cfunc`` of :data:`~unicyclist.controllers.interface.CONTROLLER_SIG` for the engine):
+
+* ``lti.lti_accumulate``, step ``lti.lti_step``: layout in
+  :mod:`~unicyclist.controllers.lti`;
+* ``lateral.scheduled_lqg_kernel``, step ``lateral.scheduled_lqg_step``: layout in
+  :mod:`~unicyclist.controllers.lateral`;
+* ``bangbang.bang_bang_kernel``, step ``bangbang.bang_bang_step``: layout in
+  :mod:`~unicyclist.controllers.bangbang`.
+
+The lateral kernels share ``lateral.gains_at``, ``read_lateral``, ``kalman_correct``,
+``lqg_command``, ``kalman_predict`` and ``longitudinal_behind`` (which runs
+``lti_accumulate``). Nothing is imported here, so that importing one controller does not
+compile the others.
 """
