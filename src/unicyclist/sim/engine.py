@@ -332,6 +332,38 @@ def _new_mode_at_rest(F_req, Fs):
     return SLIP, (1.0 if F_req < 0.0 else -1.0)
 
 
+@_inline
+def _sample(x, meas, noise_std, quant, y):
+    """Sensors: ``y[i]`` is state ``meas[i]`` with seeded Gaussian noise, then quantised."""
+    for i in range(y.size):
+        v = x[meas[i]]
+        if noise_std[i] > 0.0:
+            v += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
+        if quant[i] > 0.0:
+            v = quant[i] * math.floor(v / quant[i] + 0.5)
+        y[i] = v
+
+
+@_inline
+def _mode_code(mode, s):
+    """Friction mode as recorded: free 0, stuck 1, slipping forwards 2, backwards 3."""
+    return mode if mode != SLIP else (2 if s > 0 else 3)
+
+
+@_inline
+def _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, code):
+    """Write row ``k`` of the recorded history."""
+    for i in range(x.size):
+        X[k, i] = x[i]
+    for i in range(z.size):
+        Z[k, i] = z[i]
+    for j in range(a.size):
+        C[k, j] = cmd[j]
+        A[k, j] = a[j]
+    FF[k] = Ff
+    MODE[k] = code
+
+
 @_jit
 def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     """Run one closed loop for ``loop.n_steps`` samples; returns (rows, events).
@@ -414,13 +446,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     while True:
         t = k * T
         # ---- 1. sample the sensors
-        for i in range(ny):
-            v = x[meas[i]]
-            if noise_std[i] > 0.0:
-                v += noise_std[i] * np.random.standard_normal()  # noqa: NPY002
-            if quant[i] > 0.0:
-                v = quant[i] * math.floor(v / quant[i] + 0.5)
-            y[i] = v
+        _sample(x, meas, noise_std, quant, y)
         kk = min(k, n_steps - 1)
         for i in range(r.size):
             r[i] = refs[kk, i]
@@ -468,17 +494,9 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
             Ff = _deriv(rhs, p, x, a, cmd, tau, mode, s, yaw, fidx, Fk, ub, f0b, f1b,
                     dxt, dat)  # fmt: skip
         if record:
-            for i in range(n):
-                X[k, i] = x[i]
-            for i in range(nz):
-                Z[k, i] = z[i]
-            for j in range(m):
-                C[k, j] = cmd[j]
-                A[k, j] = a[j]
+            _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, _mode_code(mode, s))
             if fidx >= 0:
                 A[k, fidx] = a[fidx] + Ff
-            FF[k] = Ff
-            MODE[k] = mode if mode != SLIP else (2 if s > 0 else 3)
         rows = k + 1
         if pitch_idx >= 0:
             max_p = max(max_p, abs(x[pitch_idx]))
@@ -633,16 +651,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         if stop:
             if record:
                 # the state at the fall, as the last row
-                kr = k + 1
-                for i in range(n):
-                    X[kr, i] = x[i]
-                for i in range(nz):
-                    Z[kr, i] = z[i]
-                for j in range(m):
-                    C[kr, j] = cmd[j]
-                    A[kr, j] = a[j]
-                FF[kr] = 0.0
-                MODE[kr] = mode if mode != SLIP else (2 if s > 0 else 3)
+                _record_row(X, Z, C, A, FF, MODE, k + 1, x, z, cmd, a, 0.0, _mode_code(mode, s))
             rows = k + 2
             if pitch_idx >= 0 and math.isfinite(x[pitch_idx]):
                 max_p = max(max_p, abs(x[pitch_idx]))
