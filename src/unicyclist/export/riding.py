@@ -1,0 +1,125 @@
+"""The riding controllers the firmware export offers, by name.
+
+Each entry builds the controller for a robot, a design spec and the nonlinear plant it
+will ride (longitudinal and lateral loops together, in one step function), exactly as
+the simulator's scenarios build it, so that the firmware is the controller the scenarios
+judged. Adding a controller is one :func:`register` call: the C is translated from its
+compiled step, whatever that step is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from unicyclist.design.spec import DesignSpec
+from unicyclist.errors import UnicyclistError
+from unicyclist.params import Parameters
+from unicyclist.sim.plants import Plant
+
+__all__ = ["RIDING", "RidingController", "get", "names", "register"]
+
+
+@dataclass(frozen=True)
+class RidingController:
+    """A controller the firmware export can generate."""
+
+    name: str
+    summary: str
+    """One line for ``unicyclist export firmware --help``."""
+    build: Callable[[Parameters, DesignSpec, Plant], Any]
+    """Returns a controller with ``bind(plant)`` (a :class:`unicyclist.sim.controllers.
+    BoundController` with a compiled step)."""
+    scenario: str
+    """The simulator scenario that rides this controller."""
+
+
+RIDING: dict[str, RidingController] = {}
+
+
+def register(rc: RidingController) -> RidingController:
+    """Offer a controller to the export (an existing name is an error)."""
+    if rc.name in RIDING:
+        raise UnicyclistError(f"riding controller {rc.name!r} is already registered")
+    RIDING[rc.name] = rc
+    return rc
+
+
+def names() -> list[str]:
+    return list(RIDING)
+
+
+def get(name: str) -> RidingController:
+    try:
+        return RIDING[name]
+    except KeyError:
+        raise UnicyclistError(
+            f"controller = {name!r} is not one the firmware export offers; "
+            f"expected one of {', '.join(RIDING)}"
+        ) from None
+
+
+def _lqg(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
+    from unicyclist.design.lateral import design_lateral
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.sim import controllers as ctl
+
+    T = spec.sample_period
+    return ctl.combine(
+        ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T),
+        ctl.lateral_lqg(design_lateral(params, spec.lateral), T),
+    )
+
+
+def _discrete_lqg(gains: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
+    def build(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
+        from unicyclist.sim.scenario_schedule import ramp_controller
+
+        return ramp_controller(params, spec, plant, gains=gains)
+
+    return build
+
+
+def _bang_bang(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
+    from unicyclist.design.bangbang import BangBangSettings
+    from unicyclist.sim.scenario_bangbang import bang_bang_controller
+
+    s = BangBangSettings(sample_period=spec.sample_period)
+    return bang_bang_controller(params, spec, plant, s, gains="scheduled")
+
+
+register(
+    RidingController(
+        "lqg",
+        "continuous LQG designs of chapters 3 and 4, discretised (zero-order hold)",
+        _lqg,
+        "fig-4.8.2.5",
+    )
+)
+register(
+    RidingController(
+        "fixed-lqg",
+        "discrete lateral LQG frozen at the design wheel speed, longitudinal LQG",
+        _discrete_lqg("fixed"),
+        "schedule-ramp",
+    )
+)
+register(
+    RidingController(
+        "scheduled-lqg",
+        "discrete lateral LQG scheduled on the measured wheel speed (chapter 5), "
+        "longitudinal LQG",
+        _discrete_lqg("scheduled"),
+        "schedule-ramp",
+    )
+)
+register(
+    RidingController(
+        "bang-bang",
+        "scheduled bang-bang turntable pulses with the friction estimator (chapter 6), "
+        "longitudinal LQG",
+        _bang_bang,
+        "fig-6.6.1",
+    )
+)
