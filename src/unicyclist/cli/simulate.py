@@ -62,6 +62,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stiction / kinematic friction (default 1.5, as 6.6 assumes)",
     )
     p.add_argument("--out", metavar="DIR", help="output folder (default: sim-SCENARIO)")
+    p.add_argument(
+        "--controller",
+        metavar="c:DIR",
+        help="ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
+        "instead of the scenario's Python controller",
+    )
     seen: set[str] = set()
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
@@ -120,9 +126,18 @@ def run(args: argparse.Namespace) -> int:
         "sensors": sensors,
         "options": options,
     }
-    result = scenarios.run(sc.name, params, spec, plant=kind, **common)
+    if args.controller:
+        from unicyclist.export.compiled import with_c_controller
+        from unicyclist.sim.loop import simulate
+
+        sim = scenarios.build(sc.name, params, spec, plant=kind, **common)
+        result = simulate(with_c_controller(sim, args.controller))
+    else:
+        result = scenarios.run(sc.name, params, spec, plant=kind, **common)
     runs = {kind: result}
-    if kind != "linear" and sc.compare_linear and "linear" in sc.plants:
+    if args.controller:
+        pass  # the firmware rides the nonlinear plant only
+    elif kind != "linear" and sc.compare_linear and "linear" in sc.plants:
         runs = {"linear": scenarios.run(sc.name, params, spec, plant="linear", **common), **runs}
 
     out = Path(args.out or f"sim-{sc.name}")

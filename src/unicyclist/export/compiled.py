@@ -227,12 +227,15 @@ class CFirmware:
         self._lib.uc_host_init(z[runtime.NREC :].ctypes.data)
         a = runtime.adapter_constants(plant.state_names, tuple(reference_names),
                                       plant.input_names)  # fmt: skip
+        names: tuple[str, ...] = ()
+        if self.manifest.get("precision") == "double":  # the state struct holds doubles
+            names = tuple(self.manifest.get("state_names", ()))[: self.state_reals()]
         return BoundController(
             name=self.name,
             step=self._step,
             constants=a,
             initial_state=z,
-            state_names=runtime.RECORD,
+            state_names=runtime.RECORD + names,
             reference_names=tuple(reference_names),
             description={"name": self.name, "type": "compiled C firmware",
                          "controller": self.manifest.get("controller"),

@@ -505,10 +505,16 @@ def python_bound(fw: Firmware, reference_names: tuple[str, ...] | None = None) -
         step=_python_step(fw.kernel),
         constants=np.ascontiguousarray(np.concatenate([a, fw.constants])),
         initial_state=np.concatenate([np.zeros(runtime.NREC), fw.initial_state]),
-        state_names=runtime.RECORD,
+        state_names=runtime.RECORD + state_names(fw),
         reference_names=refs,
         description={"name": fw.controller, "type": "firmware step (Python)"},
     )
+
+
+def state_names(fw: Firmware) -> tuple[str, ...]:
+    """Names of the firmware state's leading entries: the last good value of each
+    channel, then the controller's own states."""
+    return tuple(f"{n}_last" for n in runtime.CHANNELS) + tuple(fw.bound.state_names)
 
 
 _STEPS: dict[int, Any] = {}
@@ -635,6 +641,7 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
         "controller": fw.controller,
         "controller_description": _jsonable(fw.bound.description),
         "plant_states": list(fw.plant.state_names),
+        "state_names": list(state_names(fw)),
         "precision": fw.precision,
         "sample_period": fw.sample_period,
         "schedule_range": list(fw.schedule) if fw.schedule is not None else None,
@@ -674,3 +681,14 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def replay(fw: Firmware, rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Python firmware step on rows of ``INPUT_COLUMNS`` (time first), from its
+    initial state: rows of Gamma_w, Gamma_t, status."""
+    rows = np.ascontiguousarray(np.atleast_2d(rows), dtype=float)
+    out = np.zeros((rows.shape[0], 3))
+    z = fw.initial_state.copy()
+    inputs = np.ascontiguousarray(rows[:, 1 : 1 + runtime.NCH])
+    runtime.replay(fw.kernel, np.ascontiguousarray(rows[:, 0]), inputs, fw.constants, z, out)
+    return out

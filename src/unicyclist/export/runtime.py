@@ -265,3 +265,15 @@ def python_firmware_step(kernel):  # type: ignore[no-untyped-def]
         adapter_outputs(z, u, c)
 
     return step
+
+
+@nb.njit(cache=False, nogil=True, error_model="numpy")
+def replay(kernel, times, inputs, c, z, out):  # pragma: no cover - compiled
+    """Run :func:`firmware_step` over a table of inputs (rows of CHANNELS at ``times``),
+    from state ``z``; writes rows of Gamma_w, Gamma_t, status into ``out``."""
+    tq = np.empty(2)
+    for k in range(times.size):
+        st = firmware_step(times[k], inputs[k], tq, z, c, kernel)
+        out[k, 0] = tq[0]
+        out[k, 1] = tq[1]
+        out[k, 2] = st

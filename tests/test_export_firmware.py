@@ -1,0 +1,318 @@
+"""The exported C firmware against the Python controllers it is generated from: the CSV
+harness on the test vectors, sensor faults in every channel, the closed loop on the full
+nonlinear plant (double and single precision), the strict compile, the Cortex-M4F
+cross-compile and the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from unicyclist.design.spec import thesis_spec
+from unicyclist.export import riding, runtime
+from unicyclist.export.compiled import (
+    c_compiler,
+    compile_firmware,
+    cross_compile,
+    run_harness,
+    with_c_controller,
+)
+from unicyclist.export.generate import (
+    INPUT_COLUMNS,
+    build_firmware,
+    c_sources,
+    replay,
+    write_firmware,
+)
+from unicyclist.params import preset
+from unicyclist.sim import scenarios
+from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.loop import simulate
+
+pytestmark = pytest.mark.skipif(
+    c_compiler() is None, reason="no C compiler on this machine: the firmware cannot be built"
+)
+
+LIMITS = (10.0, 5.0)  # motor N m
+CONTROLLERS = riding.names()
+
+
+@pytest.fixture(scope="module")
+def thesis():
+    return preset("thesis"), thesis_spec()
+
+
+@pytest.fixture(scope="module")
+def exported(thesis, tmp_path_factory):
+    """name -> (Firmware, folder, harness program), double precision."""
+    p, spec = thesis
+    out = {}
+    for name in CONTROLLERS:
+        fw = build_firmware(p, spec, name, torque_limits=LIMITS)
+        d = tmp_path_factory.mktemp(name)
+        write_firmware(fw, d)
+        exe = compile_firmware(d, d / "harness")
+        out[name] = (fw, d, exe)
+    return out
+
+
+def _csv(rows):
+    lines = [",".join(INPUT_COLUMNS)]
+    lines += [",".join(f"{v:.17g}" for v in r) for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_harness_reproduces_test_vectors(exported, name):
+    """The compiled harness gives the Python controller's torques on the closed-loop
+    test vectors within 1e-9 N m, and the same status at every sample."""
+    fw, d, exe = exported[name]
+    text = (d / "test_vectors.csv").read_text()
+    header = text.splitlines()[0].split(",")
+    assert header == [*INPUT_COLUMNS, "Gamma_w", "Gamma_t", "status"]
+    ref = np.loadtxt(d / "test_vectors.csv", delimiter=",", skiprows=1)
+    assert ref.shape[0] >= 1000
+    got = run_harness(exe, text)
+    assert got.shape == (ref.shape[0], 3)
+    np.testing.assert_allclose(got[:, :2], ref[:, -3:-1], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(got[:, 2], ref[:, -1])
+    # the run exercised the controller: both motors work, the heading turned
+    assert np.abs(ref[:, -3]).max() > 1e-3 and np.abs(ref[:, -2]).max() > 1e-3
+    assert ref[-1, INPUT_COLUMNS.index("psi_meas")] > 0.5
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_c_is_self_contained(exported, name):
+    """C99 with only math.h, stdint.h, stddef.h; no heap; no writable global data;
+    the gains as one const table printed with full precision."""
+    fw, d, exe = exported[name]
+    src = (d / "unicyclist_controller.c").read_text()
+    hdr = (d / "unicyclist_controller.h").read_text()
+    inc = set(re.findall(r"#include [<\"]([^>\"]+)[>\"]", src + hdr))
+    assert inc == {"math.h", "stdint.h", "stddef.h", "unicyclist_controller.h"}
+    assert not re.search(r"\b(malloc|calloc|realloc|free)\b", src)
+    for m in re.finditer(r"^static (?!const)(?!\w+ \*?uc_\w+\()(.*)$", src, re.M):
+        pytest.fail(f"writable static: {m.group(0)}")
+    # every constant of the controller appears with full precision in the table
+    table = re.search(r"UC_C\[\d+\] = \{(.*?)\};", src, re.S).group(1)
+    vals = np.array([float(v) for v in table.replace("\n", " ").split(",")])
+    np.testing.assert_array_equal(vals, fw.constants)
+    obj = d / "controller.o"
+    subprocess.run([c_compiler(), "-std=c99", "-O2", "-c", str(d / "unicyclist_controller.c"),
+                    "-o", str(obj)], check=True)  # fmt: skip
+    if shutil.which("size"):
+        out = subprocess.run(["size", "-A", str(obj)], capture_output=True, text=True).stdout
+        for ln in out.splitlines():
+            parts = ln.split()
+            if parts and parts[0] in (".data", ".bss"):
+                assert int(parts[1]) == 0, ln
+
+
+def _nominal(fw, n):
+    W = fw.spec.lateral.wheel_speed
+    rows = np.zeros((n, len(INPUT_COLUMNS)))
+    rows[:, 0] = np.arange(n) * fw.sample_period
+    rows[:, 1 + runtime.CHANNELS.index("Omega")] = W
+    rows[:, 1 + runtime.CHANNELS.index("Omega_c")] = W
+    return rows
+
+
+@pytest.mark.parametrize("name", ["bang-bang", "scheduled-lqg", "lqg"])
+def test_fault_inputs_every_channel(exported, name):
+    """NaN, +-inf and huge values in each channel: finite torques within the limits,
+    the channel's status bit, and the same answer from C and Python."""
+    fw, d, exe = exported[name]
+    faults = [math.nan, math.inf, -math.inf, 1e300, -1e300]
+    blocks = []
+    expect = []
+    for k, ch in enumerate(runtime.CHANNELS):
+        for v in faults:
+            rows = _nominal(fw, 12)
+            rows[4:8, 1 + k] = v  # four bad samples amid good ones
+            blocks.append(rows)
+            bit = runtime.ST_INVALID + k if not math.isfinite(v) else runtime.ST_RANGE + k
+            expect.append((ch, v, bit))
+    for rows, (ch, v, bit) in zip(blocks, expect, strict=True):
+        got = run_harness(exe, _csv(rows).replace("inf", "inf"))
+        py = replay(fw, rows)
+        np.testing.assert_array_equal(got, py, err_msg=f"{ch} = {v}")
+        assert np.all(np.isfinite(got[:, :2])), (ch, v)
+        assert np.all(np.abs(got[:, 0]) <= LIMITS[0]) and np.all(np.abs(got[:, 1]) <= LIMITS[1])
+        st = got[:, 2].astype(np.int64)
+        assert np.all((st[4:8] >> bit) & 1 == 1), (ch, v, st[4:8])
+        assert np.all((st[:4] >> bit) & 1 == 0) and np.all((st[8:] >> bit) & 1 == 0)
+        # no other channel is flagged
+        others = (st[4:8] & ((1 << 20) - 1)) & ~(1 << bit)
+        assert np.all(others == 0), (ch, v)
+
+
+def test_torque_limit_and_schedule_flags(thesis, tmp_path):
+    """A pitch at the clamp asks for more wheel torque than the motor has: limited and
+    flagged; a wheel speed outside the schedule is flagged (the lookup holds its end)."""
+    p, spec = thesis
+    lim = (0.5, 0.02)
+    fw = build_firmware(p, spec, "scheduled-lqg", torque_limits=lim)
+    write_firmware(fw, tmp_path, vectors=False)
+    exe = compile_firmware(tmp_path, tmp_path / "harness")
+    rows = _nominal(fw, 30)
+    rows[:, 1 + runtime.CHANNELS.index("theta")] = 1.5
+    rows[:, 1 + runtime.CHANNELS.index("phi")] = 0.5
+    lo, hi = fw.schedule
+    rows[15:, 1 + runtime.CHANNELS.index("Omega")] = 1.5 * hi
+    got = run_harness(exe, _csv(rows))
+    np.testing.assert_array_equal(got, replay(fw, rows))
+    st = got[:, 2].astype(np.int64)
+    for k, bit in ((0, runtime.ST_LIMIT_W), (1, runtime.ST_LIMIT_T)):
+        at = np.abs(got[:, k]) == lim[k]
+        assert np.all(np.abs(got[:, k]) <= lim[k])
+        assert at[10:].sum() >= 15  # once the observer has caught up the motor saturates
+        np.testing.assert_array_equal((st >> bit) & 1, at.astype(np.int64))
+    sched = (st >> runtime.ST_SCHEDULE) & 1
+    assert sched[15:].all() and not sched[:15].any()
+
+
+def test_nonfinite_torque_restarts_controller(thesis):
+    """A controller that produces NaN (a broken design) gives zero torque, the fault bit,
+    and starts again from its initial state."""
+    p, spec = thesis
+    fw = build_firmware(p, spec, "lqg", torque_limits=LIMITS)
+    c = fw.constants.copy()
+    o = int(c[runtime.F_INNER])  # the compensator: nz, nv, nw, Phi, Gamma, C, D, ...
+    nz, nv, nw = (int(v) for v in c[o : o + 3])
+    o_d = o + 3 + nz * nz + nz * nv + nw * nz
+    c[o_d : o_d + nw * nv] = math.nan  # a NaN feedthrough: every torque is NaN
+    broken = type(fw)(**{**fw.__dict__, "constants": c})
+    rows = _nominal(broken, 3)
+    got = replay(broken, rows)
+    np.testing.assert_array_equal(got[:, :2], 0.0)
+    assert np.all(got[:, 2].astype(np.int64) >> runtime.ST_FAULT & 1)
+    z = broken.initial_state.copy()
+    runtime.replay(broken.kernel, rows[:, 0].copy(), np.ascontiguousarray(rows[:, 1:]), c, z,
+                   np.zeros((3, 3)))  # fmt: skip
+    n = runtime.NCH
+    np.testing.assert_array_equal(z[n:], broken.initial_state[n:])  # restarted
+
+
+CLOSED_LOOP = [
+    ("lqg", "fig-4.8.2.5", {}),
+    ("bang-bang", "fig-6.6.1", {}),
+    ("scheduled-lqg", "schedule-ramp", {}),
+    ("fixed-lqg", "schedule-ramp", {"gains": "fixed"}),
+    ("lqg", "ride-turn", {}),
+]
+
+
+@pytest.mark.parametrize(("name", "scenario", "options"), CLOSED_LOOP)
+def test_closed_loop_c_equals_python(exported, thesis, name, scenario, options):
+    """On the full nonlinear plant the C controller in the loop gives the scenario's
+    Python controller's torques within 1e-9 N m at every sample, trajectories within
+    1e-6 rad, and the same events (stick-slip, falls)."""
+    p, spec = thesis
+    fw, d, exe = exported[name]
+    sim = scenarios.build(scenario, p, spec, plant="full", options=options)
+    sim = sim.with_(actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS))))
+    a = simulate(sim)
+    b = simulate(with_c_controller(sim, f"c:{d}"))
+    assert a.time.shape == b.time.shape
+    np.testing.assert_allclose(b.commands, a.commands, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.states, a.states, rtol=0, atol=1e-6)
+    assert [(e.kind, e.time) for e in a.events] == [(e.kind, e.time) for e in b.events]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "scenario", "options"), CLOSED_LOOP)
+def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
+    """Single precision: the same outcome (fall or not, at the same sample); the linear
+    controllers keep the heading within 1e-3 rad of the double-precision run. The
+    bang-bang pulses are quantised to whole samples, so a rounding difference flips one
+    pulse once the limit cycle runs; until the loop settles the heading agrees within
+    1e-3 rad, and afterwards it stays in the limit cycle around the command."""
+    p, spec = thesis
+    fw = build_firmware(p, spec, name, precision="float", torque_limits=LIMITS)
+    write_firmware(fw, tmp_path, vectors=False)
+    sim = scenarios.build(scenario, p, spec, plant="full", options=options)
+    sim = sim.with_(actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS))))
+    a = simulate(sim)
+    b = simulate(with_c_controller(sim, f"c:{tmp_path}"))
+    assert a.time.shape == b.time.shape
+    assert (a.stop_event is None) == (b.stop_event is None)
+    ipsi = a.state_names.index("psi")
+    dpsi = np.abs(a.states[:, ipsi] - b.states[:, ipsi])
+    if a.stop_event is not None:  # compare the ride, not the tumble after the fall
+        dpsi = dpsi[a.time < a.stop_event.time - 1.0]
+    if name == "bang-bang":
+        assert dpsi[a.time <= 4.0].max() < 1e-3
+        psi_c = 1.0
+        assert abs(b.states[-1, ipsi] - psi_c) < 0.1
+    else:
+        assert dpsi.max() < 1e-3
+        assert [e.kind for e in a.events] == [e.kind for e in b.events]
+
+
+def test_cross_compile_cortex_m4(exported):
+    """Cortex-M4F object within 32 KiB of code and constants (skipped without the
+    compiler; .ci/run installs Debian's gcc-arm-none-eabi)."""
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    for name, (fw, d, exe) in exported.items():
+        s = cross_compile(d)
+        assert s is not None and s["data"] == 0
+        assert 0 < s["text"] + s["rodata"] <= 32 * 1024, (name, s)
+
+
+def test_manifest(exported):
+    fw, d, exe = exported["bang-bang"]
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["controller"] == "bang-bang" and m["precision"] == "double"
+    assert m["sample_period"] == fw.sample_period
+    assert m["schedule_range"] == list(fw.schedule)
+    assert m["sizes"]["state_bytes"] <= 1024
+    assert m["torque_limits"] == {"Gamma_w": LIMITS[0], "Gamma_t": LIMITS[1]}
+    assert m["test_vectors"] > 0
+    readme = (d / "README.md").read_text()
+    assert "cc -std=c99" in readme and "uc_step(&state" in readme
+
+
+def test_generation_is_deterministic(exported):
+    fw, d, exe = exported["fixed-lqg"]
+    assert c_sources(fw)["unicyclist_controller.c"] == (d / "unicyclist_controller.c").read_text()
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
+                          text=True, cwd=cwd)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_cli_export_and_simulate(tmp_path):
+    d = tmp_path / "fw"
+    p = _cli("export", "firmware", "--controller", "fixed-lqg", "--torque-limit", "10", "5",
+             "--out", str(d))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rep = json.loads(p.stdout)
+    assert rep["max_abs_torque_diff"] <= 1e-9 and rep["status_equal"]
+    for f in ("unicyclist_controller.h", "unicyclist_controller.c", "harness.c",
+              "test_vectors.csv", "manifest.json", "README.md"):  # fmt: skip
+        assert (d / f).is_file()
+    s = _cli("simulate", "fig-4.8.2.5", "--plant", "full", "--duration", "2", "--controller",
+             f"c:{d}", "--out", str(tmp_path / "sim"))  # fmt: skip
+    assert s.returncode == 0, s.stderr
+    assert json.loads(s.stdout)["status"] == "completed"
+
+
+def test_cli_bad_input(tmp_path):
+    p = _cli("export", "firmware", "--controller", "nope", "--out", str(tmp_path))
+    assert p.returncode == 2 and "nope" in p.stderr
+    p = _cli("export", "firmware", "--range", "psi_dot", "3", "1", "--out", str(tmp_path))
+    assert p.returncode == 2 and "lo < hi" in p.stderr and "Traceback" not in p.stderr
+    p = _cli("export", "firmware", "--torque-limit", "0", "1", "--out", str(tmp_path))
+    assert p.returncode == 2 and "Gamma_w" in p.stderr and "Traceback" not in p.stderr
+    p = _cli("simulate", "fig-4.8.2.5", "--plant", "full", "--controller", f"c:{tmp_path}/x")
+    assert p.returncode == 2 and "manifest.json" in p.stderr and "Traceback" not in p.stderr
