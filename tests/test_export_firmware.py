@@ -73,7 +73,7 @@ def _csv(rows):
 def test_harness_reproduces_test_vectors(exported, name):
     """The compiled harness gives the Python controller's torques on the closed-loop
     test vectors within 1e-9 N m, and the same status at every sample."""
-    fw, d, exe = exported[name]
+    _fw, d, exe = exported[name]
     text = (d / "test_vectors.csv").read_text()
     header = text.splitlines()[0].split(",")
     assert header == [*INPUT_COLUMNS, "Gamma_w", "Gamma_t", "status"]
@@ -92,7 +92,7 @@ def test_harness_reproduces_test_vectors(exported, name):
 def test_c_is_self_contained(exported, name):
     """C99 with only math.h, stdint.h, stddef.h; no heap; no writable global data;
     the gains as one const table printed with full precision."""
-    fw, d, exe = exported[name]
+    fw, d, _exe = exported[name]
     src = (d / "unicyclist_controller.c").read_text()
     hdr = (d / "unicyclist_controller.h").read_text()
     inc = set(re.findall(r"#include [<\"]([^>\"]+)[>\"]", src + hdr))
@@ -128,7 +128,7 @@ def _nominal(fw, n):
 def test_fault_inputs_every_channel(exported, name):
     """NaN, +-inf and huge values in each channel: finite torques within the limits,
     the channel's status bit, and the same answer from C and Python."""
-    fw, d, exe = exported[name]
+    fw, _d, exe = exported[name]
     faults = [math.nan, math.inf, -math.inf, 1e300, -1e300]
     blocks = []
     expect = []
@@ -164,7 +164,7 @@ def test_torque_limit_and_schedule_flags(thesis, tmp_path):
     rows = _nominal(fw, 30)
     rows[:, 1 + runtime.CHANNELS.index("theta")] = 1.5
     rows[:, 1 + runtime.CHANNELS.index("phi")] = 0.5
-    lo, hi = fw.schedule
+    _lo, hi = fw.schedule
     rows[15:, 1 + runtime.CHANNELS.index("Omega")] = 1.5 * hi
     got = run_harness(exe, _csv(rows))
     np.testing.assert_array_equal(got, replay(fw, rows))
@@ -215,9 +215,11 @@ def test_closed_loop_c_equals_python(exported, thesis, name, scenario, options):
     Python controller's torques within 1e-9 N m at every sample, trajectories within
     1e-6 rad, and the same events (stick-slip, falls)."""
     p, spec = thesis
-    fw, d, exe = exported[name]
+    _fw, d, _exe = exported[name]
     sim = scenarios.build(scenario, p, spec, plant="full", options=options)
-    sim = sim.with_(actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS))))
+    sim = sim.with_(
+        actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS, strict=False)))
+    )
     a = simulate(sim)
     b = simulate(with_c_controller(sim, f"c:{d}"))
     assert a.time.shape == b.time.shape
@@ -238,7 +240,9 @@ def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
     fw = build_firmware(p, spec, name, precision="float", torque_limits=LIMITS)
     write_firmware(fw, tmp_path, vectors=False)
     sim = scenarios.build(scenario, p, spec, plant="full", options=options)
-    sim = sim.with_(actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS))))
+    sim = sim.with_(
+        actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS, strict=False)))
+    )
     a = simulate(sim)
     b = simulate(with_c_controller(sim, f"c:{tmp_path}"))
     assert a.time.shape == b.time.shape
@@ -261,14 +265,14 @@ def test_cross_compile_cortex_m4(exported):
     compiler; .ci/run installs Debian's gcc-arm-none-eabi)."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
-    for name, (fw, d, exe) in exported.items():
+    for name, (_fw, d, _exe) in exported.items():
         s = cross_compile(d)
         assert s is not None and s["data"] == 0
         assert 0 < s["text"] + s["rodata"] <= 32 * 1024, (name, s)
 
 
 def test_manifest(exported):
-    fw, d, exe = exported["bang-bang"]
+    fw, d, _exe = exported["bang-bang"]
     m = json.loads((d / "manifest.json").read_text())
     assert m["controller"] == "bang-bang" and m["precision"] == "double"
     assert m["sample_period"] == fw.sample_period
@@ -281,7 +285,7 @@ def test_manifest(exported):
 
 
 def test_generation_is_deterministic(exported):
-    fw, d, exe = exported["fixed-lqg"]
+    fw, d, _exe = exported["fixed-lqg"]
     assert c_sources(fw)["unicyclist_controller.c"] == (d / "unicyclist_controller.c").read_text()
 
 

@@ -89,9 +89,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             ranges[name] = (float(lo), float(hi))
         except ValueError:
-            raise UnicyclistError(
-                f"--range {name} {lo} {hi}: LO and HI must be numbers"
-            ) from None
+            raise UnicyclistError(f"--range {name} {lo} {hi}: LO and HI must be numbers") from None
     fw = build_firmware(
         params_from(args),
         spec_from(args),

@@ -237,9 +237,12 @@ class CFirmware:
             initial_state=z,
             state_names=runtime.RECORD + names,
             reference_names=tuple(reference_names),
-            description={"name": self.name, "type": "compiled C firmware",
-                         "controller": self.manifest.get("controller"),
-                         "precision": self.manifest.get("precision")},  # fmt: skip
+            description={
+                "name": self.name,
+                "type": "compiled C firmware",
+                "controller": self.manifest.get("controller"),
+                "precision": self.manifest.get("precision"),
+            },
         )
 
 

@@ -65,7 +65,7 @@ ground; the rates are far beyond any a balancing robot reaches."""
 
 FILES = ("unicyclist_controller.h", "unicyclist_controller.c", "harness.c",
          "test_vectors.csv", "manifest.json", "README.md")  # fmt: skip
-INPUT_COLUMNS = ("time",) + tuple(f"{n}_meas" for n in runtime.MEASUREMENTS) + runtime.COMMANDS
+INPUT_COLUMNS = ("time", *tuple(f"{n}_meas" for n in runtime.MEASUREMENTS), *runtime.COMMANDS)
 OUTPUT_COLUMNS = ("Gamma_w", "Gamma_t", "status")
 
 
@@ -242,8 +242,7 @@ def c_sources(fw: Firmware) -> dict[str, str]:
     lo, hi = fw.schedule if fw.schedule is not None else (None, None)
     p = fw.precision
     fields = "\n".join(
-        f"    uc_real {n}; /* {d} */"
-        for n, d in zip(runtime.CHANNELS, _CHANNEL_DOCS, strict=True)
+        f"    uc_real {n}; /* {d} */" for n, d in zip(runtime.CHANNELS, _CHANNEL_DOCS, strict=True)
     )
     sched_doc = (
         f"{lo:.17g} .. {hi:.17g} rad/s (outside: the end gains, UC_STATUS_OUTSIDE_SCHEDULE)"
@@ -635,8 +634,10 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
         nrows = rows.shape[0]
     real = 8 if fw.precision == "double" else 4
     manifest: dict[str, Any] = {
-        "robot": {"source": getattr(fw.params, "source", "parameters"),
-                  "parameters": fw.params.to_dict()},  # fmt: skip
+        "robot": {
+            "source": getattr(fw.params, "source", "parameters"),
+            "parameters": fw.params.to_dict(),
+        },
         "design": fw.spec.to_dict(),
         "controller": fw.controller,
         "controller_description": _jsonable(fw.bound.description),
@@ -645,8 +646,9 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
         "precision": fw.precision,
         "sample_period": fw.sample_period,
         "schedule_range": list(fw.schedule) if fw.schedule is not None else None,
-        "torque_limits": dict(zip(runtime.OUTPUTS, [_num(v) for v in fw.torque_limits],
-                                  strict=True)),  # fmt: skip
+        "torque_limits": dict(
+            zip(runtime.OUTPUTS, [_num(v) for v in fw.torque_limits], strict=True)
+        ),
         "input_ranges": {k: list(v) for k, v in fw.ranges.items()},
         "inputs": list(INPUT_COLUMNS),
         "outputs": list(OUTPUT_COLUMNS),

@@ -108,8 +108,7 @@ register(
 register(
     RidingController(
         "scheduled-lqg",
-        "discrete lateral LQG scheduled on the measured wheel speed (chapter 5), "
-        "longitudinal LQG",
+        "discrete lateral LQG scheduled on the measured wheel speed (chapter 5), longitudinal LQG",
         _discrete_lqg("scheduled"),
         "schedule-ramp",
     )

@@ -22,6 +22,7 @@ value of each channel followed by the controller's state.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -202,8 +203,7 @@ _SIG = types.void(types.float64, _V, _V, _V, _V, _V)
 # of the last sample (inputs, torques, status), so that result files show what the
 # firmware saw and did; its constants start with where the channels are in the engine's
 # measurement, reference and command vectors.
-RECORD: tuple[str, ...] = tuple(f"{n}_in" for n in CHANNELS) + ("Gamma_w_out", "Gamma_t_out",
-                                                                 "status")  # fmt: skip
+RECORD: tuple[str, ...] = (*(f"{n}_in" for n in CHANNELS), "Gamma_w_out", "Gamma_t_out", "status")
 NREC = len(RECORD)
 A_Y = 0  # NMEAS: index of each measurement in the engine's y (-1: none)
 A_R = A_Y + NMEAS  # 2: index of Omega_c, psi_c in the engine's r (-1: none)
@@ -248,7 +248,7 @@ def adapter_constants(
     return a
 
 
-def python_firmware_step(kernel):  # type: ignore[no-untyped-def]
+def python_firmware_step(kernel: Any) -> Any:
     """A controller step for the engine that runs :func:`firmware_step` around
     ``kernel`` (a step with the engine's signature), compiled by numba.
 
@@ -258,9 +258,7 @@ def python_firmware_step(kernel):  # type: ignore[no-untyped-def]
     @nb.cfunc(_SIG)
     def step(t, z, y, r, c, u):  # pragma: no cover - compiled
         adapter_inputs(z, y, r, c)
-        st = firmware_step(
-            t, z[:NCH], z[NCH : NCH + 2], z[NREC:], c[A_HEADER:], kernel
-        )
+        st = firmware_step(t, z[:NCH], z[NCH : NCH + 2], z[NREC:], c[A_HEADER:], kernel)
         z[NCH + 2] = st
         adapter_outputs(z, u, c)
 

@@ -390,7 +390,9 @@ class _FunctionTranslator:
                 tgts = [node.target]
             for t in tgts:
                 if isinstance(t, ast.Name):
-                    counts[t.id] = counts.get(t.id, 0) + (2 if isinstance(node, ast.For | ast.AugAssign) else 1)
+                    counts[t.id] = counts.get(t.id, 0) + (
+                        2 if isinstance(node, ast.For | ast.AugAssign) else 1
+                    )
         self.single = {n for n, k in counts.items() if k == 1 and n not in pnames}
         self.comments = self._comments()
 
@@ -431,9 +433,7 @@ class _FunctionTranslator:
                 break
         # parameters bound to constants but reassigned at run time become locals
         self.promoted = sorted((self.dyn - self.cparams) & set(self.params))
-        self.types: dict[str, str | None] = {
-            n: a.type for n, a in self.params.items() if isinstance(a, DynScalar)
-        }
+        self.types = {n: a.type for n, a in self.params.items() if isinstance(a, DynScalar)}
         for n in self.promoted:
             self.types[n] = _stype(self.params[n])
         self.ret: str | None = None
@@ -471,7 +471,7 @@ class _FunctionTranslator:
 
     def _finish(self, cname: str, ret_type: str | None) -> None:
         params = []
-        for n, a in self.params.items():
+        for a in self.params.values():
             if isinstance(a, DynArray):
                 params.append(f"uc_real *{a.expr}")
             elif isinstance(a, DynScalar):
@@ -755,7 +755,7 @@ class _FunctionTranslator:
         if isinstance(node, ast.BoolOp):
             vals = [self._expr(v) for v in node.values]
             is_and = isinstance(node.op, ast.And)
-            dyn = []
+            dyn: list[Any] = []
             for v in vals:
                 if _is_static(v):
                     if bool(v) != is_and:  # False in `and`, True in `or`: decides
@@ -767,20 +767,20 @@ class _FunctionTranslator:
                 dyn.append(v)
             if not dyn:
                 return vals[-1]
-            op = " && " if is_and else " || "
-            return DynScalar("(" + op.join(self._cbool(v) for v in dyn) + ")", INT)
+            sep = " && " if is_and else " || "
+            return DynScalar("(" + sep.join(self._cbool(v) for v in dyn) + ")", INT)
         if isinstance(node, ast.Compare):
             left = self._expr(node.left)
             parts: list[Any] = []
-            for op, comp in zip(node.ops, node.comparators, strict=True):
+            for cop, comp in zip(node.ops, node.comparators, strict=True):
                 right = self._expr(comp)
-                if type(op) not in _CMP:
-                    raise self.err(node, f"the comparison {type(op).__name__}")
+                if type(cop) not in _CMP:
+                    raise self.err(node, f"the comparison {type(cop).__name__}")
                 if _is_static(left) and _is_static(right):
-                    parts.append(bool(_PYCMP[type(op)](left, right)))
+                    parts.append(bool(_PYCMP[type(cop)](left, right)))
                 else:
                     parts.append(
-                        DynScalar(f"({self._c(left)} {_CMP[type(op)]} {self._c(right)})", INT)
+                        DynScalar(f"({self._c(left)} {_CMP[type(cop)]} {self._c(right)})", INT)
                     )
                 left = right
             if any(p is False for p in parts):
@@ -788,8 +788,10 @@ class _FunctionTranslator:
             dparts = [p for p in parts if not _is_static(p)]
             if not dparts:
                 return True
-            return dparts[0] if len(dparts) == 1 else DynScalar(
-                "(" + " && ".join(p.expr for p in dparts) + ")", INT
+            return (
+                dparts[0]
+                if len(dparts) == 1
+                else DynScalar("(" + " && ".join(p.expr for p in dparts) + ")", INT)
             )
         if isinstance(node, ast.IfExp):
             cond = self._expr(node.test)
