@@ -320,3 +320,24 @@ def test_cli_bad_input(tmp_path):
     assert p.returncode == 2 and "Gamma_w" in p.stderr and "Traceback" not in p.stderr
     p = _cli("simulate", "fig-4.8.2.5", "--plant", "full", "--controller", f"c:{tmp_path}/x")
     assert p.returncode == 2 and "manifest.json" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_other_robot_and_sample_period(tmp_path, precision):
+    """Another robot (heavier turntable, faster wheel), another sample period: the export
+    compiles with the strict flags and reproduces its own test vectors (exactly in
+    double precision, closely in single)."""
+    p = preset("thesis").replace(m_t=20.0, r_w=0.25)
+    spec = thesis_spec()
+    fw = build_firmware(p, spec, "fixed-lqg", precision=precision, sample_period=0.005,
+                        torque_limits=LIMITS)  # fmt: skip
+    write_firmware(fw, tmp_path)
+    hdr = (tmp_path / "unicyclist_controller.h").read_text()
+    T = re.search(r"#define UC_SAMPLE_PERIOD (\S+)", hdr).group(1)
+    assert float(T.rstrip("f")) == pytest.approx(0.005, rel=1e-7)
+    assert f"typedef {precision} uc_real;" in hdr
+    exe = compile_firmware(tmp_path, tmp_path / "harness")
+    ref = np.loadtxt(tmp_path / "test_vectors.csv", delimiter=",", skiprows=1)
+    got = run_harness(exe, (tmp_path / "test_vectors.csv").read_text())
+    tol = 1e-9 if precision == "double" else 1e-3
+    np.testing.assert_allclose(got[:, :2], ref[:, -3:-1], rtol=0, atol=tol)

@@ -242,7 +242,8 @@ def c_sources(fw: Firmware) -> dict[str, str]:
     lo, hi = fw.schedule if fw.schedule is not None else (None, None)
     p = fw.precision
     fields = "\n".join(
-        f"    uc_real {n}; /* {d} */" for n, d in zip(runtime.CHANNELS, _CHANNEL_DOCS, strict=True)
+        f"    uc_real {n}; /* {d}; valid {fw.ranges[n][0]:.17g} .. {fw.ranges[n][1]:.17g} */"
+        for n, d in zip(runtime.CHANNELS, _CHANNEL_DOCS, strict=True)
     )
     sched_doc = (
         f"{lo:.17g} .. {hi:.17g} rad/s (outside: the end gains, UC_STATUS_OUTSIDE_SCHEDULE)"
@@ -266,6 +267,9 @@ def c_sources(fw: Firmware) -> dict[str, str]:
    Gain schedule (wheel speed): {sched_doc}.
    Motor torque limits: {lim}.
    Status: bit set = that condition this sample (UC_STATUS_* below); 0 = all good.
+   A non-finite input is replaced by the channel's last good value, a finite input
+   outside its valid range (below) is clamped; the torques are always finite and within
+   the limits.
 
    Reentrant: all memory is in the caller's uc_state; no heap, no global mutable state.
    Precision: {p}. */

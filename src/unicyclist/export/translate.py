@@ -518,6 +518,10 @@ class _FunctionTranslator:
             self.comment_done = max(self.comment_done, end)
         return f" /* {own} */" if own else ""
 
+    def _skip_comments(self, node: ast.stmt) -> None:
+        if self.mode == "emit":
+            self.comment_done = max(self.comment_done, node.end_lineno or node.lineno)
+
     def _walk(self, body: list[ast.stmt], dynamic: bool, indent: int = 1) -> None:
         for i, st in enumerate(body):
             if (
@@ -583,7 +587,11 @@ class _FunctionTranslator:
         if isinstance(st, ast.If):
             cond = self._expr(st.test)
             if _is_static(cond):
+                # a branch decided by constants: only the taken one is emitted
+                if not cond:
+                    self._skip_comments(st.body[-1])
                 self._walk(st.body if cond else st.orelse, dynamic, indent)
+                self._skip_comments(st)
                 return
             self._emit(indent, f"if ({self._cbool(cond)}) {{{tail}")
             self._walk(st.body, True, indent + 1)
