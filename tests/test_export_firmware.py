@@ -124,7 +124,7 @@ def _nominal(fw, n):
     return rows
 
 
-@pytest.mark.parametrize("name", ["bang-bang", "scheduled-lqg", "lqg"])
+@pytest.mark.parametrize("name", ["bangbang", "scheduled", "lqg"])
 def test_fault_inputs_every_channel(exported, name):
     """NaN, +-inf and huge values in each channel: finite torques within the limits,
     the channel's status bit, and the same answer from C and Python."""
@@ -158,7 +158,7 @@ def test_torque_limit_and_schedule_flags(thesis, tmp_path):
     flagged; a wheel speed outside the schedule is flagged (the lookup holds its end)."""
     p, spec = thesis
     lim = (0.5, 0.02)
-    fw = build_firmware(p, spec, "scheduled-lqg", torque_limits=lim)
+    fw = build_firmware(p, spec, "scheduled", torque_limits=lim)
     write_firmware(fw, tmp_path, vectors=False)
     exe = compile_firmware(tmp_path, tmp_path / "harness")
     rows = _nominal(fw, 30)
@@ -202,9 +202,9 @@ def test_nonfinite_torque_restarts_controller(thesis):
 
 CLOSED_LOOP = [
     ("lqg", "fig-4.8.2.5", {}),
-    ("bang-bang", "fig-6.6.1", {}),
-    ("scheduled-lqg", "schedule-ramp", {}),
-    ("fixed-lqg", "schedule-ramp", {"gains": "fixed"}),
+    ("bangbang", "fig-6.6.1", {}),
+    ("scheduled", "schedule-ramp", {}),
+    ("fixed", "schedule-ramp", {"gains": "fixed"}),
     ("lqg", "ride-turn", {}),
 ]
 
@@ -251,7 +251,7 @@ def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
     dpsi = np.abs(a.states[:, ipsi] - b.states[:, ipsi])
     if a.stop_event is not None:  # compare the ride, not the tumble after the fall
         dpsi = dpsi[a.time < a.stop_event.time - 1.0]
-    if name == "bang-bang":
+    if name == "bangbang":
         assert dpsi[a.time <= 4.0].max() < 1e-3
         psi_c = 1.0
         assert abs(b.states[-1, ipsi] - psi_c) < 0.1
@@ -272,9 +272,9 @@ def test_cross_compile_cortex_m4(exported):
 
 
 def test_manifest(exported):
-    fw, d, _exe = exported["bang-bang"]
+    fw, d, _exe = exported["bangbang"]
     m = json.loads((d / "manifest.json").read_text())
-    assert m["controller"] == "bang-bang" and m["precision"] == "double"
+    assert m["controller"] == "bangbang" and m["precision"] == "double"
     assert m["sample_period"] == fw.sample_period
     assert m["schedule_range"] == list(fw.schedule)
     assert m["sizes"]["state_bytes"] <= 1024
@@ -285,7 +285,7 @@ def test_manifest(exported):
 
 
 def test_generation_is_deterministic(exported):
-    fw, d, _exe = exported["fixed-lqg"]
+    fw, d, _exe = exported["fixed"]
     assert c_sources(fw)["unicyclist_controller.c"] == (d / "unicyclist_controller.c").read_text()
 
 
@@ -297,7 +297,7 @@ def _cli(*args, cwd=None):
 @pytest.mark.slow
 def test_cli_export_and_simulate(tmp_path):
     d = tmp_path / "fw"
-    p = _cli("export", "firmware", "--controller", "fixed-lqg", "--torque-limit", "10", "5",
+    p = _cli("export", "firmware", "--controller", "fixed", "--torque-limit", "10", "5",
              "--out", str(d))  # fmt: skip
     assert p.returncode == 0, p.stderr
     rep = json.loads(p.stdout)
@@ -329,7 +329,7 @@ def test_other_robot_and_sample_period(tmp_path, precision):
     double precision, closely in single)."""
     p = preset("thesis").replace(m_t=20.0, r_w=0.25)
     spec = thesis_spec()
-    fw = build_firmware(p, spec, "fixed-lqg", precision=precision, sample_period=0.005,
+    fw = build_firmware(p, spec, "fixed", precision=precision, sample_period=0.005,
                         torque_limits=LIMITS)  # fmt: skip
     write_firmware(fw, tmp_path)
     hdr = (tmp_path / "unicyclist_controller.h").read_text()

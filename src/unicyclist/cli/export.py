@@ -45,9 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     f.add_argument(
         "--controller",
-        default="bang-bang",
+        default="bangbang",
         choices=riding.names(),
-        help="riding controller (default bang-bang): "
+        help="riding controller (default bangbang): "
         + "; ".join(f"{n}: {riding.get(n).summary}" for n in riding.names()),
     )
     f.add_argument(

@@ -115,7 +115,7 @@ def _limits(params: Parameters, torque_limits: tuple[float, float] | None) -> tu
 def build_firmware(
     params: Parameters,
     spec: DesignSpec,
-    controller: str = "bang-bang",
+    controller: str = "bangbang",
     *,
     precision: str = "double",
     sample_period: float | None = None,
@@ -130,8 +130,8 @@ def build_firmware(
     params, spec : Parameters, DesignSpec
         The robot and its design choices.
     controller : str
-        A name of :mod:`unicyclist.export.riding` (``lqg``, ``fixed-lqg``,
-        ``scheduled-lqg``, ``bang-bang``).
+        A name of :mod:`unicyclist.export.riding` (``lqg``, ``fixed``,
+        ``scheduled``, ``bangbang``).
     precision : {"double", "float"}
         The C type of every real.
     sample_period : float, optional

@@ -99,7 +99,7 @@ register(
 )
 register(
     RidingController(
-        "fixed-lqg",
+        "fixed",
         "discrete lateral LQG frozen at the design wheel speed, longitudinal LQG",
         _discrete_lqg("fixed"),
         "schedule-ramp",
@@ -107,7 +107,7 @@ register(
 )
 register(
     RidingController(
-        "scheduled-lqg",
+        "scheduled",
         "discrete lateral LQG scheduled on the measured wheel speed (chapter 5), longitudinal LQG",
         _discrete_lqg("scheduled"),
         "schedule-ramp",
@@ -115,7 +115,7 @@ register(
 )
 register(
     RidingController(
-        "bang-bang",
+        "bangbang",
         "scheduled bang-bang turntable pulses with the friction estimator (chapter 6), "
         "longitudinal LQG",
         _bang_bang,
