@@ -41,6 +41,7 @@ STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
 CORTEX_M4_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-mcpu=cortex-m4",
                    "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Os")  # fmt: skip
 SOURCES = ("unicyclist_controller.c", "harness.c")
+HEADER = "unicyclist_controller.h"
 
 
 def c_compiler() -> str | None:
@@ -75,7 +76,7 @@ def compile_firmware(folder: str | Path, out: str | Path, *, library: bool = Fal
     folder = Path(folder).resolve()
     cmd = [cc, *flags]
     if library:
-        cmd += ["-fPIC", "-shared", "-DUC_HARNESS_LIBRARY"]
+        cmd += ["-fPIC", "-shared", "-Wl,-Bsymbolic", "-DUC_HARNESS_LIBRARY"]
     cmd += [str(folder / s) for s in SOURCES] + ["-lm", "-o", str(Path(out).resolve())]
     _run(cmd, folder)
     return Path(out)
@@ -166,7 +167,6 @@ class CFirmware:
 
     folder: Path
     manifest: dict[str, Any] = field(init=False)
-    library: Path = field(init=False)
     _lib: Any = field(init=False, repr=False)
     _step: Any = field(init=False, repr=False)
 
@@ -182,22 +182,28 @@ class CFirmware:
             self.manifest = json.loads(mpath.read_text())
         except json.JSONDecodeError as exc:
             raise UnicyclistError(f"{mpath}: not valid JSON ({exc})") from None
-        for s in SOURCES:
+        for s in (*SOURCES, HEADER):
             if not (self.folder / s).is_file():
                 raise UnicyclistError(f"controller folder {str(self.folder)!r} lacks {s}")
-        build = Path(tempfile.mkdtemp(prefix="unicyclist-fw-"))
-        self.library = compile_firmware(self.folder, build / "libunicyclist_fw.so",
-                                        library=True)  # fmt: skip
-        self._lib = ctypes.CDLL(str(self.library))
-        f = self._lib.uc_host_step
-        f.restype = None
-        f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
-        self._lib.uc_host_state_size.restype = ctypes.c_size_t
-        self._lib.uc_host_init.argtypes = [ctypes.c_void_p]
-        self._lib.uc_host_init.restype = None
-        key = str(self.library)
+        import hashlib
+
+        key = hashlib.sha256(
+            b"".join((self.folder / n).read_bytes() for n in (*SOURCES, HEADER))
+        ).hexdigest()
         if key not in _STEPS:
-            _STEPS[key] = (self._lib, _c_step(f))
+            # the loaded library stays mapped after its file is removed
+            with tempfile.TemporaryDirectory(prefix="unicyclist-fw-") as tmp:
+                so = compile_firmware(self.folder, Path(tmp) / "libunicyclist_fw.so",
+                                      library=True)  # fmt: skip
+                lib = ctypes.CDLL(str(so))
+            f = lib.uc_host_step
+            f.restype = None
+            f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p]
+            lib.uc_host_state_size.restype = ctypes.c_size_t
+            lib.uc_host_init.argtypes = [ctypes.c_void_p]
+            lib.uc_host_init.restype = None
+            _STEPS[key] = (lib, _c_step(f))
+        self._lib = _STEPS[key][0]
         self._step = _STEPS[key][1]
 
     @property
