@@ -63,6 +63,24 @@ def _semantics(x, c, out):  # pragma: no cover - compiled
     out[13] = tmp[n - 1]
 
 
+@nb.njit(cache=True)
+def _tuples(x, c, out):  # pragma: no cover - compiled
+    """Tuple unpacking (values taken first), tuples indexed at run time, n-ary max."""
+    a, b = x[0], x[1]
+    a, b = b, a  # a swap needs temporaries
+    i0, f = (0, 0.5) if a > b else (1, 0.25)
+    v = (a, b, a * b, f)
+    s = 0.0
+    for j in range(4):
+        s += v[j] * (j + 1)
+    a = 100.0  # the tuple keeps the value it was built with
+    out[0] = s + v[0]
+    out[1] = max(x[0], x[1], 0.5) - min(x[0], -x[1], 0.25, f)
+    out[2] = i0
+    small = abs(b) < 1.0
+    out[3] = 1.0 if small and not a < 0.0 else -1.0
+
+
 def _build(tmp_path, func, nx, c, nout):
     tr = Translator("double")
     name, _ = tr.function(
@@ -79,7 +97,7 @@ static const uc_real UC_C[{c.size}] = {{ {table} }};
 {chr(10).join(helpers_for(funcs))}
 {funcs}
 void entry(uc_real *x, uc_real *out);
-void entry(uc_real *x, uc_real *out) {{ {name}(x, out); }}
+void entry(uc_real *x, uc_real *out) {{ (void)UC_C; {name}(x, out); }}
 """
     (tmp_path / "f.c").write_text(src)
     so = tmp_path / "f.so"
@@ -105,6 +123,18 @@ def test_python_semantics_kept(tmp_path):
         want = np.zeros(14)
         got = np.zeros(14)
         _semantics(x, c, want)
+        entry(x.ctypes.data, got.ctypes.data)
+        np.testing.assert_array_equal(got, want)
+
+
+@needs_cc
+def test_tuples(tmp_path):
+    entry, _ = _build(tmp_path, _tuples, 2, np.zeros(1), 4)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x = rng.normal(0, 2, 2)
+        want, got = np.zeros(4), np.zeros(4)
+        _tuples(x, np.zeros(1), want)
         entry(x.ctypes.data, got.ctypes.data)
         np.testing.assert_array_equal(got, want)
 

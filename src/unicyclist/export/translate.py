@@ -145,6 +145,13 @@ class _Builtin:
     name: str
 
 
+@dataclass(frozen=True)
+class _Tuple:
+    """A tuple of numbers: unpacked by assignment, or bound to a name as a local array."""
+
+    items: tuple[Any, ...]
+
+
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
     "if inline int long register restrict return short signed sizeof static struct switch "
@@ -388,7 +395,10 @@ class _FunctionTranslator:
                 tgts = [node.target]
             elif isinstance(node, ast.For):
                 tgts = [node.target]
+            flat: list[ast.expr] = []
             for t in tgts:
+                flat += t.elts if isinstance(t, ast.Tuple) else [t]
+            for t in flat:
                 if isinstance(t, ast.Name):
                     counts[t.id] = counts.get(t.id, 0) + (
                         2 if isinstance(node, ast.For | ast.AugAssign) else 1
@@ -574,6 +584,11 @@ class _FunctionTranslator:
                 raise self.err(st, "chained assignment")
             tgt = st.targets[0]
             value = self._expr(st.value)
+            if isinstance(tgt, ast.Tuple):
+                self._unpack(tgt, value, dynamic, indent, tail, st)
+                return
+            if isinstance(value, _Tuple):
+                value = self._tuple_array(value, st)
             self._store(tgt, value, dynamic, indent, tail, st)
             return
         if isinstance(st, ast.AnnAssign) and st.value is not None:
@@ -627,6 +642,38 @@ class _FunctionTranslator:
             self._emit(indent, f"return {self._c(v)};{tail}")
             return
         raise self.err(st, f"the statement {type(st).__name__}")
+
+    def _unpack(self, tgt: ast.Tuple, value: Any, dynamic: bool, indent: int, tail: str,
+                node: ast.stmt) -> None:  # fmt: skip
+        """``a, b = x, y``: every value is taken before any name is assigned."""
+        if not isinstance(value, _Tuple) or len(value.items) != len(tgt.elts):
+            raise self.err(node, "unpacking anything but a tuple of the same length")
+        items = list(value.items)
+        names = {e.id for e in tgt.elts if isinstance(e, ast.Name)}
+        if self.mode == "emit":
+            import re
+
+            for i, v in enumerate(items):
+                if isinstance(v, DynScalar) and any(
+                    re.search(rf"\b{_cname(n)}\b", v.expr) for n in names
+                ):
+                    self.tmp += 1
+                    tmp = f"t{self.tmp}"
+                    ctype = "uc_real" if v.type == REAL else "long"
+                    self.tmp_decls.append(f"{ctype} {tmp};")
+                    self._emit(indent, f"{tmp} = {v.expr};")
+                    items[i] = DynScalar(tmp, v.type)
+        for e, v in zip(tgt.elts, items, strict=True):
+            self._store(e, v, dynamic, indent, tail, node)
+            tail = ""
+
+    def _tuple_array(self, value: _Tuple, node: ast.AST) -> DynArray:
+        """A tuple bound to a name: a local array holding its values as they are now."""
+        arr = self._local_array(len(value.items), False, node, fill=False)
+        if self.mode == "emit":
+            for i, v in enumerate(value.items):
+                self.lines.append(f"    {arr.expr}[{i}] = {self._c(v)};")
+        return arr
 
     def _store(self, tgt: ast.expr, value: Any, dynamic: bool, indent: int, tail: str,
                node: ast.AST) -> None:  # fmt: skip
@@ -806,12 +853,25 @@ class _FunctionTranslator:
             if _is_static(cond):
                 return self._expr(node.body if cond else node.orelse)
             a, b = self._expr(node.body), self._expr(node.orelse)
+            if isinstance(a, _Tuple) and isinstance(b, _Tuple) and len(a.items) == len(b.items):
+                cb = self._cbool(cond)  # element by element
+                return _Tuple(tuple(
+                    DynScalar(f"({cb} ? {self._c(x)} : {self._c(y)})",
+                              _join(self._type(x), self._type(y)) or REAL)
+                    for x, y in zip(a.items, b.items, strict=True)
+                ))  # fmt: skip
             t = _join(self._type(a), self._type(b))
             return DynScalar(f"({self._cbool(cond)} ? {self._c(a)} : {self._c(b)})", t or REAL)
         if isinstance(node, ast.Subscript):
             return self._subscript(node)
         if isinstance(node, ast.Call):
             return self._call(node)
+        if isinstance(node, ast.Tuple):
+            items = tuple(self._expr(e) for e in node.elts)
+            for v in items:
+                if not (_is_static(v) or isinstance(v, DynScalar)):
+                    raise self.err(node, "a tuple of anything but numbers")
+            return _Tuple(items)
         raise self.err(node, f"the expression {type(node).__name__}")
 
     def _binop(self, op: ast.operator, a: Any, b: Any, node: ast.AST) -> Any:
@@ -912,7 +972,7 @@ class _FunctionTranslator:
         name = arr.cname if isinstance(arr, StaticArray) else arr.expr
         return DynScalar(f"{name}[{self._index(arr, idx, node)}]", REAL)
 
-    def _local_array(self, n: Any, zero: bool, node: ast.AST) -> DynArray:
+    def _local_array(self, n: Any, zero: bool, node: ast.AST, fill: bool = True) -> DynArray:
         if not _is_static(n) or not isinstance(_py(n), int) or n < 0:
             raise self.err(node, "an array whose size is known only at run time")
         if self.mode != "emit":
@@ -921,7 +981,7 @@ class _FunctionTranslator:
         name = f"a{self.tmp}"
         self.arrays.append(f"uc_real {name}[{max(int(n), 1)}];")
         init = "0" if self.precision == "double" else "0.0f"
-        if int(n) > 0:
+        if int(n) > 0 and fill:
             lines = f"for (i_{name} = 0; i_{name} < {int(n)}; ++i_{name}) {{ {name}[i_{name}] = {init}; }}"
             self.tmp_decls.append(f"long i_{name};")
             self.lines.append("    " + lines)
@@ -988,10 +1048,14 @@ class _FunctionTranslator:
             if ts[0] == INT:
                 return DynScalar(f"uc_iabs({cs[0]})", INT)
             return DynScalar(f"{m('fabs')}({cs[0]})", REAL)
-        if name in ("max", "min") and len(args) == 2:
-            if ts[0] == INT and ts[1] == INT:
-                return DynScalar(f"uc_i{name}({cs[0]}, {cs[1]})", INT)
-            return DynScalar(f"uc_f{name}({cs[0]}, {cs[1]})", REAL)
+        if name in ("max", "min") and len(args) >= 2:
+            acc, t = cs[0], ts[0]
+            for c2, t2 in zip(cs[1:], ts[1:], strict=True):  # Python: left to right
+                if t == INT and t2 == INT:
+                    acc = f"uc_i{name}({acc}, {c2})"
+                else:
+                    acc, t = f"uc_f{name}({acc}, {c2})", REAL
+            return DynScalar(acc, t)
         if name in ("math.floor", "math.ceil") and len(args) == 1:
             if ts[0] == INT:
                 return args[0]
