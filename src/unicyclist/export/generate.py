@@ -220,7 +220,24 @@ def _define_status() -> str:
 
 
 def c_sources(fw: Firmware) -> dict[str, str]:
-    """The header, source and harness of ``fw`` (file name -> text)."""
+    """Translate ``fw`` into C.
+
+    Parameters
+    ----------
+    fw : Firmware
+        From :func:`build_firmware`.
+
+    Returns
+    -------
+    dict
+        File name -> text of ``unicyclist_controller.h``, ``unicyclist_controller.c`` and
+        ``harness.c``.
+
+    Raises
+    ------
+    unicyclist.export.translate.TranslationError
+        The controller's step uses Python the translation does not support.
+    """
     tr = Translator(fw.precision)
     nz = fw.initial_state.size
     entry, _ = tr.function(
@@ -459,12 +476,27 @@ int main(void)
 
 
 def test_vectors(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> NDArray[np.float64]:
-    """A closed-loop run of the Python firmware step on the full plant: rows of
-    ``INPUT_COLUMNS + OUTPUT_COLUMNS``.
+    """Test vectors from a closed-loop run of the Python firmware step on ``fw.plant``.
 
     Heading step of 1 rad at 1 s, wheel-speed step to 1.5 times the design speed at
-    half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m), the chapter 2
-    sensor noise (seeded)."""
+    half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m, 6.2), the chapter 2
+    sensor noise (2.3, seeded).
+
+    Parameters
+    ----------
+    fw : Firmware
+        From :func:`build_firmware`.
+    duration : float
+        Simulated time, s.
+    seed : int
+        Seed of the sensor noise.
+
+    Returns
+    -------
+    ndarray
+        One row per sample: ``INPUT_COLUMNS`` (what the firmware read) then
+        ``OUTPUT_COLUMNS`` (what it answered).
+    """
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.loop import LoopSettings, prepare, simulate
     from unicyclist.sim.sensors import sensor_preset
@@ -625,7 +657,22 @@ status bit. The torques are always finite and within the motor limits.
 
 
 def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> dict[str, Any]:
-    """Write the firmware folder ``out`` (created if needed); returns the manifest."""
+    """Write the firmware folder.
+
+    Parameters
+    ----------
+    fw : Firmware
+        From :func:`build_firmware`.
+    out : path
+        The folder (created if needed); each file is written atomically.
+    vectors : bool
+        Run the closed loop and write ``test_vectors.csv`` (:func:`test_vectors`).
+
+    Returns
+    -------
+    dict
+        The manifest, as written to ``manifest.json``.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     src = c_sources(fw)
