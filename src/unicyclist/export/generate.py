@@ -42,7 +42,7 @@ __all__ = [
     "Firmware",
     "build_firmware",
     "c_sources",
-    "test_vectors",
+    "closed_loop_vectors",
     "write_firmware",
 ]
 
@@ -475,7 +475,9 @@ int main(void)
 # ------------------------------------------------------------------ test vectors
 
 
-def test_vectors(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> NDArray[np.float64]:
+def closed_loop_vectors(
+    fw: Firmware, *, duration: float = 12.0, seed: int = 1
+) -> NDArray[np.float64]:
     """Test vectors from a closed-loop run of the Python firmware step on ``fw.plant``.
 
     Heading step of 1 rad at 1 s, wheel-speed step to 1.5 times the design speed at
@@ -666,7 +668,7 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
     out : path
         The folder (created if needed); each file is written atomically.
     vectors : bool
-        Run the closed loop and write ``test_vectors.csv`` (:func:`test_vectors`).
+        Run the closed loop and write ``test_vectors.csv`` (:func:`closed_loop_vectors`).
 
     Returns
     -------
@@ -680,7 +682,7 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
         _atomic_write(out / name, text)
     nrows = 0
     if vectors:
-        rows = test_vectors(fw)
+        rows = closed_loop_vectors(fw)
         write_vectors(out / "test_vectors.csv", rows)
         nrows = rows.shape[0]
     real = 8 if fw.precision == "double" else 4
