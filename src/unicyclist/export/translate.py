@@ -366,6 +366,11 @@ class _FunctionTranslator:
         fdef = tree.body[0]
         if not isinstance(fdef, ast.FunctionDef):
             raise TranslationError(f"{func.__qualname__} is not a plain function")
+        if fdef.name != func.__name__ or len(fdef.args.args) != func.__code__.co_argcount:
+            raise TranslationError(
+                f"the source file of {func.__module__}.{func.__qualname__} changed since it "
+                "was imported; import it again before translating"
+            )
         self.fdef = fdef
         self.globals = func.__globals__
         self.closure = dict(
