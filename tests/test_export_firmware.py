@@ -124,7 +124,7 @@ def _nominal(fw, n):
     return rows
 
 
-@pytest.mark.parametrize("name", ["bangbang", "scheduled", "lqg"])
+@pytest.mark.parametrize("name", CONTROLLERS)
 def test_fault_inputs_every_channel(exported, name):
     """NaN, +-inf and huge values in each channel: finite torques within the limits,
     the channel's status bit, and the same answer from C and Python."""
