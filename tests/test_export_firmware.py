@@ -341,3 +341,18 @@ def test_other_robot_and_sample_period(tmp_path, precision):
     got = run_harness(exe, (tmp_path / "test_vectors.csv").read_text())
     tol = 1e-9 if precision == "double" else 1e-3
     np.testing.assert_allclose(got[:, :2], ref[:, -3:-1], rtol=0, atol=tol)
+
+
+@pytest.mark.slow
+def test_cli_design_that_falls_exits_1(tmp_path):
+    """Too slow a sample period: the firmware is written and equals the Python step, but
+    the test-vector ride falls, which is reported with exit status 1."""
+    p = _cli("export", "firmware", "--controller", "lqg", "--sample-period", "0.08",
+             "--out", str(tmp_path))  # fmt: skip
+    assert p.returncode == 1, p.stderr
+    rep = json.loads(p.stdout)
+    assert rep["test_vector_run"].startswith("stopped: fall")
+    assert rep["max_abs_torque_diff"] <= 1e-9
+    assert "fell" in p.stderr and "Traceback" not in p.stderr
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    assert m["test_vector_run"]["fell"] is True

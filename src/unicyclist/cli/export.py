@@ -105,9 +105,18 @@ def run(args: argparse.Namespace) -> int:
         "precision": fw.precision,
         "out": str(args.out),
         "test_vectors": manifest["test_vectors"],
+        "test_vector_run": (manifest["test_vector_run"] or {}).get("status"),
         "state_bytes": manifest["sizes"]["state_bytes"],
     }
     status = 0
+    if (manifest["test_vector_run"] or {}).get("fell"):
+        # the firmware is what was designed, but the design did not ride the robot
+        print(
+            f"unicyclist: the {fw.controller} controller fell in the test-vector ride "
+            f"({manifest['test_vector_run']['status']}); check the design before flashing it",
+            file=sys.stderr,
+        )
+        status = 1
     if not args.no_check:
         if c_compiler() is None:
             report["check"] = "skipped: no C compiler found"

@@ -42,6 +42,7 @@ __all__ = [
     "Firmware",
     "build_firmware",
     "c_sources",
+    "closed_loop_run",
     "closed_loop_vectors",
     "write_firmware",
 ]
@@ -475,10 +476,15 @@ int main(void)
 # ------------------------------------------------------------------ test vectors
 
 
-def closed_loop_vectors(
-    fw: Firmware, *, duration: float = 12.0, seed: int = 1
-) -> NDArray[np.float64]:
-    """Test vectors from a closed-loop run of the Python firmware step on ``fw.plant``.
+def closed_loop_vectors(fw: Firmware, **kw: Any) -> NDArray[np.float64]:
+    """The test vectors of :func:`closed_loop_run` (keywords passed on): one row per
+    sample, ``INPUT_COLUMNS`` (what the firmware read) then ``OUTPUT_COLUMNS`` (what it
+    answered)."""
+    return vectors_from(closed_loop_run(fw, **kw), fw.sample_period)
+
+
+def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> Any:
+    """A closed-loop run of the Python firmware step on ``fw.plant``, for test vectors.
 
     Heading step of 1 rad at 1 s, wheel-speed step to 1.5 times the design speed at
     half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m, 6.2), the chapter 2
@@ -495,9 +501,9 @@ def closed_loop_vectors(
 
     Returns
     -------
-    ndarray
-        One row per sample: ``INPUT_COLUMNS`` (what the firmware read) then
-        ``OUTPUT_COLUMNS`` (what it answered).
+    SimulationResult
+        The run; its estimates start with the firmware's record of each sample
+        (:func:`vectors_from`).
     """
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.loop import LoopSettings, prepare, simulate
@@ -519,8 +525,7 @@ def closed_loop_vectors(
         settings=LoopSettings(sample_period=fw.sample_period),
         seed=seed,
     )
-    res = simulate(sim)
-    return vectors_from(res, fw.sample_period)
+    return simulate(sim)
 
 
 def vectors_from(res: Any, T: float) -> NDArray[np.float64]:
@@ -681,10 +686,22 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
     for name, text in src.items():
         _atomic_write(out / name, text)
     nrows = 0
+    run: dict[str, Any] | None = None
     if vectors:
-        rows = closed_loop_vectors(fw)
+        res = closed_loop_run(fw)
+        rows = vectors_from(res, fw.sample_period)
         write_vectors(out / "test_vectors.csv", rows)
         nrows = rows.shape[0]
+        stop = res.stop_event
+        run = {
+            "status": "completed"
+            if stop is None
+            else f"stopped: {stop.kind} at t = {stop.time:.3f} s",
+            "fell": stop is not None,
+            "events": len(res.events),
+            "max_abs_pitch": res.summary["max_abs_pitch"],
+            "max_abs_roll": res.summary["max_abs_roll"],
+        }
     real = 8 if fw.precision == "double" else 4
     manifest: dict[str, Any] = {
         "robot": {
@@ -713,6 +730,7 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
             "constant_bytes": int(fw.constants.size * real),
         },
         "test_vectors": nrows,
+        "test_vector_run": run,
         "sha256": {k: hashlib.sha256(v.encode()).hexdigest() for k, v in src.items()},
     }
     _atomic_write(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")

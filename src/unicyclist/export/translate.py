@@ -159,6 +159,12 @@ _C_KEYWORDS = frozenset(
 )
 
 
+def _c_comment(text: str) -> str:
+    """Text safe inside a C comment: ASCII, no comment end, no trigraph."""
+    text = text.encode("ascii", "replace").decode("ascii")
+    return text.replace("*/", "* /").replace("??", "? ?")
+
+
 def _cname(name: str) -> str:
     """A Python name as a C identifier (C keywords get a trailing underscore)."""
     return name + "_" if name in _C_KEYWORDS or name.startswith("uc_") else name
@@ -425,7 +431,7 @@ class _FunctionTranslator:
         try:
             for tok in tokenize.generate_tokens(io.StringIO(self.src).readline):
                 if tok.type == tokenize.COMMENT:
-                    text = tok.string.lstrip("#").strip().replace("*/", "* /")
+                    text = _c_comment(tok.string.lstrip("#").strip())
                     if text and not text.startswith(("noqa", "pragma", "fmt:", "type:")):
                         out[tok.start[0]] = text
         except tokenize.TokenError:  # pragma: no cover - source already parsed
@@ -493,7 +499,7 @@ class _FunctionTranslator:
                 params.append(f"{'uc_real' if a.type == REAL else 'long'} {a.expr}")
         ctype = {None: "void", REAL: "uc_real", INT: "long"}[ret_type]
         doc = ast.get_docstring(self.fdef) or ""
-        summary = doc.strip().split("\n\n")[0].replace("\n", " ").replace("*/", "* /")
+        summary = _c_comment(doc.strip().split("\n\n")[0].replace("\n", " "))
         origin = f"{self.func.__module__}.{self.func.__qualname__}"
         self.prog.origins.append(origin)
         head = [f"/* {origin}: {summary} */" if summary else f"/* {origin} */"]
