@@ -621,6 +621,10 @@ double precision). For a Cortex-M4F:
 
     arm-none-eabi-gcc -std=c99 -mcpu=cortex-m4 -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os -c unicyclist_controller.c
 
+A Cortex-M4F has a single-precision FPU only: double precision runs there in software,
+several times slower; generate with `--precision float` for such a target and check the
+result with `unicyclist simulate SCENARIO --plant full --controller c:DIR`.
+
 ## Main loop on a microcontroller ({hz:g} Hz)
 
 ```c
