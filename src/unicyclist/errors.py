@@ -15,6 +15,7 @@ class                  raised by
 :class:`ControllerError`  ``controllers``: a controller that cannot be built from its
                           designs or bound to a plant
 :class:`SimulationError`  ``sim``, ``studies``: inconsistent or non-physical settings
+:class:`ExportError`      ``export``: firmware that cannot be generated, built or run
 :class:`CommandLineError` ``cli``: arguments that make no command
 =====================  ==========================================================
 
@@ -35,6 +36,7 @@ __all__ = [
     "ControllerTypeError",
     "DesignError",
     "DesignTypeError",
+    "ExportError",
     "ModelError",
     "ModelTypeError",
     "ParameterError",
@@ -80,6 +82,11 @@ class SimulationError(UnicyclistError):
 class CommandLineError(UnicyclistError):
     """Command-line arguments that make no command (a file name of the wrong kind, a
     missing scenario name)."""
+
+
+class ExportError(UnicyclistError):
+    """Firmware that cannot be generated, compiled or run (a controller the C
+    translation does not support, a missing compiler, a malformed firmware folder)."""
 
 
 class ControllerError(DesignError, SimulationError):

@@ -24,7 +24,7 @@ The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrappe
 * ``bangbang.bang_bang_kernel``, step ``bangbang.bang_bang_step``: layout in
   :mod:`~unicyclist.controllers.bangbang`.
 
-The lateral kernels share ``lateral.gains_at``, ``read_lateral``, ``kalman_correct``,
+The lateral kernels share ``lateral.gains_at``, ``measured_wheel_speed``, ``read_lateral``, ``kalman_correct``,
 ``lqg_command``, ``kalman_predict`` and ``longitudinal_behind`` (which runs
 ``lti_accumulate``). Nothing is imported here, so that importing one controller does not
 compile the others.

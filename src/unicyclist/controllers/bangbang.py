@@ -47,6 +47,7 @@ from unicyclist.controllers.lateral import (
     C_GF,
     C_I3,
     C_IGT,
+    C_IPSI,
     C_N,
     C_NT,
     C_OBSF,
@@ -61,6 +62,7 @@ from unicyclist.controllers.lateral import (
     lateral_header,
     longitudinal_behind,
     lqg_command,
+    measured_wheel_speed,
     read_lateral,
 )
 from unicyclist.controllers.lti import LinearController, pack_behind
@@ -201,7 +203,10 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         u[j] = 0.0
     g = np.empty(NG)
     yr = np.empty(3)
-    w_speed, psi, psi_c = read_lateral(c, y, r, yr)
+    w_speed = measured_wheel_speed(c, y)
+    read_lateral(c, y, yr)
+    psi = y[int(c[C_IPSI])]
+    psi_c = r[0] if r.size > 0 else 0.0
     gains_at(c, w_speed, g)
     yr2 = yr[2]
     # ---- Kalman filter measurement update (filter form) or prediction (predictor form)

@@ -18,7 +18,7 @@ controller (:mod:`unicyclist.controllers.bangbang`), each written once:
 
 * :func:`gains_at`: the 24 reduced gains at a wheel speed (fixed, or the cubic spline
   in log(Omega) of :class:`unicyclist.design.schedule.GainSchedule`);
-* :func:`read_lateral`: the measurements and the heading command;
+* :func:`measured_wheel_speed` and :func:`read_lateral`: the measurements;
 * :func:`kalman_correct` and :func:`kalman_predict`: the Kalman filter's measurement and
   time updates, in filter or predictor form;
 * :func:`lqg_command`: the control law above;
@@ -89,6 +89,7 @@ __all__ = [
     "kalman_predict",
     "lateral_header",
     "lqg_command",
+    "measured_wheel_speed",
     "read_lateral",
     "scheduled_lqg_kernel",
     "scheduled_lqg_step",
@@ -169,17 +170,21 @@ def gains_at(c, w, out):  # pragma: no cover - compiled
 
 
 @_jit
-def read_lateral(c, y, r, yr):  # pragma: no cover - compiled
-    """Measured [phi_dot, phi, psi_dot] into ``yr``; returns (wheel speed, psi, psi_c)."""
+def measured_wheel_speed(c, y):  # pragma: no cover - compiled
+    """The wheel speed the gains are looked up at: the measured Omega (plus the
+    operating speed on a linear plant, whose Omega is a perturbation)."""
     w = c[C_OMOFF]
     if c[C_IOM] >= 0.0:
         w += y[int(c[C_IOM])]
+    return w
+
+
+@_jit
+def read_lateral(c, y, yr):  # pragma: no cover - compiled
+    """Measured [phi_dot, phi, psi_dot] into ``yr``."""
     yr[0] = y[int(c[C_IPD])]
     yr[1] = y[int(c[C_IPHI])]
     yr[2] = y[int(c[C_IYAW])]
-    psi = y[int(c[C_IPSI])]
-    psi_c = r[0] if r.size > 0 else 0.0
-    return w, psi, psi_c
 
 
 @_jit
@@ -238,7 +243,10 @@ def scheduled_lqg_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         u[j] = 0.0
     g = np.empty(NG)
     yr = np.empty(3)
-    w, psi, psi_c = read_lateral(c, y, r, yr)
+    w = measured_wheel_speed(c, y)
+    read_lateral(c, y, yr)
+    psi = y[int(c[C_IPSI])]
+    psi_c = r[0] if r.size > 0 else 0.0
     gains_at(c, w, g)  # Pr(9), Gr(3), g(3), H(9) at the measured wheel speed (5.3)
     xh = np.empty(3)
     inn = np.empty(3)
