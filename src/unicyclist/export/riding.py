@@ -11,12 +11,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import ExportError
-from unicyclist.params import Parameters
-from unicyclist.sim.plants import Plant
+
+# listing the riding controllers (``unicyclist export --help``) imports no simulator
+if TYPE_CHECKING:
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.params import Parameters
+    from unicyclist.sim.plants import Plant
 
 __all__ = ["RIDING", "RidingController", "get", "names", "register"]
 
