@@ -139,6 +139,7 @@
   }
   var layout = {
     margin: {l: 0, r: 0, t: 28, b: 0}, uirevision: "keep", paper_bgcolor: "#ffffff",
+    modebar: {orientation: "v"},
     annotations: [
       {text: "ground view (follows the contact point)", x: 0.24, y: 1.0, xref: "paper",
        yref: "paper", showarrow: false, yanchor: "bottom"},
