@@ -66,15 +66,39 @@ def quantity(result: SimulationResult, name: str) -> np.ndarray | None:
     return None
 
 
+def _path_is_tall(results: Mapping[str, SimulationResult]) -> bool:
+    """Whether the ground paths together extend further in y than in x."""
+    xs = [r.state("x") for r in results.values() if "x" in r.state_names]
+    ys = [r.state("y") for r in results.values() if "y" in r.state_names]
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    return bool(np.ptp(y[np.isfinite(y)]) > np.ptp(x[np.isfinite(x)]))
+
+
 def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -> Figure:
     """The scenario's panels with every result overlaid (legend: plant label)."""
-    panels = list(scenario.panels)
-    extra = 1 if scenario.ground_path else 0
-    n = len(panels) + extra
-    ncol = 2 if n > 2 else 1
-    nrow = int(np.ceil(n / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.2 * ncol, 2.6 * nrow + 0.6), squeeze=False)
-    flat = axes.ravel()
+    # a panel none of the results can fill is left out rather than drawn empty
+    panels = [names for names in scenario.panels
+              if any(quantity(res, q) is not None for q in names for res in results.values())]  # fmt: skip
+    has_path = scenario.ground_path and any(
+        "x" in res.state_names and "y" in res.state_names for res in results.values()
+    )
+    tall = has_path and _path_is_tall(results)
+    if tall:  # the path to the right of the time panels, over their whole height
+        nrow = max(1, int(np.ceil(len(panels) / 2)))
+        fig = plt.figure(figsize=(6.2 * 2 + 4.2, 2.6 * nrow + 0.6))
+        gs = fig.add_gridspec(nrow, 3, width_ratios=(1, 1, 0.68))
+        m = len(panels)
+        flat = [fig.add_subplot(gs[i // 2, :2] if (i == m - 1 and m % 2) else
+                                gs[i // 2, i % 2]) for i in range(m)]  # fmt: skip
+        flat.append(fig.add_subplot(gs[:, 2]))
+    else:  # two columns; a wide path (or the last of an odd count) takes a whole row
+        n = len(panels) + (1 if has_path else 0)
+        ncol = 2 if n > 2 else 1
+        nrow = int(np.ceil(n / ncol))
+        fig = plt.figure(figsize=(6.2 * ncol, 2.6 * nrow + 0.6))
+        gs = fig.add_gridspec(nrow, ncol)
+        flat = [fig.add_subplot(gs[i // ncol, :] if (i == n - 1 and n % ncol) else
+                                gs[i // ncol, i % ncol]) for i in range(n)]  # fmt: skip
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, names in zip(flat, panels, strict=False):
         units: list[str] = []
@@ -98,7 +122,7 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
             for e in res.events:
                 if e.stops_run:
                     ax.axvline(e.time, color="red", lw=0.8, ls=":")
-    if scenario.ground_path:
+    if has_path:
         ax = flat[len(panels)]
         for ri, (label, res) in enumerate(results.items()):
             if "x" in res.state_names:
@@ -111,8 +135,6 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
         ax.grid(alpha=0.3)
         if ax.lines:
             ax.legend(fontsize=7)
-    for ax in flat[n:]:
-        ax.set_visible(False)
     fig.suptitle(scenario.title, fontsize=10)
     fig.tight_layout()
     if len(results) > 1:
