@@ -74,3 +74,25 @@ def test_load_run_errors(tmp_path):
     (tmp_path / "data.nc").write_text("not netcdf")
     with pytest.raises(UnicyclistError, match="not a simulation result"):
         load_run(tmp_path)
+
+
+def test_run_turning_non_finite_is_shown_up_to_there(lateral):
+    import dataclasses
+
+    states = lateral.states.copy()
+    states[300:, lateral.state_names.index("phi")] = np.nan
+    broken = dataclasses.replace(lateral, states=states)
+    tl = timeline(broken, fps=25)
+    assert tl.duration == pytest.approx(2.99) and tl.frames == frame_count(2.99, 25, 1)
+    assert np.all(np.isfinite(tl.poses.rotation))
+    states[1:, lateral.state_names.index("psi")] = np.inf
+    with pytest.raises(UnicyclistError, match="not finite from t = 0.01 s"):
+        timeline(dataclasses.replace(lateral, states=states), fps=25)
+
+
+def test_too_many_frames_are_refused(lateral):
+    import dataclasses
+
+    long = dataclasses.replace(lateral, time=lateral.time * 10)  # 40 s
+    with pytest.raises(UnicyclistError, match="exceed 60000; lower --fps or raise --speed"):
+        timeline(long, fps=120, speed=0.05)

@@ -38,6 +38,8 @@ __all__ = ["Panel", "Timeline", "frame_count", "load_run", "panels", "run_parame
 Array = NDArray[np.float64]
 
 COORDINATES: tuple[str, ...] = ("theta", "phi", "psi", "chi", "eta", "x", "y")
+MAX_FRAMES = 60_000
+"""Most frames of one animation (40 min at 25 frames/s)."""
 
 
 def frame_count(duration: float, fps: float, speed: float) -> int:
@@ -73,6 +75,8 @@ class Timeline:
     """(m, 2) the contact point at the run's samples (finer than the frames)."""
     track_end: NDArray[np.int64]
     """For each frame, how many of :attr:`track`'s points lie at or before it."""
+    span: tuple[float, float]
+    """First and last instant of the run that is drawn, s."""
 
     def track_until(self, k: int) -> Array:
         """The contact track up to frame k: samples so far, then the frame's own point."""
@@ -84,7 +88,7 @@ class Timeline:
 
     @property
     def duration(self) -> float:
-        return float(self.result.time[-1] - self.result.time[0])
+        return self.span[1] - self.span[0]
 
     @property
     def stop(self) -> Event | None:
@@ -175,8 +179,9 @@ def _coordinates(
         out["x"], out["y"] = result.state("x").astype(float), result.state("y").astype(float)
     else:
         v = params.r_w * omega
-        out["x"] = _cumtrapz(t, v * np.cos(out["psi"]))
-        out["y"] = _cumtrapz(t, v * np.sin(out["psi"]))
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite rows are cut later
+            out["x"] = _cumtrapz(t, v * np.cos(out["psi"]))
+            out["y"] = _cumtrapz(t, v * np.sin(out["psi"]))
         rebuilt += ["x", "y"]
     return out, rebuilt
 
@@ -219,8 +224,10 @@ def timeline(
     Raises
     ------
     UnicyclistError
-        For a rate or speed out of range, a run with fewer than two samples, a
-        non-finite state, or a run without recorded parameters when none are given.
+        For a rate or speed out of range, a run with fewer than two samples (or two
+        finite ones: a run whose state turns non-finite is shown up to its last finite
+        sample), more than :data:`MAX_FRAMES` frames, or a run without recorded
+        parameters when none are given.
     """
     _check_rate(fps, speed)
     p = params if params is not None else run_parameters(result)
@@ -230,13 +237,22 @@ def timeline(
             f"the run has {t.size} sample(s); an animation needs at least two, in increasing time"
         )
     coords_s, rebuilt = _coordinates(result, p)
-    for k, v in coords_s.items():
-        if not np.all(np.isfinite(v)):
-            bad = int(np.argmin(np.isfinite(v)))
+    finite = np.all([np.isfinite(v) for v in coords_s.values()], axis=0)
+    if not finite.all():  # a run that blew up: show it up to its last finite state
+        last = int(np.argmin(finite))
+        if last < 2:
+            bad = next(k for k, v in coords_s.items() if not np.isfinite(v[last]))
             raise UnicyclistError(
-                f"the run's {k} is not finite from t = {t[bad]:g} s; cannot draw the robot"
+                f"the run's {bad} is not finite from t = {t[last]:g} s; nothing to draw"
             )
+        t = t[:last]
+        coords_s = {k: v[:last] for k, v in coords_s.items()}
     n = frame_count(float(t[-1] - t[0]), fps, speed)
+    if n > MAX_FRAMES:
+        raise UnicyclistError(
+            f"{n} frames ({t[-1] - t[0]:g} s at {fps:g} frames/s, speed {speed:g}) exceed "
+            f"{MAX_FRAMES}; lower --fps or raise --speed"
+        )
     tf = t[0] + np.arange(n) * (speed / fps)
     tf = np.minimum(tf, t[-1])
     coords = {k: np.interp(tf, t, v) for k, v in coords_s.items()}
@@ -252,6 +268,7 @@ def timeline(
         rebuilt=tuple(rebuilt),
         track=np.column_stack([coords_s["x"], coords_s["y"]]),
         track_end=end,
+        span=(float(t[0]), float(t[-1])),
     )
 
 
