@@ -19,6 +19,7 @@ __all__ = [
     "LONGITUDINAL_INPUTS",
     "LONGITUDINAL_REDUCED_STATES",
     "LONGITUDINAL_STATES",
+    "MEASURED_STATES",
     "SIMULATION_STATES",
     "UNITS",
     "index",
@@ -76,4 +77,10 @@ def index(names: tuple[str, ...], *wanted: str) -> list[int]:
 # model adds the contact point's ground position x, y (m).
 SIMULATION_STATES: tuple[str, ...] = (
     "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot", "x", "y",
+)  # fmt: skip
+
+# Sensors: the states a robot's instruments read (chapter 2: tachometers, rate gyros,
+# inclinometers, a heading reference). Logs name them ``<state>_meas``.
+MEASURED_STATES: tuple[str, ...] = (
+    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot",
 )  # fmt: skip

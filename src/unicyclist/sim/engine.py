@@ -220,7 +220,7 @@ def _new_mode_at_rest(F_req, Fs):
 def run_one(
     rhs, p, ctrl, cp, x0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seed,
     limits, tau, yaw, fidx, Fk, Fs, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    exact, PH, GA, record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary,
+    exact, PH, GA, record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary, Y,
 ):  # fmt: skip
     """Run one closed loop for ``n_steps`` samples; returns the number of recorded rows.
 
@@ -232,7 +232,9 @@ def run_one(
 
     Rows of ``X`` (states), ``Z`` (controller states), ``C`` (commands), ``A`` (applied
     input torques), ``FF`` (friction torque), ``MODE`` (friction mode) are written at each
-    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run).
+    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run), and
+    ``Y`` receives the sensor readings the controller was given (noise and quantisation
+    included; a fall's last row, which no sensor sampled, holds the true state).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
     ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
     """
@@ -350,6 +352,8 @@ def run_one(
                 A[k, fidx] = a[fidx] + Ff
             FF[k] = Ff
             MODE[k] = mode if mode != SLIP else (2 if s > 0 else 3)
+            for i in range(ny):
+                Y[k, i] = y[i]
         rows = k + 1
         if pitch_idx >= 0:
             max_p = max(max_p, abs(x[pitch_idx]))
@@ -514,6 +518,8 @@ def run_one(
                     A[kr, j] = a[j]
                 FF[kr] = 0.0
                 MODE[kr] = mode if mode != SLIP else (2 if s > 0 else 3)
+                for i in range(ny):
+                    Y[kr, i] = x[meas[i]]
             rows = k + 2
             if pitch_idx >= 0 and math.isfinite(x[pitch_idx]):
                 max_p = max(max_p, abs(x[pitch_idx]))
@@ -563,5 +569,5 @@ def run_batch(
             rhs, P[i], ctrl, CP[i], X0[i], z0, T, n_steps, n_sub, refs, uff, meas, noise_std,
             quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx, roll_idx,
             psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], False, X, Z, C, A, FF, MODE,
-            ev_t, ev_c, summaries[i],
+            ev_t, ev_c, summaries[i], np.empty((0, meas.size)),
         )  # fmt: skip

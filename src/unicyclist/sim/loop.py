@@ -282,8 +282,9 @@ def simulate(sim: Simulation) -> SimulationResult:
     ev_t = np.zeros(cap)
     ev_c = np.zeros(cap, dtype=np.int16)
     summary = np.zeros(engine.N_SUMMARY)
+    Y = np.zeros((N, a["meas"].size))
     run_one: Any = engine.run_one
-    rows, n_ev = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary)
+    rows, n_ev = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary, Y)
     T = sim.settings.sample_period
     time = np.arange(rows) * T
     if summary[0] != 0:
@@ -307,6 +308,8 @@ def simulate(sim: Simulation) -> SimulationResult:
         events_dropped=max(0, n_ev - cap),
         summary=dict(zip(engine.SUMMARY_FIELDS, summary.tolist(), strict=True)),
         metadata=describe(sim),
+        measurements=Y[:rows],
+        measurement_names=tuple(sim.plant.state_names[i] for i in a["meas"]),
     )
 
 

@@ -2,7 +2,8 @@
 
 A :class:`SimulationResult` holds, at every sample instant, the plant's true states, the
 controller's states (the estimates, named ``..._hat``), the commanded and the applied
-input torques, the friction torque and mode, plus the events of the run (friction
+input torques, what the sensors read (``..._meas``: the log a robot's own logger would
+write), the friction torque and mode, plus the events of the run (friction
 transitions, falls) and its metadata (parameters, design, scenario, settings, seed).
 It converts to a pandas DataFrame and writes CSV (with ``events.json`` beside it when
 asked) and NetCDF (xarray, h5netcdf engine) with the metadata as JSON attributes.
@@ -71,6 +72,10 @@ class SimulationResult:
     summary: dict[str, float]
     metadata: dict[str, Any] = field(default_factory=dict)
     events_dropped: int = 0
+    measurements: NDArray[np.float64] | None = None
+    """What the sensors read at each sample instant (noise and resolution applied), one
+    column per ``measurement_names`` entry; None where the run did not record them."""
+    measurement_names: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ access
     def state(self, name: str) -> NDArray[np.float64]:
@@ -120,6 +125,10 @@ class SimulationResult:
         for i, u in enumerate(self.input_names):
             if u != "F":
                 cols[f"{u}_cmd"] = self.commands[:, i]
+        if self.measurements is not None:
+            for s in st.MEASURED_STATES:
+                if s in self.measurement_names:
+                    cols[f"{s}_meas"] = self.measurements[:, self.measurement_names.index(s)]
         cols["friction_mode"] = np.array([_MODE_LABELS[int(v)] for v in self.friction_mode])
         return cols
 
@@ -164,7 +173,7 @@ class SimulationResult:
         ds["friction_mode"].attrs["flag_meanings"] = "free stuck slipping_pos slipping_neg"
         del modes
         for k in ds.data_vars:
-            base = str(k).removesuffix("_hat").removesuffix("_cmd")
+            base = str(k).removesuffix("_hat").removesuffix("_cmd").removesuffix("_meas")
             if base in st.UNITS:
                 ds[k].attrs["units"] = st.UNITS[base]
         ds["time"].attrs["units"] = "s"
@@ -201,6 +210,7 @@ def load_netcdf(path: str | Path) -> SimulationResult:
         un = tuple(ds.attrs["input_names"].split())
         ev = json.loads(ds.attrs["events"])
         n = ds.sizes["time"]
+        mn = tuple(s for s in st.MEASURED_STATES if f"{s}_meas" in ds)
         cmd = (
             np.column_stack([ds[f"{u}_cmd"].values if u != "F" else np.zeros(n) for u in un])
             if un
@@ -221,6 +231,8 @@ def load_netcdf(path: str | Path) -> SimulationResult:
             summary=ev["summary"],
             metadata=json.loads(ds.attrs["metadata"]),
             events_dropped=ev.get("events_dropped", 0),
+            measurements=np.column_stack([ds[f"{s}_meas"].values for s in mn]) if mn else None,
+            measurement_names=mn,
         )
 
 
