@@ -12,7 +12,9 @@ The three bodies and their principal axes (thesis, appendix 1):
   ``l_t`` above the axle.
 
 The TOML form has one key per quantity, named as the fields below, either at the top
-level or inside a ``[parameters]`` table.
+level or inside a ``[parameters]`` table. Beside ``[parameters]`` a file may carry a
+``[friction]`` table with the Coulomb yaw friction levels ``kinematic`` and ``stiction``
+(N m at the contact; :func:`load_friction` reads it), as identified robots have.
 """
 
 from __future__ import annotations
@@ -26,7 +28,17 @@ from typing import Any
 
 from unicyclist.errors import ParameterError
 
-__all__ = ["Parameters", "dumps", "load", "loads", "preset", "preset_names", "save"]
+__all__ = [
+    "Parameters",
+    "dumps",
+    "friction_table",
+    "load",
+    "load_friction",
+    "loads",
+    "preset",
+    "preset_names",
+    "save",
+]
 
 
 @dataclass(frozen=True)
@@ -235,11 +247,59 @@ def loads(text: str, *, source: str = "<string>") -> Parameters:
         raise ParameterError(f"{source}: not a valid TOML file ({exc})") from None
     table: Any = data.get("parameters", data) if isinstance(data, dict) else data
     if "parameters" in data and len(data) > 1:
-        extra = sorted(k for k in data if k != "parameters")
+        friction_table(data, source=source)
+        extra = sorted(k for k in data if k not in ("parameters", "friction"))
+    else:
+        extra = []
+    if extra:
         raise ParameterError(
             f"{source}: unexpected top-level key {extra[0]!r} beside the [parameters] table"
         )
     return Parameters.from_dict(table, source=source)
+
+
+_FRICTION_KEYS = ("kinematic", "stiction")
+
+
+def friction_table(data: dict[str, Any], *, source: str = "<string>") -> dict[str, float] | None:
+    """The checked ``[friction]`` table of parsed TOML data (None where there is none).
+
+    Keys ``kinematic`` and ``stiction``: Coulomb yaw friction levels at the contact, N m,
+    zero or positive, stiction at least the kinematic level (thesis 6.2).
+    """
+    fr = data.get("friction") if isinstance(data, dict) else None
+    if fr is None:
+        return None
+    if not isinstance(fr, dict):
+        raise ParameterError(f"{source}: [friction] must be a table, got {type(fr).__name__}")
+    unknown = [k for k in fr if k not in _FRICTION_KEYS]
+    if unknown:
+        raise ParameterError(
+            f"{source}: unknown [friction] key {unknown[0]!r}; expected kinematic, stiction"
+        )
+    out: dict[str, float] = {}
+    for k in _FRICTION_KEYS:
+        if k not in fr:
+            raise ParameterError(f"{source}: [friction] lacks {k!r} (N m at the contact)")
+        v = fr[k]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+            raise ParameterError(
+                f"{source}: [friction] {k} = {v!r} must be a number >= 0 (N m at the contact)"
+            )
+        out[k] = float(v)
+    if out["stiction"] < out["kinematic"]:
+        raise ParameterError(
+            f"{source}: [friction] stiction = {out['stiction']:g} N m is below kinematic = "
+            f"{out['kinematic']:g} N m"
+        )
+    return out
+
+
+def load_friction(path: str | Path) -> dict[str, float] | None:
+    """The ``[friction]`` table of a parameter file, or None if it has none."""
+    load(path)  # the same checks and messages as for the parameters
+    data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
+    return friction_table(data, source=str(path))
 
 
 def load(path: str | Path) -> Parameters:

@@ -52,7 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--friction",
         type=float,
         metavar="NM",
-        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the scenario's)",
+        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the [friction] "
+        "table of --params, else the scenario's)",
     )
     p.add_argument(
         "--stiction-ratio",
@@ -103,6 +104,14 @@ def run(args: argparse.Namespace) -> int:
         from unicyclist.sim.friction import YawFriction
 
         friction = YawFriction.from_ratio(args.friction, args.stiction_ratio)
+    elif getattr(args, "params", None):
+        from unicyclist.params import load_friction
+
+        table = load_friction(args.params)  # an identified robot's [friction] levels
+        if table is not None:
+            from unicyclist.sim.friction import YawFriction
+
+            friction = YawFriction(**table)
     sensors = None
     if args.sensors != "ideal":
         from unicyclist.sim.sensors import sensor_preset

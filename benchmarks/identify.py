@@ -1,0 +1,140 @@
+"""Speed and accuracy of the grey-box identification on synthetic logs.
+
+Run:  python benchmarks/identify.py [--robots N] [--seed S]
+
+For the thesis's robot and ``N - 1`` random physically valid robots (drawn as
+``tests/strategies.py`` draws them), each ridden through the ``excite`` scenario on the
+thesis model (60 s at 100 Hz, chapter 2 sensor noise, stick-slip friction scaled to the
+robot; a 20 s validation ride with another seed), identification from starting values
+off by up to 20 %:
+
+- seconds: wall time of identifying the 60 s log of the thesis's robot (compilation
+  excluded: a warm-up run comes first);
+- max_rel_error_identifiable: the largest relative error, over all robots, of the derived
+  quantities marked determined (A.14 coefficients, pitch eigenvalue, roll critical
+  speed);
+- coverage: share of those quantities whose 95 % interval contains the truth;
+- also printed per robot: kinematic friction error, stiction error, validation
+  prediction error against the true parameters', roll critical speed and pitch
+  eigenvalue errors.
+
+Ends with one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from unicyclist.params import FIELD_NAMES, Parameters, preset
+from unicyclist.studies.identify import identify
+from unicyclist.studies.identify.fit import derived_quantities, predict
+from unicyclist.studies.identify.synthetic import perturbed, run_experiment
+
+
+def random_robot(rng: np.random.Generator) -> Parameters:
+    """A robot drawn like tests/strategies.py's ``robots`` (moments from second moments)."""
+
+    def inert(lo: float, hi: float) -> tuple[float, float, float]:
+        a, b, c = rng.uniform(lo, hi, 3)
+        return b + c, a + c, a + b
+
+    r_w = rng.uniform(0.1, 0.4)
+    m_w = rng.uniform(1.0, 6.0)
+    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
+    i1w = i2w / 2 * rng.uniform(1.0, 1.2)
+    f = inert(0.1, 1.0)
+    t = inert(0.05, 0.4)
+    return Parameters(
+        m_w=m_w, r_w=r_w, I1_W=i1w, I2_W=i2w, I3_W=i1w,
+        m_f=rng.uniform(10.0, 35.0), r_f=rng.uniform(0.2, 0.6), I1_F=f[0], I2_F=f[1],
+        I3_F=f[2], m_t=rng.uniform(10.0, 30.0), l_t=rng.uniform(0.5, 1.0), I1_T=t[0],
+        I2_T=t[1], I3_T=t[2], f_psi=rng.uniform(0.01, 0.05), n_w=rng.uniform(8.0, 20.0),
+        n_t=rng.uniform(20.0, 40.0), g=9.81,
+    )  # fmt: skip
+
+
+def one(robot: Parameters, seed: int) -> dict:
+    exp = run_experiment(robot, seed)
+    if exp.fell:
+        return {"skipped": "fell during the excitation"}
+    rng = np.random.default_rng(seed)
+    start = perturbed(robot, rng)
+    t0 = time.perf_counter()
+    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3})
+    secs = time.perf_counter() - t0
+    truth = derived_quantities(robot.to_dict(), res.wheel_speed)
+    errs, hits = [], []
+    for k, q in res.quantities.items():
+        if not q.determined or not math.isfinite(truth[k]) or truth[k] == 0:
+            continue
+        errs.append(abs(q.value - truth[k]) / abs(truth[k]))
+        lo, hi = q.interval
+        hits.append(lo <= truth[k] <= hi)
+    fk = res.friction["kinematic"]
+    pv = predict(res.values, fk, exp.validation)
+    pt = predict({k: getattr(robot, k) for k in FIELD_NAMES}, exp.kinematic, exp.validation)
+
+    def rel(name: str) -> float:
+        return abs(res.quantities[name].value - truth[name]) / abs(truth[name])
+
+    return {
+        "seconds": secs,
+        "max_rel_error": max(errs) if errs else math.nan,
+        "hits": int(sum(hits)),
+        "n": len(hits),
+        "kinematic_rel_error": abs(fk - exp.kinematic) / exp.kinematic,
+        "stiction_rel_error": abs(res.friction["stiction"] - exp.stiction) / exp.stiction,
+        "validation_ratio": pv.ahead_rms / pt.ahead_rms,
+        "validation_one_step_ratio": pv.one_step_rms / pt.one_step_rms,
+        "roll_critical_speed_rel_error": rel("roll_critical_speed"),
+        "pitch_eigenvalue_rel_error": rel("pitch_eigenvalue"),
+        "fitted": list(res.fitted),
+        "physical": res.params is not None,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--robots", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    rng = np.random.default_rng(a.seed)
+    # warm-up: compile the predictor and the simulator
+    exp = run_experiment(preset("thesis"), 99, duration=5.0, validation_duration=2.0)
+    identify([exp.fit], preset("thesis"), max_evaluations=1)
+    robots = [preset("thesis")] + [random_robot(rng) for _ in range(a.robots - 1)]
+    rows = []
+    for i, rb in enumerate(robots):
+        r = one(rb, a.seed * 100 + i)
+        print(json.dumps({"robot": i, **r}))
+        rows.append(r)
+    ok = [r for r in rows if "skipped" not in r]
+    hits = sum(r["hits"] for r in ok)
+    n = sum(r["n"] for r in ok)
+    print(
+        json.dumps(
+            {
+                "seconds": ok[0]["seconds"] if ok else math.nan,
+                "max_rel_error_identifiable": max(r["max_rel_error"] for r in ok),
+                "coverage": hits / n if n else math.nan,
+                "robots": len(ok),
+                "max_kinematic_rel_error": max(r["kinematic_rel_error"] for r in ok),
+                "max_validation_ratio": max(r["validation_ratio"] for r in ok),
+                "max_roll_critical_speed_rel_error": max(
+                    r["roll_critical_speed_rel_error"] for r in ok
+                ),
+                "max_pitch_eigenvalue_rel_error": max(
+                    r["pitch_eigenvalue_rel_error"] for r in ok
+                ),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

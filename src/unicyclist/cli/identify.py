@@ -1,0 +1,147 @@
+"""``unicyclist identify``: fit a robot's parameters and yaw friction to its sensor logs.
+
+Reads one or more logs (CSV: ``time``, ``Gamma_w``, ``Gamma_t`` and ``*_meas`` sensor
+columns, as ``unicyclist simulate --out`` writes), fits the parameters the logs determine
+by the prediction-error method on the nonlinear model, and writes ``--out`` (a parameter
+file every command reads, with a ``[friction]`` table) and, with ``--report DIR``, a page
+with residuals, validation, the parameter table with intervals and the designs before
+and after. Prints a JSON summary. Exit status 1 where the fitted values describe no
+physical robot (nothing is written then), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from unicyclist.cli.common import add_params_option, params_from
+
+__all__ = ["register", "run"]
+
+
+def _limit(text: str) -> tuple[str, float]:
+    name, _, value = text.partition("=")
+    if name not in ("Gamma_w", "Gamma_t") or not value:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected Gamma_w=NM or Gamma_t=NM (motor torque limit, N m)"
+        )
+    try:
+        v = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: the limit must be a positive number")
+    return name, v
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="fit a robot's parameters and yaw friction to its sensor logs",
+        description="Grey-box identification (prediction-error method through an extended "
+        "Kalman filter on the nonlinear model) of the parameters the logs determine, with "
+        "standard errors, 95 %% intervals and an identifiability analysis. Writes a "
+        "parameter file with a [friction] table.",
+    )
+    p.add_argument("logs", nargs="+", metavar="LOG.csv", help="sensor logs of one robot")
+    add_params_option(p)
+    p.add_argument(
+        "--fit",
+        default="auto",
+        metavar="NAMES",
+        help="comma-separated parameters to fit (and 'kinematic'), or 'auto': those the "
+        "logs determine (default auto)",
+    )
+    p.add_argument(
+        "--model",
+        choices=("thesis", "full"),
+        default="thesis",
+        help="model of the predictor: thesis (A.12) or full (default thesis)",
+    )
+    p.add_argument("--out", required=True, metavar="FITTED.toml", help="fitted parameter file")
+    p.add_argument("--report", metavar="DIR", help="write the report page into DIR")
+    p.add_argument(
+        "--validate",
+        action="append",
+        default=[],
+        metavar="LOG.csv",
+        help="log kept out of the fit and predicted with the fitted robot (repeatable; "
+        "default: the last quarter of the last log is held out)",
+    )
+    p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
+    p.add_argument(
+        "--torque-limit",
+        action="append",
+        type=_limit,
+        default=[],
+        metavar="NAME=NM",
+        help="motor torque limit, e.g. Gamma_w=5; a logged torque beyond it is an error",
+    )
+    p.add_argument("--resample", action="store_true", help="resample uneven time")
+    p.add_argument("--drop-nan", action="store_true", help="drop rows with missing values")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.1,
+        metavar="REL",
+        help="largest relative standard error of a determined combination (default 0.1)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from unicyclist.design.spec import load_spec, thesis_spec
+    from unicyclist.errors import UnicyclistError
+    from unicyclist.params import load_friction
+    from unicyclist.studies.identify import fit as idf
+    from unicyclist.studies.identify.logs import read_log
+
+    if not (math.isfinite(args.tolerance) and 0 < args.tolerance < 1):
+        raise UnicyclistError(f"--tolerance {args.tolerance!r}: expected 0 < REL < 1")
+    start = params_from(args)
+    friction = load_friction(args.params) if args.params else None
+    spec = load_spec(args.design) if args.design else thesis_spec()
+    limits = dict(args.torque_limit)
+    kw = {"torque_limits": limits, "resample": args.resample, "drop_nan": args.drop_nan}
+    logs = [read_log(f, **kw) for f in args.logs]
+    validation = [read_log(f, **kw) for f in args.validate]
+    if not validation:
+        head, tail = logs[-1].split(0.75)
+        logs = [*logs[:-1], head]
+        validation = [tail]
+    result = idf.identify(logs, start, fit=args.fit, model=args.model, friction=friction,
+                          tolerance=args.tolerance)  # fmt: skip
+    if result.params is None:
+        print(f"unicyclist: identify: {result.notes[-1]}; nothing written", file=sys.stderr)
+        return 1
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(result.toml(), encoding="utf-8")
+    tmp.replace(out)
+    preds = [
+        (
+            idf.predict(result.values, result.friction["kinematic"], v, model=args.model),
+            idf.predict(start.to_dict(), (friction or {}).get("kinematic", 0.0), v,
+                        model=args.model),
+        )  # fmt: skip
+        for v in validation
+    ]
+    files = [str(out)]
+    if args.report:
+        from unicyclist.studies.identify.report import write_report
+
+        files += write_report(result, preds, spec, Path(args.report))
+    summary = result.summary()
+    summary["validation"] = [
+        {"log": a.log.path, "one_step_rms": a.one_step_rms, "ahead_rms": a.ahead_rms,
+         "start_one_step_rms": b.one_step_rms, "start_ahead_rms": b.ahead_rms,
+         "horizon_s": a.horizon}
+        for a, b in preds
+    ]  # fmt: skip
+    summary["files"] = files
+    print(json.dumps(summary, indent=1, allow_nan=False, default=str))
+    return 0

@@ -1,0 +1,1 @@
+"""Studies made of many runs or of recorded data: sweeps, campaigns, identification."""

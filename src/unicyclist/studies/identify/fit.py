@@ -1,0 +1,842 @@
+"""Grey-box identification: prediction-error fit, identifiability, uncertainty, friction.
+
+Method.
+
+1. **Friction modes from the log.** The yaw rate sensor shows when the wheel sticks
+   (the rate stays within its noise for a while) and which way it slips otherwise; the
+   predictor follows these modes (:mod:`.predictor`).
+2. **Prediction-error fit.** The parameters minimise the sum of squared one-step
+   prediction errors (innovations of an extended Kalman filter running the nonlinear
+   model on the logged torques), each sensor scaled by its noise level, estimated from the
+   log itself (second differences). ``scipy.optimize.least_squares`` (trust-region
+   reflective, positive bounds) works on parameters relative to their starting values;
+   the Jacobian is by forward differences.
+3. **Identifiability.** The Jacobian of the prediction errors with respect to the
+   logarithms of all candidate parameters is the square root of the Fisher information
+   (Gaussian errors). Its singular values and right singular vectors say which
+   combinations the data pin down: a direction whose standard error is below
+   ``tolerance`` (relative) is determined. ``fit="auto"`` fits as many parameters as
+   there are determined directions, chosen by QR factorisation with column pivoting;
+   the others keep their starting values and are marked undetermined.
+4. **Uncertainty.** Parameter covariance from the sandwich estimate
+   ``H^-1 S H^-1``, ``H = J'J`` and ``S`` the Bartlett-weighted (Newey-West)
+   covariance of the scores over one second of lags, since the innovations of a
+   predictor with a fixed, not optimal, gain are correlated in time. 95 % intervals are
+   +-1.96 standard errors; the correlation matrix follows from the covariance.
+   Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
+   speed, the pitch unstable eigenvalue, the roll critical speed) get their standard
+   errors by the delta method, and are marked determined only where their gradient lies
+   in the determined subspace.
+5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
+   viscous friction is ``f_psi``; stiction is the largest contact torque the model needs
+   to hold the wheel in each stuck episode that ends in a breakaway (mean over the
+   breakaways, standard error from their spread). That is a lower bound per episode,
+   tight where the torque rises slowly to breakaway.
+
+References: L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999
+(7.3 prediction-error methods, 9 asymptotic covariance, 13 closed-loop data);
+W. K. Newey and K. D. West, Econometrica 55 (1987); thesis 6.2 (friction model),
+A.12/A.14 (models).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import NDArray
+
+from unicyclist import states as st
+from unicyclist.errors import UnicyclistError
+from unicyclist.params import _DOC, FIELD_NAMES, Parameters
+from unicyclist.studies.identify import predictor as pr
+from unicyclist.studies.identify.logs import Log, LogError
+
+__all__ = [
+    "FIXED_BY_DEFAULT",
+    "FITTABLE",
+    "Identification",
+    "ParameterEstimate",
+    "Prepared",
+    "Quantity",
+    "derived_quantities",
+    "friction_modes",
+    "identify",
+    "Prediction",
+    "predict",
+    "prediction_errors",
+    "prepare",
+]
+
+Array = NDArray[np.float64]
+
+FIXED_BY_DEFAULT: tuple[str, ...] = ("n_w", "n_t", "g")
+"""Never fitted by ``fit="auto"``: the gear ratios (from the drive's data sheet) and
+gravity. Scaling every mass, inertia, gear ratio and friction level by one factor leaves
+the motion unchanged, so one of them must be known; the gear ratios are."""
+FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
+"""Names ``fit=`` accepts: the parameters and the kinematic yaw friction."""
+
+_SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
+_LAG_S = 1.0  # s of score autocorrelation in the covariance
+_NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
+_STUCK_MIN_S = 0.1  # s within the noise band that make a stuck episode
+_EDGE = 3  # samples at a stuck episode's end not trusted to be stuck (detection delay)
+
+
+class IdentificationError(UnicyclistError):
+    """Identification asked for something the logs or the model cannot give."""
+
+
+# ----------------------------------------------------------------------------- preparation
+
+
+@dataclass
+class Prepared:
+    """One log packed for the predictor."""
+
+    log: Log
+    U: Array
+    Y: Array
+    hidx: NDArray[np.int64]
+    R: Array
+    Qd: Array
+    cidx: NDArray[np.int64]
+    P0: Array
+    x0: Array
+    mode: NDArray[np.int64]
+    sgn: Array
+    skip: int
+    noise: dict[str, float]
+    breakaways: list[tuple[int, int]]
+    """First and last stuck sample of each stuck episode followed by slipping."""
+
+
+def friction_modes(
+    psi_dot: Array, sigma: float, sample_period: float
+) -> tuple[NDArray[np.int64], Array, list[tuple[int, int]]]:
+    """Stuck and slipping periods read from a yaw-rate log (thesis 6.2's modes).
+
+    A sample is stuck where the rate, averaged over five samples, stays within four
+    standard errors of zero for at least 0.1 s running (a reversal passes through zero
+    faster); otherwise the wheel slips in the direction of the averaged rate.
+
+    Parameters
+    ----------
+    psi_dot : array
+        Measured yaw rate, rad/s.
+    sigma : float
+        Its noise standard deviation, rad/s.
+    sample_period : float
+        s.
+
+    Returns
+    -------
+    mode : int array
+        :data:`.predictor.STUCK` or :data:`.predictor.SLIP` per sample.
+    sgn : array
+        Slip direction (+1, -1; 0 while stuck).
+    breakaways : list of (int, int)
+        First and last stuck sample of each episode that ends in slipping.
+    """
+    w = np.convolve(psi_dot, np.ones(5) / 5.0, mode="same")
+    thr = 4.0 * max(sigma, _NOISE_FLOOR) / math.sqrt(5.0)
+    small = np.abs(w) < thr
+    mode = np.full(psi_dot.size, pr.SLIP, dtype=np.int64)
+    breakaways: list[tuple[int, int]] = []
+    n_min = max(5, int(round(_STUCK_MIN_S / sample_period)))
+    k = 0
+    N = psi_dot.size
+    while k < N:
+        if small[k]:
+            j = k
+            while j < N and small[j]:
+                j += 1
+            if j - k >= n_min:
+                mode[k:j] = pr.STUCK
+                if j < N:
+                    breakaways.append((k, j - 1))
+            k = j
+        else:
+            k += 1
+    sgn = np.where(w >= 0, 1.0, -1.0)
+    sgn[mode == pr.STUCK] = 0.0
+    return mode, sgn, breakaways
+
+
+def _model(kind: str) -> Any:
+    from unicyclist.sim import plants
+
+    if kind not in ("thesis", "full"):
+        raise IdentificationError(f"model {kind!r}: expected 'thesis' or 'full'")
+    from unicyclist.mechanics import models
+
+    m = models.thesis_model() if kind == "thesis" else models.full_model()
+    return m, plants._wrap(m.jit_rhs)
+
+
+def prepare(log: Log, model: Any) -> Prepared:
+    """Pack a checked log for the predictor of ``model`` (a NonlinearModel)."""
+    names = model.state_names
+    T = log.sample_period
+    N = log.time.size
+    U = np.zeros((N, 3))
+    U[:, 0:2] = log.torques
+    hidx = np.array([names.index(s) for s in log.names], dtype=np.int64)
+    noise = {s: max(_noise_floor(log.measurements[:, i]), _NOISE_FLOOR)
+             for i, s in enumerate(log.names)}  # fmt: skip
+    R = np.array([noise[s] ** 2 for s in log.names])
+    cov_states = [s for s in st.MEASURED_STATES if s in names]
+    cidx = np.array([names.index(s) for s in cov_states], dtype=np.int64)
+    # process noise: a tenth of the sensor noise per period (unmeasured states: 1e-3)
+    Qd = np.array([(0.1 * noise[s]) ** 2 if s in noise else 1e-6 for s in cov_states])
+    P0 = np.array([noise[s] ** 2 * 4 if s in noise else 0.1**2 for s in cov_states])
+    wheel = float(np.median(log.column("Omega"))) if "Omega" in log.names else 0.0
+    x0 = np.asarray(model.upright(wheel, 0.0), dtype=float).copy()
+    for i, s in enumerate(log.names):
+        x0[hidx[i]] = float(np.mean(log.measurements[:3, i])) if s != "psi" else float(
+            log.measurements[0, i]
+        )
+    if "psi_dot" in log.names:
+        mode, sgn, brk = friction_modes(log.column("psi_dot"), noise["psi_dot"], T)
+    else:
+        mode, sgn, brk = np.zeros(N, dtype=np.int64), np.zeros(N), []
+    skip = min(int(round(_SKIP_S / T)), N // 4)
+    return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
+                    mode, sgn, skip, noise, brk)  # fmt: skip
+
+
+def _noise_floor(v: Array) -> float:
+    d2 = np.diff(v, 2)
+    return float(np.std(d2) / math.sqrt(6.0)) if d2.size > 2 else 0.0
+
+
+def run_filter(
+    rhs: Any, p: Array, Fk: float, d: Prepared, model: Any, n_sub: int = 2
+) -> tuple[Array, Array]:
+    """Innovations (scaled by the sensor noise) and filtered states over one log."""
+    N, ny = d.Y.shape
+    E = np.empty((N, ny))
+    Xf = np.empty((N, len(model.state_names)))
+    yaw = model.state_names.index("psi_dot")
+    pr.innovations(rhs, p, d.x0, d.P0, d.U, d.Y, d.hidx, d.R, d.Qd, d.cidx,
+                   d.log.sample_period, n_sub, d.mode, d.sgn, float(Fk), yaw, 2, E, Xf)  # fmt: skip
+    return E, Xf
+
+
+def prediction_errors(
+    rhs: Any, p: Array, Fk: float, data: list[Prepared], model: Any
+) -> Array:
+    """All logs' scaled innovations after the transient, one flat vector."""
+    out = []
+    for d in data:
+        E, _ = run_filter(rhs, p, Fk, d, model)
+        out.append(E[d.skip :].ravel())
+    r = np.concatenate(out)
+    if not np.all(np.isfinite(r)):
+        return np.full(r.shape, 1e6)
+    return r
+
+
+# ----------------------------------------------------------------------------- derived quantities
+
+
+class _Raw:
+    """Parameter values without the physical checks (a trial point of the fit)."""
+
+    def __init__(self, values: dict[str, float]) -> None:
+        self.__dict__.update(values)
+
+    @property
+    def total_mass(self) -> float:
+        d = self.__dict__
+        return float(d["m_w"] + d["m_f"] + d["m_t"])
+
+
+def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str, float]:
+    """What the models and designs use, from parameter values.
+
+    The nonzero coefficients of A.14's A and B (motor columns) at ``wheel_speed``, the
+    pitch unstable eigenvalue (3.2) and the roll critical speed (4.5).
+
+    Parameters
+    ----------
+    values : dict
+        Parameter values by name (need not pass the physical checks).
+    wheel_speed : float
+        Wheel speed of the linearisation, rad/s.
+
+    Returns
+    -------
+    dict
+        ``{"A[row,col]": ..., "B[row,input]": ..., "pitch_eigenvalue": ...,
+        "roll_critical_speed": ...}``.
+    """
+    from unicyclist import linear
+
+    raw: Any = _Raw(values)
+    f = linear.full_matrices(raw, wheel_speed, 0.0)
+    A, B = f.A, f.B
+    out: dict[str, float] = {}
+    S = st.FULL_STATES
+    for i in range(7):
+        for j in range(7):
+            if A[i, j] != 0.0 and not (S[i] in ("theta", "phi") and S[j].startswith(S[i])):
+                out[f"A[{S[i]},{S[j]}]"] = float(A[i, j])
+        for j, u in enumerate(("Gamma_w", "Gamma_t")):
+            if B[i, j] != 0.0:
+                out[f"B[{S[i]},{u}]"] = float(B[i, j])
+    f0 = linear.full_matrices(raw, 0.0, 0.0)
+    lon = [S.index(s) for s in st.LONGITUDINAL_STATES]
+    ev = np.linalg.eigvals(f0.A[np.ix_(lon, lon)])
+    out["pitch_eigenvalue"] = float(np.max(ev.real))
+    fz = linear.full_matrices(_Raw({**values, "f_psi": 0.0}), 1.0, 0.0).A
+    i = S.index
+    ratio = -fz[i("phi_dot"), i("phi")] / (fz[i("phi_dot"), i("psi_dot")] * fz[i("psi_dot"),
+                                                                            i("phi_dot")])
+    out["roll_critical_speed"] = float(math.sqrt(ratio)) if ratio > 0 else math.nan
+    return out
+
+
+# ----------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One parameter's result."""
+
+    name: str
+    start: float
+    value: float
+    stderr: float
+    """NaN where not fitted."""
+    fitted: bool
+    determined: bool
+    """Whether the data pin the parameter down on its own (relative error < tolerance)."""
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        """95 % interval (NaN for a parameter kept at its starting value)."""
+        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A derived quantity with its uncertainty."""
+
+    name: str
+    start: float
+    value: float
+    stderr: float
+    determined: bool
+    """Whether it depends only on the combinations the data determine."""
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+
+
+@dataclass
+class Identification:
+    """Everything one identification produced."""
+
+    start: Parameters
+    params: Parameters | None
+    """The fitted robot (None if the fitted values are not a physical robot)."""
+    values: dict[str, float]
+    """Fitted parameter values (undetermined ones at their starting values)."""
+    estimates: dict[str, ParameterEstimate]
+    fitted: tuple[str, ...]
+    covariance: Array
+    """Covariance of the fitted parameters (order of ``fitted``)."""
+    correlation: Array
+    singular_values: Array
+    """Of the relative Jacobian over all candidates, largest first."""
+    singular_stderr: Array
+    """Relative standard error of the combination along each right singular vector."""
+    combinations: list[dict[str, float]]
+    """Right singular vectors (weights on log parameters), largest first."""
+    candidates: tuple[str, ...]
+    determined_rank: int
+    quantities: dict[str, Quantity]
+    kinematic: ParameterEstimate | None
+    stiction: tuple[float, float, int] | None
+    """(value, standard error, number of breakaways) or None without breakaways."""
+    model: str
+    wheel_speed: float
+    residual_rms: float
+    start_residual_rms: float
+    data: list[Prepared] = field(repr=False, default_factory=list)
+    seconds: float = 0.0
+    nfev: int = 0
+    tolerance: float = 0.1
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def friction(self) -> dict[str, float]:
+        """Kinematic and stiction levels, N m at the contact (the [friction] table)."""
+        k = self.kinematic.value if self.kinematic else 0.0
+        s = self.stiction[0] if self.stiction else k
+        return {"kinematic": float(k), "stiction": float(max(s, k))}
+
+    def toml(self) -> str:
+        """The fitted robot as a parameter file with a ``[friction]`` table."""
+        lines = ["# Identified by unicyclist identify (" + self.model + " model) from:"]
+        for d in self.data:
+            lines.append(f"#   {d.log.path}")
+        lines += ["", "[parameters]"]
+        for k in FIELD_NAMES:
+            e = self.estimates[k]
+            if e.fitted:
+                lo, hi = e.interval
+                note = f"fitted, s.e. {e.stderr:.3g}, 95 % [{lo:.6g}, {hi:.6g}]"
+                if not e.determined:
+                    note += "; poorly determined"
+            else:
+                note = "not determined by the logs: starting value kept"
+                if k in FIXED_BY_DEFAULT:
+                    note = "held fixed (known)"
+            lines.append(f"{k} = {float(self.values[k])!r}  # {_DOC[k]}; {note}")
+        fr = self.friction
+        lines += ["", "[friction]"]
+        if self.kinematic:
+            kn = f"fitted, s.e. {self.kinematic.stderr:.3g}"
+        else:
+            kn = "not fitted"
+        lines.append(f"kinematic = {fr['kinematic']!r}  # N m at the contact; {kn}")
+        if self.stiction:
+            sn = f"from {self.stiction[2]} breakaway(s), s.e. {self.stiction[1]:.3g}"
+        else:
+            sn = "no breakaway in the logs: set to the kinematic level"
+        lines.append(f"stiction = {fr['stiction']!r}  # N m at the contact; {sn}")
+        return "\n".join(lines) + "\n"
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data for JSON."""
+
+        def num(v: float) -> float | None:
+            return None if not math.isfinite(v) else float(v)
+
+        return {
+            "model": self.model,
+            "wheel_speed": self.wheel_speed,
+            "fitted": list(self.fitted),
+            "determined_rank": self.determined_rank,
+            "candidates": list(self.candidates),
+            "parameters": {
+                k: {"start": e.start, "value": e.value, "stderr": num(e.stderr),
+                    "fitted": e.fitted, "determined": e.determined}
+                for k, e in self.estimates.items()
+            },  # fmt: skip
+            "friction": self.friction,
+            "kinematic_stderr": num(self.kinematic.stderr) if self.kinematic else None,
+            "stiction_stderr": num(self.stiction[1]) if self.stiction else None,
+            "quantities": {
+                k: {"start": num(q.start), "value": num(q.value), "stderr": num(q.stderr),
+                    "determined": q.determined}
+                for k, q in self.quantities.items()
+            },  # fmt: skip
+            "singular_values": self.singular_values.tolist(),
+            "residual_rms": self.residual_rms,
+            "start_residual_rms": self.start_residual_rms,
+            "seconds": self.seconds,
+            "evaluations": self.nfev,
+            "notes": self.notes,
+        }
+
+
+# ----------------------------------------------------------------------------- prediction
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """How well one parameter set predicts one log."""
+
+    log: Log
+    one_step_rms: float
+    """RMS of the one-step prediction errors, in units of each sensor's noise."""
+    ahead_rms: float
+    """RMS of the predictions ``horizon`` s ahead from the filtered state, same units."""
+    horizon: float
+    predicted: Array = field(repr=False)
+    """(N, ny) the readings predicted ``horizon`` ahead (NaN where none was made)."""
+
+
+def predict(
+    values: dict[str, float], kinematic: float, log: Log, *, model: str = "thesis",
+    horizon: float = 0.25,
+) -> Prediction:  # fmt: skip
+    """Prediction errors of a parameter set on a log (typically one not used in the fit).
+
+    Parameters
+    ----------
+    values : dict
+        Parameter values by name (:data:`unicyclist.params.FIELD_NAMES`).
+    kinematic : float
+        Kinematic yaw friction, N m.
+    log : Log
+        The log to predict.
+    model : {"thesis", "full"}
+        The predictor's model.
+    horizon : float
+        Look-ahead of the open-loop predictions, s.
+
+    Returns
+    -------
+    Prediction
+    """
+    mdl, rhs = _model(model)
+    d = prepare(log, mdl)
+    p = np.array([values[k] for k in FIELD_NAMES])
+    E, Xf = run_filter(rhs, p, kinematic, d, mdl)
+    one = float(np.sqrt(np.mean(E[d.skip :] ** 2)))
+    T = log.sample_period
+    hz = max(1, int(round(horizon / T)))
+    P = np.empty_like(d.Y)
+    yaw = mdl.state_names.index("psi_dot")
+    ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 2, d.mode, d.sgn, float(kinematic),
+                  yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
+    return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
+
+
+# ----------------------------------------------------------------------------- the fit
+
+
+def _jacobian(fun: Any, x: Array, r0: Array, step: float = 1e-5, workers: int = 2) -> Array:
+    """Forward differences, the columns on ``workers`` threads (the predictor releases
+    the interpreter lock)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    J = np.empty((r0.size, x.size))
+
+    def column(j: int) -> None:
+        h = step * max(1.0, abs(x[j]))
+        xp = x.copy()
+        xp[j] += h
+        J[:, j] = (fun(xp) - r0) / h
+
+    if workers > 1 and x.size > 1:
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            list(ex.map(column, range(x.size)))
+    else:
+        for j in range(x.size):
+            column(j)
+    return J
+
+
+def _sandwich(J: Array, r: Array, rows_per_t: list[tuple[int, int]], lag: int) -> Array:
+    """Newey-West covariance of least-squares estimates with time-correlated errors."""
+    H = J.T @ J
+    Hi = np.linalg.pinv(H)
+    S = np.zeros_like(H)
+    for start, (nt, ny) in rows_per_t:
+        Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
+        rl = r[start : start + nt * ny].reshape(nt, ny)
+        g = np.einsum("tip,ti->tp", Jl, rl)
+        S += g.T @ g
+        for lg in range(1, min(lag, nt - 1) + 1):
+            w = 1.0 - lg / (lag + 1.0)
+            C = g[lg:].T @ g[:-lg]
+            S += w * (C + C.T)
+    return Hi @ S @ Hi
+
+
+def identify(
+    logs: list[Log],
+    start: Parameters,
+    *,
+    fit: str | list[str] = "auto",
+    model: str = "thesis",
+    friction: dict[str, float] | None = None,
+    tolerance: float = 0.1,
+    max_evaluations: int = 30,
+    workers: int = 2,
+) -> Identification:
+    """Identify a robot's parameters and yaw friction from sensor logs.
+
+    Parameters
+    ----------
+    logs : list of Log
+        Checked logs (:func:`.logs.read_log`) of one robot, same sample period.
+    start : Parameters
+        Starting values; undetermined parameters keep them.
+    fit : "auto" or list of str
+        Parameters to fit (names of :data:`FITTABLE`), or ``"auto"``: every parameter but
+        :data:`FIXED_BY_DEFAULT`, reduced to a determined subset (see the module notes).
+    model : {"thesis", "full"}
+        The nonlinear model of the predictor (A.12 or the full model).
+    friction : dict, optional
+        Starting ``kinematic`` level, N m (default: a hundredth of the roll gravity
+        moment at one radian, enough to start from).
+    tolerance : float
+        Largest relative standard error of a determined combination.
+    max_evaluations : int
+        Largest number of residual evaluations of the least-squares solver (each
+        iteration also takes one Jacobian).
+    workers : int
+        Threads for the Jacobian's columns.
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    IdentificationError
+        Unknown parameter names, logs that disagree, nothing left to fit.
+    """
+    t0 = _time.perf_counter()
+    if not logs:
+        raise IdentificationError("no log given")
+    T = logs[0].sample_period
+    for lg in logs[1:]:
+        if abs(lg.sample_period - T) > 1e-6 * T:
+            raise LogError(
+                f"{lg.path}: sample period {lg.sample_period:g} s differs from "
+                f"{logs[0].path}'s {T:g} s"
+            )
+    mdl, rhs = _model(model)
+    data = [prepare(lg, mdl) for lg in logs]
+    has_yaw = all("psi_dot" in lg.names for lg in logs)
+    notes: list[str] = []
+    slips = sum(int(np.sum(d.mode == pr.SLIP)) for d in data)
+    if isinstance(fit, str):
+        if fit != "auto":
+            fit = [s.strip() for s in fit.split(",") if s.strip()]
+    if fit == "auto":
+        cands = [k for k in FIELD_NAMES if k not in FIXED_BY_DEFAULT]
+        if has_yaw and slips > 0:
+            cands.append("kinematic")
+        auto = True
+    else:
+        assert isinstance(fit, list)
+        unknown = [k for k in fit if k not in FITTABLE]
+        if unknown:
+            import difflib
+
+            close = difflib.get_close_matches(unknown[0], FITTABLE, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise IdentificationError(
+                f"--fit: unknown parameter {unknown[0]!r}{hint}; fittable: "
+                + ", ".join(FITTABLE)
+            )
+        if not fit:
+            raise IdentificationError("--fit: no parameter named")
+        if "kinematic" in fit and not has_yaw:
+            raise IdentificationError(
+                "--fit kinematic needs the yaw rate: every log must have psi_dot_meas"
+            )
+        cands = list(dict.fromkeys(fit))
+        auto = False
+    if not has_yaw:
+        notes.append("no psi_dot_meas: Coulomb yaw friction not modelled")
+
+    base = start.to_dict()
+    fr0 = dict(friction or {})
+    p0 = start
+    k_start = float(fr0.get("kinematic", 0.0))
+    if k_start <= 0.0:
+        k_start = 0.01 * (p0.total_mass * p0.r_w + p0.m_f * p0.r_f + p0.m_t * p0.l_t) * p0.g
+    k_scale = k_start
+    wheel = float(np.median(np.concatenate([d.x0[[mdl.state_names.index("Omega")]]
+                                            for d in data])))  # fmt: skip
+    if "Omega" in logs[0].names:
+        wheel = float(np.median(np.concatenate([lg.column("Omega") for lg in logs])))
+
+    def scales(names: list[str]) -> Array:
+        out = []
+        for k in names:
+            if k == "kinematic":
+                out.append(k_scale)
+            else:
+                v = base[k]
+                out.append(v if v > 0 else 1e-3)
+        return np.array(out)
+
+    def point(names: list[str], x: Array, current: dict[str, float]) -> tuple[Array, float]:
+        vals = dict(current)
+        sc = scales(names)
+        for k, xi, s in zip(names, x, sc, strict=True):
+            vals[k] = float(xi * s)
+        p = np.array([vals[k] for k in FIELD_NAMES])
+        return p, float(vals.get("kinematic", k_start if "kinematic" in cands else 0.0))
+
+    current: dict[str, float] = {**base, "kinematic": k_start if "kinematic" in cands else 0.0}
+    if not has_yaw or slips == 0:
+        current["kinematic"] = 0.0
+    nfev = 0
+
+    def residual_for(names: list[str]) -> Any:
+        def fun(x: Array) -> Array:
+            nonlocal nfev
+            nfev += 1
+            p, Fk = point(names, x, current)
+            return prediction_errors(rhs, p, Fk, data, mdl)
+
+        return fun
+
+    def rel_jacobian(names: list[str]) -> tuple[Array, Array]:
+        """Jacobian with respect to log-parameters at ``current``."""
+        x = np.array([current[k] for k in names]) / scales(names)
+        fun = residual_for(names)
+        r0 = fun(x)
+        J = _jacobian(fun, x, r0, workers=workers)
+        return J * x[None, :], r0  # d r / d ln p = p d r / d p (x relative)
+
+    r_start = prediction_errors(rhs, np.array([base[k] for k in FIELD_NAMES]),
+                                current["kinematic"], data, mdl)  # fmt: skip
+    sigma0 = float(np.sqrt(np.mean(r_start**2)))
+    fitted: list[str] = list(cands)
+    for _round in range(2):
+        if auto:
+            J, r0 = rel_jacobian(cands)
+            s_res = float(np.sqrt(np.mean(r0**2)))
+            sv = scipy.linalg.svdvals(J)
+            rank = int(np.sum(s_res / np.maximum(sv, 1e-300) < tolerance))
+            if rank == 0:
+                raise IdentificationError(
+                    "the logs determine no parameter combination to the tolerance "
+                    f"{tolerance:g}; excite the robot more (unicyclist simulate excite)"
+                )
+            _, _, piv = scipy.linalg.qr(J, mode="economic", pivoting=True)
+            new = [cands[i] for i in sorted(piv[:rank])]
+            if _round > 0 and new == fitted:
+                break
+            fitted = new
+        x0 = np.array([current[k] for k in fitted]) / scales(fitted)
+        fun = residual_for(fitted)
+        res = scipy.optimize.least_squares(
+            fun, x0, jac=lambda x, f=fun: _jacobian(f, x, f(x), workers=workers),
+            bounds=(np.full(x0.size, 1e-6), np.full(x0.size, np.inf)),
+            x_scale=1.0, max_nfev=max_evaluations, method="trf",
+        )  # fmt: skip
+        if res.status <= 0:
+            notes.append(f"least squares stopped before converging: {res.message}")
+        for k, xi, s in zip(fitted, res.x, scales(fitted), strict=True):
+            current[k] = float(xi * s)
+        if not auto:
+            break
+
+    # ---- identifiability at the solution, over every candidate
+    J_all, r = rel_jacobian(cands)
+    s_res = float(np.sqrt(np.mean(r**2)))
+    U_, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
+    sv_se = s_res / np.maximum(sv, 1e-300)
+    rank = int(np.sum(sv_se < tolerance))
+    combos = [dict(zip(cands, Vt[i].tolist(), strict=True)) for i in range(len(cands))]
+
+    # ---- covariance of the fitted parameters (log scale -> absolute)
+    fi = [cands.index(k) for k in fitted]
+    Jf = J_all[:, fi]
+    blocks = []
+    start_row = 0
+    for d in data:
+        nt = d.Y.shape[0] - d.skip
+        blocks.append((start_row, (nt, d.Y.shape[1])))
+        start_row += nt * d.Y.shape[1]
+    lag = max(1, int(round(_LAG_S / T)))
+    cov_log = _sandwich(Jf, r, blocks, lag)
+    vals_f = np.array([current[k] for k in fitted])
+    cov = cov_log * np.outer(vals_f, vals_f)
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    estimates: dict[str, ParameterEstimate] = {}
+    for k in FIELD_NAMES:
+        if k in fitted:
+            i = fitted.index(k)
+            estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
+                                             bool(sd[i] < tolerance * abs(current[k])))  # fmt: skip
+        else:
+            estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False)
+    kin = None
+    if "kinematic" in fitted:
+        i = fitted.index("kinematic")
+        kin = ParameterEstimate("kinematic", k_start, current["kinematic"], float(sd[i]), True,
+                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)))
+    elif "kinematic" in cands:
+        notes.append("kinematic friction not determined by the logs")
+
+    # ---- derived quantities: delta method, determined if in the determined subspace
+    values = {k: current[k] for k in FIELD_NAMES}
+    q0 = derived_quantities(values, wheel)
+    q_start = derived_quantities(base, wheel)
+    Vd = Vt[:rank]  # determined directions (log-parameter space over candidates)
+    grads = {}
+    for name in q0:
+        grads[name] = np.zeros(len(cands))
+    for j, k in enumerate(cands):
+        if k == "kinematic":
+            continue
+        h = 1e-6
+        qv = derived_quantities({**values, k: values[k] * math.exp(h)}, wheel)
+        for name in q0:
+            grads[name][j] = (qv[name] - q0[name]) / h
+    quantities: dict[str, Quantity] = {}
+    for name, g in grads.items():
+        gf = g[fi]
+        var = float(gf @ cov_log @ gf)
+        nrm = float(np.linalg.norm(g))
+        resid = float(np.linalg.norm(g - Vd.T @ (Vd @ g))) if rank else nrm
+        det = nrm == 0.0 or resid < 0.02 * nrm
+        quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name],
+                                    math.sqrt(max(var, 0.0)), det)  # fmt: skip
+
+    # ---- stiction from the breakaways
+    stiction = None
+    Fk_fit = current.get("kinematic", 0.0)
+    p_fit = np.array([values[k] for k in FIELD_NAMES])
+    levels = []
+    yaw = mdl.state_names.index("psi_dot")
+    for d in data:
+        if not d.breakaways:
+            continue
+        _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
+        for k0, kb in d.breakaways:
+            # the largest torque the contact surely held: the episode less its last
+            # samples, which the detection may have counted stuck after the breakaway
+            seg = range(k0, max(k0 + 1, kb - _EDGE + 1))
+            best = 0.0
+            for kk in seg:
+                x = Xf[kk].copy()
+                x[yaw] = 0.0
+                best = max(best, abs(pr.required_torque(rhs, p_fit, x, d.U[kk], yaw, 2)))
+            levels.append(best)
+    if levels:
+        lv = np.array(levels)
+        se = float(np.std(lv, ddof=1) / math.sqrt(lv.size)) if lv.size > 1 else math.nan
+        stiction = (float(np.mean(lv)), se, int(lv.size))
+
+    for body in ("W", "F", "T"):
+        # a moment fitted just past the rigid-body limit (a flat rotor sits on it)
+        trip = [f"I{j}_{body}" for j in (1, 2, 3)]
+        for k in trip:
+            others = sum(values[o] for o in trip if o != k)
+            if values[k] > others and k in estimates and estimates[k].fitted:
+                excess = values[k] - others
+                if excess <= 3.0 * estimates[k].stderr:
+                    notes.append(f"{k} fitted {excess:.3g} kg m^2 (within 3 s.e.) beyond "
+                                 "the rigid-body limit: set to the limit")  # fmt: skip
+                    values[k] = others
+                    e = estimates[k]
+                    estimates[k] = ParameterEstimate(k, e.start, others, e.stderr, True,
+                                                     e.determined)  # fmt: skip
+    try:
+        fitted_params: Parameters | None = Parameters(**values)
+    except UnicyclistError as exc:
+        fitted_params = None
+        notes.append(f"the fitted values are not a physical robot: {exc}")
+    return Identification(
+        start=start, params=fitted_params, values=values, estimates=estimates,
+        fitted=tuple(fitted), covariance=cov, correlation=corr, singular_values=sv,
+        singular_stderr=sv_se, combinations=combos, candidates=tuple(cands),
+        determined_rank=rank, quantities=quantities, kinematic=kin, stiction=stiction,
+        model=model, wheel_speed=wheel, residual_rms=s_res, start_residual_rms=sigma0,
+        data=data, seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
+        notes=notes,
+    )  # fmt: skip
