@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
             idf.predict(result.values, result.friction["kinematic"], v, model=args.model),
             idf.predict(start.to_dict(), (friction or {}).get("kinematic", 0.0), v,
                         model=args.model),
-        )  # fmt: skip
+        )
         for v in validation
     ]
     files = [str(out)]

@@ -15,9 +15,13 @@ Method.
    logarithms of all candidate parameters is the square root of the Fisher information
    (Gaussian errors). Its singular values and right singular vectors say which
    combinations the data pin down: a direction whose standard error is below
-   ``tolerance`` (relative) is determined. ``fit="auto"`` fits as many parameters as
-   there are determined directions, chosen by QR factorisation with column pivoting;
-   the others keep their starting values and are marked undetermined.
+   ``tolerance`` (relative) is determined. ``fit="auto"`` fits every candidate with a
+   weak Gaussian prior on ``ln p`` about the starting value (:data:`PRIOR_SPREAD`): the
+   data set the determined combinations, the prior keeps the others at their starting
+   values (the least-norm solution), and a change the data demand is shared among the
+   parameters of its combination, which keeps the robot physical. Parameters whose
+   standard error stays near the prior's are marked undetermined. With a list of names
+   only those are fitted (no prior) and the rest are kept.
 4. **Uncertainty.** Parameter covariance from the sandwich estimate
    ``H^-1 S H^-1``, ``H = J'J`` and ``S`` the Bartlett-weighted (Newey-West)
    covariance of the scores over one second of lags, since the innovations of a
@@ -28,10 +32,11 @@ Method.
    errors by the delta method, and are marked determined only where their gradient lies
    in the determined subspace.
 5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
-   viscous friction is ``f_psi``; stiction is the largest contact torque the model needs
-   to hold the wheel in each stuck episode that ends in a breakaway (mean over the
-   breakaways, standard error from their spread). That is a lower bound per episode,
-   tight where the torque rises slowly to breakaway.
+   viscous friction is ``f_psi``; stiction is bracketed by the contact torques the model
+   needs to hold the wheel (the constraint torque of the stuck mode at the filtered
+   state): at least the largest one held in any stuck episode, at most the smallest one
+   just after any breakaway. The estimate is the bracket's middle, its standard error
+   that of a uniform distribution over it.
 
 References: L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999
 (7.3 prediction-error methods, 9 asymptotic covariance, 13 closed-loop data);
@@ -58,16 +63,18 @@ from unicyclist.studies.identify import predictor as pr
 from unicyclist.studies.identify.logs import Log, LogError
 
 __all__ = [
-    "FIXED_BY_DEFAULT",
     "FITTABLE",
+    "FIXED_BY_DEFAULT",
+    "PRIOR_DEFAULT",
+    "PRIOR_SPREAD",
     "Identification",
     "ParameterEstimate",
+    "Prediction",
     "Prepared",
     "Quantity",
     "derived_quantities",
     "friction_modes",
     "identify",
-    "Prediction",
     "predict",
     "prediction_errors",
     "prepare",
@@ -85,8 +92,8 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
 _LAG_S = 1.0  # s of score autocorrelation in the covariance
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
-_STUCK_MIN_S = 0.1  # s within the noise band that make a stuck episode
-_EDGE = 3  # samples at a stuck episode's end not trusted to be stuck (detection delay)
+_Q_SHARE = 0.1  # process noise per period, as a share of each sensor's noise deviation
+_STUCK_MIN_S = 0.04  # s within the noise band that make a stuck episode
 
 
 class IdentificationError(UnicyclistError):
@@ -149,7 +156,7 @@ def friction_modes(
     small = np.abs(w) < thr
     mode = np.full(psi_dot.size, pr.SLIP, dtype=np.int64)
     breakaways: list[tuple[int, int]] = []
-    n_min = max(5, int(round(_STUCK_MIN_S / sample_period)))
+    n_min = max(5, round(_STUCK_MIN_S / sample_period))
     k = 0
     N = psi_dot.size
     while k < N:
@@ -194,7 +201,7 @@ def prepare(log: Log, model: Any) -> Prepared:
     cov_states = [s for s in st.MEASURED_STATES if s in names]
     cidx = np.array([names.index(s) for s in cov_states], dtype=np.int64)
     # process noise: a tenth of the sensor noise per period (unmeasured states: 1e-3)
-    Qd = np.array([(0.1 * noise[s]) ** 2 if s in noise else 1e-6 for s in cov_states])
+    Qd = np.array([(_Q_SHARE * noise[s]) ** 2 if s in noise else 1e-6 for s in cov_states])
     P0 = np.array([noise[s] ** 2 * 4 if s in noise else 0.1**2 for s in cov_states])
     wheel = float(np.median(log.column("Omega"))) if "Omega" in log.names else 0.0
     x0 = np.asarray(model.upright(wheel, 0.0), dtype=float).copy()
@@ -206,18 +213,23 @@ def prepare(log: Log, model: Any) -> Prepared:
         mode, sgn, brk = friction_modes(log.column("psi_dot"), noise["psi_dot"], T)
     else:
         mode, sgn, brk = np.zeros(N, dtype=np.int64), np.zeros(N), []
-    skip = min(int(round(_SKIP_S / T)), N // 4)
+    skip = min(round(_SKIP_S / T), N // 4)
     return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
                     mode, sgn, skip, noise, brk)  # fmt: skip
 
 
 def _noise_floor(v: Array) -> float:
+    """Noise deviation of a sampled signal: the spread of its second differences (robust:
+    the median absolute deviation, so that kinks at friction events do not count)."""
     d2 = np.diff(v, 2)
-    return float(np.std(d2) / math.sqrt(6.0)) if d2.size > 2 else 0.0
+    if d2.size <= 2:
+        return 0.0
+    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    return 1.4826 * mad / math.sqrt(6.0)
 
 
 def run_filter(
-    rhs: Any, p: Array, Fk: float, d: Prepared, model: Any, n_sub: int = 2
+    rhs: Any, p: Array, Fk: float, d: Prepared, model: Any, n_sub: int = 1
 ) -> tuple[Array, Array]:
     """Innovations (scaled by the sensor noise) and filtered states over one log."""
     N, ny = d.Y.shape
@@ -301,6 +313,40 @@ def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str
                                                                             i("phi_dot")])
     out["roll_critical_speed"] = float(math.sqrt(ratio)) if ratio > 0 else math.nan
     return out
+
+
+def _make_rigid(
+    values: dict[str, float], estimates: dict[str, ParameterEstimate], notes: list[str]
+) -> None:
+    """Restore the triangle inequality of each body's principal moments where the fit
+    broke it: the moments the logs leave undetermined grow in proportion until the
+    largest equals their sum (a flat rotor sits on that limit); a determined moment
+    past the limit by at most 3 standard errors is set to it."""
+    for body in ("W", "F", "T"):
+        trip = [f"I{j}_{body}" for j in (1, 2, 3)]
+        for k in trip:
+            others = [o for o in trip if o != k]
+            total = sum(values[o] for o in others)
+            if values[k] <= total:
+                continue
+            free = [o for o in others if not estimates[o].determined]
+            if free:
+                fixed = sum(values[o] for o in others if o not in free)
+                c = (values[k] - fixed) / sum(values[o] for o in free)
+                for o in free:
+                    values[o] *= c
+                    e = estimates[o]
+                    estimates[o] = ParameterEstimate(o, e.start, values[o], e.stderr,
+                                                     e.fitted, False)  # fmt: skip
+                notes.append(f"{', '.join(free)} (undetermined) raised by {100 * (c - 1):.2g} % "
+                             f"so that the {body} moments stay a rigid body's beside {k}")  # fmt: skip
+            elif values[k] - total <= 3.0 * estimates[k].stderr:
+                notes.append(f"{k} fitted {values[k] - total:.3g} kg m^2 (within 3 s.e.) "
+                             "beyond the rigid-body limit: set to the limit")  # fmt: skip
+                values[k] = total
+                e = estimates[k]
+                estimates[k] = ParameterEstimate(k, e.start, total, e.stderr, e.fitted,
+                                                 e.determined)  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- results
@@ -396,7 +442,8 @@ class Identification:
                 lo, hi = e.interval
                 note = f"fitted, s.e. {e.stderr:.3g}, 95 % [{lo:.6g}, {hi:.6g}]"
                 if not e.determined:
-                    note += "; poorly determined"
+                    note = (f"UNDETERMINED by the logs alone (s.e. {e.stderr:.3g}): "
+                            "changed only with the combinations they determine")  # fmt: skip
             else:
                 note = "not determined by the logs: starting value kept"
                 if k in FIXED_BY_DEFAULT:
@@ -432,7 +479,7 @@ class Identification:
                 k: {"start": e.start, "value": e.value, "stderr": num(e.stderr),
                     "fitted": e.fitted, "determined": e.determined}
                 for k, e in self.estimates.items()
-            },  # fmt: skip
+            },
             "friction": self.friction,
             "kinematic_stderr": num(self.kinematic.stderr) if self.kinematic else None,
             "stiction_stderr": num(self.stiction[1]) if self.stiction else None,
@@ -440,7 +487,7 @@ class Identification:
                 k: {"start": num(q.start), "value": num(q.value), "stderr": num(q.stderr),
                     "determined": q.determined}
                 for k, q in self.quantities.items()
-            },  # fmt: skip
+            },
             "singular_values": self.singular_values.tolist(),
             "residual_rms": self.residual_rms,
             "start_residual_rms": self.start_residual_rms,
@@ -496,10 +543,10 @@ def predict(
     E, Xf = run_filter(rhs, p, kinematic, d, mdl)
     one = float(np.sqrt(np.mean(E[d.skip :] ** 2)))
     T = log.sample_period
-    hz = max(1, int(round(horizon / T)))
+    hz = max(1, round(horizon / T))
     P = np.empty_like(d.Y)
     yaw = mdl.state_names.index("psi_dot")
-    ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 2, d.mode, d.sgn, float(kinematic),
+    ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 1, d.mode, d.sgn, float(kinematic),
                   yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
     return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
 
@@ -529,11 +576,21 @@ def _jacobian(fun: Any, x: Array, r0: Array, step: float = 1e-5, workers: int = 
     return J
 
 
-def _sandwich(J: Array, r: Array, rows_per_t: list[tuple[int, int]], lag: int) -> Array:
-    """Newey-West covariance of least-squares estimates with time-correlated errors."""
-    H = J.T @ J
+PRIOR_SPREAD: dict[str, float] = {"kinematic": 1.0, "f_psi": 1.0}
+"""Standard deviation of the prior on ln p per parameter in ``fit="auto"`` (friction is
+known least); others :data:`PRIOR_DEFAULT`."""
+PRIOR_DEFAULT = 0.3
+"""A builder's parameters are known to some tens of percent: 0.3 on ln p."""
+
+def _sandwich(
+    J: Array, r: Array, rows_per_t: list[tuple[int, int]], lag: int, prior: Array
+) -> Array:
+    """Newey-West covariance of (regularised) least-squares estimates with
+    time-correlated errors: ``H^-1 (S + L) H^-1``, ``H = J'J + L``, ``L`` the prior's
+    information."""
+    H = J.T @ J + prior
     Hi = np.linalg.pinv(H)
-    S = np.zeros_like(H)
+    S = prior.copy()
     for start, (nt, ny) in rows_per_t:
         Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
         rl = r[start : start + nt * ny].reshape(nt, ny)
@@ -671,61 +728,55 @@ def identify(
         current["kinematic"] = 0.0
     nfev = 0
 
-    def residual_for(names: list[str]) -> Any:
-        def fun(x: Array) -> Array:
+    def data_fun(names: list[str]) -> Any:
+        """Scaled innovations as a function of log-parameters z = ln(p / scale)."""
+
+        def fun(z: Array) -> Array:
             nonlocal nfev
             nfev += 1
-            p, Fk = point(names, x, current)
+            p, Fk = point(names, np.exp(z), current)
             return prediction_errors(rhs, p, Fk, data, mdl)
 
         return fun
 
     def rel_jacobian(names: list[str]) -> tuple[Array, Array]:
-        """Jacobian with respect to log-parameters at ``current``."""
-        x = np.array([current[k] for k in names]) / scales(names)
-        fun = residual_for(names)
-        r0 = fun(x)
-        J = _jacobian(fun, x, r0, workers=workers)
-        return J * x[None, :], r0  # d r / d ln p = p d r / d p (x relative)
+        """Jacobian of the innovations with respect to ln p at ``current``."""
+        z = np.log(np.array([current[k] for k in names]) / scales(names))
+        fun = data_fun(names)
+        r0 = fun(z)
+        return _jacobian(fun, z, r0, workers=workers), r0
 
     r_start = prediction_errors(rhs, np.array([base[k] for k in FIELD_NAMES]),
                                 current["kinematic"], data, mdl)  # fmt: skip
     sigma0 = float(np.sqrt(np.mean(r_start**2)))
     fitted: list[str] = list(cands)
-    for _round in range(2):
-        if auto:
-            J, r0 = rel_jacobian(cands)
-            s_res = float(np.sqrt(np.mean(r0**2)))
-            sv = scipy.linalg.svdvals(J)
-            rank = int(np.sum(s_res / np.maximum(sv, 1e-300) < tolerance))
-            if rank == 0:
-                raise IdentificationError(
-                    "the logs determine no parameter combination to the tolerance "
-                    f"{tolerance:g}; excite the robot more (unicyclist simulate excite)"
-                )
-            _, _, piv = scipy.linalg.qr(J, mode="economic", pivoting=True)
-            new = [cands[i] for i in sorted(piv[:rank])]
-            if _round > 0 and new == fitted:
-                break
-            fitted = new
-        x0 = np.array([current[k] for k in fitted]) / scales(fitted)
-        fun = residual_for(fitted)
-        res = scipy.optimize.least_squares(
-            fun, x0, jac=lambda x, f=fun: _jacobian(f, x, f(x), workers=workers),
-            bounds=(np.full(x0.size, 1e-6), np.full(x0.size, np.inf)),
-            x_scale=1.0, max_nfev=max_evaluations, method="trf",
-        )  # fmt: skip
-        if res.status <= 0:
-            notes.append(f"least squares stopped before converging: {res.message}")
-        for k, xi, s in zip(fitted, res.x, scales(fitted), strict=True):
-            current[k] = float(xi * s)
-        if not auto:
-            break
+    # prior: in "auto" mode every candidate is fitted with a Gaussian prior on ln p about
+    # its starting value (PRIOR_SPREAD), so that combinations the logs leave open stay
+    # near the start and a determined combination's change is shared among the
+    # parameters that enter it (the least-norm change), as a physical robot needs
+    w_prior = np.array([1.0 / PRIOR_SPREAD.get(k, PRIOR_DEFAULT) for k in fitted]) if auto \
+        else np.zeros(len(fitted))  # fmt: skip
+    z0 = np.log(np.array([current[k] for k in fitted]) / scales(fitted))
+    dfun = data_fun(fitted)
+
+    def fun(z: Array) -> Array:
+        return np.concatenate([dfun(z), w_prior * (z - z0)])
+
+    def jac(z: Array) -> Array:
+        Jd = _jacobian(dfun, z, dfun(z), workers=workers)
+        return np.vstack([Jd, np.diag(w_prior)])
+
+    res = scipy.optimize.least_squares(fun, z0, jac=jac, max_nfev=max_evaluations,
+                                       method="trf", x_scale=1.0)  # fmt: skip
+    if res.status <= 0:
+        notes.append(f"least squares stopped before converging: {res.message}")
+    for k, zi, sc in zip(fitted, res.x, scales(fitted), strict=True):
+        current[k] = float(math.exp(zi) * sc)
 
     # ---- identifiability at the solution, over every candidate
     J_all, r = rel_jacobian(cands)
     s_res = float(np.sqrt(np.mean(r**2)))
-    U_, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
+    _u, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
     sv_se = s_res / np.maximum(sv, 1e-300)
     rank = int(np.sum(sv_se < tolerance))
     combos = [dict(zip(cands, Vt[i].tolist(), strict=True)) for i in range(len(cands))]
@@ -739,8 +790,9 @@ def identify(
         nt = d.Y.shape[0] - d.skip
         blocks.append((start_row, (nt, d.Y.shape[1])))
         start_row += nt * d.Y.shape[1]
-    lag = max(1, int(round(_LAG_S / T)))
-    cov_log = _sandwich(Jf, r, blocks, lag)
+    lag = max(1, round(_LAG_S / T))
+    Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
+    cov_log = _sandwich(Jf, r, blocks, lag, Lam)
     vals_f = np.array([current[k] for k in fitted])
     cov = cov_log * np.outer(vals_f, vals_f)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -750,8 +802,10 @@ def identify(
     for k in FIELD_NAMES:
         if k in fitted:
             i = fitted.index(k)
+            sd_log = math.sqrt(max(float(cov_log[i, i]), 0.0))
+            det = sd_log < tolerance and (w_prior[i] == 0 or sd_log * w_prior[i] < 0.5)
             estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
-                                             bool(sd[i] < tolerance * abs(current[k])))  # fmt: skip
+                                             bool(det))  # fmt: skip
         else:
             estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False)
     kin = None
@@ -759,6 +813,8 @@ def identify(
         i = fitted.index("kinematic")
         kin = ParameterEstimate("kinematic", k_start, current["kinematic"], float(sd[i]), True,
                                 bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)))
+        if not kin.determined:
+            notes.append("kinematic friction poorly determined by the logs")
     elif "kinematic" in cands:
         notes.append("kinematic friction not determined by the logs")
 
@@ -791,41 +847,31 @@ def identify(
     stiction = None
     Fk_fit = current.get("kinematic", 0.0)
     p_fit = np.array([values[k] for k in FIELD_NAMES])
-    levels = []
+    lower: list[float] = []
+    upper: list[float] = []
     yaw = mdl.state_names.index("psi_dot")
+
+    def hold(d: Prepared, Xf: Array, kk: int) -> float:
+        x = Xf[kk].copy()
+        x[yaw] = 0.0
+        return abs(pr.required_torque(rhs, p_fit, x, d.U[kk], yaw, 2))
+
     for d in data:
         if not d.breakaways:
             continue
         _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
         for k0, kb in d.breakaways:
-            # the largest torque the contact surely held: the episode less its last
-            # samples, which the detection may have counted stuck after the breakaway
-            seg = range(k0, max(k0 + 1, kb - _EDGE + 1))
-            best = 0.0
-            for kk in seg:
-                x = Xf[kk].copy()
-                x[yaw] = 0.0
-                best = max(best, abs(pr.required_torque(rhs, p_fit, x, d.U[kk], yaw, 2)))
-            levels.append(best)
-    if levels:
-        lv = np.array(levels)
-        se = float(np.std(lv, ddof=1) / math.sqrt(lv.size)) if lv.size > 1 else math.nan
-        stiction = (float(np.mean(lv)), se, int(lv.size))
+            # held for sure up to the sample before the last one detected stuck (the
+            # detection lags by about one sample); slipping for sure one sample after it
+            lower.append(max(hold(d, Xf, kk) for kk in range(k0, max(k0 + 1, kb))))
+            if kb + 1 < d.Y.shape[0]:
+                upper.append(hold(d, Xf, kb + 1))
+    if lower and upper:
+        lo, hi = max(lower), min(upper)
+        se = abs(hi - lo) / (2.0 * math.sqrt(3.0))  # uniform over the bracket
+        stiction = (0.5 * (lo + hi), se, len(lower))
 
-    for body in ("W", "F", "T"):
-        # a moment fitted just past the rigid-body limit (a flat rotor sits on it)
-        trip = [f"I{j}_{body}" for j in (1, 2, 3)]
-        for k in trip:
-            others = sum(values[o] for o in trip if o != k)
-            if values[k] > others and k in estimates and estimates[k].fitted:
-                excess = values[k] - others
-                if excess <= 3.0 * estimates[k].stderr:
-                    notes.append(f"{k} fitted {excess:.3g} kg m^2 (within 3 s.e.) beyond "
-                                 "the rigid-body limit: set to the limit")  # fmt: skip
-                    values[k] = others
-                    e = estimates[k]
-                    estimates[k] = ParameterEstimate(k, e.start, others, e.stderr, True,
-                                                     e.determined)  # fmt: skip
+    _make_rigid(values, estimates, notes)
     try:
         fitted_params: Parameters | None = Parameters(**values)
     except UnicyclistError as exc:

@@ -71,7 +71,7 @@ class Log:
 
     def split(self, fraction: float) -> tuple[Log, Log]:
         """The first ``fraction`` of the samples and the rest (fit and validation)."""
-        k = int(round(fraction * self.time.size))
+        k = round(fraction * self.time.size)
         if k < 10 or self.time.size - k < 10:
             raise LogError(f"{self.path}: too short to split at {fraction:g}")
         mk = [
@@ -207,7 +207,7 @@ def read_log(
                 f"{p}: uneven sampling: step {dt[k]:g} s at t = {t[k]:g} s against the median "
                 f"{T:g} s; resample onto an even grid with --resample"
             )
-        n = int(math.floor((t[-1] - t[0]) / T + 1e-9)) + 1
+        n = math.floor((t[-1] - t[0]) / T + 1e-9) + 1
         tn = t[0] + T * np.arange(n)
         out = np.empty((n, raw.shape[1]))
         out[:, 0] = tn

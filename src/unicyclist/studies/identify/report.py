@@ -224,8 +224,9 @@ def write_report(
         e = res.estimates[k]
         if e.fitted:
             lo, hi = e.interval
-            status = "fitted" if e.determined else "fitted, poorly determined"
-            cls = "" if e.determined else " class=warn"
+            status = "determined" if e.determined else (
+                "undetermined alone: moved only with the determined combinations")
+            cls = "" if e.determined else " class=undet"
         else:
             lo = hi = math.nan
             status = "held fixed (known)" if k in ("n_w", "n_t", "g") else (

@@ -42,6 +42,7 @@ class Experiment:
     fit: Log
     validation: Log
     fell: bool
+    """The robot fell during a ride (then there are no logs)."""
 
 
 def run_experiment(
@@ -71,6 +72,8 @@ def run_experiment(
             r = scenarios.run("excite", robot, spec, plant=plant, duration=dur,
                               seed=seed + i, friction=fr, sensors=sens)  # fmt: skip
             fell = fell or r.fell
+            if r.fell:
+                return Experiment(robot, k, s, None, None, True)  # type: ignore[arg-type]
             path = Path(tmp) / f"log{i}.csv"
             r.to_csv(path)
             logs.append(read_log(path))

@@ -1,0 +1,309 @@
+"""Identification from sensor logs (unicyclist.studies.identify): the sensor columns of
+the simulator, the excite scenario, the friction modes, the derived quantities, the
+[friction] table, the command line, and the whole fit on synthetic logs of robots whose
+parameters are known."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given
+from hypothesis import settings as hsettings
+
+from unicyclist import analysis, linear, states
+from unicyclist.errors import ParameterError
+from unicyclist.params import FIELD_NAMES, Parameters, load, load_friction, loads, preset
+from unicyclist.studies.identify import fit as idf
+from unicyclist.studies.identify import predictor as pr
+from unicyclist.studies.identify.synthetic import friction_for, perturbed
+
+from .strategies import robots
+
+# ------------------------------------------------------------------ simulator sensor columns
+
+
+def test_simulate_records_what_the_sensors_read(thesis, spec):
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.sensors import SensorConfig
+
+    noise = {"theta": 1e-3, "theta_dot": 2e-3, "Omega": 5e-3}
+    sens = SensorConfig(noise_std=noise, resolution={"Omega": 1e-3})
+    run = lambda seed: scenarios.run(  # noqa: E731
+        "fig-3.9.2", thesis, spec, duration=2.0, seed=seed, sensors=sens
+    ).to_dataframe()
+    a, b, c = run(4), run(4), run(5)
+    for s in ("Omega", "theta_dot", "theta"):
+        assert f"{s}_meas" in a.columns
+        err = a[f"{s}_meas"] - a[s]
+        assert err.std() == pytest.approx(noise[s], rel=0.15)  # 201 samples
+    assert np.array_equal(a["theta_meas"], b["theta_meas"])  # same seed, same readings
+    assert not np.array_equal(a["theta_meas"], c["theta_meas"])
+    q = a["Omega_meas"].to_numpy() / 1e-3
+    assert np.allclose(q, np.round(q), atol=1e-6)  # on the resolution's grid
+    assert {"Gamma_w", "Gamma_t"} <= set(a.columns) or "Gamma_w" in a.columns
+
+
+def test_ideal_sensors_read_the_true_states(thesis, spec, tmp_path):
+    from unicyclist.sim import results, scenarios
+
+    r = scenarios.run("ride-turn", thesis, spec, plant="thesis", duration=0.5)
+    df = r.to_dataframe()
+    for s in states.MEASURED_STATES:
+        assert np.array_equal(df[f"{s}_meas"], df[s])
+    r.to_netcdf(tmp_path / "r.nc")
+    back = results.load_netcdf(tmp_path / "r.nc")
+    assert back.measurement_names == states.MEASURED_STATES
+    assert np.array_equal(back.measurements, r.to_dataframe()[[f"{s}_meas" for s in
+                                                                 states.MEASURED_STATES]])
+
+
+# ------------------------------------------------------------------ excite scenario
+
+
+def test_multisine_peak_and_interleaved_lines():
+    from unicyclist.sim.scenario_excite import multisine
+
+    t = np.arange(0, 10.0, 0.01)
+    h = np.arange(1, 41)
+    w = multisine(t, 10.0, h[h % 2 == 1], 0.7)
+    g = multisine(t, 10.0, h[h % 2 == 0], 0.3)
+    assert np.max(np.abs(w)) == pytest.approx(0.7, rel=1e-3)
+    assert np.max(np.abs(g)) == pytest.approx(0.3, rel=1e-3)
+    W, G = np.abs(np.fft.rfft(w)), np.abs(np.fft.rfft(g))
+    assert np.all(W[2:41:2] < 1e-9 * W.max()) and np.all(G[1:41:2] < 1e-9 * G.max())
+    assert np.all(W[1:40:2] > 0.1 * W.max()) and np.all(G[2:41:2] > 0.1 * G.max())
+
+
+@given(robots())
+@hsettings(max_examples=10)
+def test_excitation_amplitudes_scale_with_the_robot(robot):
+    from unicyclist.sim.scenario_excite import excitation_amplitudes
+
+    a = excitation_amplitudes(robot, {}, fraction=0.3, lean_deg=0.5)
+    mfl = robot.m_f * robot.r_f + robot.m_t * robot.l_t
+    assert a["Gamma_w"] * robot.n_w == pytest.approx(mfl * robot.g * math.sin(math.radians(0.5)))
+    assert excitation_amplitudes(robot, {"Gamma_t": 2.0}, fraction=0.3, lean_deg=0.5)[
+        "Gamma_t"
+    ] == pytest.approx(0.6)
+
+
+def test_excite_rides_and_shows_stick_and_slip(thesis, spec):
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+
+    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=20.0,
+                      friction=YawFriction(0.5, 0.75))  # fmt: skip
+    assert r.completed
+    kinds = {e.kind for e in r.events}
+    assert {"stick", "breakaway"} <= kinds
+    modes = set(r.to_dataframe()["friction_mode"])
+    assert {"stuck", "slipping+", "slipping-"} <= modes
+    assert np.max(np.abs(r.state("theta"))) < math.radians(10)
+
+
+# ------------------------------------------------------------------ pieces of the method
+
+
+def test_friction_modes_from_a_yaw_rate_log():
+    T = 0.01
+    rng = np.random.default_rng(0)
+    w = np.concatenate([np.zeros(50), 0.01 * np.arange(1, 101), 1.0 - 0.01 * np.arange(100),
+                        np.zeros(60)]) + rng.normal(0, 1e-4, 310)  # fmt: skip
+    mode, sgn, brk = idf.friction_modes(w, 1e-4, T)
+    assert np.all(mode[:48] == pr.STUCK) and np.all(mode[60:140] == pr.SLIP)
+    assert np.all(sgn[60:140] == 1.0) and np.all(mode[-50:] == pr.STUCK)
+    assert len(brk) == 1 and 45 <= brk[0][1] <= 50
+    # a reversal passing through zero is not a stick
+    t = np.arange(300) * T
+    mode, _, brk = idf.friction_modes(np.sin(2 * np.pi * 0.5 * t) + rng.normal(0, 1e-4, 300),
+                                      1e-4, T)  # fmt: skip
+    assert np.all(mode == pr.SLIP) and not brk
+
+
+@given(robots())
+@hsettings(max_examples=10)
+def test_derived_quantities_agree_with_linear_and_analysis(robot):
+    q = idf.derived_quantities(robot.to_dict(), 2.0)
+    A = np.asarray(linear.full(robot, 2.0).A)
+    i = states.FULL_STATES.index
+    assert q["A[phi_dot,phi]"] == pytest.approx(A[i("phi_dot"), i("phi")], rel=1e-12)
+    assert q["A[psi_dot,phi_dot]"] == pytest.approx(A[i("psi_dot"), i("phi_dot")], rel=1e-12)
+    lon = np.linalg.eigvals(np.asarray(linear.longitudinal(robot).A))
+    assert q["pitch_eigenvalue"] == pytest.approx(max(lon.real), rel=1e-9)
+    assert q["roll_critical_speed"] == pytest.approx(analysis.roll_critical_speed(robot),
+                                                     rel=1e-9)  # fmt: skip
+
+
+@given(robots())
+@hsettings(max_examples=20)
+def test_perturbed_start_is_a_physical_robot(robot):
+    p = perturbed(robot, np.random.default_rng(1), 0.3)
+    assert isinstance(p, Parameters) and p.n_w == robot.n_w and p.r_w == robot.r_w
+    k, s = friction_for(robot)
+    assert 0 < k < s
+
+
+def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_path):
+    """With ideal sensors and no Coulomb friction the filter's one-step predictions at the
+    true parameters match the readings to the integration error (the predictor
+    integrates the same model the simulator does)."""
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.studies.identify.logs import read_log
+
+    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=5.0,
+                      friction=YawFriction())  # fmt: skip
+    r.to_csv(tmp_path / "l.csv")
+    log = read_log(tmp_path / "l.csv")
+    mdl, rhs = idf._model("thesis")
+    d = idf.prepare(log, mdl)
+    E, _ = idf.run_filter(rhs, mdl.param_vector(thesis), 0.0, d, mdl)
+    raw = E[d.skip :] * np.sqrt(d.R)  # back to sensor units
+    assert np.max(np.abs(raw)) < 1e-5
+
+
+# ------------------------------------------------------------------ parameter files
+
+
+def test_friction_table_is_read_and_checked(tmp_path):
+    base = preset("thesis")
+    text = "[parameters]\n" + "\n".join(f"{k} = {getattr(base, k)!r}" for k in FIELD_NAMES)
+    good = text + "\n[friction]\nkinematic = 0.4\nstiction = 0.6\n"
+    assert loads(good) == base
+    f = tmp_path / "r.toml"
+    f.write_text(good)
+    assert load(f) == base and load_friction(f) == {"kinematic": 0.4, "stiction": 0.6}
+    f.write_text(text)
+    assert load_friction(f) is None
+    for bad, msg in (
+        ("kinematic = 0.4\nstiction = 0.2", "below kinematic"),
+        ("kinematic = -1\nstiction = 0.2", "must be a number >= 0"),
+        ("kinematic = 0.4", "lacks 'stiction'"),
+        ("kinematic = 0.4\nstiction = 0.6\nviscous = 1", "unknown \\[friction\\] key"),
+    ):
+        with pytest.raises(ParameterError, match=msg):
+            loads(text + "\n[friction]\n" + bad + "\n")
+    with pytest.raises(ParameterError, match="unexpected top-level key 'other'"):
+        loads(text + "\n[other]\nx = 1\n")
+
+
+# ------------------------------------------------------------------ command line
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)  # fmt: skip
+
+
+def _log(tmp_path, **changes) -> str:
+    t = np.arange(200) * 0.01
+    df = pd.DataFrame({"time": t, "Gamma_w": 0.1 * np.sin(t), "Gamma_t": 0.0 * t,
+                       "theta_meas": 0.01 * np.sin(t), "theta_dot_meas": 0.01 * np.cos(t)})
+    for k, v in changes.items():
+        df[k] = v
+    path = tmp_path / "log.csv"
+    df.to_csv(path, index=False)
+    return str(path)
+
+
+def test_cli_bad_logs_exit_2_in_one_line(tmp_path):
+    out = str(tmp_path / "f.toml")
+    theta = 0.01 * np.sin(np.arange(200) * 0.01)
+    theta[7] = np.nan
+    cases = [
+        (_log(tmp_path).replace("log.csv", "none.csv"), "does not exist"),
+    ]
+    for path, msg in cases:
+        r = _cli("identify", path, "--out", out)
+        assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = _cli("identify", _log(tmp_path, theta_meas=theta), "--out", out)
+    assert r.returncode == 2 and "1 row(s) with a missing" in r.stderr
+    r = _cli("identify", _log(tmp_path, Gamma_w=np.full(200, 9.0)), "--out", out,
+             "--torque-limit", "Gamma_w=5")  # fmt: skip
+    assert r.returncode == 2 and "exceeds the motor limit 5" in r.stderr
+    r = _cli("identify", _log(tmp_path), "--out", out, "--fit", "I2_FF")
+    assert r.returncode == 2 and "did you mean 'I2_F'" in r.stderr
+    r = _cli("identify", _log(tmp_path), "--out", out, "--torque-limit", "Gamma_q=5")
+    assert r.returncode == 2 and "Gamma_w=NM" in r.stderr
+    assert not (tmp_path / "f.toml").exists()
+
+
+# ------------------------------------------------------------------ the whole method
+
+
+def _robot(seed: int) -> Parameters:
+    """A random robot drawn as tests/strategies.py draws them, in the ranges a thesis
+    design rides (seeded numpy draw: each ride takes a minute, so no shrinking)."""
+    rng = np.random.default_rng(seed)
+
+    def inert(lo: float, hi: float) -> tuple[float, float, float]:
+        a, b, c = rng.uniform(lo, hi, 3)
+        return b + c, a + c, a + b
+
+    r_w, m_w = rng.uniform(0.1, 0.4), rng.uniform(1.0, 6.0)
+    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
+    i1w = i2w / 2 * rng.uniform(1.0, 1.2)
+    f, t = inert(0.1, 1.0), inert(0.05, 0.4)
+    return Parameters(
+        m_w=m_w, r_w=r_w, I1_W=i1w, I2_W=i2w, I3_W=i1w, m_f=rng.uniform(10.0, 35.0),
+        r_f=rng.uniform(0.2, 0.6), I1_F=f[0], I2_F=f[1], I3_F=f[2],
+        m_t=rng.uniform(10.0, 30.0), l_t=rng.uniform(0.5, 1.0), I1_T=t[0], I2_T=t[1],
+        I3_T=t[2], f_psi=rng.uniform(0.01, 0.05), n_w=rng.uniform(8.0, 20.0),
+        n_t=rng.uniform(20.0, 40.0), g=9.81,
+    )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_identifies_a_random_robot_through_the_command_line(tmp_path):
+    """A random robot's 40 s excite log, identified from starting values 20 % off:
+    determined quantities within their intervals (most of them: coverage over seeds is
+    the benchmark's), kinematic friction within 10 %, pitch eigenvalue and validation
+    prediction as the issue asks, and a fitted file every command reads."""
+    from unicyclist.params import save
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.sensors import sensor_preset
+    from unicyclist.design.spec import thesis_spec
+
+    robot = _robot(11)
+    k, s = friction_for(robot)
+    sens = sensor_preset("thesis", robot)
+    for name, dur, seed in (("fit", 40.0, 1), ("val", 15.0, 2)):
+        r = scenarios.run("excite", robot, thesis_spec(), plant="thesis", duration=dur,
+                          seed=seed, friction=YawFriction(k, s), sensors=sens)  # fmt: skip
+        assert r.completed
+        r.to_csv(tmp_path / f"{name}.csv")
+    save(perturbed(robot, np.random.default_rng(5)), tmp_path / "start.toml")
+    res = _cli("identify", "fit.csv", "--params", "start.toml", "--validate", "val.csv",
+               "--out", "fitted.toml", "--report", "rep", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    fitted = load(tmp_path / "fitted.toml")
+    fr = load_friction(tmp_path / "fitted.toml")
+    assert fr is not None and fr["kinematic"] == pytest.approx(k, rel=0.10)
+    truth = idf.derived_quantities(robot.to_dict(), out["wheel_speed"])
+    q = out["quantities"]
+    det = [n for n, v in q.items() if v["determined"]]
+    assert "pitch_eigenvalue" in det and len(det) >= 8
+    inside = [abs(q[n]["value"] - truth[n]) <= 1.96 * q[n]["stderr"] for n in det]
+    assert sum(inside) >= 0.7 * len(inside)
+    pitch = idf.derived_quantities(fitted.to_dict(), 0.0)["pitch_eigenvalue"]
+    assert pitch == pytest.approx(truth["pitch_eigenvalue"], rel=0.05)
+    # prediction on the validation log: as good as the true parameters' (1.2x at most)
+    from unicyclist.studies.identify.logs import read_log
+
+    val = read_log(tmp_path / "val.csv")
+    p_true = idf.predict(robot.to_dict(), k, val)
+    p_fit = idf.predict(fitted.to_dict(), fr["kinematic"], val)
+    assert p_fit.ahead_rms <= 1.2 * p_true.ahead_rms
+    assert (tmp_path / "rep" / "index.html").exists()
+    # the fitted file drives the simulator, friction included
+    sim = _cli("simulate", "friction-stop", "--params", "fitted.toml", "--out", "s",
+               cwd=tmp_path)  # fmt: skip
+    assert sim.returncode == 0, sim.stderr
