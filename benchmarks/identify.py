@@ -2,8 +2,8 @@
 
 Run:  python benchmarks/identify.py [--robots N] [--seed S]
 
-For the thesis's robot and ``N - 1`` random physically valid robots (drawn as
-``tests/strategies.py`` draws them), each ridden through the ``excite`` scenario on the
+For the thesis's robot and ``N - 1`` random physically valid robots of its size (see
+``random_robot``; the thesis's design weights must ride them), each ridden through the ``excite`` scenario on the
 thesis model (60 s at 100 Hz, chapter 2 sensor noise, stick-slip friction scaled to the
 robot; a 20 s validation ride with another seed), identification from starting values
 off by up to 20 %:
@@ -37,25 +37,15 @@ from unicyclist.studies.identify.synthetic import perturbed, run_experiment
 
 
 def random_robot(rng: np.random.Generator) -> Parameters:
-    """A robot drawn like tests/strategies.py's ``robots`` (moments from second moments)."""
-
-    def inert(lo: float, hi: float) -> tuple[float, float, float]:
-        a, b, c = rng.uniform(lo, hi, 3)
-        return b + c, a + c, a + b
-
-    r_w = rng.uniform(0.1, 0.4)
-    m_w = rng.uniform(1.0, 6.0)
-    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
-    i1w = i2w / 2 * rng.uniform(1.0, 1.2)
-    f = inert(0.1, 1.0)
-    t = inert(0.05, 0.4)
-    return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=i1w, I2_W=i2w, I3_W=i1w,
-        m_f=rng.uniform(10.0, 35.0), r_f=rng.uniform(0.2, 0.6), I1_F=f[0], I2_F=f[1],
-        I3_F=f[2], m_t=rng.uniform(10.0, 30.0), l_t=rng.uniform(0.5, 1.0), I1_T=t[0],
-        I2_T=t[1], I3_T=t[2], f_psi=rng.uniform(0.01, 0.05), n_w=rng.uniform(8.0, 20.0),
-        n_t=rng.uniform(20.0, 40.0), g=9.81,
-    )  # fmt: skip
+    """A random physically valid robot of the thesis robot's size: every mass, length and
+    body (its three moments together, so that they stay a rigid body's) and both gear
+    ratios drawn within +-35 % of the thesis's (the thesis's designs ride it)."""
+    p = perturbed(preset("thesis"), rng, 0.35)
+    return p.replace(
+        r_w=p.r_w * float(rng.uniform(0.8, 1.2)),
+        n_w=p.n_w * float(rng.uniform(0.7, 1.3)),
+        n_t=p.n_t * float(rng.uniform(0.7, 1.3)),
+    )
 
 
 def one(robot: Parameters, seed: int) -> dict:

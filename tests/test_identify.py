@@ -238,25 +238,13 @@ def test_cli_bad_logs_exit_2_in_one_line(tmp_path):
 
 
 def _robot(seed: int) -> Parameters:
-    """A random robot drawn as tests/strategies.py draws them, in the ranges a thesis
-    design rides (seeded numpy draw: each ride takes a minute, so no shrinking)."""
+    """A random physically valid robot of the thesis robot's size (each mass, length,
+    body and gear ratio within +-35 %), which the thesis's design weights ride; seeded
+    numpy draw: each ride takes a minute, so no shrinking."""
     rng = np.random.default_rng(seed)
-
-    def inert(lo: float, hi: float) -> tuple[float, float, float]:
-        a, b, c = rng.uniform(lo, hi, 3)
-        return b + c, a + c, a + b
-
-    r_w, m_w = rng.uniform(0.1, 0.4), rng.uniform(1.0, 6.0)
-    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
-    i1w = i2w / 2 * rng.uniform(1.0, 1.2)
-    f, t = inert(0.1, 1.0), inert(0.05, 0.4)
-    return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=i1w, I2_W=i2w, I3_W=i1w, m_f=rng.uniform(10.0, 35.0),
-        r_f=rng.uniform(0.2, 0.6), I1_F=f[0], I2_F=f[1], I3_F=f[2],
-        m_t=rng.uniform(10.0, 30.0), l_t=rng.uniform(0.5, 1.0), I1_T=t[0], I2_T=t[1],
-        I3_T=t[2], f_psi=rng.uniform(0.01, 0.05), n_w=rng.uniform(8.0, 20.0),
-        n_t=rng.uniform(20.0, 40.0), g=9.81,
-    )  # fmt: skip
+    p = perturbed(preset("thesis"), rng, 0.35)
+    return p.replace(n_w=p.n_w * float(rng.uniform(0.7, 1.3)),
+                     n_t=p.n_t * float(rng.uniform(0.7, 1.3)))  # fmt: skip
 
 
 @pytest.mark.slow
@@ -265,11 +253,11 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     determined quantities within their intervals (most of them: coverage over seeds is
     the benchmark's), kinematic friction within 10 %, pitch eigenvalue and validation
     prediction as the issue asks, and a fitted file every command reads."""
+    from unicyclist.design.spec import thesis_spec
     from unicyclist.params import save
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.sensors import sensor_preset
-    from unicyclist.design.spec import thesis_spec
 
     robot = _robot(11)
     k, s = friction_for(robot)

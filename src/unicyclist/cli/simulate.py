@@ -2,7 +2,9 @@
 
 Writes into ``--out`` (default ``sim-SCENARIO``): ``SCENARIO.png`` (on a nonlinear plant
 with the linear plant's response beside it where the scenario compares them),
-``data.csv`` (a ``time`` column and one per quantity), ``data.nc`` (the same with the
+``data.csv`` (a ``time`` column and one per quantity: true states, estimates, applied
+torques, and the sensor readings ``*_meas`` with the configured noise, resolution and
+seed, the log ``unicyclist identify`` reads), ``data.nc`` (the same with the
 parameters, design, scenario and settings as attributes) and ``events.json``.
 """
 

@@ -307,10 +307,12 @@ def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str
     lon = [S.index(s) for s in st.LONGITUDINAL_STATES]
     ev = np.linalg.eigvals(f0.A[np.ix_(lon, lon)])
     out["pitch_eigenvalue"] = float(np.max(ev.real))
-    fz = linear.full_matrices(_Raw({**values, "f_psi": 0.0}), 1.0, 0.0).A
-    i = S.index
-    ratio = -fz[i("phi_dot"), i("phi")] / (fz[i("phi_dot"), i("psi_dot")] * fz[i("psi_dot"),
-                                                                            i("phi_dot")])
+    raw0: Any = _Raw({**values, "f_psi": 0.0})
+    fz = linear.full_matrices(raw0, 1.0, 0.0).A
+    ix = S.index
+    ratio = -fz[ix("phi_dot"), ix("phi")] / (
+        fz[ix("phi_dot"), ix("psi_dot")] * fz[ix("psi_dot"), ix("phi_dot")]
+    )
     out["roll_critical_speed"] = float(math.sqrt(ratio)) if ratio > 0 else math.nan
     return out
 
@@ -583,7 +585,7 @@ PRIOR_DEFAULT = 0.3
 """A builder's parameters are known to some tens of percent: 0.3 on ln p."""
 
 def _sandwich(
-    J: Array, r: Array, rows_per_t: list[tuple[int, int]], lag: int, prior: Array
+    J: Array, r: Array, rows_per_t: list[tuple[int, tuple[int, int]]], lag: int, prior: Array
 ) -> Array:
     """Newey-West covariance of (regularised) least-squares estimates with
     time-correlated errors: ``H^-1 (S + L) H^-1``, ``H = J'J + L``, ``L`` the prior's
@@ -628,8 +630,8 @@ def identify(
     model : {"thesis", "full"}
         The nonlinear model of the predictor (A.12 or the full model).
     friction : dict, optional
-        Starting ``kinematic`` level, N m (default: a hundredth of the roll gravity
-        moment at one radian, enough to start from).
+        Starting ``kinematic`` level, N m (default: a tenth of the roll gravity moment
+        at one degree, enough to start from).
     tolerance : float
         Largest relative standard error of a determined combination.
     max_evaluations : int
@@ -698,7 +700,9 @@ def identify(
     p0 = start
     k_start = float(fr0.get("kinematic", 0.0))
     if k_start <= 0.0:
-        k_start = 0.01 * (p0.total_mass * p0.r_w + p0.m_f * p0.r_f + p0.m_t * p0.l_t) * p0.g
+        # a tenth of the roll gravity moment at one degree: a start, not a guess
+        roll = (p0.total_mass * p0.r_w + p0.m_f * p0.r_f + p0.m_t * p0.l_t) * p0.g
+        k_start = 0.1 * roll * math.sin(math.radians(1.0))
     k_scale = k_start
     wheel = float(np.median(np.concatenate([d.x0[[mdl.state_names.index("Omega")]]
                                             for d in data])))  # fmt: skip
@@ -784,7 +788,7 @@ def identify(
     # ---- covariance of the fitted parameters (log scale -> absolute)
     fi = [cands.index(k) for k in fitted]
     Jf = J_all[:, fi]
-    blocks = []
+    blocks: list[tuple[int, tuple[int, int]]] = []
     start_row = 0
     for d in data:
         nt = d.Y.shape[0] - d.skip

@@ -305,8 +305,9 @@ error below {res.tolerance:g}. RMS one-step prediction error (units of each sens
 {"".join(f'<img src="{v}" alt="validation">' for v in val_imgs)}
 <h2>Parameters</h2>
 <p>Standard errors from the sandwich (Newey-West) covariance; 95 % intervals are
-&plusmn;1.96 standard errors. Parameters the logs do not determine keep their starting
-values (grey): only combinations of them enter the motion the sensors see.</p>
+&plusmn;1.96 standard errors. Parameters the logs do not determine on their own (grey)
+stay near their starting values, under the fit's weak prior, and change only with the
+combinations the logs do determine: the sensors see combinations of them.</p>
 <table><tr><th>parameter</th><th>start</th><th>fitted</th><th>s.e.</th>
 <th>95 % interval</th><th>status</th></tr>{"".join(prow)}</table>
 <h2>What the data determine</h2>
