@@ -8,9 +8,14 @@ Method.
 2. **Prediction-error fit.** The parameters minimise the sum of squared one-step
    prediction errors (innovations of an extended Kalman filter running the nonlinear
    model on the logged torques), each sensor scaled by its noise level, estimated from the
-   log itself (second differences). ``scipy.optimize.least_squares`` (trust-region
-   reflective, positive bounds) works on parameters relative to their starting values;
-   the Jacobian is by forward differences.
+   log itself (second differences). Samples within a few periods of a friction event are
+   left out (its timing is known to a sample only). ``scipy.optimize.least_squares``
+   works on the logarithms of the parameters relative to their starting values; the
+   Jacobian is by forward differences. Two stages: the first filter's process noise
+   (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
+   optimal predictor of a plant without process noise, refines the estimate and gives
+   the covariance (a predictor gain far from the optimal one biases estimates from
+   closed-loop data: Ljung 13.4).
 3. **Identifiability.** The Jacobian of the prediction errors with respect to the
    logarithms of all candidate parameters is the square root of the Fisher information
    (Gaussian errors). Its singular values and right singular vectors say which
@@ -92,7 +97,9 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
 _LAG_S = 1.0  # s of score autocorrelation in the covariance
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
-_Q_SHARE = 0.1  # process noise per period, as a share of each sensor's noise deviation
+_Q_STAGES = (0.1, 0.04)
+"""Process noise per period as a share of each sensor's noise deviation, per fit stage."""
+_EVENT_GUARD = (3, 6)  # samples before and after a friction event left out of the fit
 _STUCK_MIN_S = 0.04  # s within the noise band that make a stuck episode
 
 
@@ -122,6 +129,11 @@ class Prepared:
     noise: dict[str, float]
     breakaways: list[tuple[int, int]]
     """First and last stuck sample of each stuck episode followed by slipping."""
+    qscale: Array
+    """Process noise deviation per period is a share of these (the sensor noise)."""
+    weight: Array
+    """Per sample: 0 around friction events read from the log (their timing is known to
+    a sample or two only, and a short stick may hide there), else 1."""
 
 
 def friction_modes(
@@ -201,7 +213,8 @@ def prepare(log: Log, model: Any) -> Prepared:
     cov_states = [s for s in st.MEASURED_STATES if s in names]
     cidx = np.array([names.index(s) for s in cov_states], dtype=np.int64)
     # process noise: a tenth of the sensor noise per period (unmeasured states: 1e-3)
-    Qd = np.array([(_Q_SHARE * noise[s]) ** 2 if s in noise else 1e-6 for s in cov_states])
+    qscale = np.array([noise[s] if s in noise else 1e-3 for s in cov_states])
+    Qd = (_Q_STAGES[0] * qscale) ** 2
     P0 = np.array([noise[s] ** 2 * 4 if s in noise else 0.1**2 for s in cov_states])
     wheel = float(np.median(log.column("Omega"))) if "Omega" in log.names else 0.0
     x0 = np.asarray(model.upright(wheel, 0.0), dtype=float).copy()
@@ -214,8 +227,12 @@ def prepare(log: Log, model: Any) -> Prepared:
     else:
         mode, sgn, brk = np.zeros(N, dtype=np.int64), np.zeros(N), []
     skip = min(round(_SKIP_S / T), N // 4)
+    weight = np.ones(N)
+    events = np.flatnonzero((np.diff(mode) != 0) | (np.diff(sgn) != 0)) + 1
+    for k in events:
+        weight[max(0, k - _EVENT_GUARD[0]) : k + _EVENT_GUARD[1]] = 0.0
     return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
-                    mode, sgn, skip, noise, brk)  # fmt: skip
+                    mode, sgn, skip, noise, brk, qscale, weight)  # fmt: skip
 
 
 def _noise_floor(v: Array) -> float:
@@ -248,7 +265,7 @@ def prediction_errors(
     out = []
     for d in data:
         E, _ = run_filter(rhs, p, Fk, d, model)
-        out.append(E[d.skip :].ravel())
+        out.append((E * d.weight[:, None])[d.skip :].ravel())
     r = np.concatenate(out)
     if not np.all(np.isfinite(r)):
         return np.full(r.shape, 1e6)
@@ -770,11 +787,20 @@ def identify(
         Jd = _jacobian(dfun, z, dfun(z), workers=workers)
         return np.vstack([Jd, np.diag(w_prior)])
 
-    res = scipy.optimize.least_squares(fun, z0, jac=jac, max_nfev=max_evaluations,
-                                       method="trf", x_scale=1.0)  # fmt: skip
-    if res.status <= 0:
-        notes.append(f"least squares stopped before converging: {res.message}")
-    for k, zi, sc in zip(fitted, res.x, scales(fitted), strict=True):
+    z = z0
+    for stage, share in enumerate(_Q_STAGES):
+        # the first stage's filter trusts the sensors enough to follow a wrong start; the
+        # second's, closer to the optimal predictor of a plant without process noise,
+        # refines from there (a fixed, too large gain biases closed-loop estimates)
+        for d in data:
+            d.Qd = (share * d.qscale) ** 2
+        res = scipy.optimize.least_squares(fun, z, jac=jac, max_nfev=max_evaluations,
+                                           method="trf", x_scale=1.0)  # fmt: skip
+        if res.status <= 0:
+            notes.append(f"least squares (stage {stage + 1}) stopped before converging: "
+                         f"{res.message}")  # fmt: skip
+        z = res.x
+    for k, zi, sc in zip(fitted, z, scales(fitted), strict=True):
         current[k] = float(math.exp(zi) * sc)
 
     # ---- identifiability at the solution, over every candidate
