@@ -34,8 +34,8 @@ Method.
    +-1.96 standard errors; the correlation matrix follows from the covariance.
    Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
    speed, the pitch unstable eigenvalue, the roll critical speed) get their standard
-   errors by the delta method, and are marked determined only where their gradient lies
-   in the determined subspace.
+   errors by the delta method, and are marked determined where their gradient lies in
+   the determined subspace and their relative standard error is below ``tolerance``.
 5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
    viscous friction is ``f_psi``; stiction is bracketed by the contact torques the model
    needs to hold the wheel (the constraint torque of the stuck mode at the filtered
@@ -399,7 +399,8 @@ class Quantity:
     value: float
     stderr: float
     determined: bool
-    """Whether it depends only on the combinations the data determine."""
+    """Whether it depends only on the combinations the data determine, to a relative
+    standard error below the tolerance."""
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -869,9 +870,10 @@ def identify(
         var = float(gf @ cov_log @ gf)
         nrm = float(np.linalg.norm(g))
         resid = float(np.linalg.norm(g - Vd.T @ (Vd @ g))) if rank else nrm
-        det = nrm == 0.0 or resid < 0.02 * nrm
-        quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name],
-                                    math.sqrt(max(var, 0.0)), det)  # fmt: skip
+        se = math.sqrt(max(var, 0.0))
+        det = (nrm == 0.0 or resid < 0.02 * nrm) and se < tolerance * abs(q0[name])
+        quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se,
+                                    bool(det))  # fmt: skip
 
     # ---- stiction from the breakaways
     stiction = None
