@@ -336,36 +336,34 @@ def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str
 
 def _make_rigid(
     values: dict[str, float], estimates: dict[str, ParameterEstimate], notes: list[str]
-) -> None:
+) -> bool:
     """Restore the triangle inequality of each body's principal moments where the fit
-    broke it: the moments the logs leave undetermined grow in proportion until the
-    largest equals their sum (a flat rotor sits on that limit); a determined moment
-    past the limit by at most 3 standard errors is set to it."""
+    broke it; returns whether anything changed.
+
+    The other two moments (those the logs leave undetermined, where there are any) grow
+    in proportion until the largest equals their sum (a flat rotor sits on that limit).
+    The largest is not lowered: it is usually the one the logs determine best.
+    """
+    changed = False
     for body in ("W", "F", "T"):
         trip = [f"I{j}_{body}" for j in (1, 2, 3)]
         for k in trip:
             others = [o for o in trip if o != k]
-            total = sum(values[o] for o in others)
-            if values[k] <= total:
+            if values[k] <= sum(values[o] for o in others) * (1.0 + 1e-12):
                 continue
-            free = [o for o in others if not estimates[o].determined]
-            if free:
-                fixed = sum(values[o] for o in others if o not in free)
-                c = (values[k] - fixed) / sum(values[o] for o in free)
-                for o in free:
-                    values[o] *= c
-                    e = estimates[o]
-                    estimates[o] = ParameterEstimate(o, e.start, values[o], e.stderr,
-                                                     e.fitted, False)  # fmt: skip
-                notes.append(f"{', '.join(free)} (undetermined) raised by {100 * (c - 1):.2g} % "
-                             f"so that the {body} moments stay a rigid body's beside {k}")  # fmt: skip
-            elif values[k] - total <= 3.0 * estimates[k].stderr:
-                notes.append(f"{k} fitted {values[k] - total:.3g} kg m^2 (within 3 s.e.) "
-                             "beyond the rigid-body limit: set to the limit")  # fmt: skip
-                values[k] = total
-                e = estimates[k]
-                estimates[k] = ParameterEstimate(k, e.start, total, e.stderr, e.fitted,
+            free = [o for o in others if not estimates[o].determined] or others
+            fixed = sum(values[o] for o in others if o not in free)
+            c = (values[k] - fixed) / sum(values[o] for o in free)
+            for o in free:
+                values[o] *= c
+                e = estimates[o]
+                estimates[o] = ParameterEstimate(o, e.start, values[o], e.stderr, e.fitted,
                                                  e.determined)  # fmt: skip
+            changed = True
+            notes.append(f"{', '.join(free)} raised by {100 * (c - 1):.2g} % so that the "
+                         f"{body} moments stay a rigid body's beside {k} (the quantities "
+                         "are those of the robot written)")  # fmt: skip
+    return changed
 
 
 # ----------------------------------------------------------------------------- results
@@ -851,6 +849,7 @@ def identify(
 
     # ---- derived quantities: delta method, determined if in the determined subspace
     values = {k: current[k] for k in FIELD_NAMES}
+    _make_rigid(values, estimates, notes)
     q0 = derived_quantities(values, wheel)
     q_start = derived_quantities(base, wheel)
     Vd = Vt[:rank]  # determined directions (log-parameter space over candidates)
@@ -903,7 +902,6 @@ def identify(
         se = abs(hi - lo) / (2.0 * math.sqrt(3.0))  # uniform over the bracket
         stiction = (0.5 * (lo + hi), se, len(lower))
 
-    _make_rigid(values, estimates, notes)
     try:
         fitted_params: Parameters | None = Parameters(**values)
     except UnicyclistError as exc:
