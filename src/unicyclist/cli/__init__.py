@@ -23,7 +23,9 @@ from unicyclist.errors import UnicyclistError
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
-COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate", "identify")
+COMMANDS: tuple[str, ...] = (
+    "reproduce", "design", "model", "schedule", "simulate", "export", "identify",
+)  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):
