@@ -25,6 +25,7 @@ __all__ = ["main"]
 # subcommand modules, in the order `unicyclist --help` lists them
 COMMANDS: tuple[str, ...] = (
     "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
+    "identify",
 )  # fmt: skip
 
 

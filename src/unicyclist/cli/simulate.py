@@ -2,7 +2,9 @@
 
 Writes into ``--out`` (default ``sim-SCENARIO``): ``SCENARIO.png`` (on a nonlinear plant
 with the linear plant's response beside it where the scenario compares them),
-``data.csv`` (a ``time`` column and one per quantity), ``data.nc`` (the same with the
+``data.csv`` (a ``time`` column and one per quantity: true states, estimates, applied
+torques, and the sensor readings ``*_meas`` with the configured noise, resolution and
+seed, the log ``unicyclist identify`` reads), ``data.nc`` (the same with the
 parameters, design, scenario and settings as attributes) and ``events.json``.
 """
 
@@ -52,7 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--friction",
         type=float,
         metavar="NM",
-        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the scenario's)",
+        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the [friction] "
+        "table of --params, else the scenario's)",
     )
     p.add_argument(
         "--stiction-ratio",
@@ -109,6 +112,14 @@ def run(args: argparse.Namespace) -> int:
         from unicyclist.sim.friction import YawFriction
 
         friction = YawFriction.from_ratio(args.friction, args.stiction_ratio)
+    elif getattr(args, "params", None):
+        from unicyclist.params import load_friction
+
+        table = load_friction(args.params)  # an identified robot's [friction] levels
+        if table is not None:
+            from unicyclist.sim.friction import YawFriction
+
+            friction = YawFriction(**table)
     sensors = None
     if args.sensors != "ideal":
         from unicyclist.sim.sensors import sensor_preset
