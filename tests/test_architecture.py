@@ -1,7 +1,8 @@
 """The import graph runs downwards only: no module imports a layer above its own.
 
 Layers, from the bottom (GUIDE.md, "Layout"): errors; params and states; mechanics;
-linear; analysis; design; controllers; sim; studies and export; verify; report; cli.
+linear; analysis; design; controllers; sim; studies and export; verify; report and
+animation; cli.
 Every ``import`` of a ``unicyclist`` module counts, inside functions too (a lazy import
 is still an arrow); imports under ``if TYPE_CHECKING:`` are annotations only and do not.
 """
@@ -29,6 +30,7 @@ LAYERS: dict[str, int] = {
     "export": 8,
     "verify": 9,
     "report": 10,
+    "animation": 10,
     "cli": 11,
     "__init__": 12,
     "__main__": 12,

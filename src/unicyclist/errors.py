@@ -16,6 +16,7 @@ class                  raised by
                           designs or bound to a plant
 :class:`SimulationError`  ``sim``, ``studies``: inconsistent or non-physical settings
 :class:`ExportError`      ``export``: firmware that cannot be generated, built or run
+:class:`AnimationError`   ``animation``: a run that cannot be animated, a bad video setting
 :class:`CommandLineError` ``cli``: arguments that make no command
 =====================  ==========================================================
 
@@ -31,6 +32,7 @@ layer catch it as theirs.
 from __future__ import annotations
 
 __all__ = [
+    "AnimationError",
     "CommandLineError",
     "ControllerError",
     "ControllerTypeError",
@@ -82,6 +84,11 @@ class SimulationError(UnicyclistError):
 class CommandLineError(UnicyclistError):
     """Command-line arguments that make no command (a file name of the wrong kind, a
     missing scenario name)."""
+
+
+class AnimationError(UnicyclistError):
+    """A run that cannot be animated (missing, malformed, non-finite), or a frame rate,
+    size or video file that cannot be made."""
 
 
 class ExportError(UnicyclistError):

@@ -155,6 +155,10 @@ class Recording(NamedTuple):
     ev_t: _F64
     ev_code: NDArray[np.int16]
     summary: _F64
+    Y: _F64
+    """Sensor readings the controller was given, one row per recorded instant (noise and
+    quantisation included; a fall's last row, which no sensor sampled, holds the true
+    state)."""
 
 
 class BatchRows(NamedTuple):
@@ -382,7 +386,9 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
 
     Rows of ``X`` (states), ``Z`` (controller states), ``C`` (commands), ``A`` (applied
     input torques), ``FF`` (friction torque), ``MODE`` (friction mode) are written at each
-    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run).
+    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run), and
+    ``Y`` receives the sensor readings the controller was given (noise and quantisation
+    included; a fall's last row, which no sensor sampled, holds the true state).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
     ``summary`` receives the :data:`SUMMARY_FIELDS`.
     """
@@ -396,7 +402,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     limits, tau = motors.limits, motors.tau
     Fk, Fs = friction.kinematic, friction.stiction
     record, X, Z, C, A, FF, MODE = out.record, out.X, out.Z, out.C, out.A, out.FF, out.MODE
-    ev_t, ev_code, summary = out.ev_t, out.ev_code, out.summary
+    ev_t, ev_code, summary, Y = out.ev_t, out.ev_code, out.summary, out.Y
     n = x0.size
     m = limits.size
     ny = meas.size
@@ -497,6 +503,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
             _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, _mode_code(mode, s))
             if fidx >= 0:
                 A[k, fidx] = a[fidx] + Ff
+            for i in range(ny):
+                Y[k, i] = y[i]
         rows = k + 1
         if pitch_idx >= 0:
             max_p = max(max_p, abs(x[pitch_idx]))
@@ -652,6 +660,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
             if record:
                 # the state at the fall, as the last row
                 _record_row(X, Z, C, A, FF, MODE, k + 1, x, z, cmd, a, 0.0, _mode_code(mode, s))
+                for i in range(ny):
+                    Y[k + 1, i] = x[meas[i]]
             rows = k + 2
             if pitch_idx >= 0 and math.isfinite(x[pitch_idx]):
                 max_p = max(max_p, abs(x[pitch_idx]))
@@ -689,7 +699,7 @@ def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
         out = Recording(
             False, np.empty((0, n)), np.empty((0, nz)), np.empty((0, m)), np.empty((0, m)),
             np.empty(0), np.empty(0, dtype=np.int8), np.empty(0), np.empty(0, dtype=np.int16),
-            summaries[i],
+            summaries[i], np.empty((0, sensors.meas.size)),
         )  # fmt: skip
         pl = PlantData(
             rows.P[i], rows.X0[i], plant.yaw, plant.fidx, plant.pitch_idx, plant.roll_idx,

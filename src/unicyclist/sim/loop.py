@@ -364,7 +364,8 @@ def simulate(sim: Simulation) -> SimulationResult:
     ev_t = np.zeros(cap)
     ev_c = np.zeros(cap, dtype=np.int16)
     summary = np.zeros(engine.N_SUMMARY)
-    out = engine.Recording(True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary)
+    Y = np.zeros((N, sensors.meas.size))
+    out = engine.Recording(True, X, Z, C, A, FF, MODE, ev_t, ev_c, summary, Y)
     run_one: Any = engine.run_one
     rows, n_ev = run_one(
         sim.plant.rhs, sim.controller.step, plant, controller, loop, sensors, motors, friction, out
@@ -392,6 +393,8 @@ def simulate(sim: Simulation) -> SimulationResult:
         events_dropped=max(0, n_ev - cap),
         summary=dict(zip(engine.SUMMARY_FIELDS, summary.tolist(), strict=True)),
         metadata=describe(sim),
+        measurements=Y[:rows],
+        measurement_names=tuple(sim.plant.state_names[i] for i in sensors.meas),
     )
 
 

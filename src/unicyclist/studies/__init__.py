@@ -1,5 +1,7 @@
-"""Studies over many simulated runs: sweeps, friction maps, comparisons of controllers.
+"""Studies made of many runs or of recorded data: sweeps, friction maps, comparisons of
+controllers, identification from logs.
 
 A study builds on the scenarios of :mod:`unicyclist.sim.scenarios` and the batch runner
-:mod:`unicyclist.sim.batch`, and returns small named results that the report shows.
+:mod:`unicyclist.sim.batch` (or on recorded logs), and returns small named results that
+the report shows.
 """

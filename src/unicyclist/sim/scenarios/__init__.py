@@ -5,7 +5,9 @@ reruns one; each family is one module that registers its scenarios when imported
 
 * :mod:`~unicyclist.sim.scenarios.thesis`: chapters 3 and 4, the friction cases;
 * :mod:`~unicyclist.sim.scenarios.bangbang`: chapter 6, ``fig-6.6.1``;
-* :mod:`~unicyclist.sim.scenarios.schedule_ramp`: chapter 5, ``schedule-ramp``.
+* :mod:`~unicyclist.sim.scenarios.schedule_ramp`: chapter 5, ``schedule-ramp``;
+* :mod:`~unicyclist.sim.scenarios.excite`: ``excite``, a ride that excites the modes for
+  identification.
 
 Typical use::
 
@@ -20,6 +22,7 @@ from __future__ import annotations
 # each family registers its scenarios on import, in this order (``--list`` shows it)
 from unicyclist.sim.scenarios import thesis
 from unicyclist.sim.scenarios import bangbang, schedule_ramp
+from unicyclist.sim.scenarios import excite
 
 # isort: on
 from unicyclist.sim.scenarios.registry import (
@@ -44,6 +47,7 @@ __all__ = [
     "ScenarioContext",
     "bangbang",
     "build",
+    "excite",
     "get",
     "names",
     "register",
