@@ -67,7 +67,7 @@ def test_ideal_sensors_read_the_true_states(thesis, spec, tmp_path):
 
 
 def test_multisine_peak_and_interleaved_lines():
-    from unicyclist.sim.scenario_excite import multisine
+    from unicyclist.sim.scenarios.excite import multisine
 
     t = np.arange(0, 10.0, 0.01)
     h = np.arange(1, 41)
@@ -83,7 +83,7 @@ def test_multisine_peak_and_interleaved_lines():
 @given(robots())
 @hsettings(max_examples=10)
 def test_excitation_amplitudes_scale_with_the_robot(robot):
-    from unicyclist.sim.scenario_excite import excitation_amplitudes
+    from unicyclist.sim.scenarios.excite import excitation_amplitudes
 
     a = excitation_amplitudes(robot, {}, fraction=0.3, lean_deg=0.5)
     mfl = robot.m_f * robot.r_f + robot.m_t * robot.l_t
