@@ -3,8 +3,8 @@
 :func:`run_batch` takes a prepared :class:`unicyclist.sim.loop.Simulation` and runs it
 for every row of the given arrays (scalars broadcast), in parallel over the machine's
 cores (numba ``prange``), keeping only the summary metrics of each run
-(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 12 numbers), so that 100,000 runs need
-about 10 MB. Long batches show a progress bar.
+(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 17 numbers), so that 100,000 runs need
+about 14 MB. Long batches show a progress bar.
 
 Parameter variations rebuild the plant only (the controller stays the one designed for
 the nominal robot: a robustness study); ``plant_for`` says how to build the plant for a
@@ -172,11 +172,12 @@ def run_batch(
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             runner(
                 a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
-                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"],
+                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"][None],
                 a["uff"], a["meas"], a["noise_std"], a["quant"], SEEDS[lo:hi], a["limits"],
                 a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
                 a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],
-                rows(PH_all, lo, hi), rows(GA_all, lo, hi), out[lo:hi],
+                rows(PH_all, lo, hi), rows(GA_all, lo, hi), a["omega_idx"], a["psi_ref"],
+                a["omega_ref"], a["settle_from"], out[lo:hi],
             )  # fmt: skip
 
     t0 = time.perf_counter()

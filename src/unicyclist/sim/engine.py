@@ -93,6 +93,11 @@ SUMMARY_FIELDS: tuple[str, ...] = (
     "stick_slip_events",  # number of friction mode changes
     "stuck_fraction",  # fraction of samples spent stuck
     "saturated_fraction",  # fraction of samples with a command at its limit
+    "max_abs_command_0",  # N m, largest |command| of the first plant input
+    "max_abs_command_1",  # N m, largest |command| of the second plant input
+    "settled_heading_error",  # rad, mean |psi_c - psi| from the settling sample on (NaN: none)
+    "settled_speed_error",  # rad/s, mean |Omega_c - Omega| from the settling sample on
+    "final_wheel_speed",  # rad/s, Omega at the end (NaN without a wheel-speed state)
 )
 N_SUMMARY = len(SUMMARY_FIELDS)
 
@@ -220,7 +225,8 @@ def _new_mode_at_rest(F_req, Fs):
 def run_one(
     rhs, p, ctrl, cp, x0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seed,
     limits, tau, yaw, fidx, Fk, Fs, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    exact, PH, GA, record, X, Z, C, A, FF, MODE, ev_t, ev_code, summary,
+    exact, PH, GA, omega_idx, psi_ref, omega_ref, settle_from, record, X, Z, C, A, FF, MODE,
+    ev_t, ev_code, summary,
 ):  # fmt: skip
     """Run one closed loop for ``n_steps`` samples; returns the number of recorded rows.
 
@@ -235,6 +241,11 @@ def run_one(
     sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
     ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
+
+    Tracking: ``omega_idx`` is the wheel-speed state, ``psi_ref`` / ``omega_ref`` the
+    reference columns of the heading and wheel-speed commands (-1: none); the settled
+    errors are the means of |psi_c - psi| and |Omega_c - Omega| over the sample instants
+    from ``settle_from`` on (NaN when the run stopped before).
     """
     n = x0.size
     m = limits.size
@@ -274,6 +285,11 @@ def run_one(
     sum_c0 = 0.0
     sum_c1 = 0.0
     max_c = 0.0
+    max_c0 = 0.0
+    max_c1 = 0.0
+    sum_he = 0.0
+    sum_se = 0.0
+    n_set = 0
     status = 0
     t_end = 0.0
     mode = FREE
@@ -366,6 +382,16 @@ def run_one(
         for j in range(m):
             if j != fidx:
                 max_c = max(max_c, abs(cmd[j]))
+        if m > 0:
+            max_c0 = max(max_c0, abs(cmd[0]))
+        if m > 1:
+            max_c1 = max(max_c1, abs(cmd[1]))
+        if k >= settle_from:
+            n_set += 1
+            if psi_ref >= 0 and psi_idx >= 0:
+                sum_he += abs(r[psi_ref] - x[psi_idx])
+            if omega_ref >= 0 and omega_idx >= 0:
+                sum_se += abs(r[omega_ref] - x[omega_idx])
         if sat:
             n_sat += 1
         if mode == STUCK:
@@ -534,6 +560,12 @@ def run_one(
     summary[9] = n_trans
     summary[10] = n_stuck / ns
     summary[11] = n_sat / ns
+    summary[12] = max_c0
+    summary[13] = max_c1
+    summary[14] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    ok_w = n_set > 0 and omega_ref >= 0 and omega_idx >= 0
+    summary[15] = sum_se / n_set if ok_w else np.nan
+    summary[16] = x[omega_idx] if omega_idx >= 0 else np.nan
     return rows, n_ev
 
 
@@ -541,15 +573,17 @@ def run_one(
 def run_batch(
     rhs, P, ctrl, CP, X0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seeds,
     limits, tau, yaw, fidx, FK, FS, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
-    exact, PH, GA, summaries,
+    exact, PH, GA, omega_idx, psi_ref, omega_ref, settle_from, summaries,
 ):  # fmt: skip
     """Many runs in parallel (summary only): row ``i`` of ``P`` (plant parameters), ``CP``
     (controller constants), ``X0``, ``FK``, ``FS``, ``seeds``, ``PH`` and ``GA`` defines
-    run ``i``."""
+    run ``i``; ``refs`` is (runs or 1, n_steps, n_references): per-run reference tables,
+    or one shared by all."""
     R = X0.shape[0]
     n = X0.shape[1]
     m = limits.size
     nz = z0.size
+    n_tables = refs.shape[0]  # 1: one table shared by all runs
     for i in nb.prange(R):
         X = np.empty((0, n))
         Z = np.empty((0, nz))
@@ -560,8 +594,9 @@ def run_batch(
         ev_t = np.empty(0)
         ev_c = np.empty(0, dtype=np.int16)
         run_one(
-            rhs, P[i], ctrl, CP[i], X0[i], z0, T, n_steps, n_sub, refs, uff, meas, noise_std,
-            quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx, roll_idx,
-            psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], False, X, Z, C, A, FF, MODE,
-            ev_t, ev_c, summaries[i],
+            rhs, P[i], ctrl, CP[i], X0[i], z0, T, n_steps, n_sub, refs[i % n_tables], uff, meas,
+            noise_std, quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx,
+            roll_idx, psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], omega_idx,
+            psi_ref, omega_ref, settle_from, False, X, Z, C, A, FF, MODE, ev_t, ev_c,
+            summaries[i],
         )  # fmt: skip

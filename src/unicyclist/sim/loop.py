@@ -49,6 +49,9 @@ class LoopSettings:
     """``"auto"``: a linear plant without motor lags steps exactly (zero-order-hold
     transition matrices per friction mode), others by Runge-Kutta substeps;
     ``"rk4"``: Runge-Kutta substeps for every plant."""
+    settle_time: float = 3.0
+    """Final stretch of a run over which the summary's settled heading and wheel-speed
+    errors are averaged, s."""
 
     def __post_init__(self) -> None:
         for name in ("sample_period", "pitch_limit", "roll_limit"):
@@ -61,6 +64,9 @@ class LoopSettings:
             or (self.substeps < 1)
         ):
             raise SimulationError(f"substeps = {self.substeps!r} must be a positive integer")
+        st = self.settle_time
+        if isinstance(st, bool) or not isinstance(st, int | float) or not st >= 0:
+            raise SimulationError(f"settle_time = {st!r} s must be a number >= 0")
         if self.integrator not in ("auto", "rk4"):
             raise SimulationError(f"integrator = {self.integrator!r}: expected 'auto' or 'rk4'")
 
@@ -72,6 +78,7 @@ class LoopSettings:
             "roll_limit": self.roll_limit,
             "event_capacity": self.event_capacity,
             "integrator": self.integrator,
+            "settle_time": self.settle_time,
         }
 
 
@@ -184,7 +191,15 @@ class Simulation:
             "exact": self.exact,
             "PH": PH,
             "GA": GA,
+            "omega_idx": p.index("Omega"),
+            "psi_ref": _position(self.controller.reference_names, "psi_c"),
+            "omega_ref": _position(self.controller.reference_names, "Omega_c"),
+            "settle_from": max(0, self.n_steps - round(s.settle_time / s.sample_period)),
         }
+
+
+def _position(names: tuple[str, ...], name: str) -> int:
+    return names.index(name) if name in names else -1
 
 
 def _signal_table(

@@ -221,7 +221,7 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
 
 
 _SETTINGS_KEYS = ("sample_period", "substeps", "pitch_limit", "roll_limit", "event_capacity",
-                  "integrator")  # fmt: skip
+                  "integrator", "settle_time")  # fmt: skip
 
 
 def build(
