@@ -90,6 +90,7 @@ def run_batch(
     params: Sequence[Parameters] | None = None,
     plant_for: Callable[[Parameters], Plant] | None = None,
     initial: ArrayLike | None = None,
+    references: ArrayLike | None = None,
     runs: int = 1,
     chunk: int = 8192,
     progress: bool | None = None,
@@ -99,6 +100,8 @@ def run_batch(
     ``kinematic``/``stiction``: Coulomb friction levels, N m (default: the simulation's);
     ``seeds``: sensor-noise seeds; ``params``: robots (the plant rebuilt by ``plant_for``,
     or by the nonlinear model's parameter vector); ``initial``: rows of initial states.
+    ``references``: per-run reference tables, shape (runs, n_steps, n_references) in the
+    order of the controller's reference names (default: the simulation's, shared).
     ``progress``: show a progress bar (default: when the batch will take over 3 s).
     """
     R, arr = _broadcast(
@@ -123,6 +126,14 @@ def run_batch(
     else:
         X0 = sim.x0[None, :]
     a = sim.engine_args()
+    REFS = a["refs"][None]
+    if references is not None:
+        REFS = np.ascontiguousarray(references, dtype=float)
+        if REFS.ndim != 3 or REFS.shape[1:] != a["refs"].shape or REFS.shape[0] not in (1, R):
+            raise SimulationError(
+                f"reference tables have shape {REFS.shape}, expected ({R}, "
+                f"{a['refs'].shape[0]}, {a['refs'].shape[1]})"
+            )
 
     def col(name: str, default: float) -> NDArray[np.float64]:
         v = arr.get(name)
@@ -172,7 +183,8 @@ def run_batch(
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             runner(
                 a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
-                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"][None],
+                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"],
+                REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),
                 a["uff"], a["meas"], a["noise_std"], a["quant"], SEEDS[lo:hi], a["limits"],
                 a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
                 a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],

@@ -1,0 +1,220 @@
+"""Riding controllers by name: what balances a nonlinear plant in both planes and follows
+a commanded wheel speed and heading.
+
+A riding controller drives both motors (``Gamma_w``, ``Gamma_t``) of a nonlinear plant
+(``full`` or ``thesis``) and reads the references ``psi_c`` (heading, rad) and
+``Omega_c`` (wheel speed, rad/s). The ``ride`` scenario and ``unicyclist campaign`` pick
+one by name from :data:`RIDERS`:
+
+==============  ================================================================
+``fixed``       discrete lateral LQG with gains frozen at the design spec's lateral
+                wheel speed (chapter 5 at one speed), complete longitudinal LQG
+``scheduled``   the same discrete LQG with gains scheduled on the measured wheel
+                speed (chapter 5, figure 5.3.2)
+``bangbang``    pulse-width-modulated bang-bang heading control with friction
+                estimation around the scheduled LQG (chapter 6)
+``lqg``         the continuous-time designs of chapters 3 and 4 (longitudinal and
+                lateral LQG) discretised by zero-order hold, fixed at the design speed
+==============  ================================================================
+
+Adding a controller is one line::
+
+    register_rider("mine", "mypackage.mymodule:build_mine", "what it is, in one line")
+
+where ``build_mine(setup: RideSetup)`` returns a controller with a ``bind(plant)``
+method (any :class:`unicyclist.sim.controllers.Controller`). The target may also be the
+function itself; a ``"module:function"`` string is imported only when the controller is
+first used, so registering costs nothing and creates no import cycle.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from unicyclist.design.spec import DesignSpec
+from unicyclist.errors import SimulationError
+from unicyclist.params import Parameters
+from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.plants import Plant
+
+__all__ = [
+    "RIDERS",
+    "Rider",
+    "RideSetup",
+    "build_rider",
+    "register_rider",
+    "rider",
+    "rider_names",
+]
+
+SCHEDULE_POINTS = 24
+"""Knots of the gain schedules built for a ride (geometric grid over its speed span)."""
+
+
+@dataclass(frozen=True)
+class RideSetup:
+    """What a riding controller's builder receives."""
+
+    params: Parameters
+    """The robot the controller is designed for (nominal: parameter errors are the
+    plant's, not the design's)."""
+    spec: DesignSpec
+    """Design choices; ``spec.lateral.wheel_speed`` is the fixed controllers' design speed."""
+    plant: Plant
+    """The plant it will be bound to."""
+    speed_span: tuple[float, float]
+    """Wheel speeds the ride may command, rad/s (what a gain schedule must cover)."""
+    actuators: ActuatorConfig
+    """Motor limits and lags of the ride (a controller may check its torques against them)."""
+
+    @property
+    def sample_period(self) -> float:
+        return self.spec.sample_period
+
+
+@dataclass(frozen=True)
+class Rider:
+    """A named riding controller."""
+
+    name: str
+    target: Callable[[RideSetup], Any] | str
+    """The builder, or ``"module:function"`` naming it."""
+    summary: str
+
+    def builder(self) -> Callable[[RideSetup], Any]:
+        if callable(self.target):
+            return self.target
+        mod, _, fn = self.target.partition(":")
+        try:
+            return getattr(importlib.import_module(mod), fn)  # type: ignore[no-any-return]
+        except (ModuleNotFoundError, AttributeError) as exc:
+            raise SimulationError(
+                f"riding controller {self.name!r}: cannot load {self.target!r} ({exc})"
+            ) from None
+
+
+RIDERS: dict[str, Rider] = {}
+
+
+def register_rider(name: str, target: Callable[[RideSetup], Any] | str, summary: str) -> Rider:
+    """Add a riding controller under ``name`` (an existing name is an error).
+
+    Parameters
+    ----------
+    name
+        What ``--controller`` and a campaign spec's ``controller`` call it.
+    target
+        ``build(setup: RideSetup) -> Controller``, or the string ``"module:function"``.
+    summary
+        One line for listings.
+
+    Returns
+    -------
+    Rider
+        The registered entry.
+
+    Raises
+    ------
+    SimulationError
+        When the name is taken.
+    """
+    if name in RIDERS:
+        raise SimulationError(f"riding controller {name!r} is already registered")
+    RIDERS[name] = Rider(name, target, summary)
+    return RIDERS[name]
+
+
+def rider_names() -> list[str]:
+    """The registered riding controllers' names."""
+    return list(RIDERS)
+
+
+def rider(name: str) -> Rider:
+    """The riding controller called ``name``; unknown names get the nearest suggestion."""
+    try:
+        return RIDERS[name]
+    except KeyError:
+        import difflib
+
+        close = difflib.get_close_matches(str(name), list(RIDERS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise SimulationError(
+            f"unknown riding controller {name!r}{hint}; expected one of "
+            f"{', '.join(RIDERS)}"
+        ) from None
+
+
+def build_rider(name: str, setup: RideSetup) -> Any:
+    """Build the riding controller ``name`` for ``setup`` (not yet bound)."""
+    return rider(name).builder()(setup)
+
+
+# ------------------------------------------------------------------ built-in controllers
+
+
+def _longitudinal(setup: RideSetup) -> Any:
+    from unicyclist.design.longitudinal import design_longitudinal
+    from unicyclist.sim import controllers as ctl
+
+    design = design_longitudinal(setup.params, setup.spec.longitudinal)
+    return ctl.longitudinal_lqg(design, setup.sample_period)
+
+
+def _schedule(setup: RideSetup) -> Any:
+    from unicyclist.design.schedule import build_schedule
+
+    lo, hi = setup.speed_span
+    return build_schedule(
+        setup.params, setup.spec, lo=lo, hi=hi, points=SCHEDULE_POINTS,
+        T=setup.sample_period, check=False,
+    )  # fmt: skip
+
+
+def fixed_lqg(setup: RideSetup) -> Any:
+    """Discrete lateral LQG frozen at the spec's lateral design speed (5.2), with the
+    complete longitudinal LQG (3.8)."""
+    from unicyclist.sim.scheduled import ScheduledLQG
+
+    return ScheduledLQG.fixed(setup.params, setup.spec, longitudinal=_longitudinal(setup))
+
+
+def scheduled_lqg(setup: RideSetup) -> Any:
+    """Discrete lateral LQG scheduled on the measured wheel speed over the ride's speed
+    span (5.3), with the complete longitudinal LQG (3.8)."""
+    from unicyclist.sim.scheduled import ScheduledLQG
+
+    return ScheduledLQG.scheduled(setup.spec, _schedule(setup), longitudinal=_longitudinal(setup))
+
+
+def bang_bang(setup: RideSetup) -> Any:
+    """Bang-bang heading control with friction estimation (6.4, 6.5) around the
+    scheduled discrete LQG, with the complete longitudinal LQG. The pulse amplitude is
+    the thesis's setting, checked against the turntable motor's limit."""
+    from unicyclist.design.bangbang import BangBangController, BangBangSettings
+
+    s = BangBangSettings(sample_period=setup.sample_period)
+    limit = setup.actuators.limits.get("Gamma_t")
+    if limit is not None:
+        s.check_limit(limit)
+    return BangBangController.scheduled(
+        setup.params, setup.spec, _schedule(setup), s, longitudinal=_longitudinal(setup)
+    )
+
+
+def continuous_lqg(setup: RideSetup) -> Any:
+    """The continuous longitudinal (3.8) and lateral (4.8) LQG designs, discretised by
+    zero-order hold, at the spec's lateral design speed."""
+    from unicyclist.design.lateral import design_lateral
+    from unicyclist.sim import controllers as ctl
+
+    lat = ctl.lateral_lqg(design_lateral(setup.params, setup.spec.lateral), setup.sample_period)
+    return ctl.combine(_longitudinal(setup), lat)
+
+
+register_rider("fixed", fixed_lqg, "discrete LQG, gains fixed at the design wheel speed (ch. 5)")
+register_rider("scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)")  # fmt: skip
+register_rider("bangbang", bang_bang, "bang-bang heading control with friction estimation (ch. 6)")
+register_rider("lqg", continuous_lqg, "continuous LQG designs of ch. 3-4, fixed at the design speed")
