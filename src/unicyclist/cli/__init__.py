@@ -23,7 +23,7 @@ from unicyclist.errors import UnicyclistError
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
-COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate")
+COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate", "campaign")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,1 @@
+"""Many runs at once: Monte Carlo campaigns (:mod:`unicyclist.studies.campaign`)."""
