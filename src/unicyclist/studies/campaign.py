@@ -684,7 +684,7 @@ def _label(spec: CampaignSpec, name: str) -> str:
     return f"{name} ({unit})" if unit else name
 
 
-def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int = 8) -> Any:
+def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int | None = None) -> Any:
     """Figure: success rate over bins of two varied quantities (runs per cell written in)."""
     import matplotlib
 
@@ -692,6 +692,8 @@ def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int = 8) -> A
     import matplotlib.pyplot as plt
 
     ok = (df["outcome"] == "ok").to_numpy(float)
+    if bins is None:  # about ten runs per cell, 3 to 12 bins per axis
+        bins = int(min(12, max(3, math.sqrt(len(df) / 10))))
     xv, yv = df[x].to_numpy(), df[y].to_numpy()
 
     def edges(v: Any, name: str) -> Any:
@@ -760,7 +762,9 @@ def rerun_command(store: CampaignStore, run_id: int) -> str:
 def write_report(store: CampaignStore, spec: CampaignSpec, summary: dict[str, Any]) -> Path:
     """Write ``index.html``: overall rate, success maps, failure causes, worst cases."""
     df = store.read()
-    cont = [v for v in spec.varied if len(np.unique(df[v].to_numpy())) > 1]
+    first = ["wheel_speed", "friction"]
+    order = [v for v in first if v in spec.varied] + [v for v in spec.varied if v not in first]
+    cont = [v for v in order if len(np.unique(df[v].to_numpy())) > 1]
     pairs = [(a, b) for i, a in enumerate(cont) for b in cont[i + 1 :]][:6]
     imgs = [
         f'<figure><img alt="success map {html.escape(a)} by {html.escape(b)}" '
