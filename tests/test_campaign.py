@@ -232,7 +232,7 @@ def test_sigkill_of_the_driver_then_resume_is_exact(spec_file, reference, tmp_pa
         _wait_for_parts(out, 2, proc)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # driver and its local workers, at once
-        proc.wait()
+        proc.communicate()
     assert len(cp.CampaignStore(out).committed()) < 6
     r = _cli(str(spec_file), "--out", str(out), "--workers", "2")
     assert r.returncode == 0, r.stderr
@@ -251,14 +251,15 @@ def test_a_worker_killed_mid_run_costs_nothing(spec_file, reference, tmp_path):
         _wait_for_parts(out, 1, proc)
         workers = [
             c for c in psutil.Process(proc.pid).children(recursive=True)
-            if "multiprocessing" in " ".join(c.cmdline()) and "resource_tracker" not in " ".join(c.cmdline())
+            if "dask worker" in " ".join(c.cmdline())
         ]  # fmt: skip
         assert workers, "no local worker process found"
         workers[0].kill()
-        stdout, stderr = proc.communicate(timeout=600)
+        _stdout, stderr = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
     assert proc.returncode == 0, stderr
     df = _dataset(out)
     assert df["run_id"].is_unique and len(df) == 24

@@ -38,6 +38,7 @@ SECTIONS: list[str] = [
     "time_responses",
     "chapter5",
     "chapter6",
+    "robustness",
 ]
 
 

@@ -42,8 +42,8 @@ from unicyclist.sim.plants import Plant
 
 __all__ = [
     "RIDERS",
-    "Rider",
     "RideSetup",
+    "Rider",
     "build_rider",
     "register_rider",
     "rider",
@@ -89,7 +89,7 @@ class Rider:
             return self.target
         mod, _, fn = self.target.partition(":")
         try:
-            return getattr(importlib.import_module(mod), fn)  # type: ignore[no-any-return]
+            return getattr(importlib.import_module(mod), fn)
         except (ModuleNotFoundError, AttributeError) as exc:
             raise SimulationError(
                 f"riding controller {self.name!r}: cannot load {self.target!r} ({exc})"

@@ -54,6 +54,7 @@ __all__ = [
     "CampaignResult",
     "CampaignStore",
     "check_scheduler",
+    "dask_client",
     "rerun",
     "run_campaign",
     "run_chunk",
@@ -96,14 +97,14 @@ def _nominal_simulation(config: dict[str, Any]) -> Any:
     key = config["key"]
     cached = _WORKER_SIMS.get(key)
     if cached is None:
+        import tomli_w
+
         from unicyclist.design.spec import loads_spec
         from unicyclist.params import Parameters
         from unicyclist.sim.actuators import ActuatorConfig
         from unicyclist.sim.loop import LoopSettings
         from unicyclist.sim.scenario_ride import RideConditions, build_ride
         from unicyclist.sim.sensors import SensorConfig
-
-        import tomli_w
 
         params = Parameters.from_dict(dict(config["params"]), source="campaign parameters")
         spec = loads_spec(tomli_w.dumps(config["design"]), source="campaign design")
@@ -129,11 +130,11 @@ def _nominal_simulation(config: dict[str, Any]) -> Any:
 
 def _spec_of(config: dict[str, Any]) -> CampaignSpec:
     """A CampaignSpec view of a task config (for its draws and defaults)."""
+    import tomli_w
+
     from unicyclist.design.spec import loads_spec
     from unicyclist.params import Parameters
     from unicyclist.studies.campaign_spec import Distribution
-
-    import tomli_w
 
     vary = {}
     for k, t in config["vary"].items():
@@ -176,7 +177,7 @@ def _robot(spec: CampaignSpec, values: dict[str, float]) -> Any:
         return None
 
 
-def run_chunk(config: dict[str, Any], lo: int, hi: int) -> dict[str, Any]:
+def run_chunk(config: dict[str, Any], lo: int, hi: int, threads: int = 1) -> dict[str, Any]:
     """Run campaign runs ``lo`` to ``hi - 1`` (a Dask task: plain data in and out).
 
     Parameters
@@ -185,6 +186,9 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int) -> dict[str, Any]:
         :meth:`CampaignSpec.task_config`.
     lo, hi
         Run-id range.
+    threads
+        numba threads of the batch kernel (1 in a Dask worker: the workers are the
+        parallelism).
 
     Returns
     -------
@@ -196,8 +200,8 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int) -> dict[str, Any]:
     from unicyclist.sim import batch
     from unicyclist.sim.scenario_ride import ride_initial_state, ride_references
 
-    numba.set_num_threads(1)  # one thread per worker: the workers are the parallelism
-    sim, nominal = _nominal_simulation(config)
+    numba.set_num_threads(min(threads, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))))
+    sim, _nominal = _nominal_simulation(config)
     spec = _spec_of(config)
     ids = np.arange(lo, hi, dtype=np.int64)
     n = ids.size
@@ -420,7 +424,9 @@ def check_scheduler(address: str, insecure: bool) -> Any:
     sec = Security()
     if scheme == "inproc" or _loopback(host):
         return sec
-    tls_ready = scheme in ("tls", "wss") and bool(sec.tls_client_cert and sec.tls_ca_file)
+    tls_ready = scheme in ("tls", "wss") and bool(
+        getattr(sec, "tls_client_cert", None) and getattr(sec, "tls_ca_file", None)
+    )
     if tls_ready or insecure:
         return sec
     raise CampaignError(
@@ -441,7 +447,12 @@ def _loopback(host: str) -> bool:
 
 
 @contextmanager
-def _client(scheduler: str | None, workers: int | None, insecure: bool) -> Iterator[Any]:
+def dask_client(
+    scheduler: str | None = None, workers: int | None = None, insecure: bool = False
+) -> Iterator[Any]:
+    """A ``distributed.Client``: on the scheduler at ``scheduler`` (checked by
+    :func:`check_scheduler`), or on a new local cluster of ``workers`` single-threaded
+    worker processes (default: one per core) listening on 127.0.0.1 only, closed on exit."""
     import logging
 
     import dask
@@ -502,6 +513,7 @@ def run_campaign(
     insecure: bool = False,
     progress: bool | None = None,
     client: Any = None,
+    inline: bool = False,
 ) -> CampaignResult:
     """Run (or resume) a campaign into ``out``.
 
@@ -521,6 +533,10 @@ def run_campaign(
         Show a progress bar (default: when standard error is a terminal).
     client
         An existing ``distributed.Client`` to use instead (scheduler and workers ignored).
+    inline
+        Run the chunks in this process instead, one after the other, each on all of
+        numba's threads (no Dask; the same rows, for small campaigns where starting
+        worker processes would cost more than the runs).
 
     Returns
     -------
@@ -546,10 +562,15 @@ def run_campaign(
             done_runs = sum(spec.chunk_range(c)[1] - spec.chunk_range(c)[0] for c in done)
             with _progress(spec.runs, done_runs, progress) as bar:
                 task = bar.add_task("runs", total=spec.runs, completed=done_runs)
-                if client is not None:
+                if inline:
+                    for c in todo:
+                        lo, hi = spec.chunk_range(c)
+                        store.commit(c, run_chunk(config, lo, hi, threads=os.cpu_count() or 1))
+                        bar.update(task, advance=hi - lo)
+                elif client is not None:
                     _execute(client, spec, config, todo, store, bar, task)
                 else:
-                    with _client(scheduler, workers, insecure) as cl:
+                    with dask_client(scheduler, workers, insecure) as cl:
                         _execute(cl, spec, config, todo, store, bar, task)
         summary = summarise(store, spec)
         _atomic_write(store.out / "summary.json", json.dumps(summary, indent=1).encode())
@@ -656,8 +677,8 @@ def summarise(store: CampaignStore, spec: CampaignSpec) -> dict[str, Any]:
         "controller": spec.controller,
         "plant": spec.plant,
         "runs_planned": spec.runs,
-        "runs_committed": int(len(df)),
-        "complete": int(len(df)) == spec.runs,
+        "runs_committed": len(df),
+        "complete": len(df) == spec.runs,
         "success": _rate(ok),
         "failure_causes": causes,
         "bands": bands,

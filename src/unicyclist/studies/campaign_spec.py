@@ -453,7 +453,7 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
     allowed = [*QUANTITIES, *(f"params.{f}" for f in FIELD_NAMES)]
     for k, table in data.get("vary", {}).items():
         if k not in allowed:
-            raise _unknown(source, "vary.", k, list(QUANTITIES) + ["params.NAME"])
+            raise _unknown(source, "vary.", k, [*list(QUANTITIES), "params.NAME"])
         vary[k] = _distribution(source, k, table, parameter=k.startswith("params."))
     if "stiction_ratio" in vary and vary["stiction_ratio"].span(0.0)[0] < 1.0:
         raise _fail(source, f"vary.stiction_ratio = {vary['stiction_ratio'].to_toml()}: "
