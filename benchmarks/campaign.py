@@ -8,7 +8,9 @@ LQG on the full nonlinear plant, 20 s rides at 0.5-20 rad/s, kinematic yaw frict
 lags, 2 N m motor limits, a 0.5 rad heading step at 2 s. Measures
 
 - full_runs_per_s: runs per second of a 2-worker local Dask campaign of N runs (default
-  400), workers started and warmed beforehand (their numba caches loaded);
+  2000, chunks of 100), workers started and warmed beforehand (their numba caches
+  loaded), from the first task submitted to the last chunk committed (the summary and
+  the report's success maps, written after, are not counted);
 - overhead_vs_batch: the 2-worker campaign's time over the in-process batch kernel's on
   the same N runs with 2 numba threads, minus one;
 - efficiency_2_workers: 2-worker throughput over twice the 1-worker throughput;
@@ -69,15 +71,14 @@ def campaign_seconds(spec, workers: int, tmp: Path) -> float:
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            host="127.0.0.1", dashboard_address=None,
-                           silence_logs=logging.ERROR)  # fmt: skip
+                           silence_logs=logging.CRITICAL)  # fmt: skip
     try:
         with Client(cluster) as client:
             client.run(_warm, spec.task_config())
             out = tmp / f"w{workers}"
             shutil.rmtree(out, ignore_errors=True)
-            t0 = time.perf_counter()
-            cp.run_campaign(spec, out, client=client, progress=False)
-            return time.perf_counter() - t0
+            res = cp.run_campaign(spec, out, client=client, progress=False)
+            return res.compute_seconds
     finally:
         cluster.close()
 
@@ -93,10 +94,10 @@ def batch_seconds(spec) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=400)
+    ap.add_argument("--runs", type=int, default=2000)
     ap.add_argument("--memory-runs", type=int, default=100_000)
     a = ap.parse_args()
-    spec = loads_campaign(SPEC.format(runs=a.runs, duration=20.0, chunk=50, settle=3.0))
+    spec = loads_campaign(SPEC.format(runs=a.runs, duration=20.0, chunk=100, settle=3.0))
     tmp = Path(tempfile.mkdtemp(prefix="bench-campaign-"))
     try:
         t_batch = batch_seconds(spec)

@@ -312,6 +312,8 @@ class CampaignStore:
                 "another --out"
             ) from None
         try:
+            for stale in self.parts.glob(".part-*.tmp-*"):  # left by a killed writer
+                stale.unlink(missing_ok=True)
             yield self
         finally:
             lock.release()
@@ -467,7 +469,7 @@ def dask_client(
     with dask.config.set({"distributed.worker.daemon": False, "distributed.admin.tick.limit": "10s"}):
         cluster = LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address=None, silence_logs=logging.ERROR, scheduler_port=0,
+            dashboard_address=None, silence_logs=logging.CRITICAL, scheduler_port=0,
         )  # fmt: skip
     try:
         with Client(cluster) as client:
@@ -485,6 +487,9 @@ class CampaignResult:
     ran_chunks: int
     skipped_chunks: int
     seconds: float
+    """Wall time of the whole invocation, s."""
+    compute_seconds: float
+    """Wall time from the first task submitted to the last chunk committed, s."""
     summary: dict[str, Any]
 
 
@@ -557,11 +562,13 @@ def run_campaign(
         store.check_identity(spec)
         done = store.committed()
         todo = [c for c in range(spec.chunks) if c not in done]
+        t_compute = 0.0
         if todo:
             config = spec.task_config()
             done_runs = sum(spec.chunk_range(c)[1] - spec.chunk_range(c)[0] for c in done)
             with _progress(spec.runs, done_runs, progress) as bar:
                 task = bar.add_task("runs", total=spec.runs, completed=done_runs)
+                t1 = time.perf_counter()
                 if inline:
                     for c in todo:
                         lo, hi = spec.chunk_range(c)
@@ -571,13 +578,15 @@ def run_campaign(
                     _execute(client, spec, config, todo, store, bar, task)
                 else:
                     with dask_client(scheduler, workers, insecure) as cl:
+                        t1 = time.perf_counter()  # the cluster is up
                         _execute(cl, spec, config, todo, store, bar, task)
+                t_compute = time.perf_counter() - t1
         summary = summarise(store, spec)
         _atomic_write(store.out / "summary.json", json.dumps(summary, indent=1).encode())
         write_report(store, spec, summary)
     return CampaignResult(
         out=store.out, runs=spec.runs, ran_chunks=len(todo), skipped_chunks=len(done),
-        seconds=time.perf_counter() - t0, summary=summary,
+        seconds=time.perf_counter() - t0, compute_seconds=t_compute, summary=summary,
     )  # fmt: skip
 
 

@@ -62,22 +62,38 @@ def campaign_spec_text(ctx: ReportContext, controller: str, params_file: str,
                        design_file: str) -> str:  # fmt: skip
     """The spec of one controller's campaign for the report's robot and design."""
     W = ctx.spec.lateral.wheel_speed
-    runs = 24 if ctx.quick else 240
+    runs = 24 if ctx.quick else 1000
     return SPEC.format(
         controller=controller, params=params_file, design=design_file, runs=runs,
-        duration=8.0 if ctx.quick else 15.0, limit=MOTOR_LIMIT, chunk=12 if ctx.quick else 40,
+        duration=8.0 if ctx.quick else 20.0, limit=MOTOR_LIMIT, chunk=12 if ctx.quick else 100,
         w_lo=0.25 * W, w_hi=10.0 * W, friction=FRICTION_MAX,
     )  # fmt: skip
 
 
-def _row(c: str, s: dict[str, Any]) -> str:
+LOW_FRICTION = 1.0
+"""Kinematic friction below which the table gives a separate success rate, N m."""
+
+
+def _low_friction(out: Any) -> str:
+    from unicyclist.studies.campaign import CampaignStore, wilson
+
+    df = CampaignStore(out).read(["run_id", "outcome", "friction"])
+    low = df[df["friction"] < LOW_FRICTION]
+    k, n = int((low["outcome"] == "ok").sum()), len(low)
+    if n == 0:
+        return "<td>–</td>"
+    lo, hi = wilson(k, n)
+    return f"<td>{k / n:.0%} ({lo:.0%} – {hi:.0%}, {n} runs)</td>"
+
+
+def _row(c: str, s: dict[str, Any], low: str) -> str:
     lo, hi = s["success"]["wilson95"]
     f = s["failure_causes"]
     n = s["success"]["runs"]
     shares = "".join(f"<td>{f[k] / n:.0%}</td>" for k in ("fall_roll", "fall_pitch", "tracking"))
     return (
         f"<tr><td><a href='robustness/{c}/index.html'>{html.escape(c)}</a></td><td>{n}</td>"
-        f"<td><b>{s['success']['rate']:.0%}</b></td><td>{lo:.0%} – {hi:.0%}</td>{shares}</tr>"
+        f"<td><b>{s['success']['rate']:.0%}</b></td><td>{lo:.0%} – {hi:.0%}</td>{low}{shares}</tr>"
     )
 
 
@@ -122,7 +138,7 @@ def build(ctx: ReportContext) -> Section:
         # in this process (no worker processes to start): the rows a Dask run gives
         s = run_campaign(spec, root / c, inline=True, progress=False).summary
         summaries[c] = s
-        rows.append(_row(c, s))
+        rows.append(_row(c, s, _low_friction(root / c)))
     spec0 = loads_campaign(campaign_spec_text(ctx, "fixed", "robot.toml", "design.toml"),
                            base=root)  # fmt: skip
     figs = [
@@ -154,6 +170,7 @@ def build(ctx: ReportContext) -> Section:
     )
     table = (
         "<table><tr><th>controller</th><th>runs</th><th>success</th><th>95 % Wilson</th>"
+        f"<th>success with friction below {LOW_FRICTION:g} N m (95 % Wilson, runs)</th>"
         "<th>fell in roll</th><th>fell in pitch</th><th>rode, missed tracking</th></tr>"
         + "".join(rows) + "</table>"
     )
