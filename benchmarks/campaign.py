@@ -14,8 +14,10 @@ lags, 2 N m motor limits, a 0.5 rad heading step at 2 s. Measures
 - overhead_vs_batch: the 2-worker campaign's time over the in-process batch kernel's on
   the same N runs with 2 numba threads, minus one;
 - efficiency_2_workers: 2-worker throughput over twice the 1-worker throughput;
-- driver_mib_per_1e5_runs: the driver process's peak resident memory over a campaign of
-  M = 100,000 runs (0.2 s rides, so that it finishes in minutes), in MiB.
+- driver_mib_per_1e5_runs: peak resident memory of the driver process of
+  ``unicyclist campaign`` (2 local workers, sampled every 0.1 s) over a campaign of
+  M = 100,000 runs (0.2 s rides, so that it finishes in minutes), in MiB; printed beside
+  it, the same for M / 10 runs (flat: the rows stream to the store).
 
 Every figure depends on the machine and on what else runs on it: rerun on a quiet
 machine to compare with the targets. Ends with one JSON line.
@@ -26,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import sys
 import tempfile
@@ -92,6 +93,32 @@ def batch_seconds(spec) -> float:
     return time.perf_counter() - t0
 
 
+def driver_peak_mib(runs: int, tmp: Path) -> tuple[float, int]:
+    """Peak RSS (MiB) of a ``unicyclist campaign`` driver over ``runs`` short rides."""
+    import subprocess
+
+    import psutil
+
+    spec = tmp / f"memory-{runs}.toml"
+    spec.write_text(SPEC.format(runs=runs, duration=0.2, chunk=2000, settle=0.1))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "unicyclist", "campaign", str(spec), "--out",
+         str(tmp / f"memory-{runs}"), "--workers", "2", "--no-progress"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    driver = psutil.Process(proc.pid)
+    peak = 0
+    while proc.poll() is None:
+        try:
+            peak = max(peak, driver.memory_info().rss)
+        except psutil.NoSuchProcess:
+            break
+        time.sleep(0.1)
+    if proc.wait() != 0:
+        raise SystemExit(f"memory campaign failed with status {proc.returncode}")
+    return peak / 2**20, runs
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=2000)
@@ -103,19 +130,16 @@ def main() -> None:
         t_batch = batch_seconds(spec)
         t1 = campaign_seconds(spec, 1, tmp)
         t2 = campaign_seconds(spec, 2, tmp)
-        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        mem = loads_campaign(SPEC.format(runs=a.memory_runs, duration=0.2, chunk=2000,
-                                         settle=0.1))  # fmt: skip
+        rss0, _ = driver_peak_mib(a.memory_runs // 10, tmp)
         t0 = time.perf_counter()
-        cp.run_campaign(mem, tmp / "memory", workers=2, progress=False)
+        rss, _ = driver_peak_mib(a.memory_runs, tmp)
         t_mem = time.perf_counter() - t0
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"in-process batch (2 threads): {a.runs / t_batch:.1f} runs/s; campaign 1 worker "
           f"{a.runs / t1:.1f} runs/s, 2 workers {a.runs / t2:.1f} runs/s; "
           f"{a.memory_runs} short runs in {t_mem:.1f} s, driver peak RSS {rss:.0f} MiB "
-          f"(before that campaign {rss0:.0f} MiB); load average {os.getloadavg()[0]:.1f} "
+          f"({rss0:.0f} MiB for {a.memory_runs // 10} runs); load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} cores", file=sys.stderr)  # fmt: skip
     print(json.dumps({
         "full_runs_per_s": round(a.runs / t2, 1),
@@ -123,6 +147,7 @@ def main() -> None:
         "efficiency_2_workers": round(t1 / (2 * t2), 3),
         "driver_mib_per_1e5_runs": round(rss, 1),  # peak RSS over a.memory_runs runs
         "memory_runs": a.memory_runs,
+        "driver_mib_at_one_tenth": round(rss0, 1),
         "runs": a.runs,
         "batch_runs_per_s": round(a.runs / t_batch, 1),
         "runs_per_s_1_worker": round(a.runs / t1, 1),
