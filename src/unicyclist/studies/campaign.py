@@ -73,8 +73,9 @@ ROW_FIELDS: tuple[str, ...] = (
     "t_fall",  # s, NaN when it did not fall
     "max_abs_roll",  # rad
     "max_abs_pitch",  # rad
-    "heading_error",  # rad, settled (mean over the last settle_time)
-    "speed_error",  # rad/s, settled
+    "heading_error",  # rad, mean |psi_c - psi| over the last settle_time (a run that fell:
+    #                   over the part of that window it reached; NaN if it fell before)
+    "speed_error",  # rad/s, mean |Omega_c - Omega|, likewise
     "final_wheel_speed",  # rad/s
     "max_torque_wheel",  # N m, largest |Gamma_w command|
     "max_torque_turntable",  # N m, largest |Gamma_t command|
