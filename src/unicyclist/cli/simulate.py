@@ -62,7 +62,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stiction / kinematic friction (default 1.5, as 6.6 assumes)",
     )
     p.add_argument("--out", metavar="DIR", help="output folder (default: sim-SCENARIO)")
-    seen: set[str] = set()
+    p.add_argument(
+        "--controller",
+        metavar="NAME|c:DIR",
+        help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
+        "instead of the scenario's Python controller; NAME: the scenario's controller "
+        "(ride: fixed, scheduled, bangbang, lqg, ...)",
+    )
+    seen: set[str] = {"controller"}  # scenario option 'controller' goes through --controller
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
             if opt.name in seen:
@@ -113,6 +120,14 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, f"opt_{opt.name}", None)
         if v is not None:
             options[opt.name] = v
+    firmware = args.controller if args.controller and args.controller.startswith("c:") else None
+    if args.controller and not firmware:
+        if not any(o.name == "controller" for o in sc.options):
+            raise SimulationError(
+                f"--controller {args.controller!r}: scenario {sc.name!r} has no choice of "
+                "controller (use c:DIR for compiled firmware)"
+            )
+        options["controller"] = args.controller
     common = {
         "duration": args.duration,
         "seed": args.seed,
@@ -120,9 +135,18 @@ def run(args: argparse.Namespace) -> int:
         "sensors": sensors,
         "options": options,
     }
-    result = scenarios.run(sc.name, params, spec, plant=kind, **common)
+    if firmware:
+        from unicyclist.export.compiled import with_c_controller
+        from unicyclist.sim.loop import simulate
+
+        sim = scenarios.build(sc.name, params, spec, plant=kind, **common)
+        result = simulate(with_c_controller(sim, firmware))
+    else:
+        result = scenarios.run(sc.name, params, spec, plant=kind, **common)
     runs = {kind: result}
-    if kind != "linear" and sc.compare_linear and "linear" in sc.plants:
+    if firmware:
+        pass  # the firmware rides the nonlinear plant only
+    elif kind != "linear" and sc.compare_linear and "linear" in sc.plants:
         runs = {"linear": scenarios.run(sc.name, params, spec, plant="linear", **common), **runs}
 
     out = Path(args.out or f"sim-{sc.name}")
