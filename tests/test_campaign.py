@@ -190,6 +190,14 @@ def test_campaign_outputs(reference):
     pd.testing.assert_frame_equal(_dataset(reference), df, check_exact=True)
 
 
+def test_inline_run_gives_the_dask_rows(reference, tmp_path):
+    """The report runs campaigns in-process: the same dataset as on Dask workers."""
+    spec = loads_campaign((reference / "spec.toml").read_text())
+    cp.run_campaign(spec, tmp_path / "inline", inline=True, progress=False)
+    pd.testing.assert_frame_equal(_dataset(tmp_path / "inline"), _dataset(reference),
+                                  check_exact=True)  # fmt: skip
+
+
 def test_rerun_reproduces_a_recorded_run(reference):
     df = _dataset(reference)
     i = int(df.sort_values("t_fall").iloc[0]["run_id"])
