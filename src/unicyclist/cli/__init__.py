@@ -24,7 +24,8 @@ __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
 COMMANDS: tuple[str, ...] = (
-    "reproduce", "design", "model", "schedule", "simulate", "export", "campaign",
+    "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
+    "identify", "campaign",
 )  # fmt: skip
 
 

@@ -226,7 +226,7 @@ def run_one(
     rhs, p, ctrl, cp, x0, z0, T, n_steps, n_sub, refs, uff, meas, noise_std, quant, seed,
     limits, tau, yaw, fidx, Fk, Fs, pitch_idx, roll_idx, psi_idx, pitch_limit, roll_limit,
     exact, PH, GA, omega_idx, psi_ref, omega_ref, settle_from, record, X, Z, C, A, FF, MODE,
-    ev_t, ev_code, summary,
+    ev_t, ev_code, summary, Y,
 ):  # fmt: skip
     """Run one closed loop for ``n_steps`` samples; returns the number of recorded rows.
 
@@ -238,7 +238,9 @@ def run_one(
 
     Rows of ``X`` (states), ``Z`` (controller states), ``C`` (commands), ``A`` (applied
     input torques), ``FF`` (friction torque), ``MODE`` (friction mode) are written at each
-    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run).
+    sample instant when ``record`` is true (``n_steps + 1`` rows for a complete run), and
+    ``Y`` receives the sensor readings the controller was given (noise and quantisation
+    included; a fall's last row, which no sensor sampled, holds the true state).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
     ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
 
@@ -366,6 +368,8 @@ def run_one(
                 A[k, fidx] = a[fidx] + Ff
             FF[k] = Ff
             MODE[k] = mode if mode != SLIP else (2 if s > 0 else 3)
+            for i in range(ny):
+                Y[k, i] = y[i]
         rows = k + 1
         if pitch_idx >= 0:
             max_p = max(max_p, abs(x[pitch_idx]))
@@ -540,6 +544,8 @@ def run_one(
                     A[kr, j] = a[j]
                 FF[kr] = 0.0
                 MODE[kr] = mode if mode != SLIP else (2 if s > 0 else 3)
+                for i in range(ny):
+                    Y[kr, i] = x[meas[i]]
             rows = k + 2
             if pitch_idx >= 0 and math.isfinite(x[pitch_idx]):
                 max_p = max(max_p, abs(x[pitch_idx]))
@@ -598,5 +604,5 @@ def run_batch(
             noise_std, quant, seeds[i], limits, tau, yaw, fidx, FK[i], FS[i], pitch_idx,
             roll_idx, psi_idx, pitch_limit, roll_limit, exact, PH[i], GA[i], omega_idx,
             psi_ref, omega_ref, settle_from, False, X, Z, C, A, FF, MODE, ev_t, ev_c,
-            summaries[i],
+            summaries[i], np.empty((0, meas.size)),
         )  # fmt: skip

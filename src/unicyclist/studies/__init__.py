@@ -1,1 +1,2 @@
-"""Many runs at once: Monte Carlo campaigns (:mod:`unicyclist.studies.campaign`)."""
+"""Studies made of many runs or of recorded data: sweeps, Monte Carlo campaigns
+(:mod:`unicyclist.studies.campaign`), identification."""
