@@ -63,6 +63,14 @@ def spec_file(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def fine_spec_file(tmp_path_factory) -> Path:
+    """The same campaign in chunks of one run (more commits to interrupt; same rows)."""
+    p = tmp_path_factory.mktemp("fine") / "spec.toml"
+    p.write_text(SPEC.replace("chunk = 4", "chunk = 1"))
+    return p
+
+
+@pytest.fixture(scope="module")
 def reference(spec_file, tmp_path_factory) -> Path:
     """The campaign run at once on one local worker."""
     out = tmp_path_factory.mktemp("ref") / "camp"
@@ -233,16 +241,16 @@ def _popen(spec_file: Path, out: Path, *extra: str) -> subprocess.Popen:
 
 
 @pytest.mark.slow
-def test_sigkill_of_the_driver_then_resume_is_exact(spec_file, reference, tmp_path):
+def test_sigkill_of_the_driver_then_resume_is_exact(fine_spec_file, reference, tmp_path):
     out = tmp_path / "camp"
-    proc = _popen(spec_file, out, "--workers", "2")
+    proc = _popen(fine_spec_file, out, "--workers", "2")
     try:
         _wait_for_parts(out, 2, proc)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # driver and its local workers, at once
         proc.communicate()
-    assert len(cp.CampaignStore(out).committed()) < 6
-    r = _cli(str(spec_file), "--out", str(out), "--workers", "2")
+    assert len(cp.CampaignStore(out).committed()) < 24
+    r = _cli(str(fine_spec_file), "--out", str(out), "--workers", "2")
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["chunks_skipped"] >= 2
@@ -250,11 +258,11 @@ def test_sigkill_of_the_driver_then_resume_is_exact(spec_file, reference, tmp_pa
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_run_costs_nothing(spec_file, reference, tmp_path):
+def test_a_worker_killed_mid_run_costs_nothing(fine_spec_file, reference, tmp_path):
     import psutil
 
     out = tmp_path / "camp"
-    proc = _popen(spec_file, out, "--workers", "2")
+    proc = _popen(fine_spec_file, out, "--workers", "2")
     try:
         _wait_for_parts(out, 1, proc)
         workers = [
