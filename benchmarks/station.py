@@ -1,0 +1,84 @@
+"""Station keeping on the full plant: success rate, drift and MPC solve time per sample.
+
+Runs seeded ``station-keeping`` rides (and optionally ``stop-and-hold`` rides) of
+:mod:`unicyclist.sim.scenario_station` with the real-time MPC, one after the other, and
+ends with one line of JSON::
+
+    {"hold_success": ..., "max_drift_m": ..., "solve_ms_per_sample": ..., ...}
+
+``hold_success`` is the fraction of station-keeping runs without a fall and with the
+contact point within 0.5 m of its start; ``max_drift_m`` the largest drift over those
+runs; ``solve_ms_per_sample`` the median wall time of one MPC step (the first,
+converged, solve of each run excluded; it is reported apart). Each run also prints one
+JSON line as it ends. A 60 s run takes minutes in Python; use ``--runs`` and
+``--duration`` to bound it, e.g.::
+
+    nice -n 10 python benchmarks/station.py --runs 10 --duration 60 --stop-runs 3
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads only add hand-offs
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from unicyclist.params import preset
+from unicyclist.sim.scenario_station import station_keeping, station_setup, stop_and_hold
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=3, help="station-keeping runs (seeds 0..)")
+    ap.add_argument("--duration", type=float, default=60.0, help="length of each run, s")
+    ap.add_argument("--stop-runs", type=int, default=0, help="stop-and-hold runs")
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--method", default="rti", choices=("rti", "ipopt"))
+    a = ap.parse_args()
+    setup = station_setup(preset("thesis"))
+    outs = []
+    t0 = time.perf_counter()
+    for s in range(a.first_seed, a.first_seed + a.runs):
+        t1 = time.perf_counter()
+        o = station_keeping(setup, s, duration=a.duration, method=a.method)
+        outs.append(o)
+        print(json.dumps({"scenario": "station-keeping", "seed": s, **o.to_dict(),
+                          "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
+    stops = []
+    for s in range(a.first_seed, a.first_seed + a.stop_runs):
+        t1 = time.perf_counter()
+        o = stop_and_hold(setup, s, method=a.method)
+        stops.append(o)
+        print(json.dumps({"scenario": "stop-and-hold", "seed": s, **o.to_dict(),
+                          "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
+    med = [o.solve_ms_median for o in outs + stops]
+    p95 = [o.solve_ms_p95 for o in outs + stops]
+    print(
+        json.dumps(
+            {
+                "hold_success": float(np.mean([o.success for o in outs])) if outs else None,
+                "max_drift_m": float(max(o.max_drift for o in outs)) if outs else None,
+                "solve_ms_per_sample": float(np.median(med)) if med else None,
+                "solve_ms_p95": float(np.max(p95)) if p95 else None,
+                "runs": len(outs),
+                "duration_s": a.duration,
+                "mean_hold_time_s": float(np.mean([o.hold_time for o in outs])) if outs else None,
+                "stop_and_hold_success": float(np.mean([o.success for o in stops]))
+                if stops
+                else None,
+                "stop_runs": len(stops),
+                "method": a.method,
+                "mpc_interval_s": 0.05,
+                "wall_s": time.perf_counter() - t0,
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

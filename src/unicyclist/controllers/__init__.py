@@ -1,0 +1,2 @@
+"""What runs each sample: runtime controllers (here the nonlinear station-keeping MPC and
+its state estimator)."""

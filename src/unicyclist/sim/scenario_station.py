@@ -1,0 +1,241 @@
+"""Station-keeping scenarios on the full plant: hold at rest, and stop-and-hold from riding.
+
+Both run the :class:`unicyclist.controllers.station.StationKeeper` (EKF + nonlinear MPC)
+in the Python-level loop of :mod:`unicyclist.sim.station`, on the full nonlinear plant
+with the chapter 2 sensor noise, the motor lags of 2.2.1, torque limits and stick-slip
+yaw friction (6.2):
+
+``station-keeping``
+    From rest, upright but for a seeded pitch and roll error (each uniform in
+    ``+-initial_deg``), hold the robot for ``duration`` s. Success: no fall and the
+    contact point always within ``radius`` of its start.
+``stop-and-hold``
+    Riding at ``speed`` (rad/s) from the start, decelerate to rest, hold the contact
+    point, accelerate back to ``speed``. Success: no fall, the contact point within
+    ``radius`` of where the hold began throughout the hold, and the wheel speed back
+    within 25 % of ``speed`` at the end.
+
+:data:`STATION_PRESETS` holds the torque limits and friction levels of the thesis's
+robot. Chapter 2 gives no torque constants, so the limits are taken from two statements
+of the thesis: the turntable pulses of 6.6 use 1 N m of motor torque, and 3.1 says the
+actuators cannot recover errors beyond about ten degrees without saturating (the wheel
+motor torque that holds the thesis robot at ten degrees of pitch is about 4 N m). The
+friction levels are the chapter 6 scenarios' (2 N m kinematic, stiction 1.5 times it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from unicyclist.controllers.nmpc import MPCSettings
+from unicyclist.controllers.station import StationKeeper, hold_here, stop_and_hold_plan
+from unicyclist.errors import SimulationError
+from unicyclist.mechanics.models import FULL_STATES
+from unicyclist.params import Parameters
+from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.loop import LoopSettings
+from unicyclist.sim.sensors import SensorConfig, sensor_preset
+from unicyclist.sim.station import StationRun, run_python_loop
+
+__all__ = [
+    "STATION_PRESETS",
+    "StationOutcome",
+    "StationSetup",
+    "station_keeping",
+    "station_setup",
+    "stop_and_hold",
+]
+
+STATION_PRESETS: dict[str, dict[str, float]] = {
+    "thesis": {
+        "Gamma_w_limit": 4.0,
+        "Gamma_t_limit": 1.0,
+        "kinematic_friction": 2.0,
+        "stiction_ratio": 1.5,
+    },
+}
+"""Torque limits (N m, motor side) and yaw friction (N m at the contact) per robot."""
+
+_I = {n: i for i, n in enumerate(FULL_STATES)}
+
+
+@dataclass(frozen=True)
+class StationSetup:
+    """Plant-side conditions of a station-keeping run."""
+
+    params: Parameters
+    sensors: SensorConfig
+    actuators: ActuatorConfig
+    friction: YawFriction
+    settings: LoopSettings
+
+    @property
+    def limits(self) -> dict[str, float]:
+        return dict(self.actuators.limits)
+
+
+def station_setup(params: Parameters, preset: str = "thesis", *, noise: bool = True,
+                  sample_period: float = 0.01) -> StationSetup:  # fmt: skip
+    """Sensors (chapter 2), motor lags (2.2.1), the preset's limits and friction."""
+    try:
+        d = STATION_PRESETS[preset]
+    except KeyError:
+        raise SimulationError(
+            f"unknown station preset {preset!r}; available: {', '.join(STATION_PRESETS)}"
+        ) from None
+    lim = {"Gamma_w": d["Gamma_w_limit"], "Gamma_t": d["Gamma_t_limit"]}
+    return StationSetup(
+        params=params,
+        sensors=sensor_preset("thesis", params) if noise else SensorConfig(),
+        actuators=actuator_preset("thesis", limits=lim),
+        friction=YawFriction.from_ratio(d["kinematic_friction"], d["stiction_ratio"]),
+        settings=LoopSettings(sample_period=sample_period),
+    )
+
+
+@dataclass
+class StationOutcome:
+    """Verdict and measures of one scenario run."""
+
+    success: bool
+    fell: bool
+    hold_time: float
+    """Time held upright (to the end, or to the fall), s."""
+    max_drift: float
+    """Largest distance of the contact point from its reference point, m."""
+    solve_ms_median: float
+    solve_ms_p95: float
+    cold_starts: int
+    run: StationRun
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "success": self.success,
+            "fell": self.fell,
+            "hold_time": self.hold_time,
+            "max_drift": self.max_drift,
+            "solve_ms_median": self.solve_ms_median,
+            "solve_ms_p95": self.solve_ms_p95,
+            "cold_starts": self.cold_starts,
+        }
+
+
+def _timing(run: StationRun) -> tuple[float, float, int]:
+    s = np.asarray(run.info.get("solve_seconds", []), float)
+    cold = int(run.info.get("cold_starts", 0))
+    warm = s[1:] if s.size > 1 else s
+    if warm.size == 0:
+        return math.nan, math.nan, cold
+    return float(1e3 * np.median(warm)), float(1e3 * np.percentile(warm, 95)), cold
+
+
+def station_keeping(
+    setup: StationSetup,
+    seed: int,
+    *,
+    duration: float = 60.0,
+    initial_deg: float = 1.0,
+    radius: float = 0.5,
+    method: str = "rti",
+    mpc: MPCSettings | None = None,
+) -> StationOutcome:
+    """One seeded station-keeping run (see the module docstring).
+
+    Parameters
+    ----------
+    setup
+        Plant-side conditions (:func:`station_setup`).
+    seed
+        Seeds the initial pitch and roll and the sensor noise.
+    duration
+        Run length, s.
+    initial_deg
+        Bound of the uniform initial pitch and roll errors, degrees.
+    radius
+        Largest allowed distance of the contact point from its start, m.
+    method, mpc
+        Of :class:`unicyclist.controllers.station.StationKeeper`.
+    """
+    rng = np.random.default_rng(seed)
+    x0 = np.zeros(len(FULL_STATES))
+    x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
+    x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
+    ctrl = StationKeeper(
+        setup.params, setup.limits, setup.sensors, setup.settings.sample_period,
+        kinematic_friction=setup.friction.kinematic, mpc=mpc, method=method, plan=hold_here(),
+    )  # fmt: skip
+    known = np.zeros_like(x0)  # the controller starts believing it is upright
+    run = run_python_loop(
+        setup.params, ctrl, duration, x0, friction=setup.friction, sensors=setup.sensors,
+        actuators=setup.actuators, settings=setup.settings, seed=seed,
+        controller_initial=known,
+    )  # fmt: skip
+    drift = float(run.drift().max())
+    med, p95, cold = _timing(run)
+    return StationOutcome(
+        success=(not run.fell) and drift <= radius,
+        fell=run.fell,
+        hold_time=run.t_end,
+        max_drift=drift,
+        solve_ms_median=med,
+        solve_ms_p95=p95,
+        cold_starts=cold,
+        run=run,
+    )
+
+
+def stop_and_hold(
+    setup: StationSetup,
+    seed: int,
+    *,
+    speed: float = 1.0,
+    ride: float = 3.0,
+    decelerate: float = 3.0,
+    hold: float = 10.0,
+    accelerate: float = 3.0,
+    ride_off: float = 3.0,
+    radius: float = 0.5,
+    method: str = "rti",
+    mpc: MPCSettings | None = None,
+) -> StationOutcome:
+    """One seeded stop-and-hold run: ride, stop, hold, ride off (module docstring)."""
+    if not (math.isfinite(speed) and speed != 0.0):
+        raise SimulationError(f"stop-and-hold speed = {speed!r} rad/s must be finite, nonzero")
+    plan = stop_and_hold_plan(speed, ride, decelerate, hold, accelerate)
+    duration = ride + decelerate + hold + accelerate + ride_off
+    x0 = np.zeros(len(FULL_STATES))
+    x0[_I["Omega"]] = speed
+    ctrl = StationKeeper(
+        setup.params, setup.limits, setup.sensors, setup.settings.sample_period,
+        kinematic_friction=setup.friction.kinematic, mpc=mpc, method=method, plan=plan,
+    )  # fmt: skip
+    run = run_python_loop(
+        setup.params, ctrl, duration, x0, friction=setup.friction, sensors=setup.sensors,
+        actuators=setup.actuators, settings=setup.settings, seed=seed,
+    )  # fmt: skip
+    t = run.time
+    t_hold = ride + decelerate
+    in_hold = (t >= t_hold) & (t < t_hold + hold)
+    drift = 0.0
+    if np.any(in_hold):
+        X = run.states
+        k0 = int(np.argmax(in_hold))
+        d = np.hypot(X[in_hold, _I["x"]] - X[k0, _I["x"]], X[in_hold, _I["y"]] - X[k0, _I["y"]])
+        drift = float(d.max())
+    final_ok = (not run.fell) and abs(run.states[-1, _I["Omega"]] - speed) <= 0.25 * abs(speed)
+    med, p95, cold = _timing(run)
+    return StationOutcome(
+        success=final_ok and drift <= radius,
+        fell=run.fell,
+        hold_time=run.t_end,
+        max_drift=drift,
+        solve_ms_median=med,
+        solve_ms_p95=p95,
+        cold_starts=cold,
+        run=run,
+    )

@@ -1,0 +1,140 @@
+"""Station keeping: the CasADi model against the generated one, the Python-level loop
+against the compiled engine, the EKF's dead reckoning, the MPC recovering a roll error at
+rest (which no linear controller can, thesis chapter 7)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from unicyclist.controllers.nmpc import MPCSettings
+from unicyclist.controllers.station import StationKeeper, stop_and_hold_plan
+from unicyclist.errors import DesignError, SimulationError
+from unicyclist.linear import full
+from unicyclist.mechanics.casadi_model import full_rhs_casadi
+from unicyclist.mechanics.models import FULL_STATES, full_model, param_vector
+from unicyclist.sim.actuators import actuator_preset
+from unicyclist.sim.controllers import zero_controller
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.loop import prepare, simulate
+from unicyclist.sim.plants import nonlinear_plant
+from unicyclist.sim.sensors import SensorConfig
+from unicyclist.sim.station import run_python_loop
+
+I = {n: i for i, n in enumerate(FULL_STATES)}
+
+
+def test_casadi_model_equals_generated_numba_model(thesis):
+    """Appendix 1: the optimiser's model is the simulator's, to rounding (random states,
+    inputs and robots)."""
+    f = full_rhs_casadi()
+    m = full_model()
+    p0 = param_vector(thesis)
+    rng = np.random.default_rng(3)
+    scale = np.array([3, 1, 0.5, 1, 0.5, 1, 3, 5, 3, 3, 1, 1])
+    worst = 0.0
+    for k in range(100):
+        x = rng.normal(size=12) * scale
+        u = rng.normal(size=3)
+        p = p0 * (1 + 0.3 * rng.uniform(-1, 1, size=p0.size)) if k % 2 else p0
+        a = np.asarray(f(x, u, p)).ravel()
+        b = np.empty(12)
+        m.jit_rhs(x, u, p, b)
+        worst = max(worst, float(np.max(np.abs(a - b) / (1 + np.abs(b)))))
+    assert worst < 1e-10
+
+
+def test_roll_is_uncontrollable_at_rest_in_the_linear_model(thesis):
+    """A.14 at zero wheel speed: the turntable torque reaches no roll state (chapter 7)."""
+    sys = full(thesis, 0.0)
+    A, B = np.asarray(sys.A), np.asarray(sys.B)[:, :2]
+    n = A.shape[0]
+    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
+    names = list(sys.state_labels)
+    roll = [names.index("phi_dot"), names.index("phi")]
+    assert np.allclose(ctrb[roll], 0.0)
+    assert np.linalg.matrix_rank(ctrb) < n
+
+
+def _compiled_reference(thesis, x0, torque, friction, duration):
+    plant = nonlinear_plant("full", thesis)
+    acts = actuator_preset("thesis")
+    sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), 0.01), duration,
+                  initial=x0, feedforward={"Gamma_w": torque[0], "Gamma_t": torque[1]},
+                  friction=friction, actuators=acts)  # fmt: skip
+    return simulate(sim)
+
+
+class _Constant:
+    def __init__(self, u):
+        self.u = np.asarray(u, float)
+
+    def reset(self, x0):
+        pass
+
+    def step(self, t, y):
+        return self.u
+
+
+@pytest.mark.parametrize("torque", [(0.0, 0.05), (0.3, 0.2)])
+def test_python_loop_matches_the_compiled_engine(thesis, torque):
+    """Stepping the engine sample by sample (lags as plant states, friction mode carried
+    over) reproduces one compiled run: stuck (1.8 N m < 3 N m stiction) and slipping."""
+    fr = YawFriction.from_ratio(2.0, 1.5)
+    x0 = np.zeros(12)
+    x0[I["phi"]] = math.radians(0.2)
+    ref = _compiled_reference(thesis, x0, torque, fr, 0.5)
+    run = run_python_loop(thesis, _Constant(torque), 0.5, x0, friction=fr,
+                          actuators=actuator_preset("thesis"))  # fmt: skip
+    Xr = ref.states[: run.states.shape[0]]
+    assert run.states.shape == Xr.shape
+    assert np.max(np.abs(run.states - Xr)) < 1e-9
+    if torque[1] > 0.1:
+        assert any(e.startswith("breakaway") for e in run.events)
+    else:
+        assert np.all(run.states[:, I["psi_dot"]] == 0.0)
+
+
+def test_python_loop_rejects_a_bad_state(thesis):
+    with pytest.raises(SimulationError, match="12 finite"):
+        run_python_loop(thesis, _Constant((0, 0)), 0.1, np.zeros(5))
+
+
+def test_stop_and_hold_plan():
+    plan = stop_and_hold_plan(1.0, ride=2, decelerate=2, hold=4, accelerate=2)
+    assert plan.wheel_speed(1.0) == 1.0 and not plan.hold(1.0)
+    assert plan.wheel_speed(3.0) == pytest.approx(0.5)
+    assert plan.wheel_speed(5.0) == 0.0 and plan.hold(5.0)
+    assert plan.wheel_speed(9.0) == pytest.approx(0.5) and not plan.hold(9.0)
+    with pytest.raises(DesignError, match="hold"):
+        stop_and_hold_plan(1.0, 1, 1, 0, 1)
+
+
+def test_bad_mpc_settings():
+    with pytest.raises(DesignError, match="intervals"):
+        MPCSettings(intervals=0)
+    with pytest.raises(DesignError, match="'zeta'"):
+        MPCSettings(state_weights={"zeta": 1.0})
+
+
+@pytest.mark.slow
+def test_mpc_recovers_a_roll_error_at_rest(thesis):
+    """Chapter 7's open problem, nominal case: from 1 degree of roll at rest (no linear
+    controller holds it: every roll coupling of A.14 vanishes), the MPC on the exact
+    model, through the EKF, rights the robot within 1.5 s and keeps the contact point
+    within 0.2 m (ideal sensors, motor lags, limits of 4 and 1 N m, no Coulomb friction)."""
+    lim = {"Gamma_w": 4.0, "Gamma_t": 1.0}
+    ctrl = StationKeeper(thesis, lim, SensorConfig(), 0.01,
+                         mpc=MPCSettings(intervals=24))  # fmt: skip
+    x0 = np.zeros(12)
+    x0[I["phi"]] = math.radians(1.0)
+    run = run_python_loop(thesis, ctrl, 2.0, x0, actuators=actuator_preset("thesis", limits=lim),
+                          controller_initial=x0)  # fmt: skip
+    assert not run.fell
+    assert abs(run.states[-1, I["phi"]]) < math.radians(0.2)
+    assert run.drift().max() < 0.2
+    # it moved: the recovery is a manoeuvre (wheel and yaw), not a linear correction
+    assert np.max(np.abs(run.states[:, I["Omega"]])) > 0.2
+    assert np.max(np.abs(run.states[:, I["psi_dot"]])) > 0.2
