@@ -25,11 +25,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads on
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
 from unicyclist.params import preset
-from unicyclist.sim.scenario_station import station_keeping, station_setup, stop_and_hold
+from unicyclist.sim.scenario_station import (
+    plot_station_run,
+    station_keeping,
+    station_setup,
+    stop_and_hold,
+)
 
 
 def main() -> None:
@@ -39,6 +45,7 @@ def main() -> None:
     ap.add_argument("--stop-runs", type=int, default=0, help="stop-and-hold runs")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--method", default="rti", choices=("rti", "ipopt"))
+    ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
     a = ap.parse_args()
     setup = station_setup(preset("thesis"))
     outs = []
@@ -47,6 +54,10 @@ def main() -> None:
         t1 = time.perf_counter()
         o = station_keeping(setup, s, duration=a.duration, method=a.method)
         outs.append(o)
+        if a.figures and len(outs) == 1:
+            plot_station_run(
+                o, Path(a.figures) / "station-keeping.png", f"Station keeping, seed {s}"
+            )
         print(json.dumps({"scenario": "station-keeping", "seed": s, **o.to_dict(),
                           "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
     stops = []
@@ -54,6 +65,8 @@ def main() -> None:
         t1 = time.perf_counter()
         o = stop_and_hold(setup, s, method=a.method)
         stops.append(o)
+        if a.figures and len(stops) == 1:
+            plot_station_run(o, Path(a.figures) / "stop-and-hold.png", f"Stop and hold, seed {s}")
         print(json.dumps({"scenario": "stop-and-hold", "seed": s, **o.to_dict(),
                           "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
     med = [o.solve_ms_median for o in outs + stops]

@@ -138,3 +138,23 @@ def test_mpc_recovers_a_roll_error_at_rest(thesis):
     # it moved: the recovery is a manoeuvre (wheel and yaw), not a linear correction
     assert np.max(np.abs(run.states[:, I["Omega"]])) > 0.2
     assert np.max(np.abs(run.states[:, I["psi_dot"]])) > 0.2
+
+
+def test_station_setup_and_figure(thesis, tmp_path):
+    """The preset's conditions, an unknown preset's error, and the run figure."""
+    from unicyclist.sim.scenario_station import StationOutcome, plot_station_run, station_setup
+
+    s = station_setup(thesis)
+    assert s.limits == {"Gamma_w": 4.0, "Gamma_t": 1.0}
+    assert s.friction.stiction == pytest.approx(3.0)
+    assert s.sensors.noise_std["phi"] > 0
+    with pytest.raises(SimulationError, match="unknown station preset 'moon'"):
+        station_setup(thesis, "moon")
+    x0 = np.zeros(12)
+    x0[I["phi"]] = math.radians(0.5)
+    run = run_python_loop(thesis, _Constant((0.0, 0.0)), 0.3, x0)
+    out = StationOutcome(success=True, fell=False, hold_time=0.3, max_drift=0.0,
+                         solve_ms_median=0.0, solve_ms_p95=0.0, cold_starts=0, run=run)  # fmt: skip
+    path = tmp_path / "run.png"
+    plot_station_run(out, path, "test")
+    assert path.stat().st_size > 10_000

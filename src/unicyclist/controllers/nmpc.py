@@ -193,20 +193,19 @@ class StationMPC:
         U = ca.MX.sym("U", 2, N)
         P = ca.MX.sym("P", n + n + 1)  # x_hat, x_ref, position weight scale
         x0, xr = P[:n], P[n : 2 * n]
-        qs = ca.MX(q)
+        qw: Any = ca.MX(q)
         for k in ("x", "y"):
-            qs[_I[k]] = q[_I[k]] * P[2 * n]
-        q = qs
+            qw[_I[k]] = q[_I[k]] * P[2 * n]
         Fm = F.map(N)
         gaps = Fm(X[:, :N], U) - X[:, 1:]
         dX = X[:, 1:] - ca.repmat(xr, 1, N)
-        J = s.interval * (ca.sum2(ca.mtimes(q.T, dX**2)) + s.input_weight * ca.sumsqr(U))
+        J = s.interval * (ca.sum2(ca.mtimes(qw.T, dX**2)) + s.input_weight * ca.sumsqr(U))
         dN = X[:, N] - xr
-        J += s.terminal_factor * ca.dot(q * dN, dN)
+        J += s.terminal_factor * ca.dot(qw * dN, dN)
         g = ca.vertcat(X[:, 0] - x0, ca.vec(gaps))
         w = ca.vertcat(ca.vec(X), ca.vec(U))
-        nlp = {"x": w, "f": J, "g": g, "p": P}
-        opts = {
+        nlp: Any = {"x": w, "f": J, "g": g, "p": P}
+        opts: Any = {
             "print_time": False,
             "expand": False,
             "ipopt": {

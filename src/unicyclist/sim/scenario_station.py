@@ -46,6 +46,7 @@ __all__ = [
     "STATION_PRESETS",
     "StationOutcome",
     "StationSetup",
+    "plot_station_run",
     "station_keeping",
     "station_setup",
     "stop_and_hold",
@@ -239,3 +240,43 @@ def stop_and_hold(
         cold_starts=cold,
         run=run,
     )
+
+
+def plot_station_run(outcome: StationOutcome, path: Any, title: str) -> None:
+    """Four panels of one run: pitch and roll, wheel and yaw rates, motor commands, and the
+    contact point's path on the ground. Written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r = outcome.run
+    X, t = r.states, r.time
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
+    a = ax[0, 0]
+    a.plot(t, np.degrees(X[:, _I["theta"]]), label="pitch theta")
+    a.plot(t, np.degrees(X[:, _I["phi"]]), label="roll phi")
+    a.set(xlabel="time (s)", ylabel="angle (deg)", title="Pitch and roll")
+    a.legend()
+    a = ax[0, 1]
+    a.plot(t, X[:, _I["Omega"]], label="wheel Omega")
+    a.plot(t, X[:, _I["psi_dot"]], label="yaw rate psi_dot")
+    a.plot(t, X[:, _I["eta_dot"]], label="turntable eta_dot", lw=0.8)
+    a.set(xlabel="time (s)", ylabel="rate (rad/s)", title="Wheel, yaw and turntable rates")
+    a.legend()
+    a = ax[1, 0]
+    a.step(t, r.commands[:, 0], where="post", label="Gamma_w")
+    a.step(t, r.commands[:, 1], where="post", label="Gamma_t")
+    a.set(xlabel="time (s)", ylabel="motor torque (N m)", title="Commands (held 0.05 s)")
+    a.legend()
+    a = ax[1, 1]
+    a.plot(X[:, _I["x"]], X[:, _I["y"]], lw=0.8)
+    a.plot(X[0, _I["x"]], X[0, _I["y"]], "go", label="start")
+    a.plot(X[-1, _I["x"]], X[-1, _I["y"]], "rs", label="end")
+    a.set(xlabel="x (m)", ylabel="y (m)", title="Contact point on the ground")
+    a.set_aspect("equal", adjustable="datalim")
+    a.legend()
+    verdict = "held" if outcome.success else ("fell" if outcome.fell else "drifted")
+    fig.suptitle(f"{title}: {verdict}, max drift {outcome.max_drift:.2f} m")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

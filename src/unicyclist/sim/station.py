@@ -204,7 +204,7 @@ def run_python_loop(
     X = np.zeros((n_steps + 1, _NX))
     Cm = np.zeros((n_steps + 1, 2))
     x = np.concatenate([x0, [0.0, 0.0]])
-    buf = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
+    buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
            np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
            np.zeros(engine.N_SUMMARY)]  # fmt: skip
     if controller_initial is None:
@@ -244,7 +244,7 @@ def run_python_loop(
         Cm[n_steps] = Cm[n_steps - 1]
     info = controller.report() if hasattr(controller, "report") else {}
     return StationRun(
-        time=np.arange(k_end + 1) * T,
+        time=np.arange(k_end + 1, dtype=float) * T,
         states=X[: k_end + 1],
         commands=Cm[: k_end + 1],
         fell=fell,
