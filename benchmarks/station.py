@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from unicyclist.controllers.nmpc import MPCSettings
 from unicyclist.params import preset
 from unicyclist.sim.scenario_station import (
     plot_station_run,
@@ -45,14 +46,16 @@ def main() -> None:
     ap.add_argument("--stop-runs", type=int, default=0, help="stop-and-hold runs")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--method", default="rti", choices=("rti", "ipopt"))
+    ap.add_argument("--compiled", action="store_true", help="compile the linearisation to C")
     ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
     a = ap.parse_args()
     setup = station_setup(preset("thesis"))
+    mpc = MPCSettings(compiled=a.compiled)
     outs = []
     t0 = time.perf_counter()
     for s in range(a.first_seed, a.first_seed + a.runs):
         t1 = time.perf_counter()
-        o = station_keeping(setup, s, duration=a.duration, method=a.method)
+        o = station_keeping(setup, s, duration=a.duration, method=a.method, mpc=mpc)
         outs.append(o)
         if a.figures and len(outs) == 1:
             plot_station_run(
@@ -63,7 +66,7 @@ def main() -> None:
     stops = []
     for s in range(a.first_seed, a.first_seed + a.stop_runs):
         t1 = time.perf_counter()
-        o = stop_and_hold(setup, s, method=a.method)
+        o = stop_and_hold(setup, s, method=a.method, mpc=mpc)
         stops.append(o)
         if a.figures and len(stops) == 1:
             plot_station_run(o, Path(a.figures) / "stop-and-hold.png", f"Stop and hold, seed {s}")
@@ -86,6 +89,7 @@ def main() -> None:
                 else None,
                 "stop_runs": len(stops),
                 "method": a.method,
+                "compiled": a.compiled,
                 "mpc_interval_s": 0.05,
                 "wall_s": time.perf_counter() - t0,
             }

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -75,6 +76,10 @@ class MPCSettings:
     """IPOPT iterations per solve."""
     tol: float = 1e-5
     """IPOPT convergence tolerance."""
+    compiled: bool = False
+    """Compile the real-time iteration's linearisation to C (CasADi JIT through the
+    system's C compiler): several times faster per step, but compiling the full model's
+    Jacobians takes minutes."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
@@ -302,6 +307,22 @@ class StationMPC:
         )
 
 
+@cache
+def _linearisation(
+    params: Parameters, h: float, substeps: int, kinematic: float, eps: float, compiled: bool
+) -> Any:
+    """``(x, u) -> (F, dF/dx, dF/du)`` of one interval; compiled once per process when
+    ``compiled``."""
+    F = discrete_step(params, h, substeps, kinematic, eps)
+    x = ca.SX.sym("x", len(FULL_STATES))
+    u = ca.SX.sym("u", 2)
+    xn = F(x, u)
+    jit: dict[str, Any] = {}
+    if compiled:
+        jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
+    return ca.Function("lin", [x, u], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)], jit)
+
+
 class RealTimeMPC:
     """The same optimal control problem, one Gauss-Newton step per call (real-time iteration).
 
@@ -337,12 +358,10 @@ class RealTimeMPC:
         self.limits = self.exact.limits
         n, N = len(FULL_STATES), s.intervals
         self.n, self.N = n, N
-        F = self.exact.step_function
-        x = ca.SX.sym("x", n)
-        u = ca.SX.sym("u", 2)
-        xn = F(x, u)
-        lin = ca.Function("lin", [x, u], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
-        self._lin = lin.map(N)
+        self._lin = _linearisation(
+            params, s.interval, s.substeps, float(kinematic_friction), s.friction_smoothing,
+            s.compiled,
+        ).map(N)  # fmt: skip
         q = np.zeros(n)
         for k, v in s.state_weights.items():
             q[_I[k]] = v
