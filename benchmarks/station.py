@@ -39,6 +39,31 @@ from unicyclist.sim.scenario_station import (
 )
 
 
+def recovery(setup, roll_deg: float) -> dict:
+    """One converged MPC problem from rest at ``roll_deg`` of roll: does the optimal
+    manoeuvre right the robot within the limits, and with what torques and rates?"""
+    import math
+
+    from unicyclist.controllers.nmpc import StationMPC
+
+    m = StationMPC(setup.params, setup.limits, setup.friction.kinematic, MPCSettings(max_iter=300))
+    x = np.zeros(12)
+    x[4] = math.radians(roll_deg)
+    sol = m.solve(x, np.zeros(12))
+    X, U = sol.states, sol.inputs
+    return {
+        "recovery_from_roll_deg": roll_deg,
+        "status": sol.status,
+        "final_roll_deg": math.degrees(X[-1, 4]),
+        "peak_Gamma_w": float(np.abs(U[:, 0]).max()),
+        "peak_Gamma_t": float(np.abs(U[:, 1]).max()),
+        "limits": [setup.limits["Gamma_w"], setup.limits["Gamma_t"]],
+        "peak_wheel_speed": float(np.abs(X[:, 0]).max()),
+        "peak_yaw_rate": float(np.abs(X[:, 5]).max()),
+        "solve_s": sol.seconds,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3, help="station-keeping runs (seeds 0..)")
@@ -46,11 +71,19 @@ def main() -> None:
     ap.add_argument("--stop-runs", type=int, default=0, help="stop-and-hold runs")
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--method", default="rti", choices=("rti", "ipopt"))
+    ap.add_argument(
+        "--recovery",
+        default="",
+        help="comma-separated initial rolls (deg): solve one open-loop problem from rest "
+        "for each and print the torques the recovery needs",
+    )
     ap.add_argument("--compiled", action="store_true", help="compile the linearisation to C")
     ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
     a = ap.parse_args()
     setup = station_setup(preset("thesis"))
     mpc = MPCSettings(compiled=a.compiled)
+    for deg in [float(v) for v in a.recovery.split(",") if v]:
+        print(json.dumps(recovery(setup, deg)), flush=True)
     outs = []
     t0 = time.perf_counter()
     for s in range(a.first_seed, a.first_seed + a.runs):
