@@ -113,6 +113,10 @@ class StationOutcome:
     solve_ms_p95: float
     cold_starts: int
     run: StationRun
+    max_position_error: float = math.nan
+    """Largest distance between the dead-reckoned and the true contact point, m."""
+    saturated_fraction: float = math.nan
+    """Fraction of samples with a motor command at its limit."""
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -123,7 +127,21 @@ class StationOutcome:
             "solve_ms_median": self.solve_ms_median,
             "solve_ms_p95": self.solve_ms_p95,
             "cold_starts": self.cold_starts,
+            "max_position_error": self.max_position_error,
+            "saturated_fraction": self.saturated_fraction,
         }
+
+
+def _estimation(run: StationRun, limits: dict[str, float]) -> tuple[float, float]:
+    est = np.asarray(run.info.get("estimates", np.zeros((0, 12))), float)
+    k = min(est.shape[0], run.states.shape[0])
+    err = math.nan
+    if k:
+        d = est[:k, [_I["x"], _I["y"]]] - run.states[:k, [_I["x"], _I["y"]]]
+        err = float(np.hypot(d[:, 0], d[:, 1]).max())
+    lim = np.array([limits["Gamma_w"], limits["Gamma_t"]])
+    sat = float(np.mean(np.any(np.abs(run.commands) >= 0.999 * lim, axis=1)))
+    return err, sat
 
 
 def _timing(run: StationRun) -> tuple[float, float, int]:
@@ -178,7 +196,10 @@ def station_keeping(
     )  # fmt: skip
     drift = float(run.drift().max())
     med, p95, cold = _timing(run)
+    err, sat = _estimation(run, setup.limits)
     return StationOutcome(
+        max_position_error=err,
+        saturated_fraction=sat,
         success=(not run.fell) and drift <= radius,
         fell=run.fell,
         hold_time=run.t_end,
@@ -230,7 +251,10 @@ def stop_and_hold(
         drift = float(d.max())
     final_ok = (not run.fell) and abs(run.states[-1, _I["Omega"]] - speed) <= 0.25 * abs(speed)
     med, p95, cold = _timing(run)
+    err, sat = _estimation(run, setup.limits)
     return StationOutcome(
+        max_position_error=err,
+        saturated_fraction=sat,
         success=final_ok and drift <= radius,
         fell=run.fell,
         hold_time=run.t_end,
