@@ -77,11 +77,13 @@ def main() -> None:
         help="comma-separated initial rolls (deg): solve one open-loop problem from rest "
         "for each and print the torques the recovery needs",
     )
+    ap.add_argument("--position-weight", type=float, default=1.0, help="MPC weight of x and y")
     ap.add_argument("--compiled", action="store_true", help="compile the linearisation to C")
     ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
     a = ap.parse_args()
     setup = station_setup(preset("thesis"))
-    mpc = MPCSettings(compiled=a.compiled)
+    w = dict(MPCSettings().state_weights, x=a.position_weight, y=a.position_weight)
+    mpc = MPCSettings(compiled=a.compiled, state_weights=w)
     for deg in [float(v) for v in a.recovery.split(",") if v]:
         print(json.dumps(recovery(setup, deg)), flush=True)
     outs = []
@@ -123,6 +125,7 @@ def main() -> None:
                 "stop_runs": len(stops),
                 "method": a.method,
                 "compiled": a.compiled,
+                "position_weight": a.position_weight,
                 "mpc_interval_s": 0.05,
                 "wall_s": time.perf_counter() - t0,
             }
