@@ -206,7 +206,7 @@ def run_python_loop(
     x = np.concatenate([x0, [0.0, 0.0]])
     buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
            np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
-           np.zeros(engine.N_SUMMARY)]  # fmt: skip
+           np.zeros(engine.N_SUMMARY), np.zeros((3, args["meas"].size))]  # fmt: skip
     if controller_initial is None:
         controller_initial = x0.copy()
         controller_initial[FULL_STATES.index("x")] = 0.0
