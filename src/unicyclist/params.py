@@ -26,7 +26,21 @@ from typing import Any
 
 from unicyclist.errors import ParameterError
 
-__all__ = ["Parameters", "dumps", "load", "loads", "preset", "preset_names", "save"]
+__all__ = [
+    "MotorLimits",
+    "Parameters",
+    "default_motor_limits",
+    "dumps",
+    "load",
+    "load_motor_limits",
+    "loads",
+    "loads_motor_limits",
+    "motor_limits",
+    "motor_preset",
+    "preset",
+    "preset_names",
+    "save",
+]
 
 
 @dataclass(frozen=True)
@@ -206,6 +220,15 @@ _PRESETS: dict[str, dict[str, float]] = {
         "m_t": 24.0, "l_t": 0.8, "I1_T": 0.3, "I2_T": 0.3, "I3_T": 0.6,
         "f_psi": 0.0245, "n_w": 12.0, "n_t": 36.0, "g": 9.81,
     },
+    # A hobby-scale robot (not from the thesis): 6 cm wheel (r_w = 3 cm), 2.5 kg in all,
+    # inertias of a disc wheel, a 10 x 5 x 20 cm frame box and a 16 cm disc turntable,
+    # small gear motors; viscous yaw friction scaled from the thesis's by M g r_w.
+    "hobby": {
+        "m_w": 0.15, "r_w": 0.03, "I1_W": 3.4e-5, "I2_W": 6.75e-5, "I3_W": 3.4e-5,
+        "m_f": 1.35, "r_f": 0.08, "I1_F": 4.8e-3, "I2_F": 5.6e-3, "I3_F": 1.4e-3,
+        "m_t": 1.0, "l_t": 0.15, "I1_T": 1.7e-3, "I2_T": 1.7e-3, "I3_T": 3.2e-3,
+        "f_psi": 1.9e-4, "n_w": 30.0, "n_t": 20.0, "g": 9.81,
+    },
 }  # fmt: skip
 
 
@@ -233,6 +256,8 @@ def loads(text: str, *, source: str = "<string>") -> Parameters:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{source}: not a valid TOML file ({exc})") from None
+    if isinstance(data, dict) and "motors" in data:
+        data = {k: v for k, v in data.items() if k != "motors"}  # read by loads_motor_limits
     table: Any = data.get("parameters", data) if isinstance(data, dict) else data
     if "parameters" in data and len(data) > 1:
         extra = sorted(k for k in data if k != "parameters")
@@ -267,3 +292,187 @@ def dumps(params: Parameters) -> str:
 def save(params: Parameters, path: str | Path) -> None:
     """Write parameters to a TOML file that :func:`load` reads back exactly."""
     Path(path).write_text(dumps(params), encoding="utf-8")
+
+
+# ------------------------------------------------------------------------ motor limits
+
+MOTOR_FIELDS: tuple[str, ...] = (
+    "wheel_continuous",
+    "wheel_peak",
+    "turntable_continuous",
+    "turntable_peak",
+)
+_MOTOR_DOC = {
+    "wheel_continuous": "continuous torque of the wheel motor, N m at its shaft",
+    "wheel_peak": "peak torque of the wheel motor, N m at its shaft",
+    "turntable_continuous": "continuous torque of the turntable motor, N m at its shaft",
+    "turntable_peak": "peak torque of the turntable motor, N m at its shaft",
+    "wheel_speed_max": "top speed of the wheel motor, rad/s at its shaft",
+    "turntable_speed_max": "top speed of the turntable motor, rad/s at its shaft",
+}
+
+
+@dataclass(frozen=True)
+class MotorLimits:
+    """Torque (and optionally speed) limits of the two motors, at the motor shafts.
+
+    The loads feel ``n_w`` and ``n_t`` times these torques. Peak torques bound every
+    command (the simulator saturates there); continuous torques are what the motors
+    may deliver indefinitely, which a design should not ask for in steady riding.
+    """
+
+    wheel_continuous: float
+    """Continuous torque of the wheel motor, N m (shaft)."""
+    wheel_peak: float
+    """Peak torque of the wheel motor, N m (shaft); at least the continuous one."""
+    turntable_continuous: float
+    """Continuous torque of the turntable motor, N m (shaft)."""
+    turntable_peak: float
+    """Peak torque of the turntable motor, N m (shaft); at least the continuous one."""
+    wheel_speed_max: float = math.inf
+    """Top speed of the wheel motor, rad/s (shaft); infinite when not given."""
+    turntable_speed_max: float = math.inf
+    """Top speed of the turntable motor, rad/s (shaft); infinite when not given."""
+    basis: str = "given"
+    """Where the values come from (a parameter file, a preset, the scaled default)."""
+
+    def __post_init__(self) -> None:
+        for k in (*MOTOR_FIELDS, "wheel_speed_max", "turntable_speed_max"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v):
+                raise ParameterError(f"motor limit {k!r} = {v!r} is not a number ({_MOTOR_DOC[k]})")
+            if not v > 0:
+                raise ParameterError(
+                    f"motor limit {k!r} = {v!r} must be positive ({_MOTOR_DOC[k]})"
+                )
+            if k in MOTOR_FIELDS and not math.isfinite(v):
+                raise ParameterError(f"motor limit {k!r} = {v!r} must be finite ({_MOTOR_DOC[k]})")
+            object.__setattr__(self, k, float(v))
+        for m in ("wheel", "turntable"):
+            c, p = getattr(self, f"{m}_continuous"), getattr(self, f"{m}_peak")
+            if p < c:
+                raise ParameterError(
+                    f"motor limit '{m}_peak' = {p:g} N m is below '{m}_continuous' = {c:g} "
+                    "N m; a motor's peak torque is at least its continuous torque"
+                )
+
+    def to_dict(self) -> dict[str, float | str]:
+        d: dict[str, float | str] = {k: getattr(self, k) for k in MOTOR_FIELDS}
+        for k in ("wheel_speed_max", "turntable_speed_max"):
+            if math.isfinite(getattr(self, k)):
+                d[k] = getattr(self, k)
+        d["basis"] = self.basis
+        return d
+
+    def dumps(self) -> str:
+        """A ``[motors]`` TOML table (append it to a parameter file)."""
+        lines = ["[motors]"]
+        for k, v in self.to_dict().items():
+            if k != "basis":
+                lines.append(f"{k} = {float(v)!r}  # {_MOTOR_DOC[k]}")
+        return "\n".join(lines) + "\n"
+
+
+# Chapter 2.2.1 rates the motors by voltage and current only (turntable M080: 40.3 V,
+# 5 A; wheel M0301: 24 V, 16.5 A). Basis of the torques below, stated as assumptions:
+# the torque constant of a DC motor equals its back-EMF constant, taken as rated voltage
+# over an assumed rated speed of 3000 rpm (314.16 rad/s, usual for such low-inertia
+# servo motors), so K_t = 0.1283 N m/A (M080) and 0.0764 N m/A (M0301); continuous
+# torque = K_t x rated current; peak torque = 3 x continuous (the low end of the 3-5
+# peak-to-rated current ratio of brushed DC servo amplifiers); top speed = 3000 rpm.
+_RATED_SPEED = 3000.0 * 2.0 * math.pi / 60.0
+_PEAK_RATIO = 3.0
+_MOTOR_PRESETS: dict[str, dict[str, float]] = {
+    "thesis": {
+        "wheel_continuous": 24.0 / _RATED_SPEED * 16.5,
+        "wheel_peak": _PEAK_RATIO * 24.0 / _RATED_SPEED * 16.5,
+        "turntable_continuous": 40.3 / _RATED_SPEED * 5.0,
+        "turntable_peak": _PEAK_RATIO * 40.3 / _RATED_SPEED * 5.0,
+        "wheel_speed_max": _RATED_SPEED,
+        "turntable_speed_max": _RATED_SPEED,
+    },
+}
+MOTOR_BASIS: dict[str, str] = {
+    "thesis": "chapter 2.2.1 ratings (M080 40.3 V 5 A, M0301 24 V 16.5 A); torque constant "
+    "= rated voltage / assumed 3000 rpm rated speed; continuous = K_t x rated current; "
+    "peak = 3 x continuous (assumed)",
+}
+
+
+def motor_preset(name: str = "thesis") -> MotorLimits:
+    """The motor limits of a named robot (``"thesis"``: derived from chapter 2, see
+    :data:`MOTOR_BASIS`)."""
+    try:
+        d = _MOTOR_PRESETS[name]
+    except KeyError:
+        raise ParameterError(
+            f"unknown motor preset {name!r}; available: {', '.join(sorted(_MOTOR_PRESETS))}"
+        ) from None
+    return MotorLimits(**d, basis=f"preset {name!r}: {MOTOR_BASIS[name]}")
+
+
+def default_motor_limits(params: Parameters) -> MotorLimits:
+    """Limits for a robot whose file gives none: the thesis robot's load-side torques
+    scaled by weight times wheel radius, ``M g r_w``, and divided by this robot's gear
+    ratios (continuous and peak in the thesis's ratio; no speed limit).
+
+    The yaw friction a robot meets and the torques that balance it both grow with its
+    weight and wheel size, which is why the default follows ``M g r_w``.
+    """
+    ref = preset("thesis")
+    lim = motor_preset("thesis")
+    scale = (params.total_mass * params.g * params.r_w) / (ref.total_mass * ref.g * ref.r_w)
+    return MotorLimits(
+        wheel_continuous=lim.wheel_continuous * ref.n_w * scale / params.n_w,
+        wheel_peak=lim.wheel_peak * ref.n_w * scale / params.n_w,
+        turntable_continuous=lim.turntable_continuous * ref.n_t * scale / params.n_t,
+        turntable_peak=lim.turntable_peak * ref.n_t * scale / params.n_t,
+        basis=f"default: the thesis robot's load-side torques scaled by M g r_w "
+        f"(x {scale:.4g}) and divided by the gear ratios; no limits were given",
+    )
+
+
+def loads_motor_limits(text: str, *, source: str = "<string>") -> MotorLimits | None:
+    """The ``[motors]`` table of a parameter file's TOML text, or None if it has none."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{source}: not a valid TOML file ({exc})") from None
+    table = data.get("motors")
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ParameterError(f"{source}: [motors] must be a table of motor limits")
+    allowed = (*MOTOR_FIELDS, "wheel_speed_max", "turntable_speed_max")
+    for k in table:
+        if k not in allowed:
+            close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.5)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ParameterError(f"{source}: unknown motor limit {k!r}{hint}")
+    missing = [k for k in MOTOR_FIELDS if k not in table]
+    if missing:
+        raise ParameterError(
+            f"{source}: [motors] lacks {', '.join(repr(m) for m in missing)} "
+            "(continuous and peak torque of both motors, N m at the shaft)"
+        )
+    for k, v in table.items():
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ParameterError(f"{source}: motor limit {k!r} = {v!r} is not a number")
+    return MotorLimits(**{k: float(v) for k, v in table.items()}, basis=f"file {source}")
+
+
+def load_motor_limits(path: str | Path) -> MotorLimits | None:
+    """The ``[motors]`` table of a parameter file, or None if it has none."""
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {str(p)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"{p}: not a valid TOML file (not UTF-8 text)") from None
+    return loads_motor_limits(text, source=str(p))
+
+
+def motor_limits(params: Parameters, given: MotorLimits | None = None) -> MotorLimits:
+    """``given`` if there is one, else :func:`default_motor_limits` for ``params``."""
+    return given if given is not None else default_motor_limits(params)

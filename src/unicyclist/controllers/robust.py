@@ -1,0 +1,373 @@
+"""The robust riding controller: one compiled step over flat float64 arrays.
+
+Per sample the step (:func:`robust_kernel`) does, in order:
+
+1. **wheel-speed estimate** ``W_hat``: a first-order low-pass of the tachometer (time
+   constant from the design); the lateral gains and yaw model are looked up at it (linear
+   interpolation in log wheel speed between the knots of
+   :class:`unicyclist.design.auto.AutoDesign`, held at the ends), never at the raw
+   reading, so that the wheel-speed swing a roll disturbance causes does not move them;
+2. **yaw observer and friction estimate**: a two-state observer of the yaw rate and of
+   an unknown yaw acceleration ``d`` driven by the A.14 yaw row with the modelled motor
+   torque, ``psi_ddot = a_pd phi_dot + a_yy psi_dot + b_t a_t + d``; while the wheel
+   slips, ``d / b_f`` is the contact friction, and its component against the yaw rate
+   updates the kinematic level ``F_k`` (6.2); the wheel counts as **stuck** while the
+   observed yaw rate stays below a threshold;
+3. **lateral loop**: ``u_t = -K(W_hat) [phi_dot, phi, psi_dot, e_psi, int e_psi, a_t]``
+   with the heading error ``e_psi = psi - psi_c`` wrapped and clipped, its integral
+   clamped and frozen while the command saturates (no windup); the heading terms fade out
+   as ``|phi|`` grows (**recovery mode**: beyond the design's second roll level only roll
+   is controlled);
+4. **friction compensation**, every sample: while slipping, ``+F_k sign(psi_dot) b_f /
+   b_t`` cancels the kinematic friction; while stuck, the breakaway torque ``F_s`` is
+   added in the direction the loop asks for, and only when the loop asks for at least a
+   set fraction of it; ``F_s`` starts at a multiple of ``F_k`` and rises while a push
+   fails to free the wheel;
+5. **longitudinal loop**: ``u_w = -K_w [Omega - Omega_c, theta_dot, theta,
+   int(Omega - Omega_c), a_w]``, integral clamped and frozen at saturation;
+6. both commands are limited to the motors' peak torques and the modelled motor torques
+   ``a`` advance through the first-order lags (the motor is not measured).
+
+Everything the step needs is in the constant vector ``c`` and the state ``z`` (layouts
+below, indices as module constants), so that the same function can be written in C.
+
+References
+----------
+Thesis 2.2.1 (motor lags), 3.2 and 4.2 (models), 4.8.2 (heading loop), 5.3 (gains looked
+up at the wheel speed each sample), 6.2 and 6.5 (yaw friction and its compensation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from unicyclist.design.auto import LATERAL_STATES, LONGITUDINAL_STATES, AutoDesign
+from unicyclist.errors import SimulationError
+from unicyclist.sim.controllers import BoundController
+from unicyclist.sim.engine import CONTROLLER_SIG
+
+__all__ = [
+    "REFERENCE_NAMES",
+    "STATE_NAMES",
+    "RobustController",
+    "robust_kernel",
+    "robust_step",
+]
+
+# ---- constant vector c: header
+C_T = 0  # sample period, s
+C_NK = 1  # number of knots
+C_I_OM = 2  # measurement indices: Omega, theta_dot, theta, phi_dot, phi, psi_dot, psi
+C_I_TD = 3
+C_I_TH = 4
+C_I_PD = 5
+C_I_PHI = 6
+C_I_YAW = 7
+C_I_PSI = 8
+C_O_W = 9  # command indices: Gamma_w, Gamma_t
+C_O_T = 10
+C_LIM_W = 11  # peak motor torques, N m
+C_LIM_T = 12
+C_LAG_W = 13  # exp(-T / tau) of the motor lags
+C_LAG_T = 14
+C_EPSI_MAX = 15  # clip of the heading error, rad
+C_IPSI_MAX = 16  # clamp of its integral, rad s
+C_EOM_MAX = 17  # clip of the speed error, rad/s
+C_IOM_MAX = 18  # clamp of its integral, rad
+C_WFILT = 19  # exp(-T / tau) of the wheel-speed estimate
+C_THR = 20  # stuck threshold on the yaw rate, rad/s
+C_FGAIN = 21  # friction estimator weight per sample
+C_FS_RATIO = 22  # breakaway prior / kinematic estimate
+C_BRK_FRAC = 23  # breakaway only when the loop asks for this fraction of it
+C_REC_LO = 24  # |phi| where the heading loop starts to fade, rad
+C_REC_HI = 25  # |phi| beyond which only roll is controlled, rad
+C_F_MAX = 26  # bound of the friction estimates, N m at the contact
+C_OM_OFF = 27  # added to the Omega measurement (operating speed of a linear plant)
+C_L1 = 28  # observer gains (yaw rate, disturbance)
+C_L2 = 29
+C_FS_MIN = 30  # smallest breakaway torque tried, N m at the contact
+C_COMP = 31  # 1: friction compensation on
+C_ANG = 32  # complementary filter gain of the roll and pitch estimates, per sample
+HEADER = 40
+NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
+NYM = 4  # yaw model per knot: a_pd, a_yy, b_t, b_f
+NLON = len(LONGITUDINAL_STATES)  # 5 longitudinal gains
+# body: log knots (nk), lateral gains (nk x 6), yaw model (nk x 4), longitudinal gain (5)
+
+# ---- state z
+STATE_NAMES: tuple[str, ...] = (
+    "wheel_speed_estimate",  # W_hat, rad/s
+    "a_w",  # modelled wheel motor torque, N m
+    "a_t",  # modelled turntable motor torque, N m
+    "int_e_psi",  # integral of the heading error, rad s
+    "int_e_Omega",  # integral of the speed error, rad
+    "psi_dot_hat",  # observed yaw rate, rad/s
+    "yaw_disturbance",  # d, rad/s^2
+    "kinematic_friction",  # F_k estimate, N m at the contact
+    "breakaway_friction",  # F_s estimate, N m at the contact
+    "stuck_samples",  # consecutive samples stuck while pushing
+    "recovery",  # 0 normal .. 1 roll only
+    "friction_command",  # compensation torque this sample, N m (motor)
+    "phi_hat",  # roll estimate (rate gyro integrated, pulled towards the inclinometer), rad
+    "theta_hat",  # pitch estimate, likewise, rad
+)
+"""The controller's states, in order."""
+Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH = range(14)
+NZ = len(STATE_NAMES)
+REFERENCE_NAMES: tuple[str, ...] = ("psi_c", "Omega_c")
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _clip(v, lo, hi):  # pragma: no cover - compiled
+    return lo if v < lo else (hi if v > hi else v)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _sgn(v):  # pragma: no cover - compiled
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
+    """One sample of the robust controller (layouts: module constants)."""
+    for j in range(u.size):
+        u[j] = 0.0
+    T = c[C_T]
+    nk = int(c[C_NK])
+    o_k = HEADER
+    o_lat = o_k + nk
+    o_ym = o_lat + nk * NKL
+    o_lon = o_ym + nk * NYM
+    psi_c = r[0]
+    om_c = r[1]
+    om = y[int(c[C_I_OM])] + c[C_OM_OFF]
+    th_d = y[int(c[C_I_TD])]
+    ph_d = y[int(c[C_I_PD])]
+    # roll and pitch: the rate gyro integrated, pulled towards the inclinometer
+    ka = c[C_ANG] if t > 0.0 else 1.0  # the first sample starts from the inclinometers
+    ph = z[Z_PHI] + ka * (y[int(c[C_I_PHI])] - z[Z_PHI])
+    th = z[Z_TH] + ka * (y[int(c[C_I_TH])] - z[Z_TH])
+    z[Z_PHI] = ph + T * ph_d
+    z[Z_TH] = th + T * th_d
+    yaw = y[int(c[C_I_YAW])]
+    psi = y[int(c[C_I_PSI])]
+
+    # 1. wheel-speed estimate and schedule lookup (linear in log W, held at the ends)
+    a = c[C_WFILT]
+    w_hat = a * z[Z_W] + (1.0 - a) * om
+    z[Z_W] = w_hat
+    lw = math.log(max(abs(w_hat), 1e-9))
+    i0 = 0
+    f = 0.0
+    if lw <= c[o_k]:
+        i0, f = 0, 0.0
+    elif lw >= c[o_k + nk - 1]:
+        i0, f = nk - 2, 1.0
+    else:
+        i0 = 0
+        while i0 < nk - 2 and lw > c[o_k + i0 + 1]:
+            i0 += 1
+        f = (lw - c[o_k + i0]) / (c[o_k + i0 + 1] - c[o_k + i0])
+    K = np.empty(NKL)
+    for j in range(NKL):
+        k0 = c[o_lat + i0 * NKL + j]
+        k1 = c[o_lat + (i0 + 1) * NKL + j]
+        K[j] = k0 + f * (k1 - k0)
+    ym = np.empty(NYM)
+    for j in range(NYM):
+        m0 = c[o_ym + i0 * NYM + j]
+        m1 = c[o_ym + (i0 + 1) * NYM + j]
+        ym[j] = m0 + f * (m1 - m0)
+    a_pd, a_yy, b_t, b_f = ym[0], ym[1], ym[2], ym[3]
+
+    # 2. yaw observer (prediction made last sample, corrected now) and friction level
+    inn = yaw - z[Z_YAW]
+    yaw_hat = z[Z_YAW] + c[C_L1] * inn
+    d_hat = z[Z_D] + c[C_L2] * inn / T
+    fmax = c[C_F_MAX]
+    stuck = abs(yaw_hat) < c[C_THR]
+    fk = z[Z_FK]
+    if not stuck and abs(yaw_hat) > 2.0 * c[C_THR] and b_f != 0.0:
+        level = -(d_hat / b_f) * _sgn(yaw_hat)  # friction opposes the yaw rate (6.2)
+        fk += c[C_FGAIN] * (_clip(level, 0.0, fmax) - fk)
+    z[Z_FK] = fk
+    fs = max(z[Z_FS], c[C_FS_RATIO] * fk, c[C_FS_MIN])
+
+    # 3. lateral loop, heading terms faded in recovery
+    e = psi - psi_c
+    e -= 2.0 * math.pi * math.floor((e + math.pi) / (2.0 * math.pi))  # wrap to [-pi, pi)
+    clipped = abs(e) > c[C_EPSI_MAX]
+    e = _clip(e, -c[C_EPSI_MAX], c[C_EPSI_MAX])
+    lo, hi = c[C_REC_LO], c[C_REC_HI]
+    rec = _clip((abs(ph) - lo) / (hi - lo), 0.0, 1.0)
+    z[Z_REC] = rec
+    keep = 1.0 - rec
+    x6 = (ph_d, ph, yaw, keep * e, keep * z[Z_IPSI], z[Z_AT])
+    ul = 0.0
+    for j in range(NKL):
+        ul -= K[j] * x6[j]
+
+    # 4. friction compensation (motor torque per contact torque: b_f / b_t)
+    ratio = b_f / b_t if b_t != 0.0 else 0.0
+    uf = 0.0
+    if c[C_COMP] != 0.0:
+        if not stuck:
+            uf = fk * _sgn(yaw_hat) * ratio
+            z[Z_STUCK] = 0.0
+        else:
+            # a stuck contact holds whatever it can: push through only for a real request
+            req = abs(ul / ratio) if ratio != 0.0 else 0.0
+            if req > c[C_BRK_FRAC] * fs:
+                uf = _sgn(ul) * fs * abs(ratio)
+                z[Z_STUCK] += 1.0
+                if z[Z_STUCK] >= 2.0:
+                    fs = min(1.5 * fs, fmax)  # the push did not free it: raise F_s
+                    z[Z_STUCK] = 0.0
+            else:
+                z[Z_STUCK] = 0.0
+    z[Z_FS] = max(fs * (1.0 - 0.2 * T), c[C_FS_MIN])  # slow decay towards the prior
+    lim_t = c[C_LIM_T]
+    ut = _clip(ul + uf, -lim_t, lim_t)
+    z[Z_UF] = uf
+    if abs(ul + uf) < lim_t and rec == 0.0 and not clipped:  # conditional integration
+        z[Z_IPSI] = _clip(z[Z_IPSI] + T * e, -c[C_IPSI_MAX], c[C_IPSI_MAX])
+
+    # 5. longitudinal loop
+    eo = _clip(om - om_c, -c[C_EOM_MAX], c[C_EOM_MAX])
+    x5 = (eo, th_d, th, z[Z_IOM], z[Z_AW])
+    uw = 0.0
+    for j in range(NLON):
+        uw -= c[o_lon + j] * x5[j]
+    lim_w = c[C_LIM_W]
+    uwc = _clip(uw, -lim_w, lim_w)
+    if abs(uw) < lim_w:
+        z[Z_IOM] = _clip(z[Z_IOM] + T * eo, -c[C_IOM_MAX], c[C_IOM_MAX])
+
+    # 6. commands, motor models, observer prediction for the next sample
+    u[int(c[C_O_W])] = uwc
+    u[int(c[C_O_T])] = ut
+    z[Z_AW] = c[C_LAG_W] * z[Z_AW] + (1.0 - c[C_LAG_W]) * uwc
+    a_t_now = z[Z_AT]
+    z[Z_AT] = c[C_LAG_T] * z[Z_AT] + (1.0 - c[C_LAG_T]) * ut
+    a_mid = 0.5 * (a_t_now + z[Z_AT])
+    z[Z_YAW] = yaw_hat + T * (a_pd * ph_d + a_yy * yaw_hat + b_t * a_mid + d_hat)
+    z[Z_D] = d_hat
+
+
+@nb.cfunc(CONTROLLER_SIG, cache=True)
+def robust_step(t, z, y, r, c, u):  # pragma: no cover - compiled
+    """The controller step for the sampled-data engine."""
+    robust_kernel(t, z, y, r, c, u)
+
+
+Matrix = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RobustController:
+    """The robust riding controller of an :class:`unicyclist.design.auto.AutoDesign`.
+
+    ``compensate``: friction compensation on (the default) or off (for comparison).
+    ``observer_poles``: the yaw observer's two continuous-time poles, rad/s.
+    """
+
+    design: AutoDesign
+    name: str = "robust"
+    compensate: bool = True
+    observer_bandwidth: float = 60.0
+
+    @property
+    def sample_period(self) -> float:
+        return self.design.sample_period
+
+    def constants(self, plant: Any) -> Matrix:
+        """The constant vector of :func:`robust_step` for ``plant``."""
+        names = tuple(plant.state_names)
+        need = ("Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi")
+        for s in need:
+            if s not in names:
+                raise SimulationError(
+                    f"the robust controller measures {s!r}, which the {plant.kind} plant "
+                    f"does not have (states: {', '.join(names)})"
+                )
+        for s in ("Gamma_w", "Gamma_t"):
+            if s not in plant.input_names:
+                raise SimulationError(f"the {plant.kind} plant has no {s} input to drive")
+        d = self.design
+        ch = d.choices
+        T = ch.sample_period
+        h = np.zeros(HEADER)
+        h[C_T] = T
+        h[C_NK] = d.knots.size
+        for k, s in zip((C_I_OM, C_I_TD, C_I_TH, C_I_PD, C_I_PHI, C_I_YAW, C_I_PSI), need,
+                        strict=True):  # fmt: skip
+            h[k] = names.index(s)
+        h[C_O_W] = plant.input_names.index("Gamma_w")
+        h[C_O_T] = plant.input_names.index("Gamma_t")
+        h[C_LIM_W] = d.motors.wheel_peak
+        h[C_LIM_T] = d.motors.turntable_peak
+        tw, tt = d.time_constants
+        h[C_LAG_W] = math.exp(-T / tw) if tw > 0 else 0.0
+        h[C_LAG_T] = math.exp(-T / tt) if tt > 0 else 0.0
+        h[C_EPSI_MAX] = ch.heading_error_clip
+        h[C_IPSI_MAX] = ch.heading * ch.heading_integral_time
+        p = d.params
+        h[C_EOM_MAX] = ch.speed_error_clip / p.r_w
+        h[C_IOM_MAX] = ch.speed_error_clip / p.r_w * ch.speed_integral_time
+        h[C_WFILT] = math.exp(-T / ch.wheel_speed_filter)
+        h[C_THR] = ch.friction_rate_threshold
+        h[C_FGAIN] = ch.friction_gain
+        h[C_FS_RATIO] = ch.stiction_prior
+        h[C_BRK_FRAC] = ch.breakaway_fraction
+        h[C_REC_LO], h[C_REC_HI] = ch.recovery_roll
+        ratio = float(np.min(np.abs(d.yaw_model[:, 2] / d.yaw_model[:, 3])))
+        h[C_F_MAX] = ratio * d.motors.turntable_peak
+        h[C_OM_OFF] = plant.wheel_speed if plant.kind == "linear" else 0.0
+        # observer: double pole at -bw (continuous), i.e. z = exp(-bw T)
+        zp = math.exp(-self.observer_bandwidth * T)
+        h[C_L1] = 1.0 - zp * zp
+        h[C_L2] = (1.0 - zp) ** 2
+        h[C_FS_MIN] = 0.005 * p.total_mass * p.g * p.r_w
+        h[C_COMP] = 1.0 if self.compensate else 0.0
+        h[C_ANG] = 1.0 - math.exp(-T / ch.attitude_filter)
+        body = np.concatenate(
+            [np.log(d.knots), d.lateral_gains.ravel(), d.yaw_model.ravel(),
+             d.longitudinal_gain.ravel()]  # fmt: skip
+        )
+        return np.ascontiguousarray(np.concatenate([h, body]), dtype=float)
+
+    def bind(self, plant: Any) -> BoundController:
+        """A :class:`unicyclist.sim.controllers.BoundController` for ``plant``."""
+        c = self.constants(plant)
+        z0 = np.zeros(NZ)
+        z0[Z_W] = plant.wheel_speed
+        return BoundController(
+            name=self.name,
+            step=robust_step,
+            constants=c,
+            initial_state=z0,
+            state_names=STATE_NAMES,
+            reference_names=REFERENCE_NAMES,
+            description=self.to_dict(),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        d = self.design
+        return {
+            "name": self.name,
+            "type": "robust riding controller: scheduled discrete LQ with integral action, "
+            "yaw friction observer and compensation, recovery mode",
+            "sample_period": d.sample_period,
+            "knots": d.knots.tolist(),
+            "lateral_gains": d.lateral_gains.tolist(),
+            "longitudinal_gain": d.longitudinal_gain.tolist(),
+            "compensate": self.compensate,
+            "observer_bandwidth": self.observer_bandwidth,
+            "motors": d.motors.to_dict(),
+        }

@@ -1,0 +1,631 @@
+"""Automatic design of the robust riding controller for any robot.
+
+:func:`auto_design` chooses every setting of :mod:`unicyclist.controllers.robust` from
+the robot's own dynamics (appendix 1, A.14) and its motor limits
+(:class:`unicyclist.params.MotorLimits`), over the wheel-speed range the robot will
+ride, and states the margins of the *implemented* loop: the discrete loop at the sample
+period, with the motors' first-order lags (2.2.1) inside the plant.
+
+The controller it designs has, per plant input, one discrete linear-quadratic state
+feedback on an augmented model:
+
+* longitudinal (3.2), states ``[Omega - Omega_c, theta_dot, theta, int(Omega - Omega_c),
+  a_w]``, ``a_w`` the wheel motor's lagged torque: one design (the longitudinal model does
+  not depend on the wheel speed);
+* lateral (4.2 with the heading of 4.8.2), states ``[phi_dot, phi, psi_dot, psi - psi_c,
+  int(psi - psi_c), a_t]``: one design per knot of a geometric wheel-speed grid, looked
+  up (linear in log wheel speed) at a filtered wheel-speed estimate.
+
+The weights follow Bryson's rule from physical allowances that scale with the robot: the
+torque allowance is the motor's continuous torque, the roll allowance sets the yaw-rate
+allowance through the roll coupling at each wheel speed (A.14's ``A(phi_dot, psi_dot)``
+is proportional to it), the speed allowance is a forward speed divided by the wheel
+radius. Every choice is recorded in :class:`AutoDesign` with the reason for it.
+
+:func:`check_rideable` refuses, with one :class:`unicyclist.errors.DesignError` line, a
+robot that no controller of this structure can ride.
+
+References
+----------
+Thesis appendix 1 (A.14), sections 3.2, 3.12 (zero-order-hold discretisation), 4.2,
+4.8.2 (heading loop), 5 (gain scheduling), 6.2 (yaw friction).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from unicyclist import linear, states
+from unicyclist.errors import DesignError
+from unicyclist.params import MotorLimits, Parameters, motor_limits
+
+__all__ = [
+    "AutoChoices",
+    "AutoDesign",
+    "LoopMargins",
+    "auto_design",
+    "check_rideable",
+    "dumps_design",
+    "lateral_gain",
+    "lateral_model",
+    "load_design",
+    "longitudinal_gain",
+    "longitudinal_model",
+    "loop_margins",
+]
+
+Matrix = NDArray[np.float64]
+
+LATERAL_STATES: tuple[str, ...] = ("phi_dot", "phi", "psi_dot", "e_psi", "int_e_psi", "a_t")
+"""States of the lateral design model (``e_psi = psi - psi_c``, ``a_t`` the lagged
+turntable motor torque)."""
+LONGITUDINAL_STATES: tuple[str, ...] = ("e_Omega", "theta_dot", "theta", "int_e_Omega", "a_w")
+"""States of the longitudinal design model (``e_Omega = Omega - Omega_c``)."""
+
+_I = {s: i for i, s in enumerate(states.FULL_STATES)}
+_U = {s: i for i, s in enumerate(states.FULL_INPUTS)}
+_MIN_LAG = 1e-4  # s: a motor without lag is modelled with this (negligible) one
+
+
+@dataclass(frozen=True)
+class AutoChoices:
+    """The physical allowances behind the weights (Bryson's rule), and the schedule.
+
+    Speeds are forward speeds at the contact (m/s), so that they scale with the wheel.
+    """
+
+    sample_period: float = 0.01
+    """T, s."""
+    speed_range: tuple[float, float] = (0.1, 4.0)
+    """Forward speeds r_w Omega covered by the schedule, m/s."""
+    knots: int = 16
+    """Wheel-speed knots of the lateral schedule (geometric grid)."""
+    roll: float = 0.01
+    """Roll allowance, rad."""
+    roll_time: float = 0.5
+    """Roll rate allowance = roll / roll_time."""
+    heading: float = 0.1
+    """Heading error allowance, rad."""
+    heading_integral_time: float = 4.0
+    """Allowance of the heading error's integral = heading x this, rad s."""
+    pitch: float = 0.02
+    """Pitch allowance, rad."""
+    pitch_time: float = 0.2
+    """Pitch rate allowance = pitch / pitch_time."""
+    speed: float = 0.05
+    """Forward speed error allowance, m/s."""
+    speed_integral_time: float = 2.0
+    """Allowance of the speed error's integral = speed error allowance x this."""
+    design_attitude: float = math.radians(5.0)
+    """Initial roll (lateral) and pitch (longitudinal) from which the linear closed loop
+    must recover within the peak torque: the torque weight is raised until it does."""
+    torque_fraction: float = 1.0
+    """Torque allowance as a fraction of each motor's continuous torque."""
+    heading_error_clip: float = 0.15
+    """|psi - psi_c| fed to the loop is clipped here, rad (a large heading step is then a
+    ramp of the clipped error, not a torque spike)."""
+    speed_error_clip: float = 0.5
+    """|Omega - Omega_c| fed to the loop is clipped at this forward speed, m/s."""
+    attitude_filter: float = 0.2
+    """Time constant with which the roll and pitch estimates (rate gyros integrated)
+    are pulled towards the inclinometers, s."""
+    wheel_speed_filter: float = 0.5
+    """Time constant of the wheel-speed estimate the gains are scheduled on, s."""
+    recovery_roll: tuple[float, float] = (0.04, 0.08)
+    """|phi|, rad, over which the heading loop fades out (recovery mode beyond the
+    second value: roll alone is controlled)."""
+    friction_rate_threshold: float = 0.01
+    """|yaw rate| below which the wheel counts as stuck, rad/s."""
+    friction_gain: float = 0.05
+    """Weight per sample of a new friction measurement in the kinematic estimate."""
+    stiction_prior: float = 1.5
+    """Breakaway torque assumed as this multiple of the kinematic estimate."""
+    breakaway_fraction: float = 0.3
+    """The breakaway torque is added only when the linear loop asks for at least this
+    fraction of it (a small request is left to the stuck contact)."""
+
+    def __post_init__(self) -> None:
+        for k, v in asdict(self).items():
+            vals = v if isinstance(v, tuple) else (v,)
+            for x in vals:
+                if isinstance(x, bool) or not isinstance(x, int | float):
+                    raise DesignError(f"auto design {k} = {v!r} must be a number")
+                if not (math.isfinite(x) and x > 0):
+                    raise DesignError(f"auto design {k} = {v!r} must be positive and finite")
+        if self.speed_range[0] >= self.speed_range[1]:
+            raise DesignError(f"auto design speed_range = {self.speed_range!r} must increase")
+        if self.recovery_roll[0] >= self.recovery_roll[1]:
+            raise DesignError(f"auto design recovery_roll = {self.recovery_roll!r} must increase")
+        if not isinstance(self.knots, int) or self.knots < 2:
+            raise DesignError(f"auto design knots = {self.knots!r} must be an integer >= 2")
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Stability margins of one loop broken at one plant input (the others closed).
+
+    Gain margins are the factors by which the loop gain may be multiplied (down, up)
+    before the discrete closed loop becomes unstable; the phase margin is the largest
+    phase rotation of the loop gain it tolerates (complex gain e^{j phi}); the disk
+    margin ``alpha`` is ``1 / max |S - 1/2|`` over frequency (symmetric disk), with its
+    gain and phase equivalents.
+    """
+
+    point: str
+    wheel_speed: float
+    gain_down: float
+    gain_up: float
+    phase_deg: float
+    disk_alpha: float
+    disk_gain: tuple[float, float]
+    disk_phase_deg: float
+
+
+@dataclass(frozen=True)
+class AutoDesign:
+    """A complete robust-controller design (what the compiled step needs), with margins."""
+
+    params: Parameters
+    motors: MotorLimits
+    time_constants: tuple[float, float]
+    """Motor lags (wheel, turntable), s, that the design model contains."""
+    choices: AutoChoices
+    knots: Matrix
+    """Wheel speeds of the lateral schedule, rad/s."""
+    lateral_gains: Matrix
+    """(knots, 6): u_t = -K x over :data:`LATERAL_STATES`."""
+    yaw_model: Matrix
+    """(knots, 4): yaw-rate model at each knot, ``psi_ddot = a_pd phi_dot + a_yy psi_dot
+    + b_t Gamma_t + b_f F`` (A.14 row psi_dot)."""
+    longitudinal_gain: Matrix
+    """(5,): u_w = -K x over :data:`LONGITUDINAL_STATES`."""
+    margins: tuple[LoopMargins, ...] = ()
+    notes: tuple[str, ...] = ()
+    """What was chosen and why, one sentence each."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def sample_period(self) -> float:
+        return self.choices.sample_period
+
+    def worst_margins(self) -> dict[str, LoopMargins]:
+        """The knot with the smallest disk margin, per loop-breaking point."""
+        out: dict[str, LoopMargins] = {}
+        for m in self.margins:
+            if m.point not in out or m.disk_alpha < out[m.point].disk_alpha:
+                out[m.point] = m
+        return out
+
+
+# ------------------------------------------------------------------------ models
+
+
+def _lag(tau: float) -> float:
+    return max(float(tau), _MIN_LAG)
+
+
+def lateral_model(p: Parameters, wheel_speed: float, tau_t: float) -> tuple[Matrix, Matrix]:
+    """Continuous (A, B) over :data:`LATERAL_STATES`, input the turntable motor command.
+
+    Rows phi_dot, phi, psi_dot are A.14's (eta_dot does not act on them); ``e_psi`` and
+    its integral follow the yaw rate; ``a_t' = (u - a_t) / tau_t`` is the motor lag.
+    """
+    f = linear.full(p, wheel_speed)
+    A0, B0 = np.asarray(f.A), np.asarray(f.B)
+    lat = [_I["phi_dot"], _I["phi"], _I["psi_dot"]]
+    tau = _lag(tau_t)
+    A = np.zeros((6, 6))
+    A[:3, :3] = A0[np.ix_(lat, lat)]
+    A[:3, 5] = B0[lat, _U["Gamma_t"]]
+    A[3, 2] = 1.0
+    A[4, 3] = 1.0
+    A[5, 5] = -1.0 / tau
+    B = np.zeros((6, 1))
+    B[5, 0] = 1.0 / tau
+    return A, B
+
+
+def longitudinal_model(p: Parameters, tau_w: float) -> tuple[Matrix, Matrix]:
+    """Continuous (A, B) over :data:`LONGITUDINAL_STATES`, input the wheel motor command."""
+    f = linear.full(p, 0.0)
+    A0, B0 = np.asarray(f.A), np.asarray(f.B)
+    lon = [_I["Omega"], _I["theta_dot"], _I["theta"]]
+    tau = _lag(tau_w)
+    A = np.zeros((5, 5))
+    A[:3, :3] = A0[np.ix_(lon, lon)]
+    A[:3, 4] = B0[lon, _U["Gamma_w"]]
+    A[3, 0] = 1.0
+    A[4, 4] = -1.0 / tau
+    B = np.zeros((5, 1))
+    B[4, 0] = 1.0 / tau
+    return A, B
+
+
+def _zoh(A: Matrix, B: Matrix, T: float) -> tuple[Matrix, Matrix]:
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = scipy.linalg.expm(M * T)
+    return E[:n, :n], E[:n, n:]
+
+
+def _dlqr(Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix) -> Matrix:
+    try:
+        P = scipy.linalg.solve_discrete_are(Phi, Gam, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f"discrete Riccati equation has no stabilising solution ({exc})") from None
+    K = np.linalg.solve(R + Gam.T @ P @ Gam, Gam.T @ P @ Phi)
+    if not np.all(np.isfinite(K)):
+        raise DesignError("discrete LQ gain is not finite")
+    return K
+
+
+def _yaw_row(p: Parameters, wheel_speed: float) -> Matrix:
+    f = linear.full(p, wheel_speed)
+    A0, B0 = np.asarray(f.A), np.asarray(f.B)
+    k = _I["psi_dot"]
+    return np.array(
+        [A0[k, _I["phi_dot"]], A0[k, _I["psi_dot"]], B0[k, _U["Gamma_t"]], B0[k, _U["F"]]]
+    )
+
+
+def _pitch_pole(p: Parameters) -> float:
+    A0 = np.asarray(linear.full(p, 0.0).A)
+    lon = [_I["Omega"], _I["theta_dot"], _I["theta"]]
+    return float(np.max(np.linalg.eigvals(A0[np.ix_(lon, lon)]).real))
+
+
+def _roll_pole(p: Parameters) -> float:
+    A0 = np.asarray(linear.full(p, 0.0).A)
+    return math.sqrt(max(A0[_I["phi_dot"], _I["phi"]], 0.0))
+
+
+def lateral_gain(
+    p: Parameters, wheel_speed: float, choices: AutoChoices, motors: MotorLimits, tau_t: float
+) -> Matrix:
+    """Discrete LQ gain (1 x 6) of the lateral loop at one wheel speed (Bryson weights)."""
+    A, B = lateral_model(p, wheel_speed, tau_t)
+    Phi, Gam = _zoh(A, B, choices.sample_period)
+    c = choices
+    coupling = abs(A[0, 2])  # roll acceleration per yaw rate (A.14), grows with wheel speed
+    grav = abs(A[0, 1])
+    yaw_rate = grav * c.roll / max(coupling, 1e-9)  # yaw rate that holds the roll allowance
+    u = c.torque_fraction * motors.turntable_continuous
+    allow = [c.roll / c.roll_time, c.roll, yaw_rate, c.heading,
+             c.heading * c.heading_integral_time, u]  # fmt: skip
+    Q = np.diag([1.0 / a**2 for a in allow]) * c.sample_period
+    R = np.array([[c.sample_period / u**2]])
+    x0 = np.zeros(6)
+    x0[1] = c.design_attitude
+    return _saturation_aware(Phi, Gam, Q, R, x0, motors.turntable_peak)
+
+
+def _peak_command(Phi: Matrix, Gam: Matrix, K: Matrix, x0: Matrix, steps: int = 400) -> float:
+    """Largest |u| of the discrete closed loop u = -K x from x0 (linear model)."""
+    Acl = Phi - Gam @ K
+    x = x0.copy()
+    peak = 0.0
+    for _ in range(steps):
+        peak = max(peak, abs(float((K @ x)[0])))
+        x = Acl @ x
+    return peak
+
+
+def _saturation_aware(Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix, x0: Matrix,
+                      peak: float) -> Matrix:  # fmt: skip
+    """The LQ gain, its torque weight raised (x 2 at a time) until the linear closed loop
+    recovers from ``x0`` within the motor's peak torque."""
+    K = _dlqr(Phi, Gam, Q, R)
+    for _ in range(40):
+        if _peak_command(Phi, Gam, K, x0) <= peak:
+            break
+        R = 2.0 * R
+        K = _dlqr(Phi, Gam, Q, R)
+    return K
+
+
+def longitudinal_gain(
+    p: Parameters, choices: AutoChoices, motors: MotorLimits, tau_w: float
+) -> Matrix:
+    """Discrete LQ gain (1 x 5) of the longitudinal loop (Bryson weights)."""
+    A, B = longitudinal_model(p, tau_w)
+    Phi, Gam = _zoh(A, B, choices.sample_period)
+    c = choices
+    om = c.speed / p.r_w
+    u = c.torque_fraction * motors.wheel_continuous
+    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time, u]
+    Q = np.diag([1.0 / a**2 for a in allow]) * c.sample_period
+    R = np.array([[c.sample_period / u**2]])
+    x0 = np.zeros(5)
+    x0[2] = c.design_attitude
+    return _saturation_aware(Phi, Gam, Q, R, x0, motors.wheel_peak)
+
+
+# ----------------------------------------------------------------------- margins
+
+
+def _spectral_radius(M: Any) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def loop_margins(Phi: Matrix, Gam: Matrix, K: Matrix, point: str, wheel_speed: float) -> LoopMargins:
+    """Margins of the discrete loop ``x+ = Phi x + Gam u``, ``u = -k K x`` broken at u.
+
+    Gain margins by bisection on the real factor k, the phase margin on a complex factor
+    e^{j phi}, the disk margin from the sensitivity on the unit circle.
+    """
+    K = np.asarray(K, float).reshape(1, -1)
+
+    def stable(k: complex) -> bool:
+        return _spectral_radius(Phi - Gam @ (k * K)) < 1.0
+
+    if not stable(1.0):
+        return LoopMargins(point, wheel_speed, 1.0, 1.0, 0.0, 0.0, (1.0, 1.0), 0.0)
+
+    def edge(lo: float, hi: float, fn: Any) -> float:
+        # lo stable, hi unstable (or the bound)
+        if fn(hi):
+            return hi
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if fn(mid):
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    up = edge(1.0, 1e3, lambda k: stable(k))
+    down = 1.0 / max(edge(1.0, 1e3, lambda k: stable(1.0 / k)), 1e-12)
+    ph = edge(0.0, math.pi, lambda a: stable(np.exp(1j * a)) and stable(np.exp(-1j * a)))
+    # sensitivity S = 1 / (1 + L), L(z) = K (zI - Phi)^-1 Gam
+    n = Phi.shape[0]
+    w = np.linspace(1e-4, math.pi, 1500)
+    worst = 0.0
+    for th in w:
+        z = np.exp(1j * th)
+        L = (K @ np.linalg.solve(z * np.eye(n) - Phi, Gam))[0, 0]
+        worst = max(worst, abs(1.0 / (1.0 + L) - 0.5))
+    alpha = 1.0 / worst if worst > 0 else math.inf
+    a2 = min(alpha / 2.0, 0.999999)
+    return LoopMargins(
+        point=point,
+        wheel_speed=float(wheel_speed),
+        gain_down=float(down),
+        gain_up=float(up),
+        phase_deg=math.degrees(ph),
+        disk_alpha=float(alpha),
+        disk_gain=((1 - a2) / (1 + a2), (1 + a2) / (1 - a2)),
+        disk_phase_deg=math.degrees(2 * math.atan(a2)),
+    )
+
+
+# ------------------------------------------------------------------ rideability
+
+
+def check_rideable(
+    p: Parameters,
+    motors: MotorLimits,
+    choices: AutoChoices,
+    *,
+    max_lean: float = math.radians(5.0),
+    friction: float = 2.0,
+) -> list[str]:
+    """Raise :class:`DesignError` (one line) for a robot this structure cannot ride;
+    return the checks passed, one sentence each.
+
+    ``friction`` is the kinematic yaw friction of the thesis robot's envelope (N m),
+    scaled to this robot by ``M g r_w`` (stiction 1.5 times it).
+    """
+    notes = []
+    T = choices.sample_period
+    pp = _pitch_pole(p)
+    if pp * T > 0.35:
+        raise DesignError(
+            f"sample period T = {T:g} s is too long for the pitch instability of "
+            f"{pp:.3g} rad/s (needs T <= {0.35 / pp:.3g} s)"
+        )
+    notes.append(f"pitch instability {pp:.3g} rad/s x T = {pp * T:.3g} (<= 0.35)")
+    mfl = p.m_f * p.r_f + p.m_t * p.l_t
+    need = mfl * p.g * math.sin(max_lean)
+    have = p.n_w * motors.wheel_peak
+    if have < 1.2 * need:
+        raise DesignError(
+            f"wheel motor peak torque {motors.wheel_peak:.3g} N m (x n_w = {have:.3g} N m at "
+            f"the wheel) cannot recover a {math.degrees(max_lean):g} deg pitch, which needs "
+            f"{1.2 * need:.3g} N m at the wheel"
+        )
+    notes.append(f"wheel torque {have:.3g} N m >= 1.2 x the {need:.3g} N m gravity moment "
+                 f"at {math.degrees(max_lean):g} deg pitch")  # fmt: skip
+    ref_scale = 49.3 * 9.81 * 0.2
+    scale = p.total_mass * p.g * p.r_w / ref_scale
+    Fs = 1.5 * friction * scale
+    yr = _yaw_row(p, choices.speed_range[0] / p.r_w)
+    contact = abs(yr[2] / yr[3]) * motors.turntable_peak  # motor torque seen at the contact
+    if contact < 2.0 * Fs:
+        raise DesignError(
+            f"turntable motor peak torque {motors.turntable_peak:.3g} N m ({contact:.3g} N m "
+            f"at the wheel contact) cannot break yaw stiction of {Fs:.3g} N m with margin 2"
+        )
+    notes.append(f"turntable torque at the contact {contact:.3g} N m >= 2 x stiction {Fs:.3g} N m")
+    return notes
+
+
+# ------------------------------------------------------------------- the design
+
+
+def auto_design(
+    p: Parameters,
+    motors: MotorLimits | None = None,
+    *,
+    time_constants: tuple[float, float] = (0.0, 0.0),
+    choices: AutoChoices | None = None,
+    margins: bool = True,
+) -> AutoDesign:
+    """Design the robust riding controller for robot ``p``.
+
+    Parameters
+    ----------
+    p
+        The robot.
+    motors
+        Its motor limits; ``None``: :func:`unicyclist.params.default_motor_limits`.
+    time_constants
+        First-order lags of the wheel and turntable motors, s (2.2.1), in the design model.
+    choices
+        Allowances and schedule (:class:`AutoChoices`); the defaults scale with the robot.
+    margins
+        Compute the margins of the implemented loop at every knot.
+
+    Returns
+    -------
+    AutoDesign
+
+    Raises
+    ------
+    DesignError
+        For a robot no controller of this structure can ride (one line naming why), or
+        when a Riccati equation has no stabilising solution.
+    """
+    c = choices or AutoChoices()
+    lim = motor_limits(p, motors)
+    notes = check_rideable(p, lim, c)
+    tau_w, tau_t = (float(t) for t in time_constants)
+    lo, hi = (v / p.r_w for v in c.speed_range)
+    knots = np.geomspace(lo, hi, c.knots)
+    Kl = np.array([lateral_gain(p, W, c, lim, tau_t)[0] for W in knots])
+    Ym = np.array([_yaw_row(p, W) for W in knots])
+    Kw = longitudinal_gain(p, c, lim, tau_w)[0]
+    notes += [
+        f"schedule over {lo:.3g}-{hi:.3g} rad/s ({c.speed_range[0]:g}-{c.speed_range[1]:g} m/s "
+        f"forward), {c.knots} geometric knots",
+        f"torque allowance: the continuous torques {lim.wheel_continuous:.3g} N m (wheel), "
+        f"{lim.turntable_continuous:.3g} N m (turntable); motor limits {lim.basis}",
+        f"roll allowance {c.roll:g} rad sets the yaw-rate allowance through the roll "
+        "coupling at each wheel speed",
+    ]
+    mg: list[LoopMargins] = []
+    if margins:
+        T = c.sample_period
+        for W, K in zip(knots, Kl, strict=True):
+            A, B = lateral_model(p, W, tau_t)
+            Phi, Gam = _zoh(A, B, T)
+            mg.append(loop_margins(Phi, Gam, K, "Gamma_t", W))
+        A, B = longitudinal_model(p, tau_w)
+        Phi, Gam = _zoh(A, B, T)
+        mg.append(loop_margins(Phi, Gam, Kw, "Gamma_w", 0.0))
+        bad = [m for m in mg if m.disk_alpha <= 0.0]
+        if bad:
+            raise DesignError(
+                f"the implemented {bad[0].point} loop is unstable at {bad[0].wheel_speed:.3g} "
+                "rad/s with these choices"
+            )
+    return AutoDesign(
+        params=p,
+        motors=lim,
+        time_constants=(tau_w, tau_t),
+        choices=c,
+        knots=knots,
+        lateral_gains=Kl,
+        yaw_model=Ym,
+        longitudinal_gain=Kw,
+        margins=tuple(mg),
+        notes=tuple(notes),
+    )
+
+
+# ---------------------------------------------------------------------- files
+
+
+def dumps_design(d: AutoDesign) -> str:
+    """The design as TOML: ``[robust]`` settings and tables, ``[parameters]``, ``[motors]``."""
+    from unicyclist.params import dumps
+
+    def arr(a: Any) -> str:
+        a = np.asarray(a, float)
+        if a.ndim == 1:
+            return "[" + ", ".join(repr(float(v)) for v in a) + "]"
+        return "[\n" + ",\n".join("  " + arr(r) for r in a) + ",\n]"
+
+    c = d.choices
+    lines = ["# robust riding controller designed by `unicyclist design --auto`"]
+    for n in d.notes:
+        lines.append(f"# - {n}")
+    lines.append("[robust]")
+    lines.append(f"sample_period = {c.sample_period!r}")
+    lines.append(f"time_constants = {arr(d.time_constants)}  # wheel, turntable motor lag, s")
+    lines.append(f"knots = {arr(d.knots)}  # wheel speeds, rad/s")
+    lines.append(f"lateral_gains = {arr(d.lateral_gains)}  # {', '.join(LATERAL_STATES)}")
+    lines.append(f"yaw_model = {arr(d.yaw_model)}  # a_pd, a_yy, b_t, b_f")
+    lines.append(f"longitudinal_gain = {arr(d.longitudinal_gain)}  # "
+                 f"{', '.join(LONGITUDINAL_STATES)}")  # fmt: skip
+    lines.append("[robust.choices]")
+    for k, v in asdict(c).items():
+        lines.append(f"{k} = {arr(v) if isinstance(v, tuple) else repr(v)}")
+    for m in d.worst_margins().values():
+        lines.append(
+            f"# margins at {m.point} (worst knot, {m.wheel_speed:.3g} rad/s): gain "
+            f"{m.gain_down:.3g}-{m.gain_up:.3g}, phase {m.phase_deg:.3g} deg, disk alpha "
+            f"{m.disk_alpha:.3g}"
+        )
+    text = "\n".join(lines) + "\n"
+    text += dumps(d.params)
+    text += d.motors.dumps()
+    return text
+
+
+def load_design(path: str | Path) -> AutoDesign:
+    """Read a design file written by :func:`dumps_design` (margins are not stored)."""
+    from unicyclist.params import loads, loads_motor_limits
+
+    pth = Path(path)
+    try:
+        text = pth.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignError(f"cannot read design file {str(pth)!r}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(f"{pth}: not a valid TOML file ({exc})") from None
+    rb = data.get("robust")
+    if not isinstance(rb, dict):
+        raise DesignError(f"{pth}: no [robust] table (write one with `unicyclist design --auto`)")
+    sub = {k: v for k, v in data.items() if k in ("parameters", "motors")}
+    import tomli_w
+
+    ptext = tomli_w.dumps(sub)
+    params = loads(ptext, source=str(pth))
+    motors = loads_motor_limits(ptext, source=str(pth))
+    ch = dict(rb.get("choices", {}))
+    for k in ("speed_range", "recovery_roll"):
+        if k in ch:
+            ch[k] = tuple(ch[k])
+    try:
+        choices = AutoChoices(**ch)
+        knots = np.asarray(rb["knots"], float)
+        Kl = np.asarray(rb["lateral_gains"], float).reshape(knots.size, len(LATERAL_STATES))
+        Ym = np.asarray(rb["yaw_model"], float).reshape(knots.size, 4)
+        Kw = np.asarray(rb["longitudinal_gain"], float).reshape(len(LONGITUDINAL_STATES))
+        tc = tuple(float(v) for v in rb.get("time_constants", (0.0, 0.0)))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DesignError(f"{pth}: malformed [robust] table ({exc})") from None
+    if not (np.all(np.isfinite(Kl)) and np.all(np.isfinite(Kw)) and np.all(knots > 0)):
+        raise DesignError(f"{pth}: [robust] gains must be finite and knots positive")
+    return AutoDesign(
+        params=params,
+        motors=motor_limits(params, motors),
+        time_constants=(tc[0], tc[1]),
+        choices=choices,
+        knots=knots,
+        lateral_gains=Kl,
+        yaw_model=Ym,
+        longitudinal_gain=Kw,
+    )

@@ -1,0 +1,243 @@
+"""Seeded full-plant rides over an envelope, and whether each one succeeded.
+
+A *ride* starts upright rolling at wheel speed ``W`` with a small initial roll and pitch,
+commands that speed, steps the heading command by ``heading_step`` at ``step_time`` and
+runs ``duration`` seconds on the full nonlinear plant with stick-slip yaw friction
+(6.2), the chapter 2 sensor noise, the motor lags of 2.2.1 and the motors' peak torques.
+It *succeeds* when the robot does not fall and, over the last ``settle_window`` seconds,
+the mean heading error is at most ``heading_tolerance`` and the mean wheel-speed error at
+most ``max(speed_tolerance, speed_fraction W)``.
+
+An :class:`Envelope` gives the ranges in forward speed (m/s) and in friction at the thesis
+robot's scale, so that it applies to any robot: friction levels are multiplied by
+``M g r_w / (49.3 kg g 0.2 m)``. :func:`sample_rides` draws rides from it (seeded) and
+:func:`run_rides` runs them, two threads at a time, through the compiled engine.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from unicyclist.errors import SimulationError
+from unicyclist.params import FIELD_NAMES, MotorLimits, Parameters
+from unicyclist.sim import engine, plants
+from unicyclist.sim.actuators import ACTUATOR_PRESETS, ActuatorConfig
+from unicyclist.sim.controllers import BoundController
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.loop import LoopSettings, Simulation, prepare
+from unicyclist.sim.sensors import sensor_preset
+
+__all__ = [
+    "E1",
+    "E2",
+    "Envelope",
+    "RideSet",
+    "friction_scale",
+    "ride_actuators",
+    "run_rides",
+    "sample_rides",
+]
+
+REFERENCE_WEIGHT = 49.3 * 9.81 * 0.2
+"""M g r_w of the robot the envelopes' friction levels refer to (thesis appendix 3), N m."""
+
+
+def friction_scale(p: Parameters) -> float:
+    """``M g r_w`` of robot ``p`` over that of the envelopes' reference robot."""
+    return p.total_mass * p.g * p.r_w / REFERENCE_WEIGHT
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Ranges a campaign draws its rides from (uniformly)."""
+
+    name: str
+    speed: tuple[float, float]
+    """Forward speed r_w W, m/s."""
+    friction: tuple[float, float]
+    """Kinematic yaw friction at the reference robot's scale, N m."""
+    stiction_ratio: float = 1.5
+    attitude: float = math.radians(2.0)
+    """Largest |initial roll| and |initial pitch|, rad."""
+    heading_step: float = 0.5
+    step_time: float = 2.0
+    duration: float = 20.0
+    settle_window: float = 3.0
+    heading_tolerance: float = 0.02
+    speed_tolerance: float = 0.1
+    speed_fraction: float = 0.05
+    parameter_error: float = 0.0
+    """Each plant parameter is drawn within +-this fraction of the design's."""
+
+
+E1 = Envelope("E1", (0.2, 2.0), (0.0, 2.0), attitude=math.radians(2.0))
+"""W 1-10 rad/s on the thesis robot, friction 0-2 N m, 2 deg (the riding envelope)."""
+E2 = Envelope("E2", (0.1, 4.0), (0.0, 10.0), attitude=math.radians(5.0))
+"""W 0.5-20 rad/s on the thesis robot, friction 0-10 N m, 5 deg (the design aim)."""
+
+
+@dataclass
+class RideSet:
+    """Inputs and outcomes of a set of rides (one row each)."""
+
+    wheel_speed: NDArray[np.float64]
+    kinematic: NDArray[np.float64]
+    stiction: NDArray[np.float64]
+    roll0: NDArray[np.float64]
+    pitch0: NDArray[np.float64]
+    seed: NDArray[np.int64]
+    plant_params: NDArray[np.float64]
+    """(runs, parameters) of the plant each ride runs on."""
+    status: NDArray[np.float64] | None = None
+    heading_error: NDArray[np.float64] | None = None
+    speed_error: NDArray[np.float64] | None = None
+    max_roll: NDArray[np.float64] | None = None
+    success: NDArray[np.bool_] | None = None
+
+    @property
+    def runs(self) -> int:
+        return int(self.wheel_speed.size)
+
+    def rate(self, mask: NDArray[np.bool_] | None = None) -> float:
+        """Success rate over the rides in ``mask`` (all by default)."""
+        assert self.success is not None
+        s = self.success if mask is None else self.success[mask]
+        return float(np.mean(s)) if s.size else math.nan
+
+
+def sample_rides(p: Parameters, env: Envelope, runs: int, seed: int) -> RideSet:
+    """Draw ``runs`` rides for robot ``p`` from ``env`` (seeded)."""
+    if runs < 1:
+        raise SimulationError(f"runs = {runs!r} must be at least 1")
+    rng = np.random.default_rng(seed)
+    W = rng.uniform(env.speed[0], env.speed[1], runs) / p.r_w
+    fk = rng.uniform(env.friction[0], env.friction[1], runs) * friction_scale(p)
+    roll0 = rng.uniform(-env.attitude, env.attitude, runs)
+    pitch0 = rng.uniform(-env.attitude, env.attitude, runs)
+    seeds = rng.integers(0, 2**31 - 1, runs)
+    base = np.array([getattr(p, k) for k in FIELD_NAMES])
+    P = np.repeat(base[None, :], runs, axis=0)
+    if env.parameter_error > 0:
+        e = env.parameter_error
+        keep = [FIELD_NAMES.index(k) for k in ("g", "n_w", "n_t")]
+        fac = rng.uniform(1 - e, 1 + e, P.shape)
+        fac[:, keep] = 1.0
+        P = P * fac
+        # keep inertias physical: scale each body's three moments together
+        for body in ("W", "F", "T"):
+            idx = [FIELD_NAMES.index(f"I{j}_{body}") for j in (1, 2, 3)]
+            P[:, idx] = base[idx][None, :] * fac[:, idx[0]][:, None]
+    return RideSet(W, fk, fk * env.stiction_ratio, roll0, pitch0, seeds.astype(np.int64), P)
+
+
+def ride_actuators(motors: MotorLimits) -> ActuatorConfig:
+    """Peak torque limits and the chapter 2.2.1 motor lags."""
+    tc = {k.removesuffix("_time_constant"): v for k, v in ACTUATOR_PRESETS["thesis"].items()}
+    return ActuatorConfig(
+        limits={"Gamma_w": motors.wheel_peak, "Gamma_t": motors.turntable_peak},
+        time_constants=tc,
+    )
+
+
+def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: MotorLimits,
+             W: float, T: float) -> Simulation:  # fmt: skip
+    pl = plants.make_plant("full", p, W)
+    refs: dict[str, Any] = {}
+    for name in controller.reference_names:
+        if name == "psi_c":
+            refs[name] = lambda t: env.heading_step * (t >= env.step_time)
+        elif name == "Omega_c":
+            refs[name] = W
+    return prepare(
+        pl,
+        controller,
+        env.duration,
+        references=refs,
+        friction=YawFriction(1.0, 1.5),
+        sensors=sensor_preset("thesis", p),
+        actuators=ride_actuators(motors),
+        settings=LoopSettings(sample_period=T),
+        seed=0,
+    )
+
+
+def run_rides(
+    p: Parameters,
+    make_controller: Callable[[plants.Plant], BoundController],
+    rides: RideSet,
+    env: Envelope,
+    motors: MotorLimits,
+    *,
+    sample_period: float = 0.01,
+    threads: int = 2,
+) -> RideSet:
+    """Run every ride of ``rides`` and fill in its outcome (returns a new RideSet).
+
+    ``make_controller(plant)`` binds the controller under test (designed for ``p``, the
+    nominal robot) to a full plant; each ride's plant parameters come from ``rides``.
+    """
+    pl0 = plants.make_plant("full", p, float(rides.wheel_speed[0]))
+    bound = make_controller(pl0)
+    sim0 = _prepare(p, bound, env, motors, float(rides.wheel_speed[0]), sample_period)
+    base = sim0.engine_args()
+    names = pl0.state_names
+    i_psi, i_om = names.index("psi"), names.index("Omega")
+    n_steps = sim0.n_steps
+    T = sample_period
+    t = np.arange(n_steps + 2) * T
+    settle = t >= env.duration - env.settle_window - 1e-9
+    R = rides.runs
+    status = np.zeros(R)
+    herr = np.full(R, np.nan)
+    serr = np.full(R, np.nan)
+    mroll = np.zeros(R)
+    ref_idx = {n: i for i, n in enumerate(bound.reference_names)}
+    run_one: Any = engine.run_one
+
+    def one(i: int) -> None:
+        W = float(rides.wheel_speed[i])
+        a = dict(base)
+        x0 = pl0.initial_state({"phi": float(rides.roll0[i]), "theta": float(rides.pitch0[i])})
+        x0[i_om] = W
+        refs = np.array(a["refs"], copy=True)
+        if "Omega_c" in ref_idx:
+            refs[:, ref_idx["Omega_c"]] = W
+        a.update(
+            p=np.ascontiguousarray(rides.plant_params[i]), x0=x0, refs=refs,
+            Fk=float(rides.kinematic[i]), Fs=float(rides.stiction[i]), seed=int(rides.seed[i]),
+        )  # fmt: skip
+        N = n_steps + 2
+        n, m, nz = pl0.n, pl0.m, bound.initial_state.size
+        X = np.zeros((N, n))
+        Z = np.zeros((N, nz))
+        C = np.zeros((N, m))
+        A = np.zeros((N, m))
+        FF = np.zeros(N)
+        MODE = np.zeros(N, dtype=np.int8)
+        ev_t = np.zeros(16)
+        ev_c = np.zeros(16, dtype=np.int16)
+        summ = np.zeros(engine.N_SUMMARY)
+        rows, _ = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summ)
+        status[i] = summ[0]
+        mroll[i] = summ[3]
+        if summ[0] == 0:
+            s = settle[:rows]
+            psi_c = env.heading_step * (t[:rows] >= env.step_time)
+            herr[i] = float(np.mean(np.abs(X[:rows, i_psi][s] - psi_c[s])))
+            serr[i] = float(np.mean(np.abs(X[:rows, i_om][s] - W)))
+
+    one(0)  # compiles on first use
+    with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+        list(pool.map(one, range(1, R)))
+    tol = np.maximum(env.speed_tolerance, env.speed_fraction * rides.wheel_speed)
+    ok = (status == 0) & (herr <= env.heading_tolerance) & (serr <= tol)
+    return replace(
+        rides, status=status, heading_error=herr, speed_error=serr, max_roll=mroll, success=ok
+    )
