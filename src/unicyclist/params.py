@@ -414,7 +414,9 @@ def motor_preset(name: str = "thesis") -> MotorLimits:
 def default_motor_limits(params: Parameters) -> MotorLimits:
     """Limits for a robot whose file gives none: the thesis robot's load-side torques
     scaled by weight times wheel radius, ``M g r_w``, and divided by this robot's gear
-    ratios (continuous and peak in the thesis's ratio; no speed limit).
+    ratios (continuous and peak in the thesis's ratio; no speed limit). The wheel motor's
+    scale is at least the ratio of the frame's gravity moments ``(m_f r_f + m_t l_t) g``,
+    so that a tall robot keeps the thesis robot's torque reserve in pitch.
 
     The yaw friction a robot meets and the torques that balance it both grow with its
     weight and wheel size, which is why the default follows ``M g r_w``.
@@ -422,13 +424,20 @@ def default_motor_limits(params: Parameters) -> MotorLimits:
     ref = preset("thesis")
     lim = motor_preset("thesis")
     scale = (params.total_mass * params.g * params.r_w) / (ref.total_mass * ref.g * ref.r_w)
+
+    def lean_moment(p: Parameters) -> float:
+        return (p.m_f * p.r_f + p.m_t * p.l_t) * p.g
+
+    # the wheel also keeps the thesis robot's ratio of torque to the frame's gravity moment
+    wscale = max(scale, lean_moment(params) / lean_moment(ref))
     return MotorLimits(
-        wheel_continuous=lim.wheel_continuous * ref.n_w * scale / params.n_w,
-        wheel_peak=lim.wheel_peak * ref.n_w * scale / params.n_w,
+        wheel_continuous=lim.wheel_continuous * ref.n_w * wscale / params.n_w,
+        wheel_peak=lim.wheel_peak * ref.n_w * wscale / params.n_w,
         turntable_continuous=lim.turntable_continuous * ref.n_t * scale / params.n_t,
         turntable_peak=lim.turntable_peak * ref.n_t * scale / params.n_t,
         basis=f"default: the thesis robot's load-side torques scaled by M g r_w "
-        f"(x {scale:.4g}) and divided by the gear ratios; no limits were given",
+        f"(x {scale:.4g}; wheel x {wscale:.4g}, at least the frame's gravity-moment ratio) "
+        "and divided by the gear ratios; no limits were given",
     )
 
 

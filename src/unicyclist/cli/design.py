@@ -31,6 +31,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="lateral design wheel speed Omega_o, rad/s (default: the design file's, 2.0)",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument(
+        "--auto",
+        action="store_true",
+        help="design the robust riding controller for this robot from its dynamics and "
+        "motor limits (the parameter file's [motors] table, or a stated default)",
+    )
+    p.add_argument("--out", metavar="FILE", help="with --auto: write the design file here")
+    p.add_argument(
+        "--sample-period",
+        metavar="T",
+        help="with --auto: controller sample period in s, or 'auto' (default 0.01)",
+    )
     p.set_defaults(func=run)
 
 
@@ -88,6 +100,10 @@ def _rows(m: list[list[float]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "auto", False):
+        from unicyclist.cli.design_auto import run_auto
+
+        return run_auto(args)
     out = design_summary(args)
     if args.json:
         print_json(out)

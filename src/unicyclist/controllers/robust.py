@@ -94,11 +94,16 @@ C_L2 = 29
 C_FS_MIN = 30  # smallest breakaway torque tried, N m at the contact
 C_COMP = 31  # 1: friction compensation on
 C_ANG = 32  # complementary filter gain of the roll and pitch estimates, per sample
+C_KR = 33  # roll-rate observer gain, per sample
+C_FS_UP = 34  # samples stuck while pushing before the breakaway estimate is raised
+C_REC_REL = 35  # release factor of the recovery mode per sample
+C_HEAD_SHARE = 36  # share of the peak torque the heading error or its integral may ask
 HEADER = 40
 NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
-NYM = 4  # yaw model per knot: a_pd, a_yy, b_t, b_f
+NYM = 7  # model rows per knot: a_pd, a_yy, b_t, b_f (yaw), r_phi, r_yaw, r_t (roll)
 NLON = len(LONGITUDINAL_STATES)  # 5 longitudinal gains
-# body: log knots (nk), lateral gains (nk x 6), yaw model (nk x 4), longitudinal gain (5)
+# body: log knots (nk), lateral gains (nk x 6), recovery gains (nk x 6), model rows
+# (nk x 7), longitudinal gain (5)
 
 # ---- state z
 STATE_NAMES: tuple[str, ...] = (
@@ -116,9 +121,10 @@ STATE_NAMES: tuple[str, ...] = (
     "friction_command",  # compensation torque this sample, N m (motor)
     "phi_hat",  # roll estimate (rate gyro integrated, pulled towards the inclinometer), rad
     "theta_hat",  # pitch estimate, likewise, rad
+    "phi_dot_pred",  # roll-rate prediction for this sample (A.14 roll row), rad/s
 )
 """The controller's states, in order."""
-Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH = range(14)
+Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH, Z_PD = range(15)
 NZ = len(STATE_NAMES)
 REFERENCE_NAMES: tuple[str, ...] = ("psi_c", "Omega_c")
 
@@ -142,18 +148,18 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     nk = int(c[C_NK])
     o_k = HEADER
     o_lat = o_k + nk
-    o_ym = o_lat + nk * NKL
+    o_rec = o_lat + nk * NKL
+    o_ym = o_rec + nk * NKL
     o_lon = o_ym + nk * NYM
     psi_c = r[0]
     om_c = r[1]
     om = y[int(c[C_I_OM])] + c[C_OM_OFF]
     th_d = y[int(c[C_I_TD])]
-    ph_d = y[int(c[C_I_PD])]
+    ph_d_meas = y[int(c[C_I_PD])]
     # roll and pitch: the rate gyro integrated, pulled towards the inclinometer
     ka = c[C_ANG] if t > 0.0 else 1.0  # the first sample starts from the inclinometers
     ph = z[Z_PHI] + ka * (y[int(c[C_I_PHI])] - z[Z_PHI])
     th = z[Z_TH] + ka * (y[int(c[C_I_TH])] - z[Z_TH])
-    z[Z_PHI] = ph + T * ph_d
     z[Z_TH] = th + T * th_d
     yaw = y[int(c[C_I_YAW])]
     psi = y[int(c[C_I_PSI])]
@@ -175,16 +181,24 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             i0 += 1
         f = (lw - c[o_k + i0]) / (c[o_k + i0 + 1] - c[o_k + i0])
     K = np.empty(NKL)
+    Kr = np.empty(NKL)
     for j in range(NKL):
         k0 = c[o_lat + i0 * NKL + j]
         k1 = c[o_lat + (i0 + 1) * NKL + j]
         K[j] = k0 + f * (k1 - k0)
+        k0 = c[o_rec + i0 * NKL + j]
+        k1 = c[o_rec + (i0 + 1) * NKL + j]
+        Kr[j] = k0 + f * (k1 - k0)
     ym = np.empty(NYM)
     for j in range(NYM):
         m0 = c[o_ym + i0 * NYM + j]
         m1 = c[o_ym + (i0 + 1) * NYM + j]
         ym[j] = m0 + f * (m1 - m0)
     a_pd, a_yy, b_t, b_f = ym[0], ym[1], ym[2], ym[3]
+    r_phi, r_yaw, r_t = ym[4], ym[5], ym[6]
+    kr = c[C_KR] if t > 0.0 else 1.0
+    ph_d = z[Z_PD] + kr * (ph_d_meas - z[Z_PD])
+    z[Z_PHI] = ph + T * ph_d
 
     # 2. yaw observer (prediction made last sample, corrected now) and friction level
     inn = yaw - z[Z_YAW]
@@ -202,16 +216,33 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     # 3. lateral loop, heading terms faded in recovery
     e = psi - psi_c
     e -= 2.0 * math.pi * math.floor((e + math.pi) / (2.0 * math.pi))  # wrap to [-pi, pi)
-    clipped = abs(e) > c[C_EPSI_MAX]
-    e = _clip(e, -c[C_EPSI_MAX], c[C_EPSI_MAX])
-    lo, hi = c[C_REC_LO], c[C_REC_HI]
-    rec = _clip((abs(ph) - lo) / (hi - lo), 0.0, 1.0)
-    z[Z_REC] = rec
-    keep = 1.0 - rec
-    x6 = (ph_d, ph, yaw, keep * e, keep * z[Z_IPSI], z[Z_AT])
-    ul = 0.0
+    # saturation-aware heading loop: its error and integral are clipped where they alone
+    # would ask for a set fraction of the peak torque
+    lim_t = c[C_LIM_T]
+    emax = c[C_EPSI_MAX]
+    if K[3] != 0.0:
+        emax = min(emax, c[C_HEAD_SHARE] * lim_t / abs(K[3]))
+    imax = c[C_IPSI_MAX]
+    if K[4] != 0.0:
+        imax = min(imax, c[C_HEAD_SHARE] * lim_t / abs(K[4]))
+    clipped = abs(e) > emax
+    e = _clip(e, -emax, emax)
+    z[Z_IPSI] = _clip(z[Z_IPSI], -imax, imax)
+    x6 = (ph_d, ph, yaw, e, z[Z_IPSI], z[Z_AT])
+    un = 0.0  # riding gains
+    ur = 0.0  # recovery gains (torque-limited design, heading ignored)
     for j in range(NKL):
-        ul -= K[j] * x6[j]
+        un -= K[j] * x6[j]
+        if j < 3 or j == 5:
+            ur -= Kr[j] * x6[j]
+    # recovery: entered on a large roll,
+    # left slowly (time constant C_REC_TAU)
+    lo, hi = c[C_REC_LO], c[C_REC_HI]
+    want = _clip((abs(ph) - lo) / (hi - lo), 0.0, 1.0)
+    rec = z[Z_REC]
+    rec = want if want > rec else rec + (want - rec) * c[C_REC_REL]
+    z[Z_REC] = rec
+    ul = (1.0 - rec) * un + rec * ur
 
     # 4. friction compensation (motor torque per contact torque: b_f / b_t)
     ratio = b_f / b_t if b_t != 0.0 else 0.0
@@ -226,17 +257,16 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             if req > c[C_BRK_FRAC] * fs:
                 uf = _sgn(ul) * fs * abs(ratio)
                 z[Z_STUCK] += 1.0
-                if z[Z_STUCK] >= 2.0:
-                    fs = min(1.5 * fs, fmax)  # the push did not free it: raise F_s
+                if z[Z_STUCK] >= c[C_FS_UP]:
+                    fs = min(1.2 * fs, fmax)  # the push did not free it: raise F_s
                     z[Z_STUCK] = 0.0
             else:
                 z[Z_STUCK] = 0.0
-    z[Z_FS] = max(fs * (1.0 - 0.2 * T), c[C_FS_MIN])  # slow decay towards the prior
-    lim_t = c[C_LIM_T]
+    z[Z_FS] = max(fs * (1.0 - T), c[C_FS_MIN])  # decay towards the prior
     ut = _clip(ul + uf, -lim_t, lim_t)
     z[Z_UF] = uf
-    if abs(ul + uf) < lim_t and rec == 0.0 and not clipped:  # conditional integration
-        z[Z_IPSI] = _clip(z[Z_IPSI] + T * e, -c[C_IPSI_MAX], c[C_IPSI_MAX])
+    if abs(ul + uf) < lim_t and rec < 0.05 and not clipped:  # conditional integration
+        z[Z_IPSI] = _clip(z[Z_IPSI] + T * e, -imax, imax)
 
     # 5. longitudinal loop
     eo = _clip(om - om_c, -c[C_EOM_MAX], c[C_EOM_MAX])
@@ -257,6 +287,7 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     z[Z_AT] = c[C_LAG_T] * z[Z_AT] + (1.0 - c[C_LAG_T]) * ut
     a_mid = 0.5 * (a_t_now + z[Z_AT])
     z[Z_YAW] = yaw_hat + T * (a_pd * ph_d + a_yy * yaw_hat + b_t * a_mid + d_hat)
+    z[Z_PD] = ph_d + T * (r_phi * ph + r_yaw * yaw_hat + r_t * a_mid)
     z[Z_D] = d_hat
 
 
@@ -326,6 +357,8 @@ class RobustController:
         h[C_FS_RATIO] = ch.stiction_prior
         h[C_BRK_FRAC] = ch.breakaway_fraction
         h[C_REC_LO], h[C_REC_HI] = ch.recovery_roll
+        h[C_REC_REL] = 1.0 - math.exp(-T / ch.recovery_release)
+        h[C_HEAD_SHARE] = ch.heading_torque_share
         ratio = float(np.min(np.abs(d.yaw_model[:, 2] / d.yaw_model[:, 3])))
         h[C_F_MAX] = ratio * d.motors.turntable_peak
         h[C_OM_OFF] = plant.wheel_speed if plant.kind == "linear" else 0.0
@@ -336,8 +369,12 @@ class RobustController:
         h[C_FS_MIN] = 0.005 * p.total_mass * p.g * p.r_w
         h[C_COMP] = 1.0 if self.compensate else 0.0
         h[C_ANG] = 1.0 - math.exp(-T / ch.attitude_filter)
+        h[C_KR] = 1.0 - math.exp(-T / ch.roll_rate_filter)
+        tlag = max(tt, T)
+        h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(
-            [np.log(d.knots), d.lateral_gains.ravel(), d.yaw_model.ravel(),
+            [np.log(d.knots), d.lateral_gains.ravel(), d.recovery_gains.ravel(),
+             d.yaw_model.ravel(),
              d.longitudinal_gain.ravel()]  # fmt: skip
         )
         return np.ascontiguousarray(np.concatenate([h, body]), dtype=float)

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,11 +48,13 @@ from unicyclist.errors import DesignError
 from unicyclist.params import MotorLimits, Parameters, motor_limits
 
 __all__ = [
+    "UnrideableRobot",
     "AutoChoices",
     "AutoDesign",
     "LoopMargins",
     "auto_design",
     "check_rideable",
+    "choose_sample_period",
     "dumps_design",
     "lateral_gain",
     "lateral_model",
@@ -69,6 +71,12 @@ LATERAL_STATES: tuple[str, ...] = ("phi_dot", "phi", "psi_dot", "e_psi", "int_e_
 turntable motor torque)."""
 LONGITUDINAL_STATES: tuple[str, ...] = ("e_Omega", "theta_dot", "theta", "int_e_Omega", "a_w")
 """States of the longitudinal design model (``e_Omega = Omega - Omega_c``)."""
+
+
+
+class UnrideableRobot(DesignError):
+    """A physically valid robot that no controller of this structure can ride."""
+
 
 _I = {s: i for i, s in enumerate(states.FULL_STATES)}
 _U = {s: i for i, s in enumerate(states.FULL_INPUTS)}
@@ -88,13 +96,13 @@ class AutoChoices:
     """Forward speeds r_w Omega covered by the schedule, m/s."""
     knots: int = 16
     """Wheel-speed knots of the lateral schedule (geometric grid)."""
-    roll: float = 0.01
+    roll: float = 0.04
     """Roll allowance, rad."""
     roll_time: float = 0.5
     """Roll rate allowance = roll / roll_time."""
-    heading: float = 0.1
+    heading: float = 0.01
     """Heading error allowance, rad."""
-    heading_integral_time: float = 4.0
+    heading_integral_time: float = 1.0
     """Allowance of the heading error's integral = heading x this, rad s."""
     pitch: float = 0.02
     """Pitch allowance, rad."""
@@ -104,14 +112,21 @@ class AutoChoices:
     """Forward speed error allowance, m/s."""
     speed_integral_time: float = 2.0
     """Allowance of the speed error's integral = speed error allowance x this."""
-    design_attitude: float = math.radians(5.0)
-    """Initial roll (lateral) and pitch (longitudinal) from which the linear closed loop
+    design_attitude: float = 0.01
+    """Initial roll (lateral) and pitch (longitudinal) from which the linear riding loop
     must recover within the peak torque: the torque weight is raised until it does."""
+    recovery_attitude: float = 0.035
+    """The same for the recovery mode's lateral gains, rad."""
+    recovery_release: float = 0.5
+    """Time constant with which the recovery mode hands back to the riding gains, s."""
     torque_fraction: float = 1.0
     """Torque allowance as a fraction of each motor's continuous torque."""
     heading_error_clip: float = 0.15
     """|psi - psi_c| fed to the loop is clipped here, rad (a large heading step is then a
     ramp of the clipped error, not a torque spike)."""
+    heading_torque_share: float = 1.0
+    """The heading error and its integral are also clipped where either alone would ask
+    for this share of the turntable motor's peak torque (a saturation-aware outer loop)."""
     speed_error_clip: float = 0.5
     """|Omega - Omega_c| fed to the loop is clipped at this forward speed, m/s."""
     attitude_filter: float = 0.2
@@ -119,11 +134,14 @@ class AutoChoices:
     are pulled towards the inclinometers, s."""
     wheel_speed_filter: float = 0.5
     """Time constant of the wheel-speed estimate the gains are scheduled on, s."""
-    recovery_roll: tuple[float, float] = (0.04, 0.08)
+    recovery_roll: tuple[float, float] = (0.06, 0.1)
     """|phi|, rad, over which the heading loop fades out (recovery mode beyond the
     second value: roll alone is controlled)."""
     friction_rate_threshold: float = 0.01
     """|yaw rate| below which the wheel counts as stuck, rad/s."""
+    roll_rate_filter: float = 0.001
+    """Time constant with which the roll-rate estimate (the A.14 roll row predicted) is
+    pulled towards the rate gyro, s."""
     friction_gain: float = 0.05
     """Weight per sample of a new friction measurement in the kinematic estimate."""
     stiction_prior: float = 1.5
@@ -181,10 +199,14 @@ class AutoDesign:
     knots: Matrix
     """Wheel speeds of the lateral schedule, rad/s."""
     lateral_gains: Matrix
-    """(knots, 6): u_t = -K x over :data:`LATERAL_STATES`."""
+    """(knots, 6): u_t = -K x over :data:`LATERAL_STATES` while riding."""
+    recovery_gains: Matrix
+    """(knots, 6): the recovery mode's gains (torque-limited from the recovery attitude;
+    the heading columns are not used)."""
     yaw_model: Matrix
-    """(knots, 4): yaw-rate model at each knot, ``psi_ddot = a_pd phi_dot + a_yy psi_dot
-    + b_t Gamma_t + b_f F`` (A.14 row psi_dot)."""
+    """(knots, 7): yaw and roll rows of A.14 at each knot, ``psi_ddot = a_pd phi_dot +
+    a_yy psi_dot + b_t Gamma_t + b_f F`` and ``phi_ddot = r_phi phi + r_yaw psi_dot +
+    r_t Gamma_t``; columns a_pd, a_yy, b_t, b_f, r_phi, r_yaw, r_t."""
     longitudinal_gain: Matrix
     """(5,): u_w = -K x over :data:`LONGITUDINAL_STATES`."""
     margins: tuple[LoopMargins, ...] = ()
@@ -273,9 +295,11 @@ def _yaw_row(p: Parameters, wheel_speed: float) -> Matrix:
     f = linear.full(p, wheel_speed)
     A0, B0 = np.asarray(f.A), np.asarray(f.B)
     k = _I["psi_dot"]
+    j = _I["phi_dot"]
     return np.array(
-        [A0[k, _I["phi_dot"]], A0[k, _I["psi_dot"]], B0[k, _U["Gamma_t"]], B0[k, _U["F"]]]
-    )
+        [A0[k, _I["phi_dot"]], A0[k, _I["psi_dot"]], B0[k, _U["Gamma_t"]], B0[k, _U["F"]],
+         A0[j, _I["phi"]], A0[j, _I["psi_dot"]], B0[j, _U["Gamma_t"]]]
+    )  # fmt: skip
 
 
 def _pitch_pole(p: Parameters) -> float:
@@ -411,6 +435,16 @@ def loop_margins(Phi: Matrix, Gam: Matrix, K: Matrix, point: str, wheel_speed: f
 # ------------------------------------------------------------------ rideability
 
 
+def choose_sample_period(p: Parameters) -> float:
+    """The longest of 10, 5, 2, 1 ms at which the pitch instability times T stays
+    within 0.1 (the loop then samples its fastest unstable mode finely)."""
+    pp = _pitch_pole(p)
+    for T in (0.01, 0.005, 0.002, 0.001):
+        if pp * T <= 0.1:
+            return T
+    return 0.001
+
+
 def check_rideable(
     p: Parameters,
     motors: MotorLimits,
@@ -419,7 +453,7 @@ def check_rideable(
     max_lean: float = math.radians(5.0),
     friction: float = 2.0,
 ) -> list[str]:
-    """Raise :class:`DesignError` (one line) for a robot this structure cannot ride;
+    """Raise :class:`UnrideableRobot` (one line) for a robot this structure cannot ride;
     return the checks passed, one sentence each.
 
     ``friction`` is the kinematic yaw friction of the thesis robot's envelope (N m),
@@ -429,7 +463,7 @@ def check_rideable(
     T = choices.sample_period
     pp = _pitch_pole(p)
     if pp * T > 0.35:
-        raise DesignError(
+        raise UnrideableRobot(
             f"sample period T = {T:g} s is too long for the pitch instability of "
             f"{pp:.3g} rad/s (needs T <= {0.35 / pp:.3g} s)"
         )
@@ -438,7 +472,7 @@ def check_rideable(
     need = mfl * p.g * math.sin(max_lean)
     have = p.n_w * motors.wheel_peak
     if have < 1.2 * need:
-        raise DesignError(
+        raise UnrideableRobot(
             f"wheel motor peak torque {motors.wheel_peak:.3g} N m (x n_w = {have:.3g} N m at "
             f"the wheel) cannot recover a {math.degrees(max_lean):g} deg pitch, which needs "
             f"{1.2 * need:.3g} N m at the wheel"
@@ -451,7 +485,7 @@ def check_rideable(
     yr = _yaw_row(p, choices.speed_range[0] / p.r_w)
     contact = abs(yr[2] / yr[3]) * motors.turntable_peak  # motor torque seen at the contact
     if contact < 2.0 * Fs:
-        raise DesignError(
+        raise UnrideableRobot(
             f"turntable motor peak torque {motors.turntable_peak:.3g} N m ({contact:.3g} N m "
             f"at the wheel contact) cannot break yaw stiction of {Fs:.3g} N m with margin 2"
         )
@@ -502,6 +536,8 @@ def auto_design(
     lo, hi = (v / p.r_w for v in c.speed_range)
     knots = np.geomspace(lo, hi, c.knots)
     Kl = np.array([lateral_gain(p, W, c, lim, tau_t)[0] for W in knots])
+    cr = replace(c, design_attitude=c.recovery_attitude, heading=10.0 * c.heading_error_clip)
+    Kr = np.array([lateral_gain(p, W, cr, lim, tau_t)[0] for W in knots])
     Ym = np.array([_yaw_row(p, W) for W in knots])
     Kw = longitudinal_gain(p, c, lim, tau_w)[0]
     notes += [
@@ -535,6 +571,7 @@ def auto_design(
         choices=c,
         knots=knots,
         lateral_gains=Kl,
+        recovery_gains=Kr,
         yaw_model=Ym,
         longitudinal_gain=Kw,
         margins=tuple(mg),
@@ -564,7 +601,8 @@ def dumps_design(d: AutoDesign) -> str:
     lines.append(f"time_constants = {arr(d.time_constants)}  # wheel, turntable motor lag, s")
     lines.append(f"knots = {arr(d.knots)}  # wheel speeds, rad/s")
     lines.append(f"lateral_gains = {arr(d.lateral_gains)}  # {', '.join(LATERAL_STATES)}")
-    lines.append(f"yaw_model = {arr(d.yaw_model)}  # a_pd, a_yy, b_t, b_f")
+    lines.append(f"recovery_gains = {arr(d.recovery_gains)}")
+    lines.append(f"yaw_model = {arr(d.yaw_model)}  # a_pd, a_yy, b_t, b_f, r_phi, r_yaw, r_t")
     lines.append(f"longitudinal_gain = {arr(d.longitudinal_gain)}  # "
                  f"{', '.join(LONGITUDINAL_STATES)}")  # fmt: skip
     lines.append("[robust.choices]")
@@ -612,7 +650,8 @@ def load_design(path: str | Path) -> AutoDesign:
         choices = AutoChoices(**ch)
         knots = np.asarray(rb["knots"], float)
         Kl = np.asarray(rb["lateral_gains"], float).reshape(knots.size, len(LATERAL_STATES))
-        Ym = np.asarray(rb["yaw_model"], float).reshape(knots.size, 4)
+        Kr = np.asarray(rb["recovery_gains"], float).reshape(knots.size, len(LATERAL_STATES))
+        Ym = np.asarray(rb["yaw_model"], float).reshape(knots.size, 7)
         Kw = np.asarray(rb["longitudinal_gain"], float).reshape(len(LONGITUDINAL_STATES))
         tc = tuple(float(v) for v in rb.get("time_constants", (0.0, 0.0)))
     except (KeyError, TypeError, ValueError) as exc:
@@ -626,6 +665,7 @@ def load_design(path: str | Path) -> AutoDesign:
         choices=choices,
         knots=knots,
         lateral_gains=Kl,
+        recovery_gains=Kr,
         yaw_model=Ym,
         longitudinal_gain=Kw,
     )

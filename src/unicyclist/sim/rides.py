@@ -230,7 +230,9 @@ def run_rides(
         if summ[0] == 0:
             s = settle[:rows]
             psi_c = env.heading_step * (t[:rows] >= env.step_time)
-            herr[i] = float(np.mean(np.abs(X[:rows, i_psi][s] - psi_c[s])))
+            dpsi = X[:rows, i_psi][s] - psi_c[s]
+            dpsi = (dpsi + math.pi) % (2.0 * math.pi) - math.pi  # a heading, not a winding
+            herr[i] = float(np.mean(np.abs(dpsi)))
             serr[i] = float(np.mean(np.abs(X[:rows, i_om][s] - W)))
 
     one(0)  # compiles on first use
