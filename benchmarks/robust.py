@@ -37,35 +37,13 @@ from unicyclist.design.bangbang import BangBangSettings
 from unicyclist.design.spec import thesis_spec
 from unicyclist.params import Parameters, motor_limits, motor_preset, preset
 from unicyclist.sim.actuators import ACTUATOR_PRESETS
-from unicyclist.sim.rides import E1, E2, Envelope, RideSet, run_rides, sample_rides
+from unicyclist.sim.rides import E1, E2, Envelope, RideSet, random_robot, run_rides, sample_rides
 from unicyclist.sim.scenario_bangbang import bang_bang_controller
 from unicyclist.sim.scenario_schedule import ramp_controller
 
 HERE = Path(__file__).resolve().parent
 LAGS = ACTUATOR_PRESETS["thesis"]
 TC = (LAGS["Gamma_w_time_constant"], LAGS["Gamma_t_time_constant"])
-
-
-def random_robot(seed: int) -> Parameters:
-    """A seeded random physically valid robot (second moments a, b, c >= 0 per body)."""
-    rng = np.random.default_rng(seed)
-
-    def inert(lo: float, hi: float) -> tuple[float, float, float]:
-        a, b, c = rng.uniform(lo, hi, 3)
-        return b + c, a + c, a + b
-
-    r_w = rng.uniform(0.05, 0.4)
-    m_w = rng.uniform(0.3, 5.0)
-    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
-    i1f, i2f, i3f = inert(0.01, 0.8)
-    i1t, i2t, i3t = inert(0.01, 0.4)
-    return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=i2w / 2, I2_W=i2w, I3_W=i2w / 2,
-        m_f=rng.uniform(2.0, 30.0), r_f=rng.uniform(0.1, 0.6), I1_F=i1f, I2_F=i2f, I3_F=i3f,
-        m_t=rng.uniform(2.0, 30.0), l_t=rng.uniform(0.2, 1.0), I1_T=i1t, I2_T=i2t, I3_T=i3t,
-        f_psi=rng.uniform(0.005, 0.05), n_w=rng.uniform(5.0, 40.0), n_t=rng.uniform(5.0, 40.0),
-        g=9.81,
-    )  # fmt: skip
 
 
 def controllers(p: Parameters, motors: Any, which: tuple[str, ...]) -> dict[str, Any]:

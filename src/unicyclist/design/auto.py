@@ -115,6 +115,8 @@ class AutoChoices:
     design_attitude: float = 0.01
     """Initial roll (lateral) and pitch (longitudinal) from which the linear riding loop
     must recover within the peak torque: the torque weight is raised until it does."""
+    pitch_design_attitude: float = math.radians(5.0)
+    """The same for the longitudinal gains (initial pitch), rad."""
     recovery_attitude: float = 0.035
     """The same for the recovery mode's lateral gains, rad."""
     recovery_release: float = 0.5
@@ -370,7 +372,7 @@ def longitudinal_gain(
     Q = np.diag([1.0 / a**2 for a in allow]) * c.sample_period
     R = np.array([[c.sample_period / u**2]])
     x0 = np.zeros(5)
-    x0[2] = c.design_attitude
+    x0[2] = c.pitch_design_attitude
     return _saturation_aware(Phi, Gam, Q, R, x0, motors.wheel_peak)
 
 

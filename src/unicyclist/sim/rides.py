@@ -40,6 +40,7 @@ __all__ = [
     "Envelope",
     "RideSet",
     "friction_scale",
+    "random_robot",
     "ride_actuators",
     "run_rides",
     "sample_rides",
@@ -81,6 +82,30 @@ E1 = Envelope("E1", (0.2, 2.0), (0.0, 2.0), attitude=math.radians(2.0))
 """W 1-10 rad/s on the thesis robot, friction 0-2 N m, 2 deg (the riding envelope)."""
 E2 = Envelope("E2", (0.1, 4.0), (0.0, 10.0), attitude=math.radians(5.0))
 """W 0.5-20 rad/s on the thesis robot, friction 0-10 N m, 5 deg (the design aim)."""
+
+
+def random_robot(seed: int) -> Parameters:
+    """A seeded random physically valid robot: wheel radius 5-40 cm, 4-65 kg, each
+    body's principal moments built from second moments a, b, c >= 0 (so they obey the
+    triangle inequality), gear ratios 5-40."""
+    rng = np.random.default_rng(seed)
+
+    def inert(lo: float, hi: float) -> tuple[float, float, float]:
+        a, b, c = rng.uniform(lo, hi, 3)
+        return b + c, a + c, a + b
+
+    r_w = rng.uniform(0.05, 0.4)
+    m_w = rng.uniform(0.3, 5.0)
+    i2w = m_w * r_w**2 * rng.uniform(0.5, 1.0)
+    i1f, i2f, i3f = inert(0.01, 0.8)
+    i1t, i2t, i3t = inert(0.01, 0.4)
+    return Parameters(
+        m_w=m_w, r_w=r_w, I1_W=i2w / 2, I2_W=i2w, I3_W=i2w / 2,
+        m_f=rng.uniform(2.0, 30.0), r_f=rng.uniform(0.1, 0.6), I1_F=i1f, I2_F=i2f, I3_F=i3f,
+        m_t=rng.uniform(2.0, 30.0), l_t=rng.uniform(0.2, 1.0), I1_T=i1t, I2_T=i2t, I3_T=i3t,
+        f_psi=rng.uniform(0.005, 0.05), n_w=rng.uniform(5.0, 40.0), n_t=rng.uniform(5.0, 40.0),
+        g=9.81,
+    )  # fmt: skip
 
 
 @dataclass
