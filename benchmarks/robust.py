@@ -15,7 +15,7 @@ ridden with +-10 % parameter error on the thesis robot.
 
 The campaign runs on the simulator's compiled engine (two threads), self-contained: no
 campaign command is used. Run ``nice -n 10 python benchmarks/robust.py [--runs N]``; it
-writes ``benchmarks/robust_results.npz`` and a success-map figure beside it and ends with
+writes ``benchmarks/robust_results.json`` and success maps beside it and ends with
 one line of JSON.
 """
 
@@ -81,11 +81,20 @@ def causes(r: RideSet, env: Envelope) -> dict[str, float]:
     }
 
 
-def campaign(name: str, p: Parameters, motors: Any, env: Envelope, runs: int, seed: int,
-             which: tuple[str, ...], results: dict[str, Any]) -> dict[str, RideSet]:  # fmt: skip
-    rides = sample_rides(p, env, runs, seed)
+def campaign(
+    name: str,
+    p: Parameters,
+    motors: Any,
+    env: Envelope,
+    runs: dict[str, int],
+    seed: int,
+    results: dict[str, Any],
+) -> dict[str, RideSet]:
+    """Ride every controller named in ``runs`` that many times (seeded draws)."""
     out = {}
-    for cname, make in controllers(p, motors, which).items():
+    for cname, make in controllers(p, motors, tuple(runs)).items():
+        n = runs[cname]
+        rides = sample_rides(p, env, n, seed)
         t0 = time.perf_counter()
         r = run_rides(p, make, rides, env, motors)
         dt = time.perf_counter() - t0
@@ -95,13 +104,13 @@ def campaign(name: str, p: Parameters, motors: Any, env: Envelope, runs: int, se
         key = f"{name}/{env.name}/{cname}"
         results[key] = {
             **c,
-            "runs": runs,
+            "runs": n,
             "heading_error_p95": float(np.percentile(he, 95)) if len(he) else math.nan,
             "seconds": dt,
         }
         print(f"{key:40s} success {c['success']:.3f}  fell {c['fell_roll'] + c['fell_pitch']:.3f}"
               f"  heading {c['heading_unsettled']:.3f}  speed {c['speed_unsettled']:.3f}"
-              f"  ({runs} rides, {dt:.0f} s)", flush=True)  # fmt: skip
+              f"  ({n} rides, {dt:.0f} s)", flush=True)  # fmt: skip
     return out
 
 
@@ -138,30 +147,33 @@ def success_map(sets: dict[str, RideSet], env: Envelope, path: Path, title: str)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=2000, help="rides per envelope (thesis robot)")
+    ap.add_argument("--runs", type=int, default=2000, help="rides of the robust controller "
+                    "per envelope on the thesis robot")  # fmt: skip
+    ap.add_argument("--thesis-runs", type=int, default=2000, help="rides of each thesis "
+                    "controller per envelope")  # fmt: skip
     ap.add_argument("--other-runs", type=int, default=500, help="rides per other robot")
     ap.add_argument("--seed", type=int, default=2026)
     a = ap.parse_args()
     results: dict[str, Any] = {}
     thesis = preset("thesis")
     mot = motor_preset("thesis")
-    allc = ("robust", "scheduled_lqg", "fixed_lqg", "bangbang")
+    th = a.thesis_runs
+    every = {"robust": a.runs, "scheduled_lqg": th, "fixed_lqg": th, "bangbang": th}
     t0 = time.perf_counter()
-    e1 = campaign("thesis", thesis, mot, E1, a.runs, a.seed, allc, results)
-    e2 = campaign("thesis", thesis, mot, E2, a.runs, a.seed + 1, allc, results)
-    success_map(e1, E1, HERE / "robust_map_e1.png",
-                f"E1 success on the thesis robot ({a.runs} seeded full-plant rides each)")
-    success_map(e2, E2, HERE / "robust_map_e2.png",
-                f"E2 success on the thesis robot ({a.runs} seeded full-plant rides each)")
-    campaign("thesis+-10%", thesis, mot, replace(E1, parameter_error=0.1), a.other_runs,
-             a.seed + 2, ("robust",), results)  # fmt: skip
+    e1 = campaign("thesis", thesis, mot, E1, every, a.seed, results)
+    e2 = campaign("thesis", thesis, mot, E2, every, a.seed + 1, results)
+    for env, sets in ((E1, e1), (E2, e2)):
+        success_map(sets, env, HERE / f"robust_map_{env.name.lower()}.png",
+                    f"{env.name} success on the thesis robot (seeded full-plant rides)")  # fmt: skip
+    o = a.other_runs
+    campaign("thesis+-10%", thesis, mot, replace(E1, parameter_error=0.1), {"robust": o},
+             a.seed + 2, results)  # fmt: skip
+    pair = {"robust": o, "scheduled_lqg": max(o // 4, 1)}
     hobby = preset("hobby")
-    campaign("hobby", hobby, motor_limits(hobby), E1, a.other_runs, a.seed + 3,
-             ("robust", "scheduled_lqg"), results)  # fmt: skip
+    campaign("hobby", hobby, motor_limits(hobby), E1, pair, a.seed + 3, results)
     rnd = random_robot(a.seed)
-    campaign("random", rnd, motor_limits(rnd), E1, a.other_runs, a.seed + 4,
-             ("robust", "scheduled_lqg"), results)  # fmt: skip
-    np.savez(HERE / "robust_results.npz", results=json.dumps(results))
+    campaign("random", rnd, motor_limits(rnd), E1, pair, a.seed + 4, results)
+    (HERE / "robust_results.json").write_text(json.dumps(results, indent=1), encoding="utf-8")
     r1 = results["thesis/E1/robust"]
     print(json.dumps({
         "e1_success": r1["success"],
@@ -169,7 +181,9 @@ def main() -> None:
         "e1_heading_error_p95": r1["heading_error_p95"],
         "thesis_scheduled_e1_success": results["thesis/E1/scheduled_lqg"]["success"],
         "bangbang_e1_success": results["thesis/E1/bangbang"]["success"],
-        "runs_per_envelope": a.runs,
+        "e1_runs": a.runs,
+        "thesis_runs": th,
+        "e1_parameter_error_10pct_success": results["thesis+-10%/E1/robust"]["success"],
         "hobby_e1_success": results["hobby/E1/robust"]["success"],
         "random_e1_success": results["random/E1/robust"]["success"],
         "seconds": time.perf_counter() - t0,

@@ -12,7 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from unicyclist.cli.common import print_json
-from unicyclist.design.auto import AutoChoices, AutoDesign, UnrideableRobot, auto_design, dumps_design
+from unicyclist.design.auto import (
+    AutoChoices,
+    AutoDesign,
+    UnrideableRobot,
+    auto_design,
+    dumps_design,
+)
 from unicyclist.errors import DesignError
 from unicyclist.params import load, load_motor_limits, motor_preset, preset
 from unicyclist.sim.actuators import ACTUATOR_PRESETS
@@ -20,7 +26,7 @@ from unicyclist.sim.actuators import ACTUATOR_PRESETS
 __all__ = ["auto_summary", "run_auto"]
 
 
-def _sample_period(value: str | None, choices: AutoChoices, design: Any) -> AutoChoices:
+def _sample_period(value: str | None, choices: AutoChoices) -> AutoChoices:
     if value is None:
         return choices
     if value == "auto":
@@ -69,7 +75,7 @@ def run_auto(args: argparse.Namespace) -> int:
         motors = motor_preset("thesis")
     lags = ACTUATOR_PRESETS["thesis"]
     tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
-    choices = _sample_period(getattr(args, "sample_period", None), AutoChoices(), None)
+    choices = _sample_period(getattr(args, "sample_period", None), AutoChoices())
     if getattr(args, "sample_period", None) == "auto":
         from unicyclist.design.auto import choose_sample_period
 

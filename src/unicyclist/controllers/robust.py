@@ -124,7 +124,9 @@ STATE_NAMES: tuple[str, ...] = (
     "phi_dot_pred",  # roll-rate prediction for this sample (A.14 roll row), rad/s
 )
 """The controller's states, in order."""
-Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH, Z_PD = range(15)
+Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH, Z_PD = (
+    range(15)
+)
 NZ = len(STATE_NAMES)
 REFERENCE_NAMES: tuple[str, ...] = ("psi_c", "Omega_c")
 
@@ -373,9 +375,13 @@ class RobustController:
         tlag = max(tt, T)
         h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(
-            [np.log(d.knots), d.lateral_gains.ravel(), d.recovery_gains.ravel(),
-             d.yaw_model.ravel(),
-             d.longitudinal_gain.ravel()]  # fmt: skip
+            [
+                np.log(d.knots),
+                d.lateral_gains.ravel(),
+                d.recovery_gains.ravel(),
+                d.yaw_model.ravel(),
+                d.longitudinal_gain.ravel(),
+            ]
         )
         return np.ascontiguousarray(np.concatenate([h, body]), dtype=float)
 

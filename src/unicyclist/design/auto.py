@@ -48,10 +48,10 @@ from unicyclist.errors import DesignError
 from unicyclist.params import MotorLimits, Parameters, motor_limits
 
 __all__ = [
-    "UnrideableRobot",
     "AutoChoices",
     "AutoDesign",
     "LoopMargins",
+    "UnrideableRobot",
     "auto_design",
     "check_rideable",
     "choose_sample_period",
@@ -71,7 +71,6 @@ LATERAL_STATES: tuple[str, ...] = ("phi_dot", "phi", "psi_dot", "e_psi", "int_e_
 turntable motor torque)."""
 LONGITUDINAL_STATES: tuple[str, ...] = ("e_Omega", "theta_dot", "theta", "int_e_Omega", "a_w")
 """States of the longitudinal design model (``e_Omega = Omega - Omega_c``)."""
-
 
 
 class UnrideableRobot(DesignError):
@@ -286,7 +285,9 @@ def _dlqr(Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix) -> Matrix:
     try:
         P = scipy.linalg.solve_discrete_are(Phi, Gam, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(f"discrete Riccati equation has no stabilising solution ({exc})") from None
+        raise DesignError(
+            f"discrete Riccati equation has no stabilising solution ({exc})"
+        ) from None
     K = np.linalg.solve(R + Gam.T @ P @ Gam, Gam.T @ P @ Phi)
     if not np.all(np.isfinite(K)):
         raise DesignError("discrete LQ gain is not finite")
@@ -383,7 +384,9 @@ def _spectral_radius(M: Any) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def loop_margins(Phi: Matrix, Gam: Matrix, K: Matrix, point: str, wheel_speed: float) -> LoopMargins:
+def loop_margins(
+    Phi: Matrix, Gam: Matrix, K: Matrix, point: str, wheel_speed: float
+) -> LoopMargins:
     """Margins of the discrete loop ``x+ = Phi x + Gam u``, ``u = -k K x`` broken at u.
 
     Gain margins by bisection on the real factor k, the phase margin on a complex factor
@@ -624,7 +627,7 @@ def dumps_design(d: AutoDesign) -> str:
 
 def load_design(path: str | Path) -> AutoDesign:
     """Read a design file written by :func:`dumps_design` (margins are not stored)."""
-    from unicyclist.params import loads, loads_motor_limits
+    from unicyclist.params import loads_motor_limits
 
     pth = Path(path)
     try:
@@ -638,12 +641,8 @@ def load_design(path: str | Path) -> AutoDesign:
     rb = data.get("robust")
     if not isinstance(rb, dict):
         raise DesignError(f"{pth}: no [robust] table (write one with `unicyclist design --auto`)")
-    sub = {k: v for k, v in data.items() if k in ("parameters", "motors")}
-    import tomli_w
-
-    ptext = tomli_w.dumps(sub)
-    params = loads(ptext, source=str(pth))
-    motors = loads_motor_limits(ptext, source=str(pth))
+    params = Parameters.from_dict(data.get("parameters", {}), source=str(pth))
+    motors = loads_motor_limits(text, source=str(pth))
     ch = dict(rb.get("choices", {}))
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
