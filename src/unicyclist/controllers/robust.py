@@ -260,7 +260,7 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
                 uf = _sgn(ul) * fs * abs(ratio)
                 z[Z_STUCK] += 1.0
                 if z[Z_STUCK] >= c[C_FS_UP]:
-                    fs = min(1.2 * fs, fmax)  # the push did not free it: raise F_s
+                    fs = min(1.2 * fs, fmax)  # the push did not release it: raise F_s
                     z[Z_STUCK] = 0.0
             else:
                 z[Z_STUCK] = 0.0

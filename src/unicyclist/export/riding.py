@@ -122,3 +122,21 @@ register(
         "fig-6.6.1",
     )
 )
+
+
+def _robust(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
+    from unicyclist.controllers.robust import RobustController
+    from unicyclist.sim.scenario_robust import robust_design_for
+
+    return RobustController(robust_design_for(params, spec.sample_period))
+
+
+register(
+    RidingController(
+        "robust",
+        "robust riding controller (design --auto): scheduled discrete LQ with integral "
+        "action, yaw friction estimation and compensation every sample, recovery mode",
+        _robust,
+        "robust-ride",
+    )
+)

@@ -123,7 +123,11 @@ class Scenario:
 
 
 SCENARIOS: dict[str, Scenario] = {}
-PLUGIN_MODULES: list[str] = ["unicyclist.sim.scenario_bangbang", "unicyclist.sim.scenario_schedule"]
+PLUGIN_MODULES: list[str] = [
+    "unicyclist.sim.scenario_bangbang",
+    "unicyclist.sim.scenario_schedule",
+    "unicyclist.sim.scenario_robust",
+]
 """Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
 
 
