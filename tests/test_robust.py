@@ -224,3 +224,22 @@ def test_cli_design_auto_refuses_in_one_line(tmp_path):
 def test_cli_design_auto_bad_sample_period():
     r = _cli("design", "--auto", "--sample-period", "fast")
     assert r.returncode == 2 and "sample-period" in r.stderr
+
+
+def test_robust_ride_scenario_from_a_design_file(tmp_path, thesis_design):
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+
+    path = tmp_path / "design.toml"
+    path.write_text(dumps_design(thesis_design), encoding="utf-8")
+    r = scenarios.run(
+        "robust-ride",
+        preset("thesis"),
+        thesis_spec(),
+        duration=8.0,
+        friction=YawFriction(1.0, 1.5),
+        options={"design_file": str(path), "wheel_speed": 4.0},
+    )
+    assert r.stop_event is None
+    assert abs(r.state("psi")[-1] - 0.5) < 0.05
+    assert r.metadata["controller"]["name"] == "robust"
