@@ -23,7 +23,10 @@ from unicyclist.errors import UnicyclistError
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
-COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate", "export")
+COMMANDS: tuple[str, ...] = (
+    "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
+    "identify",
+)  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):
