@@ -249,7 +249,8 @@ def run_rides(
         ev_t = np.zeros(16)
         ev_c = np.zeros(16, dtype=np.int16)
         summ = np.zeros(engine.N_SUMMARY)
-        rows, _ = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summ)
+        Y = np.zeros((N, a["meas"].size))  # sensor readings (not used here)
+        rows, _ = run_one(*a.values(), True, X, Z, C, A, FF, MODE, ev_t, ev_c, summ, Y)
         status[i] = summ[0]
         mroll[i] = summ[3]
         if summ[0] == 0:
