@@ -13,6 +13,11 @@ step ``step(t, z, y, r, c, u)`` over flat float64 arrays
   friction estimation (chapter 6);
 * :mod:`~unicyclist.controllers.reference`: plain-Python references of the shared
   pieces, against which the compiled steps are tested.
+* :mod:`~unicyclist.controllers.robust`: the robust riding controller of an automatic
+  design (:mod:`unicyclist.design.auto`), gain-scheduled and anti-windup;
+* :mod:`~unicyclist.controllers.ekf` and :mod:`~unicyclist.controllers.nmpc`: an extended
+  Kalman filter and a nonlinear model-predictive controller on the full model, combined
+  into the station keeper of :mod:`~unicyclist.controllers.station`.
 
 The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrapped in a
 ``cfunc`` of :data:`~unicyclist.controllers.interface.CONTROLLER_SIG` for the engine):

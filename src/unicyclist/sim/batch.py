@@ -3,8 +3,8 @@
 :func:`run_batch` takes a prepared :class:`unicyclist.sim.loop.Simulation` and runs it
 for every row of the given arrays (scalars broadcast), in parallel over the machine's
 cores (numba ``prange``), keeping only the summary metrics of each run
-(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 12 numbers), so that 100,000 runs need
-about 10 MB. Long batches show a progress bar.
+(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 17 numbers), so that 100,000 runs need
+about 14 MB. Long batches show a progress bar.
 
 Parameter variations rebuild the plant only (the controller stays the one designed for
 the nominal robot: a robustness study); ``plant_for`` says how to build the plant for a
@@ -90,6 +90,7 @@ def run_batch(
     params: Sequence[Parameters] | None = None,
     plant_for: Callable[[Parameters], Plant] | None = None,
     initial: ArrayLike | None = None,
+    references: ArrayLike | None = None,
     runs: int = 1,
     chunk: int = 8192,
     progress: bool | None = None,
@@ -99,6 +100,8 @@ def run_batch(
     ``kinematic``/``stiction``: Coulomb friction levels, N m (default: the simulation's);
     ``seeds``: sensor-noise seeds; ``params``: robots (the plant rebuilt by ``plant_for``,
     or by the nonlinear model's parameter vector); ``initial``: rows of initial states.
+    ``references``: per-run reference tables, shape (runs, n_steps, n_references) in the
+    order of the controller's reference names (default: the simulation's, shared).
     ``progress``: show a progress bar (default: when the batch will take over 3 s).
     """
     R, arr = _broadcast(
@@ -123,6 +126,14 @@ def run_batch(
     else:
         X0 = sim.x0[None, :]
     plant, controller, loop, sensors, motors, _ = sim.engine_inputs()
+    REFS = loop.refs[None]
+    if references is not None:
+        REFS = np.ascontiguousarray(references, dtype=float)
+        if REFS.ndim != 3 or REFS.shape[1:] != loop.refs.shape or REFS.shape[0] not in (1, R):
+            raise SimulationError(
+                f"reference tables have shape {REFS.shape}, expected ({R}, "
+                f"{loop.refs.shape[0]}, {loop.refs.shape[1]})"
+            )
 
     def col(name: str, default: float) -> NDArray[np.float64]:
         v = arr.get(name)
@@ -179,6 +190,7 @@ def run_batch(
                 seeds=SEEDS[lo:hi],
                 PH=rows(PH_all, lo, hi),
                 GA=rows(GA_all, lo, hi),
+                refs=REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),
             )
             runner(
                 sim.plant.rhs, sim.controller.step, plant, controller.z0, loop, sensors, motors,

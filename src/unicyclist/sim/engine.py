@@ -81,6 +81,8 @@ class PlantData(NamedTuple):
     """Index of phi (falls in roll)."""
     psi_idx: int
     """Index of the heading psi (summary)."""
+    omega_idx: int
+    """Index of the wheel speed Omega (summary)."""
     exact: bool
     """Step the linear plant exactly by ``PH``, ``GA`` (see :func:`run_one`)."""
     PH: NDArray[np.float64]
@@ -113,6 +115,12 @@ class LoopData(NamedTuple):
     """(n_steps, n_references) references."""
     uff: NDArray[np.float64]
     """(n_steps, n_inputs) feed-forward torques."""
+    psi_ref: int
+    """Reference column of the heading command psi_c (-1: none)."""
+    omega_ref: int
+    """Reference column of the wheel-speed command Omega_c (-1: none)."""
+    settle_from: int
+    """First sample counted in the settled tracking errors."""
 
 
 class SensorData(NamedTuple):
@@ -172,6 +180,10 @@ class BatchRows(NamedTuple):
     seeds: NDArray[np.int64]
     PH: NDArray[np.float64]
     GA: NDArray[np.float64]
+    refs: NDArray[np.float64]
+    """(runs or 1, n_steps, n_references): per-run reference tables, or one shared by
+    all."""
+
 
 _V = types.float64[::1]
 RHS_SIG = types.void(_V, _V, _V, _V)
@@ -213,6 +225,11 @@ SUMMARY_FIELDS: tuple[str, ...] = (
     "stick_slip_events",  # number of friction mode changes
     "stuck_fraction",  # fraction of samples spent stuck
     "saturated_fraction",  # fraction of samples with a command at its limit
+    "max_abs_command_0",  # N m, largest |command| of the first plant input
+    "max_abs_command_1",  # N m, largest |command| of the second plant input
+    "settled_heading_error",  # rad, mean |psi_c - psi| from the settling sample on (NaN: none)
+    "settled_speed_error",  # rad/s, mean |Omega_c - Omega| from the settling sample on
+    "final_wheel_speed",  # rad/s, Omega at the end (NaN without a wheel-speed state)
 )
 N_SUMMARY = len(SUMMARY_FIELDS)
 
@@ -390,14 +407,22 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     ``Y`` receives the sensor readings the controller was given (noise and quantisation
     included; a fall's last row, which no sensor sampled, holds the true state).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
-    ``summary`` receives the :data:`SUMMARY_FIELDS`.
+    ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
+
+    Tracking: ``plant.omega_idx`` is the wheel-speed state, ``loop.psi_ref`` /
+    ``loop.omega_ref`` the reference columns of the heading and wheel-speed commands
+    (-1: none); the settled
+    errors are the means of |psi_c - psi| and |Omega_c - Omega| over the sample instants
+    from ``loop.settle_from`` on (NaN when the run stopped before).
     """
     p, x0, yaw, fidx = plant.p, plant.x0, plant.yaw, plant.fidx
     pitch_idx, roll_idx, psi_idx = plant.pitch_idx, plant.roll_idx, plant.psi_idx
+    omega_idx = plant.omega_idx
     exact, PH, GA = plant.exact, plant.PH, plant.GA
     cp, z0 = controller.c, controller.z0
     T, n_steps, n_sub = loop.T, loop.n_steps, loop.n_sub
     pitch_limit, roll_limit, refs, uff = loop.pitch_limit, loop.roll_limit, loop.refs, loop.uff
+    psi_ref, omega_ref, settle_from = loop.psi_ref, loop.omega_ref, loop.settle_from
     meas, noise_std, quant, seed = sensors.meas, sensors.noise_std, sensors.quant, sensors.seed
     limits, tau = motors.limits, motors.tau
     Fk, Fs = friction.kinematic, friction.stiction
@@ -441,6 +466,11 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     sum_c0 = 0.0
     sum_c1 = 0.0
     max_c = 0.0
+    max_c0 = 0.0
+    max_c1 = 0.0
+    sum_he = 0.0
+    sum_se = 0.0
+    n_set = 0
     status = 0
     t_end = 0.0
     mode = FREE
@@ -521,6 +551,16 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         for j in range(m):
             if j != fidx:
                 max_c = max(max_c, abs(cmd[j]))
+        if m > 0:
+            max_c0 = max(max_c0, abs(cmd[0]))
+        if m > 1:
+            max_c1 = max(max_c1, abs(cmd[1]))
+        if k >= settle_from:
+            n_set += 1
+            if psi_ref >= 0 and psi_idx >= 0:
+                sum_he += abs(r[psi_ref] - x[psi_idx])
+            if omega_ref >= 0 and omega_idx >= 0:
+                sum_se += abs(r[omega_ref] - x[omega_idx])
         if sat:
             n_sat += 1
         if mode == STUCK:
@@ -682,6 +722,12 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     summary[9] = n_trans
     summary[10] = n_stuck / ns
     summary[11] = n_sat / ns
+    summary[12] = max_c0
+    summary[13] = max_c1
+    summary[14] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    ok_w = n_set > 0 and omega_ref >= 0 and omega_idx >= 0
+    summary[15] = sum_se / n_set if ok_w else np.nan
+    summary[16] = x[omega_idx] if omega_idx >= 0 else np.nan
     return rows, n_ev
 
 
@@ -689,12 +735,15 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
 def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
     """Many runs in parallel (summary only): row ``i`` of each array of ``rows``
     (:class:`BatchRows`: plant parameters, controller constants, initial state, friction
-    levels, seed, transition matrices) defines run ``i``; ``plant`` gives the indices
-    (its own arrays are not used), ``summaries[i]`` receives run ``i``'s summary."""
+    levels, seed, transition matrices, reference table) defines run ``i``; ``plant``
+    gives the indices (its own arrays are not used), ``loop`` the timing and limits (its
+    ``refs`` are replaced by the run's table), ``summaries[i]`` receives run ``i``'s
+    summary."""
     R = rows.X0.shape[0]
     n = rows.X0.shape[1]
     m = motors.limits.size
     nz = z0.size
+    n_tables = rows.refs.shape[0]  # 1: one table shared by all runs
     for i in nb.prange(R):
         out = Recording(
             False, np.empty((0, n)), np.empty((0, nz)), np.empty((0, m)), np.empty((0, m)),
@@ -703,10 +752,14 @@ def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
         )  # fmt: skip
         pl = PlantData(
             rows.P[i], rows.X0[i], plant.yaw, plant.fidx, plant.pitch_idx, plant.roll_idx,
-            plant.psi_idx, plant.exact, rows.PH[i], rows.GA[i],
+            plant.psi_idx, plant.omega_idx, plant.exact, rows.PH[i], rows.GA[i],
+        )  # fmt: skip
+        lp = LoopData(
+            loop.T, loop.n_steps, loop.n_sub, loop.pitch_limit, loop.roll_limit,
+            rows.refs[i % n_tables], loop.uff, loop.psi_ref, loop.omega_ref, loop.settle_from,
         )  # fmt: skip
         sens = SensorData(sensors.meas, sensors.noise_std, sensors.quant, rows.seeds[i])
         run_one(
-            rhs, ctrl, pl, ControllerData(rows.CP[i], z0), loop, sens, motors,
+            rhs, ctrl, pl, ControllerData(rows.CP[i], z0), lp, sens, motors,
             FrictionData(rows.FK[i], rows.FS[i]), out,
         )  # fmt: skip

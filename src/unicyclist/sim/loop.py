@@ -50,6 +50,9 @@ class LoopSettings:
     """``"auto"``: a linear plant without motor lags steps exactly (zero-order-hold
     transition matrices per friction mode), others by Runge-Kutta substeps;
     ``"rk4"``: Runge-Kutta substeps for every plant."""
+    settle_time: float = 3.0
+    """Final stretch of a run over which the summary's settled heading and wheel-speed
+    errors are averaged, s."""
 
     def __post_init__(self) -> None:
         for name in ("sample_period", "pitch_limit", "roll_limit"):
@@ -62,6 +65,9 @@ class LoopSettings:
             or (self.substeps < 1)
         ):
             raise SimulationError(f"substeps = {self.substeps!r} must be a positive integer")
+        st = self.settle_time
+        if isinstance(st, bool) or not isinstance(st, int | float) or not st >= 0:
+            raise SimulationError(f"settle_time = {st!r} s must be a number >= 0")
         if self.integrator not in ("auto", "rk4"):
             raise SimulationError(f"integrator = {self.integrator!r}: expected 'auto' or 'rk4'")
 
@@ -73,6 +79,7 @@ class LoopSettings:
             "roll_limit": self.roll_limit,
             "event_capacity": self.event_capacity,
             "integrator": self.integrator,
+            "settle_time": self.settle_time,
         }
 
     @classmethod
@@ -203,6 +210,7 @@ class Simulation:
                 pitch_idx=p.index("theta"),
                 roll_idx=p.index("phi"),
                 psi_idx=p.index("psi"),
+                omega_idx=p.index("Omega"),
                 exact=self.exact,
                 PH=PH,
                 GA=GA,
@@ -216,6 +224,9 @@ class Simulation:
                 roll_limit=s.roll_limit,
                 refs=self.references,
                 uff=self.feedforward,
+                psi_ref=_position(self.controller.reference_names, "psi_c"),
+                omega_ref=_position(self.controller.reference_names, "Omega_c"),
+                settle_from=max(0, self.n_steps - round(s.settle_time / s.sample_period)),
             ),
             engine.SensorData(
                 meas=np.arange(p.n, dtype=np.int64),
@@ -226,6 +237,10 @@ class Simulation:
             engine.MotorData(limits=lim, tau=tau),
             engine.FrictionData(kinematic=self.friction.kinematic, stiction=self.friction.stiction),
         )
+
+
+def _position(names: tuple[str, ...], name: str) -> int:
+    return names.index(name) if name in names else -1
 
 
 def _signal_table(

@@ -6,8 +6,16 @@ reruns one; each family is one module that registers its scenarios when imported
 * :mod:`~unicyclist.sim.scenarios.thesis`: chapters 3 and 4, the friction cases;
 * :mod:`~unicyclist.sim.scenarios.bangbang`: chapter 6, ``fig-6.6.1``;
 * :mod:`~unicyclist.sim.scenarios.schedule_ramp`: chapter 5, ``schedule-ramp``;
+* :mod:`~unicyclist.sim.scenarios.ride`: ``ride``, any riding controller of
+  :mod:`unicyclist.sim.riders` at a commanded wheel speed (what campaigns vary);
+* :mod:`~unicyclist.sim.scenarios.robust`: ``robust-ride``, the robust controller of an
+  automatic design;
 * :mod:`~unicyclist.sim.scenarios.excite`: ``excite``, a ride that excites the modes for
   identification.
+
+:mod:`~unicyclist.sim.scenarios.station` (station keeping at rest and stop-and-hold with
+the nonlinear MPC) runs through the sample-by-sample loop of :mod:`unicyclist.sim.station`
+rather than the registry, and is imported only where it is used.
 
 Typical use::
 
@@ -22,6 +30,7 @@ from __future__ import annotations
 # each family registers its scenarios on import, in this order (``--list`` shows it)
 from unicyclist.sim.scenarios import thesis
 from unicyclist.sim.scenarios import bangbang, schedule_ramp
+from unicyclist.sim.scenarios import ride, robust
 from unicyclist.sim.scenarios import excite
 
 # isort: on
@@ -52,6 +61,8 @@ __all__ = [
     "names",
     "register",
     "rerun",
+    "ride",
+    "robust",
     "run",
     "schedule_ramp",
     "thesis",
