@@ -15,7 +15,7 @@ from unicyclist.controllers.station import StationKeeper, stop_and_hold_plan
 from unicyclist.errors import DesignError, SimulationError
 from unicyclist.linear import full
 from unicyclist.mechanics.casadi_model import full_rhs_casadi
-from unicyclist.mechanics.models import FULL_STATES, full_model, param_vector
+from unicyclist.mechanics.models import NONLINEAR_STATES, full_model, param_vector
 from unicyclist.sim.actuators import actuator_preset
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import prepare, simulate
@@ -23,7 +23,7 @@ from unicyclist.sim.plants import nonlinear_plant
 from unicyclist.sim.sensors import SensorConfig
 from unicyclist.sim.station import run_python_loop
 
-I = {n: i for i, n in enumerate(FULL_STATES)}
+I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
 
 
 def test_casadi_model_equals_generated_numba_model(thesis):

@@ -3,7 +3,7 @@
 The sensors of chapter 2 measure the wheel and turntable rates (tachometers), pitch and
 roll (inclinometers), the three body rates (gyros) and the heading; nothing measures
 where the contact point is. The filter propagates all twelve states of
-:data:`unicyclist.mechanics.models.FULL_STATES` through the exact discrete model (the
+:data:`unicyclist.mechanics.models.NONLINEAR_STATES` through the exact discrete model (the
 same RK4 step as the predictive controller, with the smoothed Coulomb friction), so the
 contact point ``x, y`` (and the wheel and turntable angles) are integrated from the
 estimated wheel rate and heading: dead reckoning, whose covariance grows without bound.
@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from unicyclist.controllers.nmpc import discrete_step
 from unicyclist.errors import ControllerError
-from unicyclist.mechanics.models import FULL_STATES
+from unicyclist.mechanics.models import NONLINEAR_STATES
 from unicyclist.params import Parameters
 
 __all__ = ["EKFSettings", "StationEKF"]
@@ -52,8 +52,8 @@ class EKFSettings:
 
     def __post_init__(self) -> None:
         for k, v in self.process_std.items():
-            if k not in FULL_STATES:
-                raise ControllerError(f"EKF process noise for {k!r}: not one of {FULL_STATES}")
+            if k not in NONLINEAR_STATES:
+                raise ControllerError(f"EKF process noise for {k!r}: not one of {NONLINEAR_STATES}")
             if not (math.isfinite(v) and v >= 0):
                 raise ControllerError(f"EKF process noise for {k!r} = {v!r} must be >= 0")
 
@@ -92,22 +92,22 @@ class StationEKF:
     ) -> None:
         s = settings or EKFSettings()
         for k in measured:
-            if k not in FULL_STATES:
-                raise ControllerError(f"measured state {k!r} is not one of {FULL_STATES}")
-        n = len(FULL_STATES)
+            if k not in NONLINEAR_STATES:
+                raise ControllerError(f"measured state {k!r} is not one of {NONLINEAR_STATES}")
+        n = len(NONLINEAR_STATES)
         self.n = n
         F = discrete_step(params, sample_period, substeps, kinematic_friction)
         x = ca.SX.sym("x", n)
         u = ca.SX.sym("u", 2)
         xn = F(x, u)
         self._f = ca.Function("ekf_predict", [x, u], [xn, ca.jacobian(xn, x)])
-        self.idx = np.array([FULL_STATES.index(k) for k in measured], dtype=int)
+        self.idx = np.array([NONLINEAR_STATES.index(k) for k in measured], dtype=int)
         self.H = np.eye(n)[self.idx]
         self.R = np.diag([max(float(v), 1e-6) ** 2 for v in measured.values()])
-        self.Q = np.diag([float(s.process_std.get(k, 0.0)) ** 2 for k in FULL_STATES])
+        self.Q = np.diag([float(s.process_std.get(k, 0.0)) ** 2 for k in NONLINEAR_STATES])
         self.P0 = np.eye(n) * s.initial_std**2
         for k in ("x", "y"):
-            self.P0[FULL_STATES.index(k), FULL_STATES.index(k)] = 1e-12
+            self.P0[NONLINEAR_STATES.index(k), NONLINEAR_STATES.index(k)] = 1e-12
         self.x = np.zeros(n)
         self.P = self.P0.copy()
 

@@ -37,14 +37,14 @@ from numpy.typing import NDArray
 
 from unicyclist.errors import ControllerError
 from unicyclist.mechanics.casadi_model import full_rhs_casadi
-from unicyclist.mechanics.models import FULL_STATES, param_vector
+from unicyclist.mechanics.models import NONLINEAR_STATES, param_vector
 from unicyclist.params import Parameters
 
 __all__ = ["MPCSettings", "MPCSolution", "StationMPC", "discrete_step"]
 
 Array = NDArray[np.float64]
 
-_I = {n: i for i, n in enumerate(FULL_STATES)}
+_I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class MPCSettings:
             raise ControllerError(f"MPC substeps = {self.substeps!r} must be a positive integer")
         for k, v in self.state_weights.items():
             if k not in _I:
-                raise ControllerError(f"MPC state weight {k!r} is not one of {FULL_STATES}")
+                raise ControllerError(f"MPC state weight {k!r} is not one of {NONLINEAR_STATES}")
             if not (math.isfinite(v) and v >= 0):
                 raise ControllerError(f"MPC state weight {k!r} = {v!r} must be >= 0")
 
@@ -128,7 +128,7 @@ def discrete_step(
     """
     f = full_rhs_casadi()
     p = param_vector(params)
-    x = ca.SX.sym("x", len(FULL_STATES))
+    x = ca.SX.sym("x", len(NONLINEAR_STATES))
     u = ca.SX.sym("u", 2)
 
     def rhs(xx: Any) -> Any:
@@ -187,7 +187,7 @@ class StationMPC:
                 raise ControllerError(f"MPC needs a positive finite torque limit for {k}, got {v!r}")
             lim.append(float(v))
         self.limits = np.array(lim)
-        n, N = len(FULL_STATES), s.intervals
+        n, N = len(NONLINEAR_STATES), s.intervals
         self.n, self.N = n, N
         F = discrete_step(params, s.interval, s.substeps, kinematic_friction, s.friction_smoothing)
         self.step_function = F
@@ -314,7 +314,7 @@ def _linearisation(
     """``(x, u) -> (F, dF/dx, dF/du)`` of one interval; compiled once per process when
     ``compiled``."""
     F = discrete_step(params, h, substeps, kinematic, eps)
-    x = ca.SX.sym("x", len(FULL_STATES))
+    x = ca.SX.sym("x", len(NONLINEAR_STATES))
     u = ca.SX.sym("u", 2)
     xn = F(x, u)
     jit: dict[str, Any] = {}
@@ -356,7 +356,7 @@ class RealTimeMPC:
         self.settings = s
         self.exact = StationMPC(params, limits, kinematic_friction, s)
         self.limits = self.exact.limits
-        n, N = len(FULL_STATES), s.intervals
+        n, N = len(NONLINEAR_STATES), s.intervals
         self.n, self.N = n, N
         self._lin = _linearisation(
             params, s.interval, s.substeps, float(kinematic_friction), s.friction_smoothing,

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from unicyclist.controllers.ekf import EKFSettings, StationEKF
 from unicyclist.controllers.nmpc import MPCSettings, RealTimeMPC, StationMPC
 from unicyclist.errors import ControllerError
-from unicyclist.mechanics.models import FULL_STATES
+from unicyclist.mechanics.models import NONLINEAR_STATES
 from unicyclist.params import Parameters
 
 if TYPE_CHECKING:
@@ -40,7 +40,7 @@ MEASURED_STATES: tuple[str, ...] = (
 )  # fmt: skip
 """States with a sensor in chapter 2 (tachometers, gyros, inclinometers, heading)."""
 
-_I = {n: i for i, n in enumerate(FULL_STATES)}
+_I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
 
 
 @dataclass(frozen=True)
@@ -175,7 +175,7 @@ class StationKeeper:
         xh = self.ekf.x
         self.estimates.append(xh.copy())
         if self.k % self.every == 0:
-            ref = np.zeros(len(FULL_STATES))
+            ref = np.zeros(len(NONLINEAR_STATES))
             ref[_I["Omega"]] = self.plan.wheel_speed(t)
             holding = self.plan.hold(t)
             if holding:

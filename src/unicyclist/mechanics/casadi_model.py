@@ -3,7 +3,7 @@
 The symbolic Kane derivation of :mod:`unicyclist.mechanics.derive` is turned into CasADi
 expressions (``sympy.lambdify`` with CasADi's functions), so that an optimiser sees
 exactly the plant the simulator integrates: the same mass matrix, forcing and
-kinematics, in the state order of :data:`unicyclist.mechanics.models.FULL_STATES`. The
+kinematics, in the state order of :data:`unicyclist.mechanics.models.NONLINEAR_STATES`. The
 accelerations come from a symbolic linear solve of ``M u_dot = f`` (appendix 1, A.12
 before its expansion), and CasADi differentiates the result exactly by algorithmic
 differentiation.
@@ -20,7 +20,7 @@ import casadi as ca
 import sympy as sp
 
 from unicyclist.mechanics.derive import derive
-from unicyclist.mechanics.models import FULL_STATES, INPUTS
+from unicyclist.mechanics.models import INPUTS, NONLINEAR_STATES
 from unicyclist.params import FIELD_NAMES
 
 __all__ = ["full_rhs_casadi"]
@@ -41,7 +41,7 @@ def full_rhs_casadi() -> Any:
     Returns
     -------
     casadi.Function
-        Inputs ``x`` (12, :data:`~unicyclist.mechanics.models.FULL_STATES`), ``u`` (3,
+        Inputs ``x`` (12, :data:`~unicyclist.mechanics.models.NONLINEAR_STATES`), ``u`` (3,
         :data:`~unicyclist.mechanics.models.INPUTS`: ``Gamma_w``, ``Gamma_t``, ``F``) and
         ``p`` (19, :data:`unicyclist.params.FIELD_NAMES`); output ``xdot`` (12). It equals
         :func:`unicyclist.mechanics.generated.equations.full_rhs` to rounding error.
@@ -52,7 +52,7 @@ def full_rhs_casadi() -> Any:
     small-angle expansion.
     """
     eq = derive(exact=True)
-    names = list(FULL_STATES)
+    names = list(NONLINEAR_STATES)
     xs = [sp.Symbol(n) for n in names]
     us = list(eq.inputs)
     ps = [eq.params[k] for k in FIELD_NAMES]

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from unicyclist.controllers.lti import zero_controller
 from unicyclist.errors import SimulationError
 from unicyclist.mechanics.generated.equations import full_rhs
-from unicyclist.mechanics.models import FULL_STATES, INPUTS
+from unicyclist.mechanics.models import INPUTS, NONLINEAR_STATES
 from unicyclist.params import Parameters
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
@@ -51,10 +51,10 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-LAGGED_STATES: tuple[str, ...] = (*FULL_STATES, "Gamma_w_applied", "Gamma_t_applied")
+LAGGED_STATES: tuple[str, ...] = (*NONLINEAR_STATES, "Gamma_w_applied", "Gamma_t_applied")
 """States of :func:`lagged_full_plant`: the full model's, then the applied motor torques."""
 
-_NX = len(FULL_STATES)
+_NX = len(NONLINEAR_STATES)
 
 
 @nb.cfunc(engine.RHS_SIG, cache=True)
@@ -125,7 +125,7 @@ class StationRun:
 
     def drift(self) -> Array:
         """Distance of the contact point from its start at each sample, m."""
-        ix, iy = FULL_STATES.index("x"), FULL_STATES.index("y")
+        ix, iy = NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")
         return np.hypot(self.states[:, ix] - self.states[0, ix],
                         self.states[:, iy] - self.states[0, iy])  # fmt: skip
 
@@ -156,7 +156,7 @@ def run_python_loop(
     duration
         Run length, s.
     x0
-        Initial state (12 entries, :data:`unicyclist.mechanics.models.FULL_STATES`).
+        Initial state (12 entries, :data:`unicyclist.mechanics.models.NONLINEAR_STATES`).
     friction, sensors, actuators, settings
         As for :func:`unicyclist.sim.loop.prepare`.
     seed
@@ -178,7 +178,7 @@ def run_python_loop(
     """
     x0 = np.asarray(x0, float)
     if x0.shape != (_NX,) or not np.all(np.isfinite(x0)):
-        raise SimulationError(f"initial state must be {_NX} finite values {FULL_STATES}")
+        raise SimulationError(f"initial state must be {_NX} finite values {NONLINEAR_STATES}")
     act = actuators or ActuatorConfig()
     sens = sensors or SensorConfig()
     plant = lagged_full_plant(params, act)
@@ -194,7 +194,7 @@ def run_python_loop(
     loop_d = loop_d._replace(n_sub=n_sub, n_steps=1, uff=uff, refs=np.zeros((1, 0)))
     sensors_d = sensors_d._replace(seed=-1, noise_std=np.zeros(plant.n), quant=np.zeros(plant.n))
     lim = np.array([act.limits.get("Gamma_w", math.inf), act.limits.get("Gamma_t", math.inf)])
-    std, q = sens.arrays(FULL_STATES)
+    std, q = sens.arrays(NONLINEAR_STATES)
     rng = np.random.default_rng(seed)
     n_steps = max(1, round(duration / T))
     X = np.zeros((n_steps + 1, _NX))
@@ -205,8 +205,8 @@ def run_python_loop(
            np.zeros(engine.N_SUMMARY), np.zeros((3, sensors_d.meas.size))]  # fmt: skip
     if controller_initial is None:
         controller_initial = x0.copy()
-        controller_initial[FULL_STATES.index("x")] = 0.0
-        controller_initial[FULL_STATES.index("y")] = 0.0
+        controller_initial[NONLINEAR_STATES.index("x")] = 0.0
+        controller_initial[NONLINEAR_STATES.index("y")] = 0.0
     controller.reset(np.asarray(controller_initial, float))
     events: list[str] = []
     fell = False

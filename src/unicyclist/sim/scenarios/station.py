@@ -34,7 +34,7 @@ import numpy as np
 from unicyclist.controllers.nmpc import MPCSettings
 from unicyclist.controllers.station import StationKeeper, hold_here, stop_and_hold_plan
 from unicyclist.errors import SimulationError
-from unicyclist.mechanics.models import FULL_STATES
+from unicyclist.mechanics.models import NONLINEAR_STATES
 from unicyclist.params import Parameters
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
 from unicyclist.sim.friction import YawFriction
@@ -62,7 +62,7 @@ STATION_PRESETS: dict[str, dict[str, float]] = {
 }
 """Torque limits (N m, motor side) and yaw friction (N m at the contact) per robot."""
 
-_I = {n: i for i, n in enumerate(FULL_STATES)}
+_I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ def station_keeping(
         Of :class:`unicyclist.controllers.station.StationKeeper`.
     """
     rng = np.random.default_rng(seed)
-    x0 = np.zeros(len(FULL_STATES))
+    x0 = np.zeros(len(NONLINEAR_STATES))
     x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
     x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
     ctrl = StationKeeper(
@@ -230,7 +230,7 @@ def stop_and_hold(
         raise SimulationError(f"stop-and-hold speed = {speed!r} rad/s must be finite, nonzero")
     plan = stop_and_hold_plan(speed, ride, decelerate, hold, accelerate)
     duration = ride + decelerate + hold + accelerate + ride_off
-    x0 = np.zeros(len(FULL_STATES))
+    x0 = np.zeros(len(NONLINEAR_STATES))
     x0[_I["Omega"]] = speed
     ctrl = StationKeeper(
         setup.params, setup.limits, setup.sensors, setup.settings.sample_period,
