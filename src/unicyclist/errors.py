@@ -5,6 +5,8 @@ from __future__ import annotations
 
 __all__ = [
     "DesignError",
+    "OutputBusy",
+    "OutputError",
     "ParameterError",
     "ScheduleError",
     "SimulationError",
@@ -30,3 +32,11 @@ class ScheduleError(UnicyclistError):
 
 class SimulationError(UnicyclistError):
     """A simulation set up with inconsistent or non-physical settings."""
+
+
+class OutputError(UnicyclistError):
+    """An output path that cannot be written, or would replace something it must not."""
+
+
+class OutputBusy(OutputError):
+    """An output folder or file that another run is writing at the moment."""

@@ -1,12 +1,21 @@
-"""``unicyclist reproduce``: the report that puts the thesis's numbers beside ours."""
+"""``unicyclist reproduce``: the report that puts the thesis's numbers beside ours.
+
+The report folder is built beside ``--out`` and swapped in whole when complete
+(:mod:`unicyclist.atomic`), under a lock that keeps a second run out
+(:mod:`unicyclist.outlock`): a kill leaves the previous report, complete.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
+from unicyclist.atomic import recover, staged_folder
+from unicyclist.cli.checks import check_out_folder
 from unicyclist.cli.common import add_params_option, params_from, spec_from
+from unicyclist.outlock import output_lock
 
 __all__ = ["register", "run"]
 
@@ -19,7 +28,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "every number the thesis publishes with what this project computes.",
     )
     p.add_argument(
-        "--out", metavar="DIR", default="report", help="output folder (default: report/)"
+        "--out",
+        metavar="DIR",
+        default="report",
+        help="output folder (default: report/); replaced whole when the report is complete",
     )
     add_params_option(p)
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
@@ -28,13 +40,31 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    params, spec = params_from(args), spec_from(args)
+    out = check_out_folder(args.out)
+    with output_lock(out):
+        recover(out)
+        check_out_folder(str(out))
+        with staged_folder(out, "report") as stage:
+            report = _build(stage, params, spec, args.quick)
+    c = report.counts()
+    total = sum(c.values())
+    print(
+        f"{total} published numbers: {c['match']} match, {c['misprint']} misprints, "
+        f"{c['read-off-plot']} read off plots, {c['differs']} differ (explained in the notes)"
+    )
+    print(f"report: {out / 'index.html'}")
+    print(f"values: {out / 'values.json'}")
+    sys.stdout.flush()
+    return 0
+
+
+def _build(stage: Path, params: Any, spec: Any, quick: bool) -> Any:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from unicyclist.report.build import SECTIONS, build_report
 
-    params, spec = params_from(args), spec_from(args)
-    out = Path(args.out)
     console = Console(stderr=True)
     with Progress(
         TextColumn("[bold]reproduce[/bold] {task.description}"),
@@ -53,15 +83,6 @@ def run(args: argparse.Namespace) -> int:
             done["n"] += 1
             progress.update(task, description=name)
 
-        report = build_report(out, params, spec, quick=args.quick, progress=step)
+        report = build_report(stage, params, spec, quick=quick, progress=step)
         progress.advance(task)
-    c = report.counts()
-    total = sum(c.values())
-    print(
-        f"{total} published numbers: {c['match']} match, {c['misprint']} misprints, "
-        f"{c['read-off-plot']} read off plots, {c['differs']} differ (explained in the notes)"
-    )
-    print(f"report: {report.index}")
-    print(f"values: {out / 'values.json'}")
-    sys.stdout.flush()
-    return 0
+    return report

@@ -4,20 +4,38 @@ Writes into ``--out`` (default ``sim-SCENARIO``): ``SCENARIO.png`` (on a nonline
 with the linear plant's response beside it where the scenario compares them),
 ``data.csv`` (a ``time`` column and one per quantity), ``data.nc`` (the same with the
 parameters, design, scenario and settings as attributes) and ``events.json``.
+
+The folder is built beside its place and swapped in whole when the run is done
+(:mod:`unicyclist.atomic`), under a lock that keeps a second run out
+(:mod:`unicyclist.outlock`). Every setting, option and the output folder are checked
+before the simulation starts. The seed of the sensor noise is drawn when not given and
+recorded, so ``--rerun DIR`` repeats a run byte for byte. A run that falls writes its
+files, says ``FELL: ...`` on standard error and exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
+from unicyclist.atomic import recover, staged_folder
+from unicyclist.cli.checks import (
+    check_out_folder,
+    finite_arg,
+    nonnegative_arg,
+    positive_arg,
+    seed_arg,
+)
 from unicyclist.cli.common import add_params_option, params_from, spec_from
-from unicyclist.errors import SimulationError
+from unicyclist.errors import SimulationError, UnicyclistError
+from unicyclist.outlock import output_lock
+from unicyclist.seeds import resolve_seed
 
-__all__ = ["register", "run"]
+__all__ = ["fall_message", "register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,8 +58,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="plant: linear (as the thesis), thesis (A.12, nonlinear in yaw rate) or full "
         "(fully nonlinear); default: the scenario's",
     )
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
-    p.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise")
+    p.add_argument("--duration", type=positive_arg, metavar="S", help="simulated time, s")
+    p.add_argument(
+        "--seed",
+        type=seed_arg,
+        metavar="N",
+        help="seed of the sensor noise, 0 <= N < 2**63 (default: drawn, printed and "
+        "recorded, so that the run can be repeated)",
+    )
     p.add_argument(
         "--sensors",
         choices=("ideal", "thesis"),
@@ -50,18 +74,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--friction",
-        type=float,
+        type=nonnegative_arg,
         metavar="NM",
         help="kinematic (Coulomb) yaw friction at the contact, N m (default: the scenario's)",
     )
     p.add_argument(
         "--stiction-ratio",
-        type=float,
-        default=1.5,
+        type=finite_arg,
+        default=None,
         metavar="R",
-        help="stiction / kinematic friction (default 1.5, as 6.6 assumes)",
+        help="stiction / kinematic friction of --friction, >= 1 (default 1.5, as 6.6 assumes)",
     )
-    p.add_argument("--out", metavar="DIR", help="output folder (default: sim-SCENARIO)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output folder (default: sim-SCENARIO); replaced whole when the run succeeds",
+    )
+    p.add_argument(
+        "--rerun",
+        metavar="FILE",
+        help="repeat the run recorded in a result's data.nc (or its folder) exactly",
+    )
     seen: set[str] = set()
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
@@ -72,11 +105,156 @@ def register(sub: argparse._SubParsersAction) -> None:
                 "--" + opt.name.replace("_", "-"),
                 dest=f"opt_{opt.name}",
                 metavar=opt.name.upper(),
-                type=opt.type,
+                type=finite_arg if opt.type is float else opt.type,
                 default=None,
                 help=opt.help + f" (default {opt.default})",
             )
     p.set_defaults(func=run)
+
+
+def _scenario_options(args: argparse.Namespace, sc: Any, all_options: list[Any]) -> dict[str, Any]:
+    """The scenario options given; one that this scenario does not take is an error."""
+    own = {o.name for o in sc.options}
+    options: dict[str, Any] = {}
+    for opt in all_options:
+        v = getattr(args, f"opt_{opt.name}", None)
+        if v is None:
+            continue
+        flag = "--" + opt.name.replace("_", "-")
+        if opt.name not in own:
+            takes = [n for n in _option_owners(opt.name)]
+            raise SimulationError(
+                f"{flag} does not apply to scenario {sc.name!r} (it is an option of "
+                f"{', '.join(takes)})"
+            )
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SimulationError(f"{flag} = {v!r} must be a finite number")
+        options[opt.name] = v
+    return options
+
+
+def _option_owners(name: str) -> list[str]:
+    from unicyclist.sim import scenarios
+
+    return [n for n in scenarios.names() if any(o.name == name for o in scenarios.get(n).options)]
+
+
+def _all_options() -> list[Any]:
+    from unicyclist.sim import scenarios
+
+    seen: dict[str, Any] = {}
+    for name in scenarios.names():
+        for opt in scenarios.get(name).options:
+            seen.setdefault(opt.name, opt)
+    return list(seen.values())
+
+
+def _from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """Everything the run needs, checked, from the command line (no computation)."""
+    from unicyclist.sim import scenarios
+
+    if not args.scenario:
+        raise SimulationError("name a scenario, or use --list to see them")
+    sc = scenarios.get(args.scenario)
+    kind = args.plant or sc.default_plant
+    if kind not in sc.plants:
+        raise SimulationError(
+            f"scenario {sc.name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
+        )
+    if args.stiction_ratio is not None and args.friction is None:
+        raise SimulationError(
+            "--stiction-ratio applies only with --friction (the scenario's own friction, "
+            "if any, has its own ratio)"
+        )
+    friction = None
+    if args.friction is not None:
+        from unicyclist.sim.friction import YawFriction
+
+        ratio = 1.5 if args.stiction_ratio is None else args.stiction_ratio
+        friction = YawFriction.from_ratio(args.friction, ratio)
+    options = _scenario_options(args, sc, _all_options())
+    duration = args.duration
+    params = params_from(args)
+    spec = spec_from(args)
+    check_history_memory_for(duration, spec.sample_period)
+    sensors = None
+    if args.sensors != "ideal":
+        from unicyclist.sim.sensors import sensor_preset
+
+        sensors = sensor_preset(args.sensors, params)
+    seed = resolve_seed(args.seed)
+    return {
+        "name": sc.name,
+        "params": params,
+        "spec": spec,
+        "friction_given": friction is not None,
+        "kw": {
+            "plant": kind,
+            "duration": duration,
+            "seed": seed,
+            "friction": friction,
+            "sensors": sensors,
+            "options": options,
+        },
+    }
+
+
+def check_history_memory_for(duration: float | None, sample_period: float) -> None:
+    """Refuse a duration whose history would not fit in memory (before any design)."""
+    if duration is None:
+        return
+    from unicyclist.memory import check_history_memory
+
+    check_history_memory(round(duration / sample_period) + 2, 10, what=f"--duration {duration:g} s")
+
+
+def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
+    """The settings recorded in a result's data.nc (``--rerun``)."""
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.results import load_netcdf
+
+    given = [
+        flag
+        for flag, v in (
+            ("SCENARIO", args.scenario),
+            ("--params", args.params),
+            ("--design", args.design),
+            ("--plant", args.plant),
+            ("--duration", args.duration),
+            ("--seed", args.seed),
+            ("--friction", args.friction),
+            ("--stiction-ratio", args.stiction_ratio),
+            ("--sensors", None if args.sensors == "ideal" else args.sensors),
+        )
+        if v is not None
+    ]
+    given += [
+        "--" + o.name.replace("_", "-")
+        for o in _all_options()
+        if getattr(args, f"opt_{o.name}", None) is not None
+    ]
+    if given:
+        raise SimulationError(
+            f"--rerun repeats the recorded settings; {given[0]} cannot be given with it"
+        )
+    path = Path(args.rerun)
+    if path.is_dir():
+        path = path / "data.nc"
+    if not path.is_file():
+        raise SimulationError(f"--rerun {args.rerun!r}: no such file (a result's data.nc)")
+    try:
+        meta = load_netcdf(path).metadata
+    except SimulationError as exc:
+        raise SimulationError(f"{path}: {exc}") from None
+    except (OSError, ValueError, KeyError) as exc:
+        raise SimulationError(
+            f"{path}: not a result written by 'unicyclist simulate' ({exc})"
+        ) from None
+    try:
+        name, params, spec, kw = scenarios.recorded_arguments(meta)
+    except UnicyclistError as exc:
+        raise SimulationError(f"{path}: {exc}") from None
+    return {"name": name, "params": params, "spec": spec, "kw": kw}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -88,56 +266,47 @@ def run(args: argparse.Namespace) -> int:
             plants = "/".join(sc.plants)
             print(f"{name}  [{plants}]  {sc.summary}")
         return 0
-    if not args.scenario:
-        raise SimulationError("name a scenario, or use --list to see them")
-    sc = scenarios.get(args.scenario)
-    params = params_from(args)
-    spec = spec_from(args)
-    kind = args.plant or sc.default_plant
-    if kind not in sc.plants:
+    setup = _from_recording(args) if args.rerun else _from_args(args)
+    sc = scenarios.get(setup["name"])
+    out = check_out_folder(args.out or f"sim-{sc.name}")
+    with output_lock(out):
+        recover(out)
+        check_out_folder(str(out))
+        return _simulate(sc, setup, out)
+
+
+def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
+    from unicyclist.sim import scenarios
+
+    params, spec, kw = setup["params"], setup["spec"], setup["kw"]
+    sim = scenarios.build(sc.name, params, spec, **kw)
+    if setup.get("friction_given") and (
+        sim.plant.index("psi_dot") < 0 or sim.plant.input_index("F") < 0
+    ):
         raise SimulationError(
-            f"scenario {sc.name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
+            f"--friction does not apply to scenario {sc.name!r}: its plant ({sim.plant.kind}) "
+            "has no yaw motion for the contact friction to act on"
         )
-    friction = None
-    if args.friction is not None:
-        from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import simulate
 
-        friction = YawFriction.from_ratio(args.friction, args.stiction_ratio)
-    sensors = None
-    if args.sensors != "ideal":
-        from unicyclist.sim.sensors import sensor_preset
-
-        sensors = sensor_preset(args.sensors, params)
-    options: dict[str, Any] = {}
-    for opt in sc.options:
-        v = getattr(args, f"opt_{opt.name}", None)
-        if v is not None:
-            options[opt.name] = v
-    common = {
-        "duration": args.duration,
-        "seed": args.seed,
-        "friction": friction,
-        "sensors": sensors,
-        "options": options,
-    }
-    result = scenarios.run(sc.name, params, spec, plant=kind, **common)
+    result = simulate(sim)
+    kind = kw["plant"]
     runs = {kind: result}
     if kind != "linear" and sc.compare_linear and "linear" in sc.plants:
-        runs = {"linear": scenarios.run(sc.name, params, spec, plant="linear", **common), **runs}
+        runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}), **runs}
 
-    out = Path(args.out or f"sim-{sc.name}")
-    out.mkdir(parents=True, exist_ok=True)
     from unicyclist.sim.figures import plot_scenario
 
     fig = plot_scenario(sc, runs)
-    png = out / f"{sc.name}.png"
-    fig.savefig(png, dpi=110, bbox_inches="tight")
-    import matplotlib.pyplot as plt
+    names = [f"{sc.name}.png", "data.csv", "data.nc", "events.json"]
+    with staged_folder(out, "simulate") as stage:
+        fig.savefig(stage / names[0], dpi=110, bbox_inches="tight")
+        import matplotlib.pyplot as plt
 
-    plt.close(fig)
-    result.to_csv(out / "data.csv")
-    result.to_netcdf(out / "data.nc")
-    result.write_events(out / "events.json")
+        plt.close(fig)
+        result.to_csv(stage / "data.csv")
+        result.to_netcdf(stage / "data.nc")
+        result.write_events(stage / "events.json")
     stop = result.stop_event
     status = "completed" if stop is None else f"stopped: {stop.kind} at t = {stop.time:.3f} s"
     print(
@@ -145,17 +314,27 @@ def run(args: argparse.Namespace) -> int:
             {
                 "scenario": sc.name,
                 "plant": kind,
+                "seed": kw["seed"],
                 "status": status,
                 "events": len(result.events),
-                "files": [
-                    str(png),
-                    str(out / "data.csv"),
-                    str(out / "data.nc"),
-                    str(out / "events.json"),
-                ],
+                "files": [str(out / n) for n in names],
             },
             indent=1,
         ),
         file=sys.stdout,
     )
+    if stop is not None:
+        print(fall_message(stop, sim.settings), file=sys.stderr)
+        return 1
     return 0
+
+
+def fall_message(stop: Any, settings: Any) -> str:
+    """One line saying how a run ended early: ``FELL: roll past 45 deg at t = 0.300 s``."""
+    if stop.kind == "fall_pitch":
+        what = f"pitch past {math.degrees(settings.pitch_limit):g} deg"
+    elif stop.kind == "fall_roll":
+        what = f"roll past {math.degrees(settings.roll_limit):g} deg"
+    else:
+        return f"DIVERGED: the state became non-finite at t = {stop.time:.3f} s"
+    return f"FELL: {what} at t = {stop.time:.3f} s"

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
+from unicyclist.seeds import check_seed, engine_seed
 from unicyclist.sim import engine
 from unicyclist.sim.loop import Simulation
 from unicyclist.sim.plants import Plant, params_vector
@@ -132,8 +133,14 @@ def run_batch(
     FS = col("stiction", sim.friction.stiction)
     if np.any(FS < FK) or np.any(FK < 0):
         raise SimulationError("batch friction levels need 0 <= kinematic <= stiction")
-    seed0 = -1 if sim.seed is None else sim.seed
-    SEEDS = np.broadcast_to(np.asarray(arr.get("seeds", seed0), np.int64), (R,)).copy()
+    raw = arr.get("seeds")
+    if raw is None:
+        SEEDS = np.full(R, -1 if sim.seed is None else sim.seed, np.int64)
+        ENGINE_SEEDS = np.full(R, engine_seed(sim.seed), np.int64)
+    else:
+        given = [check_seed(s.item() if hasattr(s, "item") else s) for s in np.ravel(raw)]
+        SEEDS = np.broadcast_to(np.asarray(given, np.int64), (R,)).copy()
+        ENGINE_SEEDS = np.array([engine_seed(int(s)) for s in SEEDS], np.int64)
     plants_list: list[Plant] | None = None
     if params is not None:
         if plant_for is not None:
@@ -173,7 +180,7 @@ def run_batch(
             runner(
                 a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
                 rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"],
-                a["uff"], a["meas"], a["noise_std"], a["quant"], SEEDS[lo:hi], a["limits"],
+                a["uff"], a["meas"], a["noise_std"], a["quant"], ENGINE_SEEDS[lo:hi], a["limits"],
                 a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
                 a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],
                 rows(PH_all, lo, hi), rows(GA_all, lo, hi), out[lo:hi],

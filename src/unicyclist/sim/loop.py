@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from unicyclist.errors import SimulationError
+from unicyclist.errors import SimulationError, UnicyclistError
+from unicyclist.memory import check_history_memory
+from unicyclist.seeds import check_seed, engine_seed
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.controllers import BoundController, Controller, zoh
@@ -169,7 +171,7 @@ class Simulation:
             "meas": np.arange(p.n, dtype=np.int64),
             "noise_std": std,
             "quant": q,
-            "seed": -1 if self.seed is None else int(self.seed),
+            "seed": engine_seed(self.seed),
             "limits": lim,
             "tau": tau,
             "yaw": p.index("psi_dot"),
@@ -237,6 +239,12 @@ def prepare(
     ):
         raise SimulationError(f"duration = {duration!r} s must be a positive number")
     n_steps = max(1, round(duration / T))
+    if seed is not None:
+        try:
+            seed = check_seed(seed)
+        except UnicyclistError as exc:
+            raise SimulationError(str(exc)) from None
+    check_history_memory(n_steps, plant.n + 2 * plant.m + 4, what=f"duration {duration:g} s")
     bound = controller if isinstance(controller, BoundController) else controller.bind(plant)
     if isinstance(initial, np.ndarray):
         x0 = np.ascontiguousarray(initial, dtype=float)
@@ -272,6 +280,7 @@ def simulate(sim: Simulation) -> SimulationResult:
     a = sim.engine_args()
     N = sim.n_steps + 2
     n, m, nz = sim.plant.n, sim.plant.m, sim.controller.initial_state.size
+    check_history_memory(N, n + nz + 2 * m + 2, what=f"duration {sim.duration:g} s")
     X = np.zeros((N, n))
     Z = np.zeros((N, nz))
     C = np.zeros((N, m))

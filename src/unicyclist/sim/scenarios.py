@@ -46,6 +46,7 @@ __all__ = [
     "ScenarioContext",
     "get",
     "names",
+    "recorded_arguments",
     "register",
     "rerun",
     "run",
@@ -189,6 +190,20 @@ def run(
 def rerun(metadata: dict[str, Any]) -> SimulationResult:
     """Run again the scenario recorded in a result's metadata (e.g. read back from a
     NetCDF file with :func:`unicyclist.sim.results.load_netcdf`)."""
+    name, params, spec, kw = recorded_arguments(metadata)
+    return run(name, params, spec, **kw)
+
+
+def recorded_arguments(
+    metadata: dict[str, Any],
+) -> tuple[str, Parameters, DesignSpec, dict[str, Any]]:
+    """``(name, params, spec, keywords)`` of :func:`run` that repeat a recorded run.
+
+    Raises
+    ------
+    SimulationError
+        When the metadata lacks an entry or holds invalid values.
+    """
     from unicyclist.design.spec import LateralSpec, LongitudinalSpec
 
     try:
@@ -203,21 +218,21 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
         st = {k: v for k, v in metadata["settings"].items() if k in _SETTINGS_KEYS}
         sens = metadata["sensors"]
         act = metadata["actuators"]
-        return run(
-            sc["name"],
-            params,
-            spec,
-            plant=metadata["plant"]["kind"],
-            duration=metadata["duration"],
-            seed=metadata["seed"],
-            friction=YawFriction(**metadata["friction"]),
-            sensors=SensorConfig(noise_std=sens["noise_std"], resolution=sens["resolution"]),
-            actuators=ActuatorConfig(limits=act["limits"], time_constants=act["time_constants"]),
-            settings=LoopSettings(**st),
-            options=sc.get("options", {}),
-        )
+        kw = {
+            "plant": sc.get("plant", metadata["plant"]["kind"]),
+            "duration": metadata["duration"],
+            "seed": metadata["seed"],
+            "friction": YawFriction(**metadata["friction"]),
+            "sensors": SensorConfig(noise_std=sens["noise_std"], resolution=sens["resolution"]),
+            "actuators": ActuatorConfig(limits=act["limits"], time_constants=act["time_constants"]),
+            "settings": LoopSettings(**st),
+            "options": sc.get("options", {}),
+        }
+        return sc["name"], params, spec, kw
     except KeyError as exc:
         raise SimulationError(f"the recorded run lacks {exc.args[0]!r}; cannot rerun it") from None
+    except TypeError as exc:
+        raise SimulationError(f"the recorded run holds invalid settings ({exc})") from None
 
 
 _SETTINGS_KEYS = ("sample_period", "substeps", "pitch_limit", "roll_limit", "event_capacity",
@@ -262,7 +277,7 @@ def build(
     sim = sc.build(ctx)
     sim.metadata.update(
         {
-            "scenario": {"name": sc.name, "title": sc.title, "options": opts},
+            "scenario": {"name": sc.name, "title": sc.title, "plant": kind, "options": opts},
             "parameters": params.to_dict(),
             "design_spec": spec.to_dict(),
         }

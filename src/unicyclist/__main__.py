@@ -1,0 +1,3 @@
+from unicyclist.cli import main
+
+raise SystemExit(main())

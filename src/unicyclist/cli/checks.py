@@ -1,0 +1,116 @@
+"""Checks of command-line values, made while parsing, before any work starts.
+
+Each ``*_arg`` function is an ``argparse`` type: it turns the text into a value or
+raises :class:`argparse.ArgumentTypeError`, which the parser prints in one line with
+exit status 2. Output paths are checked by :func:`check_out_folder` and
+:func:`check_out_file` before the computation, so that a run never does its work only
+to fail at writing it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+from unicyclist.errors import OutputError, UnicyclistError
+from unicyclist.seeds import parse_seed
+
+__all__ = [
+    "check_out_file",
+    "check_out_folder",
+    "finite_arg",
+    "nonnegative_arg",
+    "positive_arg",
+    "positive_int_arg",
+    "seed_arg",
+]
+
+
+def _number(text: str) -> float:
+    t = text.strip()
+    if len(t) > 64:
+        raise argparse.ArgumentTypeError(f"{t[:20]}... is not a number of sensible size")
+    try:
+        v = float(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return v
+
+
+def finite_arg(text: str) -> float:
+    """A finite float."""
+    return _number(text)
+
+
+def positive_arg(text: str) -> float:
+    """A finite float > 0."""
+    v = _number(text)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
+
+
+def nonnegative_arg(text: str) -> float:
+    """A finite float >= 0."""
+    v = _number(text)
+    if not v >= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be zero or positive")
+    return v
+
+
+def positive_int_arg(text: str) -> int:
+    """An integer >= 1 (at most 10**6)."""
+    t = text.strip()
+    if not t.lstrip("+").isdigit() or len(t) > 12:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive integer")
+    v = int(t)
+    if not 1 <= v <= 10**6:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer from 1 to 1000000")
+    return v
+
+
+def seed_arg(text: str) -> int:
+    """An integer seed in [0, 2**63)."""
+    try:
+        return parse_seed(text)
+    except UnicyclistError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def check_out_folder(path: str, option: str = "--out") -> Path:
+    """The absolute result folder after :func:`unicyclist.atomic.check_target`."""
+    from unicyclist.atomic import check_target
+
+    return check_target(path, option)
+
+
+def check_out_file(path: str, option: str = "--out", *, suffixes: tuple[str, ...] = ()) -> Path:
+    """Check that a single output file can be written at ``path`` (before the work).
+
+    Raises
+    ------
+    OutputError
+        When the name has a wrong suffix, names a folder, or its folder is not writable.
+    """
+    raw = str(path)
+    if not raw.strip():
+        raise OutputError(f"{option} is empty; give a file name")
+    target = Path(os.path.abspath(raw))
+    if suffixes and target.suffix.lower() not in suffixes:
+        raise OutputError(f"{option} {raw!r}: the file name must end in {' or '.join(suffixes)}")
+    if target.is_dir():
+        raise OutputError(f"{option} {raw!r} is a folder; give a file name")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise OutputError(f"{option} {raw!r} is not writable")
+    anc = target.parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise OutputError(f"{option} {raw!r}: {anc} is not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {raw!r}: the folder {anc} is not writable")
+    return target
