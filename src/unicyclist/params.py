@@ -124,8 +124,17 @@ class Parameters:
                 raise ParameterError(
                     f"{source}: parameter {k!r} = {v!r} is not a number ({_DOC[k]})"
                 )
-            values[k] = float(v)
-        return cls(**values)
+            try:
+                values[k] = float(v)
+            except OverflowError:
+                raise ParameterError(
+                    f"{source}: parameter {k!r} = {str(v)[:12]}... ({len(str(v))} digits) is "
+                    f"too large for a floating-point number ({_DOC[k]})"
+                ) from None
+        try:
+            return cls(**values)
+        except ParameterError as exc:
+            raise ParameterError(f"{source}: {exc}") from None
 
 
 FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Parameters))
@@ -265,5 +274,8 @@ def dumps(params: Parameters) -> str:
 
 
 def save(params: Parameters, path: str | Path) -> None:
-    """Write parameters to a TOML file that :func:`load` reads back exactly."""
-    Path(path).write_text(dumps(params), encoding="utf-8")
+    """Write parameters to a TOML file that :func:`load` reads back exactly (atomically:
+    a temporary file renamed into place)."""
+    from unicyclist.atomic import write_text
+
+    write_text(path, dumps(params))

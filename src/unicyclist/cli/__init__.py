@@ -18,8 +18,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from collections.abc import Sequence
 from typing import NoReturn
 
-from unicyclist.errors import UnicyclistError
-
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
@@ -52,19 +50,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
+    """Run the command line; returns the exit status (see :mod:`unicyclist.cli.exits`)."""
+    from unicyclist.cli.exits import guarded
+
+    def call() -> int:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
         return int(args.func(args) or 0)
-    except UnicyclistError as exc:
-        print(f"unicyclist: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("unicyclist: interrupted", file=sys.stderr)
-        return 130
+
+    return guarded(call)
 
 
 if __name__ == "__main__":  # pragma: no cover

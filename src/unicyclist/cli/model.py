@@ -18,7 +18,7 @@ from unicyclist.cli.common import add_params_option, pairs, params_from, print_j
 from unicyclist.linear import check_operating_point
 from unicyclist.params import Parameters
 
-__all__ = ["MODELS", "model_summary", "register", "run"]
+__all__ = ["MODELS", "matrix_table", "model_summary", "register", "run"]
 
 MODELS: tuple[str, ...] = ("full", "thesis", "linear")
 
@@ -93,6 +93,31 @@ def _fmt_c(z: list[float]) -> str:
     return f"{re:.5g}" if abs(im) < 1e-12 else f"{re:.5g}{im:+.5g}j"
 
 
+def matrix_table(
+    states_: list[str], inputs: list[str], A: list[list[float]], B: list[list[float]]
+) -> list[str]:
+    """Lines of the ``A | B`` table; every column as wide as its widest entry, and at
+    least two spaces between columns, whatever the size of the numbers."""
+    cells_a = [[f"{v:.5g}" for v in row] for row in A]
+    cells_b = [[f"{v:.5g}" for v in row] for row in B]
+
+    def widths(head: list[str], cells: list[list[str]]) -> list[int]:
+        return [max([len(h)] + [len(r[j]) for r in cells]) + 2 for j, h in enumerate(head)]
+
+    wa, wb = widths(states_, cells_a), widths(inputs, cells_b)
+    label = max(len(s) for s in states_) + 2
+    head = " " * label + "".join(f"{s:>{w}}" for s, w in zip(states_, wa, strict=True))
+    head += "  |" + "".join(f"{s:>{w}}" for s, w in zip(inputs, wb, strict=True))
+    lines = [head]
+    for name, ra, rb in zip(states_, cells_a, cells_b, strict=True):
+        line = f"{name + chr(39):>{label}}" + "".join(
+            f"{c:>{w}}" for c, w in zip(ra, wa, strict=True)
+        )
+        line += "  |" + "".join(f"{c:>{w}}" for c, w in zip(rb, wb, strict=True))
+        lines.append(line)
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     out = model_summary(args)
     if args.json:
@@ -103,13 +128,7 @@ def run(args: argparse.Namespace) -> int:
         f"Linearisation of the {names[out['model']]} at Omega_o = {out['wheel_speed']:g} rad/s, "
         f"eta_dot_o = {out['turntable_speed']:g} rad/s  (x' = A x + B u)"
     )
-    width = 11
-    head = " " * 11 + "".join(f"{s:>{width}}" for s in out["states"])
-    head += "  |" + "".join(f"{s:>{width}}" for s in out["inputs"])
-    print(head)
-    for name, arow, brow in zip(out["states"], out["A"], out["B"], strict=True):
-        line = f"{name + chr(39):>10} " + "".join(f"{v:>{width}.5g}" for v in arow)
-        line += "  |" + "".join(f"{v:>{width}.5g}" for v in brow)
+    for line in matrix_table(out["states"], out["inputs"], out["A"], out["B"]):
         print(line)
     print("eigenvalues of A: " + ", ".join(_fmt_c(z) for z in out["eigenvalues"]))
     return 0

@@ -15,6 +15,7 @@ from typing import Any
 from unicyclist.atomic import recover, staged_folder
 from unicyclist.cli.checks import check_out_folder
 from unicyclist.cli.common import add_params_option, params_from, spec_from
+from unicyclist.errors import UnicyclistError
 from unicyclist.outlock import output_lock
 
 __all__ = ["register", "run"]
@@ -36,17 +37,45 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_params_option(p)
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     p.add_argument("--quick", action="store_true", help="coarser grids and shorter runs")
+    p.add_argument(
+        "--sections",
+        metavar="LIST",
+        help="build only these report sections, comma-separated (default: all; "
+        "'--sections list' names them)",
+    )
     p.set_defaults(func=run)
 
 
+def _sections(text: str | None) -> list[str] | None:
+    from unicyclist.report.build import SECTIONS
+
+    if text is None:
+        return None
+    if text.strip() == "list":
+        print("\n".join(SECTIONS))
+        return []
+    chosen = [s.strip() for s in text.split(",") if s.strip()]
+    for s in chosen:
+        if s not in SECTIONS:
+            raise UnicyclistError(
+                f"--sections: no report section {s!r}; sections: {', '.join(SECTIONS)}"
+            )
+    if not chosen:
+        raise UnicyclistError("--sections is empty; name at least one section")
+    return [s for s in SECTIONS if s in chosen]
+
+
 def run(args: argparse.Namespace) -> int:
+    sections = _sections(args.sections)
+    if sections == []:
+        return 0
     params, spec = params_from(args), spec_from(args)
     out = check_out_folder(args.out)
     with output_lock(out):
         recover(out)
         check_out_folder(str(out))
         with staged_folder(out, "report") as stage:
-            report = _build(stage, params, spec, args.quick)
+            report = _build(stage, params, spec, args.quick, sections)
     c = report.counts()
     total = sum(c.values())
     print(
@@ -59,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _build(stage: Path, params: Any, spec: Any, quick: bool) -> Any:
+def _build(stage: Path, params: Any, spec: Any, quick: bool, sections: list[str] | None) -> Any:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -74,7 +103,7 @@ def _build(stage: Path, params: Any, spec: Any, quick: bool) -> Any:
         console=console,
         disable=not console.is_terminal,
     ) as progress:
-        task = progress.add_task("", total=len(SECTIONS))
+        task = progress.add_task("", total=len(sections or SECTIONS))
         done = {"n": 0}
 
         def step(name: str) -> None:
@@ -83,6 +112,6 @@ def _build(stage: Path, params: Any, spec: Any, quick: bool) -> Any:
             done["n"] += 1
             progress.update(task, description=name)
 
-        report = build_report(stage, params, spec, quick=quick, progress=step)
+        report = build_report(stage, params, spec, sections=sections, quick=quick, progress=step)
         progress.advance(task)
     return report

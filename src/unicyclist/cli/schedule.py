@@ -1,8 +1,12 @@
 """``unicyclist schedule``: the lateral gain schedule over wheel speed (chapter 5).
 
 Without ``--eval`` it builds the schedule and writes the coefficient tables (``--out``,
-TOML or JSON by extension) or prints a summary; with ``--eval W`` it prints what the
-schedule gives at wheel speed W.
+TOML or JSON by extension, written atomically under a lock) or prints a summary; with
+``--eval W`` it prints what the schedule gives at wheel speed W.
+
+The schedule is checked against exact designs between its knots; when its error exceeds
+``--tolerance`` it is not written (exit status 1, ``INACCURATE: ...`` on standard error)
+unless ``--force`` is given, which writes it and still exits with status 1.
 """
 
 from __future__ import annotations
@@ -10,14 +14,23 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
+from unicyclist.atomic import write_text
+from unicyclist.cli.checks import check_out_file, finite_arg, positive_arg
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
 from unicyclist.design.schedule import build_schedule
 from unicyclist.errors import ScheduleError
+from unicyclist.outlock import output_lock
 
-__all__ = ["register", "run"]
+__all__ = ["DEFAULT_TOLERANCE", "MAX_POINTS", "accuracy_verdict", "register", "run"]
+
+DEFAULT_TOLERANCE = 0.01
+"""Largest relative error between the knots accepted without --force (1 %)."""
+MAX_POINTS = 2000
+"""Most grid points (each is one exact discrete design)."""
 
 
 def register(subparsers: Any) -> None:
@@ -35,13 +48,30 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--range",
         nargs=2,
-        type=float,
+        type=finite_arg,
         metavar=("LO", "HI"),
         default=(0.5, 20.0),
         help="wheel-speed domain in rad/s, LO > 0 (default: 0.5 20)",
     )
     p.add_argument(
-        "--points", type=int, default=40, help="grid points, geometric spacing (default 40)"
+        "--points",
+        type=int,
+        default=40,
+        help="grid points, geometric spacing, 4 to 2000 (default 40)",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=positive_arg,
+        default=DEFAULT_TOLERANCE,
+        metavar="REL",
+        help="largest relative error of the schedule against exact designs between the "
+        f"knots, gains and model alike (default {DEFAULT_TOLERANCE:g}); above it the "
+        "schedule is refused (exit status 1)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write a schedule that misses --tolerance anyway (with a warning, exit status 1)",
     )
     p.add_argument(
         "--form",
@@ -57,7 +87,7 @@ def register(subparsers: Any) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument("--out", metavar="FILE", help="write the tables (.toml or .json)")
     out.add_argument(
-        "--eval", type=float, metavar="W", help="print the schedule at wheel speed W (rad/s)"
+        "--eval", type=finite_arg, metavar="W", help="print the schedule at wheel speed W (rad/s)"
     )
     p.set_defaults(func=run)
 
@@ -94,11 +124,21 @@ def _toml(table: dict[str, Any], prefix: str = "") -> str:
 def run(args: argparse.Namespace) -> int:
     params = params_from(args)
     spec = spec_from(args)
-    lo, hi = args.range
+    if not 4 <= args.points <= MAX_POINTS:
+        raise ScheduleError(f"--points {args.points} must be an integer >= 4 and <= {MAX_POINTS}")
+    if args.force and args.eval is not None:
+        raise ScheduleError("--force applies to writing or summarising a schedule, not to --eval")
+    out = None
     if args.out is not None:
-        suffix = Path(args.out).suffix.lower()
-        if suffix not in (".toml", ".json"):
-            raise ScheduleError(f"--out {args.out!r}: the file name must end in .toml or .json")
+        out = check_out_file(args.out, suffixes=(".toml", ".json"))
+    if out is None:
+        return _run(args, params, spec, None)
+    with output_lock(out):
+        return _run(args, params, spec, out)
+
+
+def _run(args: argparse.Namespace, params: Any, spec: Any, out: Path | None) -> int:
+    lo, hi = args.range
     sched = build_schedule(
         params,
         spec,
@@ -124,15 +164,27 @@ def run(args: argparse.Namespace) -> int:
         return 0
     table: dict[str, Any] = {"schedule": sched.to_table()}
     acc = sched.accuracy
+    verdict = None
     if acc is not None:
         table["schedule"]["accuracy"] = {
             "max_rel_error_gains": acc.worst_gain_rel_error,
             "max_rel_error_model": acc.worst_model_rel_error,
+            "tolerance": args.tolerance,
             "note": "largest error against exact designs at the geometric midpoints of "
             "the knot intervals, relative to each gain's largest magnitude (to the "
             "largest element of Phi or Gamma for the model)",
         }
-    if args.out is None:
+        verdict = accuracy_verdict(
+            acc.worst_gain_rel_error, acc.worst_model_rel_error, args.tolerance
+        )
+    if verdict is not None and out is not None and not args.force:
+        print(
+            f"INACCURATE: {verdict}; nothing written (more --points, a narrower --range, "
+            "or --force to write it anyway)",
+            file=sys.stderr,
+        )
+        return 1
+    if out is None:
         print_json(
             {
                 "domain": list(sched.domain),
@@ -143,12 +195,30 @@ def run(args: argparse.Namespace) -> int:
                 "accuracy": table["schedule"].get("accuracy"),
             }
         )
+        if verdict is not None:
+            print(f"INACCURATE: {verdict}", file=sys.stderr)
+            return 1
         return 0
-    path = Path(args.out)
-    text = _toml(table) if path.suffix.lower() == ".toml" else json.dumps(table, indent=1)
-    try:
-        path.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise ScheduleError(f"cannot write {str(path)!r}: {exc}") from None
-    print(f"wrote {path} ({len(sched.knots)} knots, domain {lo:g} to {hi:g} rad/s)")
+    text = _toml(table) if out.suffix.lower() == ".toml" else json.dumps(table, indent=1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text(out, text)
+    print(f"wrote {args.out} ({len(sched.knots)} knots, domain {lo:g} to {hi:g} rad/s)")
+    if verdict is not None:
+        print(f"INACCURATE: {verdict}; written anyway (--force)", file=sys.stderr)
+        return 1
     return 0
+
+
+def accuracy_verdict(gain_error: float, model_error: float, tolerance: float) -> str | None:
+    """None when both errors are within ``tolerance``, else one line saying which is not."""
+    worst = []
+    if not gain_error <= tolerance:
+        worst.append(f"gain error {gain_error:.3g}")
+    if not model_error <= tolerance:
+        worst.append(f"model error {model_error:.3g}")
+    if not worst:
+        return None
+    return (
+        f"the schedule's {' and '.join(worst)} between the knots exceed the tolerance "
+        f"{tolerance:g} (relative)"
+    )

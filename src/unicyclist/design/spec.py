@@ -47,6 +47,10 @@ def _matrix(value: Any, name: str, shape: tuple[int, int], *, definite: str) -> 
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise DesignError(f"{name} = {value!r} is not a numeric matrix") from None
+    except OverflowError:
+        raise DesignError(
+            f"{name} holds a number too large for floating point (finite values expected)"
+        ) from None
     if a.ndim == 0:
         a = a * np.eye(shape[0]) if shape[0] == shape[1] else a
     if a.ndim == 1 and a.shape[0] == shape[0] and shape[0] == shape[1]:
@@ -68,7 +72,13 @@ def _matrix(value: Any, name: str, shape: tuple[int, int], *, definite: str) -> 
 def _scalar(value: Any, name: str, *, positive: bool = False, nonzero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DesignError(f"{name} = {value!r} is not a number")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise DesignError(
+            f"{name} = {str(value)[:12]}... ({len(str(value))} digits) is too large for a "
+            "floating-point number"
+        ) from None
     if not math.isfinite(v):
         raise DesignError(f"{name} = {v!r} must be finite")
     if positive and v <= 0:
