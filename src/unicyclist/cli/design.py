@@ -1,4 +1,11 @@
-"""``unicyclist design``: the longitudinal and lateral designs of chapters 3 and 4."""
+"""``unicyclist design``: the longitudinal and lateral designs of chapters 3 and 4.
+
+Each loop is judged twice: as the continuous loop of the design, and as the loop that
+runs, the compensator discretised at the sample period with a zero-order hold and the
+motor lags where asked (:func:`unicyclist.design.sampled.sampled_closed_loop`). A loop
+is STABLE only when both are; otherwise ``UNSTABLE: ...`` goes to standard error and
+the exit status is 1.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +17,7 @@ import numpy as np
 from unicyclist.cli.common import add_params_option, pairs, params_from, print_json, spec_from
 from unicyclist.design.lateral import LateralDesign, design_lateral
 from unicyclist.design.longitudinal import LongitudinalDesign, design_longitudinal
+from unicyclist.design.sampled import sampled_closed_loop
 from unicyclist.linear import check_operating_point
 
 __all__ = ["design_summary", "register", "run"]
@@ -30,6 +38,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="W",
         help="lateral design wheel speed Omega_o, rad/s (default: the design file's, 2.0)",
     )
+    p.add_argument(
+        "--actuators",
+        choices=("ideal", "thesis"),
+        default="ideal",
+        help="motors in the implemented loop: ideal (no lag) or thesis (the 2.2.1 "
+        "mechanical time constants); default: ideal",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.set_defaults(func=run)
 
@@ -46,7 +61,7 @@ def _long(d: LongitudinalDesign) -> dict[str, Any]:
             "closed_loop_poles": pairs(d.outer_loop_poles),
             "closed_loop_poles_with_filter": pairs(d.closed_loop_poles),
         },
-        "stable": d.stable,
+        "continuous_stable": d.stable,
     }
 
 
@@ -64,7 +79,19 @@ def _lat(d: LateralDesign) -> dict[str, Any]:
             "closed_loop_poles": pairs(d.heading_loop_poles),
             "closed_loop_poles_with_filter": pairs(d.closed_loop_poles),
         },
-        "stable": d.stable,
+        "continuous_stable": d.stable,
+    }
+
+
+def _implemented(d: Any, T: float, taus: dict[str, float]) -> dict[str, Any]:
+    loop = sampled_closed_loop(d.plant, d.compensator, T, time_constants=taus)
+    return {
+        "sample_period": loop.sample_period,
+        "motor_time_constants": loop.time_constants,
+        "spectral_radius": loop.spectral_radius,
+        "eigenvalues": pairs(loop.eigenvalues),
+        "equivalent_poles": pairs(loop.equivalent_poles),
+        "stable": loop.stable,
     }
 
 
@@ -75,7 +102,16 @@ def design_summary(args: argparse.Namespace) -> dict[str, Any]:
         spec = spec.with_wheel_speed(args.wheel_speed)
     lon = design_longitudinal(params, spec.longitudinal)
     lat = design_lateral(params, spec.lateral)
-    return {"longitudinal": _long(lon), "lateral": _lat(lat)}
+    taus: dict[str, float] = {}
+    if getattr(args, "actuators", "ideal") != "ideal":
+        from unicyclist.sim.actuators import actuator_preset
+
+        taus = dict(actuator_preset(args.actuators).time_constants)
+    out = {"longitudinal": _long(lon), "lateral": _lat(lat)}
+    for key, d in (("longitudinal", lon), ("lateral", lat)):
+        out[key]["implemented"] = _implemented(d, spec.sample_period, taus)
+        out[key]["stable"] = bool(d.stable and out[key]["implemented"]["stable"])
+    return out
 
 
 def _fmt_c(z: list[float]) -> str:
@@ -115,6 +151,18 @@ def run(args: argparse.Namespace) -> int:
             print(
                 "  closed-loop poles: " + ", ".join(_fmt_c(z) for z in d[key]["closed_loop_poles"])
             )
+            im = d["implemented"]
+            how = f"T = {im['sample_period']:g} s, zero-order hold"
+            if im["motor_time_constants"]:
+                how += ", motor lags " + ", ".join(
+                    f"{k} {v:g} s" for k, v in im["motor_time_constants"].items()
+                )
+            print("  continuous loop:  " + ("STABLE" if d["continuous_stable"] else "UNSTABLE"))
+            print(
+                f"  implemented loop ({how}): "
+                + ("STABLE" if im["stable"] else "UNSTABLE")
+                + f", spectral radius {im['spectral_radius']:.4g}"
+            )
             print(
                 "  STABLE"
                 if d["stable"]
@@ -126,10 +174,18 @@ def run(args: argparse.Namespace) -> int:
     if unstable:
         import sys
 
-        print(
-            f"unicyclist: warning: the {' and '.join(unstable)} closed loop is UNSTABLE "
-            "with these design choices",
-            file=sys.stderr,
-        )
+        parts = []
+        for k in unstable:
+            cont = out[k]["continuous_stable"]
+            im = out[k]["implemented"]
+            if not cont:
+                parts.append(f"the {k} loop is unstable even as a continuous loop")
+            else:
+                parts.append(
+                    f"the {k} loop is stable only as a continuous loop: as implemented at "
+                    f"T = {im['sample_period']:g} s its spectral radius is "
+                    f"{im['spectral_radius']:.3g} > 1"
+                )
+        print("UNSTABLE: " + "; ".join(parts), file=sys.stderr)
         return 1
     return 0
