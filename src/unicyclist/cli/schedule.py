@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from unicyclist.atomic import write_text
+from unicyclist.atomic import recover, write_text
 from unicyclist.cli.checks import check_out_file, finite_arg, positive_arg
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
 from unicyclist.design.schedule import build_schedule
@@ -134,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
     if out is None:
         return _run(args, params, spec, None)
     with output_lock(out):
+        recover(out)  # temporary files of a killed run
         return _run(args, params, spec, out)
 
 
