@@ -162,8 +162,10 @@ def test_scenario_registered_and_cli_writes_files(tmp_path, capsys):
     assert {o.name for o in sc.options} >= {"gains", "top_ratio", "ramp_time"}
     out = tmp_path / "ramp"
     assert main(["simulate", "schedule-ramp", "--plant", "full", "--gains", "fixed",
-                 "--out", str(out)]) == 0  # fmt: skip
-    rep = json.loads(capsys.readouterr().out)
+                 "--out", str(out)]) == 1  # fmt: skip  (a fall: exit status 1)
+    cap = capsys.readouterr()
+    assert cap.err.startswith("FELL: ")
+    rep = json.loads(cap.out)
     assert rep["status"].startswith("stopped: fall_")
     for f in ("schedule-ramp.png", "data.csv", "data.nc", "events.json"):
         assert (out / f).is_file()

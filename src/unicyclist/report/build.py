@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from unicyclist.atomic import replacing, write_text
 from unicyclist.design.spec import DesignSpec
 from unicyclist.params import Parameters
 from unicyclist.report.values import Comparison
@@ -85,7 +86,8 @@ class ReportContext:
         import matplotlib.pyplot as plt
 
         path = self.fig_dir / f"{name}.png"
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        with replacing(path) as tmp:
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
         plt.close(fig)
         return Figure(path=f"figures/{name}.png", title=title, caption=caption)
 
@@ -136,10 +138,8 @@ def build_report(
         built.append(module.build(ctx))
     report = Report(sections=built, out_dir=out)
     values = [c.to_dict() for c in report.comparisons]
-    (out / "values.json").write_text(
-        json.dumps(_finite(values), indent=1, allow_nan=False), encoding="utf-8"
-    )
-    report.index.write_text(_html(report, params), encoding="utf-8")
+    write_text(out / "values.json", json.dumps(_finite(values), indent=1, allow_nan=False))
+    write_text(report.index, _html(report, params))
     return report
 
 

@@ -24,6 +24,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist.errors import SimulationError
+from unicyclist.memory import check_history_memory
 from unicyclist.params import Parameters
 from unicyclist.seeds import check_seed, engine_seed
 from unicyclist.sim import engine
@@ -133,6 +134,7 @@ def run_batch(
     FS = col("stiction", sim.friction.stiction)
     if np.any(FS < FK) or np.any(FK < 0):
         raise SimulationError("batch friction levels need 0 <= kinematic <= stiction")
+    check_history_memory(R, engine.N_SUMMARY + 3, what=f"a batch of {R} runs")
     raw = arr.get("seeds")
     if raw is None:
         SEEDS = np.full(R, -1 if sim.seed is None else sim.seed, np.int64)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist import states as st
+from unicyclist.atomic import replacing, write_text
 from unicyclist.errors import SimulationError
 
 __all__ = ["Event", "SimulationResult", "column_order", "load_netcdf"]
@@ -140,13 +141,16 @@ class SimulationResult:
         }
 
     def to_csv(self, path: str | Path) -> Path:
+        """Write the table as CSV, atomically (a temporary file renamed into place)."""
         p = Path(path)
-        self.to_dataframe().to_csv(p, index=False, float_format="%.10g")
+        with replacing(p) as tmp:
+            self.to_dataframe().to_csv(tmp, index=False, float_format="%.10g")
         return p
 
     def write_events(self, path: str | Path) -> Path:
+        """Write the events and summary as JSON, atomically."""
         p = Path(path)
-        p.write_text(json.dumps(_plain(self.events_dict()), indent=1), encoding="utf-8")
+        write_text(p, json.dumps(_plain(self.events_dict()), indent=1))
         return p
 
     def to_xarray(self) -> Any:
@@ -179,10 +183,11 @@ class SimulationResult:
         """NetCDF-4 through h5netcdf; NetCDF-3 (scipy) where h5py is not installed."""
         p = Path(path)
         ds = self.to_xarray()
-        try:
-            ds.to_netcdf(p, engine="h5netcdf")
-        except ImportError:
-            ds.to_netcdf(p, engine="scipy")
+        with replacing(p) as tmp:
+            try:
+                ds.to_netcdf(tmp, engine="h5netcdf")
+            except ImportError:
+                ds.to_netcdf(tmp, engine="scipy")
         return p
 
 
