@@ -389,3 +389,9 @@ def test_model_columns_never_run_together():
         assert len(cells) == len(head) - 1 + 1  # label + every column ("|" dropped)
         for c in cells[1:]:
             float(c)
+
+
+@pytest.mark.parametrize("flag", [["--force"], ["--tolerance", "0.1"]])
+def test_schedule_options_that_do_not_apply_to_eval(flag, capsys):
+    line = one_line_error(inproc(capsys, "schedule", "--eval", "3", *flag))
+    assert flag[0] in line

@@ -62,7 +62,7 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--tolerance",
         type=positive_arg,
-        default=DEFAULT_TOLERANCE,
+        default=None,
         metavar="REL",
         help="largest relative error of the schedule against exact designs between the "
         f"knots, gains and model alike (default {DEFAULT_TOLERANCE:g}); above it the "
@@ -126,8 +126,14 @@ def run(args: argparse.Namespace) -> int:
     spec = spec_from(args)
     if not 4 <= args.points <= MAX_POINTS:
         raise ScheduleError(f"--points {args.points} must be an integer >= 4 and <= {MAX_POINTS}")
-    if args.force and args.eval is not None:
-        raise ScheduleError("--force applies to writing or summarising a schedule, not to --eval")
+    if args.eval is not None:
+        for flag, given in (("--force", args.force), ("--tolerance", args.tolerance is not None)):
+            if given:
+                raise ScheduleError(
+                    f"{flag} applies to writing or summarising a schedule, not to --eval"
+                )
+    if args.tolerance is None:
+        args.tolerance = DEFAULT_TOLERANCE
     out = None
     if args.out is not None:
         out = check_out_file(args.out, suffixes=(".toml", ".json"))

@@ -81,9 +81,9 @@ class SampledLoop:
     def equivalent_poles(self) -> NDArray[np.complex128]:
         """``ln(z) / T``: the continuous poles the discrete eigenvalues correspond to
         (comparable with the continuous loop's poles), sorted by real part."""
-        z = self.eigenvalues.astype(complex)
-        with np.errstate(divide="ignore"):
-            s = np.log(np.where(z == 0, np.finfo(float).tiny, z)) / self.sample_period
+        z = self.eigenvalues.astype(np.complex128)
+        z = np.where(z == 0, np.finfo(float).tiny, z)
+        s = np.asarray(np.log(z) / self.sample_period, dtype=np.complex128)
         return s[np.lexsort((s.imag, s.real))]
 
 
