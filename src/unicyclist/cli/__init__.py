@@ -21,7 +21,7 @@ from typing import NoReturn
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
-COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate")
+COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate", "export")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -95,6 +95,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="repeat the run recorded in a result's data.nc (or its folder) exactly",
     )
+    p.add_argument(
+        "--controller",
+        metavar="c:DIR",
+        help="ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
+        "instead of the scenario's Python controller",
+    )
     seen: set[str] = set()
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
@@ -188,6 +194,7 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
         "params": params,
         "spec": spec,
         "friction_given": friction is not None,
+        "controller": args.controller,
         "kw": {
             "plant": kind,
             "duration": duration,
@@ -225,6 +232,7 @@ def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
             ("--friction", args.friction),
             ("--stiction-ratio", args.stiction_ratio),
             ("--sensors", None if args.sensors == "ideal" else args.sensors),
+            ("--controller", args.controller),
         )
         if v is not None
     ]
@@ -289,10 +297,17 @@ def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
         )
     from unicyclist.sim.loop import simulate
 
+    controller = setup.get("controller")
+    if controller:
+        from unicyclist.export.compiled import with_c_controller
+
+        sim = with_c_controller(sim, controller)
     result = simulate(sim)
     kind = kw["plant"]
     runs = {kind: result}
-    if kind != "linear" and sc.compare_linear and "linear" in sc.plants:
+    if controller:
+        pass  # the firmware rides the nonlinear plant only
+    elif kind != "linear" and sc.compare_linear and "linear" in sc.plants:
         runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}), **runs}
 
     from unicyclist.sim.figures import plot_scenario
