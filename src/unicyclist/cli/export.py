@@ -15,8 +15,11 @@ import json
 import sys
 from typing import Any
 
+from unicyclist.atomic import recover, staged_folder
+from unicyclist.cli.checks import check_out_folder
 from unicyclist.cli.common import add_params_option, params_from, spec_from
 from unicyclist.errors import UnicyclistError
+from unicyclist.outlock import output_lock
 
 __all__ = ["register", "run"]
 
@@ -74,6 +77,20 @@ def _need_what(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    ranges: dict[str, tuple[float, float]] = {}
+    for name, lo, hi in args.range:
+        try:
+            ranges[name] = (float(lo), float(hi))
+        except ValueError:
+            raise UnicyclistError(f"--range {name} {lo} {hi}: LO and HI must be numbers") from None
+    out = check_out_folder(args.out)
+    with output_lock(out):
+        recover(out)
+        check_out_folder(str(out))
+        return _export(args, out, ranges)
+
+
+def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, float]]) -> int:
     import numpy as np
 
     from unicyclist.export.compiled import (
@@ -84,12 +101,6 @@ def run(args: argparse.Namespace) -> int:
     )
     from unicyclist.export.generate import build_firmware, write_firmware
 
-    ranges: dict[str, tuple[float, float]] = {}
-    for name, lo, hi in args.range:
-        try:
-            ranges[name] = (float(lo), float(hi))
-        except ValueError:
-            raise UnicyclistError(f"--range {name} {lo} {hi}: LO and HI must be numbers") from None
     fw = build_firmware(
         params_from(args),
         spec_from(args),
@@ -99,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
         torque_limits=tuple(args.torque_limit) if args.torque_limit else None,
         ranges=ranges,
     )
-    manifest = write_firmware(fw, args.out)
+    with staged_folder(out, "firmware") as stage:  # the folder appears whole, or not at all
+        manifest = write_firmware(fw, stage)
     report: dict[str, Any] = {
         "controller": fw.controller,
         "precision": fw.precision,

@@ -189,6 +189,10 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
 
         sensors = sensor_preset(args.sensors, params)
     seed = resolve_seed(args.seed)
+    if args.controller:
+        from unicyclist.export.compiled import load_controller
+
+        load_controller(args.controller)  # a firmware folder that loads, checked first
     return {
         "name": sc.name,
         "params": params,
