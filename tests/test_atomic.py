@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from unicyclist import atomic
@@ -39,10 +39,11 @@ def _write_result(target: Path, files: dict[str, bytes]) -> None:
             (stage / name).write_bytes(data)
 
 
-def _killing(monkeypatch, k: int) -> None:
-    """Make the k-th rename (or rmtree) the moment the process dies."""
+def _killing(monkeypatch, k: int, exchange: bool) -> None:
+    """Make the k-th rename, exchange or rmtree the moment the process dies; without
+    ``exchange`` the system is one without an atomic exchange of two paths."""
     calls = {"n": 0}
-    real_rename, real_rmtree = os.rename, atomic.shutil.rmtree
+    real_rename, real_rmtree, real_exchange = os.rename, atomic.shutil.rmtree, atomic._exchange
 
     def tick() -> None:  # from the k-th call on, nothing runs
         calls["n"] += 1
@@ -57,8 +58,13 @@ def _killing(monkeypatch, k: int) -> None:
         tick()
         return real_rmtree(p, *a, **kw)
 
+    def swap(a, b):  # type: ignore[no-untyped-def]
+        tick()
+        return real_exchange(a, b) if exchange else False
+
     monkeypatch.setattr(atomic.os, "rename", rename)
     monkeypatch.setattr(atomic.shutil, "rmtree", rmtree)
+    monkeypatch.setattr(atomic, "_exchange", swap)
 
 
 files = st.dictionaries(
@@ -68,14 +74,17 @@ files = st.dictionaries(
 )
 
 
-@given(old=files, new=files, k=st.integers(1, 6))
-def test_kill_at_any_step_of_a_swap_leaves_old_or_new(tmp_path_factory, old, new, k):
+@pytest.mark.parametrize("exchange", [True, False])
+@pytest.mark.parametrize("k", range(1, 8))
+@settings(max_examples=5)
+@given(old=files, new=files)
+def test_kill_at_any_step_of_a_swap_leaves_old_or_new(tmp_path_factory, old, new, k, exchange):
     root = tmp_path_factory.mktemp("swap")
     target = root / "result"
     _write_result(target, old)
     mp = pytest.MonkeyPatch()
     try:
-        _killing(mp, k)
+        _killing(mp, k, exchange)
         try:
             _write_result(target, new)
             killed = False
@@ -90,6 +99,16 @@ def test_kill_at_any_step_of_a_swap_leaves_old_or_new(tmp_path_factory, old, new
     if not killed:
         assert _tree(target) == new
     assert [p.name for p in root.iterdir()] == ["result"], "no leftovers after recover"
+
+
+def test_atomic_exchange_swaps_two_folders(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "f").write_text("A")
+    if not atomic._exchange(a, b):
+        pytest.skip("no atomic exchange of two paths on this system")
+    assert (b / "f").read_text() == "A" and not (a / "f").exists()
 
 
 def test_an_error_inside_leaves_the_old_result(tmp_path):

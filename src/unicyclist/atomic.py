@@ -6,13 +6,14 @@ a reader sees the complete old file or the complete new one, never a part.
 
 A result made of several files (a report, a simulation's folder) is built in a staging
 folder beside the target (:func:`staged_folder`). Once every file is written and
-synced, the staging folder is renamed ``.NAME.unicyclist-ready`` (complete), the old
-target is renamed ``.NAME.unicyclist-old``, the ready folder is renamed to the target and
-the old one deleted. A kill can land between two of these renames; the next writer of the
-target calls :func:`recover` first, which puts the complete copy back under the target's
-name and removes leftovers. So at every instant the target holds a complete old or a
-complete new result, or (between two renames) nothing and a complete copy beside it that
-:func:`recover` restores.
+synced, the staging folder is renamed ``.NAME.unicyclist-ready`` (complete) and
+exchanged with the target in one atomic step where the system allows it (Linux
+``renameat2``); elsewhere the old target is renamed ``.NAME.unicyclist-old`` and the
+ready folder renamed to the target. A kill can land between two of these renames; the
+next writer of the target calls :func:`recover` first, which puts the complete copy back
+under the target's name and removes leftovers. So at every instant the target holds a
+complete old or a complete new result, or (between two renames, where no atomic
+exchange exists) nothing and a complete copy beside it that :func:`recover` restores.
 
 Every result folder holds a marker file :data:`MARKER`; :func:`check_target` refuses to
 replace a folder without one, so that ``--out`` never swaps away a user's own folder.
@@ -220,6 +221,27 @@ def _signals_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``).
+
+    Returns False where the system or the file system cannot (the caller then renames
+    twice, and :func:`recover` covers the instant between)."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0
+
+
 def _sync_tree(root: Path) -> None:
     for dirpath, _dirs, files in os.walk(root):
         for f in files:
@@ -256,10 +278,15 @@ def staged_folder(path: str | Path, kind: str) -> Iterator[Path]:
         with _signals_held():
             os.rename(stage, ready)
             _fsync_dir(target.parent)
-            if target.exists():
-                os.rename(target, old)
-            os.rename(ready, target)
-            _fsync_dir(target.parent)
+            if target.exists() and _exchange(ready, target):
+                # one atomic step: the target is the new result, ready holds the old one
+                _fsync_dir(target.parent)
+                shutil.rmtree(ready, ignore_errors=True)
+            else:
+                if target.exists():
+                    os.rename(target, old)
+                os.rename(ready, target)
+                _fsync_dir(target.parent)
         shutil.rmtree(old, ignore_errors=True)
     except OSError as exc:
         raise OutputError(f"cannot write the folder {str(target)!r}: {exc.strerror}") from None

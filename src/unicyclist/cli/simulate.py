@@ -128,7 +128,7 @@ def _scenario_options(args: argparse.Namespace, sc: Any, all_options: list[Any])
             continue
         flag = "--" + opt.name.replace("_", "-")
         if opt.name not in own:
-            takes = [n for n in _option_owners(opt.name)]
+            takes = _option_owners(opt.name)
             raise SimulationError(
                 f"{flag} does not apply to scenario {sc.name!r} (it is an option of "
                 f"{', '.join(takes)})"
@@ -182,7 +182,7 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
     duration = args.duration
     params = params_from(args)
     spec = spec_from(args)
-    check_history_memory_for(duration, spec.sample_period)
+    _check_history_memory(duration, spec.sample_period)
     sensors = None
     if args.sensors != "ideal":
         from unicyclist.sim.sensors import sensor_preset
@@ -210,7 +210,7 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def check_history_memory_for(duration: float | None, sample_period: float) -> None:
+def _check_history_memory(duration: float | None, sample_period: float) -> None:
     """Refuse a duration whose history would not fit in memory (before any design)."""
     if duration is None:
         return
