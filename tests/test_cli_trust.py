@@ -264,8 +264,11 @@ def test_option_of_another_scenario_is_an_error():
     assert "--turn" in line and "ride-turn" in line
 
 
-def test_friction_on_a_plant_without_yaw_is_an_error(capsys):
-    line = one_line_error(inproc(capsys, "simulate", "fig-3.6.7", "--friction", "0.5"))
+def test_friction_on_a_plant_without_yaw_is_an_error(capsys, tmp_path):
+    out = str(tmp_path / "x")
+    line = one_line_error(
+        inproc(capsys, "simulate", "fig-3.6.7", "--friction", "0.5", "--out", out)
+    )
     assert "--friction" in line
 
 

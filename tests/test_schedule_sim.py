@@ -161,8 +161,9 @@ def test_scenario_registered_and_cli_writes_files(tmp_path, capsys):
     assert sc.plants == ("full", "thesis")
     assert {o.name for o in sc.options} >= {"gains", "top_ratio", "ramp_time"}
     out = tmp_path / "ramp"
+    # a fall: exit status 1
     assert main(["simulate", "schedule-ramp", "--plant", "full", "--gains", "fixed",
-                 "--out", str(out)]) == 1  # fmt: skip  (a fall: exit status 1)
+                 "--out", str(out)]) == 1  # fmt: skip
     cap = capsys.readouterr()
     assert cap.err.startswith("FELL: ")
     rep = json.loads(cap.out)
