@@ -21,7 +21,10 @@ from typing import NoReturn
 __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
-COMMANDS: tuple[str, ...] = ("reproduce", "design", "model", "schedule", "simulate", "export")
+COMMANDS: tuple[str, ...] = (
+    "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
+    "identify",
+)  # fmt: skip
 
 
 class _Parser(argparse.ArgumentParser):

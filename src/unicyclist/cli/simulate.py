@@ -2,7 +2,9 @@
 
 Writes into ``--out`` (default ``sim-SCENARIO``): ``SCENARIO.png`` (on a nonlinear plant
 with the linear plant's response beside it where the scenario compares them),
-``data.csv`` (a ``time`` column and one per quantity), ``data.nc`` (the same with the
+``data.csv`` (a ``time`` column and one per quantity: true states, estimates, applied
+torques, and the sensor readings ``*_meas`` with the configured noise, resolution and
+seed, the log ``unicyclist identify`` reads), ``data.nc`` (the same with the
 parameters, design, scenario and settings as attributes) and ``events.json``.
 
 The folder is built beside its place and swapped in whole when the run is done
@@ -76,7 +78,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--friction",
         type=nonnegative_arg,
         metavar="NM",
-        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the scenario's)",
+        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the [friction] "
+        "table of --params, else the scenario's)",
     )
     p.add_argument(
         "--stiction-ratio",
@@ -178,6 +181,14 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
 
         ratio = 1.5 if args.stiction_ratio is None else args.stiction_ratio
         friction = YawFriction.from_ratio(args.friction, ratio)
+    elif getattr(args, "params", None):
+        from unicyclist.params import load_friction
+
+        table = load_friction(args.params)  # an identified robot's [friction] levels
+        if table is not None:
+            from unicyclist.sim.friction import YawFriction
+
+            friction = YawFriction(**table)
     options = _scenario_options(args, sc, _all_options())
     duration = args.duration
     params = params_from(args)
@@ -197,7 +208,7 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
         "name": sc.name,
         "params": params,
         "spec": spec,
-        "friction_given": friction is not None,
+        "friction_given": args.friction is not None,
         "controller": args.controller,
         "kw": {
             "plant": kind,

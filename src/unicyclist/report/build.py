@@ -39,6 +39,7 @@ SECTIONS: list[str] = [
     "time_responses",
     "chapter5",
     "chapter6",
+    "animations",
 ]
 
 
