@@ -76,7 +76,9 @@ def _fsync_file(path: Path) -> None:
 
 
 def _tmp_name(path: Path) -> Path:
-    return path.with_name(f".{path.name}{_TMP}{os.getpid()}-{secrets.token_hex(4)}")
+    # ends in the target's suffix, for writers that choose the format by it
+    tag = f"{os.getpid()}-{secrets.token_hex(4)}"
+    return path.with_name(f".{path.name}{_TMP}{tag}{path.suffix}")
 
 
 @contextlib.contextmanager

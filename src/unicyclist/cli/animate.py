@@ -78,14 +78,19 @@ def run(args: argparse.Namespace) -> int:
     result = load_run(src)
     tl = timeline(result, fps=args.fps, speed=args.speed, params=params)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".html":
-        from unicyclist.animation.html import write_html
+    from unicyclist.atomic import replacing
+    from unicyclist.outlock import output_lock
 
-        write_html(tl, out)
-    else:
-        from unicyclist.animation.video import write_video
+    # one writer, and the file appears whole (a temporary name renamed into place)
+    with output_lock(out), replacing(out) as tmp:
+        if suffix == ".html":
+            from unicyclist.animation.html import write_html
 
-        write_video(tl, out)
+            write_html(tl, tmp)
+        else:
+            from unicyclist.animation.video import write_video
+
+            write_video(tl, tmp)
     print(
         json.dumps(
             {

@@ -119,9 +119,11 @@ def run(args: argparse.Namespace) -> int:
         return 1
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(result.toml(), encoding="utf-8")
-    tmp.replace(out)
+    from unicyclist.atomic import write_text
+    from unicyclist.outlock import output_lock
+
+    with output_lock(out):  # one writer; the file appears whole
+        write_text(out, result.toml())
     preds = [
         (
             idf.predict(result.values, result.friction["kinematic"], v, model=args.model),
