@@ -100,11 +100,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--controller",
-        metavar="c:DIR",
-        help="ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
-        "instead of the scenario's Python controller",
+        metavar="NAME|c:DIR",
+        help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
+        "instead of the scenario's Python controller; NAME: the scenario's controller "
+        "(ride: fixed, scheduled, bangbang, lqg, ...)",
     )
-    seen: set[str] = set()
+    seen: set[str] = {"controller"}  # scenario option 'controller' goes through --controller
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
             if opt.name in seen:
@@ -154,7 +155,8 @@ def _all_options() -> list[Any]:
     seen: dict[str, Any] = {}
     for name in scenarios.names():
         for opt in scenarios.get(name).options:
-            seen.setdefault(opt.name, opt)
+            if opt.name != "controller":  # given as --controller
+                seen.setdefault(opt.name, opt)
     return list(seen.values())
 
 
@@ -200,16 +202,24 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
 
         sensors = sensor_preset(args.sensors, params)
     seed = resolve_seed(args.seed)
-    if args.controller:
+    firmware = args.controller if args.controller and args.controller.startswith("c:") else None
+    if args.controller and not firmware:
+        if not any(o.name == "controller" for o in sc.options):
+            raise SimulationError(
+                f"--controller {args.controller!r}: scenario {sc.name!r} has no choice of "
+                "controller (use c:DIR for compiled firmware)"
+            )
+        options["controller"] = args.controller
+    if firmware:
         from unicyclist.export.compiled import load_controller
 
-        load_controller(args.controller)  # a firmware folder that loads, checked first
+        load_controller(firmware)  # a firmware folder that loads, checked first
     return {
         "name": sc.name,
         "params": params,
         "spec": spec,
         "friction_given": args.friction is not None,
-        "controller": args.controller,
+        "controller": firmware,
         "kw": {
             "plant": kind,
             "duration": duration,

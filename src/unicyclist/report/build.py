@@ -40,6 +40,7 @@ SECTIONS: list[str] = [
     "chapter5",
     "chapter6",
     "animations",
+    "robustness",
 ]
 
 

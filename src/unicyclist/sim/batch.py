@@ -3,8 +3,8 @@
 :func:`run_batch` takes a prepared :class:`unicyclist.sim.loop.Simulation` and runs it
 for every row of the given arrays (scalars broadcast), in parallel over the machine's
 cores (numba ``prange``), keeping only the summary metrics of each run
-(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 12 numbers), so that 100,000 runs need
-about 10 MB. Long batches show a progress bar.
+(:data:`unicyclist.sim.engine.SUMMARY_FIELDS`, 17 numbers), so that 100,000 runs need
+about 14 MB. Long batches show a progress bar.
 
 Parameter variations rebuild the plant only (the controller stays the one designed for
 the nominal robot: a robustness study); ``plant_for`` says how to build the plant for a
@@ -92,6 +92,7 @@ def run_batch(
     params: Sequence[Parameters] | None = None,
     plant_for: Callable[[Parameters], Plant] | None = None,
     initial: ArrayLike | None = None,
+    references: ArrayLike | None = None,
     runs: int = 1,
     chunk: int = 8192,
     progress: bool | None = None,
@@ -101,6 +102,8 @@ def run_batch(
     ``kinematic``/``stiction``: Coulomb friction levels, N m (default: the simulation's);
     ``seeds``: sensor-noise seeds; ``params``: robots (the plant rebuilt by ``plant_for``,
     or by the nonlinear model's parameter vector); ``initial``: rows of initial states.
+    ``references``: per-run reference tables, shape (runs, n_steps, n_references) in the
+    order of the controller's reference names (default: the simulation's, shared).
     ``progress``: show a progress bar (default: when the batch will take over 3 s).
     """
     R, arr = _broadcast(
@@ -125,6 +128,14 @@ def run_batch(
     else:
         X0 = sim.x0[None, :]
     a = sim.engine_args()
+    REFS = a["refs"][None]
+    if references is not None:
+        REFS = np.ascontiguousarray(references, dtype=float)
+        if REFS.ndim != 3 or REFS.shape[1:] != a["refs"].shape or REFS.shape[0] not in (1, R):
+            raise SimulationError(
+                f"reference tables have shape {REFS.shape}, expected ({R}, "
+                f"{a['refs'].shape[0]}, {a['refs'].shape[1]})"
+            )
 
     def col(name: str, default: float) -> NDArray[np.float64]:
         v = arr.get(name)
@@ -181,11 +192,13 @@ def run_batch(
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             runner(
                 a["rhs"], rows(P_all, lo, hi), a["ctrl"], rows(CP_all, lo, hi),
-                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"], a["refs"],
+                rows(X0_all, lo, hi), a["z0"], a["T"], a["n_steps"], a["n_sub"],
+                REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),
                 a["uff"], a["meas"], a["noise_std"], a["quant"], ENGINE_SEEDS[lo:hi], a["limits"],
                 a["tau"], a["yaw"], a["fidx"], FK[lo:hi], FS[lo:hi], a["pitch_idx"],
                 a["roll_idx"], a["psi_idx"], a["pitch_limit"], a["roll_limit"], a["exact"],
-                rows(PH_all, lo, hi), rows(GA_all, lo, hi), out[lo:hi],
+                rows(PH_all, lo, hi), rows(GA_all, lo, hi), a["omega_idx"], a["psi_ref"],
+                a["omega_ref"], a["settle_from"], out[lo:hi],
             )  # fmt: skip
 
     t0 = time.perf_counter()

@@ -127,6 +127,7 @@ SCENARIOS: dict[str, Scenario] = {}
 PLUGIN_MODULES: list[str] = [
     "unicyclist.sim.scenario_bangbang",
     "unicyclist.sim.scenario_schedule",
+    "unicyclist.sim.scenario_ride",
     "unicyclist.sim.scenario_excite",
 ]
 """Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
@@ -240,7 +241,7 @@ def recorded_arguments(
 
 
 _SETTINGS_KEYS = ("sample_period", "substeps", "pitch_limit", "roll_limit", "event_capacity",
-                  "integrator")  # fmt: skip
+                  "integrator", "settle_time")  # fmt: skip
 
 
 def build(

@@ -1,1 +1,2 @@
-"""Studies made of many runs or of recorded data: sweeps, campaigns, identification."""
+"""Studies made of many runs or of recorded data: sweeps, Monte Carlo campaigns
+(:mod:`unicyclist.studies.campaign`), identification."""
