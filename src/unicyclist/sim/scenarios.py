@@ -128,6 +128,7 @@ PLUGIN_MODULES: list[str] = [
     "unicyclist.sim.scenario_bangbang",
     "unicyclist.sim.scenario_schedule",
     "unicyclist.sim.scenario_ride",
+    "unicyclist.sim.scenario_robust",
     "unicyclist.sim.scenario_excite",
 ]
 """Modules imported by :func:`names` and :func:`get` so that their scenarios register."""
