@@ -18,6 +18,9 @@ class                  raised by
 :class:`ExportError`      ``export``: firmware that cannot be generated, built or run
 :class:`AnimationError`   ``animation``: a run that cannot be animated, a bad video setting
 :class:`CommandLineError` ``cli``: arguments that make no command
+:class:`OutputError`      ``atomic``, ``outlock``: an output path that cannot be written
+                          (:class:`OutputBusy`: another run is writing it)
+:class:`SeedError`        ``seeds``: a random seed out of range
 =====================  ==========================================================
 
 :class:`UnicyclistTypeError` (a :class:`TypeError` as well) marks an argument of the
@@ -41,10 +44,13 @@ __all__ = [
     "ExportError",
     "ModelError",
     "ModelTypeError",
+    "OutputBusy",
+    "OutputError",
     "ParameterError",
     "ParameterTypeError",
     "ScheduleError",
     "ScheduleTypeError",
+    "SeedError",
     "SimulationError",
     "SimulationTypeError",
     "UnicyclistError",
@@ -122,3 +128,13 @@ class ControllerTypeError(ControllerError, UnicyclistTypeError):
 
 class SimulationTypeError(SimulationError, UnicyclistTypeError):
     """A simulation argument of the wrong type."""
+class SeedError(UnicyclistError):
+    """A random seed that is not an integer from 0 to 2**63 - 1."""
+
+
+class OutputError(UnicyclistError):
+    """An output path that cannot be written, or would replace something it must not."""
+
+
+class OutputBusy(OutputError):
+    """An output folder or file that another run is writing at the moment."""

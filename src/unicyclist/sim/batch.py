@@ -24,7 +24,9 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist.errors import SimulationError
+from unicyclist.memory import check_history_memory
 from unicyclist.params import Parameters
+from unicyclist.seeds import check_seed, engine_seed
 from unicyclist.sim import engine
 from unicyclist.sim.loop import Simulation
 from unicyclist.sim.plants import Plant, params_vector
@@ -143,8 +145,15 @@ def run_batch(
     FS = col("stiction", sim.friction.stiction)
     if np.any(FS < FK) or np.any(FK < 0):
         raise SimulationError("batch friction levels need 0 <= kinematic <= stiction")
-    seed0 = -1 if sim.seed is None else sim.seed
-    SEEDS = np.broadcast_to(np.asarray(arr.get("seeds", seed0), np.int64), (R,)).copy()
+    check_history_memory(R, engine.N_SUMMARY + 3, what=f"a batch of {R} runs")
+    raw = arr.get("seeds")
+    if raw is None:
+        SEEDS = np.full(R, -1 if sim.seed is None else sim.seed, np.int64)
+        ENGINE_SEEDS = np.full(R, engine_seed(sim.seed), np.int64)
+    else:
+        given = [check_seed(s.item() if hasattr(s, "item") else s) for s in np.ravel(raw)]
+        SEEDS = np.broadcast_to(np.asarray(given, np.int64), (R,)).copy()
+        ENGINE_SEEDS = np.array([engine_seed(int(s)) for s in SEEDS], np.int64)
     plants_list: list[Plant] | None = None
     if params is not None:
         if plant_for is not None:
@@ -187,7 +196,7 @@ def run_batch(
                 X0=rows(X0_all, lo, hi),
                 FK=FK[lo:hi],
                 FS=FS[lo:hi],
-                seeds=SEEDS[lo:hi],
+                seeds=ENGINE_SEEDS[lo:hi],
                 PH=rows(PH_all, lo, hi),
                 GA=rows(GA_all, lo, hi),
                 refs=REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),

@@ -40,6 +40,7 @@ __all__ = [
     "ScenarioContext",
     "get",
     "names",
+    "recorded_arguments",
     "register",
     "rerun",
     "run",
@@ -246,9 +247,6 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
     """Run again the scenario recorded in a result's metadata (e.g. read back from a
     NetCDF file with :func:`unicyclist.sim.results.load_netcdf`).
 
-    Each configuration is rebuilt by its own ``from_dict`` from what its ``to_dict``
-    recorded.
-
     Parameters
     ----------
     metadata : dict
@@ -261,7 +259,34 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
     Raises
     ------
     SimulationError
-        When the metadata lacks an entry needed to rerun.
+        When the metadata lacks an entry needed to rerun, or holds invalid values.
+    """
+    name, params, spec, kw = recorded_arguments(metadata)
+    return run(name, params, spec, **kw)
+
+
+def recorded_arguments(
+    metadata: dict[str, Any],
+) -> tuple[str, Parameters, DesignSpec, dict[str, Any]]:
+    """The arguments of :func:`run` that repeat a recorded run.
+
+    Each configuration is rebuilt by its own ``from_dict`` from what its ``to_dict``
+    recorded.
+
+    Parameters
+    ----------
+    metadata : dict
+        ``SimulationResult.metadata`` of a scenario run.
+
+    Returns
+    -------
+    tuple
+        ``(name, params, spec, keywords)``.
+
+    Raises
+    ------
+    SimulationError
+        When the metadata lacks an entry or holds invalid values.
     """
     from unicyclist.design.spec import DesignSpec
     from unicyclist.sim.actuators import ActuatorConfig
@@ -271,21 +296,23 @@ def rerun(metadata: dict[str, Any]) -> SimulationResult:
 
     try:
         sc = metadata["scenario"]
-        return run(
-            sc["name"],
-            Parameters.from_dict(dict(metadata["parameters"]), source="recorded run"),
-            DesignSpec.from_dict(metadata["design_spec"]),
-            plant=metadata["plant"]["kind"],
-            duration=metadata["duration"],
-            seed=metadata["seed"],
-            friction=YawFriction.from_dict(metadata["friction"]),
-            sensors=SensorConfig.from_dict(metadata["sensors"]),
-            actuators=ActuatorConfig.from_dict(metadata["actuators"]),
-            settings=LoopSettings.from_dict(metadata["settings"]),
-            options=sc.get("options", {}),
-        )
+        params = Parameters.from_dict(dict(metadata["parameters"]), source="recorded run")
+        spec = DesignSpec.from_dict(metadata["design_spec"])
+        kw = {
+            "plant": sc.get("plant", metadata["plant"]["kind"]),
+            "duration": metadata["duration"],
+            "seed": metadata["seed"],
+            "friction": YawFriction.from_dict(metadata["friction"]),
+            "sensors": SensorConfig.from_dict(metadata["sensors"]),
+            "actuators": ActuatorConfig.from_dict(metadata["actuators"]),
+            "settings": LoopSettings.from_dict(metadata["settings"]),
+            "options": sc.get("options", {}),
+        }
+        return sc["name"], params, spec, kw
     except KeyError as exc:
         raise SimulationError(f"the recorded run lacks {exc.args[0]!r}; cannot rerun it") from None
+    except TypeError as exc:
+        raise SimulationError(f"the recorded run holds invalid settings ({exc})") from None
 
 
 def build(
@@ -326,7 +353,7 @@ def build(
     sim = sc.build(ctx)
     sim.metadata.update(
         {
-            "scenario": {"name": sc.name, "title": sc.title, "options": opts},
+            "scenario": {"name": sc.name, "title": sc.title, "plant": kind, "options": opts},
             "parameters": params.to_dict(),
             "design_spec": spec.to_dict(),
         }
