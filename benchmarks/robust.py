@@ -30,8 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from unicyclist.sim.scenario_bangbang import bang_bang_controller
-from unicyclist.sim.scenario_schedule import ramp_controller
 
 from unicyclist.controllers.robust import RobustController
 from unicyclist.design.auto import auto_design
@@ -40,6 +38,8 @@ from unicyclist.design.spec import thesis_spec
 from unicyclist.params import Parameters, motor_limits, motor_preset, preset
 from unicyclist.sim.actuators import ACTUATOR_PRESETS
 from unicyclist.sim.rides import E1, E2, Envelope, RideSet, random_robot, run_rides, sample_rides
+from unicyclist.sim.scenarios.bangbang import bang_bang_controller
+from unicyclist.sim.scenarios.schedule_ramp import ramp_controller
 
 HERE = Path(__file__).resolve().parent
 LAGS = ACTUATOR_PRESETS["thesis"]
