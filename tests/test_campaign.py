@@ -318,3 +318,30 @@ def test_distributed_run_matches_local(spec_file, reference, tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     pd.testing.assert_frame_equal(_dataset(out), _dataset(reference), check_exact=True)
+
+
+def test_firmware_rides_a_campaign(tmp_path):
+    """``controller = "c:DIR"``: the compiled C firmware is what the campaign judges; the
+    C translation of the fixed-gain LQG gives the Python controller's rows (within 1e-9)."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.export.compiled import c_compiler
+    from unicyclist.export.generate import build_firmware, write_firmware
+    from unicyclist.params import preset
+
+    if c_compiler() is None:
+        pytest.skip("no C compiler on this machine: the firmware cannot be built")
+    fw = build_firmware(preset("thesis"), thesis_spec(), "fixed")  # the plant limits torques
+    write_firmware(fw, tmp_path / "fw")
+    small = SPEC.replace("runs = 24", "runs = 6").replace('"params.m_t" = { relative = 0.05 }\n', "")
+    (tmp_path / "c.toml").write_text(small.replace('controller = "scheduled"',
+                                                   'controller = "c:fw"'))  # fmt: skip
+    c_spec = loads_campaign((tmp_path / "c.toml").read_text(), base=tmp_path)
+    assert c_spec.controller == "c:" + str((tmp_path / "fw").resolve())
+    py_spec = loads_campaign(small.replace('controller = "scheduled"', 'controller = "fixed"'))
+    cp.run_campaign(c_spec, tmp_path / "c", inline=True, progress=False)
+    cp.run_campaign(py_spec, tmp_path / "py", inline=True, progress=False)
+    pd.testing.assert_frame_equal(_dataset(tmp_path / "c"), _dataset(tmp_path / "py"),
+                                  check_exact=False, rtol=1e-9, atol=1e-12)  # fmt: skip
+    with pytest.raises(CampaignError, match="not a firmware folder"):
+        loads_campaign(small.replace('controller = "scheduled"', 'controller = "c:nowhere"'),
+                       base=tmp_path)  # fmt: skip

@@ -114,7 +114,7 @@ def _nominal_simulation(config: dict[str, Any]) -> Any:
             params,
             spec,
             RideConditions(wheel_speed=W),
-            controller=config["controller"],
+            controller=_base_rider(config["controller"]),
             plant=config["plant"],
             duration=config["duration"],
             sensors=SensorConfig(**config["sensors"]),
@@ -124,6 +124,7 @@ def _nominal_simulation(config: dict[str, Any]) -> Any:
             seed=0,
             speeds=tuple(config["speeds"]),
         )  # fmt: skip
+        sim = _with_firmware(sim, config["controller"])
         _WORKER_SIMS.clear()
         cached = _WORKER_SIMS[key] = (sim, params)
     return cached
@@ -877,14 +878,30 @@ def rerun(spec: CampaignSpec, run_id: int) -> Any:
     kin = max(values.get("friction", spec.nominal("friction")), 0.0)
     ratio = max(values.get("stiction_ratio", spec.nominal("stiction_ratio")), 1.0)
     sim = build_ride(
-        robot, spec.design, _conditions(spec, values), controller=spec.controller,
+        robot, spec.design, _conditions(spec, values), controller=_base_rider(spec.controller),
         plant=spec.plant, duration=spec.duration,
         friction=YawFriction(kinematic=kin, stiction=kin * ratio), sensors=spec.sensors,
         actuators=spec.actuators, settings=spec.settings(), seed=seed,
         speeds=spec.speeds(), design_params=spec.params,
     )  # fmt: skip
+    sim = _with_firmware(sim, spec.controller)
     sim.metadata["campaign_run"] = {"run_id": run_id, "values": values, "campaign": spec.key}
     return simulate(sim)
+
+
+def _base_rider(controller: str) -> str:
+    """The riding controller a ride is built with: compiled firmware (``c:DIR``) replaces
+    a fixed-gain LQG's place in the loop, reading the same references."""
+    return "fixed" if controller.startswith("c:") else controller
+
+
+def _with_firmware(sim: Any, controller: str) -> Any:
+    """``sim`` with the compiled C controller of ``c:DIR`` in the loop, if asked for."""
+    if not controller.startswith("c:"):
+        return sim
+    from unicyclist.export.compiled import with_c_controller
+
+    return with_c_controller(sim, controller)
 
 
 def outcome_of(summary: dict[str, float], success: Success, final_speed: float) -> str:

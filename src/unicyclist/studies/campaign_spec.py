@@ -345,6 +345,21 @@ def _resolve_file(source: str, base: Path, value: Any, what: str, presets: list[
     return str(p.resolve())
 
 
+def _firmware_folder(source: str, base: Path, value: str) -> str:
+    """``c:DIR`` (relative to the spec) -> ``c:/absolute/DIR``, checked to hold a firmware
+    export (what ``unicyclist export firmware --out DIR`` writes)."""
+    p = Path(value[2:])
+    if not p.is_absolute():
+        p = base / p
+    if not value[2:] or not (p / "manifest.json").is_file():
+        raise _fail(
+            source,
+            f"campaign.controller = {value!r}: {str(p)!r} is not a firmware folder (no "
+            "manifest.json; make one with 'unicyclist export firmware --out DIR')",
+        )
+    return "c:" + str(p.resolve())
+
+
 def _sensors(source: str, v: Any, params: Parameters) -> SensorConfig:
     names = ["ideal", *SENSOR_PRESETS]
     if isinstance(v, str):
@@ -414,7 +429,9 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
         hint = "" if c["scenario"] in known else " (no such scenario)"
         raise _fail(source, f"campaign.scenario = {c['scenario']!r}{hint}: campaigns run the "
                             "'ride' scenario")  # fmt: skip
-    if c["controller"] not in riders.RIDERS:
+    if isinstance(c["controller"], str) and c["controller"].startswith("c:"):
+        c["controller"] = _firmware_folder(source, base, c["controller"])
+    elif c["controller"] not in riders.RIDERS:
         try:
             riders.rider(str(c["controller"]))
         except UnicyclistError as exc:
