@@ -63,14 +63,6 @@ def spec_file(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def fine_spec_file(tmp_path_factory) -> Path:
-    """The same campaign in chunks of one run (more commits to interrupt; same rows)."""
-    p = tmp_path_factory.mktemp("fine") / "spec.toml"
-    p.write_text(SPEC.replace("chunk = 4", "chunk = 1"))
-    return p
-
-
-@pytest.fixture(scope="module")
 def reference(spec_file, tmp_path_factory) -> Path:
     """The campaign run at once on one local worker."""
     out = tmp_path_factory.mktemp("ref") / "camp"
@@ -229,12 +221,14 @@ def test_rerun_reproduces_a_recorded_run(reference):
 # ------------------------------------------------------------------ kills and clusters
 
 
-def _wait_for_parts(out: Path, n: int, proc: subprocess.Popen, limit: float = 300) -> None:
+def _wait_for_parts(
+    out: Path, n: int, proc: subprocess.Popen, limit: float = 300, poll: float = 0.2
+) -> None:
     t0 = time.monotonic()
     while len(cp.CampaignStore(out).committed()) < n:
         assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
         assert time.monotonic() - t0 < limit, "no chunk committed in time"
-        time.sleep(0.2)
+        time.sleep(poll)
 
 
 def _popen(spec_file: Path, out: Path, *extra: str) -> subprocess.Popen:
@@ -246,31 +240,52 @@ def _popen(spec_file: Path, out: Path, *extra: str) -> subprocess.Popen:
     )  # fmt: skip
 
 
+@pytest.fixture(scope="module")
+def long_spec_file(tmp_path_factory) -> Path:
+    """Chunks of one run of 40 s: long enough that the workers are still busy when the
+    first chunk is committed, even on a quiet machine."""
+    p = tmp_path_factory.mktemp("long") / "spec.toml"
+    p.write_text(SPEC.replace("chunk = 4", "chunk = 1").replace("duration = 4.0",
+                                                                 "duration = 40.0"))  # fmt: skip
+    return p
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory) -> Path:
+    """The long campaign in chunks of four, at once on one local worker."""
+    d = tmp_path_factory.mktemp("longref")
+    (d / "spec.toml").write_text(SPEC.replace("duration = 4.0", "duration = 40.0"))
+    out = d / "camp"
+    r = _cli(str(d / "spec.toml"), "--out", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
 @pytest.mark.slow
-def test_sigkill_of_the_driver_then_resume_is_exact(fine_spec_file, reference, tmp_path):
+def test_sigkill_of_the_driver_then_resume_is_exact(long_spec_file, long_reference, tmp_path):
     out = tmp_path / "camp"
-    proc = _popen(fine_spec_file, out, "--workers", "2")
+    proc = _popen(long_spec_file, out, "--workers", "2")
     try:
-        _wait_for_parts(out, 2, proc)
+        _wait_for_parts(out, 2, proc, poll=0.02)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # driver and its local workers, at once
         proc.communicate()
     assert len(cp.CampaignStore(out).committed()) < 24
-    r = _cli(str(fine_spec_file), "--out", str(out), "--workers", "2")
+    r = _cli(str(long_spec_file), "--out", str(out), "--workers", "2")
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["chunks_skipped"] >= 2
-    pd.testing.assert_frame_equal(_dataset(out), _dataset(reference), check_exact=True)
+    pd.testing.assert_frame_equal(_dataset(out), _dataset(long_reference), check_exact=True)
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_run_costs_nothing(fine_spec_file, reference, tmp_path):
+def test_a_worker_killed_mid_run_costs_nothing(long_spec_file, long_reference, tmp_path):
     import psutil
 
     out = tmp_path / "camp"
-    proc = _popen(fine_spec_file, out, "--workers", "2")
+    proc = _popen(long_spec_file, out, "--workers", "2")
     try:
-        _wait_for_parts(out, 1, proc)
+        _wait_for_parts(out, 1, proc, poll=0.02)
         workers = [
             c for c in psutil.Process(proc.pid).children(recursive=True)
             if "dask worker" in " ".join(c.cmdline())
@@ -285,7 +300,7 @@ def test_a_worker_killed_mid_run_costs_nothing(fine_spec_file, reference, tmp_pa
     assert proc.returncode == 0, stderr
     df = _dataset(out)
     assert df["run_id"].is_unique and len(df) == 24
-    pd.testing.assert_frame_equal(df, _dataset(reference), check_exact=True)
+    pd.testing.assert_frame_equal(df, _dataset(long_reference), check_exact=True)
 
 
 @pytest.mark.slow
