@@ -286,9 +286,11 @@ def test_a_worker_killed_mid_run_costs_nothing(long_spec_file, long_reference, t
     proc = _popen(long_spec_file, out, "--workers", "2")
     try:
         _wait_for_parts(out, 1, proc, poll=0.02)
+        # a worker process: named "dask worker" where setproctitle is installed, else a
+        # multiprocessing child of a nanny
         workers = [
             c for c in psutil.Process(proc.pid).children(recursive=True)
-            if "dask worker" in " ".join(c.cmdline())
+            if any(k in " ".join(c.cmdline()) for k in ("dask worker", "spawn_main"))
         ]  # fmt: skip
         assert workers, "no local worker process found"
         workers[0].kill()

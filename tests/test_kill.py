@@ -75,7 +75,11 @@ def _trials(tmp: Path, old_args: list[str], new_args: list[str], kills: list[str
                 p.send_signal(signal.SIGKILL if sig == "KILL" else signal.SIGINT)
             _out, err = p.communicate(timeout=600)
             rc = p.returncode
-        if sig == "INT" and rc != 0:
+        if sig == "INT" and rc == -signal.SIGINT:
+            # ended by the signal itself, before or after the command's own handling
+            # (a shell reports 130 for it all the same); no traceback either way
+            assert "Traceback" not in err, err
+        elif sig == "INT" and rc != 0:
             assert rc == 130, (rc, err)
             assert "Traceback" not in err and err.strip().splitlines()[-1] == (
                 "unicyclist: interrupted"
