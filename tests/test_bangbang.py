@@ -332,3 +332,36 @@ def test_limit_cycle_heading_swing_grows_with_the_pulse(F, dtc):
     lo = predict_limit_cycle(p, BangBangSettings(hold_interval=dtc, amplitude=0.5), F)  # type: ignore[arg-type]
     hi = predict_limit_cycle(p, BangBangSettings(hold_interval=dtc, amplitude=1.0), F)  # type: ignore[arg-type]
     assert hi.heading_amplitude > lo.heading_amplitude > 0
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.00924])
+def test_compiled_matches_reference_settle_mode(thesis, spec, lag):
+    """The amplitude-modulated mode: the compiled step and the plain-Python reference
+    agree sample by sample (pulse levels, widths, the lag-corrected friction estimate)."""
+    from unicyclist.design.schedule import ScheduledGains, design_point
+
+    s = BangBangSettings(mode="settle", motor_lag=lag)
+    g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
+    ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
+    h = _closed_loop(ctrl, thesis, 400, friction=0.5, noise=1e-3, seed=1)
+    np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
+    levels = np.unique(np.round(np.abs(h[:, 0][h[:, 0] != 0]), 9))
+    assert levels.size > 3  # the amplitude varies: not the fixed thesis level
+    assert np.all(np.abs(h[:, 0]) <= s.amplitude)
+    assert h[-1, 2] > 0.2  # the friction was seen
+
+
+def test_settle_pulse_delivers_the_impulse(thesis, spec):
+    """Settle mode, no friction: each interval delivers the linear command's impulse
+    Gamma_c Delta t_c exactly (carry residual zero), in the fewest samples at no more
+    than the amplitude."""
+    k = Kernel(_controller(thesis, spec, mode="settle", compensate=False))
+    for i in range(100):
+        u = k.step(i * 0.01, {"psi": 0.3}, 0.0)
+        if i % 5 == 0:
+            gc = k.z[bb.Z_GC]
+            n = int(k.z[bb.Z_NP])
+            assert n == math.ceil(abs(gc) * 0.05 / (1.0 * 0.01))
+            assert k.z[bb.Z_LEVEL] * n * 0.01 == pytest.approx(gc * 0.05, rel=1e-12, abs=1e-15)
+            assert abs(u) <= 1.0

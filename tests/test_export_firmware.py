@@ -356,3 +356,53 @@ def test_cli_design_that_falls_exits_1(tmp_path):
     assert "fell" in p.stderr and "Traceback" not in p.stderr
     m = json.loads((tmp_path / "manifest.json").read_text())
     assert m["test_vector_run"]["fell"] is True
+
+
+def test_default_torque_limits_are_the_motors_peaks(tmp_path):
+    """Without --torque-limit the firmware limits the torques at the peak torques of the
+    robot's motors: the thesis robot's (chapter 2.2.1), a file's [motors] table, or the
+    default scaled to the robot; the manifest and README state them and their basis."""
+    from unicyclist.params import default_motor_limits, motor_preset
+
+    spec = thesis_spec()
+    thesis = motor_preset("thesis")
+    fw = build_firmware(preset("thesis"), spec, "fixed")
+    assert fw.torque_limits == (thesis.wheel_peak, thesis.turntable_peak)
+    assert "chapter 2.2.1" in fw.torque_limit_basis
+    small = preset("thesis").replace(m_w=1.0, m_f=3.0, m_t=1.0, r_w=0.1)
+    fw = build_firmware(small, spec, "fixed")
+    scaled = default_motor_limits(small)
+    assert fw.torque_limits == (scaled.wheel_peak, scaled.turntable_peak)
+    assert fw.torque_limits[1] < thesis.turntable_peak and "scaled" in fw.torque_limit_basis
+    write_firmware(fw, tmp_path, vectors=False)
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    assert m["torque_limits"] == {"Gamma_w": scaled.wheel_peak, "Gamma_t": scaled.turntable_peak}
+    assert "scaled" in m["torque_limit_basis"]
+    readme = (tmp_path / "README.md").read_text()
+    assert f"turntable {scaled.turntable_peak:.6g} N m" in readme
+    # a [motors] table in the parameter file, through the command line; --torque-limit wins
+    pfile = tmp_path / "robot.toml"
+    pfile.write_text(
+        _thesis_toml() + "\n[motors]\nwheel_continuous = 1.0\nwheel_peak = 2.5\n"
+        "turntable_continuous = 0.5\nturntable_peak = 1.5\n"
+    )
+    out = tmp_path / "fw"
+    p = _cli("export", "firmware", "--params", str(pfile), "--controller", "fixed", "--no-check",
+             "--out", str(out))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rep = json.loads(p.stdout)
+    assert rep["torque_limits"] == {"Gamma_w": 2.5, "Gamma_t": 1.5}
+    assert str(pfile) in rep["torque_limit_basis"]
+    out2 = tmp_path / "fw2"
+    p = _cli("export", "firmware", "--params", str(pfile), "--controller", "fixed", "--no-check",
+             "--torque-limit", "4", "0.75", "--out", str(out2))  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out2 / "manifest.json").read_text())
+    assert m["torque_limits"] == {"Gamma_w": 4.0, "Gamma_t": 0.75}
+    assert m["torque_limit_basis"].startswith("given")
+
+
+def _thesis_toml():
+    from unicyclist.params import dumps
+
+    return dumps(preset("thesis"))

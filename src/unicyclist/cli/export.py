@@ -60,7 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--sample-period", type=float, metavar="T", help="s (default: the design's)")
     f.add_argument(
         "--torque-limit", nargs=2, type=float, metavar=("GW", "GT"),
-        help="wheel and turntable motor torque limits, N m (default: the robot's, if given)",
+        help="wheel and turntable motor torque limits, N m (default: the peak torques of "
+        "the robot's motors: its [motors] table, the thesis robot's, or the default "
+        "scaled to the robot)",
     )  # fmt: skip
     f.add_argument(
         "--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"), default=[],
@@ -101,6 +103,9 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
     )
     from unicyclist.export.generate import build_firmware, write_firmware
 
+    from unicyclist.params import load_motor_limits
+
+    path = getattr(args, "params", None)
     fw = build_firmware(
         params_from(args),
         spec_from(args),
@@ -109,6 +114,7 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
         sample_period=args.sample_period,
         torque_limits=tuple(args.torque_limit) if args.torque_limit else None,
         ranges=ranges,
+        motors=load_motor_limits(path) if path else None,
     )
     with staged_folder(out, "firmware") as stage:  # the folder appears whole, or not at all
         manifest = write_firmware(fw, stage)
@@ -119,6 +125,8 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
         "test_vectors": manifest["test_vectors"],
         "test_vector_run": (manifest["test_vector_run"] or {}).get("status"),
         "state_bytes": manifest["sizes"]["state_bytes"],
+        "torque_limits": manifest["torque_limits"],
+        "torque_limit_basis": manifest["torque_limit_basis"],
     }
     status = 0
     if (manifest["test_vector_run"] or {}).get("fell"):

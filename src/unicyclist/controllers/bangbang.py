@@ -20,7 +20,9 @@ entries ``C_N`` (samples per hold interval N), ``C_T`` (T, s), ``C_GF`` (pulse a
 Gamma_f, N m), ``C_QUANT`` (0 nearest, 1 carry, 2 ceil), ``C_COMP`` (compensate, 0/1),
 ``C_ALPHA`` (estimator gain), ``C_THR`` (rate threshold, rad/s), ``C_FMAX`` (estimate
 bound, N m), ``C_I3`` (yaw inertia, kg m^2), ``C_NT`` (n_t), ``C_OBSF`` (friction fed
-to the observer, 0/1), ``C_DRIFT`` (subtract the model's unforced deceleration, 0/1);
+to the observer, 0/1), ``C_DRIFT`` (subtract the model's unforced deceleration, 0/1),
+``C_MODE`` (0 thesis, 1 settle), ``C_AMIN`` (breakaway margin), ``C_LAG`` (turntable
+motor time constant, s), ``C_LAGA`` (its decay per sample, exp(-T / lag));
 then the gains and the packed longitudinal constants as there. State: :data:`STATE_NAMES`
 (indices ``Z_*``), then the longitudinal compensator's.
 
@@ -41,6 +43,7 @@ from numpy.typing import NDArray
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
 from unicyclist.controllers.lateral import (
     C_ALPHA,
+    C_AMIN,
     C_COMP,
     C_DRIFT,
     C_FMAX,
@@ -48,7 +51,10 @@ from unicyclist.controllers.lateral import (
     C_I3,
     C_IGT,
     C_IPSI,
+    C_LAG,
+    C_LAGA,
     C_N,
+    C_MODE,
     C_NT,
     C_OBSF,
     C_QUANT,
@@ -109,12 +115,15 @@ STATE_NAMES: tuple[str, ...] = (
     "seg_t_stop",  # time of the first stuck point after motion (-1: none)
     "seg_state",  # 0 open, 1 stuck from the start, 2 stopped after motion
     "seg_sa",  # sum over the moving points of the model's unforced yaw acceleration
+    "lag_torque",  # settle mode: the turntable torque after the motor lag, N m (motor)
+    "lag_impulse",  # settle mode: its integral since the segment's first point, N m s
 )
 """Names of the bang-bang controller's own states (a longitudinal compensator's, if one
 is included, follow)."""
 NS = len(STATE_NAMES)
 Z_XP, Z_PSIC, Z_GC, Z_F, Z_LEVEL, Z_NP, Z_PH, Z_RES = 0, 3, 4, 5, 6, 7, 8, 9
 Z_SN, Z_SM, Z_ST, Z_SW, Z_STT, Z_STW, Z_T0, Z_W0, Z_TSTOP, Z_SSTATE, Z_SA = range(10, 21)
+Z_UL, Z_UIMP = 21, 22
 _QCODE = {"nearest": 0.0, "carry": 1.0, "ceil": 2.0}
 
 
@@ -156,14 +165,19 @@ def _finish_segment(z, c):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _segment_point(z, t, w, thr, a_model):  # pragma: no cover - compiled
+def _segment_point(z, t, w, thr, a_model, c):  # pragma: no cover - compiled
     """Add one zero-torque sample (time t, measured yaw rate w, model's unforced yaw
-    acceleration a_model) to the segment."""
+    acceleration a_model) to the segment. With a motor lag (settle mode) the yaw rate
+    fitted is w less what the lagged torque added since the segment's first point."""
     if z[Z_SN] == 0.0:
         z[Z_T0] = t
         z[Z_W0] = w
         z[Z_SSTATE] = 1.0 if abs(w) <= thr else 0.0
+        z[Z_UIMP] = 0.0
     z[Z_SN] += 1.0
+    wf = w
+    if c[C_MODE] != 0.0:
+        wf = w - c[C_NT] / c[C_I3] * z[Z_UIMP]
     if z[Z_SSTATE] != 0.0:
         return
     if abs(w) <= thr or _sgn(w) != _sgn(z[Z_W0]):
@@ -173,9 +187,9 @@ def _segment_point(z, t, w, thr, a_model):  # pragma: no cover - compiled
     tt = t - z[Z_T0]
     z[Z_SM] += 1.0
     z[Z_ST] += tt
-    z[Z_SW] += w
+    z[Z_SW] += wf
     z[Z_STT] += tt * tt
-    z[Z_STW] += tt * w
+    z[Z_STW] += tt * wf
     z[Z_SA] += a_model
 
 
@@ -184,6 +198,66 @@ def _segment_reset(z):  # pragma: no cover - compiled
     for i in range(Z_SN, Z_SA + 1):
         z[i] = 0.0
     z[Z_TSTOP] = -1.0
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _thesis_pulse(z, imp, N, T, Gf, q):  # pragma: no cover - compiled
+    """Fixed amplitude ``Gf``, width on the sample grid (6.4): pulse level, width and
+    carried impulse residual into ``z``."""
+    if q == 1.0:
+        imp += z[Z_RES]
+    width = abs(imp) / (Gf * T)  # Delta t_t / T
+    if q == 2.0:
+        n = math.ceil(width - 1e-9) if width > 1e-9 else 0
+    else:
+        n = math.floor(width + 0.5)
+    if n > N:
+        n = N  # saturates at the full interval
+    lev = _sgn(imp) * Gf
+    res = 0.0
+    if q == 1.0:
+        res = imp - lev * n * T
+        lim = 0.5 * Gf * T
+        if res > lim:
+            res = lim
+        elif res < -lim:
+            res = -lim
+    z[Z_LEVEL] = lev
+    z[Z_NP] = n
+    z[Z_RES] = res
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _settle_pulse(z, imp, N, T, Gf, amin):  # pragma: no cover - compiled
+    """Amplitude and width modulated together: the impulse ``imp`` (residual included)
+    in the fewest whole samples at an amplitude of at most ``Gf``, the amplitude set so
+    that the impulse is delivered exactly, but never below ``amin`` (the smallest
+    amplitude that breaks the estimated stiction). An impulse too small for one sample
+    at ``amin`` is rounded on the grid of ``amin`` pulses and the rest carried."""
+    if amin > Gf:
+        amin = Gf
+    mag = abs(imp)
+    n = math.ceil(mag / (Gf * T))  # whole samples at most Gf
+    if n > N:
+        n = N
+    amp = Gf
+    if n > 0:
+        amp = mag / (n * T)
+        if amp > Gf:
+            amp = Gf  # saturated over the whole interval
+    if amp < amin:
+        amp = amin
+        n = math.floor(mag / (amin * T) + 0.5)
+    lev = _sgn(imp) * amp
+    res = imp - lev * n * T
+    lim = 0.5 * amp * T
+    if res > lim:
+        res = lim
+    elif res < -lim:
+        res = -lim
+    z[Z_LEVEL] = lev
+    z[Z_NP] = n
+    z[Z_RES] = res
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -219,13 +293,16 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     am = (g[G_PHI + 6] * xh[0] + g[G_PHI + 7] * xh[1] + g[G_PHI + 8] * xh[2] - xh[2]) / T
     ph = int(z[Z_PH])
     npulse = int(z[Z_NP])
+    # the time of a segment point: absolute (thesis), or counted in samples from the
+    # segment's first point (settle mode), so that no rounding of a large t enters the fit
+    ts = z[Z_SN] * T if c[C_MODE] != 0.0 else t
     if ph == 0:
         if z[Z_SN] > 0.0:
-            _segment_point(z, t, yr2, thr, am)  # the end point of the last interval's segment
+            _segment_point(z, ts, yr2, thr, am, c)  # the end point of the last interval's segment
             _finish_segment(z, c)
         _segment_reset(z)
     elif ph >= npulse:
-        _segment_point(z, t, yr2, thr, am)
+        _segment_point(z, ts, yr2, thr, am, c)
     # ---- a new hold interval: linear command, compensation, pulse width (6.4, 6.5)
     if ph == 0:
         gc = lqg_command(c, g, xh, psi_c, psi)
@@ -236,37 +313,28 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             s = _sgn(pred) if abs(pred) > thr else _sgn(gc)
             comp = s * z[Z_F] / nt  # contact friction as motor torque
         imp = (gc + comp) * Dtc  # 6.4: I_m = Gamma_c Delta t_c; 6.5: (Gamma_c + F) Delta t_c
-        q = c[C_QUANT]
-        if q == 1.0:
-            imp += z[Z_RES]
-        width = abs(imp) / (Gf * T)  # Delta t_t / T
-        if q == 2.0:
-            n = math.ceil(width - 1e-9) if width > 1e-9 else 0
+        if c[C_MODE] != 0.0:
+            _settle_pulse(z, imp + z[Z_RES], N, T, Gf, c[C_AMIN] * z[Z_F] / nt)
         else:
-            n = math.floor(width + 0.5)
-        if n > N:
-            n = N  # saturates at the full interval
-        lev = _sgn(imp) * Gf
-        res = 0.0
-        if q == 1.0:
-            res = imp - lev * n * T
-            lim = 0.5 * Gf * T
-            if res > lim:
-                res = lim
-            elif res < -lim:
-                res = -lim
+            _thesis_pulse(z, imp, N, T, Gf, c[C_QUANT])
         z[Z_GC] = gc
-        z[Z_LEVEL] = lev
-        z[Z_NP] = n
-        z[Z_RES] = res
+        n = int(z[Z_NP])
         npulse = n
         if n == 0:
-            _segment_point(z, t, yr2, thr, am)  # the whole interval is unforced
+            _segment_point(z, ts, yr2, thr, am, c)  # the whole interval is unforced
     z[Z_PSIC] = psi_c
     ut = z[Z_LEVEL] if ph < npulse else 0.0
     u[int(c[C_IGT])] = ut
     # ---- Kalman filter time update with the torque actually applied
     um = ut
+    if c[C_MODE] != 0.0:
+        # the motor's first-order lag over the coming sample (exact for a held input):
+        # the mean torque the frame feels goes to the observer
+        a = c[C_LAGA]
+        lagged = ut * T + (z[Z_UL] - ut) * c[C_LAG] * (1.0 - a)
+        z[Z_UIMP] += lagged
+        z[Z_UL] = a * z[Z_UL] + (1.0 - a) * ut
+        um = lagged / T
     if c[C_OBSF] != 0.0 and abs(xh[2]) > thr:
         um -= _sgn(xh[2]) * z[Z_F] / nt  # friction -F sign(psi_dot), as motor torque
     kalman_predict(c, g, xh, inn, um, xp)
@@ -449,6 +517,10 @@ class BangBangController:
         h[C_NT] = self.params.n_t
         h[C_OBSF] = 1.0 if s.observer_friction else 0.0
         h[C_DRIFT] = 1.0 if s.subtract_model else 0.0
+        h[C_MODE] = 1.0 if s.mode == "settle" else 0.0
+        h[C_AMIN] = s.breakaway_margin
+        h[C_LAG] = s.motor_lag
+        h[C_LAGA] = math.exp(-s.sample_period / s.motor_lag) if s.motor_lag > 0 else 0.0
         return np.ascontiguousarray(np.concatenate(parts), dtype=float)
 
     def initial_state(self) -> Matrix:

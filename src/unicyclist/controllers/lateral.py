@@ -44,7 +44,9 @@ C_NK           number of spline knots K
 C_NU           number of plant inputs
 C_LONG         offset of the packed longitudinal compensator's constants (-1: none)
 C_LONG_NZ      its state length (including scratch), C_LONG_NR its reference count
-C_N .. C_DRIFT bang-bang settings (unused here; see :mod:`~.bangbang`)
+C_N .. C_DRIFT, bang-bang settings (unused here; see :mod:`~.bangbang`)
+C_MODE, C_AMIN,
+C_LAG, C_LAGA
 =============  =====================================================================
 
 then the gains: fixed, the :data:`NG` numbers of :func:`gain_vector` (layout ``G_*``:
@@ -102,7 +104,9 @@ Matrix = NDArray[np.float64]
 # header of the constant vector
 C_N, C_T, C_GF, C_QUANT, C_COMP, C_ALPHA, C_THR, C_FMAX, C_I3, C_NT, C_KPSI = range(11)
 C_IPD, C_IPHI, C_IYAW, C_IPSI, C_IOM, C_OMOFF, C_IGT, C_SCHED, C_OBSF, C_FORM = range(11, 21)
-C_NK, C_LONG, C_NU, C_LONG_NZ, C_LONG_NR, C_DRIFT = range(21, 27)
+C_NK, C_LONG, C_NU, C_LONG_NZ, C_LONG_NR, C_DRIFT, C_MODE, C_AMIN, C_LAG, C_LAGA = range(
+    21, 31
+)
 HEADER = 32
 
 # the reduced gains at one wheel speed

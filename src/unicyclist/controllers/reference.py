@@ -254,7 +254,9 @@ class BangBangReference:
         self.width = 0
         self.phase = 0
         self.residual = 0.0
-        self.segment: list[tuple[float, float, float]] = []
+        self.segment: list[tuple[float, float, float, float]] = []
+        self.lag_torque = 0.0  # settle mode: the turntable torque after the motor lag
+        self.lag_impulse = 0.0  # ... and its integral since the segment's first point
 
     def _gains(self, wheel_speed: float) -> ScheduledGains:
         if self.ctrl.gains is not None:
@@ -269,16 +271,16 @@ class BangBangReference:
         pts = self.segment
         if not pts:
             return
-        t0, w0, _ = pts[0]
+        t0, w0, _, _ = pts[0]
         if abs(w0) <= s.rate_threshold:
             return  # stuck from the start: nothing learnt
         moving = []
         t_stop = None
-        for t, w, a in pts:
+        for t, w, a, wf in pts:
             if abs(w) <= s.rate_threshold or np.sign(w) != np.sign(w0):
                 t_stop = t
                 break
-            moving.append((t - t0, w, a))
+            moving.append((t - t0, wf, a))
         bound = None
         if t_stop is not None and t_stop > t0:
             bound = self.I3 * max(abs(w0) - s.rate_threshold, 0.0) / (t_stop - t0)
@@ -324,11 +326,11 @@ class BangBangReference:
         am = float((Pr[2] @ xh - xh[2]) / self.T)  # model's unforced yaw acceleration
         if self.phase == 0:
             if self.segment:
-                self.segment.append((t, w, am))
+                self._add_point(t, w, am)
                 self._measure()
             self.segment = []
         elif self.phase >= self.width:
-            self.segment.append((t, w, am))
+            self._add_point(t, w, am)
         if self.phase == 0:
             gc = lqg_command(g, xh, self.ctrl.heading_gain, psi_c, y["psi"])
             dtc = self.N * self.T
@@ -338,6 +340,12 @@ class BangBangReference:
                 sg = np.sign(pred) if abs(pred) > s.rate_threshold else np.sign(gc)
                 comp = float(sg) * self.friction / self.nt
             imp = (gc + comp) * dtc
+            if s.mode == "settle":
+                lev, n, self.residual = self._settle_pulse(imp + self.residual)
+                self.gamma_c, self.level, self.width = gc, lev, n
+                if n == 0:
+                    self._add_point(t, w, am)
+                return self._apply(xh, g, innov)
             if s.quantisation == "carry":
                 imp += self.residual
             width = abs(imp) / (s.amplitude * self.T)
@@ -353,9 +361,47 @@ class BangBangReference:
                 self.residual = min(max(imp - lev * n * self.T, -lim), lim)
             self.gamma_c, self.level, self.width = gc, lev, n
             if n == 0:
-                self.segment.append((t, w, am))
+                self._add_point(t, w, am)
+        return self._apply(xh, g, innov)
+
+    def _add_point(self, t: float, w: float, am: float) -> None:
+        """A zero-torque sample; in settle mode the yaw rate fitted is less what the
+        lagged motor torque added since the segment's first point."""
+        if not self.segment:
+            self.lag_impulse = 0.0
+        wf = w
+        if self.ctrl.settings.mode == "settle":
+            wf = w - self.nt / self.I3 * self.lag_impulse
+            t = len(self.segment) * self.T  # counted from the segment's first point
+        self.segment.append((t, w, am, wf))
+
+    def _settle_pulse(self, imp: float) -> tuple[float, int, float]:
+        """Settle mode: (level, width, residual) delivering ``imp`` in the fewest whole
+        samples at no more than the amplitude, at least the breakaway amplitude."""
+        s = self.ctrl.settings
+        gf, T = s.amplitude, self.T
+        amin = min(s.breakaway_margin * self.friction / self.nt, gf)
+        mag = abs(imp)
+        n = min(math.ceil(mag / (gf * T)), self.N)
+        amp = min(mag / (n * T), gf) if n > 0 else gf
+        if amp < amin:
+            amp = amin
+            n = math.floor(mag / (amin * T) + 0.5)
+        lev = float(np.sign(imp)) * amp
+        lim = 0.5 * amp * T
+        return lev, n, min(max(imp - lev * n * T, -lim), lim)
+
+    def _apply(self, xh: Matrix, g: ScheduledGains, innov: Matrix) -> float:
+        s = self.ctrl.settings
         u = self.level if self.phase < self.width else 0.0
         um = u
+        if s.mode == "settle":
+            tau = s.motor_lag
+            a = math.exp(-self.T / tau) if tau > 0 else 0.0
+            lagged = u * self.T + (self.lag_torque - u) * tau * (1.0 - a)
+            self.lag_impulse += lagged
+            self.lag_torque = a * self.lag_torque + (1.0 - a) * u
+            um = lagged / self.T
         if s.observer_friction and abs(xh[2]) > s.rate_threshold:
             um -= float(np.sign(xh[2])) * self.friction / self.nt
         self.x_pred = kalman_predict(g, xh, um, innov)

@@ -69,6 +69,7 @@ from unicyclist.errors import DesignError, DesignTypeError
 from unicyclist.params import Parameters
 
 __all__ = [
+    "MODES",
     "QUANTISATIONS",
     "BangBangSettings",
     "LimitCyclePrediction",
@@ -78,6 +79,8 @@ __all__ = [
 
 Quantisation = Literal["nearest", "carry", "ceil"]
 QUANTISATIONS: tuple[str, ...] = ("nearest", "carry", "ceil")
+Mode = Literal["thesis", "settle"]
+MODES: tuple[str, ...] = ("thesis", "settle")
 
 _TOL = 1e-9  # relative tolerance for "a whole number of samples"
 
@@ -146,6 +149,26 @@ class BangBangSettings:
     the yaw deceleration the discrete model predicts without torque (viscous friction
     f_psi and the roll coupling) from the measured slope. ``False`` lumps everything into
     the estimate, as the thesis does (figure 6.6.1j)."""
+    mode: Mode = "thesis"
+    """``"thesis"``: pulses of the fixed amplitude ``amplitude`` whose width is put on
+    the sample grid by ``quantisation`` (6.4). ``"settle"``: amplitude modulated
+    together with the width, as 6.4 remarks would avoid the limit cycle: each interval's
+    impulse goes out in the fewest whole samples at no more than ``amplitude``, at the
+    amplitude that delivers it exactly, but never below ``breakaway_margin`` times the
+    estimated kinematic friction (so that each pulse breaks the stiction); what is too
+    small for one such sample is carried to the next interval. Without friction this is
+    the linear controller's impulse exactly; with friction the smallest pulse, and so
+    the heading swing, shrinks with the friction instead of being set by
+    ``amplitude``."""
+    breakaway_margin: float = 2.0
+    """``"settle"`` mode: the smallest pulse amplitude, as a multiple of the estimated
+    kinematic friction (at the frame). Stiction is about 1.5 times the kinematic level
+    (6.6), so it must exceed 1.5; 2 leaves a third to accelerate with."""
+    motor_lag: float = 0.0
+    """``"settle"`` mode: time constant of the turntable motor's torque lag, s. The
+    torque goes on acting after a pulse ends; the friction measurement takes off what
+    this lagged torque adds to the yaw rate over the zero-torque part (without it,
+    a lag of one sample makes the estimate fall to a fraction of the friction)."""
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "hold_interval", "sample_period"):
@@ -179,6 +202,21 @@ class BangBangSettings:
             raise DesignError(
                 f"bang-bang quantisation = {self.quantisation!r} must be one of {QUANTISATIONS}"
             )
+        if self.mode not in MODES:
+            raise DesignError(f"bang-bang mode = {self.mode!r} must be one of {MODES}")
+        b = self.breakaway_margin
+        if isinstance(b, bool) or not isinstance(b, int | float) or not (
+            math.isfinite(b) and b >= 1.0
+        ):
+            raise DesignError(
+                f"bang-bang breakaway_margin = {b!r} must be a finite number >= 1 (the "
+                "smallest pulse as a multiple of the kinematic friction)"
+            )
+        lag = self.motor_lag
+        if isinstance(lag, bool) or not isinstance(lag, int | float) or not (
+            math.isfinite(lag) and lag >= 0.0
+        ):
+            raise DesignError(f"bang-bang motor_lag = {lag!r} s must be finite and >= 0")
         g = self.estimator_gain
         if isinstance(g, bool) or not isinstance(g, int | float) or not (0.0 < g <= 1.0):
             raise DesignError(f"bang-bang estimator_gain = {g!r} must be in (0, 1]")

@@ -35,7 +35,7 @@ from unicyclist.export.translate import (
     helpers_for,
     python_function,
 )
-from unicyclist.params import Parameters
+from unicyclist.params import MotorLimits, Parameters
 
 __all__ = [
     "DEFAULT_RANGES",
@@ -87,6 +87,8 @@ class Firmware:
     torque_limits: tuple[float, float]
     ranges: dict[str, tuple[float, float]]
     schedule: tuple[float, float] | None
+    torque_limit_basis: str = "given"
+    """Where ``torque_limits`` come from (the motors' peak torques, or given)."""
 
     @property
     def sample_period(self) -> float:
@@ -98,19 +100,49 @@ class Firmware:
         return self.bound.step
 
 
-def _limits(params: Parameters, torque_limits: tuple[float, float] | None) -> tuple[float, float]:
+def default_torque_limits(
+    params: Parameters, motors: MotorLimits | None = None
+) -> tuple[tuple[float, float], str]:
+    """The firmware's default motor torque limits: the peak torques of the robot's
+    motors (wheel, turntable), and where they come from.
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    motors : MotorLimits, optional
+        Its ``[motors]`` table. Without one: the thesis robot's motors (chapter 2.2.1,
+        :data:`unicyclist.params.MOTOR_BASIS`) for the thesis preset, otherwise the
+        scaled default of :func:`unicyclist.params.default_motor_limits`.
+
+    Returns
+    -------
+    tuple
+        ``((Gamma_w, Gamma_t), basis)``: N m at the motor shafts, and a sentence.
+    """
+    from unicyclist.params import default_motor_limits, motor_preset, preset
+
+    if motors is None:
+        motors = motor_preset("thesis") if params == preset("thesis") else default_motor_limits(
+            params
+        )
+    basis = f"peak torques of the motors ({motors.basis})"
+    return (motors.wheel_peak, motors.turntable_peak), basis
+
+
+def _limits(
+    params: Parameters, torque_limits: tuple[float, float] | None, motors: MotorLimits | None
+) -> tuple[tuple[float, float], str]:
     if torque_limits is None:
-        got = [getattr(params, n, None) for n in ("Gamma_w_limit", "Gamma_t_limit")]
-        if all(isinstance(v, int | float) for v in got):
-            torque_limits = (float(got[0]), float(got[1]))  # type: ignore[arg-type]
-        else:
-            torque_limits = (math.inf, math.inf)
+        torque_limits, basis = default_torque_limits(params, motors)
+    else:
+        basis = "given (--torque-limit)"
     out = []
     for name, v in zip(runtime.OUTPUTS, torque_limits, strict=True):
         if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
             raise ExportError(f"torque limit for {name} = {v!r} N m must be positive")
         out.append(float(v))
-    return out[0], out[1]
+    return (out[0], out[1]), basis
 
 
 def build_firmware(
@@ -123,6 +155,7 @@ def build_firmware(
     torque_limits: tuple[float, float] | None = None,
     ranges: dict[str, tuple[float, float]] | None = None,
     plant: str = "full",
+    motors: MotorLimits | None = None,
 ) -> Firmware:
     """Bind the riding controller ``controller`` to the ``plant`` model of ``params``.
 
@@ -138,12 +171,15 @@ def build_firmware(
     sample_period : float, optional
         T, s (default the spec's).
     torque_limits : (float, float), optional
-        Motor torque limits of Gamma_w and Gamma_t, N m (default: the robot's motor
-        limits where its parameters give them, otherwise none).
+        Motor torque limits of Gamma_w and Gamma_t, N m (default: the peak torques of
+        the robot's motors, :func:`default_torque_limits`).
     ranges : dict, optional
         Valid range per input channel, updating :data:`DEFAULT_RANGES`.
     plant : {"full", "thesis"}
         The nonlinear model whose state layout the controller is bound to.
+    motors : MotorLimits, optional
+        The robot's motor limits (its parameter file's ``[motors]`` table), for the
+        default torque limits.
 
     Raises
     ------
@@ -180,7 +216,7 @@ def build_firmware(
     bound = ctrl.bind(pl)
     sched = getattr(ctrl, "schedule", None)
     domain = None if sched is None else (float(sched.domain[0]), float(sched.domain[1]))
-    limits = _limits(params, torque_limits)
+    limits, limit_basis = _limits(params, torque_limits, motors)
     hold = np.zeros(runtime.NCH)
     hold[runtime.CHANNELS.index("Omega")] = W
     hold[runtime.CHANNELS.index("Omega_c")] = W
@@ -199,7 +235,7 @@ def build_firmware(
     return Firmware(
         controller=controller, params=params, spec=spec, plant=pl, bound=bound, constants=c,
         initial_state=z0, precision=precision, torque_limits=limits, ranges=rng,
-        schedule=domain,
+        schedule=domain, torque_limit_basis=limit_basis,
     )  # fmt: skip
 
 
@@ -611,6 +647,10 @@ generate them again from the design.
 | `test_vectors.csv` | inputs and the Python controller's torques from a closed-loop run |
 | `manifest.json` | robot, design, controller, precision, schedule range, sizes |
 
+Motor torque limits (the torques are clipped there and the status flags it): wheel
+{fw.torque_limits[0]:.6g} N m, turntable {fw.torque_limits[1]:.6g} N m, at the motor
+shafts; {fw.torque_limit_basis}.
+
 ## Build and check on a host
 
     cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 harness.c unicyclist_controller.c -lm -o harness
@@ -723,6 +763,7 @@ def write_firmware(fw: Firmware, out: str | Path, *, vectors: bool = True) -> di
         "torque_limits": dict(
             zip(runtime.OUTPUTS, [_num(v) for v in fw.torque_limits], strict=True)
         ),
+        "torque_limit_basis": fw.torque_limit_basis,
         "input_ranges": {k: list(v) for k, v in fw.ranges.items()},
         "inputs": list(INPUT_COLUMNS),
         "outputs": list(OUTPUT_COLUMNS),

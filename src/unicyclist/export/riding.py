@@ -84,12 +84,22 @@ def _discrete_lqg(gains: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
     return build
 
 
-def _bang_bang(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
-    from unicyclist.design.bangbang import BangBangSettings
-    from unicyclist.sim.scenarios.bangbang import bang_bang_controller
+def _bang_bang_mode(mode: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
+    def build(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
+        from unicyclist.design.bangbang import BangBangSettings
+        from unicyclist.sim.scenarios.bangbang import bang_bang_controller
 
-    s = BangBangSettings(sample_period=spec.sample_period)
-    return bang_bang_controller(params, spec, plant, s, gains="scheduled")
+        from unicyclist.sim.actuators import ACTUATOR_PRESETS
+
+        # settle mode: the motor lag of the thesis's actuators (2.2.1)
+        lag = ACTUATOR_PRESETS["thesis"]["Gamma_t_time_constant"] if mode == "settle" else 0.0
+        s = BangBangSettings(sample_period=spec.sample_period, mode=mode, motor_lag=lag)  # type: ignore[arg-type]
+        return bang_bang_controller(params, spec, plant, s, gains="scheduled")
+
+    return build
+
+
+_bang_bang = _bang_bang_mode("thesis")
 
 
 register(
@@ -122,6 +132,15 @@ register(
         "scheduled bang-bang turntable pulses with the friction estimator (chapter 6), "
         "longitudinal LQG",
         _bang_bang,
+        "fig-6.6.1",
+    )
+)
+register(
+    RidingController(
+        "bangbang-settle",
+        "bang-bang with the pulse amplitude modulated together with its width (no fixed "
+        "smallest pulse), friction estimator, longitudinal LQG",
+        _bang_bang_mode("settle"),
         "fig-6.6.1",
     )
 )

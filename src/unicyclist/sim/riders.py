@@ -205,6 +205,20 @@ def bang_bang(setup: RideSetup) -> Any:
     )
 
 
+def bang_bang_settle(setup: RideSetup) -> Any:
+    """:func:`bang_bang` with the pulse amplitude modulated together with its width
+    (``mode = "settle"`` of :class:`unicyclist.design.bangbang.BangBangSettings`), told
+    the ride's turntable motor lag."""
+    from unicyclist.controllers.bangbang import BangBangController
+
+    thesis = bang_bang(setup)
+    lag = float(setup.actuators.time_constants.get("Gamma_t", 0.0))
+    s = thesis.settings.with_(mode="settle", motor_lag=lag)
+    return BangBangController.scheduled(
+        setup.params, setup.spec, thesis.schedule, s, longitudinal=thesis.longitudinal
+    )
+
+
 def continuous_lqg(setup: RideSetup) -> Any:
     """The continuous longitudinal (3.8) and lateral (4.8) LQG designs, discretised by
     zero-order hold, at the spec's lateral design speed."""
@@ -218,4 +232,5 @@ def continuous_lqg(setup: RideSetup) -> Any:
 register_rider("fixed", fixed_lqg, "discrete LQG, gains fixed at the design wheel speed (ch. 5)")
 register_rider("scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)")  # fmt: skip
 register_rider("bangbang", bang_bang, "bang-bang heading control with friction estimation (ch. 6)")
+register_rider("bangbang-settle", bang_bang_settle, "bang-bang, pulse amplitude modulated with its width")  # fmt: skip
 register_rider("lqg", continuous_lqg, "continuous LQG designs of ch. 3-4, fixed at the design speed")

@@ -165,10 +165,16 @@ def run_bang_bang(params: Parameters, spec: DesignSpec, **kw: Any) -> Simulation
 
 
 def _settings_from(ctx: ScenarioContext) -> BangBangSettings:
+    mode = str(ctx.option("mode", "thesis"))
+    lag = 0.0
+    if mode == "settle" and ctx.actuators is not None:
+        lag = float(ctx.actuators.time_constants.get("Gamma_t", 0.0))
     return BangBangSettings(
         amplitude=float(ctx.option("amplitude", 1.0)),
         hold_interval=float(ctx.option("hold_interval", 0.05)),
         sample_period=ctx.sample_period,
+        mode=mode,  # type: ignore[arg-type]
+        motor_lag=lag,
     )
 
 
@@ -203,6 +209,8 @@ register(
             Option("amplitude", float, 1.0, "fig-6.6.1: pulse amplitude Gamma_f, motor N m"),
             Option("heading_step", float, 1.0, "fig-6.6.1: heading step, rad"),
             Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed"),
+            Option("mode", str, "thesis",
+                   "fig-6.6.1: pulses of fixed amplitude (thesis) or amplitude modulated (settle)"),  # fmt: skip
         ),
         compare_linear=False,
     )
