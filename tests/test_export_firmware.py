@@ -33,7 +33,7 @@ from unicyclist.export.generate import (
 )
 from unicyclist.params import preset
 from unicyclist.sim import scenarios
-from unicyclist.sim.actuators import ActuatorConfig
+from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
 from unicyclist.sim.loop import simulate
 
 pytestmark = pytest.mark.skipif(
@@ -203,6 +203,7 @@ def test_nonfinite_torque_restarts_controller(thesis):
 CLOSED_LOOP = [
     ("lqg", "fig-4.8.2.5", {}),
     ("bangbang", "fig-6.6.1", {}),
+    ("bangbang-settle", "fig-6.6.1", {"mode": "settle"}),
     ("scheduled", "schedule-ramp", {}),
     ("fixed", "schedule-ramp", {"gains": "fixed"}),
     ("lqg", "ride-turn", {}),
@@ -216,10 +217,7 @@ def test_closed_loop_c_equals_python(exported, thesis, name, scenario, options):
     1e-6 rad, and the same events (stick-slip, falls)."""
     p, spec = thesis
     _fw, d, _exe = exported[name]
-    sim = scenarios.build(scenario, p, spec, plant="full", options=options)
-    sim = sim.with_(
-        actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS, strict=False)))
-    )
+    sim = _scenario(scenario, p, spec, options)
     a = simulate(sim)
     b = simulate(with_c_controller(sim, f"c:{d}"))
     assert a.time.shape == b.time.shape
@@ -228,21 +226,32 @@ def test_closed_loop_c_equals_python(exported, thesis, name, scenario, options):
     assert [(e.kind, e.time) for e in a.events] == [(e.kind, e.time) for e in b.events]
 
 
+def _scenario(scenario, p, spec, options):
+    """The scenario with the firmware's torque limits; the settle mode, which allows for
+    the turntable motor's lag, rides the thesis's motor lags (as its export assumes)."""
+    limits = dict(zip(runtime.OUTPUTS, LIMITS, strict=False))
+    if options.get("mode") == "settle":
+        return scenarios.build(scenario, p, spec, plant="full", options=options,
+                               actuators=actuator_preset("thesis", limits=limits))  # fmt: skip
+    sim = scenarios.build(scenario, p, spec, plant="full", options=options)
+    return sim.with_(actuators=ActuatorConfig(limits=limits))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "scenario", "options"), CLOSED_LOOP)
 def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
     """Single precision: the same outcome (fall or not, at the same sample); the linear
-    controllers keep the heading within 1e-3 rad of the double-precision run. The
-    bang-bang pulses are quantised to whole samples, so a rounding difference flips one
-    pulse once the limit cycle runs; until the loop settles the heading agrees within
-    1e-3 rad, and afterwards it stays in the limit cycle around the command."""
+    controllers keep the heading within 1e-3 rad of the double-precision run and give
+    the same events. Under stick-slip the bang-bang loops amplify any difference (a
+    1e-7 rad roll offset in double precision grows by about e^1.2 per second once the
+    robot sticks between pulses), so single precision follows double within 1e-3 rad
+    for as long as that growth allows: 4 s with the thesis's fixed pulses (which then
+    run out of phase in their limit cycle), 8 s with the amplitude-modulated pulses,
+    which stay within 0.02 rad and give the same number of stick-slip events to 2 %."""
     p, spec = thesis
     fw = build_firmware(p, spec, name, precision="float", torque_limits=LIMITS)
     write_firmware(fw, tmp_path, vectors=False)
-    sim = scenarios.build(scenario, p, spec, plant="full", options=options)
-    sim = sim.with_(
-        actuators=ActuatorConfig(limits=dict(zip(runtime.OUTPUTS, LIMITS, strict=False)))
-    )
+    sim = _scenario(scenario, p, spec, options)
     a = simulate(sim)
     b = simulate(with_c_controller(sim, f"c:{tmp_path}"))
     assert a.time.shape == b.time.shape
@@ -255,6 +264,10 @@ def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
         assert dpsi[a.time <= 4.0].max() < 1e-3
         psi_c = 1.0
         assert abs(b.states[-1, ipsi] - psi_c) < 0.1
+    elif name == "bangbang-settle":
+        assert dpsi[a.time <= 8.0].max() < 1e-3
+        assert dpsi.max() < 0.02
+        assert abs(len(a.events) - len(b.events)) <= 0.02 * len(a.events)
     else:
         assert dpsi.max() < 1e-3
         assert [e.kind for e in a.events] == [e.kind for e in b.events]
