@@ -102,7 +102,6 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
         run_harness,
     )
     from unicyclist.export.generate import build_firmware, write_firmware
-
     from unicyclist.params import load_motor_limits
 
     path = getattr(args, "params", None)

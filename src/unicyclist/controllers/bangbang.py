@@ -10,7 +10,8 @@ The actuator block and the estimator are described with their settings in
 3. adds the sample to the current zero-torque segment, and at the start of a hold
    interval finishes the segment's friction measurement (6.3, 6.5), computes the linear
    command (:func:`~.lateral.lqg_command`), the friction compensation and the pulse
-   width on the sample grid (6.4, 6.5);
+   width on the sample grid (6.4, 6.5): fixed amplitude (thesis mode) or amplitude and
+   width together (settle mode, :mod:`unicyclist.design.bangbang`);
 4. applies the pulse level or zero and predicts the estimate with the torque applied,
    plus the estimated friction as motor torque (:func:`~.lateral.kalman_predict`);
 5. runs the longitudinal compensator packed behind, if any.
@@ -53,8 +54,8 @@ from unicyclist.controllers.lateral import (
     C_IPSI,
     C_LAG,
     C_LAGA,
-    C_N,
     C_MODE,
+    C_N,
     C_NT,
     C_OBSF,
     C_QUANT,

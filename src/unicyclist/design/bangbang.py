@@ -38,6 +38,24 @@ interval (error feedback), so that the delivered impulse follows the commanded o
 average and small commands come out as occasional one-sample pulses; ``"ceil"`` gives at
 least one sample for any non-zero command (the largest limit cycle).
 
+Settle mode (``mode = "settle"``). With the thesis's fixed amplitude the smallest pulse
+is one sample at ``Gamma_f``: on the thesis robot 36 N m at the frame for 0.01 s, a jump
+of about 1 rad/s in yaw rate, so the heading keeps a limit cycle of several hundredths
+of a radian whatever the friction (6.4 notes that only amplitude modulation together
+with the width could avoid it). The settle mode modulates both: each interval's impulse
+(compensation and carried residual included) goes out in the fewest whole samples at no
+more than ``Gamma_f``, at the amplitude that delivers it exactly, but never below
+``breakaway_margin`` times the friction estimate (so that a pulse breaks the stiction);
+an impulse too small for one such sample is carried. Without friction this delivers the
+linear controller's impulse exactly; with friction the smallest pulse shrinks with the
+friction. This mode also allows for the turntable motor's lag (``motor_lag``): the
+torque acting after a pulse is modelled and taken off the yaw rate before the friction
+fit, and the observer is given the lagged torque. Without that correction a lag of one
+sample makes the measurement unusable (the fixed-amplitude pulses are strong enough to
+ride through it; the settle mode's are not), so ``motor_lag`` must be the robot's.
+Segment times are counted in samples from the segment's start, so that no rounding of a
+large absolute time enters the fit.
+
 Robustness of the estimator (settings of :class:`BangBangSettings`):
 
 * *sensor noise*: the slope is a least-squares fit over all zero-torque samples, not two

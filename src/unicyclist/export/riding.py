@@ -87,9 +87,8 @@ def _discrete_lqg(gains: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
 def _bang_bang_mode(mode: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
     def build(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
         from unicyclist.design.bangbang import BangBangSettings
-        from unicyclist.sim.scenarios.bangbang import bang_bang_controller
-
         from unicyclist.sim.actuators import ACTUATOR_PRESETS
+        from unicyclist.sim.scenarios.bangbang import bang_bang_controller
 
         # settle mode: the motor lag of the thesis's actuators (2.2.1)
         lag = ACTUATOR_PRESETS["thesis"]["Gamma_t_time_constant"] if mode == "settle" else 0.0

@@ -209,8 +209,10 @@ register(
             Option("amplitude", float, 1.0, "fig-6.6.1: pulse amplitude Gamma_f, motor N m"),
             Option("heading_step", float, 1.0, "fig-6.6.1: heading step, rad"),
             Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed"),
-            Option("mode", str, "thesis",
-                   "fig-6.6.1: pulses of fixed amplitude (thesis) or amplitude modulated (settle)"),  # fmt: skip
+            Option(
+                "mode", str, "thesis",
+                "fig-6.6.1: pulses of fixed amplitude (thesis) or amplitude modulated (settle)",
+            ),
         ),
         compare_linear=False,
     )
