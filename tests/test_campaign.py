@@ -140,7 +140,7 @@ def test_example_spec_is_valid(tmp_path):
     r = _cli("--example", timeout=120)
     assert r.returncode == 0
     spec = loads_campaign(r.stdout, base=tmp_path)
-    assert spec.controller == "scheduled" and "params.m_t" in spec.vary
+    assert spec.controller == "robust" and "params.m_t" in spec.vary
     assert spec.actuators.limits == {"Gamma_w": 2.0, "Gamma_t": 2.0}
 
 

@@ -30,10 +30,18 @@ def add_params_option(p: argparse.ArgumentParser) -> None:
 
 
 def params_from(args: argparse.Namespace) -> Parameters:
+    """The robot of ``--params``; without it, the robot a ``--design`` file of
+    ``design --auto`` was designed for, else the thesis's."""
     from unicyclist.params import load, preset
 
     path = getattr(args, "params", None)
-    return load(path) if path else preset("thesis")
+    if path:
+        return load(path)
+    if getattr(args, "design", None):
+        robust = spec_from(args).robust
+        if robust is not None:
+            return robust.params
+    return preset("thesis")
 
 
 def spec_from(args: argparse.Namespace) -> DesignSpec:

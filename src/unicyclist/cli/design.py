@@ -148,6 +148,11 @@ def run(args: argparse.Namespace) -> int:
         from unicyclist.cli.design_auto import run_auto
 
         return run_auto(args)
+    spec = spec_from(args)
+    if spec.robust is not None:
+        from unicyclist.cli.design_auto import run_design_file
+
+        return run_design_file(args, spec.robust)
     out = design_summary(args)
     if args.json:
         print_json(out)

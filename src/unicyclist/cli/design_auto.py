@@ -23,7 +23,7 @@ from unicyclist.errors import DesignError
 from unicyclist.params import load, load_motor_limits, motor_preset, preset
 from unicyclist.sim.actuators import ACTUATOR_PRESETS
 
-__all__ = ["auto_summary", "run_auto"]
+__all__ = ["auto_summary", "print_auto", "run_auto", "run_design_file"]
 
 
 def _sample_period(value: str | None, choices: AutoChoices) -> AutoChoices:
@@ -101,9 +101,33 @@ def run_auto(args: argparse.Namespace) -> int:
             os.fsync(fh.fileno())
         os.replace(tmp, target)
         out["written"] = str(target)
-    if args.json:
+    print_auto(d, out, json=args.json)
+    return 0
+
+
+def run_design_file(args: argparse.Namespace, d: AutoDesign) -> int:
+    """``design --design FILE`` for a file of ``design --auto``: what it holds and the
+    margins of its implemented loops, recomputed from its stored gains (exit 1 when a
+    loop is unstable on the design's robot)."""
+    from unicyclist.design.auto import with_margins
+
+    try:
+        dm = with_margins(d)
+    except DesignError as exc:
+        print(f"UNSTABLE: {exc}", file=sys.stderr)
+        return 1
+    out = auto_summary(dm)
+    out["notes"] = [f"design file {args.design}: the robust riding controller, gains as "
+                    "stored; margins recomputed from them"]  # fmt: skip
+    print_auto(dm, out, json=args.json)
+    return 0
+
+
+def print_auto(d: AutoDesign, out: dict[str, Any], *, json: bool) -> None:
+    """Print :func:`auto_summary` ``out`` of design ``d`` as JSON or as text."""
+    if json:
         print_json(out)
-        return 0
+        return
     print(f"Robust riding controller for this robot (sample period {d.sample_period:g} s)")
     for n in out["notes"]:
         print(f"  - {n}")
@@ -116,6 +140,5 @@ def run_auto(args: argparse.Namespace) -> int:
             f"{m['disk_gain_margin'][0]:.3g}-{m['disk_gain_margin'][1]:.3g}, phase "
             f"{m['disk_phase_margin_deg']:.3g} deg)"
         )
-    if args.out:
-        print(f"  written to {args.out}")
-    return 0
+    if out.get("written"):
+        print(f"  written to {out['written']}")

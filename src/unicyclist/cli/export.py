@@ -48,9 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     f.add_argument(
         "--controller",
-        default="bangbang",
+        default=riding.DEFAULT,
         choices=riding.names(),
-        help="riding controller (default bangbang): "
+        help=f"riding controller (default {riding.DEFAULT}; with a --design file of "
+        "'design --auto', its robust design): "
         + "; ".join(f"{n}: {riding.get(n).summary}" for n in riding.names()),
     )
     f.add_argument(

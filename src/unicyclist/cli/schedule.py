@@ -106,11 +106,63 @@ def run(args: argparse.Namespace) -> int:
     out = None
     if args.out is not None:
         out = check_out_file(args.out, suffixes=(".toml", ".json"))
+    run_fn = _run if spec.robust is None else _run_robust
     if out is None:
-        return _run(args, params, spec, None)
+        return run_fn(args, params, spec, None)
     with output_lock(out):
         recover(out)  # temporary files of a killed run
-        return _run(args, params, spec, out)
+        return run_fn(args, params, spec, out)
+
+
+def _run_robust(args: argparse.Namespace, params: Any, spec: Any, out: Path | None) -> int:
+    """The schedule of a robust design file (``design --auto``): its knots and gains
+    as designed (exact at every knot, linear in ln(Omega) between them and held at the
+    ends, as the controller looks them up)."""
+    import numpy as np
+
+    from unicyclist.design.auto import LATERAL_STATES, LONGITUDINAL_STATES
+
+    d = spec.robust
+    lw = np.log(d.knots)
+    if args.eval is not None:
+        W = float(args.eval)
+        if not W > 0:
+            raise ScheduleError(f"--eval {W!r}: the wheel speed must be positive, rad/s")
+        x = float(np.clip(np.log(W), lw[0], lw[-1]))
+        gains = [float(np.interp(x, lw, d.lateral_gains[:, j])) for j in range(len(LATERAL_STATES))]
+        print_json({"controller": "robust", "wheel_speed": W,
+                    "held_at_end": bool(x != np.log(W)),
+                    "lateral_gain": dict(zip(LATERAL_STATES, gains, strict=True)),
+                    "longitudinal_gain": dict(zip(LONGITUDINAL_STATES,
+                                                  d.longitudinal_gain.tolist(), strict=True))})  # fmt: skip
+        return 0
+    table = {"robust_schedule": {
+        "sample_period": d.sample_period,
+        "domain": [float(d.knots[0]), float(d.knots[-1])],
+        "lateral_states": list(LATERAL_STATES),
+        "knots": d.knots.tolist(),
+        "lateral_gains": d.lateral_gains.tolist(),
+        "recovery_gains": d.recovery_gains.tolist(),
+        "longitudinal_states": list(LONGITUDINAL_STATES),
+        "longitudinal_gain": d.longitudinal_gain.tolist(),
+        "interpolation": "linear in ln(Omega) between the knots, held at the ends",
+    }}  # fmt: skip
+    if out is None:
+        t = table["robust_schedule"]
+        print_json({"controller": "robust", "domain": t["domain"], "knots": len(d.knots),
+                    "sample_period": d.sample_period, "interpolation": t["interpolation"]})  # fmt: skip
+        return 0
+    if out.suffix.lower() == ".toml":
+        import tomli_w
+
+        text = tomli_w.dumps(table)
+    else:
+        text = json.dumps(table, indent=1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text(out, text)
+    print(f"wrote {args.out} (robust design: {len(d.knots)} knots, domain "
+          f"{d.knots[0]:.4g} to {d.knots[-1]:.4g} rad/s)")  # fmt: skip
+    return 0
 
 
 def _run(args: argparse.Namespace, params: Any, spec: Any, out: Path | None) -> int:

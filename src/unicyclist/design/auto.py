@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,13 +55,17 @@ __all__ = [
     "auto_design",
     "check_rideable",
     "choose_sample_period",
+    "design_from_tables",
+    "design_tables",
     "dumps_design",
     "lateral_gain",
     "lateral_model",
     "load_design",
+    "loads_design",
     "longitudinal_gain",
     "longitudinal_model",
     "loop_margins",
+    "with_margins",
 ]
 
 Matrix = NDArray[np.float64]
@@ -501,6 +505,29 @@ def check_rideable(
 # ------------------------------------------------------------------- the design
 
 
+def _margins(
+    p: Parameters, knots: Matrix, Kl: Matrix, Kw: Matrix, tc: tuple[float, float], T: float
+) -> list[LoopMargins]:
+    """Margins of the lateral loop at every knot and of the longitudinal loop; an
+    unstable implemented loop is a :class:`DesignError`."""
+    tau_w, tau_t = tc
+    mg: list[LoopMargins] = []
+    for W, K in zip(knots, Kl, strict=True):
+        A, B = lateral_model(p, W, tau_t)
+        Phi, Gam = _zoh(A, B, T)
+        mg.append(loop_margins(Phi, Gam, K, "Gamma_t", W))
+    A, B = longitudinal_model(p, tau_w)
+    Phi, Gam = _zoh(A, B, T)
+    mg.append(loop_margins(Phi, Gam, Kw, "Gamma_w", 0.0))
+    bad = [m for m in mg if m.disk_alpha <= 0.0]
+    if bad:
+        raise DesignError(
+            f"the implemented {bad[0].point} loop is unstable at {bad[0].wheel_speed:.3g} "
+            "rad/s with these choices"
+        )
+    return mg
+
+
 def auto_design(
     p: Parameters,
     motors: MotorLimits | None = None,
@@ -553,22 +580,7 @@ def auto_design(
         f"roll allowance {c.roll:g} rad sets the yaw-rate allowance through the roll "
         "coupling at each wheel speed",
     ]
-    mg: list[LoopMargins] = []
-    if margins:
-        T = c.sample_period
-        for W, K in zip(knots, Kl, strict=True):
-            A, B = lateral_model(p, W, tau_t)
-            Phi, Gam = _zoh(A, B, T)
-            mg.append(loop_margins(Phi, Gam, K, "Gamma_t", W))
-        A, B = longitudinal_model(p, tau_w)
-        Phi, Gam = _zoh(A, B, T)
-        mg.append(loop_margins(Phi, Gam, Kw, "Gamma_w", 0.0))
-        bad = [m for m in mg if m.disk_alpha <= 0.0]
-        if bad:
-            raise DesignError(
-                f"the implemented {bad[0].point} loop is unstable at {bad[0].wheel_speed:.3g} "
-                "rad/s with these choices"
-            )
+    mg = _margins(p, knots, Kl, Kw, (tau_w, tau_t), c.sample_period) if margins else []
     return AutoDesign(
         params=p,
         motors=lim,
@@ -625,44 +637,100 @@ def dumps_design(d: AutoDesign) -> str:
     return text
 
 
-def load_design(path: str | Path) -> AutoDesign:
-    """Read a design file written by :func:`dumps_design` (margins are not stored)."""
+def design_tables(d: AutoDesign) -> dict[str, Any]:
+    """The design as the TOML tables :func:`dumps_design` writes (``robust``,
+    ``parameters``, ``motors``), plain data that :func:`design_from_tables` reads back
+    exactly (every number is written with ``repr``)."""
+    return tomllib.loads(dumps_design(d))
+
+
+def _table_array(rb: dict[str, Any], key: str, shape: tuple[int, ...], source: str) -> Matrix:
+    if key not in rb:
+        raise DesignError(f"{source}: [robust] lacks {key!r} (write the file with "
+                          "`unicyclist design --auto --out`)")  # fmt: skip
+    try:
+        a = np.asarray(rb[key], float)
+    except (TypeError, ValueError):
+        raise DesignError(f"{source}: [robust] {key} is not a table of numbers") from None
+    if a.size != int(np.prod(shape)):
+        raise DesignError(
+            f"{source}: [robust] {key} has {a.size} numbers; expected "
+            f"{' x '.join(str(n) for n in shape)}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise DesignError(f"{source}: [robust] {key} must hold finite numbers")
+    return a.reshape(shape)
+
+
+def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> AutoDesign:
+    """The design held by the ``robust``, ``parameters`` and ``motors`` tables of a
+    design file (margins are not stored: :func:`with_margins` computes them).
+
+    Raises
+    ------
+    DesignError, ParameterError
+        One line naming the file, the table or key and what was expected.
+    """
     from unicyclist.params import loads_motor_limits
 
-    pth = Path(path)
-    try:
-        text = pth.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(f"cannot read design file {str(pth)!r}: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"{pth}: not a valid TOML file ({exc})") from None
     rb = data.get("robust")
     if not isinstance(rb, dict):
-        raise DesignError(f"{pth}: no [robust] table (write one with `unicyclist design --auto`)")
-    params = Parameters.from_dict(data.get("parameters", {}), source=str(pth))
-    motors = loads_motor_limits(text, source=str(pth))
-    ch = dict(rb.get("choices", {}))
+        raise DesignError(f"{source}: no [robust] table (write one with `unicyclist design --auto`)")
+    if "parameters" not in data:
+        raise DesignError(f"{source}: no [parameters] table (the robot the design is for)")
+    params = Parameters.from_dict(data["parameters"], source=source)
+    motors = None
+    if "motors" in data:
+        import tomli_w
+
+        motors = loads_motor_limits(tomli_w.dumps({"motors": data["motors"]}), source=source)
+    ch = rb.get("choices", {})
+    if not isinstance(ch, dict):
+        raise DesignError(f"{source}: [robust.choices] must be a table")
+    ch = dict(ch)
+    allowed = [f.name for f in fields(AutoChoices)]
+    for k in ch:
+        if k not in allowed:
+            import difflib
+
+            close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.5)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise DesignError(f"{source}: unknown key robust.choices.{k}{hint}")
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
+            if not isinstance(ch[k], list) or len(ch[k]) != 2:
+                raise DesignError(f"{source}: robust.choices.{k} = {ch[k]!r}: expected [lo, hi]")
             ch[k] = tuple(ch[k])
+    if "sample_period" in rb:
+        ch.setdefault("sample_period", rb["sample_period"])
+        if ch["sample_period"] != rb["sample_period"]:
+            raise DesignError(
+                f"{source}: robust.sample_period = {rb['sample_period']!r} differs from "
+                f"robust.choices.sample_period = {ch['sample_period']!r}"
+            )
     try:
         choices = AutoChoices(**ch)
-        knots = np.asarray(rb["knots"], float)
-        Kl = np.asarray(rb["lateral_gains"], float).reshape(knots.size, len(LATERAL_STATES))
-        Kr = np.asarray(rb["recovery_gains"], float).reshape(knots.size, len(LATERAL_STATES))
-        Ym = np.asarray(rb["yaw_model"], float).reshape(knots.size, 7)
-        Kw = np.asarray(rb["longitudinal_gain"], float).reshape(len(LONGITUDINAL_STATES))
-        tc = tuple(float(v) for v in rb.get("time_constants", (0.0, 0.0)))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise DesignError(f"{pth}: malformed [robust] table ({exc})") from None
-    if not (np.all(np.isfinite(Kl)) and np.all(np.isfinite(Kw)) and np.all(knots > 0)):
-        raise DesignError(f"{pth}: [robust] gains must be finite and knots positive")
+    except DesignError as exc:
+        raise DesignError(f"{source}: {exc}") from None
+    raw_knots = rb.get("knots")
+    n = len(raw_knots) if isinstance(raw_knots, list) else 0
+    if n < 2:
+        raise DesignError(f"{source}: [robust] knots = {raw_knots!r}: expected at least two "
+                          "wheel speeds, rad/s")  # fmt: skip
+    knots = _table_array(rb, "knots", (n,), source)
+    if not (np.all(knots > 0) and np.all(np.diff(knots) > 0)):
+        raise DesignError(f"{source}: [robust] knots must be positive and increasing, rad/s")
+    Kl = _table_array(rb, "lateral_gains", (n, len(LATERAL_STATES)), source)
+    Kr = _table_array(rb, "recovery_gains", (n, len(LATERAL_STATES)), source)
+    Ym = _table_array(rb, "yaw_model", (n, 7), source)
+    Kw = _table_array(rb, "longitudinal_gain", (len(LONGITUDINAL_STATES),), source)
+    tc = _table_array(rb, "time_constants", (2,), source) if "time_constants" in rb else (0, 0)
+    if any(t < 0 for t in tc):
+        raise DesignError(f"{source}: [robust] time_constants = {list(tc)!r} s must be >= 0")
     return AutoDesign(
         params=params,
         motors=motor_limits(params, motors),
-        time_constants=(tc[0], tc[1]),
+        time_constants=(float(tc[0]), float(tc[1])),
         choices=choices,
         knots=knots,
         lateral_gains=Kl,
@@ -670,3 +738,42 @@ def load_design(path: str | Path) -> AutoDesign:
         yaw_model=Ym,
         longitudinal_gain=Kw,
     )
+
+
+def loads_design(text: str, *, source: str = "<design>") -> AutoDesign:
+    """The design in the TOML text of a design file (see :func:`design_from_tables`)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(f"{source}: not a valid TOML file ({exc})") from None
+    return design_from_tables(data, source=source)
+
+
+def load_design(path: str | Path) -> AutoDesign:
+    """Read a design file written by :func:`dumps_design` (margins are not stored).
+
+    Raises
+    ------
+    DesignError, ParameterError
+        An unreadable or malformed file (one line naming the file and what is wrong).
+    """
+    pth = Path(path)
+    try:
+        text = pth.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignError(f"cannot read design file {str(pth)!r}: {exc}") from None
+    return loads_design(text, source=str(pth))
+
+
+def with_margins(d: AutoDesign) -> AutoDesign:
+    """``d`` with the margins of its implemented loops (sampled, with the motor lags of
+    its design model) at every knot, computed from its stored gains.
+
+    Raises
+    ------
+    DesignError
+        When a loop of the design is unstable on its own robot.
+    """
+    mg = _margins(d.params, d.knots, d.lateral_gains, d.longitudinal_gain,
+                  d.time_constants, d.sample_period)  # fmt: skip
+    return replace(d, margins=tuple(mg))

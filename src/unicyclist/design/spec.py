@@ -23,7 +23,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,7 +39,13 @@ __all__ = [
     "thesis_spec",
 ]
 
+if TYPE_CHECKING:
+    from unicyclist.design.auto import AutoDesign
+
 Matrix = NDArray[np.float64]
+
+ROBUST_TABLES = ("robust", "parameters", "motors")
+"""Top-level tables of a design file that hold a robust controller's design."""
 
 
 def _matrix(value: Any, name: str, shape: tuple[int, int], *, definite: str) -> Matrix:
@@ -191,11 +197,25 @@ class DesignSpec:
     lateral: LateralSpec = field(default_factory=LateralSpec)
     sample_period: float = 0.01
     """Controller sample period T, s (3.12)."""
+    robust: AutoDesign | None = field(default=None, compare=False, repr=False)
+    """The robust riding controller's design (``unicyclist design --auto``), when the
+    design file holds one; the ``robust`` riding controller then rides it instead of
+    designing one for the robot it is given."""
 
     def __post_init__(self) -> None:
         object.__setattr__(
             self, "sample_period", _scalar(self.sample_period, "sample_period", positive=True)
         )
+        if self.robust is not None and self.robust.sample_period != self.sample_period:
+            raise DesignError(
+                f"sample_period = {self.sample_period!r} s differs from the robust design's "
+                f"{self.robust.sample_period!r} s"
+            )
+
+    def with_robust(self, design: AutoDesign | None) -> DesignSpec:
+        """The same spec holding the robust design ``design`` (and its sample period)."""
+        T = self.sample_period if design is None else design.sample_period
+        return replace(self, sample_period=T, robust=design)
 
     def with_wheel_speed(self, wheel_speed: float) -> DesignSpec:
         """The same spec with the lateral design wheel speed changed."""
@@ -215,11 +235,16 @@ class DesignSpec:
                 )
             return out
 
-        return {
+        out = {
             "sample_period": self.sample_period,
             "longitudinal": conv(self.longitudinal),
             "lateral": conv(self.lateral),
         }
+        if self.robust is not None:
+            from unicyclist.design.auto import design_tables
+
+            out.update(design_tables(self.robust))
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DesignSpec:
@@ -234,10 +259,16 @@ class DesignSpec:
         -------
         DesignSpec
         """
+        robust = None
+        if "robust" in data:
+            from unicyclist.design.auto import design_from_tables
+
+            robust = design_from_tables(data, source="recorded design")
         return cls(
             longitudinal=LongitudinalSpec(**data["longitudinal"]),
             lateral=LateralSpec(**data["lateral"]),
             sample_period=data["sample_period"],
+            robust=robust,
         )
 
 
@@ -264,17 +295,28 @@ def loads_spec(text: str, *, source: str = "<string>") -> DesignSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DesignError(f"{source}: not a valid TOML file ({exc})") from None
-    allowed = {"longitudinal", "lateral", "sample_period"}
+    allowed = {"longitudinal", "lateral", "sample_period", *ROBUST_TABLES}
     for k in data:
         if k not in allowed:
             close = difflib.get_close_matches(k, sorted(allowed), n=1, cutoff=0.5)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise DesignError(f"{source}: unknown design key {k!r}{hint}")
+    robust = None
+    if any(k in data for k in ROBUST_TABLES):
+        from unicyclist.design.auto import design_from_tables
+
+        robust = design_from_tables(data, source=source)
+    T = data.get("sample_period", 0.01 if robust is None else robust.sample_period)
+    lateral = data.get("lateral", {})
+    if robust is not None and isinstance(lateral, dict) and "wheel_speed" not in lateral:
+        # the design speed of a robust design: the middle of its schedule (geometric)
+        lateral = {**lateral, "wheel_speed": float(np.sqrt(robust.knots[0] * robust.knots[-1]))}
     try:
         return DesignSpec(
             longitudinal=_sub(LongitudinalSpec, data.get("longitudinal", {}), "longitudinal"),
-            lateral=_sub(LateralSpec, data.get("lateral", {}), "lateral"),
-            sample_period=data.get("sample_period", 0.01),
+            lateral=_sub(LateralSpec, lateral, "lateral"),
+            sample_period=T,
+            robust=robust,
         )
     except DesignError as exc:
         raise DesignError(f"{source}: {exc}") from None

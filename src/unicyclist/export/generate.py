@@ -487,8 +487,9 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
     """A closed-loop run of the Python firmware step on ``fw.plant``, for test vectors.
 
     Heading step of 1 rad at 1 s, wheel-speed step to 1.5 times the design speed at
-    half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m, 6.2), the chapter 2
-    sensor noise (2.3, seeded).
+    half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m, 6.2) at the thesis
+    robot's scale (times ``M g r_w`` over the thesis robot's,
+    :func:`unicyclist.sim.rides.friction_scale`), the chapter 2 sensor noise (2.3, seeded).
 
     Parameters
     ----------
@@ -507,6 +508,7 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
     """
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.loop import LoopSettings, prepare, simulate
+    from unicyclist.sim.rides import friction_scale
     from unicyclist.sim.sensors import sensor_preset
 
     W = fw.spec.lateral.wheel_speed
@@ -520,7 +522,7 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
             "psi_c": lambda t: 1.0 * (t >= 1.0),
             "Omega_c": lambda t: W + 0.5 * W * (t >= half),
         },
-        friction=YawFriction.from_ratio(0.5, 1.5),
+        friction=YawFriction.from_ratio(0.5 * friction_scale(fw.params), 1.5),
         sensors=sensor_preset("thesis", fw.params),
         settings=LoopSettings(sample_period=fw.sample_period),
         seed=seed,

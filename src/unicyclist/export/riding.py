@@ -1,10 +1,12 @@
 """The riding controllers the firmware export offers, by name.
 
-Each entry builds the controller for a robot, a design spec and the nonlinear plant it
-will ride (longitudinal and lateral loops together, in one step function), exactly as
-the simulator's scenarios build it, so that the firmware is the controller the scenarios
-judged. Adding a controller is one :func:`register` call: the C is translated from its
-compiled step, whatever that step is.
+They are the riding controllers of the simulator's registry
+(:mod:`unicyclist.sim.riders`), built exactly as a ride builds them, so that the
+firmware is the controller that ``unicyclist simulate ride`` and ``unicyclist
+campaign`` judged, and a name that a campaign accepts is one the export accepts. Adding
+a controller is one :func:`unicyclist.sim.riders.register_rider` call (or
+:func:`register` here): the C is translated from its compiled step, whatever that step
+is.
 """
 
 from __future__ import annotations
@@ -13,15 +15,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from unicyclist.errors import ExportError
+from unicyclist.errors import ExportError, UnicyclistError
 
 # listing the riding controllers (``unicyclist export --help``) imports no simulator
+# beyond the registry itself
 if TYPE_CHECKING:
     from unicyclist.design.spec import DesignSpec
     from unicyclist.params import Parameters
     from unicyclist.sim.plants import Plant
 
-__all__ = ["RIDING", "RidingController", "get", "names", "register"]
+__all__ = ["DEFAULT", "RidingController", "get", "names", "register"]
+
+DEFAULT = "robust"
+"""The controller exported when none is named."""
 
 
 @dataclass(frozen=True)
@@ -34,112 +40,55 @@ class RidingController:
     build: Callable[[Parameters, DesignSpec, Plant], Any]
     """Returns a controller with ``bind(plant)`` (a :class:`unicyclist.controllers.interface.
     BoundController` with a compiled step)."""
-    scenario: str
-    """The simulator scenario that rides this controller."""
+    scenario: str = "ride"
+    """The simulator scenario that rides this controller (``--controller NAME``)."""
 
 
-RIDING: dict[str, RidingController] = {}
-
-
-def register(rc: RidingController) -> RidingController:
-    """Offer a controller to the export (an existing name is an error)."""
-    if rc.name in RIDING:
-        raise ExportError(f"riding controller {rc.name!r} is already registered")
-    RIDING[rc.name] = rc
-    return rc
-
-
-def names() -> list[str]:
-    return list(RIDING)
-
-
-def get(name: str) -> RidingController:
-    try:
-        return RIDING[name]
-    except KeyError:
-        raise ExportError(
-            f"controller = {name!r} is not one the firmware export offers; "
-            f"expected one of {', '.join(RIDING)}"
-        ) from None
-
-
-def _lqg(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
-    from unicyclist.controllers import lti as ctl
-    from unicyclist.design.lateral import design_lateral
-    from unicyclist.design.longitudinal import design_longitudinal
-
-    T = spec.sample_period
-    return ctl.combine(
-        ctl.longitudinal_lqg(design_longitudinal(params, spec.longitudinal), T),
-        ctl.lateral_lqg(design_lateral(params, spec.lateral), T),
-    )
-
-
-def _discrete_lqg(gains: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
+def _builder(name: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
     def build(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
-        from unicyclist.sim.scenarios.schedule_ramp import ramp_controller
+        from unicyclist.sim.actuators import ActuatorConfig
+        from unicyclist.sim.riders import RideSetup, build_rider
+        from unicyclist.sim.scenarios.ride import speed_span
 
-        return ramp_controller(params, spec, plant, gains=gains)
+        W = spec.lateral.wheel_speed
+        setup = RideSetup(params=params, spec=spec, plant=plant,
+                          speed_span=speed_span(spec, (W, W)), actuators=ActuatorConfig())  # fmt: skip
+        try:
+            return build_rider(name, setup)
+        except ExportError:
+            raise
+        except UnicyclistError as exc:
+            raise ExportError(f"controller {name!r}: {exc}") from None
 
     return build
 
 
-def _bang_bang(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
-    from unicyclist.design.bangbang import BangBangSettings
-    from unicyclist.sim.scenarios.bangbang import bang_bang_controller
+def register(rc: RidingController) -> RidingController:
+    """Offer a controller to the export and to rides alike (an existing name is an
+    error); ``rc.build(params, spec, plant)`` builds it."""
+    from unicyclist.sim import riders
 
-    s = BangBangSettings(sample_period=spec.sample_period)
-    return bang_bang_controller(params, spec, plant, s, gains="scheduled")
-
-
-register(
-    RidingController(
-        "lqg",
-        "continuous LQG designs of chapters 3 and 4, discretised (zero-order hold)",
-        _lqg,
-        "fig-4.8.2.5",
-    )
-)
-register(
-    RidingController(
-        "fixed",
-        "discrete lateral LQG frozen at the design wheel speed, longitudinal LQG",
-        _discrete_lqg("fixed"),
-        "schedule-ramp",
-    )
-)
-register(
-    RidingController(
-        "scheduled",
-        "discrete lateral LQG scheduled on the measured wheel speed (chapter 5), longitudinal LQG",
-        _discrete_lqg("scheduled"),
-        "schedule-ramp",
-    )
-)
-register(
-    RidingController(
-        "bangbang",
-        "scheduled bang-bang turntable pulses with the friction estimator (chapter 6), "
-        "longitudinal LQG",
-        _bang_bang,
-        "fig-6.6.1",
-    )
-)
+    if rc.name in riders.RIDERS:
+        raise ExportError(f"riding controller {rc.name!r} is already registered")
+    riders.register_rider(rc.name, lambda s: rc.build(s.params, s.spec, s.plant), rc.summary)
+    return rc
 
 
-def _robust(params: Parameters, spec: DesignSpec, plant: Plant) -> Any:
-    from unicyclist.controllers.robust import RobustController
-    from unicyclist.sim.scenarios.robust import robust_design_for
+def names() -> list[str]:
+    """The names of the riding controllers (those of :mod:`unicyclist.sim.riders`)."""
+    from unicyclist.sim import riders
 
-    return RobustController(robust_design_for(params, spec.sample_period))
+    return riders.rider_names()
 
 
-register(
-    RidingController(
-        "robust",
-        "robust riding controller (design --auto): scheduled discrete LQ with integral "
-        "action, yaw friction estimation and compensation every sample, recovery mode",
-        _robust,
-        "robust-ride",
-    )
-)
+def get(name: str) -> RidingController:
+    """The export's view of the riding controller ``name``."""
+    from unicyclist.sim import riders
+
+    if name not in riders.RIDERS:
+        raise ExportError(
+            f"controller = {name!r} is not one the firmware export offers; "
+            f"expected one of {', '.join(riders.RIDERS)}"
+        )
+    r = riders.RIDERS[name]
+    return RidingController(name, r.summary, _builder(name))

@@ -15,7 +15,14 @@ one by name from :data:`RIDERS`:
                 estimation around the scheduled LQG (chapter 6)
 ``lqg``         the continuous-time designs of chapters 3 and 4 (longitudinal and
                 lateral LQG) discretised by zero-order hold, fixed at the design speed
+``robust``      the robust riding controller (:mod:`unicyclist.controllers.robust`):
+                the design spec's robust design (a design file of ``unicyclist design
+                --auto``), or one designed on the spot for the robot
+                (:func:`robust_design`, cached per robot and sample period)
 ==============  ================================================================
+
+The firmware export (:mod:`unicyclist.export.riding`) offers the same names: this is
+the one registry of riding controllers.
 
 Adding a controller is one line::
 
@@ -32,15 +39,19 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import SimulationError
-from unicyclist.params import Parameters
-from unicyclist.sim.actuators import ActuatorConfig
-from unicyclist.sim.plants import Plant
+
+# the registry itself imports no numerics (``unicyclist export --help`` lists it)
+if TYPE_CHECKING:
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.params import Parameters
+    from unicyclist.sim.actuators import ActuatorConfig
+    from unicyclist.sim.plants import Plant
 
 __all__ = [
+    "DEFAULT_RIDER",
     "RIDERS",
     "RideSetup",
     "Rider",
@@ -48,7 +59,11 @@ __all__ = [
     "register_rider",
     "rider",
     "rider_names",
+    "robust_design",
 ]
+
+DEFAULT_RIDER = "robust"
+"""The riding controller a ride uses when none is named."""
 
 SCHEDULE_POINTS = 24
 """Knots of the gain schedules built for a ride (geometric grid over its speed span)."""
@@ -215,7 +230,55 @@ def continuous_lqg(setup: RideSetup) -> Any:
     return ctl.combine(_longitudinal(setup), lat)
 
 
+_ROBUST_DESIGNS: dict[tuple[tuple[float, ...], float], Any] = {}
+
+
+def robust_design(params: Parameters, sample_period: float = 0.01) -> Any:
+    """The automatic design (:func:`unicyclist.design.auto.auto_design`) of the robust
+    controller for robot ``params`` at ``sample_period``, with the motor lags of the
+    ``thesis`` actuator preset (2.2.1) in its model. Its motor limits are the chapter 2
+    motors' for the thesis robot and, for any other robot, the default scaled to it
+    (:func:`unicyclist.params.default_motor_limits`: a robot with its own ``[motors]``
+    table is designed with ``unicyclist design --auto --params FILE --out``). Designs
+    are cached per robot and sample period within the process (a campaign worker
+    designs once).
+
+    Returns
+    -------
+    unicyclist.design.auto.AutoDesign
+    """
+    from dataclasses import astuple
+
+    from unicyclist.design.auto import AutoChoices, auto_design
+    from unicyclist.params import motor_limits, motor_preset, preset
+    from unicyclist.sim.actuators import ACTUATOR_PRESETS
+
+    key = (astuple(params), float(sample_period))
+    d = _ROBUST_DESIGNS.get(key)
+    if d is None:
+        lags = ACTUATOR_PRESETS["thesis"]
+        tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
+        motors = motor_preset("thesis") if params == preset("thesis") else motor_limits(params)
+        d = auto_design(params, motors, time_constants=tc,
+                        choices=AutoChoices(sample_period=float(sample_period)), margins=False)  # fmt: skip
+        if len(_ROBUST_DESIGNS) >= 16:
+            _ROBUST_DESIGNS.clear()
+        _ROBUST_DESIGNS[key] = d
+    return d
+
+
+def robust(setup: RideSetup) -> Any:
+    """The robust riding controller: the spec's robust design when it holds one, else
+    :func:`robust_design` for the setup's robot and sample period."""
+    from unicyclist.controllers.robust import RobustController
+
+    d = setup.spec.robust or robust_design(setup.params, setup.sample_period)
+    return RobustController(d)
+
+
 register_rider("fixed", fixed_lqg, "discrete LQG, gains fixed at the design wheel speed (ch. 5)")
 register_rider("scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)")  # fmt: skip
 register_rider("bangbang", bang_bang, "bang-bang heading control with friction estimation (ch. 6)")
 register_rider("lqg", continuous_lqg, "continuous LQG designs of ch. 3-4, fixed at the design speed")
+register_rider("robust", robust, "robust riding controller (design --auto): scheduled discrete LQ "
+               "with integral action, yaw friction compensated every sample, recovery mode")  # fmt: skip

@@ -60,7 +60,7 @@ parameters are varied as ``"params.NAME"``."""
 
 _CAMPAIGN_KEYS = {
     "scenario": "ride",
-    "controller": "scheduled",
+    "controller": "robust",
     "plant": "full",
     "params": "thesis",
     "design": "thesis",
@@ -84,10 +84,12 @@ EXAMPLE = '''\
 # unicyclist campaign spec: run it with  unicyclist campaign THIS.toml --out DIR
 [campaign]
 scenario = "ride"            # the scenario run (ride: both controllers on a nonlinear plant)
-controller = "scheduled"     # riding controller: fixed, scheduled, bangbang, lqg, ...
+controller = "robust"        # riding controller: robust, fixed, scheduled, bangbang, lqg, ...
 plant = "full"               # full or thesis nonlinear plant
-params = "thesis"            # a preset, or a parameter TOML file relative to this spec
+params = "thesis"            # a preset, a parameter TOML file relative to this spec, or
+                             # "design": the robot of the design file (its default there)
 design = "thesis"            # a design preset, or a design TOML file relative to this spec
+                             # (one of `unicyclist design --auto --out`: the robust design)
 runs = 2000                  # number of rides
 seed = 1                     # each run's randomness comes from (seed, run_id) alone
 duration = 20.0              # s per ride
@@ -456,10 +458,18 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
         raise _fail(source, f"campaign.duration = {d!r} s: expected a number above "
                             f"success.settle_time = {s['settle_time']!r} s")  # fmt: skip
     try:
-        psrc = _resolve_file(source, base, c["params"], "params", preset_names())
-        params = preset(psrc) if psrc in preset_names() else load(psrc)
         dsrc = _resolve_file(source, base, c["design"], "design", ["thesis"])
         design = thesis_spec() if dsrc == "thesis" else load_spec(dsrc)
+        if "params" not in camp and design.robust is not None:
+            c["params"] = "design"
+        if c["params"] == "design":
+            if design.robust is None:
+                raise _fail(source, f"campaign.params = 'design': campaign.design = "
+                                    f"{c['design']!r} holds no robust design (no robot)")  # fmt: skip
+            psrc, params = "design", design.robust.params
+        else:
+            psrc = _resolve_file(source, base, c["params"], "params", preset_names())
+            params = preset(psrc) if psrc in preset_names() else load(psrc)
         sensors = _sensors(source, c["sensors"], params)
         actuators = _actuators(source, c["actuators"])
     except CampaignError:

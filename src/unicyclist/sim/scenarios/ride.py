@@ -1,8 +1,9 @@
 """The scenario ``ride``: any riding controller on a nonlinear plant at a commanded wheel
 speed, from an initial roll and pitch, with a heading step and optionally a speed step.
 
-The controller is picked by name from :mod:`unicyclist.sim.riders` (``fixed``,
-``scheduled``, ``bangbang``, ``lqg`` and whatever else is registered there). The robot
+The controller is picked by name from :mod:`unicyclist.sim.riders` (``robust``, the
+default, ``fixed``, ``scheduled``, ``bangbang``, ``lqg`` and whatever else is registered
+there). The robot
 starts upright-rolling at the commanded wheel speed ``W`` (total wheel rate), tilted by
 ``roll0`` and ``pitch0``; the heading command steps by ``heading_step`` at
 ``heading_time`` and the wheel-speed command by ``speed_step`` at ``speed_time``.
@@ -150,7 +151,7 @@ def build_ride(
     spec: DesignSpec,
     ride: RideConditions,
     *,
-    controller: str = "scheduled",
+    controller: str = "robust",
     plant: str = "full",
     duration: float = 20.0,
     friction: YawFriction | None = None,
@@ -172,7 +173,8 @@ def build_ride(
     ride
         Commanded speed, initial tilt, command steps.
     controller
-        A riding controller's name (:mod:`unicyclist.sim.riders`).
+        A riding controller's name (:mod:`unicyclist.sim.riders`; default ``robust``,
+        which rides ``spec.robust`` when the spec holds a robust design).
     plant
         ``full`` or ``thesis`` (a nonlinear plant: the robot balances in both planes).
     duration, friction, sensors, actuators, settings, seed
@@ -257,7 +259,7 @@ def _build(ctx: ScenarioContext) -> Simulation:
         ctx.params,
         ctx.spec,
         ride,
-        controller=str(ctx.option("controller", "scheduled")),
+        controller=str(ctx.option("controller", "robust")),
         plant=ctx.plant,
         duration=ctx.duration,
         friction=ctx.friction,
@@ -282,8 +284,8 @@ register(
         group="beyond",
         ground_path=True,
         options=(
-            Option("controller", str, "scheduled",
-                   "ride: riding controller (fixed, scheduled, bangbang, lqg, ...)"),
+            Option("controller", str, "robust",
+                   "ride: riding controller (robust, fixed, scheduled, bangbang, lqg, ...)"),
             Option("wheel_speed", float, None,
                    "ride: commanded wheel speed W, rad/s (None: the lateral design speed)"),
             Option("roll0", float, 0.0, "ride: initial roll, deg"),

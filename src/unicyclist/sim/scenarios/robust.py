@@ -5,8 +5,8 @@ initial roll ``--roll0`` (deg), commands that speed and steps the heading comman
 ``--heading-step`` at 2 s, with the yaw friction given on the command line (none by
 default), the chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques.
 The controller is :class:`unicyclist.controllers.robust.RobustController`, designed on the
-spot by :func:`unicyclist.design.auto.auto_design` or read from ``--design-file`` (written
-by ``unicyclist design --auto --out``).
+spot by :func:`unicyclist.design.auto.auto_design`, or the design file's (``--design`` or
+``--design-file``, written by ``unicyclist design --auto --out``).
 """
 
 from __future__ import annotations
@@ -15,8 +15,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 from unicyclist.errors import SimulationError
-from unicyclist.params import Parameters, motor_limits, motor_preset, preset
-from unicyclist.sim.actuators import ACTUATOR_PRESETS
+from unicyclist.params import Parameters
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
 
 if TYPE_CHECKING:
@@ -37,14 +36,11 @@ PANELS: tuple[tuple[str, ...], ...] = (
 
 def robust_design_for(params: Parameters, sample_period: float | None = None) -> AutoDesign:
     """The automatic design for ``params`` with the chapter 2.2.1 motor lags; the thesis
-    robot gets its chapter 2 motor limits, any other the scaled default."""
-    from unicyclist.design.auto import AutoChoices, auto_design
+    robot gets its chapter 2 motor limits, any other the scaled default
+    (:func:`unicyclist.sim.riders.robust_design`, cached)."""
+    from unicyclist.sim.riders import robust_design
 
-    lags = ACTUATOR_PRESETS["thesis"]
-    tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
-    motors = motor_preset("thesis") if params == preset("thesis") else motor_limits(params)
-    ch = AutoChoices() if sample_period is None else AutoChoices(sample_period=sample_period)
-    return auto_design(params, motors, time_constants=tc, choices=ch, margins=False)
+    return robust_design(params, 0.01 if sample_period is None else sample_period)  # type: ignore[no-any-return]
 
 
 def _build(ctx: ScenarioContext) -> Simulation:
@@ -58,7 +54,8 @@ def _build(ctx: ScenarioContext) -> Simulation:
     if ctx.plant not in ("full", "thesis"):
         raise SimulationError(f"robust-ride runs on the plants full, thesis, not {ctx.plant!r}")
     path = str(ctx.option("design_file", "") or "")
-    d = load_design(path) if path else robust_design_for(ctx.params)
+    given = load_design(path) if path else ctx.spec.robust
+    d = given or robust_design_for(ctx.params, ctx.spec.sample_period)
     p = d.params if path else ctx.params
     W = float(ctx.option("wheel_speed", 0.0) or 0.0) or 1.0 / p.r_w
     if not (math.isfinite(W) and W > 0):
