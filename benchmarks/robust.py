@@ -42,8 +42,8 @@ import numpy as np
 
 from unicyclist.design.auto import dumps_design
 from unicyclist.params import Parameters, dumps, motor_limits, motor_preset, preset
-from unicyclist.sim.rides import E1, E2, Envelope, random_robot
 from unicyclist.sim.riders import robust_design
+from unicyclist.sim.rides import E1, E2, Envelope, random_robot
 from unicyclist.studies.campaign import CampaignStore, dask_client, run_campaign
 from unicyclist.studies.campaign_maps import failure_causes, success_maps
 from unicyclist.studies.campaign_spec import loads_campaign
