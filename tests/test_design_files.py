@@ -180,3 +180,33 @@ def test_malformed_design_is_a_one_line_error(design_dir, kind, command):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, (cmd, r.stderr)
     assert bad.name in lines[0], (cmd, lines[0])
+
+
+def test_robust_ride_does_not_depend_on_the_speed_it_was_bound_at():
+    """A campaign binds the controller once, at the nominal wheel speed, and varies the
+    initial state per run: the robust controller's wheel-speed estimate starts from the
+    first tachometer reading, so the run is the one built at its own speed."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim.loop import simulate
+    from unicyclist.sim.scenarios.ride import (
+        RideConditions,
+        build_ride,
+        ride_initial_state,
+        ride_references,
+    )
+
+    P, spec = preset("hobby"), thesis_spec()
+    ride = RideConditions(wheel_speed=50.0, roll0_deg=1.0, pitch0_deg=-1.0)
+    own = build_ride(P, spec, ride, controller="robust", duration=1.0, seed=3)
+    nominal = build_ride(P, spec, RideConditions(wheel_speed=2.0), controller="robust",
+                         duration=1.0, seed=3)  # fmt: skip
+    T = nominal.settings.sample_period
+    moved = nominal.with_(
+        x0=ride_initial_state(nominal.plant, ride),
+        references=np.ascontiguousarray(
+            ride_references(nominal.controller.reference_names, ride, nominal.n_steps, T)
+        ),
+    )
+    a, b = simulate(own), simulate(moved)
+    assert a.stop_event is None
+    np.testing.assert_array_equal(np.asarray(a.states), np.asarray(b.states))

@@ -166,7 +166,7 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     psi = y[int(c[C_I_PSI])]
 
     # 1. wheel-speed estimate and schedule lookup (linear in log W, held at the ends)
-    a = c[C_WFILT]
+    a = c[C_WFILT] if t > 0.0 else 0.0  # the first sample starts from the tachometer
     w_hat = a * z[Z_W] + (1.0 - a) * om
     z[Z_W] = w_hat
     lw = math.log(max(abs(w_hat), 1e-9))

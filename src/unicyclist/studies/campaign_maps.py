@@ -95,6 +95,7 @@ def success_maps(
         ax.set_xlabel(LABELS.get(x, x), fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0][0].set_ylabel(LABELS.get(y, y), fontsize=8)
+    assert mesh is not None
     fig.colorbar(mesh, ax=axes[0].tolist(), label="success rate", shrink=0.9)
     if title:
         fig.suptitle(title, fontsize=10)
