@@ -358,7 +358,7 @@ def test_settle_pulse_delivers_the_impulse(thesis, spec):
     than the amplitude."""
     k = Kernel(_controller(thesis, spec, mode="settle", compensate=False))
     for i in range(100):
-        u = k.step(i * 0.01, {"psi": 0.3}, 0.0)
+        u = k.step(i * 0.01, {"psi": 0.3, "psi_dot": 0.5}, 0.0)  # moving: never stuck
         if i % 5 == 0:
             gc = k.z[bb.Z_GC]
             n = int(k.z[bb.Z_NP])

@@ -34,6 +34,7 @@ from unicyclist.export.generate import (
 from unicyclist.params import preset
 from unicyclist.sim import scenarios
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
+from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import simulate
 
 pytestmark = pytest.mark.skipif(
@@ -203,7 +204,7 @@ def test_nonfinite_torque_restarts_controller(thesis):
 CLOSED_LOOP = [
     ("lqg", "fig-4.8.2.5", {}),
     ("bangbang", "fig-6.6.1", {}),
-    ("bangbang-settle", "fig-6.6.1", {"mode": "settle"}),
+    ("bangbang-settle", "ride", {"controller": "bangbang-settle", "heading_step": 1.0}),
     ("scheduled", "schedule-ramp", {}),
     ("fixed", "schedule-ramp", {"gains": "fixed"}),
     ("lqg", "ride-turn", {}),
@@ -227,12 +228,15 @@ def test_closed_loop_c_equals_python(exported, thesis, name, scenario, options):
 
 
 def _scenario(scenario, p, spec, options):
-    """The scenario with the firmware's torque limits; the settle mode, which allows for
-    the turntable motor's lag, rides the thesis's motor lags (as its export assumes)."""
+    """The scenario with the firmware's torque limits. The settle mode allows for the
+    turntable motor's lag: it rides the thesis's motor lags (which its export assumes)
+    under stick-slip friction (kinematic 2 N m, stiction 3 N m, as fig-6.6.1)."""
     limits = dict(zip(runtime.OUTPUTS, LIMITS, strict=False))
-    if options.get("mode") == "settle":
-        return scenarios.build(scenario, p, spec, plant="full", options=options,
-                               actuators=actuator_preset("thesis", limits=limits))  # fmt: skip
+    if options.get("controller") == "bangbang-settle":
+        sim = scenarios.build(scenario, p, spec, plant="full", duration=10.0,
+                              options={**options, "actuators": "thesis"},
+                              friction=YawFriction.from_ratio(2.0, 1.5))  # fmt: skip
+        return sim.with_(actuators=actuator_preset("thesis", limits=limits))
     sim = scenarios.build(scenario, p, spec, plant="full", options=options)
     return sim.with_(actuators=ActuatorConfig(limits=limits))
 
@@ -240,14 +244,14 @@ def _scenario(scenario, p, spec, options):
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "scenario", "options"), CLOSED_LOOP)
 def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
-    """Single precision: the same outcome (fall or not, at the same sample); the linear
-    controllers keep the heading within 1e-3 rad of the double-precision run and give
-    the same events. Under stick-slip the bang-bang loops amplify any difference (a
-    1e-7 rad roll offset in double precision grows by about e^1.2 per second once the
-    robot sticks between pulses), so single precision follows double within 1e-3 rad
-    for as long as that growth allows: 4 s with the thesis's fixed pulses (which then
-    run out of phase in their limit cycle), 8 s with the amplitude-modulated pulses,
-    which stay within 0.02 rad and give the same number of stick-slip events to 2 %."""
+    """Single precision: the same outcome (fall or not, at the same sample), the same
+    events and the heading within 1e-3 rad of the double-precision run, for the linear
+    controllers and for the amplitude-modulated bang-bang (a heading step under
+    stick-slip friction, 10 s). The thesis's fixed pulses are not: their loop amplifies
+    any difference (in double precision a 1e-10 rad roll offset grows to 0.05 rad and
+    changes the stick-slip events within 5 s), so a rounding difference runs the limit
+    cycle out of phase after 5 s; until then the heading agrees within 1e-3 rad, and
+    afterwards it stays in the limit cycle around the command."""
     p, spec = thesis
     fw = build_firmware(p, spec, name, precision="float", torque_limits=LIMITS)
     write_firmware(fw, tmp_path, vectors=False)
@@ -264,13 +268,11 @@ def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
         assert dpsi[a.time <= 4.0].max() < 1e-3
         psi_c = 1.0
         assert abs(b.states[-1, ipsi] - psi_c) < 0.1
-    elif name == "bangbang-settle":
-        assert dpsi[a.time <= 8.0].max() < 1e-3
-        assert dpsi.max() < 0.02
-        assert abs(len(a.events) - len(b.events)) <= 0.02 * len(a.events)
     else:
         assert dpsi.max() < 1e-3
         assert [e.kind for e in a.events] == [e.kind for e in b.events]
+        ta, tb = (np.array([e.time for e in r.events]) for r in (a, b))
+        np.testing.assert_allclose(tb, ta, rtol=0, atol=a.time[1] - a.time[0])
 
 
 def test_cross_compile_cortex_m4(exported):

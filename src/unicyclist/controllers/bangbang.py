@@ -118,13 +118,15 @@ STATE_NAMES: tuple[str, ...] = (
     "seg_sa",  # sum over the moving points of the model's unforced yaw acceleration
     "lag_torque",  # settle mode: the turntable torque after the motor lag, N m (motor)
     "lag_impulse",  # settle mode: its integral since the segment's first point, N m s
+    "breakaway_level",  # settle mode: amplitude floor learnt from pulses that left it stuck, N m
+    "from_rest",  # 1 when this interval's pulse started with the robot at rest
 )
 """Names of the bang-bang controller's own states (a longitudinal compensator's, if one
 is included, follow)."""
 NS = len(STATE_NAMES)
 Z_XP, Z_PSIC, Z_GC, Z_F, Z_LEVEL, Z_NP, Z_PH, Z_RES = 0, 3, 4, 5, 6, 7, 8, 9
 Z_SN, Z_SM, Z_ST, Z_SW, Z_STT, Z_STW, Z_T0, Z_W0, Z_TSTOP, Z_SSTATE, Z_SA = range(10, 21)
-Z_UL, Z_UIMP = 21, 22
+Z_UL, Z_UIMP, Z_BRK, Z_REST = 21, 22, 23, 24
 _QCODE = {"nearest": 0.0, "carry": 1.0, "ceil": 2.0}
 
 
@@ -301,6 +303,14 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         if z[Z_SN] > 0.0:
             _segment_point(z, ts, yr2, thr, am, c)  # the end point of the last interval's segment
             _finish_segment(z, c)
+            if c[C_MODE] != 0.0 and npulse > 0 and z[Z_REST] != 0.0:
+                # settle mode, a pulse from rest: if it left the robot stuck, the stiction
+                # exceeds its amplitude and the smallest pulse becomes half as strong
+                # again; if it broke away, that floor relaxes
+                if z[Z_SSTATE] == 1.0:
+                    z[Z_BRK] = min(max(z[Z_BRK], 1.5 * abs(z[Z_LEVEL])), Gf)
+                else:
+                    z[Z_BRK] *= 0.5
         _segment_reset(z)
     elif ph >= npulse:
         _segment_point(z, ts, yr2, thr, am, c)
@@ -315,14 +325,17 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             comp = s * z[Z_F] / nt  # contact friction as motor torque
         imp = (gc + comp) * Dtc  # 6.4: I_m = Gamma_c Delta t_c; 6.5: (Gamma_c + F) Delta t_c
         if c[C_MODE] != 0.0:
-            _settle_pulse(z, imp + z[Z_RES], N, T, Gf, c[C_AMIN] * z[Z_F] / nt)
+            amin = max(c[C_AMIN] * z[Z_F] / nt, z[Z_BRK])
+            _settle_pulse(z, imp + z[Z_RES], N, T, Gf, amin)
         else:
             _thesis_pulse(z, imp, N, T, Gf, c[C_QUANT])
         z[Z_GC] = gc
+        z[Z_REST] = 1.0 if abs(yr2) <= thr else 0.0  # this interval's pulse starts at rest
         n = int(z[Z_NP])
         npulse = n
-        if n == 0:
-            _segment_point(z, ts, yr2, thr, am, c)  # the whole interval is unforced
+        if n == 0:  # the whole interval is unforced: this is the new segment's first point
+            ts = 0.0 if c[C_MODE] != 0.0 else t
+            _segment_point(z, ts, yr2, thr, am, c)
     z[Z_PSIC] = psi_c
     ut = z[Z_LEVEL] if ph < npulse else 0.0
     u[int(c[C_IGT])] = ut

@@ -257,6 +257,8 @@ class BangBangReference:
         self.segment: list[tuple[float, float, float, float]] = []
         self.lag_torque = 0.0  # settle mode: the turntable torque after the motor lag
         self.lag_impulse = 0.0  # ... and its integral since the segment's first point
+        self.breakaway = 0.0  # ... and the amplitude floor learnt from pulses left stuck
+        self.from_rest = False  # this interval's pulse started with the robot at rest
 
     def _gains(self, wheel_speed: float) -> ScheduledGains:
         if self.ctrl.gains is not None:
@@ -328,6 +330,14 @@ class BangBangReference:
             if self.segment:
                 self._add_point(t, w, am)
                 self._measure()
+                stuck = abs(self.segment[0][1]) <= s.rate_threshold
+                if s.mode == "settle" and self.width > 0 and self.from_rest:
+                    # a pulse from rest: stuck after it, the stiction exceeds its amplitude
+                    if stuck:
+                        self.breakaway = min(max(self.breakaway, 1.5 * abs(self.level)),
+                                             s.amplitude)  # fmt: skip
+                    else:
+                        self.breakaway *= 0.5
             self.segment = []
         elif self.phase >= self.width:
             self._add_point(t, w, am)
@@ -340,6 +350,7 @@ class BangBangReference:
                 sg = np.sign(pred) if abs(pred) > s.rate_threshold else np.sign(gc)
                 comp = float(sg) * self.friction / self.nt
             imp = (gc + comp) * dtc
+            self.from_rest = abs(w) <= s.rate_threshold
             if s.mode == "settle":
                 lev, n, self.residual = self._settle_pulse(imp + self.residual)
                 self.gamma_c, self.level, self.width = gc, lev, n
@@ -380,7 +391,7 @@ class BangBangReference:
         samples at no more than the amplitude, at least the breakaway amplitude."""
         s = self.ctrl.settings
         gf, T = s.amplitude, self.T
-        amin = min(s.breakaway_margin * self.friction / self.nt, gf)
+        amin = min(max(s.breakaway_margin * self.friction / self.nt, self.breakaway), gf)
         mag = abs(imp)
         n = min(math.ceil(mag / (gf * T)), self.N)
         amp = min(mag / (n * T), gf) if n > 0 else gf

@@ -48,7 +48,10 @@ more than ``Gamma_f``, at the amplitude that delivers it exactly, but never belo
 ``breakaway_margin`` times the friction estimate (so that a pulse breaks the stiction);
 an impulse too small for one such sample is carried. Without friction this delivers the
 linear controller's impulse exactly; with friction the smallest pulse shrinks with the
-friction. This mode also allows for the turntable motor's lag (``motor_lag``): the
+friction. A pulse after which the robot is still stuck shows that the stiction is
+above its amplitude: the smallest pulse is then made half as strong again (so that an
+estimate that starts at zero, or a motor lag that blunts one-sample pulses, cannot
+leave the robot stuck for good). This mode also allows for the turntable motor's lag (``motor_lag``): the
 torque acting after a pulse is modelled and taken off the yaw rate before the friction
 fit, and the observer is given the lagged torque. Without that correction a lag of one
 sample makes the measurement unusable (the fixed-amplitude pulses are strong enough to
