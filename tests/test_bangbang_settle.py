@@ -100,3 +100,24 @@ def test_friction_estimate_allows_for_the_motor_lag():
     assert np.quantile(est["settle"], [0.1, 0.9]) == pytest.approx([2.0, 2.0], rel=0.05)
     spread = np.quantile(est["thesis"], 0.9) - np.quantile(est["thesis"], 0.1)
     assert spread > 2.0
+
+
+def test_settle_mode_breaks_away_from_a_zero_estimate():
+    """Stiction 7.5 N m and no initial disturbance: the first amplitude-modulated pulses
+    (the estimate starts at zero) are too weak to break away. Each pulse from rest that
+    leaves the robot stuck raises the smallest pulse by half, so the robot turns and
+    settles on the command instead of staying stuck for good."""
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.loop import simulate
+
+    p, spec = preset("thesis"), thesis_spec()
+    sim = scenarios.build(
+        "ride", p, spec, plant="full", duration=20.0, friction=YawFriction.from_ratio(5.0, 1.5),
+        options={"controller": "bangbang-settle", "heading_step": 1.0, "actuators": "thesis"},
+    )  # fmt: skip
+    r = simulate(sim)
+    assert not r.fell
+    assert any(e.kind == "breakaway" for e in r.events)
+    psi = r.state("psi")[r.time >= 17.0]
+    assert np.mean(np.abs(1.0 - psi)) <= 0.02
+    assert r.estimate("breakaway_level").max() > 0.0  # the floor was raised on the way
