@@ -4,6 +4,7 @@ distributed run, the report."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -347,7 +348,9 @@ def test_firmware_rides_a_campaign(tmp_path):
 
     if c_compiler() is None:
         pytest.skip("no C compiler on this machine: the firmware cannot be built")
-    fw = build_firmware(preset("thesis"), thesis_spec(), "fixed")  # the plant limits torques
+    # no clipping in the firmware (by default it clips at the motors' peak torques): the
+    # plant limits the torques, for the C and the Python controller alike
+    fw = build_firmware(preset("thesis"), thesis_spec(), "fixed", torque_limits=(math.inf, math.inf))
     write_firmware(fw, tmp_path / "fw")
     small = SPEC.replace("runs = 24", "runs = 6").replace('"params.m_t" = { relative = 0.05 }\n', "")
     (tmp_path / "c.toml").write_text(small.replace('controller = "scheduled"',
