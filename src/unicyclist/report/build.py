@@ -42,6 +42,8 @@ SECTIONS: list[str] = [
     "chapter6",
     "animations",
     "robustness",
+    "robust_riding",
+    "your_robot",
 ]
 
 
