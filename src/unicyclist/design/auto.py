@@ -666,6 +666,17 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
     """The design held by the ``robust``, ``parameters`` and ``motors`` tables of a
     design file (margins are not stored: :func:`with_margins` computes them).
 
+    Parameters
+    ----------
+    data
+        The file's TOML tables.
+    source
+        Where they come from (named in every error).
+
+    Returns
+    -------
+    AutoDesign
+
     Raises
     ------
     DesignError, ParameterError
@@ -768,6 +779,15 @@ def load_design(path: str | Path) -> AutoDesign:
 def with_margins(d: AutoDesign) -> AutoDesign:
     """``d`` with the margins of its implemented loops (sampled, with the motor lags of
     its design model) at every knot, computed from its stored gains.
+
+    Parameters
+    ----------
+    d
+        A design, e.g. read by :func:`load_design`.
+
+    Returns
+    -------
+    AutoDesign
 
     Raises
     ------

@@ -243,9 +243,25 @@ def robust_design(params: Parameters, sample_period: float = 0.01) -> Any:
     are cached per robot and sample period within the process (a campaign worker
     designs once).
 
+    Parameters
+    ----------
+    params
+        The robot.
+    sample_period
+        The controller's sample period T, s.
+
     Returns
     -------
     unicyclist.design.auto.AutoDesign
+
+    Raises
+    ------
+    unicyclist.errors.DesignError
+        For a robot no controller of this structure can ride (one line naming why).
+
+    References
+    ----------
+    Thesis 2.2.1 (motor lags), 2.2 (motor ratings).
     """
     from dataclasses import astuple
 
