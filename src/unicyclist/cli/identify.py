@@ -58,8 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--model",
         choices=("thesis", "full"),
-        default="thesis",
-        help="model of the predictor: thesis (A.12) or full (default thesis)",
+        default="full",
+        help="model of the predictor: full (the nonlinear model, default) or thesis (A.12, "
+        "expanded about the median wheel speed of the logs)",
     )
     p.add_argument("--out", required=True, metavar="FITTED.toml", help="fitted parameter file")
     p.add_argument("--report", metavar="DIR", help="write the report page into DIR")

@@ -175,6 +175,25 @@ def _build(ctx: ScenarioContext) -> Simulation:
         k = np.floor(np.asarray(t) / hold).astype(int)
         return turn * (k % 2 == 1)
 
+    ratio = float(ctx.option("speed_ratio", 2.0))
+    dwell = float(ctx.option("speed_period", 20.0))
+    if not (math.isfinite(ratio) and ratio > 0):
+        raise SimulationError(f"excite: speed ratio = {ratio!r} must be positive")
+    if not (math.isfinite(dwell) and dwell > 0):
+        raise SimulationError(f"excite: speed period = {dwell!r} s must be positive")
+    ramp = min(2.0, 0.25 * dwell)
+
+    def omega_c(t: Any) -> Any:
+        # the design speed over the first `speed_period`, `speed_ratio` times it over the
+        # next, and so on, with cosine ramps over the first `ramp` s of each change
+        tt = np.asarray(t, dtype=float)
+        j = np.floor(tt / dwell)
+        level = np.mod(j, 2.0)
+        frac = np.clip((tt - j * dwell) / ramp, 0.0, 1.0)
+        frac = np.where(j > 0, frac, 1.0)
+        s = (1.0 - level) + (2.0 * level - 1.0) * np.sin(0.5 * math.pi * frac) ** 2
+        return W * (1.0 + (ratio - 1.0) * s)
+
     c = ctl.combine(ctl.longitudinal_lqg(ctx.longitudinal(), T), ctl.lateral_lqg(ctx.lateral(), T))
     plant = plants.make_plant(ctx.plant, ctx.params, W)
     friction = ctx.friction
@@ -184,7 +203,7 @@ def _build(ctx: ScenarioContext) -> Simulation:
         plant,
         c,
         ctx.duration,
-        references={"psi_c": psi_c, "Omega_c": W},
+        references={"psi_c": psi_c, "Omega_c": omega_c},
         feedforward={"Gamma_w": gw, "Gamma_t": gt},
         friction=friction,
         sensors=ctx.sensors,
@@ -221,6 +240,9 @@ register(
                 "excitation_lean", float, 0.5,
                 "excite: without torque limits, peak torque = gravity moment at this lean, deg",
             ),
+            Option("speed_ratio", float, 2.0,
+                   "excite: second wheel speed as a multiple of the design speed"),
+            Option("speed_period", float, 20.0, "excite: time at each wheel speed, s"),
             Option("kinematic", float, 0.5, "kinematic yaw friction, N m"),
         ),
         compare_linear=False,

@@ -97,10 +97,11 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
 _LAG_S = 1.0  # s of score autocorrelation in the covariance
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
-_Q_STAGES = (0.1, 0.04)
+_Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
 _EVENT_GUARD = (3, 6)  # samples before and after a friction event left out of the fit
 _STUCK_MIN_S = 0.04  # s within the noise band that make a stuck episode
+_VEPS_SHARE = 0.5  # friction ramp half-width, share of the yaw-rate noise deviation
 
 
 class IdentificationError(UnicyclistError):
@@ -125,12 +126,18 @@ class Prepared:
     x0: Array
     mode: NDArray[np.int64]
     sgn: Array
+    reset: NDArray[np.int64]
+    """1 at the samples where the predictor's covariance of the measured states restarts
+    (friction events read from the log), else 0."""
     skip: int
     noise: dict[str, float]
     breakaways: list[tuple[int, int]]
     """First and last stuck sample of each stuck episode followed by slipping."""
     qscale: Array
     """Process noise deviation per period is a share of these (the sensor noise)."""
+    veps: float
+    """Yaw rate (rad/s) below which the slipping friction level ramps through zero: a
+    share of the yaw-rate sensor's noise (:data:`_VEPS_SHARE`)."""
     weight: Array
     """Per sample: 0 around friction events read from the log (their timing is known to
     a sample or two only, and a short stick may hide there), else 1."""
@@ -164,8 +171,7 @@ def friction_modes(
         First and last stuck sample of each episode that ends in slipping.
     """
     w = np.convolve(psi_dot, np.ones(5) / 5.0, mode="same")
-    thr = 4.0 * max(sigma, _NOISE_FLOOR) / math.sqrt(5.0)
-    small = np.abs(w) < thr
+    small = _near_zero(psi_dot, sigma)
     mode = np.full(psi_dot.size, pr.SLIP, dtype=np.int64)
     breakaways: list[tuple[int, int]] = []
     n_min = max(5, round(_STUCK_MIN_S / sample_period))
@@ -186,6 +192,13 @@ def friction_modes(
     sgn = np.where(w >= 0, 1.0, -1.0)
     sgn[mode == pr.STUCK] = 0.0
     return mode, sgn, breakaways
+
+
+def _near_zero(psi_dot: Array, sigma: float) -> NDArray[np.bool_]:
+    """Samples whose yaw rate, averaged over five samples, is within four standard errors
+    of zero."""
+    w = np.convolve(psi_dot, np.ones(5) / 5.0, mode="same")
+    return np.asarray(np.abs(w) < 4.0 * max(sigma, _NOISE_FLOOR) / math.sqrt(5.0))
 
 
 def _model(kind: str) -> Any:
@@ -228,11 +241,20 @@ def prepare(log: Log, model: Any) -> Prepared:
         mode, sgn, brk = np.zeros(N, dtype=np.int64), np.zeros(N), []
     skip = min(round(_SKIP_S / T), N // 4)
     weight = np.ones(N)
-    events = np.flatnonzero((np.diff(mode) != 0) | (np.diff(sgn) != 0)) + 1
+    change = (np.diff(mode) != 0) | (np.diff(sgn) != 0)
+    if "psi_dot" in log.names:
+        # slipping samples whose rate is within the noise of zero: a stick too short to
+        # see may hide there, so their starts and ends count as events too
+        near = _near_zero(log.column("psi_dot"), noise["psi_dot"]) & (mode == pr.SLIP)
+        change |= np.diff(near.astype(np.int64)) != 0
+    events = np.flatnonzero(change) + 1
+    reset = np.zeros(N, dtype=np.int64)
+    reset[events] = 1
     for k in events:
         weight[max(0, k - _EVENT_GUARD[0]) : k + _EVENT_GUARD[1]] = 0.0
+    veps = _VEPS_SHARE * noise.get("psi_dot", _NOISE_FLOOR)
     return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
-                    mode, sgn, skip, noise, brk, qscale, weight)  # fmt: skip
+                    mode, sgn, reset, skip, noise, brk, qscale, veps, weight)  # fmt: skip
 
 
 def _noise_floor(v: Array) -> float:
@@ -254,7 +276,7 @@ def run_filter(
     Xf = np.empty((N, len(model.state_names)))
     yaw = model.state_names.index("psi_dot")
     pr.innovations(rhs, p, d.x0, d.P0, d.U, d.Y, d.hidx, d.R, d.Qd, d.cidx,
-                   d.log.sample_period, n_sub, d.mode, d.sgn, float(Fk), yaw, 2, E, Xf)  # fmt: skip
+                   d.log.sample_period, n_sub, d.mode, d.sgn, d.reset, float(Fk), d.veps, yaw, 2, E, Xf)  # fmt: skip
     return E, Xf
 
 
@@ -334,36 +356,78 @@ def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str
     return out
 
 
-def _make_rigid(
-    values: dict[str, float], estimates: dict[str, ParameterEstimate], notes: list[str]
-) -> bool:
-    """Restore the triangle inequality of each body's principal moments where the fit
-    broke it; returns whether anything changed.
-
-    The other two moments (those the logs leave undetermined, where there are any) grow
-    in proportion until the largest equals their sum (a flat rotor sits on that limit).
-    The largest is not lowered: it is usually the one the logs determine best.
-    """
-    changed = False
+def _rigid_triples(values: dict[str, float]) -> list[tuple[str, list[str]]]:
+    """(moment, the other two) for every principal moment above the sum of its body's
+    other two (a triangle inequality no rigid body breaks)."""
+    out = []
     for body in ("W", "F", "T"):
         trip = [f"I{j}_{body}" for j in (1, 2, 3)]
         for k in trip:
             others = [o for o in trip if o != k]
-            if values[k] <= sum(values[o] for o in others) * (1.0 + 1e-12):
-                continue
-            free = [o for o in others if not estimates[o].determined] or others
-            fixed = sum(values[o] for o in others if o not in free)
-            c = (values[k] - fixed) / sum(values[o] for o in free)
-            for o in free:
-                values[o] *= c
-                e = estimates[o]
-                estimates[o] = ParameterEstimate(o, e.start, values[o], e.stderr, e.fitted,
-                                                 e.determined)  # fmt: skip
-            changed = True
-            notes.append(f"{', '.join(free)} raised by {100 * (c - 1):.2g} % so that the "
-                         f"{body} moments stay a rigid body's beside {k} (the quantities "
-                         "are those of the robot written)")  # fmt: skip
-    return changed
+            if values[k] > sum(values[o] for o in others) * (1.0 + 1e-12):
+                out.append((k, others))
+    return out
+
+
+def _make_rigid(
+    values: dict[str, float], names: list[str], H: Array, notes: list[str]
+) -> bool:
+    """Move the fitted values onto the rigid bodies' moments where the fit broke a
+    triangle inequality; returns whether anything changed.
+
+    The fitted log-parameters ``z`` move to the nearest point, in the metric of the fit's
+    information ``H`` (``J'J`` plus the prior's, over ``ln p`` of ``names``), at which
+    every body's principal moments satisfy ``I_k <= I_i + I_j``: to second order the
+    constrained fit. Directions the logs determine well are expensive and barely move;
+    the change falls on the combinations they leave open, so the quantities the logs
+    determine keep their fitted values.
+    """
+    bad = _rigid_triples(values)
+    if not bad:
+        return False
+    z0 = np.log(np.array([values[k] for k in names]))
+    Hs = 0.5 * (H + H.T)
+    scale = float(np.max(np.abs(np.diag(Hs)))) or 1.0
+    Hs = Hs / scale + 1e-9 * np.eye(len(names))
+    inertia = [k for k in names if k.startswith("I")]
+    triples = []
+    for body in ("W", "F", "T"):
+        trip = [f"I{j}_{body}" for j in (1, 2, 3)]
+        if any(k in inertia for k in trip):
+            for k in trip:
+                triples.append((k, [o for o in trip if o != k]))
+
+    def vals(z: Array) -> dict[str, float]:
+        v = dict(values)
+        for k, zi in zip(names, z, strict=True):
+            v[k] = float(math.exp(zi))
+        return v
+
+    def cons(z: Array) -> Array:
+        v = vals(z)
+        return np.array([(v[o[0]] + v[o[1]]) / v[k] - 1.0 - 1e-9 for k, o in triples])
+
+    res = scipy.optimize.minimize(
+        lambda z: 0.5 * float((z - z0) @ Hs @ (z - z0)),
+        z0,
+        bounds=[(zi - 3.0, zi + 3.0) for zi in z0],
+        jac=lambda z: Hs @ (z - z0),
+        constraints=[{"type": "ineq", "fun": cons}],
+        method="SLSQP",
+        options={"maxiter": 200, "ftol": 1e-14},
+    )
+    moved = vals(res.x)
+    if not res.success or _rigid_triples(moved):
+        notes.append("the fitted moments of inertia break a rigid body's triangle "
+                     f"inequality ({bad[0][0]}) and could not be moved back")  # fmt: skip
+        return False
+    changes = [f"{k} {100 * (moved[k] / values[k] - 1):+.2g} %" for k in names
+               if abs(moved[k] / values[k] - 1) > 1e-4]  # fmt: skip
+    values.update(moved)
+    notes.append(f"{bad[0][0]} came out above the sum of its body's other two moments; the "
+                 "fit was moved to the nearest rigid body along what the logs leave least "
+                 "determined: " + ", ".join(changes))  # fmt: skip
+    return True
 
 
 # ----------------------------------------------------------------------------- results
@@ -533,7 +597,7 @@ class Prediction:
 
 
 def predict(
-    values: dict[str, float], kinematic: float, log: Log, *, model: str = "thesis",
+    values: dict[str, float], kinematic: float, log: Log, *, model: str = "full",
     horizon: float = 0.25,
 ) -> Prediction:  # fmt: skip
     """Prediction errors of a parameter set on a log (typically one not used in the fit).
@@ -565,7 +629,7 @@ def predict(
     P = np.empty_like(d.Y)
     yaw = mdl.state_names.index("psi_dot")
     ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 1, d.mode, d.sgn, float(kinematic),
-                  yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
+                  d.veps, yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
     return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
 
 
@@ -626,7 +690,7 @@ def identify(
     start: Parameters,
     *,
     fit: str | list[str] = "auto",
-    model: str = "thesis",
+    model: str = "full",
     friction: dict[str, float] | None = None,
     tolerance: float = 0.1,
     max_evaluations: int = 30,
@@ -822,6 +886,11 @@ def identify(
     lag = max(1, round(_LAG_S / T))
     Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
     cov_log = _sandwich(Jf, r, blocks, lag, Lam)
+    phys = [k for k in fitted if k != "kinematic"]
+    pi = [fitted.index(k) for k in phys]
+    vals_p = {k: current[k] for k in FIELD_NAMES}
+    if _make_rigid(vals_p, phys, (Jf.T @ Jf + Lam)[np.ix_(pi, pi)], notes):
+        current.update(vals_p)
     vals_f = np.array([current[k] for k in fitted])
     cov = cov_log * np.outer(vals_f, vals_f)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -849,7 +918,6 @@ def identify(
 
     # ---- derived quantities: delta method, determined if in the determined subspace
     values = {k: current[k] for k in FIELD_NAMES}
-    _make_rigid(values, estimates, notes)
     q0 = derived_quantities(values, wheel)
     q_start = derived_quantities(base, wheel)
     Vd = Vt[:rank]  # determined directions (log-parameter space over candidates)

@@ -39,7 +39,7 @@ _jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _deriv(rhs, p, x, u, mode, s, Fk, yaw, fidx, ub, f0, f1, dx):  # pragma: no cover
+def _deriv(rhs, p, x, u, mode, s, Fk, veps, yaw, fidx, ub, f0, f1, dx):  # pragma: no cover
     """dx/dt in the given friction mode (``s`` the slip direction)."""
     for j in range(u.size):
         ub[j] = u[j]
@@ -55,12 +55,19 @@ def _deriv(rhs, p, x, u, mode, s, Fk, yaw, fidx, ub, f0, f1, dx):  # pragma: no 
     else:
         if mode == SLIP:
             # 6.2: kinematic friction opposes the motion; the predicted rate gives its
-            # direction (a reversal flips it when it happens), the log's where it is zero
-            d = s
-            if x[yaw] > 0.0:
+            # direction (a reversal flips it when it happens), the log's where it is zero.
+            # Within veps of zero the level ramps linearly through zero, so that the
+            # predictions depend smoothly on the parameters (a sign that flips with a
+            # parameter's last digit would make the Jacobian meaningless)
+            w = x[yaw]
+            if w == 0.0:
+                d = s
+            elif w >= veps:
                 d = 1.0
-            elif x[yaw] < 0.0:
+            elif w <= -veps:
                 d = -1.0
+            else:
+                d = w / veps
             ub[fidx] = u[fidx] - Fk * d
         rhs(x, ub, p, dx)
 
@@ -80,7 +87,8 @@ def required_torque(rhs, p, x, u, yaw, fidx):  # pragma: no cover - compiled
 
 @_jit
 def innovations(
-    rhs, p, x0, P0, U, Y, hidx, R, Qd, cidx, T, n_sub, mode, sgn, Fk, yaw, fidx, E, Xf,
+    rhs, p, x0, P0, U, Y, hidx, R, Qd, cidx, T, n_sub, mode, sgn, reset, Fk, veps, yaw, fidx,
+    E, Xf,
 ):  # fmt: skip  # pragma: no cover - compiled
     """Run the filter over a log.
 
@@ -94,8 +102,10 @@ def innovations(
     cidx : (int, nc) states carrying covariance (the others are integrated only).
     T, n_sub : sample period and Runge-Kutta substeps per period.
     mode : (int, N) friction mode over period k (FREE, STUCK, SLIP); ``sgn`` (N,) the
-    slip direction; ``Fk`` kinematic friction; ``yaw``, ``fidx`` the yaw-rate state and
-    the contact-torque input.
+    slip direction; ``reset`` (int, N) nonzero at friction events, where the measured
+    states' covariance restarts from ``P0``; ``Fk`` kinematic friction; ``veps`` the yaw rate, rad/s, below which
+    the friction level ramps through zero; ``yaw``, ``fidx`` the yaw-rate state and the
+    contact-torque input.
     E : (N, ny) out: innovations y_k - y_hat_k|k-1 over sqrt(R).
     Xf : (N, n) out: filtered states x_k|k.
     """
@@ -141,14 +151,14 @@ def innovations(
             md = mode[k - 1]
             s = sgn[k - 1]
             # ---- linearised transition over the period: Phi = exp(A T), series to 3rd order
-            _deriv(rhs, p, x, u, md, s, Fk, yaw, fidx, ub, f0, f1, d0)
+            _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, d0)
             for jj in range(nc):
                 j = cidx[jj]
                 dxj = 1e-6 * (1.0 + abs(x[j]))
                 for i in range(n):
                     xt[i] = x[i]
                 xt[j] += dxj
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, dj)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, dj)
                 for ii in range(nc):
                     A[ii, jj] = (dj[cidx[ii]] - d0[cidx[ii]]) / dxj * T
             # Ph = I + A + A^2/2 + A^3/6  (A already times T)
@@ -167,16 +177,16 @@ def innovations(
                 Ph[i, i] += 1.0
             # ---- state: Runge-Kutta substeps in the period's friction mode
             for _q in range(n_sub):
-                _deriv(rhs, p, x, u, md, s, Fk, yaw, fidx, ub, f0, f1, k1)
+                _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k1[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k2)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k2)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k2[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k3)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k3)
                 for i in range(n):
                     xt[i] = x[i] + h * k3[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k4)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k4)
                 for i in range(n):
                     x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             # ---- covariance: P = Ph P Ph' + Qd
@@ -196,6 +206,20 @@ def innovations(
                 for j in range(nc):
                     P[i, j] = 0.5 * (A[i, j] + A[j, i])
                 P[i, i] += Qd[i]
+        if reset[k]:
+            # a friction event (or a rate so near zero that a short stick may hide there): its instant is known to a sample only, so the model's
+            # state is wrong by whatever the contact torque did meanwhile. The measured
+            # states start afresh (P0, no correlation) and take the next readings as
+            # they come, instead of carrying the error on (their innovations here are
+            # left out of the fit)
+            for ii in range(ny):
+                c = ycov[ii]
+                if c < 0:
+                    continue
+                for j in range(nc):
+                    P[c, j] = 0.0
+                    P[j, c] = 0.0
+                P[c, c] = P0[c]
         if mode[k] == STUCK and yaw >= 0:
             # the log says the wheel does not yaw over this period: the rate is zero
             x[yaw] = 0.0
@@ -227,7 +251,7 @@ def innovations(
 
 @_jit
 def ahead(
-    rhs, p, Xf, U, Y, hidx, R, T, n_sub, mode, sgn, Fk, yaw, fidx, horizon, stride, start, P,
+    rhs, p, Xf, U, Y, hidx, R, T, n_sub, mode, sgn, Fk, veps, yaw, fidx, horizon, stride, start, P,
 ):  # fmt: skip  # pragma: no cover - compiled
     """Predictions ``horizon`` samples ahead from the filtered states.
 
@@ -266,16 +290,16 @@ def ahead(
             if md == STUCK and yaw >= 0:
                 x[yaw] = 0.0
             for _q in range(n_sub):
-                _deriv(rhs, p, x, u, md, s, Fk, yaw, fidx, ub, f0, f1, k1)
+                _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k1[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k2)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k2)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k2[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k3)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k3)
                 for i in range(n):
                     xt[i] = x[i] + h * k3[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, yaw, fidx, ub, f0, f1, k4)
+                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k4)
                 for i in range(n):
                     x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         ke = j + horizon

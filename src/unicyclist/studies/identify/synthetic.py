@@ -51,7 +51,7 @@ def run_experiment(
     *,
     duration: float = 60.0,
     validation_duration: float = 20.0,
-    plant: str = "thesis",
+    plant: str = "full",
     spec: DesignSpec | None = None,
     friction_share: float = 0.15,
 ) -> Experiment:
