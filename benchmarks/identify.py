@@ -3,17 +3,20 @@
 Run:  python benchmarks/identify.py [--robots N] [--seed S]
 
 For the thesis's robot and ``N - 1`` random physically valid robots of its size (see
-``random_robot``; the thesis's design weights must ride them), each ridden through the ``excite`` scenario on the
-thesis model (60 s at 100 Hz, chapter 2 sensor noise, stick-slip friction scaled to the
-robot; a 20 s validation ride with another seed), identification from starting values
-off by up to 20 %:
+``random_robot``; a drawn robot that the thesis's designs cannot ride through the
+excitation is replaced by the next draw, and counted), each ridden through the ``excite``
+scenario on the full nonlinear plant (60 s at 100 Hz: 20 s at the design wheel speed,
+20 s at twice it, 20 s back; chapter 2 sensor noise, stick-slip friction scaled to the
+robot; a 20 s validation ride with another seed), identification on the full model from
+starting values off by up to 20 %:
 
 - seconds: wall time of identifying the 60 s log of the thesis's robot (compilation
   excluded: a warm-up run comes first);
 - max_rel_error_identifiable: the largest relative error, over all robots, of the derived
   quantities marked determined (A.14 coefficients, pitch eigenvalue, roll critical
   speed);
-- coverage: share of those quantities whose 95 % interval contains the truth;
+- coverage: share of those quantities whose 95 % interval contains the truth (over
+  all robots);
 - also printed per robot: kinematic friction error, stiction error, validation
   prediction error against the true parameters', roll critical speed and pitch
   eigenvalue errors.
@@ -22,6 +25,11 @@ Ends with one JSON line.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads only cost
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import json
@@ -49,13 +57,13 @@ def random_robot(rng: np.random.Generator) -> Parameters:
 
 
 def one(robot: Parameters, seed: int) -> dict:
-    exp = run_experiment(robot, seed)
+    exp = run_experiment(robot, seed, plant="full")
     if exp.fell:
         return {"skipped": "fell during the excitation"}
     rng = np.random.default_rng(seed)
     start = perturbed(robot, rng)
     t0 = time.perf_counter()
-    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3})
+    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3}, model="full")
     secs = time.perf_counter() - t0
     truth = derived_quantities(robot.to_dict(), res.wheel_speed)
     errs, hits = [], []
@@ -66,8 +74,9 @@ def one(robot: Parameters, seed: int) -> dict:
         lo, hi = q.interval
         hits.append(lo <= truth[k] <= hi)
     fk = res.friction["kinematic"]
-    pv = predict(res.values, fk, exp.validation)
-    pt = predict({k: getattr(robot, k) for k in FIELD_NAMES}, exp.kinematic, exp.validation)
+    pv = predict(res.values, fk, exp.validation, model="full")
+    truth_values = {k: getattr(robot, k) for k in FIELD_NAMES}
+    pt = predict(truth_values, exp.kinematic, exp.validation, model="full")
 
     def rel(name: str) -> float:
         return abs(res.quantities[name].value - truth[name]) / abs(truth[name])
@@ -79,6 +88,7 @@ def one(robot: Parameters, seed: int) -> dict:
         "n": len(hits),
         "kinematic_rel_error": abs(fk - exp.kinematic) / exp.kinematic,
         "stiction_rel_error": abs(res.friction["stiction"] - exp.stiction) / exp.stiction,
+        "stiction_rel_stderr": (res.stiction[1] / exp.stiction) if res.stiction else math.nan,
         "validation_ratio": pv.ahead_rms / pt.ahead_rms,
         "validation_one_step_ratio": pv.one_step_rms / pt.one_step_rms,
         "roll_critical_speed_rel_error": rel("roll_critical_speed"),
@@ -95,13 +105,20 @@ def main() -> None:
     a = ap.parse_args()
     rng = np.random.default_rng(a.seed)
     # warm-up: compile the predictor and the simulator
-    exp = run_experiment(preset("thesis"), 99, duration=5.0, validation_duration=2.0)
-    identify([exp.fit], preset("thesis"), max_evaluations=1)
-    robots = [preset("thesis")] + [random_robot(rng) for _ in range(a.robots - 1)]
+    exp = run_experiment(preset("thesis"), 99, duration=5.0, validation_duration=2.0,
+                         plant="full")  # fmt: skip
+    identify([exp.fit], preset("thesis"), max_evaluations=1, model="full")
     rows = []
-    for i, rb in enumerate(robots):
+    fell = 0
+    i = 0
+    while len(rows) < a.robots and fell <= 3 * a.robots:
+        rb = preset("thesis") if i == 0 else random_robot(rng)
         r = one(rb, a.seed * 100 + i)
-        print(json.dumps({"robot": i, **r}))
+        print(json.dumps({"robot": i, **r}), flush=True)
+        i += 1
+        if "skipped" in r:
+            fell += 1
+            continue
         rows.append(r)
     ok = [r for r in rows if "skipped" not in r]
     hits = sum(r["hits"] for r in ok)
@@ -110,10 +127,14 @@ def main() -> None:
         json.dumps(
             {
                 "seconds": ok[0]["seconds"] if ok else math.nan,
+                "max_seconds": max(r["seconds"] for r in ok),
                 "max_rel_error_identifiable": max(r["max_rel_error"] for r in ok),
                 "coverage": hits / n if n else math.nan,
                 "robots": len(ok),
+                "robots_that_fell": fell,
+                "intervals": n,
                 "max_kinematic_rel_error": max(r["kinematic_rel_error"] for r in ok),
+                "max_stiction_rel_error": max(r["stiction_rel_error"] for r in ok),
                 "max_validation_ratio": max(r["validation_ratio"] for r in ok),
                 "max_roll_critical_speed_rel_error": max(
                     r["roll_critical_speed_rel_error"] for r in ok

@@ -17,7 +17,7 @@ from hypothesis import given
 from hypothesis import settings as hsettings
 
 from unicyclist import analysis, linear, states
-from unicyclist.errors import ParameterError
+from unicyclist.errors import ParameterError, SimulationError
 from unicyclist.params import FIELD_NAMES, Parameters, load, load_friction, loads, preset
 from unicyclist.studies.identify import fit as idf
 from unicyclist.studies.identify import predictor as pr
@@ -149,23 +149,70 @@ def test_perturbed_start_is_a_physical_robot(robot):
     assert 0 < k < s
 
 
-def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_path):
+@pytest.mark.parametrize(
+    ("model", "duration", "options"),
+    [("thesis", 5.0, {}), ("full", 6.0, {"speed_period": 2.5})],
+)
+def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_path, model,
+                                                             duration, options):  # fmt: skip
     """With ideal sensors and no Coulomb friction the filter's one-step predictions at the
     true parameters match the readings to the integration error (the predictor
-    integrates the same model the simulator does)."""
+    integrates the same model the simulator does); on the full model through a change
+    of wheel speed too (the thesis's A.12 is expanded about a reference wheel speed, the
+    median of the log here, and drifts from a ride at two speeds)."""
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
     from unicyclist.studies.identify.logs import read_log
 
-    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=5.0,
-                      friction=YawFriction())  # fmt: skip
+    r = scenarios.run("excite", thesis, spec, plant=model, duration=duration,
+                      friction=YawFriction(), options=options)  # fmt: skip
     r.to_csv(tmp_path / "l.csv")
     log = read_log(tmp_path / "l.csv")
-    mdl, rhs = idf._model("thesis")
+    if options:
+        om = log.column("Omega")
+        assert np.median(om[-50:]) > 1.5 * np.median(om[100:250])  # two speeds ridden
+    mdl, rhs = idf._model(model)
     d = idf.prepare(log, mdl)
     E, _ = idf.run_filter(rhs, mdl.param_vector(thesis), 0.0, d, mdl)
     raw = E[d.skip :] * np.sqrt(d.R)  # back to sensor units
     assert np.max(np.abs(raw)) < 1e-5
+
+
+def test_excite_alternates_two_wheel_speeds(thesis, spec):
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+
+    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=12.0, seed=3,
+                      friction=YawFriction(0.5, 0.75),
+                      options={"speed_ratio": 1.5, "speed_period": 4.0})  # fmt: skip
+    assert r.completed
+    om, t = r.state("Omega"), r.time
+    W = spec.lateral.wheel_speed
+    for lo, hi, level in ((1.0, 4.0, W), (5.0, 8.0, 1.5 * W), (9.0, 12.0, W)):
+        seg = om[(t >= lo) & (t < hi)]
+        assert np.mean(seg) == pytest.approx(level, rel=0.1)
+    with pytest.raises(SimulationError, match="speed ratio"):
+        scenarios.run("excite", thesis, spec, plant="thesis", duration=1.0,
+                      options={"speed_ratio": -1.0})  # fmt: skip
+
+
+def test_rigid_projection_keeps_what_the_logs_determine():
+    """A fit that breaks a body's triangle inequality moves to the nearest rigid body in
+    the information metric: the well-determined combination (here the sum of the ln of
+    two moments) keeps its value, the loosely determined ones take the change."""
+    values = {**preset("thesis").to_dict()}
+    values["I1_T"], values["I2_T"], values["I3_T"] = 0.2, 0.25, 0.6  # 0.45 < 0.6
+    names = ["I1_T", "I2_T", "I3_T"]
+    v = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)  # ln I1_T + ln I2_T: pinned down
+    H = 1e6 * np.outer(v, v) + np.eye(3)
+    before = math.log(values["I1_T"]) + math.log(values["I2_T"])
+    notes: list[str] = []
+    assert idf._make_rigid(values, names, H, notes)
+    assert values["I1_T"] + values["I2_T"] >= values["I3_T"] * (1 - 1e-9)
+    after = math.log(values["I1_T"]) + math.log(values["I2_T"])
+    assert after == pytest.approx(before, abs=1e-3)
+    assert values["I3_T"] < 0.6 and notes and "nearest rigid body" in notes[0]
+    assert not idf._make_rigid(values, names, H, [])  # already rigid: nothing to do
 
 
 # ------------------------------------------------------------------ parameter files

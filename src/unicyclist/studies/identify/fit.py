@@ -37,11 +37,14 @@ Method.
    errors by the delta method, and are marked determined where their gradient lies in
    the determined subspace and their relative standard error is below ``tolerance``.
 5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
-   viscous friction is ``f_psi``; stiction is bracketed by the contact torques the model
-   needs to hold the wheel (the constraint torque of the stuck mode at the filtered
-   state): at least the largest one held in any stuck episode, at most the smallest one
-   just after any breakaway. The estimate is the bracket's middle, its standard error
-   that of a uniform distribution over it.
+   viscous friction is ``f_psi``; stiction from the breakaways: the contact torque the
+   model needs to hold the wheel (the constraint torque of the stuck mode at the
+   filtered state) crosses it between the last sample read as stuck and the first read
+   as slipping. Each breakaway gives the middle of those two torques; the estimate is
+   their median, its standard error from their spread. The data set its precision: the
+   needed torque rises by a good share of the stiction level within one sample period
+   at a breakaway, so at 100 Hz stiction is known to some percent, kinematic friction
+   (fitted over every slipping sample) far better.
 
 References: L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999
 (7.3 prediction-error methods, 9 asymptotic covariance, 13 closed-loop data);
@@ -946,8 +949,7 @@ def identify(
     stiction = None
     Fk_fit = current.get("kinematic", 0.0)
     p_fit = np.array([values[k] for k in FIELD_NAMES])
-    lower: list[float] = []
-    upper: list[float] = []
+    crossings: list[float] = []
     yaw = mdl.state_names.index("psi_dot")
 
     def hold(d: Prepared, Xf: Array, kk: int) -> float:
@@ -959,16 +961,19 @@ def identify(
         if not d.breakaways:
             continue
         _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
-        for k0, kb in d.breakaways:
-            # held for sure up to the sample before the last one detected stuck (the
-            # detection lags by about one sample); slipping for sure one sample after it
-            lower.append(max(hold(d, Xf, kk) for kk in range(k0, max(k0 + 1, kb))))
+        for _k0, kb in d.breakaways:
+            # the torque needed to hold the wheel crossed the stiction level between the
+            # last sample read as stuck and the first read as slipping
             if kb + 1 < d.Y.shape[0]:
-                upper.append(hold(d, Xf, kb + 1))
-    if lower and upper:
-        lo, hi = max(lower), min(upper)
-        se = abs(hi - lo) / (2.0 * math.sqrt(3.0))  # uniform over the bracket
-        stiction = (0.5 * (lo + hi), se, len(lower))
+                crossings.append(0.5 * (hold(d, Xf, kb) + hold(d, Xf, kb + 1)))
+    if crossings:
+        # the median resists breakaways misread by a sample (and slow slips read as
+        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors)
+        c = np.asarray(crossings)
+        med = float(np.median(c))
+        sd = 1.4826 * float(np.median(np.abs(c - med)))
+        se = 1.2533 * sd / math.sqrt(c.size) if c.size > 1 else abs(med)
+        stiction = (med, se, int(c.size))
 
     try:
         fitted_params: Parameters | None = Parameters(**values)
