@@ -67,12 +67,15 @@ def one(robot: Parameters, seed: int) -> dict:
     secs = time.perf_counter() - t0
     truth = derived_quantities(robot.to_dict(), res.wheel_speed)
     errs, hits = [], []
+    missed = {}
     for k, q in res.quantities.items():
         if not q.determined or not math.isfinite(truth[k]) or truth[k] == 0:
             continue
         errs.append(abs(q.value - truth[k]) / abs(truth[k]))
         lo, hi = q.interval
         hits.append(lo <= truth[k] <= hi)
+        if not hits[-1]:
+            missed[k] = round((q.value - truth[k]) / q.stderr, 2)  # error in s.e.
     fk = res.friction["kinematic"]
     pv = predict(res.values, fk, exp.validation, model="full")
     truth_values = {k: getattr(robot, k) for k in FIELD_NAMES}
@@ -86,6 +89,8 @@ def one(robot: Parameters, seed: int) -> dict:
         "max_rel_error": max(errs) if errs else math.nan,
         "hits": int(sum(hits)),
         "n": len(hits),
+        "missed": missed,
+        "notes": res.notes,
         "kinematic_rel_error": abs(fk - exp.kinematic) / exp.kinematic,
         "stiction_rel_error": abs(res.friction["stiction"] - exp.stiction) / exp.stiction,
         "stiction_rel_stderr": (res.stiction[1] / exp.stiction) if res.stiction else math.nan,

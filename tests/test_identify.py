@@ -310,7 +310,7 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     k, s = friction_for(robot)
     sens = sensor_preset("thesis", robot)
     for name, dur, seed in (("fit", 40.0, 1), ("val", 15.0, 2)):
-        r = scenarios.run("excite", robot, thesis_spec(), plant="thesis", duration=dur,
+        r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=dur,
                           seed=seed, friction=YawFriction(k, s), sensors=sens)  # fmt: skip
         assert r.completed
         r.to_csv(tmp_path / f"{name}.csv")
@@ -326,7 +326,7 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     q = out["quantities"]
     det = [n for n, v in q.items() if v["determined"]]
     assert "pitch_eigenvalue" in det and len(det) >= 8
-    inside = [abs(q[n]["value"] - truth[n]) <= 1.96 * q[n]["stderr"] for n in det]
+    inside = [q[n]["interval"][0] <= truth[n] <= q[n]["interval"][1] for n in det]
     assert sum(inside) >= 0.7 * len(inside)
     pitch = idf.derived_quantities(fitted.to_dict(), 0.0)["pitch_eigenvalue"]
     assert pitch == pytest.approx(truth["pitch_eigenvalue"], rel=0.05)
@@ -342,3 +342,38 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     sim = _cli("simulate", "friction-stop", "--params", "fitted.toml", "--out", "s",
                cwd=tmp_path)  # fmt: skip
     assert sim.returncode == 0, sim.stderr
+
+
+@pytest.mark.slow
+def test_intervals_cover_the_truth_over_seeds():
+    """Random robots drawn here, each ridden through ``excite`` on the full plant (40 s:
+    the design wheel speed, then twice it) with its own seeds and identified from its
+    own wrong start: the 95 % intervals of the determined quantities, pooled, contain
+    the truth in about 95 % of cases (at least 85 % of some 40 intervals here; the
+    benchmark pools more), kinematic friction within 10 %, the pitch eigenvalue within
+    5 % and the validation prediction within 1.2x the true parameters'."""
+    from unicyclist.studies.identify.synthetic import run_experiment
+
+    hits, n, done, seed = 0, 0, 0, 20
+    while done < 3 and seed < 30:
+        robot = _robot(seed)
+        exp = run_experiment(robot, seed, duration=40.0, validation_duration=10.0)
+        seed += 1
+        if exp.fell:  # the thesis's designs do not ride every drawn robot
+            continue
+        start = perturbed(robot, np.random.default_rng(seed))
+        res = idf.identify([exp.fit], start, friction={"kinematic": 1.3 * exp.kinematic})
+        truth = idf.derived_quantities(robot.to_dict(), res.wheel_speed)
+        for name, q in res.quantities.items():
+            if q.determined:
+                n += 1
+                hits += q.interval[0] <= truth[name] <= q.interval[1]
+        assert res.friction["kinematic"] == pytest.approx(exp.kinematic, rel=0.10)
+        pitch = res.quantities["pitch_eigenvalue"].value
+        assert pitch == pytest.approx(truth["pitch_eigenvalue"], rel=0.05)
+        p_fit = idf.predict(res.values, res.friction["kinematic"], exp.validation)
+        p_true = idf.predict(robot.to_dict(), exp.kinematic, exp.validation)
+        assert p_fit.ahead_rms <= 1.2 * p_true.ahead_rms
+        done += 1
+    assert done == 3 and n >= 25
+    assert hits >= 0.85 * n, f"{hits} of {n} intervals contain the truth"

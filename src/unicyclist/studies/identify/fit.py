@@ -8,8 +8,14 @@ Method.
 2. **Prediction-error fit.** The parameters minimise the sum of squared one-step
    prediction errors (innovations of an extended Kalman filter running the nonlinear
    model on the logged torques), each sensor scaled by its noise level, estimated from the
-   log itself (second differences). Samples within a few periods of a friction event are
-   left out (its timing is known to a sample only). ``scipy.optimize.least_squares``
+   log itself (second differences). A friction event's instant is known to a sample
+   only, so the model's state is off by whatever the contact torque did in between:
+   at each event read from the log (and around slipping samples whose rate is within
+   the noise of zero, where a stick too short to see may hide) the filter's covariance
+   of the measured states restarts, so that the error is not carried on, and the
+   samples within a few periods are left out. The Coulomb level ramps through zero
+   within half the yaw-rate noise, so that the predictions depend smoothly on the
+   parameters. ``scipy.optimize.least_squares``
    works on the logarithms of the parameters relative to their starting values; the
    Jacobian is by forward differences. Two stages: the first filter's process noise
    (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
@@ -26,12 +32,21 @@ Method.
    values (the least-norm solution), and a change the data demand is shared among the
    parameters of its combination, which keeps the robot physical. Parameters whose
    standard error stays near the prior's are marked undetermined. With a list of names
-   only those are fitted (no prior) and the rest are kept.
+   only those are fitted (no prior) and the rest are kept. Where the fit leaves a body's
+   principal moments outside a rigid body's triangle inequality, it moves to the
+   nearest rigid body in the metric of its information (:func:`_make_rigid`), which
+   leaves what the logs determine as fitted.
 4. **Uncertainty.** Parameter covariance from the sandwich estimate
-   ``H^-1 S H^-1``, ``H = J'J`` and ``S`` the Bartlett-weighted (Newey-West)
-   covariance of the scores over one second of lags, since the innovations of a
-   predictor with a fixed, not optimal, gain are correlated in time. 95 % intervals are
-   +-1.96 standard errors; the correlation matrix follows from the covariance.
+   ``H^-1 S H^-1``, ``H = J'J`` (plus the prior's information) and ``S`` the
+   cluster-robust covariance of the scores over segments of :data:`_SEGMENT_S`: the
+   sum over segments of the outer products of each segment's summed scores. It holds
+   whatever the prediction errors' correlation within a segment (a predictor gain that
+   is not the optimal one, the transients after friction events, model error), and
+   the intervals widen to Student's t with one degree of freedom fewer than segments,
+   since ``S`` is estimated from that few. Logs too short for :data:`_MIN_SEGMENTS`
+   segments fall back to the Bartlett-weighted (Newey-West) covariance over one second
+   of lags and +-1.96 standard errors. The correlation matrix follows from the
+   covariance.
    Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
    speed, the pitch unstable eigenvalue, the roll critical speed) get their standard
    errors by the delta method, and are marked determined where their gradient lies in
@@ -62,6 +77,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+import scipy.stats
 from numpy.typing import NDArray
 
 from unicyclist import states as st
@@ -98,7 +114,9 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 """Names ``fit=`` accepts: the parameters and the kinematic yaw friction."""
 
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
-_LAG_S = 1.0  # s of score autocorrelation in the covariance
+_LAG_S = 1.0  # s of score autocorrelation in the Newey-West covariance (short logs)
+_SEGMENT_S = 5.0  # s per segment of the cluster-robust covariance
+_MIN_SEGMENTS = 6  # fewer segments: Newey-West instead
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
 _Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
@@ -448,11 +466,14 @@ class ParameterEstimate:
     fitted: bool
     determined: bool
     """Whether the data pin the parameter down on its own (relative error < tolerance)."""
+    quantile: float = 1.96
+    """Half-width of the 95 % interval in standard errors (Student's t over the
+    segments of the covariance estimate)."""
 
     @property
     def interval(self) -> tuple[float, float]:
         """95 % interval (NaN for a parameter kept at its starting value)."""
-        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+        return (self.value - self.quantile * self.stderr, self.value + self.quantile * self.stderr)
 
 
 @dataclass(frozen=True)
@@ -466,10 +487,13 @@ class Quantity:
     determined: bool
     """Whether it depends only on the combinations the data determine, to a relative
     standard error below the tolerance."""
+    quantile: float = 1.96
+    """Half-width of the 95 % interval in standard errors."""
 
     @property
     def interval(self) -> tuple[float, float]:
-        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+        """95 % interval."""
+        return (self.value - self.quantile * self.stderr, self.value + self.quantile * self.stderr)
 
 
 @dataclass
@@ -503,6 +527,10 @@ class Identification:
     residual_rms: float
     start_residual_rms: float
     data: list[Prepared] = field(repr=False, default_factory=list)
+    covariance_method: str = ""
+    """How the covariance was estimated, in words (for the report)."""
+    interval_quantile: float = 1.96
+    """Half-width of the 95 % intervals in standard errors."""
     seconds: float = 0.0
     nfev: int = 0
     tolerance: float = 0.1
@@ -568,8 +596,11 @@ class Identification:
             "friction": self.friction,
             "kinematic_stderr": num(self.kinematic.stderr) if self.kinematic else None,
             "stiction_stderr": num(self.stiction[1]) if self.stiction else None,
+            "interval_quantile": self.interval_quantile,
+            "covariance": self.covariance_method,
             "quantities": {
                 k: {"start": num(q.start), "value": num(q.value), "stderr": num(q.stderr),
+                    "interval": [num(q.interval[0]), num(q.interval[1])],
                     "determined": q.determined}
                 for k, q in self.quantities.items()
             },
@@ -686,6 +717,33 @@ def _sandwich(
             C = g[lg:].T @ g[:-lg]
             S += w * (C + C.T)
     return Hi @ S @ Hi
+
+
+def _segment_sandwich(
+    J: Array, r: Array, rows_per_t: list[tuple[int, tuple[int, int]]], seg: int, prior: Array
+) -> tuple[Array, int]:
+    """Cluster-robust covariance over segments of ``seg`` samples: ``H^-1 (S + L) H^-1``
+    with ``S`` the sum over segments of the outer products of their scores (times
+    ``G / (G - 1)``, ``G`` segments), which holds whatever the errors' correlation
+    within a segment, provided segments far apart are nearly independent. Returns the
+    covariance and ``G``."""
+    H = J.T @ J + prior
+    Hi = np.linalg.pinv(H)
+    S = np.zeros_like(H)
+    G = 0
+    for start, (nt, ny) in rows_per_t:
+        Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
+        rl = r[start : start + nt * ny].reshape(nt, ny)
+        g = np.einsum("tip,ti->tp", Jl, rl)
+        n_seg = max(1, nt // seg)
+        for i in range(n_seg):
+            hi = nt if i == n_seg - 1 else (i + 1) * seg
+            gs = g[i * seg : hi].sum(axis=0)
+            S += np.outer(gs, gs)
+            G += 1
+    if G > 1:
+        S *= G / (G - 1.0)
+    return Hi @ (S + prior) @ Hi, G
 
 
 def identify(
@@ -888,7 +946,18 @@ def identify(
         start_row += nt * d.Y.shape[1]
     lag = max(1, round(_LAG_S / T))
     Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
-    cov_log = _sandwich(Jf, r, blocks, lag, Lam)
+    cov_log, G = _segment_sandwich(Jf, r, blocks, max(1, round(_SEGMENT_S / T)), Lam)
+    if G >= _MIN_SEGMENTS:
+        quantile = float(scipy.stats.t.ppf(0.975, G - 1))
+        method = (f"cluster-robust sandwich over {G} segments of {_SEGMENT_S:g} s; 95 % "
+                  f"intervals +-{quantile:.3g} s.e. (Student's t, {G - 1} degrees of "
+                  "freedom)")  # fmt: skip
+    else:
+        method = "Newey-West sandwich over 1 s of lags; 95 % intervals +-1.96 s.e."
+        cov_log = _sandwich(Jf, r, blocks, lag, Lam)
+        quantile = 1.96
+        notes.append(f"logs too short for {_MIN_SEGMENTS} segments of {_SEGMENT_S:g} s: "
+                     "standard errors from the Newey-West covariance over 1 s lags")  # fmt: skip
     phys = [k for k in fitted if k != "kinematic"]
     pi = [fitted.index(k) for k in phys]
     vals_p = {k: current[k] for k in FIELD_NAMES}
@@ -906,14 +975,15 @@ def identify(
             sd_log = math.sqrt(max(float(cov_log[i, i]), 0.0))
             det = sd_log < tolerance and (w_prior[i] == 0 or sd_log * w_prior[i] < 0.5)
             estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
-                                             bool(det))  # fmt: skip
+                                             bool(det), quantile)  # fmt: skip
         else:
             estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False)
     kin = None
     if "kinematic" in fitted:
         i = fitted.index("kinematic")
         kin = ParameterEstimate("kinematic", k_start, current["kinematic"], float(sd[i]), True,
-                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)))
+                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)),
+                                quantile)  # fmt: skip
         if not kin.determined:
             notes.append("kinematic friction poorly determined by the logs")
     elif "kinematic" in cands:
@@ -943,7 +1013,7 @@ def identify(
         se = math.sqrt(max(var, 0.0))
         det = (nrm == 0.0 or resid < 0.02 * nrm) and se < tolerance * abs(q0[name])
         quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se,
-                                    bool(det))  # fmt: skip
+                                    bool(det), quantile)  # fmt: skip
 
     # ---- stiction from the breakaways
     stiction = None
@@ -986,6 +1056,7 @@ def identify(
         singular_stderr=sv_se, combinations=combos, candidates=tuple(cands),
         determined_rank=rank, quantities=quantities, kinematic=kin, stiction=stiction,
         model=model, wheel_speed=wheel, residual_rms=s_res, start_residual_rms=sigma0,
-        data=data, seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
+        data=data, covariance_method=method, interval_quantile=quantile,
+        seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
         notes=notes,
     )  # fmt: skip

@@ -304,8 +304,7 @@ error below {res.tolerance:g}. RMS one-step prediction error (units of each sens
 <th>ahead RMS, start</th><th>ahead RMS, fitted</th></tr>{"".join(vrow)}</table>
 {"".join(f'<img src="{v}" alt="validation">' for v in val_imgs)}
 <h2>Parameters</h2>
-<p>Standard errors from the sandwich (Newey-West) covariance; 95 % intervals are
-&plusmn;1.96 standard errors. Parameters the logs do not determine on their own (grey)
+<p>Standard errors: {html.escape(res.covariance_method)}. Parameters the logs do not determine on their own (grey)
 stay near their starting values, under the fit's weak prior, and change only with the
 combinations the logs do determine: the sensors see combinations of them.</p>
 <table><tr><th>parameter</th><th>start</th><th>fitted</th><th>s.e.</th>
