@@ -38,13 +38,13 @@ Method.
    leaves what the logs determine as fitted.
 4. **Uncertainty.** Parameter covariance from the sandwich estimate
    ``H^-1 S H^-1``, ``H = J'J`` (plus the prior's information) and ``S`` the
-   cluster-robust covariance of the scores over segments of :data:`_SEGMENT_S`: the
-   sum over segments of the outer products of each segment's summed scores. It holds
+   cluster-robust covariance of the scores over segments of :data:`_SEGMENT_S` (shorter,
+   down to 2 s, where the logs give fewer than :data:`_MIN_SEGMENTS`): the sum over
+   segments of the outer products of each segment's summed scores. It holds
    whatever the prediction errors' correlation within a segment (a predictor gain that
    is not the optimal one, the transients after friction events, model error), and
    the intervals widen to Student's t with one degree of freedom fewer than segments,
-   since ``S`` is estimated from that few. Logs too short for :data:`_MIN_SEGMENTS`
-   segments fall back to the Bartlett-weighted (Newey-West) covariance over one second
+   since ``S`` is estimated from that few. Logs too short for that fall back to the Bartlett-weighted (Newey-West) covariance over one second
    of lags and +-1.96 standard errors. The correlation matrix follows from the
    covariance.
    Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
@@ -115,8 +115,8 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
 _LAG_S = 1.0  # s of score autocorrelation in the Newey-West covariance (short logs)
-_SEGMENT_S = 5.0  # s per segment of the cluster-robust covariance
-_MIN_SEGMENTS = 6  # fewer segments: Newey-West instead
+_SEGMENT_S = 10.0  # s per segment of the cluster-robust covariance (shorter logs: down to 2)
+_MIN_SEGMENTS = 4  # fewer segments: Newey-West instead
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
 _Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
@@ -946,18 +946,21 @@ def identify(
         start_row += nt * d.Y.shape[1]
     lag = max(1, round(_LAG_S / T))
     Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
-    cov_log, G = _segment_sandwich(Jf, r, blocks, max(1, round(_SEGMENT_S / T)), Lam)
+    seg = max(1, round(_SEGMENT_S / T))
+    while sum(nt // seg for _, (nt, _) in blocks) < _MIN_SEGMENTS and seg * T > 2.0:
+        seg = seg * 3 // 4  # short logs: shorter segments, down to 2 s
+    cov_log, G = _segment_sandwich(Jf, r, blocks, seg, Lam)
     if G >= _MIN_SEGMENTS:
         quantile = float(scipy.stats.t.ppf(0.975, G - 1))
-        method = (f"cluster-robust sandwich over {G} segments of {_SEGMENT_S:g} s; 95 % "
+        method = (f"cluster-robust sandwich over {G} segments of {seg * T:.3g} s; 95 % "
                   f"intervals +-{quantile:.3g} s.e. (Student's t, {G - 1} degrees of "
                   "freedom)")  # fmt: skip
     else:
         method = "Newey-West sandwich over 1 s of lags; 95 % intervals +-1.96 s.e."
         cov_log = _sandwich(Jf, r, blocks, lag, Lam)
         quantile = 1.96
-        notes.append(f"logs too short for {_MIN_SEGMENTS} segments of {_SEGMENT_S:g} s: "
-                     "standard errors from the Newey-West covariance over 1 s lags")  # fmt: skip
+        notes.append(f"logs too short for {_MIN_SEGMENTS} segments of 2 s: standard "
+                     "errors from the Newey-West covariance over 1 s lags")  # fmt: skip
     phys = [k for k in fitted if k != "kinematic"]
     pi = [fitted.index(k) for k in phys]
     vals_p = {k: current[k] for k in FIELD_NAMES}
