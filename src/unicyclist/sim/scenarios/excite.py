@@ -1,7 +1,11 @@
 """The scenario ``excite``: an identification experiment on a nonlinear plant.
 
-The robot rides at the lateral design wheel speed, balanced by the complete longitudinal
-and lateral LQG controllers, while designed excitation is added to both motor torques:
+The robot rides at two wheel speeds in turn, the lateral design speed and
+``speed_ratio`` times it (default 2), ``speed_period`` seconds each (default 20) with
+cosine ramps between them, so that terms that scale with the wheel speed (the
+gyroscopic couplings) are seen apart from those that do not. It is balanced by the
+complete longitudinal and lateral LQG controllers designed at the design speed, while
+designed excitation is added to both motor torques:
 two multisines with interleaved frequency lines (the wheel motor on the odd harmonics of
 the base frequency, the turntable motor on the even ones), Schroeder phases (low crest
 factor) and peak amplitudes set from the robot's limits. The heading command turns the
@@ -217,9 +221,10 @@ def _build(ctx: ScenarioContext) -> Simulation:
 register(
     Scenario(
         "excite",
-        "Identification experiment: multisine excitation on both motors, heading turns and "
-        "holds (stick-slip yaw friction)",
-        "riding under both LQG loops with multisine torques added; turns and holds for friction",
+        "Identification experiment: multisine excitation on both motors at two wheel "
+        "speeds, heading turns and holds (stick-slip yaw friction)",
+        "riding under both LQG loops at two wheel speeds with multisine torques added; "
+        "turns and holds for friction",
         60.0,
         _build,
         (("Omega",), ("theta", "phi"), ("psi", "psi_dot"), ("Gamma_w", "Gamma_t")),
