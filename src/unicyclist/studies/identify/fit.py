@@ -928,7 +928,12 @@ def identify(
         current[k] = float(math.exp(zi) * sc)
 
     # ---- identifiability at the solution, over every candidate
-    J_all, r = rel_jacobian(cands)
+    if fitted == list(cands) and res.jac is not None:
+        # the solver's last Jacobian is at its solution: the data rows, without the prior's
+        n_data = res.fun.size - len(fitted)
+        J_all, r = np.asarray(res.jac)[:n_data], np.asarray(res.fun)[:n_data]
+    else:
+        J_all, r = rel_jacobian(cands)
     s_res = float(np.sqrt(np.mean(r**2)))
     _u, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
     sv_se = s_res / np.maximum(sv, 1e-300)
