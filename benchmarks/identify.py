@@ -17,9 +17,10 @@ starting values off by up to 20 %:
   speed);
 - coverage: share of those quantities whose 95 % interval contains the truth (over
   all robots);
-- also printed per robot: kinematic friction error, stiction error, validation
-  prediction error against the true parameters', roll critical speed and pitch
-  eigenvalue errors.
+- also printed per robot: kinematic friction error, stiction error (and whether its
+  95 % interval holds the truth), validation prediction error against the true
+  parameters', roll critical speed and pitch eigenvalue errors, the intervals that
+  missed (error in standard errors) and the fit's notes.
 
 Ends with one JSON line.
 """
@@ -93,6 +94,10 @@ def one(robot: Parameters, seed: int) -> dict:
         "notes": res.notes,
         "kinematic_rel_error": abs(fk - exp.kinematic) / exp.kinematic,
         "stiction_rel_error": abs(res.friction["stiction"] - exp.stiction) / exp.stiction,
+        "stiction_in_interval": bool(
+            res.stiction is not None
+            and abs(res.stiction[0] - exp.stiction) <= 1.96 * res.stiction[1]
+        ),
         "stiction_rel_stderr": (res.stiction[1] / exp.stiction) if res.stiction else math.nan,
         "validation_ratio": pv.ahead_rms / pt.ahead_rms,
         "validation_one_step_ratio": pv.one_step_rms / pt.one_step_rms,
@@ -140,6 +145,7 @@ def main() -> None:
                 "intervals": n,
                 "max_kinematic_rel_error": max(r["kinematic_rel_error"] for r in ok),
                 "max_stiction_rel_error": max(r["stiction_rel_error"] for r in ok),
+                "stiction_coverage": sum(r["stiction_in_interval"] for r in ok) / len(ok),
                 "max_validation_ratio": max(r["validation_ratio"] for r in ok),
                 "max_roll_critical_speed_rel_error": max(
                     r["roll_critical_speed_rel_error"] for r in ok

@@ -56,7 +56,9 @@ Method.
    model needs to hold the wheel (the constraint torque of the stuck mode at the
    filtered state) crosses it between the last sample read as stuck and the first read
    as slipping. Each breakaway gives the middle of those two torques; the estimate is
-   their median, its standard error from their spread. The data set its precision: the
+   their median, its standard error from their spread and from the typical rise over
+   one sample (which no number of breakaways averages away). The data set its
+   precision: the
    needed torque rises by a good share of the stiction level within one sample period
    at a breakaway, so at 100 Hz stiction is known to some percent, kinematic friction
    (fitted over every slipping sample) far better.
@@ -1028,6 +1030,7 @@ def identify(
     Fk_fit = current.get("kinematic", 0.0)
     p_fit = np.array([values[k] for k in FIELD_NAMES])
     crossings: list[float] = []
+    widths: list[float] = []
     yaw = mdl.state_names.index("psi_dot")
 
     def hold(d: Prepared, Xf: Array, kk: int) -> float:
@@ -1043,14 +1046,19 @@ def identify(
             # the torque needed to hold the wheel crossed the stiction level between the
             # last sample read as stuck and the first read as slipping
             if kb + 1 < d.Y.shape[0]:
-                crossings.append(0.5 * (hold(d, Xf, kb) + hold(d, Xf, kb + 1)))
+                a, b = hold(d, Xf, kb), hold(d, Xf, kb + 1)
+                crossings.append(0.5 * (a + b))
+                widths.append(0.5 * abs(b - a))
     if crossings:
         # the median resists breakaways misread by a sample (and slow slips read as
-        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors)
+        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors),
+        # and, added, that of a crossing anywhere within the typical sample's rise (the
+        # reading of the breakaway sample may be late or early for all of them alike)
         c = np.asarray(crossings)
         med = float(np.median(c))
         sd = 1.4826 * float(np.median(np.abs(c - med)))
-        se = 1.2533 * sd / math.sqrt(c.size) if c.size > 1 else abs(med)
+        se_med = 1.2533 * sd / math.sqrt(c.size) if c.size > 1 else abs(med)
+        se = math.hypot(se_med, float(np.median(widths)) / math.sqrt(3.0))
         stiction = (med, se, int(c.size))
 
     try:
