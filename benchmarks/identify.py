@@ -67,7 +67,7 @@ def one(robot: Parameters, seed: int) -> dict:
     res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3}, model="full")
     secs = time.perf_counter() - t0
     truth = derived_quantities(robot.to_dict(), res.wheel_speed)
-    errs, hits = [], []
+    errs, hits, zs = [], [], []
     missed = {}
     for k, q in res.quantities.items():
         if not q.determined or not math.isfinite(truth[k]) or truth[k] == 0:
@@ -75,6 +75,7 @@ def one(robot: Parameters, seed: int) -> dict:
         errs.append(abs(q.value - truth[k]) / abs(truth[k]))
         lo, hi = q.interval
         hits.append(lo <= truth[k] <= hi)
+        zs.append(abs(q.value - truth[k]) / q.stderr / q.quantile)
         if not hits[-1]:
             missed[k] = round((q.value - truth[k]) / q.stderr, 2)  # error in s.e.
     fk = res.friction["kinematic"]
@@ -91,6 +92,7 @@ def one(robot: Parameters, seed: int) -> dict:
         "hits": int(sum(hits)),
         "n": len(hits),
         "missed": missed,
+        "error_over_half_width": sorted(round(z, 2) for z in zs),
         "notes": res.notes,
         "kinematic_rel_error": abs(fk - exp.kinematic) / exp.kinematic,
         "stiction_rel_error": abs(res.friction["stiction"] - exp.stiction) / exp.stiction,
