@@ -1056,8 +1056,8 @@ def identify(
         # reading of the breakaway sample may be late or early for all of them alike)
         c = np.asarray(crossings)
         med = float(np.median(c))
-        sd = 1.4826 * float(np.median(np.abs(c - med)))
-        se_med = 1.2533 * sd / math.sqrt(c.size) if c.size > 1 else abs(med)
+        spread = 1.4826 * float(np.median(np.abs(c - med)))
+        se_med = 1.2533 * spread / math.sqrt(c.size) if c.size > 1 else abs(med)
         se = math.hypot(se_med, float(np.median(widths)) / math.sqrt(3.0))
         stiction = (med, se, int(c.size))
 
