@@ -646,7 +646,7 @@ def predict(
         Kinematic yaw friction, N m.
     log : Log
         The log to predict.
-    model : {"thesis", "full"}
+    model : {"full", "thesis"}
         The predictor's model.
     horizon : float
         Look-ahead of the open-loop predictions, s.
@@ -770,8 +770,10 @@ def identify(
     fit : "auto" or list of str
         Parameters to fit (names of :data:`FITTABLE`), or ``"auto"``: every parameter but
         :data:`FIXED_BY_DEFAULT`, reduced to a determined subset (see the module notes).
-    model : {"thesis", "full"}
-        The nonlinear model of the predictor (A.12 or the full model).
+    model : {"full", "thesis"}
+        The nonlinear model of the predictor: the full model (default), or A.12, whose
+        expansion about one reference wheel speed (here the logs' median) does not
+        describe a ride at several speeds.
     friction : dict, optional
         Starting ``kinematic`` level, N m (default: a tenth of the roll gravity moment
         at one degree, enough to start from).
