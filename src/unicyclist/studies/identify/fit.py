@@ -54,11 +54,11 @@ Method.
 5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
    viscous friction is ``f_psi``; stiction from the breakaways: the contact torque the
    model needs to hold the wheel (the constraint torque of the stuck mode at the
-   filtered state) crosses it between the last sample read as stuck and the first read
-   as slipping. Each breakaway gives the middle of those two torques; the estimate is
-   their median, its standard error from their spread and from the typical rise over
-   one sample (which no number of breakaways averages away). The data set its
-   precision: the
+   filtered state) reaches it about the last sample read as stuck (the reading of a
+   breakaway lags, as the rate just after it is still within the noise). Each breakaway
+   gives that sample's torque; the estimate is their median, its standard error from
+   their spread and from half the typical rise over one sample (which no number of
+   breakaways averages away). The data set its precision: the
    needed torque rises by a good share of the stiction level within one sample period
    at a breakaway, so at 100 Hz stiction is known to some percent, kinematic friction
    (fitted over every slipping sample) far better.
@@ -1044,18 +1044,21 @@ def identify(
         if not d.breakaways:
             continue
         _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
-        for _k0, kb in d.breakaways:
-            # the torque needed to hold the wheel crossed the stiction level between the
-            # last sample read as stuck and the first read as slipping
-            if kb + 1 < d.Y.shape[0]:
-                a, b = hold(d, Xf, kb), hold(d, Xf, kb + 1)
-                crossings.append(0.5 * (a + b))
+        for k0, kb in d.breakaways:
+            # the torque needed to hold the wheel reaches the stiction level about the
+            # last sample read as stuck: a rate just after a breakaway is still within
+            # the noise (the reading lags), and the first slipping sample's state has
+            # already moved under the lower kinematic torque
+            if kb > k0:
+                a, b = hold(d, Xf, kb - 1), hold(d, Xf, kb)
+                crossings.append(b)
                 widths.append(0.5 * abs(b - a))
     if crossings:
         # the median resists breakaways misread by a sample (and slow slips read as
         # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors),
-        # and, added, that of a crossing anywhere within the typical sample's rise (the
-        # reading of the breakaway sample may be late or early for all of them alike)
+        # and, added, that of a crossing anywhere within half the typical rise over the
+        # last stuck sample (the reading of the breakaway may be late or early for all
+        # of them alike)
         c = np.asarray(crossings)
         med = float(np.median(c))
         spread = 1.4826 * float(np.median(np.abs(c - med)))
