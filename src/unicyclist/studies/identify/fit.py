@@ -8,8 +8,14 @@ Method.
 2. **Prediction-error fit.** The parameters minimise the sum of squared one-step
    prediction errors (innovations of an extended Kalman filter running the nonlinear
    model on the logged torques), each sensor scaled by its noise level, estimated from the
-   log itself (second differences). Samples within a few periods of a friction event are
-   left out (its timing is known to a sample only). ``scipy.optimize.least_squares``
+   log itself (second differences). A friction event's instant is known to a sample
+   only, so the model's state is off by whatever the contact torque did in between:
+   at each event read from the log (and around slipping samples whose rate is within
+   the noise of zero, where a stick too short to see may hide) the filter's covariance
+   of the measured states restarts, so that the error is not carried on, and the
+   samples within a few periods are left out. The Coulomb level ramps through zero
+   within half the yaw-rate noise, so that the predictions depend smoothly on the
+   parameters. ``scipy.optimize.least_squares``
    works on the logarithms of the parameters relative to their starting values; the
    Jacobian is by forward differences. Two stages: the first filter's process noise
    (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
@@ -26,22 +32,36 @@ Method.
    values (the least-norm solution), and a change the data demand is shared among the
    parameters of its combination, which keeps the robot physical. Parameters whose
    standard error stays near the prior's are marked undetermined. With a list of names
-   only those are fitted (no prior) and the rest are kept.
+   only those are fitted (no prior) and the rest are kept. Where the fit leaves a body's
+   principal moments outside a rigid body's triangle inequality, it moves to the
+   nearest rigid body in the metric of its information (:func:`_make_rigid`), which
+   leaves what the logs determine as fitted.
 4. **Uncertainty.** Parameter covariance from the sandwich estimate
-   ``H^-1 S H^-1``, ``H = J'J`` and ``S`` the Bartlett-weighted (Newey-West)
-   covariance of the scores over one second of lags, since the innovations of a
-   predictor with a fixed, not optimal, gain are correlated in time. 95 % intervals are
-   +-1.96 standard errors; the correlation matrix follows from the covariance.
+   ``H^-1 S H^-1``, ``H = J'J`` (plus the prior's information) and ``S`` the
+   cluster-robust covariance of the scores over segments of :data:`_SEGMENT_S` (shorter,
+   down to 2 s, where the logs give fewer than :data:`_MIN_SEGMENTS`): the sum over
+   segments of the outer products of each segment's summed scores. It holds
+   whatever the prediction errors' correlation within a segment (a predictor gain that
+   is not the optimal one, the transients after friction events, model error), and
+   the intervals widen to Student's t with one degree of freedom fewer than segments,
+   since ``S`` is estimated from that few. Logs too short for that fall back to the Bartlett-weighted (Newey-West) covariance over one second
+   of lags and +-1.96 standard errors. The correlation matrix follows from the
+   covariance.
    Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
    speed, the pitch unstable eigenvalue, the roll critical speed) get their standard
    errors by the delta method, and are marked determined where their gradient lies in
    the determined subspace and their relative standard error is below ``tolerance``.
 5. **Friction.** Kinematic friction ``Fk`` is fitted with the rest (slipping samples);
-   viscous friction is ``f_psi``; stiction is bracketed by the contact torques the model
-   needs to hold the wheel (the constraint torque of the stuck mode at the filtered
-   state): at least the largest one held in any stuck episode, at most the smallest one
-   just after any breakaway. The estimate is the bracket's middle, its standard error
-   that of a uniform distribution over it.
+   viscous friction is ``f_psi``; stiction from the breakaways: the contact torque the
+   model needs to hold the wheel (the constraint torque of the stuck mode at the
+   filtered state) reaches it about the last sample read as stuck (the reading of a
+   breakaway lags, as the rate just after it is still within the noise). Each breakaway
+   gives that sample's torque; the estimate is their median, its standard error from
+   their spread and from half the typical rise over one sample (which no number of
+   breakaways averages away). The data set its precision: the
+   needed torque rises by a good share of the stiction level within one sample period
+   at a breakaway, so at 100 Hz stiction is known to some percent, kinematic friction
+   (fitted over every slipping sample) far better.
 
 References: L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999
 (7.3 prediction-error methods, 9 asymptotic covariance, 13 closed-loop data);
@@ -59,6 +79,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import scipy.optimize
+import scipy.stats
 from numpy.typing import NDArray
 
 from unicyclist import states as st
@@ -95,12 +116,15 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 """Names ``fit=`` accepts: the parameters and the kinematic yaw friction."""
 
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
-_LAG_S = 1.0  # s of score autocorrelation in the covariance
+_LAG_S = 1.0  # s of score autocorrelation in the Newey-West covariance (short logs)
+_SEGMENT_S = 10.0  # s per segment of the cluster-robust covariance (shorter logs: down to 2)
+_MIN_SEGMENTS = 4  # fewer segments: Newey-West instead
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
-_Q_STAGES = (0.1, 0.04)
+_Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
 _EVENT_GUARD = (3, 6)  # samples before and after a friction event left out of the fit
 _STUCK_MIN_S = 0.04  # s within the noise band that make a stuck episode
+_VEPS_SHARE = 0.5  # friction ramp half-width, share of the yaw-rate noise deviation
 
 
 class IdentificationError(UnicyclistError):
@@ -125,12 +149,18 @@ class Prepared:
     x0: Array
     mode: NDArray[np.int64]
     sgn: Array
+    reset: NDArray[np.int64]
+    """1 at the samples where the predictor's covariance of the measured states restarts
+    (friction events read from the log), else 0."""
     skip: int
     noise: dict[str, float]
     breakaways: list[tuple[int, int]]
     """First and last stuck sample of each stuck episode followed by slipping."""
     qscale: Array
     """Process noise deviation per period is a share of these (the sensor noise)."""
+    veps: float
+    """Yaw rate (rad/s) below which the slipping friction level ramps through zero: a
+    share of the yaw-rate sensor's noise (:data:`_VEPS_SHARE`)."""
     weight: Array
     """Per sample: 0 around friction events read from the log (their timing is known to
     a sample or two only, and a short stick may hide there), else 1."""
@@ -164,8 +194,7 @@ def friction_modes(
         First and last stuck sample of each episode that ends in slipping.
     """
     w = np.convolve(psi_dot, np.ones(5) / 5.0, mode="same")
-    thr = 4.0 * max(sigma, _NOISE_FLOOR) / math.sqrt(5.0)
-    small = np.abs(w) < thr
+    small = _near_zero(psi_dot, sigma)
     mode = np.full(psi_dot.size, pr.SLIP, dtype=np.int64)
     breakaways: list[tuple[int, int]] = []
     n_min = max(5, round(_STUCK_MIN_S / sample_period))
@@ -186,6 +215,13 @@ def friction_modes(
     sgn = np.where(w >= 0, 1.0, -1.0)
     sgn[mode == pr.STUCK] = 0.0
     return mode, sgn, breakaways
+
+
+def _near_zero(psi_dot: Array, sigma: float) -> NDArray[np.bool_]:
+    """Samples whose yaw rate, averaged over five samples, is within four standard errors
+    of zero."""
+    w = np.convolve(psi_dot, np.ones(5) / 5.0, mode="same")
+    return np.asarray(np.abs(w) < 4.0 * max(sigma, _NOISE_FLOOR) / math.sqrt(5.0))
 
 
 def _model(kind: str) -> Any:
@@ -228,11 +264,20 @@ def prepare(log: Log, model: Any) -> Prepared:
         mode, sgn, brk = np.zeros(N, dtype=np.int64), np.zeros(N), []
     skip = min(round(_SKIP_S / T), N // 4)
     weight = np.ones(N)
-    events = np.flatnonzero((np.diff(mode) != 0) | (np.diff(sgn) != 0)) + 1
+    change = (np.diff(mode) != 0) | (np.diff(sgn) != 0)
+    if "psi_dot" in log.names:
+        # slipping samples whose rate is within the noise of zero: a stick too short to
+        # see may hide there, so their starts and ends count as events too
+        near = _near_zero(log.column("psi_dot"), noise["psi_dot"]) & (mode == pr.SLIP)
+        change |= np.diff(near.astype(np.int64)) != 0
+    events = np.flatnonzero(change) + 1
+    reset = np.zeros(N, dtype=np.int64)
+    reset[events] = 1
     for k in events:
         weight[max(0, k - _EVENT_GUARD[0]) : k + _EVENT_GUARD[1]] = 0.0
+    veps = _VEPS_SHARE * noise.get("psi_dot", _NOISE_FLOOR)
     return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
-                    mode, sgn, skip, noise, brk, qscale, weight)  # fmt: skip
+                    mode, sgn, reset, skip, noise, brk, qscale, veps, weight)  # fmt: skip
 
 
 def _noise_floor(v: Array) -> float:
@@ -254,7 +299,7 @@ def run_filter(
     Xf = np.empty((N, len(model.state_names)))
     yaw = model.state_names.index("psi_dot")
     pr.innovations(rhs, p, d.x0, d.P0, d.U, d.Y, d.hidx, d.R, d.Qd, d.cidx,
-                   d.log.sample_period, n_sub, d.mode, d.sgn, float(Fk), yaw, 2, E, Xf)  # fmt: skip
+                   d.log.sample_period, n_sub, d.mode, d.sgn, d.reset, float(Fk), d.veps, yaw, 2, E, Xf)  # fmt: skip
     return E, Xf
 
 
@@ -334,36 +379,78 @@ def derived_quantities(values: dict[str, float], wheel_speed: float) -> dict[str
     return out
 
 
-def _make_rigid(
-    values: dict[str, float], estimates: dict[str, ParameterEstimate], notes: list[str]
-) -> bool:
-    """Restore the triangle inequality of each body's principal moments where the fit
-    broke it; returns whether anything changed.
-
-    The other two moments (those the logs leave undetermined, where there are any) grow
-    in proportion until the largest equals their sum (a flat rotor sits on that limit).
-    The largest is not lowered: it is usually the one the logs determine best.
-    """
-    changed = False
+def _rigid_triples(values: dict[str, float]) -> list[tuple[str, list[str]]]:
+    """(moment, the other two) for every principal moment above the sum of its body's
+    other two (a triangle inequality no rigid body breaks)."""
+    out = []
     for body in ("W", "F", "T"):
         trip = [f"I{j}_{body}" for j in (1, 2, 3)]
         for k in trip:
             others = [o for o in trip if o != k]
-            if values[k] <= sum(values[o] for o in others) * (1.0 + 1e-12):
-                continue
-            free = [o for o in others if not estimates[o].determined] or others
-            fixed = sum(values[o] for o in others if o not in free)
-            c = (values[k] - fixed) / sum(values[o] for o in free)
-            for o in free:
-                values[o] *= c
-                e = estimates[o]
-                estimates[o] = ParameterEstimate(o, e.start, values[o], e.stderr, e.fitted,
-                                                 e.determined)  # fmt: skip
-            changed = True
-            notes.append(f"{', '.join(free)} raised by {100 * (c - 1):.2g} % so that the "
-                         f"{body} moments stay a rigid body's beside {k} (the quantities "
-                         "are those of the robot written)")  # fmt: skip
-    return changed
+            if values[k] > sum(values[o] for o in others) * (1.0 + 1e-12):
+                out.append((k, others))
+    return out
+
+
+def _make_rigid(
+    values: dict[str, float], names: list[str], H: Array, notes: list[str]
+) -> bool:
+    """Move the fitted values onto the rigid bodies' moments where the fit broke a
+    triangle inequality; returns whether anything changed.
+
+    The fitted log-parameters ``z`` move to the nearest point, in the metric of the fit's
+    information ``H`` (``J'J`` plus the prior's, over ``ln p`` of ``names``), at which
+    every body's principal moments satisfy ``I_k <= I_i + I_j``: to second order the
+    constrained fit. Directions the logs determine well are expensive and barely move;
+    the change falls on the combinations they leave open, so the quantities the logs
+    determine keep their fitted values.
+    """
+    bad = _rigid_triples(values)
+    if not bad:
+        return False
+    z0 = np.log(np.array([values[k] for k in names]))
+    Hs = 0.5 * (H + H.T)
+    scale = float(np.max(np.abs(np.diag(Hs)))) or 1.0
+    Hs = Hs / scale + 1e-9 * np.eye(len(names))
+    inertia = [k for k in names if k.startswith("I")]
+    triples = []
+    for body in ("W", "F", "T"):
+        trip = [f"I{j}_{body}" for j in (1, 2, 3)]
+        if any(k in inertia for k in trip):
+            for k in trip:
+                triples.append((k, [o for o in trip if o != k]))
+
+    def vals(z: Array) -> dict[str, float]:
+        v = dict(values)
+        for k, zi in zip(names, z, strict=True):
+            v[k] = float(math.exp(zi))
+        return v
+
+    def cons(z: Array) -> Array:
+        v = vals(z)
+        return np.array([(v[o[0]] + v[o[1]]) / v[k] - 1.0 - 1e-9 for k, o in triples])
+
+    res = scipy.optimize.minimize(
+        lambda z: 0.5 * float((z - z0) @ Hs @ (z - z0)),
+        z0,
+        bounds=[(zi - 3.0, zi + 3.0) for zi in z0],
+        jac=lambda z: Hs @ (z - z0),
+        constraints=[{"type": "ineq", "fun": cons}],
+        method="SLSQP",
+        options={"maxiter": 200, "ftol": 1e-14},
+    )
+    moved = vals(res.x)
+    if not res.success or _rigid_triples(moved):
+        notes.append("the fitted moments of inertia break a rigid body's triangle "
+                     f"inequality ({bad[0][0]}) and could not be moved back")  # fmt: skip
+        return False
+    changes = [f"{k} {100 * (moved[k] / values[k] - 1):+.2g} %" for k in names
+               if abs(moved[k] / values[k] - 1) > 1e-4]  # fmt: skip
+    values.update(moved)
+    notes.append(f"{bad[0][0]} came out above the sum of its body's other two moments; the "
+                 "fit was moved to the nearest rigid body along what the logs leave least "
+                 "determined: " + ", ".join(changes))  # fmt: skip
+    return True
 
 
 # ----------------------------------------------------------------------------- results
@@ -381,11 +468,14 @@ class ParameterEstimate:
     fitted: bool
     determined: bool
     """Whether the data pin the parameter down on its own (relative error < tolerance)."""
+    quantile: float = 1.96
+    """Half-width of the 95 % interval in standard errors (Student's t over the
+    segments of the covariance estimate)."""
 
     @property
     def interval(self) -> tuple[float, float]:
         """95 % interval (NaN for a parameter kept at its starting value)."""
-        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+        return (self.value - self.quantile * self.stderr, self.value + self.quantile * self.stderr)
 
 
 @dataclass(frozen=True)
@@ -399,10 +489,13 @@ class Quantity:
     determined: bool
     """Whether it depends only on the combinations the data determine, to a relative
     standard error below the tolerance."""
+    quantile: float = 1.96
+    """Half-width of the 95 % interval in standard errors."""
 
     @property
     def interval(self) -> tuple[float, float]:
-        return (self.value - 1.96 * self.stderr, self.value + 1.96 * self.stderr)
+        """95 % interval."""
+        return (self.value - self.quantile * self.stderr, self.value + self.quantile * self.stderr)
 
 
 @dataclass
@@ -436,6 +529,10 @@ class Identification:
     residual_rms: float
     start_residual_rms: float
     data: list[Prepared] = field(repr=False, default_factory=list)
+    covariance_method: str = ""
+    """How the covariance was estimated, in words (for the report)."""
+    interval_quantile: float = 1.96
+    """Half-width of the 95 % intervals in standard errors."""
     seconds: float = 0.0
     nfev: int = 0
     tolerance: float = 0.1
@@ -501,8 +598,11 @@ class Identification:
             "friction": self.friction,
             "kinematic_stderr": num(self.kinematic.stderr) if self.kinematic else None,
             "stiction_stderr": num(self.stiction[1]) if self.stiction else None,
+            "interval_quantile": self.interval_quantile,
+            "covariance": self.covariance_method,
             "quantities": {
                 k: {"start": num(q.start), "value": num(q.value), "stderr": num(q.stderr),
+                    "interval": [num(q.interval[0]), num(q.interval[1])],
                     "determined": q.determined}
                 for k, q in self.quantities.items()
             },
@@ -533,7 +633,7 @@ class Prediction:
 
 
 def predict(
-    values: dict[str, float], kinematic: float, log: Log, *, model: str = "thesis",
+    values: dict[str, float], kinematic: float, log: Log, *, model: str = "full",
     horizon: float = 0.25,
 ) -> Prediction:  # fmt: skip
     """Prediction errors of a parameter set on a log (typically one not used in the fit).
@@ -546,7 +646,7 @@ def predict(
         Kinematic yaw friction, N m.
     log : Log
         The log to predict.
-    model : {"thesis", "full"}
+    model : {"full", "thesis"}
         The predictor's model.
     horizon : float
         Look-ahead of the open-loop predictions, s.
@@ -565,7 +665,7 @@ def predict(
     P = np.empty_like(d.Y)
     yaw = mdl.state_names.index("psi_dot")
     ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 1, d.mode, d.sgn, float(kinematic),
-                  yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
+                  d.veps, yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
     return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
 
 
@@ -621,12 +721,39 @@ def _sandwich(
     return Hi @ S @ Hi
 
 
+def _segment_sandwich(
+    J: Array, r: Array, rows_per_t: list[tuple[int, tuple[int, int]]], seg: int, prior: Array
+) -> tuple[Array, int]:
+    """Cluster-robust covariance over segments of ``seg`` samples: ``H^-1 (S + L) H^-1``
+    with ``S`` the sum over segments of the outer products of their scores (times
+    ``G / (G - 1)``, ``G`` segments), which holds whatever the errors' correlation
+    within a segment, provided segments far apart are nearly independent. Returns the
+    covariance and ``G``."""
+    H = J.T @ J + prior
+    Hi = np.linalg.pinv(H)
+    S = np.zeros_like(H)
+    G = 0
+    for start, (nt, ny) in rows_per_t:
+        Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
+        rl = r[start : start + nt * ny].reshape(nt, ny)
+        g = np.einsum("tip,ti->tp", Jl, rl)
+        n_seg = max(1, nt // seg)
+        for i in range(n_seg):
+            hi = nt if i == n_seg - 1 else (i + 1) * seg
+            gs = g[i * seg : hi].sum(axis=0)
+            S += np.outer(gs, gs)
+            G += 1
+    if G > 1:
+        S *= G / (G - 1.0)
+    return Hi @ (S + prior) @ Hi, G
+
+
 def identify(
     logs: list[Log],
     start: Parameters,
     *,
     fit: str | list[str] = "auto",
-    model: str = "thesis",
+    model: str = "full",
     friction: dict[str, float] | None = None,
     tolerance: float = 0.1,
     max_evaluations: int = 30,
@@ -643,8 +770,10 @@ def identify(
     fit : "auto" or list of str
         Parameters to fit (names of :data:`FITTABLE`), or ``"auto"``: every parameter but
         :data:`FIXED_BY_DEFAULT`, reduced to a determined subset (see the module notes).
-    model : {"thesis", "full"}
-        The nonlinear model of the predictor (A.12 or the full model).
+    model : {"full", "thesis"}
+        The nonlinear model of the predictor: the full model (default), or A.12, whose
+        expansion about one reference wheel speed (here the logs' median) does not
+        describe a ride at several speeds.
     friction : dict, optional
         Starting ``kinematic`` level, N m (default: a tenth of the roll gravity moment
         at one degree, enough to start from).
@@ -803,7 +932,12 @@ def identify(
         current[k] = float(math.exp(zi) * sc)
 
     # ---- identifiability at the solution, over every candidate
-    J_all, r = rel_jacobian(cands)
+    if fitted == list(cands) and res.jac is not None:
+        # the solver's last Jacobian is at its solution: the data rows, without the prior's
+        n_data = res.fun.size - len(fitted)
+        J_all, r = np.asarray(res.jac)[:n_data], np.asarray(res.fun)[:n_data]
+    else:
+        J_all, r = rel_jacobian(cands)
     s_res = float(np.sqrt(np.mean(r**2)))
     _u, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
     sv_se = s_res / np.maximum(sv, 1e-300)
@@ -821,7 +955,26 @@ def identify(
         start_row += nt * d.Y.shape[1]
     lag = max(1, round(_LAG_S / T))
     Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
-    cov_log = _sandwich(Jf, r, blocks, lag, Lam)
+    seg = max(1, round(_SEGMENT_S / T))
+    while sum(nt // seg for _, (nt, _) in blocks) < _MIN_SEGMENTS and seg * T > 2.0:
+        seg = seg * 3 // 4  # short logs: shorter segments, down to 2 s
+    cov_log, G = _segment_sandwich(Jf, r, blocks, seg, Lam)
+    if G >= _MIN_SEGMENTS:
+        quantile = float(scipy.stats.t.ppf(0.975, G - 1))
+        method = (f"cluster-robust sandwich over {G} segments of {seg * T:.3g} s; 95 % "
+                  f"intervals +-{quantile:.3g} s.e. (Student's t, {G - 1} degrees of "
+                  "freedom)")  # fmt: skip
+    else:
+        method = "Newey-West sandwich over 1 s of lags; 95 % intervals +-1.96 s.e."
+        cov_log = _sandwich(Jf, r, blocks, lag, Lam)
+        quantile = 1.96
+        notes.append(f"logs too short for {_MIN_SEGMENTS} segments of 2 s: standard "
+                     "errors from the Newey-West covariance over 1 s lags")  # fmt: skip
+    phys = [k for k in fitted if k != "kinematic"]
+    pi = [fitted.index(k) for k in phys]
+    vals_p = {k: current[k] for k in FIELD_NAMES}
+    if _make_rigid(vals_p, phys, (Jf.T @ Jf + Lam)[np.ix_(pi, pi)], notes):
+        current.update(vals_p)
     vals_f = np.array([current[k] for k in fitted])
     cov = cov_log * np.outer(vals_f, vals_f)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -834,14 +987,15 @@ def identify(
             sd_log = math.sqrt(max(float(cov_log[i, i]), 0.0))
             det = sd_log < tolerance and (w_prior[i] == 0 or sd_log * w_prior[i] < 0.5)
             estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
-                                             bool(det))  # fmt: skip
+                                             bool(det), quantile)  # fmt: skip
         else:
             estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False)
     kin = None
     if "kinematic" in fitted:
         i = fitted.index("kinematic")
         kin = ParameterEstimate("kinematic", k_start, current["kinematic"], float(sd[i]), True,
-                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)))
+                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)),
+                                quantile)  # fmt: skip
         if not kin.determined:
             notes.append("kinematic friction poorly determined by the logs")
     elif "kinematic" in cands:
@@ -849,7 +1003,6 @@ def identify(
 
     # ---- derived quantities: delta method, determined if in the determined subspace
     values = {k: current[k] for k in FIELD_NAMES}
-    _make_rigid(values, estimates, notes)
     q0 = derived_quantities(values, wheel)
     q_start = derived_quantities(base, wheel)
     Vd = Vt[:rank]  # determined directions (log-parameter space over candidates)
@@ -872,14 +1025,14 @@ def identify(
         se = math.sqrt(max(var, 0.0))
         det = (nrm == 0.0 or resid < 0.02 * nrm) and se < tolerance * abs(q0[name])
         quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se,
-                                    bool(det))  # fmt: skip
+                                    bool(det), quantile)  # fmt: skip
 
     # ---- stiction from the breakaways
     stiction = None
     Fk_fit = current.get("kinematic", 0.0)
     p_fit = np.array([values[k] for k in FIELD_NAMES])
-    lower: list[float] = []
-    upper: list[float] = []
+    crossings: list[float] = []
+    widths: list[float] = []
     yaw = mdl.state_names.index("psi_dot")
 
     def hold(d: Prepared, Xf: Array, kk: int) -> float:
@@ -892,15 +1045,26 @@ def identify(
             continue
         _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
         for k0, kb in d.breakaways:
-            # held for sure up to the sample before the last one detected stuck (the
-            # detection lags by about one sample); slipping for sure one sample after it
-            lower.append(max(hold(d, Xf, kk) for kk in range(k0, max(k0 + 1, kb))))
-            if kb + 1 < d.Y.shape[0]:
-                upper.append(hold(d, Xf, kb + 1))
-    if lower and upper:
-        lo, hi = max(lower), min(upper)
-        se = abs(hi - lo) / (2.0 * math.sqrt(3.0))  # uniform over the bracket
-        stiction = (0.5 * (lo + hi), se, len(lower))
+            # the torque needed to hold the wheel reaches the stiction level about the
+            # last sample read as stuck: a rate just after a breakaway is still within
+            # the noise (the reading lags), and the first slipping sample's state has
+            # already moved under the lower kinematic torque
+            if kb > k0:
+                a, b = hold(d, Xf, kb - 1), hold(d, Xf, kb)
+                crossings.append(b)
+                widths.append(0.5 * abs(b - a))
+    if crossings:
+        # the median resists breakaways misread by a sample (and slow slips read as
+        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors),
+        # and, added, that of a crossing anywhere within half the typical rise over the
+        # last stuck sample (the reading of the breakaway may be late or early for all
+        # of them alike)
+        c = np.asarray(crossings)
+        med = float(np.median(c))
+        spread = 1.4826 * float(np.median(np.abs(c - med)))
+        se_med = 1.2533 * spread / math.sqrt(c.size) if c.size > 1 else abs(med)
+        se = math.hypot(se_med, float(np.median(widths)) / math.sqrt(3.0))
+        stiction = (med, se, int(c.size))
 
     try:
         fitted_params: Parameters | None = Parameters(**values)
@@ -913,6 +1077,7 @@ def identify(
         singular_stderr=sv_se, combinations=combos, candidates=tuple(cands),
         determined_rank=rank, quantities=quantities, kinematic=kin, stiction=stiction,
         model=model, wheel_speed=wheel, residual_rms=s_res, start_residual_rms=sigma0,
-        data=data, seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
+        data=data, covariance_method=method, interval_quantile=quantile,
+        seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
         notes=notes,
     )  # fmt: skip
