@@ -7,8 +7,10 @@ plant ``x' = f(x, u)`` under a controller that is called once per sample period 
    quantisation);
 2. the controller maps measurements and references to motor torque commands and updates
    its own state (one call of its step function);
-3. the commands, limited to the motors' ratings, are held constant until ``t_{k+1}``
-   (zero-order hold), optionally through a first-order motor lag;
+3. the commands, limited to the motors' ratings (peak torque and, where a top speed is
+   given, the torque-speed line of :func:`speed_limited` at the motor shaft speed of
+   the sample instant), are held constant until ``t_{k+1}`` (zero-order hold),
+   optionally through a first-order motor lag;
 4. the plant is integrated from ``t_k`` to ``t_{k+1}`` with a fixed number of classical
    fourth-order Runge-Kutta substeps, never with a variable-step solver that steps over
    a sample instant. A linear plant without motor lags is instead stepped exactly, by
@@ -59,6 +61,7 @@ __all__ = [
     "SensorData",
     "run_batch",
     "run_one",
+    "speed_limited",
 ]
 
 _F64 = NDArray[np.float64]
@@ -137,10 +140,16 @@ class SensorData(NamedTuple):
 
 
 class MotorData(NamedTuple):
-    """Torque limits and first-order lags per plant input."""
+    """Torque limits, first-order lags and top speeds per plant input."""
 
     limits: _F64
     tau: _F64
+    speed_max: _F64
+    """Top (no-load) speed of each input's motor, rad/s at its shaft (inf: none)."""
+    speed_gain: NDArray[np.float64]
+    """(m, n): motor shaft speed of input ``j`` = ``p[speed_ratio[j]] * speed_gain[j] @ x``."""
+    speed_ratio: NDArray[np.int64]
+    """Index in the parameter vector of each input's gear ratio (-1: ratio 1)."""
 
 
 class FrictionData(NamedTuple):
@@ -354,6 +363,26 @@ def _new_mode_at_rest(F_req, Fs):
 
 
 @_inline
+def speed_limited(c, peak, w, w_max):
+    """Torque ``c`` limited by a DC motor's torque-speed line at shaft speed ``w``.
+
+    Driving in the direction of motion (``c w > 0``) the motor delivers at most
+    ``peak (1 - |w| / w_max)``: the peak torque at standstill, falling linearly to zero at
+    the top (no-load) speed ``w_max``, and none above it. Braking (``c w <= 0``) it
+    delivers up to ``peak``. Returns the limited torque.
+    """
+    if c * w > 0.0:
+        lim = peak * (1.0 - abs(w) / w_max)
+        if lim < 0.0:
+            lim = 0.0
+        if c > lim:
+            c = lim
+        elif c < -lim:
+            c = -lim
+    return c
+
+
+@_inline
 def _sample(x, meas, noise_std, quant, y):
     """Sensors: ``y[i]`` is state ``meas[i]`` with seeded Gaussian noise, then quantised."""
     for i in range(y.size):
@@ -425,6 +454,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     psi_ref, omega_ref, settle_from = loop.psi_ref, loop.omega_ref, loop.settle_from
     meas, noise_std, quant, seed = sensors.meas, sensors.noise_std, sensors.quant, sensors.seed
     limits, tau = motors.limits, motors.tau
+    speed_max, speed_gain, speed_ratio = motors.speed_max, motors.speed_gain, motors.speed_ratio
     Fk, Fs = friction.kinematic, friction.stiction
     record, X, Z, C, A, FF, MODE = out.record, out.X, out.Z, out.C, out.A, out.FF, out.MODE
     ev_t, ev_code, summary, Y = out.ev_t, out.ev_code, out.summary, out.Y
@@ -499,6 +529,17 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
             elif c < -limits[j]:
                 c = -limits[j]
                 sat = True
+            if speed_max[j] < math.inf:
+                # torque-speed line of the motor at its shaft speed (see speed_limited)
+                w = 0.0
+                for i in range(n):
+                    w += speed_gain[j, i] * x[i]
+                if speed_ratio[j] >= 0:
+                    w *= p[speed_ratio[j]]
+                cl = speed_limited(c, limits[j], w, speed_max[j])
+                if cl != c:
+                    c = cl
+                    sat = True
             cmd[j] = c
             if tau[j] <= 0.0:
                 a[j] = c  # zero-order hold without lag

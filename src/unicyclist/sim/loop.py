@@ -19,6 +19,7 @@ from unicyclist.controllers.interface import BoundController, Controller
 from unicyclist.design.discrete import zoh
 from unicyclist.errors import SimulationError, UnicyclistError
 from unicyclist.memory import check_history_memory
+from unicyclist.params import FIELD_NAMES
 from unicyclist.seeds import check_seed, engine_seed
 from unicyclist.sim import engine
 from unicyclist.sim.actuators import ActuatorConfig
@@ -201,6 +202,9 @@ class Simulation:
         p = self.plant
         std, q = self.sensors.arrays(p.state_names)
         lim, tau = self.actuators.arrays(p.input_names)
+        # gear ratios sit in a nonlinear plant's parameter vector (FIELD_NAMES order)
+        gears = {g: FIELD_NAMES.index(g) for g in ("n_w", "n_t")} if p.model is not None else {}
+        w_max, w_gain, w_ratio = self.actuators.speed_arrays(p.input_names, p.state_names, gears)
         s = self.settings
         PH, GA = self.transition_matrices()
         return (
@@ -236,7 +240,9 @@ class Simulation:
                 quant=q,
                 seed=engine_seed(self.seed),
             ),
-            engine.MotorData(limits=lim, tau=tau),
+            engine.MotorData(
+                limits=lim, tau=tau, speed_max=w_max, speed_gain=w_gain, speed_ratio=w_ratio
+            ),
             engine.FrictionData(kinematic=self.friction.kinematic, stiction=self.friction.stiction),
         )
 

@@ -163,11 +163,14 @@ def sample_rides(p: Parameters, env: Envelope, runs: int, seed: int) -> RideSet:
 
 
 def ride_actuators(motors: MotorLimits) -> ActuatorConfig:
-    """Peak torque limits and the chapter 2.2.1 motor lags."""
+    """Peak torque limits, the motors' top speeds where given and the chapter 2.2.1
+    motor lags."""
     tc = {k.removesuffix("_time_constant"): v for k, v in ACTUATOR_PRESETS["thesis"].items()}
+    top = {"Gamma_w": motors.wheel_speed_max, "Gamma_t": motors.turntable_speed_max}
     return ActuatorConfig(
         limits={"Gamma_w": motors.wheel_peak, "Gamma_t": motors.turntable_peak},
         time_constants=tc,
+        speed_limits={k: v for k, v in top.items() if math.isfinite(v)},
     )
 
 

@@ -385,7 +385,7 @@ def _actuators(source: str, v: Any) -> ActuatorConfig:
             raise _unknown(source, "campaign.actuators = ", v, names)
         return actuator_preset(v)
     if isinstance(v, dict):
-        allowed = ["preset", "limits", "time_constants"]
+        allowed = ["preset", "limits", "time_constants", "speed_limits"]
         for k in v:
             if k not in allowed:
                 raise _unknown(source, "campaign.actuators.", k, allowed)
@@ -396,6 +396,7 @@ def _actuators(source: str, v: Any) -> ActuatorConfig:
         return ActuatorConfig(
             limits={**b.limits, **dict(v.get("limits", {}))},
             time_constants={**b.time_constants, **dict(v.get("time_constants", {}))},
+            speed_limits=dict(v.get("speed_limits", {})),
         )
     raise _fail(source, f"campaign.actuators = {v!r}: expected a preset name or a table")
 

@@ -84,7 +84,7 @@ def envelope_spec(
         f"duration = {float(T)!r}",
         'sensors = "thesis"',
         f'actuators = {{ preset = "thesis", limits = {{ Gamma_w = {motors.wheel_peak!r}, '
-        f"Gamma_t = {motors.turntable_peak!r} }} }}",
+        f"Gamma_t = {motors.turntable_peak!r} }}{_speed_limits(motors)} }}",
         f"chunk = {chunk}",
         "",
         "[vary]",
@@ -110,3 +110,10 @@ def envelope_spec(
         f"settle_time = {float(env.settle_window)!r}",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _speed_limits(motors: MotorLimits) -> str:
+    """The motors' finite top speeds as a campaign ``speed_limits`` entry ('' if none)."""
+    top = {"Gamma_w": motors.wheel_speed_max, "Gamma_t": motors.turntable_speed_max}
+    given = ", ".join(f"{k} = {v!r}" for k, v in top.items() if math.isfinite(v))
+    return f", speed_limits = {{ {given} }}" if given else ""
