@@ -127,3 +127,23 @@ def test_infinite_top_speed_is_bit_for_bit_no_limit():
 
 def test_gear_ratio_index_is_the_parameter_vector_s():
     assert plants.make_plant("full", P, 1.0).p[FIELD_NAMES.index("n_w")] == P.n_w
+
+
+def test_recorded_top_speed_is_rerun(tmp_path):
+    """The top speed is in the run's metadata; a rerun from the saved file repeats it."""
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.results import load_netcdf
+
+    act = ActuatorConfig(limits={"Gamma_w": 4.0, "Gamma_t": 4.0},
+                         speed_limits={"Gamma_w": 3.0 * P.n_w})  # fmt: skip
+    opts = {"controller": "scheduled", "wheel_speed": 2.0, "speed_step": 2.0, "speed_time": 0.5}
+    a = scenarios.run("ride", P, SPEC, duration=2.0, actuators=act, options=opts)
+    assert a.summary["saturated_fraction"] > 0  # the line binds
+    a.to_netcdf(tmp_path / "a.nc")
+    meta = load_netcdf(tmp_path / "a.nc").metadata
+    assert meta["actuators"]["speed_limits"] == {"Gamma_w": 3.0 * P.n_w}
+    b = scenarios.rerun(meta)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.commands, b.commands)
+    free = scenarios.run("ride", P, SPEC, duration=2.0, actuators=ActuatorConfig(
+        limits=act.limits), options=opts)  # fmt: skip
+    assert not np.array_equal(a.commands, free.commands)
