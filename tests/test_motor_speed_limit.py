@@ -147,3 +147,21 @@ def test_recorded_top_speed_is_rerun(tmp_path):
     free = scenarios.run("ride", P, SPEC, duration=2.0, actuators=ActuatorConfig(
         limits=act.limits), options=opts)  # fmt: skip
     assert not np.array_equal(a.commands, free.commands)
+
+
+def test_campaign_specs_carry_top_speeds(tmp_path):
+    from unicyclist.params import motor_preset
+    from unicyclist.sim.rides import E1, ride_actuators
+    from unicyclist.studies.campaign_spec import loads_campaign
+    from unicyclist.studies.envelope_campaigns import envelope_spec
+
+    m = motor_preset("thesis")
+    want = {"Gamma_w": m.wheel_speed_max, "Gamma_t": m.turntable_speed_max}
+    assert ride_actuators(m).speed_limits == want
+    text = envelope_spec(E1, P, m, controller="scheduled", params_source="thesis", runs=4)
+    assert loads_campaign(text, base=tmp_path).actuators.speed_limits == want
+    # a robot without top speeds: none in the spec
+    m2 = type(m)(m.wheel_continuous, m.wheel_peak, m.turntable_continuous, m.turntable_peak)
+    text = envelope_spec(E1, P, m2, controller="scheduled", params_source="thesis", runs=4)
+    assert "speed_limits" not in text
+    assert loads_campaign(text, base=tmp_path).actuators.speed_limits == {}

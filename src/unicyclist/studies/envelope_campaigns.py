@@ -45,7 +45,8 @@ def envelope_spec(
     params
         The robot, nominal (what ``params_source`` names).
     motors
-        Its motor limits: the peak torques limit the simulated motors.
+        Its motor limits: the peak torques limit the simulated motors, and their top
+        speeds, where given, the torque-speed lines.
     controller
         A riding controller's name (``robust``, ``scheduled``, ...).
     params_source, design_source
