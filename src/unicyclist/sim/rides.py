@@ -162,20 +162,33 @@ def sample_rides(p: Parameters, env: Envelope, runs: int, seed: int) -> RideSet:
     return RideSet(W, fk, fk * env.stiction_ratio, roll0, pitch0, seeds.astype(np.int64), P)
 
 
-def ride_actuators(motors: MotorLimits) -> ActuatorConfig:
-    """Peak torque limits, the motors' top speeds where given and the chapter 2.2.1
-    motor lags."""
+def ride_actuators(motors: MotorLimits, *, top_speeds: bool = False) -> ActuatorConfig:
+    """Peak torque limits and the chapter 2.2.1 motor lags; with ``top_speeds``, also the
+    motors' torque-speed lines where their top speeds are given.
+
+    Parameters
+    ----------
+    motors : MotorLimits
+        The robot's motors.
+    top_speeds : bool
+        Enforce ``wheel_speed_max`` and ``turntable_speed_max`` (see
+        :mod:`unicyclist.sim.actuators`).
+
+    Returns
+    -------
+    ActuatorConfig
+    """
     tc = {k.removesuffix("_time_constant"): v for k, v in ACTUATOR_PRESETS["thesis"].items()}
     top = {"Gamma_w": motors.wheel_speed_max, "Gamma_t": motors.turntable_speed_max}
     return ActuatorConfig(
         limits={"Gamma_w": motors.wheel_peak, "Gamma_t": motors.turntable_peak},
         time_constants=tc,
-        speed_limits={k: v for k, v in top.items() if math.isfinite(v)},
+        speed_limits={k: v for k, v in top.items() if top_speeds and math.isfinite(v)},
     )
 
 
 def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: MotorLimits,
-             W: float, T: float) -> Simulation:  # fmt: skip
+             W: float, T: float, top_speeds: bool = False) -> Simulation:  # fmt: skip
     pl = plants.make_plant("full", p, W)
     refs: dict[str, Any] = {}
     for name in controller.reference_names:
@@ -190,7 +203,7 @@ def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: 
         references=refs,
         friction=YawFriction(1.0, 1.5),
         sensors=sensor_preset("thesis", p),
-        actuators=ride_actuators(motors),
+        actuators=ride_actuators(motors, top_speeds=top_speeds),
         settings=LoopSettings(sample_period=T),
         seed=0,
     )
@@ -205,15 +218,18 @@ def run_rides(
     *,
     sample_period: float = 0.01,
     threads: int = 2,
+    top_speeds: bool = False,
 ) -> RideSet:
     """Run every ride of ``rides`` and fill in its outcome (returns a new RideSet).
 
     ``make_controller(plant)`` binds the controller under test (designed for ``p``, the
     nominal robot) to a full plant; each ride's plant parameters come from ``rides``.
+    ``top_speeds``: also enforce the motors' top speeds (:func:`ride_actuators`).
     """
     pl0 = plants.make_plant("full", p, float(rides.wheel_speed[0]))
     bound = make_controller(pl0)
-    sim0 = _prepare(p, bound, env, motors, float(rides.wheel_speed[0]), sample_period)
+    sim0 = _prepare(p, bound, env, motors, float(rides.wheel_speed[0]), sample_period,
+                    top_speeds)  # fmt: skip
     plant0, ctrl0, loop0, sensors0, motors0, _ = sim0.engine_inputs()
     names = pl0.state_names
     i_psi, i_om = names.index("psi"), names.index("Omega")

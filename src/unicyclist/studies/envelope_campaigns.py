@@ -35,6 +35,7 @@ def envelope_spec(
     seed: int = 1,
     chunk: int = 100,
     duration: float | None = None,
+    top_speeds: bool = False,
 ) -> str:
     """The campaign spec (TOML text) riding envelope ``env`` on robot ``params``.
 
@@ -45,8 +46,7 @@ def envelope_spec(
     params
         The robot, nominal (what ``params_source`` names).
     motors
-        Its motor limits: the peak torques limit the simulated motors, and their top
-        speeds, where given, the torque-speed lines.
+        Its motor limits: the peak torques limit the simulated motors.
     controller
         A riding controller's name (``robust``, ``scheduled``, ...).
     params_source, design_source
@@ -56,6 +56,9 @@ def envelope_spec(
         As in any campaign spec.
     duration
         Ride length, s (default: the envelope's).
+    top_speeds
+        Also enforce the motors' top speeds, where given, as their torque-speed lines
+        (the spec's ``actuators.speed_limits``).
 
     Returns
     -------
@@ -85,7 +88,7 @@ def envelope_spec(
         f"duration = {float(T)!r}",
         'sensors = "thesis"',
         f'actuators = {{ preset = "thesis", limits = {{ Gamma_w = {motors.wheel_peak!r}, '
-        f"Gamma_t = {motors.turntable_peak!r} }}{_speed_limits(motors)} }}",
+        f"Gamma_t = {motors.turntable_peak!r} }}{_speed_limits(motors) if top_speeds else ''} }}",
         f"chunk = {chunk}",
         "",
         "[vary]",
