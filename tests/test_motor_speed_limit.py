@@ -168,3 +168,31 @@ def test_campaign_specs_carry_top_speeds(tmp_path):
     text = envelope_spec(E1, P, m2, top_speeds=True, **kw)
     assert "speed_limits" not in text
     assert loads_campaign(text, base=tmp_path).actuators.speed_limits == {}
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+
+
+def test_cli_ride_top_speed_recorded_and_rerun(tmp_path):
+    from unicyclist.sim.results import load_netcdf
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    args = ("simulate", "ride", "--controller", "scheduled", "--plant", "full",
+            "--actuators", "thesis", "--motor-limit", "4", "--top-speed", "36",
+            "--wheel-speed", "2", "--speed-step", "2", "--speed-time", "0.5",
+            "--duration", "2", "--seed", "1")  # fmt: skip
+    ra = _cli(*args, "--out", str(a))
+    assert ra.returncode in (0, 1), ra.stderr  # 1: a fall, reported
+    meta = load_netcdf(a / "data.nc").metadata
+    assert meta["actuators"]["speed_limits"] == {"Gamma_w": 36.0, "Gamma_t": 36.0}
+    rb = _cli("simulate", "--rerun", str(a), "--out", str(b))
+    assert rb.returncode == ra.returncode, rb.stderr
+    assert (a / "data.csv").read_bytes() == (b / "data.csv").read_bytes()
+    bad = _cli("simulate", "ride", "--top-speed", "36", "--duration", "1")
+    assert bad.returncode == 2 and "needs a motor_limit" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1

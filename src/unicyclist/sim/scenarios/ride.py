@@ -240,7 +240,18 @@ def _actuators(ctx: ScenarioContext) -> ActuatorConfig:
     if limit < 0 or not math.isfinite(limit):
         raise SimulationError(f"ride motor_limit = {limit!r} N m must be >= 0 (0: no limit)")
     limits = {"Gamma_w": limit, "Gamma_t": limit} if limit > 0 else {}
-    return actuator_preset(str(ctx.option("actuators", "ideal")), limits=limits)
+    act = actuator_preset(str(ctx.option("actuators", "ideal")), limits=limits)
+    top = float(ctx.option("top_speed", 0.0))
+    if top < 0 or math.isnan(top):
+        raise SimulationError(f"ride top_speed = {top!r} rad/s must be >= 0 (0: none)")
+    if top > 0:
+        if limit <= 0:
+            raise SimulationError(
+                f"ride top_speed = {top!r} rad/s needs a motor_limit (the peak torque of "
+                "the motors' torque-speed line)"
+            )
+        act = replace(act, speed_limits={"Gamma_w": top, "Gamma_t": top})
+    return act
 
 
 def _build(ctx: ScenarioContext) -> Simulation:
@@ -295,6 +306,8 @@ register(
             Option("speed_time", float, None, "ride: time of the speed step, s (None: half time)"),
             Option("actuators", str, "ideal", "ride: motor preset, ideal or thesis (lags)"),
             Option("motor_limit", float, 0.0, "ride: torque limit of both motors, N m (0: none)"),
+            Option("top_speed", float, 0.0,
+                   "ride: top speed of both motors, rad/s at the shaft (0: none)"),
             Option("heading_step", float, 0.5, "ride: heading command step, rad"),
         ),
         compare_linear=False,
