@@ -8,7 +8,11 @@ excitation is replaced by the next draw, and counted), each ridden through the `
 scenario on the full nonlinear plant (60 s at 100 Hz: 20 s at the design wheel speed,
 20 s at twice it, 20 s back; chapter 2 sensor noise, stick-slip friction scaled to the
 robot; a 20 s validation ride with another seed), identification on the full model from
-starting values off by up to 20 %:
+starting values off by up to 20 % and, unless ``--measured-wheel-inertia 0``, the
+wheel's spin inertia ``I2_W`` measured on the bench (a pendulum or spin-down test) with a
+relative error drawn from a normal law of deviation ``REL`` (default 0.03) and given to
+the fit as a measurement of that deviation (the logs alone leave ``I2_W``, and with it
+the roll critical speed, poorly determined):
 
 - seconds: wall time of identifying the 60 s log of the thesis's robot (compilation
   excluded: a warm-up run comes first);
@@ -57,14 +61,19 @@ def random_robot(rng: np.random.Generator) -> Parameters:
     )
 
 
-def one(robot: Parameters, seed: int) -> dict:
+def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0) -> dict:
     exp = run_experiment(robot, seed, plant="full")
     if exp.fell:
         return {"skipped": "fell during the excitation"}
     rng = np.random.default_rng(seed)
     start = perturbed(robot, rng)
+    measured = None
+    if wheel_inertia_rel > 0:
+        i2w = robot.I2_W * (1.0 + wheel_inertia_rel * float(rng.standard_normal()))
+        measured = {"I2_W": (i2w, wheel_inertia_rel)}
     t0 = time.perf_counter()
-    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3}, model="full")
+    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3}, model="full",
+                   measured=measured)  # fmt: skip
     secs = time.perf_counter() - t0
     truth = derived_quantities(robot.to_dict(), res.wheel_speed)
     errs, hits, zs = [], [], []
@@ -104,6 +113,14 @@ def one(robot: Parameters, seed: int) -> dict:
         "validation_ratio": pv.ahead_rms / pt.ahead_rms,
         "validation_one_step_ratio": pv.one_step_rms / pt.one_step_rms,
         "roll_critical_speed_rel_error": rel("roll_critical_speed"),
+        "roll_critical_speed_in_interval": bool(
+            res.quantities["roll_critical_speed"].interval[0]
+            <= truth["roll_critical_speed"]
+            <= res.quantities["roll_critical_speed"].interval[1]
+        ),
+        "roll_critical_speed_rel_stderr": res.quantities["roll_critical_speed"].stderr
+        / abs(res.quantities["roll_critical_speed"].value),
+        "I2_W_rel_error": abs(res.values["I2_W"] - robot.I2_W) / robot.I2_W,
         "pitch_eigenvalue_rel_error": rel("pitch_eigenvalue"),
         "fitted": list(res.fitted),
         "physical": res.params is not None,
@@ -114,6 +131,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--measured-wheel-inertia", type=float, default=0.03, metavar="REL",
+                    help="relative error of the bench measurement of I2_W given to the fit "
+                    "(0: none, the logs alone)")  # fmt: skip
     a = ap.parse_args()
     rng = np.random.default_rng(a.seed)
     # warm-up: compile the predictor and the simulator
@@ -125,7 +145,7 @@ def main() -> None:
     i = 0
     while len(rows) < a.robots and fell <= 3 * a.robots:
         rb = preset("thesis") if i == 0 else random_robot(rng)
-        r = one(rb, a.seed * 100 + i)
+        r = one(rb, a.seed * 100 + i, a.measured_wheel_inertia)
         print(json.dumps({"robot": i, **r}), flush=True)
         i += 1
         if "skipped" in r:
@@ -152,6 +172,10 @@ def main() -> None:
                 "max_roll_critical_speed_rel_error": max(
                     r["roll_critical_speed_rel_error"] for r in ok
                 ),
+                "roll_critical_speed_coverage": sum(
+                    r["roll_critical_speed_in_interval"] for r in ok
+                ) / len(ok),
+                "measured_wheel_inertia": a.measured_wheel_inertia,
                 "max_pitch_eigenvalue_rel_error": max(
                     r["pitch_eigenvalue_rel_error"] for r in ok
                 ),

@@ -278,6 +278,11 @@ def test_cli_bad_logs_exit_2_in_one_line(tmp_path):
     assert r.returncode == 2 and "did you mean 'I2_F'" in r.stderr
     r = _cli("identify", _log(tmp_path), "--out", out, "--torque-limit", "Gamma_q=5")
     assert r.returncode == 2 and "Gamma_w=NM" in r.stderr
+    for bad, msg in (("I2_W=0.01", "NAME=VALUE:REL"), ("I2_W=-1:0.03", "must be positive"),
+                     ("I2_W=0.01:2", "within (0, 1)"), ("I2_WW=0.01:0.03", "not a parameter")):
+        r = _cli("identify", _log(tmp_path), "--out", out, "--measured", bad)
+        assert r.returncode == 2 and msg in r.stderr, (bad, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "f.toml").exists()
 
 
@@ -292,6 +297,42 @@ def _robot(seed: int) -> Parameters:
     p = perturbed(preset("thesis"), rng, 0.35)
     return p.replace(n_w=p.n_w * float(rng.uniform(0.7, 1.3)),
                      n_t=p.n_t * float(rng.uniform(0.7, 1.3)))  # fmt: skip
+
+
+def test_a_measured_parameter_enters_as_a_measurement(tmp_path):
+    """A parameter measured apart from the logs (the wheel's spin inertia, on which the
+    roll critical speed rests: 4.5) replaces the start and weighs in with its stated
+    deviation: fitted, its standard error is at most the measurement's (the log only
+    adds information) and it lands near the truth; not fitted, it keeps the measured
+    value; the parameter file says which."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.sensors import sensor_preset
+    from unicyclist.studies.identify.logs import read_log
+
+    robot = _robot(3)
+    k, s = friction_for(robot)
+    r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=8.0, seed=3,
+                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", robot))  # fmt: skip
+    assert r.completed
+    r.to_csv(tmp_path / "a.csv")
+    log = read_log(tmp_path / "a.csv")
+    start = perturbed(robot, np.random.default_rng(4))
+    i2w = 1.01 * robot.I2_W
+    # the rest at the truth: the log and the measurement alone set I2_W
+    res = idf.identify([log], robot, fit=["I2_W", "kinematic"], friction={"kinematic": k},
+                       measured={"I2_W": (i2w, 0.02)}, max_evaluations=6)  # fmt: skip
+    e = res.estimates["I2_W"]
+    assert e.measured and e.fitted and e.determined and e.start == i2w
+    assert e.value == pytest.approx(robot.I2_W, rel=0.04)
+    assert e.stderr < 0.04 * e.value
+    assert "measured" in res.toml().split("I2_W = ")[1].splitlines()[0]
+    kept = idf.identify([log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.02)},
+                        max_evaluations=2)  # fmt: skip
+    assert kept.values["I2_W"] == i2w and kept.estimates["I2_W"].measured
+    with pytest.raises(idf.IdentificationError, match="relative standard deviation"):
+        idf.identify([log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.0)})
 
 
 @pytest.mark.slow

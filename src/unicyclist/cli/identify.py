@@ -37,6 +37,27 @@ def _limit(text: str) -> tuple[str, float]:
     return name, v
 
 
+def _measured(text: str) -> tuple[str, tuple[float, float]]:
+    name, _, rest = text.partition("=")
+    value, _, rel = rest.partition(":")
+    if not name or not value or not rel:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected NAME=VALUE:REL (a parameter measured apart from the logs, "
+            "its relative standard deviation), e.g. I2_W=0.0152:0.03"
+        )
+    try:
+        v, r = float(value), float(rel)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: VALUE and REL must be numbers") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: the measured value must be positive")
+    if not (math.isfinite(r) and 0 < r < 1):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: the relative standard deviation {r!r} must be within (0, 1)"
+        )
+    return name, (v, r)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "identify",
@@ -81,6 +102,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="NAME=NM",
         help="motor torque limit, e.g. Gamma_w=5; a logged torque beyond it is an error",
     )
+    p.add_argument(
+        "--measured",
+        action="append",
+        type=_measured,
+        default=[],
+        metavar="NAME=VALUE:REL",
+        help="a parameter measured apart from the logs and its relative standard deviation, "
+        "e.g. I2_W=0.0152:0.03 (the wheel's spin inertia from a pendulum test, which the "
+        "roll critical speed rests on and a log barely shows); repeatable",
+    )
     p.add_argument("--resample", action="store_true", help="resample uneven time")
     p.add_argument("--drop-nan", action="store_true", help="drop rows with missing values")
     p.add_argument(
@@ -96,7 +127,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from unicyclist.design.spec import load_spec, thesis_spec
     from unicyclist.errors import CommandLineError
-    from unicyclist.params import load_friction
+    from unicyclist.params import FIELD_NAMES, load_friction
     from unicyclist.studies.identify import fit as idf
     from unicyclist.studies.identify.logs import read_log
 
@@ -113,8 +144,15 @@ def run(args: argparse.Namespace) -> int:
         head, tail = logs[-1].split(0.75)
         logs = [*logs[:-1], head]
         validation = [tail]
+    measured = dict(args.measured)
+    unknown = [k for k in measured if k not in FIELD_NAMES]
+    if unknown:
+        raise CommandLineError(
+            f"--measured {unknown[0]}: not a parameter name; expected one of "
+            + ", ".join(FIELD_NAMES)
+        )
     result = idf.identify(logs, start, fit=args.fit, model=args.model, friction=friction,
-                          tolerance=args.tolerance)  # fmt: skip
+                          tolerance=args.tolerance, measured=measured)  # fmt: skip
     if result.params is None:
         print(f"unicyclist: identify: {result.notes[-1]}; nothing written", file=sys.stderr)
         return 1

@@ -471,6 +471,8 @@ class ParameterEstimate:
     quantile: float = 1.96
     """Half-width of the 95 % interval in standard errors (Student's t over the
     segments of the covariance estimate)."""
+    measured: bool = False
+    """Whether a measurement apart from the logs entered (``identify(measured=...)``)."""
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -556,12 +558,16 @@ class Identification:
             if e.fitted:
                 lo, hi = e.interval
                 note = f"fitted, s.e. {e.stderr:.3g}, 95 % [{lo:.6g}, {hi:.6g}]"
+                if e.measured:
+                    note = f"measured {e.start:.6g} and {note}"
                 if not e.determined:
                     note = (f"UNDETERMINED by the logs alone (s.e. {e.stderr:.3g}): "
                             "changed only with the combinations they determine")  # fmt: skip
             else:
                 note = "not determined by the logs: starting value kept"
-                if k in FIXED_BY_DEFAULT:
+                if e.measured:
+                    note = "measured (not fitted)"
+                elif k in FIXED_BY_DEFAULT:
                     note = "held fixed (known)"
             lines.append(f"{k} = {float(self.values[k])!r}  # {_DOC[k]}; {note}")
         fr = self.friction
@@ -592,7 +598,7 @@ class Identification:
             "candidates": list(self.candidates),
             "parameters": {
                 k: {"start": e.start, "value": e.value, "stderr": num(e.stderr),
-                    "fitted": e.fitted, "determined": e.determined}
+                    "fitted": e.fitted, "determined": e.determined, "measured": e.measured}
                 for k, e in self.estimates.items()
             },
             "friction": self.friction,
@@ -758,6 +764,7 @@ def identify(
     tolerance: float = 0.1,
     max_evaluations: int = 30,
     workers: int = 2,
+    measured: dict[str, tuple[float, float]] | None = None,
 ) -> Identification:
     """Identify a robot's parameters and yaw friction from sensor logs.
 
@@ -784,6 +791,13 @@ def identify(
         iteration also takes one Jacobian).
     workers : int
         Threads for the Jacobian's columns.
+    measured : dict, optional
+        Parameters measured apart from the logs (the wheel's spin inertia ``I2_W`` from
+        a pendulum or spin-down test on the bench, a part weighed on a scale): name ->
+        ``(value, relative standard deviation)``. Each replaces the starting value and
+        enters the fit as a Gaussian measurement of ``ln p`` with that deviation, in the
+        least squares, the identifiability analysis and the covariance alike; a measured
+        parameter not in a ``fit`` list is kept at its measured value.
 
     Returns
     -------
@@ -841,6 +855,20 @@ def identify(
         notes.append("no psi_dot_meas: Coulomb yaw friction not modelled")
 
     base = start.to_dict()
+    meas: dict[str, tuple[float, float]] = {}
+    for k, (mv, ms) in (measured or {}).items():
+        if k not in FIELD_NAMES:
+            raise IdentificationError(f"measured parameter {k!r}: not a parameter name")
+        if not (math.isfinite(mv) and mv > 0):
+            raise IdentificationError(f"measured {k} = {mv!r}: expected a positive value")
+        if not (math.isfinite(ms) and 0 < ms < 1):
+            raise IdentificationError(
+                f"measured {k}: relative standard deviation {ms!r}, expected 0 < s < 1"
+            )
+        meas[k] = (float(mv), float(ms))
+        base[k] = float(mv)
+        notes.append(f"{k} measured apart from the logs: {mv:.6g} +- {100 * ms:.3g} % "
+                     "(standard deviation), used as a measurement in the fit")  # fmt: skip
     fr0 = dict(friction or {})
     p0 = start
     k_start = float(fr0.get("kinematic", 0.0))
@@ -905,6 +933,9 @@ def identify(
     # parameters that enter it (the least-norm change), as a physical robot needs
     w_prior = np.array([1.0 / PRIOR_SPREAD.get(k, PRIOR_DEFAULT) for k in fitted]) if auto \
         else np.zeros(len(fitted))  # fmt: skip
+    for i, k in enumerate(fitted):
+        if k in meas:  # a measurement: its own deviation, centred on the measured value
+            w_prior[i] = 1.0 / meas[k][1]
     z0 = np.log(np.array([current[k] for k in fitted]) / scales(fitted))
     dfun = data_fun(fitted)
 
@@ -939,7 +970,12 @@ def identify(
     else:
         J_all, r = rel_jacobian(cands)
     s_res = float(np.sqrt(np.mean(r**2)))
-    _u, sv, Vt = scipy.linalg.svd(J_all, full_matrices=False)
+    # measurements are data too: their rows join the logs' (in units of the residuals'
+    # spread, as the logs' rows are scaled by it in the standard errors)
+    m_rows = [np.eye(len(cands))[i] * s_res / meas[k][1] for i, k in enumerate(cands)
+              if k in meas]  # fmt: skip
+    J_id = np.vstack([J_all, *m_rows]) if m_rows else J_all
+    _u, sv, Vt = scipy.linalg.svd(J_id, full_matrices=False)
     sv_se = s_res / np.maximum(sv, 1e-300)
     rank = int(np.sum(sv_se < tolerance))
     combos = [dict(zip(cands, Vt[i].tolist(), strict=True)) for i in range(len(cands))]
@@ -985,11 +1021,14 @@ def identify(
         if k in fitted:
             i = fitted.index(k)
             sd_log = math.sqrt(max(float(cov_log[i, i]), 0.0))
-            det = sd_log < tolerance and (w_prior[i] == 0 or sd_log * w_prior[i] < 0.5)
+            det = sd_log < tolerance and (
+                w_prior[i] == 0 or k in meas or sd_log * w_prior[i] < 0.5
+            )
             estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
-                                             bool(det), quantile)  # fmt: skip
+                                             bool(det), quantile, k in meas)  # fmt: skip
         else:
-            estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False)
+            estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False,
+                                             measured=k in meas)  # fmt: skip
     kin = None
     if "kinematic" in fitted:
         i = fitted.index("kinematic")
