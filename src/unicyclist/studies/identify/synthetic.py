@@ -54,9 +54,11 @@ def run_experiment(
     plant: str = "full",
     spec: DesignSpec | None = None,
     friction_share: float = 0.15,
+    options: dict[str, float] | None = None,
 ) -> Experiment:
     """Ride ``robot`` through the ``excite`` scenario twice (seeds ``seed`` and
-    ``seed + 1``) with the chapter 2 sensor noise and write and read back both logs."""
+    ``seed + 1``) with the chapter 2 sensor noise and write and read back both logs;
+    ``options`` are the scenario's (``turn``, ``speed_ratio``, ...)."""
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.sensors import sensor_preset
@@ -70,7 +72,8 @@ def run_experiment(
     with tempfile.TemporaryDirectory() as tmp:
         for i, dur in enumerate((duration, validation_duration)):
             r = scenarios.run("excite", robot, spec, plant=plant, duration=dur,
-                              seed=seed + i, friction=fr, sensors=sens)  # fmt: skip
+                              seed=seed + i, friction=fr, sensors=sens,
+                              options=dict(options or {}))  # fmt: skip
             fell = fell or r.fell
             if r.fell:
                 return Experiment(robot, k, s, None, None, True)  # type: ignore[arg-type]

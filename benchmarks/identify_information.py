@@ -1,0 +1,126 @@
+"""How much an ``excite`` log says about the roll critical speed: Fisher information per design.
+
+Run:  python benchmarks/identify_information.py [--robot thesis|SEED] [--designs JSON]
+
+Rides one robot (the thesis's, or ``random_robot`` of ``benchmarks/identify.py`` drawn
+with the given seed) through the ``excite`` scenario on the full plant (chapter 2 sensor
+noise, stick-slip friction scaled to the robot, 60 s unless a design says ``duration``)
+once per design (a JSON object: name -> scenario options), and evaluates at the true
+parameters the Jacobian of the identification's scaled prediction errors (its second
+filter stage) with respect to the logarithms of every parameter ``fit="auto"`` fits.
+``J'J / s^2`` is the Fisher information (Gaussian errors); with the fit's weak prior on
+the other parameters added, its inverse gives the standard deviation of ``ln I2_W`` and
+of the roll critical speed (delta method, 4.5), for the design alone and with its
+prior. This is the information at the truth with independent errors: the fit's
+cluster-robust intervals are wider where the errors are correlated.
+
+Prints one JSON line per design, then one JSON line with them all.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from unicyclist.design.spec import thesis_spec
+from unicyclist.params import FIELD_NAMES, preset
+from unicyclist.sim import scenarios
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.sensors import sensor_preset
+from unicyclist.studies.identify import fit as idf
+from unicyclist.studies.identify.logs import read_log
+from unicyclist.studies.identify.synthetic import friction_for
+
+sys.path.insert(0, str(Path(__file__).parent))
+from identify import random_robot
+
+DEFAULT_DESIGNS = {
+    "default": {},
+    "turn 0.6 rad": {"turn": 0.6},
+    "turn 1.5 rad": {"turn": 1.5},
+    "second speed 2.5x": {"speed_ratio": 2.5},
+    "120 s": {"duration": 120.0},
+}
+
+
+def information(robot, options: dict, seed: int = 100) -> dict:
+    opts = dict(options)
+    duration = float(opts.pop("duration", 60.0))
+    k, s = friction_for(robot)
+    r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=duration,
+                      seed=seed, friction=YawFriction(kinematic=k, stiction=s),
+                      sensors=sensor_preset("thesis", robot), options=opts)  # fmt: skip
+    if r.fell:
+        return {"fell": True}
+    with tempfile.TemporaryDirectory() as tmp:
+        r.to_csv(Path(tmp) / "log.csv")
+        log = read_log(Path(tmp) / "log.csv")
+    mdl, rhs = idf._model("full")
+    d = idf.prepare(log, mdl)
+    d.Qd = (idf._Q_STAGES[-1] * d.qscale) ** 2
+    cands = [n for n in FIELD_NAMES if n not in idf.FIXED_BY_DEFAULT] + ["kinematic"]
+    vals = {**robot.to_dict(), "kinematic": k}
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        v = {n: vals[n] * math.exp(zi) for n, zi in zip(cands, z, strict=True)}
+        v = {**vals, **v}
+        p = np.array([v[n] for n in FIELD_NAMES])
+        return idf.prediction_errors(rhs, p, v["kinematic"], [d], mdl)
+
+    z = np.zeros(len(cands))
+    r0 = fun(z)
+    J = idf._jacobian(fun, z, r0)
+    H = J.T @ J / float(np.mean(r0**2))
+    prior = np.diag([1.0 / idf.PRIOR_SPREAD.get(n, idf.PRIOR_DEFAULT) ** 2 for n in cands])
+    C = np.linalg.inv(H + prior)
+    W = float(np.median(log.column("Omega")))
+    base = robot.to_dict()
+    q0 = idf.derived_quantities(base, W)["roll_critical_speed"]
+    g = np.zeros(len(cands))
+    for j, n in enumerate(cands):
+        if n != "kinematic":
+            q = idf.derived_quantities({**base, n: base[n] * math.exp(1e-6)}, W)
+            g[j] = (q["roll_critical_speed"] - q0) / 1e-6 / q0
+    i = cands.index("I2_W")
+    return {
+        "sd_ln_I2_W_alone": 1.0 / math.sqrt(H[i, i]),
+        "sd_ln_I2_W": math.sqrt(C[i, i]),
+        "sd_ln_roll_critical_speed": math.sqrt(float(g @ C @ g)),
+        "dln_roll_critical_speed": {
+            cands[j]: round(float(g[j]), 3) for j in np.argsort(-np.abs(g))[:4]
+        },
+        "wheel_speed_range": [
+            float(np.min(log.column("Omega"))),
+            float(np.max(log.column("Omega"))),
+        ],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--robot", default="thesis", help="'thesis' or a random robot's seed")
+    ap.add_argument("--designs", default=None, help="JSON: name -> excite options")
+    a = ap.parse_args()
+    robot = preset("thesis") if a.robot == "thesis" else random_robot(
+        np.random.default_rng(int(a.robot)))  # fmt: skip
+    designs = json.loads(a.designs) if a.designs else DEFAULT_DESIGNS
+    out = {}
+    for name, opts in designs.items():
+        out[name] = information(robot, opts)
+        print(json.dumps({"design": name, **out[name]}), flush=True)
+    print(json.dumps({"robot": a.robot, "designs": out}))
+
+
+if __name__ == "__main__":
+    main()
