@@ -232,6 +232,8 @@ def write_report(
             status = "held fixed (known)" if k in ("n_w", "n_t", "g") else (
                 "undetermined: starting value kept")
             cls = " class=undet"
+        if e.measured:
+            status = "measured apart from the logs (start = measurement); " + status
         prow.append(
             f"<tr{cls}><td>{k}</td><td>{_fmt(e.start)}</td><td>{_fmt(e.value)}</td>"
             f"<td>{_fmt(e.stderr, 2)}</td><td>{_fmt(lo)} &ndash; {_fmt(hi)}</td>"
