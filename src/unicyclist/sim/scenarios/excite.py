@@ -9,7 +9,16 @@ designed excitation is added to both motor torques:
 two multisines with interleaved frequency lines (the wheel motor on the odd harmonics of
 the base frequency, the turntable motor on the even ones), Schroeder phases (low crest
 factor) and peak amplitudes set from the robot's limits. The heading command turns the
-robot and then holds it still, again and again, so that the yaw rate comes to rest and
+robot by ``turn`` (default 0.6 rad) and then holds it still, again and again. Larger
+turns drive yaw rates whose gyroscopic roll moment ``Omega I2_W psi_dot`` (and the yaw
+moment ``Omega I2_W phi_dot`` of the roll rate while the yaw slips) shows the wheel's
+spin inertia, on which the roll critical speed rests: for the thesis's robot the Fisher
+information of a 60 s log gives the critical speed a standard error of 2.3 % with
+0.6 rad turns, 1.7 % with 1 rad and 1.25 % with 1.5 rad
+(``benchmarks/identify_information.py``); but turns above 1 rad topple some robots the
+thesis's designs ride, and with 1 rad the intervals of the other quantities cover the
+truth less often (the faster yaw motion is modelled less well by the friction modes read
+from the log). The holds let the yaw rate come to rest and
 the yaw friction shows sticking, breakaway and slipping: the turntable excitation is
 switched off (smoothly) over the last ``quiet`` share of each hold, so that the yaw
 motion can come to rest and stick before the next turn breaks it free. The log it writes (``*_meas``
