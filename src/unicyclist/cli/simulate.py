@@ -291,6 +291,7 @@ def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from unicyclist.cli import simulate_station
     from unicyclist.sim import scenarios
 
     if args.list:
@@ -298,8 +299,14 @@ def run(args: argparse.Namespace) -> int:
             sc = scenarios.get(name)
             plants = "/".join(sc.plants)
             print(f"{name}  [{plants}]  {sc.summary}")
+        for name, line in simulate_station.SUMMARIES.items():
+            print(f"{name}  [full]  {line}")
         return 0
+    if not args.rerun and args.scenario in simulate_station.NAMES:
+        return simulate_station.run_station(args)
     setup = _from_recording(args) if args.rerun else _from_args(args)
+    if setup["name"] in simulate_station.NAMES:
+        return simulate_station.run_station(args, recorded=setup)
     sc = scenarios.get(setup["name"])
     out = check_out_folder(args.out or f"sim-{sc.name}")
     with output_lock(out):

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from unicyclist.controllers.nmpc import discrete_step
 from unicyclist.errors import ControllerError
+from unicyclist.mechanics.casadi_codegen import compiled as compiled_function
 from unicyclist.mechanics.models import NONLINEAR_STATES
 from unicyclist.params import Parameters
 
@@ -74,6 +75,11 @@ class StationEKF:
         Coulomb yaw friction level of the model, N m.
     settings
         Process noise.
+    substeps
+        Runge-Kutta steps per sample of the prediction.
+    compiled
+        Compile the prediction and its Jacobian to C
+        (:mod:`unicyclist.mechanics.casadi_codegen`).
 
     Raises
     ------
@@ -89,6 +95,7 @@ class StationEKF:
         kinematic_friction: float = 0.0,
         settings: EKFSettings | None = None,
         substeps: int = 1,
+        compiled: bool = False,
     ) -> None:
         s = settings or EKFSettings()
         for k in measured:
@@ -100,7 +107,8 @@ class StationEKF:
         x = ca.SX.sym("x", n)
         u = ca.SX.sym("u", 2)
         xn = F(x, u)
-        self._f = ca.Function("ekf_predict", [x, u], [xn, ca.jacobian(xn, x)])
+        f = ca.Function("station_ekf_predict", [x, u], [xn, ca.jacobian(xn, x)])
+        self._f = compiled_function(f) if compiled else f
         self.idx = np.array([NONLINEAR_STATES.index(k) for k in measured], dtype=int)
         self.H = np.eye(n)[self.idx]
         self.R = np.diag([max(float(v), 1e-6) ** 2 for v in measured.values()])

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist.errors import ControllerError
+from unicyclist.mechanics.casadi_codegen import compiled as compiled_function
 from unicyclist.mechanics.casadi_model import full_rhs_casadi
 from unicyclist.mechanics.models import NONLINEAR_STATES, param_vector
 from unicyclist.params import Parameters
@@ -73,18 +74,35 @@ class MPCSettings:
     terminal_factor: float = 100.0
     """Q_N = terminal_factor Q."""
     max_iter: int = 100
-    """IPOPT iterations per solve."""
+    """Iterations of a solve to convergence (IPOPT, or Gauss-Newton for a first plan)."""
+    rti_iterations: int = 4
+    """Most Gauss-Newton steps per real-time call (more only while the torque correction
+    exceeds ``rti_tolerance``)."""
+    rti_tolerance: float = 0.05
+    """Largest torque correction (N m) at which a real-time call stops iterating."""
+    rti_damping: float = 0.7
+    """Fraction of each Gauss-Newton step taken. Full steps alternate between two plans
+    here (roll answers the torques only at second order, which the Gauss-Newton model
+    of the cost misses); a damped step converges to IPOPT's optimum."""
     tol: float = 1e-5
     """IPOPT convergence tolerance."""
     compiled: bool = False
-    """Compile the real-time iteration's linearisation to C (CasADi JIT through the
-    system's C compiler): several times faster per step, but compiling the full model's
-    Jacobians takes minutes."""
+    """Compile the real-time iteration's linearisation and the filter's step to C with the
+    system's C compiler (:mod:`unicyclist.mechanics.casadi_codegen`): about six times
+    faster per step; the first compile per robot takes about a minute, then the library
+    is reused from the cache."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
             raise ControllerError(f"MPC intervals = {self.intervals!r} must be a positive integer")
-        for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor"):
+        if not (isinstance(self.rti_damping, int | float) and 0 < self.rti_damping <= 1):
+            raise ControllerError(f"MPC rti_damping = {self.rti_damping!r} must be in (0, 1]")
+        if not (isinstance(self.rti_iterations, int) and self.rti_iterations >= 1):
+            raise ControllerError(
+                f"MPC rti_iterations = {self.rti_iterations!r} must be a positive integer"
+            )
+        for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor",
+                  "rti_tolerance"):  # fmt: skip
             v = getattr(self, k)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ControllerError(f"MPC {k} = {v!r} must be a positive number")
@@ -112,6 +130,16 @@ class MPCSolution:
     success: bool
     status: str
     iterations: int
+
+
+def _limits(limits: dict[str, float]) -> Array:
+    lim = []
+    for k in ("Gamma_w", "Gamma_t"):
+        v = limits.get(k)
+        if v is None or not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise ControllerError(f"MPC needs a positive finite torque limit for {k}, got {v!r}")
+        lim.append(float(v))
+    return np.array(lim)
 
 
 def _friction(psi_dot: Any, kinematic: float, eps: float) -> Any:
@@ -180,13 +208,7 @@ class StationMPC:
         s = settings or MPCSettings()
         self.settings = s
         self.params = params
-        lim = []
-        for k in ("Gamma_w", "Gamma_t"):
-            v = limits.get(k)
-            if v is None or not (math.isfinite(v) and v > 0):
-                raise ControllerError(f"MPC needs a positive finite torque limit for {k}, got {v!r}")
-            lim.append(float(v))
-        self.limits = np.array(lim)
+        self.limits = _limits(limits)
         n, N = len(NONLINEAR_STATES), s.intervals
         self.n, self.N = n, N
         F = discrete_step(params, s.interval, s.substeps, kinematic_friction, s.friction_smoothing)
@@ -317,25 +339,31 @@ def _linearisation(
     x = ca.SX.sym("x", len(NONLINEAR_STATES))
     u = ca.SX.sym("u", 2)
     xn = F(x, u)
-    jit: dict[str, Any] = {}
-    if compiled:
-        jit = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
-    return ca.Function("lin", [x, u], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)], jit)
+    fn = ca.Function("station_lin", [x, u], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
+    return compiled_function(fn) if compiled else fn
 
 
 class RealTimeMPC:
-    """The same optimal control problem, one Gauss-Newton step per call (real-time iteration).
+    """The same optimal control problem by Gauss-Newton iterations (real-time iteration).
 
     The standard real-time approximation of nonlinear MPC: instead of solving each
-    problem to convergence, every call takes one Gauss-Newton step of the multiple
+    problem to convergence by IPOPT, every call takes Gauss-Newton steps of the multiple
     shooting problem from the previous plan shifted by one interval. The model is
     linearised along the plan (CasADi Jacobians ``A_k``, ``B_k`` and the shooting gaps
     ``d_k = F(X_k, U_k) - X_k+1``), the state corrections are condensed onto the torque
     corrections, ``dX = G dU + c``, and the box-constrained quadratic program in the 2N
-    torques is solved by qpOASES. The cost is :class:`StationMPC`'s; its least-squares
+    torques is solved by DAQP (a dual active-set solver for dense problems). The cost is :class:`StationMPC`'s; its least-squares
     form makes the Gauss-Newton Hessian ``G^T Q G + R`` free of second derivatives of
-    the dynamics. The first plan (and any plan after a failed step) comes from a
-    converged :class:`StationMPC` solve.
+    the dynamics.
+
+    One step per call is the classical scheme. When the step is large (the largest
+    torque correction above ``settings.rti_tolerance``: the plan no longer fits the
+    state, as after a saturated transient) the call iterates again from the corrected
+    plan, up to ``settings.rti_iterations`` steps, so the plan is not lost. The first
+    plan (and any plan after a non-finite step) comes from up to ``settings.max_iter``
+    Gauss-Newton iterations from a small seeded torque pattern (at rest the problem is
+    symmetric and zero torques are a stationary point); only if these fail to converge
+    is IPOPT (:class:`StationMPC`) called.
 
     Parameters are those of :class:`StationMPC`.
 
@@ -343,6 +371,8 @@ class RealTimeMPC:
     ----------
     M. Diehl, H. G. Bock, J. P. Schloeder, "A real-time iteration scheme for nonlinear
     optimization in optimal feedback control", SIAM J. Control Optim. 43(5), 2005.
+    D. Arnström, A. Bemporad, D. Axehill, "A dual active-set solver for embedded quadratic
+    programming using recursive LDL^T updates", IEEE Trans. Autom. Control 67(8), 2022.
     """
 
     def __init__(
@@ -354,8 +384,9 @@ class RealTimeMPC:
     ) -> None:
         s = settings or MPCSettings()
         self.settings = s
-        self.exact = StationMPC(params, limits, kinematic_friction, s)
-        self.limits = self.exact.limits
+        self._exact_args = (params, limits, kinematic_friction, s)
+        self._exact: StationMPC | None = None
+        self.limits = _limits(limits)
         n, N = len(NONLINEAR_STATES), s.intervals
         self.n, self.N = n, N
         self._lin = _linearisation(
@@ -371,39 +402,37 @@ class RealTimeMPC:
         self._r = s.interval * s.input_weight
         nu = 2 * N
         self._qp = ca.conic(
-            "station_qp", "qpoases",
+            "station_qp", "daqp",
             {"h": ca.Sparsity.dense(nu, nu), "a": ca.Sparsity(0, nu)},
-            {"printLevel": "none", "error_on_fail": False},
+            {"error_on_fail": False},
         )  # fmt: skip
+        self._lim = np.tile(self.limits, N)
         self._X: Array | None = None
         self._U: Array | None = None
         self.cold_starts = 0
+        self.ipopt_solves = 0
+        self.iterations: list[int] = []
+
+    @property
+    def exact(self) -> StationMPC:
+        """The IPOPT formulation of the same problem (built on first use)."""
+        if self._exact is None:
+            self._exact = StationMPC(*self._exact_args)
+        return self._exact
 
     def reset(self) -> None:
-        """Forget the plan (the next call solves to convergence)."""
+        """Forget the plan (the next call plans from scratch)."""
         self._X = None
         self._U = None
-        self.exact.reset()
+        if self._exact is not None:
+            self._exact.reset()
 
-    def _cold(self, x_hat: Array, x_ref: Array, position_weight: float) -> MPCSolution:
-        self.cold_starts += 1
-        sol = self.exact.solve(x_hat, x_ref, position_weight)
-        if sol.success:
-            self._X = sol.states.T.copy()
-            self._U = sol.inputs.T.copy()
-        return sol
-
-    def solve(self, x_hat: Array, x_ref: Array, position_weight: float = 1.0) -> MPCSolution:
-        """One Gauss-Newton step from ``x_hat`` towards ``x_ref`` (both 12 states);
-        ``position_weight`` scales the contact point's weights."""
+    def _gauss_newton(
+        self, x_hat: Array, xr: Array, pw: float, Xb: Array, Ub: Array
+    ) -> tuple[Array, Array, float] | None:
+        """One Gauss-Newton step from the plan ``(Xb, Ub)``; the new plan and the largest
+        torque correction, or None if the step is not finite."""
         n, N = self.n, self.N
-        x_hat = np.asarray(x_hat, float)
-        xr = np.asarray(x_ref, float)
-        if self._X is None or self._U is None:
-            return self._cold(x_hat, x_ref, position_weight)
-        t0 = time.perf_counter()
-        Xb = np.concatenate([self._X[:, 1:], self._X[:, -1:]], axis=1)  # shifted plan
-        Ub = np.concatenate([self._U[:, 1:], self._U[:, -1:]], axis=1)
         Fm, Am, Bm = self._lin(Xb[:, :N], Ub)
         Fv = np.asarray(Fm)
         A = np.asarray(Am).reshape(n, n, N, order="F").transpose(2, 0, 1)  # [A_0 .. A_N-1]
@@ -412,34 +441,100 @@ class RealTimeMPC:
         # dX_k+1 = A_k dX_k + B_k dU_k + d_k, dX_0 = x_hat - X_0  ->  dX = G dU + c
         G = np.zeros((N, n, 2 * N))
         c = np.zeros((N, n))
-        dx0 = x_hat - Xb[:, 0]
         G[0, :, 0:2] = B[0]
-        c[0] = A[0] @ dx0 + d[:, 0]
+        c[0] = A[0] @ (x_hat - Xb[:, 0]) + d[:, 0]
         for k in range(1, N):
-            G[k] = A[k] @ G[k - 1]
+            G[k, :, : 2 * k] = A[k] @ G[k - 1, :, : 2 * k]
             G[k, :, 2 * k : 2 * k + 2] = B[k]
             c[k] = A[k] @ c[k - 1] + d[:, k]
+        if not np.all(np.isfinite(G)) or not np.all(np.isfinite(c)):
+            return None
         e = (Xb[:, 1:] - xr[:, None]).T + c  # (N, n) residual at dU = 0
         Wt = self._W.copy()
-        Wt[:, [_I["x"], _I["y"]]] *= position_weight
-        WG = Wt[:, :, None] * G
+        Wt[:, [_I["x"], _I["y"]]] *= pw
+        Gf = G.reshape(N * n, 2 * N)
+        WG = Wt.reshape(-1)[:, None] * Gf
         Uf = Ub.ravel(order="F")
-        H = np.einsum("kia,kib->ab", G, WG) + self._r * np.eye(2 * N)
-        g = np.einsum("kia,ki->a", WG, e) + self._r * Uf
-        lim = np.tile(self.limits, N)
+        H = Gf.T @ WG
+        H[np.diag_indices_from(H)] += self._r
+        g = WG.T @ e.reshape(-1) + self._r * Uf
+        lim = self._lim
         r = self._qp(h=H, g=g, lbx=-lim - Uf, ubx=lim - Uf, a=np.zeros((0, 2 * N)),
                      lba=np.zeros(0), uba=np.zeros(0))  # fmt: skip
         dU = np.asarray(r["x"]).ravel()
-        if not (np.all(np.isfinite(dU)) and np.all(np.isfinite(G))):
-            self.reset()
-            return self._cold(x_hat, x_ref, position_weight)
+        if not np.all(np.isfinite(dU)):
+            return None
         U = np.clip((Uf + dU).reshape((2, N), order="F"), -self.limits[:, None],
                     self.limits[:, None])  # fmt: skip
-        dX = np.einsum("kia,a->ki", G, dU) + c
+        dX = (Gf @ dU).reshape(N, n) + c
         X = np.concatenate([x_hat[:, None], Xb[:, 1:] + dX.T], axis=1)
+        return X, U, float(np.max(np.abs(dU)))
+
+    def _iterate(self, x_hat: Array, xr: Array, pw: float, Xb: Array, Ub: Array,
+                 iterations: int) -> tuple[Array, Array, int, bool] | None:  # fmt: skip
+        tol = self.settings.rti_tolerance
+        a = self.settings.rti_damping
+        X, U = Xb, Ub
+        for it in range(1, iterations + 1):
+            step = self._gauss_newton(x_hat, xr, pw, X, U)
+            if step is None:
+                return None
+            Xn, Un, du = step
+            X = X + a * (Xn - X)
+            X[:, 0] = x_hat
+            U = U + a * (Un - U)
+            if a * du <= tol:
+                return X, U, it, True
+        return X, U, iterations, False
+
+    def _cold(self, x_hat: Array, x_ref: Array, position_weight: float) -> MPCSolution:
+        """Plan from scratch: Gauss-Newton from a seeded torque pattern, IPOPT if that
+        does not converge."""
+        self.cold_starts += 1
+        t0 = time.perf_counter()
+        N = self.N
+        rng = np.random.default_rng(0)
+        U0 = 0.05 * self.limits[:, None] * rng.standard_normal((2, N))
+        X0 = np.tile(x_hat[:, None], (1, N + 1))
+        res = self._iterate(x_hat, x_ref, position_weight, X0, U0, self.settings.max_iter)
+        if res is not None and res[3]:
+            X, U, it, _ = res
+            self._X, self._U = X, U
+            self.iterations.append(it)
+            return MPCSolution(
+                command=U[:, 0].copy(), states=X.T.copy(), inputs=U.T.copy(),
+                seconds=time.perf_counter() - t0, success=True,
+                status="Gauss-Newton converged", iterations=it,
+            )  # fmt: skip
+        self.ipopt_solves += 1
+        sol = self.exact.solve(x_hat, x_ref, position_weight)
+        sol.seconds = time.perf_counter() - t0
+        if sol.success:
+            self._X = sol.states.T.copy()
+            self._U = sol.inputs.T.copy()
+        return sol
+
+    def solve(self, x_hat: Array, x_ref: Array, position_weight: float = 1.0) -> MPCSolution:
+        """Gauss-Newton steps from ``x_hat`` towards ``x_ref`` (both 12 states), from the
+        previous plan shifted by one interval; ``position_weight`` scales the contact
+        point's weights."""
+        x_hat = np.asarray(x_hat, float)
+        xr = np.asarray(x_ref, float)
+        if self._X is None or self._U is None:
+            return self._cold(x_hat, xr, position_weight)
+        t0 = time.perf_counter()
+        Xb = np.concatenate([self._X[:, 1:], self._X[:, -1:]], axis=1)  # shifted plan
+        Ub = np.concatenate([self._U[:, 1:], self._U[:, -1:]], axis=1)
+        res = self._iterate(x_hat, xr, position_weight, Xb, Ub,
+                            max(1, self.settings.rti_iterations))  # fmt: skip
+        if res is None:
+            self.reset()
+            return self._cold(x_hat, xr, position_weight)
+        X, U, it, _ = res
         self._X, self._U = X, U
-        dt = time.perf_counter() - t0
+        self.iterations.append(it)
         return MPCSolution(
             command=U[:, 0].copy(), states=X.T.copy(), inputs=U.T.copy(),
-            seconds=dt, success=True, status="real-time iteration", iterations=1,
+            seconds=time.perf_counter() - t0, success=True, status="real-time iteration",
+            iterations=it,
         )  # fmt: skip

@@ -145,7 +145,8 @@ class StationKeeper:
             raise ControllerError(f"MPC method {method!r}: expected 'rti' or 'ipopt'")
         self.method = method
         meas = {k: float(sensors.noise_std.get(k, 0.0)) for k in MEASURED_STATES}
-        self.ekf = StationEKF(params, sample_period, meas, kinematic_friction, ekf)
+        self.ekf = StationEKF(params, sample_period, meas, kinematic_friction, ekf,
+                              compiled=ms.compiled)  # fmt: skip
         self.meas_idx = np.array([_I[k] for k in MEASURED_STATES])
         self.plan = plan or hold_here()
         self.T = sample_period
@@ -199,4 +200,6 @@ class StationKeeper:
             "estimates": np.array(self.estimates),
             "failures": self.failures,
             "cold_starts": getattr(self.mpc, "cold_starts", len(self.solve_seconds)),
+            "ipopt_solves": getattr(self.mpc, "ipopt_solves", len(self.solve_seconds)),
+            "iterations": np.array(getattr(self.mpc, "iterations", []), dtype=int),
         }

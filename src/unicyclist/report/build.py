@@ -42,6 +42,7 @@ SECTIONS: list[str] = [
     "chapter6",
     "animations",
     "robustness",
+    "station",
 ]
 
 

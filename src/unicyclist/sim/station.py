@@ -39,6 +39,7 @@ from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import LoopSettings, prepare
 from unicyclist.sim.plants import Plant, params_vector
+from unicyclist.sim.results import Event, SimulationResult
 from unicyclist.sim.sensors import SensorConfig
 
 __all__ = [
@@ -117,6 +118,14 @@ class StationRun:
     """(k, 12) plant states at the sample instants (full-model order)."""
     commands: Array
     """(k, 2) held commands (after the limits)."""
+    applied: Array
+    """(k, 3) torques acting on the plant at each sample: the two motor torques after
+    their lags, and the contact's yaw friction torque."""
+    friction_mode: NDArray[np.int8]
+    """0 no Coulomb friction, 1 stuck, 2 slipping with psi_dot > 0, 3 with psi_dot < 0."""
+    measurements: Array
+    """(k, 12) what the sensors read (noise and resolution applied; a state without a
+    sensor reads its true value, which the controller does not use)."""
     fell: bool
     t_end: float
     events: list[str]
@@ -128,6 +137,72 @@ class StationRun:
         ix, iy = NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")
         return np.hypot(self.states[:, ix] - self.states[0, ix],
                         self.states[:, iy] - self.states[0, iy])  # fmt: skip
+
+    def to_result(
+        self, metadata: dict[str, Any], measured: tuple[str, ...] = ()
+    ) -> SimulationResult:
+        """The run as a :class:`~unicyclist.sim.results.SimulationResult` (CSV, NetCDF,
+        events and the animation read it).
+
+        Parameters
+        ----------
+        metadata
+            Recorded with the result (parameters, scenario, settings, seed).
+        measured
+            States with a sensor: their readings become ``<state>_meas`` columns.
+
+        Returns
+        -------
+        SimulationResult
+            States :data:`~unicyclist.mechanics.models.NONLINEAR_STATES`, the
+            controller's estimates of them (``<state>_hat``, where the controller reports
+            ``estimates``), inputs ``Gamma_w, Gamma_t, F`` (commands, and applied torques
+            with the friction torque as ``F``).
+        """
+        k = self.time.size
+        est = np.asarray(self.info.get("estimates", np.zeros((0, _NX))), float)
+        if est.shape[0]:
+            E = np.full((k, _NX), np.nan)
+            m = min(k, est.shape[0])
+            E[:m] = est[:m]
+            if m < k:
+                E[m:] = est[m - 1]  # a fall's last row: the last estimate
+            est_names: tuple[str, ...] = tuple(f"{n}_hat" for n in NONLINEAR_STATES)
+        else:
+            E, est_names = np.zeros((k, 0)), ()
+        events = []
+        for e in self.events:
+            name, _, at = e.partition("@")
+            events.append(Event(time=float(at), kind=name))
+        if self.fell:
+            ip, ir = NONLINEAR_STATES.index("theta"), NONLINEAR_STATES.index("phi")
+            kind = "fall_pitch" if abs(self.states[-1, ip]) >= abs(self.states[-1, ir]) \
+                else "fall_roll"  # fmt: skip
+            if not np.all(np.isfinite(self.states[-1])):
+                kind = "non_finite"
+            if not any(ev.stops_run for ev in events):
+                events.append(Event(time=self.t_end, kind=kind))
+        idx = [NONLINEAR_STATES.index(n) for n in measured]
+        d = self.drift()
+        summary = {"t_end": float(self.t_end), "fell": float(self.fell),
+                   "max_drift": float(d.max()) if d.size else 0.0}  # fmt: skip
+        return SimulationResult(
+            time=self.time,
+            states=self.states,
+            state_names=NONLINEAR_STATES,
+            estimates=E,
+            estimate_names=est_names,
+            commands=np.column_stack([self.commands, np.zeros(k)]),
+            applied=self.applied,
+            input_names=INPUTS,
+            friction_torque=self.applied[:, 2],
+            friction_mode=self.friction_mode,
+            events=events,
+            summary=summary,
+            metadata=metadata,
+            measurements=self.measurements[:, idx] if idx else None,
+            measurement_names=tuple(measured),
+        )
 
 
 def run_python_loop(
@@ -199,6 +274,9 @@ def run_python_loop(
     n_steps = max(1, round(duration / T))
     X = np.zeros((n_steps + 1, _NX))
     Cm = np.zeros((n_steps + 1, 2))
+    Ap = np.zeros((n_steps + 1, 3))  # applied: lagged motor torques, friction torque
+    Md = np.zeros(n_steps + 1, dtype=np.int8)
+    Ym = np.zeros((n_steps + 1, _NX))
     x = np.concatenate([x0, [0.0, 0.0]])
     buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
            np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
@@ -212,11 +290,14 @@ def run_python_loop(
     fell = False
     k_end = n_steps
     run_one: Any = engine.run_one
+    lagged = np.array([act.time_constants.get("Gamma_w", 0.0) > 0,
+                       act.time_constants.get("Gamma_t", 0.0) > 0])  # fmt: skip
     for k in range(n_steps):
         t = k * T
         X[k] = x[:_NX]
         y = x[:_NX] + std * rng.standard_normal(_NX)
         y = np.where(q > 0, q * np.floor(y / np.where(q > 0, q, 1.0) + 0.5), y)
+        Ym[k] = y
         cmd = np.clip(np.asarray(controller.step(t, y), float), -lim, lim)
         Cm[k] = cmd
         uff[0, 0], uff[0, 1] = cmd
@@ -225,26 +306,28 @@ def run_python_loop(
             sensors_d, motors_d, friction_d, engine.Recording(True, *buf),
         )  # fmt: skip
         Xr, summary = buf[0], buf[8]
+        Ap[k, :2] = np.where(lagged, x[_NX:], cmd)
+        Ap[k, 2] = buf[4][0]
+        Md[k] = buf[5][0]
         for i in range(min(n_ev, 64)):
             events.append(f"{engine.EVENT_NAMES[int(buf[7][i])]}@{t + buf[6][i]:.3f}")
         x = Xr[rows - 1].copy()
-        if summary[0] != 0:
-            fell = True
+        if summary[0] != 0 or (stop is not None and stop(t + T, x[:_NX])):
+            fell = summary[0] != 0
             k_end = k + 1
-            X[k + 1] = x[:_NX]
             break
-        if stop is not None and stop(t + T, x[:_NX]):
-            k_end = k + 1
-            X[k + 1] = x[:_NX]
-            break
-    else:
-        X[n_steps] = x[:_NX]
-        Cm[n_steps] = Cm[n_steps - 1]
+    k = k_end
+    X[k], Ym[k], Cm[k] = x[:_NX], x[:_NX], Cm[k - 1]
+    Ap[k, :2] = np.where(lagged, x[_NX:], Cm[k - 1])
+    Ap[k, 2], Md[k] = Ap[k - 1, 2], Md[k - 1]
     info = controller.report() if hasattr(controller, "report") else {}
     return StationRun(
         time=np.arange(k_end + 1, dtype=float) * T,
         states=X[: k_end + 1],
         commands=Cm[: k_end + 1],
+        applied=Ap[: k_end + 1],
+        friction_mode=Md[: k_end + 1],
+        measurements=Ym[: k_end + 1],
         fell=fell,
         t_end=k_end * T,
         events=events,

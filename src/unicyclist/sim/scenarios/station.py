@@ -39,14 +39,18 @@ from unicyclist.params import Parameters
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import LoopSettings
+from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.sensors import SensorConfig, sensor_preset
 from unicyclist.sim.station import StationRun, run_python_loop
 
 __all__ = [
     "STATION_PRESETS",
+    "STATION_SCENARIOS",
     "StationOutcome",
     "StationSetup",
     "plot_station_run",
+    "run_station_scenario",
+    "station_figure",
     "station_keeping",
     "station_setup",
     "stop_and_hold",
@@ -63,6 +67,15 @@ STATION_PRESETS: dict[str, dict[str, float]] = {
 """Torque limits (N m, motor side) and yaw friction (N m at the contact) per robot."""
 
 _I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
+
+STATION_SCENARIOS: dict[str, tuple[str, float]] = {
+    "station-keeping": ("Station keeping at rest (nonlinear MPC)", 60.0),
+    "stop-and-hold": ("Stop and hold from riding, then ride off (nonlinear MPC)", 22.0),
+}
+"""Title and default duration (s) of each scenario."""
+
+STOP_AND_HOLD_PHASES = {"ride": 3.0, "decelerate": 3.0, "accelerate": 3.0, "ride_off": 3.0}
+"""Default phase lengths of ``stop-and-hold``, s; the hold fills the rest of the run."""
 
 
 @dataclass(frozen=True)
@@ -267,11 +280,20 @@ def stop_and_hold(
 
 
 def plot_station_run(outcome: StationOutcome, path: Any, title: str) -> None:
-    """Four panels of one run: pitch and roll, wheel and yaw rates, motor commands, and the
-    contact point's path on the ground. Written to ``path`` (PNG)."""
+    """:func:`station_figure` written to ``path`` (PNG)."""
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = station_figure(outcome, title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def station_figure(outcome: StationOutcome, title: str) -> Any:
+    """Four panels of one run: pitch and roll, wheel and yaw rates, motor commands, and the
+    contact point's path on the ground (a matplotlib figure)."""
     import matplotlib.pyplot as plt
 
     r = outcome.run
@@ -302,5 +324,96 @@ def plot_station_run(outcome: StationOutcome, path: Any, title: str) -> None:
     a.legend()
     verdict = "held" if outcome.success else ("fell" if outcome.fell else "drifted")
     fig.suptitle(f"{title}: {verdict}, max drift {outcome.max_drift:.2f} m")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def run_station_scenario(
+    name: str,
+    params: Parameters,
+    *,
+    seed: int,
+    duration: float | None = None,
+    friction: YawFriction | None = None,
+    preset: str = "thesis",
+    mpc: MPCSettings | None = None,
+) -> tuple[StationOutcome, SimulationResult]:
+    """Run ``station-keeping`` or ``stop-and-hold`` and return the verdict and the run as a
+    :class:`~unicyclist.sim.results.SimulationResult` (for files and animations).
+
+    Parameters
+    ----------
+    name
+        One of :data:`STATION_SCENARIOS`.
+    params
+        The robot.
+    seed
+        Seed of the initial errors and the sensor noise.
+    duration
+        Run length, s (default the scenario's). For ``stop-and-hold`` the hold lasts what
+        the other phases (:data:`STOP_AND_HOLD_PHASES`, 12 s) leave.
+    friction
+        Yaw friction (default the preset's).
+    preset
+        Torque limits and friction of :data:`STATION_PRESETS`.
+    mpc
+        Settings of the predictive controller.
+
+    Returns
+    -------
+    tuple
+        ``(StationOutcome, SimulationResult)``.
+
+    Raises
+    ------
+    SimulationError
+        On an unknown scenario, a duration that is not positive, or one too short for
+        the phases of ``stop-and-hold``.
+    """
+    if name not in STATION_SCENARIOS:
+        raise SimulationError(
+            f"unknown station scenario {name!r}; available: {', '.join(STATION_SCENARIOS)}"
+        )
+    title, default = STATION_SCENARIOS[name]
+    T = float(default if duration is None else duration)
+    if not (math.isfinite(T) and T > 0):
+        raise SimulationError(f"{name} duration = {duration!r} s must be positive")
+    setup = station_setup(params, preset)
+    if friction is not None:
+        setup = StationSetup(setup.params, setup.sensors, setup.actuators, friction,
+                             setup.settings)  # fmt: skip
+    options: dict[str, Any] = {}
+    if name == "station-keeping":
+        out = station_keeping(setup, seed, duration=T, mpc=mpc)
+    else:
+        rest = sum(STOP_AND_HOLD_PHASES.values())
+        if T <= rest:
+            raise SimulationError(
+                f"stop-and-hold duration = {T:g} s must exceed the {rest:g} s of riding, "
+                "stopping and riding off (the hold takes the rest)"
+            )
+        options = {**STOP_AND_HOLD_PHASES, "hold": T - rest, "speed": 1.0}
+        out = stop_and_hold(setup, seed, mpc=mpc, **options)
+    from unicyclist.controllers.station import MEASURED_STATES
+    from unicyclist.design.spec import thesis_spec
+
+    meta = {
+        "plant": {"kind": "full", "description": "full nonlinear model with motor lags",
+                  "wheel_speed": 0.0, "states": list(NONLINEAR_STATES),
+                  "inputs": ["Gamma_w", "Gamma_t", "F"]},
+        "controller": "station keeper: EKF on the full model + nonlinear MPC (real-time "
+                      "Gauss-Newton)",
+        "duration": T,
+        "initial_state": dict(zip(NONLINEAR_STATES, out.run.states[0].tolist(), strict=True)),
+        "friction": setup.friction.to_dict(),
+        "sensors": setup.sensors.to_dict(),
+        "actuators": setup.actuators.to_dict(),
+        "settings": setup.settings.to_dict(),
+        "seed": seed,
+        "scenario": {"name": name, "title": title, "plant": "full", "options": options,
+                     "preset": preset},
+        "parameters": params.to_dict(),
+        # no design enters these runs; recorded so that generic readers find one
+        "design_spec": thesis_spec().to_dict(),
+        "outcome": out.to_dict(),
+    }  # fmt: skip
+    return out, out.run.to_result(meta, MEASURED_STATES)

@@ -1,0 +1,101 @@
+"""Report section: station keeping at rest and stop-and-hold with the nonlinear MPC.
+
+At zero wheel speed every roll coupling of the linear model vanishes (thesis chapter 7
+leaves holding the robot in place as its open problem). The EKF + nonlinear MPC of
+:mod:`unicyclist.controllers.station` holds it through the second-order path of the full
+model. The section runs one short seeded ``station-keeping`` ride and one
+``stop-and-hold`` ride on the full plant (noise, motor lags, limits, stick-slip
+friction), shows their trajectories and animates both. The runs are short so that the
+report builds in about a minute with the interpreted model; the success rate over many
+60 s runs is what ``benchmarks/station.py`` measures.
+"""
+
+from __future__ import annotations
+
+import html
+
+from unicyclist.animation.html import write_html
+from unicyclist.animation.timeline import timeline
+from unicyclist.report.build import ReportContext, Section
+
+__all__ = ["RUNS", "SEED", "build"]
+
+SEED = 3
+"""Seed of both runs (initial pitch and roll, sensor noise)."""
+
+RUNS: tuple[tuple[str, float, float], ...] = (
+    ("station-keeping", 15.0, 4.0),
+    ("stop-and-hold", 20.0, 12.5),
+)
+"""(scenario, duration, duration in a quick build), s."""
+
+
+def build(ctx: ReportContext) -> Section:
+    from unicyclist.sim.scenarios.station import run_station_scenario, station_figure
+
+    sec = Section(
+        id="station",
+        title="Station keeping: holding the robot in one place at rest",
+        intro=(
+            "<p>At rest the linear model gives the turntable no hold on roll: every roll "
+            "coupling of A.14 is proportional to the wheel speed, and the thesis closes "
+            "with station keeping as its open problem. The full model keeps a second-order "
+            "path: rolling the wheel while the frame yaws moves the contact point sideways "
+            "under the mass, as a cyclist does in a track stand. An extended Kalman filter "
+            "on the full model (dead-reckoning the contact point from the wheel and heading "
+            "measurements) feeds a nonlinear predictive controller on the exact model "
+            "(horizon 1.5 s in 30 intervals of 0.05 s, motor limits as bounds), solved by "
+            "damped Gauss-Newton iterations from the previous plan. Both runs below ride "
+            "the full plant with the chapter 2 sensor noise, motor lags, torque limits of "
+            "4 and 1 N m and stick-slip yaw friction (2 N m, stiction 3 N m). They are "
+            "short, seeded runs; <code>python benchmarks/station.py</code> measures the "
+            "success rate over many 60 s runs, and <code>unicyclist simulate "
+            "station-keeping</code> runs one.</p>"
+        ),
+    )
+    folder = ctx.out_dir / "animations"
+    folder.mkdir(parents=True, exist_ok=True)
+    js = "plotly.min.js"
+    if not (folder / js).exists():
+        from unicyclist.animation.html import plotly_js
+
+        tmp = folder / (js + ".part")
+        tmp.write_text(plotly_js(), encoding="utf-8")
+        tmp.replace(folder / js)
+    rows = []
+    for name, duration, quick in RUNS:
+        T = quick if ctx.quick else duration
+        out, result = run_station_scenario(name, ctx.params, seed=SEED, duration=T)
+        title = result.metadata["scenario"]["title"]
+        fig = station_figure(out, f"{title}, seed {SEED}, {T:g} s")
+        sec.figures.append(ctx.savefig(
+            fig, f"station-{name}", f"{title} ({T:g} s, seed {SEED})",
+            "Pitch and roll, the wheel, yaw and turntable rates, the motor commands (held "
+            "for each 0.05 s MPC interval) and the contact point's path on the ground.",
+        ))  # fmt: skip
+        tl = timeline(result, fps=20.0, params=ctx.params)
+        page = f"station-{name}.html"
+        write_html(tl, folder / page, script_src=js, title=title)
+        src = f"animations/{page}"
+        verdict = "held" if out.success else ("fell" if out.fell else "drifted")
+        rows.append(
+            f"<tr><td>{html.escape(name)}</td><td>{T:g}</td><td>{verdict}</td>"
+            f"<td>{out.max_drift:.3f}</td><td>{out.max_position_error * 100:.2f}</td>"
+            f"<td>{out.solve_ms_median:.1f}</td><td>{out.solve_ms_p95:.1f}</td></tr>"
+        )
+        sec.blocks.append(
+            f"<h3>{html.escape(title)}</h3><p>Run: {html.escape(tl.status)}; {tl.frames} "
+            f"frames. <a href='{src}'>Open on its own page</a>.</p>"
+            f"<iframe src='{src}' title='{html.escape(title)}' loading='lazy' "
+            "style='width:100%;height:1160px;border:1px solid #ddd'></iframe>"
+        )
+    sec.blocks.insert(0, (
+        "<table><tr><th>scenario</th><th>duration (s)</th><th>verdict</th>"
+        "<th>largest drift (m)</th><th>dead-reckoning error (cm)</th>"
+        "<th>MPC step, median (ms)</th><th>95th percentile (ms)</th></tr>"
+        + "".join(rows) + "</table><p>Drift: distance of the contact point from where the "
+        "hold began. The MPC step times are wall times of this build's machine, with the "
+        "model interpreted by CasADi (compiled to C, as <code>unicyclist simulate</code> "
+        "does, it runs several times faster).</p>"
+    ))  # fmt: skip
+    return sec
