@@ -14,6 +14,12 @@ JSON line as it ends. A 60 s run takes minutes in Python; use ``--runs`` and
 ``--duration`` to bound it, e.g.::
 
     nice -n 10 python benchmarks/station.py --runs 10 --duration 60 --stop-runs 3
+
+The MPC's linearisation and the filter's step are compiled to C (cached after the first
+run, about a minute); ``--interpreted`` measures CasADi's virtual machine instead.
+``wall_s_per_run`` is the wall time of one station-keeping run (its whole Python loop:
+plant, filter, MPC); ``machine_load_1min`` the load average when the benchmark ended, to
+read the times against.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from unicyclist.sim.scenarios.station import (
     station_setup,
     stop_and_hold,
 )
+from unicyclist.studies.campaign import wilson
 
 
 def recovery(setup, roll_deg: float) -> dict:
@@ -78,20 +85,24 @@ def main() -> None:
         "for each and print the torques the recovery needs",
     )
     ap.add_argument("--position-weight", type=float, default=1.0, help="MPC weight of x and y")
-    ap.add_argument("--compiled", action="store_true", help="compile the linearisation to C")
+    ap.add_argument("--interpreted", action="store_true",
+                    help="evaluate the MPC's and filter's model in CasADi's virtual machine "
+                    "instead of compiling it to C (the default)")  # fmt: skip
     ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
     a = ap.parse_args()
     setup = station_setup(preset("thesis"))
     w = dict(MPCSettings().state_weights, x=a.position_weight, y=a.position_weight)
-    mpc = MPCSettings(compiled=a.compiled, state_weights=w)
+    mpc = MPCSettings(compiled=not a.interpreted, state_weights=w)
     for deg in [float(v) for v in a.recovery.split(",") if v]:
         print(json.dumps(recovery(setup, deg)), flush=True)
     outs = []
+    walls: list[float] = []
     t0 = time.perf_counter()
     for s in range(a.first_seed, a.first_seed + a.runs):
         t1 = time.perf_counter()
         o = station_keeping(setup, s, duration=a.duration, method=a.method, mpc=mpc)
         outs.append(o)
+        walls.append(time.perf_counter() - t1)
         if a.figures and len(outs) == 1:
             plot_station_run(
                 o, Path(a.figures) / "station-keeping.png", f"Station keeping, seed {s}"
@@ -108,6 +119,8 @@ def main() -> None:
         print(json.dumps({"scenario": "stop-and-hold", "seed": s, **o.to_dict(),
                           "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
     med = [o.solve_ms_median for o in outs + stops]
+    iters = [float(np.mean(o.run.info["iterations"][1:])) for o in outs + stops
+             if len(o.run.info.get("iterations", [])) > 1]  # fmt: skip
     p95 = [o.solve_ms_p95 for o in outs + stops]
     print(
         json.dumps(
@@ -124,9 +137,19 @@ def main() -> None:
                 else None,
                 "stop_runs": len(stops),
                 "method": a.method,
-                "compiled": a.compiled,
+                "compiled": not a.interpreted,
+                "hold_successes": int(sum(o.success for o in outs)),
+                "hold_success_95ci": list(wilson(int(sum(o.success for o in outs)), len(outs)))
+                if outs
+                else None,
+                "falls": int(sum(o.fell for o in outs)),
+                "median_drift_m": float(np.median([o.max_drift for o in outs])) if outs else None,
+                "stop_successes": int(sum(o.success for o in stops)),
+                "mean_iterations_per_call": float(np.mean(iters)) if iters else None,
+                "wall_s_per_run": float(np.mean(walls)) if walls else None,
                 "position_weight": a.position_weight,
                 "mpc_interval_s": 0.05,
+                "machine_load_1min": os.getloadavg()[0],
                 "wall_s": time.perf_counter() - t0,
             }
         )
