@@ -158,3 +158,144 @@ def test_station_setup_and_figure(thesis, tmp_path):
     path = tmp_path / "run.png"
     plot_station_run(out, path, "test")
     assert path.stat().st_size > 10_000
+
+
+def test_compiled_function_equals_the_interpreted_one_and_is_cached(tmp_path, monkeypatch):
+    """The C-compiled CasADi function gives the interpreted values, its library is kept
+    in the cache folder, and ``build=False`` uses it only once it is there."""
+    import casadi as ca
+
+    from unicyclist.mechanics import casadi_codegen as cg
+
+    if cg.system_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("UNICYCLIST_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 3)
+    y = ca.vertcat(ca.sin(x[0]) * x[1] ** 2, ca.tanh(x[2] / 0.05))
+    fn = ca.Function("station_test_fn", [x], [y, ca.jacobian(y, x)])
+    assert cg.compiled(fn, build=False) is fn  # nothing cached yet
+    fc = cg.compiled(fn)
+    assert fc is not fn
+    assert len(list((tmp_path / "casadi").glob("station_test_fn-*.so"))) == 1
+    v = np.array([0.3, -1.2, 0.01])
+    for a, b in zip(fn(v), fc(v), strict=True):
+        assert np.allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-14)
+    assert cg.compiled(fn, build=False) is not fn  # now cached
+
+
+def test_without_a_compiler_the_function_is_interpreted(monkeypatch):
+    import casadi as ca
+
+    from unicyclist.mechanics import casadi_codegen as cg
+
+    monkeypatch.setattr(cg, "system_compiler", lambda: None)
+    x = ca.SX.sym("x")
+    fn = ca.Function("station_test_plain", [x], [x**2])
+    assert cg.compiled(fn) is fn
+
+
+def test_more_bad_mpc_settings():
+    with pytest.raises(DesignError, match="compiled"):
+        MPCSettings(compiled="maybe")
+    with pytest.raises(DesignError, match="rti_damping"):
+        MPCSettings(rti_damping=0.0)
+    with pytest.raises(DesignError, match="rti_iterations"):
+        MPCSettings(rti_iterations=0)
+
+
+def test_damped_gauss_newton_reaches_an_optimum_of_the_nlp(thesis):
+    """The real-time solver's first plan (damped Gauss-Newton from scratch, 0.5 deg of
+    roll at rest, yaw friction) is a local optimum of the exact problem: IPOPT started
+    there stays there. (The problem is symmetric: mirror manoeuvres are equally good, so
+    two solvers started apart may find mirror optima.)"""
+    from unicyclist.controllers.nmpc import RealTimeMPC, StationMPC
+
+    lim = {"Gamma_w": 4.0, "Gamma_t": 1.0}
+    s = MPCSettings(intervals=12)
+    x = np.zeros(12)
+    x[I["phi"]] = math.radians(0.5)
+    x[I["theta"]] = math.radians(0.3)
+    rt = RealTimeMPC(thesis, lim, 2.0, s)
+    a = rt.solve(x, np.zeros(12))
+    assert a.status == "Gauss-Newton converged" and rt.ipopt_solves == 0
+    exact = StationMPC(thesis, lim, 2.0, s)
+    # start IPOPT from the Gauss-Newton plan, shifted back by the interval it will shift
+    X = np.concatenate([a.states[:1], a.states[:-1]]).T
+    U = np.concatenate([a.inputs[:1], a.inputs[:-1]]).T
+    exact._w = np.concatenate([X.ravel(order="F"), U.ravel(order="F")])
+    b = exact.solve(x, np.zeros(12))
+    assert b.success
+    assert np.max(np.abs(a.inputs - b.inputs)) < 0.1  # N m, against limits of 4 and 1
+    assert np.max(np.abs(a.command - b.command)) < 0.05
+
+
+def test_a_run_converts_to_a_result_with_its_fall(thesis, tmp_path):
+    """A run of the Python loop as a SimulationResult: true states, applied torques with
+    the friction torque, sensor readings, the fall as the stopping event; the animation
+    timeline reads it."""
+    from unicyclist.animation.timeline import timeline
+    from unicyclist.controllers.station import MEASURED_STATES
+    from unicyclist.sim.sensors import sensor_preset
+
+    x0 = np.zeros(12)
+    x0[I["phi"]] = math.radians(3.0)
+    fr = YawFriction.from_ratio(2.0, 1.5)
+    run = run_python_loop(thesis, _Constant((0.0, 0.0)), 4.0, x0, friction=fr,
+                          sensors=sensor_preset("thesis", thesis),
+                          actuators=actuator_preset("thesis"))  # fmt: skip
+    assert run.fell and run.t_end < 4.0
+    res = run.to_result({"parameters": thesis.to_dict(), "plant": {"kind": "full"}},
+                        MEASURED_STATES)  # fmt: skip
+    assert res.stop_event is not None and res.stop_event.kind == "fall_roll"
+    assert res.time.size == res.states.shape[0] == res.applied.shape[0]
+    df = res.to_dataframe()
+    for col in ("phi", "Gamma_w", "Gamma_t_cmd", "F", "phi_meas", "friction_mode"):
+        assert col in df.columns
+    assert "x_meas" not in df.columns  # no sensor measures the contact point
+    assert np.allclose(df["Gamma_w"], 0.0) and set(df["friction_mode"]) == {"stuck"}
+    tl = timeline(res, fps=20.0, params=thesis)
+    assert tl.frames >= 2 and "fall" in tl.status
+
+
+def test_station_scenario_errors(thesis):
+    from unicyclist.sim.scenarios.station import run_station_scenario
+
+    with pytest.raises(SimulationError, match="unknown station scenario 'hover'"):
+        run_station_scenario("hover", thesis, seed=0)
+    with pytest.raises(SimulationError, match="duration = -1"):
+        run_station_scenario("station-keeping", thesis, seed=0, duration=-1.0)
+    with pytest.raises(SimulationError, match="must exceed the 12 s"):
+        run_station_scenario("stop-and-hold", thesis, seed=0, duration=10.0)
+    with pytest.raises(SimulationError, match="phase 'coast'"):
+        run_station_scenario("stop-and-hold", thesis, seed=0, phases={"coast": 1.0})
+
+
+def _cli(*args, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "unicyclist", "simulate", *args],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_simulate_station_keeping_command(tmp_path):
+    """``unicyclist simulate station-keeping`` writes the usual result files and the
+    outcome; ``--rerun`` repeats it; options that do not apply are one-line errors."""
+    import json
+
+    p = _cli("station-keeping", "--duration", "0.3", "--seed", "4", "--out", "run", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "run"
+    for name in ("station-keeping.png", "data.csv", "data.nc", "events.json", "outcome.json"):
+        assert (out / name).is_file()
+    first = json.loads((out / "outcome.json").read_text())
+    assert first["success"] and not first["fell"]
+    p = _cli("--rerun", "run", "--out", "again", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    again = json.loads((tmp_path / "again" / "outcome.json").read_text())
+    assert again["max_drift"] == first["max_drift"]
+    p = _cli("station-keeping", "--plant", "linear", cwd=tmp_path)
+    assert p.returncode == 2 and "full plant only" in p.stderr and "Traceback" not in p.stderr
+    p = _cli("stop-and-hold", "--design", "x.toml", cwd=tmp_path)
+    assert p.returncode == 2 and "--design does not apply" in p.stderr

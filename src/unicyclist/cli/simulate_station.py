@@ -10,8 +10,10 @@ other scenarios write (``SCENARIO.png``, ``data.csv``, ``data.nc``, ``events.jso
 and MPC solve times). A fall, or a run that ends with the contact point beyond the
 0.5 m radius, says so on standard error and exits with status 1.
 
-The MPC's linearised model is compiled to C with the system's compiler on first use
-(about a minute per robot, then cached; see :mod:`unicyclist.mechanics.casadi_codegen`).
+The MPC's linearised model is compiled to C with the system's compiler for runs of 30 s
+or more (about a minute per robot, then cached; see
+:mod:`unicyclist.mechanics.casadi_codegen`); a shorter run uses the cached library if
+there is one and the interpreted model otherwise.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ SUMMARIES: dict[str, str] = {
 """One line per scenario for ``unicyclist simulate --list``."""
 
 NAMES: tuple[str, ...] = tuple(SUMMARIES)
+
+COMPILE_FROM = 30.0
+"""Runs at least this long (s) compile the MPC's model to C when it is not cached."""
 
 _NOT_HERE = (
     ("--design", "design"),
@@ -92,12 +97,19 @@ def run_station(args: argparse.Namespace, recorded: dict[str, Any] | None = None
         announce_compilation()
         from unicyclist.controllers.nmpc import MPCSettings
         from unicyclist.mechanics.casadi_codegen import system_compiler
-        from unicyclist.sim.scenarios.station import plot_station_run, run_station_scenario
+        from unicyclist.sim.scenarios.station import (
+            STATION_SCENARIOS,
+            plot_station_run,
+            run_station_scenario,
+        )
 
-        compiled = system_compiler() is not None
-        if compiled:
-            print("unicyclist: the MPC's model is compiled to C on its first run for a robot "
-                  "(about a minute; cached after)", file=sys.stderr)  # fmt: skip
+        T = duration if duration is not None else STATION_SCENARIOS[name][1]
+        # compiling (about a minute, once) pays off from about half a minute of riding
+        compiled: bool | str = "cached"
+        if T >= COMPILE_FROM and system_compiler() is not None:
+            compiled = True
+            print("unicyclist: the MPC's model is compiled to C if not yet cached (about a "
+                  "minute, once per robot)", file=sys.stderr)  # fmt: skip
         outcome, result = run_station_scenario(
             name, params, seed=seed, duration=duration, friction=friction,
             mpc=MPCSettings(compiled=compiled),

@@ -79,7 +79,8 @@ class StationEKF:
         Runge-Kutta steps per sample of the prediction.
     compiled
         Compile the prediction and its Jacobian to C
-        (:mod:`unicyclist.mechanics.casadi_codegen`).
+        (:mod:`unicyclist.mechanics.casadi_codegen`); ``"cached"``: only if the library
+        is already cached.
 
     Raises
     ------
@@ -95,7 +96,7 @@ class StationEKF:
         kinematic_friction: float = 0.0,
         settings: EKFSettings | None = None,
         substeps: int = 1,
-        compiled: bool = False,
+        compiled: bool | str = False,
     ) -> None:
         s = settings or EKFSettings()
         for k in measured:
@@ -108,7 +109,7 @@ class StationEKF:
         u = ca.SX.sym("u", 2)
         xn = F(x, u)
         f = ca.Function("station_ekf_predict", [x, u], [xn, ca.jacobian(xn, x)])
-        self._f = compiled_function(f) if compiled else f
+        self._f = compiled_function(f, build=compiled is True) if compiled else f
         self.idx = np.array([NONLINEAR_STATES.index(k) for k in measured], dtype=int)
         self.H = np.eye(n)[self.idx]
         self.R = np.diag([max(float(v), 1e-6) ** 2 for v in measured.values()])

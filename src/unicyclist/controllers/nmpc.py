@@ -86,15 +86,20 @@ class MPCSettings:
     of the cost misses); a damped step converges to IPOPT's optimum."""
     tol: float = 1e-5
     """IPOPT convergence tolerance."""
-    compiled: bool = False
+    compiled: bool | str = False
     """Compile the real-time iteration's linearisation and the filter's step to C with the
-    system's C compiler (:mod:`unicyclist.mechanics.casadi_codegen`): about six times
+    system's C compiler (:mod:`unicyclist.mechanics.casadi_codegen`): several times
     faster per step; the first compile per robot takes about a minute, then the library
-    is reused from the cache."""
+    is reused from the cache. ``"cached"``: use a library already in the cache, else
+    interpret."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
             raise ControllerError(f"MPC intervals = {self.intervals!r} must be a positive integer")
+        if self.compiled not in (True, False, "cached"):
+            raise ControllerError(
+                f"MPC compiled = {self.compiled!r}: expected true, false or 'cached'"
+            )
         if not (isinstance(self.rti_damping, int | float) and 0 < self.rti_damping <= 1):
             raise ControllerError(f"MPC rti_damping = {self.rti_damping!r} must be in (0, 1]")
         if not (isinstance(self.rti_iterations, int) and self.rti_iterations >= 1):
@@ -331,7 +336,12 @@ class StationMPC:
 
 @cache
 def _linearisation(
-    params: Parameters, h: float, substeps: int, kinematic: float, eps: float, compiled: bool
+    params: Parameters,
+    h: float,
+    substeps: int,
+    kinematic: float,
+    eps: float,
+    compiled: bool | str,
 ) -> Any:
     """``(x, u) -> (F, dF/dx, dF/du)`` of one interval; compiled once per process when
     ``compiled``."""
@@ -340,7 +350,7 @@ def _linearisation(
     u = ca.SX.sym("u", 2)
     xn = F(x, u)
     fn = ca.Function("station_lin", [x, u], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
-    return compiled_function(fn) if compiled else fn
+    return compiled_function(fn, build=compiled is True) if compiled else fn
 
 
 class RealTimeMPC:

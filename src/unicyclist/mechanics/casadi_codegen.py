@@ -51,7 +51,7 @@ def cache_dir() -> Path:
     return Path(base) / "unicyclist"
 
 
-def compiled(fn: Any, flags: tuple[str, ...] = FLAGS) -> Any:
+def compiled(fn: Any, flags: tuple[str, ...] = FLAGS, *, build: bool = True) -> Any:
     """``fn`` compiled to a shared library (cached), or ``fn`` itself where that fails.
 
     Parameters
@@ -60,6 +60,9 @@ def compiled(fn: Any, flags: tuple[str, ...] = FLAGS) -> Any:
         A :class:`casadi.Function`.
     flags
         Flags of the C compiler.
+    build
+        Compile the library when the cache lacks it; if false, a library not yet
+        cached gives ``fn`` back (a short run need not wait for the compiler).
 
     Returns
     -------
@@ -80,6 +83,8 @@ def compiled(fn: Any, flags: tuple[str, ...] = FLAGS) -> Any:
         folder = cache_dir() / "casadi"
         lib = folder / f"{name}-{key}.so"
         if not lib.exists():
+            if not build:
+                return fn
             try:
                 folder.mkdir(parents=True, exist_ok=True)
                 part = folder / f".{lib.name}.{os.getpid()}.part"

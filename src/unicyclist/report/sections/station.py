@@ -24,13 +24,18 @@ SEED = 3
 """Seed of both runs (initial pitch and roll, sensor noise)."""
 
 RUNS: tuple[tuple[str, float, float], ...] = (
-    ("station-keeping", 15.0, 4.0),
-    ("stop-and-hold", 20.0, 12.5),
+    ("station-keeping", 10.0, 2.0),
+    ("stop-and-hold", 16.0, 4.0),
 )
 """(scenario, duration, duration in a quick build), s."""
 
+PHASES = {"ride": 2.0, "decelerate": 3.0, "accelerate": 3.0, "ride_off": 2.0}
+"""Stop-and-hold phases, s (the hold takes the rest: 6 s)."""
+QUICK_PHASES = {"ride": 0.5, "decelerate": 1.0, "accelerate": 1.0, "ride_off": 0.5}
+
 
 def build(ctx: ReportContext) -> Section:
+    from unicyclist.controllers.nmpc import MPCSettings
     from unicyclist.sim.scenarios.station import run_station_scenario, station_figure
 
     sec = Section(
@@ -65,7 +70,10 @@ def build(ctx: ReportContext) -> Section:
     rows = []
     for name, duration, quick in RUNS:
         T = quick if ctx.quick else duration
-        out, result = run_station_scenario(name, ctx.params, seed=SEED, duration=T)
+        out, result = run_station_scenario(
+            name, ctx.params, seed=SEED, duration=T, mpc=MPCSettings(compiled="cached"),
+            phases=(QUICK_PHASES if ctx.quick else PHASES) if name == "stop-and-hold" else None,
+        )  # fmt: skip
         title = result.metadata["scenario"]["title"]
         fig = station_figure(out, f"{title}, seed {SEED}, {T:g} s")
         sec.figures.append(ctx.savefig(
@@ -94,8 +102,8 @@ def build(ctx: ReportContext) -> Section:
         "<th>largest drift (m)</th><th>dead-reckoning error (cm)</th>"
         "<th>MPC step, median (ms)</th><th>95th percentile (ms)</th></tr>"
         + "".join(rows) + "</table><p>Drift: distance of the contact point from where the "
-        "hold began. The MPC step times are wall times of this build's machine, with the "
-        "model interpreted by CasADi (compiled to C, as <code>unicyclist simulate</code> "
-        "does, it runs several times faster).</p>"
+        "hold began. The MPC step times are wall times on the machine that built this report "
+        "(with the model compiled to C where an earlier run left it in the cache, else "
+        "interpreted by CasADi, several times slower).</p>"
     ))  # fmt: skip
     return sec

@@ -336,6 +336,7 @@ def run_station_scenario(
     friction: YawFriction | None = None,
     preset: str = "thesis",
     mpc: MPCSettings | None = None,
+    phases: dict[str, float] | None = None,
 ) -> tuple[StationOutcome, SimulationResult]:
     """Run ``station-keeping`` or ``stop-and-hold`` and return the verdict and the run as a
     :class:`~unicyclist.sim.results.SimulationResult` (for files and animations).
@@ -357,6 +358,9 @@ def run_station_scenario(
         Torque limits and friction of :data:`STATION_PRESETS`.
     mpc
         Settings of the predictive controller.
+    phases
+        ``stop-and-hold`` only: lengths (s) of ``ride``, ``decelerate``, ``accelerate``
+        and ``ride_off`` (default :data:`STOP_AND_HOLD_PHASES`).
 
     Returns
     -------
@@ -385,13 +389,18 @@ def run_station_scenario(
     if name == "station-keeping":
         out = station_keeping(setup, seed, duration=T, mpc=mpc)
     else:
-        rest = sum(STOP_AND_HOLD_PHASES.values())
+        ph = dict(STOP_AND_HOLD_PHASES)
+        for k, v in (phases or {}).items():
+            if k not in ph:
+                raise SimulationError(f"stop-and-hold phase {k!r}: expected one of {', '.join(ph)}")
+            ph[k] = float(v)
+        rest = sum(ph.values())
         if T <= rest:
             raise SimulationError(
                 f"stop-and-hold duration = {T:g} s must exceed the {rest:g} s of riding, "
                 "stopping and riding off (the hold takes the rest)"
             )
-        options = {**STOP_AND_HOLD_PHASES, "hold": T - rest, "speed": 1.0}
+        options = {**ph, "hold": T - rest, "speed": 1.0}
         out = stop_and_hold(setup, seed, mpc=mpc, **options)
     from unicyclist.controllers.station import MEASURED_STATES
     from unicyclist.design.spec import thesis_spec
