@@ -299,3 +299,22 @@ def test_simulate_station_keeping_command(tmp_path):
     assert p.returncode == 2 and "full plant only" in p.stderr and "Traceback" not in p.stderr
     p = _cli("stop-and-hold", "--design", "x.toml", cwd=tmp_path)
     assert p.returncode == 2 and "--design does not apply" in p.stderr
+
+
+@pytest.mark.slow
+def test_report_section_station(thesis, tmp_path):
+    """The report's station section: both runs' figures, animations and the table."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.report.build import build_report
+
+    rep = build_report(tmp_path, thesis, thesis_spec(), sections=["station"], quick=True)
+    sec = rep.sections[0]
+    assert [f.path for f in sec.figures] == ["figures/station-station-keeping.png",
+                                             "figures/station-stop-and-hold.png"]  # fmt: skip
+    for f in sec.figures:
+        assert (tmp_path / f.path).stat().st_size > 10_000
+    for name in ("station-keeping", "stop-and-hold"):
+        page = tmp_path / "animations" / f"station-{name}.html"
+        assert page.stat().st_size > 10_000
+    text = rep.index.read_text()
+    assert "station-station-keeping.html" in text and "<td>held</td>" in text
