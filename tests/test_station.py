@@ -318,3 +318,28 @@ def test_report_section_station(thesis, tmp_path):
         assert page.stat().st_size > 10_000
     text = rep.index.read_text()
     assert "station-station-keeping.html" in text and "<td>held</td>" in text
+
+
+def test_mpc_interval_follows_the_robot(thesis):
+    """A fifth of the pendulum time, in whole samples: 0.05 s for the thesis robot, finer
+    for the hobby robot, which falls about twice as fast."""
+    from unicyclist.params import preset
+
+    assert MPCSettings.for_robot(thesis, 0.01).interval == pytest.approx(0.05)
+    assert MPCSettings.for_robot(preset("hobby"), 0.01).interval == pytest.approx(0.02)
+    assert MPCSettings.for_robot(thesis, 0.01, intervals=10).intervals == 10
+    with pytest.raises(DesignError, match="sample period"):
+        MPCSettings.for_robot(thesis, 0.0)
+
+
+@pytest.mark.slow
+def test_another_robot_holds_at_rest():
+    """The hobby robot (3 cm wheel, 2.5 kg; its default motor limits and friction scaled
+    from the thesis robot's) held at rest for 3 s with noise, lags, limits and friction."""
+    from unicyclist.params import preset
+    from unicyclist.sim.scenarios.station import run_station_scenario
+
+    out, res = run_station_scenario("station-keeping", preset("hobby"), seed=1, duration=3.0,
+                                    preset="robot")  # fmt: skip
+    assert out.success, out.to_dict()
+    assert res.metadata["actuators"]["limits"]["Gamma_w"] < 0.1  # the small robot's motors

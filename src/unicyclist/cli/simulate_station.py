@@ -4,7 +4,10 @@ These two scenarios run the EKF and nonlinear MPC of
 :mod:`unicyclist.controllers.station` in the sample-by-sample loop of
 :mod:`unicyclist.sim.station` (the optimiser runs in Python, not inside the compiled
 engine), always on the full nonlinear plant with the chapter 2 sensor noise, the motor
-lags, the preset's torque limits and stick-slip yaw friction. ``--out`` gets what the
+lags, torque limits and stick-slip yaw friction (the thesis robot: limits of 4 and 1 N m,
+friction 2 N m; a robot of ``--params FILE``: the peak torques of its ``[motors]`` table
+and its ``[friction]`` table, each scaled from the thesis robot's where the file has
+none). ``--out`` gets what the
 other scenarios write (``SCENARIO.png``, ``data.csv``, ``data.nc``, ``events.json``, so
 ``unicyclist animate`` and ``--rerun`` read it) plus ``outcome.json`` (the verdict, drift
 and MPC solve times). A fall, or a run that ends with the contact point beyond the
@@ -72,8 +75,10 @@ def run_station(args: argparse.Namespace, recorded: dict[str, Any] | None = None
     from unicyclist.cli.checks import check_out_folder
     from unicyclist.cli.common import announce_compilation, params_from
     from unicyclist.outlock import output_lock
+    from unicyclist.params import MotorLimits
     from unicyclist.seeds import resolve_seed
 
+    preset, motors = "thesis", None
     if recorded is None:
         _check(args)
         name = args.scenario
@@ -81,6 +86,15 @@ def run_station(args: argparse.Namespace, recorded: dict[str, Any] | None = None
         seed = resolve_seed(args.seed)
         duration = args.duration
         friction = None
+        if getattr(args, "params", None):
+            # another robot: its own [motors] and [friction] tables, else scaled defaults
+            from unicyclist.params import load_friction, load_motor_limits
+            from unicyclist.sim.friction import YawFriction
+
+            preset, motors = "robot", load_motor_limits(args.params)
+            table = load_friction(args.params)
+            if table is not None:
+                friction = YawFriction(**table)
         if args.friction is not None:
             from unicyclist.sim.friction import YawFriction
 
@@ -90,12 +104,16 @@ def run_station(args: argparse.Namespace, recorded: dict[str, Any] | None = None
         name, params = recorded["name"], recorded["params"]
         seed, duration = recorded["kw"]["seed"], recorded["kw"]["duration"]
         friction = recorded["kw"]["friction"]
+        lim = recorded["kw"]["actuators"].limits
+        preset = "robot"
+        motors = MotorLimits(wheel_continuous=lim["Gamma_w"], wheel_peak=lim["Gamma_w"],
+                             turntable_continuous=lim["Gamma_t"], turntable_peak=lim["Gamma_t"],
+                             basis="recorded run")  # fmt: skip
     out = check_out_folder(args.out or f"sim-{name}")
     with output_lock(out):
         recover(out)
         check_out_folder(str(out))
         announce_compilation()
-        from unicyclist.controllers.nmpc import MPCSettings
         from unicyclist.mechanics.casadi_codegen import system_compiler
         from unicyclist.sim.scenarios.station import (
             STATION_SCENARIOS,
@@ -112,7 +130,7 @@ def run_station(args: argparse.Namespace, recorded: dict[str, Any] | None = None
                   "minute, once per robot)", file=sys.stderr)  # fmt: skip
         outcome, result = run_station_scenario(
             name, params, seed=seed, duration=duration, friction=friction,
-            mpc=MPCSettings(compiled=compiled),
+            compiled=compiled, preset=preset, motors=motors,
         )  # fmt: skip
         names = [f"{name}.png", "data.csv", "data.nc", "events.json", "outcome.json"]
         with staged_folder(out, "simulate") as stage:

@@ -93,6 +93,27 @@ class MPCSettings:
     is reused from the cache. ``"cached"``: use a library already in the cache, else
     interpret."""
 
+    @classmethod
+    def for_robot(cls, params: Parameters, sample_period: float, **kw: Any) -> MPCSettings:
+        """Settings whose interval suits the robot: a fifth of its pendulum time
+        ``sqrt(h / g)`` (``h`` the height of the frame's and turntable's centre of mass
+        above the axle), rounded to whole sample periods (0.05 s for the thesis robot).
+        A smaller robot falls faster and needs a finer plan; the horizon keeps its
+        number of intervals. ``kw`` sets any other field.
+
+        Raises
+        ------
+        ControllerError
+            If the sample period is not positive.
+        """
+        if not (math.isfinite(sample_period) and sample_period > 0):
+            raise ControllerError(f"sample period = {sample_period!r} s must be positive")
+        h = (params.m_f * params.r_f + params.m_t * params.l_t) / (params.m_f + params.m_t)
+        tau = math.sqrt(max(h, 1e-6) / params.g)
+        k = max(1, round(tau / 5.0 / sample_period))
+        kw.setdefault("interval", k * sample_period)
+        return cls(**kw)
+
     def __post_init__(self) -> None:
         if not (isinstance(self.intervals, int) and self.intervals >= 1):
             raise ControllerError(f"MPC intervals = {self.intervals!r} must be a positive integer")
@@ -486,7 +507,8 @@ class RealTimeMPC:
         a = self.settings.rti_damping
         X, U = Xb, Ub
         for it in range(1, iterations + 1):
-            step = self._gauss_newton(x_hat, xr, pw, X, U)
+            with np.errstate(over="ignore", invalid="ignore"):  # non-finite: checked
+                step = self._gauss_newton(x_hat, xr, pw, X, U)
             if step is None:
                 return None
             Xn, Un, du = step

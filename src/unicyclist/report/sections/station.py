@@ -16,6 +16,7 @@ import html
 
 from unicyclist.animation.html import write_html
 from unicyclist.animation.timeline import timeline
+from unicyclist.params import preset
 from unicyclist.report.build import ReportContext, Section
 
 __all__ = ["RUNS", "SEED", "build"]
@@ -35,7 +36,6 @@ QUICK_PHASES = {"ride": 0.5, "decelerate": 1.0, "accelerate": 1.0, "ride_off": 0
 
 
 def build(ctx: ReportContext) -> Section:
-    from unicyclist.controllers.nmpc import MPCSettings
     from unicyclist.sim.scenarios.station import run_station_scenario, station_figure
 
     sec = Section(
@@ -67,11 +67,13 @@ def build(ctx: ReportContext) -> Section:
         tmp = folder / (js + ".part")
         tmp.write_text(plotly_js(), encoding="utf-8")
         tmp.replace(folder / js)
+    # the thesis robot's limits and friction; another robot's scaled from them
+    limits = "thesis" if ctx.params == preset("thesis") else "robot"
     rows = []
     for name, duration, quick in RUNS:
         T = quick if ctx.quick else duration
         out, result = run_station_scenario(
-            name, ctx.params, seed=SEED, duration=T, mpc=MPCSettings(compiled="cached"),
+            name, ctx.params, seed=SEED, duration=T, compiled="cached", preset=limits,
             phases=(QUICK_PHASES if ctx.quick else PHASES) if name == "stop-and-hold" else None,
         )  # fmt: skip
         title = result.metadata["scenario"]["title"]

@@ -35,7 +35,8 @@ from unicyclist.controllers.nmpc import MPCSettings
 from unicyclist.controllers.station import StationKeeper, hold_here, stop_and_hold_plan
 from unicyclist.errors import SimulationError
 from unicyclist.mechanics.models import NONLINEAR_STATES
-from unicyclist.params import Parameters
+from unicyclist.params import MotorLimits, Parameters, motor_limits
+from unicyclist.params import preset as thesis_preset
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import LoopSettings
@@ -94,20 +95,52 @@ class StationSetup:
 
 
 def station_setup(params: Parameters, preset: str = "thesis", *, noise: bool = True,
-                  sample_period: float = 0.01) -> StationSetup:  # fmt: skip
-    """Sensors (chapter 2), motor lags (2.2.1), the preset's limits and friction."""
-    try:
-        d = STATION_PRESETS[preset]
-    except KeyError:
-        raise SimulationError(
-            f"unknown station preset {preset!r}; available: {', '.join(STATION_PRESETS)}"
-        ) from None
-    lim = {"Gamma_w": d["Gamma_w_limit"], "Gamma_t": d["Gamma_t_limit"]}
+                  sample_period: float = 0.01, motors: MotorLimits | None = None,
+                  friction: YawFriction | None = None) -> StationSetup:  # fmt: skip
+    """Sensors (chapter 2), motor lags (2.2.1), the preset's limits and friction.
+
+    Parameters
+    ----------
+    params
+        The robot.
+    preset
+        A name of :data:`STATION_PRESETS`, or ``"robot"``: the peak torques of
+        ``motors`` (default :func:`unicyclist.params.default_motor_limits`, the thesis
+        robot's scaled to this one) and ``friction`` (default the presets' 2 N m scaled
+        by ``M g r_w``, as the default motor limits are, stiction 1.5 times it).
+    noise
+        The chapter 2 sensor noise (else ideal sensors).
+    sample_period
+        Of the loop, s.
+    motors, friction
+        For ``preset="robot"``; ``friction`` also overrides a named preset's.
+
+    Raises
+    ------
+    SimulationError
+        On an unknown preset.
+    """
+    if preset == "robot":
+        m = motor_limits(params, motors)
+        lim = {"Gamma_w": m.wheel_peak, "Gamma_t": m.turntable_peak}
+        ref = thesis_preset("thesis")
+        d = STATION_PRESETS["thesis"]
+        scale = (params.total_mass * params.g * params.r_w) / (ref.total_mass * ref.g * ref.r_w)
+        fr = YawFriction.from_ratio(d["kinematic_friction"] * scale, d["stiction_ratio"])
+    else:
+        try:
+            d = STATION_PRESETS[preset]
+        except KeyError:
+            raise SimulationError(
+                f"unknown station preset {preset!r}; available: robot, {', '.join(STATION_PRESETS)}"
+            ) from None
+        lim = {"Gamma_w": d["Gamma_w_limit"], "Gamma_t": d["Gamma_t_limit"]}
+        fr = YawFriction.from_ratio(d["kinematic_friction"], d["stiction_ratio"])
     return StationSetup(
         params=params,
         sensors=sensor_preset("thesis", params) if noise else SensorConfig(),
         actuators=actuator_preset("thesis", limits=lim),
-        friction=YawFriction.from_ratio(d["kinematic_friction"], d["stiction_ratio"]),
+        friction=friction if friction is not None else fr,
         settings=LoopSettings(sample_period=sample_period),
     )
 
@@ -337,6 +370,8 @@ def run_station_scenario(
     preset: str = "thesis",
     mpc: MPCSettings | None = None,
     phases: dict[str, float] | None = None,
+    motors: MotorLimits | None = None,
+    compiled: bool | str = False,
 ) -> tuple[StationOutcome, SimulationResult]:
     """Run ``station-keeping`` or ``stop-and-hold`` and return the verdict and the run as a
     :class:`~unicyclist.sim.results.SimulationResult` (for files and animations).
@@ -354,10 +389,12 @@ def run_station_scenario(
         the other phases (:data:`STOP_AND_HOLD_PHASES`, 12 s) leave.
     friction
         Yaw friction (default the preset's).
-    preset
-        Torque limits and friction of :data:`STATION_PRESETS`.
+    preset, motors
+        Torque limits and friction: a name of :data:`STATION_PRESETS`, or ``"robot"``
+        with the robot's ``motors`` (see :func:`station_setup`).
     mpc
-        Settings of the predictive controller.
+        Settings of the predictive controller (default
+        :meth:`~unicyclist.controllers.nmpc.MPCSettings.for_robot` with ``compiled``).
     phases
         ``stop-and-hold`` only: lengths (s) of ``ride``, ``decelerate``, ``accelerate``
         and ``ride_off`` (default :data:`STOP_AND_HOLD_PHASES`).
@@ -381,10 +418,9 @@ def run_station_scenario(
     T = float(default if duration is None else duration)
     if not (math.isfinite(T) and T > 0):
         raise SimulationError(f"{name} duration = {duration!r} s must be positive")
-    setup = station_setup(params, preset)
-    if friction is not None:
-        setup = StationSetup(setup.params, setup.sensors, setup.actuators, friction,
-                             setup.settings)  # fmt: skip
+    setup = station_setup(params, preset, motors=motors, friction=friction)
+    if mpc is None:
+        mpc = MPCSettings.for_robot(params, setup.settings.sample_period, compiled=compiled)
     options: dict[str, Any] = {}
     if name == "station-keeping":
         out = station_keeping(setup, seed, duration=T, mpc=mpc)
