@@ -19,7 +19,9 @@ The MPC's linearisation and the filter's step are compiled to C (cached after th
 run, about a minute); ``--interpreted`` measures CasADi's virtual machine instead.
 ``wall_s_per_run`` is the wall time of one station-keeping run (its whole Python loop:
 plant, filter, MPC); ``machine_load_1min`` the load average when the benchmark ended, to
-read the times against.
+read the times against. ``--workers N`` (or ``--scheduler ADDR``) spreads the runs over
+a Dask cluster, one run per task; ``--summarise FILE ...`` prints the last line again
+from the per-run lines of earlier (or interrupted) benchmarks.
 """
 
 from __future__ import annotations
@@ -71,6 +73,60 @@ def recovery(setup, roll_deg: float) -> dict:
     }
 
 
+def one_run(kind: str, seed: int, duration: float, method: str, compiled: bool,
+            position_weight: float, figure: str = "") -> dict:  # fmt: skip
+    """One seeded run of ``station-keeping`` or ``stop-and-hold`` as plain data (what a
+    Dask worker sends back)."""
+    setup = station_setup(preset("thesis"))
+    w = dict(MPCSettings().state_weights, x=position_weight, y=position_weight)
+    mpc = MPCSettings(compiled=compiled, state_weights=w)
+    t1 = time.perf_counter()
+    if kind == "station-keeping":
+        o = station_keeping(setup, seed, duration=duration, method=method, mpc=mpc)
+    else:
+        o = stop_and_hold(setup, seed, method=method, mpc=mpc)
+    wall = time.perf_counter() - t1
+    if figure:
+        plot_station_run(o, figure, f"{kind}, seed {seed}")
+    it = np.asarray(o.run.info.get("iterations", []))
+    return {"scenario": kind, "seed": seed, **o.to_dict(),
+            "iterations_per_call": float(it[1:].mean()) if it.size > 1 else None,
+            "wall_s": wall}  # fmt: skip
+
+
+def summarise(rows: list[dict], duration: float | None = None) -> dict:
+    """The benchmark's last line from the per-run lines."""
+    outs = [r for r in rows if r["scenario"] == "station-keeping"]
+    stops = [r for r in rows if r["scenario"] == "stop-and-hold"]
+    ok = int(sum(r["success"] for r in outs))
+    sok = int(sum(r["success"] for r in stops))
+    med = [r["solve_ms_median"] for r in rows]
+    p95 = [r["solve_ms_p95"] for r in rows]
+    iters = [r["iterations_per_call"] for r in rows if r.get("iterations_per_call")]
+    return {
+        "hold_success": ok / len(outs) if outs else None,
+        "max_drift_m": float(max(r["max_drift"] for r in outs)) if outs else None,
+        "solve_ms_per_sample": float(np.median(med)) if med else None,
+        "solve_ms_p95": float(np.max(p95)) if p95 else None,
+        "runs": len(outs),
+        "hold_successes": ok,
+        "hold_success_95ci": list(wilson(ok, len(outs))) if outs else None,
+        "falls": int(sum(r["fell"] for r in outs)),
+        "median_drift_m": float(np.median([r["max_drift"] for r in outs])) if outs else None,
+        "duration_s": duration,
+        "mean_hold_time_s": float(np.mean([r["hold_time"] for r in outs])) if outs else None,
+        "stop_and_hold_success": sok / len(stops) if stops else None,
+        "stop_runs": len(stops),
+        "stop_successes": sok,
+        "stop_success_95ci": list(wilson(sok, len(stops))) if stops else None,
+        "max_hold_drift_stop_m": float(max(r["max_drift"] for r in stops)) if stops else None,
+        "mean_iterations_per_call": float(np.mean(iters)) if iters else None,
+        "wall_s_per_run": float(np.mean([r["wall_s"] for r in outs])) if outs else None,
+        "mpc_interval_s": MPCSettings().interval,
+        "machine_load_1min": os.getloadavg()[0],
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3, help="station-keeping runs (seeds 0..)")
@@ -89,71 +145,56 @@ def main() -> None:
                     help="evaluate the MPC's and filter's model in CasADi's virtual machine "
                     "instead of compiling it to C (the default)")  # fmt: skip
     ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
+    ap.add_argument("--workers", type=int, default=0,
+                    help="run on a local Dask cluster of this many worker processes "
+                    "(default: one after the other in this process)")  # fmt: skip
+    ap.add_argument("--scheduler", default="", help="address of a Dask scheduler to run on")
+    ap.add_argument("--summarise", nargs="+", metavar="FILE", default=None,
+                    help="print the last line from the per-run lines of earlier runs "
+                    "(runs nothing)")  # fmt: skip
     a = ap.parse_args()
+    if a.summarise:
+        rows = []
+        for f in a.summarise:
+            for line in Path(f).read_text().splitlines():
+                if line.startswith('{"scenario"'):
+                    rows.append(json.loads(line))
+        durations = {r.get("hold_time") for r in rows if not r["fell"]}
+        print(json.dumps({**summarise(rows, max(durations) if durations else None),
+                          "summarised_from": a.summarise}))  # fmt: skip
+        return
     setup = station_setup(preset("thesis"))
-    w = dict(MPCSettings().state_weights, x=a.position_weight, y=a.position_weight)
-    mpc = MPCSettings(compiled=not a.interpreted, state_weights=w)
     for deg in [float(v) for v in a.recovery.split(",") if v]:
         print(json.dumps(recovery(setup, deg)), flush=True)
-    outs = []
-    walls: list[float] = []
+    seeds = range(a.first_seed, a.first_seed + a.runs)
+    stop_seeds = range(a.first_seed, a.first_seed + a.stop_runs)
+    jobs = [("station-keeping", s) for s in seeds] + [("stop-and-hold", s) for s in stop_seeds]
+    args = (a.duration, a.method, not a.interpreted, a.position_weight)
+
+    def figure(kind: str, s: int) -> str:
+        first = a.first_seed
+        return str(Path(a.figures) / f"{kind}.png") if a.figures and s == first else ""
+
+    rows = []
     t0 = time.perf_counter()
-    for s in range(a.first_seed, a.first_seed + a.runs):
-        t1 = time.perf_counter()
-        o = station_keeping(setup, s, duration=a.duration, method=a.method, mpc=mpc)
-        outs.append(o)
-        walls.append(time.perf_counter() - t1)
-        if a.figures and len(outs) == 1:
-            plot_station_run(
-                o, Path(a.figures) / "station-keeping.png", f"Station keeping, seed {s}"
-            )
-        print(json.dumps({"scenario": "station-keeping", "seed": s, **o.to_dict(),
-                          "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
-    stops = []
-    for s in range(a.first_seed, a.first_seed + a.stop_runs):
-        t1 = time.perf_counter()
-        o = stop_and_hold(setup, s, method=a.method, mpc=mpc)
-        stops.append(o)
-        if a.figures and len(stops) == 1:
-            plot_station_run(o, Path(a.figures) / "stop-and-hold.png", f"Stop and hold, seed {s}")
-        print(json.dumps({"scenario": "stop-and-hold", "seed": s, **o.to_dict(),
-                          "wall_s": time.perf_counter() - t1}), flush=True)  # fmt: skip
-    med = [o.solve_ms_median for o in outs + stops]
-    iters = [float(np.mean(o.run.info["iterations"][1:])) for o in outs + stops
-             if len(o.run.info.get("iterations", [])) > 1]  # fmt: skip
-    p95 = [o.solve_ms_p95 for o in outs + stops]
-    print(
-        json.dumps(
-            {
-                "hold_success": float(np.mean([o.success for o in outs])) if outs else None,
-                "max_drift_m": float(max(o.max_drift for o in outs)) if outs else None,
-                "solve_ms_per_sample": float(np.median(med)) if med else None,
-                "solve_ms_p95": float(np.max(p95)) if p95 else None,
-                "runs": len(outs),
-                "duration_s": a.duration,
-                "mean_hold_time_s": float(np.mean([o.hold_time for o in outs])) if outs else None,
-                "stop_and_hold_success": float(np.mean([o.success for o in stops]))
-                if stops
-                else None,
-                "stop_runs": len(stops),
-                "method": a.method,
-                "compiled": not a.interpreted,
-                "hold_successes": int(sum(o.success for o in outs)),
-                "hold_success_95ci": list(wilson(int(sum(o.success for o in outs)), len(outs)))
-                if outs
-                else None,
-                "falls": int(sum(o.fell for o in outs)),
-                "median_drift_m": float(np.median([o.max_drift for o in outs])) if outs else None,
-                "stop_successes": int(sum(o.success for o in stops)),
-                "mean_iterations_per_call": float(np.mean(iters)) if iters else None,
-                "wall_s_per_run": float(np.mean(walls)) if walls else None,
-                "position_weight": a.position_weight,
-                "mpc_interval_s": 0.05,
-                "machine_load_1min": os.getloadavg()[0],
-                "wall_s": time.perf_counter() - t0,
-            }
-        )
-    )
+    if a.workers or a.scheduler:
+        from distributed import as_completed
+
+        from unicyclist.studies.campaign import dask_client
+
+        with dask_client(a.scheduler or None, a.workers or None) as client:
+            futs = [client.submit(one_run, k, s, *args, figure(k, s), pure=False)
+                    for k, s in jobs]  # fmt: skip
+            for f in as_completed(futs):
+                rows.append(f.result())
+                print(json.dumps(rows[-1]), flush=True)
+    else:
+        for k, s in jobs:
+            rows.append(one_run(k, s, *args, figure(k, s)))
+            print(json.dumps(rows[-1]), flush=True)
+    print(json.dumps({**summarise(rows, a.duration), "method": a.method,
+                      "compiled": not a.interpreted, "position_weight": a.position_weight,
+                      "workers": a.workers or None, "wall_s": time.perf_counter() - t0}))  # fmt: skip
 
 
 if __name__ == "__main__":
