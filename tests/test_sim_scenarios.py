@@ -98,8 +98,11 @@ def test_unknown_scenario_and_plant():
 def test_cli_list(capsys):
     assert main(["simulate", "--list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == len(scenarios.names())
+    from unicyclist.cli.simulate_station import NAMES
+
+    assert len(lines) == len(scenarios.names()) + len(NAMES)  # + the station scenarios
     assert lines[0].startswith("fig-3.5.2.2 ")
+    assert lines[-1].startswith("stop-and-hold ")
 
 
 def test_cli_writes_figures_and_data(tmp_path, capsys):
