@@ -10,7 +10,7 @@ ends with one line of JSON::
 contact point within 0.5 m of its start; ``max_drift_m`` the largest drift over those
 runs; ``solve_ms_per_sample`` the median wall time of one MPC step (the first,
 converged, solve of each run excluded; it is reported apart). Each run also prints one
-JSON line as it ends. A 60 s run takes minutes in Python; use ``--runs`` and
+JSON line as it ends. A 60 s run takes tens of seconds of one core; use ``--runs`` and
 ``--duration`` to bound it, e.g.::
 
     nice -n 10 python benchmarks/station.py --runs 10 --duration 60 --stop-runs 3

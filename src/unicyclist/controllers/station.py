@@ -3,8 +3,8 @@
 :class:`StationKeeper` runs every sample period ``T`` of the loop: the EKF of
 :mod:`unicyclist.controllers.ekf` predicts over the last sample with the torques it
 commanded and corrects with the new measurements; every ``interval / T`` samples the
-MPC of :mod:`unicyclist.controllers.nmpc` (converged IPOPT solves, or one real-time
-Gauss-Newton iteration) plans from the estimate and its first torque is held until the
+MPC of :mod:`unicyclist.controllers.nmpc` (damped real-time Gauss-Newton iterations
+from the previous plan, or IPOPT solves to convergence) plans from the estimate and its first torque is held until the
 next plan. The command is applied at the sample instant it was computed for (no
 computation delay is modelled; the solve times are recorded and reported instead).
 
@@ -103,7 +103,7 @@ class StationKeeper:
     mpc
         MPC settings; ``mpc.interval`` must be a whole number of sample periods.
     method
-        ``"rti"`` (one Gauss-Newton iteration per plan, real-time) or ``"ipopt"``
+        ``"rti"`` (real-time Gauss-Newton iterations from the previous plan) or ``"ipopt"``
         (each plan solved to convergence).
     plan
         The reference (default :func:`hold_here`).
