@@ -83,7 +83,7 @@ class MPCSettings:
     rti_damping: float = 0.7
     """Fraction of each Gauss-Newton step taken. Full steps alternate between two plans
     here (roll answers the torques only at second order, which the Gauss-Newton model
-    of the cost misses); a damped step converges to IPOPT's optimum."""
+    of the cost misses); damped steps converge to an optimum of the exact problem."""
     tol: float = 1e-5
     """IPOPT convergence tolerance."""
     compiled: bool | str = False
