@@ -35,6 +35,7 @@ def envelope_spec(
     seed: int = 1,
     chunk: int = 100,
     duration: float | None = None,
+    top_speeds: bool = False,
 ) -> str:
     """The campaign spec (TOML text) riding envelope ``env`` on robot ``params``.
 
@@ -55,6 +56,9 @@ def envelope_spec(
         As in any campaign spec.
     duration
         Ride length, s (default: the envelope's).
+    top_speeds
+        Also enforce the motors' top speeds, where given, as their torque-speed lines
+        (the spec's ``actuators.speed_limits``).
 
     Returns
     -------
@@ -84,7 +88,7 @@ def envelope_spec(
         f"duration = {float(T)!r}",
         'sensors = "thesis"',
         f'actuators = {{ preset = "thesis", limits = {{ Gamma_w = {motors.wheel_peak!r}, '
-        f"Gamma_t = {motors.turntable_peak!r} }} }}",
+        f"Gamma_t = {motors.turntable_peak!r} }}{_speed_limits(motors) if top_speeds else ''} }}",
         f"chunk = {chunk}",
         "",
         "[vary]",
@@ -110,3 +114,10 @@ def envelope_spec(
         f"settle_time = {float(env.settle_window)!r}",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _speed_limits(motors: MotorLimits) -> str:
+    """The motors' finite top speeds as a campaign ``speed_limits`` entry ('' if none)."""
+    top = {"Gamma_w": motors.wheel_speed_max, "Gamma_t": motors.turntable_speed_max}
+    given = ", ".join(f"{k} = {v!r}" for k, v in top.items() if math.isfinite(v))
+    return f", speed_limits = {{ {given} }}" if given else ""
