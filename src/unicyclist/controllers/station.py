@@ -3,8 +3,8 @@
 :class:`StationKeeper` runs every sample period ``T`` of the loop: the EKF of
 :mod:`unicyclist.controllers.ekf` predicts over the last sample with the torques it
 commanded and corrects with the new measurements; every ``interval / T`` samples the
-MPC of :mod:`unicyclist.controllers.nmpc` (converged IPOPT solves, or one real-time
-Gauss-Newton iteration) plans from the estimate and its first torque is held until the
+MPC of :mod:`unicyclist.controllers.nmpc` (damped real-time Gauss-Newton iterations
+from the previous plan, or IPOPT solves to convergence) plans from the estimate and its first torque is held until the
 next plan. The command is applied at the sample instant it was computed for (no
 computation delay is modelled; the solve times are recorded and reported instead).
 
@@ -103,7 +103,7 @@ class StationKeeper:
     mpc
         MPC settings; ``mpc.interval`` must be a whole number of sample periods.
     method
-        ``"rti"`` (one Gauss-Newton iteration per plan, real-time) or ``"ipopt"``
+        ``"rti"`` (real-time Gauss-Newton iterations from the previous plan) or ``"ipopt"``
         (each plan solved to convergence).
     plan
         The reference (default :func:`hold_here`).
@@ -145,7 +145,8 @@ class StationKeeper:
             raise ControllerError(f"MPC method {method!r}: expected 'rti' or 'ipopt'")
         self.method = method
         meas = {k: float(sensors.noise_std.get(k, 0.0)) for k in MEASURED_STATES}
-        self.ekf = StationEKF(params, sample_period, meas, kinematic_friction, ekf)
+        self.ekf = StationEKF(params, sample_period, meas, kinematic_friction, ekf,
+                              compiled=ms.compiled)  # fmt: skip
         self.meas_idx = np.array([_I[k] for k in MEASURED_STATES])
         self.plan = plan or hold_here()
         self.T = sample_period
@@ -199,4 +200,6 @@ class StationKeeper:
             "estimates": np.array(self.estimates),
             "failures": self.failures,
             "cold_starts": getattr(self.mpc, "cold_starts", len(self.solve_seconds)),
+            "ipopt_solves": getattr(self.mpc, "ipopt_solves", len(self.solve_seconds)),
+            "iterations": np.array(getattr(self.mpc, "iterations", []), dtype=int),
         }

@@ -44,6 +44,7 @@ SECTIONS: list[str] = [
     "robustness",
     "robust_riding",
     "your_robot",
+    "station",
 ]
 
 
