@@ -347,7 +347,7 @@ def run_module(
     original = target.read_text()
     # baseline: the unmutated (re-printed) module must pass, and gives the time limit
     _write(target, ast.unparse(ast.parse(original)))
-    if env_extra or not hasattr(os, "fork"):  # settings read at import: fresh processes
+    if not hasattr(os, "fork"):  # fresh interpreters where there is no fork
 
         def run(timeout: float) -> tuple[str, float, str]:
             return _run_tests(scratch, tests, env_extra, timeout)
@@ -390,6 +390,47 @@ def run_module(
     return counts, survivors, stale
 
 
+def _report(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **kw) -> dict:
+    c, survivors, stale = run_module(key, cfg, equivalent, scratch, **kw)
+    for m in survivors:
+        print(f"  SURVIVED {m.ident}  L{m.line}: {m.before} -> {m.after}")
+    for s in stale:
+        print(f"  note: {s} is listed as equivalent but was killed")
+    print(
+        f"  {key}: {c['mutants']} mutants, {c['killed']} killed ({c['timeout']} by time "
+        f"limit), {c['equivalent']} equivalent, {c['survived']} survived, score "
+        f"{_score(c):.3f} ({c['seconds']} s; tests {c['baseline_s']} s per run)",
+        flush=True,
+    )
+    return c
+
+
+def _isolated(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **kw) -> dict:
+    """:func:`_report` in a forked child of this still light process, so that each
+    module's settings (``env``, read by numba at import) and imports start afresh."""
+    if not hasattr(os, "fork"):
+        return _report(key, cfg, equivalent, scratch, **kw)
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
+        out = Path(f.name)
+    sys.stdout.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.environ.update({k: str(v) for k, v in cfg.get("env", {}).items()})
+            out.write_text(json.dumps(_report(key, cfg, equivalent, scratch, **kw)))
+            code = 0
+        finally:
+            sys.stdout.flush()
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    text = out.read_text()
+    out.unlink()
+    if os.waitstatus_to_exitcode(status) != 0 or not text:
+        raise SystemExit(f"{key}: the mutation run failed")
+    return json.loads(text)
+
+
 def _score(c: dict) -> float:
     return (c["killed"] + c["equivalent"]) / c["mutants"] if c["mutants"] else 1.0
 
@@ -418,21 +459,12 @@ def main(argv: list[str] | None = None) -> int:
     per_module = {}
     tmp = tempfile.TemporaryDirectory(prefix="unicyclist-mutation-")
     scratch = Path(tmp.name)
-    shutil.copytree(ROOT / "src", scratch / "src", ignore=shutil.ignore_patterns("*.egg-info"))
+    shutil.copytree(
+        ROOT / "src", scratch / "src", ignore=shutil.ignore_patterns("*.egg-info", "__pycache__")
+    )
     for k in keys:
         print(f"== {k} ({config[k]['path']}; tests: {' '.join(config[k]['tests'])})", flush=True)
-        c, survivors, stale = run_module(k, config[k], equivalent, scratch, fresh=args.fresh,
-                                         verbose=args.verbose)  # fmt: skip
-        for m in survivors:
-            print(f"  SURVIVED {m.ident}  L{m.line}: {m.before} -> {m.after}")
-        for s in stale:
-            print(f"  note: {s} is listed as equivalent but was killed")
-        print(
-            f"  {k}: {c['mutants']} mutants, {c['killed']} killed ({c['timeout']} by time "
-            f"limit), {c['equivalent']} equivalent, {c['survived']} survived, score "
-            f"{_score(c):.3f} ({c['seconds']} s; tests {c['baseline_s']} s per run)",
-            flush=True,
-        )
+        c = _isolated(k, config[k], equivalent, scratch, fresh=args.fresh, verbose=args.verbose)
         per_module[k] = round(_score(c), 4)
         for f in total:
             total[f] += c[f]

@@ -67,6 +67,9 @@ def test_full_state_space_and_defaults():
     assert list(sys.output_labels) == list(states.FULL_STATES)
     assert sys.name == "unicycle"
     # the default operating point is at rest
+    at_rest = linear.full(ROBOT)
+    np.testing.assert_array_equal(at_rest.A, linear.full_matrices(ROBOT, 0.0, 0.0).A)
+    np.testing.assert_array_equal(at_rest.B, linear.full_matrices(ROBOT, 0.0, 0.0).B)
     rest = linear.full_matrices(ROBOT)
     assert rest.K[1, 3] == 0.0 and rest.K[3, 5] == 0.0 and rest.K[5, 3] == 0.0
 

@@ -24,7 +24,8 @@ def _sample(x, quant, noise=None):
     x = np.asarray(x, float)
     y = np.empty(x.size)
     std = np.zeros(x.size) if noise is None else np.asarray(noise, float)
-    engine._sample.py_func(x, np.arange(x.size), std, np.asarray(quant, float), y)
+    sample = getattr(engine._sample, "py_func", engine._sample)  # also without the JIT
+    sample(x, np.arange(x.size), std, np.asarray(quant, float), y)
     return y
 
 
