@@ -21,8 +21,9 @@ Usage (long: run it by hand, not in CI; run it niced on a shared machine)::
     nice -n 10 python benchmarks/mutation.py params linear   # some modules (config keys)
     python benchmarks/mutation.py --list params              # the mutants, not run
 
-Results are cached in ``.mutation-cache/`` by mutant, module source and test files, so a
-rerun only runs what changed (``--fresh`` ignores the cache). The last line printed is
+Results are cached in ``.mutation-cache/`` by mutant and test files, so a rerun only runs
+what changed (``--fresh`` ignores the cache; ``--keep-killed``, while tests are being
+added, keeps the kills found with older test files and reruns only the survivors). The last line printed is
 one line of JSON ``{"mutants", "killed", "equivalent", "survived", "score", ...}`` with
 ``score = (killed + equivalent) / mutants``.
 """
@@ -203,8 +204,11 @@ def _short(text: str) -> str:
     return first if len(first) <= 90 and "\n" not in text else first[:87] + "..."
 
 
-def mutants(module: str, path: Path, skip_functions: set[str]) -> list[Mutant]:
-    """Every mutant of the file ``path`` (``module`` names it in the identifiers)."""
+def mutants(
+    module: str, path: Path, skip_functions: set[str], only_functions: set[str] | None = None
+) -> list[Mutant]:
+    """Every mutant of the file ``path`` (``module`` names it in the identifiers), in
+    the functions ``only_functions`` (top-level names) where that is given."""
     text = path.read_text()
     tree = ast.parse(text)
     skip = _skipped_nodes(tree, skip_functions)
@@ -214,6 +218,10 @@ def mutants(module: str, path: Path, skip_functions: set[str]) -> list[Mutant]:
     out: list[Mutant] = []
     for node in ast.walk(tree):
         if id(node) in skip or getattr(node, "lineno", None) in no_lines:
+            continue
+        if only_functions is not None and scopes.get(id(node), "").split(".")[0] not in (
+            only_functions
+        ):
             continue
         for opname, new in _changes(node):
             before = ast.unparse(node)
@@ -238,6 +246,13 @@ def _write(path: Path, text: str) -> None:
         pyc.unlink()
     _write.stamp = getattr(_write, "stamp", int(time.time())) + 2  # type: ignore[attr-defined]
     os.utime(path, (_write.stamp, _write.stamp))  # type: ignore[attr-defined]
+
+
+def _mutants_of(key: str, cfg: dict) -> list[Mutant]:
+    only = cfg.get("only_functions")
+    return mutants(
+        key, ROOT / cfg["path"], set(cfg.get("skip_functions", [])), set(only) if only else None
+    )
 
 
 def _digest(*paths: Path) -> str:
@@ -330,14 +345,20 @@ class _ForkRunner:
 
 
 def run_module(
-    key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, *, fresh: bool, verbose: bool
+    key: str,
+    cfg: dict,
+    equivalent: dict[str, str],
+    scratch: Path,
+    *,
+    fresh: bool,
+    verbose: bool,
+    keep_killed: bool = False,
 ):
     """Run every mutant of one configured module; returns its counts and survivors."""
     rel = cfg["path"]
     tests = [*cfg["tests"], *cfg.get("pytest_args", [])]
     env_extra = {k: str(v) for k, v in cfg.get("env", {}).items()}
-    src = ROOT / rel
-    ms = mutants(key, src, set(cfg.get("skip_functions", [])))
+    ms = _mutants_of(key, cfg)
     test_paths = [ROOT / t.split("::")[0] for t in cfg["tests"]] + [ROOT / "tests" / "conftest.py"]
     tdig = _digest(*sorted(set(test_paths)))
     CACHE.mkdir(exist_ok=True)
@@ -361,15 +382,18 @@ def run_module(
     survivors, stale = [], []
     t_mod = time.perf_counter()
     for m in ms:
-        ck = hashlib.sha1(f"{m.source}|{tdig}|{tests}|{env_extra}".encode()).hexdigest()
-        if ck in cache:
-            status = cache[ck]
+        ck = hashlib.sha1(f"{m.source}|{tests}|{env_extra}".encode()).hexdigest()
+        hit = cache.get(ck)
+        if isinstance(hit, dict) and (
+            hit["tests"] == tdig or (keep_killed and hit["status"] != "survived")
+        ):
+            status = hit["status"]
         else:
             _write(target, m.source)
             status, dt, _ = run(limit)
             if verbose:
                 print(f"  ({dt:.1f} s)", end="")
-            cache[ck] = status
+            cache[ck] = {"status": status, "tests": tdig}
             cache_file.write_text(json.dumps(cache))
         counts["mutants"] += 1
         if status in ("killed", "timeout"):
@@ -440,6 +464,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("modules", nargs="*", help="config keys (default: all, in config order)")
     ap.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     ap.add_argument("--fresh", action="store_true", help="ignore cached outcomes")
+    ap.add_argument(
+        "--keep-killed",
+        action="store_true",
+        help="while adding tests: reuse cached kills from older test files, rerun the rest",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="one line per mutant")
     args = ap.parse_args(argv)
     config = tomllib.loads(CONFIG.read_text())["modules"]
@@ -452,7 +481,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown module {unknown[0]!r}; configured: {', '.join(config)}")
     if args.list:
         for k in keys:
-            for m in mutants(k, ROOT / config[k]["path"], set(config[k].get("skip_functions", []))):
+            for m in _mutants_of(k, config[k]):
                 print(f"{m.ident}  L{m.line}: {m.before} -> {m.after}")
         return 0
     total = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
@@ -464,7 +493,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     for k in keys:
         print(f"== {k} ({config[k]['path']}; tests: {' '.join(config[k]['tests'])})", flush=True)
-        c = _isolated(k, config[k], equivalent, scratch, fresh=args.fresh, verbose=args.verbose)
+        c = _isolated(
+            k,
+            config[k],
+            equivalent,
+            scratch,
+            fresh=args.fresh,
+            verbose=args.verbose,
+            keep_killed=args.keep_killed,
+        )
         per_module[k] = round(_score(c), 4)
         for f in total:
             total[f] += c[f]

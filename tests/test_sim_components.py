@@ -337,3 +337,27 @@ def test_torque_step_above_stiction_breaks_away_at_that_sample(integrator, sign)
     slipping = t > 0.5 + 1e-9
     np.testing.assert_allclose(r.friction_torque[slipping], -sign * Fk, atol=1e-12)
     assert set(r.friction_mode[slipping].tolist()) == {2 if sign > 0 else 3}
+
+
+def test_controller_state_and_commands_are_recorded_per_sample():
+    """A summing controller z_{k+1} = z_k + y_k, u_k = 0.5 z_k + 2 y_k on a still plant
+    x = 0.25: z_k = 0.25 k and u_k = 0.125 k + 0.5, recorded at every sample instant."""
+    still = plants.linear_plant([[0.0]], [[0.0]], ("x",), ("u",))
+    ctrl = controllers.LinearController(
+        name="sum",
+        Phi=np.array([[1.0]]),
+        Gamma=np.array([[1.0]]),
+        C=np.array([[0.5]]),
+        D=np.array([[2.0]]),
+        input_names=("x",),
+        output_names=("u",),
+        state_names=("z",),
+        sample_period=0.01,
+    )
+    r = loop.simulate(loop.prepare(still, ctrl, 0.1, initial={"x": 0.25}))
+    k = np.arange(11)
+    np.testing.assert_allclose(r.estimate("z"), 0.25 * k, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.torque("u", commanded=True), 0.125 * k + 0.5, atol=1e-15)
+    np.testing.assert_allclose(r.torque("u"), 0.125 * k + 0.5, atol=1e-15)
+    np.testing.assert_array_equal(r.friction_torque, 0.0)
+    np.testing.assert_array_equal(r.friction_mode, 0)
