@@ -418,11 +418,14 @@ def discrete_kalman(
 
 
 def equivalent_continuous(z: ArrayLike, T: float) -> NDArray[np.complex128]:
-    """Map z-plane eigenvalues to the s-plane, ``s = log(z) / T`` (principal branch)."""
+    """Map z-plane eigenvalues to the s-plane, ``s = log(z) / T`` (principal branch); a
+    pole at z = 0 (deadbeat) maps to ``-inf + 0j``."""
     t = check_sample_period(T)
     zz = np.asarray(z, dtype=complex)
     with np.errstate(divide="ignore"):
-        return np.log(zz) / t
+        s = np.log(zz)
+    # real and imaginary parts apart: complex division of -inf by T gives -inf + nan j
+    return np.asarray(s.real / t + 1j * (s.imag / t), dtype=complex)
 
 
 def spectral_radius(A: ArrayLike) -> float:
