@@ -47,7 +47,9 @@ def test_lqr_poles_sorted_and_two_inputs():
 
 def test_lqr_refuses_an_uncontrollable_unstable_mode():
     A = np.diag([-1.0, 0.5])
-    with pytest.raises(DesignError, match=r"LQR for the roll loop: the mode at s = 0.5\+0j is not "):
+    with pytest.raises(
+        DesignError, match=r"LQR for the roll loop: the mode at s = 0.5\+0j is not "
+    ):
         lqr_mod.lqr(A, [[1.0], [0.0]], np.eye(2), 1.0, what="roll loop")
     with pytest.raises(DesignError, match=r"the mode at s = 0\+0j is not controllable"):
         lqr_mod.lqr(np.diag([-1.0, 0.0]), [[1.0], [0.0]], np.eye(2), 1.0)
