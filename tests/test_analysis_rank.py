@@ -315,3 +315,145 @@ def test_roll_critical_speed_closed_form(thesis):
     # a13 a31 = -K_psi I2_W / (J_phi (I3_W + I3_F)); a12 = K_phi / J_phi
     expected = np.sqrt(k_phi * (p.I3_W + p.I3_F) / (k_psi * p.I2_W))
     assert analysis.roll_critical_speed(p) == pytest.approx(expected, rel=1e-12)
+
+
+def test_eigenvector_phase_is_fixed_for_real_and_complex_modes():
+    # LAPACK returns [[-0.82, -0.42], [0.57, -0.91]] here: dominant entries negative
+    es = analysis.eigenstructure(np.array([[1.0, 2.0], [3.0, 4.0]]))
+    for j in range(2):
+        v = es.vectors[:, j]
+        k = int(np.argmax(np.abs(v)))
+        assert v[k].real > 0 and v[k].imag == 0.0
+    # a rotation: LAPACK makes the second entry real; the first is as large
+    es = analysis.eigenstructure(np.array([[0.0, -2.0], [2.0, 0.0]]))
+    for j in range(2):
+        v = es.vectors[:, j]
+        k = int(np.argmax(np.abs(v)))
+        assert v[k].real > 0 and abs(v[k].imag) < 1e-15
+        assert np.linalg.norm(v) == pytest.approx(1.0)
+
+
+def test_modal_test_defaults_and_multi_input_naive_test():
+    m = analysis.ModalTest(eigenvalue=1.0, multiplicity=1, geometric_multiplicity=1, rank=2,
+                           controllable=True)  # fmt: skip
+    assert m.naive_input_coupling == 0.0
+    A = np.diag([-1.0, 2.0])
+    assert analysis.modal_controllability_naive(A, [[1.0, 0.0], [0.0, 1.0]])
+    assert not analysis.modal_controllability_naive(A, [[1.0, 0.0], [0.0, 0.0]])
+
+
+def test_frequency_search_ranges():
+    # the crossover is searched in [1e-3, 1e3] rad/s and the bandwidth in [1e-6, 1e4]
+    assert analysis.crossover_frequency(control.tf([0.5], [1.0, 0.0])) == pytest.approx(0.5)
+    assert np.isnan(analysis.crossover_frequency(control.tf([1000.5], [1.0, 0.0])))
+    assert np.isnan(analysis.crossover_frequency(control.tf([5e-4], [1.0, 0.0])))
+    # a crossing in the last grid interval [1e3 x 10^(-6/3999), 1e3] is still bracketed
+    assert analysis.crossover_frequency(control.tf([998.0], [1.0, 0.0])) == pytest.approx(998.0)
+    wc = 10000.5 / np.sqrt(10**0.3 - 1)  # -3 dB at 10000.5 rad/s: beyond the range
+    assert analysis.bandwidth(control.tf([1.0], [1.0 / wc, 1.0])) == float("inf")
+    wc = 9999.5 / np.sqrt(10**0.3 - 1)
+    assert analysis.bandwidth(control.tf([1.0], [1.0 / wc, 1.0])) == pytest.approx(9999.5)
+
+
+def test_root_locus_needs_one_input_and_one_output():
+    for B, C in ((np.eye(2), np.ones((1, 2))), (np.ones((2, 1)), np.eye(2))):
+        sys = control.ss(-np.eye(2), B, C, np.zeros((C.shape[0], B.shape[1])))
+        with pytest.raises(ModelError, match="single-input single-output"):
+            analysis.root_locus(sys, [1.0])
+
+
+def test_naive_test_threshold_floor_is_one():
+    # couplings |w_i^H b| are |b_i| for a diagonal A; the threshold is tol x max(1, max|b|)
+    assert analysis.modal_controllability_naive(np.diag([-1.0, 2.0]), [[1.0], [1.5e-9]])
+    assert not analysis.modal_controllability_naive(np.diag([-1.0, 2.0]), [[1.0], [0.5e-9]])
+
+
+def test_transmission_zeros_keeps_distinct_common_zeros_and_is_scale_free():
+    # d = (s + 1)(s + 2)(s + 4) = s^3 + 7 s^2 + 14 s + 8; both outputs carry (s - 1)(s - 1.5)
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-8.0, -14.0, -7.0]])
+    b = np.array([[0.0], [0.0], [1.0]])
+    C = np.array([[1.5, -2.5, 1.0], [3.0, -5.0, 2.0]])
+    tall = control.ss(A, b, C, np.zeros((2, 1)))
+    np.testing.assert_allclose(analysis.transmission_zeros(tall).real, [1.0, 1.5], atol=1e-6)
+    # the "no common zero" tall system of test_analysis, scaled down a thousandfold
+    A2 = np.array([[0.0, 1.0], [-1.0, -2.0]])
+    for eps in (1e-3, 1.0, 1e3):
+        none = control.ss(eps * A2, eps * np.array([[0.0], [1.0]]),
+                          eps * np.array([[-2.0, 1.0], [5.0, 1.0]]), np.zeros((2, 1)))  # fmt: skip
+        assert analysis.transmission_zeros(none).size == 0
+
+
+def test_factored_tf_defaults_and_to_tf_with_zeros():
+    tf = analysis.FactoredTF(2.0, np.array([-1.0 + 0j]), np.array([-4.0 + 0j]))
+    assert tf.cancelled.size == 0
+    t = tf.to_tf()
+    assert complex(np.squeeze(t(0.0))) == pytest.approx(2.0 * 1.0 / 4.0)
+    assert complex(np.squeeze(t(1.0))) == pytest.approx(2.0 * 2.0 / 5.0)
+    # complex pairs with a small imaginary part are quadratic factors, not real ones
+    slow = analysis.FactoredTF(1.0, np.zeros(0, complex), np.array([-1 + 0.5j, -1 - 0.5j]))
+    assert str(slow) == "1 1 / (s^2+2s+1.25)"
+
+
+def test_siso_tf_picks_the_channel_and_static_systems():
+    A = np.diag([-1.0, -2.0])
+    B = np.eye(2)
+    C = np.array([[1.0, 0.0], [0.0, 3.0]])
+    D = np.array([[0.0, 0.5], [0.25, 0.0]])
+    sys = control.ss(A, B, C, D, inputs=["u0", "u1"], outputs=["y0", "y1"])
+    tf = analysis.siso_tf(sys, "u1")  # output defaults to the first, y0: the feedthrough 0.5
+    assert tf.gain == 0.5 and tf.poles.size == 0
+    tf = analysis.siso_tf(sys, 0, 0)  # 1 / (s + 1)
+    np.testing.assert_allclose(tf.poles, [-1.0]) and tf.gain == pytest.approx(1.0)
+    static = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[2.0]])
+    tf = analysis.siso_tf(static)
+    assert tf.gain == 2.0 and tf.poles.size == 0 and tf.zeros.size == 0
+    zero = control.ss(A, [[1.0], [0.0]], [[0.0, 1.0]], 0)
+    tf = analysis.siso_tf(zero)
+    assert tf.zeros.size == 0 and tf.poles.size == 0
+
+
+def test_siso_tf_cancels_the_matching_pole_not_the_nearest_mirror():
+    # 1/(s - 1) realised with an unobservable mode at -1: the zero at -1 cancels the pole
+    # at -1 (the pole at +1 is the one nearest to -z)
+    tf = analysis.siso_tf(control.ss(np.diag([-1.0, 1.0]), [[1.0], [1.0]], [[0.0, 1.0]], 0))
+    np.testing.assert_allclose(tf.poles, [1.0]) and tf.zeros.size == 0
+    np.testing.assert_allclose(tf.cancelled, [-1.0])
+
+
+@pytest.mark.parametrize(
+    ("pole", "gap", "cancelled"),
+    [(-100.0, 5e-5, True), (-100.0, 5e-3, False), (-1.0, 1.5e-6, False), (-1.0, 0.5e-6, True)],
+)
+def test_siso_tf_cancellation_tolerance_is_relative_above_one(pole, gap, cancelled):
+    # (s - z) / ((s - pole)(s + 4)) with z = pole - gap: cancelled when
+    # gap <= 1e-6 x max(1, |z|)
+    z = pole - gap
+    A = np.diag([pole, -4.0])
+    r1 = (pole - z) / (pole + 4.0)
+    r2 = (-4.0 - z) / (-4.0 - pole)
+    tf = analysis.siso_tf(control.ss(A, [[1.0], [1.0]], [[r1, r2]], 0))
+    assert (tf.cancelled.size == 1) is cancelled
+
+
+def test_bandwidth_reference_and_first_bracket():
+    # the reference level is |T| at the lowest frequency of the search (1e-6 rad/s)
+    wc = 1e-5
+    lp = control.tf([1.0], [1.0 / wc, 1.0])
+    ref_db = -10 * np.log10(1 + (1e-6 / wc) ** 2)
+    expected = wc * np.sqrt(10 ** (-(ref_db - 3.0) / 10) - 1)
+    assert analysis.bandwidth(lp) == pytest.approx(expected, rel=1e-9)
+    # a drop reached at the second grid point: bracketed by the first two
+    w1 = 10 ** (-6 + 10 / 3999)
+    bw = analysis.bandwidth(control.tf([1.0], [1.0, 1.0]), drop_db=-2e-14)
+    assert 1e-6 <= bw <= w1
+
+
+def test_roll_critical_speed_below_one_rad_s(thesis):
+    # a heavy wheel (I2_W large) stabilises the roll already at slow speed
+    p = thesis.replace(I1_W=200.0, I2_W=400.0, I3_W=200.0)
+    rw = p.r_w
+    k_phi = (p.m_w * rw + p.m_f * (rw + p.r_f) + p.m_t * (rw + p.l_t)) * p.g
+    k_psi = p.m_w * rw**2 + p.m_f * rw * (rw + p.r_f) + p.m_t * rw * (rw + p.l_t) + p.I2_W
+    expected = np.sqrt(k_phi * (p.I3_W + p.I3_F) / (k_psi * p.I2_W))
+    assert expected < 1.0
+    assert analysis.roll_critical_speed(p) == pytest.approx(expected, rel=1e-12)
