@@ -488,9 +488,9 @@ def main(argv: list[str] | None = None) -> int:
     per_module = {}
     tmp = tempfile.TemporaryDirectory(prefix="unicyclist-mutation-")
     scratch = Path(tmp.name)
-    shutil.copytree(
-        ROOT / "src", scratch / "src", ignore=shutil.ignore_patterns("*.egg-info", "__pycache__")
-    )
+    # the numba caches come along (copy2 keeps the time stamps they are keyed on): the
+    # compiled controller steps (cfunc) load from them even with NUMBA_DISABLE_JIT set
+    shutil.copytree(ROOT / "src", scratch / "src", ignore=shutil.ignore_patterns("*.egg-info"))
     for k in keys:
         print(f"== {k} ({config[k]['path']}; tests: {' '.join(config[k]['tests'])})", flush=True)
         c = _isolated(
