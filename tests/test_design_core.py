@@ -187,3 +187,64 @@ def test_poles_sorted_by_real_part_then_imaginary():
                      np.zeros((3, 1)), np.eye(3), 0)  # fmt: skip
     np.testing.assert_allclose(loops.poles(sys), [-1.0, -2j, 2j], atol=1e-12)
     assert not loops.is_stable(sys)
+
+
+def test_close_loop_mimo_against_its_equations():
+    """Two measured outputs, two driven inputs, a reference and an external input; three
+    plant outputs from two states: the closed loop's derivatives and outputs at random
+    points are those of the plant and compensator equations evaluated by hand."""
+    rng = np.random.default_rng(5)
+    Ap, Bp = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
+    Cp = rng.normal(size=(3, 2))
+    plant = control.ss(Ap, Bp, Cp, np.zeros((3, 3)), states=["x1", "x2"],
+                       inputs=["u1", "F", "u2"], outputs=["y1", "y2", "y3"], name="p")  # fmt: skip
+    Ak, Bk = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
+    Ck, Dk = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
+    comp = control.ss(Ak, Bk, Ck, Dk, states=["k1", "k2"], inputs=["y3", "r", "y1"],
+                      outputs=["u2", "u1"], name="k")  # fmt: skip
+    cl = loops.close_loop(plant, comp)
+    assert list(cl.input_labels) == ["r", "F"]
+    assert list(cl.output_labels) == ["y1", "y2", "y3", "u2", "u1"]
+    for _ in range(3):
+        x, xk = rng.normal(size=2), rng.normal(size=2)
+        r, F = rng.normal(), rng.normal()
+        y = Cp @ x
+        v = np.array([y[2], r, y[0]])  # compensator inputs in its order
+        u2, u1 = Ck @ xk + Dk @ v
+        xdot = Ap @ x + Bp @ np.array([u1, F, u2])
+        xkdot = Ak @ xk + Bk @ v
+        z = np.concatenate([x, xk])
+        w = np.array([r, F])
+        np.testing.assert_allclose(cl.A @ z + cl.B @ w, np.concatenate([xdot, xkdot]))
+        np.testing.assert_allclose(cl.C @ z + cl.D @ w, np.concatenate([y, [u2, u1]]))
+
+
+def test_is_stable_default_margin_is_zero():
+    slow = control.ss([[-0.5]], [[1.0]], [[1.0]], 0)
+    assert loops.is_stable(slow) and not loops.is_stable(control.ss([[0.0]], [[1.0]], [[1.0]], 0))
+
+
+def test_marginal_threshold_of_the_uncontrollable_mode():
+    # a mode at -1e-12 counts as marginal (not stable enough to leave alone)
+    A = np.diag([-1e-12, 1.0])
+    with pytest.raises(DesignError, match=r"is not controllable"):
+        lqr_mod.lqr(A, [[0.0], [1.0]], np.eye(2), [[1.0]])
+    with pytest.raises(DesignError, match=r"is not observable"):
+        kalman_mod.kalman(A, np.eye(2), [[0.0, 1.0]], np.eye(2), [[1.0]])
+
+
+def test_kalman_with_correlated_multi_input_noise():
+    A = np.array([[0.0, 1.0], [2.0, -1.0]])
+    G = np.array([[1.0, 0.0], [0.5, 2.0]])
+    Xi = np.array([[2.0, 0.5], [0.5, 1.0]])
+    C = np.eye(2)
+    V = np.diag([0.5, 4.0])
+    k = kalman_mod.kalman(A, G, C, Xi, V)
+    S = k.covariance
+    resid = A @ S + S @ A.T + G @ Xi @ G.T - S @ C.T @ np.linalg.inv(V) @ C @ S
+    np.testing.assert_allclose(resid, 0.0, atol=1e-9)
+    np.testing.assert_allclose(np.sort_complex(k.poles),
+                               np.sort_complex(np.linalg.eigvals(A - k.gain @ C)))  # fmt: skip
+    r = lqr_mod.lqr(A, G, np.eye(2), np.array([[1.0, 0.2], [0.2, 2.0]]))
+    np.testing.assert_allclose(np.sort_complex(r.poles),
+                               np.sort_complex(np.linalg.eigvals(A - G @ r.gain)))  # fmt: skip

@@ -166,6 +166,7 @@ def test_actuator_config_rules_and_arrays():
 def test_torque_from_ratings():
     assert ActuatorConfig.from_ratings(16.5, 0.0764) == pytest.approx(1.2606)
     assert type(ActuatorConfig.from_ratings(2, 3)) is float
+    assert ActuatorConfig.from_ratings(0.5, 0.25) == 0.125  # values below 1 are fine
     for bad in ((0.0, 1.0), (1.0, 0.0), (-1.0, 1.0), (1.0, -1.0)):
         with pytest.raises(SimulationError, match="must be positive"):
             ActuatorConfig.from_ratings(*bad)
