@@ -377,18 +377,18 @@ def test_transmission_zeros_keeps_distinct_common_zeros_and_is_scale_free():
     np.testing.assert_allclose(analysis.transmission_zeros(tall).real, [1.0, 1.5], atol=1e-6)
     # the "no common zero" tall system of test_analysis, scaled down a thousandfold
     A2 = np.array([[0.0, 1.0], [-1.0, -2.0]])
-    for eps in (1e-3, 1.0, 1e3):
+    for eps in (1e-4, 1.0, 1e4):
         none = control.ss(eps * A2, eps * np.array([[0.0], [1.0]]),
                           eps * np.array([[-2.0, 1.0], [5.0, 1.0]]), np.zeros((2, 1)))  # fmt: skip
         assert analysis.transmission_zeros(none).size == 0
 
 
 def test_factored_tf_defaults_and_to_tf_with_zeros():
-    tf = analysis.FactoredTF(2.0, np.array([-1.0 + 0j]), np.array([-4.0 + 0j]))
+    tf = analysis.FactoredTF(2.0, np.array([-3.0 + 0j]), np.array([-4.0 + 0j]))
     assert tf.cancelled.size == 0
-    t = tf.to_tf()
-    assert complex(np.squeeze(t(0.0))) == pytest.approx(2.0 * 1.0 / 4.0)
-    assert complex(np.squeeze(t(1.0))) == pytest.approx(2.0 * 2.0 / 5.0)
+    t = tf.to_tf()  # 2 (s + 3) / (s + 4)
+    assert complex(np.squeeze(t(0.0))) == pytest.approx(2.0 * 3.0 / 4.0)
+    assert complex(np.squeeze(t(1.0))) == pytest.approx(2.0 * 4.0 / 5.0)
     # complex pairs with a small imaginary part are quadratic factors, not real ones
     slow = analysis.FactoredTF(1.0, np.zeros(0, complex), np.array([-1 + 0.5j, -1 - 0.5j]))
     assert str(slow) == "1 1 / (s^2+2s+1.25)"
@@ -457,3 +457,12 @@ def test_roll_critical_speed_below_one_rad_s(thesis):
     expected = np.sqrt(k_phi * (p.I3_W + p.I3_F) / (k_psi * p.I2_W))
     assert expected < 1.0
     assert analysis.roll_critical_speed(p) == pytest.approx(expected, rel=1e-12)
+
+
+def test_transmission_zero_of_a_badly_scaled_tall_system():
+    # the common zero at 2 with one output 1e12 times the other: the Rosenbrock matrix's
+    # singular values span 1e12 .. 4 .. 2e-5 there; the rank test is relative to the largest
+    A = np.array([[0.0, 1.0], [-1.0, -2.0]])
+    C = np.array([[-2.0, 1.0], [-2e12, 1e12]])
+    sys = control.ss(A, [[0.0], [1.0]], C, np.zeros((2, 1)))
+    np.testing.assert_allclose(analysis.transmission_zeros(sys), [2.0], rtol=1e-6)
