@@ -45,6 +45,7 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = Path(__file__).with_name("mutation.toml")
@@ -142,6 +143,7 @@ def _scopes(tree: ast.Module) -> dict[int, str]:
 def _changes(node: ast.AST) -> list[tuple[str, ast.AST]]:
     """(operator name, mutated copy) for each single change of ``node`` itself."""
     out: list[tuple[str, ast.AST]] = []
+    new: Any
     if isinstance(node, ast.BinOp) and type(node.op) in _BINOP:
         new = copy.copy(node)
         new.op = _BINOP[type(node.op)]()
@@ -233,7 +235,8 @@ def mutants(
             mutated = _Replace(id(node), new).visit(tree)
             src = ast.unparse(mutated)
             _Replace(id(new), node).visit(tree)  # put the original node back
-            out.append(Mutant(ident, node.lineno, _short(before), _short(after), src))
+            line = getattr(node, "lineno", 0)
+            out.append(Mutant(ident, line, _short(before), _short(after), src))
     return out
 
 
@@ -378,7 +381,9 @@ def run_module(
     if status != "survived":
         raise SystemExit(f"{key}: the tests fail on the unmutated module: {tail}")
     limit = 3.0 * base_t + 20.0
-    counts = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0, "timeout": 0}
+    counts: dict[str, float] = {
+        "mutants": 0, "killed": 0, "equivalent": 0, "survived": 0, "timeout": 0
+    }  # fmt: skip
     survivors, stale = [], []
     t_mod = time.perf_counter()
     for m in ms:
