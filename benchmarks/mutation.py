@@ -356,8 +356,10 @@ def run_module(
     fresh: bool,
     verbose: bool,
     keep_killed: bool = False,
+    cached_only: bool = False,
 ):
-    """Run every mutant of one configured module; returns its counts and survivors."""
+    """Run every mutant of one configured module; returns its counts and survivors.
+    ``cached_only``: run nothing, count what the cache holds (``not_run``: the rest)."""
     rel = cfg["path"]
     tests = [*cfg["tests"], *cfg.get("pytest_args", [])]
     env_extra = {k: str(v) for k, v in cfg.get("env", {}).items()}
@@ -369,20 +371,23 @@ def run_module(
     cache = {} if fresh or not cache_file.exists() else json.loads(cache_file.read_text())
     target = scratch / rel
     original = target.read_text()
-    # baseline: the unmutated (re-printed) module must pass, and gives the time limit
-    _write(target, ast.unparse(ast.parse(original)))
-    if not hasattr(os, "fork"):  # fresh interpreters where there is no fork
+    run: Any = None
+    base_t = 0.0
+    if not cached_only:
+        # baseline: the unmutated (re-printed) module must pass, and gives the time limit
+        _write(target, ast.unparse(ast.parse(original)))
+        if not hasattr(os, "fork"):  # fresh interpreters where there is no fork
 
-        def run(timeout: float) -> tuple[str, float, str]:
-            return _run_tests(scratch, tests, env_extra, timeout)
-    else:
-        run = _ForkRunner(scratch, tests)
-    status, base_t, tail = run(1800.0)
-    if status != "survived":
-        raise SystemExit(f"{key}: the tests fail on the unmutated module: {tail}")
+            def run(timeout: float) -> tuple[str, float, str]:
+                return _run_tests(scratch, tests, env_extra, timeout)
+        else:
+            run = _ForkRunner(scratch, tests)
+        status, base_t, tail = run(1800.0)
+        if status != "survived":
+            raise SystemExit(f"{key}: the tests fail on the unmutated module: {tail}")
     limit = 3.0 * base_t + 20.0
     counts: dict[str, float] = {
-        "mutants": 0, "killed": 0, "equivalent": 0, "survived": 0, "timeout": 0
+        "mutants": 0, "killed": 0, "equivalent": 0, "survived": 0, "timeout": 0, "not_run": 0
     }  # fmt: skip
     survivors, stale = [], []
     t_mod = time.perf_counter()
@@ -393,6 +398,9 @@ def run_module(
             hit["tests"] == tdig or (keep_killed and hit["status"] != "survived")
         ):
             status = hit["status"]
+        elif cached_only:
+            counts["not_run"] += 1
+            continue
         else:
             _write(target, m.source)
             status, dt, _ = run(limit)
@@ -413,7 +421,8 @@ def run_module(
             survivors.append(m)
         if verbose:
             print(f"  {status:9s} {m.ident}  L{m.line}: {m.before} -> {m.after}", flush=True)
-    _write(target, original)
+    if not cached_only:
+        _write(target, original)
     counts["seconds"] = round(time.perf_counter() - t_mod, 1)
     counts["baseline_s"] = round(base_t, 1)
     return counts, survivors, stale
@@ -428,7 +437,8 @@ def _report(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **kw
     print(
         f"  {key}: {c['mutants']} mutants, {c['killed']} killed ({c['timeout']} by time "
         f"limit), {c['equivalent']} equivalent, {c['survived']} survived, score "
-        f"{_score(c):.3f} ({c['seconds']} s; tests {c['baseline_s']} s per run)",
+        f"{_score(c):.3f} ({c['seconds']} s; tests {c['baseline_s']} s per run)"
+        + (f"; {c['not_run']} not run yet" if c.get("not_run") else ""),
         flush=True,
     )
     return c
@@ -474,6 +484,11 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="while adding tests: reuse cached kills from older test files, rerun the rest",
     )
+    ap.add_argument(
+        "--cached-only",
+        action="store_true",
+        help="run nothing: the figures of the cached outcomes (a run cut short)",
+    )
     ap.add_argument("-v", "--verbose", action="store_true", help="one line per mutant")
     args = ap.parse_args(argv)
     config = tomllib.loads(CONFIG.read_text())["modules"]
@@ -490,6 +505,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{m.ident}  L{m.line}: {m.before} -> {m.after}")
         return 0
     total = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
+    not_run = 0
     per_module = {}
     tmp = tempfile.TemporaryDirectory(prefix="unicyclist-mutation-")
     scratch = Path(tmp.name)
@@ -506,12 +522,15 @@ def main(argv: list[str] | None = None) -> int:
             fresh=args.fresh,
             verbose=args.verbose,
             keep_killed=args.keep_killed,
+            cached_only=args.cached_only,
         )
         per_module[k] = round(_score(c), 4)
         for f in total:
             total[f] += c[f]
+        not_run += c.get("not_run", 0)
     tmp.cleanup()
-    print(json.dumps({**total, "score": round(_score(total), 4), "modules": per_module}))
+    extra = {"not_run": not_run} if not_run else {}
+    print(json.dumps({**total, "score": round(_score(total), 4), **extra, "modules": per_module}))
     return 0
 
 
