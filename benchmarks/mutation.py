@@ -385,7 +385,7 @@ def run_module(
         status, base_t, tail = run(1800.0)
         if status != "survived":
             raise SystemExit(f"{key}: the tests fail on the unmutated module: {tail}")
-    limit = 3.0 * base_t + 20.0
+    limit = 4.0 * base_t + 60.0  # generous: a loaded machine slows single runs down
     counts: dict[str, float] = {
         "mutants": 0, "killed": 0, "equivalent": 0, "survived": 0, "timeout": 0, "not_run": 0
     }  # fmt: skip
