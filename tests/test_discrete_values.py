@@ -239,3 +239,26 @@ def test_observer_compensator_matches_its_recursion(form):
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     with pytest.raises(DesignError, match=r"measured = \['a'\] must name all 2 states"):
         dd.observer_compensator(model, reg, kal, measured=["a"], output="u")
+
+
+def test_kalman_stabilising_check_and_multi_input_noise(thesis):
+    # a marginal mode the process noise does not excite: P = 0, M = 0, the pole stays at 1
+    with pytest.raises(DesignError, match=r"Kalman filter of the plant .*spectral radius 1 >= 1"):
+        dd.discrete_kalman([[0.0]], [[1.0]], [[1.0]], [[0.0]], [[1.0]], 0.1)
+    with pytest.raises(DesignError, match=r"spectral radius 1 >= 1"):
+        dd._check_stabilising(np.array([1.0 - 1e-12]), "x")  # at the margin: refused
+    # two correlated noise inputs: Qw = Gamma Xi_dt Gamma' as a full matrix product
+    A, _ = _plant()
+    B = np.array([[1.0, 0.0], [0.5, 2.0]])
+    Xi = np.array([[2.0, 0.5], [0.5, 1.0]])
+    C, V, T = np.eye(2), np.diag([0.5, 4.0]), 0.05
+    f = dd.discrete_kalman(A, B, C, Xi, V, T)
+    Phi, Gam = dd.zoh(A, B, T)
+    nz = dd.discrete_noise(B, C, Xi, V, T)
+    P = f.covariance
+    Qw = Gam @ (Xi * T) @ Gam.T
+    S = C @ P @ C.T + nz.sensor
+    resid = Phi @ P @ Phi.T - P + Qw - Phi @ P @ C.T @ np.linalg.solve(S, C @ P @ Phi.T)
+    np.testing.assert_allclose(resid, 0.0, atol=1e-9 * np.abs(P).max())
+    # the chapter 3 controller's default sample period is 10 ms (3.12)
+    assert dd.discrete_longitudinal(thesis).T == 0.01

@@ -362,3 +362,24 @@ def test_controller_state_and_commands_are_recorded_per_sample():
     np.testing.assert_allclose(r.torque("u"), 0.125 * k + 0.5, atol=1e-15)
     np.testing.assert_array_equal(r.friction_torque, 0.0)
     np.testing.assert_array_equal(r.friction_mode, 0)
+
+
+def test_breakaway_between_sample_instants_is_located():
+    """A lagged motor torque 0.5 (1 - exp(-t / 0.05)) passes the stiction 0.375 at
+    t = 0.05 ln 4 = 69.3 ms, inside the sample interval [60, 70] ms: the breakaway is
+    found there, not at the next sample instant."""
+    ctrl = controllers.zero_controller(["Gamma"], 0.01)
+    sim = loop.prepare(
+        YAW,
+        ctrl,
+        0.2,
+        feedforward={"Gamma": 0.5},
+        friction=YawFriction(0.25, 0.375),
+        actuators=ActuatorConfig(time_constants={"Gamma": 0.05}),
+    )
+    r = loop.simulate(sim)
+    assert [e.kind for e in r.events] == ["breakaway"]
+    assert r.events[0].time == pytest.approx(0.05 * math.log(4.0), abs=1e-6)
+    stuck = r.time < 0.069
+    np.testing.assert_array_equal(r.state("psi_dot")[stuck], 0.0)
+    assert np.all(r.state("psi_dot")[r.time >= 0.07] > 0)
