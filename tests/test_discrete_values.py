@@ -262,3 +262,19 @@ def test_kalman_stabilising_check_and_multi_input_noise(thesis):
     np.testing.assert_allclose(resid, 0.0, atol=1e-9 * np.abs(P).max())
     # the chapter 3 controller's default sample period is 10 ms (3.12)
     assert dd.discrete_longitudinal(thesis).T == 0.01
+
+
+def test_discrete_longitudinal_compensator_acts_on_the_speed_error(thesis):
+    # K0 (Omega_c - Omega) drives the lag network: the Omega_c and Omega columns are
+    # opposite, and the direct term is K0 times the lag's b0 / a0 (= 3/8) times the inner
+    # loop's unit feedthrough of its command v (3.11, 3.12 method (2))
+    d = dd.discrete_longitudinal(thesis)
+    comp = d.compensator
+    assert list(comp.input_labels) == ["Omega_c", "Omega", "theta_dot", "theta"]
+    B, D = np.asarray(comp.B), np.asarray(comp.D)
+    np.testing.assert_array_equal(B[:, 0], -B[:, 1])
+    assert D[0, 0] == -D[0, 1]
+    lag_d = float(np.asarray(d.lag.D)[0, 0])
+    assert lag_d == pytest.approx(3.0 / 8.0)
+    assert D[0, 0] == pytest.approx(-0.17 * lag_d, rel=1e-12)
+    assert comp.dt == 0.01 and comp.name == "longitudinal_compensator_dt"

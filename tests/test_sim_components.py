@@ -383,3 +383,19 @@ def test_breakaway_between_sample_instants_is_located():
     stuck = r.time < 0.069
     np.testing.assert_array_equal(r.state("psi_dot")[stuck], 0.0)
     assert np.all(r.state("psi_dot")[r.time >= 0.07] > 0)
+
+
+def test_noise_is_the_seeded_standard_normal_stream_times_its_deviation():
+    """Reading k of a still state is x + sigma z_k with z the seeded standard-normal
+    stream (numba's generator replays numpy's legacy one), one draw per noisy state and
+    sample: a noise-free state beside it draws nothing."""
+    for names in (("a",), ("a", "b")):
+        n = len(names)
+        still = plants.linear_plant(np.zeros((n, n)), np.zeros((n, 1)), names, ("u",))
+        sim = loop.prepare(still, controllers.zero_controller(["u"], 0.01), 0.1,
+                           initial={"a": 1.0}, sensors=SensorConfig(noise_std={"a": 0.5}),
+                           seed=11)  # fmt: skip
+        r = loop.simulate(sim)
+        assert r.measurements is not None
+        z = np.random.RandomState(11).standard_normal(11)
+        np.testing.assert_allclose(r.measurements[:, 0], 1.0 + 0.5 * z, rtol=1e-12)
