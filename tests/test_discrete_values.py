@@ -10,6 +10,7 @@ import control
 import numpy as np
 import pytest
 
+from unicyclist import linear
 from unicyclist.design import discrete as dd
 from unicyclist.design import lqr as lqr_mod
 from unicyclist.errors import DesignError, DesignTypeError
@@ -278,3 +279,24 @@ def test_discrete_longitudinal_compensator_acts_on_the_speed_error(thesis):
     assert lag_d == pytest.approx(3.0 / 8.0)
     assert D[0, 0] == pytest.approx(-0.17 * lag_d, rel=1e-12)
     assert comp.dt == 0.01 and comp.name == "longitudinal_compensator_dt"
+    # the lag network's state is driven by Gamma_c K0 e; the inner loop's by B_v D_c K0 e
+    nc = np.asarray(d.lag.A).shape[0]
+    np.testing.assert_allclose(B[:nc, 0], -0.17 * np.asarray(d.lag.B)[:, 0], rtol=1e-12)
+    inner_bv = B[nc:, 0] / (-0.17 * lag_d)
+    np.testing.assert_allclose(B[nc:, 2:], np.asarray(comp.B)[nc:, 2:])
+    assert np.all(np.isfinite(inner_bv)) and np.any(inner_bv != 0)
+    reg, kal = d.lqr, d.kalman
+    model = dd.zoh(np.asarray(linear.longitudinal_reduced(thesis).A),
+                   np.asarray(linear.longitudinal_reduced(thesis).B), 0.01)  # fmt: skip
+    inner = dd.observer_compensator(model, reg, kal, measured=["theta_dot", "theta"],
+                                    output="Gamma_w")  # fmt: skip
+    np.testing.assert_allclose(inner_bv, np.asarray(inner.B)[:, 0], rtol=1e-12)
+
+
+def test_discrete_lqr_two_inputs():
+    A, _ = _plant()
+    B = np.array([[1.0, 0.0], [0.5, 2.0]])
+    res = dd.discrete_lqr(A, B, np.eye(2), np.diag([1.0, 3.0]), 0.05)
+    Phi, Gam = dd.zoh(A, B, 0.05)
+    np.testing.assert_allclose(np.sort_complex(res.poles),
+                               np.sort_complex(np.linalg.eigvals(Phi - Gam @ res.gain)))  # fmt: skip
