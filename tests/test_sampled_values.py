@@ -124,3 +124,48 @@ def test_zoh_pair_closed_form():
     assert Gam[0, 0] == pytest.approx(1.5 * (1 - math.exp(-0.2)), rel=1e-13)
     Phi, Gam = sampled.zoh_pair(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), 0.2)
     np.testing.assert_allclose(Gam, [[0.02], [0.2]], rtol=1e-14)
+
+
+def test_two_lagged_inputs_and_a_dynamic_two_output_compensator():
+    """x' = A x + B [a1, a2], each a_j lagging its command u_j; u = Cc xc + Dc [x1, x2, x3];
+    xc' = -3 xc + x2. Against the one-period map integrated column by column."""
+    A = np.array([[0.0, 1.0, 0.0], [1.5, -0.2, 0.3], [0.0, 0.0, -1.0]])
+    B = np.array([[0.0, 0.0], [1.0, 0.5], [0.2, 1.0]])
+    taus = {"u1": 0.02, "u2": 0.05}
+    plant = control.ss(A, B, np.eye(3), np.zeros((3, 2)), states=["x1", "x2", "x3"],
+                       inputs=["u1", "u2"], outputs=["x1", "x2", "x3"])  # fmt: skip
+    Cc = np.array([[0.4], [-0.3]])
+    Dc = np.array([[-5.0, -2.0, 0.1], [0.5, -0.2, -1.5]])
+    comp = control.ss([[-3.0]], [[0.0, 1.0, 0.0]], Cc, Dc, states=["xc"],
+                      inputs=["x1", "x2", "x3"], outputs=["u1", "u2"])  # fmt: skip
+    T = 0.03
+    loop = sampled.sampled_closed_loop(plant, comp, T, time_constants=taus)
+    assert loop.state_names == ("x1", "x2", "x3", "lag_u1", "lag_u2", "xc")
+    tau = np.array([taus["u1"], taus["u2"]])
+
+    def one_period(z0):
+        x, a, xc = z0[:3], z0[3:5], z0[5]
+        u = Cc[:, 0] * xc + Dc @ x  # held
+        y2 = x[1]
+
+        def f(t, z):
+            return np.concatenate([A @ z[:3] + B @ z[3:5], (u - z[3:5]) / tau, [-3 * z[5] + y2]])
+
+        del a
+        return solve_ivp(f, (0.0, T), z0, rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
+
+    M = np.column_stack([one_period(np.eye(6)[:, j]) for j in range(6)])
+    np.testing.assert_allclose(np.sort_complex(loop.eigenvalues),
+                               np.sort_complex(np.linalg.eigvals(M)), rtol=1e-8, atol=1e-10)  # fmt: skip
+
+
+def test_an_unread_state_that_drives_others_is_kept():
+    # psi is not read by the compensator, but it drives x2: it stays in the loop
+    A = np.array([[0.0, 1.0, 0.0], [2.0, -0.5, 0.7], [1.0, 0.0, 0.0]])
+    B = np.array([[0.0], [3.0], [0.0]])
+    plant = control.ss(A, B, np.eye(3), np.zeros((3, 1)), states=["x1", "x2", "psi"],
+                       inputs=["u"], outputs=["x1", "x2", "psi"])  # fmt: skip
+    gain = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[-6.0, -2.0]],
+                      inputs=["x1", "x2"], outputs=["u"])  # fmt: skip
+    loop = sampled.sampled_closed_loop(plant, gain, 0.01)
+    assert loop.state_names == ("x1", "x2", "psi")
