@@ -399,3 +399,35 @@ def test_noise_is_the_seeded_standard_normal_stream_times_its_deviation():
         assert r.measurements is not None
         z = np.random.RandomState(11).standard_normal(11)
         np.testing.assert_allclose(r.measurements[:, 0], 1.0 + 0.5 * z, rtol=1e-12)
+
+
+COUPLED = plants.linear_plant(
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+    [[1 / I_YAW, 1 / I_YAW], [0.0, 0.0], [0.0, 2.0]],
+    ("psi_dot", "psi", "w"),
+    ("Gamma", "F"),
+)  # the contact torque also drives a third state: w' = 2 F
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.004])
+def test_constraint_torque_while_stuck_drives_the_coupled_states(lag):
+    """While stuck the contact supplies F = -Gamma, and every state it enters feels it:
+    here w' = 2 F, so w = -2 Gamma t (Runge-Kutta steps: forced by the integrator setting
+    or by a motor lag, whose torque 0.3125 (1 - exp(-t / lag)) integrates in closed form)."""
+    G = 0.3125
+    ctrl = controllers.zero_controller(["Gamma"], 0.01)
+    sim = loop.prepare(
+        COUPLED,
+        ctrl,
+        0.3,
+        feedforward={"Gamma": G},
+        friction=YawFriction(0.25, 0.375),
+        actuators=ActuatorConfig(time_constants={"Gamma": lag} if lag else {}),
+        settings=loop.LoopSettings(integrator="rk4"),
+    )
+    r = loop.simulate(sim)
+    assert not r.events
+    t = r.time
+    applied = G * t if not lag else G * (t - lag * (1 - np.exp(-t / lag)))
+    np.testing.assert_allclose(r.state("w"), -2.0 * applied, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(r.state("psi_dot"), 0.0)
