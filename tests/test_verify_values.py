@@ -26,6 +26,7 @@ def test_misprint_and_plot_verdicts():
     # a misprint must not hide a second discrepancy: the corrected value must match
     assert _verdict(1.0, 2.0, 0.1, misprint=True, corrected=2.05) == "misprint"
     assert _verdict(1.0, 2.0, 0.1, misprint=True, corrected=2.5) == "differs"
+    assert _verdict(1.0, 2.0, 0.1, misprint=True, corrected=2.15) == "differs"
     assert _verdict(1.0, 2.0, 0.25, misprint=True, corrected=2.25) == "misprint"  # at the band
     assert _verdict(1.0, 1.05, 0.1, misprint=True, corrected=9.0) == "match"
     # read off a plot: the plot band, else the tolerance, both inclusive
