@@ -40,7 +40,7 @@ def robust_design_for(params: Parameters, sample_period: float | None = None) ->
     (:func:`unicyclist.sim.riders.robust_design`, cached)."""
     from unicyclist.sim.riders import robust_design
 
-    return robust_design(params, 0.01 if sample_period is None else sample_period)  # type: ignore[no-any-return]
+    return robust_design(params, 0.01 if sample_period is None else sample_period)
 
 
 def _build(ctx: ScenarioContext) -> Simulation:
