@@ -398,6 +398,10 @@ def run_station_scenario(
     phases
         ``stop-and-hold`` only: lengths (s) of ``ride``, ``decelerate``, ``accelerate``
         and ``ride_off`` (default :data:`STOP_AND_HOLD_PHASES`).
+    compiled
+        Evaluate the predictive controller's and the filter's model as C compiled with the
+        system compiler (``True``), only from an already cached library (``"cached"``), or in
+        CasADi's virtual machine (``False``); used when ``mpc`` is not given.
 
     Returns
     -------
