@@ -154,14 +154,18 @@ def main() -> None:
                     "(runs nothing)")  # fmt: skip
     a = ap.parse_args()
     if a.summarise:
-        rows = []
+        by_run: dict[tuple[str, int], dict] = {}  # a seed run twice counts once (the later)
+        repeated = 0
         for f in a.summarise:
             for line in Path(f).read_text().splitlines():
                 if line.startswith('{"scenario"'):
-                    rows.append(json.loads(line))
+                    r = json.loads(line)
+                    repeated += (r["scenario"], r["seed"]) in by_run
+                    by_run[r["scenario"], r["seed"]] = r
+        rows = list(by_run.values())
         durations = {r.get("hold_time") for r in rows if not r["fell"]}
         print(json.dumps({**summarise(rows, max(durations) if durations else None),
-                          "summarised_from": a.summarise}))  # fmt: skip
+                          "repeated_runs": repeated, "summarised_from": a.summarise}))  # fmt: skip
         return
     setup = station_setup(preset("thesis"))
     for deg in [float(v) for v in a.recovery.split(",") if v]:
