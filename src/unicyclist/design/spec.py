@@ -140,10 +140,10 @@ class LongitudinalSpec:
         a0, a1 = self.lag_denominator
         if a0 == 0:
             raise DesignError("longitudinal.lag_denominator must be first order (a0 != 0)")
-        if a1 / a0 <= 0:
+        if a1 / a0 <= 0:  # (+ 0.0 below: a pole at the origin is printed 0, not -0)
             raise DesignError(
                 f"longitudinal.lag_denominator = {list(self.lag_denominator)} puts the lag "
-                f"pole at s = {-a1 / a0:g}; it must be in the left half plane"
+                f"pole at s = {-a1 / a0 + 0.0:g}; it must be in the left half plane"
             )
         object.__setattr__(
             self, "outer_gain", _scalar(self.outer_gain, "longitudinal.outer_gain", nonzero=True)
