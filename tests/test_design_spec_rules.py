@@ -288,3 +288,49 @@ def test_tables_must_be_tables():
     with pytest.raises(DesignError, match=r"unknown design key 'sample_perod' \(did you mean "
                                           r"'sample_period'\?\)"):  # fmt: skip
         loads_spec("sample_perod = 0.01")
+
+
+def test_semidefinite_allowance_edge_is_accepted():
+    # exactly -1e-12 max(1, max |eig|) is still rounding
+    LongitudinalSpec(Q=[0.5, -1e-12])
+    LateralSpec(Q=[0.5, 0.25, -1e-12])
+
+
+def _robust_tables(knots):
+    """The tables of a robust design file, by hand: zero gains at ``knots``."""
+    from unicyclist import preset
+
+    n = len(knots)
+    return {
+        "robust": {
+            "sample_period": 0.01,
+            "knots": list(knots),
+            "lateral_gains": [[0.0] * 6] * n,
+            "recovery_gains": [[0.0] * 6] * n,
+            "yaw_model": [[0.0] * 7] * n,
+            "longitudinal_gain": [0.0] * 5,
+        },
+        "parameters": preset("thesis").to_dict(),
+    }
+
+
+def test_spec_with_a_robust_design():
+    import tomli_w
+
+    text = tomli_w.dumps(_robust_tables([1.0, 2.0, 16.0]))
+    s = loads_spec(text)
+    assert s.robust is not None and s.robust.knots.tolist() == [1.0, 2.0, 16.0]
+    # the lateral design speed defaults to the middle of the schedule (geometric): 4
+    assert s.lateral.wheel_speed == pytest.approx(4.0, rel=1e-15)
+    assert s.sample_period == 0.01
+    # an explicit one is kept
+    assert loads_spec(text + "[lateral]\nwheel_speed = 3.0\n").lateral.wheel_speed == 3.0
+    # the design's sample period is the spec's
+    t2 = _robust_tables([1.0, 16.0])
+    t2["robust"]["sample_period"] = 0.02
+    assert loads_spec(tomli_w.dumps(t2)).sample_period == 0.02
+    # to_dict writes the design's tables, and from_dict reads them back
+    d = s.to_dict()
+    assert d["robust"]["knots"] == [1.0, 2.0, 16.0] and "parameters" in d
+    again = DesignSpec.from_dict(d)
+    assert again.robust is not None and again.robust.knots.tolist() == [1.0, 2.0, 16.0]
