@@ -202,3 +202,17 @@ def test_limit_cycle_bad_input():
                                               r"= 0\.5\] s"):  # fmt: skip
             predict_limit_cycle(ROBOT, SETTINGS, 1.0, width=w)
     assert predict_limit_cycle(ROBOT, SETTINGS, 1.0, width=1e-6).width == 1e-6
+
+
+def test_documented_defaults():
+    # 6.5: the pulse is stretched by the friction estimate; the estimator refinements
+    # (the observer told of the friction, the model's own deceleration subtracted) are on;
+    # settle mode: the smallest pulse twice the kinematic friction (stiction is about
+    # 1.5 times it, 6.6), no motor lag unless given
+    s = BangBangSettings()
+    assert s.compensate is True
+    assert s.observer_friction is True and s.subtract_model is True
+    assert s.breakaway_margin == 2.0 and s.motor_lag == 0.0
+    assert s.mode == "thesis" and s.quantisation == "carry"
+    assert s.estimator_gain == 0.5 and s.rate_threshold == 0.01
+    assert s.initial_estimate == 0.0 and s.max_estimate is None

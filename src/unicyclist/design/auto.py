@@ -737,7 +737,9 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
     Kw = _table_array(rb, "longitudinal_gain", (len(LONGITUDINAL_STATES),), source)
     tc = _table_array(rb, "time_constants", (2,), source) if "time_constants" in rb else (0, 0)
     if any(t < 0 for t in tc):
-        raise DesignError(f"{source}: [robust] time_constants = {list(tc)!r} s must be >= 0")
+        raise DesignError(
+            f"{source}: [robust] time_constants = {[float(t) for t in tc]!r} s must be >= 0"
+        )
     return AutoDesign(
         params=params,
         motors=motor_limits(params, motors),
