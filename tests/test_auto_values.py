@@ -287,8 +287,12 @@ def test_rideable_thresholds(thesis):
     with pytest.raises(auto.UnrideableRobot, match=rf"needs T <= {T_max:.3g} s"):
         auto.check_rideable(thesis, lim, AutoChoices(sample_period=T_max * 1.001))
     # the wheel motor recovers a 5 degree pitch with 20 % to spare
-    need = 1.2 * (thesis.m_f * thesis.r_f + thesis.m_t * thesis.l_t) * thesis.g * math.sin(
-        math.radians(5.0))
+    need = (
+        1.2
+        * (thesis.m_f * thesis.r_f + thesis.m_t * thesis.l_t)
+        * thesis.g
+        * math.sin(math.radians(5.0))
+    )
     peak = need / thesis.n_w
     auto.check_rideable(thesis, dataclasses.replace(lim, wheel_peak=peak * 1.001), c)
     with pytest.raises(auto.UnrideableRobot, match=rf"needs {need:.3g} N m at the wheel"):
@@ -368,15 +372,26 @@ def test_design_from_hand_tables():
         (lambda t: t.update(robust=3), r"src: no \[robust\] table"),
         (lambda t: t.pop("parameters"), r"src: no \[parameters\] table"),
         (lambda t: t["robust"].update(choices=3), r"src: \[robust.choices\] must be a table"),
-        (lambda t: t["robust"]["choices"].update(rol=1.0),
-         r"unknown key robust.choices.rol \(did you mean 'roll'\?\)"),
-        (lambda t: t["robust"]["choices"].update(zzzzzz=1.0), r"unknown key robust.choices.zzzzzz$"),
-        (lambda t: t["robust"]["choices"].update(speed_range=[1.0]),
-         r"robust.choices.speed_range = \[1.0\]: expected \[lo, hi\]"),
-        (lambda t: t["robust"]["choices"].update(recovery_roll=0.1),
-         r"robust.choices.recovery_roll = 0.1: expected \[lo, hi\]"),
-        (lambda t: t["robust"]["choices"].update(sample_period=0.02),
-         r"robust.sample_period = 0.01 differs from robust.choices.sample_period = 0.02"),
+        (
+            lambda t: t["robust"]["choices"].update(rol=1.0),
+            r"unknown key robust.choices.rol \(did you mean 'roll'\?\)",
+        ),
+        (
+            lambda t: t["robust"]["choices"].update(zzzzzz=1.0),
+            r"unknown key robust.choices.zzzzzz$",
+        ),
+        (
+            lambda t: t["robust"]["choices"].update(speed_range=[1.0]),
+            r"robust.choices.speed_range = \[1.0\]: expected \[lo, hi\]",
+        ),
+        (
+            lambda t: t["robust"]["choices"].update(recovery_roll=0.1),
+            r"robust.choices.recovery_roll = 0.1: expected \[lo, hi\]",
+        ),
+        (
+            lambda t: t["robust"]["choices"].update(sample_period=0.02),
+            r"robust.sample_period = 0.01 differs from robust.choices.sample_period = 0.02",
+        ),
         (lambda t: t["robust"]["choices"].update(roll=-1.0), r"src: auto design roll = -1.0"),
         (lambda t: t["robust"].update(knots=[1.0]), r"knots = \[1.0\]: expected at least two"),
         (lambda t: t["robust"].update(knots=3.0), r"knots = 3.0: expected at least two"),
@@ -385,12 +400,18 @@ def test_design_from_hand_tables():
         (lambda t: t["robust"].update(knots=[1.0, 1.0]), "knots must be positive and increasing"),
         (lambda t: t["robust"].update(knots=[1.0, "x"]), r"\[robust\] knots is not a table"),
         (lambda t: t["robust"].pop("yaw_model"), r"\[robust\] lacks 'yaw_model'"),
-        (lambda t: t["robust"].update(lateral_gains=[[1.0] * 6]),
-         r"lateral_gains has 6 numbers; expected 2 x 6"),
-        (lambda t: t["robust"].update(longitudinal_gain=[1.0, 2.0, 3.0, 4.0, math.nan]),
-         r"longitudinal_gain must hold finite numbers"),
-        (lambda t: t["robust"].update(time_constants=[0.01, -0.02]),
-         r"time_constants = \[0.01, -0.02\] s must be >= 0"),
+        (
+            lambda t: t["robust"].update(lateral_gains=[[1.0] * 6]),
+            r"lateral_gains has 6 numbers; expected 2 x 6",
+        ),
+        (
+            lambda t: t["robust"].update(longitudinal_gain=[1.0, 2.0, 3.0, 4.0, math.nan]),
+            r"longitudinal_gain must hold finite numbers",
+        ),
+        (
+            lambda t: t["robust"].update(time_constants=[0.01, -0.02]),
+            r"time_constants = \[0.01, -0.02\] s must be >= 0",
+        ),
         (lambda t: t["robust"].update(time_constants=[-0.01, 0.02]), r"must be >= 0"),
     ],
 )
@@ -435,7 +456,9 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     rec = dataclasses.replace(c, design_attitude=c.recovery_attitude,
                               heading=10.0 * c.heading_error_clip)  # fmt: skip
     for i, W in enumerate(d.knots):
-        np.testing.assert_allclose(d.lateral_gains[i], auto.lateral_gain(thesis, W, c, lim, 0.02)[0])
+        np.testing.assert_allclose(
+            d.lateral_gains[i], auto.lateral_gain(thesis, W, c, lim, 0.02)[0]
+        )
         np.testing.assert_allclose(d.recovery_gains[i],
                                    auto.lateral_gain(thesis, W, rec, lim, 0.02)[0])  # fmt: skip
         np.testing.assert_array_equal(d.yaw_model[i], auto._yaw_row(thesis, W))

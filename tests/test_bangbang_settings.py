@@ -64,7 +64,10 @@ def test_hold_interval_whole_samples():
         BangBangSettings(hold_interval=0.045)
     # the allowance is relative to the ratio once it exceeds 1: 10 s of 1 ms samples,
     # off by 4e-6 samples (allowed: 1e-5) and by 4e-5 (not)
-    assert BangBangSettings(hold_interval=10.0 + 4e-9, sample_period=0.001).samples_per_interval == 10000
+    assert (
+        BangBangSettings(hold_interval=10.0 + 4e-9, sample_period=0.001).samples_per_interval
+        == 10000
+    )
     with pytest.raises(DesignError, match="not a whole multiple"):
         BangBangSettings(hold_interval=10.0 + 4e-8, sample_period=0.001)
     for hold in (0.01, 0.015 - 0.005):
@@ -90,7 +93,9 @@ def test_choices():
 
 def test_breakaway_margin_and_motor_lag():
     for bad in (*NOT_NUMBERS, math.nan, math.inf, 0.999, 0.0, -2.0):
-        with pytest.raises(DesignError, match=r"breakaway_margin = .* must be a finite number >= 1"):
+        with pytest.raises(
+            DesignError, match=r"breakaway_margin = .* must be a finite number >= 1"
+        ):
             BangBangSettings(breakaway_margin=bad)
     for ok in (1.0, 1, 1.5, 100.0):
         assert BangBangSettings(breakaway_margin=ok).breakaway_margin == ok
@@ -124,7 +129,9 @@ def test_non_negative_estimator_settings(name):
 def test_max_estimate():
     assert BangBangSettings().max_estimate is None
     for bad in (True, "2", math.nan, math.inf, 0.0, -1.0):
-        with pytest.raises(DesignError, match=r"max_estimate = .* N m must be positive \(or None\)"):
+        with pytest.raises(
+            DesignError, match=r"max_estimate = .* N m must be positive \(or None\)"
+        ):
             BangBangSettings(max_estimate=bad)
     assert BangBangSettings(max_estimate=2).max_estimate == 2
     # the initial estimate may reach the bound, not exceed it

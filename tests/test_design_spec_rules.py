@@ -171,7 +171,9 @@ def test_scalar_rules(cls, name, rule):
     for bad in ("1.0", None, [1.0], True, False):
         with pytest.raises(DesignTypeError, match=rf"{full} = .* is not a number"):
             cls(**{name: bad})
-    with pytest.raises(DesignError, match=rf"{full} = 100000000000\.\.\. \(401 digits\) is too large"):
+    with pytest.raises(
+        DesignError, match=rf"{full} = 100000000000\.\.\. \(401 digits\) is too large"
+    ):
         cls(**{name: 10**400})
     for bad in (np.nan, np.inf, -np.inf):
         with pytest.raises(DesignError, match=rf"{full} = .* must be finite"):

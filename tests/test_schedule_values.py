@@ -125,7 +125,9 @@ def test_fit_rules():
     for bad in (-1, True, 1.0, "1"):
         with pytest.raises(ScheduleError, match=r"h2: polynomial order .* must be an integer"):
             sc.fit_polynomial(w, [1.0, 2.0, 3.0], bad, name="h2")
-    with pytest.raises(ScheduleError, match=r"order 3 needs at least 4 grid points, the grid has 3"):
+    with pytest.raises(
+        ScheduleError, match=r"order 3 needs at least 4 grid points, the grid has 3"
+    ):
         sc.fit_polynomial(w, [1.0, 2.0, 3.0], 3)
     assert sc.fit_polynomial(w, [1.0, 2.0, 5.0], 2).residual_max < 1e-12
     assert sc.fit_polynomial(w, [4.0, 4.0, 4.0], 0).coefficients.tolist() == pytest.approx([4.0])
