@@ -223,3 +223,12 @@ def test_documented_defaults():
     assert s.mode == "thesis" and s.quantisation == "carry"
     assert s.estimator_gain == 0.5 and s.rate_threshold == 0.01
     assert s.initial_estimate == 0.0 and s.max_estimate is None
+
+
+def test_small_positive_limits_are_fine():
+    # below one N m: a small motor's saturation, a small friction bound
+    assert BangBangSettings(amplitude=0.3, saturation=0.5).saturation == 0.5
+    assert BangBangSettings(max_estimate=0.5).max_estimate == 0.5
+    # a hold interval just off one sample is not a whole multiple (rather than too short)
+    with pytest.raises(DesignError, match=r"not a whole multiple .* \(ratio 1\)"):
+        BangBangSettings(hold_interval=0.01 * (1 + 1.5e-9))
