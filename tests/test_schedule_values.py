@@ -423,3 +423,18 @@ def test_fit_polynomials_orders(thesis, spec):
     assert fits["Phi_1_1"].order == 0  # does not vary with Omega
     with pytest.raises(ScheduleError, match=r"unknown scheduled element 'g9'"):
         sc.fit_polynomials(thesis, grid, spec, orders={"g9": 2})
+
+
+def test_design_point_refuses_a_wheel_speed_that_is_not_a_number(thesis, spec):
+    for bad in ("2.0", True, None):
+        with pytest.raises(UnicyclistError, match="wheel speed Omega_o = .* must be a finite"):
+            sc.design_point(thesis, bad, spec)  # type: ignore[arg-type]
+
+
+def test_default_grid_and_polynomial_order(thesis, spec):
+    # the default schedule: 40 knots from 0.5 to 20 rad/s; the default fits go up to the
+    # ninth order of 5.3
+    s = sc.build_schedule(thesis, spec, check=False)
+    np.testing.assert_allclose(s.knots, np.geomspace(0.5, 20.0, 40), rtol=1e-14)
+    fits = sc.fit_polynomials(thesis, sc.geometric_grid(0.5, 20.0, 14), spec, rtol=1e-15)
+    assert fits["g1"].order == 9
