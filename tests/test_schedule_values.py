@@ -168,6 +168,8 @@ def test_choose_order_is_the_lowest_that_fits():
     assert sc.choose_order(w, 1e-9 * w, rtol=0.0, atol=1e-8).order == 0
     assert sc.choose_order(w, 1e-9 * w, rtol=0.0, atol=1e-12).order == 1
     assert sc.choose_order(w, np.zeros_like(w)).order == 0
+    # a residual equal to the tolerance meets it: zero data fit exactly, tolerance zero
+    assert sc.choose_order(w, np.zeros_like(w), rtol=0.0, atol=0.0).order == 0
 
 
 def test_choose_order_limits():
@@ -195,6 +197,8 @@ def test_varying_elements():
     assert sc.varying_elements(vals) == ["Phi_1_3", "Gamma_1_1"]
     assert sc.varying_elements(vals, rtol=1e-4) == ["Phi_1_3", "Phi_3_1", "Gamma_1_1"]
     assert sc.varying_elements(vals, rtol=0.5) == ["Gamma_1_1"]
+    # with no allowance any spread counts, and a constant column still does not vary
+    assert sc.varying_elements(vals, rtol=0.0) == ["Phi_1_3", "Phi_3_1", "Gamma_1_1"]
 
 
 # ------------------------------------------------------------------ spline schedules
