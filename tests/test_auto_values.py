@@ -217,6 +217,14 @@ def test_longitudinal_gain_bryson_weights():
     x0 = np.array([0.0, 0.0, c.pitch_design_attitude, 0.0, 0.0])
     want = _bryson_gain(Phi, Gam, allow, 0.005, x0, lim.wheel_peak)
     np.testing.assert_allclose(auto.longitudinal_gain(p, c, lim, 0.0), want, rtol=1e-6)
+    # a weak wheel motor: recovering the design pitch within its peak torque needs a
+    # heavier torque weight than Bryson's
+    weak = dataclasses.replace(lim, wheel_peak=lim.wheel_continuous)
+    assert auto._peak_command(Phi, Gam, _bryson_gain(Phi, Gam, allow, 0.005, x0, np.inf), x0) > (
+        weak.wheel_peak
+    )
+    want = _bryson_gain(Phi, Gam, allow, 0.005, x0, weak.wheel_peak)
+    np.testing.assert_allclose(auto.longitudinal_gain(p, c, weak, 0.0), want, rtol=1e-6)
 
 
 # ------------------------------------------------------------------ margins
@@ -362,7 +370,14 @@ def test_design_from_hand_tables():
     # a [motors] table is the design's motors
     lim = dataclasses.replace(motor_preset("thesis"), turntable_peak=9.5)
     t["motors"] = tomllib.loads(lim.dumps())["motors"]
-    assert auto.design_from_tables(t).motors.turntable_peak == 9.5
+    own = auto.design_from_tables(t)
+    assert own.motors.turntable_peak == 9.5
+    # the file holds the motors and the sample period too
+    back = auto.loads_design(auto.dumps_design(own))
+    assert back.motors.turntable_peak == 9.5 and back.motors == own.motors
+    tables = auto.design_tables(dataclasses.replace(own, choices=AutoChoices(sample_period=0.005)))
+    assert tables["robust"]["sample_period"] == 0.005
+    assert tables["motors"]["turntable_peak"] == 9.5
 
 
 @pytest.mark.parametrize(
@@ -474,3 +489,19 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     assert any("2 geometric knots" in n for n in d.notes)
     text = auto.dumps_design(d)
     assert text.count("# margins at ") == 2 and "[robust.choices]" in text
+
+
+def test_documented_default_choices():
+    # the allowances and settings as the AutoChoices docstrings state them; each one
+    # shapes every automatic design, so a change must be deliberate (and documented)
+    c = AutoChoices()
+    assert (c.sample_period, c.speed_range, c.knots) == (0.01, (0.1, 4.0), 16)
+    assert (c.roll, c.roll_time, c.heading, c.heading_integral_time) == (0.04, 0.5, 0.01, 1.0)
+    assert (c.pitch, c.pitch_time, c.speed, c.speed_integral_time) == (0.02, 0.2, 0.05, 2.0)
+    assert c.design_attitude == 0.01 and c.pitch_design_attitude == math.radians(5.0)
+    assert (c.recovery_attitude, c.recovery_release, c.recovery_roll) == (0.035, 0.5, (0.06, 0.1))
+    assert (c.torque_fraction, c.heading_error_clip, c.heading_torque_share) == (1.0, 0.15, 1.0)
+    assert (c.speed_error_clip, c.attitude_filter, c.wheel_speed_filter) == (0.5, 0.2, 0.5)
+    assert (c.friction_rate_threshold, c.roll_rate_filter, c.friction_gain) == (0.01, 0.001, 0.05)
+    # stiction about 1.5 times the kinematic friction (6.6)
+    assert (c.stiction_prior, c.breakaway_fraction) == (1.5, 0.3)
