@@ -505,3 +505,38 @@ def test_documented_default_choices():
     assert (c.friction_rate_threshold, c.roll_rate_filter, c.friction_gain) == (0.01, 0.001, 0.05)
     # stiction about 1.5 times the kinematic friction (6.6)
     assert (c.stiction_prior, c.breakaway_fraction) == (1.5, 0.3)
+
+
+def _exactly(x0, f, target):
+    """The float next to x0 (within 60 ulps) at which f hits target exactly."""
+    for k in range(61):
+        for x in (x0 + k * np.spacing(x0), x0 - k * np.spacing(x0)):
+            if f(x) == target:
+                return x
+    raise AssertionError(f"no float near {x0!r} gives exactly {target!r}")
+
+
+def test_rideable_exactly_at_each_threshold(thesis):
+    # each rule refuses only beyond its threshold: pitch pole x T = 0.35, wheel torque
+    # = 1.2 x the gravity moment, turntable torque at the contact = 2 x stiction
+    lim, c = motor_preset("thesis"), AutoChoices()
+    pp = auto._pitch_pole(thesis)
+    T = _exactly(0.35 / pp, lambda T: pp * T, 0.35)
+    auto.check_rideable(thesis, lim, AutoChoices(sample_period=T))
+    p = thesis
+    need = 1.2 * ((p.m_f * p.r_f + p.m_t * p.l_t) * p.g * math.sin(math.radians(5.0)))
+    wp = _exactly(need / p.n_w, lambda w: p.n_w * w, need)
+    auto.check_rideable(p, dataclasses.replace(lim, wheel_peak=wp, wheel_continuous=wp / 2), c)
+    yr = auto._yaw_row(p, c.speed_range[0] / p.r_w)
+    Fs2 = 2.0 * (1.5 * 2.0 * (p.total_mass * p.g * p.r_w / (49.3 * 9.81 * 0.2)))
+    tp = _exactly(Fs2 / abs(yr[2] / yr[3]), lambda t: abs(yr[2] / yr[3]) * t, Fs2)
+    auto.check_rideable(
+        p, dataclasses.replace(lim, turntable_peak=tp, turntable_continuous=tp / 2), c
+    )
+
+
+def test_sample_period_of_a_very_fast_robot():
+    # a pitch pole above 100 rad/s: even 1 ms gives pp T > 0.1; 1 ms is the shortest
+    p = scaled_robot(0.002, 0.1)
+    assert auto._pitch_pole(p) > 100.0
+    assert auto.choose_sample_period(p) == 0.001
