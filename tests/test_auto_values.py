@@ -489,6 +489,10 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     assert any("2 geometric knots" in n for n in d.notes)
     text = auto.dumps_design(d)
     assert text.count("# margins at ") == 2 and "[robust.choices]" in text
+    # what was chosen and why: one comment line per note
+    for n in d.notes:
+        assert f"# - {n}\n" in text
+    assert len(d.notes) == 6
 
 
 def test_documented_default_choices():
