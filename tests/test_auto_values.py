@@ -544,3 +544,37 @@ def test_sample_period_of_a_very_fast_robot():
     p = scaled_robot(0.002, 0.1)
     assert auto._pitch_pole(p) > 100.0
     assert auto.choose_sample_period(p) == 0.001
+
+
+def test_margins_close_to_one_and_a_marginal_loop():
+    # x+ = 1.5 x + u, u = -0.6 k x: pole 1.5 - 0.6 k, stable for k in (5/6, 25/6): both
+    # gain margins within a factor 2 of nominal
+    m = auto.loop_margins(np.array([[1.5]]), np.eye(1), np.array([0.6]), "Gamma_t", 1.0)
+    assert m.gain_up == pytest.approx(25 / 6, rel=1e-9)
+    assert m.gain_down == pytest.approx(5 / 6, rel=1e-9)
+    # K = 0.5 puts the pole exactly on the unit circle: not stable, no margin
+    z = auto.loop_margins(np.array([[1.5]]), np.eye(1), np.array([0.5]), "Gamma_t", 1.0)
+    assert (z.gain_down, z.gain_up, z.disk_alpha) == (1.0, 1.0, 0.0)
+
+
+def test_saturation_aware_stops_at_a_peak_equal_to_the_limit():
+    # the limit exactly the peak command after two doublings: two doublings, not three
+    a, x0 = np.array([[1.2]]), np.array([1.0])
+    K2 = auto._dlqr(a, np.eye(1), np.eye(1), 4.0 * np.eye(1))
+    peak = auto._peak_command(a, np.eye(1), K2, x0)
+    K = auto._saturation_aware(a, np.eye(1), np.eye(1), np.eye(1), x0, peak)
+    np.testing.assert_array_equal(K, K2)
+
+
+def test_lateral_gain_heading_integral_allowance(thesis):
+    # the allowance of the heading error's integral is heading x heading_integral_time
+    c = AutoChoices(heading_integral_time=4.0)
+    lim = motor_preset("thesis")
+    red = linear.lateral_reduced(thesis, 2.0)
+    yaw = abs(red.A[0, 1]) * c.roll / abs(red.A[0, 2])
+    allow = [c.roll / c.roll_time, c.roll, yaw, c.heading, c.heading * 4.0,
+             lim.turntable_continuous]  # fmt: skip
+    Phi, Gam = auto._zoh(*auto.lateral_model(thesis, 2.0, 0.0), 0.01)
+    x0 = np.array([0.0, c.design_attitude, 0, 0, 0, 0])
+    want = _bryson_gain(Phi, Gam, allow, 0.01, x0, lim.turntable_peak)
+    np.testing.assert_allclose(auto.lateral_gain(thesis, 2.0, c, lim, 0.0), want, rtol=1e-6)
