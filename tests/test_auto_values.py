@@ -578,3 +578,15 @@ def test_lateral_gain_heading_integral_allowance(thesis):
     x0 = np.array([0.0, c.design_attitude, 0, 0, 0, 0])
     want = _bryson_gain(Phi, Gam, allow, 0.01, x0, lim.turntable_peak)
     np.testing.assert_allclose(auto.lateral_gain(thesis, 2.0, c, lim, 0.0), want, rtol=1e-6)
+
+
+def test_motor_lags_default_to_none(thesis):
+    # without time constants the design model has no motor lag (the 1e-4 s stand-in)
+    c = AutoChoices(knots=2, speed_range=(0.4, 1.6))
+    d = auto.auto_design(thesis, motor_preset("thesis"), choices=c, margins=False)
+    assert d.time_constants == (0.0, 0.0) and d.margins == ()
+    lim = motor_preset("thesis")
+    np.testing.assert_allclose(
+        d.lateral_gains[0], auto.lateral_gain(thesis, d.knots[0], c, lim, 0.0)[0]
+    )
+    np.testing.assert_allclose(d.longitudinal_gain, auto.longitudinal_gain(thesis, c, lim, 0.0)[0])
