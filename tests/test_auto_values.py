@@ -590,3 +590,13 @@ def test_motor_lags_default_to_none(thesis):
         d.lateral_gains[0], auto.lateral_gain(thesis, d.knots[0], c, lim, 0.0)[0]
     )
     np.testing.assert_allclose(d.longitudinal_gain, auto.longitudinal_gain(thesis, c, lim, 0.0)[0])
+
+
+def test_roll_pole_of_a_slow_robot():
+    # a 20 x larger robot falls over slowly: sqrt(A(phi_dot, phi)) below 1 rad/s
+    p = scaled_robot(20.0, 500.0)
+    f = linear.full(p, 0.0)
+    S = list(f.state_labels)
+    a = np.asarray(f.A)[S.index("phi_dot"), S.index("phi")]
+    assert 0 < a < 1
+    assert auto._roll_pole(p) == pytest.approx(math.sqrt(a), rel=1e-12)
