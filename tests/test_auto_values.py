@@ -600,3 +600,28 @@ def test_roll_pole_of_a_slow_robot():
     a = np.asarray(f.A)[S.index("phi_dot"), S.index("phi")]
     assert 0 < a < 1
     assert auto._roll_pole(p) == pytest.approx(math.sqrt(a), rel=1e-12)
+
+
+def test_disk_margin_of_a_two_state_loop():
+    # L(z) = K (zI - Phi)^-1 Gam of a two-state loop, |S - 1/2| on a fine grid of the
+    # unit circle, S = 1 / (1 + L)
+    Phi = np.array([[1.1, 0.1], [0.0, 0.9]])
+    Gam = np.array([[0.02], [0.1]])
+    K = np.array([3.0, 1.5])
+    assert np.max(np.abs(np.linalg.eigvals(Phi - Gam @ K.reshape(1, 2)))) < 1
+    th = np.linspace(1e-4, math.pi, 200001)
+    z = np.exp(1j * th)
+    x2 = 0.1 / (z - 0.9)  # (zI - Phi) x = Gam, Phi upper triangular
+    x1 = (0.02 + 0.1 * x2) / (z - 1.1)
+    L = 3.0 * x1 + 1.5 * x2
+    alpha = 1.0 / np.max(np.abs(1.0 / (1.0 + L) - 0.5))
+    m = auto.loop_margins(Phi, Gam, K, "Gamma_t", 1.0)
+    assert m.disk_alpha == pytest.approx(alpha, rel=1e-4)
+
+
+def test_worst_margin_ties_go_to_the_first_knot():
+    def lm(w, alpha):
+        return LoopMargins("Gamma_t", w, 0.5, 2.0, 40.0, alpha, (0.5, 2.0), 30.0)
+
+    d = dataclasses.replace(_hand_design([1.0, 2.0]), margins=(lm(1.0, 0.6), lm(2.0, 0.6)))
+    assert d.worst_margins()["Gamma_t"].wheel_speed == 1.0
