@@ -625,3 +625,21 @@ def test_worst_margin_ties_go_to_the_first_knot():
 
     d = dataclasses.replace(_hand_design([1.0, 2.0]), margins=(lm(1.0, 0.6), lm(2.0, 0.6)))
     assert d.worst_margins()["Gamma_t"].wheel_speed == 1.0
+
+
+def test_bryson_gains_of_strong_motors(thesis):
+    # peak torques far above need: no doubling of the torque weight, Bryson's rule alone
+    c = AutoChoices()
+    lim = dataclasses.replace(motor_preset("thesis"), wheel_peak=1e6, turntable_peak=1e6)
+    red = linear.lateral_reduced(thesis, 3.0)
+    yaw = abs(red.A[0, 1]) * c.roll / abs(red.A[0, 2])
+    allow = [c.roll / c.roll_time, c.roll, yaw, c.heading, c.heading, lim.turntable_continuous]
+    Phi, Gam = auto._zoh(*auto.lateral_model(thesis, 3.0, 0.0), 0.01)
+    want = _bryson_gain(Phi, Gam, allow, 0.01, np.zeros(6), np.inf)
+    np.testing.assert_allclose(auto.lateral_gain(thesis, 3.0, c, lim, 0.0), want, rtol=1e-6)
+    om = c.speed / thesis.r_w
+    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time,
+             lim.wheel_continuous]  # fmt: skip
+    Phi, Gam = auto._zoh(*auto.longitudinal_model(thesis, 0.0), 0.01)
+    want = _bryson_gain(Phi, Gam, allow, 0.01, np.zeros(5), np.inf)
+    np.testing.assert_allclose(auto.longitudinal_gain(thesis, c, lim, 0.0), want, rtol=1e-6)
