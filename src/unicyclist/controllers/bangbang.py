@@ -204,6 +204,19 @@ def _segment_reset(z):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _store_pulse(z, lev, n, res, lim):  # pragma: no cover - compiled
+    """Pulse level and width into ``z``, with the impulse residual carried to the next
+    interval clipped to half a sample at the pulse level (``lim``)."""
+    if res > lim:
+        res = lim
+    elif res < -lim:
+        res = -lim
+    z[Z_LEVEL] = lev
+    z[Z_NP] = n
+    z[Z_RES] = res
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _thesis_pulse(z, imp, N, T, Gf, q):  # pragma: no cover - compiled
     """Fixed amplitude ``Gf``, width on the sample grid (6.4): pulse level, width and
     carried impulse residual into ``z``."""
@@ -217,17 +230,8 @@ def _thesis_pulse(z, imp, N, T, Gf, q):  # pragma: no cover - compiled
     if n > N:
         n = N  # saturates at the full interval
     lev = _sgn(imp) * Gf
-    res = 0.0
-    if q == 1.0:
-        res = imp - lev * n * T
-        lim = 0.5 * Gf * T
-        if res > lim:
-            res = lim
-        elif res < -lim:
-            res = -lim
-    z[Z_LEVEL] = lev
-    z[Z_NP] = n
-    z[Z_RES] = res
+    res = imp - lev * n * T if q == 1.0 else 0.0
+    _store_pulse(z, lev, n, res, 0.5 * Gf * T)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -252,15 +256,7 @@ def _settle_pulse(z, imp, N, T, Gf, amin):  # pragma: no cover - compiled
         amp = amin
         n = math.floor(mag / (amin * T) + 0.5)
     lev = _sgn(imp) * amp
-    res = imp - lev * n * T
-    lim = 0.5 * amp * T
-    if res > lim:
-        res = lim
-    elif res < -lim:
-        res = -lim
-    z[Z_LEVEL] = lev
-    z[Z_NP] = n
-    z[Z_RES] = res
+    _store_pulse(z, lev, n, imp - lev * n * T, 0.5 * amp * T)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
