@@ -106,13 +106,19 @@ def test_pbh_jordan_block_and_clusters():
     assert (m.multiplicity, m.geometric_multiplicity, m.rank, m.controllable) == (2, 1, 2, True)
     (m,) = analysis.modal_controllability(J, [[1.0], [0.0]])
     assert (m.rank, m.controllable) == (1, False)
-    # two modes 1.5e-6 apart are two clusters (tolerance 1e-6 relative to max(1, |lambda|))
-    ms = analysis.modal_controllability(np.diag([0.0, 1.5e-6]), [[1.0], [1.0]])
-    assert len(ms) == 2 and all(m.multiplicity == 1 and m.controllable for m in ms)
-    # 0.5e-6 apart: one cluster at their mean; its PBH rank is computed at the mean
+    # the tolerance is 1e-6 relative to max(|lambda|, |mu|, ||A||_2): with ||A|| = 1,
+    # modes 1.5e-6 apart are two clusters, 0.5e-6 apart one at their mean (PBH rank there)
+    ms = analysis.modal_controllability(np.diag([1.0, 0.0, 1.5e-6]), [[1.0]] * 3)
+    assert len(ms) == 3 and all(m.multiplicity == 1 and m.controllable for m in ms)
+    ms = analysis.modal_controllability(np.diag([1.0, 0.0, 0.5e-6]), [[1.0]] * 3)
+    assert [m.multiplicity for m in ms] == [1, 2]
+    assert ms[1].eigenvalue == pytest.approx(0.25e-6, abs=1e-15)
+    # a slow system alone: 0 and 0.5e-6 are distinct eigenvalues of a matrix of norm 0.5e-6
     ms = analysis.modal_controllability(np.diag([0.0, 0.5e-6]), [[1.0], [1.0]])
-    assert len(ms) == 1 and ms[0].multiplicity == 2
-    assert ms[0].eigenvalue == pytest.approx(0.25e-6, abs=1e-15)
+    assert len(ms) == 2 and all(m.controllable for m in ms)
+    # a defective eigenvalue of a slow system stays one cluster
+    (m,) = analysis.modal_controllability(1e-9 * J, [[0.0], [1e-9]])
+    assert (m.multiplicity, m.controllable) == (2, True)
     # large eigenvalues cluster relative to their size
     ms = analysis.modal_controllability(np.diag([1e6, 1e6 + 0.5]), [[1.0], [1.0]])
     assert len(ms) == 1
@@ -125,9 +131,10 @@ def test_pbh_jordan_block_and_clusters():
 def test_pbh_scale_invariance_and_couplings():
     A = np.diag([-1.0, 2.0, 5.0])
     b = np.array([[3.0], [4.0], [0.0]])
-    for c in (1.0, 1e6):  # (clusters are absolute below |lambda| = 1)
-        flags = [m.controllable for m in analysis.modal_controllability(c * A, c * b)]
-        assert flags == [True, True, False]
+    for c in (1e-9, 1e-3, 1.0, 1e6):  # a change of time unit changes nothing
+        ms = analysis.modal_controllability(c * A, c * b)
+        assert [m.controllable for m in ms] == [True, True, False]
+        assert [m.multiplicity for m in ms] == [1, 1, 1]
     ms = analysis.modal_controllability(A, b)
     assert [m.naive_input_coupling for m in ms] == pytest.approx([3.0, 4.0, 0.0])
     assert [m.geometric_multiplicity for m in ms] == [1, 1, 1]

@@ -151,11 +151,16 @@ def modal_controllability_naive(A: ArrayLike, B: ArrayLike, tol: float = 1e-9) -
     return bool(np.all(coupling > tol * max(1.0, float(np.abs(b).max()))))
 
 
-def _clusters(values: CVector, tol: float) -> list[list[int]]:
+def _clusters(values: CVector, tol: float, scale: float) -> list[list[int]]:
+    """Indices of ``values`` grouped by distance: two eigenvalues are one cluster when they
+    differ by at most ``tol`` times the larger of their moduli and ``scale`` (the matrix
+    norm, so that the grouping does not change when the matrix is scaled, e.g. by a change
+    of time unit, and the split of a defective eigenvalue stays one cluster)."""
     groups: list[list[int]] = []
     for i, lam in enumerate(values):
         for g in groups:
-            if abs(values[g[0]] - lam) <= tol * max(1.0, abs(lam)):
+            mu = values[g[0]]
+            if abs(mu - lam) <= tol * max(abs(mu), abs(lam), scale):
                 g.append(i)
                 break
         else:
@@ -167,13 +172,18 @@ def modal_controllability(
     A: ArrayLike, B: ArrayLike, *, cluster_tol: float = 1e-6, rtol: float = 1e-9
 ) -> list[ModalTest]:
     """Popov-Belevitch-Hautus test per distinct eigenvalue: the mode lambda is
-    controllable iff rank [lambda I - A, B] = n. Correct for repeated eigenvalues."""
+    controllable iff rank [lambda I - A, B] = n. Correct for repeated eigenvalues.
+
+    Eigenvalues that differ by at most ``cluster_tol`` times the larger of their moduli
+    and the spectral norm of ``A`` are tested as one repeated mode (at their mean), so the
+    result does not change when ``A`` and ``B`` are scaled together (a change of time
+    unit). ``rtol`` is the relative rank tolerance of the PBH matrices."""
     a = np.asarray(A, float)
     b = np.asarray(B, float).reshape(a.shape[0], -1)
     n = a.shape[0]
     w, wl = sla.eig(a, left=True, right=False)  # columns of wl: unit left eigenvectors
     out = []
-    for g in _clusters(w, cluster_tol):
+    for g in _clusters(w, cluster_tol, float(np.linalg.norm(a, 2)) if n else 0.0):
         lam = complex(np.mean(w[g]))
         pbh = np.hstack([lam * np.eye(n) - a, b])
         r = _rank(pbh, rtol)
