@@ -552,6 +552,10 @@ def test_margins_close_to_one_and_a_marginal_loop():
     m = auto.loop_margins(np.array([[1.5]]), np.eye(1), np.array([0.6]), "Gamma_t", 1.0)
     assert m.gain_up == pytest.approx(25 / 6, rel=1e-9)
     assert m.gain_down == pytest.approx(5 / 6, rel=1e-9)
+    # K = 2: pole -0.5, stable for k in (1/4, 5/4): an upper margin below 2
+    m = auto.loop_margins(np.array([[1.5]]), np.eye(1), np.array([2.0]), "Gamma_t", 1.0)
+    assert m.gain_up == pytest.approx(1.25, rel=1e-9)
+    assert m.gain_down == pytest.approx(0.25, rel=1e-9)
     # K = 0.5 puts the pole exactly on the unit circle: not stable, no margin
     z = auto.loop_margins(np.array([[1.5]]), np.eye(1), np.array([0.5]), "Gamma_t", 1.0)
     assert (z.gain_down, z.gain_up, z.disk_alpha) == (1.0, 1.0, 0.0)
