@@ -58,6 +58,7 @@ __all__ = [
     "design_from_tables",
     "design_tables",
     "dumps_design",
+    "heading_momentum",
     "lateral_gain",
     "lateral_model",
     "load_design",
@@ -65,6 +66,8 @@ __all__ = [
     "longitudinal_gain",
     "longitudinal_model",
     "loop_margins",
+    "momentum_budget",
+    "turntable_inertia",
     "with_margins",
 ]
 
@@ -154,6 +157,16 @@ class AutoChoices:
     breakaway_fraction: float = 0.3
     """The breakaway torque is added only when the linear loop asks for at least this
     fraction of it (a small request is left to the stuck contact)."""
+    momentum_heading_step: float = 0.5
+    """Heading change, rad, that must fit the turntable's momentum budget: while the wheel
+    slips, the yaw friction takes angular momentum at its own rate, so a slow turn spins
+    the turntable up (see :func:`heading_momentum`)."""
+    turntable_speed: float = 0.5
+    """Share of the turntable motor's top speed that such a turn may use (the motor then
+    keeps at least this share of its peak torque, on its torque-speed line)."""
+    design_friction: float = 2.0
+    """Kinematic yaw friction, N m at the thesis robot's scale (scaled by ``M g r_w``),
+    that the momentum budget and :func:`check_rideable` are designed for."""
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
@@ -307,6 +320,69 @@ def _yaw_row(p: Parameters, wheel_speed: float) -> Matrix:
         [A0[k, _I["phi_dot"]], A0[k, _I["psi_dot"]], B0[k, _U["Gamma_t"]], B0[k, _U["F"]],
          A0[j, _I["phi"]], A0[j, _I["psi_dot"]], B0[j, _U["Gamma_t"]]]
     )  # fmt: skip
+
+
+def turntable_inertia(p: Parameters) -> float:
+    """The turntable's yaw inertia seen by its motor, kg m^2 (A.14: with the body held,
+    ``eta_ddot = -n_t Gamma_t / J``, the sum of the yaw and turntable rows' input columns).
+    """
+    B0 = np.asarray(linear.full(p, 0.0).B)
+    g = float(B0[_I["psi_dot"], _U["Gamma_t"]] + B0[_I["eta_dot"], _U["Gamma_t"]])
+    return p.n_t / abs(g) if g != 0.0 else math.inf
+
+
+def momentum_budget(p: Parameters, motors: MotorLimits, choices: AutoChoices) -> float:
+    """Turntable angular momentum, N m s, that one turn may leave: its yaw inertia times
+    ``turntable_speed`` of the top speed (at the turntable, ``omega_max / n_t``); infinite
+    for a motor without a top speed."""
+    if not math.isfinite(motors.turntable_speed_max):
+        return math.inf
+    return turntable_inertia(p) * choices.turntable_speed * motors.turntable_speed_max / p.n_t
+
+
+def heading_momentum(
+    p: Parameters, wheel_speed: float, K: Matrix, choices: AutoChoices, motors: MotorLimits,
+    tau_t: float, friction: float, *, horizon: float = 8.0,
+) -> float:  # fmt: skip
+    """Turntable angular momentum, N m s, that a heading step of ``momentum_heading_step``
+    leaves at one wheel speed.
+
+    The discrete linear lateral loop ``u = -K x`` (with the heading error and its integral
+    clipped as the controller clips them, and the command at the peak torque) answers the
+    step; while its yaw rate exceeds the stuck threshold the wheel slips and the kinematic
+    friction ``friction`` (N m) takes momentum from the robot against the yaw rate (6.2),
+    and the motor gives its reaction to the turntable. Returns
+    ``friction * |sum T sign(psi_dot)|`` over the slipping samples.
+    """
+    A, B = lateral_model(p, wheel_speed, tau_t)
+    c = choices
+    T = c.sample_period
+    Phi, Gam = _zoh(A, B, T)
+    k = np.asarray(K, float).reshape(-1)
+    peak = motors.turntable_peak
+    emax = c.heading_error_clip
+    if k[3] != 0.0:
+        emax = min(emax, c.heading_torque_share * peak / abs(k[3]))
+    imax = c.heading * c.heading_integral_time
+    if k[4] != 0.0:
+        imax = min(imax, c.heading_torque_share * peak / abs(k[4]))
+    x = np.zeros(6)
+    e_true = -c.momentum_heading_step  # psi - psi_c just after the command steps
+    integ = 0.0
+    slip = 0.0
+    for _ in range(round(horizon / T)):
+        e = min(max(e_true, -emax), emax)
+        integ = min(max(integ, -imax), imax)
+        x[3], x[4] = e, integ
+        want = -float(k @ x)
+        u = min(max(want, -peak), peak)
+        if abs(want) < peak and abs(e_true) <= emax:  # conditional integration
+            integ += T * e
+        x = Phi @ x + Gam[:, 0] * u
+        e_true += x[3] - e  # the heading error follows the yaw rate
+        if abs(x[2]) > c.friction_rate_threshold:
+            slip += T * math.copysign(1.0, x[2])
+    return friction * abs(slip)
 
 
 def _pitch_pole(p: Parameters) -> float:
@@ -528,6 +604,41 @@ def _margins(
     return mg
 
 
+HEADING_SPEEDUPS = (1.0, 2.0, 4.0, 8.0)
+"""Factors tried on the heading error clip and torque share (:func:`auto_design`)."""
+
+
+def _heading_for_momentum(
+    p: Parameters, knots: Matrix, Kl: Matrix, c: AutoChoices, motors: MotorLimits,
+    tau_t: float,
+) -> tuple[AutoChoices, str]:  # fmt: skip
+    """``c`` with the heading error clip and torque share raised (by the first factor of
+    :data:`HEADING_SPEEDUPS` that suffices) until a heading step of
+    ``momentum_heading_step`` leaves at most :func:`momentum_budget` in the turntable at
+    every knot, and the sentence that says what was chosen."""
+    budget = momentum_budget(p, motors, c)
+    if not math.isfinite(budget):
+        return c, ("heading loop clips kept (the turntable motor has no top speed, so its "
+                   "momentum is not bounded)")  # fmt: skip
+    F = c.design_friction * p.total_mass * p.g * p.r_w / (49.3 * 9.81 * 0.2)
+    cap = max(c.heading_error_clip, c.momentum_heading_step)
+    for s in HEADING_SPEEDUPS:
+        cs = replace(c, heading_error_clip=min(c.heading_error_clip * s, cap),
+                     heading_torque_share=c.heading_torque_share * s)  # fmt: skip
+        cost = max(heading_momentum(p, W, K, cs, motors, tau_t, F)
+                   for W, K in zip(knots, Kl, strict=True))  # fmt: skip
+        if cost <= budget:
+            break
+    fits = "fits" if cost <= budget else "does NOT fit"
+    return cs, (
+        f"heading error clip {cs.heading_error_clip:.3g} rad and torque share "
+        f"{cs.heading_torque_share:g} (x{s:g}): a {c.momentum_heading_step:g} rad heading "
+        f"step against {F:.3g} N m friction leaves at most {cost:.3g} N m s in the "
+        f"turntable, which {fits} its budget of {budget:.3g} N m s "
+        f"({c.turntable_speed:g} x the top speed)"
+    )
+
+
 def auto_design(
     p: Parameters,
     motors: MotorLimits | None = None,
@@ -563,13 +674,15 @@ def auto_design(
     """
     c = choices or AutoChoices()
     lim = motor_limits(p, motors)
-    notes = check_rideable(p, lim, c)
+    notes = check_rideable(p, lim, c, friction=c.design_friction)
     tau_w, tau_t = (float(t) for t in time_constants)
     lo, hi = (v / p.r_w for v in c.speed_range)
     knots = np.geomspace(lo, hi, c.knots)
     Kl = np.array([lateral_gain(p, W, c, lim, tau_t)[0] for W in knots])
     cr = replace(c, design_attitude=c.recovery_attitude, heading=10.0 * c.heading_error_clip)
     Kr = np.array([lateral_gain(p, W, cr, lim, tau_t)[0] for W in knots])
+    c, note = _heading_for_momentum(p, knots, Kl, c, lim, tau_t)
+    notes.append(note)
     Ym = np.array([_yaw_row(p, W) for W in knots])
     Kw = longitudinal_gain(p, c, lim, tau_w)[0]
     notes += [
