@@ -35,7 +35,7 @@ def envelope_spec(
     seed: int = 1,
     chunk: int = 100,
     duration: float | None = None,
-    top_speeds: bool = False,
+    top_speeds: bool = True,
 ) -> str:
     """The campaign spec (TOML text) riding envelope ``env`` on robot ``params``.
 
@@ -57,8 +57,9 @@ def envelope_spec(
     duration
         Ride length, s (default: the envelope's).
     top_speeds
-        Also enforce the motors' top speeds, where given, as their torque-speed lines
-        (the spec's ``actuators.speed_limits``).
+        Enforce the motors' top speeds, where ``motors`` gives them, as their
+        torque-speed lines (the spec's ``actuators.speed_limits``; the default). False:
+        peak torques only. The spec states the limits, so a campaign reruns as written.
 
     Returns
     -------

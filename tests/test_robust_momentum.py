@@ -1,0 +1,152 @@
+"""Turntable momentum and the motors' top speeds in the robust controller's design.
+
+While the wheel slips, the yaw friction takes angular momentum from the robot at its own
+rate (6.2) and the turntable motor's reaction keeps it in the turntable; with the
+turntable motor on its torque-speed line that momentum is bounded, so ``design --auto``
+sizes the heading loop from the motor's top speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from unicyclist import linear
+from unicyclist.controllers.robust import RobustController
+from unicyclist.design.auto import (
+    AutoChoices,
+    auto_design,
+    heading_momentum,
+    lateral_gain,
+    lateral_model,
+    momentum_budget,
+    turntable_inertia,
+)
+from unicyclist.params import motor_limits, motor_preset, preset
+from unicyclist.sim import plants
+from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.loop import simulate
+from unicyclist.sim.rides import E1, _prepare, random_robot
+
+TC = (0.019, 0.00924)  # thesis 2.2.1 motor lags
+P = preset("thesis")
+
+
+def _with_eta_dot(p, W):
+    """The lateral design model with the turntable speed eta_dot as a seventh state."""
+    A, B = lateral_model(p, W, TC[1])
+    f = linear.full(p, W)
+    A0, B0 = np.asarray(f.A), np.asarray(f.B)
+    Aa = np.zeros((7, 7))
+    Aa[:6, :6] = A
+    Aa[6, :3] = A0[6, 3:6]  # eta_dot row of A.14 on phi_dot, phi, psi_dot
+    Aa[6, 5] = B0[6, 1]  # ... and on the lagged turntable torque
+    Ba = np.vstack([B, [[0.0]]])
+    return Aa, Ba
+
+
+@pytest.mark.parametrize("p", [P, random_robot(3)], ids=["thesis", "random"])
+def test_turntable_speed_is_not_controllable_at_a_held_heading(p):
+    """A.14 with viscous yaw friction only: one combination of yaw rate, roll, heading and
+    turntable speed (the yaw angular momentum plus the viscous friction's share) is
+    conserved whatever the motor does (PBH test at s = 0), and the turntable speed enters
+    it with weight J_T / (J_T + J_b). So no state feedback, LQ weight or not, returns eta_dot to zero at a held heading:
+    only the Coulomb contact (slip direction, stick) takes momentum out."""
+    for W in (1.0, 5.0):
+        A, B = _with_eta_dot(p, W)
+        M = np.hstack([A, B])
+        U, S, _ = np.linalg.svd(M)
+        assert S[-1] <= 1e-12 * S[0]
+        w = U[:, -1] / U[2, -1]  # normalised on psi_dot
+        assert abs(w[6]) > 0.1  # eta_dot is in the conserved quantity
+        # J_T (psi_dot + eta_dot) + J_b psi_dot + ...: the body's yaw inertia J_b is
+        # n_t / b_t (A.14's yaw row on Gamma_t), the turntable's J_T its spin moment
+        J_t = turntable_inertia(p)
+        J_b = p.n_t / np.asarray(linear.full(p, W).B)[5, 1]
+        assert w[6] == pytest.approx(J_t / (J_t + J_b), rel=1e-6)
+
+
+@pytest.mark.parametrize("p", [P, random_robot(3), random_robot(11)], ids=["thesis", "r3", "r11"])
+def test_turntable_inertia_is_its_spin_moment(p):
+    """With the body held, the motor spins the turntable about its own axis: the inertia
+    the design reads from A.14 is the turntable's third principal moment (A.14 inputs)."""
+    assert turntable_inertia(p) == pytest.approx(p.I3_T, rel=1e-9)
+
+
+def test_momentum_budget_follows_the_top_speed():
+    m = motor_preset("thesis")
+    c = AutoChoices()
+    b = momentum_budget(P, m, c)
+    assert b == pytest.approx(P.I3_T * 0.5 * m.turntable_speed_max / P.n_t, rel=1e-9)
+    assert momentum_budget(P, replace(m, turntable_speed_max=2 * m.turntable_speed_max), c) \
+        == pytest.approx(2 * b)  # fmt: skip
+    assert math.isinf(momentum_budget(P, motor_limits(preset("hobby")), c))
+
+
+def test_heading_momentum_is_friction_times_net_slip_time():
+    m = motor_preset("thesis")
+    c = AutoChoices()
+    K = lateral_gain(P, 5.0, c, m, TC[1])
+    h1 = heading_momentum(P, 5.0, K, c, m, TC[1], 1.0)
+    assert h1 > 0.5  # the slow heading loop of the default clips slips for seconds
+    assert heading_momentum(P, 5.0, K, c, m, TC[1], 2.0) == pytest.approx(2 * h1)
+    assert heading_momentum(P, 5.0, K, c, m, TC[1], 0.0) == 0.0
+    fast = replace(c, heading_error_clip=0.5, heading_torque_share=8.0)
+    assert heading_momentum(P, 5.0, K, fast, m, TC[1], 1.0) < 0.5 * h1
+
+
+@pytest.fixture(scope="module")
+def designs():
+    m = motor_preset("thesis")
+    return {
+        "top": auto_design(P, m, time_constants=TC, margins=False),
+        "fast_motor": auto_design(P, replace(m, turntable_speed_max=10 * m.turntable_speed_max),
+                                  time_constants=TC, margins=False),  # fmt: skip
+        "no_top": auto_design(P, replace(m, wheel_speed_max=math.inf,
+                                         turntable_speed_max=math.inf),
+                              time_constants=TC, margins=False),  # fmt: skip
+    }
+
+
+def test_design_heading_clips_react_to_the_top_speed(designs):
+    c0 = AutoChoices()
+    top, fast, free = designs["top"].choices, designs["fast_motor"].choices, designs["no_top"].choices
+    assert (free.heading_error_clip, free.heading_torque_share) == (
+        c0.heading_error_clip, c0.heading_torque_share)  # fmt: skip
+    assert top.heading_torque_share > fast.heading_torque_share >= c0.heading_torque_share
+    assert top.heading_error_clip <= max(c0.heading_error_clip, c0.momentum_heading_step)
+    assert any("fits its budget" in n for n in designs["top"].notes)
+    # the gains themselves do not change: only how hard the heading loop is driven
+    assert np.array_equal(designs["top"].lateral_gains, designs["no_top"].lateral_gains)
+    assert np.array_equal(designs["top"].recovery_gains, designs["no_top"].recovery_gains)
+
+
+def _turn(d, top: bool):
+    W = 5.0
+    pl = plants.make_plant("full", P, W)
+    sim = _prepare(P, RobustController(d).bind(pl), E1, d.motors, W, d.sample_period, top)
+    x0 = pl.initial_state({"phi": math.radians(2.0)})
+    return simulate(sim.with_(x0=x0, friction=YawFriction(1.5, 2.25), seed=5))
+
+
+def test_turn_with_top_speeds_keeps_the_turntable_within_its_budget(designs):
+    """0.5 rad heading step at 5 rad/s against 1.5 N m friction (stiction 2.25 N m),
+    thesis noise, lags and the 314 rad/s top speeds enforced: the design for the top
+    speed settles and leaves the turntable within its budget speed; the default heading
+    clips (a slow turn, the design for a motor without top speed) spin the turntable to
+    its top speed and fall."""
+    d = designs["top"]
+    top = d.motors.turntable_speed_max
+    r = _turn(d, True)
+    assert r.stop_event is None
+    shaft = -P.n_t * r.state("eta_dot")
+    assert np.max(np.abs(shaft)) <= 1.02 * top
+    last = r.time >= r.time[-1] - 3.0
+    assert np.mean(np.abs(shaft[last])) <= d.choices.turntable_speed * top
+    err = r.state("psi")[last] - 0.5
+    assert np.mean(np.abs(err)) <= 0.02
+    slow = _turn(replace(d, choices=designs["no_top"].choices), True)
+    assert slow.stop_event is not None and slow.stop_event.kind == "fall_roll"
