@@ -101,13 +101,12 @@ def test_heading_momentum_is_friction_times_net_slip_time():
 @pytest.fixture(scope="module")
 def designs():
     m = motor_preset("thesis")
+    fast = replace(m, turntable_speed_max=10 * m.turntable_speed_max)
+    free = replace(m, wheel_speed_max=math.inf, turntable_speed_max=math.inf)
     return {
         "top": auto_design(P, m, time_constants=TC, margins=False),
-        "fast_motor": auto_design(P, replace(m, turntable_speed_max=10 * m.turntable_speed_max),
-                                  time_constants=TC, margins=False),  # fmt: skip
-        "no_top": auto_design(P, replace(m, wheel_speed_max=math.inf,
-                                         turntable_speed_max=math.inf),
-                              time_constants=TC, margins=False),  # fmt: skip
+        "fast_motor": auto_design(P, fast, time_constants=TC, margins=False),
+        "no_top": auto_design(P, free, time_constants=TC, margins=False),
     }
 
 

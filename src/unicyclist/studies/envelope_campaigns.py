@@ -6,7 +6,8 @@ An envelope gives forward speeds (m/s) and friction at the reference robot's sca
 ``speed / r_w``, kinematic friction times ``M g r_w / (49.3 kg g 0.2 m)``
 (:func:`unicyclist.sim.rides.friction_scale`), initial roll and pitch within the
 envelope's attitude, a heading step at 2 s, the chapter 2 sensor noise, the 2.2.1 motor
-lags and the motors' peak torques as limits; and its success criteria (settled heading
+lags and the motors' peak torques and (by default, where given) top speeds as limits;
+and its success criteria (settled heading
 error and speed error over the last 3 s).
 """
 
