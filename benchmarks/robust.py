@@ -10,7 +10,7 @@ Envelopes (:mod:`unicyclist.sim.rides`): E1 (0.2-2 m/s forward, i.e. W 1-10 rad/
 thesis robot; yaw friction 0-2 N m at the thesis robot's scale, stiction 1.5x; |roll0|,
 |pitch0| <= 2 deg) and E2 (0.1-4 m/s, 0-10 N m, 5 deg); 20 s rides on the full nonlinear
 plant with the chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques
-and, where given (the thesis robot's), top speeds as limits, a 0.5 rad heading step at 2 s. Success: no fall, mean |heading error| <= 0.02
+as limits, a 0.5 rad heading step at 2 s. Success: no fall, mean |heading error| <= 0.02
 rad and mean |speed error| <= max(0.1 rad/s, 5 %) over the last 3 s.
 
 Controllers: ``robust`` (designed by ``design --auto`` for each robot: the campaign's

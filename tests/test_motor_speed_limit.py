@@ -157,12 +157,12 @@ def test_campaign_specs_carry_top_speeds(tmp_path):
 
     m = motor_preset("thesis")
     want = {"Gamma_w": m.wheel_speed_max, "Gamma_t": m.turntable_speed_max}
-    assert ride_actuators(m).speed_limits == want  # enforced by default where given
-    assert ride_actuators(m, top_speeds=False).speed_limits == {}  # the opt-out
+    assert ride_actuators(m, top_speeds=True).speed_limits == want
+    assert ride_actuators(m).speed_limits == {}  # opt-in: riding results stay as they were
     kw = {"controller": "scheduled", "params_source": "thesis", "runs": 4}
-    text = envelope_spec(E1, P, m, **kw)
+    text = envelope_spec(E1, P, m, top_speeds=True, **kw)
     assert loads_campaign(text, base=tmp_path).actuators.speed_limits == want
-    assert "speed_limits" not in envelope_spec(E1, P, m, top_speeds=False, **kw)
+    assert "speed_limits" not in envelope_spec(E1, P, m, **kw)
     # a robot without top speeds: none in the spec
     m2 = type(m)(m.wheel_continuous, m.wheel_peak, m.turntable_continuous, m.turntable_peak)
     text = envelope_spec(E1, P, m2, top_speeds=True, **kw)

@@ -3,8 +3,8 @@
 A *ride* starts upright rolling at wheel speed ``W`` with a small initial roll and pitch,
 commands that speed, steps the heading command by ``heading_step`` at ``step_time`` and
 runs ``duration`` seconds on the full nonlinear plant with stick-slip yaw friction
-(6.2), the chapter 2 sensor noise, the motor lags of 2.2.1, the motors' peak torques and,
-where the motors give them, their top speeds (torque-speed lines).
+(6.2), the chapter 2 sensor noise, the motor lags of 2.2.1 and the motors' peak torques
+(their top speeds too when asked: ``top_speeds=True``).
 It *succeeds* when the robot does not fall and, over the last ``settle_window`` seconds,
 the mean heading error is at most ``heading_tolerance`` and the mean wheel-speed error at
 most ``max(speed_tolerance, speed_fraction W)``.
@@ -163,9 +163,9 @@ def sample_rides(p: Parameters, env: Envelope, runs: int, seed: int) -> RideSet:
     return RideSet(W, fk, fk * env.stiction_ratio, roll0, pitch0, seeds.astype(np.int64), P)
 
 
-def ride_actuators(motors: MotorLimits, *, top_speeds: bool = True) -> ActuatorConfig:
-    """Peak torque limits and the chapter 2.2.1 motor lags; with ``top_speeds`` (the
-    default), also the motors' torque-speed lines where their top speeds are given.
+def ride_actuators(motors: MotorLimits, *, top_speeds: bool = False) -> ActuatorConfig:
+    """Peak torque limits and the chapter 2.2.1 motor lags; with ``top_speeds``, also the
+    motors' torque-speed lines where their top speeds are given.
 
     Parameters
     ----------
@@ -173,7 +173,7 @@ def ride_actuators(motors: MotorLimits, *, top_speeds: bool = True) -> ActuatorC
         The robot's motors.
     top_speeds : bool
         Enforce ``wheel_speed_max`` and ``turntable_speed_max`` where finite (see
-        :mod:`unicyclist.sim.actuators`); False: peak torques only.
+        :mod:`unicyclist.sim.actuators`).
 
     Returns
     -------
@@ -189,7 +189,7 @@ def ride_actuators(motors: MotorLimits, *, top_speeds: bool = True) -> ActuatorC
 
 
 def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: MotorLimits,
-             W: float, T: float, top_speeds: bool = True) -> Simulation:  # fmt: skip
+             W: float, T: float, top_speeds: bool = False) -> Simulation:  # fmt: skip
     pl = plants.make_plant("full", p, W)
     refs: dict[str, Any] = {}
     for name in controller.reference_names:
@@ -219,14 +219,14 @@ def run_rides(
     *,
     sample_period: float = 0.01,
     threads: int = 2,
-    top_speeds: bool = True,
+    top_speeds: bool = False,
 ) -> RideSet:
     """Run every ride of ``rides`` and fill in its outcome (returns a new RideSet).
 
     ``make_controller(plant)`` binds the controller under test (designed for ``p``, the
     nominal robot) to a full plant; each ride's plant parameters come from ``rides``.
-    ``top_speeds``: enforce the motors' top speeds where ``motors`` gives them (the
-    default; :func:`ride_actuators`).
+    ``top_speeds``: also enforce the motors' top speeds where ``motors`` gives them
+    (:func:`ride_actuators`).
     """
     pl0 = plants.make_plant("full", p, float(rides.wheel_speed[0]))
     bound = make_controller(pl0)

@@ -6,8 +6,8 @@ An envelope gives forward speeds (m/s) and friction at the reference robot's sca
 ``speed / r_w``, kinematic friction times ``M g r_w / (49.3 kg g 0.2 m)``
 (:func:`unicyclist.sim.rides.friction_scale`), initial roll and pitch within the
 envelope's attitude, a heading step at 2 s, the chapter 2 sensor noise, the 2.2.1 motor
-lags and the motors' peak torques and (by default, where given) top speeds as limits;
-and its success criteria (settled heading
+lags and the motors' peak torques (and, when asked, top speeds) as limits; and its
+success criteria (settled heading
 error and speed error over the last 3 s).
 """
 
@@ -36,7 +36,7 @@ def envelope_spec(
     seed: int = 1,
     chunk: int = 100,
     duration: float | None = None,
-    top_speeds: bool = True,
+    top_speeds: bool = False,
 ) -> str:
     """The campaign spec (TOML text) riding envelope ``env`` on robot ``params``.
 
@@ -58,9 +58,9 @@ def envelope_spec(
     duration
         Ride length, s (default: the envelope's).
     top_speeds
-        Enforce the motors' top speeds, where ``motors`` gives them, as their
-        torque-speed lines (the spec's ``actuators.speed_limits``; the default). False:
-        peak torques only. The spec states the limits, so a campaign reruns as written.
+        Also enforce the motors' top speeds, where ``motors`` gives them, as their
+        torque-speed lines (the spec's ``actuators.speed_limits``). The spec states the
+        limits, so a campaign reruns as written.
 
     Returns
     -------

@@ -123,8 +123,8 @@ def build(ctx: ReportContext) -> Section:
     intro = (
         "<p>The controllers ride the <b>full nonlinear plant</b> with stick-slip yaw "
         "friction (stiction 1.5× the kinematic level, unknown to the controllers), the "
-        "chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques and, "
-        "where given, top speeds (torque-speed lines) as limits; each ride steps the heading command by 0.5 rad at 2 s. A ride succeeds "
+        "chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques as "
+        "limits; each ride steps the heading command by 0.5 rad at 2 s. A ride succeeds "
         "when it does not fall and, over its last 3 s, the mean heading error is at most "
         "0.02 rad and the mean wheel-speed error at most 0.1 rad/s or 5 % of the command. "
         "Envelope <b>E1</b>: forward speed 0.2–2 m/s, kinematic friction 0–2 N m, initial "

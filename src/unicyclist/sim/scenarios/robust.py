@@ -3,8 +3,7 @@
 The robot starts upright rolling at ``--wheel-speed`` (default: 1 m/s forward) with an
 initial roll ``--roll0`` (deg), commands that speed and steps the heading command by
 ``--heading-step`` at 2 s, with the yaw friction given on the command line (none by
-default), the chapter 2 sensor noise, the 2.2.1 motor lags, the motors' peak torques and, where the
-motors give them, their top speeds.
+default), the chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques.
 The controller is :class:`unicyclist.controllers.robust.RobustController`, designed on the
 spot by :func:`unicyclist.design.auto.auto_design`, or the design file's (``--design`` or
 ``--design-file``, written by ``unicyclist design --auto --out``).
