@@ -14,7 +14,9 @@ as limits, a 0.5 rad heading step at 2 s. Success: no fall, mean |heading error|
 rad and mean |speed error| <= max(0.1 rad/s, 5 %) over the last 3 s.
 
 Controllers: ``robust`` (designed by ``design --auto`` for each robot: the campaign's
-design file), and the thesis's ``scheduled`` (chapter 5), ``fixed`` (lateral LQG at the
+design file; the thesis robot is ridden twice, with its chapter 2 motors' assumed top
+speeds, which the design and the controller respect, and with the same motors without
+top speeds, ``*_no_top_speed``), and the thesis's ``scheduled`` (chapter 5), ``fixed`` (lateral LQG at the
 design speed) and ``bangbang`` (chapter 6), designed at 0.4 m/s forward (2 rad/s on the
 thesis robot). Robots: the thesis's, the ``hobby`` preset (6 cm wheel, 2.5 kg) and one
 seeded random valid robot (E1 scaled to each robot); the robust controller also rides
@@ -40,9 +42,9 @@ from typing import Any
 
 import numpy as np
 
-from unicyclist.design.auto import dumps_design
+from unicyclist.design.auto import auto_design, dumps_design
 from unicyclist.params import Parameters, dumps, motor_limits, motor_preset, preset
-from unicyclist.sim.riders import robust_design
+from unicyclist.sim.actuators import ACTUATOR_PRESETS
 from unicyclist.sim.rides import E1, E2, Envelope, random_robot
 from unicyclist.studies.campaign import CampaignStore, dask_client, run_campaign
 from unicyclist.studies.campaign_maps import failure_causes, success_maps
@@ -61,7 +63,9 @@ def robot_files(out: Path, name: str, p: Parameters, motors: Any) -> tuple[str, 
     specs = out / "specs"
     specs.mkdir(parents=True, exist_ok=True)
     (specs / f"{name}.toml").write_text(dumps(p) + motors.dumps(), encoding="utf-8")
-    d = robust_design(p)
+    tc = (ACTUATOR_PRESETS["thesis"]["Gamma_w_time_constant"],
+          ACTUATOR_PRESETS["thesis"]["Gamma_t_time_constant"])  # fmt: skip
+    d = auto_design(p, motors, time_constants=tc, margins=False)  # what robust_design does
     (specs / f"{name}-robust-design.toml").write_text(dumps_design(d), encoding="utf-8")
     W = DESIGN_SPEED / p.r_w
     (specs / f"{name}-thesis-design.toml").write_text(f"[lateral]\nwheel_speed = {W!r}\n",
@@ -131,6 +135,7 @@ def main() -> None:
     results: dict[str, Any] = {}
     frames: dict[str, Any] = {}
     thesis, mot = preset("thesis"), motor_preset("thesis")
+    free = replace(mot, wheel_speed_max=math.inf, turntable_speed_max=math.inf)
     hobby = preset("hobby")
     rnd = random_robot(a.seed)
     t0 = time.perf_counter()
@@ -141,6 +146,10 @@ def main() -> None:
             for c in THESIS_CONTROLLERS:
                 campaign(client, out, "thesis", thesis, mot, env, c, a.thesis_runs, a.seed + i,
                          results, frames)  # fmt: skip
+            # the same robot with motors that have no top speed (torque limits only): its
+            # design keeps the default heading clips and ignores torque-speed lines
+            campaign(client, out, "thesis-no-top-speed", thesis, free, env, "robust", a.runs,
+                     a.seed + i, results, frames)  # fmt: skip
         o = a.other_runs
         # the thesis's wheel and turntable are thin disks (I1 + I3 = I2 exactly): about
         # three draws in four are no rigid body and are not ridden ("invalid"), hence 4x
@@ -170,6 +179,9 @@ def main() -> None:
         "fixed_e1_success": results["thesis/E1/fixed"]["success"],
         "thesis_scheduled_e2_success": results["thesis/E2/scheduled"]["success"],
         "bangbang_e2_success": results["thesis/E2/bangbang"]["success"],
+        "e1_success_no_top_speed": results["thesis-no-top-speed/E1/robust"]["success"],
+        "e2_success_no_top_speed": results["thesis-no-top-speed/E2/robust"]["success"],
+        "e1_wilson95": r1["wilson95"],
         "e1_runs": a.runs,
         "thesis_runs": a.thesis_runs,
         "e1_parameter_error_10pct_success": results["thesis/E1+-10%/robust"]["success_of_valid"],

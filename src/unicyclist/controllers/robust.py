@@ -25,8 +25,13 @@ Per sample the step (:func:`robust_kernel`) does, in order:
    fails to free the wheel;
 5. **longitudinal loop**: ``u_w = -K_w [Omega - Omega_c, theta_dot, theta,
    int(Omega - Omega_c), a_w]``, integral clamped and frozen at saturation;
-6. both commands are limited to the motors' peak torques and the modelled motor torques
-   ``a`` advance through the first-order lags (the motor is not measured).
+6. both commands are limited to the motors' peak torques and, where the design's motors
+   have top speeds, to their DC torque-speed lines at the measured shaft speeds
+   (``n_w (Omega - theta_dot)``, ``-n_t eta_dot``): a motor driving in its direction of
+   motion gives at most ``peak (1 - |w| / w_max)``, so the turntable is not driven
+   towards its top speed; the integrators stop while a line limits the command; the
+   modelled motor torques ``a`` advance through the first-order lags (the motor is not
+   measured).
 
 Everything the step needs is in the constant vector ``c`` and the state ``z`` (layouts
 below, indices as module constants), so that the same function can be written in C.
@@ -97,7 +102,12 @@ C_KR = 33  # roll-rate observer gain, per sample
 C_FS_UP = 34  # samples stuck while pushing before the breakaway estimate is raised
 C_REC_REL = 35  # release factor of the recovery mode per sample
 C_HEAD_SHARE = 36  # share of the peak torque the heading error or its integral may ask
-HEADER = 40
+C_I_ETA = 37  # measurement index of eta_dot (-1: not measured)
+C_NW = 38  # gear ratios: wheel motor shaft speed n_w (Omega - theta_dot),
+C_NT = 39  # turntable motor shaft speed -n_t eta_dot
+C_WMAX_W = 40  # top (no-load) shaft speeds the commands respect, rad/s (0: none)
+C_WMAX_T = 41
+HEADER = 48
 NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
 NYM = 7  # model rows per knot: a_pd, a_yy, b_t, b_f (yaw), r_phi, r_yaw, r_t (roll)
 NLON = len(LONGITUDINAL_STATES)  # 5 longitudinal gains
@@ -138,6 +148,18 @@ def _clip(v, lo, hi):  # pragma: no cover - compiled
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _sgn(v):  # pragma: no cover - compiled
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _on_speed_line(v, peak, w, w_max):  # pragma: no cover - compiled
+    """``v`` clipped to +-peak and, with a top speed ``w_max > 0``, to the DC motor's
+    torque-speed line at shaft speed ``w`` (driving: ``peak (1 - |w| / w_max)``, at least
+    zero; braking: ``peak``)."""
+    v = _clip(v, -peak, peak)
+    if w_max > 0.0 and v * w > 0.0:
+        lim = max(peak * (1.0 - abs(w) / w_max), 0.0)
+        v = _clip(v, -lim, lim)
+    return v
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -264,9 +286,13 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             else:
                 z[Z_STUCK] = 0.0
     z[Z_FS] = max(fs * (1.0 - T), c[C_FS_MIN])  # decay towards the prior
-    ut = _clip(ul + uf, -lim_t, lim_t)
+    # the command on the turntable motor's torque-speed line at its measured shaft speed
+    ie = int(c[C_I_ETA])
+    w_t = -c[C_NT] * y[ie] if ie >= 0 else 0.0
+    ut = _on_speed_line(ul + uf, lim_t, w_t, c[C_WMAX_T])
     z[Z_UF] = uf
-    if abs(ul + uf) < lim_t and rec < 0.05 and not clipped:  # conditional integration
+    if abs(ul + uf) < lim_t and ut == ul + uf and rec < 0.05 and not clipped:
+        # conditional integration
         z[Z_IPSI] = _clip(z[Z_IPSI] + T * e, -imax, imax)
 
     # 5. longitudinal loop
@@ -276,8 +302,8 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     for j in range(NLON):
         uw -= c[o_lon + j] * x5[j]
     lim_w = c[C_LIM_W]
-    uwc = _clip(uw, -lim_w, lim_w)
-    if abs(uw) < lim_w:
+    uwc = _on_speed_line(uw, lim_w, c[C_NW] * (om - th_d), c[C_WMAX_W])
+    if abs(uw) < lim_w and uwc == uw:
         z[Z_IOM] = _clip(z[Z_IOM] + T * eo, -c[C_IOM_MAX], c[C_IOM_MAX])
 
     # 6. commands, motor models, observer prediction for the next sample
@@ -371,6 +397,12 @@ class RobustController:
         h[C_COMP] = 1.0 if self.compensate else 0.0
         h[C_ANG] = 1.0 - math.exp(-T / ch.attitude_filter)
         h[C_KR] = 1.0 - math.exp(-T / ch.roll_rate_filter)
+        h[C_I_ETA] = names.index("eta_dot") if "eta_dot" in names else -1
+        h[C_NW], h[C_NT] = p.n_w, p.n_t
+        for k, top in ((C_WMAX_W, d.motors.wheel_speed_max),
+                       (C_WMAX_T, d.motors.turntable_speed_max)):  # fmt: skip
+            on = ch.motor_speed_line != 0.0 and math.isfinite(top)
+            h[k] = top if on else 0.0
         tlag = max(tt, T)
         h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(

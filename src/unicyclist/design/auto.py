@@ -167,6 +167,10 @@ class AutoChoices:
     design_friction: float = 2.0
     """Kinematic yaw friction, N m at the thesis robot's scale (scaled by ``M g r_w``),
     that the momentum budget and :func:`check_rideable` are designed for."""
+    motor_speed_line: float = 1.0
+    """1: the controller keeps its commands on the motors' torque-speed lines (where the
+    motors have top speeds) at the measured shaft speeds; 0: peak torques only (what a
+    design file written without this key means)."""
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
@@ -174,7 +178,10 @@ class AutoChoices:
             for x in vals:
                 if isinstance(x, bool) or not isinstance(x, int | float):
                     raise DesignError(f"auto design {k} = {v!r} must be a number")
-                if not (math.isfinite(x) and x > 0):
+                if k == "motor_speed_line":
+                    if x not in (0, 1):
+                        raise DesignError(f"auto design {k} = {v!r} must be 0 or 1")
+                elif not (math.isfinite(x) and x > 0):
                     raise DesignError(f"auto design {k} = {v!r} must be positive and finite")
         if self.speed_range[0] >= self.speed_range[1]:
             raise DesignError(f"auto design speed_range = {self.speed_range!r} must increase")
@@ -820,6 +827,7 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
             close = difflib.get_close_matches(k, allowed, n=1, cutoff=0.5)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise DesignError(f"{source}: unknown key robust.choices.{k}{hint}")
+    ch.setdefault("motor_speed_line", 0.0)  # a file from before the controller kept it
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
             if not isinstance(ch[k], list) or len(ch[k]) != 2:
