@@ -149,3 +149,43 @@ def test_turn_with_top_speeds_keeps_the_turntable_within_its_budget(designs):
     assert np.mean(np.abs(err)) <= 0.02
     slow = _turn(replace(d, choices=designs["no_top"].choices), True)
     assert slow.stop_event is not None and slow.stop_event.kind == "fall_roll"
+
+
+# ------------------------------------------------------ the motors' torque-speed lines
+
+
+def test_controller_keeps_the_turntable_below_its_top_speed_by_itself(designs):
+    """The same turn on a plant whose motors have no top speed: the controller keeps its
+    turntable command on the motor's torque-speed line (measured shaft speed), so the
+    turntable stays near or below the top speed; with the line off it goes far past."""
+    d = designs["top"]
+    top = d.motors.turntable_speed_max
+    r = _turn(d, False)
+    assert r.stop_event is None
+    assert np.max(np.abs(P.n_t * r.state("eta_dot"))) <= 1.05 * top
+    off = _turn(replace(d, choices=replace(d.choices, motor_speed_line=0.0)), False)
+    assert np.max(np.abs(P.n_t * off.state("eta_dot"))) > 1.2 * top
+
+
+def test_design_files_record_the_line_and_older_files_keep_peak_torques_only(designs):
+    from unicyclist.controllers.robust import C_WMAX_T, C_WMAX_W
+    from unicyclist.design.auto import dumps_design, loads_design
+
+    d = designs["top"]
+    text = dumps_design(d)
+    assert "motor_speed_line = 1.0" in text
+    pl = plants.make_plant("full", P, 5.0)
+    c = RobustController(loads_design(text)).constants(pl)
+    assert (c[C_WMAX_W], c[C_WMAX_T]) == (d.motors.wheel_speed_max, d.motors.turntable_speed_max)
+    old = loads_design(text.replace("motor_speed_line = 1.0\n", ""))  # written before it
+    assert old.choices.motor_speed_line == 0.0
+    assert (RobustController(old).constants(pl)[[C_WMAX_W, C_WMAX_T]] == 0.0).all()
+    free = RobustController(designs["no_top"]).constants(pl)
+    assert (free[[C_WMAX_W, C_WMAX_T]] == 0.0).all()  # motors without top speeds
+
+
+def test_motor_speed_line_choice_is_zero_or_one():
+    from unicyclist.errors import DesignError
+
+    with pytest.raises(DesignError, match="motor_speed_line = 0.5 must be 0 or 1"):
+        AutoChoices(motor_speed_line=0.5)
