@@ -23,7 +23,8 @@ from .robots import hobby_robot, scaled_robot
 
 # ------------------------------------------------------------------ choices
 
-FIELDS = [f.name for f in dataclasses.fields(AutoChoices)]
+FIELDS = [f.name for f in dataclasses.fields(AutoChoices) if f.name != "motor_speed_line"]
+"""The positive choices (``motor_speed_line`` is 0 or 1: tests/test_robust_momentum.py)."""
 
 
 @pytest.mark.parametrize("name", FIELDS)
@@ -453,8 +454,11 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     d, c, lim = small_design, small_design.choices, small_design.motors
     np.testing.assert_allclose(d.knots, [0.4 / thesis.r_w, 1.6 / thesis.r_w], rtol=1e-12)
     assert d.time_constants == (0.01, 0.02) and d.params == thesis
-    rec = dataclasses.replace(c, design_attitude=c.recovery_attitude,
-                              heading=10.0 * c.heading_error_clip)  # fmt: skip
+    # the recovery gains are designed with the heading clip as given (design --auto may
+    # raise the clip afterwards for the turntable's momentum budget)
+    given = AutoChoices(knots=2, speed_range=(0.4, 1.6))
+    rec = dataclasses.replace(given, design_attitude=given.recovery_attitude,
+                              heading=10.0 * given.heading_error_clip)  # fmt: skip
     for i, W in enumerate(d.knots):
         np.testing.assert_allclose(
             d.lateral_gains[i], auto.lateral_gain(thesis, W, c, lim, 0.02)[0]

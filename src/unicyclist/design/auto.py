@@ -666,6 +666,9 @@ def auto_design(
         First-order lags of the wheel and turntable motors, s (2.2.1), in the design model.
     choices
         Allowances and schedule (:class:`AutoChoices`); the defaults scale with the robot.
+        Where the turntable motor has a top speed, the design's choices hold the heading
+        error clip and torque share raised for its momentum budget (the gains, recovery
+        gains included, are designed with the clip as given).
     margins
         Compute the margins of the implemented loop at every knot.
 
