@@ -693,6 +693,11 @@ def auto_design(
     Kr = np.array([lateral_gain(p, W, cr, lim, tau_t)[0] for W in knots])
     c, note = _heading_for_momentum(p, knots, Kl, c, lim, tau_t)
     notes.append(note)
+    tops = [f"{n} {v:.4g} rad/s" for n, v in (("wheel", lim.wheel_speed_max),
+            ("turntable", lim.turntable_speed_max)) if math.isfinite(v)]  # fmt: skip
+    if tops and c.motor_speed_line:
+        notes.append("commands kept on the motors' torque-speed lines at the measured shaft "
+                     f"speeds (top speeds {', '.join(tops)} at the shafts)")  # fmt: skip
     Ym = np.array([_yaw_row(p, W) for W in knots])
     Kw = longitudinal_gain(p, c, lim, tau_w)[0]
     notes += [
