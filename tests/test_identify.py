@@ -196,6 +196,43 @@ def test_excite_alternates_two_wheel_speeds(thesis, spec):
                       options={"speed_ratio": -1.0})  # fmt: skip
 
 
+def test_predictor_shifts_are_the_alternative_predictors_estimates():
+    """The systematic part of the uncertainty: for each alternative process noise the
+    estimate moves by one Gauss-Newton step, which for residuals linear in ``z`` is the
+    exact change of the (prior-regularised) least-squares minimiser; residuals that do
+    not depend on the predictor give no shift, and the filters are left at the fit's
+    last stage."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((40, 3))
+    b0, db = rng.standard_normal(40), rng.standard_normal(40)
+    d = SimpleNamespace(qscale=np.ones(2), Qd=np.zeros(2))
+
+    def share() -> float:
+        return float(math.sqrt(d.Qd[0]))
+
+    def dfun(z):  # a "model error": the data move with the predictor's process noise
+        return A @ z - b0 - db * share()
+
+    w = np.array([0.5, 0.0, 2.0])
+    z0 = np.zeros(3)
+
+    def minimiser(s: float) -> np.ndarray:
+        H = A.T @ A + np.diag(w**2)
+        return np.linalg.solve(H, A.T @ (b0 + db * s) + w**2 * z0)
+
+    d.Qd = np.full(2, idf._Q_STAGES[-1] ** 2)
+    z = minimiser(idf._Q_STAGES[-1])
+    shifts = idf._predictor_shifts(dfun, z, z0, w, [d], workers=1)
+    assert shifts.shape == (len(idf._Q_ALTERNATIVES), 3)
+    for sh, q in zip(shifts, idf._Q_ALTERNATIVES, strict=True):
+        assert np.allclose(z + sh, minimiser(q), atol=1e-6)
+    assert share() == pytest.approx(idf._Q_STAGES[-1])
+    still = idf._predictor_shifts(lambda z: A @ z - b0, minimiser(0.0), z0, w, [d], workers=1)
+    assert np.allclose(still, 0.0, atol=1e-6)
+
+
 def test_rigid_projection_keeps_what_the_logs_determine():
     """A fit that breaks a body's triangle inequality moves to the nearest rigid body in
     the information metric: the well-determined combination (here the sum of the ln of
@@ -333,6 +370,46 @@ def test_a_measured_parameter_enters_as_a_measurement(tmp_path):
     assert kept.values["I2_W"] == i2w and kept.estimates["I2_W"].measured
     with pytest.raises(idf.IdentificationError, match="relative standard deviation"):
         idf.identify([log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.0)})
+
+
+def test_a_fit_that_does_not_follow_the_logs_is_reported_failed(thesis, spec, tmp_path,
+                                                               monkeypatch, capsys):  # fmt: skip
+    """A fit left far from the robot (a turntable mass 80 % off, one evaluation per stage)
+    predicts the log far worse than its sensors' noise: it is marked failed, with a note
+    saying so, while a fit from the truth follows the log to about the noise level; the
+    command line exits 1 in one line and writes nothing for a failed fit."""
+    from unicyclist.cli import main
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.sensors import sensor_preset
+    from unicyclist.studies.identify.logs import read_log
+
+    k, s = friction_for(thesis)
+    r = scenarios.run("excite", thesis, spec, plant="full", duration=6.0, seed=2,
+                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", thesis))  # fmt: skip
+    assert r.completed
+    r.to_csv(tmp_path / "a.csv")
+    log = read_log(tmp_path / "a.csv")
+    far = thesis.replace(m_t=1.8 * thesis.m_t)
+    bad = idf.identify([log], far, fit=["m_t", "kinematic"], friction={"kinematic": k},
+                       max_evaluations=1)  # fmt: skip
+    assert bad.failed and bad.innovation_rms > idf._FIT_RMS_LIMIT, bad.innovation_rms
+    assert any(n.startswith("FIT FAILED") for n in bad.notes)
+    assert bad.summary()["failed"] is True
+    good = idf.identify([log], thesis, fit=["m_t", "kinematic"], friction={"kinematic": k},
+                        max_evaluations=1)  # fmt: skip
+    assert not good.failed and 0.7 < good.innovation_rms < 1.3, good.innovation_rms
+    # the command line: a fit counted failed (limit lowered below any fit) writes nothing
+    monkeypatch.setattr(idf, "_FIT_RMS_LIMIT", 0.0)
+    from unicyclist.params import save
+
+    save(thesis, tmp_path / "start.toml")
+    out = tmp_path / "fitted.toml"
+    code = main(["identify", str(tmp_path / "a.csv"), "--params", str(tmp_path / "start.toml"),
+                 "--fit", "m_t", "--out", str(out)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists()
+    assert "did not follow the logs" in err and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.slow

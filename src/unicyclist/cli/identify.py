@@ -156,6 +156,12 @@ def run(args: argparse.Namespace) -> int:
     if result.params is None:
         print(f"unicyclist: identify: {result.notes[-1]}; nothing written", file=sys.stderr)
         return 1
+    if result.failed:
+        print(f"unicyclist: identify: the fit did not follow the logs (prediction errors "
+              f"{result.innovation_rms:.3g} times the sensors' noise, about 1 expected): "
+              "try starting values nearer the robot's or --model full; nothing written",
+              file=sys.stderr)  # fmt: skip
+        return 1
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     from unicyclist.atomic import write_text

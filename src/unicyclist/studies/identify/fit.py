@@ -21,7 +21,11 @@ Method.
    (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
    optimal predictor of a plant without process noise, refines the estimate and gives
    the covariance (a predictor gain far from the optimal one biases estimates from
-   closed-loop data: Ljung 13.4).
+   closed-loop data: Ljung 13.4). A first stage that runs out of evaluations (a far
+   start) goes on once more. A fit whose prediction errors stay above
+   :data:`_FIT_RMS_LIMIT` times the sensors' noise (a fit that follows the logs reaches
+   about 1) is reported failed (``Identification.failed``, a note; the command line
+   exits 1 and writes nothing).
 3. **Identifiability.** The Jacobian of the prediction errors with respect to the
    logarithms of all candidate parameters is the square root of the Fisher information
    (Gaussian errors). Its singular values and right singular vectors say which
@@ -47,6 +51,16 @@ Method.
    since ``S`` is estimated from that few. Logs too short for that fall back to the Bartlett-weighted (Newey-West) covariance over one second
    of lags and +-1.96 standard errors. The correlation matrix follows from the
    covariance.
+   **Systematic part.** The model is never exactly the robot's (here: friction events
+   known to a sample, the Coulomb level ramped through zero, short sticks unseen), and
+   under an inexact model each predictor converges to its own pseudo-true value, so that
+   the estimate moves with the predictor's assumed process noise, which nothing in the
+   logs fixes. The estimate's shifts under predictors of process noise
+   :data:`_Q_ALTERNATIVES` (a factor ~3 either side of the fit's; one Gauss-Newton step
+   each, :func:`_predictor_shifts`) are that evidence: the sum of their outer products
+   is added to the covariance (``Quantity.systematic`` is a derived quantity's share).
+   Without it, quantities whose random error is a few hundredths of a percent were
+   missed by 3-17 standard errors.
    Quantities derived from the parameters (the A.14 coefficients at the ridden wheel
    speed, the pitch unstable eigenvalue, the roll critical speed) get their standard
    errors by the delta method, and are marked determined where their gradient lies in
@@ -122,6 +136,12 @@ _MIN_SEGMENTS = 4  # fewer segments: Newey-West instead
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
 _Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
+_FIT_RMS_LIMIT = 1.5
+"""Scaled prediction errors' RMS above which a fit is reported as failed (a fit that
+follows the logs reaches about 1: the sensors' noise)."""
+_Q_ALTERNATIVES = (0.03, 0.003)
+"""Process noise shares of the predictors whose estimates (one Gauss-Newton step from the
+fit) measure the estimate's dependence on the predictor: the systematic uncertainty."""
 _EVENT_GUARD = (3, 6)  # samples before and after a friction event left out of the fit
 _STUCK_MIN_S = 0.04  # s within the noise band that make a stuck episode
 _VEPS_SHARE = 0.5  # friction ramp half-width, share of the yaw-rate noise deviation
@@ -493,6 +513,11 @@ class Quantity:
     standard error below the tolerance."""
     quantile: float = 1.96
     """Half-width of the 95 % interval in standard errors."""
+    systematic: float = 0.0
+    """The part of ``stderr`` (in quadrature) from the estimate's dependence on the
+    predictor (model error; see :func:`identify`)."""
+    shifts: tuple[float, ...] = ()
+    """The quantity's change under each alternative predictor."""
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -530,6 +555,10 @@ class Identification:
     wheel_speed: float
     residual_rms: float
     start_residual_rms: float
+    innovation_rms: float = math.nan
+    """RMS of the scaled prediction errors over the samples in the fit: about 1 where
+    the model follows the logs to the sensors' noise; above :data:`_FIT_RMS_LIMIT`
+    the fit is reported failed (:attr:`failed`)."""
     data: list[Prepared] = field(repr=False, default_factory=list)
     covariance_method: str = ""
     """How the covariance was estimated, in words (for the report)."""
@@ -539,6 +568,11 @@ class Identification:
     nfev: int = 0
     tolerance: float = 0.1
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> bool:
+        """Whether the fit's prediction errors stayed well above the sensors' noise."""
+        return bool(self.innovation_rms > _FIT_RMS_LIMIT)
 
     @property
     def friction(self) -> dict[str, float]:
@@ -615,6 +649,8 @@ class Identification:
             "singular_values": self.singular_values.tolist(),
             "residual_rms": self.residual_rms,
             "start_residual_rms": self.start_residual_rms,
+            "innovation_rms": self.innovation_rms,
+            "failed": self.failed,
             "seconds": self.seconds,
             "evaluations": self.nfev,
             "notes": self.notes,
@@ -752,6 +788,33 @@ def _segment_sandwich(
     if G > 1:
         S *= G / (G - 1.0)
     return Hi @ (S + prior) @ Hi, G
+
+
+def _predictor_shifts(
+    dfun: Any, z: Array, z0: Array, w_prior: Array, data: list[Prepared], workers: int
+) -> Array:
+    """How far the estimate moves with the predictor's process noise: one Gauss-Newton
+    step from ``z`` for each share of :data:`_Q_ALTERNATIVES` (rows, log-parameters).
+
+    A plant without model error gives the same estimate (within its noise) under any
+    predictor gain; a model error gives each predictor its own pseudo-true value, and
+    their spread is evidence of the error's size (Ljung 8.4: the limit of a
+    prediction-error estimate under an inexact model depends on the predictor). The
+    filters are left at the last fit stage's process noise.
+    """
+    out = []
+    for share in _Q_ALTERNATIVES:
+        for d in data:
+            d.Qd = (share * d.qscale) ** 2
+        ra = dfun(z)
+        Ja = _jacobian(dfun, z, ra, workers=workers)
+        L = w_prior**2
+        Ha = Ja.T @ Ja + np.diag(L)
+        ga = Ja.T @ ra + L * (z - z0)
+        out.append(-np.linalg.lstsq(Ha, ga, rcond=None)[0])
+    for d in data:
+        d.Qd = (_Q_STAGES[-1] * d.qscale) ** 2
+    return np.array(out).reshape(len(_Q_ALTERNATIVES), z.size)
 
 
 def identify(
@@ -955,10 +1018,16 @@ def identify(
             d.Qd = (share * d.qscale) ** 2
         res = scipy.optimize.least_squares(fun, z, jac=jac, max_nfev=max_evaluations,
                                            method="trf", x_scale=1.0)  # fmt: skip
+        if res.status == 0 and stage == 0 and max_evaluations > 1:
+            # a far start: the first stage ran out of evaluations on its way; it goes on
+            # once more (the second stage only refines, and from far it goes astray)
+            res = scipy.optimize.least_squares(fun, res.x, jac=jac, max_nfev=max_evaluations,
+                                               method="trf", x_scale=1.0)  # fmt: skip
         if res.status <= 0:
             notes.append(f"least squares (stage {stage + 1}) stopped before converging: "
                          f"{res.message}")  # fmt: skip
         z = res.x
+    shifts = _predictor_shifts(dfun, z, z0, w_prior, data, workers)
     for k, zi, sc in zip(fitted, z, scales(fitted), strict=True):
         current[k] = float(math.exp(zi) * sc)
 
@@ -970,6 +1039,14 @@ def identify(
     else:
         J_all, r = rel_jacobian(cands)
     s_res = float(np.sqrt(np.mean(r**2)))
+    n_live = sum(int(np.sum(d.weight[d.skip :] > 0)) * d.Y.shape[1] for d in data)
+    innovation_rms = float(np.sqrt(np.sum(r**2) / max(n_live, 1)))
+    if innovation_rms > _FIT_RMS_LIMIT:
+        notes.append(f"FIT FAILED to follow the logs: the prediction errors are "
+                     f"{innovation_rms:.3g} times the sensors' noise (a fit that follows "
+                     "them reaches about 1); the start may be too far, or the model "
+                     "not the robot's: the estimates and intervals are not to be "
+                     "trusted")  # fmt: skip
     # measurements are data too: their rows join the logs' (in units of the residuals'
     # spread, as the logs' rows are scaled by it in the standard errors)
     m_rows = [np.eye(len(cands))[i] * s_res / meas[k][1] for i, k in enumerate(cands)
@@ -1006,6 +1083,12 @@ def identify(
         quantile = 1.96
         notes.append(f"logs too short for {_MIN_SEGMENTS} segments of 2 s: standard "
                      "errors from the Newey-West covariance over 1 s lags")  # fmt: skip
+    cov_model = shifts.T @ shifts
+    cov_log = cov_log + cov_model
+    method += ("; plus a systematic part: the sum of the squares of the estimate's "
+               "shifts under predictors of process noise "
+               + " and ".join(f"{q:g}" for q in _Q_ALTERNATIVES)
+               + f" (the fit's: {_Q_STAGES[-1]:g}) of the sensor noise")  # fmt: skip
     phys = [k for k in fitted if k != "kinematic"]
     pi = [fitted.index(k) for k in phys]
     vals_p = {k: current[k] for k in FIELD_NAMES}
@@ -1059,12 +1142,14 @@ def identify(
     for name, g in grads.items():
         gf = g[fi]
         var = float(gf @ cov_log @ gf)
+        sys_var = float(gf @ cov_model @ gf)
         nrm = float(np.linalg.norm(g))
         resid = float(np.linalg.norm(g - Vd.T @ (Vd @ g))) if rank else nrm
         se = math.sqrt(max(var, 0.0))
         det = (nrm == 0.0 or resid < 0.02 * nrm) and se < tolerance * abs(q0[name])
         quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se,
-                                    bool(det), quantile)  # fmt: skip
+                                    bool(det), quantile, math.sqrt(max(sys_var, 0.0)),
+                                    tuple(float(gf @ sh) for sh in shifts))  # fmt: skip
 
     # ---- stiction from the breakaways
     stiction = None
@@ -1116,6 +1201,7 @@ def identify(
         singular_stderr=sv_se, combinations=combos, candidates=tuple(cands),
         determined_rank=rank, quantities=quantities, kinematic=kin, stiction=stiction,
         model=model, wheel_speed=wheel, residual_rms=s_res, start_residual_rms=sigma0,
+        innovation_rms=innovation_rms,
         data=data, covariance_method=method, interval_quantile=quantile,
         seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
         notes=notes,
