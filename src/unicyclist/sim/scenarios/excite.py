@@ -9,16 +9,19 @@ designed excitation is added to both motor torques:
 two multisines with interleaved frequency lines (the wheel motor on the odd harmonics of
 the base frequency, the turntable motor on the even ones), Schroeder phases (low crest
 factor) and peak amplitudes set from the robot's limits. The heading command turns the
-robot by ``turn`` (default 0.6 rad) and then holds it still, again and again. Larger
+robot by ``turn`` (default 1 rad) and then holds it still, again and again. Larger
 turns drive yaw rates whose gyroscopic roll moment ``Omega I2_W psi_dot`` (and the yaw
 moment ``Omega I2_W phi_dot`` of the roll rate while the yaw slips) shows the wheel's
-spin inertia, on which the roll critical speed rests: for the thesis's robot the Fisher
-information of a 60 s log gives the critical speed a standard error of 2.3 % with
-0.6 rad turns, 1.7 % with 1 rad and 1.25 % with 1.5 rad
-(``benchmarks/identify_information.py``); but turns above 1 rad topple some robots the
-thesis's designs ride, and with 1 rad the intervals of the other quantities cover the
-truth less often (the faster yaw motion is modelled less well by the friction modes read
-from the log). The holds let the yaw rate come to rest and
+spin inertia, on which the roll critical speed rests. For the thesis's robot the Fisher
+information of a 60 s log (``benchmarks/identify_information.py``) gives the critical
+speed a standard error of 2.3 % with 0.6 rad turns, 1.7 % with 1 rad, 1.6 % with
+1.2 rad, 1.7 % with the second speed at 2.5 times the first, 1.6 % with both; doubling
+the turntable excitation only brings 1.5 %, and a wheel excitation at a 1 degree lean
+topples it. Even so ``I2_W`` stays the least determined of the parameters the critical
+speed rests on: the yaw moment ``Omega I2_W phi_dot`` is about a hundredth of the yaw
+friction torque. Larger turns topple more of the robots the thesis's designs
+ride (of 30 random robots of the thesis's size: 5 with 0.6 rad turns, 8 with 1 rad).
+The holds let the yaw rate come to rest and
 the yaw friction shows sticking, breakaway and slipping: the turntable excitation is
 switched off (smoothly) over the last ``quiet`` share of each hold, so that the yaw
 motion can come to rest and stick before the next turn breaks it free. The log it writes (``*_meas``
@@ -141,7 +144,7 @@ def _build(ctx: ScenarioContext) -> Simulation:
     W = ctx.spec.lateral.wheel_speed
     period = float(ctx.option("excitation_period", 10.0))
     f_hi = float(ctx.option("excitation_band", 4.0))
-    turn = float(ctx.option("turn", 0.6))
+    turn = float(ctx.option("turn", 1.0))
     hold = float(ctx.option("hold", 4.0))
     fraction = float(ctx.option("excitation_fraction", 0.3))
     lean = float(ctx.option("excitation_lean", 0.5))
@@ -241,7 +244,7 @@ register(
         default_plant="full",
         group="beyond",
         options=(
-            Option("turn", float, 0.6, "excite: heading change of each turn, rad"),
+            Option("turn", float, 1.0, "excite: heading change of each turn, rad"),
             Option("hold", float, 4.0, "excite: time between heading changes, s"),
             Option("excitation_period", float, 10.0, "excite: multisine period, s"),
             Option("excitation_band", float, 4.0, "excite: highest excited frequency, Hz"),
