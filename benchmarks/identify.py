@@ -1,18 +1,20 @@
 """Speed and accuracy of the grey-box identification on synthetic logs.
 
-Run:  python benchmarks/identify.py [--robots N] [--seed S]
+Run:  python benchmarks/identify.py [--robots N] [--seed S] [--measured-wheel-inertia REL]
+                                   [--excite JSON]
 
 For the thesis's robot and ``N - 1`` random physically valid robots of its size (see
 ``random_robot``; a drawn robot that the thesis's designs cannot ride through the
 excitation is replaced by the next draw, and counted), each ridden through the ``excite``
 scenario on the full nonlinear plant (60 s at 100 Hz: 20 s at the design wheel speed,
-20 s at twice it, 20 s back; chapter 2 sensor noise, stick-slip friction scaled to the
-robot; a 20 s validation ride with another seed), identification on the full model from
-starting values off by up to 20 % and, unless ``--measured-wheel-inertia 0``, the
-wheel's spin inertia ``I2_W`` measured on the bench (a pendulum or spin-down test) with a
-relative error drawn from a normal law of deviation ``REL`` (default 0.03) and given to
-the fit as a measurement of that deviation (the logs alone leave ``I2_W``, and with it
-the roll critical speed, poorly determined):
+20 s at twice it, 20 s back, heading turns of 1 rad; chapter 2 sensor noise, stick-slip
+friction scaled to the robot; a 20 s validation ride with another seed; ``--excite``
+changes the scenario's options), identification on the full model from starting values
+off by up to 20 %, from the logs alone. With ``--measured-wheel-inertia REL`` the
+wheel's spin inertia ``I2_W`` is also measured on the bench (a pendulum or spin-down
+test) with a relative error drawn from a normal law of deviation ``REL`` and given to
+the fit as a measurement of that deviation (the logs leave ``I2_W``, and with it the
+roll critical speed, the least determined):
 
 - seconds: wall time of identifying the 60 s log of the thesis's robot (compilation
   excluded: a warm-up run comes first);
@@ -20,7 +22,9 @@ the roll critical speed, poorly determined):
   quantities marked determined (A.14 coefficients, pitch eigenvalue, roll critical
   speed);
 - coverage: share of those quantities whose 95 % interval contains the truth (over
-  all robots);
+  all robots); coverage_without_systematic: the same with the intervals' random part
+  alone (without the predictor-dependence part, see ``identify``);
+- fits_failed: fits whose prediction errors stayed well above the sensors' noise;
 - also printed per robot: kinematic friction error, stiction error (and whether its
   95 % interval holds the truth), validation prediction error against the true
   parameters', roll critical speed and pitch eigenvalue errors, the intervals that
@@ -61,8 +65,9 @@ def random_robot(rng: np.random.Generator) -> Parameters:
     )
 
 
-def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0) -> dict:
-    exp = run_experiment(robot, seed, plant="full")
+def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0,
+        options: dict | None = None) -> dict:  # fmt: skip
+    exp = run_experiment(robot, seed, plant="full", options=options)
     if exp.fell:
         return {"skipped": "fell during the excitation"}
     rng = np.random.default_rng(seed)
@@ -76,7 +81,7 @@ def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0) -> dict:
                    measured=measured)  # fmt: skip
     secs = time.perf_counter() - t0
     truth = derived_quantities(robot.to_dict(), res.wheel_speed)
-    errs, hits, zs = [], [], []
+    errs, hits, zs, hits_random = [], [], [], []
     missed = {}
     for k, q in res.quantities.items():
         if not q.determined or not math.isfinite(truth[k]) or truth[k] == 0:
@@ -85,6 +90,8 @@ def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0) -> dict:
         lo, hi = q.interval
         hits.append(lo <= truth[k] <= hi)
         zs.append(abs(q.value - truth[k]) / q.stderr / q.quantile)
+        random_se = math.sqrt(max(q.stderr**2 - q.systematic**2, 0.0))
+        hits_random.append(abs(q.value - truth[k]) <= q.quantile * random_se)
         if not hits[-1]:
             missed[k] = round((q.value - truth[k]) / q.stderr, 2)  # error in s.e.
     fk = res.friction["kinematic"]
@@ -100,6 +107,9 @@ def one(robot: Parameters, seed: int, wheel_inertia_rel: float = 0.0) -> dict:
         "max_rel_error": max(errs) if errs else math.nan,
         "hits": int(sum(hits)),
         "n": len(hits),
+        "hits_random_only": int(sum(hits_random)),
+        "failed": res.failed,
+        "innovation_rms": res.innovation_rms,
         "missed": missed,
         "error_over_half_width": sorted(round(z, 2) for z in zs),
         "notes": res.notes,
@@ -131,10 +141,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--robots", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--measured-wheel-inertia", type=float, default=0.03, metavar="REL",
+    ap.add_argument("--measured-wheel-inertia", type=float, default=0.0, metavar="REL",
                     help="relative error of the bench measurement of I2_W given to the fit "
                     "(0: none, the logs alone)")  # fmt: skip
+    ap.add_argument("--excite", default=None, metavar="JSON",
+                    help="options of the excite scenario, e.g. '{\"turn\": 1.0}'")
     a = ap.parse_args()
+    options = json.loads(a.excite) if a.excite else None
     rng = np.random.default_rng(a.seed)
     # warm-up: compile the predictor and the simulator
     exp = run_experiment(preset("thesis"), 99, duration=5.0, validation_duration=2.0,
@@ -145,7 +158,7 @@ def main() -> None:
     i = 0
     while len(rows) < a.robots and fell <= 3 * a.robots:
         rb = preset("thesis") if i == 0 else random_robot(rng)
-        r = one(rb, a.seed * 100 + i, a.measured_wheel_inertia)
+        r = one(rb, a.seed * 100 + i, a.measured_wheel_inertia, options)
         print(json.dumps({"robot": i, **r}), flush=True)
         i += 1
         if "skipped" in r:
@@ -162,6 +175,9 @@ def main() -> None:
                 "max_seconds": max(r["seconds"] for r in ok),
                 "max_rel_error_identifiable": max(r["max_rel_error"] for r in ok),
                 "coverage": hits / n if n else math.nan,
+                "coverage_without_systematic": sum(r["hits_random_only"] for r in ok) / n
+                if n else math.nan,
+                "fits_failed": sum(r["failed"] for r in ok),
                 "robots": len(ok),
                 "robots_that_fell": fell,
                 "intervals": n,
