@@ -46,9 +46,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 from identify import random_robot
 
 DEFAULT_DESIGNS = {
-    "default (turns of 0.6 rad)": {},
-    "turns of 1 rad": {"turn": 1.0},
-    "turns of 1.5 rad": {"turn": 1.5},
+    "default (turns of 1 rad)": {},
+    "turns of 0.6 rad": {"turn": 0.6},
+    "turns of 1.2 rad": {"turn": 1.2},
     "second speed 2.5x": {"speed_ratio": 2.5},
     "120 s": {"duration": 120.0},
 }
