@@ -105,6 +105,13 @@ def test_excite_rides_and_shows_stick_and_slip(thesis, spec):
     modes = set(r.to_dataframe()["friction_mode"])
     assert {"stuck", "slipping+", "slipping-"} <= modes
     assert np.max(np.abs(r.state("theta"))) < math.radians(10)
+    # heading turns of 1 rad by default, a new heading every 4 s (the gyroscopic yaw-roll
+    # terms that show the wheel's spin inertia grow with the yaw rates they drive); the
+    # stick-slip friction leaves each hold off its command by some tenths of a radian
+    assert next(o for o in scenarios.get("excite").options if o.name == "turn").default == 1.0
+    psi, t = r.state("psi"), r.time
+    holds = [np.mean(psi[(t > a - 1.0) & (t < a)]) for a in (4.0, 8.0, 12.0, 16.0)]
+    assert np.mean(np.abs(np.diff(holds))) == pytest.approx(1.0, abs=0.35)
 
 
 # ------------------------------------------------------------------ pieces of the method
@@ -151,7 +158,7 @@ def test_perturbed_start_is_a_physical_robot(robot):
 
 @pytest.mark.parametrize(
     ("model", "duration", "options"),
-    [("thesis", 5.0, {}), ("full", 6.0, {"speed_period": 2.5})],
+    [("thesis", 5.0, {"turn": 0.6}), ("full", 6.0, {"speed_period": 2.5})],
 )
 def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_path, model,
                                                              duration, options):  # fmt: skip
@@ -159,7 +166,8 @@ def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_p
     true parameters match the readings to the integration error (the predictor
     integrates the same model the simulator does); on the full model through a change
     of wheel speed too (the thesis's A.12 is expanded about a reference wheel speed, the
-    median of the log here, and drifts from a ride at two speeds)."""
+    median of the log here, and drifts from a ride at two speeds; its ride turns by
+    0.6 rad, which keeps that median at the plant's reference speed within 1e-4)."""
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
     from unicyclist.studies.identify.logs import read_log
@@ -168,7 +176,7 @@ def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_p
                       friction=YawFriction(), options=options)  # fmt: skip
     r.to_csv(tmp_path / "l.csv")
     log = read_log(tmp_path / "l.csv")
-    if options:
+    if "speed_period" in options:
         om = log.column("Omega")
         assert np.median(om[-50:]) > 1.5 * np.median(om[100:250])  # two speeds ridden
     mdl, rhs = idf._model(model)
@@ -399,6 +407,11 @@ def test_a_fit_that_does_not_follow_the_logs_is_reported_failed(thesis, spec, tm
     good = idf.identify([log], thesis, fit=["m_t", "kinematic"], friction={"kinematic": k},
                         max_evaluations=1)  # fmt: skip
     assert not good.failed and 0.7 < good.innovation_rms < 1.3, good.innovation_rms
+    for q in good.quantities.values():  # the systematic part is within the standard error
+        assert len(q.shifts) == len(idf._Q_ALTERNATIVES)
+        assert 0.0 <= q.systematic <= q.stderr * (1 + 1e-9)
+        assert q.systematic == pytest.approx(math.sqrt(sum(x * x for x in q.shifts)),
+                                             rel=1e-6, abs=1e-15)  # fmt: skip
     # the command line: a fit counted failed (limit lowered below any fit) writes nothing
     monkeypatch.setattr(idf, "_FIT_RMS_LIMIT", 0.0)
     from unicyclist.params import save
