@@ -21,8 +21,8 @@ Method.
    (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
    optimal predictor of a plant without process noise, refines the estimate and gives
    the covariance (a predictor gain far from the optimal one biases estimates from
-   closed-loop data: Ljung 13.4). A first stage that runs out of evaluations (a far
-   start) goes on once more. A fit whose prediction errors stay above
+   closed-loop data: Ljung 13.4). A stage that runs out of evaluations (a far start, a
+   slow valley) goes on once more. A fit whose prediction errors stay above
    :data:`_FIT_RMS_LIMIT` times the sensors' noise (a fit that follows the logs reaches
    about 1) is reported failed (``Identification.failed``, a note; the command line
    exits 1 and writes nothing).
@@ -1018,9 +1018,9 @@ def identify(
             d.Qd = (share * d.qscale) ** 2
         res = scipy.optimize.least_squares(fun, z, jac=jac, max_nfev=max_evaluations,
                                            method="trf", x_scale=1.0)  # fmt: skip
-        if res.status == 0 and stage == 0 and max_evaluations > 1:
-            # a far start: the first stage ran out of evaluations on its way; it goes on
-            # once more (the second stage only refines, and from far it goes astray)
+        if res.status == 0 and max_evaluations > 1:
+            # out of evaluations on its way (a far start, a slow valley): the stage goes
+            # on once more, so that the next stage or the covariance starts at a minimum
             res = scipy.optimize.least_squares(fun, res.x, jac=jac, max_nfev=max_evaluations,
                                                method="trf", x_scale=1.0)  # fmt: skip
         if res.status <= 0:
