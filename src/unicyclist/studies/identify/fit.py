@@ -798,7 +798,7 @@ def _predictor_shifts(
 
     A plant without model error gives the same estimate (within its noise) under any
     predictor gain; a model error gives each predictor its own pseudo-true value, and
-    their spread is evidence of the error's size (Ljung 8.4: the limit of a
+    their spread is evidence of the error's size (Ljung ch. 8: the limit of a
     prediction-error estimate under an inexact model depends on the predictor). The
     filters are left at the last fit stage's process noise.
     """
