@@ -299,6 +299,9 @@ class _ForkRunner:
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         if str(scratch / "src") not in sys.path:
             sys.path.insert(0, str(scratch / "src"))
+        # tests that start `python -m unicyclist` in a subprocess must import the mutant
+        # too, not whatever copy the environment has installed
+        os.environ["PYTHONPATH"] = str(scratch / "src")
         os.chdir(ROOT)
         # import what the tests import, then forget the project's own modules
         self._quiet(lambda: pytest.main(["--collect-only", *_PYTEST_ARGS, *tests]))

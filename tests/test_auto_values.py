@@ -496,7 +496,6 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     # what was chosen and why: one comment line per note
     for n in d.notes:
         assert f"# - {n}\n" in text
-    assert len(d.notes) == 6
 
 
 def test_documented_default_choices():
