@@ -493,6 +493,9 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     assert any("2 geometric knots" in n for n in d.notes)
     text = auto.dumps_design(d)
     assert text.count("# margins at ") == 2 and "[robust.choices]" in text
+    # the heading clip checked against the turntable's momentum budget, with its note
+    cs, note = auto._heading_for_momentum(thesis, d.knots, d.lateral_gains, given, lim, 0.02)
+    assert note in d.notes and cs == d.choices
     # what was chosen and why: one comment line per note
     for n in d.notes:
         assert f"# - {n}\n" in text
