@@ -20,6 +20,11 @@ Usage (long: run it by hand, not in CI; run it niced on a shared machine)::
     nice -n 10 python benchmarks/mutation.py                 # every configured module
     nice -n 10 python benchmarks/mutation.py params linear   # some modules (config keys)
     python benchmarks/mutation.py --list params              # the mutants, not run
+    nice -n 10 python benchmarks/mutation.py --sample 60 sim/engine-loop   # a seeded sample
+
+``--sample N`` runs a seeded random sample of N mutants of each module (``--seed``
+picks it; the same seed gives the same sample) and states the score with its 95 %
+Wilson interval, for a module too slow to run whole.
 
 Results are cached in ``.mutation-cache/`` by mutant and test files, so a rerun only runs
 what changed (``--fresh`` ignores the cache; ``--keep-killed``, while tests are being
@@ -35,7 +40,9 @@ import ast
 import copy
 import hashlib
 import json
+import math
 import os
+import random
 import shutil
 import signal
 import subprocess
@@ -357,6 +364,8 @@ def run_module(
     verbose: bool,
     keep_killed: bool = False,
     cached_only: bool = False,
+    sample: int = 0,
+    seed: int = 0,
 ):
     """Run every mutant of one configured module; returns its counts and survivors.
     ``cached_only``: run nothing, count what the cache holds (``not_run``: the rest)."""
@@ -364,6 +373,10 @@ def run_module(
     tests = [*cfg["tests"], *cfg.get("pytest_args", [])]
     env_extra = {k: str(v) for k, v in cfg.get("env", {}).items()}
     ms = _mutants_of(key, cfg)
+    of = len(ms)
+    if 0 < sample < of:  # a seeded sample, in the module's order
+        keep = set(random.Random(f"{seed}:{key}").sample(range(of), sample))
+        ms = [m for k, m in enumerate(ms) if k in keep]
     test_paths = [ROOT / t.split("::")[0] for t in cfg["tests"]] + [ROOT / "tests" / "conftest.py"]
     tdig = _digest(*sorted(set(test_paths)))
     CACHE.mkdir(exist_ok=True)
@@ -425,6 +438,8 @@ def run_module(
         _write(target, original)
     counts["seconds"] = round(time.perf_counter() - t_mod, 1)
     counts["baseline_s"] = round(base_t, 1)
+    if len(ms) < of:
+        counts["sampled_from"] = of
     return counts, survivors, stale
 
 
@@ -441,6 +456,13 @@ def _report(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **kw
         + (f"; {c['not_run']} not run yet" if c.get("not_run") else ""),
         flush=True,
     )
+    if c.get("sampled_from"):
+        lo, hi = wilson(c["killed"] + c["equivalent"], c["mutants"])
+        print(
+            f"  {key}: a seeded sample of {c['mutants']} of its {c['sampled_from']} mutants; "
+            f"score 95 % interval [{lo:.3f}, {hi:.3f}]",
+            flush=True,
+        )
     return c
 
 
@@ -470,6 +492,16 @@ def _isolated(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **
     return json.loads(text)
 
 
+def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion ``k / n`` (binomial sampling)."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = k / n
+    mid = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
 def _score(c: dict) -> float:
     return (c["killed"] + c["equivalent"]) / c["mutants"] if c["mutants"] else 1.0
 
@@ -490,6 +522,14 @@ def main(argv: list[str] | None = None) -> int:
         help="run nothing: the figures of the cached outcomes (a run cut short)",
     )
     ap.add_argument("-v", "--verbose", action="store_true", help="one line per mutant")
+    ap.add_argument(
+        "--sample",
+        type=int,
+        default=0,
+        metavar="N",
+        help="a seeded random sample of N mutants per module (0: all)",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="the seed of --sample")
     args = ap.parse_args(argv)
     config = tomllib.loads(CONFIG.read_text())["modules"]
     equivalent = {
@@ -507,6 +547,7 @@ def main(argv: list[str] | None = None) -> int:
     total = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
     not_run = 0
     per_module = {}
+    sampled: dict[str, dict] = {}
     tmp = tempfile.TemporaryDirectory(prefix="unicyclist-mutation-")
     scratch = Path(tmp.name)
     # the numba caches come along (copy2 keeps the time stamps they are keyed on): the
@@ -523,13 +564,21 @@ def main(argv: list[str] | None = None) -> int:
             verbose=args.verbose,
             keep_killed=args.keep_killed,
             cached_only=args.cached_only,
+            sample=args.sample,
+            seed=args.seed,
         )
+        if c.get("sampled_from"):
+            lo, hi = wilson(c["killed"] + c["equivalent"], c["mutants"])
+            sampled[k] = {"of": c["sampled_from"], "n": c["mutants"], "seed": args.seed,
+                          "score_95": [round(lo, 4), round(hi, 4)]}  # fmt: skip
         per_module[k] = round(_score(c), 4)
         for f in total:
             total[f] += c[f]
         not_run += c.get("not_run", 0)
     tmp.cleanup()
-    extra = {"not_run": not_run} if not_run else {}
+    extra: dict[str, Any] = {"not_run": not_run} if not_run else {}
+    if sampled:
+        extra["sampled"] = sampled
     print(json.dumps({**total, "score": round(_score(total), 4), **extra, "modules": per_module}))
     return 0
 

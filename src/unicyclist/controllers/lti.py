@@ -185,6 +185,7 @@ class LinearController:
         if not T > 0:
             raise ControllerError(f"sample period T = {T!r} s must be positive")
         B = np.asarray(sys.B, float)
+        D = np.asarray(sys.D, float)
         nz = np.asarray(sys.A).shape[0]
         if nz:
             d = sys.sample(T, method="zoh")  # keeps the signal names
@@ -195,8 +196,8 @@ class LinearController:
             name=name or str(sys.name),
             Phi=Phi,
             Gamma=Gam,
-            C=np.asarray(sys.C, float).reshape(-1, nz),
-            D=np.asarray(sys.D, float),
+            C=np.asarray(sys.C, float).reshape(D.shape[0], nz),  # (nw, 0) when static
+            D=D,
             input_names=tuple(sys.input_labels),
             output_names=tuple(sys.output_labels),
             state_names=tuple(sys.state_labels) if nz else (),
