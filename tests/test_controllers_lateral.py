@@ -14,6 +14,7 @@ from unicyclist.controllers import lateral as L
 from unicyclist.controllers import lti
 from unicyclist.design import schedule as S
 from unicyclist.design.spec import thesis_spec
+from unicyclist.errors import ControllerError
 from unicyclist.params import preset
 
 P = preset("thesis")
@@ -109,3 +110,61 @@ def test_kernel_reads_the_wheel_speed_and_records_its_state(gains, kind, offset)
     xh = g.kalman_gain @ (np.array([-0.1, 0.05, 0.02]))  # x_hat[0|-1] = 0, filter form
     expect = -(g.lqr_gain @ xh)[0] + SPEC.lateral.heading_gain * (0.7 - 0.1)
     assert u[2] == pytest.approx(expect, rel=1e-9)
+
+
+def test_bind_starts_at_the_operating_point(gains):
+    """Before the first sample the recorded lookup speed is the plant's operating wheel
+    speed; the packed compensator's state and reference follow the lateral ones."""
+    lon = lti.LinearController(
+        name="lon", Phi=np.eye(1), Gamma=np.ones((1, 1)), C=np.ones((1, 1)),
+        D=np.ones((1, 1)), input_names=("Omega_c",), output_names=("Gamma_w",),
+        state_names=("q",), sample_period=T,
+    )  # fmt: skip
+    c = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains, longitudinal=lon)
+    b = c.bind(_plant("full", _STATES, 4.5))
+    expect = np.zeros(L.NS + 3)
+    expect[L.STATE_NAMES.index("schedule_speed")] = 4.5
+    np.testing.assert_array_equal(b.initial_state, expect)
+    assert b.state_names == (*L.STATE_NAMES, "q")
+    assert b.reference_names == ("psi_c", "Omega_c")
+    assert b.step is L.scheduled_lqg_step
+
+
+def test_kernel_without_references_holds_a_zero_heading_command(gains):
+    plant = _plant("full", _STATES, 2.0)
+    c = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains).constants(plant)
+    y = np.array([0.1, 0.0, 3.0, 0.02, 0.05, 0.0, -0.1])
+    out = []
+    for r in (np.empty(0), np.zeros(1)):
+        z, u = np.zeros(L.NS), np.zeros(3)
+        L.scheduled_lqg_kernel(0.0, z, y, r, c, u)
+        out.append((z, u))
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
+    assert out[0][0][L.STATE_NAMES.index("psi_c")] == 0.0
+
+
+def test_to_dict_records_gains_knots_and_the_packed_compensator(gains):
+    lon = lti.zero_controller(["Gamma_w"], T)
+    fixed = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains, longitudinal=lon,
+                           name="f", metadata={"gains": "fixed"}).to_dict()  # fmt: skip
+    assert fixed["name"] == "f" and fixed["heading_gain"] == -0.3 and fixed["gains"] == "fixed"
+    assert fixed["kalman_form"] == gains.kalman_form
+    assert fixed["lqr_gain"] == gains.lqr_gain.tolist()
+    assert fixed["kalman_gain"] == gains.kalman_gain.tolist()
+    assert fixed["longitudinal"] == lon.to_dict() and "knots" not in fixed
+    sch = S.build_schedule(P, SPEC, lo=1.0, hi=8.0, points=5, check=False)
+    d = L.ScheduledLQG.scheduled(SPEC, sch).to_dict()
+    assert d["knots"] == sch.knots.tolist() and d["domain"] == list(sch.domain)
+    assert "lqr_gain" not in d and "longitudinal" not in d
+
+
+def test_sample_periods_must_agree(gains):
+    lon = lti.zero_controller(["Gamma_w"], T + 1e-3)
+    with pytest.raises(ControllerError, match="longitudinal sample period"):
+        L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains, longitudinal=lon)
+    sch = S.build_schedule(P, SPEC, lo=1.0, hi=8.0, points=5, check=False)
+    with pytest.raises(ControllerError, match="gain schedule sample period"):
+        L.ScheduledLQG(heading_gain=-0.3, sample_period=T + 1e-3, schedule=sch)
+    with pytest.raises(ControllerError, match="exactly one"):
+        L.ScheduledLQG(heading_gain=-0.3, sample_period=T)
