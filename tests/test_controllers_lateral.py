@@ -168,3 +168,37 @@ def test_sample_periods_must_agree(gains):
         L.ScheduledLQG(heading_gain=-0.3, sample_period=T + 1e-3, schedule=sch)
     with pytest.raises(ControllerError, match="exactly one"):
         L.ScheduledLQG(heading_gain=-0.3, sample_period=T)
+
+
+@pytest.mark.parametrize("form", ["filter", "predictor"])
+def test_pieces_touch_only_their_own_elements(gains, form):
+    """The compiled pieces read and write exactly the three reduced states and the NG
+    gains: given views into buffers whose next element is NaN, the results are those of
+    the unpadded call and the NaN after each view is still there (numba does not check
+    bounds, so a loop one element too long would read or overwrite it)."""
+    g0 = S.ScheduledGains.from_design(S.design_point(P, 2.0, SPEC, form=form))
+    c = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=g0).constants(
+        _plant("full", _STATES))
+
+    def pad(a):
+        b = np.full(np.size(a) + 1, np.nan)
+        b[:-1] = a
+        return b
+
+    gv = L.gain_vector(g0)
+    xp, yr = np.array([0.01, -0.02, 0.03]), np.array([0.05, 0.01, -0.04])
+    inn, xh, xn = np.empty(3), np.empty(3), np.empty(3)
+    L.kalman_correct(c, gv, xp, yr, inn, xh)
+    u = L.lqg_command(c, gv, xh, 0.4, 0.1)
+    L.kalman_predict(c, gv, xh, inn, u, xn)
+    bg, bxp, byr = pad(gv), pad(xp), pad(yr)
+    binn, bxh, bxn = pad(np.zeros(3)), pad(np.zeros(3)), pad(np.zeros(3))
+    L.kalman_correct(c, bg[:-1], bxp[:-1], byr[:-1], binn[:-1], bxh[:-1])
+    ub = L.lqg_command(c, bg[:-1], bxh[:-1], 0.4, 0.1)
+    L.kalman_predict(c, bg[:-1], bxh[:-1], binn[:-1], ub, bxn[:-1])
+    assert ub == u
+    for full, short in ((binn, inn), (bxh, xh), (bxn, xn)):
+        np.testing.assert_array_equal(full[:-1], short)
+        assert np.isnan(full[-1])
+    for buf in (bg, bxp, byr):
+        assert np.isnan(buf[-1])
