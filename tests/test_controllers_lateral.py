@@ -178,7 +178,8 @@ def test_pieces_touch_only_their_own_elements(gains, form):
     bounds, so a loop one element too long would read or overwrite it)."""
     g0 = S.ScheduledGains.from_design(S.design_point(P, 2.0, SPEC, form=form))
     c = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=g0).constants(
-        _plant("full", _STATES))
+        _plant("full", _STATES)
+    )
 
     def pad(a):
         b = np.full(np.size(a) + 1, np.nan)
