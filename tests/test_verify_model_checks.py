@@ -41,6 +41,8 @@ def test_thin_disc_parameters():
         assert getattr(p, name) == pytest.approx(1e-6 * A, rel=1e-15)
     assert (p.r_f, p.l_t) == (0.3, 0.3)
     assert (p.f_psi, p.n_w, p.n_t) == (0.0, 1.0, 1.0)
+    # the defaults: a 2 kg disc of radius 0.3 m under 9.81 m/s^2, the rest 1e-9 of it
+    assert mc.thin_disc() == mc.thin_disc(2.0, 0.3, 9.81, 1e-9)
 
 
 def test_roll_growth_is_the_frictionless_lateral_roll_mode():
@@ -68,6 +70,11 @@ def test_energy_run_bookkeeping():
     # looser tolerance: a larger drift, still far below the energy itself
     loose = mc.energy_run(FULL, p, x0, duration=0.5, n=11, rtol=1e-5)
     assert run.relative_drift < loose.relative_drift < 1e-3
+
+
+def test_energy_run_defaults_ten_seconds_in_501_samples():
+    run = mc.energy_run(FULL, mc.thin_disc(), FULL.upright(8.0))
+    assert run.t.size == 501 and run.t[-1] == 10.0
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan])
