@@ -1,0 +1,88 @@
+"""The ride loop's summary and fall events on a plant whose motion is known exactly: a
+constant open-loop torque through x' = b u makes pitch, roll, heading and wheel speed
+ramps, so every summary field and each fall time (linear interpolation inside the sample,
+exact for a ramp) is worked out by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from unicyclist.controllers import lti
+from unicyclist.sim import loop, plants
+
+T = 0.01
+RATES = {"theta": 0.2, "phi": -0.3, "psi": 0.4, "Omega": 1.5}
+
+
+def _ramp(order: tuple[str, ...], duration: float, **settings):
+    """Ramps at RATES from zero driven by u = 1 (feed-forward), under a controller that
+    reads psi_c and Omega_c and commands nothing (D = 0)."""
+    b = np.array([[RATES[s]] for s in order])
+    plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u",))
+    k = lti.LinearController(
+        name="reader", Phi=np.zeros((0, 0)), Gamma=np.zeros((0, 2)), C=np.zeros((1, 0)),
+        D=np.zeros((1, 2)), input_names=("psi_c", "Omega_c"), output_names=("u",),
+        state_names=(), sample_period=T,
+    )  # fmt: skip
+    sim = loop.prepare(plant, k, duration, references={"psi_c": 0.5, "Omega_c": 2.0},
+                       feedforward={"u": 1.0}, settings=loop.LoopSettings(**settings))  # fmt: skip
+    return loop.simulate(sim)
+
+
+@pytest.mark.parametrize(
+    "order",
+    [("theta", "phi", "psi", "Omega"), ("Omega", "psi", "phi", "theta")],  # index 0 either way
+)
+def test_summary_of_ramps(order):
+    r = _ramp(order, 1.0, settle_time=0.5)
+    s = r.summary
+    assert s["status"] == 0 and s["t_end"] == pytest.approx(1.0, rel=1e-12)
+    assert s["max_abs_pitch"] == pytest.approx(0.2, rel=1e-12)
+    assert s["max_abs_roll"] == pytest.approx(0.3, rel=1e-12)
+    assert s["final_heading"] == pytest.approx(0.4, rel=1e-12)
+    assert s["final_wheel_speed"] == pytest.approx(1.5, rel=1e-12)
+    # the settled errors: samples 50 .. 99 (the last 0.5 s of commands held)
+    k = np.arange(50, 100)
+    assert s["settled_heading_error"] == pytest.approx(np.mean(np.abs(0.5 - 0.4 * k * T)),
+                                                       rel=1e-12)  # fmt: skip
+    assert s["settled_speed_error"] == pytest.approx(np.mean(np.abs(2.0 - 1.5 * k * T)),
+                                                     rel=1e-12)  # fmt: skip
+    assert s["rms_command_0"] == pytest.approx(1.0, rel=1e-12)
+    assert s["max_abs_command"] == pytest.approx(1.0, rel=1e-12)
+    assert s["saturated_fraction"] == 0.0 and s["stick_slip_events"] == 0
+
+
+def test_no_settled_errors_without_the_states():
+    """Without a heading or wheel-speed reference the settled errors are NaN."""
+    plant = plants.linear_plant(np.zeros((2, 2)), [[0.2], [0.4]], ("theta", "psi"), ("u",))
+    r = loop.simulate(loop.prepare(plant, lti.zero_controller(["u"], T), 0.2,
+                                   feedforward={"u": 1.0}))  # fmt: skip
+    assert math.isnan(r.summary["settled_heading_error"])
+    assert math.isnan(r.summary["settled_speed_error"])
+    assert math.isnan(r.summary["final_wheel_speed"])
+    assert r.summary["max_abs_roll"] == 0.0
+    assert r.summary["max_abs_pitch"] == pytest.approx(0.04, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("limits", "kind", "t_fall"),
+    [
+        # pitch 0.2 t passes 0.101 at t = 0.505 s, inside the sample [0.50, 0.51]
+        ({"pitch_limit": 0.101, "roll_limit": 1.0}, "fall_pitch", 0.505),
+        # roll |-0.3 t| passes 0.1515 at t = 0.505 s
+        ({"pitch_limit": 1.0, "roll_limit": 0.1515}, "fall_roll", 0.505),
+    ],
+)
+def test_fall_time_is_interpolated_inside_the_sample(limits, kind, t_fall):
+    r = _ramp(("theta", "phi", "psi", "Omega"), 1.0, **limits)
+    assert r.stop_event is not None and r.stop_event.kind == kind
+    assert r.stop_event.time == pytest.approx(t_fall, rel=1e-9)
+    assert r.summary["status"] == (10 if kind == "fall_pitch" else 11)
+    assert r.summary["t_end"] == pytest.approx(0.51, rel=1e-12)
+    # the last row is the state at the end of the sample that fell
+    assert r.state("theta")[-1] == pytest.approx(0.2 * 0.51, rel=1e-12)
+    assert r.summary["max_abs_pitch"] == pytest.approx(0.2 * 0.51, rel=1e-12)
+    assert r.summary["max_abs_roll"] == pytest.approx(0.3 * 0.51, rel=1e-12)
