@@ -12,29 +12,35 @@ import pytest
 
 from unicyclist.controllers import lti
 from unicyclist.sim import loop, plants
+from unicyclist.sim.friction import YawFriction
 
 T = 0.01
 RATES = {"theta": 0.2, "phi": -0.3, "psi": 0.4, "Omega": 1.5}
 
 
 def _ramp(order: tuple[str, ...], duration: float, **settings):
-    """Ramps at RATES from zero driven by u = 1 (feed-forward), under a controller that
-    reads psi_c and Omega_c and commands nothing (D = 0)."""
-    b = np.array([[RATES[s]] for s in order])
-    plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u",))
+    """Ramps at RATES from zero driven by u = 1 (feed-forward; a second input w = -2 moves
+    nothing), under a controller that reads psi_c and Omega_c and commands nothing."""
+    b = np.array([[RATES[s], 0.0] for s in order])
+    plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u", "w"))
     k = lti.LinearController(
         name="reader", Phi=np.zeros((0, 0)), Gamma=np.zeros((0, 2)), C=np.zeros((1, 0)),
         D=np.zeros((1, 2)), input_names=("psi_c", "Omega_c"), output_names=("u",),
         state_names=(), sample_period=T,
     )  # fmt: skip
     sim = loop.prepare(plant, k, duration, references={"psi_c": 0.5, "Omega_c": 2.0},
-                       feedforward={"u": 1.0}, settings=loop.LoopSettings(**settings))  # fmt: skip
+                       feedforward={"u": 1.0, "w": -2.0}, settings=loop.LoopSettings(**settings))  # fmt: skip
     return loop.simulate(sim)
 
 
 @pytest.mark.parametrize(
     "order",
-    [("theta", "phi", "psi", "Omega"), ("Omega", "psi", "phi", "theta")],  # index 0 either way
+    [
+        ("theta", "phi", "psi", "Omega"),
+        ("phi", "psi", "Omega", "theta"),
+        ("psi", "Omega", "theta", "phi"),
+        ("Omega", "theta", "phi", "psi"),
+    ],  # each first once
 )
 def test_summary_of_ramps(order):
     r = _ramp(order, 1.0, settle_time=0.5)
@@ -51,7 +57,10 @@ def test_summary_of_ramps(order):
     assert s["settled_speed_error"] == pytest.approx(np.mean(np.abs(2.0 - 1.5 * k * T)),
                                                      rel=1e-12)  # fmt: skip
     assert s["rms_command_0"] == pytest.approx(1.0, rel=1e-12)
-    assert s["max_abs_command"] == pytest.approx(1.0, rel=1e-12)
+    assert s["rms_command_1"] == pytest.approx(2.0, rel=1e-12)
+    assert s["max_abs_command_0"] == pytest.approx(1.0, rel=1e-12)
+    assert s["max_abs_command_1"] == pytest.approx(2.0, rel=1e-12)
+    assert s["max_abs_command"] == pytest.approx(2.0, rel=1e-12)
     assert s["saturated_fraction"] == 0.0 and s["stick_slip_events"] == 0
 
 
@@ -86,3 +95,31 @@ def test_fall_time_is_interpolated_inside_the_sample(limits, kind, t_fall):
     assert r.state("theta")[-1] == pytest.approx(0.2 * 0.51, rel=1e-12)
     assert r.summary["max_abs_pitch"] == pytest.approx(0.2 * 0.51, rel=1e-12)
     assert r.summary["max_abs_roll"] == pytest.approx(0.3 * 0.51, rel=1e-12)
+
+
+def test_stuck_fraction_counts_the_samples_held_by_stiction():
+    """A yaw body (I = 0.4 kg m^2) held by stiction 0.45 N m: under 0.3 N m it never
+    moves (every sample stuck); from 0.3 rad/s under kinematic friction 0.3 N m and no
+    torque it stops after 0.3 * 0.4 / 0.3 = 0.4 s and stays stuck: 60 of 100 samples."""
+    A = [[0.0, 0.0], [1.0, 0.0]]
+    B = [[1 / 0.4, 1 / 0.4], [0.0, 0.0]]
+    body = plants.linear_plant(A, B, ("psi_dot", "psi"), ("Gamma", "F"))
+    friction = YawFriction(0.3, 0.45)
+    ctrl = lti.zero_controller(["Gamma"], T)
+    held = loop.simulate(loop.prepare(body, ctrl, 1.0, feedforward={"Gamma": 0.3},
+                                      friction=friction))  # fmt: skip
+    assert held.summary["stuck_fraction"] == 1.0 and held.summary["stick_slip_events"] == 0
+    stops = loop.simulate(loop.prepare(body, ctrl, 1.0, initial={"psi_dot": 0.3},
+                                       friction=friction))  # fmt: skip
+    assert stops.summary["stick_slip_events"] == 1
+    assert stops.summary["stuck_fraction"] == pytest.approx(0.6, abs=1e-12)
+
+
+def test_a_plant_without_inputs_has_zero_commands():
+    plant = plants.linear_plant([[0.0]], np.zeros((1, 0)), ("theta",), ())
+    r = loop.simulate(loop.prepare(plant, lti.zero_controller([], T), 0.05,
+                                   initial={"theta": 0.1}))  # fmt: skip
+    for f in ("rms_command_0", "rms_command_1", "max_abs_command", "max_abs_command_0",
+              "max_abs_command_1"):  # fmt: skip
+        assert r.summary[f] == 0.0
+    assert r.summary["max_abs_pitch"] == 0.1
