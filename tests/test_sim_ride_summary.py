@@ -18,14 +18,14 @@ T = 0.01
 RATES = {"theta": 0.2, "phi": -0.3, "psi": 0.4, "Omega": 1.5}
 
 
-def _ramp(order: tuple[str, ...], duration: float, **settings):
+def _ramp(order: tuple[str, ...], duration: float, refs=("psi_c", "Omega_c"), **settings):
     """Ramps at RATES from zero driven by u = 1 (feed-forward; a second input w = -2 moves
     nothing), under a controller that reads psi_c and Omega_c and commands nothing."""
     b = np.array([[RATES[s], 0.0] for s in order])
     plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u", "w"))
     k = lti.LinearController(
         name="reader", Phi=np.zeros((0, 0)), Gamma=np.zeros((0, 2)), C=np.zeros((1, 0)),
-        D=np.zeros((1, 2)), input_names=("psi_c", "Omega_c"), output_names=("u",),
+        D=np.zeros((1, 2)), input_names=tuple(refs), output_names=("u",),
         state_names=(), sample_period=T,
     )  # fmt: skip
     sim = loop.prepare(plant, k, duration, references={"psi_c": 0.5, "Omega_c": 2.0},
@@ -42,8 +42,9 @@ def _ramp(order: tuple[str, ...], duration: float, **settings):
         ("Omega", "theta", "phi", "psi"),
     ],  # each first once
 )
-def test_summary_of_ramps(order):
-    r = _ramp(order, 1.0, settle_time=0.5)
+@pytest.mark.parametrize("refs", [("psi_c", "Omega_c"), ("Omega_c", "psi_c")])
+def test_summary_of_ramps(order, refs):
+    r = _ramp(order, 1.0, refs, settle_time=0.5)
     s = r.summary
     assert s["status"] == 0 and s["t_end"] == pytest.approx(1.0, rel=1e-12)
     assert s["max_abs_pitch"] == pytest.approx(0.2, rel=1e-12)
@@ -85,8 +86,11 @@ def test_no_settled_errors_without_the_states():
         ({"pitch_limit": 1.0, "roll_limit": 0.1515}, "fall_roll", 0.505),
     ],
 )
-def test_fall_time_is_interpolated_inside_the_sample(limits, kind, t_fall):
-    r = _ramp(("theta", "phi", "psi", "Omega"), 1.0, **limits)
+@pytest.mark.parametrize(
+    "order", [("theta", "phi", "psi", "Omega"), ("phi", "theta", "psi", "Omega")]
+)
+def test_fall_time_is_interpolated_inside_the_sample(limits, kind, t_fall, order):
+    r = _ramp(order, 1.0, **limits)
     assert r.stop_event is not None and r.stop_event.kind == kind
     assert r.stop_event.time == pytest.approx(t_fall, rel=1e-9)
     assert r.summary["status"] == (10 if kind == "fall_pitch" else 11)
@@ -112,6 +116,11 @@ def test_stuck_fraction_counts_the_samples_held_by_stiction():
     stops = loop.simulate(loop.prepare(body, ctrl, 1.0, initial={"psi_dot": 0.3},
                                        friction=friction))  # fmt: skip
     assert stops.summary["stick_slip_events"] == 1
+    # 0.5 N m from rest exceeds the stiction: one breakaway at the first sample instant
+    moves = loop.simulate(loop.prepare(body, ctrl, 0.2, feedforward={"Gamma": 0.5},
+                                       friction=friction))  # fmt: skip
+    assert moves.summary["stick_slip_events"] == 1 and moves.summary["stuck_fraction"] == 0.0
+    assert [e.kind for e in moves.events] == ["breakaway"] and moves.events[0].time == 0.0
     assert stops.summary["stuck_fraction"] == pytest.approx(0.6, abs=1e-12)
 
 
