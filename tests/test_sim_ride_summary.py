@@ -132,3 +132,24 @@ def test_a_plant_without_inputs_has_zero_commands():
               "max_abs_command_1"):  # fmt: skip
         assert r.summary[f] == 0.0
     assert r.summary["max_abs_pitch"] == 0.1
+
+
+def test_breakaway_at_a_later_sample_is_counted():
+    """Stuck at rest until the held torque steps to 0.5 N m (above the stiction 0.45) at
+    t = 0.1 s: one breakaway, at that sample instant; stuck for the 10 samples before."""
+    body = plants.linear_plant([[0.0, 0.0], [1.0, 0.0]], [[1 / 0.4, 1 / 0.4], [0.0, 0.0]],
+                               ("psi_dot", "psi"), ("Gamma", "F"))  # fmt: skip
+    step = lambda t: np.where(t >= 0.1 - 1e-9, 0.5, 0.0)  # noqa: E731
+    r = loop.simulate(loop.prepare(body, lti.zero_controller(["Gamma"], T), 0.3,
+                                   feedforward={"Gamma": step},
+                                   friction=YawFriction(0.3, 0.45)))  # fmt: skip
+    assert [e.kind for e in r.events] == ["breakaway"]
+    assert r.events[0].time == pytest.approx(0.1, abs=1e-12)
+    assert r.summary["stick_slip_events"] == 1
+    assert r.summary["stuck_fraction"] == pytest.approx(10 / 30, abs=1e-12)
+
+
+def test_settled_errors_over_a_single_sample():
+    r = _ramp(("theta", "phi", "psi", "Omega"), 1.0, settle_time=T)
+    assert r.summary["settled_heading_error"] == pytest.approx(abs(0.5 - 0.4 * 0.99), rel=1e-12)
+    assert r.summary["settled_speed_error"] == pytest.approx(abs(2.0 - 1.5 * 0.99), rel=1e-12)
