@@ -3,7 +3,8 @@
 A *ride* starts upright rolling at wheel speed ``W`` with a small initial roll and pitch,
 commands that speed, steps the heading command by ``heading_step`` at ``step_time`` and
 runs ``duration`` seconds on the full nonlinear plant with stick-slip yaw friction
-(6.2), the chapter 2 sensor noise, the motor lags of 2.2.1 and the motors' peak torques.
+(6.2), the chapter 2 sensor noise, the motor lags of 2.2.1 and the motors' peak torques
+(their top speeds too when asked: ``top_speeds=True``).
 It *succeeds* when the robot does not fall and, over the last ``settle_window`` seconds,
 the mean heading error is at most ``heading_tolerance`` and the mean wheel-speed error at
 most ``max(speed_tolerance, speed_fraction W)``.
@@ -171,7 +172,7 @@ def ride_actuators(motors: MotorLimits, *, top_speeds: bool = False) -> Actuator
     motors : MotorLimits
         The robot's motors.
     top_speeds : bool
-        Enforce ``wheel_speed_max`` and ``turntable_speed_max`` (see
+        Enforce ``wheel_speed_max`` and ``turntable_speed_max`` where finite (see
         :mod:`unicyclist.sim.actuators`).
 
     Returns
@@ -224,7 +225,8 @@ def run_rides(
 
     ``make_controller(plant)`` binds the controller under test (designed for ``p``, the
     nominal robot) to a full plant; each ride's plant parameters come from ``rides``.
-    ``top_speeds``: also enforce the motors' top speeds (:func:`ride_actuators`).
+    ``top_speeds``: also enforce the motors' top speeds where ``motors`` gives them
+    (:func:`ride_actuators`).
     """
     pl0 = plants.make_plant("full", p, float(rides.wheel_speed[0]))
     bound = make_controller(pl0)
