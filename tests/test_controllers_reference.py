@@ -71,3 +71,13 @@ def test_scheduled_controller_starts_from_a_zero_estimate():
     # x_hat[0|0] = 0 + M y in filter form (5.3)
     g = S.ScheduledGains.from_design(pt)
     np.testing.assert_allclose(fresh.x_hat, g.kalman_gain @ np.array(y), rtol=1e-13)
+
+
+def test_scheduled_controller_estimates_before_and_after_reset():
+    pt = S.design_point(P, 2.0, SPEC)
+    c = ScheduledController(ScheduledController.fixed(pt), SPEC.lateral.heading_gain)
+    np.testing.assert_array_equal(c.x_pred, np.zeros(3))
+    np.testing.assert_array_equal(c.x_hat, np.zeros(3))
+    c.reset([0.1, -0.2, 0.3])
+    np.testing.assert_array_equal(c.x_pred, [0.1, -0.2, 0.3])
+    np.testing.assert_array_equal(c.x_hat, [0.1, -0.2, 0.3])
