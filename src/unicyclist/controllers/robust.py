@@ -107,6 +107,10 @@ C_NW = 38  # gear ratios: wheel motor shaft speed n_w (Omega - theta_dot),
 C_NT = 39  # turntable motor shaft speed -n_t eta_dot
 C_WMAX_W = 40  # top (no-load) shaft speeds the commands respect, rad/s (0: none)
 C_WMAX_T = 41
+C_DUMP_ON = 42  # |turntable shaft speed| / top speed above which a stuck wheel dumps (0: off)
+C_DUMP_RATE = 43  # rise of the dump torque per sample while the wheel stays stuck, N m
+C_DUMP_CAP_UP = 44  # recovery of the dump cap per sample towards the peak, N m
+C_DUMP_SLIP_N = 45  # samples of yaw the way a dump pushes that count as breaking loose
 HEADER = 48
 NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
 NYM = 7  # model rows per knot: a_pd, a_yy, b_t, b_f (yaw), r_phi, r_yaw, r_t (roll)
@@ -131,11 +135,13 @@ STATE_NAMES: tuple[str, ...] = (
     "phi_hat",  # roll estimate (rate gyro integrated, pulled towards the inclinometer), rad
     "theta_hat",  # pitch estimate, likewise, rad
     "phi_dot_pred",  # roll-rate prediction for this sample (A.14 roll row), rad/s
+    "dump_torque",  # momentum-dump braking torque level, N m (motor)
+    "dump_cap",  # largest dump torque that has not broken the wheel loose, N m (motor)
+    "dump_slip_samples",  # consecutive samples of yaw the way the dump pushes
 )
 """The controller's states, in order."""
-Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH, Z_PD = (
-    range(15)
-)
+(Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH,
+ Z_PD, Z_DMP, Z_DCAP, Z_DSLIP) = range(18)
 NZ = len(STATE_NAMES)
 REFERENCE_NAMES: tuple[str, ...] = ("psi_c", "Omega_c")
 
@@ -286,12 +292,51 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             else:
                 z[Z_STUCK] = 0.0
     z[Z_FS] = max(fs * (1.0 - T), c[C_FS_MIN])  # decay towards the prior
-    # the command on the turntable motor's torque-speed line at its measured shaft speed
     ie = int(c[C_I_ETA])
     w_t = -c[C_NT] * y[ie] if ie >= 0 else 0.0
-    ut = _on_speed_line(ul + uf, lim_t, w_t, c[C_WMAX_T])
+    # momentum dump: while the contact holds the yaw, brake a fast turntable; the floor
+    # takes the reaction as long as it stays below the stiction, which is found by raising
+    # the braking torque until the wheel slips the way the reaction pushes it (then the
+    # dump stops and its cap drops below that level). While dumping, requests that would
+    # drive the turntable further are dropped: the stuck contact would hold them anyway.
+    ud = 0.0
+    wmax_t = c[C_WMAX_T]
+    if c[C_DUMP_ON] > 0.0 and wmax_t > 0.0:
+        cap = z[Z_DCAP]
+        lvl = z[Z_DMP]
+        spd = abs(w_t) / wmax_t
+        push = -_sgn(w_t) * b_t  # sign of the body's yaw acceleration a dump causes
+        thr = c[C_THR]
+        # the rate gyro itself (the observer's yaw rate errs while the held torque changes)
+        if lvl > 0.0 and yaw * push > 3.0 * thr:
+            z[Z_DSLIP] += 1.0
+        else:
+            z[Z_DSLIP] = 0.0
+        broke = z[Z_DSLIP] >= c[C_DUMP_SLIP_N]
+        quiet = abs(yaw) < 3.0 * thr
+        if broke:
+            cap = max(0.7 * lvl, c[C_DUMP_RATE])
+            lvl = 0.0
+            z[Z_DSLIP] = 0.0
+        elif quiet and spd > c[C_DUMP_ON]:
+            cap = min(cap + c[C_DUMP_CAP_UP], lim_t)
+            lvl = min(lvl + c[C_DUMP_RATE], cap)
+            # fade out as the turntable nears the dump threshold
+            ud = -_sgn(w_t) * lvl * min(1.0, (spd - c[C_DUMP_ON]) / c[C_DUMP_ON])
+            if uf * w_t > 0.0:
+                uf = 0.0
+            if ul * w_t > 0.0:
+                ul = 0.0
+        else:
+            if quiet:
+                cap = min(cap + c[C_DUMP_CAP_UP], lim_t)
+            lvl = 0.0
+        z[Z_DMP] = lvl
+        z[Z_DCAP] = cap
+    # the command on the turntable motor's torque-speed line at its measured shaft speed
+    ut = _on_speed_line(ul + uf + ud, lim_t, w_t, c[C_WMAX_T])
     z[Z_UF] = uf
-    if abs(ul + uf) < lim_t and ut == ul + uf and rec < 0.05 and not clipped:
+    if abs(ul + uf) < lim_t and ut == ul + uf + ud and rec < 0.05 and not clipped:
         # conditional integration
         z[Z_IPSI] = _clip(z[Z_IPSI] + T * e, -imax, imax)
 
@@ -403,6 +448,11 @@ class RobustController:
                        (C_WMAX_T, d.motors.turntable_speed_max)):  # fmt: skip
             on = ch.motor_speed_line != 0.0 and math.isfinite(top)
             h[k] = top if on else 0.0
+        if ch.momentum_dump > 0.0 and h[C_WMAX_T] > 0.0 and h[C_I_ETA] >= 0:
+            h[C_DUMP_ON] = ch.momentum_dump
+            h[C_DUMP_RATE] = d.motors.turntable_peak * T / ch.dump_rise_time
+            h[C_DUMP_CAP_UP] = d.motors.turntable_peak * T / ch.dump_cap_recovery
+            h[C_DUMP_SLIP_N] = max(2.0, math.ceil(ch.dump_slip_time / T))
         tlag = max(tt, T)
         h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(
@@ -421,6 +471,7 @@ class RobustController:
         c = self.constants(plant)
         z0 = np.zeros(NZ)
         z0[Z_W] = plant.wheel_speed
+        z0[Z_DCAP] = self.design.motors.turntable_peak
         return BoundController(
             name=self.name,
             step=robust_step,

@@ -171,6 +171,20 @@ class AutoChoices:
     """1: the controller keeps its commands on the motors' torque-speed lines (where the
     motors have top speeds) at the measured shaft speeds; 0: peak torques only (what a
     design file written without this key means)."""
+    momentum_dump: float = 0.1
+    """While the yaw is stuck and the turntable spins faster than this share of its top
+    speed, the turntable is braked (a momentum dump: the floor takes the reaction while it
+    stays below the stiction); 0: never (what a design file written without this key
+    means). Only where the turntable motor has a top speed."""
+    dump_rise_time: float = 0.5
+    """The dump's braking torque rises from zero to the peak torque in this time, s, while
+    the wheel stays stuck (the stiction level is found by raising it until it slips)."""
+    dump_cap_recovery: float = 5.0
+    """After a dump broke the wheel loose, its cap (0.7 of the torque that did) climbs
+    back to the peak torque over this time, s."""
+    dump_slip_time: float = 0.03
+    """The wheel counts as broken loose by a dump once it has yawed the way the dump
+    pushes it for this long, s (shorter yaw-rate excursions are sensor noise)."""
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
@@ -181,6 +195,9 @@ class AutoChoices:
                 if k == "motor_speed_line":
                     if x not in (0, 1):
                         raise DesignError(f"auto design {k} = {v!r} must be 0 or 1")
+                elif k == "momentum_dump":
+                    if not (math.isfinite(x) and 0 <= x < 1):
+                        raise DesignError(f"auto design {k} = {v!r} must be in [0, 1)")
                 elif not (math.isfinite(x) and x > 0):
                     raise DesignError(f"auto design {k} = {v!r} must be positive and finite")
         if self.speed_range[0] >= self.speed_range[1]:
@@ -836,6 +853,7 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise DesignError(f"{source}: unknown key robust.choices.{k}{hint}")
     ch.setdefault("motor_speed_line", 0.0)  # a file from before the controller kept it
+    ch.setdefault("momentum_dump", 0.0)  # a file from before the controller dumped
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
             if not isinstance(ch[k], list) or len(ch[k]) != 2:
