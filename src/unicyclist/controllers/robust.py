@@ -33,6 +33,13 @@ Per sample the step (:func:`robust_kernel`) does, in order:
    modelled motor torques ``a`` advance through the first-order lags (the motor is not
    measured).
 
+Where the turntable motor has a top speed (its angular momentum is then bounded), two more
+things happen: the heading reference slews towards a new heading at a set rate rather than
+stepping, and while the contact holds the yaw a fast turntable is braked (a **momentum
+dump**: the floor takes the reaction as long as it stays below the stiction); the braking
+torque rises until the rate gyro shows the wheel slipping the way it pushes, then stops,
+and later dumps are capped below that level.
+
 Everything the step needs is in the constant vector ``c`` and the state ``z`` (layouts
 below, indices as module constants), so that the same function can be written in C.
 
@@ -111,6 +118,7 @@ C_DUMP_ON = 42  # |turntable shaft speed| / top speed above which a stuck wheel 
 C_DUMP_RATE = 43  # rise of the dump torque per sample while the wheel stays stuck, N m
 C_DUMP_CAP_UP = 44  # recovery of the dump cap per sample towards the peak, N m
 C_DUMP_SLIP_N = 45  # samples of yaw the way a dump pushes that count as breaking loose
+C_HEAD_RATE = 46  # largest change of the heading reference per sample, rad (0: none)
 HEADER = 48
 NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
 NYM = 7  # model rows per knot: a_pd, a_yy, b_t, b_f (yaw), r_phi, r_yaw, r_t (roll)
@@ -138,10 +146,11 @@ STATE_NAMES: tuple[str, ...] = (
     "dump_torque",  # momentum-dump braking torque level, N m (motor)
     "dump_cap",  # largest dump torque that has not broken the wheel loose, N m (motor)
     "dump_slip_samples",  # consecutive samples of yaw the way the dump pushes
+    "heading_reference",  # psi_c slew-limited, rad
 )
 """The controller's states, in order."""
 (Z_W, Z_AW, Z_AT, Z_IPSI, Z_IOM, Z_YAW, Z_D, Z_FK, Z_FS, Z_STUCK, Z_REC, Z_UF, Z_PHI, Z_TH,
- Z_PD, Z_DMP, Z_DCAP, Z_DSLIP) = range(18)
+ Z_PD, Z_DMP, Z_DCAP, Z_DSLIP, Z_PSIR) = range(19)
 NZ = len(STATE_NAMES)
 REFERENCE_NAMES: tuple[str, ...] = ("psi_c", "Omega_c")
 
@@ -243,6 +252,16 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     fs = max(z[Z_FS], c[C_FS_RATIO] * fk, c[C_FS_MIN])
 
     # 3. lateral loop, heading terms faded in recovery
+    if c[C_HEAD_RATE] > 0.0:
+        # the heading reference slews towards psi_c: a step would first kick the body the
+        # wrong way at the peak torque (the roll lean a turn needs), spinning the turntable
+        if t > 0.0:
+            dr = psi_c - z[Z_PSIR]
+            dr -= 2.0 * math.pi * math.floor((dr + math.pi) / (2.0 * math.pi))
+            z[Z_PSIR] += _clip(dr, -c[C_HEAD_RATE], c[C_HEAD_RATE])
+        else:
+            z[Z_PSIR] = psi_c
+        psi_c = z[Z_PSIR]
     e = psi - psi_c
     e -= 2.0 * math.pi * math.floor((e + math.pi) / (2.0 * math.pi))  # wrap to [-pi, pi)
     # saturation-aware heading loop: its error and integral are clipped where they alone
@@ -453,6 +472,8 @@ class RobustController:
             h[C_DUMP_RATE] = d.motors.turntable_peak * T / ch.dump_rise_time
             h[C_DUMP_CAP_UP] = d.motors.turntable_peak * T / ch.dump_cap_recovery
             h[C_DUMP_SLIP_N] = max(2.0, math.ceil(ch.dump_slip_time / T))
+        if ch.heading_rate > 0.0 and h[C_WMAX_T] > 0.0:
+            h[C_HEAD_RATE] = ch.heading_rate * T
         tlag = max(tt, T)
         h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(

@@ -182,6 +182,11 @@ class AutoChoices:
     dump_cap_recovery: float = 5.0
     """After a dump broke the wheel loose, its cap (0.7 of the torque that did) climbs
     back to the peak torque over this time, s."""
+    heading_rate: float = 1.0
+    """Where the turntable motor has a top speed, the heading reference moves towards a
+    new heading at most this fast, rad/s (a step would first kick the body the wrong way
+    at the peak torque, spinning the turntable up); 0: a step is followed as given (what a
+    design file written without this key means)."""
     dump_slip_time: float = 0.03
     """The wheel counts as broken loose by a dump once it has yawed the way the dump
     pushes it for this long, s (shorter yaw-rate excursions are sensor noise)."""
@@ -195,6 +200,9 @@ class AutoChoices:
                 if k == "motor_speed_line":
                     if x not in (0, 1):
                         raise DesignError(f"auto design {k} = {v!r} must be 0 or 1")
+                elif k == "heading_rate":
+                    if not (math.isfinite(x) and x >= 0):
+                        raise DesignError(f"auto design {k} = {v!r} must be >= 0 and finite")
                 elif k == "momentum_dump":
                     if not (math.isfinite(x) and 0 <= x < 1):
                         raise DesignError(f"auto design {k} = {v!r} must be in [0, 1)")
@@ -854,6 +862,7 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
             raise DesignError(f"{source}: unknown key robust.choices.{k}{hint}")
     ch.setdefault("motor_speed_line", 0.0)  # a file from before the controller kept it
     ch.setdefault("momentum_dump", 0.0)  # a file from before the controller dumped
+    ch.setdefault("heading_rate", 0.0)  # a file from before the reference slewed
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
             if not isinstance(ch[k], list) or len(ch[k]) != 2:
