@@ -23,8 +23,10 @@ from .robots import hobby_robot, scaled_robot
 
 # ------------------------------------------------------------------ choices
 
-FIELDS = [f.name for f in dataclasses.fields(AutoChoices) if f.name != "motor_speed_line"]
-"""The positive choices (``motor_speed_line`` is 0 or 1: tests/test_robust_momentum.py)."""
+NOT_POSITIVE = ("motor_speed_line", "momentum_dump", "heading_rate")
+FIELDS = [f.name for f in dataclasses.fields(AutoChoices) if f.name not in NOT_POSITIVE]
+"""The positive choices (``motor_speed_line`` is 0 or 1, ``momentum_dump`` and
+``heading_rate`` may be 0 = off: tests/test_robust_momentum.py)."""
 
 
 @pytest.mark.parametrize("name", FIELDS)

@@ -135,8 +135,8 @@ def test_turn_with_top_speeds_keeps_the_turntable_within_its_budget(designs):
     """0.5 rad heading step at 5 rad/s against 1.5 N m friction (stiction 2.25 N m),
     thesis noise, lags and the 314 rad/s top speeds enforced: the design for the top
     speed settles and leaves the turntable within its budget speed; the default heading
-    clips (a slow turn, the design for a motor without top speed) spin the turntable to
-    its top speed and fall."""
+    clips without momentum dumps (a slow turn, the design for a motor without top speed)
+    spin the turntable to its top speed and fall."""
     d = designs["top"]
     top = d.motors.turntable_speed_max
     r = _turn(d, True)
@@ -147,8 +147,14 @@ def test_turn_with_top_speeds_keeps_the_turntable_within_its_budget(designs):
     assert np.mean(np.abs(shaft[last])) <= d.choices.turntable_speed * top
     err = r.state("psi")[last] - 0.5
     assert np.mean(np.abs(err)) <= 0.02
-    slow = _turn(replace(d, choices=designs["no_top"].choices), True)
+    # the default clips (a slow turn, the design for a motor without top speed) with
+    # neither momentum dumps nor a slewed reference: the turntable reaches its top speed
+    # and the robot falls; the dumps alone save the same slow turn
+    plain = replace(designs["no_top"].choices, momentum_dump=0.0, heading_rate=0.0)
+    slow = _turn(replace(d, choices=plain), True)
     assert slow.stop_event is not None and slow.stop_event.kind == "fall_roll"
+    dumped = _turn(replace(d, choices=replace(plain, momentum_dump=0.1)), True)
+    assert dumped.stop_event is None
 
 
 # ------------------------------------------------------ the motors' torque-speed lines
@@ -189,3 +195,63 @@ def test_motor_speed_line_choice_is_zero_or_one():
 
     with pytest.raises(DesignError, match="motor_speed_line = 0.5 must be 0 or 1"):
         AutoChoices(motor_speed_line=0.5)
+
+
+# ------------------------------------------------------------ momentum dumps, slewed turns
+
+
+def _stuck_with_spinning_turntable(d, share: float, seconds: float = 4.0):
+    """The robot upright at 5 rad/s, no heading change, against 6 N m kinematic friction
+    (stiction 9 N m: the yaw stays stuck), its turntable spinning at ``share`` of the top
+    speed; thesis noise and lags, top speeds enforced."""
+    W = 5.0
+    pl = plants.make_plant("full", P, W)
+    env = replace(E1, heading_step=0.0, duration=seconds)
+    sim = _prepare(P, RobustController(d).bind(pl), env, d.motors, W, d.sample_period, True)
+    x0 = pl.initial_state({})
+    x0[pl.state_names.index("eta_dot")] = -share * d.motors.turntable_speed_max / P.n_t
+    return simulate(sim.with_(x0=x0, friction=YawFriction(6.0, 9.0), seed=3))
+
+
+def test_stuck_robot_dumps_its_turntable_momentum_without_breaking_away(designs):
+    """Held yaw, turntable at 80 % of its top speed: the controller brakes the turntable
+    while the contact holds, so the floor takes its momentum; the heading hardly moves
+    (no breakaway) and the robot rides on. Without dumps the turntable keeps spinning."""
+    d = designs["top"]
+    r = _stuck_with_spinning_turntable(d, 0.8)
+    assert r.stop_event is None
+    eta = np.abs(r.state("eta_dot"))
+    last = r.time >= r.time[-1] - 1.0
+    assert np.max(eta[last]) <= 0.3 * eta[0]
+    assert np.max(np.abs(r.state("psi"))) <= 0.03
+    off = _stuck_with_spinning_turntable(replace(d, choices=replace(d.choices, momentum_dump=0.0)), 0.8)
+    assert np.min(np.abs(off.state("eta_dot"))[off.time >= off.time[-1] - 1.0]) >= 0.6 * eta[0]
+
+
+def test_dumps_and_slewed_reference_only_with_a_turntable_top_speed(designs):
+    """Motors without top speeds ride exactly as before: no dump, no slewed reference;
+    design files written before these choices read 0 (off)."""
+    from unicyclist.controllers.robust import C_DUMP_ON, C_HEAD_RATE
+    from unicyclist.design.auto import dumps_design, loads_design
+
+    pl = plants.make_plant("full", P, 5.0)
+    top = RobustController(designs["top"]).constants(pl)
+    assert top[C_DUMP_ON] == AutoChoices().momentum_dump > 0.0
+    assert top[C_HEAD_RATE] == pytest.approx(AutoChoices().heading_rate * designs["top"].sample_period)
+    free = RobustController(designs["no_top"]).constants(pl)
+    assert free[C_DUMP_ON] == 0.0 and free[C_HEAD_RATE] == 0.0
+    text = dumps_design(designs["top"])
+    assert "momentum_dump = 0.1" in text and "heading_rate = 1.0" in text
+    old = loads_design(text.replace("momentum_dump = 0.1\n", "").replace("heading_rate = 1.0\n", ""))
+    assert (old.choices.momentum_dump, old.choices.heading_rate) == (0.0, 0.0)
+    c = RobustController(old).constants(pl)
+    assert c[C_DUMP_ON] == 0.0 and c[C_HEAD_RATE] == 0.0
+
+
+@pytest.mark.parametrize(("name", "bad"), [("momentum_dump", 1.0), ("momentum_dump", -0.1),
+                                           ("heading_rate", -1.0), ("heading_rate", math.inf)])
+def test_dump_and_heading_rate_choices_are_checked(name, bad):
+    from unicyclist.errors import DesignError
+
+    with pytest.raises(DesignError, match=rf"auto design {name} = "):
+        AutoChoices(**{name: bad})
