@@ -723,6 +723,12 @@ def auto_design(
     if tops and c.motor_speed_line:
         notes.append("commands kept on the motors' torque-speed lines at the measured shaft "
                      f"speeds (top speeds {', '.join(tops)} at the shafts)")  # fmt: skip
+    if math.isfinite(lim.turntable_speed_max) and c.momentum_dump:
+        notes.append(f"momentum dumps: the turntable is braked while the yaw is stuck and it "
+                     f"spins above {c.momentum_dump:g} x its top speed")  # fmt: skip
+    if math.isfinite(lim.turntable_speed_max) and c.heading_rate:
+        notes.append(f"heading reference slewed at {c.heading_rate:g} rad/s (a turn without "
+                     "the wrong-way kick of a step)")  # fmt: skip
     Ym = np.array([_yaw_row(p, W) for W in knots])
     Kw = longitudinal_gain(p, c, lim, tau_w)[0]
     notes += [
