@@ -217,9 +217,13 @@ def test_carry_delivers_the_impulse_on_average(thesis, spec):
 # ----------------------------------------------------------------------- compiled vs reference
 
 
-def _closed_loop(ctrl, p, n, friction, noise, seed, wheel_speed=2.0):
+def _closed_loop(ctrl, p, n, friction, noise, seed, wheel_speed=2.0, stiction=None, refs=None,
+                 step=0.5):
     """Run kernel and reference side by side on a sampled lateral model with Coulomb
-    yaw friction (applied per sample); returns both torque and estimate histories."""
+    yaw friction (applied per sample); returns both torque and estimate histories. With
+    ``stiction`` (N m), a robot at rest stays at rest while the turntable's reaction
+    ``n_t |Gamma_t|`` is at most that level; ``refs`` collects the reference object;
+    ``step`` is the heading step at 0.1 s, rad."""
     T = ctrl.settings.sample_period
     d = lateral_discrete_model(p, wheel_speed, T)
     I3 = yaw_inertia(p)
@@ -228,16 +232,22 @@ def _closed_loop(ctrl, p, n, friction, noise, seed, wheel_speed=2.0):
     x[1] = 0.02
     k = Kernel(ctrl, fake_plant(names=(*NAMES, "Omega"), wheel_speed=0.0, kind="thesis"))
     ref = BangBangReference(ctrl)
+    if refs is not None:
+        refs.append(ref)
     out = []
     for i in range(n):
         t = i * T
         y = {nm: x[j] + noise * rng.standard_normal() for j, nm in enumerate(NAMES)}
         y["Omega"] = wheel_speed
-        psi_c = 0.5 if t > 0.1 else 0.0
+        psi_c = step if t > 0.1 else 0.0
         u1 = k.step(t, y, psi_c)
         u2 = ref.step(t, y, psi_c)
         out.append((u1, u2, k.friction, ref.friction))
+        stuck = x[2] == 0.0
         x = d.Phi @ x + d.Gamma[:, 0] * u1
+        if stiction is not None and stuck and p.n_t * abs(u1) <= stiction:
+            x[2] = 0.0  # held by static friction
+            continue
         # Coulomb friction over the sample: decelerate, stop at zero (stick)
         dw = friction / I3 * T
         x[2] = 0.0 if abs(x[2]) <= dw else x[2] - math.copysign(dw, x[2])
@@ -350,6 +360,74 @@ def test_compiled_matches_reference_settle_mode(thesis, spec, lag):
     assert levels.size > 3  # the amplitude varies: not the fixed thesis level
     assert np.all(np.abs(h[:, 0]) <= s.amplitude)
     assert h[-1, 2] > 0.2  # the friction was seen
+
+
+@pytest.mark.parametrize("mode", ["settle", "thesis"])
+@pytest.mark.parametrize(("friction", "stiction", "noise", "seed"),
+                         [(0.5, 0.75, 1e-3, 4), (0.5, 4.0, 1e-3, 5), (2.0, 3.0, 3e-3, 6),
+                          (1.0, 9.0, 0.0, 7)])  # fmt: skip
+def test_compiled_matches_reference_through_stick_slip(thesis, spec, mode, friction, stiction,
+                                                       noise, seed):  # fmt: skip
+    """With static friction above the kinematic level, pulses from rest are left stuck and
+    the robot breaks away only on larger ones: the compiled step and the reference still
+    agree sample by sample through every stick, breakaway and stop."""
+    from unicyclist.design.schedule import ScheduledGains, design_point
+
+    s = BangBangSettings(mode=mode, motor_lag=0.00924 if seed % 2 else 0.0)
+    g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
+    ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
+    refs: list[BangBangReference] = []
+    h = _closed_loop(ctrl, thesis, 600, friction=friction, noise=noise, seed=seed,
+                     stiction=stiction, refs=refs)  # fmt: skip
+    np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
+    assert np.count_nonzero(h[:, 0]) > 5
+    if mode == "settle" and stiction >= 4.0:
+        assert refs[0].breakaway > 0.0  # a pulse from rest was left stuck: the floor rose
+
+
+@pytest.mark.parametrize("mode", ["settle", "thesis"])
+@pytest.mark.parametrize("compensate", [True, False])
+def test_compiled_matches_reference_exact_rest(thesis, spec, mode, compensate):
+    """Noise-free rates that are exactly zero while the robot sticks, a zero rate
+    threshold, and (without friction compensation) intervals whose impulse is exactly
+    zero: compiled step and reference agree at these edges too."""
+    from unicyclist.design.schedule import ScheduledGains, design_point
+
+    s = BangBangSettings(mode=mode, rate_threshold=0.0, compensate=compensate)
+    g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
+    ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
+    h = _closed_loop(ctrl, thesis, 500, friction=1.0, noise=0.0, seed=9, stiction=6.0)
+    np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
+    # at rest with nothing to correct, the impulse is exactly zero: no pulse in either
+    k, ref = Kernel(ctrl), BangBangReference(ctrl)
+    y = {nm: 0.0 for nm in NAMES}
+    for i in range(3 * s.samples_per_interval):
+        assert k.step(i * s.sample_period, y, 0.0) == ref.step(i * s.sample_period, y, 0.0)
+    assert ref.width == 0 and ref.level == 0.0
+
+
+@pytest.mark.parametrize(("mode", "quant"), [("settle", "carry"), ("thesis", "carry"),
+                                             ("thesis", "ceil")])  # fmt: skip
+def test_compiled_matches_reference_saturated_pulses(thesis, spec, mode, quant):
+    """A pulse level other than 1 N m (0.25) and a heading step large enough that pulses fill
+    whole hold intervals (the carried residual then clipped at half a sample's impulse):
+    compiled step and reference agree, and the clip holds."""
+    from unicyclist.design.schedule import ScheduledGains, design_point
+
+    s = BangBangSettings(mode=mode, quantisation=quant, amplitude=0.25)
+    g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
+    ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
+    refs: list[BangBangReference] = []
+    h = _closed_loop(ctrl, thesis, 400, friction=1.0, noise=1e-3, seed=8, stiction=2.0,
+                     refs=refs, step=8.0)  # fmt: skip
+    np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
+    assert np.max(np.abs(h[:, 0])) == pytest.approx(0.25)
+    full = np.convolve(np.abs(h[:, 0]) > 0, np.ones(s.samples_per_interval), "valid")
+    assert np.max(full) == s.samples_per_interval  # some interval was all pulse
+    assert abs(refs[0].residual) <= 0.5 * 0.25 * s.sample_period + 1e-15
 
 
 def test_settle_pulse_delivers_the_impulse(thesis, spec):
