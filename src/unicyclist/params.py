@@ -475,6 +475,15 @@ def motor_preset(name: str = "thesis") -> MotorLimits:
     return MotorLimits(**d, basis=f"preset {name!r}: {MOTOR_BASIS[name]}")
 
 
+def friction_scale(params: Parameters) -> float:
+    """Weight times wheel radius, ``M g r_w``, of ``params`` over the thesis robot's
+    (appendix 3): the factor that carries a yaw friction level stated for the thesis
+    robot over to another robot, since the contact's friction torque grows with the
+    load on the tyre and the contact patch's size, which follow weight and wheel size."""
+    ref = preset("thesis")
+    return params.total_mass * params.g * params.r_w / (ref.total_mass * ref.g * ref.r_w)
+
+
 def default_motor_limits(params: Parameters) -> MotorLimits:
     """Limits for a robot whose file gives none: the thesis robot's load-side torques
     scaled by weight times wheel radius, ``M g r_w``, and divided by this robot's gear

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 
 from unicyclist import linear, states
 from unicyclist.errors import DesignError
-from unicyclist.params import MotorLimits, Parameters, motor_limits
+from unicyclist.params import MotorLimits, Parameters, friction_scale, motor_limits
 
 __all__ = [
     "AutoChoices",
@@ -596,9 +596,7 @@ def check_rideable(
         )
     notes.append(f"wheel torque {have:.3g} N m >= 1.2 x the {need:.3g} N m gravity moment "
                  f"at {math.degrees(max_lean):g} deg pitch")  # fmt: skip
-    ref_scale = 49.3 * 9.81 * 0.2
-    scale = p.total_mass * p.g * p.r_w / ref_scale
-    Fs = 1.5 * friction * scale
+    Fs = 1.5 * friction * friction_scale(p)
     yr = _yaw_row(p, choices.speed_range[0] / p.r_w)
     contact = abs(yr[2] / yr[3]) * motors.turntable_peak  # motor torque seen at the contact
     if contact < 2.0 * Fs:
@@ -652,7 +650,7 @@ def _heading_for_momentum(
     if not math.isfinite(budget):
         return c, ("heading loop clips kept (the turntable motor has no top speed, so its "
                    "momentum is not bounded)")  # fmt: skip
-    F = c.design_friction * p.total_mass * p.g * p.r_w / (49.3 * 9.81 * 0.2)
+    F = c.design_friction * friction_scale(p)
     cap = max(c.heading_error_clip, c.momentum_heading_step)
     for s in HEADING_SPEEDUPS:
         cs = replace(c, heading_error_clip=min(c.heading_error_clip * s, cap),

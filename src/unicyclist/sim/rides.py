@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import BoundController
 from unicyclist.errors import SimulationError
-from unicyclist.params import FIELD_NAMES, MotorLimits, Parameters
+from unicyclist.params import FIELD_NAMES, MotorLimits, Parameters, friction_scale
 from unicyclist.sim import engine, plants
 from unicyclist.sim.actuators import ACTUATOR_PRESETS, ActuatorConfig
 from unicyclist.sim.friction import YawFriction
@@ -46,15 +46,6 @@ __all__ = [
     "run_rides",
     "sample_rides",
 ]
-
-REFERENCE_WEIGHT = 49.3 * 9.81 * 0.2
-"""M g r_w of the robot the envelopes' friction levels refer to (thesis appendix 3), N m."""
-
-
-def friction_scale(p: Parameters) -> float:
-    """``M g r_w`` of robot ``p`` over that of the envelopes' reference robot."""
-    return p.total_mass * p.g * p.r_w / REFERENCE_WEIGHT
-
 
 @dataclass(frozen=True)
 class Envelope:
