@@ -138,21 +138,26 @@ def test_heading_momentum_starts_from_a_zero_integral(K):
     assert got == pytest.approx(reference_momentum(P, W, k, c, M, TC[1], 1.0), rel=1e-9)
 
 
-@pytest.mark.parametrize("robot", ["thesis", "heavy"])
-def test_heading_clips_chosen_by_the_first_doubling_that_fits(robot):
+@pytest.mark.parametrize(
+    "robot,top_speed,factor",
+    [("thesis", 1.0, 8.0), ("thesis", 1.6, 4.0), ("thesis", 3.0, 2.0), ("thesis", 6.0, 1.0),
+     ("heavy", 1.0, 8.0)],
+)  # fmt: skip
+def test_heading_clips_chosen_by_the_first_doubling_that_fits(robot, top_speed, factor):
     # the clip and torque share are raised by 1, 2, 4, 8 until a heading step fits the
-    # momentum budget at every knot, against the design friction scaled by M g r_w
+    # momentum budget (which grows with the turntable's top speed) at every knot, against
+    # the design friction scaled by M g r_w
     p = P if robot == "thesis" else scaled_robot(1.5, 120.0)
+    m = replace(M, turntable_speed_max=top_speed * M.turntable_speed_max)
     c = AutoChoices()
     knots = np.geomspace(c.speed_range[0] / p.r_w, c.speed_range[1] / p.r_w, c.knots)
-    Kl = np.array([auto.lateral_gain(p, w, c, M, TC[1])[0] for w in knots])
+    Kl = np.array([auto.lateral_gain(p, w, c, m, TC[1])[0] for w in knots])
     F = c.design_friction * friction_scale(p)
     if robot == "heavy":
         assert friction_scale(p) > 2.0
-    budget = auto.momentum_budget(p, M, c)
-    cs, note = auto._heading_for_momentum(p, knots, Kl, c, M, TC[1])
-    factor = cs.heading_torque_share / c.heading_torque_share
-    assert factor in (1.0, 2.0, 4.0, 8.0)
+    budget = auto.momentum_budget(p, m, c)
+    cs, note = auto._heading_for_momentum(p, knots, Kl, c, m, TC[1])
+    assert cs.heading_torque_share / c.heading_torque_share == factor
     cap = max(c.heading_error_clip, c.momentum_heading_step)
     assert cs.heading_error_clip == pytest.approx(min(c.heading_error_clip * factor, cap))
     assert f"(x{factor:g})" in note
@@ -160,7 +165,7 @@ def test_heading_clips_chosen_by_the_first_doubling_that_fits(robot):
     def cost(s):
         t = replace(c, heading_error_clip=min(c.heading_error_clip * s, cap),
                     heading_torque_share=c.heading_torque_share * s)  # fmt: skip
-        return max(auto.heading_momentum(p, w, k, t, M, TC[1], F)
+        return max(auto.heading_momentum(p, w, k, t, m, TC[1], F)
                    for w, k in zip(knots, Kl, strict=True))  # fmt: skip
 
     fits = cost(factor) <= budget
@@ -208,3 +213,19 @@ def test_wheel_top_speed_alone_keeps_the_line_note():
     assert got == (True, False, False)
     line = next(n for n in d.notes if n.startswith(NOTES[0]))
     assert "wheel" in line and "turntable" not in line
+
+
+def test_dump_counts_a_breakaway_after_three_samples(designs):
+    # 0.03 s of yaw the way the dump pushes: three samples at T = 0.01 s (at least two)
+    from unicyclist.controllers.robust import C_DUMP_SLIP_N, RobustController
+    from unicyclist.sim import plants
+
+    d = designs["top"]
+    assert d.choices.dump_slip_time == 0.03 and d.sample_period == 0.01
+    c = RobustController(d).constants(plants.make_plant("full", P, 5.0))
+    assert c[C_DUMP_SLIP_N] == 3
+
+
+def test_turntable_inertia_with_a_unit_input_column():
+    # n_t equal to I3_T: the motor's input column sums to exactly one
+    assert auto.turntable_inertia(P.replace(n_t=P.I3_T)) == pytest.approx(P.I3_T, rel=1e-12)
