@@ -247,3 +247,33 @@ def test_bandwidth_read_off_the_figure(thesis, spec, monkeypatch, frac, verdict)
     r = {c.id: c for c in chapter4.comparisons(thesis, spec)}["lateral.heading_loop.bandwidth"]
     assert r.verdict == verdict
     assert r.tolerance == band
+
+
+def test_without_yaw_friction(thesis, spec):
+    # f_psi = 0: no yaw pole between -1 and 0 (the yaw row's vector is then one of the
+    # double pole at 0), and the turntable torque alone reaches only rank 3 (4.3.2)
+    p = thesis.replace(f_psi=0.0)
+    rows = {c.id: c for c in chapter4.comparisons(p, spec)}
+    A = np.asarray(linear.lateral(p, W).A)
+    v = np.asarray(rows["lateral.open_loop.eigenvector_yaw"].computed, float)
+    np.testing.assert_allclose(A @ v, 0.0, atol=1e-9)
+    assert chapter4.controllability_demo(p, spec)["rank_with_friction"] == 3
+    r = rows["lateral.controllability.controllable_with_viscous_friction"]
+    assert (r.computed, r.verdict) == (0.0, "differs")
+
+
+def test_controllability_rows_of_a_table_saying_no(thesis, spec, monkeypatch):
+    # published "not observable" and "not controllable" read 0
+    real = chapter4.lookup
+
+    def fake(path):
+        t = copy.deepcopy(real(path))
+        t["controllability"]["observable"] = False
+        t["controllability"]["controllable_with_viscous_friction"] = False
+        return t
+
+    monkeypatch.setattr(chapter4, "lookup", fake)
+    rows = {c.id: c for c in chapter4.comparisons(thesis, spec)}
+    for key in ("observable", "controllable_with_viscous_friction"):
+        r = rows[f"lateral.controllability.{key}"]
+        assert (r.published, r.computed, r.verdict) == (0.0, 1.0, "differs"), key
