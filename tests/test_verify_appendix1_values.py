@@ -80,7 +80,7 @@ def _check_misprints(rows, p):
         assert r.tolerance == 1e-9, cid  # identities of the model: equal up to rounding
         assert r.verdict == "misprint", cid
     k = rows["appendix1.K22_33"]
-    assert (k.published, k.verdict) == ("-f psi_dot", "misprint")
+    assert (k.published, k.tolerance, k.verdict) == ("-f psi_dot", 0.0, "misprint")
     assert k.computed == pytest.approx(-p.f_psi, rel=1e-12)
     assert k.note.startswith(lookup("appendix1.notes")[3])
     assert rows["appendix1.M12"].note.startswith(lookup("appendix1.notes")[0])

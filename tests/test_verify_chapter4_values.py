@@ -277,3 +277,19 @@ def test_controllability_rows_of_a_table_saying_no(thesis, spec, monkeypatch):
     for key in ("observable", "controllable_with_viscous_friction"):
         r = rows[f"lateral.controllability.{key}"]
         assert (r.published, r.computed, r.verdict) == (0.0, 1.0, "differs"), key
+
+
+def test_wrong_roll_zeros_are_not_excused_as_misprints(thesis, spec, monkeypatch):
+    # the roll gains' misprint note does not cover their zeros: wrong zeros differ
+    real = chapter4.lookup
+
+    def fake(path):
+        t = copy.deepcopy(real(path))
+        t["transfer_functions"]["roll_rate"]["zeros"] = [0.0, 0.5]
+        t["transfer_functions"]["roll"]["zeros"] = [0.5]
+        return t
+
+    monkeypatch.setattr(chapter4, "lookup", fake)
+    rows = {c.id: c for c in chapter4.comparisons(thesis, spec)}
+    for key in ("roll_rate", "roll"):
+        assert rows[f"lateral.transfer_functions.{key}.zeros"].verdict == "differs", key
