@@ -353,3 +353,15 @@ def test_the_real_designs(thesis, spec):
     assert {k: r.verdict for k, r in rows.items() if r.verdict != "match"} == BASE_VERDICTS
     fits = chapter5.polynomial_fits(thesis, spec, "filter")
     np.testing.assert_allclose(rows["schedule.g1"].computed, fits["g1"].coefficients)
+
+
+def test_model_elements_fitted_with_an_intercept(monkeypatch, thesis, spec):
+    # a model element printed as a bare constant is still fitted with a slope (order 1)
+    table = dict(THESIS, Phi_3_1=[-1.0523e-3])
+    fake = FakeSchedule(table)
+    monkeypatch.setattr(chapter5, "S", fake)
+    monkeypatch.setattr(chapter5, "lookup", lambda path: table[path.split(".", 1)[1]])
+    chapter5.polynomial_fits(thesis, spec, "filter")
+    ((_, form, noise, orders),) = fake.fits
+    assert (form, noise) == ("filter", "dual")
+    assert orders["Phi_3_1"] == 1 and orders["h4"] == 0 and orders["g3"] == 2
