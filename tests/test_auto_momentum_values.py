@@ -100,11 +100,17 @@ def _cases(K):
         "no integral gain": (k_no_i, replace(c0, heading_integral_time=0.5)),
         "no heading gain": (k_no_e, replace(c0, heading_integral_time=2.0)),
         "slow turn": (K, slow),
+        # the clip equal to the step: the first sample's error is fed unclipped
+        "clip at the step": (
+            k_int,
+            replace(c_int, heading_error_clip=0.5, heading_torque_share=8.0),
+        ),
     }
 
 
 @pytest.mark.parametrize("case", ["default", "long integral time", "integral clip binds",
-                                  "no integral gain", "no heading gain", "slow turn"])  # fmt: skip
+                                  "no integral gain", "no heading gain", "slow turn",
+                                  "clip at the step"])  # fmt: skip
 def test_heading_momentum_against_the_loop_written_out(K, case):
     k, c = _cases(K)[case]
     got = auto.heading_momentum(P, W, k, c, M, TC[1], 1.7)
