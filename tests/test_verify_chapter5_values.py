@@ -365,3 +365,58 @@ def test_model_elements_fitted_with_an_intercept(monkeypatch, thesis, spec):
     ((_, form, noise, orders),) = fake.fits
     assert (form, noise) == ("filter", "dual")
     assert orders["Phi_3_1"] == 1 and orders["h4"] == 0 and orders["g3"] == 2
+
+
+@pytest.mark.parametrize("w0", [2.5, 7.3, 15.6])
+def test_kalman_row_crossing_interpolated_in_its_interval(w0):
+    # a curved exact gain: the crossing is interpolated linearly between the two grid
+    # speeds that bracket it (an extrapolation from any other interval would miss it)
+    exact_lit = 0.0265 - 1e-5 * (GRID**2 - w0**2)
+    d = exact_lit - 0.0265
+    i = int(np.searchsorted(GRID, w0)) - 1  # GRID[i] < w0 < GRID[i + 1]
+    want = GRID[i] + d[i] * (GRID[i + 1] - GRID[i]) / (d[i] - d[i + 1])
+    assert abs(want - w0) < 0.2
+    r = _row([0.0265], [0.03], exact_lit)
+    assert r.verdict == "misprint"
+    assert f"only near Omega = {want:.1f} rad/s" in r.note
+
+
+def _with(**polys):
+    def fn(name, w, table, noise="dual", form="filter"):
+        if name in polys:
+            return np.polyval(polys[name], w)
+        return exact(name, w, table, noise, form)
+
+    return fn
+
+
+@pytest.mark.parametrize(
+    "fitted,printed,verdict",
+    [
+        # Phi(4,3)'s leading coefficient fitted half a unit of its printed digit away: still
+        # a match of that digit (the transposition stays the only misprint); 1.5 half units: not
+        ([1.17475e-6, 1.9646e-9, 6.4452e-4], None, "misprint"),
+        ([1.174775e-6, 1.9646e-9, 6.4452e-4], None, "differs"),
+        ([1.174775e-6, 1.9646e-9, 6.4452e-4], [1.1747e-6, 1.9646e-9, 6.4452e-4], "differs"),
+        ([1.17475e-6, 1.9646e-9, 6.4452e-4], [1.1747e-6, 1.9646e-9, 6.4452e-4], "match"),
+    ],
+)
+def test_quadratic_model_row_to_half_a_unit(monkeypatch, thesis, spec, fitted, printed, verdict):
+    over = {"Phi_4_3": printed} if printed else {}
+    _, rows = _run(monkeypatch, thesis, spec, over, fn=_with(Phi_4_3=fitted))
+    assert rows["schedule.Phi_4_3"].verdict == verdict
+
+
+@pytest.mark.parametrize("constant,verdict", [(0.17, "match"), (0.172, "differs")])
+def test_gain_coefficient_to_one_unit(monkeypatch, thesis, spec, constant, verdict):
+    # g3's printed 0.16 against a fit of 0.17 (one unit) and 0.172 (1.2 units)
+    _, rows = _run(monkeypatch, thesis, spec, fn=_with(g3=[3.794e-6, 1.737e-5, constant]))
+    assert rows["schedule.g3"].verdict == verdict
+
+
+def test_value_notes_name_the_readings(monkeypatch, thesis, spec):
+    # the h values are judged on the thesis-literal reading and say what the dual gives
+    _, rows = _run(monkeypatch, thesis, spec)
+    for k in chapter5.GAINS:
+        note = rows[f"schedule.{k}.values"].note
+        assert ("the project's dual reading gives" in note) == k.startswith("h"), k
