@@ -249,10 +249,12 @@ def test_bandwidth_read_off_the_figure(thesis, spec, monkeypatch, frac, verdict)
     assert r.tolerance == band
 
 
-def test_without_yaw_friction(thesis, spec):
+@pytest.mark.parametrize("large", [False, True])
+def test_without_yaw_friction(thesis, spec, large):
     # f_psi = 0: no yaw pole between -1 and 0 (the yaw row's vector is then one of the
-    # double pole at 0), and the turntable torque alone reaches only rank 3 (4.3.2)
-    p = thesis.replace(f_psi=0.0)
+    # double pole at 0, also on the large robot whose unstable roll pole, 1.62 1/s, is
+    # nearer 1 than 0 is), and the turntable torque alone reaches only rank 3 (4.3.2)
+    p = (scaled_robot(4.0, 300.0) if large else thesis).replace(f_psi=0.0)
     rows = {c.id: c for c in chapter4.comparisons(p, spec)}
     A = np.asarray(linear.lateral(p, W).A)
     v = np.asarray(rows["lateral.open_loop.eigenvector_yaw"].computed, float)
