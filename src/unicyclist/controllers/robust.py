@@ -34,11 +34,18 @@ Per sample the step (:func:`robust_kernel`) does, in order:
    measured).
 
 Where the turntable motor has a top speed (its angular momentum is then bounded), two more
-things happen: the heading reference slews towards a new heading at a set rate rather than
-stepping, and while the contact holds the yaw a fast turntable is braked (a **momentum
+things happen. While the contact holds the yaw a fast turntable is braked (a **momentum
 dump**: the floor takes the reaction as long as it stays below the stiction); the braking
 torque rises until the rate gyro shows the wheel slipping the way it pushes, then stops,
-and later dumps are capped below that level.
+and later dumps are capped below the torque the contact held when it slipped (the riding
+loop's share included, so that a slip the loop helped cause does not drop the cap far below
+the stiction). And the heading reference moves towards a new heading in **hops** (at most
+a set size each; the next once the last is reached and a dump has brought the turntable
+below a set share of its top speed) rather than stepping (a step first kicks the body the
+wrong way at the peak torque) or slewing (a slow turn slips for long, and every second of
+slip costs the friction times a second of turntable momentum; see
+:func:`unicyclist.design.auto.hop_momentum` for what a hop may cost and a dump returns).
+Without hops, the reference slews at a set rate.
 
 Everything the step needs is in the constant vector ``c`` and the state ``z`` (layouts
 below, indices as module constants), so that the same function can be written in C.
@@ -119,7 +126,13 @@ C_DUMP_RATE = 43  # rise of the dump torque per sample while the wheel stays stu
 C_DUMP_CAP_UP = 44  # recovery of the dump cap per sample towards the peak, N m
 C_DUMP_SLIP_N = 45  # samples of yaw the way a dump pushes that count as breaking loose
 C_HEAD_RATE = 46  # largest change of the heading reference per sample, rad (0: none)
-HEADER = 48
+C_DUMP_CAP_FRAC = 47  # a dump's cap after it broke the wheel loose / the torque that did
+C_DUMP_SLIP_RATE = 48  # |yaw rate| beyond which a dump counts as slipping, rad/s
+C_DUMP_HELD = 49  # 1: the slip test reads the whole held torque, 0: the dump's own only
+C_HOP = 50  # largest heading hop, rad (0: no hops)
+C_HOP_DONE = 51  # |psi - hop target| within which a hop counts as reached, rad
+C_HOP_READY = 52  # next hop once |turntable shaft speed| / top speed is below this
+HEADER = 54
 NKL = len(LATERAL_STATES)  # 6 lateral gains per knot
 NYM = 7  # model rows per knot: a_pd, a_yy, b_t, b_f (yaw), r_phi, r_yaw, r_t (roll)
 NLON = len(LONGITUDINAL_STATES)  # 5 longitudinal gains
@@ -163,6 +176,12 @@ def _clip(v, lo, hi):  # pragma: no cover - compiled
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _sgn(v):  # pragma: no cover - compiled
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _wrap(v):  # pragma: no cover - compiled
+    """``v`` wrapped to [-pi, pi): a heading difference, not a winding."""
+    return v - 2.0 * math.pi * math.floor((v + math.pi) / (2.0 * math.pi))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -252,18 +271,25 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     fs = max(z[Z_FS], c[C_FS_RATIO] * fk, c[C_FS_MIN])
 
     # 3. lateral loop, heading terms faded in recovery
-    if c[C_HEAD_RATE] > 0.0:
-        # the heading reference slews towards psi_c: a step would first kick the body the
-        # wrong way at the peak torque (the roll lean a turn needs), spinning the turntable
+    ie = int(c[C_I_ETA])
+    w_t = -c[C_NT] * y[ie] if ie >= 0 else 0.0  # turntable motor shaft speed
+    if c[C_HEAD_RATE] > 0.0 or c[C_HOP] > 0.0:
+        # the heading reference moves towards psi_c in hops or at a set rate: a step would
+        # first kick the body the wrong way at the peak torque (the roll lean a turn
+        # needs), and a slow turn slips for long, each spinning the turntable up
         if t > 0.0:
-            dr = psi_c - z[Z_PSIR]
-            dr -= 2.0 * math.pi * math.floor((dr + math.pi) / (2.0 * math.pi))
-            z[Z_PSIR] += _clip(dr, -c[C_HEAD_RATE], c[C_HEAD_RATE])
+            dr = _wrap(psi_c - z[Z_PSIR])
+            if c[C_HOP] > 0.0:
+                # the next hop once the last is reached and a dump has slowed the turntable
+                if (abs(w_t) < c[C_HOP_READY] * c[C_WMAX_T]
+                        and abs(_wrap(psi - z[Z_PSIR])) < c[C_HOP_DONE]):
+                    z[Z_PSIR] += _clip(dr, -c[C_HOP], c[C_HOP])
+            else:
+                z[Z_PSIR] += _clip(dr, -c[C_HEAD_RATE], c[C_HEAD_RATE])
         else:
             z[Z_PSIR] = psi_c
         psi_c = z[Z_PSIR]
-    e = psi - psi_c
-    e -= 2.0 * math.pi * math.floor((e + math.pi) / (2.0 * math.pi))  # wrap to [-pi, pi)
+    e = _wrap(psi - psi_c)
     # saturation-aware heading loop: its error and integral are clipped where they alone
     # would ask for a set fraction of the peak torque
     lim_t = c[C_LIM_T]
@@ -311,13 +337,12 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
             else:
                 z[Z_STUCK] = 0.0
     z[Z_FS] = max(fs * (1.0 - T), c[C_FS_MIN])  # decay towards the prior
-    ie = int(c[C_I_ETA])
-    w_t = -c[C_NT] * y[ie] if ie >= 0 else 0.0
     # momentum dump: while the contact holds the yaw, brake a fast turntable; the floor
     # takes the reaction as long as it stays below the stiction, which is found by raising
     # the braking torque until the wheel slips the way the reaction pushes it (then the
-    # dump stops and its cap drops below that level). While dumping, requests that would
-    # drive the turntable further are dropped: the stuck contact would hold them anyway.
+    # dump stops and its cap drops below the torque the contact held when it slipped, the
+    # loop's share included). While dumping, requests that would drive the turntable
+    # further are dropped: the stuck contact would hold them anyway.
     ud = 0.0
     wmax_t = c[C_WMAX_T]
     if c[C_DUMP_ON] > 0.0 and wmax_t > 0.0:
@@ -325,27 +350,33 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         lvl = z[Z_DMP]
         spd = abs(w_t) / wmax_t
         push = -_sgn(w_t) * b_t  # sign of the body's yaw acceleration a dump causes
-        thr = c[C_THR]
+        slip_rate = c[C_DUMP_SLIP_RATE]
         # the rate gyro itself (the observer's yaw rate errs while the held torque changes)
-        if lvl > 0.0 and yaw * push > 3.0 * thr:
+        if lvl > 0.0 and yaw * push > slip_rate:
             z[Z_DSLIP] += 1.0
         else:
             z[Z_DSLIP] = 0.0
         broke = z[Z_DSLIP] >= c[C_DUMP_SLIP_N]
-        quiet = abs(yaw) < 3.0 * thr
+        quiet = abs(yaw) < slip_rate
+        whole = c[C_DUMP_HELD] != 0.0
         if broke:
-            cap = max(0.7 * lvl, c[C_DUMP_RATE])
+            # the motor torque (modelled, lagged) the contact held in the dump's direction
+            held = max(lvl, -_sgn(w_t) * z[Z_AT]) if whole else lvl
+            cap = max(c[C_DUMP_CAP_FRAC] * held, c[C_DUMP_RATE])
             lvl = 0.0
             z[Z_DSLIP] = 0.0
         elif quiet and spd > c[C_DUMP_ON]:
             cap = min(cap + c[C_DUMP_CAP_UP], lim_t)
             lvl = min(lvl + c[C_DUMP_RATE], cap)
             # fade out as the turntable nears the dump threshold
-            ud = -_sgn(w_t) * lvl * min(1.0, (spd - c[C_DUMP_ON]) / c[C_DUMP_ON])
+            mag = lvl * min(1.0, (spd - c[C_DUMP_ON]) / c[C_DUMP_ON])
             if uf * w_t > 0.0:
                 uf = 0.0
             if ul * w_t > 0.0:
                 ul = 0.0
+            elif whole:
+                mag = max(min(mag, cap - abs(ul)), 0.0)  # the cap bounds the whole held torque
+            ud = -_sgn(w_t) * mag
         else:
             if quiet:
                 cap = min(cap + c[C_DUMP_CAP_UP], lim_t)
@@ -472,8 +503,15 @@ class RobustController:
             h[C_DUMP_RATE] = d.motors.turntable_peak * T / ch.dump_rise_time
             h[C_DUMP_CAP_UP] = d.motors.turntable_peak * T / ch.dump_cap_recovery
             h[C_DUMP_SLIP_N] = max(2.0, math.ceil(ch.dump_slip_time / T))
+            h[C_DUMP_CAP_FRAC] = ch.dump_cap_fraction
+            h[C_DUMP_SLIP_RATE] = ch.dump_slip_rate * ch.friction_rate_threshold
+            h[C_DUMP_HELD] = ch.dump_held_torque
         if ch.heading_rate > 0.0 and h[C_WMAX_T] > 0.0:
             h[C_HEAD_RATE] = ch.heading_rate * T
+        if ch.heading_hop > 0.0 and h[C_DUMP_ON] > 0.0:  # hops wait for dumps
+            h[C_HOP] = ch.heading_hop
+            h[C_HOP_DONE] = 0.5 * ch.heading_hop  # a hop is reached within half its size
+            h[C_HOP_READY] = ch.hop_ready
         tlag = max(tt, T)
         h[C_FS_UP] = max(2.0, math.ceil(3.0 * tlag / T) + 1.0)  # motor lag and observer
         body = np.concatenate(

@@ -59,6 +59,7 @@ __all__ = [
     "design_tables",
     "dumps_design",
     "heading_momentum",
+    "hop_momentum",
     "lateral_gain",
     "lateral_model",
     "load_design",
@@ -190,6 +191,29 @@ class AutoChoices:
     dump_slip_time: float = 0.03
     """The wheel counts as broken loose by a dump once it has yawed the way the dump
     pushes it for this long, s (shorter yaw-rate excursions are sensor noise)."""
+    dump_cap_fraction: float = 0.7
+    """After a dump broke the wheel loose, later dumps are capped at this fraction of the
+    torque the contact held when it did (below the stiction it found), in (0, 1]."""
+    dump_slip_rate: float = 3.0
+    """A dump counts as slipping while the rate gyro reads more than this multiple of
+    ``friction_rate_threshold`` the way it pushes; the turntable is braked only while the
+    gyro reads less (yaw held)."""
+    dump_held_torque: float = 1.0
+    """The dump's slip test. 1: when the wheel slips the way a dump pushes, its cap is set
+    from the whole motor torque the contact held (the dump's and the riding loop's, which
+    adds to it), and the cap bounds that whole torque; so a slip the loop's own torque
+    helped cause does not drop the cap far below the stiction. 0: from the dump's own
+    torque only (what a design file written without this key means)."""
+    heading_hop: float = 0.1
+    """Where the turntable motor has a top speed and dumps are on, the heading reference
+    moves towards a new heading in hops of at most this size, rad: the next hop once the
+    last is reached (within half a hop) and the turntable is below ``hop_ready`` of its
+    top speed, which a dump between hops brings it to (see :func:`hop_momentum`). 0: the
+    reference slews at ``heading_rate`` (what a design file written without this key
+    means)."""
+    hop_ready: float = 0.15
+    """Share of the turntable's top speed below which the next heading hop starts, in
+    (0, 1)."""
 
     def __post_init__(self) -> None:
         for k, v in asdict(self).items():
@@ -197,15 +221,21 @@ class AutoChoices:
             for x in vals:
                 if isinstance(x, bool) or not isinstance(x, int | float):
                     raise DesignError(f"auto design {k} = {v!r} must be a number")
-                if k == "motor_speed_line":
+                if k in ("motor_speed_line", "dump_held_torque"):
                     if x not in (0, 1):
                         raise DesignError(f"auto design {k} = {v!r} must be 0 or 1")
-                elif k == "heading_rate":
+                elif k in ("heading_rate", "heading_hop"):
                     if not (math.isfinite(x) and x >= 0):
                         raise DesignError(f"auto design {k} = {v!r} must be >= 0 and finite")
                 elif k == "momentum_dump":
                     if not (math.isfinite(x) and 0 <= x < 1):
                         raise DesignError(f"auto design {k} = {v!r} must be in [0, 1)")
+                elif k == "hop_ready":
+                    if not (math.isfinite(x) and 0 < x < 1):
+                        raise DesignError(f"auto design {k} = {v!r} must be in (0, 1)")
+                elif k == "dump_cap_fraction":
+                    if not (math.isfinite(x) and 0 < x <= 1):
+                        raise DesignError(f"auto design {k} = {v!r} must be in (0, 1]")
                 elif not (math.isfinite(x) and x > 0):
                     raise DesignError(f"auto design {k} = {v!r} must be positive and finite")
         if self.speed_range[0] >= self.speed_range[1]:
@@ -370,6 +400,69 @@ def momentum_budget(p: Parameters, motors: MotorLimits, choices: AutoChoices) ->
     if not math.isfinite(motors.turntable_speed_max):
         return math.inf
     return turntable_inertia(p) * choices.turntable_speed * motors.turntable_speed_max / p.n_t
+
+
+def hop_momentum(
+    p: Parameters, motors: MotorLimits, choices: AutoChoices, friction: float,
+    stiction: float | None = None,
+) -> tuple[float, float, float]:  # fmt: skip
+    """What one heading hop may cost at a kinematic yaw friction, and what a dump returns.
+
+    Bookkeeping of the yaw angular momentum (6.2; the turntable motor's torque acts
+    between body and turntable, so only the contact changes the total): while the wheel
+    slips for ``t`` seconds the friction ``F`` takes ``F t`` from the robot, and once the
+    body is held again that momentum sits in the turntable. The turntable holds at most
+    ``L = J_T omega_max / n_t`` (its spin inertia times the motor's top speed at the
+    turntable); a hop starts with the turntable below ``hop_ready`` of that, so its slips
+    may last at most ``(1 - hop_ready) L / F`` before the motor reaches its top speed
+    (and, on its torque-speed line, has no torque left that way). While the yaw is held
+    a dump brakes the turntable and the floor takes the reaction up to the stiction
+    ``F_s``: it returns ``L`` in at least ``L / min(F_s, n_t Gamma_t,peak)``.
+
+    Roll has no other handle: while the yaw is held there is no gyroscopic roll moment,
+    so roll is caught by short slips whose roll moment grows with the wheel speed ``W``
+    times the yaw rate; each costs ``F t_slip`` too. At low ``W`` a few degrees of roll
+    need yaw rates of several rad/s (the thesis robot at 0.9 rad/s and 3 deg: about
+    5 rad/s, which fills its turntable in 0.2 s), so the envelope's low wheel speeds fail
+    with or without top speeds.
+
+    Parameters
+    ----------
+    p : Parameters
+        The robot.
+    motors : MotorLimits
+        Its motors (a turntable top speed is needed for a finite answer).
+    choices : AutoChoices
+        ``hop_ready`` is read.
+    friction : float
+        Kinematic yaw friction at the contact, N m (> 0).
+    stiction : float, optional
+        Breakaway friction, N m (default 1.5 x ``friction``).
+
+    Returns
+    -------
+    (capacity, slip_time, dump_time) : tuple of float
+        ``L`` in N m s, the longest slip one hop may take in s, and the shortest dump
+        that empties a full turntable in s (all infinite without a top speed).
+
+    Raises
+    ------
+    DesignError
+        For a friction that is not positive and finite.
+
+    References
+    ----------
+    Thesis 6.2 (yaw friction at the contact), A.14 (the turntable's reaction).
+    """
+    if not (math.isfinite(friction) and friction > 0):
+        raise DesignError(f"friction = {friction!r} N m must be positive and finite")
+    fs = 1.5 * friction if stiction is None else stiction
+    if not (math.isfinite(fs) and fs >= friction):
+        raise DesignError(f"stiction = {fs!r} N m must be finite and at least the friction")
+    if not math.isfinite(motors.turntable_speed_max):
+        return math.inf, math.inf, math.inf
+    L = turntable_inertia(p) * motors.turntable_speed_max / p.n_t
+    return L, (1.0 - choices.hop_ready) * L / friction, L / min(fs, p.n_t * motors.turntable_peak)
 
 
 def heading_momentum(
@@ -724,7 +817,16 @@ def auto_design(
     if math.isfinite(lim.turntable_speed_max) and c.momentum_dump:
         notes.append(f"momentum dumps: the turntable is braked while the yaw is stuck and it "
                      f"spins above {c.momentum_dump:g} x its top speed")  # fmt: skip
-    if math.isfinite(lim.turntable_speed_max) and c.heading_rate:
+    if math.isfinite(lim.turntable_speed_max) and c.momentum_dump and c.heading_hop:
+        F = c.design_friction * friction_scale(p)
+        L, ts, _ = hop_momentum(p, lim, c, F)
+        _, ts5, td5 = hop_momentum(p, lim, c, 5.0 * F)
+        notes.append(f"heading turns in hops of at most {c.heading_hop:g} rad, the next once "
+                     f"the turntable is below {c.hop_ready:g} x its top speed (it holds "
+                     f"{L:.3g} N m s: a hop may slip {ts:.3g} s at the design friction "
+                     f"{F:.3g} N m, {ts5:.3g} s at 5 x it, where a dump empties it in "
+                     f"{td5:.3g} s)")  # fmt: skip
+    elif math.isfinite(lim.turntable_speed_max) and c.heading_rate:
         notes.append(f"heading reference slewed at {c.heading_rate:g} rad/s (a turn without "
                      "the wrong-way kick of a step)")  # fmt: skip
     Ym = np.array([_yaw_row(p, W) for W in knots])
@@ -867,6 +969,8 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
     ch.setdefault("motor_speed_line", 0.0)  # a file from before the controller kept it
     ch.setdefault("momentum_dump", 0.0)  # a file from before the controller dumped
     ch.setdefault("heading_rate", 0.0)  # a file from before the reference slewed
+    ch.setdefault("dump_held_torque", 0.0)  # a file from before the dump's slip test
+    ch.setdefault("heading_hop", 0.0)  # a file from before the turns in hops
     for k in ("speed_range", "recovery_roll"):
         if k in ch:
             if not isinstance(ch[k], list) or len(ch[k]) != 2:
