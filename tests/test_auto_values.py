@@ -23,10 +23,12 @@ from .robots import hobby_robot, scaled_robot
 
 # ------------------------------------------------------------------ choices
 
-NOT_POSITIVE = ("motor_speed_line", "momentum_dump", "heading_rate")
+NOT_POSITIVE = ("motor_speed_line", "momentum_dump", "heading_rate", "dump_held_torque",
+                "heading_hop", "hop_ready", "dump_cap_fraction")  # fmt: skip
 FIELDS = [f.name for f in dataclasses.fields(AutoChoices) if f.name not in NOT_POSITIVE]
-"""The positive choices (``motor_speed_line`` is 0 or 1, ``momentum_dump`` and
-``heading_rate`` may be 0 = off: tests/test_robust_momentum.py)."""
+"""The positive choices (``motor_speed_line`` and ``dump_held_torque`` are 0 or 1,
+``momentum_dump``, ``heading_rate`` and ``heading_hop`` may be 0 = off, ``hop_ready`` and
+``dump_cap_fraction`` are fractions: tests/test_robust_momentum.py)."""
 
 
 @pytest.mark.parametrize("name", FIELDS)

@@ -255,3 +255,153 @@ def test_dump_and_heading_rate_choices_are_checked(name, bad):
 
     with pytest.raises(DesignError, match=rf"auto design {name} = "):
         AutoChoices(**{name: bad})
+
+
+# ------------------------------------------------------- heading hops, the dump's slip test
+
+
+def test_hop_momentum_is_the_turntable_budget_over_the_friction():
+    """One hop may slip for (1 - hop_ready) L / F, L = J_T omega_max / n_t; a dump empties
+    a full turntable in L / min(F_s, n_t Gamma_peak) at best (6.2 momentum bookkeeping)."""
+    from unicyclist.design.auto import hop_momentum
+    from unicyclist.errors import DesignError
+
+    m = motor_preset("thesis")
+    c = AutoChoices()
+    L, ts, td = hop_momentum(P, m, c, 10.0)
+    assert L == pytest.approx(P.I3_T * m.turntable_speed_max / P.n_t, rel=1e-12)
+    assert L == pytest.approx(5.236, abs=1e-3)  # 0.6 kg m^2 x 314.16 / 36 rad/s
+    assert ts == pytest.approx((1.0 - c.hop_ready) * L / 10.0)
+    assert td == pytest.approx(L / 15.0)  # stiction 1.5 x 10 N m, below n_t x peak = 69 N m
+    assert hop_momentum(P, m, c, 10.0, stiction=100.0)[2] == pytest.approx(
+        L / (P.n_t * m.turntable_peak))  # fmt: skip
+    assert hop_momentum(P, m, c, 5.0)[1] == pytest.approx(2.0 * ts)
+    assert all(math.isinf(v) for v in hop_momentum(P, motor_limits(preset("hobby")), c, 1.0))
+    with pytest.raises(DesignError, match="friction = 0.0 N m must be positive"):
+        hop_momentum(P, m, c, 0.0)
+
+
+def _hop_turn(d, seconds: float = 12.0):
+    """0.5 rad heading step at 2 s, 8 rad/s against 8 N m (stiction 12 N m), 1 deg roll,
+    thesis noise and lags, top speeds enforced."""
+    W = 8.0
+    pl = plants.make_plant("full", P, W)
+    env = replace(E1, duration=seconds)
+    sim = _prepare(P, RobustController(d).bind(pl), env, d.motors, W, d.sample_period, True)
+    x0 = pl.initial_state({"phi": math.radians(1.0)})
+    return simulate(sim.with_(x0=x0, friction=YawFriction(8.0, 12.0), seed=5))
+
+
+def test_heading_turns_in_hops_with_the_turntable_emptied_between_them(designs):
+    """High friction at a high wheel speed: the heading reference moves in hops of at most
+    ``heading_hop``, each started only once the turntable is below ``hop_ready`` of its top
+    speed, and the turn settles without the turntable reaching its top speed; the same
+    turn slewed at ``heading_rate`` (no hops) spins it to its top speed and falls."""
+    d = designs["top"]
+    c = d.choices
+    top = d.motors.turntable_speed_max
+    r = _hop_turn(d)
+    assert r.stop_event is None
+    ref = r.estimate("heading_reference")
+    steps = np.diff(ref)
+    moved = np.flatnonzero(np.abs(steps) > 1e-12)
+    assert 5 <= moved.size <= 8  # 0.5 rad in hops of at most 0.1 rad
+    assert np.max(np.abs(steps)) <= c.heading_hop + 1e-12
+    shaft = np.abs(P.n_t * r.state("eta_dot"))
+    assert np.all(shaft[moved + 1] <= 1.1 * c.hop_ready * top)  # the measured speed, noisy
+    assert np.max(shaft) < top
+    last = r.time >= r.time[-1] - 3.0
+    assert np.mean(np.abs(r.state("psi")[last] - 0.5)) <= 0.02
+    slew = _hop_turn(replace(d, choices=replace(c, heading_hop=0.0)))
+    assert slew.stop_event is not None and slew.stop_event.kind == "fall_roll"
+
+
+def _dump_breaks_loose(d, level: float, held: float) -> float:
+    """One controller sample with a dump at ``level`` N m (motor) that has just broken the
+    wheel loose (the gyro reads it yawing the way the dump pushes for the set time) while
+    the modelled motor torque in the dump's direction is ``held``; returns the new cap."""
+    from unicyclist.controllers import robust as rb
+
+    pl = plants.make_plant("full", P, 5.0)
+    bound = RobustController(d).bind(pl)
+    c = bound.constants
+    z = bound.initial_state.copy()
+    names = pl.state_names
+    y = np.zeros(len(names))
+    y[names.index("Omega")] = 5.0
+    top = d.motors.turntable_speed_max
+    y[names.index("eta_dot")] = -0.8 * top / P.n_t  # shaft speed +0.8 top: the dump brakes < 0
+    y[names.index("psi_dot")] = -0.1  # the body yaws the way the dump's reaction pushes it
+    z[rb.Z_DMP] = level
+    z[rb.Z_AT] = -held
+    z[rb.Z_DSLIP] = c[rb.C_DUMP_SLIP_N] - 1.0
+    u = np.zeros(2)
+    rb.robust_kernel(1.0, z, y, np.array([0.0, 5.0]), c, u)
+    assert z[rb.Z_DMP] == 0.0 and z[rb.Z_DSLIP] == 0.0  # the dump stopped
+    return float(z[rb.Z_DCAP])
+
+
+def test_dump_slip_test_reads_the_whole_torque_the_contact_held(designs):
+    """The wheel slips the way a 0.2 N m dump pushes while the loop held 0.8 N m more the
+    same way: the contact held 1 N m, so the new cap is 0.7 x 1 N m (the stiction is
+    about that, not 0.2 N m); the old test (``dump_held_torque = 0``) caps at 0.7 x 0.2.
+    A held torque below the dump's own level leaves the dump's level as the measure."""
+    d = designs["top"]
+    frac = d.choices.dump_cap_fraction
+    assert _dump_breaks_loose(d, 0.2, 1.0) == pytest.approx(frac * 1.0)
+    assert _dump_breaks_loose(d, 0.2, 0.1) == pytest.approx(frac * 0.2)
+    old = replace(d, choices=replace(d.choices, dump_held_torque=0.0))
+    assert _dump_breaks_loose(old, 0.2, 1.0) == pytest.approx(frac * 0.2)
+    half = replace(d, choices=replace(d.choices, dump_cap_fraction=0.5))
+    assert _dump_breaks_loose(half, 0.2, 1.0) == pytest.approx(0.5)
+
+
+def test_hop_and_slip_test_choices_in_design_files(designs):
+    """Design files record the new choices; files written before them read hops and the
+    whole-torque slip test off and the dump's cap fraction 0.7 and slip rate 3 x the stuck
+    threshold (what the controller used before they were choices)."""
+    from unicyclist.controllers.robust import (
+        C_DUMP_CAP_FRAC,
+        C_DUMP_HELD,
+        C_DUMP_SLIP_RATE,
+        C_HOP,
+        C_HOP_DONE,
+        C_HOP_READY,
+    )
+    from unicyclist.design.auto import dumps_design, loads_design
+
+    d = designs["top"]
+    pl = plants.make_plant("full", P, 5.0)
+    c = RobustController(d).constants(pl)
+    ch = d.choices
+    assert (c[C_HOP], c[C_HOP_DONE], c[C_HOP_READY]) == (ch.heading_hop, 0.5 * ch.heading_hop,
+                                                         ch.hop_ready)  # fmt: skip
+    assert c[C_DUMP_HELD] == 1.0
+    text = dumps_design(d)
+    for k in ("heading_hop = 0.1", "hop_ready = 0.15", "dump_held_torque = 1.0",
+              "dump_cap_fraction = 0.7", "dump_slip_rate = 3.0"):  # fmt: skip
+        assert k in text
+    for k in ("heading_hop", "hop_ready", "dump_held_torque", "dump_cap_fraction",
+              "dump_slip_rate"):  # fmt: skip
+        text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(f"{k} ="))
+    old = loads_design(text)
+    assert (old.choices.heading_hop, old.choices.dump_held_torque) == (0.0, 0.0)
+    co = RobustController(old).constants(pl)
+    assert co[C_HOP] == 0.0 and co[C_DUMP_HELD] == 0.0
+    assert co[C_DUMP_CAP_FRAC] == 0.7
+    assert co[C_DUMP_SLIP_RATE] == pytest.approx(3.0 * old.choices.friction_rate_threshold)
+    free = RobustController(designs["no_top"]).constants(pl)
+    assert free[C_HOP] == 0.0  # no top speed: no hops
+
+
+@pytest.mark.parametrize(("name", "bad", "msg"), [
+    ("heading_hop", -0.1, ">= 0"), ("heading_hop", math.nan, ">= 0"),
+    ("hop_ready", 0.0, r"in \(0, 1\)"), ("hop_ready", 1.0, r"in \(0, 1\)"),
+    ("dump_cap_fraction", 0.0, r"in \(0, 1\]"), ("dump_cap_fraction", 1.5, r"in \(0, 1\]"),
+    ("dump_slip_rate", 0.0, "positive"), ("dump_held_torque", 0.5, "0 or 1"),
+])  # fmt: skip
+def test_hop_and_slip_test_choices_are_checked(name, bad, msg):
+    from unicyclist.errors import DesignError
+
+    with pytest.raises(DesignError, match=rf"auto design {name} = .* must be {msg}"):
+        AutoChoices(**{name: bad})
