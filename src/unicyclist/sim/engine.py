@@ -248,39 +248,6 @@ _jit = nb.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 _inline = nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 
 
-@_jit
-def _deriv(rhs, p, x, a, cmd, tau, mode, s, yaw, fidx, Fk, u, f0, f1, dx, da):
-    """Time derivatives of the plant state ``x`` and actuator state ``a``; returns the
-    friction torque acting in the current mode."""
-    m = a.size
-    n = x.size
-    for j in range(m):
-        u[j] = a[j]
-    Ff = 0.0
-    if mode == STUCK:
-        # constraint torque keeping psi_ddot = 0: f(x, u + F e) is affine in F
-        rhs(x, u, p, f0)
-        u[fidx] = a[fidx] + 1.0
-        rhs(x, u, p, f1)
-        u[fidx] = a[fidx]
-        bk = f1[yaw] - f0[yaw]
-        Ff = -f0[yaw] / bk
-        for i in range(n):
-            dx[i] = f0[i] + Ff * (f1[i] - f0[i])
-        dx[yaw] = 0.0
-    else:
-        if mode == SLIP:
-            Ff = -Fk * s  # 6.2: kinematic friction opposes the motion
-            u[fidx] = a[fidx] + Ff
-        rhs(x, u, p, dx)
-    for j in range(m):
-        if tau[j] > 0.0:
-            da[j] = (cmd[j] - a[j]) / tau[j]  # first-order motor lag (2.2.1)
-        else:
-            da[j] = 0.0
-    return Ff
-
-
 @_inline
 def _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1):
     """Friction torque that would keep the yaw rate's derivative at zero."""
@@ -291,6 +258,16 @@ def _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1):
     rhs(x, u, p, f1)
     u[fidx] = a[fidx]
     return -f0[yaw] / (f1[yaw] - f0[yaw])
+
+
+@_inline
+def _friction_torque(rhs, p, x, a, mode, s, yaw, fidx, Fk, u, f0, f1):
+    """The yaw friction torque acting at the contact of a plant with friction, whose mode
+    is then stuck or slipping: the constraint torque while stuck, else kinematic friction
+    against the motion."""
+    if mode == STUCK:
+        return _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1)
+    return -Fk * s  # 6.2: kinematic friction opposes the motion
 
 
 @_inline
@@ -479,8 +456,6 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     an = np.empty(m)
     xs = np.empty(n)
     as_ = np.empty(m)
-    dxt = np.empty(n)
-    dat = np.empty(m)
     if seed >= 0:
         np.random.seed(seed)  # noqa: NPY002 - numba: per-thread generator, seeded per run
     friction = yaw >= 0 and fidx >= 0 and Fs > 0.0
@@ -568,8 +543,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         # ---- record this instant
         Ff = 0.0
         if record and friction:
-            Ff = _deriv(rhs, p, x, a, cmd, tau, mode, s, yaw, fidx, Fk, ub, f0b, f1b,
-                    dxt, dat)  # fmt: skip
+            Ff = _friction_torque(rhs, p, x, a, mode, s, yaw, fidx, Fk, ub, f0b, f1b)
         if record:
             _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, _mode_code(mode, s))
             if fidx >= 0:
