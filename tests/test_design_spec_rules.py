@@ -336,3 +336,21 @@ def test_spec_with_a_robust_design():
     assert d["robust"]["knots"] == [1.0, 2.0, 16.0] and "parameters" in d
     again = DesignSpec.from_dict(d)
     assert again.robust is not None and again.robust.knots.tolist() == [1.0, 2.0, 16.0]
+
+
+def test_specs_compare_by_value_arrays_included():
+    # the weights are numpy arrays: equality compares their entries, one field at a time
+    assert LongitudinalSpec() == LongitudinalSpec()
+    assert LateralSpec() == LateralSpec()
+    assert DesignSpec() == DesignSpec()
+    assert LongitudinalSpec(Q=np.diag([1.0, 11.0])) != LongitudinalSpec()
+    assert LateralSpec(sensor_covariance=np.diag([10.0, 1.0, 11.0])) != LateralSpec()
+    assert LongitudinalSpec(outer_gain=-0.2) != LongitudinalSpec()
+    assert DesignSpec().with_wheel_speed(4.0) != DesignSpec()
+    assert DesignSpec(sample_period=0.02) != DesignSpec()
+    assert LongitudinalSpec() != LateralSpec()
+    assert LongitudinalSpec() != "LongitudinalSpec()"
+    s = thesis_spec()
+    assert DesignSpec.from_dict(s.to_dict()) == s
+    with pytest.raises(TypeError, match="unhashable"):
+        hash(LateralSpec())

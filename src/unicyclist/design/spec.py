@@ -94,8 +94,26 @@ def _scalar(value: Any, name: str, *, positive: bool = False, nonzero: bool = Fa
     return v
 
 
-@dataclass(frozen=True)
-class LongitudinalSpec:
+class _ArrayFieldsEqual:
+    """Equality over the dataclass's fields where some of them are numpy arrays (the
+    generated ``==`` would ask an array for its truth value); such specs are unhashable."""
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name))
+            if isinstance(getattr(self, f.name), np.ndarray)
+            else getattr(self, f.name) == getattr(other, f.name)
+            for f in fields(self)  # type: ignore[arg-type]
+            if f.compare
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class LongitudinalSpec(_ArrayFieldsEqual):
     """Chapter 3 choices. The lag network is K1(s) = (b0 s + b1) / (a0 s + a1) (3.6)."""
 
     Q: Matrix = field(default_factory=lambda: np.diag([1.0, 10.0]))
@@ -150,8 +168,8 @@ class LongitudinalSpec:
         )
 
 
-@dataclass(frozen=True)
-class LateralSpec:
+@dataclass(frozen=True, eq=False)
+class LateralSpec(_ArrayFieldsEqual):
     """Chapter 4 choices."""
 
     wheel_speed: float = 2.0
