@@ -180,9 +180,11 @@ class AutoChoices:
     dump_rise_time: float = 0.5
     """The dump's braking torque rises from zero to the peak torque in this time, s, while
     the wheel stays stuck (the stiction level is found by raising it until it slips)."""
-    dump_cap_recovery: float = 5.0
-    """After a dump broke the wheel loose, its cap (0.7 of the torque that did) climbs
-    back to the peak torque over this time, s."""
+    dump_cap_recovery: float = 1.0
+    """After a dump broke the wheel loose, its cap (``dump_cap_fraction`` of the torque the
+    contact held) climbs back to the peak torque over this time, s (measured on the thesis
+    robot's E2 rides with its motors' top speeds: 1 s rides about one point more of them
+    than 5 s)."""
     heading_rate: float = 1.0
     """Where the turntable motor has a top speed, the heading reference moves towards a
     new heading at most this fast, rad/s (a step would first kick the body the wrong way
