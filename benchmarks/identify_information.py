@@ -54,7 +54,7 @@ DEFAULT_DESIGNS = {
 }
 
 
-def information(robot, options: dict, seed: int = 100) -> dict:
+def information(robot, options: dict, seed: int = 100, q_share: float | None = None) -> dict:
     opts = dict(options)
     duration = float(opts.pop("duration", 60.0))
     k, s = friction_for(robot)
@@ -68,7 +68,7 @@ def information(robot, options: dict, seed: int = 100) -> dict:
         log = read_log(Path(tmp) / "log.csv")
     mdl, rhs = idf._model("full")
     d = idf.prepare(log, mdl)
-    d.Qd = (idf._Q_STAGES[-1] * d.qscale) ** 2
+    d.Qd = ((idf._Q_STAGES[-1] if q_share is None else q_share) * d.qscale) ** 2
     cands = [n for n in FIELD_NAMES if n not in idf.FIXED_BY_DEFAULT] + ["kinematic"]
     vals = {**robot.to_dict(), "kinematic": k}
 
@@ -109,15 +109,26 @@ def information(robot, options: dict, seed: int = 100) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--robot", default="thesis", help="'thesis' or a random robot's seed")
+    ap.add_argument("--robot", default="thesis",
+                    help="'thesis', a random robot's seed, or S:I for robot I of "
+                    "identify.py --seed S")  # fmt: skip
     ap.add_argument("--designs", default=None, help="JSON: name -> excite options")
+    ap.add_argument("--q", type=float, default=None,
+                    help="process noise share of the predictor (default: the fit's)")
     a = ap.parse_args()
-    robot = preset("thesis") if a.robot == "thesis" else random_robot(
-        np.random.default_rng(int(a.robot)))  # fmt: skip
+    if a.robot == "thesis":
+        robot = preset("thesis")
+    elif ":" in a.robot:
+        from identify_repeat import robot_of
+
+        s, i = (int(v) for v in a.robot.split(":"))
+        robot = robot_of(s, i)
+    else:
+        robot = random_robot(np.random.default_rng(int(a.robot)))
     designs = json.loads(a.designs) if a.designs else DEFAULT_DESIGNS
     out = {}
     for name, opts in designs.items():
-        out[name] = information(robot, opts)
+        out[name] = information(robot, opts, q_share=a.q)
         print(json.dumps({"design": name, **out[name]}), flush=True)
     print(json.dumps({"robot": a.robot, "designs": out}))
 

@@ -8,12 +8,21 @@ the extended Kalman filter as its nonlinear predictor). The estimator here:
 
 - integrates the project's nonlinear model (``thesis``: A.12, or ``full``) over each
   sample period with the logged torques held (zero-order hold), by classical
-  fourth-order Runge-Kutta substeps;
+  fourth-order Runge-Kutta substeps; where the yaw rate may reach the friction ramp
+  within the period (below), the substeps are shortened so as to resolve it
+  (:func:`substeps`);
 - follows the yaw friction's mode read from the log: while **stuck** the yaw rate is
   held at zero by the constraint torque (the plant is affine in the contact torque F,
   as in :mod:`unicyclist.sim.engine`); while **slipping** the kinematic level ``Fk``
   opposes the predicted motion (thesis 6.2), so that a reversal flips it at the right
-  instant; viscous friction ``f_psi`` is part of the model;
+  instant; viscous friction ``f_psi`` is part of the model. Within ``veps`` of a zero
+  rate the Coulomb level ramps linearly through zero, a viscous term of rate
+  ``Fk |b| / veps`` (``b`` the yaw acceleration per unit contact torque): with ``veps``
+  a fraction of the gyro's noise that rate is some hundred per second, too fast for one
+  Runge-Kutta step of a 100 Hz sample period, which overshoots zero and leaves the
+  filter's yaw and turntable states off by a good share of the noise after every stop
+  and reversal: correlated prediction errors in the very channel that carries the
+  wheel's spin inertia (its gyroscopic yaw moment is a hundredth of the friction);
 - propagates the covariance of the measured states with the transition matrix of the
   linearised model over the period (third-order series of ``exp(A T)``; ``A`` by
   forward differences of the right-hand side) and updates with each sensor in turn
@@ -26,16 +35,25 @@ as a first-class function (:data:`unicyclist.sim.engine.RHS_SIG`).
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
-__all__ = ["FREE", "SLIP", "STUCK", "innovations"]
+__all__ = ["FREE", "MAX_SUBSTEPS", "RAMP_STEP", "SLIP", "STUCK", "innovations", "substeps"]
 
 FREE = 0
 STUCK = 1
 SLIP = 2
 
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy")
+
+RAMP_STEP = 0.25
+"""Largest product of a substep and the friction ramp's rate (``h Fk |b| / veps``): the
+fourth-order Runge-Kutta step is accurate to a fraction of a percent of the step's
+change there."""
+MAX_SUBSTEPS = 64
+"""Most substeps per sample period."""
 
 
 @_jit
@@ -70,6 +88,33 @@ def _deriv(rhs, p, x, u, mode, s, Fk, veps, yaw, fidx, ub, f0, f1, dx):  # pragm
                 d = w / veps
             ub[fidx] = u[fidx] - Fk * d
         rhs(x, ub, p, dx)
+
+
+@_jit
+def substeps(rhs, p, x, u, mode, Fk, veps, yaw, fidx, T, n_sub, rate, ub, f0, f1):  # pragma: no cover
+    """Runge-Kutta substeps for one sample period from ``x``.
+
+    ``n_sub`` unless the period slips and the yaw rate may come within ``veps`` of zero
+    in it (``|psi_dot| < veps + 2 T |rate|``, ``rate`` the yaw acceleration at ``x``):
+    then enough substeps that each is at most :data:`RAMP_STEP` over the ramp's rate
+    ``Fk |b| / veps``, ``b`` the yaw acceleration per unit contact torque (at most
+    :data:`MAX_SUBSTEPS`). Away from the ramp the model is smooth and the step length
+    hardly matters; near it a single step of a 100 Hz period overshoots the zero.
+    """
+    if mode != SLIP or yaw < 0 or veps <= 0.0 or Fk <= 0.0:
+        return n_sub
+    if abs(x[yaw]) > veps + 2.0 * T * abs(rate):
+        return n_sub
+    for j in range(u.size):
+        ub[j] = u[j]
+    rhs(x, ub, p, f0)
+    ub[fidx] = u[fidx] + 1.0
+    rhs(x, ub, p, f1)
+    lam = Fk * abs(f1[yaw] - f0[yaw]) / veps
+    m = math.ceil(lam * T / RAMP_STEP)
+    if m > MAX_SUBSTEPS:
+        m = MAX_SUBSTEPS
+    return max(n_sub, m)
 
 
 @_jit
@@ -144,7 +189,6 @@ def innovations(
     for j in range(nc):
         if cidx[j] == yaw:
             ycy = j
-    h = T / n_sub
     for k in range(N):
         if k > 0:
             u = U[k - 1]
@@ -176,7 +220,9 @@ def innovations(
                     Ph[i, j] = A[i, j] + 0.5 * M[i, j] + acc / 6.0
                 Ph[i, i] += 1.0
             # ---- state: Runge-Kutta substeps in the period's friction mode
-            for _q in range(n_sub):
+            ns = substeps(rhs, p, x, u, md, Fk, veps, yaw, fidx, T, n_sub, d0[yaw], ub, f0, f1)
+            h = T / ns
+            for _q in range(ns):
                 _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k1[i]
@@ -273,7 +319,6 @@ def ahead(
     k4 = np.empty(n)
     xt = np.empty(n)
     x = np.empty(n)
-    h = T / n_sub
     acc = 0.0
     cnt = 0
     for i in range(N):
@@ -289,7 +334,10 @@ def ahead(
             s = sgn[kk]
             if md == STUCK and yaw >= 0:
                 x[yaw] = 0.0
-            for _q in range(n_sub):
+            _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
+            ns = substeps(rhs, p, x, u, md, Fk, veps, yaw, fidx, T, n_sub, k1[yaw], ub, f0, f1)
+            h = T / ns
+            for _q in range(ns):
                 _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k1[i]

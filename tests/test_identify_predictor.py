@@ -1,0 +1,107 @@
+"""The identification's predictor through the yaw friction's ramp: a yaw rate that
+comes to rest within a sample period is integrated as finely as the ramp needs, and
+the prediction errors at the true parameters of a stick-slip log are white (thesis
+6.2's friction; the prediction-error method needs the optimal predictor's white
+innovations: Ljung, System Identification, 7.3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from unicyclist.params import preset
+from unicyclist.studies.identify import fit as idf
+from unicyclist.studies.identify import predictor as pr
+
+
+def _stopping_case(rate_periods: float = 0.5):
+    """Thesis robot riding upright, slipping in yaw at a rate that kinematic friction
+    stops ``rate_periods`` of a 10 ms period from now; no motor torque."""
+    robot = preset("thesis")
+    mdl, rhs = idf._model("full")
+    p = mdl.param_vector(robot)
+    yaw = mdl.state_names.index("psi_dot")
+    T = 0.01
+    x = np.asarray(mdl.upright(3.0, 0.0), dtype=float).copy()
+    u = np.zeros(3)
+    n = x.size
+    f0, f1 = np.empty(n), np.empty(n)
+    rhs(x, u, p, f0)
+    u1 = u.copy()
+    u1[2] = 1.0
+    rhs(x, u1, p, f1)
+    b = abs(f1[yaw] - f0[yaw])  # yaw acceleration per N m of contact torque
+    Fk = 0.5  # N m
+    veps = 0.0013  # half the chapter 2 gyro's noise, rad/s
+    x[yaw] = rate_periods * T * Fk * b
+    return rhs, p, x, yaw, T, Fk, veps, b
+
+
+def _one_period(rhs, p, x, yaw, T, Fk, veps, n_sub):
+    """The predicted state one period on (the predictor's open-loop step)."""
+    N = 2
+    Xf = np.tile(x, (N, 1))
+    U = np.zeros((N, 3))
+    hidx = np.array([yaw], dtype=np.int64)
+    Y = np.zeros((N, 1))
+    mode = np.full(N, pr.SLIP, dtype=np.int64)
+    sgn = np.ones(N)
+    P = np.empty((N, 1))
+    pr.ahead(rhs, p, Xf, U, Y, hidx, np.ones(1), T, n_sub, mode, sgn, Fk, veps, yaw, 2, 1, 1,
+             0, P)  # fmt: skip
+    return float(P[1, 0])
+
+
+def test_a_rate_stopped_within_the_period_is_resolved():
+    """Kinematic friction stops the yaw rate half-way through the period: the ramp of
+    ``veps`` about zero is a viscous term of rate ``Fk b / veps`` (about 100 per s here),
+    which one Runge-Kutta step of 10 ms overshoots; the predictor's substeps follow it
+    to the finely integrated answer (64 substeps) within a tenth of ``veps``."""
+    rhs, p, x, yaw, T, Fk, veps, b = _stopping_case()
+    assert Fk * b / veps * T > 0.5  # the ramp is fast on the scale of one period
+    fine = _one_period(rhs, p, x, yaw, T, Fk, veps, 64)
+    got = _one_period(rhs, p, x, yaw, T, Fk, veps, 1)
+    assert abs(fine) < veps  # the friction holds the rate at the ramp: near zero
+    assert abs(got - fine) < 0.1 * veps
+    # the step count: enough for the ramp where the rate can reach it, one elsewhere
+    ub, f0, f1 = np.empty(3), np.empty(x.size), np.empty(x.size)
+    rate = -Fk * b
+    n_near = pr.substeps(rhs, p, x, np.zeros(3), pr.SLIP, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
+                         f1)  # fmt: skip
+    assert n_near == math.ceil(Fk * b / veps * T / pr.RAMP_STEP)
+    far = x.copy()
+    far[yaw] = 20.0 * x[yaw]
+    assert pr.substeps(rhs, p, far, np.zeros(3), pr.SLIP, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
+                       f1) == 1  # fmt: skip
+    assert pr.substeps(rhs, p, x, np.zeros(3), pr.STUCK, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
+                       f1) == 1  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_prediction_errors_at_the_truth_are_white_through_stick_slip(seed):
+    """A 20 s excite log of the thesis robot (full plant, stick-slip friction, chapter 2
+    sensor noise): at the true parameters the yaw-rate and turntable-rate prediction
+    errors while slipping are uncorrelated from one sample to the next (with single
+    steps over the ramp they were correlated by about 0.15 at lags 1 to 5, through the
+    stops and reversals, and the wheel's spin inertia came out tens of percent off)."""
+    from unicyclist.studies.identify.synthetic import run_experiment
+
+    robot = preset("thesis")
+    exp = run_experiment(robot, seed, duration=20.0, validation_duration=1.0)
+    assert not exp.fell
+    log = exp.fit
+    mdl, rhs = idf._model("full")
+    d = idf.prepare(log, mdl)
+    d.Qd = (idf._Q_STAGES[-1] * d.qscale) ** 2
+    E, _ = idf.run_filter(rhs, mdl.param_vector(robot), exp.kinematic, d, mdl)
+    live = (d.mode == pr.SLIP) & (d.weight > 0)
+    live[: d.skip] = False
+    n = int(live.sum())
+    assert n > 1000
+    for name in ("psi_dot", "eta_dot"):
+        e = np.where(live, E[:, log.names.index(name)], 0.0)
+        for lag in (1, 2, 5):
+            rho = float(np.dot(e[lag:], e[:-lag]) / np.dot(e, e))
+            assert abs(rho) < 3.0 / math.sqrt(n), (name, lag, rho)
