@@ -15,7 +15,10 @@ Method.
    of the measured states restarts, so that the error is not carried on, and the
    samples within a few periods are left out. The Coulomb level ramps through zero
    within half the yaw-rate noise, so that the predictions depend smoothly on the
-   parameters. ``scipy.optimize.least_squares``
+   parameters; where the rate may reach the ramp within a period the predictor
+   shortens its integration steps to resolve it (:func:`.predictor.substeps`: a single
+   step overshot the zero at every stop and reversal, which left the yaw-rate
+   prediction errors correlated and the wheel's spin inertia tens of percent off). ``scipy.optimize.least_squares``
    works on the logarithms of the parameters relative to their starting values; the
    Jacobian is by forward differences. Two stages: the first filter's process noise
    (:data:`_Q_STAGES`) lets it follow the log from a wrong start; the second, nearer the
