@@ -1,18 +1,21 @@
 """How much an ``excite`` log says about the roll critical speed: Fisher information per design.
 
-Run:  python benchmarks/identify_information.py [--robot thesis|SEED] [--designs JSON]
+Run:  python benchmarks/identify_information.py [--robot thesis|SEED|S:I] [--designs JSON]
+                                                [--q SHARE]
 
-Rides one robot (the thesis's, or ``random_robot`` of ``benchmarks/identify.py`` drawn
-with the given seed) through the ``excite`` scenario on the full plant (chapter 2 sensor
-noise, stick-slip friction scaled to the robot, 60 s unless a design says ``duration``)
-once per design (a JSON object: name -> scenario options), and evaluates at the true
-parameters the Jacobian of the identification's scaled prediction errors (its second
-filter stage) with respect to the logarithms of every parameter ``fit="auto"`` fits.
-``J'J / s^2`` is the Fisher information (Gaussian errors); with the fit's weak prior on
-the other parameters added, its inverse gives the standard deviation of ``ln I2_W`` and
-of the roll critical speed (delta method, 4.5), for the design alone and with its
-prior. This is the information at the truth with independent errors: the fit's
-cluster-robust intervals are wider where the errors are correlated.
+Rides one robot (the thesis's, ``random_robot`` of ``benchmarks/identify.py`` drawn with
+the given seed, or robot ``I`` of ``identify.py --seed S``) through the ``excite``
+scenario on the full plant (chapter 2 sensor noise, stick-slip friction scaled to the
+robot, 60 s unless a design says ``duration``) once per design (a JSON object: name ->
+scenario options), and evaluates at the true parameters the Jacobian of the
+identification's scaled prediction errors (its second filter stage, or a filter of
+process noise ``--q`` times the sensor noise) with respect to the logarithms of every
+parameter ``fit="auto"`` fits. ``J'J / s^2`` is the Fisher information (Gaussian
+errors); with the fit's weak prior on the other parameters added, its inverse gives the
+standard deviation of ``ln I2_W`` and of the roll critical speed (delta method, 4.5),
+for the design alone and with its prior. This is the information at the truth with
+independent errors: the fit's cluster-robust intervals are wider where the errors are
+correlated.
 
 Prints one JSON line per design, then one JSON line with them all.
 """
