@@ -105,3 +105,37 @@ def test_prediction_errors_at_the_truth_are_white_through_stick_slip(seed):
         for lag in (1, 2, 5):
             rho = float(np.dot(e[lag:], e[:-lag]) / np.dot(e, e))
             assert abs(rho) < 3.0 / math.sqrt(n), (name, lag, rho)
+
+
+# robot 2 of benchmarks/identify.py --seed 2 (a random robot of the thesis robot's size),
+# whose roll critical speed came out 8.7 % off (I2_W +20 %) with single steps over the ramp
+_ROBOT_2_2 = {
+    "m_w": 2.2957810669329515, "r_w": 0.2008852778855662, "I1_W": 0.019056831071267023,
+    "I2_W": 0.03811366214253405, "I3_W": 0.019056831071267023, "m_f": 30.79115986849731,
+    "r_f": 0.41586182242020825, "I1_F": 1.5099859471529218, "I2_F": 1.688947244593268,
+    "I3_F": 0.4026629192407791, "m_t": 27.075489014801704, "l_t": 0.624861439043255,
+    "I1_T": 0.28378478138672686, "I2_T": 0.28378478138672686, "I3_T": 0.5675695627734537,
+    "f_psi": 0.021858225414555225, "n_w": 14.81670774840417, "n_t": 41.952181157410095,
+    "g": 9.81,
+}  # fmt: skip
+
+
+@pytest.mark.slow
+def test_roll_critical_speed_of_a_random_robot_from_its_logs_alone():
+    """A 60 s excite log (seed 202) of a random robot, fitted from a start off by up to
+    20 %: the roll critical speed (4.5) within 5 % of the true robot's, within its
+    interval, and the wheel's spin inertia within 10 %."""
+    from unicyclist.params import Parameters
+    from unicyclist.studies.identify import identify
+    from unicyclist.studies.identify.synthetic import perturbed, run_experiment
+
+    robot = Parameters(**_ROBOT_2_2)
+    exp = run_experiment(robot, 202, duration=60.0, validation_duration=1.0)
+    assert not exp.fell
+    start = perturbed(robot, np.random.default_rng(202))
+    res = identify([exp.fit], start, friction={"kinematic": exp.kinematic * 1.3})
+    truth = idf.derived_quantities(robot.to_dict(), res.wheel_speed)["roll_critical_speed"]
+    q = res.quantities["roll_critical_speed"]
+    assert abs(q.value - truth) < 0.05 * truth
+    assert q.interval[0] <= truth <= q.interval[1]
+    assert abs(res.values["I2_W"] - robot.I2_W) < 0.1 * robot.I2_W
