@@ -186,10 +186,11 @@ class AutoChoices:
     robot's E2 rides with its motors' top speeds: 1 s rides about one point more of them
     than 5 s)."""
     heading_rate: float = 1.0
-    """Where the turntable motor has a top speed, the heading reference moves towards a
-    new heading at most this fast, rad/s (a step would first kick the body the wrong way
-    at the peak torque, spinning the turntable up); 0: a step is followed as given (what a
-    design file written without this key means)."""
+    """Where the turntable motor has a top speed and the heading does not move in hops
+    (``heading_hop = 0``, or no dumps), the heading reference moves towards a new heading
+    at most this fast, rad/s (a step would first kick the body the wrong way at the peak
+    torque, spinning the turntable up); 0: a step is followed as given (what a design file
+    written without this key means)."""
     dump_slip_time: float = 0.03
     """The wheel counts as broken loose by a dump once it has yawed the way the dump
     pushes it for this long, s (shorter yaw-rate excursions are sensor noise)."""
