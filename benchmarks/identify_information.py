@@ -1,18 +1,21 @@
 """How much an ``excite`` log says about the roll critical speed: Fisher information per design.
 
-Run:  python benchmarks/identify_information.py [--robot thesis|SEED] [--designs JSON]
+Run:  python benchmarks/identify_information.py [--robot thesis|SEED|S:I] [--designs JSON]
+                                                [--q SHARE]
 
-Rides one robot (the thesis's, or ``random_robot`` of ``benchmarks/identify.py`` drawn
-with the given seed) through the ``excite`` scenario on the full plant (chapter 2 sensor
-noise, stick-slip friction scaled to the robot, 60 s unless a design says ``duration``)
-once per design (a JSON object: name -> scenario options), and evaluates at the true
-parameters the Jacobian of the identification's scaled prediction errors (its second
-filter stage) with respect to the logarithms of every parameter ``fit="auto"`` fits.
-``J'J / s^2`` is the Fisher information (Gaussian errors); with the fit's weak prior on
-the other parameters added, its inverse gives the standard deviation of ``ln I2_W`` and
-of the roll critical speed (delta method, 4.5), for the design alone and with its
-prior. This is the information at the truth with independent errors: the fit's
-cluster-robust intervals are wider where the errors are correlated.
+Rides one robot (the thesis's, ``random_robot`` of ``benchmarks/identify.py`` drawn with
+the given seed, or robot ``I`` of ``identify.py --seed S``) through the ``excite``
+scenario on the full plant (chapter 2 sensor noise, stick-slip friction scaled to the
+robot, 60 s unless a design says ``duration``) once per design (a JSON object: name ->
+scenario options), and evaluates at the true parameters the Jacobian of the
+identification's scaled prediction errors (its second filter stage, or a filter of
+process noise ``--q`` times the sensor noise) with respect to the logarithms of every
+parameter ``fit="auto"`` fits. ``J'J / s^2`` is the Fisher information (Gaussian
+errors); with the fit's weak prior on the other parameters added, its inverse gives the
+standard deviation of ``ln I2_W`` and of the roll critical speed (delta method, 4.5),
+for the design alone and with its prior. This is the information at the truth with
+independent errors: the fit's cluster-robust intervals are wider where the errors are
+correlated.
 
 Prints one JSON line per design, then one JSON line with them all.
 """
@@ -54,7 +57,7 @@ DEFAULT_DESIGNS = {
 }
 
 
-def information(robot, options: dict, seed: int = 100) -> dict:
+def information(robot, options: dict, seed: int = 100, q_share: float | None = None) -> dict:
     opts = dict(options)
     duration = float(opts.pop("duration", 60.0))
     k, s = friction_for(robot)
@@ -68,7 +71,7 @@ def information(robot, options: dict, seed: int = 100) -> dict:
         log = read_log(Path(tmp) / "log.csv")
     mdl, rhs = idf._model("full")
     d = idf.prepare(log, mdl)
-    d.Qd = (idf._Q_STAGES[-1] * d.qscale) ** 2
+    d.Qd = ((idf._Q_STAGES[-1] if q_share is None else q_share) * d.qscale) ** 2
     cands = [n for n in FIELD_NAMES if n not in idf.FIXED_BY_DEFAULT] + ["kinematic"]
     vals = {**robot.to_dict(), "kinematic": k}
 
@@ -109,15 +112,26 @@ def information(robot, options: dict, seed: int = 100) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--robot", default="thesis", help="'thesis' or a random robot's seed")
+    ap.add_argument("--robot", default="thesis",
+                    help="'thesis', a random robot's seed, or S:I for robot I of "
+                    "identify.py --seed S")  # fmt: skip
     ap.add_argument("--designs", default=None, help="JSON: name -> excite options")
+    ap.add_argument("--q", type=float, default=None,
+                    help="process noise share of the predictor (default: the fit's)")
     a = ap.parse_args()
-    robot = preset("thesis") if a.robot == "thesis" else random_robot(
-        np.random.default_rng(int(a.robot)))  # fmt: skip
+    if a.robot == "thesis":
+        robot = preset("thesis")
+    elif ":" in a.robot:
+        from identify_repeat import robot_of
+
+        s, i = (int(v) for v in a.robot.split(":"))
+        robot = robot_of(s, i)
+    else:
+        robot = random_robot(np.random.default_rng(int(a.robot)))
     designs = json.loads(a.designs) if a.designs else DEFAULT_DESIGNS
     out = {}
     for name, opts in designs.items():
-        out[name] = information(robot, opts)
+        out[name] = information(robot, opts, q_share=a.q)
         print(json.dumps({"design": name, **out[name]}), flush=True)
     print(json.dumps({"robot": a.robot, "designs": out}))
 
