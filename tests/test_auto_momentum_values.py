@@ -190,24 +190,30 @@ def designs():
         "top": auto.auto_design(P, M, time_constants=TC, margins=False),
         "no_top": auto.auto_design(P, free, time_constants=TC, margins=False),
         "top_off": auto.auto_design(P, M, choices=off, time_constants=TC, margins=False),
-    }
+        "top_slewed": auto.auto_design(P, M, choices=AutoChoices(heading_hop=0.0),
+                                       time_constants=TC, margins=False),
+    }  # fmt: skip
 
 
 NOTES = ("commands kept on the motors' torque-speed lines", "momentum dumps:",
-         "heading reference slewed at")  # fmt: skip
+         "heading turns in hops of at most", "heading reference slewed at")  # fmt: skip
 
 
 def test_notes_of_the_top_speed_measures(designs):
-    # each measure that needs a top speed is stated where it is used, and only there
-    for key, want in (("top", (True, True, True)), ("no_top", (False, False, False)),
-                      ("top_off", (False, False, False))):  # fmt: skip
+    # each measure that needs a top speed is stated where it is used, and only there;
+    # the heading turns in hops (with dumps) or, without hops, its reference is slewed
+    for key, want in (("top", (True, True, True, False)), ("no_top", (False,) * 4),
+                      ("top_off", (False,) * 4),
+                      ("top_slewed", (True, True, False, True))):  # fmt: skip
         notes = designs[key].notes
         got = tuple(any(n.startswith(s) for n in notes) for s in NOTES)
         assert got == want, key
     top = designs["top"].notes
     assert any("top speeds wheel" in n and "turntable" in n for n in top)
     assert any(n.startswith("momentum dumps:") and "0.1 x its top speed" in n for n in top)
-    assert any(n.startswith("heading reference slewed at 1 rad/s") for n in top)
+    assert any(n.startswith("heading turns in hops of at most 0.1 rad") for n in top)
+    slewed = designs["top_slewed"].notes
+    assert any(n.startswith("heading reference slewed at 1 rad/s") for n in slewed)
 
 
 def test_wheel_top_speed_alone_keeps_the_line_note():
@@ -216,7 +222,7 @@ def test_wheel_top_speed_alone_keeps_the_line_note():
     m = replace(M, turntable_speed_max=math.inf)
     d = auto.auto_design(P, m, time_constants=TC, margins=False)
     got = tuple(any(n.startswith(s) for n in d.notes) for s in NOTES)
-    assert got == (True, False, False)
+    assert got == (True, False, False, False)
     line = next(n for n in d.notes if n.startswith(NOTES[0]))
     assert "wheel" in line and "turntable" not in line
 
