@@ -238,6 +238,18 @@ def test_dump_counts_a_breakaway_after_three_samples(designs):
     assert c[C_DUMP_SLIP_N] == 3
 
 
+def test_dump_cap_recovers_in_one_second(designs):
+    # after a breakaway the dump's cap climbs back to the peak torque in 1 s: per sample,
+    # the peak times T / 1 s
+    from unicyclist.controllers.robust import C_DUMP_CAP_UP, RobustController
+    from unicyclist.sim import plants
+
+    d = designs["top"]
+    assert d.choices.dump_cap_recovery == 1.0
+    c = RobustController(d).constants(plants.make_plant("full", P, 5.0))
+    assert c[C_DUMP_CAP_UP] == pytest.approx(d.motors.turntable_peak * 0.01 / 1.0, rel=1e-12)
+
+
 def test_turntable_inertia_with_a_unit_input_column():
     # n_t equal to I3_T: the motor's input column sums to exactly one
     assert auto.turntable_inertia(P.replace(n_t=P.I3_T)) == pytest.approx(P.I3_T, rel=1e-12)
