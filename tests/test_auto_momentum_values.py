@@ -253,3 +253,25 @@ def test_dump_cap_recovers_in_one_second(designs):
 def test_turntable_inertia_with_a_unit_input_column():
     # n_t equal to I3_T: the motor's input column sums to exactly one
     assert auto.turntable_inertia(P.replace(n_t=P.I3_T)) == pytest.approx(P.I3_T, rel=1e-12)
+
+
+@pytest.mark.parametrize("stiction", [math.inf, 1.9, math.nan])
+def test_hop_momentum_rejects_a_stiction_below_the_friction_or_not_finite(stiction):
+    from unicyclist.errors import DesignError
+
+    with pytest.raises(DesignError, match="stiction = "):
+        auto.hop_momentum(P, M, AutoChoices(), 2.0, stiction)
+
+
+def test_hop_note_states_the_scaled_design_friction():
+    # the heavy robot's design friction is 2 N m x M g r_w over the thesis robot's
+    from unicyclist.params import motor_limits
+
+    p = scaled_robot(1.5, 120.0)
+    # its default motors (the thesis's torques scaled by M g r_w), with the thesis's top speeds
+    m = replace(motor_limits(p, None), wheel_speed_max=M.wheel_speed_max,
+                turntable_speed_max=M.turntable_speed_max)  # fmt: skip
+    d = auto.auto_design(p, m, time_constants=TC, margins=False)
+    F = AutoChoices().design_friction * friction_scale(p)
+    hop = next(n for n in d.notes if n.startswith("heading turns in hops"))
+    assert f"at the design friction {F:.3g} N m" in hop
