@@ -275,3 +275,11 @@ def test_hop_note_states_the_scaled_design_friction():
     F = AutoChoices().design_friction * friction_scale(p)
     hop = next(n for n in d.notes if n.startswith("heading turns in hops"))
     assert f"at the design friction {F:.3g} N m" in hop
+    # and what a hop may slip, and a dump takes, at five times that friction
+    _, ts5, td5 = auto.hop_momentum(p, m, d.choices, 5.0 * F)
+    assert f"{ts5:.3g} s at 5 x it, where a dump empties it in {td5:.3g} s" in hop
+
+
+def test_hop_momentum_takes_a_stiction_equal_to_the_friction():
+    L, ts, td = auto.hop_momentum(P, M, AutoChoices(), 2.0, 2.0)
+    assert td == pytest.approx(L / min(2.0, P.n_t * M.turntable_peak), rel=1e-12)
