@@ -281,5 +281,5 @@ def test_hop_note_states_the_scaled_design_friction():
 
 
 def test_hop_momentum_takes_a_stiction_equal_to_the_friction():
-    L, ts, td = auto.hop_momentum(P, M, AutoChoices(), 2.0, 2.0)
+    L, _, td = auto.hop_momentum(P, M, AutoChoices(), 2.0, 2.0)
     assert td == pytest.approx(L / min(2.0, P.n_t * M.turntable_peak), rel=1e-12)
