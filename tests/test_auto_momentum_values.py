@@ -283,3 +283,12 @@ def test_hop_note_states_the_scaled_design_friction():
 def test_hop_momentum_takes_a_stiction_equal_to_the_friction():
     L, _, td = auto.hop_momentum(P, M, AutoChoices(), 2.0, 2.0)
     assert td == pytest.approx(L / min(2.0, P.n_t * M.turntable_peak), rel=1e-12)
+
+
+def test_dump_cap_fraction_may_be_one():
+    # the cap after a breakaway is a share of the torque that broke it, at most all of it
+    from unicyclist.errors import DesignError
+
+    assert AutoChoices(dump_cap_fraction=1.0).dump_cap_fraction == 1.0
+    with pytest.raises(DesignError, match="dump_cap_fraction = "):
+        AutoChoices(dump_cap_fraction=1.01)
