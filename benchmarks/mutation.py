@@ -50,6 +50,7 @@ import sys
 import tempfile
 import time
 import tomllib
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -484,6 +485,8 @@ def _isolated(key: str, cfg: dict, equivalent: dict[str, str], scratch: Path, **
             os.environ.update({k: str(v) for k, v in cfg.get("env", {}).items()})
             out.write_text(json.dumps(_report(key, cfg, equivalent, scratch, **kw)))
             code = 0
+        except BaseException:
+            traceback.print_exc()  # the child's exit below would swallow it
         finally:
             sys.stdout.flush()
             os._exit(code)
