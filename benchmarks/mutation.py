@@ -22,6 +22,10 @@ Usage (long: run it by hand, not in CI; run it niced on a shared machine)::
     python benchmarks/mutation.py --list params              # the mutants, not run
     nice -n 10 python benchmarks/mutation.py --sample 60 sim/engine-loop   # a seeded sample
 
+Modules configured with ``NUMBA_DISABLE_JIT`` still load the compiled plant and controller
+steps (``cfunc``) from numba's cache in ``src/``: in a fresh checkout, run their tests once
+with the JIT (``pytest tests/test_sim_batch.py``) before mutating them.
+
 ``--sample N`` runs a seeded random sample of N mutants of each module (``--seed``
 picks it; the same seed gives the same sample) and states the score with its 95 %
 Wilson interval, for a module too slow to run whole.
