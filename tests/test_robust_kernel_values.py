@@ -136,8 +136,10 @@ def test_longitudinal_loop_and_command_slots(omega, offset):
     assert z[Z["wheel_speed_estimate"]] == approx(0.5 * 1.0 + 0.5 * 3.0)
 
 
-@pytest.mark.parametrize(("omega", "om_c", "i0", "want_u", "want_i"),
-                         [(10.0, 1.0, 0.98, -0.5, 1.0), (-10.0, 0.0, -0.98, 0.5, -1.0)])
+@pytest.mark.parametrize(
+    ("omega", "om_c", "i0", "want_u", "want_i"),
+    [(10.0, 1.0, 0.98, -0.5, 1.0), (-10.0, 0.0, -0.98, 0.5, -1.0)],
+)
 def test_speed_error_clip_and_integral_clamp(omega, om_c, i0, want_u, want_i):
     c = consts(lon=(0.1, 0, 0, 0, 0))
     z, u = step(c, r=(0.0, om_c), Omega=omega, z={"int_e_Omega": i0})
@@ -177,8 +179,16 @@ def test_wheel_command_on_its_torque_speed_line(omega, om_c, w_max, want_u, inte
 
 # ---------------------------------------------------------------- schedule lookup
 
-LAT = ((0.1, 0.2, 0.3, 0.4, 0.5, 0.6), (0.2, 0.3, 0.5, 0.7, 1.1, 1.3), (0.4, 0.1, 0.6, 0.2, 0.8, 0.3))
-REC = ((1.0, 2.0, 3.0, 9.0, 9.0, 4.0), (2.0, 1.0, 5.0, 9.0, 9.0, 1.0), (3.0, 3.0, 1.0, 9.0, 9.0, 2.0))
+LAT = (
+    (0.1, 0.2, 0.3, 0.4, 0.5, 0.6),
+    (0.2, 0.3, 0.5, 0.7, 1.1, 1.3),
+    (0.4, 0.1, 0.6, 0.2, 0.8, 0.3),
+)
+REC = (
+    (1.0, 2.0, 3.0, 9.0, 9.0, 4.0),
+    (2.0, 1.0, 5.0, 9.0, 9.0, 1.0),
+    (3.0, 3.0, 1.0, 9.0, 9.0, 2.0),
+)
 YMS = ((0.5, -0.2, 2.0, -4.0, 9.0, 0.3, -1.5), (1.0, -0.4, 3.0, -5.0, 7.0, 0.6, -2.5),
        (0.2, -0.1, 1.0, -3.0, 5.0, 0.1, -0.5))  # fmt: skip
 
@@ -207,9 +217,11 @@ def test_gains_and_models_are_looked_up_at_the_estimated_wheel_speed(w):
     a_mid = 0.5 * (0.1 + (0.25 * 0.1 + 0.75 * u[0]))
     d_hat = 0.25 * 0.6 / 0.01
     assert z[Z["psi_dot_hat"]] == pytest.approx(
-        0.3 + 0.01 * (a_pd * 0.1 + a_yy * 0.3 + b_t * a_mid + d_hat), rel=1e-9)
+        0.3 + 0.01 * (a_pd * 0.1 + a_yy * 0.3 + b_t * a_mid + d_hat), rel=1e-9
+    )
     assert z[Z["phi_dot_pred"]] == pytest.approx(
-        0.1 + 0.01 * (r_phi * 0.02 + r_yaw * 0.3 + r_t * a_mid), rel=1e-9)
+        0.1 + 0.01 * (r_phi * 0.02 + r_yaw * 0.3 + r_t * a_mid), rel=1e-9
+    )
     # roll beyond the second level: the recovery gains alone, heading columns unused
     z, u = step(c, z=z0, **{**y, "phi": 1.0})
     Kr = _interp(w, REC)
@@ -243,8 +255,15 @@ def test_roll_and_pitch_estimates_later_samples():
 @pytest.mark.parametrize("s", [1.0, -1.0])
 def test_yaw_observer_friction_estimate_and_slip_compensation(s):
     c = consts(ym=YM, LIM_T=10.0)
-    z0 = {"psi_dot_hat": 0.4 * s, "yaw_disturbance": 1.0 * s, "kinematic_friction": 1.0,
-          "stuck_samples": 2.0, "a_t": 0.2, "phi_dot_pred": 0.1, "phi_hat": 0.02}
+    z0 = {
+        "psi_dot_hat": 0.4 * s,
+        "yaw_disturbance": 1.0 * s,
+        "kinematic_friction": 1.0,
+        "stuck_samples": 2.0,
+        "a_t": 0.2,
+        "phi_dot_pred": 0.1,
+        "phi_hat": 0.02,
+    }
     z, u = step(c, z=z0, psi_dot=0.6 * s, phi_dot=0.3, phi=0.04)
     yaw_hat = 0.5 * s  # 0.4 + 0.5 (0.6 - 0.4)
     d_hat = (1.0 + 0.25 * 0.2 / 0.01) * s  # 6
@@ -258,7 +277,8 @@ def test_yaw_observer_friction_estimate_and_slip_compensation(s):
     assert z[Z["a_t"]] == approx(a_t)
     a_mid = 0.5 * (0.2 + a_t)
     assert z[Z["psi_dot_hat"]] == approx(
-        yaw_hat + 0.01 * (0.5 * 0.2 - 0.2 * yaw_hat + 2.0 * a_mid + d_hat))
+        yaw_hat + 0.01 * (0.5 * 0.2 - 0.2 * yaw_hat + 2.0 * a_mid + d_hat)
+    )
     assert z[Z["phi_dot_pred"]] == approx(0.2 + 0.01 * (9.0 * 0.03 + 0.3 * yaw_hat - 1.5 * a_mid))
     assert z[Z["yaw_disturbance"]] == approx(d_hat)
     assert z[Z["phi_hat"]] == approx(0.03 + 0.01 * 0.2)
@@ -545,7 +565,7 @@ def test_dump_cap_bounds_the_whole_held_torque(cap, held, want_u):
     ],
 )
 def test_dump_slip_test(yaw, lvl, slip, want_slip, want_lvl, want_cap):
-    z, u = _dump(yaw=yaw, lvl=lvl, slip=slip, a_t=-0.5)
+    z, _ = _dump(yaw=yaw, lvl=lvl, slip=slip, a_t=-0.5)
     assert z[Z["dump_slip_samples"]] == want_slip
     assert z[Z["dump_torque"]] == approx(want_lvl)
     assert z[Z["dump_cap"]] == approx(want_cap)
@@ -639,20 +659,21 @@ def test_constants_follow_the_design(design):
     assert h["DUMP_HELD"] == ch.dump_held_torque
     assert h["HEAD_RATE"] == approx(ch.heading_rate * T)
     assert (h["HOP"], h["HOP_DONE"], h["HOP_READY"]) == approx(
-        (ch.heading_hop, 0.5 * ch.heading_hop, ch.hop_ready))
+        (ch.heading_hop, 0.5 * ch.heading_hop, ch.hop_ready)
+    )
     assert h["FS_UP"] == 4.0  # 3 samples of the lag (the sample period is the longer) + 1
     # the observer's error dynamics [[1 - L1 - L2, T], [-L2 / T, 1]]: a double pole exp(-60 T)
     zp = math.exp(-60.0 * T)
     F = np.array([[1 - h["L1"] - h["L2"], T], [-h["L2"] / T, 1.0]])
     assert np.trace(F) == approx(2 * zp) and np.linalg.det(F) == pytest.approx(zp * zp, rel=1e-9)
     nk = d.knots.size
-    body = c[rb.HEADER:]
+    body = c[rb.HEADER :]
     assert body.size == nk * (1 + 6 + 6 + 7) + 5
     np.testing.assert_array_equal(body[:nk], np.log(d.knots))
-    np.testing.assert_array_equal(body[nk:7 * nk], d.lateral_gains.ravel())
-    np.testing.assert_array_equal(body[7 * nk:13 * nk], d.recovery_gains.ravel())
-    np.testing.assert_array_equal(body[13 * nk:20 * nk], d.yaw_model.ravel())
-    np.testing.assert_array_equal(body[20 * nk:], d.longitudinal_gain.ravel())
+    np.testing.assert_array_equal(body[nk : 7 * nk], d.lateral_gains.ravel())
+    np.testing.assert_array_equal(body[7 * nk : 13 * nk], d.recovery_gains.ravel())
+    np.testing.assert_array_equal(body[13 * nk : 20 * nk], d.yaw_model.ravel())
+    np.testing.assert_array_equal(body[20 * nk :], d.longitudinal_gain.ravel())
 
 
 def test_constants_switches(design):
