@@ -304,6 +304,23 @@ def test_friction_level_only_updates_well_above_the_threshold():
     assert u[0] == approx(-2.0)
 
 
+def test_friction_level_updates_beyond_twice_the_threshold():
+    c = consts(ym=YM, LIM_T=10.0)
+    z, _ = step(c, z={"psi_dot_hat": 0.25, "yaw_disturbance": 6.0, "kinematic_friction": 1.0},
+                psi_dot=0.25)  # fmt: skip
+    assert z[Z["kinematic_friction"]] == approx(1.0 + 0.5 * (1.5 - 1.0))
+
+
+def test_heading_integral_runs_beside_the_compensation():
+    # slipping: u_f = 0.1 F_k * (-2) = -0.2; the loop asks 0.25, together 0.05 of 0.3 N m
+    c = consts(ym=YM, lat=(0, 0, 0, 1.0, 0, 0), LIM_T=0.3, HEAD_SHARE=10.0)
+    z0 = {"psi_dot_hat": 0.5, "yaw_disturbance": 0.4, "kinematic_friction": 0.1}
+    z, u = step(c, z=z0, psi_dot=0.5, psi=-0.25)
+    assert z[Z["friction_command"]] == approx(-0.2)
+    assert u[0] == approx(0.25 - 0.2)
+    assert z[Z["int_e_psi"]] == approx(-0.0025)
+
+
 def test_no_friction_update_or_compensation_without_a_contact_model():
     ym = (0.5, -0.2, 2.0, 0.0, 9.0, 0.3, -1.5)  # b_f = 0
     c = consts(ym=ym, LIM_T=10.0)
@@ -504,18 +521,25 @@ def test_turntable_command_on_its_torque_speed_line(psi, eta_dot, i_eta, want_u,
     assert z[Z["int_e_psi"]] == approx(0.01 + 0.01 * psi if integrates else 0.01)
 
 
+def test_turntable_without_a_speed_measurement_is_limited_by_its_peak_only():
+    c = consts(lat=(0, 0, 0, 4.0, 0, 0), COMP=0.0, HEAD_SHARE=10.0, WMAX_T=10.0, I_ETA=-1)
+    _, u = step(c, psi=-0.3, eta_dot=-2.0)
+    assert u[0] == 1.0  # 1.2 asked
+
+
 # ---------------------------------------------------------------- momentum dump
 
 DUMP = {"WMAX_T": 10.0, "DUMP_ON": 0.1, "DUMP_RATE": 0.05, "DUMP_CAP_UP": 0.01, "DUMP_SLIP_N": 2.0,
         "DUMP_CAP_FRAC": 0.7, "DUMP_SLIP_RATE": 0.3, "DUMP_HELD": 1.0}  # fmt: skip
 
 
-def _dump(eta_dot=-2.0, gyro=0.0, yaw=0.0, lvl=0.2, cap=0.8, slip=0.0, a_t=0.0, **h):
+def _dump(eta_dot=-2.0, gyro=0.0, yaw=0.0, lvl=0.2, cap=0.8, slip=0.0, a_t=0.0, lat=KPD,
+          psi=0.0, **h):  # fmt: skip
     """A stuck wheel (yaw rate as given), turntable shaft at -2.5 eta_dot (5 rad/s of 10)."""
-    c = consts(ym=YM, lat=KPD, **{**DUMP, **h})
+    c = consts(ym=YM, lat=lat, **{**DUMP, **h})
     z0 = {"dump_torque": lvl, "dump_cap": cap, "dump_slip_samples": slip, "a_t": a_t,
           "psi_dot_hat": yaw}  # fmt: skip
-    return step(c, z=z0, eta_dot=eta_dot, phi_dot=gyro, psi_dot=yaw)
+    return step(c, z=z0, eta_dot=eta_dot, phi_dot=gyro, psi_dot=yaw, psi=psi)
 
 
 @pytest.mark.parametrize("s", [1.0, -1.0])
@@ -551,6 +575,13 @@ def test_dump_cap_bounds_the_whole_held_torque(cap, held, want_u):
     z, u = _dump(gyro=0.6, cap=cap, DUMP_HELD=held)
     assert u[0] == approx(want_u)
     assert z[Z["friction_command"]] == approx(-0.1)
+
+
+def test_heading_integral_runs_during_a_dump():
+    # the heading loop brakes 0.3 N m (push 0.1 N m), the dump adds 0.25 N m: 0.65 in all
+    z, u = _dump(lat=(0, 0, 0, 1.0, 0, 0), psi=0.3)
+    assert u[0] == approx(-0.3 - 0.1 - 0.25)
+    assert z[Z["int_e_psi"]] == approx(0.01 * 0.3)
 
 
 @pytest.mark.parametrize(
@@ -606,7 +637,7 @@ class _Plant:
     wheel_speed: float = 0.0
 
 
-STATES = ("psi", "eta_dot", "Omega", "phi", "theta", "psi_dot", "phi_dot", "theta_dot", "x")
+STATES = ("eta_dot", "psi", "Omega", "phi", "theta", "psi_dot", "phi_dot", "theta_dot", "x")
 
 
 @pytest.fixture(scope="module")
@@ -619,7 +650,9 @@ def _h(c):
 
 
 def test_constants_follow_the_design(design):
-    d, ch = design, design.choices
+    # choices other than the defaults where a default of 1 would hide a product or quotient
+    ch = replace(design.choices, heading_integral_time=1.7, dump_cap_recovery=1.3)
+    d = replace(design, choices=ch)
     pl = _Plant("full", STATES, ("x", "Gamma_t", "Gamma_w"), 4.0)
     c = RobustController(d).constants(pl)
     h = _h(c)
@@ -695,7 +728,8 @@ def test_constants_switches(design):
     assert h["HEAD_RATE"] > 0.0
     h = _h(RobustController(replace(d, choices=replace(ch, heading_rate=0.0, heading_hop=0.0)))
            .constants(full))  # fmt: skip
-    assert h["HEAD_RATE"] == 0.0 and h["HOP"] == 0.0 and h["DUMP_ON"] > 0.0
+    assert h["HEAD_RATE"] == 0.0 and h["DUMP_ON"] > 0.0
+    assert (h["HOP"], h["HOP_DONE"], h["HOP_READY"]) == (0.0, 0.0, 0.0)
     free = replace(d.motors, wheel_speed_max=math.inf, turntable_speed_max=math.inf)
     h = _h(RobustController(replace(d, motors=free)).constants(full))
     assert h["WMAX_W"] == 0.0 and h["WMAX_T"] == 0.0 and h["DUMP_ON"] == 0.0
