@@ -406,6 +406,17 @@ def test_heading_error_clip_from_the_torque_share(k3):
     assert z[Z["int_e_psi"]] == 0.05
 
 
+def test_heading_clips_from_unit_gains_and_without_an_integral_gain():
+    # share 0.1 of 1 N m over unit gains: error and integral held within 0.1
+    c = consts(lat=(0, 0, 0, 1.0, 1.0, 0), COMP=0.0, HEAD_SHARE=0.1)
+    z, u = step(c, psi=0.2, z={"int_e_psi": 0.15})
+    assert u[0] == approx(-0.2) and z[Z["int_e_psi"]] == 0.1
+    # no integral gain: the error clip still follows the error gain (0.5 / 4)
+    c = consts(lat=(0, 0, 0, 4.0, 0, 0), COMP=0.0)
+    _, u = step(c, psi=0.2)
+    assert u[0] == approx(-0.5)
+
+
 def test_heading_integral_clamp_from_the_torque_share():
     # share 0.5 over K_i = 5: the integral is held within 0.1 rad s (before use too)
     c = consts(lat=(0, 0, 0, 1.0, 5.0, 0), COMP=0.0)
@@ -492,6 +503,14 @@ def test_heading_reference_hops(psi, psi_c, eta_dot, want_ref):
     c = consts(lat=(0, 0, 0, 1.0, 0, 0), COMP=0.0, LIM_T=100.0, **HOPS)
     z, _ = step(c, r=(psi_c, 0.0), psi=psi, eta_dot=eta_dot, z={"heading_reference": 0.0})
     assert z[Z["heading_reference"]] == approx(want_ref)
+
+
+def test_next_hop_waits_for_the_last_one_reached():
+    c = consts(lat=(0, 0, 0, 1.0, 0, 0), COMP=0.0, LIM_T=100.0, **HOPS)
+    z, _ = step(c, r=(1.0, 0.0), psi=0.45, z={"heading_reference": 0.4})
+    assert z[Z["heading_reference"]] == approx(0.8)  # 0.05 rad from the last hop's target
+    z, _ = step(c, r=(1.0, 0.0), psi=0.15, z={"heading_reference": 0.4})
+    assert z[Z["heading_reference"]] == 0.4  # 0.25 rad short of it
 
 
 def test_hops_start_at_the_reference():
@@ -733,6 +752,10 @@ def test_constants_switches(design):
     free = replace(d.motors, wheel_speed_max=math.inf, turntable_speed_max=math.inf)
     h = _h(RobustController(replace(d, motors=free)).constants(full))
     assert h["WMAX_W"] == 0.0 and h["WMAX_T"] == 0.0 and h["DUMP_ON"] == 0.0
+    slow = replace(d.motors, turntable_speed_max=0.8)  # a top speed below 1 rad/s still counts
+    h = _h(RobustController(replace(d, motors=slow)).constants(full))
+    assert h["WMAX_T"] == 0.8 and h["DUMP_ON"] == ch.momentum_dump
+    assert h["HEAD_RATE"] == approx(ch.heading_rate * ch.sample_period)
     h = _h(RobustController(replace(d, time_constants=(0.0, 0.0))).constants(full))
     assert h["LAG_W"] == 0.0 and h["LAG_T"] == 0.0 and h["FS_UP"] == 4.0
     h = _h(RobustController(replace(d, time_constants=(0.019, 0.035))).constants(full))
