@@ -92,6 +92,7 @@ def test_helpers_clip_sign_wrap():
     assert rb._clip(2.0, -1.0, 1.0) == 1.0 and rb._clip(-2.0, -1.0, 1.0) == -1.0
     assert rb._clip(0.5, -1.0, 1.0) == 0.5
     assert (rb._sgn(3.0), rb._sgn(-0.1), rb._sgn(0.0)) == (1.0, -1.0, 0.0)
+    assert (rb._sgn(0.5), rb._sgn(-3.0)) == (1.0, -1.0)
     assert rb._wrap(math.pi) == -math.pi and rb._wrap(-math.pi) == -math.pi
     assert rb._wrap(7.0) == approx(7.0 - 2 * math.pi)
     assert rb._wrap(-7.0) == approx(-7.0 + 2 * math.pi)
@@ -110,6 +111,8 @@ def test_helpers_clip_sign_wrap():
         (1.0, 29.0, 20.0, 0.0),  # beyond the top speed: no drive at all
         (1.8, 5.0, 0.0, 1.8),  # no top speed: peak only
         (2.5, 5.0, 0.0, 2.0),
+        (1.5, 0.5, 1.0, 1.0),  # a top speed of 1 rad/s: line at 2 (1 - 0.5)
+        (0.9, 1.0, 1.25, 0.4),
     ],
 )
 def test_torque_speed_line(v, w, w_max, want):
@@ -319,6 +322,22 @@ def test_heading_integral_runs_beside_the_compensation():
     assert z[Z["friction_command"]] == approx(-0.2)
     assert u[0] == approx(0.25 - 0.2)
     assert z[Z["int_e_psi"]] == approx(-0.0025)
+
+
+UNIT_YM = (0.5, -0.2, 1.0, 1.0, 9.0, 0.3, -1.5)  # b_t = b_f = 1: ratio 1
+
+
+def test_friction_estimate_and_compensation_with_unit_model_entries():
+    c = consts(ym=UNIT_YM, LIM_T=10.0)
+    z0 = {"psi_dot_hat": 0.5, "yaw_disturbance": -2.0, "kinematic_friction": 1.0}
+    z, u = step(c, z=z0, psi_dot=0.5)
+    assert z[Z["kinematic_friction"]] == approx(1.5)  # level -(-2 / 1) = 2
+    assert u[0] == approx(1.5)
+    # stuck: a push of F_s = 1.5 F_k for a request of 2 N m
+    c = consts(ym=UNIT_YM, lat=KPD, LIM_T=10.0)
+    z, u = step(c, z={"kinematic_friction": 1.0}, phi_dot=4.0)
+    assert z[Z["friction_command"]] == approx(-1.5) and u[0] == approx(-3.5)
+    assert z[Z["stuck_samples"]] == 1.0
 
 
 def test_no_friction_update_or_compensation_without_a_contact_model():
@@ -577,6 +596,17 @@ def test_dump_fades_near_its_threshold_and_is_capped():
     assert z[Z["dump_torque"]] == approx(0.21) and u[0] == approx(-0.21)
     z, u = _dump(lvl=0.2, cap=0.995)
     assert z[Z["dump_cap"]] == 1.0  # the cap recovers up to the peak
+
+
+def test_dump_with_a_slow_turntable_motor():
+    # top speed 1 rad/s, shaft at 0.5 rad/s: the same dump as at 5 of 10 rad/s
+    z, u = _dump(eta_dot=-0.2, WMAX_T=1.0)
+    assert z[Z["dump_torque"]] == approx(0.25) and u[0] == approx(-0.25)
+
+
+def test_dump_drops_small_requests_that_drive_the_turntable():
+    z, u = _dump(gyro=-0.2)  # the loop asks +0.1 N m
+    assert u[0] == approx(-0.25) and z[Z["friction_command"]] == 0.0
 
 
 def test_dump_drops_requests_that_drive_the_turntable():
