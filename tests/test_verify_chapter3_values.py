@@ -27,6 +27,8 @@ from unicyclist.design.longitudinal import design_longitudinal
 from unicyclist.verify import chapter3
 from unicyclist.verify.reference import lookup
 
+from .rows import assert_same_set, computed
+
 
 @pytest.fixture(scope="module")
 def design(thesis, spec):
@@ -36,19 +38,6 @@ def design(thesis, spec):
 @pytest.fixture(scope="module")
 def rows(thesis, spec):
     return {c.id: c for c in chapter3.comparisons(thesis, spec)}
-
-
-def _c(values):
-    """Computed values of a row (``{re, im}`` tables back to complex)."""
-    if np.isscalar(values):
-        return values
-    return np.array([complex(v["re"], v["im"]) if isinstance(v, dict) else v for v in values])
-
-
-def _same_set(a, b, tol=1e-7):
-    a, b = np.sort_complex(np.asarray(a, complex)), np.sort_complex(np.asarray(b, complex))
-    assert a.shape == b.shape, (a, b)
-    np.testing.assert_allclose(a, b, atol=tol, rtol=tol)
 
 
 def _zeros_of(A, B, C):
@@ -126,7 +115,7 @@ def test_published_values_and_tolerances_from_the_table(rows):
     for cid, (val, tol) in SET_ROWS.items():
         r = rows[cid]
         assert r.tolerance == lookup(f"longitudinal.{tol}"), cid
-        _same_set(_c(r.published), _c(lookup(f"longitudinal.{val}")), tol=0)
+        assert_same_set(computed(r.published), computed(lookup(f"longitudinal.{val}")), tol=0)
         assert r.verdict == "match", cid
 
 
@@ -141,7 +130,7 @@ def test_model_rows_are_the_decoupled_model(rows, thesis):
 def test_open_loop_eigenvalues_and_unit_eigenvectors(rows, thesis):
     # 3.3: eigenvalues +-lambda, 0; unit eigenvectors of +lambda and -lambda, signed like print
     A = np.asarray(linear.longitudinal(thesis).A)
-    _same_set(_c(rows["longitudinal.open_loop.eigenvalues"].computed), np.linalg.eigvals(A))
+    assert_same_set(computed(rows["longitudinal.open_loop.eigenvalues"].computed), np.linalg.eigvals(A))
     lam = np.max(np.linalg.eigvals(A).real)
     for key, val in (("eigenvector_unstable", lam), ("eigenvector_stable", -lam)):
         r = rows[f"longitudinal.open_loop.{key}"]
@@ -166,7 +155,7 @@ def test_transmission_zeros_are_numerator_roots(rows, design):
     # 3.4: zeros of Omega / Gamma_w; the reduced plant (two outputs, one input) has none
     A, B = np.asarray(design.plant.A), np.asarray(design.plant.B)
     C = np.array([[1.0, 0.0, 0.0]])
-    _same_set(_c(rows["longitudinal.transmission_zeros.zeros"].computed), _zeros_of(A, B, C))
+    assert_same_set(computed(rows["longitudinal.transmission_zeros.zeros"].computed), _zeros_of(A, B, C))
     r = rows["longitudinal.transmission_zeros.reduced_order_zeros"]
     assert (r.published, r.computed, r.tolerance, r.verdict) == (0, 0, 0.0, "match")
 
@@ -178,7 +167,7 @@ def test_lqr_rows_from_the_riccati_equation(rows, design, spec):
     P = scipy.linalg.solve_continuous_are(A, B, Q, R)
     g = np.linalg.solve(R, B.T @ P).ravel()
     np.testing.assert_allclose(rows["longitudinal.lqr.gain"].computed, g, rtol=1e-8)
-    _same_set(_c(rows["longitudinal.lqr.poles"].computed),
+    assert_same_set(computed(rows["longitudinal.lqr.poles"].computed),
               np.linalg.eigvals(A - B @ g.reshape(1, 2)))  # fmt: skip
 
 
@@ -226,7 +215,7 @@ def test_damping_of_a_pole():
 def test_outer_loop_rows(rows, design):
     # 3.6: the poles with K0 and no filter; the dominant (smallest) complex pair
     p = design.outer_loop_poles
-    _same_set(_c(rows["longitudinal.outer_loop.closed_loop_poles"].computed), p)
+    assert_same_set(computed(rows["longitudinal.outer_loop.closed_loop_poles"].computed), p)
     dom = min(p[p.imag > 0], key=abs)
     assert rows["longitudinal.outer_loop.compensated_damping"].computed == pytest.approx(
         -dom.real / abs(dom), rel=1e-12)  # fmt: skip
@@ -292,7 +281,7 @@ def test_kalman_rows(rows, design):
     # 3.7: the filter gain and the poles of A - H C with both reduced states measured
     np.testing.assert_array_equal(rows["longitudinal.kalman.gain"].computed, design.kalman.gain)
     A = np.asarray(design.reduced_plant.A)
-    _same_set(_c(rows["longitudinal.kalman.poles"].computed),
+    assert_same_set(computed(rows["longitudinal.kalman.poles"].computed),
               np.linalg.eigvals(A - design.kalman.gain))  # fmt: skip
 
 
@@ -303,8 +292,8 @@ def test_full_loop_poles_and_zeros_uncancelled(rows, design):
     i = list(cl.input_labels).index("Omega_c")
     o = list(cl.output_labels).index("Omega")
     A, B, C = np.asarray(cl.A), np.asarray(cl.B)[:, [i]], np.asarray(cl.C)[[o], :]
-    _same_set(_c(rows["longitudinal.full_loop.poles"].computed), np.linalg.eigvals(A), tol=1e-6)
-    _same_set(_c(rows["longitudinal.full_loop.zeros"].computed), _zeros_of(A, B, C), tol=1e-5)
+    assert_same_set(computed(rows["longitudinal.full_loop.poles"].computed), np.linalg.eigvals(A), tol=1e-6)
+    assert_same_set(computed(rows["longitudinal.full_loop.zeros"].computed), _zeros_of(A, B, C), tol=1e-5)
 
 
 def _inner_zero(design, j):
@@ -322,7 +311,7 @@ def test_inner_loop_rows(rows, design):
     A, B = np.asarray(design.reduced_plant.A), np.asarray(design.reduced_plant.B)
     g, H = design.lqr.gain.reshape(1, 2), design.kalman.gain
     want = np.r_[np.linalg.eigvals(A - B @ g), np.linalg.eigvals(A - H)]
-    _same_set(_c(rows["longitudinal.full_loop.inner_loop_poles"].computed), want)
+    assert_same_set(computed(rows["longitudinal.full_loop.inner_loop_poles"].computed), want)
     zs = [_inner_zero(design, j) for j in range(2)]
     assert all(z.size == 1 for z in zs)
     target = lookup("longitudinal.full_loop.inner_loop_zero")
@@ -332,8 +321,8 @@ def test_inner_loop_rows(rows, design):
     assert abs(zs[0][0] - zs[1][0]) > 0.1
     tfs = chapter3._inner_loop_tfs(design)
     for t, z in zip(tfs, zs, strict=True):
-        _same_set(t.zeros, z, tol=1e-8)
-        _same_set(t.poles, want)
+        assert_same_set(t.zeros, z, tol=1e-8)
+        assert_same_set(t.poles, want)
 
 
 def _shifted(monkeypatch, frac):
