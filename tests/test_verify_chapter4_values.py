@@ -24,6 +24,7 @@ from unicyclist.verify import chapter4
 from unicyclist.verify.reference import lookup
 
 from .robots import scaled_robot
+from .rows import assert_same_set, computed
 
 W = 2.0  # 4.2's operating wheel speed, rad/s
 
@@ -41,18 +42,6 @@ def rows(robot, spec):
 @pytest.fixture(scope="module")
 def design(robot, spec):
     return design_lateral(robot, spec.lateral)
-
-
-def _c(values):
-    if np.isscalar(values):
-        return values
-    return np.array([complex(v["re"], v["im"]) if isinstance(v, dict) else v for v in values])
-
-
-def _same_set(a, b, tol=1e-7):
-    a, b = np.sort_complex(np.asarray(a, complex)), np.sort_complex(np.asarray(b, complex))
-    assert a.shape == b.shape, (a, b)
-    np.testing.assert_allclose(a, b, atol=tol, rtol=tol)
 
 
 def _tf(A, B, C):
@@ -104,7 +93,7 @@ def test_open_loop_eigenvectors(rows, robot):
     # turntable's pole at 0, each signed like the print
     A = np.asarray(linear.lateral(robot, W).A)
     ev = np.linalg.eigvals(A)
-    _same_set(_c(rows["lateral.open_loop.eigenvalues"].computed), ev)
+    assert_same_set(computed(rows["lateral.open_loop.eigenvalues"].computed), ev)
     roll = ev.real.max()
     yaw = ev[np.argmin(np.abs(ev + 0.065))].real
     for key, val in (("eigenvector_stable_roll", -roll), ("eigenvector_unstable_roll", roll),
@@ -169,7 +158,7 @@ def test_transfer_functions_from_the_polynomials(rows, robot):
     A, b = np.asarray(lat.A), np.asarray(lat.B)[:, :1]
     assert rows["lateral.transfer_functions.poles"].tolerance == lookup(
         "lateral.transfer_functions.zero_tol")  # fmt: skip
-    _same_set(_c(rows["lateral.transfer_functions.poles"].computed), np.linalg.eigvals(A))
+    assert_same_set(computed(rows["lateral.transfer_functions.poles"].computed), np.linalg.eigvals(A))
     for key, k in (("roll_rate", 0), ("roll", 1), ("yaw_rate", 2), ("turntable_rate", 3)):
         C = np.eye(4)[[k]]
         gain, zeros = _tf(A, b, C)
@@ -178,7 +167,7 @@ def test_transfer_functions_from_the_polynomials(rows, robot):
         assert g.published == lookup(f"lateral.transfer_functions.{key}.gain")
         assert g.tolerance == lookup("lateral.transfer_functions.gain_tol")
         z = rows[f"lateral.transfer_functions.{key}.zeros"]
-        _same_set(_c(z.computed), zeros, tol=1e-5)
+        assert_same_set(computed(z.computed), zeros, tol=1e-5)
         assert z.tolerance == lookup("lateral.transfer_functions.zero_tol")
     r = rows["lateral.transfer_functions.transmission_zeros"]
     assert (r.published, r.computed, r.tolerance) == (0, 0, 0.0)
@@ -191,7 +180,7 @@ def test_lqr_rows(rows, design, spec):
     P = scipy.linalg.solve_continuous_are(A, B, Q, R)
     G = np.linalg.solve(R, B.T @ P)
     np.testing.assert_allclose(rows["lateral.lqr.gain"].computed, G.ravel(), rtol=1e-8)
-    _same_set(_c(rows["lateral.lqr.poles"].computed), np.linalg.eigvals(A - B @ G))
+    assert_same_set(computed(rows["lateral.lqr.poles"].computed), np.linalg.eigvals(A - B @ G))
     # 4.8.1: psi_dot / u with the regulator closed, relative degree one
     gain, zeros = _tf(A - B @ G, B, np.eye(3)[[2]])
     lg = rows["lateral.lqr.closed_inner_yaw_rate_leading_gain"]
@@ -199,7 +188,7 @@ def test_lqr_rows(rows, design, spec):
     assert lg.computed == pytest.approx(B[2, 0], rel=1e-9)  # C B
     assert lg.tolerance == 0.005  # half a unit of the printed 97.74
     zr = rows["lateral.lqr.closed_inner_yaw_rate_zeros"]
-    _same_set(_c(zr.computed), zeros, tol=1e-6)
+    assert_same_set(computed(zr.computed), zeros, tol=1e-6)
     assert zr.tolerance == 0.005
 
 
@@ -207,13 +196,13 @@ def test_kalman_rows(rows, design):
     # 4.7.2.2: the filter gain and the poles of A - H (every reduced state measured)
     np.testing.assert_array_equal(rows["lateral.kalman.gain"].computed, design.kalman.gain)
     A = np.asarray(design.reduced_plant.A)
-    _same_set(_c(rows["lateral.kalman.poles"].computed), np.linalg.eigvals(A - design.kalman.gain))
+    assert_same_set(computed(rows["lateral.kalman.poles"].computed), np.linalg.eigvals(A - design.kalman.gain))
 
 
 def test_heading_loop_rows(rows, design):
     # 4.8.2: the heading loop's poles, and the first frequency where psi / psi_c, with
     # T = L / (1 + L), falls 3 dB below its low-frequency level
-    _same_set(_c(rows["lateral.heading_loop.closed_loop_poles"].computed),
+    assert_same_set(computed(rows["lateral.heading_loop.closed_loop_poles"].computed),
               design.heading_loop_poles)  # fmt: skip
     L = design.heading_loop
 
@@ -295,3 +284,21 @@ def test_wrong_roll_zeros_are_not_excused_as_misprints(thesis, spec, monkeypatch
     rows = {c.id: c for c in chapter4.comparisons(thesis, spec)}
     for key in ("roll_rate", "roll"):
         assert rows[f"lateral.transfer_functions.{key}.zeros"].verdict == "differs", key
+
+
+@pytest.mark.parametrize("f_psi", [0.5, 1.5])
+def test_yaw_row_follows_the_yaw_mode_beyond_the_thesis_friction(thesis, spec, f_psi):
+    # 4.4: the yaw row is the stable real mode led by the yaw rate. With f_psi = 0.5 N m s
+    # the yaw pole (-1.33 1/s) lies beyond -1 1/s; with 1.5 N m s (-3.86 1/s) beyond the
+    # stable roll pole (-3.39 1/s) too, so neither a window nor the order of the poles finds it
+    p = thesis.replace(f_psi=f_psi)
+    A = np.asarray(linear.lateral(p, W).A)
+    ev, vecs = np.linalg.eig(A)
+    v = np.asarray({c.id: c for c in chapter4.comparisons(p, spec)}[
+        "lateral.open_loop.eigenvector_yaw"].computed, float)
+    shares = np.abs(vecs) / np.linalg.norm(vecs, axis=0)
+    led = [k for k in range(4) if ev[k].real < -1e-9 and shares[2, k] > shares[0, k]]
+    assert len(led) == 1 and ev[led[0]].real < -1.0
+    np.testing.assert_allclose(A @ v, ev[led[0]].real * v, atol=1e-7)
+    if f_psi > 1:
+        assert ev[led[0]].real < min(e.real for k, e in enumerate(ev) if k != led[0])

@@ -10,6 +10,7 @@ from unicyclist import analysis, linear
 from unicyclist.design.lateral import design_lateral
 from unicyclist.design.spec import DesignSpec
 from unicyclist.params import Parameters
+from unicyclist.states import LATERAL_STATES
 from unicyclist.verify.reference import lookup
 from unicyclist.verify.values import Comparison, compare, compare_set
 
@@ -51,6 +52,24 @@ def controllability_demo(params: Parameters, spec: DesignSpec) -> dict[str, obje
     }
 
 
+def _yaw_pole(es: analysis.Eigenstructure) -> complex:
+    """The viscous yaw pole of 4.4: the stable real eigenvalue whose unit eigenvector leans
+    most on the yaw rate, where that share exceeds its roll-rate share; 0 (the turntable's
+    pole) where no such mode exists (no yaw friction, or a yaw mode merged with the roll
+    mode into a complex pair)."""
+    scale = max(1.0, float(np.max(np.abs(es.values))))
+    best, share = 0j, 0.0
+    i_yaw = LATERAL_STATES.index("psi_dot")
+    i_roll = LATERAL_STATES.index("phi_dot")
+    for j, v in enumerate(es.values):
+        if v.real >= -1e-9 * scale or abs(v.imag) > 1e-9 * scale:
+            continue
+        vec = np.abs(es.vectors[:, j])
+        if vec[i_yaw] > vec[i_roll] and vec[i_yaw] > share:
+            best, share = complex(v.real), float(vec[i_yaw])
+    return best
+
+
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
     """Every chapter 4 number of the reference table beside the computed one.
 
@@ -86,7 +105,7 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
     out.append(compare_set("lateral.open_loop.eigenvalues", "4.4", "open-loop eigenvalues",
                            ol["eigenvalues"], es.values, ol["tol"]))  # fmt: skip
     roll = float(np.max(es.values.real))
-    yaw = complex(min((v for v in es.values if -1.0 < v.real < -1e-6), key=abs, default=0))
+    yaw = _yaw_pole(es)
     for key, val in (("eigenvector_stable_roll", -roll), ("eigenvector_unstable_roll", roll),
                      ("eigenvector_yaw", yaw), ("eigenvector_turntable", 0.0)):  # fmt: skip
         v = _up_to_sign(ol[key], es.vector_for(val))
