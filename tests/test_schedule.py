@@ -408,7 +408,8 @@ def test_report_section_covers_the_schedule_table(tmp_path):
 
     rep = build_report(tmp_path, P, thesis_spec(), sections=["chapter5"], quick=True)
     ids = {c.id for c in rep.comparisons}
-    numbers = [k for k, v in lookup("schedule").items() if not isinstance(v, str)]
+    # (notes and the misprint readings are not numbers of the print)
+    numbers = [k for k, v in lookup("schedule").items() if not isinstance(v, (str, dict))]
     assert all(f"schedule.{k}" in ids for k in numbers)
     assert all(f"schedule.{k}.values" in ids for k in numbers if k[0] in "gh")
     verdicts = {c.id: c.verdict for c in rep.comparisons}

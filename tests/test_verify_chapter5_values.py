@@ -212,6 +212,13 @@ def test_model_rows(monkeypatch, thesis, spec):
         ({"Phi_4_3": [1.1747e-6, 1.9646e-9, 6.4452e-4]}, {"schedule.Phi_4_3": "match"}),
         ({"Phi_4_3": [1.1757e-6, 1.9464e-9, 6.4452e-4]}, {"schedule.Phi_4_3": "differs"}),
         ({"Phi_4_3": [1.1747e-6, 1.9464e-9, 6.4462e-4]}, {"schedule.Phi_4_3": "differs"}),
+        # without the table's reading of the transposed digit the print differs; read at
+        # another coefficient it does not explain the print either
+        ({"misprint_readings": {}}, {"schedule.Phi_4_3": "differs"}),
+        ({"misprint_readings": {"Phi_4_3": {"index": 0, "read_as": 1.9646e-9}}},
+         {"schedule.Phi_4_3": "differs"}),
+        ({"misprint_readings": {"Phi_4_3": {"index": 1, "read_as": 1.9656e-9}}},
+         {"schedule.Phi_4_3": "differs"}),
         # a slope one unit of its last digit off (half a unit allowed)
         ({"Phi_3_1": [-1.0524e-3, 0.0]}, {"schedule.Phi_3_1": "differs"}),
         ({"Gamma_2_1": [3.5253e-6, 0.0]}, {"schedule.Gamma_2_1": "differs"}),

@@ -200,16 +200,22 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                                "differently)."))  # fmt: skip
         else:
             # judged coefficient by coefficient, each to its own last printed digit
-            fixed = [pub[0], 1.9646e-9, pub[2]]
+            reading = ref.get("misprint_readings", {}).get(k)
+            fixed = None
+            if reading is not None:
+                fixed = list(pub)
+                fixed[int(reading["index"])] = float(reading["read_as"])
             ok = [abs(a - b) <= half_unit(a) * (1 + 1e-9) for a, b in zip(pub, c, strict=True)]
-            ok_fixed = [abs(a - b) <= half_unit(a) * (1 + 1e-9)
-                        for a, b in zip(fixed, c, strict=True)]  # fmt: skip
-            verdict: Verdict = "match" if all(ok) else ("misprint" if all(ok_fixed) else "differs")
+            ok_fixed = fixed is not None and all(
+                abs(a - b) <= half_unit(a) * (1 + 1e-9) for a, b in zip(fixed, c, strict=True))
+            verdict: Verdict = "match" if all(ok) else ("misprint" if ok_fixed else "differs")
+            note = "each coefficient is judged to half a unit of its own last printed digit."
+            if fixed is not None:
+                note = (", ".join(f"{a:.5g} is read as {b:.5g}" for a, b in zip(pub, fixed, strict=True)
+                                  if a != b)
+                        + " (a transposition in print); " + note)  # fmt: skip
             row = compare(f"schedule.{k}", "5.2.2", f"{symbol(k)} quadratic in Omega", pub, c,
-                          half_unit(pub[1]),
-                          note="1.9464e-9 is a transposition of the fitted 1.9646e-9; the "
-                          "other coefficients match every printed digit; each coefficient is "
-                          "judged to half a unit of its own last printed digit.")  # fmt: skip
+                          half_unit(pub[1]), note=note)  # fmt: skip
             out.append(replace(row, verdict=verdict))
     exact_at = {w: S.design_point(params, w, spec).vector() for w in VALUE_SPEEDS}
     lit = polynomial_fits(params, spec, "filter", LITERAL)
