@@ -60,7 +60,8 @@ def symbolic_number(e: sp.Expr, p: Parameters, **extra: float) -> float:
 
 
 def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
-    """Each misprint of the printed A.13/A.14 beside what the derivation gives.
+    """Each misprint of the printed A.13/A.14 (those of the reference notes and of A.13 as
+    transcribed) beside the number the derivation gives.
 
     Parameters
     ----------
@@ -73,7 +74,6 @@ def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
     -------
     list of Comparison
     """
-    """The misprints of the reference notes (and of A.13 as transcribed), numerically."""
     notes = lookup("appendix1.notes")
     ps = derive.param_symbols()
     K, M = lf.K, lf.M
