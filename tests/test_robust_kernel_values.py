@@ -180,6 +180,17 @@ def test_wheel_command_on_its_torque_speed_line(omega, om_c, w_max, want_u, inte
     assert z[Z["int_e_Omega"]] == approx(want_i)
 
 
+def test_each_motor_on_its_own_top_speed():
+    # wheel top speed 20 rad/s, turntable's 10: the wheel's line at shaft 5 is 1.5 N m
+    c = consts(lon=(1.0, 0, 0, 0, 0), WMAX_W=20.0, WMAX_T=10.0)
+    _, u = step(c, r=(0.0, 4.8), Omega=3.0, theta_dot=0.5)
+    assert u[2] == approx(1.5)
+    # ... and the turntable's at shaft 5 is 0.5 N m
+    c = consts(lat=(0, 0, 0, 2.0, 0, 0), COMP=0.0, HEAD_SHARE=10.0, WMAX_W=20.0, WMAX_T=10.0)
+    _, u = step(c, psi=-0.3, eta_dot=-2.0)
+    assert u[0] == approx(0.5)
+
+
 # ---------------------------------------------------------------- schedule lookup
 
 LAT = (
