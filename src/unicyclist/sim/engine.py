@@ -724,7 +724,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                 max_r = max(max_r, abs(x[roll_idx]))
             break
         k += 1
-    ns = max(k, 1)
+    # samples whose commands were held: k of a complete run, k + 1 when sample k fell
+    ns = max(k + 1 if status != 0 else k, 1)
     summary[0] = status
     summary[1] = t_end
     summary[2] = max_p
