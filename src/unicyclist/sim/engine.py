@@ -693,15 +693,16 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
             t_fall = tt
             if bad == 0 and pitch_idx >= 0 and abs(x[pitch_idx]) > pitch_limit:
                 bad = EV_PITCH
-                # crossing time by linear interpolation within the substep
-                t_fall = t_prev + (tt - t_prev) * (pitch_limit - p_prev) / (
-                    abs(x[pitch_idx]) - p_prev
-                )
+                # crossing time by linear interpolation within the substep (a state
+                # already beyond the limit when the substep began fell at its start)
+                t_fall = t_prev
+                if p_prev < pitch_limit:
+                    t_fall += (tt - t_prev) * (pitch_limit - p_prev) / (abs(x[pitch_idx]) - p_prev)
             if bad == 0 and roll_idx >= 0 and abs(x[roll_idx]) > roll_limit:
                 bad = EV_ROLL
-                t_fall = t_prev + (tt - t_prev) * (roll_limit - r_prev) / (
-                    abs(x[roll_idx]) - r_prev
-                )
+                t_fall = t_prev
+                if r_prev < roll_limit:
+                    t_fall += (tt - t_prev) * (roll_limit - r_prev) / (abs(x[roll_idx]) - r_prev)
             if bad != 0:
                 status = bad
                 t_end = tt
