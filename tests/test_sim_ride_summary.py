@@ -531,3 +531,64 @@ def test_breakaway_on_a_curved_torque_is_located_to_rounding(gamma, stiction, v0
     assert [e.kind for e in r.events] == ["breakaway"]
     assert r.events[0].time == pytest.approx(t_break, rel=0, abs=1e-13)
     assert r.state("psi_dot")[0] == 0.0 and np.all(r.state("psi_dot")[1:] > 0.0)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "auto"])
+def test_a_slip_ending_on_a_sample_instant_sticks_there_with_zero_yaw_rate(integrator):
+    """psi_dot = 0.3 - t under the kinematic 0.5 N m on 0.5 kg m^2 reaches zero at the
+    sample instant t = T = 0.3 s. Runge-Kutta substeps of 0.1 s end a hair below zero, so
+    the stick is located at the very end of the last substep; the exact step ends on zero,
+    so the next sample starts slipping at rest and the stick is located at its start.
+    Either way it is at 0.3 s, and every row recorded stuck holds psi_dot = 0 exactly."""
+    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.9, initial={"psi_dot": 0.3},
+                       friction=YawFriction(0.5, 0.75),
+                       settings=loop.LoopSettings(sample_period=0.3, substeps=3,
+                                                  integrator=integrator))  # fmt: skip
+    r = loop.simulate(sim)
+    assert [e.kind for e in r.events] == ["stick"]
+    assert r.events[0].time == pytest.approx(0.3, abs=1e-12)
+    stuck = r.friction_mode == 1
+    assert stuck[-1] and np.all(r.state("psi_dot")[stuck] == 0.0)
+    assert r.state("psi")[-1] == pytest.approx(0.045, rel=1e-12)
+
+
+def test_the_exact_stuck_step_holds_the_yaw_rate_at_zero_whatever_its_rounding():
+    """The exact step while stuck resets psi_dot to zero: transition matrices whose
+    yaw-rate row carries rounding (1 + 1e-15 and 1e-17 here, as an inexact matrix
+    exponential could) leave it exactly zero, and the heading still."""
+    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.1, feedforward={"Gamma": 0.3125},
+                       friction=YawFriction(0.25, 0.5))  # fmt: skip
+    plant = sim.engine_inputs()[0]
+    assert plant.exact
+    PH, GA = plant.PH.copy(), plant.GA.copy()
+    PH[1, 0, 0] += 1e-15
+    GA[1, 0, :] += 1e-17
+    rows, n_ev, out = _engine_run(sim, plant=plant._replace(PH=PH, GA=GA))
+    assert n_ev == 0 and rows == 11
+    np.testing.assert_array_equal(out.X[:rows, 0], 0.0)
+    np.testing.assert_array_equal(out.X[:rows, 1], 0.0)
+
+
+def test_batch_rows_are_the_single_runs_field_by_field():
+    """run_batch over friction levels, initial yaw rates and per-run references gives, row
+    by row, every summary field of the single run with the same inputs (falls included:
+    theta = theta_0 + 0.2 t passes 0.101 within the 0.6 s unless theta_0 = -0.05)."""
+    from unicyclist.sim import batch
+
+    sim = loop.prepare(
+        YAW_PITCH_EVENTS, _zero(["u"]), 0.6, feedforward={"u": 1.0, "Gamma": 0.375},
+        friction=YawFriction(0.3, 0.45), settings=loop.LoopSettings(pitch_limit=0.101),
+    )  # fmt: skip
+    kin = np.array([0.0, 0.1, 0.3, 0.35])
+    X0 = np.zeros((4, 3))
+    X0[:, 0] = [0.0, 0.02, -0.05, 0.0]
+    X0[:, 1] = [0.0, 0.2, -0.1, 0.0]
+    b = batch.run_batch(sim, kinematic=kin, stiction=1.5 * kin, initial=X0, progress=False)
+    fell = []
+    for i in range(4):
+        one = loop.simulate(sim.with_(friction=YawFriction(kin[i], 1.5 * kin[i]), x0=X0[i]))
+        for j, f in enumerate(engine.SUMMARY_FIELDS):
+            assert b.summary[i, j] == pytest.approx(one.summary[f], rel=1e-12, abs=1e-15,
+                                                    nan_ok=True), (i, f)  # fmt: skip
+        fell.append(one.fell)
+    assert b.fell.tolist() == fell == [True, True, False, True]
