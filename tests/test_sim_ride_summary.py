@@ -502,13 +502,17 @@ YAW_PUSHED = plants.linear_plant(
 )
 
 
+EXACT_10MS = loop.LoopSettings()
+RK4_125MS = loop.LoopSettings(sample_period=0.125, substeps=1, integrator="rk4")
+
+
 @pytest.mark.parametrize(
-    ("gamma", "stiction", "v0", "u", "t_break"),
+    ("gamma", "stiction", "v0", "u", "t_break", "settings"),
     [
         # w = 512 t^2 closes the margin 2^-13 N m at t = 2^-11 s, early in the first
         # sample: the margin falls off ever faster (concave), so the secant steps all
         # land short of the root and only the halving of the far end's value moves it
-        (0.375 - 2.0**-13, 0.375, 0.0, 1024.0, 2.0**-11),
+        (0.375 - 2.0**-13, 0.375, 0.0, 1024.0, 2.0**-11, EXACT_10MS),
         # w = 10.24 t - 512 t^2 closes the margin 0.05117952 N m at t = 9.8 ms, where w
         # is nearly at its peak (convex: every secant step overshoots the root)
         (
@@ -517,16 +521,22 @@ YAW_PUSHED = plants.linear_plant(
             10.24,
             -1024.0,
             (10.24 - math.sqrt(10.24**2 - 2048 * 0.05117952)) / 1024,
+            EXACT_10MS,
         ),
+        # w = 256 t^2 closes the margin 2 N m at t = sqrt(2 / 256) s within one 0.125 s
+        # step; the first secant point, 0.0625 s, has a margin of exactly 1 N m
+        (0.0, 2.0, 0.0, 512.0, math.sqrt(2.0 / 256.0), RK4_125MS),
     ],
 )
-def test_breakaway_on_a_curved_torque_is_located_to_rounding(gamma, stiction, v0, u, t_break):
+def test_breakaway_on_a_curved_torque_is_located_to_rounding(
+    gamma, stiction, v0, u, t_break, settings
+):
     """The breakaway instant solves Gamma + w(t) = stiction, a quadratic: the located
     time agrees with its root to 1e-13 s (the Runge-Kutta steps are exact for these
     polynomials); then the body slips forwards."""
-    sim = loop.prepare(YAW_PUSHED, _zero(["Gamma"]), 0.02, initial={"v": v0},
-                       feedforward={"Gamma": gamma, "u": u},
-                       friction=YawFriction(0.25, stiction))  # fmt: skip
+    sim = loop.prepare(YAW_PUSHED, _zero(["Gamma"]), 2 * settings.sample_period,
+                       initial={"v": v0}, feedforward={"Gamma": gamma, "u": u},
+                       friction=YawFriction(0.25, stiction), settings=settings)  # fmt: skip
     r = loop.simulate(sim)
     assert [e.kind for e in r.events] == ["breakaway"]
     assert r.events[0].time == pytest.approx(t_break, rel=0, abs=1e-13)
