@@ -1,7 +1,14 @@
 """The ride loop's summary and fall events on a plant whose motion is known exactly: a
 constant open-loop torque through x' = b u makes pitch, roll, heading and wheel speed
 ramps, so every summary field and each fall time (linear interpolation inside the sample,
-exact for a ramp) is worked out by hand."""
+exact for a ramp) is worked out by hand.
+
+Then the loop's bookkeeping on other hand-checkable rides: states and inputs at index 0,
+the row of a fall, the fall limits themselves, the torque-speed line at the shaft, the
+event buffers, and friction events located inside a sample (thesis 6.2) on torques that
+are lagged or quadratic in time, where the event time is a closed-form root. These tests
+also run without the JIT (``NUMBA_DISABLE_JIT=1``), as the mutation selection of the ride
+loop runs them."""
 
 from __future__ import annotations
 
