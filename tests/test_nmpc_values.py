@@ -563,3 +563,15 @@ def test_exact_solver_is_built_once_and_reset_with_the_plan(thesis):
     e._w = np.zeros(3)
     r.reset()
     assert e._w is None
+
+
+def test_a_step_with_nothing_to_minimise_changes_nothing(thesis):
+    """Every weight zero: the quadratic program has a zero Hessian and gradient, which
+    DAQP reports as a failure; the step is then zero, not an exception."""
+    s = MPCSettings(intervals=2, interval=0.05, substeps=1, state_weights={}, input_weight=0.0)
+    r = RealTimeMPC(thesis, LIM, 0.0, s)
+    x = _state(8)
+    Xb = np.tile(x[:, None], (1, 3))
+    Ub = np.array([[0.1, 0.2], [0.0, -0.1]])
+    X, U, du = r._gauss_newton(x, np.zeros(12), 1.0, Xb, Ub)
+    assert du == 0.0 and np.array_equal(U, Ub)
