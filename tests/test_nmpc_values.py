@@ -245,6 +245,7 @@ def test_ipopt_plan_is_an_optimum_of_the_documented_cost(thesis, capfd):
     q = _weights(s)
     U = sol.inputs
     assert np.all(np.abs(U) < [4.0, 1.0])  # no limit binds here
+
     def grad(U, pw):
         g = np.zeros(U.shape)
         for idx in np.ndindex(U.shape):
@@ -312,7 +313,7 @@ def test_ipopt_problem_bounds_guess_and_solution_handling(thesis):
     g0 = kw["x0"]
     assert np.array_equal(g0[: n * (N + 1)], np.tile(x0, N + 1))
     pattern = 0.05 * np.array([[4.0], [1.0]]) * np.random.default_rng(0).standard_normal((2, N))
-    assert np.allclose(g0[n * (N + 1):], pattern.ravel(order="F"), rtol=1e-15, atol=0)
+    assert np.allclose(g0[n * (N + 1) :], pattern.ravel(order="F"), rtol=1e-15, atol=0)
     # the plan read back
     assert np.array_equal(sol.states, X.T) and np.array_equal(sol.inputs, U.T)
     assert np.array_equal(sol.command, [4.0, -0.2])
@@ -574,4 +575,4 @@ def test_a_step_with_nothing_to_minimise_changes_nothing(thesis):
     Xb = np.tile(x[:, None], (1, 3))
     Ub = np.array([[0.1, 0.2], [0.0, -0.1]])
     X, U, du = r._gauss_newton(x, np.zeros(12), 1.0, Xb, Ub)
-    assert du == 0.0 and np.array_equal(U, Ub)
+    assert du == 0.0 and np.array_equal(U, Ub) and np.array_equal(X[:, 0], x)
