@@ -164,47 +164,6 @@ def test_the_smoothed_friction_opposes_the_turn():
         assert got * v < 0
 
 
-def test_each_controller_uses_the_step_it_is_given(thesis):
-    """StationMPC keeps the step of its settings (the friction smoothing included) and the
-    real-time controller linearises the same one; both default to no Coulomb friction."""
-    s = MPCSettings(intervals=2, interval=0.04, substeps=1, friction_smoothing=0.1)
-    x, u = _state(2), np.array([0.3, 0.2])
-    X = np.column_stack([x, 0.9 * x])
-    U = np.column_stack([u, -u])
-    for kin in (None, 1.3):
-        args = () if kin is None else (kin,)
-        ref = _rk4(thesis, 0.04, 1, kin or 0.0, 0.1)
-        m = StationMPC(thesis, LIM, *args, settings=s)
-        assert m.settings is s and m.params is thesis and m.n == 12 and m.N == 2
-        assert np.array_equal(m.limits, [4.0, 1.0])
-        assert np.allclose(np.asarray(m.step_function(x, u)).ravel(), ref(x, u), atol=1e-12)
-        r = RealTimeMPC(thesis, LIM, *args, settings=s)
-        assert r.settings is s and np.array_equal(r.limits, [4.0, 1.0])
-        Fv = np.asarray(r._lin(X, U)[0])
-        assert np.allclose(Fv[:, 0], ref(X[:, 0], U[:, 0]), atol=1e-12)
-        assert np.allclose(Fv[:, 1], ref(X[:, 1], U[:, 1]), atol=1e-12)
-        assert r.exact is r.exact and r.exact.settings is s
-        assert np.allclose(np.asarray(r.exact.step_function(x, u)).ravel(), ref(x, u), atol=1e-12)
-
-
-def test_linearisation_compiles_only_when_asked(thesis, monkeypatch):
-    calls = []
-
-    def fake(fn, build=True):
-        calls.append(build)
-        return fn
-
-    monkeypatch.setattr(nmpc, "compiled_function", fake)
-    # intervals no other test uses, so the cached linearisations are not reused
-    RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0123))
-    assert calls == []
-    RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0124, compiled=True))
-    assert calls == [True]
-    RealTimeMPC(thesis, LIM,
-                settings=MPCSettings(intervals=2, interval=0.0125, compiled="cached"))  # fmt: skip
-    assert calls == [True, False]
-
-
 # ---------------------------------------------------------------- the IPOPT plan
 
 
@@ -576,3 +535,47 @@ def test_a_step_with_nothing_to_minimise_changes_nothing(thesis):
     Ub = np.array([[0.1, 0.2], [0.0, -0.1]])
     X, U, du = r._gauss_newton(x, np.zeros(12), 1.0, Xb, Ub)
     assert du == 0.0 and np.array_equal(U, Ub) and np.array_equal(X[:, 0], x)
+
+
+# ---------------------------------------------------------------- steps and compiling
+
+
+def test_each_controller_uses_the_step_it_is_given(thesis):
+    """StationMPC keeps the step of its settings (the friction smoothing included) and the
+    real-time controller linearises the same one; both default to no Coulomb friction."""
+    s = MPCSettings(intervals=2, interval=0.04, substeps=1, friction_smoothing=0.1)
+    x, u = _state(2), np.array([0.3, 0.2])
+    X = np.column_stack([x, 0.9 * x])
+    U = np.column_stack([u, -u])
+    for kin in (None, 1.3):
+        args = () if kin is None else (kin,)
+        ref = _rk4(thesis, 0.04, 1, kin or 0.0, 0.1)
+        m = StationMPC(thesis, LIM, *args, settings=s)
+        assert m.settings is s and m.params is thesis and m.n == 12 and m.N == 2
+        assert np.array_equal(m.limits, [4.0, 1.0])
+        assert np.allclose(np.asarray(m.step_function(x, u)).ravel(), ref(x, u), atol=1e-12)
+        r = RealTimeMPC(thesis, LIM, *args, settings=s)
+        assert r.settings is s and np.array_equal(r.limits, [4.0, 1.0])
+        Fv = np.asarray(r._lin(X, U)[0])
+        assert np.allclose(Fv[:, 0], ref(X[:, 0], U[:, 0]), atol=1e-12)
+        assert np.allclose(Fv[:, 1], ref(X[:, 1], U[:, 1]), atol=1e-12)
+        assert r.exact is r.exact and r.exact.settings is s
+        assert np.allclose(np.asarray(r.exact.step_function(x, u)).ravel(), ref(x, u), atol=1e-12)
+
+
+def test_linearisation_compiles_only_when_asked(thesis, monkeypatch):
+    calls = []
+
+    def fake(fn, build=True):
+        calls.append(build)
+        return fn
+
+    monkeypatch.setattr(nmpc, "compiled_function", fake)
+    # intervals no other test uses, so the cached linearisations are not reused
+    RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0123))
+    assert calls == []
+    RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0124, compiled=True))
+    assert calls == [True]
+    RealTimeMPC(thesis, LIM,
+                settings=MPCSettings(intervals=2, interval=0.0125, compiled="cached"))  # fmt: skip
+    assert calls == [True, False]
