@@ -512,6 +512,16 @@ def test_real_time_calls_cold_start_warm_steps_and_fall_back(thesis, monkeypatch
     r.solve(x_hat, xr)
     assert np.allclose(calls[-1][0], 0.5) and np.allclose(calls[-1][1][0], 0.3)
     assert r.cold_starts == 4
+    # a non-finite warm step whose fresh plan fails too: the old plan is dropped all the
+    # same (and IPOPT's warm start), so the next call plans afresh again
+    exact.sols.append(_sol([0.0, 0.0], success=False))
+    resets = exact.resets
+    plans.extend([None, (X1, U1, 17, False)])
+    f = r.solve(x_hat, xr)
+    assert not f.success and exact.resets == resets + 1 and r.cold_starts == 5
+    plans.append((X1, U1, 3, True))
+    r.solve(x_hat, xr)
+    assert r.cold_starts == 6 and calls[-1][2] == 17
 
 
 def test_exact_solver_is_built_once_and_reset_with_the_plan(thesis):
