@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.optimize
 import scipy.signal
 
-from unicyclist import linear
+from unicyclist import analysis, linear
 from unicyclist.design.lateral import design_lateral
 from unicyclist.verify import chapter4
 from unicyclist.verify.reference import lookup
@@ -302,3 +302,21 @@ def test_yaw_row_follows_the_yaw_mode_beyond_the_thesis_friction(thesis, spec, f
     np.testing.assert_allclose(A @ v, ev[led[0]].real * v, atol=1e-7)
     if f_psi > 1:
         assert ev[led[0]].real < min(e.real for k, e in enumerate(ev) if k != led[0])
+
+
+def test_yaw_pole_rule_on_hand_built_modes():
+    # 4.4's yaw row, the rule alone (states phi_dot, phi, psi_dot, eta_dot): only a stable,
+    # real mode led by the yaw rate counts; a tie with the roll rate, an unstable or complex
+    # mode does not, and of two led modes the one leaning more on the yaw rate wins
+    def pole(values, columns):
+        vecs = np.array(columns, complex).T
+        return chapter4._yaw_pole(analysis.Eigenstructure(np.array(values, complex), vecs))
+
+    led, tie, roll = [0.1, 0.0, 0.9, 0.1], [0.5, 0.5, 0.5, 0.5], [0.9, 0.3, 0.3, 0.1]
+    assert pole([-0.5], [led]) == -0.5
+    assert pole([-0.5], [tie]) == 0  # the yaw rate must lead, not tie
+    assert pole([-0.5], [roll]) == 0
+    assert pole([0.5], [led]) == 0  # unstable
+    assert pole([-0.5 + 0.1j], [led]) == 0  # complex
+    assert pole([-0.5, -2.0], [[0.3, 0.0, 0.5, 0.5], led]) == -2.0
+    assert pole([-2.0, -0.5], [led, [0.3, 0.0, 0.5, 0.5]]) == -2.0

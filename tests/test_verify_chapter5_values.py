@@ -203,6 +203,9 @@ def test_model_rows(monkeypatch, thesis, spec):
             assert r.published == pub
             np.testing.assert_allclose(r.computed, [1.1747e-6, 1.9646e-9, 6.4452e-4], rtol=1e-7)
             assert r.tolerance == pytest.approx(_h(pub[1]), rel=1e-12)
+            # the note names the one coefficient read otherwise, as the table reads it
+            assert r.note.startswith("1.9464e-09 is read as 1.9646e-09 (a transposition")
+            assert r.note.count(" is read as ") == 1
 
 
 @pytest.mark.parametrize(

@@ -53,21 +53,17 @@ def controllability_demo(params: Parameters, spec: DesignSpec) -> dict[str, obje
 
 
 def _yaw_pole(es: analysis.Eigenstructure) -> complex:
-    """The viscous yaw pole of 4.4: the stable real eigenvalue whose unit eigenvector leans
-    most on the yaw rate, where that share exceeds its roll-rate share; 0 (the turntable's
-    pole) where no such mode exists (no yaw friction, or a yaw mode merged with the roll
-    mode into a complex pair)."""
-    scale = max(1.0, float(np.max(np.abs(es.values))))
-    best, share = 0j, 0.0
-    i_yaw = LATERAL_STATES.index("psi_dot")
-    i_roll = LATERAL_STATES.index("phi_dot")
-    for j, v in enumerate(es.values):
-        if v.real >= -1e-9 * scale or abs(v.imag) > 1e-9 * scale:
-            continue
-        vec = np.abs(es.vectors[:, j])
-        if vec[i_yaw] > vec[i_roll] and vec[i_yaw] > share:
-            best, share = complex(v.real), float(vec[i_yaw])
-    return best
+    """The viscous yaw pole of 4.4: of the stable real modes whose unit eigenvector leans more
+    on the yaw rate than on the roll rate, the one leaning most; 0 (the turntable's pole)
+    where there is none (no yaw friction, or a yaw mode merged with the roll mode into a
+    complex pair)."""
+    share = np.abs(es.vectors)
+    i_yaw, i_roll = LATERAL_STATES.index("psi_dot"), LATERAL_STATES.index("phi_dot")
+    led = [j for j, v in enumerate(es.values)
+           if v.imag == 0 and v.real < 0 and share[i_yaw, j] > share[i_roll, j]]  # fmt: skip
+    if not led:
+        return 0j
+    return complex(es.values[max(led, key=lambda j: share[i_yaw, j])].real)
 
 
 def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) -> list[Comparison]:
