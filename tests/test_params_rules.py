@@ -357,3 +357,18 @@ def test_motor_limits_given_or_default(thesis):
     given = _lim()
     assert motor_limits(thesis, given) is given
     assert motor_limits(thesis).basis.startswith("default:")
+
+
+def test_friction_scale_is_weight_times_wheel_radius_over_the_thesis_robots():
+    # appendix 3: M g r_w over the thesis robot's, each factor moved on its own and together
+    from unicyclist.params import friction_scale
+
+    thesis = preset("thesis")
+    assert friction_scale(thesis) == pytest.approx(1.0, rel=1e-15)
+    M0, g0, r0 = thesis.total_mass, thesis.g, thesis.r_w
+    heavy = thesis.replace(m_w=2 * thesis.m_w, m_f=2 * thesis.m_f, m_t=2 * thesis.m_t)
+    assert friction_scale(heavy) == pytest.approx(2.0, rel=1e-12)
+    assert friction_scale(thesis.replace(g=4.0)) == pytest.approx(4.0 / g0, rel=1e-12)
+    assert friction_scale(thesis.replace(r_w=0.3)) == pytest.approx(0.3 / r0, rel=1e-12)
+    both = heavy.replace(g=4.0, r_w=0.3)
+    assert friction_scale(both) == pytest.approx(2 * M0 * 4.0 * 0.3 / (M0 * g0 * r0), rel=1e-12)

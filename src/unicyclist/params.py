@@ -496,7 +496,7 @@ def default_motor_limits(params: Parameters) -> MotorLimits:
     """
     ref = preset("thesis")
     lim = motor_preset("thesis")
-    scale = (params.total_mass * params.g * params.r_w) / (ref.total_mass * ref.g * ref.r_w)
+    scale = friction_scale(params)
 
     def lean_moment(p: Parameters) -> float:
         return (p.m_f * p.r_f + p.m_t * p.l_t) * p.g
