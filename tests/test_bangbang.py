@@ -500,9 +500,10 @@ def test_compiled_matches_reference_with_the_switches_off(thesis, spec, mode):
 @pytest.mark.parametrize("mode", ["thesis", "settle"])
 def test_compiled_matches_reference_stuck_under_full_pulses(thesis, spec, mode):
     """A heading error so large that every pulse fills its hold interval, on a robot held
-    by stiction beyond the pulse: no interval has a zero-torque part, so nothing is
-    measured (6.4: the estimate needs an unforced stretch) and the settle mode's
-    breakaway floor learns nothing either; the states stay the reference's."""
+    by stiction beyond the pulse: those intervals have no zero-torque part (6.4: the
+    estimate needs an unforced stretch), so they measure nothing and leave the settle
+    mode's breakaway floor and lagged-torque impulse as the reference does (the floor
+    rose, to Gamma_f, on the partial pulses before the step, which left a stuck stretch)."""
     from unicyclist.design.schedule import ScheduledGains, design_point
 
     s = BangBangSettings(mode=mode, amplitude=0.25, initial_estimate=0.4)
