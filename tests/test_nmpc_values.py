@@ -87,9 +87,12 @@ def test_default_settings_are_the_documented_ones():
         ("rti_iterations", [0, -1, 1.5, 2.0], [1, 5]),
         ("rti_damping", [0, 0.0, -0.5, 1.0000001, 1.5, 2, math.nan, "0.5"], [1, 1.0, 0.5, 1e-9]),
         ("compiled", ["maybe", "True", 1.5, None], [True, False, "cached"]),
+        ("max_iter", [0, -1, 1.5, 2.0, "3"], [1, 300]),
+        # a negative input weight would make the quadratic programs non-convex; 0 is allowed
+        ("input_weight", [-1e-9, -1.0, math.inf, math.nan, "1", None], [0, 0.0, 1e-9, 2.5]),
         *[(k, [0, 0.0, -1.0, math.inf, -math.inf, math.nan, "1", None], [0.5, 1, 2.5])
           for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor",
-                    "rti_tolerance")],
+                    "rti_tolerance", "tol")],
     ],
 )  # fmt: skip
 def test_each_setting_is_checked(field, bad, good):

@@ -100,6 +100,10 @@ def test_ekf_settings_and_names_are_checked(thesis):
     with pytest.raises(ControllerError, match="'zeta'"):
         EKFSettings(process_std={"zeta": 0.1})
     EKFSettings(process_std={"phi": 0.0, "x": 0.5})  # zero and any positive deviation
+    for bad in (-1e-3, math.inf, math.nan, True, "0.1", None):
+        with pytest.raises(ControllerError, match="EKF initial_std = "):
+            EKFSettings(initial_std=bad)
+    assert EKFSettings(initial_std=0).initial_std == 0  # a state known exactly at the start
     with pytest.raises(ControllerError, match="'zeta'"):
         StationEKF(thesis, T, {"phi": 0.1, "zeta": 0.1})
 
@@ -311,6 +315,12 @@ def test_station_keeper_builds_its_filter_and_mpc(thesis, fakes):
     assert StationKeeper(thesis, LIM, SensorConfig(), 0.05).every == 1
     with pytest.raises(ControllerError, match="'pid'"):
         StationKeeper(thesis, LIM, NOISE, 0.01, method="pid")
+
+
+@pytest.mark.parametrize("period", [0.0, -0.01, math.inf, math.nan, "0.01", None])
+def test_station_keeper_needs_a_positive_sample_period(thesis, fakes, period):
+    with pytest.raises(ControllerError, match="sample period = .* must be positive"):
+        StationKeeper(thesis, LIM, NOISE, period)
 
 
 @pytest.mark.parametrize("interval", [0.025, 0.0150001, 1e-14, 0.005])

@@ -52,6 +52,10 @@ class EKFSettings:
     """Initial standard deviation of every state (position starts known: zero)."""
 
     def __post_init__(self) -> None:
+        v0 = self.initial_std
+        if isinstance(v0, bool) or not (isinstance(v0, int | float) and math.isfinite(v0)
+                                        and v0 >= 0):  # fmt: skip
+            raise ControllerError(f"EKF initial_std = {v0!r} must be a number >= 0")
         for k, v in self.process_std.items():
             if k not in NONLINEAR_STATES:
                 raise ControllerError(f"EKF process noise for {k!r}: not one of {NONLINEAR_STATES}")

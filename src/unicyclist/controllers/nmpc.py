@@ -127,11 +127,16 @@ class MPCSettings:
             raise ControllerError(
                 f"MPC rti_iterations = {self.rti_iterations!r} must be a positive integer"
             )
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ControllerError(f"MPC max_iter = {self.max_iter!r} must be a positive integer")
         for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor",
-                  "rti_tolerance"):  # fmt: skip
+                  "rti_tolerance", "tol"):  # fmt: skip
             v = getattr(self, k)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ControllerError(f"MPC {k} = {v!r} must be a positive number")
+        w = self.input_weight
+        if not (isinstance(w, int | float) and math.isfinite(w) and w >= 0):
+            raise ControllerError(f"MPC input_weight = {w!r} must be a number >= 0")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ControllerError(f"MPC substeps = {self.substeps!r} must be a positive integer")
         for k, v in self.state_weights.items():

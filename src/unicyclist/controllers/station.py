@@ -113,7 +113,8 @@ class StationKeeper:
     Raises
     ------
     ControllerError
-        On an unknown method or an interval that is not a multiple of T.
+        On a sample period that is not positive, an unknown method or an interval that is
+        not a multiple of T.
     """
 
     def __init__(
@@ -130,6 +131,9 @@ class StationKeeper:
         ekf: EKFSettings | None = None,
     ) -> None:
         ms = mpc or MPCSettings()
+        if not (isinstance(sample_period, int | float) and math.isfinite(sample_period)
+                and sample_period > 0):  # fmt: skip
+            raise ControllerError(f"sample period = {sample_period!r} s must be positive")
         ratio = ms.interval / sample_period
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ControllerError(
