@@ -231,6 +231,10 @@ def test_bad_inputs_raise_simulation_errors(lat):
         loop.prepare(plant, ctl.zero_controller(["Gamma_w"], T), 1.0)
     with pytest.raises(SimulationError, match="substeps"):
         loop.LoopSettings(substeps=0)
+    for cap in (-1, 2.5, True, "10"):
+        with pytest.raises(SimulationError, match="event_capacity = .* must be an integer >= 0"):
+            loop.LoopSettings(event_capacity=cap)
+    assert loop.LoopSettings(event_capacity=0).event_capacity == 0  # events counted, none kept
     with pytest.raises(SimulationError, match="torque limit"):
         ActuatorConfig(limits={"Gamma_t": -1.0})
 

@@ -68,6 +68,9 @@ class LoopSettings:
             or (self.substeps < 1)
         ):
             raise SimulationError(f"substeps = {self.substeps!r} must be a positive integer")
+        cap = self.event_capacity
+        if isinstance(cap, bool) or not isinstance(cap, int) or cap < 0:
+            raise SimulationError(f"event_capacity = {cap!r} must be an integer >= 0")
         st = self.settle_time
         if isinstance(st, bool) or not isinstance(st, int | float) or not st >= 0:
             raise SimulationError(f"settle_time = {st!r} s must be a number >= 0")
