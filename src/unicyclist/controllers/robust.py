@@ -310,7 +310,7 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
         if j < 3 or j == 5:
             ur -= Kr[j] * x6[j]
     # recovery: entered on a large roll,
-    # left slowly (time constant C_REC_TAU)
+    # left slowly (release factor C_REC_REL per sample, from the design's recovery_release)
     lo, hi = c[C_REC_LO], c[C_REC_HI]
     want = _clip((abs(ph) - lo) / (hi - lo), 0.0, 1.0)
     rec = z[Z_REC]
@@ -427,7 +427,7 @@ class RobustController:
     """The robust riding controller of an :class:`unicyclist.design.auto.AutoDesign`.
 
     ``compensate``: friction compensation on (the default) or off (for comparison).
-    ``observer_poles``: the yaw observer's two continuous-time poles, rad/s.
+    ``observer_bandwidth``: the yaw observer's double continuous-time pole, at minus this, rad/s.
     """
 
     design: AutoDesign
