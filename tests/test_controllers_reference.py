@@ -81,3 +81,20 @@ def test_scheduled_controller_estimates_before_and_after_reset():
     c.reset([0.1, -0.2, 0.3])
     np.testing.assert_array_equal(c.x_pred, [0.1, -0.2, 0.3])
     np.testing.assert_array_equal(c.x_hat, [0.1, -0.2, 0.3])
+
+
+def test_bang_bang_reference_without_a_measured_wheel_speed_looks_up_zero():
+    # chapter 5 gains in a chapter 6 loop: without Omega among the measurements, the
+    # reference reads the schedule at 0 rad/s (its lowest knot here, 0.5 rad/s), as the
+    # compiled step does on a plant whose wheel speed is total; 1 rad/s would be another design
+    sch = S.build_schedule(P, SPEC, lo=0.5, hi=8.0, points=12, check=False)
+    ctrl = BangBangController.scheduled(P, SPEC, sch)
+    refs = [BangBangReference(ctrl) for _ in range(3)]
+    out = [[], [], []]
+    for k in range(40):
+        t = 0.01 * k
+        y = {"phi_dot": 0.02 * np.sin(5 * t), "phi": 0.01, "psi_dot": 0.05 - 0.1 * t, "psi": 0.02}
+        for r, o, extra in zip(refs, out, ({}, {"Omega": 0.0}, {"Omega": 1.0}), strict=True):
+            o.append((r.step(t, dict(y, **extra), 0.3), *r.x_pred))
+    assert out[0] == out[1]
+    assert out[0] != out[2]
