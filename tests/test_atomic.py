@@ -160,13 +160,26 @@ def test_single_file_write_is_old_or_new(tmp_path_factory, old, new, k):
 
 def test_check_target_refuses_a_foreign_folder(tmp_path):
     (tmp_path / "mine.txt").write_text("x")
-    with pytest.raises(OutputError, match="other files"):
+    with pytest.raises(OutputError, match=r"did not write \(mine.txt\).*--force"):
         atomic.check_target(tmp_path)
+    assert atomic.check_target(tmp_path, force=True) == tmp_path
     assert atomic.check_target(tmp_path / "new" / "deeper") == tmp_path / "new" / "deeper"
     with pytest.raises(OutputError, match="not a folder"):
         atomic.check_target(tmp_path / "mine.txt" / "x")
     with pytest.raises(OutputError, match="not a folder"):
         atomic.check_target(tmp_path / "mine.txt")
+
+
+def test_check_target_refuses_a_result_of_another_kind(tmp_path):
+    target = tmp_path / "r"
+    _write_result(target, {"a": b"1"})
+    found = atomic.result_kind(target)
+    assert found is not None
+    assert atomic.check_target(target, kind=found) == target
+    with pytest.raises(OutputError, match=f"holds a {found} result, not a campaign result"):
+        atomic.check_target(target, kind="campaign")
+    assert atomic.check_target(target, kind="campaign", force=True) == target
+    assert atomic.result_kind(tmp_path) is None
 
 
 def test_result_folder_can_be_replaced(tmp_path):

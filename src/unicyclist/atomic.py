@@ -43,6 +43,7 @@ __all__ = [
     "is_result_folder",
     "recover",
     "replacing",
+    "result_kind",
     "staged_folder",
     "write_bytes",
     "write_text",
@@ -132,12 +133,30 @@ def is_result_folder(path: str | Path) -> bool:
     return (Path(path) / MARKER).is_file()
 
 
-def check_target(path: str | Path, what: str = "--out") -> Path:
+def result_kind(path: str | Path) -> str | None:
+    """The kind recorded in a result folder's marker, or None (no marker, unreadable)."""
+    try:
+        kind = json.loads((Path(path) / MARKER).read_text(encoding="utf-8")).get("kind")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return kind if isinstance(kind, str) else None
+
+
+def _listing(folder: Path, most: int = 3) -> str:
+    names = sorted(p.name for p in folder.iterdir())
+    shown = ", ".join(names[:most])
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def check_target(
+    path: str | Path, what: str = "--out", *, kind: str | None = None, force: bool = False
+) -> Path:
     """Check, before any work, that a result folder can be written at ``path``.
 
     The target may be absent (its nearest existing ancestor must be a writable folder),
-    an empty folder, or a folder written before by this package. Returns the absolute
-    path.
+    an empty folder, or a folder written before by this package (of the same ``kind``
+    when one is given). Any other folder is refused, naming what is in it, unless
+    ``force`` is true. Returns the absolute path.
 
     Raises
     ------
@@ -155,11 +174,18 @@ def check_target(path: str | Path, what: str = "--out") -> Path:
             raise OutputError(f"{what} {raw!r} exists and is not a folder")
         if target.is_symlink():
             raise OutputError(f"{what} {raw!r} is a symbolic link; give the folder itself")
-        if any(target.iterdir()) and not is_result_folder(target):
-            raise OutputError(
-                f"{what} {raw!r} is a folder with other files in it (not a unicyclist "
-                "result); give a new or empty folder"
-            )
+        if not force and any(target.iterdir()):
+            if not is_result_folder(target):
+                raise OutputError(
+                    f"{what} {raw!r} holds files this command did not write "
+                    f"({_listing(target)}); give a new or empty folder, or --force"
+                )
+            found = result_kind(target)
+            if kind is not None and found != kind:
+                raise OutputError(
+                    f"{what} {raw!r} holds a {found or 'unknown'} result, not a {kind} "
+                    "result; give a new or empty folder, or --force"
+                )
     anc = target.parent
     while not anc.exists():
         if anc.is_symlink():

@@ -81,11 +81,17 @@ def seed_arg(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def check_out_folder(path: str, option: str = "--out") -> Path:
-    """The absolute result folder after :func:`unicyclist.atomic.check_target`."""
+def check_out_folder(
+    path: str, option: str = "--out", *, kind: str | None = None, force: bool = False
+) -> Path:
+    """The absolute result folder after :func:`unicyclist.atomic.check_target`.
+
+    ``kind`` refuses a result folder of another command; ``force`` (the user's
+    ``--force``) allows replacing a folder this command did not write.
+    """
     from unicyclist.atomic import check_target
 
-    return check_target(path, option)
+    return check_target(path, option, kind=kind, force=force)
 
 
 def check_out_file(path: str, option: str = "--out", *, suffixes: tuple[str, ...] = ()) -> Path:
