@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import sympy as sp
 from sympy.physics import mechanics as me
@@ -186,6 +187,34 @@ def derive(exact: bool = True) -> Equations:
     )
     kane.kanes_equations(bodies, loads)
 
+    Mr, fr, dep = _reduced_dynamics(kane, constraints, q_ind, u_ind, u_dep)
+    return _assemble(
+        DerivedModel(ps, q_ind, u_ind, u_dep, [Gw, Gt, Fy], bodies, constraints, dep, Mr, fr),
+        N, (O, Wo, Fo, To), t0,
+    )
+
+
+class DerivedModel(NamedTuple):
+    """What Kane's method leaves for assembly: symbols, bodies and reduced dynamics."""
+
+    ps: dict[str, sp.Symbol]
+    q_ind: list[Any]
+    u_ind: list[Any]
+    u_dep: list[Any]
+    inputs: list[sp.Symbol]
+    bodies: list[Any]
+    constraints: list[Any]
+    dep: dict[Any, Any]
+    Mr: sp.Matrix
+    fr: sp.Matrix
+
+
+def _reduced_dynamics(
+    kane: Any, constraints: list[Any], q_ind: list[Any], u_ind: list[Any], u_dep: list[Any]
+) -> tuple[sp.Matrix, sp.Matrix, dict[Any, Any]]:
+    """Eliminate the dependent speeds: mass matrix and forcing in the independent rates."""
+    w_O, w_th, w_ph, w_ps, w_et = u_ind
+    u_x, u_y = u_dep
     # dependent speeds from the constraints, and their rates
     sol = sp.solve(constraints, u_dep, dict=True)[0]
     dep = {u_x: sp.simplify(sol[u_x]), u_y: sp.simplify(sol[u_y])}
@@ -220,6 +249,20 @@ def derive(exact: bool = True) -> Equations:
             Mr[i, j] = row[j]
         fr[i] = rhs.subs(dep)
 
+    return Mr, fr, dep
+
+
+def _assemble(m: DerivedModel, N: Any, points: tuple[Any, ...], t0: float) -> Equations:
+    """Plain symbols, energy and kinematics of the reduced model, as :class:`Equations`."""
+    P = sp.Symbol
+    ps, q_ind, u_ind, dep, bodies, constraints = m.ps, m.q_ind, m.u_ind, m.dep, m.bodies, m.constraints
+    theta, phi, psi, eta, chi, x, y = q_ind
+    w_O, w_th, w_ph, w_ps, w_et = u_ind
+    u_x, u_y = m.u_dep
+    O, Wo, Fo, To = points
+    g = ps["g"]
+    Mr, fr = m.Mr, m.fr
+    Gw, Gt, Fy = m.inputs
     # plain symbols for code generation
     plain = {
         theta: P("theta"),
