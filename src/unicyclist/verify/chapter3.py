@@ -3,6 +3,8 @@ beside the computed one, as a pure function of the robot and the design spec."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 
@@ -42,8 +44,18 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
     list of Comparison
     """
     d = design_longitudinal(params, spec.longitudinal)
-    A, B = np.asarray(d.plant.A), np.asarray(d.plant.B).ravel()
     ref = lookup("longitudinal")
+    return [
+        *_plant_rows(d, ref),
+        *_lqr_and_lag_rows(d, ref, spec),
+        *_outer_loop_rows(d, ref),
+        *_kalman_and_full_loop_rows(d, ref),
+    ]
+
+
+def _plant_rows(d: LongitudinalDesign, ref: dict[str, Any]) -> list[Comparison]:
+    """3.2-3.4: the model, its open-loop eigenstructure and transmission zeros."""
+    A, B = np.asarray(d.plant.A), np.asarray(d.plant.B).ravel()
     out: list[Comparison] = []
     m = ref["model"]
     out.append(compare("longitudinal.model.A", "3.2", "A", m["A"], A, m["tol"]))
@@ -77,7 +89,12 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                 len(tz["reduced_order_zeros"]), len(zr), 0.0,
                 note="A non-square system has no transmission zeros in general.")
     )  # fmt: skip
+    return out
 
+
+def _lqr_and_lag_rows(d: LongitudinalDesign, ref: dict[str, Any], spec: DesignSpec) -> list[Comparison]:
+    """3.5-3.6: the LQR, the lag compensator and the uncompensated loop."""
+    out: list[Comparison] = []
     lq = ref["lqr"]
     out.append(compare("longitudinal.lqr.gain", "3.5.2", "LQR gain g_lr", lq["gain"],
                        d.lqr.gain.ravel(), lq["gain_tol"]))  # fmt: skip
@@ -111,7 +128,12 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                        "real pole at k = -0.13", un["real_pole"], float(real.real),
                        un["real_pole_tol"], read_off_plot=True, plot_tolerance=0.2,
                        note=note_plot))  # fmt: skip
+    return out
 
+
+def _outer_loop_rows(d: LongitudinalDesign, ref: dict[str, Any]) -> list[Comparison]:
+    """3.6: the compensated outer loop (poles, margins, sensitivity)."""
+    out: list[Comparison] = []
     olp = ref["outer_loop"]
     out.append(compare_set("longitudinal.outer_loop.closed_loop_poles", "3.6",
                            "closed-loop poles with K0 (no filter)", olp["closed_loop_poles"],
@@ -147,7 +169,12 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                        f"{band[1]:.1f} rad/s. |S| approaches 1 slowly at high frequency, so "
                        "the upper edge depends on how far above 0 dB one reads; compared in "
                        "decades."))  # fmt: skip
+    return out
 
+
+def _kalman_and_full_loop_rows(d: LongitudinalDesign, ref: dict[str, Any]) -> list[Comparison]:
+    """3.7 and 3.9: the Kalman filter and the full LQG loop."""
+    out: list[Comparison] = []
     kf = ref["kalman"]
     out.append(compare("longitudinal.kalman.gain", "3.7", "Kalman gain H_kf", kf["gain"],
                        d.kalman.gain, kf["gain_tol"]))  # fmt: skip
