@@ -3,11 +3,13 @@ the computed one, as a pure function of the robot and the design spec."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 
 from unicyclist import analysis, linear
-from unicyclist.design.lateral import design_lateral
+from unicyclist.design.lateral import LateralDesign, design_lateral
 from unicyclist.design.spec import DesignSpec
 from unicyclist.params import Parameters
 from unicyclist.states import LATERAL_STATES
@@ -84,9 +86,19 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
     """
     ref = lookup("lateral")
     W = float(ref["model"]["wheel_speed"])
-    lspec = spec.lateral
-    d = design_lateral(params, lspec)
+    d = design_lateral(params, spec.lateral)
     lat = linear.lateral(params, W)
+    return [
+        *_plant_rows(lat, W, ref, params, spec),
+        *_transfer_function_rows(lat, ref),
+        *_design_rows(d, ref),
+    ]
+
+
+def _plant_rows(
+    lat: control.StateSpace, W: float, ref: dict[str, Any], params: Parameters, spec: DesignSpec
+) -> list[Comparison]:
+    """4.2-4.4: the model at the design speed, its eigenstructure and controllability."""
     A, B = np.asarray(lat.A), np.asarray(lat.B)
     out: list[Comparison] = []
     m = ref["model"]
@@ -123,7 +135,12 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                        c["rank_without_friction"], demo["rank_without_friction"], 0.0,
                        note=c["note"] + " The naive modal test here says controllable = "
                        f"{demo['naive_modal_says_controllable']}."))  # fmt: skip
+    return out
 
+
+def _transfer_function_rows(lat: control.StateSpace, ref: dict[str, Any]) -> list[Comparison]:
+    """4.6: transfer functions from the turntable torque and the transmission zeros."""
+    out: list[Comparison] = []
     tfr = ref["transfer_functions"]
     tf_of = {o: analysis.siso_tf(lat, "Gamma_t", o, cancel=False)
              for o in ("phi_dot", "phi", "psi_dot", "eta_dot")}  # fmt: skip
@@ -153,7 +170,12 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
     out.append(compare("lateral.transfer_functions.transmission_zeros", "4.6",
                        "transmission zeros Gamma_t -> all states (count)",
                        len(tfr["transmission_zeros"]), len(tz), 0.0))  # fmt: skip
+    return out
 
+
+def _design_rows(d: LateralDesign, ref: dict[str, Any]) -> list[Comparison]:
+    """4.7-4.8: the LQR, the Kalman filter and the heading loop."""
+    out: list[Comparison] = []
     lq = ref["lqr"]
     out.append(compare("lateral.lqr.gain", "4.7.2.1", "LQR gain G_lr", lq["gain"],
                        d.lqr.gain.ravel(), lq["gain_tol"]))  # fmt: skip
