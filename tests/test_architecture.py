@@ -24,6 +24,7 @@ LAYERS: dict[str, int] = {
     "outlock": 1,
     "seeds": 1,
     "memory": 1,
+    "layout": 1,
     "mechanics": 2,
     "linear": 3,
     "analysis": 4,
