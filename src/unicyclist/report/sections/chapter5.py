@@ -506,7 +506,19 @@ def build(ctx: ReportContext) -> Section:
     sec = Section(
         id="chapter5",
         title="Sections 3.12, 4.10 and chapter 5: discrete controller and gain schedule",
-        intro="<p>The digital lateral controller runs at "
+        intro=_intro(T),
+        comparisons=comparisons(ctx.params, ctx.spec, quick=ctx.quick),
+    )
+    sec.blocks.append(_fit_table(fits, lit))
+    sec.blocks.append(_schedule_block(sched))
+    _add_figures(ctx, sec, sched, fits)
+    return sec
+
+
+def _intro(T: float) -> str:
+    """The section's introduction: the discrete design, the filter form, the fit grid."""
+    return (
+        "<p>The digital lateral controller runs at "
         f"{1 / T:g} Hz (T = {T:g} s). Its LQ and Kalman gains are designed on the exact "
         "zero-order-hold plant with the weights of 3.12.2, Q<sub>dt</sub> = Q T, "
         "R<sub>dt</sub> = (R + B'QB T<sup>2</sup>/3) T, and for the filter "
@@ -542,23 +554,31 @@ def build(ctx: ReportContext) -> Section:
         "about 5 rad/s only because their coefficients are rounded to 3-4 digits: a 9th-"
         "order polynomial in Omega multiplies the rounding of c<sub>9</sub> by "
         "Omega<sup>9</sup>. Values are therefore compared at 1-4 rad/s, with the tolerance "
-        "that this rounding allows there, and the coefficients are compared too.</p>",
-        comparisons=comparisons(ctx.params, ctx.spec, quick=ctx.quick),
+        "that this rounding allows there, and the coefficients are compared too.</p>"
     )
+
+
+def _fit_table(fits: dict[str, Any], lit: dict[str, Any]) -> str:
+    """The fitted gain polynomials beside the printed ones, as an HTML table."""
     rows = "".join(
         f"<tr><td>{k}</td><td>{html.escape(str(lookup(f'schedule.{k}')))}</td>"
         f"<td>{np.array2string((fits if k[0] == 'g' else lit)[k].coefficients, precision=4)}"
         f"</td><td>{(fits if k[0] == 'g' else lit)[k].residual_max:.2g}</td></tr>"
         for k in GAINS
     )
-    sec.blocks.append(
+    return (
         "<h3>Fitted gain polynomials beside the printed ones (filter form, grid 1-20 rad/s; "
         "h1..h9 with the thesis-literal noise reading)</h3><table><tr><th>gain</th>"
         "<th>thesis (highest power first)</th><th>fitted</th>"
         f"<th>largest residual on the grid</th></tr>{rows}</table>"
     )
+
+
+def _schedule_block(sched: Any) -> str:
+    """The wide-range spline schedule and its accuracy, as HTML."""
+    acc = sched.accuracy
     worst = sorted(((v, k) for k, v in acc.max_rel_error.items() if k[0] in "gh"), reverse=True)
-    sec.blocks.append(
+    return (
         "<h3>A schedule for the whole range: cubic spline in ln(Omega)</h3>"
         "<p>The roll gains behave like c/Omega (the turntable reaches roll only through "
         "the gyroscopic coupling, proportional to Omega), which no polynomial in Omega "
@@ -577,6 +597,10 @@ def build(ctx: ReportContext) -> Section:
         f"<b>{acc.worst_model_rel_error:.2g}</b> of the matrix's largest element for Phi and "
         "Gamma.</p>"
     )
+
+
+def _add_figures(ctx: ReportContext, sec: Section, sched: Any, fits: dict[str, Any]) -> None:
+    """The section's figures (and the closed-loop readings table) appended to ``sec``."""
     figs = sec.figures
     figs.append(ctx.savefig(_fig_model(ctx), "fig-5.2.2", "Section 5.2.2",
                             "Exact zero-order-hold elements against the thesis's fits."))  # fmt: skip
@@ -659,4 +683,3 @@ def build(ctx: ReportContext) -> Section:
                             "measured wheel speed, or frozen at the design speed, with the "
                             "longitudinal LQG riding the commanded ramp (scenario "
                             "schedule-ramp). " + cap))  # fmt: skip
-    return sec

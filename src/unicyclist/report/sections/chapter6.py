@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from unicyclist.design.bangbang import BangBangSettings, yaw_inertia
+from unicyclist.design.spec import DesignSpec
+from unicyclist.params import Parameters
 from unicyclist.report.build import ReportContext, Section
 from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.results import SimulationResult
@@ -241,7 +243,22 @@ def build(ctx: ReportContext) -> Section:
             "controller does not know in advance (its estimate starts at zero)."
         ),
     )
-    # ---- figure 6.6.1 a-j
+    m = _step_and_contrast(ctx, sec, plant, fr, s)
+    ev = V.evidence(p, spec, quick=quick)
+    _sweep(ctx, sec, ev, s)
+    _limit_cycle(ctx, sec, ev.limit_cycles)
+    sec.blocks.append(_estimator_table(p, spec, s, quick))
+    sec.blocks.append(_implementation_notes(p, spec, s))
+    sec.comparisons.extend(V.comparisons(p, spec, quick=quick, evidence_=ev))
+    sec.blocks.append(_measured_table(p, fr, m))
+    return sec
+
+
+def _step_and_contrast(
+    ctx: ReportContext, sec: Section, plant: str, fr: YawFriction, s: BangBangSettings
+) -> dict[str, Any]:
+    """Figure 6.6.1 and the contrast with the linear loop; returns what they measured."""
+    p, spec, quick = ctx.params, ctx.spec, ctx.quick
     dur = 4.0 if quick else 10.0
     r = SB.run_bang_bang(p, spec, plant=plant, friction=fr, duration=dur)
     sec.figures.append(ctx.savefig(
@@ -272,8 +289,16 @@ def build(ctx: ReportContext) -> Section:
     ))  # fmt: skip
     lin_err = abs(1.0 - float(runs["linear"].state("psi")[-1]))
     bb_err = abs(1.0 - float(runs["bang-bang"].state("psi")[-1]))
-    # ---- sweep
-    ev = V.evidence(p, spec, quick=quick)
+    return {
+        "est": est, "est_noisy": est_noisy, "err_noisy": err_noisy, "noisy_fell": rn.fell,
+        "lin_err": lin_err, "bb_err": bb_err,
+        "lin_torque": float(np.max(np.abs(runs["linear"].torque("Gamma_t")))),
+    }  # fmt: skip
+
+
+def _sweep(ctx: ReportContext, sec: Section, ev: Any, s: BangBangSettings) -> None:
+    """The friction and hold-interval sweep (figure and table) and the batch map."""
+    p, spec, quick = ctx.params, ctx.spec, ctx.quick
     frictions, dtcs, rows = ev.frictions, ev.hold_intervals, ev.sweep
     sec.figures.append(ctx.savefig(
         _fig_sweep(rows, frictions, dtcs), "bang-bang-sweep",
@@ -313,7 +338,10 @@ def build(ctx: ReportContext) -> Section:
         "N m. Right: the linear heading loop's error reaches the whole step once its "
         "torques stay below breakaway.",
     ))  # fmt: skip
-    lc = ev.limit_cycles
+
+
+def _limit_cycle(ctx: ReportContext, sec: Section, lc: Any) -> None:
+    """6.6.1: the predicted limit cycle against the pulse train and the closed loop."""
     sec.figures.append(ctx.savefig(
         _fig_limit_cycle(lc), "bang-bang-limit-cycle",
         "6.6.1: limit cycle predicted from the impulse balance against simulation",
@@ -354,18 +382,21 @@ def build(ctx: ReportContext) -> Section:
             "per-interval cycle."
         ) + "</p>"
     )  # fmt: skip
-    # ---- the estimator: model-subtracted against the thesis's lumped form
+
+
+def _estimator_table(p: Parameters, spec: DesignSpec, s: BangBangSettings, quick: bool) -> str:
+    """The friction estimate with the model's deceleration subtracted against lumped."""
     est_rows = []
     for Fk in [0.01, 0.1, 1.0] if quick else [0.01, 0.03, 0.1, 0.3, 1.0, 3.0]:
         vals = []
         for sub in (True, False):
             rr = SB.run_bang_bang(
-                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, 1.5),
+                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, SB.DEFAULT_STICTION_RATIO),
                 settings=s.with_(subtract_model=sub), duration=6.0, gains="fixed",
             )  # fmt: skip
             vals.append(float(np.mean(rr.estimate("friction_estimate")[rr.time >= 3.0])))
         est_rows.append(f"<tr><td>{Fk:g}</td><td>{vals[0]:.4g}</td><td>{vals[1]:.4g}</td></tr>")
-    sec.blocks.append(
+    return (
         "<h3>Friction estimate: model deceleration subtracted against lumped (6.5)</h3>"
         "<table><tr><th>kinematic friction (N m)</th><th>estimate, model subtracted "
         "(default)</th><th>estimate, lumped as in the thesis</th></tr>"
@@ -376,9 +407,12 @@ def build(ctx: ReportContext) -> Section:
             "friction levels these dominate it."
         ) + "</p>"
     )  # fmt: skip
-    # ---- implementation notes
+
+
+def _implementation_notes(p: Parameters, spec: DesignSpec, s: BangBangSettings) -> str:
+    """Units, signs and the quantisation of the pulse."""
     dead = s.amplitude * s.sample_period / (2 * s.hold_interval)
-    sec.blocks.append(
+    return (
         "<h3>Implementation notes</h3><p>" + html.escape(
             "Units and signs of 6.5: Gamma_c and Gamma_f are motor torques and the friction "
             "estimate is a torque at the contact, so the pulse is stretched by "
@@ -396,21 +430,21 @@ def build(ctx: ReportContext) -> Section:
             "'nearest' and 'ceil' (at least one sample) are available for comparison."
         ) + "</p>"
     )  # fmt: skip
-    # ---- comparisons
-    comps = V.comparisons(p, spec, quick=quick, evidence_=ev)
-    sec.comparisons.extend(comps)
-    sec.blocks.append(
+
+
+def _measured_table(p: Parameters, fr: YawFriction, m: dict[str, Any]) -> str:
+    """What the figures measured, as an HTML table."""
+    return (
         "<h3>Measured</h3><table><tr><th>quantity</th><th>value</th></tr>"
         f"<tr><td>yaw inertia I3 = I3_W + I3_F (kg m^2)</td><td>{yaw_inertia(p):g}</td></tr>"
         f"<tr><td>friction estimate at the end of figure 6.6.1 (N m; true kinematic "
-        f"{fr.kinematic:g})</td><td>{est:.4g}</td></tr>"
+        f"{fr.kinematic:g})</td><td>{m['est']:.4g}</td></tr>"
         f"<tr><td>the same with the chapter 2 sensor noise (seed 11); mean |heading "
-        f"error| over the last seconds (rad)</td><td>{est_noisy:.4g}; {err_noisy:.3g}"
-        f"{' (fell)' if rn.fell else ''}</td></tr>"
-        f"<tr><td>final heading error, linear loop of 4.8.2 (rad)</td><td>{lin_err:.3g}</td></tr>"
-        f"<tr><td>final heading error, bang-bang (rad)</td><td>{bb_err:.3g}</td></tr>"
+        f"error| over the last seconds (rad)</td><td>{m['est_noisy']:.4g}; {m['err_noisy']:.3g}"
+        f"{' (fell)' if m['noisy_fell'] else ''}</td></tr>"
+        f"<tr><td>final heading error, linear loop of 4.8.2 (rad)</td><td>{m['lin_err']:.3g}</td></tr>"
+        f"<tr><td>final heading error, bang-bang (rad)</td><td>{m['bb_err']:.3g}</td></tr>"
         f"<tr><td>largest linear-loop motor torque (N m) against breakaway / n_t</td>"
-        f"<td>{float(np.max(np.abs(runs['linear'].torque('Gamma_t')))):.3g} &lt; "
+        f"<td>{m['lin_torque']:.3g} &lt; "
         f"{fr.stiction / p.n_t:.3g}</td></tr></table>"
     )
-    return sec
