@@ -281,3 +281,18 @@ def test_energy_conserved_random_robots(p, W, E):
     sol = _simulate(FULL, p, large_motion(FULL, W, E), np.zeros(3), T=3.0, n=61)
     En = np.array([FULL.energy(x, p) for x in sol.y.T])
     assert np.abs(En - En[0]).max() / abs(En[0]) < 1e-8
+
+
+def test_source_digest_follows_the_code_not_its_formatting(tmp_path, monkeypatch):
+    """Reformatting a source or editing a comment keeps the generated module current;
+    a change to the code stales it."""
+    from unicyclist.mechanics import codegen
+
+    src = tmp_path / "derive.py"
+    monkeypatch.setattr(codegen, "SOURCES", (src,))
+    src.write_text("def f(a, b):\n    return a + b  # sum\n", encoding="utf-8")
+    first = codegen.source_digest()
+    src.write_text("def f(\n    a,\n    b,\n):\n    # the sum\n    return (a + b)\n", encoding="utf-8")
+    assert codegen.source_digest() == first
+    src.write_text("def f(a, b):\n    return a - b\n", encoding="utf-8")
+    assert codegen.source_digest() != first

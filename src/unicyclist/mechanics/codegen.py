@@ -18,6 +18,7 @@ complex-step derivatives.
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
 import re
 import sys
@@ -41,12 +42,15 @@ names): its digest changes when any of them does."""
 
 
 def source_digest() -> str:
-    """SHA-256 of :data:`SOURCES` (line endings normalised) and of the parameter, state
-    and input names: the generated module records it and :func:`is_current` compares it,
-    so that the staleness check needs neither sympy nor its version to agree."""
+    """SHA-256 of :data:`SOURCES` and of the parameter, state and input names: the
+    generated module records it and :func:`is_current` compares it, so that the staleness
+    check needs neither sympy nor its version to agree.
+
+    A source counts by its syntax tree (``ast.dump``), so reformatting it or editing a
+    comment leaves the digest as it was; any change to the code or a docstring does not."""
     h = hashlib.sha256()
     for path in SOURCES:
-        h.update(path.read_text(encoding="utf-8").replace("\r\n", "\n").encode("utf-8"))
+        h.update(ast.dump(ast.parse(path.read_text(encoding="utf-8"))).encode("utf-8"))
     h.update(repr((tuple(FIELD_NAMES), NONLINEAR_STATES, A12_STATES, INPUTS)).encode("utf-8"))
     return h.hexdigest()
 

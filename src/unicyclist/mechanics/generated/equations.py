@@ -10,7 +10,7 @@ from numba import njit
 from numpy import cos, sin
 
 PARAM_NAMES = ('m_w', 'r_w', 'I1_W', 'I2_W', 'I3_W', 'm_f', 'r_f', 'I1_F', 'I2_F', 'I3_F', 'm_t', 'l_t', 'I1_T', 'I2_T', 'I3_T', 'f_psi', 'n_w', 'n_t', 'g')
-SOURCE_DIGEST = "a0dc2e1fc7d2f7bfda40f25e02fdb4eb48d466be714a50a83189a0ef1c1f04df"
+SOURCE_DIGEST = "58556aa5d6de97e322dbd824ce727193f079b1000088ab6d63e9228691f49724"
 NONLINEAR_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y')
 A12_STATES = ('Omega', 'theta_dot', 'theta', 'phi_dot', 'phi', 'psi_dot', 'psi', 'eta_dot', 'eta', 'chi', 'x', 'y', 'Omega_o', 'eta_dot_o')
 INPUTS = ('Gamma_w', 'Gamma_t', 'F')
