@@ -12,6 +12,9 @@ nav:
   - Bring your own robot: own-robot.md
   - Command line: cli.md
   - Architecture: architecture.md
+  - Tutorials:
+      - Your robot, from parameters to firmware: tutorials/own_robot.py
+      - Identifying a robot from its logs: tutorials/identify_from_logs.py
   - API reference:
       - Parameters and states: api/params.md
       - Models and analysis: api/models.md
@@ -23,6 +26,12 @@ nav:
       - Errors: api/errors.md
 plugins:
   - search
+  - mkdocs-jupyter:
+      # the tutorials are plain-text percent scripts (jupytext), executed at every build
+      include: ["tutorials/*.py"]
+      execute: true
+      allow_errors: false
+      include_source: true
   - mkdocstrings:
       handlers:
         python:
