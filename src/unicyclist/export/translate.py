@@ -39,6 +39,7 @@ import ast
 import inspect
 import io
 import math
+import re
 import textwrap
 import tokenize
 from dataclasses import dataclass, field
@@ -509,8 +510,14 @@ class _FunctionTranslator:
             t = self.types.get(n) or REAL
             body.append(f"    {'uc_real' if t == REAL else 'long'} {_cname(n)};")
         body += [f"    {d}" for d in self.arrays + self.tmp_decls]
+        emitted = "\n".join(self.lines)
         for n, a in self.params.items():
-            if isinstance(a, DynArray | DynScalar) and n not in self.used:
+            # a parameter is used when the emitted body names it: one read only inside a
+            # branch that constants folded away (``if w_max > 0.0 and v * w > 0.0`` with no
+            # top speed) leaves it unused in C although the analysis saw it
+            if isinstance(a, DynArray | DynScalar) and (
+                n not in self.used or not re.search(rf"\b{re.escape(a.expr)}\b", emitted)
+            ):
                 body.append(f"    (void){a.expr};")
         for n in sorted(self.dyn - self.cparams):
             if n not in self.used:
