@@ -90,7 +90,7 @@ LAYOUTS: dict[str, tuple[str, tuple[str, ...]]] = {
             "psi_c",
         ),
     ),
-    "command": ("<2fIBB", ("Gamma_w", "Gamma_t", "status", "safety", "reason")),
+    "command": ("<2fIIBB", ("Gamma_w", "Gamma_t", "status", "ticks", "safety", "reason")),
     "telemetry": (
         "<11I",
         (
