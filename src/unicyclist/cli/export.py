@@ -6,6 +6,10 @@ Writes into ``--out``: ``unicyclist_controller.h``/``.c`` (C99), ``harness.c``,
 folder with ``-std=c99 -Wall -Wextra -Werror -pedantic -O2``, runs the harness on the
 test vectors and prints the largest torque difference (exit 1 if above the tolerance:
 1e-9 N m in double precision).
+
+``--target cortex-m4f`` writes, beside the same files, a Makefile project for a
+Cortex-M4F (:mod:`unicyclist.export.cortex_m4`; float precision unless ``--precision``
+says otherwise) and, where ``arm-none-eabi-gcc`` is installed, builds it.
 """
 
 from __future__ import annotations
@@ -55,9 +59,30 @@ def register(sub: argparse._SubParsersAction) -> None:
         + "; ".join(f"{n}: {riding.get(n).summary}" for n in riding.names()),
     )
     f.add_argument(
-        "--precision", choices=("double", "float"), default="double",
-        help="C type of the reals (default double)",
-    )  # fmt: skip
+        "--target", choices=("portable", "cortex-m4f"), default="portable",
+        help="portable: C99 sources with a host harness (default); cortex-m4f: the same "
+        "plus a Makefile project for a Cortex-M4F (QEMU mps2-an386 port and a template "
+        "for an STM32-class board, the serial protocol, hold-then-cut safety)",
+    )
+    f.add_argument(
+        "--precision", choices=("double", "float"), default=None,
+        help="C type of the reals (default double; float for --target cortex-m4f)",
+    )
+    f.add_argument(
+        "--hold-samples", type=int, default=None, metavar="N",
+        help="cortex-m4f: samples the last safe command is held without a good sensor "
+        "frame before the motors are cut (default 5)",
+    )
+    f.add_argument(
+        "--deadline-ms", type=int, default=None, metavar="MS",
+        help="cortex-m4f: milliseconds without a sensor frame before a sample is held "
+        "(default 100)",
+    )
+    f.add_argument(
+        "--board-sensors", action="store_true",
+        help="cortex-m4f: read the board's own sensors at a fixed-rate tick "
+        "(hal_read_sensors) instead of sensor frames over the link",
+    )
     f.add_argument("--sample-period", type=float, metavar="T", help="s (default: the design's)")
     f.add_argument(
         "--torque-limit", nargs=2, type=float, metavar=("GW", "GT"),
@@ -71,12 +96,42 @@ def register(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     f.add_argument("--no-check", action="store_true", help="do not compile and check")
     f.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    f.add_argument(
+        "--force", action="store_true",
+        help="write into --out even if it holds files this command did not write",
+    )
     f.set_defaults(func=run)
     p.set_defaults(func=_need_what, parser=p)
 
 
 def _need_what(args: argparse.Namespace) -> int:
     raise CommandLineError("name what to export: 'unicyclist export firmware --out DIR'")
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse what would make a silently wrong firmware (before any work)."""
+    import math
+
+    if args.torque_limit:
+        for name, v in zip(("wheel", "turntable"), args.torque_limit, strict=True):
+            if not math.isfinite(v) or v <= 0:
+                raise CommandLineError(
+                    f"--torque-limit: the {name} limit {v:g} N m must be a positive finite "
+                    "number (a motor always has a peak torque; leave --torque-limit out "
+                    "for the motors' own)"
+                )
+    m4 = getattr(args, "target", "portable") == "cortex-m4f"
+    for flag, given in (
+        ("--hold-samples", getattr(args, "hold_samples", None) is not None),
+        ("--deadline-ms", getattr(args, "deadline_ms", None) is not None),
+        ("--board-sensors", bool(getattr(args, "board_sensors", False))),
+    ):
+        if given and not m4:
+            raise CommandLineError(f"{flag} applies only with --target cortex-m4f")
+    if m4 and args.hold_samples is not None and not 0 <= args.hold_samples <= 1000:
+        raise CommandLineError(f"--hold-samples {args.hold_samples}: expected 0 to 1000")
+    if m4 and args.deadline_ms is not None and not 1 <= args.deadline_ms <= 60000:
+        raise CommandLineError(f"--deadline-ms {args.deadline_ms}: expected 1 to 60000")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,10 +141,14 @@ def run(args: argparse.Namespace) -> int:
             ranges[name] = (float(lo), float(hi))
         except ValueError:
             raise CommandLineError(f"--range {name} {lo} {hi}: LO and HI must be numbers") from None
-    out = check_out_folder(args.out)
+    _check_options(args)
+    if args.precision is None:
+        args.precision = "float" if getattr(args, "target", "portable") == "cortex-m4f" else "double"
+    force = bool(getattr(args, "force", False))
+    out = check_out_folder(args.out, kind="firmware", force=force)
     with output_lock(out):
         recover(out)
-        check_out_folder(str(out))
+        check_out_folder(str(out), kind="firmware", force=force)
         return _export(args, out, ranges)
 
 
@@ -116,8 +175,21 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
         ranges=ranges,
         motors=load_motor_limits(path) if path else None,
     )
+    m4 = getattr(args, "target", "portable") == "cortex-m4f"
     with staged_folder(out, "firmware") as stage:  # the folder appears whole, or not at all
-        manifest = write_firmware(fw, stage)
+        if m4:
+            from unicyclist.export import cortex_m4
+
+            manifest = cortex_m4.write_project(
+                fw, stage,
+                hold_samples=args.hold_samples if args.hold_samples is not None
+                else cortex_m4.DEFAULT_HOLD_SAMPLES,
+                deadline_ms=args.deadline_ms if args.deadline_ms is not None
+                else cortex_m4.DEFAULT_DEADLINE_MS,
+                link_sensors=not args.board_sensors,
+            )  # fmt: skip
+        else:
+            manifest = write_firmware(fw, stage)
     report: dict[str, Any] = {
         "controller": fw.controller,
         "precision": fw.precision,
@@ -158,5 +230,22 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
                 status = 1
             arm = cross_compile(args.out)
             report["cortex_m4"] = arm if arm is not None else "skipped: no arm-none-eabi-gcc"
+        if m4:
+            report["firmware"] = _build_m4(args.out)
+    if m4:
+        report["hold_samples"] = manifest["cortex_m4"]["hold_samples"]
+        report["deadline_ms"] = manifest["cortex_m4"]["deadline_ms"]
     print(json.dumps(report, indent=1), file=sys.stdout)
     return status
+
+
+def _build_m4(folder: str) -> Any:
+    """Build the Cortex-M4F project with make (both ports); sizes of the QEMU build."""
+    from unicyclist.export import cortex_m4
+
+    why = cortex_m4.arm_toolchain()
+    if why is not None:
+        return f"skipped: {why}"
+    elf = cortex_m4.build(folder, "mps2_an386")
+    cortex_m4.build(folder, "board_template")
+    return {"elf": str(elf), "sizes": cortex_m4.elf_sizes(elf)}
