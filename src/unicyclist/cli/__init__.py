@@ -23,7 +23,7 @@ __all__ = ["main"]
 # subcommand modules, in the order `unicyclist --help` lists them
 COMMANDS: tuple[str, ...] = (
     "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
-    "identify", "campaign",
+    "identify", "campaign", "hil",
 )  # fmt: skip
 
 
