@@ -7,10 +7,19 @@ the object's code size on the host and, where ``arm-none-eabi-gcc`` exists, for 
 Cortex-M4F (-Os). Targets: a step within 2 us on the host, the state within 1 KiB, code
 within 32 KiB.
 
-    PYTHONPATH=src python benchmarks/firmware.py [--repeat N]
+Where ``arm-none-eabi-gcc`` and ``qemu-system-arm`` exist, each controller is also
+exported as the float Cortex-M4F program (``--target cortex-m4f``), run under QEMU's
+mps2-an386 with instruction counting (``-icount shift=0``: one instruction is one ns of
+virtual time) on a 2 s ``ride`` in the loop, and the instructions of each ``uc_step``
+are reported as ``m4_instructions`` (median, max over the ride). The firmware times its
+step with SysTick on the 25 MHz core clock, so a count is a multiple of 40 instructions
+(the resolution) and includes any SysTick interrupt taken during the step.
 
-Ends with one line of JSON: step_ns, text_bytes, text_bytes_cortex_m4, state_bytes and
-max_abs_torque_diff (the worst controller for each), then per controller.
+    PYTHONPATH=src python benchmarks/firmware.py [--repeat N] [--no-m4]
+
+Ends with one line of JSON: step_ns, text_bytes, text_bytes_cortex_m4, state_bytes,
+max_abs_torque_diff and m4_instructions (the worst controller for each), then per
+controller.
 """
 
 from __future__ import annotations
@@ -114,9 +123,43 @@ def measure(name: str, work: Path, repeat: int) -> dict[str, object]:
     }
 
 
+INSTRUCTIONS_PER_TICK = 40
+"""-icount shift=0 gives 1 ns of virtual time per instruction; SysTick counts at 25 MHz."""
+
+
+def m4_instructions(name: str, work: Path, duration: float = 2.0) -> dict[str, object] | None:
+    """Instructions per ``uc_step`` of the float Cortex-M4F build under QEMU -icount."""
+    from unicyclist.export import cortex_m4
+    from unicyclist.hil.link import Channel, QemuLink, qemu_available
+    from unicyclist.hil.loop import ride
+    from unicyclist.sim import scenarios
+
+    if cortex_m4.arm_toolchain() or qemu_available():
+        return None
+    p, spec = preset("thesis"), thesis_spec()
+    fw = build_firmware(p, spec, name, precision="float", torque_limits=(10.0, 5.0))
+    d = work / f"{name}-m4"
+    cortex_m4.write_project(fw, d)
+    elf = cortex_m4.build(d)
+    sim = scenarios.build(riding.get(name).scenario, p, spec, plant="full",
+                          duration=duration, seed=1, options={"controller": name})  # fmt: skip
+    with QemuLink(elf, icount=0) as q:
+        res, stats = ride(sim, Channel(q), deadline_ms=20000, reply_timeout=30.0)
+    tk = stats.get("step_ticks") or {}
+    return {
+        "median": None if not tk else tk["median"] * INSTRUCTIONS_PER_TICK,
+        "max": None if not tk else tk["max"] * INSTRUCTIONS_PER_TICK,
+        "resolution": INSTRUCTIONS_PER_TICK,
+        "samples": stats["host"]["commands"].get("ok", 0),
+        "ride": "completed" if res.stop_event is None else res.stop_event.kind,
+        "elf_text_bytes": cortex_m4.elf_sizes(elf).get("text"),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=200, help="passes over the test vectors")
+    ap.add_argument("--no-m4", action="store_true", help="skip the QEMU instruction counts")
     args = ap.parse_args()
     if c_compiler() is None:
         print(json.dumps({"skipped": "no C compiler"}))
@@ -125,6 +168,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name in riding.names():
             per[name] = measure(name, Path(tmp), args.repeat)
+            per[name]["m4_instructions"] = (
+                None if args.no_m4 else m4_instructions(name, Path(tmp))
+            )
             print(name, per[name], flush=True)
 
     def worst(key: str) -> object:
@@ -137,8 +183,17 @@ def main() -> None:
         "text_bytes_cortex_m4": worst("text_bytes_cortex_m4"),
         "state_bytes": worst("state_bytes"),
         "max_abs_torque_diff": worst("max_abs_torque_diff"),
+        "m4_instructions": _worst_m4(per),
         "controllers": per,
     }))  # fmt: skip
+
+
+def _worst_m4(per: dict[str, dict[str, object]]) -> dict[str, object] | None:
+    counts = [v["m4_instructions"] for v in per.values() if v.get("m4_instructions")]
+    if not counts:
+        return None
+    return {k: max(c[k] for c in counts if c[k] is not None)  # type: ignore[index]
+            for k in ("median", "max")}  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -154,7 +154,38 @@ def write_project(
         "sha256": {k: hashlib.sha256(v.encode()).hexdigest() for k, v in sorted(texts.items())},
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    readme = (out / "README.md").read_text(encoding="utf-8")
+    (out / "README.md").write_text(readme + _readme_m4(hold_samples, deadline_ms),
+                                   encoding="utf-8")  # fmt: skip
     return manifest
+
+
+def _readme_m4(hold: int, deadline: int) -> str:
+    return f"""
+## The Cortex-M4F program
+
+| file | what |
+|---|---|
+| `Makefile` | `make` (QEMU's mps2-an386), `make PORT=board_template` (a real board) |
+| `uc_main.c` | the main loop: frames in, `uc_step`, frames out; hold, then cut |
+| `uc_protocol.h`, `uc_protocol.c` | the serial protocol v1 (COBS, CRC-16/CCITT-FALSE) |
+| `uc_hal.h` | the hardware interface, with the sign and axis conventions |
+| `port_mps2_an386.c` | the interface on QEMU (CMSDK UART0 link, UART1 log, SysTick) |
+| `port_board_template.c` | the interface for an STM32-class board: fill in its TODOs |
+| `uc_config.h` | sample period, hold limit N = {hold}, deadline {deadline} ms |
+| `startup_cortex_m4.c`, `*.ld` | vector table, reset handler, memory maps |
+
+Without a good sensor frame within {deadline} ms the firmware holds its last command
+(at most {hold} samples), then cuts both motors, logs why and answers every later sensor
+frame with zero torque until a mode frame re-arms it. Ride it in the loop:
+
+    unicyclist hil ride --qemu .          # QEMU started and stopped by the command
+    unicyclist hil ride --port /dev/ttyUSB0
+
+and compare with the same C in process: `unicyclist simulate ride --plant full
+--controller c:.`. The protocol, wiring, signs and the checks before the first
+power-on: `docs/firmware.md` of unicyclist.
+"""
 
 
 def arm_toolchain() -> str | None:

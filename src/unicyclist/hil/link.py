@@ -45,7 +45,9 @@ class QemuLink:
         The program (``build/firmware-mps2_an386.elf``).
     icount : int, optional
         Run with ``-icount shift=icount`` (instruction counting: one instruction is
-        2**icount ns of virtual time), for instruction counts.
+        2**icount ns of virtual time), for instruction counts. The virtual clock
+        still follows real time while the core sleeps (``sleep=on``), so the
+        firmware's deadline keeps its meaning.
     start_timeout : float
         Seconds to wait for QEMU to open its link.
     """
@@ -68,7 +70,7 @@ class QemuLink:
             "-serial", "chardev:link", "-serial", f"file:{self.log_path}",
         ]  # fmt: skip
         if icount is not None:
-            cmd += ["-icount", f"shift={int(icount)},align=off,sleep=off"]
+            cmd += ["-icount", f"shift={int(icount)},align=off,sleep=on"]
         self.command = cmd
         self._proc = subprocess.Popen(
             cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE

@@ -162,7 +162,10 @@ def _bound(sim: Any, host: _Host) -> tuple[Any, Any]:
             "reads; pick a scenario that rides the nonlinear plant with both loops"
         )
     callback = _PROTO(host)
-    fn = _PROTO(ctypes.cast(callback, ctypes.c_void_p).value)
+    address = ctypes.cast(callback, ctypes.c_void_p).value
+    if address is None:  # pragma: no cover - ctypes always gives a callback an address
+        raise ExportError("ctypes gave the HIL callback no address")
+    fn = _PROTO(address)
     a = runtime.adapter_constants(sim.plant.state_names, refs, sim.plant.input_names)
     bound = BoundController(
         name="hil",
