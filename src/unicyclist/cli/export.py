@@ -113,12 +113,13 @@ def _check_options(args: argparse.Namespace) -> None:
     import math
 
     if args.torque_limit:
-        for name, v in zip(("wheel", "turntable"), args.torque_limit, strict=True):
+        names = (("Gamma_w", "wheel"), ("Gamma_t", "turntable"))
+        for (name, motor), v in zip(names, args.torque_limit, strict=True):
             if not math.isfinite(v) or v <= 0:
                 raise CommandLineError(
-                    f"--torque-limit: the {name} limit {v:g} N m must be a positive finite "
-                    "number (a motor always has a peak torque; leave --torque-limit out "
-                    "for the motors' own)"
+                    f"--torque-limit: {name} = {v:g} N m ({motor} motor) must be a positive "
+                    "finite number (a motor always has a peak torque; leave --torque-limit "
+                    "out for the motors' own)"
                 )
     m4 = getattr(args, "target", "portable") == "cortex-m4f"
     for flag, given in (
