@@ -50,6 +50,18 @@ def test_export_builds_both_ports(project, capsys):
     assert 0 < sizes["text"] < 64 * 1024
 
 
+def test_board_mode_builds(project, tmp_path):
+    """--board-sensors: the fixed-rate loop on the board's own sensors compiles too."""
+    d = tmp_path / "board"
+    shutil.copytree(project, d, ignore=shutil.ignore_patterns("build"))
+    cfg = d / "uc_config.h"
+    text = cfg.read_text()
+    assert "#define UC_LINK_SENSORS 1" in text
+    cfg.write_text(text.replace("#define UC_LINK_SENSORS 1", "#define UC_LINK_SENSORS 0"))
+    for port in cortex_m4.PORTS:
+        assert cortex_m4.build(d, port).is_file()
+
+
 def _ride(project, **kw):
     from unicyclist.design.spec import thesis_spec
     from unicyclist.hil.loop import ride
@@ -143,6 +155,11 @@ def test_hil_command_writes_a_result(project, tmp_path, capsys):
     assert stats["firmware"]["dropped"] == 1 and stats["host"]["commands"]["holding"] == 1
     report = json.loads(capsys.readouterr().out)
     assert report["status"] == "completed"
+    assert stats["firmware_robot"] == "same"
+    # unicyclist animate reads it as it reads a simulate result
+    assert main(["animate", str(out), "--out", str(tmp_path / "a.html")]) == 0
+    assert (tmp_path / "a.html").stat().st_size > 1000
+    capsys.readouterr()
     # not a firmware project
     assert main(["hil", "ride", "--qemu", str(tmp_path), "--out", str(tmp_path / "x")]) == 2
     assert "not a firmware project" in capsys.readouterr().err

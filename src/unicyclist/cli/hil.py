@@ -142,6 +142,15 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
                              reply_timeout=args.timeout)  # fmt: skip
         stats["firmware_uart_log"] = link.log()
     stats["link"] = f"qemu:{args.qemu}" if args.qemu else f"serial:{args.port}"
+    if args.qemu:
+        from unicyclist.export.cortex_m4 import read_project
+
+        exported = read_project(args.qemu).get("robot", {}).get("parameters")
+        same = exported == json.loads(json.dumps(sim.metadata.get("parameters")))
+        stats["firmware_robot"] = "same" if same else "differs"
+        if not same:
+            print("unicyclist: note: the firmware was exported for other robot parameters "
+                  "than the plant of this ride", file=sys.stderr)  # fmt: skip
     from unicyclist.report.scenario_figures import plot_scenario
 
     fig = plot_scenario(sc, {"full": result})

@@ -91,10 +91,10 @@ def config_header(fw: Any, *, hold_samples: int, deadline_ms: int, link_sensors:
    own sensors (hal_read_sensors) at a fixed-rate tick, commands over the link */
 #define UC_LINK_SENSORS {1 if link_sensors else 0}
 /* motor torque limits, N m (the controller clips at them; read-only parameters 5, 6) */
-#define UC_TORQUE_LIMIT_W {gw:.9g}
-#define UC_TORQUE_LIMIT_T {gt:.9g}
+#define UC_TORQUE_LIMIT_W {gw:.9e}
+#define UC_TORQUE_LIMIT_T {gt:.9e}
 /* the commanded wheel speed before the host sends one (board mode), rad/s */
-#define UC_DEFAULT_OMEGA_C {W:.9g}f
+#define UC_DEFAULT_OMEGA_C {W:.9e}f
 
 #endif /* UC_CONFIG_H */
 """
