@@ -17,6 +17,7 @@ import pytest
 from unicyclist.cli import main
 from unicyclist.export import cortex_m4
 from unicyclist.export.compiled import c_compiler
+from unicyclist.export.riding import names as riding_names
 from unicyclist.hil import protocol as P
 from unicyclist.hil.link import Channel, QemuLink, qemu_available
 
@@ -141,6 +142,16 @@ def test_silent_host_is_held_then_cut(project):
             ch.request("param_write", 0, "param_value", index=4, value=2.0)
         with pytest.raises(Exception, match="refused"):
             ch.request("param_write", 0, "param_value", index=1, value=0.5)
+        # a stale frame (seq not newer than the last accepted) is counted, not used
+        ch.request("param_write", 0, "param_value", index=3, value=5000.0)
+        ch.request("mode", 100, "telemetry", mode=1)
+        ch.send("sensor", 100, **sensor)
+        assert ch.expect("command", 100)["safety"] == 0
+        ch.send("sensor", 100, **sensor)
+        ch.send("sensor", 101, **sensor)
+        assert ch.expect("command", 101)["safety"] == 0
+        tel = ch.request("telemetry_request", 0, "telemetry")
+        assert (tel["stale"], tel["accepted"]) == (1, 5)
         assert "waiting for a mode frame" in q.log()
 
 
@@ -178,3 +189,34 @@ def test_qemu_missing_program_is_refused(tmp_path):
     with pytest.raises(Exception, match="no firmware program"):
         QemuLink(tmp_path / "missing.elf")
     assert shutil.which("qemu-system-arm")
+
+
+OTHERS = [n for n in riding_names() if n != "robust"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", OTHERS)
+def test_every_riding_controller_rides_under_qemu(name, tmp_path):
+    """The other riding controllers of the export, built for the Cortex-M4F: the HIL
+    ride under QEMU equals the in-process ride of the same float C."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.export.compiled import with_c_controller
+    from unicyclist.export.generate import build_firmware
+    from unicyclist.hil.loop import ride
+    from unicyclist.params import preset
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.loop import simulate
+
+    p, spec = preset("thesis"), thesis_spec()
+    fw = build_firmware(p, spec, name, precision="float")
+    d = tmp_path / name
+    cortex_m4.write_project(fw, d, vectors=False)
+    elf = cortex_m4.build(d)
+    sim = scenarios.build("ride", p, spec, plant="full", duration=0.6, seed=1,
+                          options={"controller": name})  # fmt: skip
+    with QemuLink(elf) as q:
+        res, stats = ride(sim, Channel(q), deadline_ms=5000)
+    ref = simulate(with_c_controller(sim, f"c:{d}"))
+    assert [e.to_dict() for e in res.events] == [e.to_dict() for e in ref.events]
+    assert np.max(np.abs(res.state("psi") - ref.state("psi"))) <= 1e-6
+    assert stats["host"]["commands"] == {"ok": res.states.shape[0]}

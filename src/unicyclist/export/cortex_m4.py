@@ -107,6 +107,7 @@ def write_project(
     hold_samples: int = DEFAULT_HOLD_SAMPLES,
     deadline_ms: int = DEFAULT_DEADLINE_MS,
     link_sensors: bool = True,
+    vectors: bool = True,
 ) -> dict[str, Any]:
     """Write the Cortex-M4F project of ``fw`` into ``out``.
 
@@ -123,6 +124,8 @@ def write_project(
         Milliseconds without a sensor frame before a sample is held (1 to 60000).
     link_sensors : bool
         Measurements in sensor frames (QEMU, hardware in the loop), or the board's own.
+    vectors : bool
+        Write the portable export's test vectors (a closed-loop run of the Python step).
 
     Returns
     -------
@@ -135,7 +138,7 @@ def write_project(
     hold_samples = _check_int("hold samples", hold_samples, 0, 1000)
     deadline_ms = _check_int("deadline", deadline_ms, 1, 60000)
     out = Path(out)
-    manifest = write_firmware(fw, out)
+    manifest = write_firmware(fw, out, vectors=vectors)
     texts = {n: template_text(n) for n in TEMPLATE_FILES}
     texts["uc_config.h"] = config_header(
         fw, hold_samples=hold_samples, deadline_ms=deadline_ms, link_sensors=link_sensors
