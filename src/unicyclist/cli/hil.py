@@ -97,6 +97,9 @@ def _simulation(args: argparse.Namespace) -> Any:
         sensors = sensor_preset(args.sensors, params)
     sim = scenarios.build(sc.name, params, spec, plant="full", duration=args.duration,
                           seed=args.seed, sensors=sensors)  # fmt: skip
+    from unicyclist.hil.loop import check_references
+
+    check_references(sim)  # before the emulator or the board is started
     return sc, sim
 
 

@@ -33,7 +33,7 @@ from unicyclist.errors import ExportError
 from unicyclist.export import runtime
 from unicyclist.hil import protocol as P
 
-__all__ = ["FAULTS", "HilStats", "ride"]
+__all__ = ["FAULTS", "HilStats", "check_references", "ride"]
 
 FAULTS = ("corrupt", "drop", "future")
 FUTURE_JUMP = 100000
@@ -151,9 +151,8 @@ def _hil_step(fn: Any) -> Any:
     return step
 
 
-def _bound(sim: Any, host: _Host) -> tuple[Any, Any]:
-    from unicyclist.controllers.interface import BoundController
-
+def check_references(sim: Any) -> tuple[str, ...]:
+    """The references of ``sim``, which must include the firmware's two commands."""
     refs = tuple(sim.controller.reference_names)
     missing = [n for n in runtime.COMMANDS if n not in refs]
     if missing:
@@ -161,6 +160,13 @@ def _bound(sim: Any, host: _Host) -> tuple[Any, Any]:
             f"the scenario gives no {', '.join(missing)} reference, which the firmware "
             "reads; pick a scenario that rides the nonlinear plant with both loops"
         )
+    return refs
+
+
+def _bound(sim: Any, host: _Host) -> tuple[Any, Any]:
+    from unicyclist.controllers.interface import BoundController
+
+    refs = check_references(sim)
     callback = _PROTO(host)
     address = ctypes.cast(callback, ctypes.c_void_p).value
     if address is None:  # pragma: no cover - ctypes always gives a callback an address
