@@ -164,8 +164,10 @@ def test_hil_command_writes_a_result(project, tmp_path, capsys):
         assert (out / name).is_file(), name
     stats = json.loads((out / "hil.json").read_text())
     assert stats["firmware"]["dropped"] == 1 and stats["host"]["commands"]["holding"] == 1
-    report = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
     assert report["status"] == "completed"
+    assert "link anomalies: firmware dropped 1; firmware missed 1; firmware held 1" in captured.err
     assert stats["firmware_robot"] == "same"
     # unicyclist animate reads it as it reads a simulate result
     assert main(["animate", str(out), "--out", str(tmp_path / "a.html")]) == 0

@@ -177,6 +177,9 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
         "files": [str(out / n) for n in names],
     }, indent=1), file=sys.stdout)  # fmt: skip
     code = 0
+    line = anomalies(stats)
+    if line:
+        print(f"unicyclist: link anomalies: {line}", file=sys.stderr)
     if host["no_answer"]:
         print(f"unicyclist: the firmware did not answer sample {host['first_no_answer_sample']} "
               f"within {stats['reply_timeout_s']:g} s; the rest of the ride ran with zero "
@@ -188,3 +191,25 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
         print(fall_message(stop, sim.settings), file=sys.stderr)
         code = 1
     return code
+
+
+def anomalies(stats: dict[str, Any]) -> str:
+    """One line naming every nonzero anomaly counter of a ride (empty: none)."""
+    fw = stats.get("firmware") or {}
+    names = ("crc_errors", "malformed", "dropped", "future", "stale", "missed", "held", "cuts")
+    parts = [
+        f"firmware {k.replace('_', ' ')} {fw[k]}"
+        for k in names
+        if isinstance(fw.get(k), int) and fw[k]
+    ]
+    if "error" in fw:
+        parts.append(f"no telemetry ({fw['error']})")
+    link = stats.get("host_link") or {}
+    for k in ("crc_errors", "malformed", "unexpected"):
+        if link.get(k):
+            parts.append(f"host {k.replace('_', ' ')} {link[k]}")
+    if stats["host"]["no_answer"]:
+        parts.append(f"host unanswered samples {stats['host']['no_answer']}")
+    if stats.get("firmware_log"):
+        parts.append("firmware log: " + " | ".join(stats["firmware_log"]))
+    return "; ".join(parts)
