@@ -11,6 +11,7 @@ nav:
   - Getting started: index.md
   - Bring your own robot: own-robot.md
   - Command line: cli.md
+  - Firmware on a board: firmware.md
   - Architecture: architecture.md
   - Tutorials:
       - Your robot, from parameters to firmware: tutorials/own_robot.py

@@ -33,6 +33,7 @@ LAYERS: dict[str, int] = {
     "sim": 7,
     "studies": 8,
     "export": 8,
+    "hil": 8,
     "verify": 9,
     "report": 10,
     "animation": 10,
