@@ -98,9 +98,7 @@ def test_unknown_scenario_and_plant():
 def test_cli_list(capsys):
     assert main(["simulate", "--list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    from unicyclist.cli.simulate_station import NAMES
-
-    assert len(lines) == len(scenarios.names()) + len(NAMES)  # + the station scenarios
+    assert len(lines) == len(scenarios.names())  # the station scenarios are registered too
     assert lines[0].startswith("fig-3.5.2.2 ")
     assert lines[-1].startswith("stop-and-hold ")
 
@@ -124,7 +122,9 @@ def test_cli_writes_figures_and_data(tmp_path, capsys):
 
 
 def test_cli_errors(capsys, tmp_path):
-    assert main(["simulate", "nope", "--out", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit) as exc:  # refused while parsing
+        main(["simulate", "nope", "--out", str(tmp_path)])
+    assert exc.value.code == 2
     assert "unknown scenario" in capsys.readouterr().err
     assert main(["simulate", "ride-turn", "--plant", "linear"]) == 2
     assert main(["simulate", "heading-stick-slip", "--friction", "0.5",

@@ -296,7 +296,8 @@ def test_simulate_station_keeping_command(tmp_path):
     again = json.loads((tmp_path / "again" / "outcome.json").read_text())
     assert again["max_drift"] == first["max_drift"]
     p = _cli("station-keeping", "--plant", "linear", cwd=tmp_path)
-    assert p.returncode == 2 and "full plant only" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "plants full, not 'linear'" in p.stderr
+    assert "Traceback" not in p.stderr
     p = _cli("stop-and-hold", "--design", "x.toml", cwd=tmp_path)
     assert p.returncode == 2 and "--design does not apply" in p.stderr
 

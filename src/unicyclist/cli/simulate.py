@@ -1,23 +1,35 @@
 """``unicyclist simulate``: run a named scenario and write figures and data.
 
+Every scenario, the station-keeping MPC's included, runs on one track: the registry
+(:mod:`unicyclist.sim.scenarios.registry`) declares how its loop runs, which of the common
+settings it takes and its own options; this command builds one sub-parser per scenario
+from those declarations (``unicyclist simulate SCENARIO --help`` lists the common options
+it takes and its own, with units and defaults), refuses by name an option the scenario
+does not take, resolves the robot's friction and motors in one place
+(:func:`_robot_conditions`) and writes every result the same way.
+
 Writes into ``--out`` (default ``sim-SCENARIO``): ``SCENARIO.png`` (on a nonlinear plant
 with the linear plant's response beside it where the scenario compares them),
 ``data.csv`` (a ``time`` column and one per quantity: true states, estimates, applied
 torques, and the sensor readings ``*_meas`` with the configured noise, resolution and
 seed, the log ``unicyclist identify`` reads), ``data.nc`` (the same with the
-parameters, design, scenario and settings as attributes) and ``events.json``.
+parameters, design, scenario and settings as attributes), ``events.json`` and, for a
+scenario that judges its run (station keeping), ``outcome.json``.
 
 The folder is built beside its place and swapped in whole when the run is done
 (:mod:`unicyclist.atomic`), under a lock that keeps a second run out
-(:mod:`unicyclist.outlock`). Every setting, option and the output folder are checked
-before the simulation starts. The seed of the sensor noise is drawn when not given and
-recorded, so ``--rerun DIR`` repeats a run byte for byte. A run that falls writes its
-files, says ``FELL: ...`` on standard error and exits with status 1.
+(:mod:`unicyclist.outlock`); a folder this command did not write is refused unless
+``--force``. Every setting, option, the memory the run needs and the output folder are
+checked before the simulation starts. The seed of the sensor noise is drawn when not
+given and recorded, so ``--rerun DIR`` repeats a run byte for byte. A run that falls (or
+fails its scenario's verdict) writes its files, says ``FELL: ...`` (``FAILED: ...``) on
+standard error and exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import math
 import sys
@@ -39,6 +51,103 @@ from unicyclist.seeds import resolve_seed
 
 __all__ = ["fall_message", "register", "run"]
 
+KIND = "simulate"
+"""The result kind of this command's folders (:func:`unicyclist.atomic.check_target`)."""
+
+_FLAGS = ("--list", "--force", "-h", "--help")
+"""The options that take no value (every other takes exactly one)."""
+_TOP = ("--list", "--rerun", "--out", "--force", "-h", "--help")
+"""The options of ``simulate`` itself (without a scenario)."""
+
+
+# ---------------------------------------------------------------- the parsers
+
+
+def _simulate_parser(base: type) -> type:
+    """``simulate``'s parser: the scenario name first, whatever precedes it; without a
+    scenario, only the command's own options."""
+
+    class SimulateParser(base):
+        def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+            words = list(sys.argv[1:] if args is None else args)
+            return super().parse_known_args(self._scenario_first(words), namespace)
+
+        def _scenario_first(self, words: list[str]) -> list[str]:
+            from unicyclist.sim import scenarios
+
+            i = 0
+            while i < len(words):
+                w = words[i]
+                if w == "--":
+                    break
+                if w.startswith("-"):
+                    i += 1 if ("=" in w or _top_flag(w) in _FLAGS) else 2
+                    continue
+                try:
+                    scenarios.get(w)
+                except SimulationError as exc:
+                    self.error(str(exc))
+                return [w, *words[:i], *words[i + 1 :]]
+            for w in words:
+                if w.startswith("-") and _top_flag(w) not in _TOP:
+                    flag = w.split("=", 1)[0]
+                    if "--rerun" in (_top_flag(v) for v in words):
+                        self.error(f"--rerun repeats the recorded settings; {flag} cannot be "
+                                   "given with it")  # fmt: skip
+                    self.error(f"{flag} is an option of a scenario: name the scenario "
+                               f"('unicyclist simulate SCENARIO {flag} ...')")  # fmt: skip
+            return words
+
+    return SimulateParser
+
+
+def _top_flag(word: str) -> str:
+    """A top-level option by its spelling or a unique abbreviation (else the word)."""
+    flag = word.split("=", 1)[0]
+    if flag in _TOP:
+        return flag
+    found = [f for f in _TOP if f.startswith(flag)] if flag.startswith("--") and flag != "--" else []
+    return found[0] if len(found) == 1 else flag
+
+
+def _scenario_parser(base: type) -> type:
+    """A scenario's parser: an option it does not take is refused by name."""
+
+    class ScenarioParser(base):
+        scenario: Any = None
+
+        def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+            ns, extras = super().parse_known_args(args, namespace)
+            if extras and self.scenario is not None:
+                self.error(_refusal(self.scenario, extras))
+            return ns, extras
+
+    return ScenarioParser
+
+
+def _refusal(sc: Any, extras: list[str]) -> str:
+    """Why the words ``extras`` are not options of scenario ``sc``."""
+    from unicyclist.sim import scenarios
+
+    flag = next((e.split("=", 1)[0] for e in extras if e.startswith("-")), None)
+    if flag is None:
+        return f"unexpected argument {extras[0]!r} after scenario {sc.name!r}"
+    if flag in ("--rerun", "--list"):
+        return (f"{flag} takes no scenario ('unicyclist simulate {flag}"
+                f"{' DIR' if flag == '--rerun' else ''}')")  # fmt: skip
+    common = {"--" + n.replace("_", "-") for n in scenarios.COMMON_SETTINGS}
+    if flag in common:
+        return f"{flag} does not apply to scenario {sc.name!r}"
+    owners = [n for n in scenarios.names()
+              if any(o.flag == flag for o in scenarios.get(n).options)]  # fmt: skip
+    if owners:
+        shown = ", ".join(owners[:6]) + (", ..." if len(owners) > 6 else "")
+        return f"{flag} does not apply to scenario {sc.name!r} (it is an option of {shown})"
+    own = [o.flag for o in sc.options] + sorted(common)
+    close = difflib.get_close_matches(flag, own, n=1)
+    hint = f" (did you mean {close[0]}?)" if close else ""
+    return f"scenario {sc.name!r} has no option {flag}{hint}"
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     from unicyclist.sim import scenarios
@@ -46,118 +155,179 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "simulate",
         help="run a simulation scenario (thesis time responses and more)",
-        description="Run a named scenario through the sampled-data simulator and write "
-        "PNG figures, data.csv, data.nc and events.json. 'unicyclist simulate --list' "
-        "lists the scenarios.",
+        description="Run a named scenario and write PNG figures, data.csv, data.nc and "
+        "events.json. 'unicyclist simulate SCENARIO --help' shows the options a scenario "
+        "takes; 'unicyclist simulate --list' lists the scenarios one per line.",
     )
-    p.add_argument("scenario", nargs="?", metavar="SCENARIO", help="scenario name")
+    base = type(p)
+    p.__class__ = _simulate_parser(base)
     p.add_argument("--list", action="store_true", help="list the scenarios, one per line")
-    add_params_option(p)
-    p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
-    p.add_argument(
-        "--plant",
-        choices=("linear", "thesis", "full"),
-        help="plant: linear (as the thesis), thesis (A.12, nonlinear in yaw rate) or full "
-        "(fully nonlinear); default: the scenario's",
-    )
-    p.add_argument("--duration", type=positive_arg, metavar="S", help="simulated time, s")
-    p.add_argument(
-        "--seed",
-        type=seed_arg,
-        metavar="N",
-        help="seed of the sensor noise, 0 <= N < 2**63 (default: drawn, printed and "
-        "recorded, so that the run can be repeated)",
-    )
-    p.add_argument(
-        "--sensors",
-        choices=("ideal", "thesis"),
-        default="ideal",
-        help="sensor model: ideal, or the chapter 2 noise levels (default: ideal)",
-    )
-    p.add_argument(
-        "--friction",
-        type=nonnegative_arg,
-        metavar="NM",
-        help="kinematic (Coulomb) yaw friction at the contact, N m (default: the [friction] "
-        "table of --params, else the scenario's)",
-    )
-    p.add_argument(
-        "--stiction-ratio",
-        type=finite_arg,
-        default=None,
-        metavar="R",
-        help="stiction / kinematic friction of --friction, >= 1 (default 1.5, as 6.6 assumes)",
-    )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        help="output folder (default: sim-SCENARIO); replaced whole when the run succeeds",
-    )
     p.add_argument(
         "--rerun",
         metavar="FILE",
         help="repeat the run recorded in a result's data.nc (or its folder) exactly",
     )
-    p.add_argument(
-        "--controller",
-        metavar="NAME|c:DIR",
-        help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist export firmware') "
-        "instead of the scenario's Python controller; NAME: the scenario's controller "
-        "(ride: fixed, scheduled, bangbang, lqg, ...)",
+    _add_output(p, None)
+    scn = p.add_subparsers(
+        dest="scenario",
+        metavar="SCENARIO",
+        parser_class=_scenario_parser(base),
+        title="scenarios",
+        description="'unicyclist simulate SCENARIO --help' shows a scenario's options",
     )
-    seen: set[str] = {"controller"}  # scenario option 'controller' goes through --controller
     for name in scenarios.names():
-        for opt in scenarios.get(name).options:
-            if opt.name in seen:
-                continue
-            seen.add(opt.name)
-            p.add_argument(
-                "--" + opt.name.replace("_", "-"),
-                dest=f"opt_{opt.name}",
-                metavar=opt.name.upper(),
-                type=finite_arg if opt.type is float else opt.type,
-                default=None,
-                help=opt.help + f" (default {opt.default})",
-            )
-    p.set_defaults(func=run)
+        sc = scenarios.get(name)
+        sp = scn.add_parser(name, help=sc.summary, description=f"{sc.title}: {sc.summary}.")
+        sp.scenario = sc
+        _add_common(sp, sc)
+        _add_output(sp, argparse.SUPPRESS)
+        own = [o for o in sc.options if o.name != "controller"]  # given as --controller
+        if own:
+            g = sp.add_argument_group(f"options of {name}")
+            for opt in own:
+                g.add_argument(opt.flag, dest=f"opt_{opt.name}", default=None, **_option_kw(opt))
+    p.set_defaults(func=run, scenario=None)
 
 
-def _scenario_options(args: argparse.Namespace, sc: Any, all_options: list[Any]) -> dict[str, Any]:
-    """The scenario options given; one that this scenario does not take is an error."""
-    own = {o.name for o in sc.options}
-    options: dict[str, Any] = {}
-    for opt in all_options:
-        v = getattr(args, f"opt_{opt.name}", None)
-        if v is None:
-            continue
-        flag = "--" + opt.name.replace("_", "-")
-        if opt.name not in own:
-            takes = _option_owners(opt.name)
-            raise CommandLineError(
-                f"{flag} does not apply to scenario {sc.name!r} (it is an option of "
-                f"{', '.join(takes)})"
-            )
-        if isinstance(v, float) and not math.isfinite(v):
-            raise CommandLineError(f"{flag} = {v!r} must be a finite number")
-        options[opt.name] = v
-    return options
+def _add_output(p: argparse.ArgumentParser, default: Any) -> None:
+    """``--out`` and ``--force``; ``default`` SUPPRESS on a scenario's parser, so that
+    they keep what the command's own parser read when the scenario's does not see them."""
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default=default,
+        help="output folder (default: sim-SCENARIO); replaced whole when the run is done",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        default=False if default is None else default,
+        help="replace --out even if it holds files this command did not write",
+    )
 
 
-def _option_owners(name: str) -> list[str]:
-    from unicyclist.sim import scenarios
+def _option_kw(opt: Any) -> dict[str, Any]:
+    """``add_argument`` keywords of a scenario's own option."""
+    text = opt.help
+    head, sep, rest = text.partition(": ")
+    if sep and " " not in head:  # "ride: initial roll, deg" -> "initial roll, deg"
+        text = rest
+    kw: dict[str, Any] = {"metavar": opt.name.upper()}
+    if opt.type is float:
+        kw["type"] = finite_arg
+    elif opt.type is int:
+        kw["type"] = int
+    if opt.choices:
+        kw["choices"] = opt.choices
+        kw.pop("metavar")
+    shown = "" if opt.default is None else f" (default: {opt.default:g})" \
+        if isinstance(opt.default, float) else f" (default: {opt.default})"  # fmt: skip
+    kw["help"] = (text + shown).replace("%", "%%")
+    return kw
 
-    return [n for n in scenarios.names() if any(o.name == name for o in scenarios.get(n).options)]
+
+def _add_common(sp: argparse.ArgumentParser, sc: Any) -> None:
+    """The common settings scenario ``sc`` takes (:attr:`Scenario.takes`)."""
+    takes = set(sc.takes)
+    if "params" in takes:
+        add_params_option(sp)
+    if "design" in takes:
+        sp.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
+    if "plant" in takes:
+        sp.add_argument(
+            "--plant",
+            choices=("linear", "thesis", "full"),
+            help="plant: linear (as the thesis), thesis (A.12, nonlinear in yaw rate) or full "
+            f"(fully nonlinear); this scenario: {', '.join(sc.plants)} (default: "
+            f"{sc.default_plant})",
+        )
+    if "duration" in takes:
+        sp.add_argument("--duration", type=positive_arg, metavar="S",
+                        help=f"simulated time, s (default: {sc.duration:g})")  # fmt: skip
+    if "seed" in takes:
+        sp.add_argument("--seed", type=seed_arg, metavar="N",
+                        help="seed of the sensor noise, 0 <= N < 2**63 (default: drawn, "
+                        "printed and recorded, so that the run can be repeated)")  # fmt: skip
+    if "sensors" in takes:
+        sp.add_argument("--sensors", choices=("ideal", "thesis"), default=None,
+                        help="sensor model: ideal, or the chapter 2 noise levels (default: "
+                        f"{sc.default_sensors})")  # fmt: skip
+    if "friction" in takes:
+        sp.add_argument("--friction", type=nonnegative_arg, metavar="NM",
+                        help="kinematic (Coulomb) yaw friction at the contact, N m (default: "
+                        "the [friction] table of --params, else the scenario's)")  # fmt: skip
+    if "stiction_ratio" in takes:
+        sp.add_argument("--stiction-ratio", type=finite_arg, default=None, metavar="R",
+                        help="stiction / kinematic friction of --friction, >= 1 (default: "
+                        "1.5, as 6.6 assumes)")  # fmt: skip
+    if "controller" in takes:
+        own = next((o for o in sc.options if o.name == "controller"), None)
+        extra = f"; NAME: {own.help.partition(': ')[2]} (default: {own.default})" if own else ""
+        sp.add_argument("--controller", metavar="c:DIR" + ("|NAME" if own else ""),
+                        help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist "
+                        "export firmware') instead of the scenario's Python controller"
+                        + extra)  # fmt: skip
 
 
-def _all_options() -> list[Any]:
-    from unicyclist.sim import scenarios
+# ---------------------------------------------------------------- the settings
 
-    seen: dict[str, Any] = {}
-    for name in scenarios.names():
-        for opt in scenarios.get(name).options:
-            if opt.name != "controller":  # given as --controller
-                seen.setdefault(opt.name, opt)
-    return list(seen.values())
+
+def _scenario_options(args: argparse.Namespace, sc: Any) -> dict[str, Any]:
+    """The scenario's own options given on the command line."""
+    return {
+        o.name: getattr(args, f"opt_{o.name}")
+        for o in sc.options
+        if getattr(args, f"opt_{o.name}", None) is not None
+    }
+
+
+def _robot_conditions(args: argparse.Namespace, params: Any) -> tuple[Any, Any]:
+    """The one place that resolves the contact friction and the robot's motors.
+
+    Friction: ``--friction`` (with ``--stiction-ratio``), else the ``[friction]`` table
+    of ``--params``, else None (the scenario's own). Motors: the ``[motors]`` table of
+    ``--params`` (the default scaled from the thesis robot's when it has none), else None
+    (the scenario's own).
+    """
+    friction_nm = getattr(args, "friction", None)
+    ratio = getattr(args, "stiction_ratio", None)
+    path = getattr(args, "params", None)
+    if ratio is not None and friction_nm is None:
+        raise CommandLineError(
+            "--stiction-ratio applies only with --friction (the scenario's own friction, "
+            "if any, has its own ratio)"
+        )
+    friction = motors = None
+    if friction_nm is not None:
+        from unicyclist.sim.friction import YawFriction
+        from unicyclist.sim.scenarios.bangbang import DEFAULT_STICTION_RATIO
+
+        friction = YawFriction.from_ratio(friction_nm, DEFAULT_STICTION_RATIO if ratio is None
+                                          else ratio)  # fmt: skip
+    if path:
+        from unicyclist.params import load_friction, load_motor_limits, motor_limits
+
+        table = load_friction(path)  # an identified robot's [friction] levels
+        if table is not None and friction is None:
+            from unicyclist.sim.friction import YawFriction
+
+            friction = YawFriction(**table)
+        motors = motor_limits(params, load_motor_limits(path))
+    return friction, motors
+
+
+def _sensors(args: argparse.Namespace, params: Any) -> Any:
+    """``--sensors`` as given (None when not given: the scenario's own)."""
+    name = getattr(args, "sensors", None)
+    if name is None:
+        return None
+    if name == "ideal":
+        from unicyclist.sim.sensors import SensorConfig
+
+        return SensorConfig()
+    from unicyclist.sim.sensors import sensor_preset
+
+    return sensor_preset(name, params)
 
 
 def _from_args(args: argparse.Namespace) -> dict[str, Any]:
@@ -165,79 +335,63 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
     from unicyclist.sim import scenarios
 
     if not args.scenario:
-        raise CommandLineError("name a scenario, or use --list to see them")
+        raise CommandLineError(
+            "name a scenario ('unicyclist simulate --help' lists them), or --rerun DIR"
+        )
     sc = scenarios.get(args.scenario)
-    kind = args.plant or sc.default_plant
+    kind = getattr(args, "plant", None) or sc.default_plant
     if kind not in sc.plants:
         raise CommandLineError(
             f"scenario {sc.name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
         )
-    if args.stiction_ratio is not None and args.friction is None:
-        raise CommandLineError(
-            "--stiction-ratio applies only with --friction (the scenario's own friction, "
-            "if any, has its own ratio)"
-        )
-    friction = None
-    if args.friction is not None:
-        from unicyclist.sim.friction import YawFriction
-
-        ratio = 1.5 if args.stiction_ratio is None else args.stiction_ratio
-        friction = YawFriction.from_ratio(args.friction, ratio)
-    elif getattr(args, "params", None):
-        from unicyclist.params import load_friction
-
-        table = load_friction(args.params)  # an identified robot's [friction] levels
-        if table is not None:
-            from unicyclist.sim.friction import YawFriction
-
-            friction = YawFriction(**table)
-    options = _scenario_options(args, sc, _all_options())
-    duration = args.duration
     params = params_from(args)
     spec = spec_from(args)
-    _check_history_memory(duration, spec.sample_period)
-    sensors = None
-    if args.sensors != "ideal":
-        from unicyclist.sim.sensors import sensor_preset
-
-        sensors = sensor_preset(args.sensors, params)
-    seed = resolve_seed(args.seed)
-    firmware = args.controller if args.controller and args.controller.startswith("c:") else None
-    if args.controller and not firmware:
+    duration = getattr(args, "duration", None)
+    _check_history_memory(sc, duration, spec.sample_period)
+    friction, motors = _robot_conditions(args, params)
+    options = _scenario_options(args, sc)
+    if sc.check is not None:
+        sc.check(sc.duration if duration is None else duration, options)
+    controller = getattr(args, "controller", None)
+    firmware = controller if controller and controller.startswith("c:") else None
+    if controller and not firmware:
         if not any(o.name == "controller" for o in sc.options):
             raise CommandLineError(
-                f"--controller {args.controller!r}: scenario {sc.name!r} has no choice of "
+                f"--controller {controller!r}: scenario {sc.name!r} has no choice of "
                 "controller (use c:DIR for compiled firmware)"
             )
-        options["controller"] = args.controller
+        options["controller"] = controller
     if firmware:
         from unicyclist.export.compiled import load_controller
 
         load_controller(firmware)  # a firmware folder that loads, checked first
+    inputs = [(f, getattr(args, a, None)) for f, a in (("--params", "params"), ("--design", "design"))]
     return {
         "name": sc.name,
         "params": params,
         "spec": spec,
-        "friction_given": args.friction is not None,
+        "friction_given": getattr(args, "friction", None) is not None,
         "controller": firmware,
+        "inputs": [*inputs, ("--controller", firmware[2:] if firmware else None)],
         "kw": {
             "plant": kind,
             "duration": duration,
-            "seed": seed,
+            "seed": resolve_seed(getattr(args, "seed", None)),
             "friction": friction,
-            "sensors": sensors,
+            "sensors": _sensors(args, params),
             "options": options,
+            "motors": motors,
         },
     }
 
 
-def _check_history_memory(duration: float | None, sample_period: float) -> None:
+def _check_history_memory(sc: Any, duration: float | None, sample_period: float) -> None:
     """Refuse a duration whose history would not fit in memory (before any design)."""
-    if duration is None:
-        return
     from unicyclist.memory import check_history_memory
 
-    check_history_memory(round(duration / sample_period) + 2, 10, what=f"--duration {duration:g} s")
+    T = sc.duration if duration is None else duration
+    what = f"--duration {T:g} s" if duration is not None else f"{sc.name} ({T:g} s)"
+    check_history_memory(round(T / sample_period) + 2, sc.history_columns, what=what)
 
 
 def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
@@ -245,31 +399,6 @@ def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
     from unicyclist.sim import scenarios
     from unicyclist.sim.results import load_netcdf
 
-    given = [
-        flag
-        for flag, v in (
-            ("SCENARIO", args.scenario),
-            ("--params", args.params),
-            ("--design", args.design),
-            ("--plant", args.plant),
-            ("--duration", args.duration),
-            ("--seed", args.seed),
-            ("--friction", args.friction),
-            ("--stiction-ratio", args.stiction_ratio),
-            ("--sensors", None if args.sensors == "ideal" else args.sensors),
-            ("--controller", args.controller),
-        )
-        if v is not None
-    ]
-    given += [
-        "--" + o.name.replace("_", "-")
-        for o in _all_options()
-        if getattr(args, f"opt_{o.name}", None) is not None
-    ]
-    if given:
-        raise CommandLineError(
-            f"--rerun repeats the recorded settings; {given[0]} cannot be given with it"
-        )
     path = Path(args.rerun)
     if path.is_dir():
         path = path / "data.nc"
@@ -285,41 +414,56 @@ def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
         ) from None
     try:
         name, params, spec, kw = scenarios.recorded_arguments(meta)
+        scenarios.get(name)
     except UnicyclistError as exc:
         raise CommandLineError(f"{path}: {exc}") from None
-    return {"name": name, "params": params, "spec": spec, "kw": kw}
+    return {"name": name, "params": params, "spec": spec, "kw": kw,
+            "inputs": [("--rerun", str(path))]}  # fmt: skip
+
+
+def _check_inputs_outside(out: Path, inputs: list[tuple[str, Any]]) -> None:
+    """No input of the run lies inside the folder the run replaces."""
+    for flag, value in inputs:
+        if not value:
+            continue
+        src = Path(value).resolve()
+        if src == out or out in src.parents:
+            raise CommandLineError(
+                f"--out {str(out)!r} holds the input {flag} {value!r}, which the result "
+                "would replace; give another folder"
+            )
+
+
+# ---------------------------------------------------------------- the run
 
 
 def run(args: argparse.Namespace) -> int:
-    from unicyclist.cli import simulate_station
     from unicyclist.sim import scenarios
 
     if args.list:
+        if args.scenario or args.rerun:
+            raise CommandLineError("--list takes no scenario and no --rerun")
         for name in scenarios.names():
             sc = scenarios.get(name)
-            plants = "/".join(sc.plants)
-            print(f"{name}  [{plants}]  {sc.summary}")
-        for name, line in simulate_station.SUMMARIES.items():
-            print(f"{name}  [full]  {line}")
+            print(f"{name}  [{'/'.join(sc.plants)}]  {sc.summary}")
         return 0
-    if not args.rerun and args.scenario in simulate_station.NAMES:
-        return simulate_station.run_station(args)
     setup = _from_recording(args) if args.rerun else _from_args(args)
-    if setup["name"] in simulate_station.NAMES:
-        return simulate_station.run_station(args, recorded=setup)
     sc = scenarios.get(setup["name"])
-    out = check_out_folder(args.out or f"sim-{sc.name}")
+    out = check_out_folder(args.out or f"sim-{sc.name}", kind=KIND, force=args.force)
+    _check_inputs_outside(out, setup["inputs"])
     with output_lock(out):
         recover(out)
-        check_out_folder(str(out))
+        check_out_folder(str(out), kind=KIND, force=args.force)
         return _simulate(sc, setup, out)
 
 
-def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
+def _engine_runs(sc: Any, setup: dict[str, Any]) -> tuple[dict[str, Any], Any]:
+    """The runs of an ``engine`` scenario (with the linear plant's beside, where it
+    compares them) and its loop settings."""
     from unicyclist.sim import scenarios
+    from unicyclist.sim.loop import simulate
 
     params, spec, kw = setup["params"], setup["spec"], setup["kw"]
-    announce_compilation()
     sim = scenarios.build(sc.name, params, spec, **kw)
     if setup.get("friction_given") and (
         sim.plant.index("psi_dot") < 0 or sim.plant.input_index("F") < 0
@@ -328,26 +472,50 @@ def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
             f"--friction does not apply to scenario {sc.name!r}: its plant ({sim.plant.kind}) "
             "has no yaw motion for the contact friction to act on"
         )
-    from unicyclist.sim.loop import simulate
-
     controller = setup.get("controller")
     if controller:
         from unicyclist.export.compiled import with_c_controller
 
         sim = with_c_controller(sim, controller)
-    result = simulate(sim)
     kind = kw["plant"]
-    runs = {kind: result}
-    if controller:
-        pass  # the firmware rides the nonlinear plant only
-    elif kind != "linear" and sc.compare_linear and "linear" in sc.plants:
-        runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}), **runs}
+    runs = {kind: simulate(sim)}
+    # the firmware rides the nonlinear plant only
+    if not controller and kind != "linear" and sc.compare_linear and "linear" in sc.plants:
+        runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}),
+                **runs}  # fmt: skip
+    return runs, sim.settings
 
-    from unicyclist.report.scenario_figures import plot_scenario
 
-    fig = plot_scenario(sc, runs)
+def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
+    from unicyclist.sim import scenarios
+
+    kw = setup["kw"]
+    kind = kw["plant"] or sc.default_plant
+    announce_compilation()
+    duration = sc.duration if kw["duration"] is None else kw["duration"]
+    line = sc.notice(duration) if sc.notice else None
+    if line:
+        print(line, file=sys.stderr)
+    if sc.loop == "engine":
+        runs, settings = _engine_runs(sc, setup)
+        result = runs[kind]
+    else:
+        from unicyclist.sim.loop import LoopSettings
+
+        result = scenarios.run(sc.name, setup["params"], setup["spec"], **kw)
+        runs, settings = {kind: result}, LoopSettings.from_dict(result.metadata["settings"])
+    if sc.figure is not None:
+        fig = sc.figure(sc, runs)
+    else:
+        from unicyclist.report.scenario_figures import plot_scenario
+
+        fig = plot_scenario(sc, runs)
+    fields, failure = sc.verdict(result) if sc.verdict else ({}, None)
     names = [f"{sc.name}.png", "data.csv", "data.nc", "events.json"]
-    with staged_folder(out, "simulate") as stage:
+    outcome = result.metadata.get("outcome")
+    if outcome is not None:
+        names.append("outcome.json")
+    with staged_folder(out, KIND) as stage:
         fig.savefig(stage / names[0], dpi=110, bbox_inches="tight")
         import matplotlib.pyplot as plt
 
@@ -355,26 +523,35 @@ def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
         result.to_csv(stage / "data.csv")
         result.to_netcdf(stage / "data.nc")
         result.write_events(stage / "events.json")
+        if outcome is not None:
+            text = json.dumps(_json_ready(outcome), indent=1, allow_nan=False)
+            (Path(stage) / "outcome.json").write_text(text, encoding="utf-8")
     stop = result.stop_event
     status = "completed" if stop is None else f"stopped: {stop.kind} at t = {stop.time:.3f} s"
-    print(
-        json.dumps(
-            {
-                "scenario": sc.name,
-                "plant": kind,
-                "seed": kw["seed"],
-                "status": status,
-                "events": len(result.events),
-                "files": [str(out / n) for n in names],
-            },
-            indent=1,
-        ),
-        file=sys.stdout,
-    )
+    summary = {"scenario": sc.name, "plant": kind, "seed": kw["seed"], "status": status,
+               "events": len(result.events), **fields,
+               "files": [str(out / n) for n in names]}  # fmt: skip
+    print(json.dumps(_json_ready(summary), indent=1, allow_nan=False), file=sys.stdout)
     if stop is not None:
-        print(fall_message(stop, sim.settings), file=sys.stderr)
+        print(fall_message(stop, settings), file=sys.stderr)
+        return 1
+    if failure:
+        print(failure, file=sys.stderr)
         return 1
     return 0
+
+
+def _json_ready(obj: Any) -> Any:
+    """Plain JSON values: numpy scalars as Python ones, a non-finite number as null."""
+    if isinstance(obj, dict):
+        return {str(k): _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_ready(v) for v in obj]
+    if hasattr(obj, "item") and callable(obj.item):  # a numpy scalar
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def fall_message(stop: Any, settings: Any) -> str:

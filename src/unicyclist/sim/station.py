@@ -43,6 +43,7 @@ from unicyclist.sim.results import Event, SimulationResult
 from unicyclist.sim.sensors import SensorConfig
 
 __all__ = [
+    "HISTORY_COLUMNS",
     "LAGGED_STATES",
     "PythonController",
     "StationRun",
@@ -56,6 +57,10 @@ LAGGED_STATES: tuple[str, ...] = (*NONLINEAR_STATES, "Gamma_w_applied", "Gamma_t
 """States of :func:`lagged_full_plant`: the full model's, then the applied motor torques."""
 
 _NX = len(NONLINEAR_STATES)
+
+HISTORY_COLUMNS = 48
+"""Floats a run keeps per sample (states, measurements, commands, applied torques, the
+controller's estimates, and the result built from them), for the memory check."""
 
 
 @nb.cfunc(engine.RHS_SIG, cache=True)
@@ -249,8 +254,15 @@ def run_python_loop(
     Raises
     ------
     SimulationError
-        If ``x0`` has the wrong shape or is not finite.
+        If ``x0`` has the wrong shape or is not finite, the duration is not a positive
+        number, or its history would not fit in memory
+        (:func:`unicyclist.memory.check_history_memory`).
     """
+    from unicyclist.memory import check_history_memory
+
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        shown = f"{float(duration):g}" if isinstance(duration, int | float) else repr(duration)
+        raise SimulationError(f"duration = {shown} s must be a positive number")
     x0 = np.asarray(x0, float)
     if x0.shape != (_NX,) or not np.all(np.isfinite(x0)):
         raise SimulationError(f"initial state must be {_NX} finite values {NONLINEAR_STATES}")
@@ -259,6 +271,7 @@ def run_python_loop(
     plant = lagged_full_plant(params, act)
     st = settings or LoopSettings()
     T = st.sample_period
+    check_history_memory(round(duration / T) + 1, HISTORY_COLUMNS, what=f"a run of {duration:g} s")
     # the lags live in the plant: the engine applies only the limits
     sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), T), T, friction=friction,
                   actuators=ActuatorConfig(limits=dict(act.limits)), settings=st)  # fmt: skip
@@ -313,7 +326,7 @@ def run_python_loop(
             events.append(f"{engine.EVENT_NAMES[int(buf[7][i])]}@{t + buf[6][i]:.3f}")
         x = Xr[rows - 1].copy()
         if summary[0] != 0 or (stop is not None and stop(t + T, x[:_NX])):
-            fell = summary[0] != 0
+            fell = bool(summary[0] != 0)
             k_end = k + 1
             break
     k = k_end

@@ -11,11 +11,11 @@ reruns one; each family is one module that registers its scenarios when imported
 * :mod:`~unicyclist.sim.scenarios.robust`: ``robust-ride``, the robust controller of an
   automatic design;
 * :mod:`~unicyclist.sim.scenarios.excite`: ``excite``, a ride that excites the modes for
-  identification.
-
-:mod:`~unicyclist.sim.scenarios.station` (station keeping at rest and stop-and-hold with
-the nonlinear MPC) runs through the sample-by-sample loop of :mod:`unicyclist.sim.station`
-rather than the registry, and is imported only where it is used.
+  identification;
+* :mod:`~unicyclist.sim.scenarios.hold`: ``station-keeping`` and ``stop-and-hold``, the
+  nonlinear MPC at rest; their loop runs in Python (``loop="python"``), sample by sample
+  through :mod:`unicyclist.sim.station`, as :mod:`~unicyclist.sim.scenarios.station`
+  implements (imported only when one runs).
 
 Typical use::
 
@@ -32,10 +32,13 @@ from unicyclist.sim.scenarios import thesis
 from unicyclist.sim.scenarios import bangbang, schedule_ramp
 from unicyclist.sim.scenarios import ride, robust
 from unicyclist.sim.scenarios import excite
+from unicyclist.sim.scenarios import hold
 
 # isort: on
 from unicyclist.sim.scenarios.registry import (
+    COMMON_SETTINGS,
     DEG,
+    LOOPS,
     SCENARIOS,
     Option,
     Scenario,
@@ -50,7 +53,9 @@ from unicyclist.sim.scenarios.registry import (
 )
 
 __all__ = [
+    "COMMON_SETTINGS",
     "DEG",
+    "LOOPS",
     "SCENARIOS",
     "Option",
     "Scenario",
@@ -59,6 +64,7 @@ __all__ = [
     "build",
     "excite",
     "get",
+    "hold",
     "names",
     "recorded_arguments",
     "register",

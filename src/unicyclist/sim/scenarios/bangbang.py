@@ -208,10 +208,12 @@ register(
             Option("hold_interval", float, 0.05, "fig-6.6.1: hold interval Delta t_c, s"),
             Option("amplitude", float, 1.0, "fig-6.6.1: pulse amplitude Gamma_f, motor N m"),
             Option("heading_step", float, 1.0, "fig-6.6.1: heading step, rad"),
-            Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed"),
+            Option("gains", str, "scheduled", "fig-6.6.1: lateral gains, scheduled or fixed",
+                   choices=("scheduled", "fixed")),
             Option(
                 "mode", str, "thesis",
                 "fig-6.6.1: pulses of fixed amplitude (thesis) or amplitude modulated (settle)",
+                choices=("thesis", "settle"),
             ),
         ),
         compare_linear=False,

@@ -5,8 +5,11 @@ design spec and a plant kind (``linear`` as the thesis simulated, ``thesis`` for
 A.12 model nonlinear in yaw rate, ``full`` for the fully nonlinear model), and says which
 quantities its figure shows. Each family of scenarios is a module of this package that
 calls :func:`register` when imported; :mod:`unicyclist.sim.scenarios` imports every family
-explicitly. A scenario may declare its own command-line options (:class:`Option`), which
-``unicyclist simulate`` adds to its parser.
+explicitly. A scenario declares how its loop runs (:attr:`Scenario.loop`: the compiled
+engine, or sample by sample in Python for a controller that runs in Python, such as the
+station-keeping MPC), which of the common settings it takes (:data:`COMMON_SETTINGS`) and
+its own options (:class:`Option`); ``unicyclist simulate SCENARIO`` builds its parser
+from these declarations.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ if TYPE_CHECKING:
     from unicyclist.design.lateral import LateralDesign
     from unicyclist.design.longitudinal import LongitudinalDesign
     from unicyclist.design.spec import DesignSpec
+    from unicyclist.params import MotorLimits
     from unicyclist.sim.actuators import ActuatorConfig
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.loop import LoopSettings, Simulation
@@ -33,6 +37,8 @@ if TYPE_CHECKING:
     from unicyclist.sim.sensors import SensorConfig
 
 __all__ = [
+    "COMMON_SETTINGS",
+    "LOOPS",
     "PLANT_KINDS",
     "SCENARIOS",
     "Option",
@@ -48,6 +54,19 @@ __all__ = [
 
 DEG = math.pi / 180.0
 
+COMMON_SETTINGS: tuple[str, ...] = (
+    "params", "design", "plant", "duration", "seed", "sensors", "friction",
+    "stiction_ratio", "controller",
+)  # fmt: skip
+"""The settings every scenario may take (``--params``, ``--design``, ...); a scenario
+lists in :attr:`Scenario.takes` those it does."""
+
+LOOPS: tuple[str, ...] = ("engine", "python")
+"""How a scenario's loop runs: ``engine``, :attr:`Scenario.build` gives a
+:class:`~unicyclist.sim.loop.Simulation` that the compiled engine runs; ``python``,
+:attr:`Scenario.execute` steps the plant sample by sample from Python
+(:mod:`unicyclist.sim.station`), for controllers that cannot run compiled."""
+
 
 @dataclass(frozen=True)
 class Option:
@@ -58,6 +77,14 @@ class Option:
     type: type
     default: Any
     help: str
+    """What it sets, with its unit after a comma (``"hold interval, s"``)."""
+    choices: tuple[str, ...] = ()
+    """The values a text option accepts (empty: any)."""
+
+    @property
+    def flag(self) -> str:
+        """The command-line spelling, ``--hold-interval``."""
+        return "--" + self.name.replace("_", "-")
 
 
 @dataclass
@@ -75,6 +102,10 @@ class ScenarioContext:
     actuators: ActuatorConfig | None = None
     settings: LoopSettings | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    motors: MotorLimits | None = None
+    """The robot's own motors (a parameter file's ``[motors]`` table, or the default
+    scaled from the thesis robot's), where the robot came from a file; None: the
+    scenario's own. Only scenarios that model motor limits from the robot read it."""
 
     def option(self, name: str, default: Any = None) -> Any:
         """A scenario option's value.
@@ -134,6 +165,43 @@ class Scenario:
     options: tuple[Option, ...] = ()
     compare_linear: bool = True
     """Whether figures on a nonlinear plant show the linear plant's response beside."""
+    loop: str = "engine"
+    """One of :data:`LOOPS`."""
+    execute: Callable[[ScenarioContext], SimulationResult] | None = field(
+        default=None, repr=False
+    )
+    """For ``loop="python"``: runs the scenario and returns its result, its metadata
+    recording what :func:`recorded_arguments` needs to run it again."""
+    takes: tuple[str, ...] = COMMON_SETTINGS
+    """The :data:`COMMON_SETTINGS` this scenario takes; any other is refused by name."""
+    default_sensors: str = "ideal"
+    """The sensor model when none is given (``ideal`` or a preset name), for ``--help``."""
+    history_columns: int = 10
+    """Floats kept per sample instant (the memory check before a long run)."""
+    figure: Callable[[Scenario, dict[str, SimulationResult]], Any] | None = field(
+        default=None, repr=False
+    )
+    """Draws the result figure (default
+    :func:`unicyclist.report.scenario_figures.plot_scenario`)."""
+    verdict: Callable[[SimulationResult], tuple[dict[str, Any], str | None]] | None = field(
+        default=None, repr=False
+    )
+    """A run's measures for the printed summary and, when it failed without falling, one
+    line saying how (``FAILED: ...``)."""
+    notice: Callable[[float], str | None] | None = field(default=None, repr=False)
+    """A line said before a run of the given duration (s), e.g. that a model compiles."""
+    check: Callable[[float, dict[str, Any]], None] | None = field(default=None, repr=False)
+    """Checks the duration (s) and the options given, before any work (raises
+    :class:`SimulationError`)."""
+
+    def __post_init__(self) -> None:
+        if self.loop not in LOOPS:
+            raise SimulationError(f"scenario {self.name!r}: loop {self.loop!r} is not one of {LOOPS}")
+        if self.loop == "python" and self.execute is None:
+            raise SimulationError(f"scenario {self.name!r} runs in Python but has no execute")
+        unknown = set(self.takes) - set(COMMON_SETTINGS)
+        if unknown:
+            raise SimulationError(f"scenario {self.name!r} takes unknown settings {sorted(unknown)}")
 
 
 SCENARIOS: dict[str, Scenario] = {}
@@ -201,8 +269,9 @@ def run(
     actuators: ActuatorConfig | None = None,
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
+    motors: MotorLimits | None = None,
 ) -> SimulationResult:
-    """Build and run a scenario; the result's metadata records everything used.
+    """Build and run a scenario in its loop; the result's metadata records everything used.
 
     Parameters
     ----------
@@ -221,26 +290,31 @@ def run(
     friction : YawFriction, optional
         Coulomb yaw friction (default the scenario's).
     sensors : SensorConfig, optional
-        Sensor model.
+        Sensor model (default the scenario's).
     actuators : ActuatorConfig, optional
         Motor limits and lags.
     settings : LoopSettings, optional
         Loop settings.
     options : dict, optional
         Scenario-specific options by name.
+    motors : MotorLimits, optional
+        The robot's own motors (:attr:`ScenarioContext.motors`).
 
     Returns
     -------
     SimulationResult
     """
+    sc, ctx = _context(name, params, spec, dict(
+        plant=plant, duration=duration, seed=seed, friction=friction, sensors=sensors,
+        actuators=actuators, settings=settings, options=options, motors=motors,
+    ))  # fmt: skip
+    if sc.execute is not None and sc.loop == "python":
+        result = sc.execute(ctx)
+        result.metadata.update(_recorded(sc, ctx))
+        return result
     from unicyclist.sim.loop import simulate
 
-    return simulate(
-        build(
-            name, params, spec, plant=plant, duration=duration, seed=seed, friction=friction,
-            sensors=sensors, actuators=actuators, settings=settings, options=options,
-        )
-    )  # fmt: skip
+    return simulate(_built(sc, ctx))
 
 
 def rerun(metadata: dict[str, Any]) -> SimulationResult:
@@ -328,34 +402,68 @@ def build(
     actuators: ActuatorConfig | None = None,
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
+    motors: MotorLimits | None = None,
 ) -> Simulation:
-    """The :class:`Simulation` of a scenario, not yet run."""
+    """The :class:`Simulation` of an ``engine`` scenario, not yet run.
+
+    Raises
+    ------
+    SimulationError
+        On an unknown scenario or plant, or a scenario whose loop runs in Python (it has
+        no compiled simulation: :func:`run` runs it).
+    """
+    sc, ctx = _context(name, params, spec, dict(
+        plant=plant, duration=duration, seed=seed, friction=friction, sensors=sensors,
+        actuators=actuators, settings=settings, options=options, motors=motors,
+    ))  # fmt: skip
+    if sc.loop != "engine":
+        raise SimulationError(
+            f"scenario {name!r} runs sample by sample in Python (its controller cannot run "
+            "in the compiled engine); run it with run()"
+        )
+    return _built(sc, ctx)
+
+
+def _context(
+    name: str, params: Parameters, spec: DesignSpec, kw: dict[str, Any]
+) -> tuple[Scenario, ScenarioContext]:
+    """The scenario and the context its builder receives (options with their defaults)."""
     sc = get(name)
-    kind = plant or sc.default_plant
+    kind = kw["plant"] or sc.default_plant
     if kind not in sc.plants:
         raise SimulationError(
             f"scenario {name!r} runs on the plants {', '.join(sc.plants)}, not {kind!r}"
         )
     opts = {o.name: o.default for o in sc.options}
-    opts.update(options or {})
+    opts.update(kw["options"] or {})
+    duration = kw["duration"]
     ctx = ScenarioContext(
         params=params,
         spec=spec,
         plant=kind,
         duration=float(duration if duration is not None else sc.duration),
-        seed=seed,
-        friction=friction,
-        sensors=sensors,
-        actuators=actuators,
-        settings=settings,
+        seed=kw["seed"],
+        friction=kw["friction"],
+        sensors=kw["sensors"],
+        actuators=kw["actuators"],
+        settings=kw["settings"],
         options=opts,
+        motors=kw["motors"],
     )
+    return sc, ctx
+
+
+def _recorded(sc: Scenario, ctx: ScenarioContext) -> dict[str, Any]:
+    """What every result records of its scenario, robot and design."""
+    return {
+        "scenario": {"name": sc.name, "title": sc.title, "plant": ctx.plant,
+                     "options": ctx.options},
+        "parameters": ctx.params.to_dict(),
+        "design_spec": ctx.spec.to_dict(),
+    }  # fmt: skip
+
+
+def _built(sc: Scenario, ctx: ScenarioContext) -> Simulation:
     sim = sc.build(ctx)
-    sim.metadata.update(
-        {
-            "scenario": {"name": sc.name, "title": sc.title, "plant": kind, "options": opts},
-            "parameters": params.to_dict(),
-            "design_spec": spec.to_dict(),
-        }
-    )
+    sim.metadata.update(_recorded(sc, ctx))
     return sim

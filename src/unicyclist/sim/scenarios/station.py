@@ -45,16 +45,23 @@ from unicyclist.sim.sensors import SensorConfig, sensor_preset
 from unicyclist.sim.station import StationRun, run_python_loop
 
 __all__ = [
+    "COMPILE_FROM",
     "STATION_PRESETS",
     "STATION_SCENARIOS",
     "StationOutcome",
     "StationSetup",
+    "compile_choice",
+    "check_options",
+    "compile_notice",
+    "execute",
     "plot_station_run",
+    "result_figure",
     "run_station_scenario",
     "station_figure",
     "station_keeping",
     "station_setup",
     "stop_and_hold",
+    "verdict",
 ]
 
 STATION_PRESETS: dict[str, dict[str, float]] = {
@@ -165,16 +172,19 @@ class StationOutcome:
     """Fraction of samples with a motor command at its limit."""
 
     def to_dict(self) -> dict[str, Any]:
+        """The verdict and measures as plain Python values (JSON writes them as they are;
+        a measure that could not be taken, such as the solve times of a run that fell at
+        once, is NaN)."""
         return {
-            "success": self.success,
-            "fell": self.fell,
-            "hold_time": self.hold_time,
-            "max_drift": self.max_drift,
-            "solve_ms_median": self.solve_ms_median,
-            "solve_ms_p95": self.solve_ms_p95,
-            "cold_starts": self.cold_starts,
-            "max_position_error": self.max_position_error,
-            "saturated_fraction": self.saturated_fraction,
+            "success": bool(self.success),
+            "fell": bool(self.fell),
+            "hold_time": float(self.hold_time),
+            "max_drift": float(self.max_drift),
+            "solve_ms_median": float(self.solve_ms_median),
+            "solve_ms_p95": float(self.solve_ms_p95),
+            "cold_starts": int(self.cold_starts),
+            "max_position_error": float(self.max_position_error),
+            "saturated_fraction": float(self.saturated_fraction),
         }
 
 
@@ -246,8 +256,8 @@ def station_keeping(
     return StationOutcome(
         max_position_error=err,
         saturated_fraction=sat,
-        success=(not run.fell) and drift <= radius,
-        fell=run.fell,
+        success=bool((not run.fell) and drift <= radius),
+        fell=bool(run.fell),
         hold_time=run.t_end,
         max_drift=drift,
         solve_ms_median=med,
@@ -301,8 +311,8 @@ def stop_and_hold(
     return StationOutcome(
         max_position_error=err,
         saturated_fraction=sat,
-        success=final_ok and drift <= radius,
-        fell=run.fell,
+        success=bool(final_ok and drift <= radius),
+        fell=bool(run.fell),
         hold_time=run.t_end,
         max_drift=drift,
         solve_ms_median=med,
@@ -327,10 +337,15 @@ def plot_station_run(outcome: StationOutcome, path: Any, title: str) -> None:
 def station_figure(outcome: StationOutcome, title: str) -> Any:
     """Four panels of one run: pitch and roll, wheel and yaw rates, motor commands, and the
     contact point's path on the ground (a matplotlib figure)."""
+    r = outcome.run
+    verdict = "held" if outcome.success else ("fell" if outcome.fell else "drifted")
+    return _figure(r.states, r.time, r.commands, title,
+                   f"{verdict}, max drift {outcome.max_drift:.2f} m")  # fmt: skip
+
+
+def _figure(X: Any, t: Any, commands: Any, title: str, verdict: str) -> Any:
     import matplotlib.pyplot as plt
 
-    r = outcome.run
-    X, t = r.states, r.time
     fig, ax = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     a = ax[0, 0]
     a.plot(t, np.degrees(X[:, _I["theta"]]), label="pitch theta")
@@ -344,8 +359,8 @@ def station_figure(outcome: StationOutcome, title: str) -> Any:
     a.set(xlabel="time (s)", ylabel="rate (rad/s)", title="Wheel, yaw and turntable rates")
     a.legend()
     a = ax[1, 0]
-    a.step(t, r.commands[:, 0], where="post", label="Gamma_w")
-    a.step(t, r.commands[:, 1], where="post", label="Gamma_t")
+    a.step(t, commands[:, 0], where="post", label="Gamma_w")
+    a.step(t, commands[:, 1], where="post", label="Gamma_t")
     a.set(xlabel="time (s)", ylabel="motor torque (N m)", title="Commands (held 0.05 s)")
     a.legend()
     a = ax[1, 1]
@@ -355,8 +370,7 @@ def station_figure(outcome: StationOutcome, title: str) -> Any:
     a.set(xlabel="x (m)", ylabel="y (m)", title="Contact point on the ground")
     a.set_aspect("equal", adjustable="datalim")
     a.legend()
-    verdict = "held" if outcome.success else ("fell" if outcome.fell else "drifted")
-    fig.suptitle(f"{title}: {verdict}, max drift {outcome.max_drift:.2f} m")
+    fig.suptitle(f"{title}: {verdict}")
     return fig
 
 
@@ -372,6 +386,8 @@ def run_station_scenario(
     phases: dict[str, float] | None = None,
     motors: MotorLimits | None = None,
     compiled: bool | str = False,
+    setup: StationSetup | None = None,
+    options: dict[str, Any] | None = None,
 ) -> tuple[StationOutcome, SimulationResult]:
     """Run ``station-keeping`` or ``stop-and-hold`` and return the verdict and the run as a
     :class:`~unicyclist.sim.results.SimulationResult` (for files and animations).
@@ -402,6 +418,13 @@ def run_station_scenario(
         Evaluate the predictive controller's and the filter's model as C compiled with the
         system compiler (``True``), only from an already cached library (``"cached"``), or in
         CasADi's virtual machine (``False``); used when ``mpc`` is not given.
+    setup
+        The plant-side conditions whole (sensors, motors, friction, loop), as a rerun
+        recorded them; default :func:`station_setup` of ``preset``, ``motors`` and
+        ``friction`` with the chapter 2 sensor noise.
+    options
+        ``station-keeping``: ``initial_deg`` and ``radius``; ``stop-and-hold``:
+        ``speed``, ``radius`` and the phases (as ``phases``, which override them).
 
     Returns
     -------
@@ -411,8 +434,8 @@ def run_station_scenario(
     Raises
     ------
     SimulationError
-        On an unknown scenario, a duration that is not positive, or one too short for
-        the phases of ``stop-and-hold``.
+        On an unknown scenario or option, a duration or an option that is not a positive
+        number, or a duration too short for the phases of ``stop-and-hold``.
     """
     if name not in STATION_SCENARIOS:
         raise SimulationError(
@@ -421,27 +444,19 @@ def run_station_scenario(
     title, default = STATION_SCENARIOS[name]
     T = float(default if duration is None else duration)
     if not (math.isfinite(T) and T > 0):
-        raise SimulationError(f"{name} duration = {duration!r} s must be positive")
-    setup = station_setup(params, preset, motors=motors, friction=friction)
+        raise SimulationError(f"{name} duration = {_num(duration)} s must be positive")
+    keeping = name == "station-keeping"
+    kw = (_keeping_options(options or {}) if keeping
+          else _stop_options(T, {**(options or {}), **(phases or {})}))  # fmt: skip
+    if setup is None:
+        setup = station_setup(params, preset, motors=motors, friction=friction)
     if mpc is None:
         mpc = MPCSettings.for_robot(params, setup.settings.sample_period, compiled=compiled)
-    options: dict[str, Any] = {}
-    if name == "station-keeping":
-        out = station_keeping(setup, seed, duration=T, mpc=mpc)
+    if keeping:
+        out = station_keeping(setup, seed, duration=T, mpc=mpc, initial_deg=kw["initial_deg"],
+                              radius=kw["radius"])  # fmt: skip
     else:
-        ph = dict(STOP_AND_HOLD_PHASES)
-        for k, v in (phases or {}).items():
-            if k not in ph:
-                raise SimulationError(f"stop-and-hold phase {k!r}: expected one of {', '.join(ph)}")
-            ph[k] = float(v)
-        rest = sum(ph.values())
-        if T <= rest:
-            raise SimulationError(
-                f"stop-and-hold duration = {T:g} s must exceed the {rest:g} s of riding, "
-                "stopping and riding off (the hold takes the rest)"
-            )
-        options = {**ph, "hold": T - rest, "speed": 1.0}
-        out = stop_and_hold(setup, seed, mpc=mpc, **options)
+        out = stop_and_hold(setup, seed, mpc=mpc, **kw)  # type: ignore[arg-type]
     from unicyclist.controllers.station import MEASURED_STATES
     from unicyclist.design.spec import thesis_spec
 
@@ -458,7 +473,7 @@ def run_station_scenario(
         "actuators": setup.actuators.to_dict(),
         "settings": setup.settings.to_dict(),
         "seed": seed,
-        "scenario": {"name": name, "title": title, "plant": "full", "options": options,
+        "scenario": {"name": name, "title": title, "plant": "full", "options": kw,
                      "preset": preset},
         "parameters": params.to_dict(),
         # no design enters these runs; recorded so that generic readers find one
@@ -466,3 +481,166 @@ def run_station_scenario(
         "outcome": out.to_dict(),
     }  # fmt: skip
     return out, out.run.to_result(meta, MEASURED_STATES)
+
+
+def check_options(name: str, duration: float | None, options: dict[str, Any]) -> None:
+    """Refuse a duration or options of station scenario ``name`` before any work.
+
+    Raises
+    ------
+    SimulationError
+        As :func:`run_station_scenario` would.
+    """
+    title, default = STATION_SCENARIOS[name]
+    T = float(default if duration is None else duration)
+    if not (math.isfinite(T) and T > 0):
+        raise SimulationError(f"{name} duration = {_num(duration)} s must be positive")
+    opts = {k: v for k, v in options.items() if k not in ("preset", "hold")}
+    if name == "station-keeping":
+        _keeping_options(opts)
+    else:
+        _stop_options(T, opts)
+
+
+def _num(v: Any) -> str:
+    """A number as plain text (``7``, not ``np.float64(7.0)``)."""
+    return f"{float(v):g}" if isinstance(v, int | float | np.number) else repr(v)
+
+
+def _positive(where: str, key: str, v: Any, unit: str, *, zero: bool = False) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise SimulationError(f"{where} {key} = {v!r} must be a number ({unit})") from None
+    if not (math.isfinite(x) and (x >= 0 if zero else x > 0)):
+        need = "zero or positive" if zero else "positive"
+        raise SimulationError(f"{where} {key} = {_num(v)} {unit} must be {need}")
+    return x
+
+
+def _keeping_options(options: dict[str, Any]) -> dict[str, float]:
+    known = {"initial_deg": 1.0, "radius": 0.5}
+    extra = sorted(set(options) - set(known) - {"preset"})
+    if extra:
+        raise SimulationError(f"station-keeping option {extra[0]!r}: expected one of "
+                              f"{', '.join(known)}")  # fmt: skip
+    kw = {**known, **{k: v for k, v in options.items() if k in known}}
+    return {
+        "initial_deg": _positive("station-keeping", "initial_deg", kw["initial_deg"], "deg",
+                                 zero=True),
+        "radius": _positive("station-keeping", "radius", kw["radius"], "m"),
+    }  # fmt: skip
+
+
+def _stop_options(T: float, options: dict[str, Any]) -> dict[str, float]:
+    ph = dict(STOP_AND_HOLD_PHASES)
+    kw: dict[str, float] = {"speed": 1.0, "radius": 0.5}
+    for k, v in options.items():
+        if k == "preset":
+            continue
+        if k not in ph and k not in kw:
+            raise SimulationError(f"stop-and-hold phase {k!r}: expected one of {', '.join(ph)}")
+        if k in ph:
+            ph[k] = _positive("stop-and-hold", k, v, "s", zero=k in ("ride", "ride_off"))
+        elif k == "radius":
+            kw[k] = _positive("stop-and-hold", k, v, "m")
+        else:
+            kw[k] = float(v)
+    rest = sum(ph.values())
+    if T <= rest:
+        raise SimulationError(
+            f"stop-and-hold duration = {T:g} s must exceed the {rest:g} s of riding, "
+            "stopping and riding off (the hold takes the rest)"
+        )
+    return {**ph, "hold": T - rest, **kw}
+
+
+# ------------------------------------------------------------ on the scenario track
+
+COMPILE_FROM = 30.0
+"""Runs at least this long (s) compile the MPC's model to C when it is not cached."""
+
+
+def compile_choice(duration: float) -> bool | str:
+    """``True`` (compile the MPC's model to C if not cached: about a minute, once per
+    robot) for runs of :data:`COMPILE_FROM` s or more when there is a system compiler, else
+    ``"cached"`` (a cached library if there is one, else the interpreted model)."""
+    from unicyclist.mechanics.casadi_codegen import system_compiler
+
+    return True if duration >= COMPILE_FROM and system_compiler() is not None else "cached"
+
+
+def execute(name: str, ctx: Any) -> SimulationResult:
+    """Run station scenario ``name`` from a :class:`~unicyclist.sim.scenarios.ScenarioContext`.
+
+    The torque limits and friction are the thesis robot's (:data:`STATION_PRESETS`) unless
+    the context carries the robot's own motors (:attr:`ScenarioContext.motors`, from a
+    parameter file), then :func:`station_setup`'s ``"robot"``; the option ``preset``
+    (``auto`` by default) names one outright, and is recorded resolved. Sensors, motors,
+    friction and loop settings given in the context (a rerun's recorded ones, or
+    ``--sensors``, ``--friction``) replace the preset's.
+    """
+    from dataclasses import replace
+
+    from unicyclist.seeds import resolve_seed
+
+    preset = str(ctx.options.get("preset", "auto"))
+    if preset == "auto":
+        preset = "robot" if ctx.motors is not None else "thesis"
+    ctx.options["preset"] = preset  # recorded resolved: a rerun uses the same
+    setup = station_setup(ctx.params, preset, motors=ctx.motors, friction=ctx.friction,
+                          sample_period=ctx.settings.sample_period if ctx.settings else 0.01)  # fmt: skip
+    given = {k: v for k, v in (("sensors", ctx.sensors), ("actuators", ctx.actuators),
+                               ("settings", ctx.settings)) if v is not None}  # fmt: skip
+    setup = replace(setup, **given)
+    # the hold is what the other phases leave of the duration (a recording lists it)
+    opts = {k: v for k, v in ctx.options.items() if k not in ("preset", "hold")}
+    _, result = run_station_scenario(
+        name, ctx.params, seed=resolve_seed(ctx.seed), duration=ctx.duration, preset=preset,
+        compiled=compile_choice(ctx.duration), setup=setup, options=opts,
+    )  # fmt: skip
+    return result
+
+
+def compile_notice(duration: float) -> str | None:
+    """What a command says before a run that compiles the MPC's model."""
+    if compile_choice(duration) is True:
+        return ("unicyclist: the MPC's model is compiled to C if not yet cached (about a "
+                "minute, once per robot)")  # fmt: skip
+    return None
+
+
+def verdict(result: SimulationResult) -> tuple[dict[str, Any], str | None]:
+    """The measures printed for a run, and how it failed when it did not fall."""
+    o = result.metadata.get("outcome", {})
+    opts = result.metadata.get("scenario", {}).get("options", {})
+
+    def rounded(v: Any, n: int) -> float | None:
+        return round(float(v), n) if isinstance(v, int | float) and math.isfinite(v) else None
+
+    fields = {"success": bool(o.get("success", False)),
+              "max_drift_m": rounded(o.get("max_drift"), 4),
+              "solve_ms_median": rounded(o.get("solve_ms_median"), 2)}  # fmt: skip
+    if o.get("success", False) or o.get("fell", False):
+        return fields, None
+    radius = float(opts.get("radius", 0.5))
+    drift = float(o.get("max_drift", math.nan))
+    if not drift <= radius:
+        return fields, (f"FAILED: the contact point drifted {drift:.2f} m from its hold point "
+                        f"(more than {radius:g} m)")  # fmt: skip
+    speed = float(opts.get("speed", 0.0))
+    return fields, (f"FAILED: the wheel speed did not return to within 25 % of {speed:g} rad/s "
+                    "after the hold")  # fmt: skip
+
+
+def result_figure(scenario: Any, runs: dict[str, SimulationResult]) -> Any:
+    """The four panels of :func:`station_figure` drawn from a result (its states, commands
+    and recorded outcome)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    r = next(iter(runs.values()))
+    o = r.metadata.get("outcome", {})
+    verdict = "held" if o.get("success") else ("fell" if o.get("fell") else "drifted")
+    return _figure(r.states, r.time, r.commands[:, :2], scenario.title,
+                   f"{verdict}, max drift {float(o.get('max_drift', math.nan)):.2f} m")  # fmt: skip
