@@ -87,6 +87,7 @@ def _simulate_parser(base: type) -> type:
                     scenarios.get(w)
                 except SimulationError as exc:
                     self.error(str(exc))
+                self._subparsers._group_actions[0].choices[w].fill()
                 return [w, *words[:i], *words[i + 1 :]]
             for w in words:
                 if w.startswith("-") and _top_flag(w) not in _TOP:
@@ -115,6 +116,23 @@ def _scenario_parser(base: type) -> type:
 
     class ScenarioParser(base):
         scenario: Any = None
+        filled = False
+
+        def fill(self) -> None:
+            """Add the scenario's options (only for the scenario named: building all
+            would slow every start of the command)."""
+            if self.filled or self.scenario is None:
+                return
+            self.filled = True
+            sc = self.scenario
+            _add_common(self, sc)
+            _add_output(self, argparse.SUPPRESS)
+            own = [o for o in sc.options if o.name != "controller"]  # given as --controller
+            if own:
+                g = self.add_argument_group(f"options of {sc.name}")
+                for opt in own:
+                    g.add_argument(opt.flag, dest=f"opt_{opt.name}", default=None,
+                                   **_option_kw(opt))  # fmt: skip
 
         def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
             ns, extras = super().parse_known_args(args, namespace)
@@ -178,14 +196,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     for name in scenarios.names():
         sc = scenarios.get(name)
         sp = scn.add_parser(name, help=sc.summary, description=f"{sc.title}: {sc.summary}.")
-        sp.scenario = sc
-        _add_common(sp, sc)
-        _add_output(sp, argparse.SUPPRESS)
-        own = [o for o in sc.options if o.name != "controller"]  # given as --controller
-        if own:
-            g = sp.add_argument_group(f"options of {name}")
-            for opt in own:
-                g.add_argument(opt.flag, dest=f"opt_{opt.name}", default=None, **_option_kw(opt))
+        sp.scenario = sc  # its options are added when it is named (ScenarioParser.fill)
     p.set_defaults(func=run, scenario=None)
 
 
