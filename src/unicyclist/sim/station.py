@@ -210,6 +210,42 @@ class StationRun:
         )
 
 
+def _history(rows: int) -> tuple[Array, Array, Array, NDArray[np.int8], Array]:
+    """Zeroed arrays of a run: states, commands, applied torques (the lagged motor torques
+    and the friction torque), friction modes and measurements."""
+    return (np.zeros((rows, _NX)), np.zeros((rows, 2)), np.zeros((rows, 3)),
+            np.zeros(rows, dtype=np.int8), np.zeros((rows, _NX)))  # fmt: skip
+
+
+def _measure(x: Array, std: Array, q: Array, rng: np.random.Generator) -> Array:
+    """What the sensors read of the state ``x``: noise of deviation ``std``, then
+    rounding to the resolution ``q`` (where positive)."""
+    y = x + std * rng.standard_normal(_NX)
+    return np.where(q > 0, q * np.floor(y / np.where(q > 0, q, 1.0) + 0.5), y)
+
+
+def _sample_engine(
+    plant: Plant, act: ActuatorConfig, st: LoopSettings, friction: YawFriction | None
+) -> tuple[Any, tuple[Any, ...], Array, list[Any]]:
+    """The compiled engine set up to integrate one sample under a held command: the
+    simulation, its engine inputs, the feed-forward torque row the command is written to
+    and the recording buffers of one call."""
+    T = st.sample_period
+    # the lags live in the plant: the engine applies only the limits
+    sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), T), T, friction=friction,
+                  actuators=ActuatorConfig(limits=dict(act.limits)), settings=st)  # fmt: skip
+    plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d = sim.engine_inputs()
+    n_sub = max(st.substeps, math.ceil(2.0 * T / act.min_time_constant())
+                if math.isfinite(act.min_time_constant()) else 1)  # fmt: skip
+    uff = np.zeros((1, 3))
+    loop_d = loop_d._replace(n_sub=n_sub, n_steps=1, uff=uff, refs=np.zeros((1, 0)))
+    sensors_d = sensors_d._replace(seed=-1, noise_std=np.zeros(plant.n), quant=np.zeros(plant.n))
+    buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
+           np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
+           np.zeros(engine.N_SUMMARY), np.zeros((3, sensors_d.meas.size))]  # fmt: skip
+    return sim, (plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d), uff, buf
+
+
 def run_python_loop(
     params: Parameters,
     controller: PythonController,
@@ -272,45 +308,28 @@ def run_python_loop(
     st = settings or LoopSettings()
     T = st.sample_period
     check_history_memory(round(duration / T) + 1, HISTORY_COLUMNS, what=f"a run of {duration:g} s")
-    # the lags live in the plant: the engine applies only the limits
-    sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), T), T, friction=friction,
-                  actuators=ActuatorConfig(limits=dict(act.limits)), settings=st)  # fmt: skip
-    plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d = sim.engine_inputs()
-    n_sub = max(st.substeps, math.ceil(2.0 * T / act.min_time_constant())
-                if math.isfinite(act.min_time_constant()) else 1)  # fmt: skip
-    uff = np.zeros((1, 3))
-    loop_d = loop_d._replace(n_sub=n_sub, n_steps=1, uff=uff, refs=np.zeros((1, 0)))
-    sensors_d = sensors_d._replace(seed=-1, noise_std=np.zeros(plant.n), quant=np.zeros(plant.n))
+    sim, (plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d), uff, buf = _sample_engine(
+        plant, act, st, friction
+    )
     lim = np.array([act.limits.get("Gamma_w", math.inf), act.limits.get("Gamma_t", math.inf)])
     std, q = sens.arrays(NONLINEAR_STATES)
     rng = np.random.default_rng(seed)
     n_steps = max(1, round(duration / T))
-    X = np.zeros((n_steps + 1, _NX))
-    Cm = np.zeros((n_steps + 1, 2))
-    Ap = np.zeros((n_steps + 1, 3))  # applied: lagged motor torques, friction torque
-    Md = np.zeros(n_steps + 1, dtype=np.int8)
-    Ym = np.zeros((n_steps + 1, _NX))
+    X, Cm, Ap, Md, Ym = _history(n_steps + 1)
     x = np.concatenate([x0, [0.0, 0.0]])
-    buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
-           np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
-           np.zeros(engine.N_SUMMARY), np.zeros((3, sensors_d.meas.size))]  # fmt: skip
-    if controller_initial is None:
+    if controller_initial is None:  # the position is not measured: the controller starts at 0
         controller_initial = x0.copy()
-        controller_initial[NONLINEAR_STATES.index("x")] = 0.0
-        controller_initial[NONLINEAR_STATES.index("y")] = 0.0
+        controller_initial[[NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")]] = 0.0
     controller.reset(np.asarray(controller_initial, float))
     events: list[str] = []
     fell = False
     k_end = n_steps
     run_one: Any = engine.run_one
-    lagged = np.array([act.time_constants.get("Gamma_w", 0.0) > 0,
-                       act.time_constants.get("Gamma_t", 0.0) > 0])  # fmt: skip
+    lagged = np.array([act.time_constants.get(n, 0.0) > 0 for n in ("Gamma_w", "Gamma_t")])
     for k in range(n_steps):
         t = k * T
         X[k] = x[:_NX]
-        y = x[:_NX] + std * rng.standard_normal(_NX)
-        y = np.where(q > 0, q * np.floor(y / np.where(q > 0, q, 1.0) + 0.5), y)
-        Ym[k] = y
+        Ym[k] = y = _measure(x[:_NX], std, q, rng)
         cmd = np.clip(np.asarray(controller.step(t, y), float), -lim, lim)
         Cm[k] = cmd
         uff[0, 0], uff[0, 1] = cmd

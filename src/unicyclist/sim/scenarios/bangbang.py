@@ -121,7 +121,6 @@ def build_simulation(
     settings: BangBangSettings | None = None,
     duration: float = 10.0,
     heading_step: float = 1.0,
-    step_time: float = 0.0,
     gains: str = "scheduled",
     initial: dict[str, float] | None = None,
     sensors: SensorConfig | None = None,
@@ -129,7 +128,7 @@ def build_simulation(
     seed: int | None = None,
 ) -> Simulation:
     """One bang-bang closed loop, ready to run: a heading step of ``heading_step`` rad at
-    ``step_time`` s, at the lateral design wheel speed."""
+    the start, at the lateral design wheel speed."""
     from unicyclist.sim.loop import LoopSettings, prepare
 
     s = settings or BangBangSettings(sample_period=spec.sample_period)
@@ -138,7 +137,7 @@ def build_simulation(
     if actuators is not None and "Gamma_t" in actuators.limits:
         s.check_limit(actuators.limits["Gamma_t"])
     c = bang_bang_controller(params, spec, pl, s, gains=gains)
-    refs: dict[str, Any] = {"psi_c": lambda t: heading_step * (t >= step_time)}
+    refs: dict[str, Any] = {"psi_c": lambda t: heading_step * (t >= 0.0)}
     if "theta" in pl.state_names:
         refs["Omega_c"] = W
     fr = friction or YawFriction.from_ratio(DEFAULT_KINEMATIC, DEFAULT_STICTION_RATIO)

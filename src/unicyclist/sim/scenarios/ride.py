@@ -159,8 +159,7 @@ def build_ride(
     actuators: ActuatorConfig | None = None,
     settings: LoopSettings | None = None,
     seed: int | None = None,
-    speeds: tuple[float, float] | None = None,
-    design_params: Parameters | None = None,
+    **design: Any,
 ) -> Simulation:
     """One ride, ready to run.
 
@@ -179,11 +178,10 @@ def build_ride(
         ``full`` or ``thesis`` (a nonlinear plant: the robot balances in both planes).
     duration, friction, sensors, actuators, settings, seed
         As for :func:`unicyclist.sim.loop.prepare`.
-    speeds
-        Lowest and highest wheel speeds the controller must handle (default: those of
-        ``ride``); gain schedules cover them (:func:`speed_span`).
-    design_params
-        The robot the controller is designed for (default ``params``).
+    **design
+        What the controller is designed for: ``speeds``, the lowest and highest wheel
+        speeds it must handle (default: those of ``ride``; gain schedules cover them,
+        :func:`speed_span`), and ``design_params``, the robot (default ``params``).
 
     Returns
     -------
@@ -202,6 +200,11 @@ def build_ride(
 
     if plant not in ("full", "thesis"):
         raise SimulationError(f"the ride scenario runs on the plants full, thesis, not {plant!r}")
+    unknown = sorted(set(design) - {"speeds", "design_params"})
+    if unknown:
+        raise TypeError(f"build_ride() got an unexpected keyword argument {unknown[0]!r}")
+    speeds: tuple[float, float] | None = design.get("speeds")
+    design_params: Parameters | None = design.get("design_params")
     act = actuators or ActuatorConfig()
     lo_hi = speeds or (
         min(ride.wheel_speed, ride.final_speed),

@@ -50,8 +50,8 @@ __all__ = [
     "STATION_SCENARIOS",
     "StationOutcome",
     "StationSetup",
-    "compile_choice",
     "check_options",
+    "compile_choice",
     "compile_notice",
     "execute",
     "plot_station_run",
@@ -491,8 +491,7 @@ def check_options(name: str, duration: float | None, options: dict[str, Any]) ->
     SimulationError
         As :func:`run_station_scenario` would.
     """
-    title, default = STATION_SCENARIOS[name]
-    T = float(default if duration is None else duration)
+    T = float(STATION_SCENARIOS[name][1] if duration is None else duration)
     if not (math.isfinite(T) and T > 0):
         raise SimulationError(f"{name} duration = {_num(duration)} s must be positive")
     opts = {k: v for k, v in options.items() if k not in ("preset", "hold")}
