@@ -53,6 +53,7 @@ def _one_line(capsys, *argv: str) -> str:
         (("station-keeping", "--plant", "linear"), ("plants full, not 'linear'",)),
         (("ride-turn", "--plant", "linear"), ("plants full, thesis",)),
         (("fig-3.6.7", "--stiction-ratio", "1.5"), ("--stiction-ratio applies only",)),
+        (("fig-3.6.7", "--out", ""), ("--out is empty",)),
         ((), ("name a scenario",)),
     ],
 )
@@ -95,6 +96,7 @@ def test_a_value_of_the_wrong_type_or_not_finite_is_one_line(capsys, argv, flag)
         (("stop-and-hold", "--radius", "0"), ("radius = 0 m must be positive",)),
         (("stop-and-hold", "--ride", "-2"), ("ride = -2 s",)),
         (("station-keeping", "--initial-deg", "-1"), ("initial_deg = -1 deg",)),
+        (("stop-and-hold", "--speed", "0"), ("speed = 0 rad/s must be finite, nonzero",)),
     ],
 )
 def test_a_station_option_out_of_range_is_refused_before_the_run(capsys, tmp_path, argv, words):
@@ -297,3 +299,19 @@ def test_a_station_rerun_records_what_the_run_recorded(tmp_path, capsys, monkeyp
     assert ma["scenario"]["options"]["preset"] == "thesis"
     assert ma["sensors"] == mb["sensors"] and ma["actuators"] == mb["actuators"]
     assert (a / "data.csv").read_bytes() == (b / "data.csv").read_bytes()
+
+
+def test_a_station_run_of_another_robot_takes_its_motors(tmp_path, capsys, monkeypatch):
+    from unicyclist.params import dumps, preset
+    from unicyclist.sim.results import load_netcdf
+
+    _still_controller(monkeypatch)
+    robot = tmp_path / "hobby.toml"
+    robot.write_text(dumps(preset("hobby")))
+    out = tmp_path / "hobby"
+    main(["simulate", "station-keeping", "--params", str(robot), "--duration", "0.1",
+          "--seed", "1", "--out", str(out)])  # fmt: skip
+    capsys.readouterr()
+    meta = load_netcdf(out / "data.nc").metadata
+    assert meta["scenario"]["options"]["preset"] == "robot"
+    assert meta["actuators"]["limits"]["Gamma_w"] < 0.1  # the small robot's motors

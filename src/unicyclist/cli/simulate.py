@@ -460,7 +460,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     setup = _from_recording(args) if args.rerun else _from_args(args)
     sc = scenarios.get(setup["name"])
-    out = check_out_folder(args.out or f"sim-{sc.name}", kind=KIND, force=args.force)
+    target = f"sim-{sc.name}" if args.out is None else args.out  # '' is refused, not defaulted
+    out = check_out_folder(target, kind=KIND, force=args.force)
     _check_inputs_outside(out, setup["inputs"])
     with output_lock(out):
         recover(out)

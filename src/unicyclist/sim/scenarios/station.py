@@ -544,7 +544,11 @@ def _stop_options(T: float, options: dict[str, Any]) -> dict[str, float]:
         elif k == "radius":
             kw[k] = _positive("stop-and-hold", k, v, "m")
         else:
-            kw[k] = float(v)
+            speed = float(v)
+            if not (math.isfinite(speed) and speed != 0.0):
+                raise SimulationError(f"stop-and-hold speed = {_num(v)} rad/s must be finite, "
+                                      "nonzero")  # fmt: skip
+            kw[k] = speed
     rest = sum(ph.values())
     if T <= rest:
         raise SimulationError(
