@@ -107,7 +107,9 @@ def _top_flag(word: str) -> str:
     flag = word.split("=", 1)[0]
     if flag in _TOP:
         return flag
-    found = [f for f in _TOP if f.startswith(flag)] if flag.startswith("--") and flag != "--" else []
+    found = (
+        [f for f in _TOP if f.startswith(flag)] if flag.startswith("--") and flag != "--" else []
+    )
     return found[0] if len(found) == 1 else flag
 
 
@@ -376,7 +378,9 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
         from unicyclist.export.compiled import load_controller
 
         load_controller(firmware)  # a firmware folder that loads, checked first
-    inputs = [(f, getattr(args, a, None)) for f, a in (("--params", "params"), ("--design", "design"))]
+    inputs = [
+        (f, getattr(args, a, None)) for f, a in (("--params", "params"), ("--design", "design"))
+    ]
     return {
         "name": sc.name,
         "params": params,
