@@ -16,16 +16,15 @@ The actuator block and the estimator are described with their settings in
    plus the estimated friction as motor torque (:func:`~.lateral.kalman_predict`);
 5. runs the longitudinal compensator packed behind, if any.
 
-Constant vector: the header of :mod:`unicyclist.controllers.lateral` with the bang-bang
-entries ``C_N`` (samples per hold interval N), ``C_T`` (T, s), ``C_GF`` (pulse amplitude
-Gamma_f, N m), ``C_QUANT`` (0 nearest, 1 carry, 2 ceil), ``C_COMP`` (compensate, 0/1),
-``C_ALPHA`` (estimator gain), ``C_THR`` (rate threshold, rad/s), ``C_FMAX`` (estimate
-bound, N m), ``C_I3`` (yaw inertia, kg m^2), ``C_NT`` (n_t), ``C_OBSF`` (friction fed
-to the observer, 0/1), ``C_DRIFT`` (subtract the model's unforced deceleration, 0/1),
-``C_MODE`` (0 thesis, 1 settle), ``C_AMIN`` (breakaway margin), ``C_LAG`` (turntable
-motor time constant, s), ``C_LAGA`` (its decay per sample, exp(-T / lag));
-then the gains and the packed longitudinal constants as there. State: :data:`STATE_NAMES`
-(indices ``Z_*``), then the longitudinal compensator's.
+Constant vector: :data:`CONSTANTS`, the shared lateral header
+(:data:`unicyclist.controllers.header.LATERAL_CONSTANTS`) extended with the bang-bang
+settings (offsets ``C_*``: samples per hold interval, sample period, pulse amplitude,
+quantisation, compensation, estimator gain and bound, rate threshold, yaw inertia, gear
+ratio, friction fed to the observer, model drift, mode, breakaway margin, motor lag);
+then the gains and the packed longitudinal constants as in
+:mod:`unicyclist.controllers.lateral`. State: :data:`STATE` (offsets ``Z_*``, names
+:data:`STATE_NAMES`), then the longitudinal compensator's. The tables are in
+``docs/layouts.md``.
 
 :class:`unicyclist.controllers.reference.BangBangReference` is the plain-Python version
 of the same logic against which this step is tested.
@@ -41,50 +40,44 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
-from unicyclist.controllers.lateral import (
-    C_ALPHA,
-    C_AMIN,
-    C_COMP,
-    C_DRIFT,
-    C_FMAX,
-    C_GF,
-    C_I3,
+from unicyclist.controllers.header import (
     C_IGT,
     C_IPSI,
-    C_LAG,
-    C_LAGA,
-    C_MODE,
-    C_N,
-    C_NT,
-    C_OBSF,
-    C_QUANT,
-    C_T,
-    C_THR,
     G_PHI,
+    LATERAL_CONSTANTS,
+    LATERAL_STATE,
     NG,
+    Z_GC,
+    Z_PSIC,
+    Z_XP,
+)
+from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
+from unicyclist.controllers.lateral import (
+    LateralBinding,
+    fixed_point,
     gains_at,
     kalman_correct,
     kalman_predict,
-    lateral_header,
     longitudinal_behind,
     lqg_command,
     measured_wheel_speed,
     read_lateral,
 )
-from unicyclist.controllers.lti import LinearController, pack_behind
+from unicyclist.controllers.lti import LinearController
 from unicyclist.design.bangbang import BangBangSettings, yaw_inertia
 from unicyclist.design.schedule import (
     GainSchedule,
-    LateralDesignPoint,
     ScheduledGains,
-    design_point,
 )
 from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import ControllerError
+from unicyclist.layout import Field
 from unicyclist.params import Parameters
 
 __all__ = [
+    "BREAKAWAY_RISE",
+    "CONSTANTS",
+    "STATE",
     "STATE_NAMES",
     "BangBangController",
     "bang_bang_kernel",
@@ -94,39 +87,104 @@ __all__ = [
 Matrix = NDArray[np.float64]
 
 
-STATE_NAMES: tuple[str, ...] = (
-    "phi_dot_hat",  # a-priori estimates x_hat[k|k-1] of the reduced lateral states
-    "phi_hat",
-    "psi_dot_hat",
-    "psi_c",  # heading command last read, rad
-    "Gamma_c",  # linear controller's held motor torque command, N m
-    "friction_estimate",  # kinematic friction level at the contact, N m (>= 0)
-    "pulse_level",  # signed pulse amplitude of this interval, N m (motor)
-    "pulse_samples",  # pulse width of this interval, samples
-    "phase",  # sample index within the hold interval, 0 .. N-1
-    "impulse_residual",  # carried impulse, N m s (motor)
-    "seg_n",  # zero-torque segment: points seen
-    "seg_m",  # moving points used in the fit
-    "seg_st",  # sums over the moving points: t, w, t^2, t w
-    "seg_sw",
-    "seg_stt",
-    "seg_stw",
-    "seg_t0",  # time and yaw rate of the first point
-    "seg_w0",
-    "seg_t_stop",  # time of the first stuck point after motion (-1: none)
-    "seg_state",  # 0 open, 1 stuck from the start, 2 stopped after motion
-    "seg_sa",  # sum over the moving points of the model's unforced yaw acceleration
-    "lag_torque",  # settle mode: the turntable torque after the motor lag, N m (motor)
-    "lag_impulse",  # settle mode: its integral since the segment's first point, N m s
-    "breakaway_level",  # settle mode: amplitude floor learnt from pulses that left it stuck, N m
-    "from_rest",  # 1 when this interval's pulse started with the robot at rest
+CONSTANTS = LATERAL_CONSTANTS.extend(
+    "bang_bang_constants",
+    [
+        Field("N", unit="-", doc="samples per hold interval N"),
+        Field("T", unit="s", doc="sample period T"),
+        Field("GF", unit="N m", doc="pulse amplitude Gamma_f (motor)"),
+        Field("QUANT", unit="-", doc="pulse width quantisation: 0 nearest, 1 carry, 2 ceil"),
+        Field("COMP", unit="-", doc="1: friction compensation on"),
+        Field("ALPHA", doc="friction estimator gain per segment"),
+        Field("THR", unit="rad/s", doc="yaw rate threshold of 'at rest'"),
+        Field("FMAX", unit="N m", doc="bound of the friction estimate (at the contact)"),
+        Field("I3", unit="kg m^2", doc="yaw inertia"),
+        Field("NT", doc="turntable gear ratio n_t"),
+        Field("OBSF", unit="-", doc="1: the estimated friction is fed to the observer"),
+        Field("DRIFT", unit="-", doc="1: the model's unforced yaw deceleration is subtracted"),
+        Field("MODE", unit="-", doc="0: thesis mode (fixed amplitude); 1: settle mode"),
+        Field("AMIN", doc="breakaway margin: smallest amplitude / estimated friction"),
+        Field("LAG", unit="s", doc="turntable motor time constant"),
+        Field("LAGA", doc="its decay per sample, exp(-T / lag)"),
+    ],
 )
-"""Names of the bang-bang controller's own states (a longitudinal compensator's, if one
-is included, follow)."""
-NS = len(STATE_NAMES)
-Z_XP, Z_PSIC, Z_GC, Z_F, Z_LEVEL, Z_NP, Z_PH, Z_RES = 0, 3, 4, 5, 6, 7, 8, 9
-Z_SN, Z_SM, Z_ST, Z_SW, Z_STT, Z_STW, Z_T0, Z_W0, Z_TSTOP, Z_SSTATE, Z_SA = range(10, 21)
-Z_UL, Z_UIMP, Z_BRK, Z_REST = 21, 22, 23, 24
+"""The bang-bang controller's constant header: the shared lateral header, then its own
+settings; the gains follow at ``GAINS``."""
+C_N = CONSTANTS.at("N")
+C_T = CONSTANTS.at("T")
+C_GF = CONSTANTS.at("GF")
+C_QUANT = CONSTANTS.at("QUANT")
+C_COMP = CONSTANTS.at("COMP")
+C_ALPHA = CONSTANTS.at("ALPHA")
+C_THR = CONSTANTS.at("THR")
+C_FMAX = CONSTANTS.at("FMAX")
+C_I3 = CONSTANTS.at("I3")
+C_NT = CONSTANTS.at("NT")
+C_OBSF = CONSTANTS.at("OBSF")
+C_DRIFT = CONSTANTS.at("DRIFT")
+C_MODE = CONSTANTS.at("MODE")
+C_AMIN = CONSTANTS.at("AMIN")
+C_LAG = CONSTANTS.at("LAG")
+C_LAGA = CONSTANTS.at("LAGA")
+
+STATE = LATERAL_STATE.extend(
+    "bang_bang_state",
+    [
+        Field("friction_estimate", unit="N m", doc="kinematic friction at the contact (>= 0)"),
+        Field("pulse_level", unit="N m", doc="signed pulse amplitude of this interval (motor)"),
+        Field("pulse_samples", unit="-", doc="pulse width of this interval, samples"),
+        Field("phase", unit="-", doc="sample index within the hold interval, 0 .. N-1"),
+        Field("impulse_residual", unit="N m s", doc="carried impulse (motor)"),
+        Field("seg_n", unit="-", doc="zero-torque segment: points seen"),
+        Field("seg_m", unit="-", doc="moving points used in the fit"),
+        Field("seg_st", unit="s", doc="sum over the moving points of t"),
+        Field("seg_sw", unit="rad/s", doc="... of the yaw rate w"),
+        Field("seg_stt", unit="s^2", doc="... of t^2"),
+        Field("seg_stw", unit="rad", doc="... of t w"),
+        Field("seg_t0", unit="s", doc="time of the segment's first point"),
+        Field("seg_w0", unit="rad/s", doc="yaw rate of its first point"),
+        Field("seg_t_stop", unit="s", doc="time of the first stuck point after motion (-1: none)"),
+        Field("seg_state", unit="-", doc="0 open, 1 stuck from the start, 2 stopped after motion"),
+        Field("seg_sa", unit="rad/s^2", doc="sum over the moving points of the model's unforced "
+              "yaw acceleration"),
+        Field("lag_torque", unit="N m", doc="settle mode: turntable torque after the motor lag"),
+        Field("lag_impulse", unit="N m s", doc="settle mode: its integral since the segment's "
+              "first point"),
+        Field("breakaway_level", unit="N m", doc="settle mode: amplitude floor learnt from pulses "
+              "that left the wheel stuck"),
+        Field("from_rest", unit="-", doc="1 when this interval's pulse started at rest"),
+    ],
+)
+"""The bang-bang controller's own states (a longitudinal compensator's, if one is
+included, follow)."""
+STATE_NAMES: tuple[str, ...] = STATE.names
+NS = STATE.size
+Z_F = STATE.at("friction_estimate")
+Z_LEVEL = STATE.at("pulse_level")
+Z_NP = STATE.at("pulse_samples")
+Z_PH = STATE.at("phase")
+Z_RES = STATE.at("impulse_residual")
+Z_SN = STATE.at("seg_n")
+Z_SM = STATE.at("seg_m")
+Z_ST = STATE.at("seg_st")
+Z_SW = STATE.at("seg_sw")
+Z_STT = STATE.at("seg_stt")
+Z_STW = STATE.at("seg_stw")
+Z_T0 = STATE.at("seg_t0")
+Z_W0 = STATE.at("seg_w0")
+Z_TSTOP = STATE.at("seg_t_stop")
+Z_SSTATE = STATE.at("seg_state")
+Z_SA = STATE.at("seg_sa")
+Z_UL = STATE.at("lag_torque")
+Z_UIMP = STATE.at("lag_impulse")
+Z_BRK = STATE.at("breakaway_level")
+Z_REST = STATE.at("from_rest")
+
+BREAKAWAY_RISE = 1.5
+"""Settle mode: a pulse from rest that left the wheel stuck shows that the stiction
+exceeds its amplitude; the smallest amplitude tried from then on is this many times that
+pulse's (half as strong again: breakaway friction is about 1.5 times the kinematic level,
+thesis 6.6). A pulse that broke the wheel away halves the floor."""
 _QCODE = {"nearest": 0.0, "carry": 1.0, "ceil": 2.0}
 
 
@@ -304,7 +362,7 @@ def bang_bang_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
                 # exceeds its amplitude and the smallest pulse becomes half as strong
                 # again; if it broke away, that floor relaxes
                 if z[Z_SSTATE] == 1.0:
-                    z[Z_BRK] = min(max(z[Z_BRK], 1.5 * abs(z[Z_LEVEL])), Gf)
+                    z[Z_BRK] = min(max(z[Z_BRK], BREAKAWAY_RISE * abs(z[Z_LEVEL])), Gf)
                 else:
                     z[Z_BRK] *= 0.5
         _segment_reset(z)
@@ -365,7 +423,7 @@ def bang_bang_step(t, z, y, r, c, u):  # pragma: no cover - compiled
 
 
 @dataclass(frozen=True)
-class BangBangController:
+class BangBangController(LateralBinding):
     """The bang-bang actuator block wrapped around a discrete lateral LQG controller.
 
     Use :meth:`fixed` (gains frozen at one wheel speed) or :meth:`scheduled` (gains from
@@ -387,14 +445,7 @@ class BangBangController:
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if (self.gains is None) == (self.schedule is None):
-            raise ControllerError("bang-bang controller needs exactly one of gains or schedule")
-        T = self.schedule.T if self.schedule is not None else None
-        if T is not None and abs(T - self.settings.sample_period) > 1e-12:
-            raise ControllerError(
-                f"gain schedule sample period {T:g} s differs from the bang-bang sample "
-                f"period {self.settings.sample_period:g} s"
-            )
+        self._check_gains("bang-bang controller", self.settings.sample_period)
         if self.kalman_form not in ("filter", "predictor"):
             raise ControllerError(f"unknown Kalman form {self.kalman_form!r}")
 
@@ -429,13 +480,12 @@ class BangBangController:
         BangBangController
         """
         settings = settings or BangBangSettings(sample_period=spec.sample_period)
-        W = spec.lateral.wheel_speed if wheel_speed is None else float(wheel_speed)
-        point: LateralDesignPoint = design_point(params, W, spec, T=settings.sample_period)
+        gains, W = fixed_point(params, spec, wheel_speed, settings.sample_period)
         return cls(
             params=params,
             settings=settings,
             heading_gain=spec.lateral.heading_gain,
-            gains=ScheduledGains.from_design(point),
+            gains=gains,
             longitudinal=longitudinal,
             metadata={"gains": "fixed", "design_wheel_speed": W},
         )
@@ -481,13 +531,6 @@ class BangBangController:
         )
 
     # ---------------------------------------------------------------- binding
-    @property
-    def kalman_form(self) -> str:
-        if self.schedule is not None:
-            return self.schedule.kalman_form
-        assert self.gains is not None
-        return self.gains.kalman_form
-
     def constants(self, plant: Any) -> Matrix:
         """The constant vector of the compiled step for ``plant`` (module docstring).
 
@@ -506,15 +549,7 @@ class BangBangController:
             When the plant lacks a state or input the controller needs.
         """
         s = self.settings
-        h, parts = lateral_header(
-            plant,
-            "bang-bang controller",
-            heading_gain=self.heading_gain,
-            kalman_form=self.kalman_form,
-            gains=self.gains,
-            schedule=self.schedule,
-            longitudinal=self.longitudinal,
-        )
+        h, parts = self._header_parts(plant, "bang-bang controller", CONSTANTS)
         h[C_N] = s.samples_per_interval
         h[C_T] = s.sample_period
         h[C_GF] = s.amplitude
@@ -534,7 +569,8 @@ class BangBangController:
         return np.ascontiguousarray(np.concatenate(parts), dtype=float)
 
     def initial_state(self) -> Matrix:
-        z = np.zeros(NS)
+        """The controller's own initial state (:data:`STATE`)."""
+        z = STATE.zeros()
         z[Z_F] = self.settings.initial_estimate
         z[Z_TSTOP] = -1.0
         return z
@@ -551,21 +587,10 @@ class BangBangController:
         -------
         BoundController
         """
-        c = self.constants(plant)
-        z0, snames, refs = pack_behind(
-            self.longitudinal, plant, self.initial_state(), STATE_NAMES, ("psi_c",)
-        )
-        return BoundController(
-            name=self.name,
-            step=bang_bang_step,
-            constants=c,
-            initial_state=z0,
-            state_names=snames,
-            reference_names=refs,
-            description=self.to_dict(),
-        )
+        return self._bound(plant, bang_bang_step, self.initial_state(), STATE_NAMES)
 
     def to_dict(self) -> dict[str, Any]:
+        """What result files record of this controller (plain data)."""
         d: dict[str, Any] = {
             "name": self.name,
             "type": "pulse-width-modulated bang-bang with friction estimation (chapter 6)",
@@ -576,11 +601,6 @@ class BangBangController:
             "kalman_form": self.kalman_form,
             **self.metadata,
         }
-        if self.gains is not None:
-            d["lqr_gain"] = self.gains.lqr_gain.tolist()
-            d["kalman_gain"] = self.gains.kalman_gain.tolist()
-        if self.longitudinal is not None:
-            d["longitudinal"] = self.longitudinal.to_dict()
-        return d
+        return {**d, **self._gain_record(knots=False)}
 
 

@@ -27,34 +27,17 @@ controller (:mod:`unicyclist.controllers.bangbang`), each written once:
 Their plain-Python counterparts, against which they are tested, are in
 :mod:`unicyclist.controllers.reference`.
 
-Constant vector ``c`` (float64). A header of :data:`HEADER` numbers, indices ``C_*``:
+Constant vector ``c`` (float64): the header :data:`CONSTANTS` (the shared lateral header
+:data:`unicyclist.controllers.header.LATERAL_CONSTANTS`, offsets ``C_*``; nothing of this
+controller's own), then at ``C_GAINS`` the gains: fixed, the :data:`NG` numbers of
+:func:`gain_vector` (layout :data:`GAIN_LAYOUT`, offsets ``G_*``: Phi_r 3x3 row by row,
+Gamma_r 3, g 3, H 3x3 row by row); scheduled, ``ln(knots)`` (K) followed by the spline
+coefficients, shape (4, K-1, NG) in C order. Then, at ``C_LONG``, the constants of
+:func:`unicyclist.controllers.lti.lti_step`. The tables of every layout are in
+``docs/layouts.md`` (:func:`unicyclist.controllers.layouts`).
 
-=============  =====================================================================
-index          meaning
-=============  =====================================================================
-C_KPSI         heading gain K_psi, N m / rad
-C_IPD, C_IPHI  positions of phi_dot, phi, psi_dot, psi and Omega in ``y``
-C_IYAW, C_IPSI (C_IOM = -1: the plant has no wheel-speed state)
-C_IOM
-C_OMOFF        added to the measured Omega (a linear plant's operating wheel speed)
-C_IGT          position of Gamma_t in ``u``
-C_SCHED        0: fixed gains; 1: spline schedule
-C_FORM         0: Kalman filter form (x_hat[k|k]); 1: predictor form
-C_NK           number of spline knots K
-C_NU           number of plant inputs
-C_LONG         offset of the packed longitudinal compensator's constants (-1: none)
-C_LONG_NZ      its state length (including scratch), C_LONG_NR its reference count
-C_N .. C_DRIFT, bang-bang settings (unused here; see :mod:`~.bangbang`)
-C_MODE, C_AMIN,
-C_LAG, C_LAGA
-=============  =====================================================================
-
-then the gains: fixed, the :data:`NG` numbers of :func:`gain_vector` (layout ``G_*``:
-Phi_r 3x3 row by row, Gamma_r 3, g 3, H 3x3 row by row); scheduled, ``ln(knots)`` (K)
-followed by the spline coefficients, shape (4, K-1, NG) in C order. Then, at ``C_LONG``,
-the constants of :func:`unicyclist.controllers.lti.lti_step`.
-
-State ``z``: :data:`STATE_NAMES`, then the packed longitudinal compensator's state.
+State ``z``: :data:`STATE` (names :data:`STATE_NAMES`), then the packed longitudinal
+compensator's state.
 References ``r``: ``psi_c``, then the longitudinal compensator's.
 """
 
@@ -69,22 +52,53 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist import states
+from unicyclist.controllers.header import (
+    C_FORM,
+    C_GAINS,
+    C_IGT,
+    C_IOM,
+    C_IPD,
+    C_IPHI,
+    C_IPSI,
+    C_IYAW,
+    C_KPSI,
+    C_LONG,
+    C_LONG_NR,
+    C_LONG_NZ,
+    C_NK,
+    C_NU,
+    C_OMOFF,
+    C_SCHED,
+    G_GAMMA,
+    G_H,
+    G_LQR,
+    G_PHI,
+    GAIN_LAYOUT,
+    LATERAL_CONSTANTS,
+    LATERAL_STATE,
+    NG,
+    Z_GC,
+    Z_PSIC,
+    Z_XP,
+)
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
 from unicyclist.controllers.lti import LinearController, lti_accumulate, pack_behind
-from unicyclist.design.schedule import (
-    GainSchedule,
-    ScheduledGains,
-    design_point,
-)
+from unicyclist.design.schedule import GainSchedule, ScheduledGains, design_point
 from unicyclist.design.spec import DesignSpec
 from unicyclist.errors import ControllerError
+from unicyclist.layout import Field, Layout
 from unicyclist.params import Parameters
 
 __all__ = [
+    "CONSTANTS",
+    "GAIN_LAYOUT",
     "HEADER",
     "NG",
+    "STATE",
     "STATE_NAMES",
+    "LateralBinding",
     "ScheduledLQG",
+    "fixed_point",
     "gain_vector",
     "gains_at",
     "kalman_correct",
@@ -93,6 +107,7 @@ __all__ = [
     "lqg_command",
     "measured_wheel_speed",
     "read_lateral",
+    "reduced_model",
     "scheduled_lqg_kernel",
     "scheduled_lqg_step",
 ]
@@ -101,16 +116,10 @@ Matrix = NDArray[np.float64]
 
 # ----------------------------------------------------------------------- layouts
 
-# header of the constant vector
-C_N, C_T, C_GF, C_QUANT, C_COMP, C_ALPHA, C_THR, C_FMAX, C_I3, C_NT, C_KPSI = range(11)
-C_IPD, C_IPHI, C_IYAW, C_IPSI, C_IOM, C_OMOFF, C_IGT, C_SCHED, C_OBSF, C_FORM = range(11, 21)
-C_NK, C_LONG, C_NU, C_LONG_NZ, C_LONG_NR, C_DRIFT, C_MODE, C_AMIN, C_LAG, C_LAGA = range(
-    21, 31
-)
-HEADER = 32
-
-# the reduced gains at one wheel speed
-G_PHI, G_GAMMA, G_LQR, G_H = 0, 9, 12, 15
+CONSTANTS = LATERAL_CONSTANTS.extend("scheduled_lqg_constants", [])
+"""Header of the scheduled LQG's constant vector: the shared lateral header, nothing of
+its own; the gains follow at ``GAINS``."""
+HEADER = CONSTANTS.size
 
 _N5 = len(states.LATERAL_HEADING_STATES)
 _RED = states.index(states.LATERAL_HEADING_STATES, *states.LATERAL_REDUCED_STATES)
@@ -122,20 +131,23 @@ SEL = np.array(
     dtype=np.int64,
 )
 """Positions of the reduced Phi (3x3), Gamma (3), g (3), H (3x3) in
-:data:`unicyclist.design.schedule.ELEMENT_NAMES`."""
-NG = SEL.size  # 24 numbers: Pr(9), Gr(3), g(3), H(9)
+:data:`unicyclist.design.schedule.ELEMENT_NAMES` (the order of :data:`GAIN_LAYOUT`)."""
+assert SEL.size == NG
 
-STATE_NAMES: tuple[str, ...] = (
-    "phi_dot_hat",  # a-priori estimates x_hat[k|k-1] of the reduced lateral states
-    "phi_hat",
-    "psi_dot_hat",
-    "psi_c",  # heading command last read, rad
-    "Gamma_c",  # turntable motor torque applied this sample, N m
-    "schedule_speed",  # measured wheel speed the gains were looked up at (then clamped), rad/s
+STATE = LATERAL_STATE.extend(
+    "scheduled_lqg_state",
+    [
+        Field(
+            "schedule_speed",
+            unit="rad/s",
+            doc="measured wheel speed the gains were looked up at (then clamped)",
+        )
+    ],
 )
 """The scheduled LQG controller's own states (a packed longitudinal compensator's follow)."""
-NS = len(STATE_NAMES)
-Z_XP, Z_PSIC, Z_GC, Z_WS = 0, 3, 4, 5
+STATE_NAMES: tuple[str, ...] = STATE.names
+NS = STATE.size
+Z_WS = STATE.at("schedule_speed")
 
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -146,12 +158,12 @@ _jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 def gains_at(c, w, out):  # pragma: no cover - compiled
     """The :data:`NG` reduced gains at wheel speed ``w`` (fixed, or the spline schedule),
     written into ``out``; outside the schedule's domain the end values are held."""
+    o_k = int(c[C_GAINS])
     if c[C_SCHED] == 0.0:
         for i in range(NG):
-            out[i] = c[HEADER + i]
+            out[i] = c[o_k + i]
         return
     K = int(c[C_NK])
-    o_k = HEADER
     o_c = o_k + K
     x = math.log(max(w, 1e-12))
     # clamp to the schedule's domain (the compiled loop cannot raise)
@@ -274,8 +286,23 @@ def scheduled_lqg_step(t, z, y, r, c, u):  # pragma: no cover - compiled
 # ----------------------------------------------------------------------- packing
 
 
+def reduced_model(g: ScheduledGains) -> tuple[Matrix, Matrix]:
+    """``(Phi_r, Gamma_r)``: the discrete model on [phi_dot, phi, psi_dot] (3x3, 3).
+
+    Parameters
+    ----------
+    g : ScheduledGains
+        Gains and five-state model at one wheel speed.
+
+    Returns
+    -------
+    tuple of ndarray
+    """
+    return g.Phi[np.ix_(_RED, _RED)], g.Gamma[_RED, 0]
+
+
 def gain_vector(g: ScheduledGains) -> Matrix:
-    """The :data:`NG` reduced gains of ``g`` in the layout ``G_*``.
+    """The :data:`NG` reduced gains of ``g`` in the layout :data:`GAIN_LAYOUT`.
 
     Parameters
     ----------
@@ -286,9 +313,10 @@ def gain_vector(g: ScheduledGains) -> Matrix:
     -------
     ndarray
     """
-    Pr = g.Phi[np.ix_(_RED, _RED)]
-    Gr = g.Gamma[_RED, 0]
-    return np.concatenate([Pr.ravel(), Gr, g.lqr_gain.ravel(), g.kalman_gain.ravel()])
+    Pr, Gr = reduced_model(g)
+    return GAIN_LAYOUT.pack(
+        {"PHI": Pr, "GAMMA": Gr, "LQR": g.lqr_gain, "H": g.kalman_gain}
+    )
 
 
 def lateral_header(
@@ -300,6 +328,7 @@ def lateral_header(
     gains: ScheduledGains | None,
     schedule: GainSchedule | None,
     longitudinal: LinearController | None,
+    layout: Layout = CONSTANTS,
 ) -> tuple[Matrix, list[Matrix]]:
     """The header (lateral entries filled) and the gain block of the constant vector.
 
@@ -318,11 +347,14 @@ def lateral_header(
         Fixed gains, or the schedule (exactly one of them).
     longitudinal : LinearController or None
         A compensator driving Gamma_w packed behind (its constants appended).
+    layout : Layout
+        The controller's header: :data:`LATERAL_CONSTANTS` or an extension of it (the
+        gain block starts at its end).
 
     Returns
     -------
     tuple
-        ``(header, parts)``: the header (length :data:`HEADER`, ``C_LONG`` set) and the
+        ``(header, parts)``: the header (``layout.size`` long, ``C_LONG`` set) and the
         list ``[header, gains, longitudinal constants]`` whose concatenation is ``c``.
 
     Raises
@@ -339,7 +371,8 @@ def lateral_header(
             )
     if "Gamma_t" not in plant.input_names:
         raise ControllerError(f"the {plant.kind} plant has no Gamma_t input to drive")
-    h = np.zeros(HEADER)
+    h = layout.zeros()
+    h[C_GAINS] = layout.size
     h[C_KPSI] = heading_gain
     h[C_IPD] = names.index("phi_dot")
     h[C_IPHI] = names.index("phi")
@@ -366,7 +399,7 @@ def lateral_header(
         if any(o != "Gamma_w" for o in longitudinal.output_names):
             raise ControllerError("the packed longitudinal controller may drive Gamma_w only")
         bl = longitudinal.bind(plant)
-        h[C_LONG] = HEADER + body.size
+        h[C_LONG] = layout.size + body.size
         h[C_LONG_NZ] = bl.initial_state.size
         h[C_LONG_NR] = len(bl.reference_names)
         parts.append(bl.constants)
@@ -376,8 +409,118 @@ def lateral_header(
 # ----------------------------------------------------------------------- controller
 
 
+def fixed_point(
+    params: Parameters, spec: DesignSpec, wheel_speed: float | None, T: float
+) -> tuple[ScheduledGains, float]:
+    """Gains frozen at ``wheel_speed`` (default the spec's lateral design speed).
+
+    Parameters
+    ----------
+    params : Parameters
+        The robot.
+    spec : DesignSpec
+        Lateral weights.
+    wheel_speed : float or None
+        Design wheel speed, rad/s.
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    tuple
+        ``(ScheduledGains, wheel_speed)``.
+    """
+    W = spec.lateral.wheel_speed if wheel_speed is None else float(wheel_speed)
+    return ScheduledGains.from_design(design_point(params, W, spec, T=T)), W
+
+
+class LateralBinding:
+    """Fixed gains or a schedule: the part of a lateral controller's binding both
+    controllers share (``gains``, ``schedule`` and ``longitudinal`` are its fields)."""
+
+    name: str
+    heading_gain: float
+    gains: ScheduledGains | None
+    schedule: GainSchedule | None
+    longitudinal: LinearController | None
+
+    def constants(self, plant: Any) -> Matrix:
+        """The constant vector of the compiled step for ``plant``."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict[str, Any]:
+        """What result files record of this controller (plain data)."""
+        raise NotImplementedError
+
+    def _check_gains(self, who: str, sample_period: float) -> None:
+        """Exactly one of gains and schedule, and the schedule at ``sample_period``."""
+        if (self.gains is None) == (self.schedule is None):
+            raise ControllerError(f"{who} needs exactly one of gains or schedule")
+        if self.schedule is not None and abs(self.schedule.T - sample_period) > 1e-12:
+            raise ControllerError(
+                f"gain schedule sample period {self.schedule.T:g} s differs from the "
+                f"{who}'s {sample_period:g} s"
+            )
+
+    @property
+    def kalman_form(self) -> str:
+        """``"filter"`` or ``"predictor"``: the form of the Kalman gain used."""
+        if self.schedule is not None:
+            return str(self.schedule.kalman_form)
+        assert self.gains is not None
+        return str(self.gains.kalman_form)
+
+    def _header_parts(
+        self, plant: Any, who: str, layout: Layout = CONSTANTS
+    ) -> tuple[Matrix, list[Matrix]]:
+        """:func:`lateral_header` for this controller's gains, heading gain and
+        compensator."""
+        return lateral_header(
+            plant,
+            who,
+            heading_gain=self.heading_gain,
+            kalman_form=self.kalman_form,
+            gains=self.gains,
+            schedule=self.schedule,
+            longitudinal=self.longitudinal,
+            layout=layout,
+        )
+
+    def _bound(
+        self, plant: Any, step: Any, z0: Matrix, state_names: tuple[str, ...]
+    ) -> BoundController:
+        """The binding: this controller's constants, ``z0`` with the packed
+        compensator's state behind, references ``psi_c`` then the compensator's."""
+        c = self.constants(plant)
+        z, names, refs = pack_behind(self.longitudinal, plant, z0, state_names, ("psi_c",))
+        return BoundController(
+            name=self.name,
+            step=step,
+            constants=c,
+            initial_state=z,
+            state_names=names,
+            reference_names=refs,
+            description=self.to_dict(),
+        )
+
+    def _gain_record(self, knots: bool = True) -> dict[str, Any]:
+        """What result files record of the gains (the schedule's knots with ``knots``)
+        and of the packed compensator."""
+        d: dict[str, Any] = {}
+        if self.gains is not None:
+            d["lqr_gain"] = self.gains.lqr_gain.tolist()
+            d["kalman_gain"] = self.gains.kalman_gain.tolist()
+        if knots and self.schedule is not None:
+            d["knots"] = self.schedule.knots.tolist()
+        if self.longitudinal is not None:
+            d["longitudinal"] = self.longitudinal.to_dict()
+        return d
+
+
+
+
 @dataclass(frozen=True)
-class ScheduledLQG:
+class ScheduledLQG(LateralBinding):
     """Discrete lateral LQG with heading loop, gains scheduled on the measured wheel
     speed (:meth:`scheduled`) or frozen at one speed (:meth:`fixed`); optionally a
     longitudinal compensator (:class:`unicyclist.controllers.lti.LinearController`
@@ -410,15 +553,7 @@ class ScheduledLQG:
     metadata: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if (self.gains is None) == (self.schedule is None):
-            raise ControllerError(
-                "scheduled LQG controller needs exactly one of gains or schedule"
-            )
-        if self.schedule is not None and abs(self.schedule.T - self.sample_period) > 1e-12:
-            raise ControllerError(
-                f"gain schedule sample period {self.schedule.T:g} s differs from the "
-                f"controller's {self.sample_period:g} s"
-            )
+        self._check_gains("scheduled LQG controller", self.sample_period)
         if (
             self.longitudinal is not None
             and abs(self.longitudinal.sample_period - self.sample_period) > 1e-12
@@ -490,25 +625,16 @@ class ScheduledLQG:
         -------
         ScheduledLQG
         """
-        W = spec.lateral.wheel_speed if wheel_speed is None else float(wheel_speed)
         Ts = spec.sample_period if T is None else float(T)
-        pt = design_point(params, W, spec, T=Ts)
+        gains, W = fixed_point(params, spec, wheel_speed, Ts)
         return cls(
             heading_gain=spec.lateral.heading_gain,
             sample_period=Ts,
-            gains=ScheduledGains.from_design(pt),
+            gains=gains,
             longitudinal=longitudinal,
             name="fixed_lqg",
             metadata={"gains": "fixed", "design_wheel_speed": W},
         )
-
-    @property
-    def kalman_form(self) -> str:
-        """``"filter"`` or ``"predictor"``: the form of the Kalman gain used."""
-        if self.schedule is not None:
-            return self.schedule.kalman_form
-        assert self.gains is not None
-        return self.gains.kalman_form
 
     def gains_at(self, wheel_speed: float) -> ScheduledGains:
         """What the compiled step uses at ``wheel_speed`` (clamped to the domain).
@@ -540,15 +666,7 @@ class ScheduledLQG:
         -------
         ndarray
         """
-        _, parts = lateral_header(
-            plant,
-            "scheduled LQG controller",
-            heading_gain=self.heading_gain,
-            kalman_form=self.kalman_form,
-            gains=self.gains,
-            schedule=self.schedule,
-            longitudinal=self.longitudinal,
-        )
+        _, parts = self._header_parts(plant, "scheduled LQG controller")
         return np.ascontiguousarray(np.concatenate(parts), dtype=float)
 
     def bind(self, plant: Any) -> BoundController:
@@ -563,19 +681,9 @@ class ScheduledLQG:
         -------
         BoundController
         """
-        c = self.constants(plant)
-        z0 = np.zeros(NS)
+        z0 = STATE.zeros()
         z0[Z_WS] = plant.wheel_speed  # before the first sample: the operating point
-        z0, snames, refs = pack_behind(self.longitudinal, plant, z0, STATE_NAMES, ("psi_c",))
-        return BoundController(
-            name=self.name,
-            step=scheduled_lqg_step,
-            constants=c,
-            initial_state=z0,
-            state_names=snames,
-            reference_names=refs,
-            description=self.to_dict(),
-        )
+        return self._bound(plant, scheduled_lqg_step, z0, STATE_NAMES)
 
     def to_dict(self) -> dict[str, Any]:
         """What result files record of this controller (plain data)."""
@@ -587,11 +695,4 @@ class ScheduledLQG:
             "kalman_form": self.kalman_form,
             **self.metadata,
         }
-        if self.gains is not None:
-            d["lqr_gain"] = self.gains.lqr_gain.tolist()
-            d["kalman_gain"] = self.gains.kalman_gain.tolist()
-        if self.schedule is not None:
-            d["knots"] = self.schedule.knots.tolist()
-        if self.longitudinal is not None:
-            d["longitudinal"] = self.longitudinal.to_dict()
-        return d
+        return {**d, **self._gain_record()}

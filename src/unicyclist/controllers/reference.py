@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist import states
-from unicyclist.controllers.bangbang import BangBangController
+from unicyclist.controllers.bangbang import BREAKAWAY_RISE, BangBangController
+from unicyclist.controllers.lateral import reduced_model
 from unicyclist.design.bangbang import yaw_inertia
 from unicyclist.design.schedule import GainSchedule, LateralDesignPoint, ScheduledGains
 
@@ -44,21 +45,6 @@ Matrix = NDArray[np.float64]
 
 _RED = states.index(states.LATERAL_HEADING_STATES, *states.LATERAL_REDUCED_STATES)
 _NR = len(_RED)
-
-
-def reduced_model(g: ScheduledGains) -> tuple[Matrix, Matrix]:
-    """``(Phi_r, Gamma_r)``: the discrete model on [phi_dot, phi, psi_dot] (3x3, 3).
-
-    Parameters
-    ----------
-    g : ScheduledGains
-        Gains and five-state model at one wheel speed.
-
-    Returns
-    -------
-    tuple of ndarray
-    """
-    return g.Phi[np.ix_(_RED, _RED)], g.Gamma[_RED, 0]
 
 
 def clamped_lookup(schedule: GainSchedule, wheel_speed: float) -> ScheduledGains:
@@ -334,8 +320,8 @@ class BangBangReference:
                 if s.mode == "settle" and self.width > 0 and self.from_rest:
                     # a pulse from rest: stuck after it, the stiction exceeds its amplitude
                     if stuck:
-                        self.breakaway = min(max(self.breakaway, 1.5 * abs(self.level)),
-                                             s.amplitude)  # fmt: skip
+                        rise = BREAKAWAY_RISE * abs(self.level)
+                        self.breakaway = min(max(self.breakaway, rise), s.amplitude)
                     else:
                         self.breakaway *= 0.5
             self.segment = []
