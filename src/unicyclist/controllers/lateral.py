@@ -82,6 +82,7 @@ from unicyclist.controllers.header import (
     Z_XP,
 )
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
+from unicyclist.controllers.lti import C_NV as LTI_NV
 from unicyclist.controllers.lti import LinearController, lti_accumulate, pack_behind
 from unicyclist.design.schedule import GainSchedule, ScheduledGains, design_point
 from unicyclist.design.spec import DesignSpec
@@ -248,7 +249,7 @@ def longitudinal_behind(z, ns, y, r, c, u):  # pragma: no cover - compiled
     if ol >= 0:
         nz = int(c[C_LONG_NZ])
         nr = int(c[C_LONG_NR])
-        nv = int(c[ol + 1])
+        nv = int(c[ol + LTI_NV])
         lti_accumulate(z[ns : ns + nz], np.empty(nv), np.empty(nz), y, r[1 : 1 + nr], c[ol:], u)
 
 
@@ -445,7 +446,17 @@ class LateralBinding:
     longitudinal: LinearController | None
 
     def constants(self, plant: Any) -> Matrix:
-        """The constant vector of the compiled step for ``plant``."""
+        """The constant vector of the compiled step for ``plant``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant to bind to.
+
+        Returns
+        -------
+        ndarray
+        """
         raise NotImplementedError
 
     def to_dict(self) -> dict[str, Any]:

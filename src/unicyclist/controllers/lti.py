@@ -13,7 +13,7 @@ where ``v`` gathers the references and measurements the compensator reads, by na
 Layout of :func:`lti_step` (``nz`` states, ``nv`` inputs, ``nw`` outputs), built by
 :meth:`LinearController.bind`:
 
-* constants ``c``: ``[nz, nv, nw]``, then ``Phi`` (nz x nz), ``Gamma`` (nz x nv), ``C``
+* constants ``c``: the header :data:`CONSTANTS` (``nz, nv, nw``), then ``Phi`` (nz x nz), ``Gamma`` (nz x nv), ``C``
   (nw x nz), ``D`` (nw x nv), each row by row, then ``gather`` (nv: index into
   ``[r, y]`` of each input) and ``scatter`` (nw: index into ``u`` of each output);
 * state ``z``: the compensator state (nz), then scratch space for ``v`` (nv) and for
@@ -38,8 +38,10 @@ from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController, Controller
 from unicyclist.errors import ControllerError
+from unicyclist.layout import Field, Layout
 
 __all__ = [
+    "CONSTANTS",
     "BoundController",
     "Controller",
     "LinearController",
@@ -58,6 +60,21 @@ __all__ = [
 
 Matrix = NDArray[np.float64]
 
+CONSTANTS = Layout(
+    "lti_constants",
+    [
+        Field("NZ", unit="-", doc="number of compensator states nz"),
+        Field("NV", unit="-", doc="number of inputs nv (references and measurements)"),
+        Field("NW", unit="-", doc="number of outputs nw (plant inputs driven)"),
+    ],
+)
+"""Header of an LTI compensator's constants; then Phi (nz x nz), Gamma (nz x nv), C
+(nw x nz), D (nw x nv), each row by row, gather (nv) and scatter (nw)."""
+C_NZ = CONSTANTS.at("NZ")
+C_NV = CONSTANTS.at("NV")
+C_NW = CONSTANTS.at("NW")
+HEADER = CONSTANTS.size
+
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def lti_accumulate(z, v, zn, y, r, c, u):  # pragma: no cover - compiled
@@ -67,11 +84,11 @@ def lti_accumulate(z, v, zn, y, r, c, u):  # pragma: no cover - compiled
     ``v`` (length nv) and ``zn`` (length nz) are scratch space. Shared by every compiled
     controller that runs a linear compensator (this module's and chapter 6's).
     """
-    nz = int(c[0])
-    nv = int(c[1])
-    nw = int(c[2])
+    nz = int(c[C_NZ])
+    nv = int(c[C_NV])
+    nw = int(c[C_NW])
     nr = r.size
-    o_a = 3
+    o_a = HEADER
     o_b = o_a + nz * nz
     o_c = o_b + nz * nv
     o_d = o_c + nw * nz
@@ -101,8 +118,8 @@ def lti_accumulate(z, v, zn, y, r, c, u):  # pragma: no cover - compiled
 @nb.cfunc(CONTROLLER_SIG, cache=True)
 def lti_step(t, z, y, r, c, u):  # pragma: no cover - compiled
     """u = C z + D v; z <- Phi z + Gamma v; v gathered from [r, y] (layout: see pack)."""
-    nz = int(c[0])
-    nv = int(c[1])
+    nz = int(c[C_NZ])
+    nv = int(c[C_NV])
     for j in range(u.size):
         u[j] = 0.0
     # scratch space for v and the next state lies after the state (see bind)
@@ -239,7 +256,7 @@ class LinearController:
         nz, nv, nw = len(self.state_names), len(self.input_names), len(self.output_names)
         c = np.concatenate(
             [
-                [nz, nv, nw],
+                CONSTANTS.pack({"NZ": nz, "NV": nv, "NW": nw}),
                 self.Phi.ravel(),
                 self.Gamma.ravel(),
                 self.C.ravel(),
@@ -369,13 +386,15 @@ def _feedback(gain: Any, measured: Sequence[str], output: str, name: str, T: flo
     )
 
 
-def _lqg_inner(reduced: control.StateSpace, gain: Any, H: Any, output: str, name: str):
-    """Observer-based regulator u = -g x_hat, x_hat' = (A - B g - H) x_hat + H y (C = I)."""
+def _lqg_inner(design: Any, T: float, output: str, name: str) -> LinearController:
+    """Observer-based regulator u = -g x_hat, x_hat' = (A - B g - H) x_hat + H y (C = I)
+    of a chapter 3 or 4 design (its reduced plant, LQR and Kalman gains), discretised."""
+    reduced = design.reduced_plant
     A, B = np.asarray(reduced.A, float), np.asarray(reduced.B, float)
-    g = np.asarray(gain, float).reshape(1, -1)
-    H = np.asarray(H, float)
+    g = np.asarray(design.lqr.gain, float).reshape(1, -1)
+    H = np.asarray(design.kalman.gain, float)
     meas = list(reduced.state_labels)
-    return _ss(
+    sys = _ss(
         A - B @ g - H,
         H,
         -g,
@@ -385,6 +404,7 @@ def _lqg_inner(reduced: control.StateSpace, gain: Any, H: Any, output: str, name
         [output],
         name,
     )
+    return LinearController.from_continuous(sys, T)
 
 
 def longitudinal_lqr(design: Any, T: float) -> LinearController:
@@ -450,11 +470,7 @@ def longitudinal_lqg_inner(design: Any, T: float) -> LinearController:
     -------
     LinearController
     """
-    sys = _lqg_inner(
-        design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_w",
-        "longitudinal_lqg_inner",
-    )  # fmt: skip
-    return LinearController.from_continuous(sys, T)
+    return _lqg_inner(design, T, "Gamma_w", "longitudinal_lqg_inner")
 
 
 def longitudinal_lqg(design: Any, T: float) -> LinearController:
@@ -505,11 +521,7 @@ def lateral_lqg_inner(design: Any, T: float) -> LinearController:
     -------
     LinearController
     """
-    sys = _lqg_inner(
-        design.reduced_plant, design.lqr.gain, design.kalman.gain, "Gamma_t",
-        "lateral_lqg_inner",
-    )  # fmt: skip
-    return LinearController.from_continuous(sys, T)
+    return _lqg_inner(design, T, "Gamma_t", "lateral_lqg_inner")
 
 
 def lateral_lqg(design: Any, T: float) -> LinearController:
