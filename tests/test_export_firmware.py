@@ -154,6 +154,88 @@ def test_fault_inputs_every_channel(exported, name):
         assert np.all(others == 0), (ch, v)
 
 
+@pytest.fixture(scope="module")
+def exported_float(thesis, tmp_path_factory):
+    """name -> (Firmware, folder, harness program), single precision, no test vectors."""
+    p, spec = thesis
+    out = {}
+    for name in CONTROLLERS:
+        fw = build_firmware(p, spec, name, precision="float", torque_limits=LIMITS)
+        d = tmp_path_factory.mktemp(f"{name}-float")
+        write_firmware(fw, d, vectors=False)
+        out[name] = (fw, d, compile_firmware(d, d / "harness"))
+    return out
+
+
+BAD_TIMES = [math.nan, math.inf, -math.inf, -1.0, 1e300]
+
+
+def _riding(fw, n):
+    """Nominal rows with a small roll and a heading command, so that every controller
+    works (the torques are not zero)."""
+    rows = _nominal(fw, n)
+    rows[:, 1 + runtime.CHANNELS.index("phi")] = 0.02
+    rows[:, 1 + runtime.CHANNELS.index("psi_c")] = 0.3
+    return rows
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_fault_time_argument(exported, exported_float, name, precision):
+    """A NaN, infinite, negative or huge time (issue 30.5: the bang-bang step once kept a
+    non-finite state for 8 samples with status 0): finite torques within the limits, the
+    invalid-time bit on exactly those samples, the state finite, and afterwards the same
+    torques as the run with good times (the bad time is replaced by the last one plus T,
+    which is the good time here). In double precision C equals Python to the bit."""
+    fw, _d, exe = (exported if precision == "double" else exported_float)[name]
+    nominal = _riding(fw, 24)
+    ref = run_harness(exe, _csv(nominal))
+    assert np.abs(ref[:, :2]).max() > 1e-4  # the controller works
+    tol = 1e-12 if precision == "double" else 1e-4
+    for v in BAD_TIMES:
+        rows = nominal.copy()
+        rows[4:8, 0] = v
+        got = run_harness(exe, _csv(rows))
+        assert np.all(np.isfinite(got[:, :2])), (name, v)
+        assert np.all(np.abs(got[:, 0]) <= LIMITS[0]) and np.all(np.abs(got[:, 1]) <= LIMITS[1])
+        st = got[:, 2].astype(np.int64)
+        bit = (st >> runtime.ST_TIME) & 1
+        np.testing.assert_array_equal(bit, (np.arange(24) >= 4) & (np.arange(24) < 8))
+        assert np.all(st >> runtime.ST_FAULT & 1 == 0), (name, v)
+        np.testing.assert_allclose(got[:, :2], ref[:, :2], rtol=0, atol=tol, err_msg=f"t = {v}")
+        if precision == "double":
+            z = fw.initial_state.copy()
+            py = np.zeros((24, 3))
+            runtime.replay(fw.kernel, np.ascontiguousarray(rows[:, 0]),
+                           np.ascontiguousarray(rows[:, 1:]), fw.constants, z, py)  # fmt: skip
+            np.testing.assert_array_equal(got, py, err_msg=f"t = {v}")
+            assert np.all(np.isfinite(z)), (name, v)
+
+
+def test_nonfinite_state_restarts_controller(thesis):
+    """A controller whose state turns non-finite while its torque is still finite (a NaN
+    in the compensator's Phi: the torque C z reads the state only from the next sample)
+    is restarted at once: zero torque, the fault bit, and its state finite after every
+    sample."""
+    p, spec = thesis
+    fw = build_firmware(p, spec, "lqg", torque_limits=LIMITS)
+    c = fw.constants.copy()
+    o = int(c[runtime.F_INNER])
+    nz = int(c[o])
+    assert nz > 0
+    c[o + 3 : o + 3 + nz * nz] = math.nan  # Phi
+    broken = type(fw)(**{**fw.__dict__, "constants": c})
+    rows = _riding(broken, 4)
+    z = broken.initial_state.copy()
+    for k in range(4):
+        out = np.zeros((1, 3))
+        runtime.replay(broken.kernel, rows[k : k + 1, 0].copy(),
+                       np.ascontiguousarray(rows[k : k + 1, 1:]), c, z, out)  # fmt: skip
+        assert int(out[0, 2]) >> runtime.ST_FAULT & 1, k
+        np.testing.assert_array_equal(out[0, :2], 0.0)
+        assert np.all(np.isfinite(z)), k
+
+
 def test_torque_limit_and_schedule_flags(thesis, tmp_path):
     """A pitch at the clamp asks for more wheel torque than the motor has: limited and
     flagged; a wheel speed outside the schedule is flagged (the lookup holds its end)."""
@@ -197,7 +279,7 @@ def test_nonfinite_torque_restarts_controller(thesis):
     z = broken.initial_state.copy()
     runtime.replay(broken.kernel, rows[:, 0].copy(), np.ascontiguousarray(rows[:, 1:]), c, z,
                    np.zeros((3, 3)))  # fmt: skip
-    n = runtime.NCH
+    n = runtime.S_INNER
     np.testing.assert_array_equal(z[n:], broken.initial_state[n:])  # restarted
 
 

@@ -81,3 +81,55 @@ def test_c_defines_and_markdown():
 def test_c_names_that_collide_are_refused():
     with pytest.raises(LayoutError, match="collide as C names"):
         Layout("c", [Field("k"), Field("K")]).c_defines("x")
+
+
+def test_markdown_escapes_pipes_and_c_defines_leave_out_the_flag_unit():
+    lay = Layout("l", [Field("e", unit="-", doc="|x| above this"), Field("f", unit="-")])
+    assert "| 0 | `e` | 1 | - | \\|x\\| above this |" in lay.markdown()
+    assert "#define P_E 0  /* |x| above this */" in lay.c_defines("p")
+
+
+# ------------------------------------------------------------------ the controllers' layouts
+
+
+def test_every_controller_layout_is_listed_and_the_docs_page_is_current():
+    """docs/layouts.md is what the declarations give (regenerate with
+    ``write_layouts_page('docs/layouts.md')``, see its first lines)."""
+    from pathlib import Path
+
+    from unicyclist.controllers import layouts
+    from unicyclist.export import layouts_page, write_layouts_page
+
+    every = layouts()
+    assert {"lateral_constants", "bang_bang_constants", "bang_bang_state", "robust_constants",
+            "robust_state", "lti_constants"} <= set(every)  # fmt: skip
+    page = Path(__file__).resolve().parent.parent / "docs" / "layouts.md"
+    assert write_layouts_page(page, check=True), "docs/layouts.md is stale: regenerate it"
+    for name in every:
+        assert f"## `{name}`" in layouts_page()
+
+
+def test_bang_bang_extends_the_shared_lateral_header():
+    """The bang-bang controller's header and state start with the shared lateral ones
+    (declared once in controllers/header.py) and append its own fields; its gains start
+    where its header ends, as the shared pieces read from ``GAINS``."""
+    from unicyclist.controllers import bangbang, header, lateral
+
+    for base, ext in ((header.LATERAL_CONSTANTS, bangbang.CONSTANTS),
+                      (header.LATERAL_STATE, bangbang.STATE),
+                      (header.LATERAL_CONSTANTS, lateral.CONSTANTS),
+                      (header.LATERAL_STATE, lateral.STATE)):  # fmt: skip
+        assert ext.fields[: len(base.fields)] == base.fields
+    assert bangbang.C_N == header.LATERAL_CONSTANTS.size  # its own fields follow
+    assert bangbang.STATE_NAMES == bangbang.STATE.names
+    assert bangbang.STATE_NAMES[bangbang.Z_F] == "friction_estimate"
+
+
+def test_derived_offsets_match_their_layouts():
+    """Every ``C_*``/``Z_*`` integer of the robust controller is its field's offset."""
+    from unicyclist.controllers import robust
+
+    for f in robust.CONSTANTS.fields:
+        assert getattr(robust, f"C_{f.name}") == robust.CONSTANTS.at(f.name)
+    assert robust.HEADER == robust.CONSTANTS.size and robust.NZ == len(robust.STATE_NAMES)
+    assert robust.STATE_NAMES[robust.Z_PSIR] == "heading_reference"

@@ -188,7 +188,8 @@ class Layout:
             raise LayoutError(f"layout {self.name!r}: fields {clash} collide as C names")
         lines = [f"/* layout {self.name}: {self.size} doubles */"]
         for f in self.fields:
-            note = f"  /* {f.doc}{', ' + f.unit if f.unit else ''} */" if f.doc else ""
+            unit = f", {f.unit}" if f.unit and f.unit != "-" else ""
+            note = f"  /* {f.doc}{unit} */" if f.doc else ""
             lines.append(f"#define {p}_{f.name.upper()} {self._offsets[f.name]}{note}")
             if f.size > 1:
                 lines.append(f"#define {p}_{f.name.upper()}_N {f.size}")
@@ -199,5 +200,6 @@ class Layout:
         """The layout as a Markdown table: offset, field, size, unit, meaning."""
         rows = ["| offset | field | size | unit | meaning |", "|---:|---|---:|---|---|"]
         for f in self.fields:
-            rows.append(f"| {self._offsets[f.name]} | `{f.name}` | {f.size} | {f.unit} | {f.doc} |")
+            doc, unit = (t.replace("|", "\\|") for t in (f.doc, f.unit))
+            rows.append(f"| {self._offsets[f.name]} | `{f.name}` | {f.size} | {unit} | {doc} |")
         return "\n".join(rows) + "\n"

@@ -31,6 +31,48 @@ The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrappe
 
 The lateral kernels share ``lateral.gains_at``, ``measured_wheel_speed``, ``read_lateral``, ``kalman_correct``,
 ``lqg_command``, ``kalman_predict`` and ``longitudinal_behind`` (which runs
-``lti_accumulate``). Nothing is imported here, so that importing one controller does not
-compile the others.
+``lti_accumulate``). Nothing is imported here at import time, so that importing one
+controller does not compile the others.
+
+Every flat array a compiled step reads (constants, state, working values) is a declared
+:class:`unicyclist.layout.Layout` owned by its controller module; :func:`layouts` lists
+them all (the tables of ``docs/layouts.md``).
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from unicyclist.layout import Layout
+
+__all__ = ["layouts"]
+
+
+def layouts() -> dict[str, Layout]:
+    """Every declared layout of the runtime controllers, by name, in reading order.
+
+    Returns
+    -------
+    dict
+        Layout name -> :class:`unicyclist.layout.Layout`: the shared lateral header, gains
+        and state (:mod:`~unicyclist.controllers.header`), the scheduled LQG's and the
+        bang-bang controller's extensions of them, the LTI compensator's header and the
+        robust controller's constants, state and working values.
+    """
+    from unicyclist.controllers import bangbang, header, lateral, lti, robust
+
+    found = (
+        header.LATERAL_CONSTANTS,
+        header.GAIN_LAYOUT,
+        header.LATERAL_STATE,
+        lateral.CONSTANTS,
+        lateral.STATE,
+        bangbang.CONSTANTS,
+        bangbang.STATE,
+        lti.CONSTANTS,
+        robust.CONSTANTS,
+        robust.STATE,
+        robust.WORK,
+    )
+    return {lay.name: lay for lay in found}

@@ -587,7 +587,7 @@ class BangBangController(LateralBinding):
         -------
         BoundController
         """
-        return self._bound(plant, bang_bang_step, self.initial_state(), STATE_NAMES)
+        return self._bound(plant, bang_bang_step, self.initial_state(), STATE)
 
     def to_dict(self) -> dict[str, Any]:
         """What result files record of this controller (plain data)."""

@@ -30,6 +30,8 @@ import numpy as np
 from numba import types
 from numpy.typing import NDArray
 
+from unicyclist.layout import Layout
+
 __all__ = ["CONTROLLER_SIG", "BoundController", "Controller", "PlantPorts"]
 
 _V = types.float64[::1]
@@ -68,6 +70,9 @@ class BoundController:
     reference_names: tuple[str, ...]
     description: dict[str, Any] = field(default_factory=dict, repr=False)
     """What to record in result files so that the run can be reproduced."""
+    state_layout: Layout | None = field(default=None, repr=False)
+    """The declared layout of the leading entries of the state (the controller's own;
+    a packed controller's and scratch space may follow), where the controller has one."""
 
 
 class Controller(Protocol):

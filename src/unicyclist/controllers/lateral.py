@@ -497,13 +497,11 @@ class LateralBinding:
             layout=layout,
         )
 
-    def _bound(
-        self, plant: Any, step: Any, z0: Matrix, state_names: tuple[str, ...]
-    ) -> BoundController:
+    def _bound(self, plant: Any, step: Any, z0: Matrix, layout: Layout) -> BoundController:
         """The binding: this controller's constants, ``z0`` with the packed
         compensator's state behind, references ``psi_c`` then the compensator's."""
         c = self.constants(plant)
-        z, names, refs = pack_behind(self.longitudinal, plant, z0, state_names, ("psi_c",))
+        z, names, refs = pack_behind(self.longitudinal, plant, z0, layout.names, ("psi_c",))
         return BoundController(
             name=self.name,
             step=step,
@@ -512,6 +510,7 @@ class LateralBinding:
             state_names=names,
             reference_names=refs,
             description=self.to_dict(),
+            state_layout=layout,
         )
 
     def _gain_record(self, knots: bool = True) -> dict[str, Any]:
@@ -694,7 +693,7 @@ class ScheduledLQG(LateralBinding):
         """
         z0 = STATE.zeros()
         z0[Z_WS] = plant.wheel_speed  # before the first sample: the operating point
-        return self._bound(plant, scheduled_lqg_step, z0, STATE_NAMES)
+        return self._bound(plant, scheduled_lqg_step, z0, STATE)
 
     def to_dict(self) -> dict[str, Any]:
         """What result files record of this controller (plain data)."""

@@ -774,7 +774,7 @@ class RobustController:
     def bind(self, plant: Any) -> BoundController:
         """A :class:`unicyclist.controllers.interface.BoundController` for ``plant``."""
         c = self.constants(plant)
-        z0 = np.zeros(NZ)
+        z0 = STATE.zeros()
         z0[Z_W] = plant.wheel_speed
         z0[Z_DCAP] = self.design.motors.turntable_peak
         return BoundController(
@@ -785,6 +785,7 @@ class RobustController:
             state_names=STATE_NAMES,
             reference_names=REFERENCE_NAMES,
             description=self.to_dict(),
+            state_layout=STATE,
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -144,12 +144,12 @@ _STEPS: dict[str, Any] = {}
 
 def _c_step(fn: Any) -> Any:
     """An engine step calling the C ``uc_host_step`` through ctypes."""
-    nch, nrec = runtime.NCH, runtime.NREC
+    nrec, r_in, r_out = runtime.NREC, runtime.R_IN, runtime.R_OUT
 
     @nb.cfunc(_SIG)
     def step(t, z, y, r, c, u):  # pragma: no cover - compiled
         runtime.adapter_inputs(z, y, r, c)
-        fn(z[nrec:].ctypes, t, z[:nch].ctypes, z[nch:nrec].ctypes)
+        fn(z[nrec:].ctypes, t, z[r_in:r_out].ctypes, z[r_out:nrec].ctypes)
         runtime.adapter_outputs(z, u, c)
 
     return step
