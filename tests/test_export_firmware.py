@@ -206,8 +206,8 @@ def test_fault_time_argument(exported, exported_float, name, precision):
         if precision == "double":
             z = fw.initial_state.copy()
             py = np.zeros((24, 3))
-            runtime.replay(fw.kernel, np.ascontiguousarray(rows[:, 0]),
-                           np.ascontiguousarray(rows[:, 1:]), fw.constants, z, py)  # fmt: skip
+            times, inputs = np.ascontiguousarray(rows[:, 0]), np.ascontiguousarray(rows[:, 1:])
+            runtime.replay(fw.kernel, times, inputs, fw.constants, z, py)
             np.testing.assert_array_equal(got, py, err_msg=f"t = {v}")
             assert np.all(np.isfinite(z)), (name, v)
 
@@ -229,8 +229,8 @@ def test_nonfinite_state_restarts_controller(thesis):
     z = broken.initial_state.copy()
     for k in range(4):
         out = np.zeros((1, 3))
-        runtime.replay(broken.kernel, rows[k : k + 1, 0].copy(),
-                       np.ascontiguousarray(rows[k : k + 1, 1:]), c, z, out)  # fmt: skip
+        times, inputs = rows[k : k + 1, 0].copy(), np.ascontiguousarray(rows[k : k + 1, 1:])
+        runtime.replay(broken.kernel, times, inputs, c, z, out)
         assert int(out[0, 2]) >> runtime.ST_FAULT & 1, k
         np.testing.assert_array_equal(out[0, :2], 0.0)
         assert np.all(np.isfinite(z)), k

@@ -101,8 +101,8 @@ def test_every_controller_layout_is_listed_and_the_docs_page_is_current():
     from unicyclist.export import layouts_page, write_layouts_page
 
     every = layouts()
-    assert {"lateral_constants", "bang_bang_constants", "bang_bang_state", "robust_constants",
-            "robust_state", "lti_constants"} <= set(every)  # fmt: skip
+    want = ("lateral_constants", "bang_bang_constants", "bang_bang_state", "lti_constants")
+    assert set(want) | {"robust_constants", "robust_state"} <= set(every)
     page = Path(__file__).resolve().parent.parent / "docs" / "layouts.md"
     assert write_layouts_page(page, check=True), "docs/layouts.md is stale: regenerate it"
     for name in every:
@@ -115,10 +115,13 @@ def test_bang_bang_extends_the_shared_lateral_header():
     where its header ends, as the shared pieces read from ``GAINS``."""
     from unicyclist.controllers import bangbang, header, lateral
 
-    for base, ext in ((header.LATERAL_CONSTANTS, bangbang.CONSTANTS),
-                      (header.LATERAL_STATE, bangbang.STATE),
-                      (header.LATERAL_CONSTANTS, lateral.CONSTANTS),
-                      (header.LATERAL_STATE, lateral.STATE)):  # fmt: skip
+    pairs = [
+        (header.LATERAL_CONSTANTS, bangbang.CONSTANTS),
+        (header.LATERAL_STATE, bangbang.STATE),
+        (header.LATERAL_CONSTANTS, lateral.CONSTANTS),
+        (header.LATERAL_STATE, lateral.STATE),
+    ]
+    for base, ext in pairs:
         assert ext.fields[: len(base.fields)] == base.fields
     assert bangbang.C_N == header.LATERAL_CONSTANTS.size  # its own fields follow
     assert bangbang.STATE_NAMES == bangbang.STATE.names

@@ -47,8 +47,10 @@ slip costs the friction times a second of turntable momentum; see
 :func:`unicyclist.design.auto.hop_momentum` for what a hop may cost and a dump returns).
 Without hops, the reference slews at a set rate.
 
-Everything the step needs is in the constant vector ``c`` and the state ``z`` (layouts
-below, indices as module constants), so that the same function can be written in C.
+Everything the step needs is in the constant vector ``c`` and the state ``z``, declared
+as the layouts :data:`CONSTANTS` and :data:`STATE` (offsets ``C_*``, ``Z_*`` derived from
+them); the kernel's stages pass the sample's working values in a :data:`WORK` array
+(offsets ``W_*``), so that the same functions can be written in C.
 
 References
 ----------
