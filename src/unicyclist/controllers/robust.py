@@ -114,46 +114,76 @@ CONSTANTS = Layout(
         Field("REC_LO", unit="rad", doc="roll where the heading loop starts to fade"),
         Field("REC_HI", unit="rad", doc="roll beyond which only roll is controlled"),
         Field("F_MAX", unit="N m", doc="bound of the friction estimates (at the contact)"),
-        Field("OM_OFF", unit="rad/s", doc="added to the Omega measurement (operating speed "
-              "of a linear plant)"),
+        Field(
+            "OM_OFF",
+            unit="rad/s",
+            doc="added to the Omega measurement (operating speed of a linear plant)",
+        ),
         Field("L1", doc="yaw observer gain of the yaw rate"),
         Field("L2", doc="yaw observer gain of the disturbance"),
         Field("FS_MIN", unit="N m", doc="smallest breakaway torque tried (at the contact)"),
         Field("COMP", unit="-", doc="1: friction compensation on"),
         Field("ANG", doc="complementary filter gain of the roll and pitch estimates, per sample"),
         Field("KR", doc="roll-rate observer gain, per sample"),
-        Field("FS_UP", unit="-", doc="samples stuck while pushing before the breakaway "
-              "estimate is raised"),
+        Field(
+            "FS_UP",
+            unit="-",
+            doc="samples stuck while pushing before the breakaway estimate is raised",
+        ),
         Field("REC_REL", doc="release factor of the recovery mode per sample"),
-        Field("HEAD_SHARE", doc="share of the peak torque the heading error or its integral "
-              "may ask"),
+        Field(
+            "HEAD_SHARE", doc="share of the peak torque the heading error or its integral may ask"
+        ),
         Field("I_ETA", unit="-", doc="position of eta_dot in y (-1: not measured)"),
         Field("NW", doc="wheel gear ratio: motor shaft speed n_w (Omega - theta_dot)"),
         Field("NT", doc="turntable gear ratio: motor shaft speed -n_t eta_dot"),
-        Field("WMAX_W", unit="rad/s", doc="top (no-load) wheel motor shaft speed the "
-              "commands respect (0: none)"),
+        Field(
+            "WMAX_W",
+            unit="rad/s",
+            doc="top (no-load) wheel motor shaft speed the commands respect (0: none)",
+        ),
         Field("WMAX_T", unit="rad/s", doc="the turntable motor's (0: none)"),
-        Field("DUMP_ON", doc="turntable shaft speed / top speed above which a stuck wheel "
-              "dumps momentum (0: off)"),
-        Field("DUMP_RATE", unit="N m", doc="rise of the dump torque per sample while the "
-              "wheel stays stuck"),
-        Field("DUMP_CAP_UP", unit="N m", doc="recovery of the dump cap per sample towards "
-              "the peak"),
-        Field("DUMP_SLIP_N", unit="-", doc="samples of yaw the way a dump pushes that count "
-              "as breaking loose"),
-        Field("HEAD_RATE", unit="rad", doc="largest change of the heading reference per "
-              "sample (0: none)"),
-        Field("DUMP_CAP_FRAC", doc="a dump's cap after it broke the wheel loose / the "
-              "torque that did"),
-        Field("DUMP_SLIP_RATE", unit="rad/s", doc="yaw rate beyond which a dump counts as "
-              "slipping"),
-        Field("DUMP_HELD", unit="-", doc="1: the slip test reads the whole held torque, 0: "
-              "the dump's own only"),
+        Field(
+            "DUMP_ON",
+            doc="turntable shaft speed / top speed above which a stuck wheel "
+            "dumps momentum (0: off)",
+        ),
+        Field(
+            "DUMP_RATE",
+            unit="N m",
+            doc="rise of the dump torque per sample while the wheel stays stuck",
+        ),
+        Field(
+            "DUMP_CAP_UP", unit="N m", doc="recovery of the dump cap per sample towards the peak"
+        ),
+        Field(
+            "DUMP_SLIP_N",
+            unit="-",
+            doc="samples of yaw the way a dump pushes that count as breaking loose",
+        ),
+        Field(
+            "HEAD_RATE",
+            unit="rad",
+            doc="largest change of the heading reference per sample (0: none)",
+        ),
+        Field(
+            "DUMP_CAP_FRAC", doc="a dump's cap after it broke the wheel loose / the torque that did"
+        ),
+        Field(
+            "DUMP_SLIP_RATE", unit="rad/s", doc="yaw rate beyond which a dump counts as slipping"
+        ),
+        Field(
+            "DUMP_HELD",
+            unit="-",
+            doc="1: the slip test reads the whole held torque, 0: the dump's own only",
+        ),
         Field("HOP", unit="rad", doc="largest heading hop (0: no hops)"),
-        Field("HOP_DONE", unit="rad", doc="distance to the hop target within which a hop "
-              "counts as reached"),
-        Field("HOP_READY", doc="next hop once the turntable shaft speed / top speed is "
-              "below this"),
+        Field(
+            "HOP_DONE",
+            unit="rad",
+            doc="distance to the hop target within which a hop counts as reached",
+        ),
+        Field("HOP_READY", doc="next hop once the turntable shaft speed / top speed is below this"),
     ],
 )
 """Header of the robust controller's constant vector; the body follows at its end: log
@@ -233,16 +263,24 @@ STATE = Layout(
         Field("stuck_samples", unit="-", doc="consecutive samples stuck while pushing"),
         Field("recovery", doc="0 normal .. 1 roll only"),
         Field("friction_command", unit="N m", doc="compensation torque this sample (motor)"),
-        Field("phi_hat", unit="rad", doc="roll estimate (rate gyro integrated, pulled "
-              "towards the inclinometer)"),
+        Field(
+            "phi_hat",
+            unit="rad",
+            doc="roll estimate (rate gyro integrated, pulled towards the inclinometer)",
+        ),
         Field("theta_hat", unit="rad", doc="pitch estimate, likewise"),
-        Field("phi_dot_pred", unit="rad/s", doc="roll-rate prediction for this sample "
-              "(A.14 roll row)"),
+        Field(
+            "phi_dot_pred", unit="rad/s", doc="roll-rate prediction for this sample (A.14 roll row)"
+        ),
         Field("dump_torque", unit="N m", doc="momentum-dump braking torque level (motor)"),
-        Field("dump_cap", unit="N m", doc="largest dump torque that has not broken the "
-              "wheel loose (motor)"),
-        Field("dump_slip_samples", unit="-", doc="consecutive samples of yaw the way the "
-              "dump pushes"),
+        Field(
+            "dump_cap",
+            unit="N m",
+            doc="largest dump torque that has not broken the wheel loose (motor)",
+        ),
+        Field(
+            "dump_slip_samples", unit="-", doc="consecutive samples of yaw the way the dump pushes"
+        ),
         Field("heading_reference", unit="rad", doc="psi_c slew-limited or hopping"),
     ],
 )
@@ -461,8 +499,10 @@ def _heading_reference(t, z, c, w, psi_c):  # pragma: no cover - compiled
             dr = _wrap(psi_c - z[Z_PSIR])
             if c[C_HOP] > 0.0:
                 # the next hop once the last is reached and a dump has slowed the turntable
-                if (abs(w[W_WT]) < c[C_HOP_READY] * c[C_WMAX_T]
-                        and abs(_wrap(w[W_PSI] - z[Z_PSIR])) < c[C_HOP_DONE]):
+                if (
+                    abs(w[W_WT]) < c[C_HOP_READY] * c[C_WMAX_T]
+                    and abs(_wrap(w[W_PSI] - z[Z_PSIR])) < c[C_HOP_DONE]
+                ):
                     z[Z_PSIR] += _clip(dr, -c[C_HOP], c[C_HOP])
             else:
                 z[Z_PSIR] += _clip(dr, -c[C_HEAD_RATE], c[C_HEAD_RATE])
@@ -640,8 +680,7 @@ def robust_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     ut = _on_speed_line(ul + uf + ud, lim_t, w[W_WT], c[C_WMAX_T])
     z[Z_UF] = uf
     imax = w[W_IMAX]
-    if (abs(ul + uf) < lim_t and ut == ul + uf + ud and w[W_REC] < 0.05
-            and w[W_CLIP] == 0.0):
+    if abs(ul + uf) < lim_t and ut == ul + uf + ud and w[W_REC] < 0.05 and w[W_CLIP] == 0.0:
         # conditional integration
         z[Z_IPSI] = _clip(z[Z_IPSI] + T * w[W_E], -imax, imax)
     uwc = _longitudinal(z, c, w, r[1])  # 5. longitudinal loop

@@ -285,8 +285,10 @@ def pack_constants(
     )
     # before the first sample the last time is one period before the earliest valid one
     head = STATE.pack(
-        {**{f"{n}_last": v for n, v in zip(CHANNELS, hold, strict=True)},
-         "time_last": time_range[0] - sample_period}
+        {
+            **{f"{n}_last": v for n, v in zip(CHANNELS, hold, strict=True)},
+            "time_last": time_range[0] - sample_period,
+        }
     )
     z0 = np.concatenate([head, controller_state])
     h[F_Z0] = HEADER
@@ -390,8 +392,9 @@ def python_firmware_step(kernel: Any) -> Any:
     @nb.cfunc(_SIG)
     def step(t, z, y, r, c, u):  # pragma: no cover - compiled
         adapter_inputs(z, y, r, c)
-        st = firmware_step(t, z[R_IN : R_IN + NCH], z[R_OUT : R_OUT + 2], z[NREC:],
-                           c[A_HEADER:], kernel)
+        st = firmware_step(
+            t, z[R_IN : R_IN + NCH], z[R_OUT : R_OUT + 2], z[NREC:], c[A_HEADER:], kernel
+        )
         z[R_STATUS] = st
         adapter_outputs(z, u, c)
 
