@@ -337,6 +337,10 @@ def _on_speed_line(v, peak, w, w_max):  # pragma: no cover - compiled
     return v
 
 
+_stage = nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+"""A stage of :func:`robust_kernel`, inlined into it (numba IR inlining: the split costs
+no calls)."""
+
 # ---- the working values of one sample, passed between the kernel's stages
 WORK = Layout(
     "robust_work",
@@ -407,7 +411,7 @@ NWORK = WORK.size
 assert W_RT - W_YM == NYM - 1
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _measure(t, z, y, c, w):  # pragma: no cover - compiled
     """Stage 1: roll and pitch estimates, the wheel-speed estimate and the schedule
     lookup (linear in log W, held at the ends) into ``w``."""
@@ -465,7 +469,7 @@ def _measure(t, z, y, c, w):  # pragma: no cover - compiled
     w[W_PHD] = ph_d
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _yaw_observer(z, c, w):  # pragma: no cover - compiled
     """Stage 2: the yaw observer (prediction made last sample, corrected now), the
     stuck test and the friction levels into ``w``."""
@@ -487,7 +491,7 @@ def _yaw_observer(z, c, w):  # pragma: no cover - compiled
     w[W_FS] = max(z[Z_FS], c[C_FS_RATIO] * fk, c[C_FS_MIN])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _heading_reference(t, z, c, w, psi_c):  # pragma: no cover - compiled
     """Stage 3a: the heading reference, moved towards ``psi_c`` in hops or at a set rate
     where the design asks for it; returns the reference the loop follows."""
@@ -512,7 +516,7 @@ def _heading_reference(t, z, c, w, psi_c):  # pragma: no cover - compiled
     return psi_c
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _lateral_loop(z, c, w, psi_c):  # pragma: no cover - compiled
     """Stage 3b: the lateral loop, heading terms faded in recovery, into ``w[W_UL]``."""
     e = _wrap(w[W_PSI] - psi_c)
@@ -550,7 +554,7 @@ def _lateral_loop(z, c, w, psi_c):  # pragma: no cover - compiled
     w[W_UL] = (1.0 - rec) * un + rec * ur
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _friction_command(z, c, w):  # pragma: no cover - compiled
     """Stage 4: friction compensation (motor torque per contact torque: b_f / b_t) into
     ``w[W_UF]``; the breakaway estimate raised while a push fails, decayed to its prior."""
@@ -579,7 +583,7 @@ def _friction_command(z, c, w):  # pragma: no cover - compiled
     w[W_UF] = uf
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _momentum_dump(z, c, w):  # pragma: no cover - compiled
     """Stage 4b: the momentum dump into ``w[W_UD]`` (dropping requests in ``w[W_UL]``,
     ``w[W_UF]`` that would drive the turntable further while it dumps).
@@ -636,7 +640,7 @@ def _momentum_dump(z, c, w):  # pragma: no cover - compiled
     z[Z_DCAP] = cap
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@_stage
 def _longitudinal(z, c, w, om_c):  # pragma: no cover - compiled
     """Stage 5: the longitudinal loop; returns the wheel motor command."""
     T = c[C_T]
