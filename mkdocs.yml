@@ -13,6 +13,7 @@ nav:
   - Command line: cli.md
   - Firmware on a board: firmware.md
   - Architecture: architecture.md
+  - Flat array layouts: layouts.md
   - Tutorials:
       - Your robot, from parameters to firmware: tutorials/own_robot.py
       - Identifying a robot from its logs: tutorials/identify_from_logs.py
