@@ -43,6 +43,9 @@ __all__ = ["RideEnv", "StationEnv", "build_task"]
 _F64 = NDArray[np.float64]
 
 
+_TASK_SETTINGS = ("envelope", "friction", "sensors", "reward", "duration")
+
+
 def build_task(
     params: Parameters | str | Path | None = None,
     *,
@@ -59,6 +62,13 @@ def build_task(
     ``task`` takes ``envelope``, ``friction``, ``sensors``, ``reward``, ``duration``
     (see :class:`RideEnv`).
     """
+    unknown = sorted(set(task) - set(_TASK_SETTINGS))
+    if unknown:
+        raise SimulationTypeError(
+            f"unknown setting {unknown[0]!r}; the riding environments take params, motors, "
+            f"sample_period, substeps, fall_angle, top_speeds, clip_actions, "
+            f"{', '.join(_TASK_SETTINGS)}"
+        )
     p, m = resolve_params(params)
     if motors is not None:
         if not isinstance(motors, MotorLimits):
