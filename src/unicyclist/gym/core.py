@@ -259,6 +259,23 @@ def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P,
             out[i, 1 + j] = rec.C[0, j]
 
 
+class _Address(nb.types.WrapperAddressProtocol):
+    """A compiled function passed by its address (numba's wrapper address protocol):
+    what a ``cfunc`` argument is unboxed to, without the signature check and address
+    look-up numba repeats on every call for a ``cfunc`` itself."""
+
+    def __init__(self, fn: Any) -> None:
+        self._fn = fn  # keeps the compiled code alive
+        self._addr = int(fn.address)
+        self._sig = fn._sig
+
+    def __wrapper_address__(self) -> int:
+        return self._addr
+
+    def signature(self) -> Any:
+        return self._sig
+
+
 class Stepper:
     """Calls :func:`step_batch` for one robot model with arrays it owns.
 
@@ -271,7 +288,7 @@ class Stepper:
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
-        self._fixed = (robot.plant.rhs, _held, *robot.inputs)
+        self._fixed = (_Address(robot.plant.rhs), _Address(_held), *robot.inputs)
         self._entry: Any = None
 
     def __call__(self, P: _F64, X: _F64, U: _F64, F: _F64, active: NDArray[np.bool_],

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -211,37 +212,68 @@ class RideTask:
                    RewardWeights.make(reward, station), max(1, round(d / robot.sample_period)),
                    station)  # fmt: skip
 
+    @cached_property
+    def _idx(self) -> dict[str, int]:
+        names = self.robot.plant.state_names
+        return {k: names.index(k) for k in names}
+
+    @cached_property
+    def _meas(self) -> NDArray[np.int64]:
+        return np.array([self._idx[s] for s in MEASURED_STATES])
+
+    @cached_property
+    def _sensor_arrays(self) -> tuple[_F64, _F64]:
+        return self.sensors.arrays(MEASURED_STATES)
+
+    @cached_property
+    def _friction_scale(self) -> float:
+        return friction_scale(self.robot.params)
+
+    @cached_property
+    def _upright(self) -> _F64:
+        return self.robot.plant.initial_state({})
+
     # ------------------------------------------------------------------ episodes
 
     def draw(self, rng: np.random.Generator, options: dict[str, Any] | None) -> tuple[_F64, ...]:
         """One episode's initial state, wheel speed, heading step and friction levels."""
-        opts = dict(options or {})
-        for k in opts:
+        env, p = self.envelope, self.robot.params
+        W = rng.uniform(env.speed[0], env.speed[1]) / p.r_w
+        h = rng.uniform(-env.heading_step, env.heading_step)
+        fk = rng.uniform(env.friction[0], env.friction[1]) * self._friction_scale
+        fk = fk if self.friction else 0.0
+        roll = rng.uniform(-env.attitude, env.attitude)
+        pitch = rng.uniform(-env.attitude, env.attitude)
+        fs = fk * env.stiction_ratio
+        if options:
+            W, h, fk, fs, roll, pitch = self._options(options, W, h, fk, roll, pitch)
+        x0 = self._upright.copy()
+        x0[self._idx["phi"]], x0[self._idx["theta"]], x0[self._idx["Omega"]] = roll, pitch, W
+        return x0, np.array([W, h]), np.array([fk, fs])
+
+    def _options(self, options: dict[str, Any], W: float, h: float, fk: float, roll: float,
+                 pitch: float) -> tuple[float, ...]:  # fmt: skip
+        """The draws with the reset options' values in place (checked)."""
+        for k in options:
             if k not in RESET_OPTIONS:
                 raise SimulationError(
                     f"unknown reset option {k!r}; expected one of {', '.join(RESET_OPTIONS)}"
                 )
-        env, p = self.envelope, self.robot.params
-        W = rng.uniform(env.speed[0], env.speed[1]) / p.r_w
-        h = rng.uniform(-env.heading_step, env.heading_step)
-        fk = rng.uniform(env.friction[0], env.friction[1]) * friction_scale(p)
-        roll = rng.uniform(-env.attitude, env.attitude)
-        pitch = rng.uniform(-env.attitude, env.attitude)
-        W = _number(opts.get("wheel_speed", W), "option wheel_speed")
-        h = _number(opts.get("heading_step", h), "option heading_step")
-        fk = _number(opts.get("kinematic", fk if self.friction else 0.0), "option kinematic", low=0)
-        fs = _number(opts.get("stiction", fk * env.stiction_ratio), "option stiction", low=0)
+        W = _number(options.get("wheel_speed", W), "option wheel_speed")
+        h = _number(options.get("heading_step", h), "option heading_step")
+        fk = _number(options.get("kinematic", fk), "option kinematic", low=0)
+        ratio = self.envelope.stiction_ratio
+        fs = _number(options.get("stiction", fk * ratio), "option stiction", low=0)
         if fs < fk:
             raise SimulationError(f"option stiction = {fs!r} N m is below kinematic = {fk!r} N m")
         fall = self.robot.fall_angle
-        roll = _number(opts.get("roll", roll), "option roll")
-        pitch = _number(opts.get("pitch", pitch), "option pitch")
+        roll = _number(options.get("roll", roll), "option roll")
+        pitch = _number(options.get("pitch", pitch), "option pitch")
         if max(abs(roll), abs(pitch)) >= fall:
             raise SimulationError(
                 f"initial roll/pitch must stay within the fall angle {fall:g} rad"
             )
-        x0 = self.robot.plant.initial_state({"phi": roll, "theta": pitch, "Omega": W})
-        return x0, np.array([W, h]), np.array([fk, fs])
+        return W, h, fk, fs, roll, pitch
 
     def commands(self, k: int | NDArray[np.int64], ep: Episodes) -> tuple[_F64, _F64]:
         """Wheel-speed and heading commands in force from step ``k`` on."""
@@ -254,12 +286,11 @@ class RideTask:
     def observe(self, X: _F64, Wc: _F64, Pc: _F64, noise: _F64 | None) -> _F64:
         """Observations (N, 10) of states ``X`` under commands ``Wc``, ``Pc``; ``noise``
         holds standard-normal draws (N, 8) for the sensors (None: ideal)."""
-        idx = [self.robot.index(s) for s in MEASURED_STATES]
-        Y = X[:, idx].copy()
-        std, q = self.sensors.arrays(MEASURED_STATES)
+        Y = X[:, self._meas]
+        std, q = self._sensor_arrays
         if noise is not None:
             Y += std * noise
-        if np.any(q > 0):
+        if self.sensors.resolution and np.any(q > 0):
             qq = np.where(q > 0, q, 1.0)
             Y = np.where(q > 0, qq * np.floor(Y / qq + 0.5), Y)
         return np.concatenate([Y, Wc[:, None], Pc[:, None]], axis=1)
@@ -272,13 +303,12 @@ class RideTask:
 
     def reward(self, X: _F64, applied: _F64, Wc: _F64, Pc: _F64) -> _F64:
         """The reward of each robot for reaching ``X`` with ``applied`` torques."""
-        w, rb = self.weights, self.robot
+        w, rb, i = self.weights, self.robot, self._idx
         fall = rb.fall_angle
-        th, ph = X[:, rb.index("theta")], X[:, rb.index("phi")]
-        tilt = (th / fall) ** 2 + (ph / fall) ** 2
-        dv = rb.params.r_w * (X[:, rb.index("Omega")] - Wc) / w.speed_scale
-        dpsi = _wrap(X[:, rb.index("psi")] - Pc) / w.heading_scale
-        dist2 = (X[:, rb.index("x")] ** 2 + X[:, rb.index("y")] ** 2) / w.position_scale**2
+        tilt = (X[:, i["theta"]] / fall) ** 2 + (X[:, i["phi"]] / fall) ** 2
+        dv = rb.params.r_w * (X[:, i["Omega"]] - Wc) / w.speed_scale
+        dpsi = _wrap(X[:, i["psi"]] - Pc) / w.heading_scale
+        dist2 = (X[:, i["x"]] ** 2 + X[:, i["y"]] ** 2) / w.position_scale**2
         effort = np.mean((applied / rb.limits) ** 2, axis=1)
         return (w.alive - w.tilt * tilt - w.speed * np.minimum(1.0, dv**2)
                 - w.heading * np.minimum(1.0, dpsi**2) - w.position * np.minimum(1.0, dist2)
@@ -290,9 +320,11 @@ class RideTask:
         t_end = self.n_steps * self.robot.sample_period
         t = np.asarray(k) * self.robot.sample_period
         inside = t >= t_end - self.envelope.settle_window - 1e-9
-        rb = self.robot
-        ep.heading_error += np.where(inside, np.abs(_wrap(X[:, rb.index("psi")] - Pc)), 0.0)
-        ep.speed_error += np.where(inside, np.abs(X[:, rb.index("Omega")] - Wc), 0.0)
+        if not np.any(inside):
+            return
+        i = self._idx
+        ep.heading_error += np.where(inside, np.abs(_wrap(X[:, i["psi"]] - Pc)), 0.0)
+        ep.speed_error += np.where(inside, np.abs(X[:, i["Omega"]] - Wc), 0.0)
         ep.settled += inside
 
     def success(self, ep: Episodes, fell: NDArray[np.bool_]) -> NDArray[np.bool_]:
