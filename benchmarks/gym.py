@@ -4,7 +4,9 @@ Measures the native vector environment (:class:`unicyclist.gym.RideVectorEnv`, a
 robots advanced by one compiled call per step) and the single environment
 (:class:`unicyclist.gym.RideEnv`, unwrapped), both with random actions in the action
 box on the thesis robot with the default settings (full plant, 0.01 s interval, two
-Runge-Kutta substeps, stick-slip friction from the envelope E1, ideal sensors), checks
+Runge-Kutta substeps, stick-slip friction from the envelope E1, ideal sensors; random
+turntable torques make the yaw stick and slip often, and each such event is located
+inside its substep, so ``steps_per_s_no_friction`` is given too), checks
 every registered id with :func:`gymnasium.utils.env_checker.check_env`, and ends with
 one line of JSON::
 
@@ -40,9 +42,9 @@ import unicyclist.gym as ug
 BASELINES = ("robust", "scheduled", "fixed", "lqg", "bangbang")
 
 
-def vector_rate(envs: int, steps: int, seed: int) -> float:
+def vector_rate(envs: int, steps: int, seed: int, **settings: object) -> float:
     """Environment steps per second of the vector environment (after a warm-up step)."""
-    venv = ug.RideVectorEnv(envs)
+    venv = ug.RideVectorEnv(envs, **settings)
     venv.reset(seed=seed)
     rng = np.random.default_rng(seed)
     lim = venv.robot.limits
@@ -115,6 +117,7 @@ def main() -> None:
     result: dict = {
         "steps_per_s": vector_rate(args.envs, args.steps, args.seed),
         "steps_per_s_single": single_rate(args.single_steps, args.seed),
+        "steps_per_s_no_friction": vector_rate(args.envs, args.steps, args.seed, friction=False),
         "check_env": conformance(),
         "envs": args.envs,
         "gymnasium": gymnasium.__version__,

@@ -241,6 +241,12 @@ def test_pilco_task_as_published():
         flags.append((term, trunc))
     assert rewards == [0.0] * HORIZON
     assert flags == [(False, False)] * (HORIZON - 1) + [(False, True)]
+    # PILCO's variables and signs: pitch and wheel rate negated, ground turned by pi
+    x0 = np.zeros(len(names))
+    x0[names.index("theta")], x0[names.index("Omega")], x0[names.index("x")] = 0.1, 2.0, 1.0
+    obs, _ = env.reset(options={"state": x0})
+    pil = dict(zip(ug.pilco.OBSERVATION_NAMES, obs, strict=True))
+    assert (pil["psif"], pil["dpsiw"], pil["xc"], pil["yc"]) == (-0.1, -2.0, 1.0, 0.0)
     # tilted, it falls (|pitch| or |roll| > pi/2); the fall is charged cost 1 per step left
     x0 = np.zeros(len(names))
     x0[names.index("theta")] = 0.1

@@ -2,8 +2,9 @@
 
 The task of Deisenroth & Rasmussen, "PILCO: A model-based and data-efficient approach
 to policy search" (ICML 2011) and Deisenroth's thesis "Efficient reinforcement learning
-using Gaussian processes" (KIT 2010), as the authors' MATLAB code sets it up (``scenarios/unicycle`` of the PILCO release, Deisenroth,
-McHutchon, Hall & Rasmussen 2008-2013, github.com/UCL-SML/pilco-matlab:
+using Gaussian processes" (KIT 2010), as the authors' MATLAB code sets it up
+(``scenarios/unicycle`` of the PILCO release, Deisenroth, McHutchon, Hall & Rasmussen
+2008-2013, github.com/UCL-SML/pilco-matlab:
 ``settings_unicycle.m``, ``loss_unicycle.m``, ``augment_unicycle.m``,
 ``dynamics_unicycle.m``):
 
@@ -18,14 +19,14 @@ McHutchon, Hall & Rasmussen 2008-2013, github.com/UCL-SML/pilco-matlab:
   forward axis (axis 1, roll) and ``Af`` about the frame's long axis (axis 3), so
   ``I1_F = Bf``, ``I2_F = Cf``, ``I3_F = Af`` (:func:`pilco_params`);
 - control: zero-order hold every 0.15 s, horizon 10 s (67 steps), torques within
-  10 N m (turntable) and 50 N m (wheel), action order ``[turntable, wheel]`` as PILCO's
-  ``policy.maxU = [10 50]``;
+  10 N m (turntable) and 50 N m (wheel), ``policy.maxU = [10 50]``;
 - start: every state Gaussian about zero (at rest, upright) with standard deviation
   0.02 (rad/s for the rates, rad for the angles) and 0.1 m for the contact position;
 - measurement noise: standard deviation 0.01 on the five rates, 0.003 on the
   positions and angles (``plant.noise``);
 - fall: |roll| or |pitch| beyond pi/2 ends the rollout (``plant.constraint``);
-- cost (``loss_unicycle.m`` with ``cost.p = [0.22 0.81]``, width 1): the saturating
+- cost (``loss_unicycle.m`` with ``cost.p = [0.22 0.81]``, width 1; written here in our
+  variables): the saturating
   ``1 - exp(-d^2 / 2)`` with ``d^2 = 8 dz^2 + dx^2 / 2 + dy^2 / 2 + (psi / 4 pi)^2``,
   where ``dz = r_w (cos phi - 1) + r (cos phi cos theta - 1)`` is how far the top of the
   frame (``r = 0.81`` m above the axle) sits below its upright height, ``dx = x_c - r
@@ -33,23 +34,37 @@ McHutchon, Hall & Rasmussen 2008-2013, github.com/UCL-SML/pilco-matlab:
   origin in the unicycle's heading frame (``x_c, y_c``: the origin seen from the
   contact point), and ``psi`` the heading.
 
-The observation is PILCO's policy input in PILCO's order (:data:`OBSERVATION_NAMES`,
-our state names: PILCO's ``dtheta, dphi, dpsiw, dpsif, dpsit, xc, yc, theta, phi,
-psif`` are our roll rate, yaw rate, wheel rate, pitch rate, turntable rate, ``x_c``,
-``y_c``, roll, yaw and pitch). Signs follow our conventions (pitch positive forward,
-roll positive to the right, yaw positive to the left); the cost is written in them.
-The reward is minus the cost of the state reached. PILCO stops a rollout at a fall; here
-the falling step is charged the saturated cost 1 for itself and every step left, so
-that an episode's return is minus the total cost over the 10 s horizon that PILCO
-reports.
+Observation and action are in PILCO's own variables and signs, so that a PILCO policy
+carries over: the observation is PILCO's policy input ``dtheta, dphi, dpsiw, dpsif,
+dpsit, xc, yc, theta, phi, psif`` (:data:`OBSERVATION_NAMES`) and the action PILCO's
+``[V, U]``, turntable then wheel torque. PILCO's roll ``theta`` is our ``phi``, its yaw
+``phi`` our ``psi``, its turntable rate our ``eta_dot``; its pitch ``psif``, wheel rate
+``dpsiw`` and both torques are ours negated, and its ground coordinates are ours turned
+by half a revolution (its forward is our backward), so ``xc, yc`` are ours negated
+(:data:`PILCO_SIGNS`). This mapping was found by comparing the two models'
+accelerations; with it, PILCO's equations agree with our full model to 2e-13 rad/s^2
+at random states (all angles and rates of 0.3 in size, torques of 2 N m) once the slips
+below are mended. The reward is minus the cost of the state reached. PILCO stops a
+rollout at a fall; here the falling step is charged the saturated cost 1 for itself and
+every step left, so that an episode's return is minus the total cost over the 10 s
+horizon that PILCO reports.
 
-Differences from PILCO's simulator: the dynamics are our full model (thesis appendix 1
-without its approximations, checked against an independent derivation) rather than the
-equations of ``dynamics_unicycle.m``, integrated by fixed Runge-Kutta steps of 0.01 s
-(``substeps=15``) instead of MATLAB's ``ode45``, with the fall checked after every
-substep rather than at the end of each 0.15 s interval. Nothing of PILCO's robot is
-missing from the sources above; PILCO's cost uses a wheel radius of 0.22 m where its
-dynamics use 0.225 m, and both are kept as published.
+How this differs from PILCO's own simulator:
+
+- dynamics: our full model (thesis appendix 1 without its approximations, checked
+  against an independent derivation) instead of ``dynamics_unicycle.m``, whose
+  equations write the wheel's axle inertia ``Cw`` where the frame's pitch inertia
+  ``Cf`` belongs: in the two pitch entries ``-Cw-At-...`` of its mass matrix, in
+  ``Cw*st`` (second row) and ``2*Cw*st`` (``Cw*st + Cf*st``, fifth row), and in the
+  gyroscopic terms ``Cw*dphi*ct*dtheta`` of ``b(2)`` and ``2*Cw*dphi*ct*dtheta`` of
+  ``b(5)``. PILCO's frame therefore pitches with 0.0484 instead of 0.8292 kg m^2 about
+  the axle: its pitch acceleration at 0.1 rad of pitch is 29 % larger than the
+  mechanics of its own parameters give. Roll, yaw and turntable accelerations agree;
+- integration: fixed Runge-Kutta steps of 0.01 s (``substeps=15``) instead of MATLAB's
+  ``ode45``, the fall checked after every substep rather than at the end of each
+  0.15 s interval;
+- nothing of PILCO's robot is missing from the sources above; PILCO's cost uses a wheel
+  radius of 0.22 m where its dynamics use 0.225 m, and both are kept as published.
 """
 
 from __future__ import annotations
@@ -72,6 +87,7 @@ __all__ = [
     "OBSERVATION_NAMES",
     "PILCO_COST",
     "PILCO_MOTORS",
+    "PILCO_SIGNS",
     "PilcoUnicycleEnv",
     "pilco_cost",
     "pilco_params",
@@ -80,10 +96,18 @@ __all__ = [
 _F64 = NDArray[np.float64]
 
 OBSERVATION_NAMES: tuple[str, ...] = (
-    "phi_dot", "psi_dot", "Omega", "theta_dot", "eta_dot", "x_c", "y_c", "phi", "psi", "theta",
+    "dtheta", "dphi", "dpsiw", "dpsif", "dpsit", "xc", "yc", "theta", "phi", "psif",
 )  # fmt: skip
-"""PILCO's policy input (``dtheta, dphi, dpsiw, dpsif, dpsit, xc, yc, theta, phi,
-psif``) in our state names."""
+"""PILCO's policy input, in PILCO's names (``settings_unicycle.m``: ``poli``)."""
+
+PILCO_SIGNS: dict[str, tuple[str, float]] = {
+    "dtheta": ("phi_dot", 1.0), "dphi": ("psi_dot", 1.0), "dpsiw": ("Omega", -1.0),
+    "dpsif": ("theta_dot", -1.0), "dpsit": ("eta_dot", 1.0), "xc": ("x_c", -1.0),
+    "yc": ("y_c", -1.0), "theta": ("phi", 1.0), "phi": ("psi", 1.0), "psif": ("theta", -1.0),
+    "V": ("Gamma_t", -1.0), "U": ("Gamma_w", -1.0),
+}  # fmt: skip
+"""Each PILCO variable as (our variable, sign); ``x_c, y_c``: the origin seen from the
+contact point in our heading frame."""
 
 PILCO_MOTORS = MotorLimits(
     wheel_continuous=50.0, wheel_peak=50.0, turntable_continuous=10.0, turntable_peak=10.0,
@@ -200,13 +224,15 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
         return self._observe(), {"state": self._X[0].copy(), "time": 0.0}
 
     def step(self, action: Any) -> tuple[_F64, float, bool, bool, dict[str, Any]]:
-        """Hold ``[turntable, wheel]`` torques for 0.15 s."""
+        """Hold PILCO's ``[V, U]`` (turntable, wheel torque, N m) for 0.15 s."""
         if self._done:
             raise ResetNeeded(
                 "step() needs reset() first: the episode has not started or has ended"
             )
         a = check_actions(action, -self._lim, self._lim, clip=self.clip_actions)
-        self._U[0, 0], self._U[0, 1] = a[1], a[0]  # plant order: Gamma_w, Gamma_t
+        # PILCO's [V, U] -> our plant inputs [Gamma_w, Gamma_t]
+        self._U[0, 0] = PILCO_SIGNS["U"][1] * a[1]
+        self._U[0, 1] = PILCO_SIGNS["V"][1] * a[0]
         x_prev = self._X.copy()
         self._step(self._P, self._X, self._U, self._F, np.ones(1, dtype=bool), self._out)
         status = int(self._out[0, 0])
@@ -231,4 +257,4 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
         c, s = math.cos(v["psi"]), math.sin(v["psi"])
         v["x_c"] = -(c * v["x"] + s * v["y"])
         v["y_c"] = s * v["x"] - c * v["y"]
-        return np.array([v[k] for k in OBSERVATION_NAMES])
+        return np.array([PILCO_SIGNS[k][1] * v[PILCO_SIGNS[k][0]] for k in OBSERVATION_NAMES])
