@@ -260,3 +260,25 @@ def test_pilco_task_as_published():
             break
     assert term and info["event"] == "fall_pitch" and rew == -(HORIZON - k + 1)
     assert -HORIZON <= total < -(HORIZON - k)
+
+
+def test_reward_is_the_documented_sum():
+    """The reward of unicyclist.gym.task's docstring, recomputed from the state reached."""
+    env = ug.StationEnv(**SHORT)  # every term weighted, the position one too
+    env.reset(seed=5, options={"roll": 0.03, "pitch": -0.02})
+    w, rb = env.task.weights, env.robot
+    for k in range(5):
+        obs, rew, _, _, info = env.step(np.array([0.3, -0.2]) * (k - 2))
+        x = dict(zip(rb.plant.state_names, info["state"], strict=True))
+        Wc, Pc = obs[8], obs[9]
+        fall = rb.fall_angle
+        dpsi = math.remainder(x["psi"] - Pc, 2 * math.pi)
+        expected = (
+            w.alive
+            - w.tilt * ((x["theta"] / fall) ** 2 + (x["phi"] / fall) ** 2)
+            - w.speed * min(1.0, (rb.params.r_w * (x["Omega"] - Wc) / w.speed_scale) ** 2)
+            - w.heading * min(1.0, (dpsi / w.heading_scale) ** 2)
+            - w.position * min(1.0, (x["x"] ** 2 + x["y"] ** 2) / w.position_scale**2)
+            - w.effort * np.mean((info["applied"] / rb.limits) ** 2)
+        )
+        assert rew == pytest.approx(expected, rel=1e-12, abs=1e-12)

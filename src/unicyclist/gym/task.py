@@ -34,6 +34,7 @@ from dataclasses import dataclass, fields, replace
 from functools import cached_property
 from typing import Any
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -304,15 +305,13 @@ class RideTask:
     def reward(self, X: _F64, applied: _F64, Wc: _F64, Pc: _F64) -> _F64:
         """The reward of each robot for reaching ``X`` with ``applied`` torques."""
         w, rb, i = self.weights, self.robot, self._idx
-        fall = rb.fall_angle
-        tilt = (X[:, i["theta"]] / fall) ** 2 + (X[:, i["phi"]] / fall) ** 2
-        dv = rb.params.r_w * (X[:, i["Omega"]] - Wc) / w.speed_scale
-        dpsi = _wrap(X[:, i["psi"]] - Pc) / w.heading_scale
-        dist2 = (X[:, i["x"]] ** 2 + X[:, i["y"]] ** 2) / w.position_scale**2
-        effort = np.mean((applied / rb.limits) ** 2, axis=1)
-        return (w.alive - w.tilt * tilt - w.speed * np.minimum(1.0, dv**2)
-                - w.heading * np.minimum(1.0, dpsi**2) - w.position * np.minimum(1.0, dist2)
-                - w.effort * effort)  # fmt: skip
+        weights = np.array([w.alive, w.tilt, w.speed, w.heading, w.position, w.effort,
+                            rb.params.r_w / w.speed_scale, 1.0 / w.heading_scale,
+                            1.0 / w.position_scale, 1.0 / rb.fall_angle])  # fmt: skip
+        cols = np.array([i["theta"], i["phi"], i["Omega"], i["psi"], i["x"], i["y"]])
+        out = np.empty(X.shape[0])
+        _reward(X, applied, Wc, Pc, rb.limits, weights, cols, out)
+        return out
 
     def tally(self, k: int | NDArray[np.int64], X: _F64, ep: Episodes, Wc: _F64, Pc: _F64) -> None:
         """Add the states ``X`` at sample ``k`` (time ``k T``), under the commands then in
@@ -336,6 +335,26 @@ class RideTask:
         ok_h = ep.heading_error / n <= env.heading_tolerance
         ok_w = ep.speed_error / n <= tol
         return ~fell & (ep.settled > 0) & ok_h & ok_w
+
+
+@nb.njit(cache=True, nogil=True)
+def _reward(X, applied, Wc, Pc, limits, w, cols, out):  # pragma: no cover - compiled
+    """The reward of the module docstring for each row (``w``: the weights, then the
+    reciprocal scales of speed, heading, position and tilt; ``cols``: the state columns
+    of theta, phi, Omega, psi, x, y)."""
+    for k in range(X.shape[0]):
+        th = X[k, cols[0]] * w[9]
+        ph = X[k, cols[1]] * w[9]
+        dv = (X[k, cols[2]] - Wc[k]) * w[6]
+        e = X[k, cols[3]] - Pc[k] + math.pi
+        dpsi = (e - 2.0 * math.pi * math.floor(e / (2.0 * math.pi)) - math.pi) * w[7]
+        d2 = (X[k, cols[4]] ** 2 + X[k, cols[5]] ** 2) * w[8] ** 2
+        eff = 0.0
+        for j in range(limits.size):
+            eff += (applied[k, j] / limits[j]) ** 2
+        eff /= limits.size
+        out[k] = (w[0] - w[1] * (th * th + ph * ph) - w[2] * min(1.0, dv * dv)
+                  - w[3] * min(1.0, dpsi * dpsi) - w[4] * min(1.0, d2) - w[5] * eff)  # fmt: skip
 
 
 def _wrap(a: _F64) -> _F64:
