@@ -282,3 +282,22 @@ def test_reward_is_the_documented_sum():
             - w.effort * np.mean((info["applied"] / rb.limits) ** 2)
         )
         assert rew == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+def test_any_robot_by_preset_file_or_parameters(tmp_path):
+    from unicyclist.params import dumps, motor_limits
+
+    hobby = preset("hobby")
+    path = tmp_path / "hobby.toml"
+    path.write_text(dumps(hobby) + "\n[motors]\nwheel_continuous = 0.05\nwheel_peak = 0.1\n"
+                    "turntable_continuous = 0.02\nturntable_peak = 0.04\n")  # fmt: skip
+    by_file = ug.RideEnv(path, **SHORT)
+    assert by_file.robot.params == hobby
+    np.testing.assert_array_equal(by_file.action_space.high, [0.1, 0.04])  # the file's motors
+    by_name = ug.RideEnv("hobby", **SHORT)
+    expected = motor_limits(hobby)  # no [motors] table: the scaled default
+    np.testing.assert_array_equal(by_name.action_space.high,
+                                  [expected.wheel_peak, expected.turntable_peak])  # fmt: skip
+    obs, _ = ug.RideEnv(hobby, **SHORT).reset(seed=0)
+    # E1's forward speeds 0.2-2 m/s on a 3 cm wheel
+    assert 0.2 / 0.03 <= obs[ug.OBSERVATION_NAMES.index("Omega_c")] <= 2.0 / 0.03
