@@ -12,6 +12,8 @@ one line of JSON::
 
     {"steps_per_s": ..., "steps_per_s_single": ..., "check_env": true, ...}
 
+``--threads N`` also times the vector environment stepping its robots in N shares on
+numba's threads (``steps_per_s_threads``; compiled on first use, a minute or two).
 ``--baselines`` also rides the riding controllers as policies through the environment's
 own API (:class:`unicyclist.gym.ControllerPolicy`) over seeded episodes, printing one
 JSON line per controller (success rate by the envelope's test, mean return, fall rate)
@@ -113,15 +115,26 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=10, help="seeded episodes per policy")
     ap.add_argument("--env", default="Unicyclist-Ride-v0", help="environment of the baselines")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="also time the vector environment stepping on this many threads",
+    )
     args = ap.parse_args()
     result: dict = {
         "steps_per_s": vector_rate(args.envs, args.steps, args.seed),
         "steps_per_s_single": single_rate(args.single_steps, args.seed),
         "steps_per_s_no_friction": vector_rate(args.envs, args.steps, args.seed, friction=False),
         "check_env": conformance(),
+        "threads": args.threads,
         "envs": args.envs,
         "gymnasium": gymnasium.__version__,
     }
+    if args.threads > 1:
+        result["steps_per_s_threads"] = vector_rate(
+            args.envs, args.steps, args.seed, threads=args.threads
+        )
     if args.baselines:
         result["baselines"] = baselines(args.controllers, args.episodes, args.seed, args.env)
     result["machine_load_1min"] = os.getloadavg()[0]

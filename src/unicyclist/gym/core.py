@@ -217,20 +217,9 @@ def _advance_one(rhs, ctrl, p, x, cmd, fk, fs, ci, cf, motors, fixed, out):
 
 
 @_jit
-def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F, active,
-               out):  # fmt: skip
-    """Advance every active robot ``i`` over one control interval.
-
-    ``ci``, ``cf``: the plant's state indices, substeps and timing (``_I_NAMES``,
-    ``_F_NAMES``); ``limits``, ``speed_max``, ``speed_gain``, ``speed_ratio``: the
-    motors (:class:`unicyclist.sim.engine.MotorData`). Row ``i`` of ``P`` (parameter
-    vector), ``X`` (state, replaced by the state at the interval's end), ``U`` (the two
-    motor torques, clipped to the peaks by the engine), ``F`` (kinematic and stiction
-    friction, N m) defines robot ``i``; ``out[i]`` receives the engine's status and the
-    two torques the motors delivered (after the torque-speed lines). Inactive rows are
-    left as they are.
-    """
-    R = X.shape[0]
+def _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
+                active, out, lo, hi):  # fmt: skip
+    """:func:`step_batch` for robots ``lo`` to ``hi - 1``."""
     n = X.shape[1]
     m = limits.size
     motors = engine.MotorData(limits, np.zeros(m), speed_max, speed_gain, speed_ratio)
@@ -243,7 +232,7 @@ def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P,
     )  # fmt: skip
     cmd = np.zeros(m)
     x = np.zeros(n)
-    for i in range(R):
+    for i in range(lo, hi):
         if not active[i]:
             continue
         for j in range(m):
@@ -257,6 +246,35 @@ def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P,
             X[i, k] = x[k]
         for j in range(out.shape[1] - 1):
             out[i, 1 + j] = rec.C[0, j]
+
+
+@_jit
+def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F, active,
+               out):  # fmt: skip
+    """Advance every active robot ``i`` over one control interval.
+
+    ``ci``, ``cf``: the plant's state indices, substeps and timing (``_I_NAMES``,
+    ``_F_NAMES``); ``limits``, ``speed_max``, ``speed_gain``, ``speed_ratio``: the
+    motors (:class:`unicyclist.sim.engine.MotorData`). Row ``i`` of ``P`` (parameter
+    vector), ``X`` (state, replaced by the state at the interval's end), ``U`` (the two
+    motor torques, clipped to the peaks by the engine), ``F`` (kinematic and stiction
+    friction, N m) defines robot ``i``; ``out[i]`` receives the engine's status and the
+    two torques the motors delivered (after the torque-speed lines). Inactive rows are
+    left as they are.
+    """
+    _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
+                active, out, 0, X.shape[0])  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def step_batch_parallel(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U,
+                        F, active, out, shares):  # fmt: skip
+    """:func:`step_batch` split into ``shares`` parts run on numba's threads."""
+    R = X.shape[0]
+    k = max(1, min(shares, R))
+    for c in nb.prange(k):
+        _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
+                    active, out, c * R // k, (c + 1) * R // k)  # fmt: skip
 
 
 class _Address(nb.types.WrapperAddressProtocol):
@@ -283,21 +301,27 @@ class Stepper:
     argument types); later calls reuse the compiled entry point found for those types,
     which skips the per-call type dispatch (a large part of a single robot's step).
     Every array passed is float64 / bool / int64 and C-contiguous, allocated by the
-    environments, so the types never change.
+    environments, so the types never change. ``threads`` above 1 steps the robots in
+    that many shares on numba's threads (:func:`step_batch_parallel`, compiled on first
+    use).
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, threads: int = 1) -> None:
         self.robot = robot
+        self.threads = int(threads)
         self._fixed = (_Address(robot.plant.rhs), _Address(_held), *robot.inputs)
         self._entry: Any = None
 
     def __call__(self, P: _F64, X: _F64, U: _F64, F: _F64, active: NDArray[np.bool_],
                  out: _F64) -> None:  # fmt: skip
-        args = (*self._fixed, P, X, U, F, active, out)
+        args: tuple[Any, ...] = (*self._fixed, P, X, U, F, active, out)
+        fn: Any = step_batch
+        if self.threads > 1:
+            args = (*args, self.threads)
+            fn = step_batch_parallel
         if self._entry is not None:
             self._entry(*args)
             return
-        fn: Any = step_batch
         fn(*args)
         sigs = list(fn.signatures)
         if len(sigs) == 1:

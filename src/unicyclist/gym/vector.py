@@ -36,7 +36,8 @@ _F64 = NDArray[np.float64]
 
 
 class RideVectorEnv(VectorEnv):
-    """``num_envs`` riding robots (settings as :class:`unicyclist.gym.RideEnv`)."""
+    """``num_envs`` riding robots (settings as :class:`unicyclist.gym.RideEnv`;
+    ``threads`` above 1 steps them in that many shares on numba's threads)."""
 
     metadata: dict[str, Any] = {  # noqa: RUF012
         "render_modes": [],
@@ -45,7 +46,7 @@ class RideVectorEnv(VectorEnv):
     station = False
 
     def __init__(self, num_envs: int = 1, params: Parameters | str | Path | None = None, *,
-                 clip_actions: bool = False, render_mode: str | None = None,
+                 clip_actions: bool = False, render_mode: str | None = None, threads: int = 1,
                  **settings: Any) -> None:  # fmt: skip
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise SimulationError(f"num_envs = {num_envs!r} must be a positive integer")
@@ -55,6 +56,8 @@ class RideVectorEnv(VectorEnv):
             )
         if not isinstance(clip_actions, bool):
             raise SimulationTypeError(f"clip_actions = {clip_actions!r} must be True or False")
+        if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+            raise SimulationError(f"threads = {threads!r} must be a positive integer")
         self.task = build_task(params, station=self.station, **settings)
         self.robot = self.task.robot
         self.clip_actions = clip_actions
@@ -65,7 +68,7 @@ class RideVectorEnv(VectorEnv):
         self.render_mode = None
         self._high = np.tile(self.robot.limits, (N, 1))
         self._low = -self._high
-        self._step = Stepper(self.robot)
+        self._step = Stepper(self.robot, int(threads))
         self._P = np.tile(self.robot.plant.p, (N, 1))
         self._X = np.zeros((N, self.robot.n))
         self._U = np.zeros((N, self.robot.plant.m))
