@@ -199,6 +199,10 @@ def test_bad_options_and_settings():
         ug.RideEnv(envelope={"speeds": (0, 1)})
     with pytest.raises(SimulationError, match="neither a preset"):
         ug.RideEnv("no-such-robot")
+    with pytest.raises(SimulationError, match="threads"):
+        ug.RideVectorEnv(2, threads=0)
+    with pytest.raises(SimulationError, match="num_envs"):
+        ug.RideVectorEnv(0)
     venv = ug.RideVectorEnv(2, **SHORT)
     with pytest.raises(ug.ResetNeeded):
         venv.step(np.zeros((2, 2)))
