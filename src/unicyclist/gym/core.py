@@ -217,9 +217,9 @@ def _advance_one(rhs, ctrl, p, x, cmd, fk, fs, ci, cf, motors, fixed, out):
 
 
 @_jit
-def _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
-                active, out, lo, hi):  # fmt: skip
+def _step_range(rhs, ctrl, settings, P, X, U, F, active, out, lo, hi):
     """:func:`step_batch` for robots ``lo`` to ``hi - 1``."""
+    ci, cf, limits, speed_max, speed_gain, speed_ratio = settings
     n = X.shape[1]
     m = limits.size
     motors = engine.MotorData(limits, np.zeros(m), speed_max, speed_gain, speed_ratio)
@@ -249,32 +249,29 @@ def _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P
 
 
 @_jit
-def step_batch(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F, active,
-               out):  # fmt: skip
+def step_batch(rhs, ctrl, settings, P, X, U, F, active, out):
     """Advance every active robot ``i`` over one control interval.
 
-    ``ci``, ``cf``: the plant's state indices, substeps and timing (``_I_NAMES``,
-    ``_F_NAMES``); ``limits``, ``speed_max``, ``speed_gain``, ``speed_ratio``: the
-    motors (:class:`unicyclist.sim.engine.MotorData`). Row ``i`` of ``P`` (parameter
+    ``settings`` (:attr:`Robot.inputs`) holds ``ci``, ``cf``: the plant's state indices,
+    substeps and timing (``_I_NAMES``, ``_F_NAMES``), then ``limits``, ``speed_max``,
+    ``speed_gain``, ``speed_ratio``: the motors
+    (:class:`unicyclist.sim.engine.MotorData`). Row ``i`` of ``P`` (parameter
     vector), ``X`` (state, replaced by the state at the interval's end), ``U`` (the two
     motor torques, clipped to the peaks by the engine), ``F`` (kinematic and stiction
     friction, N m) defines robot ``i``; ``out[i]`` receives the engine's status and the
     two torques the motors delivered (after the torque-speed lines). Inactive rows are
     left as they are.
     """
-    _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
-                active, out, 0, X.shape[0])  # fmt: skip
+    _step_range(rhs, ctrl, settings, P, X, U, F, active, out, 0, X.shape[0])
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def step_batch_parallel(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U,
-                        F, active, out, shares):  # fmt: skip
+def step_batch_parallel(rhs, ctrl, settings, P, X, U, F, active, out, shares):
     """:func:`step_batch` split into ``shares`` parts run on numba's threads."""
     R = X.shape[0]
     k = max(1, min(shares, R))
     for c in nb.prange(k):
-        _step_range(rhs, ctrl, ci, cf, limits, speed_max, speed_gain, speed_ratio, P, X, U, F,
-                    active, out, c * R // k, (c + 1) * R // k)  # fmt: skip
+        _step_range(rhs, ctrl, settings, P, X, U, F, active, out, c * R // k, (c + 1) * R // k)
 
 
 class _Address(nb.types.WrapperAddressProtocol):
@@ -309,7 +306,7 @@ class Stepper:
     def __init__(self, robot: Robot, threads: int = 1) -> None:
         self.robot = robot
         self.threads = int(threads)
-        self._fixed = (_Address(robot.plant.rhs), _Address(_held), *robot.inputs)
+        self._fixed = (_Address(robot.plant.rhs), _Address(_held), robot.inputs)
         self._entry: Any = None
 
     def __call__(self, P: _F64, X: _F64, U: _F64, F: _F64, active: NDArray[np.bool_],
