@@ -209,6 +209,16 @@ def test_bad_options_and_settings():
     venv.reset(seed=0)
     with pytest.raises(SimulationError, match="shape"):
         venv.step(np.zeros(2))
+    pilco = ug.PilcoUnicycleEnv()
+    with pytest.raises(SimulationError, match="unknown reset option 'seed'"):
+        pilco.reset(options={"seed": 1})
+    with pytest.raises(SimulationTypeError, match="not numeric"):
+        pilco.reset(options={"state": ["upright"] * 12})
+    with pytest.raises(SimulationError, match="12 finite numbers"):
+        pilco.reset(options={"state": np.zeros(11)})
+    pilco.reset(seed=0)
+    with pytest.raises(SimulationError, match="outside"):
+        pilco.step(np.array([11.0, 0.0]))  # the turntable's limit is 10 N m
 
 
 def test_pilco_task_as_published():

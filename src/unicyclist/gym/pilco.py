@@ -212,7 +212,12 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
             raise SimulationError(f"unknown reset option {unknown[0]!r}; expected 'state'")
         x0 = self._start_std * self.np_random.standard_normal(self.robot.n)
         if "state" in opts:
-            x0 = np.asarray(opts["state"], dtype=float)
+            try:
+                x0 = np.asarray(opts["state"], dtype=float)
+            except (TypeError, ValueError):
+                raise SimulationTypeError(
+                    f"option state = {opts['state']!r} is not numeric"
+                ) from None
             if x0.shape != (self.robot.n,) or not np.all(np.isfinite(x0)):
                 raise SimulationError(
                     f"option state must be {self.robot.n} finite numbers "

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from unicyclist.errors import SimulationError, SimulationTypeError
 from unicyclist.gym.core import ACTION_NAMES, Stepper, check_actions
+from unicyclist.gym.errors import ResetNeeded
 from unicyclist.gym.ride import build_task, spaces_of
 from unicyclist.gym.task import OBSERVATION_NAMES, Episodes
 from unicyclist.params import Parameters
@@ -112,8 +113,6 @@ class RideVectorEnv(VectorEnv):
                                           dict[str, Any]]:  # fmt: skip
         """Hold each robot's motor torques (rows of ``actions``) for one interval."""
         if not self._started:
-            from unicyclist.gym.errors import ResetNeeded
-
             raise ResetNeeded("step() needs reset() first")
         a = check_actions(actions, self._low, self._high, clip=self.clip_actions, what="actions")
         active = ~self._autoreset
