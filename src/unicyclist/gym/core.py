@@ -345,6 +345,8 @@ def check_actions(action: Any, low: _F64, high: _F64, *, clip: bool,
             f"{what} has shape {a.shape}, expected {low.shape} ({', '.join(ACTION_NAMES)} per "
             "robot, N m at the motor shafts)"
         )
+    if bool(np.all((a >= low) & (a <= high))):
+        return a.copy()  # the common case: finite and within the box
     if not np.all(np.isfinite(a)):
         raise SimulationError(f"{what} holds a non-finite value: {a.tolist()!r}")
     if not clip:
