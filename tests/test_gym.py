@@ -315,3 +315,30 @@ def test_any_robot_by_preset_file_or_parameters(tmp_path):
     obs, _ = ug.RideEnv(hobby, **SHORT).reset(seed=0)
     # E1's forward speeds 0.2-2 m/s on a 3 cm wheel
     assert 0.2 / 0.03 <= obs[ug.OBSERVATION_NAMES.index("Omega_c")] <= 2.0 / 0.03
+
+
+def test_controller_policy_rides_as_the_engine_does():
+    """A riding controller driven through the environment's API (observations in, torques
+    out) gives the closed loop the engine simulates with the same controller bound to the
+    same plant (ideal sensors, no motor lags, no Coulomb friction), to 1e-9."""
+    env = ug.RideEnv(friction=False, duration=1.0)
+    policy = ug.ControllerPolicy(env, "lqg")
+    obs, info = env.reset(seed=2, options={"heading_step": 0.0})
+    policy.reset(obs)
+    states = [info["state"]]
+    done = False
+    while not done:
+        obs, _, term, trunc, info = env.step(policy(obs))
+        states.append(info["state"])
+        done = term or trunc
+    W = obs[ug.OBSERVATION_NAMES.index("Omega_c")]
+    plant = nonlinear_plant("full", env.robot.params, W)
+    mot = env.robot.motors
+    act = ActuatorConfig(
+        limits={"Gamma_w": mot.wheel_peak, "Gamma_t": mot.turntable_peak},
+        speed_limits={"Gamma_w": mot.wheel_speed_max, "Gamma_t": mot.turntable_speed_max},
+    )
+    res = simulate(prepare(plant, policy.controller, 1.0, initial=states[0],
+                           references={"psi_c": 0.0, "Omega_c": W}, actuators=act,
+                           settings=LoopSettings(sample_period=0.01)))  # fmt: skip
+    np.testing.assert_allclose(np.array(states), res.states, rtol=0, atol=1e-9)
