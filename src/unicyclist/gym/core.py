@@ -44,7 +44,16 @@ from unicyclist.sim.actuators import ActuatorConfig
 from unicyclist.sim.loop import LoopSettings, prepare
 from unicyclist.sim.plants import Plant, nonlinear_plant
 
-__all__ = ["ACTION_NAMES", "Robot", "make_robot", "resolve_params", "step_batch"]
+__all__ = [
+    "ACTION_NAMES",
+    "Robot",
+    "Stepper",
+    "check_actions",
+    "make_robot",
+    "resolve_params",
+    "step_batch",
+    "step_batch_parallel",
+]
 
 ACTION_NAMES: tuple[str, ...] = ("Gamma_w", "Gamma_t")
 """The two motor torques an action holds, N m at the motor shafts (plant input order)."""
