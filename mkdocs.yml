@@ -12,6 +12,7 @@ nav:
   - Bring your own robot: own-robot.md
   - Command line: cli.md
   - Firmware on a board: firmware.md
+  - Gymnasium environments: gym.md
   - Architecture: architecture.md
   - Flat array layouts: layouts.md
   - Tutorials:

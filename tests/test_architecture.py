@@ -34,6 +34,7 @@ LAYERS: dict[str, int] = {
     "studies": 8,
     "export": 8,
     "hil": 8,
+    "gym": 8,
     "verify": 9,
     "report": 10,
     "animation": 10,
