@@ -187,7 +187,8 @@ def test_scalar_rules(cls, name, rule):
         for bad in (0.0, -0.5, -1e-300):
             with pytest.raises(DesignError, match=rf"{full} = .* must be positive"):
                 cls(**{name: bad})
-        assert getattr(cls(**{name: 1e-300}), name) == 1e-300
+        tiny = 1e-6 if cls is DesignSpec else 1e-300  # a sample period has a floor
+        assert getattr(cls(**{name: tiny}), name) == tiny
     elif rule == "nonzero":
         with pytest.raises(DesignError, match=rf"{full} = 0.0 must be non-zero"):
             cls(**{name: 0.0})
@@ -354,3 +355,13 @@ def test_specs_compare_by_value_arrays_included():
     assert DesignSpec.from_dict(s.to_dict()) == s
     with pytest.raises(TypeError, match="unhashable"):
         hash(LateralSpec())
+
+
+@pytest.mark.parametrize("T", [9.99e-7, 1e-9, 1e-300])
+def test_sample_period_floor(T):
+    """Below 1 us the sampled loop's poles sit within rounding of z = 1: refused by name."""
+    from unicyclist.design.spec import MIN_SAMPLE_PERIOD
+
+    assert MIN_SAMPLE_PERIOD == 1e-6
+    with pytest.raises(DesignError, match=r"sample_period = .* s is below 1e-06 s"):
+        DesignSpec(sample_period=T)

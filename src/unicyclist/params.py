@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import stat
 import tomllib
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from unicyclist.errors import ParameterError, ParameterTypeError
+from unicyclist.errors import ParameterError, ParameterTypeError, UnicyclistError
 
 __all__ = [
     "MotorLimits",
@@ -43,6 +45,8 @@ __all__ = [
     "motor_preset",
     "preset",
     "preset_names",
+    "read_input_text",
+    "read_input_toml",
     "save",
 ]
 
@@ -128,6 +132,13 @@ class Parameters:
         unknown = [k for k in data if k not in FIELD_NAMES]
         if unknown:
             k = unknown[0]
+            if isinstance(data[k], dict):  # a misspelt table name
+                close = difflib.get_close_matches(k, _TABLES, n=1, cutoff=0.5)
+                hint = f" (did you mean [{close[0]}]?)" if close else ""
+                raise ParameterError(
+                    f"{source}: unknown table [{k}]{hint}; a parameter file holds "
+                    "[parameters] (or the parameters at the top level), [friction], [motors]"
+                )
             raise ParameterError(f"{source}: unknown parameter {k!r}{_suggest(k)}")
         missing = [k for k in FIELD_NAMES if k not in data]
         if missing:
@@ -183,6 +194,7 @@ _POSITIVE = (
 )  # fmt: skip
 _NON_NEGATIVE = ("f_psi",)
 _BODIES = {"wheel": "W", "frame": "F", "turntable": "T"}
+_TABLES = ("parameters", "friction", "motors")
 
 
 def _suggest(name: str) -> str:
@@ -300,8 +312,11 @@ def friction_table(data: dict[str, Any], *, source: str = "<string>") -> dict[st
         raise ParameterError(f"{source}: [friction] must be a table, got {type(fr).__name__}")
     unknown = [k for k in fr if k not in _FRICTION_KEYS]
     if unknown:
+        close = difflib.get_close_matches(unknown[0], _FRICTION_KEYS, n=1, cutoff=0.5)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ParameterError(
-            f"{source}: unknown [friction] key {unknown[0]!r}; expected kinematic, stiction"
+            f"{source}: unknown [friction] key {unknown[0]!r}{hint}; expected kinematic, "
+            "stiction"
         )
     out: dict[str, float] = {}
     for k in _FRICTION_KEYS:
@@ -323,23 +338,15 @@ def friction_table(data: dict[str, Any], *, source: str = "<string>") -> dict[st
 
 def load_friction(path: str | Path) -> dict[str, float] | None:
     """The ``[friction]`` table of a parameter file, or None if it has none."""
-    load(path)  # the same checks and messages as for the parameters
-    data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    return friction_table(data, source=str(path))
+    text = read_input_text(path, "parameter file")
+    loads(text, source=str(path))  # the same checks and messages as for the parameters
+    return friction_table(tomllib.loads(text), source=str(path))
 
 
 def load(path: str | Path) -> Parameters:
     """Read parameters from a TOML file."""
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(p)!r}: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ParameterError(f"{p}: not a valid TOML file (not UTF-8 text)") from None
-    return loads(text, source=str(p))
+    text = read_input_text(path, "parameter file")
+    return loads(text, source=str(path))
 
 
 def dumps(params: Parameters) -> str:
@@ -394,9 +401,11 @@ class MotorLimits:
     turntable_peak: float
     """Peak torque of the turntable motor, N m (shaft); at least the continuous one."""
     wheel_speed_max: float = math.inf
-    """Top speed of the wheel motor, rad/s (shaft); infinite when not given."""
+    """Top speed of the wheel motor, rad/s (shaft); infinite (``inf`` in a file, or the
+    key left out) means no top speed."""
     turntable_speed_max: float = math.inf
-    """Top speed of the turntable motor, rad/s (shaft); infinite when not given."""
+    """Top speed of the turntable motor, rad/s (shaft); infinite (``inf`` in a file, or
+    the key left out) means no top speed."""
     basis: str = "given"
     """Where the values come from (a parameter file, a preset, the scaled default)."""
 
@@ -540,21 +549,102 @@ def loads_motor_limits(text: str, *, source: str = "<string>") -> MotorLimits | 
     for k, v in table.items():
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ParameterError(f"{source}: motor limit {k!r} = {v!r} is not a number")
-    return MotorLimits(**{k: float(v) for k, v in table.items()}, basis=f"file {source}")
+    try:
+        values = {k: float(v) for k, v in table.items()}
+    except OverflowError:
+        raise ParameterError(f"{source}: a motor limit is too large for a floating-point number") from None
+    try:
+        return MotorLimits(**values, basis=f"file {source}")
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: {exc}") from None
 
 
 def load_motor_limits(path: str | Path) -> MotorLimits | None:
     """The ``[motors]`` table of a parameter file, or None if it has none."""
-    p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(p)!r}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ParameterError(f"{p}: not a valid TOML file (not UTF-8 text)") from None
-    return loads_motor_limits(text, source=str(p))
+    return loads_motor_limits(read_input_text(path, "parameter file"), source=str(path))
 
 
 def motor_limits(params: Parameters, given: MotorLimits | None = None) -> MotorLimits:
     """``given`` if there is one, else :func:`default_motor_limits` for ``params``."""
     return given if given is not None else default_motor_limits(params)
+
+
+# ------------------------------------------------------------------ bounded input files
+
+MAX_INPUT_BYTES = 16 * 2**20
+"""Largest input file read (16 MiB): a design file with its schedule is a few KiB."""
+
+
+def read_input_text(
+    path: str | Path,
+    what: str = "file",
+    *,
+    error: type[UnicyclistError] = ParameterError,
+    limit: int = MAX_INPUT_BYTES,
+) -> str:
+    """The UTF-8 text of the regular file ``path``, at most ``limit`` bytes.
+
+    The reader of every small file a user hands in (parameter, design and campaign
+    files): a path that is a FIFO nobody writes to, a device that never ends
+    (``/dev/zero``) or a folder is refused before it is opened, and at most ``limit``
+    bytes are read, so that any such input costs bounded time and memory.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the messages (``"parameter file"``).
+    error : type
+        The :class:`UnicyclistError` subclass to raise (the caller's layer).
+    limit : int
+        Most bytes read; a longer file is refused.
+
+    Raises
+    ------
+    UnicyclistError
+        Of class ``error``, naming the path: missing, not a regular file (a pipe, a
+        device, a folder), longer than ``limit``, unreadable or not UTF-8.
+    """
+    p = Path(path)
+    if not str(path).strip():
+        raise error(f"the {what} name is empty")
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise error(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"{what} {str(p)!r} is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(
+            f"{what} {str(p)!r} is not a regular file (a pipe, socket or device); "
+            "give a file on disk"
+        )
+    try:
+        # O_NONBLOCK: should the path turn into a FIFO between stat and open, never wait
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            raw = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"cannot read {what} {str(p)!r}: {exc.strerror or exc}") from None
+    if len(raw) > limit:
+        raise error(f"{what} {str(p)!r} is longer than {limit:,} bytes; it cannot be a {what}")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise error(f"{p}: not a valid TOML file (not UTF-8 text)") from None
+
+
+def read_input_toml(
+    path: str | Path,
+    what: str = "file",
+    *,
+    error: type[UnicyclistError] = ParameterError,
+    limit: int = MAX_INPUT_BYTES,
+) -> dict[str, Any]:
+    """The parsed TOML of ``path`` read by :func:`read_input_text` (same bounds)."""
+    text = read_input_text(path, what, error=error, limit=limit)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not a valid TOML file ({exc})") from None

@@ -34,6 +34,7 @@ __all__ = [
     "DesignSpec",
     "LateralSpec",
     "LongitudinalSpec",
+    "MIN_SAMPLE_PERIOD",
     "load_spec",
     "loads_spec",
     "thesis_spec",
@@ -43,6 +44,9 @@ if TYPE_CHECKING:
     from unicyclist.design.auto import AutoDesign
 
 Matrix = NDArray[np.float64]
+
+MIN_SAMPLE_PERIOD = 1e-6
+"""Shortest sample period a design file may give, s (1 microsecond)."""
 
 ROBUST_TABLES = ("robust", "parameters", "motors")
 """Top-level tables of a design file that hold a robust controller's design."""
@@ -214,7 +218,7 @@ class DesignSpec:
     longitudinal: LongitudinalSpec = field(default_factory=LongitudinalSpec)
     lateral: LateralSpec = field(default_factory=LateralSpec)
     sample_period: float = 0.01
-    """Controller sample period T, s (3.12)."""
+    """Controller sample period T, s (3.12); at least :data:`MIN_SAMPLE_PERIOD`."""
     robust: AutoDesign | None = field(default=None, compare=False, repr=False)
     """The robust riding controller's design (``unicyclist design --auto``), when the
     design file holds one; the ``robust`` riding controller then rides it instead of
@@ -224,6 +228,12 @@ class DesignSpec:
         object.__setattr__(
             self, "sample_period", _scalar(self.sample_period, "sample_period", positive=True)
         )
+        if self.sample_period < MIN_SAMPLE_PERIOD:
+            raise DesignError(
+                f"sample_period = {self.sample_period:g} s is below {MIN_SAMPLE_PERIOD:g} s; "
+                "no controller samples that fast, and the sampled loop's poles crowd onto "
+                "z = 1 where rounding decides stability"
+            )
         if self.robust is not None and self.robust.sample_period != self.sample_period:
             raise DesignError(
                 f"sample_period = {self.sample_period!r} s differs from the robust design's "
@@ -342,9 +352,7 @@ def loads_spec(text: str, *, source: str = "<string>") -> DesignSpec:
 
 def load_spec(path: str | Path) -> DesignSpec:
     """Read a design spec from a TOML file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(f"cannot read design file {str(p)!r}: {exc}") from None
-    return loads_spec(text, source=str(p))
+    from unicyclist.params import read_input_text
+
+    text = read_input_text(path, "design file", error=DesignError)  # bounded: no FIFO waits
+    return loads_spec(text, source=str(Path(path)))
