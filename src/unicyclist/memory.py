@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import os
 
-from unicyclist.errors import SimulationError
+from unicyclist.errors import SimulationError, UnicyclistError
 
-__all__ = ["check_history_memory", "format_bytes", "memory_budget"]
+__all__ = ["check_history_memory", "check_memory", "format_bytes", "memory_budget"]
 
 _ENV = "UNICYCLIST_MEMORY_LIMIT"
 
@@ -41,6 +41,28 @@ def format_bytes(n: float) -> str:
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
     return f"{int(n)} B"
+
+
+def check_memory(
+    need: float, *, what: str, advice: str, error: type[UnicyclistError] = SimulationError
+) -> int:
+    """``need`` bytes, refused (before anything is allocated) above :func:`memory_budget`.
+
+    The one memory rule of the package, for any size computed from the input: a
+    history, a set of animation frames, a resampling grid.
+
+    Raises
+    ------
+    UnicyclistError
+        Of class ``error``: what asked for it, the size, the budget and ``advice``.
+    """
+    budget = memory_budget()
+    if not need <= budget:  # also refuses a NaN size
+        raise error(
+            f"{what} needs {format_bytes(need)} of memory, more than the "
+            f"{format_bytes(budget)} allowed (half the physical memory, or ${_ENV}); {advice}"
+        )
+    return int(need)
 
 
 def check_history_memory(rows: int, columns: int, *, what: str, itemsize: int = 8) -> int:

@@ -43,6 +43,7 @@ __all__ = [
     "loads_motor_limits",
     "motor_limits",
     "motor_preset",
+    "motor_table",
     "preset",
     "preset_names",
     "read_input_text",
@@ -282,6 +283,7 @@ def loads(text: str, *, source: str = "<string>") -> Parameters:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{source}: not a valid TOML file ({exc})") from None
     if isinstance(data, dict) and "motors" in data:
+        motor_table(data, source=source)  # checked here too: every key, before any work
         data = {k: v for k, v in data.items() if k != "motors"}  # read by loads_motor_limits
     table: Any = data.get("parameters", data) if isinstance(data, dict) else data
     if "parameters" in data and len(data) > 1:
@@ -315,8 +317,7 @@ def friction_table(data: dict[str, Any], *, source: str = "<string>") -> dict[st
         close = difflib.get_close_matches(unknown[0], _FRICTION_KEYS, n=1, cutoff=0.5)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ParameterError(
-            f"{source}: unknown [friction] key {unknown[0]!r}{hint}; expected kinematic, "
-            "stiction"
+            f"{source}: unknown [friction] key {unknown[0]!r}{hint}; expected kinematic, stiction"
         )
     out: dict[str, float] = {}
     for k in _FRICTION_KEYS:
@@ -529,7 +530,12 @@ def loads_motor_limits(text: str, *, source: str = "<string>") -> MotorLimits | 
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{source}: not a valid TOML file ({exc})") from None
-    table = data.get("motors")
+    return motor_table(data, source=source)
+
+
+def motor_table(data: dict[str, Any], *, source: str = "<string>") -> MotorLimits | None:
+    """The checked ``[motors]`` table of parsed TOML data (None where there is none)."""
+    table = data.get("motors") if isinstance(data, dict) else None
     if table is None:
         return None
     if not isinstance(table, dict):
@@ -552,7 +558,9 @@ def loads_motor_limits(text: str, *, source: str = "<string>") -> MotorLimits | 
     try:
         values = {k: float(v) for k, v in table.items()}
     except OverflowError:
-        raise ParameterError(f"{source}: a motor limit is too large for a floating-point number") from None
+        raise ParameterError(
+            f"{source}: a motor limit is too large for a floating-point number"
+        ) from None
     try:
         return MotorLimits(**values, basis=f"file {source}")
     except ParameterError as exc:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from unicyclist.animation.geometry import BODIES, body_lines, body_meshes, dimensions
-from unicyclist.animation.timeline import Timeline, panels
+from unicyclist.animation.timeline import SIGNATURE, Timeline, panels
 
 __all__ = ["animation_data", "page", "plotly_js", "write_html"]
 
@@ -173,6 +173,7 @@ def page(tl: Timeline, *, script_src: str | None = None, title: str | None = Non
     return "\n".join(
         [
             "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+            f"<meta name='generator' content='{SIGNATURE}'>",
             f"<title>{html.escape(heading)}</title>",
             f"<style>{_CSS}</style>",
             plotly_tag,

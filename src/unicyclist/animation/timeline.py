@@ -33,11 +33,28 @@ from unicyclist.errors import AnimationError
 from unicyclist.params import Parameters
 from unicyclist.sim.results import Event, SimulationResult
 
-__all__ = ["Panel", "Timeline", "frame_count", "load_run", "panels", "run_parameters", "timeline"]
+__all__ = [
+    "FRAME_BYTES",
+    "SIGNATURE",
+    "Panel",
+    "Timeline",
+    "frame_count",
+    "load_run",
+    "panels",
+    "run_parameters",
+    "timeline",
+]
 
 Array = NDArray[np.float64]
 
 COORDINATES: tuple[str, ...] = ("theta", "phi", "psi", "chi", "eta", "x", "y")
+SIGNATURE = "made by unicyclist animate"
+"""Text every file ``animate`` writes carries (the page's generator tag, the mp4's comment,
+a gif comment block), by which ``animate`` knows a file it may replace."""
+FRAME_BYTES = 8 * 57 * 4
+"""Memory one frame takes, bytes: 57 floats (poses of the three bodies, the heading
+frame, contact point, coordinates, instant), four times over for the intermediate
+arrays and the page's text."""
 MAX_FRAMES = 60_000
 """Most frames of one animation (40 min at 25 frames/s)."""
 
@@ -100,7 +117,7 @@ class Timeline:
         sc = meta.get("scenario", {}) if isinstance(meta.get("scenario"), dict) else {}
         plant = meta.get("plant", {}).get("kind", "?") if isinstance(meta.get("plant"), dict) \
             else "?"  # fmt: skip
-        return f"{sc.get('name', 'run')} on the {plant} plant"
+        return f"{sc.get('name') or 'run'} on the {plant} plant"
 
     @property
     def status(self) -> str:
@@ -129,12 +146,45 @@ def load_run(path: str | Path) -> SimulationResult:
             f"run {str(p)!r} has no data.nc: expected a folder written by "
             "'unicyclist simulate --out' or its data.nc file"
         )
+    from unicyclist.memory import check_memory
+
+    # the whole file is read into memory: sized first, by the same rule as a history
+    check_memory(
+        2 * nc.stat().st_size, what=f"reading the run {str(nc)!r}",
+        advice="animate a shorter run", error=AnimationError,
+    )  # fmt: skip
     try:
-        return load_netcdf(nc)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        result = load_netcdf(nc)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, IndexError) as exc:
         raise AnimationError(
             f"{nc}: not a simulation result written by 'unicyclist simulate' ({exc})"
         ) from None
+    _check_recorded(result, nc)
+    return result
+
+
+def _check_recorded(result: SimulationResult, nc: Path) -> None:
+    """Refuse a run whose recorded attributes have types no ``simulate`` writes."""
+    where = f"{nc}: not a simulation result written by 'unicyclist simulate'"
+    meta = result.metadata
+    if not isinstance(meta, dict):
+        raise AnimationError(f"{where} (its metadata is a {type(meta).__name__}, not a table)")
+    for key in ("plant", "scenario", "parameters"):
+        if key in meta and not isinstance(meta[key], dict | None):
+            raise AnimationError(
+                f"{where} (metadata {key!r} is a {type(meta[key]).__name__}, not a table)"
+            )
+    for key in ("name", "kind"):
+        for table in ("scenario", "plant"):
+            v = (meta.get(table) or {}).get(key)
+            if v is not None and not isinstance(v, str):
+                raise AnimationError(f"{where} (metadata {table}.{key} = {v!r} is not text)")
+    for e in result.events:
+        t = e.time
+        if not isinstance(e.kind, str) or isinstance(t, bool) or not isinstance(t, int | float):
+            raise AnimationError(f"{where} (an event ({e.kind!r} at {t!r}) is malformed)")
+        if not math.isfinite(t):
+            raise AnimationError(f"{where} (an event {e.kind!r} has time {t!r})")
 
 
 def _cumtrapz(t: Array, v: Array) -> Array:
@@ -253,6 +303,12 @@ def timeline(
             f"{n} frames ({t[-1] - t[0]:g} s at {fps:g} frames/s, speed {speed:g}) exceed "
             f"{MAX_FRAMES}; lower --fps or raise --speed"
         )
+    from unicyclist.memory import check_memory
+
+    check_memory(
+        n * FRAME_BYTES, what=f"an animation of {n} frames", error=AnimationError,
+        advice="lower --fps or raise --speed",
+    )  # fmt: skip
     tf = t[0] + np.arange(n) * (speed / fps)
     tf = np.minimum(tf, t[-1])
     coords = {k: np.interp(tf, t, v) for k, v in coords_s.items()}

@@ -25,10 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from unicyclist.animation.geometry import BODIES, body_lines, body_meshes, dimensions
-from unicyclist.animation.timeline import Timeline, panels
+from unicyclist.animation.timeline import SIGNATURE, Timeline, panels
 from unicyclist.errors import AnimationError
 
-__all__ = ["VIDEO_FORMATS", "check_video_rate", "frames", "write_video"]
+__all__ = ["SIGNATURE", "VIDEO_FORMATS", "check_video_rate", "frames", "write_video"]
 
 VIDEO_FORMATS: tuple[str, ...] = (".mp4", ".gif")
 
@@ -37,6 +37,12 @@ _LIGHT = np.array([-0.35, -0.55, 0.76]) / np.linalg.norm([-0.35, -0.55, 0.76])
 
 def check_video_rate(suffix: str, fps: float) -> None:
     """Raise if ``fps`` cannot be stored exactly in a ``suffix`` (``.mp4``/``.gif``) file."""
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float)
+        or not (math.isfinite(fps) and fps > 0)
+    ):
+        raise AnimationError(f"frame rate fps = {fps!r}: expected a positive number")
     if suffix == ".gif":
         delay = 100.0 / fps
         if fps > 50 or abs(delay - round(delay)) > 1e-9:
@@ -307,7 +313,8 @@ def write_video(tl: Timeline, path: str | Path, *, width: int = 1280, height: in
            "-s", f"{width}x{height}", "-r", fps, "-i", "-"]  # fmt: skip
     if suffix == ".mp4":
         cmd += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "26", "-pix_fmt", "yuv420p",
-                "-r", fps, "-movflags", "+faststart", str(tmp)]  # fmt: skip
+                "-r", fps, "-metadata", f"comment={SIGNATURE}", "-movflags", "+faststart",
+                str(tmp)]  # fmt: skip
     else:
         gw = min(width, 800)
         cmd += ["-vf", f"scale={gw}:-2:flags=lanczos,split[a][b];[a]palettegen=max_colors=128"
@@ -329,5 +336,17 @@ def write_video(tl: Timeline, path: str | Path, *, width: int = 1280, height: in
             msg = err.read().decode(errors="replace").strip().splitlines()
             tmp.unlink(missing_ok=True)
             raise AnimationError(f"ffmpeg could not write {p}: {msg[-1] if msg else rc}")
+    if suffix == ".gif":
+        _sign_gif(tmp)
     tmp.replace(p)
     return p
+
+
+def _sign_gif(path: Path) -> None:
+    """Put a comment extension holding :data:`SIGNATURE` before the gif's trailer."""
+    data = path.read_bytes()
+    if not data.endswith(b";"):
+        raise AnimationError(f"ffmpeg wrote a gif without its trailer: {path}")
+    text = SIGNATURE.encode("ascii")
+    block = b"\x21\xfe" + bytes([len(text)]) + text + b"\x00"
+    path.write_bytes(data[:-1] + block + b";")

@@ -12,6 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
+from unicyclist.cli.checks import check_out_file, finite_arg
 from unicyclist.errors import CommandLineError
 
 __all__ = ["register", "run"]
@@ -36,14 +37,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--speed",
-        type=float,
+        type=finite_arg,
         default=1.0,
         metavar="X",
         help="playback speed, 1 = real time (default 1; the page can change it)",
     )
     p.add_argument(
         "--fps",
-        type=float,
+        type=finite_arg,
         default=25.0,
         metavar="N",
         help="frames per second of playback (default 25; a gif needs a divisor of 100)",
@@ -53,11 +54,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="robot parameters as TOML (default: those recorded in the run)",
     )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an --out file that 'animate' did not write",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from unicyclist.animation.timeline import load_run, timeline
+    from unicyclist.animation.timeline import SIGNATURE, load_run, timeline
 
     src = Path(args.run)
     out = Path(args.out) if args.out else (src if src.is_dir() else src.parent) / "animation.html"
@@ -66,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
         raise CommandLineError(
             f"--out {str(out)!r}: expected a file name ending in .html, .mp4 or .gif"
         )
+    check_out_file(
+        str(out), "--out" if args.out else "the default output",
+        signature=SIGNATURE.encode("ascii"), force=args.force,
+    )  # fmt: skip
     if suffix in (".mp4", ".gif"):
         from unicyclist.animation.video import check_video_rate
 

@@ -25,6 +25,7 @@ __all__ = [
     "positive_arg",
     "positive_int_arg",
     "seed_arg",
+    "written_by_us",
 ]
 
 
@@ -94,13 +95,44 @@ def check_out_folder(
     return check_target(path, option, kind=kind, force=force)
 
 
-def check_out_file(path: str, option: str = "--out", *, suffixes: tuple[str, ...] = ()) -> Path:
+_SCAN = 2**20  # bytes read from each end of an existing file when looking for a signature
+
+
+def written_by_us(path: str | Path, signature: bytes) -> bool:
+    """Whether the file ``path`` holds ``signature`` in its first or last MiB (the mark
+    this package puts in every file it writes: a comment, a metadata tag)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(_SCAN)
+            if signature in head:
+                return True
+            size = os.fstat(fh.fileno()).st_size
+            if size <= _SCAN:
+                return False
+            fh.seek(max(size - _SCAN, _SCAN - len(signature)))
+            return signature in fh.read()
+    except OSError:
+        return False
+
+
+def check_out_file(
+    path: str,
+    option: str = "--out",
+    *,
+    suffixes: tuple[str, ...] = (),
+    signature: bytes | None = None,
+    force: bool = False,
+) -> Path:
     """Check that a single output file can be written at ``path`` (before the work).
+
+    With ``signature``, an existing file that does not hold it (a file this command
+    did not write, see :func:`written_by_us`) is refused unless ``force``.
 
     Raises
     ------
     OutputError
-        When the name has a wrong suffix, names a folder, or its folder is not writable.
+        When the name has a wrong suffix, names a folder, is a file this command did not
+        write, or its folder is not writable.
     """
     raw = str(path)
     if not raw.strip():
@@ -110,8 +142,16 @@ def check_out_file(path: str, option: str = "--out", *, suffixes: tuple[str, ...
         raise OutputError(f"{option} {raw!r}: the file name must end in {' or '.join(suffixes)}")
     if target.is_dir():
         raise OutputError(f"{option} {raw!r} is a folder; give a file name")
+    if target.exists() and not target.is_file():
+        raise OutputError(f"{option} {raw!r} exists and is not a regular file")
     if target.exists() and not os.access(target, os.W_OK):
         raise OutputError(f"{option} {raw!r} is not writable")
+    if signature is not None and target.exists() and not force:
+        if not written_by_us(target, signature):
+            raise OutputError(
+                f"{option} {raw!r} is a file this command did not write; give a new file "
+                "name, or --force to replace it"
+            )
     anc = target.parent
     while not anc.exists():
         anc = anc.parent

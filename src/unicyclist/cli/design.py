@@ -12,13 +12,15 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
+from unicyclist.cli.checks import finite_arg
 from unicyclist.cli.common import add_params_option, pairs, params_from, print_json, spec_from
+from unicyclist.errors import CommandLineError
 
 if TYPE_CHECKING:
     from unicyclist.design.lateral import LateralDesign
     from unicyclist.design.longitudinal import LongitudinalDesign
 
-__all__ = ["design_summary", "register", "run"]
+__all__ = ["check_options", "design_summary", "register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,16 +34,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     p.add_argument(
         "--wheel-speed",
-        type=float,
+        type=finite_arg,
         metavar="W",
         help="lateral design wheel speed Omega_o, rad/s (default: the design file's, 2.0)",
     )
     p.add_argument(
         "--actuators",
         choices=("ideal", "thesis"),
-        default="ideal",
+        default=None,
         help="motors in the implemented loop: ideal (no lag) or thesis (the 2.2.1 "
-        "mechanical time constants); default: ideal",
+        "mechanical time constants); default: ideal (--auto always designs with the "
+        "thesis lags)",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument(
@@ -50,13 +53,47 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="design the robust riding controller for this robot from its dynamics and "
         "motor limits (the parameter file's [motors] table, or a stated default)",
     )
-    p.add_argument("--out", metavar="FILE", help="with --auto: write the design file here")
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        help="with --auto: write the design file here (.toml; its folder is made; an "
+        "existing file is replaced only if an earlier 'design --auto' wrote it, or with "
+        "--force)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="with --auto --out: replace a file that 'design --auto' did not write",
+    )
     p.add_argument(
         "--sample-period",
         metavar="T",
-        help="with --auto: controller sample period in s, or 'auto' (default 0.01)",
+        help="with --auto: controller sample period in s, or 'auto' (default 0.01); at "
+        "least 0.005 / the robot's pitch instability (rad/s)",
     )
     p.set_defaults(func=run)
+
+
+_AUTO_ONLY = (("out", "--out"), ("sample_period", "--sample-period"), ("force", "--force"))
+_NOT_AUTO = (("wheel_speed", "--wheel-speed"), ("actuators", "--actuators"),
+             ("design", "--design"))  # fmt: skip
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse options that the chosen mode would ignore (before any work)."""
+    given = [flag for key, flag in _AUTO_ONLY if getattr(args, key, None) not in (None, False)]
+    if given and not getattr(args, "auto", False):
+        raise CommandLineError(
+            f"{given[0]} applies only to 'design --auto' (designing the robust controller); "
+            "add --auto, or leave it out"
+        )
+    if getattr(args, "auto", False):
+        wrong = [flag for key, flag in _NOT_AUTO if getattr(args, key, None) is not None]
+        if wrong:
+            raise CommandLineError(
+                f"{wrong[0]} does not apply to 'design --auto', which designs from the "
+                "robot (--params) with the thesis motor lags; leave it out"
+            )
 
 
 def _long(d: LongitudinalDesign) -> dict[str, Any]:
@@ -123,7 +160,7 @@ def design_summary(args: argparse.Namespace) -> dict[str, Any]:
     lon = design_longitudinal(params, spec.longitudinal)
     lat = design_lateral(params, spec.lateral)
     taus: dict[str, float] = {}
-    if getattr(args, "actuators", "ideal") != "ideal":
+    if getattr(args, "actuators", None) not in (None, "ideal"):
         from unicyclist.sim.actuators import actuator_preset
 
         taus = dict(actuator_preset(args.actuators).time_constants)
@@ -144,6 +181,7 @@ def _rows(m: list[list[float]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_options(args)
     if getattr(args, "auto", False):
         from unicyclist.cli.design_auto import run_auto
 
@@ -152,6 +190,12 @@ def run(args: argparse.Namespace) -> int:
     if spec.robust is not None:
         from unicyclist.cli.design_auto import run_design_file
 
+        for key, flag in (("wheel_speed", "--wheel-speed"), ("actuators", "--actuators")):
+            if getattr(args, key, None) is not None:
+                raise CommandLineError(
+                    f"{flag} does not apply to a design file of 'design --auto' "
+                    f"({args.design}): its gains and motor lags are stored in it"
+                )
         return run_design_file(args, spec.robust)
     out = design_summary(args)
     if args.json:

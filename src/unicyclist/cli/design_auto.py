@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from unicyclist.cli.checks import check_out_file
 from unicyclist.cli.common import print_json
 from unicyclist.design.auto import (
     AutoChoices,
@@ -19,25 +18,88 @@ from unicyclist.design.auto import (
     auto_design,
     dumps_design,
 )
-from unicyclist.errors import DesignError
-from unicyclist.params import load, load_motor_limits, motor_preset, preset
+from unicyclist.errors import DesignError, OutputError
+from unicyclist.params import Parameters, load, load_motor_limits, motor_preset, preset
 from unicyclist.sim.actuators import ACTUATOR_PRESETS
 
-__all__ = ["auto_summary", "print_auto", "run_auto", "run_design_file"]
+__all__ = [
+    "DESIGN_SIGNATURE",
+    "MIN_PITCH_STEP",
+    "auto_summary",
+    "pitch_instability",
+    "print_auto",
+    "run_auto",
+    "run_design_file",
+]
 
 
-def _sample_period(value: str | None, choices: AutoChoices) -> AutoChoices:
+MIN_PITCH_STEP = 0.005
+"""Floor of ``--sample-period``: T times the robot's pitch instability (rad/s) must be at
+least this, i.e. at most 200 samples per time constant of the fastest unstable mode.
+Sampling faster gains nothing the design could use, and the design's cost grows as 1/T
+(the heading-momentum check steps its loop through 8 s at the sample period)."""
+SLOW_PERIOD = 0.002
+"""Below this sample period ``design --auto`` says on standard error what it will cost."""
+
+
+def pitch_instability(params: Parameters) -> float:
+    """The pitch instability of ``params`` upright at rest, rad/s (the largest real part
+    of the eigenvalues of the longitudinal states of A.14)."""
+    import numpy as np
+
+    from unicyclist import linear, states
+
+    A = np.asarray(linear.full(params, 0.0).A)
+    idx = [states.FULL_STATES.index(s) for s in ("Omega", "theta_dot", "theta")]
+    return float(np.max(np.linalg.eigvals(A[np.ix_(idx, idx)]).real))
+
+
+def _sample_period(value: str | None, choices: AutoChoices, params: Parameters) -> AutoChoices:
     if value is None:
         return choices
     if value == "auto":
-        return choices  # chosen below from the robot's fastest instability
+        from unicyclist.design.auto import choose_sample_period
+
+        # chosen from the robot's fastest instability
+        return replace(choices, sample_period=choose_sample_period(params))
     try:
         T = float(value)
     except ValueError:
-        raise DesignError(f"--sample-period = {value!r}: expected seconds or 'auto'") from None
+        raise DesignError(f"--sample-period {value!r}: expected seconds or 'auto'") from None
     if not (math.isfinite(T) and T > 0):
-        raise DesignError(f"--sample-period = {value!r} s must be positive")
+        raise DesignError(f"--sample-period {value!r}: expected a positive number of seconds")
+    pp = pitch_instability(params)
+    floor = MIN_PITCH_STEP / pp if pp > 0 else 0.0
+    if T < floor:
+        raise DesignError(
+            f"--sample-period {value}: this robot's pitch instability is {pp:.3g} rad/s, and "
+            f"sampling it more than {1 / MIN_PITCH_STEP:g} times per time constant gains "
+            f"nothing while the design's cost grows as 1/T; give at least {floor:.3g} s "
+            "(or 'auto')"
+        )
+    if T < SLOW_PERIOD:
+        print(
+            f"unicyclist: designing at T = {T:g} s; the design's work grows as 1/T, about "
+            f"{0.01 / T:.3g} times that at the default 0.01 s",
+            file=sys.stderr,
+        )
     return replace(choices, sample_period=T)
+
+
+DESIGN_SIGNATURE = b"designed by `unicyclist design --auto`"
+"""What every design file of ``design --auto`` holds in its first line."""
+
+
+def _write_design(path: Path, text: str) -> None:
+    from unicyclist.atomic import write_text
+    from unicyclist.outlock import output_lock
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out {str(path)!r}: cannot make its folder ({exc.strerror})") from None
+    with output_lock(path):
+        write_text(path, text)
 
 
 def auto_summary(d: AutoDesign) -> dict[str, Any]:
@@ -75,11 +137,13 @@ def run_auto(args: argparse.Namespace) -> int:
         motors = motor_preset("thesis")
     lags = ACTUATOR_PRESETS["thesis"]
     tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
-    choices = _sample_period(getattr(args, "sample_period", None), AutoChoices())
-    if getattr(args, "sample_period", None) == "auto":
-        from unicyclist.design.auto import choose_sample_period
-
-        choices = replace(choices, sample_period=choose_sample_period(params))
+    target = None
+    if args.out is not None:
+        target = check_out_file(
+            args.out, suffixes=(".toml",), signature=DESIGN_SIGNATURE,
+            force=bool(getattr(args, "force", False)),
+        )  # fmt: skip
+    choices = _sample_period(getattr(args, "sample_period", None), AutoChoices(), params)
     try:
         d = auto_design(params, motors, time_constants=tc, choices=choices)
     except UnrideableRobot as exc:
@@ -92,15 +156,9 @@ def run_auto(args: argparse.Namespace) -> int:
         f"motor lags {tc[0]:g} s (wheel), {tc[1]:g} s (turntable) from chapter 2.2.1 "
         "are in the design model"
     )
-    if args.out:
-        target = Path(args.out)
-        fd, tmp = tempfile.mkstemp(dir=target.parent or Path("."), prefix=f".{target.name}.")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(dumps_design(d))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-        out["written"] = str(target)
+    if target is not None:
+        _write_design(target, dumps_design(d))
+        out["written"] = str(args.out)
     print_auto(d, out, json=args.json)
     return 0
 

@@ -34,6 +34,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="report",
         help="output folder (default: report/); replaced whole when the report is complete",
     )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an --out folder that holds files 'reproduce' did not write",
+    )
     add_params_option(p)
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     p.add_argument("--quick", action="store_true", help="coarser grids and shorter runs")
@@ -70,10 +75,10 @@ def run(args: argparse.Namespace) -> int:
     if sections == []:
         return 0
     params, spec = params_from(args), spec_from(args)
-    out = check_out_folder(args.out)
+    out = check_out_folder(args.out, kind="report", force=args.force)
     with output_lock(out):
         recover(out)
-        check_out_folder(str(out))
+        check_out_folder(str(out), kind="report", force=args.force)
         with staged_folder(out, "report") as stage:
             report = _build(stage, params, spec, args.quick, sections)
     c = report.counts()

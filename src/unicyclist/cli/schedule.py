@@ -20,10 +20,10 @@ from typing import Any
 from unicyclist.atomic import recover, write_text
 from unicyclist.cli.checks import check_out_file, finite_arg, positive_arg
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
-from unicyclist.errors import ScheduleError
+from unicyclist.errors import OutputError, ScheduleError
 from unicyclist.outlock import output_lock
 
-__all__ = ["DEFAULT_TOLERANCE", "MAX_POINTS", "accuracy_verdict", "register", "run"]
+__all__ = ["DEFAULT_TOLERANCE", "MAX_POINTS", "SIGNATURE", "accuracy_verdict", "register", "run"]
 
 DEFAULT_TOLERANCE = 0.01
 """Largest relative error between the knots accepted without --force (1 %)."""
@@ -53,7 +53,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--points",
-        type=int,
+        type=_points_arg,
         default=40,
         help="grid points, geometric spacing, 4 to 2000 (default 40)",
     )
@@ -69,7 +69,8 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--force",
         action="store_true",
-        help="write a schedule that misses --tolerance anyway (with a warning, exit status 1)",
+        help="write a schedule that misses --tolerance anyway (with a warning, exit status "
+        "1), and replace an --out file that 'schedule' did not write",
     )
     p.add_argument(
         "--form",
@@ -90,6 +91,25 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _points_arg(text: str) -> int:
+    t = text.strip()
+    if not t.lstrip("+-").isdigit() or len(t) > 12:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
+    return int(t)
+
+
+SIGNATURE = "written by `unicyclist schedule`"
+"""What every table file of ``schedule --out`` holds (a TOML comment, a JSON key)."""
+
+
+def _dumps(table: dict[str, Any], suffix: str) -> str:
+    if suffix == ".toml":
+        import tomli_w
+
+        return f"# gain schedule {SIGNATURE}\n" + tomli_w.dumps(table)
+    return json.dumps({"comment": f"gain schedule {SIGNATURE}", **table}, indent=1)
+
+
 def run(args: argparse.Namespace) -> int:
     params = params_from(args)
     spec = spec_from(args)
@@ -105,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
         args.tolerance = DEFAULT_TOLERANCE
     out = None
     if args.out is not None:
-        out = check_out_file(args.out, suffixes=(".toml", ".json"))
+        out = check_out_file(
+            args.out, suffixes=(".toml", ".json"), signature=SIGNATURE.encode(), force=args.force
+        )
     run_fn = _run if spec.robust is None else _run_robust
     if out is None:
         return run_fn(args, params, spec, None)
@@ -152,14 +174,7 @@ def _run_robust(args: argparse.Namespace, params: Any, spec: Any, out: Path | No
         print_json({"controller": "robust", "domain": t["domain"], "knots": len(d.knots),
                     "sample_period": d.sample_period, "interpolation": t["interpolation"]})  # fmt: skip
         return 0
-    if out.suffix.lower() == ".toml":
-        import tomli_w
-
-        text = tomli_w.dumps(table)
-    else:
-        text = json.dumps(table, indent=1)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_text(out, text)
+    _write(out, _dumps(table, out.suffix.lower()))
     print(f"wrote {args.out} (robust design: {len(d.knots)} knots, domain "
           f"{d.knots[0]:.4g} to {d.knots[-1]:.4g} rad/s)")  # fmt: skip
     return 0
@@ -229,19 +244,20 @@ def _run(args: argparse.Namespace, params: Any, spec: Any, out: Path | None) -> 
             print(f"INACCURATE: {verdict}", file=sys.stderr)
             return 1
         return 0
-    if out.suffix.lower() == ".toml":
-        import tomli_w
-
-        text = tomli_w.dumps(table)
-    else:
-        text = json.dumps(table, indent=1)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_text(out, text)
+    _write(out, _dumps(table, out.suffix.lower()))
     print(f"wrote {args.out} ({len(sched.knots)} knots, domain {lo:g} to {hi:g} rad/s)")
     if verdict is not None:
         print(f"INACCURATE: {verdict}; written anyway (--force)", file=sys.stderr)
         return 1
     return 0
+
+
+def _write(out: Path, text: str) -> None:
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"--out {str(out)!r}: cannot make its folder ({exc.strerror})") from None
+    write_text(out, text)
 
 
 def accuracy_verdict(gain_error: float, model_error: float, tolerance: float) -> str | None:
