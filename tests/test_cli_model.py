@@ -1,0 +1,75 @@
+"""``unicyclist model`` given hostile input (issue 30): non-numbers and non-finite operating
+points, broken parameter files, paths that never end, Ctrl-C. ``model`` writes no file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from tests.clihostile import bad_input, cli, fifo, interrupted, subcli
+from unicyclist.params import dumps, preset
+
+
+@pytest.mark.parametrize("option", ["--wheel-speed", "--turntable-speed"])
+@pytest.mark.parametrize(
+    "value, fragment",
+    [
+        ("nan", "'nan' must be a finite number"),
+        ("inf", "'inf' must be a finite number"),
+        ("-inf", "'-inf' must be a finite number"),
+        ("1e400", "'1e400' must be a finite number"),
+        ("abc", "'abc' is not a number"),
+        ("", "is not a number"),
+        ("1" * 80, "is not a number of sensible size"),
+    ],
+)
+def test_operating_point_values(option, value, fragment):
+    bad_input(cli("model", f"{option}={value}"), option, fragment)  # = keeps -inf a value
+
+
+@pytest.mark.parametrize("model", ["Full", "A.14", ""])
+def test_unknown_model(model):
+    bad_input(cli("model", "--model", model), "--model", "invalid choice")
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        (dumps(preset("thesis")).replace("g =", "gg ="), "did you mean 'g'?"),
+        (dumps(preset("thesis")).replace("m_t = 24.0", "m_t = nan"), "must be a finite number"),
+        (dumps(preset("thesis")).replace("m_t = 24.0", "m_t = [24]"), "is not a number"),
+        (dumps(preset("thesis")) + "[motors]\nwheel_peak = 1\n", "[motors] lacks"),
+        ("[parameters]\n", "missing parameters"),
+    ],
+)
+def test_parameter_files(tmp_path, text, fragment):
+    f = tmp_path / "robot.toml"
+    f.write_text(text)
+    bad_input(cli("model", "--params", str(f)), str(f), fragment)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_a_parameter_path_that_never_ends(tmp_path, kind):
+    path = str(fifo(tmp_path / "p.toml")) if kind == "fifo" else "/dev/zero"
+    bad_input(subcli("model", "--params", path, timeout=60), "not a regular file")
+
+
+def test_json_is_finite_and_plain():
+    r = cli("model", "--json", "--wheel-speed", "3")
+    assert r.rc == 0, r.err
+    out = json.loads(r.out)
+    assert out["wheel_speed"] == 3.0
+    assert all(math.isfinite(v) for row in out["A"] for v in row)
+
+
+def test_ctrl_c_exits_130(monkeypatch):
+    import unicyclist.cli.model as m
+
+    def interrupt(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(m, "linear_matrices", interrupt)
+    interrupted(cli("model"))
