@@ -204,3 +204,20 @@ def test_ctrl_c_exits_130_and_writes_nothing(run_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(tlmod, "timeline", interrupt)
     interrupted(cli("animate", str(run_dir), "--out", str(tmp_path / "a.html")))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "fps, speed, advice, absent",
+    [
+        ("1", "0.01", "; raise --speed", "--fps"),
+        ("120", "0.01", "lower --fps or raise --speed", ""),
+    ],
+)
+def test_advice_never_names_an_option_at_its_bound(run_dir, tmp_path, monkeypatch, fps, speed,
+                                                   advice, absent):  # fmt: skip
+    """At --fps 1 (the least) the advice for fewer frames is --speed alone."""
+    monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", "200000")
+    line = bad_input(cli("animate", str(run_dir), "--out", str(tmp_path / "a.html"),
+                         "--fps", fps, "--speed", speed), advice)  # fmt: skip
+    if absent:
+        assert absent not in line.split(";")[-1]

@@ -73,3 +73,26 @@ def test_ctrl_c_exits_130(monkeypatch):
 
     monkeypatch.setattr(m, "linear_matrices", interrupt)
     interrupted(cli("model"))
+
+
+@pytest.mark.parametrize(
+    "value, shown",
+    [("np.float64(7.0)", "7 s"), ("np.int64(3)", "3 s"), ("np.float32(0.25)", "0.25 s"),
+     ("np.True_", "True s")],
+)  # fmt: skip
+def test_no_numpy_reprs_in_error_lines(capsys, value, shown):
+    """Whatever layer raised it, the command line prints numbers plainly: a message built
+    with ``{x!r}`` from a numpy scalar (``np.float64(7.0) s``) reads ``7 s``."""
+    import numpy as np
+
+    from unicyclist.cli.exits import guarded
+    from unicyclist.errors import SimulationError
+
+    v = eval(value, {"np": np})  # the scalar whose repr is `value`
+
+    def fail():
+        raise SimulationError(f"duration = {v!r} s must be shorter")
+
+    assert repr(v) == value
+    assert guarded(fail) == 2
+    assert capsys.readouterr().err == f"unicyclist: error: duration = {shown} must be shorter\n"

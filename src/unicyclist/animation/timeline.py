@@ -64,12 +64,18 @@ def frame_count(duration: float, fps: float, speed: float) -> int:
     return math.floor(duration * fps / speed + 1e-9) + 1
 
 
+def _show(v: object) -> str:
+    """A value for a message: a number as a plain number (never numpy's repr)."""
+    return f"{float(v):g}" if isinstance(v, int | float) and not isinstance(v, bool) else repr(v)
+
+
 def _check_rate(fps: float, speed: float) -> None:
     if not (isinstance(fps, int | float) and math.isfinite(fps) and 1 <= fps <= 120):
-        raise AnimationError(f"frame rate fps = {fps!r}: expected a number from 1 to 120")
+        raise AnimationError(f"frame rate fps = {_show(fps)}: expected a number from 1 to 120")
     if not (isinstance(speed, int | float) and math.isfinite(speed) and 0.01 <= speed <= 100):
         raise AnimationError(
-            f"playback speed = {speed!r}: expected a factor from 0.01 to 100 (1 is real time)"
+            f"playback speed = {_show(speed)}: expected a factor from 0.01 to 100 (1 is real "
+            "time)"
         )
 
 
@@ -246,6 +252,12 @@ def run_parameters(result: SimulationResult) -> Parameters:
     return Parameters.from_dict(dict(data), source="the run's parameters")
 
 
+def _fewer_frames(fps: float, speed: float) -> str:
+    """How to ask for fewer frames from here (never an option already at its bound)."""
+    ways = [w for w, ok in (("lower --fps", fps > 1), ("raise --speed", speed < 100)) if ok]
+    return " or ".join(ways) if ways else "animate a shorter part of the run"
+
+
 def timeline(
     result: SimulationResult,
     *,
@@ -298,16 +310,17 @@ def timeline(
         t = t[:last]
         coords_s = {k: v[:last] for k, v in coords_s.items()}
     n = frame_count(float(t[-1] - t[0]), fps, speed)
+    advice = _fewer_frames(fps, speed)
     if n > MAX_FRAMES:
         raise AnimationError(
             f"{n} frames ({t[-1] - t[0]:g} s at {fps:g} frames/s, speed {speed:g}) exceed "
-            f"{MAX_FRAMES}; lower --fps or raise --speed"
+            f"{MAX_FRAMES}; {advice}"
         )
     from unicyclist.memory import check_memory
 
     check_memory(
         n * FRAME_BYTES, what=f"an animation of {n} frames", error=AnimationError,
-        advice="lower --fps or raise --speed",
+        advice=advice,
     )  # fmt: skip
     tf = t[0] + np.arange(n) * (speed / fps)
     tf = np.minimum(tf, t[-1])

@@ -42,7 +42,8 @@ def check_video_rate(suffix: str, fps: float) -> None:
         or not isinstance(fps, int | float)
         or not (math.isfinite(fps) and fps > 0)
     ):
-        raise AnimationError(f"frame rate fps = {fps!r}: expected a positive number")
+        shown = f"{float(fps):g}" if isinstance(fps, int | float) else repr(fps)
+        raise AnimationError(f"frame rate fps = {shown}: expected a positive number")
     if suffix == ".gif":
         delay = 100.0 / fps
         if fps > 50 or abs(delay - round(delay)) > 1e-9:

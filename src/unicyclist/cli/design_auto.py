@@ -11,6 +11,7 @@ from typing import Any
 
 from unicyclist.cli.checks import check_out_file
 from unicyclist.cli.common import print_json
+from unicyclist.cli.exits import one_line
 from unicyclist.design.auto import (
     AutoChoices,
     AutoDesign,
@@ -147,7 +148,7 @@ def run_auto(args: argparse.Namespace) -> int:
     try:
         d = auto_design(params, motors, time_constants=tc, choices=choices)
     except UnrideableRobot as exc:
-        print(f"unicyclist: cannot ride this robot: {exc}", file=sys.stderr)
+        print(f"unicyclist: cannot ride this robot: {one_line(exc)}", file=sys.stderr)
         return 1
     out = auto_summary(d)
     if motors is None:
@@ -172,7 +173,7 @@ def run_design_file(args: argparse.Namespace, d: AutoDesign) -> int:
     try:
         dm = with_margins(d)
     except DesignError as exc:
-        print(f"UNSTABLE: {exc}", file=sys.stderr)
+        print(f"UNSTABLE: {one_line(exc)}", file=sys.stderr)
         return 1
     out = auto_summary(dm)
     out["notes"] = [f"design file {args.design}: the robust riding controller, gains as "

@@ -15,12 +15,21 @@ status it would have had.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from collections.abc import Callable
 
 from unicyclist.errors import UnicyclistError
 
-__all__ = ["BAD_INPUT", "INTERRUPTED", "OK", "PHYSICS", "guarded", "one_line"]
+__all__ = [
+    "BAD_INPUT",
+    "INTERRUPTED",
+    "OK",
+    "PHYSICS",
+    "guarded",
+    "one_line",
+    "plain_numbers",
+]
 
 OK = 0
 PHYSICS = 1
@@ -28,9 +37,34 @@ BAD_INPUT = 2
 INTERRUPTED = 130
 
 
+_NUMPY_REPR = re.compile(
+    r"np\.(?:float|int|uint|complex)\d*\(([^()]*)\)|np\.(True|False)_|np\.str_\('([^']*)'\)"
+)
+
+
+def _plain(match: re.Match[str]) -> str:
+    number, boolean, text = match.groups()
+    if boolean is not None:
+        return boolean
+    if text is not None:
+        return repr(text)
+    try:
+        return f"{float(number):g}"
+    except ValueError:
+        return number  # a complex number, or one numpy printed otherwise: its digits
+
+
+def plain_numbers(message: str) -> str:
+    """``message`` with numpy scalar reprs written as plain values: ``np.float64(7.0)``
+    becomes ``7``, ``np.True_`` ``True``, ``np.str_('a')`` ``'a'``."""
+    return _NUMPY_REPR.sub(_plain, message)
+
+
 def one_line(message: object) -> str:
-    """A message on one line (newlines of nested messages joined with '; ')."""
-    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    """A message on one line (newlines of nested messages joined with '; '), numpy
+    scalar reprs written as plain numbers (:func:`plain_numbers`)."""
+    text = "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    return plain_numbers(text)
 
 
 def _silence_stdout() -> None:

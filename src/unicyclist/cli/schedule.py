@@ -223,8 +223,9 @@ def _run(args: argparse.Namespace, params: Any, spec: Any, out: Path | None) -> 
             acc.worst_gain_rel_error, acc.worst_model_rel_error, args.tolerance
         )
     if verdict is not None and out is not None and not args.force:
+        more = "more --points, " if args.points < MAX_POINTS else ""
         print(
-            f"INACCURATE: {verdict}; nothing written (more --points, a narrower --range, "
+            f"INACCURATE: {verdict}; nothing written ({more}a narrower --range, "
             "or --force to write it anyway)",
             file=sys.stderr,
         )

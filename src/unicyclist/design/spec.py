@@ -31,10 +31,10 @@ from numpy.typing import NDArray
 from unicyclist.errors import DesignError, DesignTypeError
 
 __all__ = [
+    "MIN_SAMPLE_PERIOD",
     "DesignSpec",
     "LateralSpec",
     "LongitudinalSpec",
-    "MIN_SAMPLE_PERIOD",
     "load_spec",
     "loads_spec",
     "thesis_spec",
@@ -236,8 +236,8 @@ class DesignSpec:
             )
         if self.robust is not None and self.robust.sample_period != self.sample_period:
             raise DesignError(
-                f"sample_period = {self.sample_period!r} s differs from the robust design's "
-                f"{self.robust.sample_period!r} s"
+                f"sample_period = {self.sample_period:g} s differs from the robust design's "
+                f"{float(self.robust.sample_period):g} s"
             )
 
     def with_robust(self, design: AutoDesign | None) -> DesignSpec:
