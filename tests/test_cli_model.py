@@ -13,21 +13,23 @@ from tests.clihostile import bad_input, cli, fifo, interrupted, subcli
 from unicyclist.params import dumps, preset
 
 
-@pytest.mark.parametrize("option", ["--wheel-speed", "--turntable-speed"])
+@pytest.mark.parametrize(
+    "option, name", [("--wheel-speed", "wheel speed"), ("--turntable-speed", "turntable speed")]
+)
 @pytest.mark.parametrize(
     "value, fragment",
     [
-        ("nan", "'nan' must be a finite number"),
-        ("inf", "'inf' must be a finite number"),
-        ("-inf", "'-inf' must be a finite number"),
-        ("1e400", "'1e400' must be a finite number"),
-        ("abc", "'abc' is not a number"),
-        ("", "is not a number"),
-        ("1" * 80, "is not a number of sensible size"),
+        ("nan", "= nan rad/s must be a finite number"),
+        ("inf", "= inf rad/s must be a finite number"),
+        ("-inf", "= -inf rad/s must be a finite number"),
+        ("1e400", "= inf rad/s must be a finite number"),
+        ("abc", "invalid float value: 'abc'"),
+        ("", "invalid float value: ''"),
     ],
 )
-def test_operating_point_values(option, value, fragment):
-    bad_input(cli("model", f"{option}={value}"), option, fragment)  # = keeps -inf a value
+def test_operating_point_values(option, name, value, fragment):
+    r = cli("model", f"{option}={value}")  # "=" keeps "-inf" a value
+    bad_input(r, name if "invalid" not in fragment else option, fragment)
 
 
 @pytest.mark.parametrize("model", ["Full", "A.14", ""])

@@ -197,8 +197,13 @@ def test_loads_forms_and_tables(thesis):
     top = body.replace("[parameters]\n", "")
     assert loads(top) == thesis  # keys at the top level
     motors = "\n[motors]\nwheel_continuous = 1.0\nwheel_peak = 2.0\n"
-    assert loads(body + motors) == thesis  # [motors] is read elsewhere
+    with pytest.raises(ParameterError, match=r"\[motors\] lacks 'turntable_continuous'"):
+        loads(body + motors)  # read by loads_motor_limits, but checked here as well
+    motors += "turntable_continuous = 1.0\nturntable_peak = 2.0\n"
+    assert loads(body + motors) == thesis
     assert loads(top + motors) == thesis
+    with pytest.raises(ParameterError, match=r"did you mean 'wheel_peak'\?"):
+        loads(body + motors.replace("wheel_peak", "wheel_peek"))
     fr = "\n[friction]\nkinematic = 0.5\nstiction = 0.75\n"
     assert loads(body + fr) == thesis
     with pytest.raises(ParameterError, match=r"unexpected top-level key 'extra' beside"):

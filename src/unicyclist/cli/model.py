@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from unicyclist.cli.checks import finite_arg
 from unicyclist.cli.common import add_params_option, pairs, params_from, print_json
 
 if TYPE_CHECKING:
@@ -43,14 +42,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--wheel-speed",
-        type=finite_arg,
+        type=float,
         default=0.0,
         metavar="W",
         help="wheel speed Omega_o of the operating point, rad/s (default 0)",
     )
     p.add_argument(
         "--turntable-speed",
-        type=finite_arg,
+        type=float,
         default=0.0,
         metavar="E",
         help="turntable speed eta_dot_o relative to the frame, rad/s (default 0)",
