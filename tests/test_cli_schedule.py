@@ -85,3 +85,33 @@ def test_ctrl_c_exits_130_and_keeps_the_old_file(tmp_path, monkeypatch):
     interrupted(cli("schedule", *QUICK, "--out", str(f)))
     assert f.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith("-lock")) == ["s.toml"]
+
+
+@pytest.fixture(scope="module")
+def robust_file(tmp_path_factory):
+    """A design file of ``design --auto`` (the thesis robot's)."""
+    from unicyclist.design.auto import auto_design, dumps_design
+    from unicyclist.params import motor_preset, preset
+
+    f = tmp_path_factory.mktemp("robust") / "design.toml"
+    f.write_text(dumps_design(auto_design(preset("thesis"), motor_preset("thesis"))))
+    return f
+
+
+@pytest.mark.parametrize(
+    "args, flag",
+    [
+        (["--range", "1", "10"], "--range"),
+        (["--points", "10"], "--points"),
+        (["--form", "predictor"], "--form"),
+        (["--form", "filter"], "--form"),
+        (["--clamp"], "--clamp"),
+        (["--tolerance", "0.1"], "--tolerance"),
+    ],
+)
+def test_options_a_robust_design_file_ignores_are_refused(robust_file, args, flag):
+    """Before: the robust schedule was printed or written as if they had been honoured."""
+    bad_input(cli("schedule", "--design", str(robust_file), *args, "--eval", "3"), flag,
+              "robust design file")  # fmt: skip
+    r = cli("schedule", "--design", str(robust_file), "--eval", "3")
+    assert r.rc == 0, r.err

@@ -198,6 +198,16 @@ _BODIES = {"wheel": "W", "frame": "F", "turntable": "T"}
 _TABLES = ("parameters", "friction", "motors")
 
 
+def _show(v: object) -> str:
+    """A value for a message: a number as Python prints a float (never numpy's repr)."""
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        try:
+            return repr(float(v))
+        except OverflowError:
+            return f"{str(v)[:12]}... ({len(str(v))} digits)"
+    return repr(v)
+
+
 def _suggest(name: str) -> str:
     close = difflib.get_close_matches(name, FIELD_NAMES, n=1, cutoff=0.5)
     if not close:
@@ -211,15 +221,19 @@ def _validate(p: Parameters) -> None:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ParameterTypeError(f"parameter {k!r} = {v!r} is not a number ({_DOC[k]})")
         if not math.isfinite(v):
-            raise ParameterError(f"parameter {k!r} = {v!r} must be a finite number ({_DOC[k]})")
+            raise ParameterError(
+                f"parameter {k!r} = {_show(v)} must be a finite number ({_DOC[k]})"
+            )
     for k in _POSITIVE:
         v = getattr(p, k)
         if v <= 0:
-            raise ParameterError(f"parameter {k!r} = {v!r} must be positive ({_DOC[k]})")
+            raise ParameterError(f"parameter {k!r} = {_show(v)} must be positive ({_DOC[k]})")
     for k in _NON_NEGATIVE:
         v = getattr(p, k)
         if v < 0:
-            raise ParameterError(f"parameter {k!r} = {v!r} must be zero or positive ({_DOC[k]})")
+            raise ParameterError(
+                f"parameter {k!r} = {_show(v)} must be zero or positive ({_DOC[k]})"
+            )
     for body, s in _BODIES.items():
         i1, i2, i3 = (getattr(p, f"I{j}_{s}") for j in (1, 2, 3))
         for a, b, c, (na, nb, nc) in (
@@ -414,13 +428,17 @@ class MotorLimits:
         for k in (*MOTOR_FIELDS, "wheel_speed_max", "turntable_speed_max"):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v):
-                raise ParameterError(f"motor limit {k!r} = {v!r} is not a number ({_MOTOR_DOC[k]})")
+                raise ParameterError(
+                    f"motor limit {k!r} = {_show(v)} is not a number ({_MOTOR_DOC[k]})"
+                )
             if not v > 0:
                 raise ParameterError(
-                    f"motor limit {k!r} = {v!r} must be positive ({_MOTOR_DOC[k]})"
+                    f"motor limit {k!r} = {_show(v)} must be positive ({_MOTOR_DOC[k]})"
                 )
             if k in MOTOR_FIELDS and not math.isfinite(v):
-                raise ParameterError(f"motor limit {k!r} = {v!r} must be finite ({_MOTOR_DOC[k]})")
+                raise ParameterError(
+                    f"motor limit {k!r} = {_show(v)} must be finite ({_MOTOR_DOC[k]})"
+                )
             object.__setattr__(self, k, float(v))
         for m in ("wheel", "turntable"):
             c, p = getattr(self, f"{m}_continuous"), getattr(self, f"{m}_peak")

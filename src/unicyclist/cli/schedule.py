@@ -48,13 +48,13 @@ def register(subparsers: Any) -> None:
         nargs=2,
         type=finite_arg,
         metavar=("LO", "HI"),
-        default=(0.5, 20.0),
+        default=None,
         help="wheel-speed domain in rad/s, LO > 0 (default: 0.5 20)",
     )
     p.add_argument(
         "--points",
         type=_points_arg,
-        default=40,
+        default=None,
         help="grid points, geometric spacing, 4 to 2000 (default 40)",
     )
     p.add_argument(
@@ -75,7 +75,7 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--form",
         choices=("filter", "predictor"),
-        default="filter",
+        default=None,
         help="Kalman gain form: filter (current estimate, default) or predictor",
     )
     p.add_argument(
@@ -89,6 +89,10 @@ def register(subparsers: Any) -> None:
         "--eval", type=finite_arg, metavar="W", help="print the schedule at wheel speed W (rad/s)"
     )
     p.set_defaults(func=run)
+
+
+_SPLINE_ONLY = (("range", "--range"), ("points", "--points"), ("form", "--form"),
+                ("clamp", "--clamp"), ("tolerance", "--tolerance"))  # fmt: skip
 
 
 def _points_arg(text: str) -> int:
@@ -113,6 +117,16 @@ def _dumps(table: dict[str, Any], suffix: str) -> str:
 def run(args: argparse.Namespace) -> int:
     params = params_from(args)
     spec = spec_from(args)
+    if spec.robust is not None:
+        ignored = [f for key, f in _SPLINE_ONLY if getattr(args, key) not in (None, False)]
+        if ignored:
+            raise ScheduleError(
+                f"{ignored[0]} does not apply to the schedule of a robust design file "
+                f"({args.design}): its knots and gains are stored in it"
+            )
+    for key, value in (("range", (0.5, 20.0)), ("points", 40), ("form", "filter")):
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     if not 4 <= args.points <= MAX_POINTS:
         raise ScheduleError(f"--points {args.points} must be an integer >= 4 and <= {MAX_POINTS}")
     if args.eval is not None:
