@@ -266,3 +266,12 @@ def test_a_huge_file_is_refused_after_a_bounded_read(tmp_path):
     with pytest.raises(DesignError, match="longer than 1,000 bytes"):
         read_input_text(f, "design file", error=DesignError, limit=1000)
     assert read_input_text(f, limit=4000).startswith("# x")
+
+
+def test_an_input_is_never_the_output_even_with_force(tmp_path, quick_auto):
+    f = tmp_path / "robot.toml"
+    f.write_text(_BASE)
+    for extra in ((), ("--force",)):
+        bad_input(cli("design", "--auto", "--params", str(f), "--out", str(f), *extra),
+                  "would replace the --params file")  # fmt: skip
+    assert f.read_text() == _BASE

@@ -106,3 +106,18 @@ def test_ctrl_c_exits_130_and_keeps_the_old_report(tmp_path, monkeypatch):
     interrupted(cli("reproduce", "--out", str(d)))
     assert (d / "index.html").read_text() == "<p>old</p>"
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith("-lock")) == ["rep"]
+
+
+@pytest.mark.parametrize("option", ["--params", "--design"])
+def test_a_folder_holding_an_input_is_never_replaced(tmp_path, quick_build, option):
+    """``--out .`` beside the robot's file would swap the folder, the input with it."""
+    d = tmp_path / "work"
+    d.mkdir()
+    from unicyclist.params import dumps, preset
+
+    f = d / "in.toml"
+    text = dumps(preset("thesis")) if option == "--params" else "sample_period = 0.01\n"
+    f.write_text(text)
+    bad_input(cli("reproduce", "--out", str(d), option, str(f), "--force"),
+              f"would replace the {option} file")  # fmt: skip
+    assert f.read_text() == text

@@ -115,3 +115,15 @@ def test_options_a_robust_design_file_ignores_are_refused(robust_file, args, fla
               "robust design file")  # fmt: skip
     r = cli("schedule", "--design", str(robust_file), "--eval", "3")
     assert r.rc == 0, r.err
+
+
+@pytest.mark.parametrize("option", ["--params", "--design"])
+def test_an_input_is_never_the_output_even_with_force(tmp_path, option):
+    from unicyclist.params import dumps, preset
+
+    f = tmp_path / "in.toml"
+    f.write_text(dumps(preset("thesis")) if option == "--params" else "sample_period = 0.01\n")
+    before = f.read_text()
+    bad_input(cli("schedule", *QUICK, option, str(f), "--out", str(f), "--force"),
+              f"would replace the {option} file")  # fmt: skip
+    assert f.read_text() == before

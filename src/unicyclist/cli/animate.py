@@ -12,7 +12,7 @@ import argparse
 import json
 from pathlib import Path
 
-from unicyclist.cli.checks import check_out_file, finite_arg
+from unicyclist.cli.checks import check_not_input, check_out_file, finite_arg
 from unicyclist.errors import CommandLineError
 
 __all__ = ["register", "run"]
@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandLineError(
             f"--out {str(out)!r}: expected a file name ending in .html, .mp4 or .gif"
         )
+    check_not_input(out, {"--params": args.params, "RUN": str(src)})
     check_out_file(
         str(out), "--out" if args.out else "the default output",
         signature=SIGNATURE.encode("ascii"), force=args.force,

@@ -18,6 +18,7 @@ from unicyclist.errors import OutputError, UnicyclistError
 from unicyclist.seeds import parse_seed
 
 __all__ = [
+    "check_not_input",
     "check_out_file",
     "check_out_folder",
     "finite_arg",
@@ -113,6 +114,30 @@ def written_by_us(path: str | Path, signature: bytes) -> bool:
             return signature in fh.read()
     except OSError:
         return False
+
+
+def check_not_input(
+    target: str | Path, inputs: dict[str, str | None], option: str = "--out"
+) -> None:
+    """Refuse an output ``target`` (a file, or a folder replaced whole) that is one of the
+    command's input files or holds one: ``inputs`` maps each option (``--params``) to
+    the path given, or None. Holds with ``--force`` too: an input is never replaced.
+
+    Raises
+    ------
+    OutputError
+        Naming the output and the input it would replace.
+    """
+    out = Path(os.path.realpath(target))
+    for flag, given in inputs.items():
+        if not given:
+            continue
+        src = Path(os.path.realpath(given))
+        if src == out or out in src.parents:
+            raise OutputError(
+                f"{option} {str(target)!r} would replace the {flag} file {given!r}, an input "
+                "of this run; write the output elsewhere"
+            )
 
 
 def check_out_file(

@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from unicyclist.cli.checks import check_out_file
+from unicyclist.cli.checks import check_not_input, check_out_file
 from unicyclist.cli.common import print_json
 from unicyclist.cli.exits import one_line
 from unicyclist.design.auto import (
@@ -140,6 +140,7 @@ def run_auto(args: argparse.Namespace) -> int:
     tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
     target = None
     if args.out is not None:
+        check_not_input(args.out, {"--params": path})
         target = check_out_file(
             args.out, suffixes=(".toml",), signature=DESIGN_SIGNATURE,
             force=bool(getattr(args, "force", False)),

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from unicyclist.atomic import recover, staged_folder
-from unicyclist.cli.checks import check_out_folder
+from unicyclist.cli.checks import check_not_input, check_out_folder
 from unicyclist.cli.common import add_params_option, announce_compilation, params_from, spec_from
 from unicyclist.errors import CommandLineError
 from unicyclist.outlock import output_lock
@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if sections == []:
         return 0
     params, spec = params_from(args), spec_from(args)
+    check_not_input(args.out, {"--params": args.params, "--design": args.design})
     out = check_out_folder(args.out, kind="report", force=args.force)
     with output_lock(out):
         recover(out)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from unicyclist.atomic import recover, write_text
-from unicyclist.cli.checks import check_out_file, finite_arg, positive_arg
+from unicyclist.cli.checks import check_not_input, check_out_file, finite_arg, positive_arg
 from unicyclist.cli.common import add_params_option, params_from, print_json, spec_from
 from unicyclist.errors import OutputError, ScheduleError
 from unicyclist.outlock import output_lock
@@ -139,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
         args.tolerance = DEFAULT_TOLERANCE
     out = None
     if args.out is not None:
+        check_not_input(args.out, {"--params": args.params, "--design": args.design})
         out = check_out_file(
             args.out, suffixes=(".toml", ".json"), signature=SIGNATURE.encode(), force=args.force
         )
