@@ -221,3 +221,13 @@ def test_advice_never_names_an_option_at_its_bound(run_dir, tmp_path, monkeypatc
                          "--fps", fps, "--speed", speed), advice)  # fmt: skip
     if absent:
         assert absent not in line.split(";")[-1]
+
+
+@pytest.mark.parametrize("what", ["params", "run"])
+def test_a_fifo_for_an_input_is_refused(run_dir, tmp_path, what):
+    from tests.clihostile import subcli
+
+    p = fifo(tmp_path / ("p.toml" if what == "params" else "data.nc"))
+    args = [str(run_dir), "--params", str(p)] if what == "params" else [str(p)]
+    r = subcli("animate", *args, "--out", str(tmp_path / "a.html"), timeout=60)
+    bad_input(r, "not a regular file" if what == "params" else "data.nc")
