@@ -2,10 +2,16 @@
 
 ====  ===================================================================================
 0     a good result
-1     a result was produced, but the physics went wrong: an unstable loop, a fall, an
-      inaccurate schedule; one line on standard error says what (``FELL: ...``)
-2     bad input: a file, option or value that cannot be used (one line, no traceback)
-130   interrupted (Ctrl-C, SIGINT); outputs are left as they were before the run
+1     a result was produced, but the physics went wrong; one line on standard error says
+      what: an unstable loop (``design``), a robot ``design --auto`` cannot ride, a fall
+      or a station-keeping drift (``simulate``), a schedule less accurate than its
+      tolerance (``schedule``), a log that cannot determine the parameters (``identify``),
+      firmware whose test ride fell (``export``)
+2     bad input: a file, option or value that cannot be used, an option the chosen mode
+      would ignore, an output the command did not write (without ``--force``), a size
+      over the memory budget (one line, no traceback, before any work)
+130   interrupted (Ctrl-C, SIGINT); outputs are left as they were before the run (a
+      campaign keeps the chunks it committed and resumes from them)
 ====  ===================================================================================
 
 A closed standard output (``unicyclist ... | head``) ends the command quietly with the
