@@ -113,7 +113,7 @@ def test_sample_period_floor_follows_the_robot(capsys):
     with pytest.raises(DesignError, match="give at least 0.000615 s"):
         _sample_period("4e-4", AutoChoices(), thesis)
     assert _sample_period("4e-4", AutoChoices(), hobby).sample_period == 4e-4
-    assert "about 25 times that at the default 0.01 s" in capsys.readouterr().err
+    assert "step through 25 times as many samples as at the default 0.01 s" in capsys.readouterr().err
     _sample_period("0.002", AutoChoices(), thesis)
     assert capsys.readouterr().err == ""
 

@@ -80,8 +80,9 @@ def _sample_period(value: str | None, choices: AutoChoices, params: Parameters) 
         )
     if T < SLOW_PERIOD:
         print(
-            f"unicyclist: designing at T = {T:g} s; the design's work grows as 1/T, about "
-            f"{0.01 / T:.3g} times that at the default 0.01 s",
+            f"unicyclist: designing at T = {T:g} s: the design's loop checks step through "
+            f"{0.01 / T:.3g} times as many samples as at the default 0.01 s, and take "
+            "longer by about as much",
             file=sys.stderr,
         )
     return replace(choices, sample_period=T)
