@@ -128,6 +128,8 @@ def check_not_input(
     OutputError
         Naming the output and the input it would replace.
     """
+    if not str(target).strip():
+        return  # an empty name: check_out_file and check_out_folder say so
     out = Path(os.path.realpath(target))
     for flag, given in inputs.items():
         if not given:
