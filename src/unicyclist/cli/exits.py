@@ -2,10 +2,16 @@
 
 ====  ===================================================================================
 0     a good result
-1     a result was produced, but the physics went wrong: an unstable loop, a fall, an
-      inaccurate schedule; one line on standard error says what (``FELL: ...``)
-2     bad input: a file, option or value that cannot be used (one line, no traceback)
-130   interrupted (Ctrl-C, SIGINT); outputs are left as they were before the run
+1     a result was produced, but the physics went wrong; one line on standard error says
+      what: an unstable loop (``design``), a robot ``design --auto`` cannot ride, a fall
+      or a station-keeping drift (``simulate``), a schedule less accurate than its
+      tolerance (``schedule``), a log that cannot determine the parameters (``identify``),
+      firmware whose test ride fell (``export``)
+2     bad input: a file, option or value that cannot be used, an option the chosen mode
+      would ignore, an output the command did not write (without ``--force``), a size
+      over the memory budget (one line, no traceback, before any work)
+130   interrupted (Ctrl-C, SIGINT); outputs are left as they were before the run (a
+      campaign keeps the chunks it committed and resumes from them)
 ====  ===================================================================================
 
 A closed standard output (``unicyclist ... | head``) ends the command quietly with the
@@ -15,12 +21,21 @@ status it would have had.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from collections.abc import Callable
 
 from unicyclist.errors import UnicyclistError
 
-__all__ = ["BAD_INPUT", "INTERRUPTED", "OK", "PHYSICS", "guarded", "one_line"]
+__all__ = [
+    "BAD_INPUT",
+    "INTERRUPTED",
+    "OK",
+    "PHYSICS",
+    "guarded",
+    "one_line",
+    "plain_numbers",
+]
 
 OK = 0
 PHYSICS = 1
@@ -28,9 +43,34 @@ BAD_INPUT = 2
 INTERRUPTED = 130
 
 
+_NUMPY_REPR = re.compile(
+    r"np\.(?:float|int|uint|complex)\d*\(([^()]*)\)|np\.(True|False)_|np\.str_\('([^']*)'\)"
+)
+
+
+def _plain(match: re.Match[str]) -> str:
+    number, boolean, text = match.groups()
+    if boolean is not None:
+        return boolean
+    if text is not None:
+        return repr(text)
+    try:
+        return f"{float(number):g}"
+    except ValueError:
+        return number  # a complex number, or one numpy printed otherwise: its digits
+
+
+def plain_numbers(message: str) -> str:
+    """``message`` with numpy scalar reprs written as plain values: ``np.float64(7.0)``
+    becomes ``7``, ``np.True_`` ``True``, ``np.str_('a')`` ``'a'``."""
+    return _NUMPY_REPR.sub(_plain, message)
+
+
 def one_line(message: object) -> str:
-    """A message on one line (newlines of nested messages joined with '; ')."""
-    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    """A message on one line (newlines of nested messages joined with '; '), numpy
+    scalar reprs written as plain numbers (:func:`plain_numbers`)."""
+    text = "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    return plain_numbers(text)
 
 
 def _silence_stdout() -> None:

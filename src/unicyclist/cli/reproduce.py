@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from unicyclist.atomic import recover, staged_folder
-from unicyclist.cli.checks import check_out_folder
+from unicyclist.cli.checks import check_not_input, check_out_folder
 from unicyclist.cli.common import add_params_option, announce_compilation, params_from, spec_from
 from unicyclist.errors import CommandLineError
 from unicyclist.outlock import output_lock
@@ -33,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         default="report",
         help="output folder (default: report/); replaced whole when the report is complete",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an --out folder that holds files 'reproduce' did not write",
     )
     add_params_option(p)
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
@@ -70,10 +75,11 @@ def run(args: argparse.Namespace) -> int:
     if sections == []:
         return 0
     params, spec = params_from(args), spec_from(args)
-    out = check_out_folder(args.out)
+    check_not_input(args.out, {"--params": args.params, "--design": args.design})
+    out = check_out_folder(args.out, kind="report", force=args.force)
     with output_lock(out):
         recover(out)
-        check_out_folder(str(out))
+        check_out_folder(str(out), kind="report", force=args.force)
         with staged_folder(out, "report") as stage:
             report = _build(stage, params, spec, args.quick, sections)
     c = report.counts()
