@@ -228,6 +228,12 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
             report["max_abs_torque_diff"] = diff
             report["status_equal"] = same_status
             if fw.precision == "double" and (diff > DOUBLE_TOLERANCE or not same_status):
+                print(
+                    f"MISMATCH: the compiled C disagrees with the test vectors (largest torque "
+                    f"difference {diff:.3g} N m, tolerance {DOUBLE_TOLERANCE:g}; status words "
+                    f"{'equal' if same_status else 'differ'}); do not flash it",
+                    file=sys.stderr,
+                )
                 status = 1
             arm = cross_compile(args.out)
             report["cortex_m4"] = arm if arm is not None else "skipped: no arm-none-eabi-gcc"
