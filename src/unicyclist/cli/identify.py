@@ -6,7 +6,11 @@ by the prediction-error method on the nonlinear model, and writes ``--out`` (a p
 file every command reads, with a ``[friction]`` table) and, with ``--report DIR``, a page
 with residuals, validation, the parameter table with intervals and the designs before
 and after. Prints a JSON summary. Exit status 1 where the fitted values describe no
-physical robot (nothing is written then), 2 for bad input.
+physical robot, where the fit does not follow the logs, or where the logs determine no
+combination of the parameters or not every one named in ``--fit`` (nothing is written
+then, and the message names the parameters), 2 for bad input. Every output is checked
+before any work: an ``--out`` file or a ``--report`` folder this command did not write is
+never replaced without ``--force``.
 """
 
 from __future__ import annotations
@@ -16,8 +20,13 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from unicyclist.cli.common import add_params_option, params_from
+
+if TYPE_CHECKING:
+    from unicyclist.design.spec import DesignSpec
+    from unicyclist.studies.identify.fit import Identification, Prediction
 
 __all__ = ["register", "run"]
 
@@ -115,6 +124,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resample", action="store_true", help="resample uneven time")
     p.add_argument("--drop-nan", action="store_true", help="drop rows with missing values")
     p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an --out file or a --report folder this command did not write",
+    )
+    p.add_argument(
         "--tolerance",
         type=float,
         default=0.1,
@@ -122,6 +136,44 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="largest relative standard error of a determined combination (default 0.1)",
     )
     p.set_defaults(func=run)
+
+
+_HEADER = "# Identified by unicyclist identify"
+"""First line of every parameter file ``identify`` writes (what makes it replaceable)."""
+_REPORT_KIND = "identify-report"
+
+
+def _check_outputs(args: argparse.Namespace) -> tuple[Path, Path | None]:
+    """Every output checked before any work: ``--out`` a file name this command may
+    write (absent, or written by ``identify`` before, or ``--force``), ``--report`` a
+    folder it may replace, neither of them one of the logs."""
+    from unicyclist.cli.checks import check_out_file, check_out_folder
+    from unicyclist.errors import OutputError
+
+    out = check_out_file(args.out, "--out")
+    if out.exists() and not args.force:
+        try:
+            with open(out, encoding="utf-8", errors="replace") as fh:
+                first = fh.readline(200)
+        except OSError:
+            first = ""
+        if not first.startswith(_HEADER):
+            raise OutputError(
+                f"--out {args.out!r} exists and was not written by unicyclist identify; "
+                "give a new file name, or --force to replace it"
+            )
+    report = None
+    if args.report is not None:
+        report = check_out_folder(args.report, "--report", kind=_REPORT_KIND, force=args.force)
+    inputs = {Path(f).resolve() for f in [*args.logs, *args.validate]}
+    if out.resolve() in inputs:
+        raise OutputError(f"--out {args.out!r} is one of the logs; give another file name")
+    if report is not None:
+        inside = [f for f in inputs if report == f or report in f.parents]
+        if inside or report == out or report in out.parents:
+            what = f"holds the log {str(inside[0])!r}" if inside else "holds --out"
+            raise OutputError(f"--report {args.report!r} {what}; give another folder")
+    return out, report
 
 
 def run(args: argparse.Namespace) -> int:
@@ -132,7 +184,15 @@ def run(args: argparse.Namespace) -> int:
     from unicyclist.studies.identify.logs import read_log
 
     if not (math.isfinite(args.tolerance) and 0 < args.tolerance < 1):
-        raise CommandLineError(f"--tolerance {args.tolerance!r}: expected 0 < REL < 1")
+        raise CommandLineError(f"--tolerance {args.tolerance:g}: expected 0 < REL < 1")
+    out, report = _check_outputs(args)
+    measured = dict(args.measured)
+    unknown = [k for k in measured if k not in FIELD_NAMES]
+    if unknown:
+        raise CommandLineError(
+            f"--measured {unknown[0]}: not a parameter name; expected one of "
+            + ", ".join(FIELD_NAMES)
+        )
     start = params_from(args)
     friction = load_friction(args.params) if args.params else None
     spec = load_spec(args.design) if args.design else thesis_spec()
@@ -144,31 +204,12 @@ def run(args: argparse.Namespace) -> int:
         head, tail = logs[-1].split(0.75)
         logs = [*logs[:-1], head]
         validation = [tail]
-    measured = dict(args.measured)
-    unknown = [k for k in measured if k not in FIELD_NAMES]
-    if unknown:
-        raise CommandLineError(
-            f"--measured {unknown[0]}: not a parameter name; expected one of "
-            + ", ".join(FIELD_NAMES)
-        )
     result = idf.identify(logs, start, fit=args.fit, model=args.model, friction=friction,
                           tolerance=args.tolerance, measured=measured)  # fmt: skip
-    if result.params is None:
-        print(f"unicyclist: identify: {result.notes[-1]}; nothing written", file=sys.stderr)
+    refused = _refusal(result)
+    if refused:
+        print(f"unicyclist: identify: {refused}; nothing written", file=sys.stderr)
         return 1
-    if result.failed:
-        print(f"unicyclist: identify: the fit did not follow the logs (prediction errors "
-              f"{result.innovation_rms:.3g} times the sensors' noise, about 1 expected): "
-              "try starting values nearer the robot's or --model full; nothing written",
-              file=sys.stderr)  # fmt: skip
-        return 1
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    from unicyclist.atomic import write_text
-    from unicyclist.outlock import output_lock
-
-    with output_lock(out):  # one writer; the file appears whole
-        write_text(out, result.toml())
     preds = [
         (
             idf.predict(result.values, result.friction["kinematic"], v, model=args.model),
@@ -176,12 +217,8 @@ def run(args: argparse.Namespace) -> int:
                         model=args.model),
         )
         for v in validation
-    ]
-    files = [str(out)]
-    if args.report:
-        from unicyclist.studies.identify.report import write_report
-
-        files += write_report(result, preds, spec, Path(args.report))
+    ]  # fmt: skip
+    files = _write(result, preds, spec, out, report)
     summary = result.summary()
     summary["validation"] = [
         {"log": a.log.path, "one_step_rms": a.one_step_rms, "ahead_rms": a.ahead_rms,
@@ -192,3 +229,43 @@ def run(args: argparse.Namespace) -> int:
     summary["files"] = files
     print(json.dumps(summary, indent=1, allow_nan=False, default=str))
     return 0
+
+
+def _refusal(result: Identification) -> str | None:
+    """Why nothing is written (exit 1), or None."""
+    if result.params is None:
+        return result.notes[-1]
+    if result.failed:
+        return (
+            f"the fit did not follow the logs (prediction errors {result.innovation_rms:.3g} "
+            "times the sensors' noise, about 1 expected): try starting values nearer the "
+            "robot's" + ("" if result.model == "full" else " or --model full")
+        )
+    return result.refusal
+
+
+def _write(
+    result: Identification,
+    preds: list[tuple[Prediction, Prediction]],
+    spec: DesignSpec,
+    out: Path,
+    report: Path | None,
+) -> list[str]:
+    """The fitted file and the report folder, each whole or not at all."""
+    from unicyclist.atomic import staged_folder, write_text
+    from unicyclist.outlock import output_lock
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with output_lock(out):  # one writer; the file appears whole
+        write_text(out, result.toml())
+    files = [str(out)]
+    if report is not None:
+        from unicyclist.atomic import recover
+        from unicyclist.studies.identify.report import write_report
+
+        with output_lock(report):
+            recover(report)
+            with staged_folder(report, _REPORT_KIND) as stage:
+                written = write_report(result, preds, spec, stage)
+        files += [str(report / Path(f).relative_to(stage)) for f in written]
+    return files

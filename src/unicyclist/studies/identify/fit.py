@@ -43,17 +43,26 @@ Method.
    principal moments outside a rigid body's triangle inequality, it moves to the
    nearest rigid body in the metric of its information (:func:`_make_rigid`), which
    leaves what the logs determine as fitted.
-4. **Uncertainty.** Parameter covariance from the sandwich estimate
-   ``H^-1 S H^-1``, ``H = J'J`` (plus the prior's information) and ``S`` the
-   cluster-robust covariance of the scores over segments of :data:`_SEGMENT_S` (shorter,
-   down to 2 s, where the logs give fewer than :data:`_MIN_SEGMENTS`): the sum over
-   segments of the outer products of each segment's summed scores. It holds
-   whatever the prediction errors' correlation within a segment (a predictor gain that
-   is not the optimal one, the transients after friction events, model error), and
-   the intervals widen to Student's t with one degree of freedom fewer than segments,
-   since ``S`` is estimated from that few. Logs too short for that fall back to the Bartlett-weighted (Newey-West) covariance over one second
-   of lags and +-1.96 standard errors. The correlation matrix follows from the
-   covariance.
+4. **Uncertainty.** Parameter covariance from the cluster-robust sandwich with the
+   leave-one-segment-out (jackknife) correction (:func:`segment_jackknife`) over
+   segments of at most :data:`_SEGMENT_S`, shortened until the logs give
+   :data:`_TARGET_SEGMENTS` of them (never below :data:`_MIN_SEGMENT_SAMPLES` samples):
+   each segment's one-step change of the estimate when it is left out, ``(H -
+   H_g)^-1 J_g' r_g``, ``H = J'J`` plus the prior's information. It holds whatever the
+   prediction errors' correlation within a segment (a predictor gain that is not the
+   optimal one, the transients after friction events, model error), and the intervals
+   widen to Student's t with one degree of freedom fewer than segments, since the
+   covariance is estimated from that few. Short logs were the weak point of what came
+   before (a Newey-West covariance over 1 s of lags, +-1.96): at the fit's solution the
+   scores sum to nearly zero, so a lag window as long as the log sums them to nearly
+   nothing, and from a 1 s log the reported errors were 2-4 times too small
+   (``benchmarks/identify_coverage.py`` measures the coverage per log length). A
+   singular value below :data:`_SV_FLOOR` is a direction the data do not move: its
+   standard error is infinite (not 0/0), and a parameter is determined only where the
+   data's information alone gives it a finite error. Logs that determine no
+   combination, or not every parameter of a ``fit`` list, are refused
+   (``Identification.refusal``; the command line exits 1). The correlation matrix
+   follows from the covariance.
    **Systematic part.** The model is never exactly the robot's (here: friction events
    known to a sample, the Coulomb level ramped through zero, short sticks unseen), and
    under an inexact model each predictor converges to its own pseudo-true value, so that
@@ -82,7 +91,8 @@ Method.
 
 References: L. Ljung, *System Identification: Theory for the User*, 2nd ed., 1999
 (7.3 prediction-error methods, 9 asymptotic covariance, 13 closed-loop data);
-W. K. Newey and K. D. West, Econometrica 55 (1987); thesis 6.2 (friction model),
+R. M. Bell and D. F. McCaffrey, Survey Methodology 28 (2002), and J. G. MacKinnon
+and H. White, J. Econometrics 29 (1985) (the jackknife cluster covariance); thesis 6.2 (friction model),
 A.12/A.14 (models).
 """
 
@@ -133,9 +143,10 @@ FITTABLE: tuple[str, ...] = (*FIELD_NAMES, "kinematic")
 """Names ``fit=`` accepts: the parameters and the kinematic yaw friction."""
 
 _SKIP_S = 1.0  # s of filter transient left out of the fit at the start of each log
-_LAG_S = 1.0  # s of score autocorrelation in the Newey-West covariance (short logs)
-_SEGMENT_S = 10.0  # s per segment of the cluster-robust covariance (shorter logs: down to 2)
-_MIN_SEGMENTS = 4  # fewer segments: Newey-West instead
+_SEGMENT_S = 10.0  # s per segment of the cluster-robust covariance, at most
+_TARGET_SEGMENTS = 8  # segments shortened until the logs give this many
+_MIN_SEGMENT_SAMPLES = 10  # samples per segment, at least
+_SV_FLOOR = 1e-9  # singular value (noise units per unit ln p) below which the data do not move
 _NOISE_FLOOR = 1e-5  # smallest sensor noise deviation assumed (ideal, rounded sensors)
 _Q_STAGES = (0.1, 0.01)
 """Process noise per period as a share of each sensor's noise deviation, per fit stage."""
@@ -492,8 +503,8 @@ class ParameterEstimate:
     determined: bool
     """Whether the data pin the parameter down on its own (relative error < tolerance)."""
     quantile: float = 1.96
-    """Half-width of the 95 % interval in standard errors (Student's t over the
-    segments of the covariance estimate)."""
+    """Half-width of the 95 % interval in standard errors (Student's t with one degree
+    of freedom fewer than the segments of the covariance estimate)."""
     measured: bool = False
     """Whether a measurement apart from the logs entered (``identify(measured=...)``)."""
 
@@ -571,6 +582,17 @@ class Identification:
     nfev: int = 0
     tolerance: float = 0.1
     notes: list[str] = field(default_factory=list)
+    refusal: str | None = None
+    """Why the logs cannot give what was asked (they determine no combination, or not
+    every parameter of a ``fit`` list), or None. The command line exits 1 with it."""
+
+    @property
+    def undetermined(self) -> tuple[str, ...]:
+        """Fitted parameters (and the kinematic friction) the data do not determine."""
+        out = [k for k in self.fitted if k != "kinematic" and not self.estimates[k].determined]
+        if self.kinematic is not None and not self.kinematic.determined:
+            out.append("kinematic")
+        return tuple(out)
 
     @property
     def failed(self) -> bool:
@@ -654,6 +676,8 @@ class Identification:
             "start_residual_rms": self.start_residual_rms,
             "innovation_rms": self.innovation_rms,
             "failed": self.failed,
+            "undetermined": list(self.undetermined),
+            "refusal": self.refusal,
             "seconds": self.seconds,
             "evaluations": self.nfev,
             "notes": self.notes,
@@ -745,52 +769,46 @@ known least); others :data:`PRIOR_DEFAULT`."""
 PRIOR_DEFAULT = 0.3
 """A builder's parameters are known to some tens of percent: 0.3 on ln p."""
 
-def _sandwich(
-    J: Array, r: Array, rows_per_t: list[tuple[int, tuple[int, int]]], lag: int, prior: Array
-) -> Array:
-    """Newey-West covariance of (regularised) least-squares estimates with
-    time-correlated errors: ``H^-1 (S + L) H^-1``, ``H = J'J + L``, ``L`` the prior's
-    information."""
-    H = J.T @ J + prior
-    Hi = np.linalg.pinv(H)
-    S = prior.copy()
-    for start, (nt, ny) in rows_per_t:
-        Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
-        rl = r[start : start + nt * ny].reshape(nt, ny)
-        g = np.einsum("tip,ti->tp", Jl, rl)
-        S += g.T @ g
-        for lg in range(1, min(lag, nt - 1) + 1):
-            w = 1.0 - lg / (lag + 1.0)
-            C = g[lg:].T @ g[:-lg]
-            S += w * (C + C.T)
-    return Hi @ S @ Hi
+def segment_length(blocks: list[tuple[int, tuple[int, int]]], sample_period: float) -> int:
+    """Samples per segment of the covariance: :data:`_SEGMENT_S`, shortened so that the
+    logs give :data:`_TARGET_SEGMENTS` segments, but never below
+    :data:`_MIN_SEGMENT_SAMPLES`."""
+    n = sum(nt for _, (nt, _) in blocks)
+    longest = max(1, round(_SEGMENT_S / sample_period))
+    return int(min(longest, max(_MIN_SEGMENT_SAMPLES, n // _TARGET_SEGMENTS)))
 
 
-def _segment_sandwich(
+def segment_jackknife(
     J: Array, r: Array, rows_per_t: list[tuple[int, tuple[int, int]]], seg: int, prior: Array
 ) -> tuple[Array, int]:
-    """Cluster-robust covariance over segments of ``seg`` samples: ``H^-1 (S + L) H^-1``
-    with ``S`` the sum over segments of the outer products of their scores (times
-    ``G / (G - 1)``, ``G`` segments), which holds whatever the errors' correlation
-    within a segment, provided segments far apart are nearly independent. Returns the
-    covariance and ``G``."""
+    """Cluster-robust covariance of (regularised) least-squares estimates over segments
+    of ``seg`` samples, with the leave-one-segment-out correction (the jackknife, CR3).
+
+    With ``H = J'J + L`` (``L`` the prior's information), segment ``g``'s scores
+    ``s_g = J_g' r_g`` and information ``H_g = J_g' J_g``, ``d_g = (H - H_g)^-1 s_g`` is
+    the one-step change of the estimate when segment ``g`` is left out; the covariance
+    is ``(G - 1) / G * sum d_g d_g' + H^-1 L H^-1``. Plain cluster sums
+    (``H^-1 sum s_g s_g' H^-1``) use residuals the fit has already shrunk towards its
+    own segments and are biased low when the segments are few or short; the
+    leave-one-out step undoes that (Bell and McCaffrey 2002; MacKinnon and White 1985).
+    It holds whatever the errors' correlation within a segment, provided segments are
+    nearly independent. Returns the covariance and the number of segments ``G``.
+    """
     H = J.T @ J + prior
-    Hi = np.linalg.pinv(H)
-    S = np.zeros_like(H)
-    G = 0
+    deltas = []
     for start, (nt, ny) in rows_per_t:
         Jl = J[start : start + nt * ny].reshape(nt, ny, -1)
         rl = r[start : start + nt * ny].reshape(nt, ny)
-        g = np.einsum("tip,ti->tp", Jl, rl)
         n_seg = max(1, nt // seg)
         for i in range(n_seg):
-            hi = nt if i == n_seg - 1 else (i + 1) * seg
-            gs = g[i * seg : hi].sum(axis=0)
-            S += np.outer(gs, gs)
-            G += 1
-    if G > 1:
-        S *= G / (G - 1.0)
-    return Hi @ (S + prior) @ Hi, G
+            sl = slice(i * seg, nt if i == n_seg - 1 else (i + 1) * seg)
+            Jg = Jl[sl].reshape(-1, J.shape[1])
+            s = Jg.T @ rl[sl].ravel()
+            deltas.append(np.linalg.lstsq(H - Jg.T @ Jg, s, rcond=None)[0])
+    D = np.array(deltas).reshape(len(deltas), J.shape[1])
+    G = D.shape[0]
+    Hi = np.linalg.pinv(H)
+    return (G - 1.0) / max(G, 1) * (D.T @ D) + Hi @ prior @ Hi, G
 
 
 def _predictor_shifts(
@@ -818,6 +836,522 @@ def _predictor_shifts(
     for d in data:
         d.Qd = (_Q_STAGES[-1] * d.qscale) ** 2
     return np.array(out).reshape(len(_Q_ALTERNATIVES), z.size)
+
+
+def _candidates(
+    fit: str | list[str], has_yaw: bool, slips: int
+) -> tuple[list[str], bool]:
+    """The candidate parameters of a ``fit`` argument and whether it is ``"auto"``."""
+    if isinstance(fit, str) and fit != "auto":
+        fit = [s.strip() for s in fit.split(",") if s.strip()]
+    if fit == "auto":
+        cands = [k for k in FIELD_NAMES if k not in FIXED_BY_DEFAULT]
+        if has_yaw and slips > 0:
+            cands.append("kinematic")
+        return cands, True
+    assert isinstance(fit, list)
+    unknown = [k for k in fit if k not in FITTABLE]
+    if unknown:
+        import difflib
+
+        close = difflib.get_close_matches(unknown[0], FITTABLE, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise IdentificationError(
+            f"--fit: unknown parameter {unknown[0]!r}{hint}; fittable: " + ", ".join(FITTABLE)
+        )
+    if not fit:
+        raise IdentificationError("--fit: no parameter named")
+    if "kinematic" in fit and not has_yaw:
+        raise IdentificationError(
+            "--fit kinematic needs the yaw rate: every log must have psi_dot_meas"
+        )
+    return list(dict.fromkeys(fit)), False
+
+
+def _measurements(
+    measured: dict[str, tuple[float, float]] | None, base: dict[str, float], notes: list[str]
+) -> dict[str, tuple[float, float]]:
+    """Checked measurements apart from the logs; each replaces its starting value in
+    ``base``."""
+    meas: dict[str, tuple[float, float]] = {}
+    for k, (mv, ms) in (measured or {}).items():
+        if k not in FIELD_NAMES:
+            raise IdentificationError(f"measured parameter {k!r}: not a parameter name")
+        if not (math.isfinite(mv) and mv > 0):
+            raise IdentificationError(f"measured {k} = {float(mv)!r}: expected a positive value")
+        if not (math.isfinite(ms) and 0 < ms < 1):
+            raise IdentificationError(
+                f"measured {k}: relative standard deviation {float(ms)!r}, expected 0 < s < 1"
+            )
+        meas[k] = (float(mv), float(ms))
+        base[k] = float(mv)
+        notes.append(
+            f"{k} measured apart from the logs: {mv:.6g} +- {100 * ms:.3g} % "
+            "(standard deviation), used as a measurement in the fit"
+        )
+    return meas
+
+
+@dataclass
+class _Solution:
+    """What the least squares left: the log-parameters, the solver's result, the
+    predictor shifts."""
+
+    z: Array
+    res: Any
+    shifts: Array
+
+
+@dataclass
+class _Identifiability:
+    """The Jacobian over every candidate at the solution and its SVD."""
+
+    J_all: Array
+    r: Array
+    s_res: float
+    innovation_rms: float
+    sv: Array
+    sv_se: Array
+    rank: int
+    Vt: Array
+
+
+@dataclass
+class _Covariance:
+    cov_log: Array
+    cov_model: Array
+    quantile: float
+    method: str
+    segments: int
+
+
+class _Fit:
+    """One identification, stage by stage: each stage a method returning plain results
+    (the shared state is the fit's configuration and the parameter values reached)."""
+
+    def __init__(
+        self,
+        logs: list[Log],
+        start: Parameters,
+        fit: str | list[str],
+        model: str,
+        friction: dict[str, float] | None,
+        options: dict[str, Any],
+    ) -> None:
+        if not logs:
+            raise IdentificationError("no log given")
+        self.T = logs[0].sample_period
+        for lg in logs[1:]:
+            if abs(lg.sample_period - self.T) > 1e-6 * self.T:
+                raise LogError(
+                    f"{lg.path}: sample period {lg.sample_period:g} s differs from "
+                    f"{logs[0].path}'s {self.T:g} s"
+                )
+        self.logs, self.start, self.model = logs, start, model
+        self.tolerance = float(options["tolerance"])
+        self.max_evaluations = int(options["max_evaluations"])
+        self.workers = int(options["workers"])
+        self.mdl, self.rhs = _model(model)
+        self.data = [prepare(lg, self.mdl) for lg in logs]
+        self.has_yaw = all("psi_dot" in lg.names for lg in logs)
+        self.notes: list[str] = []
+        slips = sum(int(np.sum(d.mode == pr.SLIP)) for d in self.data)
+        self.cands, self.auto = _candidates(fit, self.has_yaw, slips)
+        if not self.has_yaw:
+            self.notes.append("no psi_dot_meas: Coulomb yaw friction not modelled")
+        self.base = start.to_dict()
+        self.meas = _measurements(options["measured"], self.base, self.notes)
+        self.k_start = self._kinematic_start(friction)
+        self.wheel = self._wheel_speed()
+        kin = self.k_start if "kinematic" in self.cands else 0.0
+        self.current: dict[str, float] = {**self.base, "kinematic": kin}
+        if not self.has_yaw or slips == 0:
+            self.current["kinematic"] = 0.0
+        self.nfev = 0
+        self.prepare_seconds = 0.0
+        self.fitted: list[str] = list(self.cands)
+        # prior: in "auto" mode every candidate is fitted with a Gaussian prior on ln p
+        # about its starting value (PRIOR_SPREAD), so that combinations the logs leave
+        # open stay near the start and a determined combination's change is shared among
+        # the parameters that enter it (the least-norm change), as a physical robot needs
+        n = len(self.fitted)
+        self.w_prior = (
+            np.array([1.0 / PRIOR_SPREAD.get(k, PRIOR_DEFAULT) for k in self.fitted])
+            if self.auto
+            else np.zeros(n)
+        )
+        for i, k in enumerate(self.fitted):
+            if k in self.meas:  # a measurement: its own deviation, about the measured value
+                self.w_prior[i] = 1.0 / self.meas[k][1]
+
+    def _kinematic_start(self, friction: dict[str, float] | None) -> float:
+        k_start = float(dict(friction or {}).get("kinematic", 0.0))
+        if k_start <= 0.0:
+            # a tenth of the roll gravity moment at one degree: a start, not a guess
+            p0 = self.start
+            roll = (p0.total_mass * p0.r_w + p0.m_f * p0.r_f + p0.m_t * p0.l_t) * p0.g
+            k_start = 0.1 * roll * math.sin(math.radians(1.0))
+        return k_start
+
+    def _wheel_speed(self) -> float:
+        if "Omega" in self.logs[0].names:
+            return float(np.median(np.concatenate([lg.column("Omega") for lg in self.logs])))
+        i = self.mdl.state_names.index("Omega")
+        return float(np.median(np.array([d.x0[i] for d in self.data])))
+
+    # ---- the parameter vector
+
+    def scales(self, names: list[str]) -> Array:
+        """Each parameter's scale: its starting value (``z = ln(p / scale)``)."""
+        out = []
+        for k in names:
+            if k == "kinematic":
+                out.append(self.k_start)
+            else:
+                v = self.base[k]
+                out.append(v if v > 0 else 1e-3)
+        return np.array(out)
+
+    def point(self, names: list[str], z: Array) -> tuple[Array, float]:
+        """The parameter array and kinematic level at log-parameters ``z`` of ``names``
+        (the rest at the current values)."""
+        vals = dict(self.current)
+        for k, xi, s in zip(names, np.exp(z), self.scales(names), strict=True):
+            vals[k] = float(xi * s)
+        p = np.array([vals[k] for k in FIELD_NAMES])
+        default = self.k_start if "kinematic" in self.cands else 0.0
+        return p, float(vals.get("kinematic", default))
+
+    def errors(self, names: list[str], z: Array) -> Array:
+        """Scaled innovations at log-parameters ``z`` of ``names``."""
+        self.nfev += 1
+        p, Fk = self.point(names, z)
+        return prediction_errors(self.rhs, p, Fk, self.data, self.mdl)
+
+    def log_values(self, names: list[str]) -> Array:
+        return np.log(np.array([self.current[k] for k in names]) / self.scales(names))
+
+    def residuals_at(self, values: dict[str, float]) -> Array:
+        p = np.array([values[k] for k in FIELD_NAMES])
+        return prediction_errors(self.rhs, p, self.current["kinematic"], self.data, self.mdl)
+
+    # ---- stages
+
+    def solve(self) -> _Solution:
+        """The two-stage prediction-error fit (module notes, 2.) and the predictor
+        shifts at its solution; the current values move to the solution."""
+        fitted, w_prior = self.fitted, self.w_prior
+        z0 = self.log_values(fitted)
+
+        def dfun(z: Array) -> Array:
+            return self.errors(fitted, z)
+
+        def fun(z: Array) -> Array:
+            return np.concatenate([dfun(z), w_prior * (z - z0)])
+
+        def jac(z: Array) -> Array:
+            Jd = _jacobian(dfun, z, dfun(z), workers=self.workers)
+            return np.vstack([Jd, np.diag(w_prior)])
+
+        z, res = z0, None
+        for stage, share in enumerate(_Q_STAGES):
+            # the first stage's filter trusts the sensors enough to follow a wrong start;
+            # the second's, closer to the optimal predictor of a plant without process
+            # noise, refines from there (a fixed, too large gain biases closed-loop
+            # estimates)
+            for d in self.data:
+                d.Qd = (share * d.qscale) ** 2
+            kw = {"jac": jac, "max_nfev": self.max_evaluations, "method": "trf", "x_scale": 1.0}
+            res = scipy.optimize.least_squares(fun, z, **kw)
+            if res.status == 0 and self.max_evaluations > 1:
+                # out of evaluations on its way (a far start, a slow valley): the stage
+                # goes on once more, so that the next stage or the covariance starts at a
+                # minimum
+                res = scipy.optimize.least_squares(fun, res.x, **kw)
+            if res.status <= 0:
+                self.notes.append(
+                    f"least squares (stage {stage + 1}) stopped before converging: "
+                    f"{res.message}"
+                )
+            z = res.x
+        shifts = _predictor_shifts(dfun, z, z0, w_prior, self.data, self.workers)
+        for k, zi, sc in zip(fitted, z, self.scales(fitted), strict=True):
+            self.current[k] = float(math.exp(zi) * sc)
+        return _Solution(z, res, shifts)
+
+    def identifiability(self, sol: _Solution) -> _Identifiability:
+        """The Jacobian over every candidate at the solution, its singular values and
+        the combinations they determine (module notes, 3.)."""
+        cands, res = self.cands, sol.res
+        if self.fitted == list(cands) and res is not None and res.jac is not None:
+            # the solver's last Jacobian is at its solution: the data rows, not the prior's
+            n_data = res.fun.size - len(self.fitted)
+            J_all, r = np.asarray(res.jac)[:n_data], np.asarray(res.fun)[:n_data]
+        else:
+            z = self.log_values(cands)
+            r = self.errors(cands, z)
+            J_all = _jacobian(lambda x: self.errors(cands, x), z, r, workers=self.workers)
+        s_res = float(np.sqrt(np.mean(r**2))) if r.size else 0.0
+        n_live = sum(int(np.sum(d.weight[d.skip :] > 0)) * d.Y.shape[1] for d in self.data)
+        innovation_rms = float(np.sqrt(np.sum(r**2) / max(n_live, 1)))
+        if innovation_rms > _FIT_RMS_LIMIT:
+            self.notes.append(
+                f"FIT FAILED to follow the logs: the prediction errors are "
+                f"{innovation_rms:.3g} times the sensors' noise (a fit that follows them "
+                "reaches about 1); the start may be too far, or the model not the "
+                "robot's: the estimates and intervals are not to be trusted"
+            )
+        # measurements are data too: their rows join the logs' (in units of the
+        # residuals' spread, as the logs' rows are scaled by it in the standard errors)
+        m_rows = [np.eye(len(cands))[i] * s_res / self.meas[k][1]
+                  for i, k in enumerate(cands) if k in self.meas]  # fmt: skip
+        J_id = np.vstack([J_all, *m_rows]) if m_rows else J_all
+        _u, sv, Vt = scipy.linalg.svd(J_id, full_matrices=False)
+        # a direction the data do not move (a singular value of zero, or one too small
+        # to tell from rounding) is not determined, whatever the residuals (0/0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sv_se = np.where(sv > _SV_FLOOR, s_res / np.where(sv > 0, sv, 1.0), np.inf)
+        rank = int(np.sum(sv_se < self.tolerance))
+        return _Identifiability(J_all, r, s_res, innovation_rms, sv, sv_se, rank, Vt)
+
+    def blocks(self) -> list[tuple[int, tuple[int, int]]]:
+        """(first row, (samples, sensors)) of each log in the residual vector."""
+        out: list[tuple[int, tuple[int, int]]] = []
+        row = 0
+        for d in self.data:
+            nt = d.Y.shape[0] - d.skip
+            out.append((row, (nt, d.Y.shape[1])))
+            row += nt * d.Y.shape[1]
+        return out
+
+    def covariance(self, ident: _Identifiability, sol: _Solution) -> _Covariance:
+        """Covariance of the fitted log-parameters (module notes, 4.)."""
+        fi = [self.cands.index(k) for k in self.fitted]
+        Jf = ident.J_all[:, fi]
+        Lam = np.diag(self.w_prior**2)
+        blocks = self.blocks()
+        seg = segment_length(blocks, self.T)
+        cov_log, G = segment_jackknife(Jf, ident.r, blocks, seg, Lam)
+        cov_model = sol.shifts.T @ sol.shifts
+        if G < 2:
+            n = len(self.fitted)
+            self.notes.append(
+                f"the logs give {sum(nt for _, (nt, _) in blocks)} samples after the filter's "
+                f"transient, too few for two segments of {_MIN_SEGMENT_SAMPLES}: no "
+                "uncertainty can be estimated"
+            )
+            return _Covariance(np.full((n, n), np.nan), cov_model, math.inf,
+                               "none (too few samples)", G)  # fmt: skip
+        quantile = float(scipy.stats.t.ppf(0.975, G - 1))
+        method = (
+            f"cluster-robust (jackknife) sandwich over {G} segments of {seg * self.T:.3g} s; "
+            f"95 % intervals +-{quantile:.3g} s.e. (Student's t, {G - 1} degrees of freedom)"
+            "; plus a systematic part: the sum of the squares of the estimate's shifts "
+            "under predictors of process noise "
+            + " and ".join(f"{q:g}" for q in _Q_ALTERNATIVES)
+            + f" (the fit's: {_Q_STAGES[-1]:g}) of the sensor noise"
+        )
+        return _Covariance(cov_log + cov_model, cov_model, quantile, method, G)
+
+    def make_rigid(self, ident: _Identifiability) -> None:
+        """Move the current values onto rigid bodies where the fit left a body's
+        moments outside the triangle inequality (:func:`_make_rigid`)."""
+        fi = [self.cands.index(k) for k in self.fitted]
+        Jf = ident.J_all[:, fi]
+        phys = [k for k in self.fitted if k != "kinematic"]
+        pi = [self.fitted.index(k) for k in phys]
+        vals_p = {k: self.current[k] for k in FIELD_NAMES}
+        H = (Jf.T @ Jf + np.diag(self.w_prior**2))[np.ix_(pi, pi)]
+        if _make_rigid(vals_p, phys, H, self.notes):
+            self.current.update(vals_p)
+
+    def information_stderr(self, ident: _Identifiability) -> Array:
+        """Relative standard error of each candidate from the data's information alone
+        (the SVD; infinite where a parameter has a component the data do not move)."""
+        V2 = ident.Vt**2
+        with np.errstate(invalid="ignore", over="ignore"):
+            w = np.where(V2 > 1e-12, V2 * ident.sv_se[:, None] ** 2, 0.0)
+        out = np.sqrt(np.sum(w, axis=0))
+        if V2.shape[0] < V2.shape[1]:  # fewer rows than candidates: a null space
+            out[np.sum(V2, axis=0) < 1.0 - 1e-6] = np.inf
+        return out
+
+    def estimates(
+        self, ident: _Identifiability, cv: _Covariance
+    ) -> tuple[dict[str, ParameterEstimate], ParameterEstimate | None, Array]:
+        """Each parameter's estimate and whether the data determine it, the kinematic
+        friction's, and the covariance in absolute units."""
+        fitted, tol = self.fitted, self.tolerance
+        vals_f = np.array([self.current[k] for k in fitted])
+        cov = cv.cov_log * np.outer(vals_f, vals_f)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        sd = np.where(np.isfinite(np.diag(cov)), sd, np.nan)
+        info = self.information_stderr(ident)
+        out: dict[str, ParameterEstimate] = {}
+        for k in FIELD_NAMES:
+            if k not in fitted:
+                out[k] = ParameterEstimate(k, self.base[k], self.base[k], math.nan, False,
+                                           False, measured=k in self.meas)  # fmt: skip
+                continue
+            i = fitted.index(k)
+            v = float(cv.cov_log[i, i])
+            sd_log = math.sqrt(max(v, 0.0)) if math.isfinite(v) else math.nan
+            det = (
+                sd_log < tol
+                and info[self.cands.index(k)] < 1.0
+                and (self.w_prior[i] == 0 or k in self.meas or sd_log * self.w_prior[i] < 0.5)
+            )
+            out[k] = ParameterEstimate(k, self.base[k], self.current[k], float(sd[i]), True,
+                                       bool(det), cv.quantile, k in self.meas)  # fmt: skip
+        kin = None
+        if "kinematic" in fitted:
+            i = fitted.index("kinematic")
+            level = self.current["kinematic"]
+            det = bool(sd[i] < tol * max(level, 1e-12)
+                       and info[self.cands.index("kinematic")] < 1.0)  # fmt: skip
+            kin = ParameterEstimate("kinematic", self.k_start, level, float(sd[i]), True,
+                                    det, cv.quantile)  # fmt: skip
+            if not kin.determined:
+                self.notes.append("kinematic friction poorly determined by the logs")
+        elif "kinematic" in self.cands:
+            self.notes.append("kinematic friction not determined by the logs")
+        return out, kin, cov
+
+    def quantities(
+        self, ident: _Identifiability, cv: _Covariance, sol: _Solution
+    ) -> dict[str, Quantity]:
+        """Derived quantities by the delta method, determined where their gradient lies
+        in the determined subspace (module notes, 4.)."""
+        values = {k: self.current[k] for k in FIELD_NAMES}
+        q0 = derived_quantities(values, self.wheel)
+        q_start = derived_quantities(self.base, self.wheel)
+        Vd = ident.Vt[: ident.rank]
+        grads = {name: np.zeros(len(self.cands)) for name in q0}
+        h = 1e-6
+        for j, k in enumerate(self.cands):
+            if k == "kinematic":
+                continue
+            qv = derived_quantities({**values, k: values[k] * math.exp(h)}, self.wheel)
+            for name in q0:
+                grads[name][j] = (qv[name] - q0[name]) / h
+        fi = [self.cands.index(k) for k in self.fitted]
+        out: dict[str, Quantity] = {}
+        for name, g in grads.items():
+            gf = g[fi]
+            var = float(gf @ cv.cov_log @ gf)
+            sys_var = float(gf @ cv.cov_model @ gf)
+            nrm = float(np.linalg.norm(g))
+            resid = float(np.linalg.norm(g - Vd.T @ (Vd @ g))) if ident.rank else nrm
+            se = math.sqrt(max(var, 0.0)) if math.isfinite(var) else math.nan
+            det = (nrm == 0.0 or resid < 0.02 * nrm) and se < self.tolerance * abs(q0[name])
+            det = det and ident.rank > 0
+            out[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se, bool(det),
+                                 cv.quantile, math.sqrt(max(sys_var, 0.0)),
+                                 tuple(float(gf @ sh) for sh in sol.shifts))  # fmt: skip
+        return out
+
+    def stiction(self) -> tuple[float, float, int] | None:
+        """Stiction from the breakaways (module notes, 5.)."""
+        p_fit = np.array([self.current[k] for k in FIELD_NAMES])
+        Fk_fit = self.current.get("kinematic", 0.0)
+        yaw = self.mdl.state_names.index("psi_dot")
+        crossings: list[float] = []
+        widths: list[float] = []
+
+        def hold(d: Prepared, Xf: Array, kk: int) -> float:
+            x = Xf[kk].copy()
+            x[yaw] = 0.0
+            return abs(pr.required_torque(self.rhs, p_fit, x, d.U[kk], yaw, 2))
+
+        for d in self.data:
+            if not d.breakaways:
+                continue
+            _, Xf = run_filter(self.rhs, p_fit, Fk_fit, d, self.mdl)
+            for k0, kb in d.breakaways:
+                # the torque needed to hold the wheel reaches the stiction level about the
+                # last sample read as stuck: a rate just after a breakaway is still within
+                # the noise (the reading lags), and the first slipping sample's state has
+                # already moved under the lower kinematic torque
+                if kb > k0:
+                    a, b = hold(d, Xf, kb - 1), hold(d, Xf, kb)
+                    crossings.append(b)
+                    widths.append(0.5 * abs(b - a))
+        if not crossings:
+            return None
+        # the median resists breakaways misread by a sample (and slow slips read as
+        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors),
+        # and, added, that of a crossing anywhere within half the typical rise over the
+        # last stuck sample (the reading of the breakaway may be late or early for all of
+        # them alike)
+        c = np.asarray(crossings)
+        med = float(np.median(c))
+        spread = 1.4826 * float(np.median(np.abs(c - med)))
+        se_med = 1.2533 * spread / math.sqrt(c.size) if c.size > 1 else abs(med)
+        se = math.hypot(se_med, float(np.median(widths)) / math.sqrt(3.0))
+        return (med, se, int(c.size))
+
+    def refusal(
+        self, ident: _Identifiability, estimates: dict[str, ParameterEstimate],
+        kin: ParameterEstimate | None,
+    ) -> str | None:  # fmt: skip
+        """Why the logs cannot give what was asked, or None: no combination determined
+        (an uninformative log), or named parameters (``fit=[...]``) left undetermined."""
+        if ident.rank == 0:
+            return (
+                "the logs determine none of the parameters (no combination has a relative "
+                f"standard error below {self.tolerance:g}): they carry no information on "
+                + ", ".join(self.cands)
+            )
+        if self.auto:
+            return None
+        open_ = [k for k in self.fitted if k != "kinematic" and not estimates[k].determined]
+        if kin is not None and not kin.determined:
+            open_.append("kinematic")
+        if open_:
+            return (
+                "the logs cannot determine " + ", ".join(open_)
+                + f" (relative standard error not below {self.tolerance:g}); fit fewer "
+                "parameters, give longer or richer logs, or --measured values"
+            )
+        return None
+
+    def run(self) -> Identification:
+        t0 = _time.perf_counter()
+        r_start = self.residuals_at(self.base)
+        sigma0 = float(np.sqrt(np.mean(r_start**2)))
+        sol = self.solve()
+        ident = self.identifiability(sol)
+        cv = self.covariance(ident, sol)
+        self.make_rigid(ident)
+        estimates, kin, cov = self.estimates(ident, cv)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = cov / np.outer(sd, sd)
+        quantities = self.quantities(ident, cv, sol)
+        stiction = self.stiction()
+        refusal = self.refusal(ident, estimates, kin)
+        if refusal:
+            self.notes.append(refusal)
+        values = {k: self.current[k] for k in FIELD_NAMES}
+        try:
+            fitted_params: Parameters | None = Parameters(**values)
+        except UnicyclistError as exc:
+            fitted_params = None
+            self.notes.append(f"the fitted values are not a physical robot: {exc}")
+        combos = [dict(zip(self.cands, ident.Vt[i].tolist(), strict=True))
+                  for i in range(ident.Vt.shape[0])]  # fmt: skip
+        return Identification(
+            start=self.start, params=fitted_params, values=values, estimates=estimates,
+            fitted=tuple(self.fitted), covariance=cov, correlation=corr,
+            singular_values=ident.sv, singular_stderr=ident.sv_se, combinations=combos,
+            candidates=tuple(self.cands), determined_rank=ident.rank, quantities=quantities,
+            kinematic=kin, stiction=stiction, model=self.model, wheel_speed=self.wheel,
+            residual_rms=ident.s_res, start_residual_rms=sigma0,
+            innovation_rms=ident.innovation_rms, data=self.data,
+            covariance_method=cv.method, interval_quantile=cv.quantile,
+            seconds=_time.perf_counter() - t0 + self.prepare_seconds, nfev=self.nfev,
+            tolerance=self.tolerance, notes=self.notes, refusal=refusal,
+        )  # fmt: skip
 
 
 def identify(
@@ -868,6 +1402,8 @@ def identify(
     Returns
     -------
     Identification
+        ``refusal`` says why, where the logs determine nothing or not every named
+        parameter (the command line then exits 1 and writes nothing).
 
     Raises
     ------
@@ -875,337 +1411,8 @@ def identify(
         Unknown parameter names, logs that disagree, nothing left to fit.
     """
     t0 = _time.perf_counter()
-    if not logs:
-        raise IdentificationError("no log given")
-    T = logs[0].sample_period
-    for lg in logs[1:]:
-        if abs(lg.sample_period - T) > 1e-6 * T:
-            raise LogError(
-                f"{lg.path}: sample period {lg.sample_period:g} s differs from "
-                f"{logs[0].path}'s {T:g} s"
-            )
-    mdl, rhs = _model(model)
-    data = [prepare(lg, mdl) for lg in logs]
-    has_yaw = all("psi_dot" in lg.names for lg in logs)
-    notes: list[str] = []
-    slips = sum(int(np.sum(d.mode == pr.SLIP)) for d in data)
-    if isinstance(fit, str):
-        if fit != "auto":
-            fit = [s.strip() for s in fit.split(",") if s.strip()]
-    if fit == "auto":
-        cands = [k for k in FIELD_NAMES if k not in FIXED_BY_DEFAULT]
-        if has_yaw and slips > 0:
-            cands.append("kinematic")
-        auto = True
-    else:
-        assert isinstance(fit, list)
-        unknown = [k for k in fit if k not in FITTABLE]
-        if unknown:
-            import difflib
-
-            close = difflib.get_close_matches(unknown[0], FITTABLE, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise IdentificationError(
-                f"--fit: unknown parameter {unknown[0]!r}{hint}; fittable: "
-                + ", ".join(FITTABLE)
-            )
-        if not fit:
-            raise IdentificationError("--fit: no parameter named")
-        if "kinematic" in fit and not has_yaw:
-            raise IdentificationError(
-                "--fit kinematic needs the yaw rate: every log must have psi_dot_meas"
-            )
-        cands = list(dict.fromkeys(fit))
-        auto = False
-    if not has_yaw:
-        notes.append("no psi_dot_meas: Coulomb yaw friction not modelled")
-
-    base = start.to_dict()
-    meas: dict[str, tuple[float, float]] = {}
-    for k, (mv, ms) in (measured or {}).items():
-        if k not in FIELD_NAMES:
-            raise IdentificationError(f"measured parameter {k!r}: not a parameter name")
-        if not (math.isfinite(mv) and mv > 0):
-            raise IdentificationError(f"measured {k} = {mv!r}: expected a positive value")
-        if not (math.isfinite(ms) and 0 < ms < 1):
-            raise IdentificationError(
-                f"measured {k}: relative standard deviation {ms!r}, expected 0 < s < 1"
-            )
-        meas[k] = (float(mv), float(ms))
-        base[k] = float(mv)
-        notes.append(f"{k} measured apart from the logs: {mv:.6g} +- {100 * ms:.3g} % "
-                     "(standard deviation), used as a measurement in the fit")  # fmt: skip
-    fr0 = dict(friction or {})
-    p0 = start
-    k_start = float(fr0.get("kinematic", 0.0))
-    if k_start <= 0.0:
-        # a tenth of the roll gravity moment at one degree: a start, not a guess
-        roll = (p0.total_mass * p0.r_w + p0.m_f * p0.r_f + p0.m_t * p0.l_t) * p0.g
-        k_start = 0.1 * roll * math.sin(math.radians(1.0))
-    k_scale = k_start
-    wheel = float(np.median(np.concatenate([d.x0[[mdl.state_names.index("Omega")]]
-                                            for d in data])))  # fmt: skip
-    if "Omega" in logs[0].names:
-        wheel = float(np.median(np.concatenate([lg.column("Omega") for lg in logs])))
-
-    def scales(names: list[str]) -> Array:
-        out = []
-        for k in names:
-            if k == "kinematic":
-                out.append(k_scale)
-            else:
-                v = base[k]
-                out.append(v if v > 0 else 1e-3)
-        return np.array(out)
-
-    def point(names: list[str], x: Array, current: dict[str, float]) -> tuple[Array, float]:
-        vals = dict(current)
-        sc = scales(names)
-        for k, xi, s in zip(names, x, sc, strict=True):
-            vals[k] = float(xi * s)
-        p = np.array([vals[k] for k in FIELD_NAMES])
-        return p, float(vals.get("kinematic", k_start if "kinematic" in cands else 0.0))
-
-    current: dict[str, float] = {**base, "kinematic": k_start if "kinematic" in cands else 0.0}
-    if not has_yaw or slips == 0:
-        current["kinematic"] = 0.0
-    nfev = 0
-
-    def data_fun(names: list[str]) -> Any:
-        """Scaled innovations as a function of log-parameters z = ln(p / scale)."""
-
-        def fun(z: Array) -> Array:
-            nonlocal nfev
-            nfev += 1
-            p, Fk = point(names, np.exp(z), current)
-            return prediction_errors(rhs, p, Fk, data, mdl)
-
-        return fun
-
-    def rel_jacobian(names: list[str]) -> tuple[Array, Array]:
-        """Jacobian of the innovations with respect to ln p at ``current``."""
-        z = np.log(np.array([current[k] for k in names]) / scales(names))
-        fun = data_fun(names)
-        r0 = fun(z)
-        return _jacobian(fun, z, r0, workers=workers), r0
-
-    r_start = prediction_errors(rhs, np.array([base[k] for k in FIELD_NAMES]),
-                                current["kinematic"], data, mdl)  # fmt: skip
-    sigma0 = float(np.sqrt(np.mean(r_start**2)))
-    fitted: list[str] = list(cands)
-    # prior: in "auto" mode every candidate is fitted with a Gaussian prior on ln p about
-    # its starting value (PRIOR_SPREAD), so that combinations the logs leave open stay
-    # near the start and a determined combination's change is shared among the
-    # parameters that enter it (the least-norm change), as a physical robot needs
-    w_prior = np.array([1.0 / PRIOR_SPREAD.get(k, PRIOR_DEFAULT) for k in fitted]) if auto \
-        else np.zeros(len(fitted))  # fmt: skip
-    for i, k in enumerate(fitted):
-        if k in meas:  # a measurement: its own deviation, centred on the measured value
-            w_prior[i] = 1.0 / meas[k][1]
-    z0 = np.log(np.array([current[k] for k in fitted]) / scales(fitted))
-    dfun = data_fun(fitted)
-
-    def fun(z: Array) -> Array:
-        return np.concatenate([dfun(z), w_prior * (z - z0)])
-
-    def jac(z: Array) -> Array:
-        Jd = _jacobian(dfun, z, dfun(z), workers=workers)
-        return np.vstack([Jd, np.diag(w_prior)])
-
-    z = z0
-    for stage, share in enumerate(_Q_STAGES):
-        # the first stage's filter trusts the sensors enough to follow a wrong start; the
-        # second's, closer to the optimal predictor of a plant without process noise,
-        # refines from there (a fixed, too large gain biases closed-loop estimates)
-        for d in data:
-            d.Qd = (share * d.qscale) ** 2
-        res = scipy.optimize.least_squares(fun, z, jac=jac, max_nfev=max_evaluations,
-                                           method="trf", x_scale=1.0)  # fmt: skip
-        if res.status == 0 and max_evaluations > 1:
-            # out of evaluations on its way (a far start, a slow valley): the stage goes
-            # on once more, so that the next stage or the covariance starts at a minimum
-            res = scipy.optimize.least_squares(fun, res.x, jac=jac, max_nfev=max_evaluations,
-                                               method="trf", x_scale=1.0)  # fmt: skip
-        if res.status <= 0:
-            notes.append(f"least squares (stage {stage + 1}) stopped before converging: "
-                         f"{res.message}")  # fmt: skip
-        z = res.x
-    shifts = _predictor_shifts(dfun, z, z0, w_prior, data, workers)
-    for k, zi, sc in zip(fitted, z, scales(fitted), strict=True):
-        current[k] = float(math.exp(zi) * sc)
-
-    # ---- identifiability at the solution, over every candidate
-    if fitted == list(cands) and res.jac is not None:
-        # the solver's last Jacobian is at its solution: the data rows, without the prior's
-        n_data = res.fun.size - len(fitted)
-        J_all, r = np.asarray(res.jac)[:n_data], np.asarray(res.fun)[:n_data]
-    else:
-        J_all, r = rel_jacobian(cands)
-    s_res = float(np.sqrt(np.mean(r**2)))
-    n_live = sum(int(np.sum(d.weight[d.skip :] > 0)) * d.Y.shape[1] for d in data)
-    innovation_rms = float(np.sqrt(np.sum(r**2) / max(n_live, 1)))
-    if innovation_rms > _FIT_RMS_LIMIT:
-        notes.append(f"FIT FAILED to follow the logs: the prediction errors are "
-                     f"{innovation_rms:.3g} times the sensors' noise (a fit that follows "
-                     "them reaches about 1); the start may be too far, or the model "
-                     "not the robot's: the estimates and intervals are not to be "
-                     "trusted")  # fmt: skip
-    # measurements are data too: their rows join the logs' (in units of the residuals'
-    # spread, as the logs' rows are scaled by it in the standard errors)
-    m_rows = [np.eye(len(cands))[i] * s_res / meas[k][1] for i, k in enumerate(cands)
-              if k in meas]  # fmt: skip
-    J_id = np.vstack([J_all, *m_rows]) if m_rows else J_all
-    _u, sv, Vt = scipy.linalg.svd(J_id, full_matrices=False)
-    sv_se = s_res / np.maximum(sv, 1e-300)
-    rank = int(np.sum(sv_se < tolerance))
-    combos = [dict(zip(cands, Vt[i].tolist(), strict=True)) for i in range(len(cands))]
-
-    # ---- covariance of the fitted parameters (log scale -> absolute)
-    fi = [cands.index(k) for k in fitted]
-    Jf = J_all[:, fi]
-    blocks: list[tuple[int, tuple[int, int]]] = []
-    start_row = 0
-    for d in data:
-        nt = d.Y.shape[0] - d.skip
-        blocks.append((start_row, (nt, d.Y.shape[1])))
-        start_row += nt * d.Y.shape[1]
-    lag = max(1, round(_LAG_S / T))
-    Lam = np.diag(w_prior[[fitted.index(k) for k in fitted]] ** 2)
-    seg = max(1, round(_SEGMENT_S / T))
-    while sum(nt // seg for _, (nt, _) in blocks) < _MIN_SEGMENTS and seg * T > 2.0:
-        seg = seg * 3 // 4  # short logs: shorter segments, down to 2 s
-    cov_log, G = _segment_sandwich(Jf, r, blocks, seg, Lam)
-    if G >= _MIN_SEGMENTS:
-        quantile = float(scipy.stats.t.ppf(0.975, G - 1))
-        method = (f"cluster-robust sandwich over {G} segments of {seg * T:.3g} s; 95 % "
-                  f"intervals +-{quantile:.3g} s.e. (Student's t, {G - 1} degrees of "
-                  "freedom)")  # fmt: skip
-    else:
-        method = "Newey-West sandwich over 1 s of lags; 95 % intervals +-1.96 s.e."
-        cov_log = _sandwich(Jf, r, blocks, lag, Lam)
-        quantile = 1.96
-        notes.append(f"logs too short for {_MIN_SEGMENTS} segments of 2 s: standard "
-                     "errors from the Newey-West covariance over 1 s lags")  # fmt: skip
-    cov_model = shifts.T @ shifts
-    cov_log = cov_log + cov_model
-    method += ("; plus a systematic part: the sum of the squares of the estimate's "
-               "shifts under predictors of process noise "
-               + " and ".join(f"{q:g}" for q in _Q_ALTERNATIVES)
-               + f" (the fit's: {_Q_STAGES[-1]:g}) of the sensor noise")  # fmt: skip
-    phys = [k for k in fitted if k != "kinematic"]
-    pi = [fitted.index(k) for k in phys]
-    vals_p = {k: current[k] for k in FIELD_NAMES}
-    if _make_rigid(vals_p, phys, (Jf.T @ Jf + Lam)[np.ix_(pi, pi)], notes):
-        current.update(vals_p)
-    vals_f = np.array([current[k] for k in fitted])
-    cov = cov_log * np.outer(vals_f, vals_f)
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd, sd)
-    estimates: dict[str, ParameterEstimate] = {}
-    for k in FIELD_NAMES:
-        if k in fitted:
-            i = fitted.index(k)
-            sd_log = math.sqrt(max(float(cov_log[i, i]), 0.0))
-            det = sd_log < tolerance and (
-                w_prior[i] == 0 or k in meas or sd_log * w_prior[i] < 0.5
-            )
-            estimates[k] = ParameterEstimate(k, base[k], current[k], float(sd[i]), True,
-                                             bool(det), quantile, k in meas)  # fmt: skip
-        else:
-            estimates[k] = ParameterEstimate(k, base[k], base[k], math.nan, False, False,
-                                             measured=k in meas)  # fmt: skip
-    kin = None
-    if "kinematic" in fitted:
-        i = fitted.index("kinematic")
-        kin = ParameterEstimate("kinematic", k_start, current["kinematic"], float(sd[i]), True,
-                                bool(sd[i] < tolerance * max(current["kinematic"], 1e-12)),
-                                quantile)  # fmt: skip
-        if not kin.determined:
-            notes.append("kinematic friction poorly determined by the logs")
-    elif "kinematic" in cands:
-        notes.append("kinematic friction not determined by the logs")
-
-    # ---- derived quantities: delta method, determined if in the determined subspace
-    values = {k: current[k] for k in FIELD_NAMES}
-    q0 = derived_quantities(values, wheel)
-    q_start = derived_quantities(base, wheel)
-    Vd = Vt[:rank]  # determined directions (log-parameter space over candidates)
-    grads = {}
-    for name in q0:
-        grads[name] = np.zeros(len(cands))
-    for j, k in enumerate(cands):
-        if k == "kinematic":
-            continue
-        h = 1e-6
-        qv = derived_quantities({**values, k: values[k] * math.exp(h)}, wheel)
-        for name in q0:
-            grads[name][j] = (qv[name] - q0[name]) / h
-    quantities: dict[str, Quantity] = {}
-    for name, g in grads.items():
-        gf = g[fi]
-        var = float(gf @ cov_log @ gf)
-        sys_var = float(gf @ cov_model @ gf)
-        nrm = float(np.linalg.norm(g))
-        resid = float(np.linalg.norm(g - Vd.T @ (Vd @ g))) if rank else nrm
-        se = math.sqrt(max(var, 0.0))
-        det = (nrm == 0.0 or resid < 0.02 * nrm) and se < tolerance * abs(q0[name])
-        quantities[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se,
-                                    bool(det), quantile, math.sqrt(max(sys_var, 0.0)),
-                                    tuple(float(gf @ sh) for sh in shifts))  # fmt: skip
-
-    # ---- stiction from the breakaways
-    stiction = None
-    Fk_fit = current.get("kinematic", 0.0)
-    p_fit = np.array([values[k] for k in FIELD_NAMES])
-    crossings: list[float] = []
-    widths: list[float] = []
-    yaw = mdl.state_names.index("psi_dot")
-
-    def hold(d: Prepared, Xf: Array, kk: int) -> float:
-        x = Xf[kk].copy()
-        x[yaw] = 0.0
-        return abs(pr.required_torque(rhs, p_fit, x, d.U[kk], yaw, 2))
-
-    for d in data:
-        if not d.breakaways:
-            continue
-        _, Xf = run_filter(rhs, p_fit, Fk_fit, d, mdl)
-        for k0, kb in d.breakaways:
-            # the torque needed to hold the wheel reaches the stiction level about the
-            # last sample read as stuck: a rate just after a breakaway is still within
-            # the noise (the reading lags), and the first slipping sample's state has
-            # already moved under the lower kinematic torque
-            if kb > k0:
-                a, b = hold(d, Xf, kb - 1), hold(d, Xf, kb)
-                crossings.append(b)
-                widths.append(0.5 * abs(b - a))
-    if crossings:
-        # the median resists breakaways misread by a sample (and slow slips read as
-        # stuck); its standard error from the spread (1.2533 sd / sqrt n, normal errors),
-        # and, added, that of a crossing anywhere within half the typical rise over the
-        # last stuck sample (the reading of the breakaway may be late or early for all
-        # of them alike)
-        c = np.asarray(crossings)
-        med = float(np.median(c))
-        spread = 1.4826 * float(np.median(np.abs(c - med)))
-        se_med = 1.2533 * spread / math.sqrt(c.size) if c.size > 1 else abs(med)
-        se = math.hypot(se_med, float(np.median(widths)) / math.sqrt(3.0))
-        stiction = (med, se, int(c.size))
-
-    try:
-        fitted_params: Parameters | None = Parameters(**values)
-    except UnicyclistError as exc:
-        fitted_params = None
-        notes.append(f"the fitted values are not a physical robot: {exc}")
-    return Identification(
-        start=start, params=fitted_params, values=values, estimates=estimates,
-        fitted=tuple(fitted), covariance=cov, correlation=corr, singular_values=sv,
-        singular_stderr=sv_se, combinations=combos, candidates=tuple(cands),
-        determined_rank=rank, quantities=quantities, kinematic=kin, stiction=stiction,
-        model=model, wheel_speed=wheel, residual_rms=s_res, start_residual_rms=sigma0,
-        innovation_rms=innovation_rms,
-        data=data, covariance_method=method, interval_quantile=quantile,
-        seconds=_time.perf_counter() - t0, nfev=nfev, tolerance=tolerance,
-        notes=notes,
-    )  # fmt: skip
+    options = {"tolerance": tolerance, "max_evaluations": max_evaluations,
+               "workers": workers, "measured": measured}  # fmt: skip
+    f = _Fit(logs, start, fit, model, friction, options)
+    f.prepare_seconds = _time.perf_counter() - t0
+    return f.run()

@@ -15,7 +15,12 @@ the value. Uneven time is resampled and rows with missing values dropped only wh
 
 from __future__ import annotations
 
+import csv
+import difflib
+import io
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,6 +29,7 @@ from numpy.typing import NDArray
 
 from unicyclist import states as st
 from unicyclist.errors import UnicyclistError
+from unicyclist.memory import format_bytes, memory_budget
 
 __all__ = ["TORQUES", "Log", "LogError", "read_log"]
 
@@ -32,6 +38,8 @@ TORQUES: tuple[str, ...] = ("Gamma_w", "Gamma_t")
 
 _EVEN_RTOL = 1e-3  # relative spread of the time step still read as even sampling
 _TILT_LIMIT = 0.8  # rad (46 deg): beyond the fall limit, so pitch or roll in degrees
+_BYTES_PER_TEXT_BYTE = 16  # memory reading a CSV takes per byte of text (strings, frames)
+_GRID_COPIES = 4  # arrays of a resampled grid's size alive at once (grid, output, checks)
 
 
 class LogError(UnicyclistError):
@@ -80,6 +88,120 @@ class Log:
             for part, s in ((" (first part)", slice(0, k)), (" (last part)", slice(k, None)))
         ]  # fmt: skip
         return mk[0], mk[1]
+
+
+def known_columns() -> frozenset[str]:
+    """Every column a log may hold: ``time``, the torques, the ``*_meas`` sensor columns
+    and the rest of what ``unicyclist simulate --out`` writes (true states, estimates
+    ``*_hat``, commands ``*_cmd``, the contact force ``F`` and ``friction_mode``)."""
+    states = set(st.UNITS).union(
+        *(v for k, v in vars(st).items() if k.endswith("_STATES") and isinstance(v, tuple))
+    )
+    inputs = set(st.FULL_INPUTS)
+    return frozenset(
+        {"time", "friction_mode", *states, *inputs}
+        | {f"{s}_hat" for s in states}
+        | {f"{u}_cmd" for u in inputs}
+        | {f"{s}_meas" for s in st.MEASURED_STATES}
+    )
+
+
+def _read_bounded(p: str) -> str:
+    """The file's text, read only from a regular file of a size the memory allows (a
+    FIFO or a device would block or never end)."""
+    try:
+        info = os.stat(p)
+    except FileNotFoundError:
+        raise LogError(f"log {p!r} does not exist") from None
+    except OSError as exc:
+        raise LogError(f"{p}: cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+        raise LogError(f"{p}: {kind} (a FIFO, a device or a socket may never end); give a CSV file")
+    limit = memory_budget() // _BYTES_PER_TEXT_BYTE
+    if info.st_size > limit:
+        raise LogError(
+            f"{p}: {format_bytes(info.st_size)}, more than the {format_bytes(limit)} a log "
+            "may take to read within the memory allowed (half the physical memory, or "
+            "$UNICYCLIST_MEMORY_LIMIT); split the log"
+        )
+    try:
+        with open(p, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise LogError(f"{p}: cannot be read ({exc.strerror})") from None
+    if len(data) > limit:
+        raise LogError(f"{p}: grew beyond {format_bytes(limit)} while being read; split the log")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LogError(f"{p}: not a readable CSV log (not UTF-8 text)") from None
+
+
+def _check_header(p: str, text: str) -> list[str]:
+    """The header's column names, each checked: no empty or duplicate name, and none
+    that looks meant for the reader but is not one of its columns (an unknown
+    ``*_meas`` sensor, or a near miss of ``time``, a torque or a sensor column: a typo
+    that would leave a sensor or a torque unread), with the nearest known name. Other
+    columns (true states, estimates, controller states) are ignored."""
+    first = text.split("\n", 1)[0].strip("\r")
+    if not first.strip():
+        raise LogError(f"{p}: no header line (a log needs time, Gamma_w, Gamma_t, *_meas)")
+    names = next(csv.reader([first]))
+    used = ["time", *TORQUES, *(f"{s}_meas" for s in st.MEASURED_STATES)]
+    known = known_columns()
+    seen: set[str] = set()
+    for i, name in enumerate(names):
+        key = name.strip()
+        if not key:
+            raise LogError(f"{p}: column {i + 1} of the header has no name")
+        if key in seen:
+            raise LogError(f"{p}: column {key!r} appears twice in the header")
+        seen.add(key)
+        if key in known:
+            continue
+        close = difflib.get_close_matches(key, used, n=1, cutoff=0.8)
+        close += [u for u in used if u.lower() == key.lower()]
+        if key.endswith("_meas") or close:
+            hint = f" (did you mean {close[-1]!r}?)" if close else ""
+            raise LogError(
+                f"{p}: unknown column {key!r}{hint}; the reader takes time, Gamma_w, "
+                "Gamma_t and " + ", ".join(f"{s}_meas" for s in st.MEASURED_STATES)
+            )
+    return names
+
+
+_MISSING = frozenset({"", "nan", "-nan", "na", "n/a", "null", "none"})
+
+
+def _numbers(p: str, df: object, cols: list[str]) -> NDArray[np.float64]:
+    """The used columns as floats: a missing value becomes NaN, text that is no number
+    is refused naming the column and the row."""
+    import pandas as pd
+
+    assert isinstance(df, pd.DataFrame)
+    out = np.empty((len(df), len(cols)))
+    for j, c in enumerate(cols):
+        col = df[c].astype(str).str.strip()
+        vals = pd.to_numeric(col, errors="coerce").to_numpy(dtype=float)
+        wrong = np.isnan(vals) & ~col.str.lower().isin(_MISSING).to_numpy()
+        if wrong.any():
+            k = int(np.argmax(wrong))
+            raise LogError(f"{p}: column {c!r}, row {k + 2}: {col.iloc[k][:40]!r} is not a number")
+        out[:, j] = vals
+    return out
+
+
+def _check_grid(p: str, n: int, columns: int, T: float, span: float) -> None:
+    """Refuse a resampling grid larger than the memory allows, before allocating it."""
+    need = float(n) * columns * 8 * _GRID_COPIES
+    budget = memory_budget()
+    if need > budget:
+        raise LogError(
+            f"{p}: resampling {span:g} s at the median step {T:g} s needs {n:.3g} samples "
+            f"({format_bytes(need)}), more than the {format_bytes(budget)} allowed (half "
+            "the physical memory, or $UNICYCLIST_MEMORY_LIMIT); the log has a gap: split it"
+        )
 
 
 def _noise_floor(v: NDArray[np.float64]) -> float:
@@ -156,11 +278,11 @@ def read_log(
     import pandas as pd
 
     p = str(path)
+    text = _read_bounded(p)
+    _check_header(p, text)
     try:
-        df = pd.read_csv(path)
-    except FileNotFoundError:
-        raise LogError(f"log {p!r} does not exist") from None
-    except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        df = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    except (ValueError, pd.errors.ParserError) as exc:
         raise LogError(f"{p}: not a readable CSV log ({str(exc).splitlines()[0]})") from None
     missing = [c for c in ("time", *TORQUES) if c not in df.columns]
     if missing:
@@ -176,7 +298,7 @@ def read_log(
             + ", ".join(f"{s}_meas" for s in st.MEASURED_STATES)
         )
     cols = ["time", *TORQUES, *(f"{s}_meas" for s in names)]
-    raw = np.array(df[cols].apply(pd.to_numeric, errors="coerce").to_numpy(dtype=float))
+    raw = _numbers(p, df, cols)
     bad = ~np.all(np.isfinite(raw), axis=1)
     notes: list[str] = []
     if bad.any():
@@ -196,7 +318,8 @@ def read_log(
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0))
         raise LogError(
-            f"{p}: time does not increase at row {k + 3}: {t[k + 1]!r} s after {t[k]!r} s"
+            f"{p}: time does not increase at row {k + 3}: {float(t[k + 1])!r} s after "
+            f"{float(t[k])!r} s"
         )
     T = float(np.median(dt))
     spread = float(np.max(np.abs(dt - T)) / T)
@@ -208,6 +331,7 @@ def read_log(
                 f"{T:g} s; resample onto an even grid with --resample"
             )
         n = math.floor((t[-1] - t[0]) / T + 1e-9) + 1
+        _check_grid(p, n, raw.shape[1], T, float(t[-1] - t[0]))
         tn = t[0] + T * np.arange(n)
         out = np.empty((n, raw.shape[1]))
         out[:, 0] = tn

@@ -94,9 +94,14 @@ def _validation_figure(pred: Prediction, start: Prediction, path: Path) -> None:
 def _identifiability_figure(res: Identification, path: Path) -> None:
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
     k = np.arange(1, res.singular_stderr.size + 1)
-    det = res.singular_stderr < res.tolerance
-    a1.semilogy(k[det], res.singular_stderr[det], "o", color="C0", label="determined")
-    a1.semilogy(k[~det], res.singular_stderr[~det], "x", color="C3", label="undetermined")
+    se = np.asarray(res.singular_stderr, dtype=float)
+    det = se < res.tolerance
+    finite = se[np.isfinite(se) & (se > 0)]
+    # directions the data do not move (infinite error) drawn at the top of the axes
+    top = 10.0 * max(float(finite.max()) if finite.size else 1.0, res.tolerance)
+    shown = np.where(np.isfinite(se) & (se > 0), se, top)
+    a1.semilogy(k[det], shown[det], "o", color="C0", label="determined")
+    a1.semilogy(k[~det], shown[~det], "x", color="C3", label="undetermined")
     a1.axhline(res.tolerance, color="0.5", ls="--", lw=0.8, label="tolerance")
     a1.set_xlabel("direction (right singular vector)")
     a1.set_ylabel("relative standard error of the combination")
