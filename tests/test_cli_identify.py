@@ -259,3 +259,41 @@ def test_the_library_reports_undetermined_not_zero_errors(tmp_path):
         assert not res.estimates[k].determined
     assert not np.any(np.isfinite(res.singular_stderr) & (res.singular_stderr == 0))
     assert not any(q.determined for q in res.quantities.values())
+
+
+# ------------------------------------------------------------------ what it writes, and again
+
+
+def test_writes_its_file_and_report_and_replaces_only_its_own(tmp_path, capsys):
+    """A short ride's log (3 s, the thesis robot): the fitted file and a report folder,
+    both replaced without --force on a second run (they are this command's own), the
+    report a marked result folder; the JSON names the final paths, not a staging one."""
+    import json
+
+    from unicyclist.atomic import result_kind
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.sensors import sensor_preset
+    from unicyclist.studies.identify.synthetic import friction_for
+
+    robot = preset("thesis")
+    k, s = friction_for(robot)
+    r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=3.0, seed=4,
+                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", robot))  # fmt: skip
+    assert r.completed
+    r.to_csv(tmp_path / "ride.csv")
+    save(robot, tmp_path / "start.toml")
+    out, rep = tmp_path / "fitted.toml", tmp_path / "rep"
+    argv = [str(tmp_path / "ride.csv"), "--params", str(tmp_path / "start.toml"),
+            "--fit", "I3_T,l_t,kinematic", "--out", str(out), "--report", str(rep)]  # fmt: skip
+    for _ in range(2):
+        code = main(["identify", *argv])
+        cap = capsys.readouterr()
+        assert code == 0, cap.err
+        summary = json.loads(cap.out)
+        assert out.read_text().startswith("# Identified by unicyclist identify")
+        assert (rep / "index.html").is_file() and result_kind(rep) == "identify-report"
+        assert str(rep / "index.html") in summary["files"]
+        assert all(".unicyclist" not in f for f in summary["files"])
+        assert summary["refusal"] is None and summary["undetermined"] == []

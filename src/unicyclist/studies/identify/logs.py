@@ -322,39 +322,8 @@ def read_log(
             f"{float(t[k])!r} s"
         )
     T = float(np.median(dt))
-    spread = float(np.max(np.abs(dt - T)) / T)
-    if spread > _EVEN_RTOL:
-        if not resample:
-            k = int(np.argmax(np.abs(dt - T)))
-            raise LogError(
-                f"{p}: uneven sampling: step {dt[k]:g} s at t = {t[k]:g} s against the median "
-                f"{T:g} s; resample onto an even grid with --resample"
-            )
-        n = math.floor((t[-1] - t[0]) / T + 1e-9) + 1
-        _check_grid(p, n, raw.shape[1], T, float(t[-1] - t[0]))
-        tn = t[0] + T * np.arange(n)
-        out = np.empty((n, raw.shape[1]))
-        out[:, 0] = tn
-        for j in (1, 2):  # torques are held: previous value
-            idx = np.clip(np.searchsorted(t, tn, side="right") - 1, 0, t.size - 1)
-            out[:, j] = raw[idx, j]
-        for j in range(3, raw.shape[1]):
-            out[:, j] = np.interp(tn, t, raw[:, j])
-        raw = out
-        notes.append(f"resampled onto an even {T:g} s grid ({n} samples)")
-    else:
-        raw[:, 0] = t[0] + T * np.arange(t.size)
-    for j, name in enumerate(TORQUES):
-        lim = (torque_limits or {}).get(name)
-        if lim is None:
-            continue
-        v = raw[:, 1 + j]
-        k = int(np.argmax(np.abs(v)))
-        if abs(v[k]) > lim * (1 + 1e-9):
-            raise LogError(
-                f"{p}: {name} = {v[k]:g} N m at t = {raw[k, 0]:g} s exceeds the motor limit "
-                f"{lim:g} N m; the log is not from this robot's motors (or its units differ)"
-            )
+    raw = _even_time(p, raw, T, resample, notes)
+    _check_torques(p, raw, torque_limits or {})
     Y = np.ascontiguousarray(raw[:, 3:])
     _check_units(p, names, Y, T)
     return Log(
@@ -365,3 +334,49 @@ def read_log(
         measurements=Y,
         notes=tuple(notes),
     )
+
+
+def _even_time(
+    p: str, raw: NDArray[np.float64], T: float, resample: bool, notes: list[str]
+) -> NDArray[np.float64]:
+    """``raw`` on an even grid of step ``T``: its own time made exact where the sampling
+    is even, else (on request) interpolated onto one (torques held, readings linear)."""
+    t = raw[:, 0]
+    dt = np.diff(t)
+    spread = float(np.max(np.abs(dt - T)) / T)
+    if spread <= _EVEN_RTOL:
+        raw[:, 0] = t[0] + T * np.arange(t.size)
+        return raw
+    if not resample:
+        k = int(np.argmax(np.abs(dt - T)))
+        raise LogError(
+            f"{p}: uneven sampling: step {dt[k]:g} s at t = {t[k]:g} s against the median "
+            f"{T:g} s; resample onto an even grid with --resample"
+        )
+    n = math.floor((t[-1] - t[0]) / T + 1e-9) + 1
+    _check_grid(p, n, raw.shape[1], T, float(t[-1] - t[0]))
+    tn = t[0] + T * np.arange(n)
+    out = np.empty((n, raw.shape[1]))
+    out[:, 0] = tn
+    for j in (1, 2):  # torques are held: previous value
+        idx = np.clip(np.searchsorted(t, tn, side="right") - 1, 0, t.size - 1)
+        out[:, j] = raw[idx, j]
+    for j in range(3, raw.shape[1]):
+        out[:, j] = np.interp(tn, t, raw[:, j])
+    notes.append(f"resampled onto an even {T:g} s grid ({n} samples)")
+    return out
+
+
+def _check_torques(p: str, raw: NDArray[np.float64], limits: dict[str, float]) -> None:
+    """Refuse a logged torque beyond its motor's limit."""
+    for j, name in enumerate(TORQUES):
+        lim = limits.get(name)
+        if lim is None:
+            continue
+        v = raw[:, 1 + j]
+        k = int(np.argmax(np.abs(v)))
+        if abs(v[k]) > lim * (1 + 1e-9):
+            raise LogError(
+                f"{p}: {name} = {v[k]:g} N m at t = {raw[k, 0]:g} s exceeds the motor limit "
+                f"{lim:g} N m; the log is not from this robot's motors (or its units differ)"
+            )

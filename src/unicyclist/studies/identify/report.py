@@ -185,6 +185,84 @@ def _closed(robot: Parameters, design: Any, which: str, spec: DesignSpec) -> flo
     return float(np.max(np.linalg.eigvals(A).real))
 
 
+def _parameter_rows(res: Identification) -> list[str]:
+    """Table rows of the parameters and the friction levels."""
+    prow = []
+    for k in FIELD_NAMES:
+        e = res.estimates[k]
+        if e.fitted:
+            lo, hi = e.interval
+            status = "determined" if e.determined else (
+                "undetermined alone: moved only with the determined combinations")
+            cls = "" if e.determined else " class=undet"
+        else:
+            lo = hi = math.nan
+            status = "held fixed (known)" if k in ("n_w", "n_t", "g") else (
+                "undetermined: starting value kept")
+            cls = " class=undet"
+        if e.measured:
+            status = "measured apart from the logs (start = measurement); " + status
+        prow.append(
+            f"<tr{cls}><td>{k}</td><td>{_fmt(e.start)}</td><td>{_fmt(e.value)}</td>"
+            f"<td>{_fmt(e.stderr, 2)}</td><td>{_fmt(lo)} &ndash; {_fmt(hi)}</td>"
+            f"<td>{status}</td></tr>"
+        )
+    fr = res.friction
+    if res.kinematic:
+        lo, hi = res.kinematic.interval
+        prow.append(
+            f"<tr><td>kinematic friction, N m</td><td>{_fmt(res.kinematic.start)}</td>"
+            f"<td>{_fmt(fr['kinematic'])}</td><td>{_fmt(res.kinematic.stderr, 2)}</td>"
+            f"<td>{_fmt(lo)} &ndash; {_fmt(hi)}</td><td>fitted (slipping samples)</td></tr>"
+        )
+    if res.stiction:
+        s, se, n = res.stiction
+        prow.append(
+            f"<tr><td>stiction, N m</td><td>&ndash;</td><td>{_fmt(fr['stiction'])}</td>"
+            f"<td>{_fmt(se, 2)}</td><td>{_fmt(s - 1.96 * se)} &ndash; {_fmt(s + 1.96 * se)}</td>"
+            f"<td>from {n} breakaways</td></tr>"
+        )
+    return prow
+
+
+def _quantity_rows(res: Identification) -> list[str]:
+    """Table rows of the derived quantities."""
+    qrow = []
+    for q in res.quantities.values():
+        lo, hi = q.interval
+        qrow.append(
+            f"<tr{'' if q.determined else ' class=undet'}><td>{html.escape(q.name)}</td>"
+            f"<td>{_fmt(q.start)}</td><td>{_fmt(q.value)}</td><td>{_fmt(q.stderr, 2)}</td>"
+            f"<td>{_fmt(lo)} &ndash; {_fmt(hi)}</td>"
+            f"<td>{'determined' if q.determined else 'depends on undetermined combinations'}"
+            "</td></tr>"
+        )
+    return qrow
+
+
+def _combination_rows(res: Identification) -> list[str]:
+    """Table rows of the singular directions."""
+    crow = []
+    for i, (sv, w) in enumerate(zip(res.singular_stderr, res.combinations, strict=True)):
+        crow.append(
+            f"<tr{'' if sv < res.tolerance else ' class=undet'}><td>{i + 1}</td>"
+            f"<td>{_fmt(sv, 2)}</td><td>{_combination(w)}</td></tr>"
+        )
+    return crow
+
+
+def _validation_rows(predictions: list[tuple[Prediction, Prediction]]) -> list[str]:
+    """Table rows of the validation logs."""
+    vrow = []
+    for a, b in predictions:
+        vrow.append(
+            f"<tr><td>{html.escape(a.log.path)}</td><td>{_fmt(b.one_step_rms)}</td>"
+            f"<td>{_fmt(a.one_step_rms)}</td><td>{_fmt(b.ahead_rms)}</td>"
+            f"<td>{_fmt(a.ahead_rms)}</td></tr>"
+        )
+    return vrow
+
+
 def write_report(
     res: Identification,
     predictions: list[tuple[Prediction, Prediction]],
@@ -224,64 +302,10 @@ def write_report(
         files.append(f)
         val_imgs.append(f.name)
 
-    prow = []
-    for k in FIELD_NAMES:
-        e = res.estimates[k]
-        if e.fitted:
-            lo, hi = e.interval
-            status = "determined" if e.determined else (
-                "undetermined alone: moved only with the determined combinations")
-            cls = "" if e.determined else " class=undet"
-        else:
-            lo = hi = math.nan
-            status = "held fixed (known)" if k in ("n_w", "n_t", "g") else (
-                "undetermined: starting value kept")
-            cls = " class=undet"
-        if e.measured:
-            status = "measured apart from the logs (start = measurement); " + status
-        prow.append(
-            f"<tr{cls}><td>{k}</td><td>{_fmt(e.start)}</td><td>{_fmt(e.value)}</td>"
-            f"<td>{_fmt(e.stderr, 2)}</td><td>{_fmt(lo)} &ndash; {_fmt(hi)}</td>"
-            f"<td>{status}</td></tr>"
-        )
-    fr = res.friction
-    if res.kinematic:
-        lo, hi = res.kinematic.interval
-        prow.append(
-            f"<tr><td>kinematic friction, N m</td><td>{_fmt(res.kinematic.start)}</td>"
-            f"<td>{_fmt(fr['kinematic'])}</td><td>{_fmt(res.kinematic.stderr, 2)}</td>"
-            f"<td>{_fmt(lo)} &ndash; {_fmt(hi)}</td><td>fitted (slipping samples)</td></tr>"
-        )
-    if res.stiction:
-        s, se, n = res.stiction
-        prow.append(
-            f"<tr><td>stiction, N m</td><td>&ndash;</td><td>{_fmt(fr['stiction'])}</td>"
-            f"<td>{_fmt(se, 2)}</td><td>{_fmt(s - 1.96 * se)} &ndash; {_fmt(s + 1.96 * se)}</td>"
-            f"<td>from {n} breakaways</td></tr>"
-        )
-    qrow = []
-    for q in res.quantities.values():
-        lo, hi = q.interval
-        qrow.append(
-            f"<tr{'' if q.determined else ' class=undet'}><td>{html.escape(q.name)}</td>"
-            f"<td>{_fmt(q.start)}</td><td>{_fmt(q.value)}</td><td>{_fmt(q.stderr, 2)}</td>"
-            f"<td>{_fmt(lo)} &ndash; {_fmt(hi)}</td>"
-            f"<td>{'determined' if q.determined else 'depends on undetermined combinations'}"
-            "</td></tr>"
-        )
-    crow = []
-    for i, (sv, w) in enumerate(zip(res.singular_stderr, res.combinations, strict=True)):
-        crow.append(
-            f"<tr{'' if sv < res.tolerance else ' class=undet'}><td>{i + 1}</td>"
-            f"<td>{_fmt(sv, 2)}</td><td>{_combination(w)}</td></tr>"
-        )
-    vrow = []
-    for a, b in predictions:
-        vrow.append(
-            f"<tr><td>{html.escape(a.log.path)}</td><td>{_fmt(b.one_step_rms)}</td>"
-            f"<td>{_fmt(a.one_step_rms)}</td><td>{_fmt(b.ahead_rms)}</td>"
-            f"<td>{_fmt(a.ahead_rms)}</td></tr>"
-        )
+    prow = _parameter_rows(res)
+    qrow = _quantity_rows(res)
+    crow = _combination_rows(res)
+    vrow = _validation_rows(predictions)
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in res.notes)
     logs = "".join(
         f"<li>{html.escape(d.log.path)}: {d.log.time.size} samples at "
