@@ -10,7 +10,10 @@ run_experiment`) once per seed and log length, and the parameters of ``--fit`` (
 ``I3_F,I3_T,l_t,m_t,kinematic``: those a 1 s log already determines) are identified from
 starting values drawn 0-15 % off (the others at the truth, so that the model is right
 and only the intervals are on trial; the friction level starts 30 % high). Per log
-length and parameter it prints the share of logs whose 95 % interval holds the truth:
+length and parameter it prints, over the logs whose fit reports the parameter
+determined, the share whose 95 % interval holds the truth (and how many logs that is;
+``--fit auto`` fits every candidate from a builder's start 0-20 % off, the command
+line's default):
 
 - ``before``: the covariance the fit used until issue 30 (a Newey-West sandwich over 1 s
   of lags with +-1.96 s.e. where the logs give fewer than four segments of 2 s, the
@@ -45,7 +48,7 @@ import scipy.stats
 
 from unicyclist.params import preset
 from unicyclist.studies.identify import fit as idf
-from unicyclist.studies.identify.synthetic import run_experiment
+from unicyclist.studies.identify.synthetic import perturbed, run_experiment
 
 Blocks = list[tuple[int, tuple[int, int]]]
 
@@ -88,20 +91,26 @@ def legacy_covariance(J: np.ndarray, r: np.ndarray, blocks: Blocks, T: float,
     return Hi @ S @ Hi, 1.96
 
 
-def one(duration: float, seed: int, names: list[str]) -> dict | None:
-    """One log: whether each parameter's interval holds the truth, before and after."""
+def one(duration: float, seed: int, names: list[str] | None) -> dict | None:
+    """One log: whether each parameter's interval holds the truth, before and after, and
+    whether each rule called it determined (``names`` None: ``fit="auto"`` from a
+    builder's start, :func:`.synthetic.perturbed`)."""
     robot = preset("thesis")
     exp = run_experiment(robot, 1000 + seed, duration=duration, validation_duration=0.3)
     if exp.fell:
         return None
     rng = np.random.default_rng(seed)
-    start = robot.replace(**{
-        k: getattr(robot, k) * float(rng.uniform(0.85, 1.0 if k.startswith("I3") else 1.15))
-        for k in names if k != "kinematic"
-    })  # fmt: skip
+    if names is None:
+        start = perturbed(robot, rng)
+    else:
+        start = robot.replace(**{
+            k: getattr(robot, k) * float(rng.uniform(0.85, 1.0 if k.startswith("I3") else 1.15))
+            for k in names if k != "kinematic"
+        })  # fmt: skip
     t0 = time.perf_counter()
     options = {"tolerance": 0.1, "max_evaluations": 30, "workers": 1, "measured": None}
-    f = idf._Fit([exp.fit], start, names, "full", {"kinematic": 1.3 * exp.kinematic}, options)
+    fit = "auto" if names is None else names
+    f = idf._Fit([exp.fit], start, fit, "full", {"kinematic": 1.3 * exp.kinematic}, options)
     sol = f.solve()
     ident = f.identifiability(sol)
     cv = f.covariance(ident, sol)
@@ -113,15 +122,55 @@ def one(duration: float, seed: int, names: list[str]) -> dict | None:
     est, kin, _ = f.estimates(ident, cv)
     truth = {**robot.to_dict(), "kinematic": exp.kinematic}
     out: dict = {"seconds": time.perf_counter() - t0, "before": {}, "after": {},
-                 "determined": {}, "segments": cv.segments}  # fmt: skip
+                 "determined_before": {}, "determined": {}, "segments": cv.segments}  # fmt: skip
     for i, k in enumerate(f.fitted):
         v = f.current[k]
-        # the reported interval is value +- q * s.e.; in log terms q * sd_log * value / value
-        out["before"][k] = bool(abs(v - truth[k]) <= q_old * math.sqrt(old[i, i]) * v)
+        sd_old = math.sqrt(old[i, i])
+        # the reported interval is value +- q * s.e., the s.e. sd_log * value
+        out["before"][k] = bool(abs(v - truth[k]) <= q_old * sd_old * v)
         out["after"][k] = bool(abs(v - truth[k]) <= cv.quantile * math.sqrt(cv.cov_log[i, i]) * v)
+        w = f.w_prior[i]
+        out["determined_before"][k] = bool(sd_old < 0.1 and (w == 0 or sd_old * w < 0.5))
         e = kin if k == "kinematic" else est[k]
         out["determined"][k] = bool(e is not None and e.determined)
     return out
+
+
+def _share(rows: list[dict], when: str, det: str, k: str) -> tuple[float, int]:
+    """Share of the logs that determine ``k`` (by rule ``det``) whose interval holds the
+    truth, and their number."""
+    hits = [r[when][k] for r in rows if r[det].get(k)]
+    return (float(np.mean(hits)) if hits else math.nan), len(hits)
+
+
+def _row(rows: list[dict]) -> dict:
+    keys = sorted({k for r in rows for k in r["after"]}, key=list(rows[0]["after"]).index)
+    out: dict = {"logs": len(rows), "before": {}, "after": {}, "n_before": {}, "n_after": {}}
+    for k in keys:
+        out["before"][k], out["n_before"][k] = _share(rows, "before", "determined_before", k)
+        out["after"][k], out["n_after"][k] = _share(rows, "after", "determined", k)
+    out["segments"] = int(np.median([r["segments"] for r in rows]))
+    out["seconds_per_fit"] = float(np.mean([r["seconds"] for r in rows]))
+    return out
+
+
+def _print_table(table: dict[str, dict]) -> None:
+    # parameters some rule determines in at least a fifth of some length's logs
+    shown: list[str] = []
+    for row in table.values():
+        for k, n in {**row["n_before"], **row["n_after"]}.items():
+            if n >= 0.2 * row["logs"] and k not in shown:
+                shown.append(k)
+    w = max([13, *(len(k) for k in shown)])
+    print("\ncoverage of the 95 % intervals reported determined: before -> after (logs)")
+    print(f"{'log':>6} {'logs':>5}  " + "  ".join(f"{k:>{w + 8}}" for k in shown))
+    for dur, row in table.items():
+        cells = []
+        for k in shown:
+            b, a = row["before"].get(k, math.nan), row["after"].get(k, math.nan)
+            nb, na = row["n_before"].get(k, 0), row["n_after"].get(k, 0)
+            cells.append(f"{b:.2f} ({nb}) -> {a:.2f} ({na})")
+        print(f"{dur + ' s':>6} {row['logs']:>5}  " + "  ".join(f"{c:>{w + 8}}" for c in cells))
 
 
 def main() -> None:
@@ -129,35 +178,18 @@ def main() -> None:
     ap.add_argument("--durations", default="1,2,5,60")
     ap.add_argument("--repeats", type=int, default=50)
     ap.add_argument("--repeats-long", type=int, default=12)
-    ap.add_argument("--fit", default="I3_F,I3_T,l_t,m_t,kinematic")
+    ap.add_argument("--fit", default="I3_F,I3_T,l_t,m_t,kinematic", help="names, or auto")
     a = ap.parse_args()
-    names = [s.strip() for s in a.fit.split(",") if s.strip()]
+    names = None if a.fit == "auto" else [s.strip() for s in a.fit.split(",") if s.strip()]
     table: dict[str, dict] = {}
     t_all = time.perf_counter()
     for dur in (float(s) for s in a.durations.split(",")):
         n = a.repeats if dur <= 20 else a.repeats_long
         rows = [r for r in (one(dur, seed, names) for seed in range(n)) if r is not None]
-        cov = {
-            when: {k: float(np.mean([r[when][k] for r in rows])) for k in names}
-            for when in ("before", "after")
-        }
-        table[f"{dur:g}"] = {
-            "logs": len(rows), **cov,
-            "determined": {k: float(np.mean([r["determined"][k] for r in rows])) for k in names},
-            "segments": int(np.median([r["segments"] for r in rows])),
-            "seconds_per_fit": float(np.mean([r["seconds"] for r in rows])),
-        }  # fmt: skip
+        table[f"{dur:g}"] = _row(rows)
         print(f"{dur:g} s: {len(rows)} logs", flush=True)
-    w = max(len(k) for k in names)
-    print("\ncoverage of the 95 % intervals (share of logs whose interval holds the truth)")
-    print(f"{'log':>6} {'logs':>5}  " + "  ".join(f"{k:>{max(w, 13)}}" for k in names))
-    for dur, row in table.items():
-        cells = [f"{row['before'][k]:.2f} -> {row['after'][k]:.2f}" for k in names]
-        print(
-            f"{dur + ' s':>6} {row['logs']:>5}  " + "  ".join(f"{c:>{max(w, 13)}}" for c in cells)
-        )
-    print("(before -> after)")
-    print(json.dumps({"benchmark": "identify_coverage", "fit": names, "durations": table,
+    _print_table(table)
+    print(json.dumps({"benchmark": "identify_coverage", "fit": a.fit, "durations": table,
                       "seconds": time.perf_counter() - t_all}))  # fmt: skip
 
 
