@@ -181,11 +181,13 @@ def test_time_messages_print_plain_numbers(tmp_path, capsys):
     assert "np." not in err and "float64" not in err
 
 
-def test_a_huge_gap_to_resample_is_refused_before_memory(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("gap", [1e9, 1e300])
+def test_a_huge_gap_to_resample_is_refused_before_memory(tmp_path, capsys, monkeypatch, gap):
     """A 1e9 s gap would need a grid of 1e11 samples (hundreds of GiB): refused by the
-    memory rule of :mod:`unicyclist.memory` before anything is allocated."""
+    memory rule of :mod:`unicyclist.memory` before anything is allocated (a gap of
+    1e300 s too, whose sample count overflows)."""
     t = np.arange(N) * T
-    t[100:] += 1e9
+    t[100:] += gap
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", str(2**30))
     code, err = _run(capsys, _write(tmp_path, _frame(time=t)), "--out", str(tmp_path / "f"),
                      "--resample")  # fmt: skip

@@ -4,8 +4,13 @@ A log is a CSV file with a ``time`` column (s), the two applied motor torques
 ``Gamma_w`` and ``Gamma_t`` (N m, motor side, held over each sample period) and any
 subset of the sensor columns ``<state>_meas`` of
 :data:`unicyclist.states.MEASURED_STATES` (SI units: rad, rad/s). Other columns (the true
-states of a simulated log, for instance) are ignored. ``unicyclist simulate --out``
-writes such files.
+states of a simulated log, for instance) are ignored, but a header name that looks meant
+for the reader and is not one of its columns (``theta_mes``, ``Gamma_W``, an unknown
+``*_meas``) is refused with the nearest name, as are empty and duplicated names.
+``unicyclist simulate --out`` writes such files. Only a regular file is read (a FIFO or
+a device could block or never end), and only one of a size the memory allows; a value
+that is not a number is refused naming its column and row; a resampling grid is sized
+against the memory rule of :mod:`unicyclist.memory` before it is allocated.
 
 Nothing is dropped or repaired silently: a missing column, time that does not increase
 or is unevenly sampled, non-finite values, angles that look like degrees and torques
@@ -272,8 +277,10 @@ def read_log(
     Raises
     ------
     LogError
-        Unreadable file, missing column, time not increasing or uneven, non-finite
-        values, angles that look like degrees, torques beyond the limits.
+        Unreadable, oversized or not a regular file, an empty, duplicated or unknown
+        column name, missing column, a value that is not a number, time not increasing
+        or uneven, a resampling grid beyond the memory allowed, non-finite values,
+        angles that look like degrees, torques beyond the limits.
     """
     import pandas as pd
 
@@ -353,7 +360,8 @@ def _even_time(
             f"{p}: uneven sampling: step {dt[k]:g} s at t = {t[k]:g} s against the median "
             f"{T:g} s; resample onto an even grid with --resample"
         )
-    n = math.floor((t[-1] - t[0]) / T + 1e-9) + 1
+    steps = float(t[-1] - t[0]) / T
+    n = math.floor(steps + 1e-9) + 1 if math.isfinite(steps) else 2**63
     _check_grid(p, n, raw.shape[1], T, float(t[-1] - t[0]))
     tn = t[0] + T * np.arange(n)
     out = np.empty((n, raw.shape[1]))
