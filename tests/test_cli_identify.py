@@ -181,13 +181,16 @@ def test_time_messages_print_plain_numbers(tmp_path, capsys):
     assert "np." not in err and "float64" not in err
 
 
-@pytest.mark.parametrize("gap", [1e9, 1e300])
-def test_a_huge_gap_to_resample_is_refused_before_memory(tmp_path, capsys, monkeypatch, gap):
+@pytest.mark.parametrize("span", ["gap", "overflow"])
+def test_a_huge_gap_to_resample_is_refused_before_memory(tmp_path, capsys, monkeypatch, span):
     """A 1e9 s gap would need a grid of 1e11 samples (hundreds of GiB): refused by the
-    memory rule of :mod:`unicyclist.memory` before anything is allocated (a gap of
-    1e300 s too, whose sample count overflows)."""
+    memory rule of :mod:`unicyclist.memory` before anything is allocated (a log from
+    -1.5e308 s to 1.5e308 s too, whose span overflows to infinity)."""
     t = np.arange(N) * T
-    t[100:] += gap
+    if span == "gap":
+        t[100:] += 1e9
+    else:
+        t[0], t[-1] = -1.5e308, 1.5e308
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", str(2**30))
     code, err = _run(capsys, _write(tmp_path, _frame(time=t)), "--out", str(tmp_path / "f"),
                      "--resample")  # fmt: skip

@@ -350,7 +350,10 @@ def _even_time(
     is even, else (on request) interpolated onto one (torques held, readings linear)."""
     t = raw[:, 0]
     dt = np.diff(t)
-    spread = float(np.max(np.abs(dt - T)) / T)
+    with np.errstate(over="ignore"):  # a span beyond the floats: infinite, refused below
+        spread = float(np.max(np.abs(dt - T)) / T)
+        span = float(t[-1] - t[0])
+    steps = span / T
     if spread <= _EVEN_RTOL:
         raw[:, 0] = t[0] + T * np.arange(t.size)
         return raw
@@ -360,9 +363,8 @@ def _even_time(
             f"{p}: uneven sampling: step {dt[k]:g} s at t = {t[k]:g} s against the median "
             f"{T:g} s; resample onto an even grid with --resample"
         )
-    steps = float(t[-1] - t[0]) / T
     n = math.floor(steps + 1e-9) + 1 if math.isfinite(steps) else 2**63
-    _check_grid(p, n, raw.shape[1], T, float(t[-1] - t[0]))
+    _check_grid(p, n, raw.shape[1], T, span)
     tn = t[0] + T * np.arange(n)
     out = np.empty((n, raw.shape[1]))
     out[:, 0] = tn
