@@ -158,7 +158,8 @@ def _print_table(table: dict[str, dict]) -> None:
     # parameters some rule determines in at least a fifth of some length's logs
     shown: list[str] = []
     for row in table.values():
-        for k, n in {**row["n_before"], **row["n_after"]}.items():
+        for k in row["n_after"]:
+            n = max(row["n_before"].get(k, 0), row["n_after"][k])
             if n >= 0.2 * row["logs"] and k not in shown:
                 shown.append(k)
     w = max([13, *(len(k) for k in shown)])
@@ -189,8 +190,9 @@ def main() -> None:
         table[f"{dur:g}"] = _row(rows)
         print(f"{dur:g} s: {len(rows)} logs", flush=True)
     _print_table(table)
-    print(json.dumps({"benchmark": "identify_coverage", "fit": a.fit, "durations": table,
-                      "seconds": time.perf_counter() - t_all}))  # fmt: skip
+    plain = json.loads(json.dumps(table).replace("NaN", "null"))  # no interval: null
+    print(json.dumps({"benchmark": "identify_coverage", "fit": a.fit, "durations": plain,
+                      "seconds": time.perf_counter() - t_all}, allow_nan=False))  # fmt: skip
 
 
 if __name__ == "__main__":
