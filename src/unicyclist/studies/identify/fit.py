@@ -1166,8 +1166,16 @@ class _Fit:
             self.current.update(vals_p)
 
     def information_stderr(self, ident: _Identifiability) -> Array:
-        """Relative standard error of each candidate from the data's information alone
-        (the SVD; infinite where a parameter has a component the data do not move)."""
+        """Relative standard error of each candidate from the data's information alone:
+        with a prior (``fit="auto"``), which holds the combinations the data leave open,
+        that of the candidate with the others held (infinite where the data do not move
+        it at all); without, from the SVD (infinite where a parameter has a component
+        along a direction the data do not move)."""
+        if self.auto:
+            norm = np.linalg.norm(ident.J_all, axis=0)
+            with np.errstate(divide="ignore"):
+                return np.where(norm > _SV_FLOOR, ident.s_res / np.where(norm > 0, norm, 1.0),
+                                np.inf)  # fmt: skip
         V2 = ident.Vt**2
         with np.errstate(invalid="ignore", over="ignore"):
             w = np.where(V2 > 1e-12, V2 * ident.sv_se[:, None] ** 2, 0.0)
