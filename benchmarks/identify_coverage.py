@@ -28,6 +28,17 @@ coverage has a standard error of about 3 %. Note that the thesis robot's turntab
 moments sit on the triangle inequality's edge (``I1_T + I2_T = I3_T``): a fit above it
 is moved back onto it, so ``I3_T``'s coverage is flattered.
 
+Measured when the jackknife covariance came in (issue 30; 2 shared cores, some 16 min
+per run), the share before -> after:
+
+- named fit (the default), 50 logs per length, 12 of 60 s: from 1 s logs I3_F 0.34 ->
+  0.92, l_t 0.56 -> 0.94, m_t 0.62 -> 0.96, kinematic 0.40 -> 0.96; from 2 s 0.62-0.84
+  -> 0.86-1.00 (kinematic the lowest, 0.86); from 5 s 0.80-0.96 -> 0.96-1.00; from 60 s
+  0.92-1.00 -> 1.00;
+- ``--fit auto``, 50 logs per length, 8 of 60 s: from 1 s r_w 0.64 -> 0.98, I3_T 0.52 ->
+  0.90; from 5 s f_psi 0.74 -> 0.98, kinematic 0.84 -> 0.98; every other determined
+  parameter 0.94-1.00 after.
+
 Ends with one JSON line.
 """
 
