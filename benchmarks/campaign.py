@@ -37,7 +37,7 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from unicyclist.studies import campaign as cp
-from unicyclist.studies.campaign_spec import loads_campaign
+from unicyclist.studies.campaign import loads_campaign
 
 SPEC = """
 [campaign]

@@ -65,7 +65,7 @@ def envelope_spec(
     Returns
     -------
     str
-        A spec that :func:`unicyclist.studies.campaign_spec.loads_campaign` accepts.
+        A spec that :func:`unicyclist.studies.campaign.spec.loads_campaign` accepts.
 
     References
     ----------
