@@ -117,6 +117,7 @@ BAD_SPECS = [
     ("[vary]\nwheel_speed = 3\n", "vary.wheel_speed = 3: expected one of"),
     ("[campaing]\n", "unknown key 'campaing' (did you mean 'campaign'?)"),
     ("vary = 3\n", "[vary] must be a table"),
+    ("[vary]\nroll0_deg = { uniform = [-95.0, 0.0] }\n", "initial tilts must lie within ±90 deg"),
 ]
 
 
@@ -148,6 +149,22 @@ def test_a_robot_files_motors_table_is_honoured(tmp_path):
     assert (
         loads_campaign('[campaign]\nparams = "bare.toml"\n', base=tmp_path).actuators.limits == {}
     )
+
+
+def test_draws_that_make_no_ride_are_invalid_runs_not_a_crash():
+    """A normal draw of the initial roll past 90 degrees is no ride: the run is recorded
+    ``invalid`` (like a robot that is not physical) and its rerun says why."""
+    text = TINY.replace(
+        "roll0_deg = { uniform = [-2.0, 2.0] }", "roll0_deg = { normal = [0.0, 200.0] }"
+    )
+    spec = loads_campaign(text)
+    rows = pd.DataFrame(cp.run_chunk(spec.task_config(), 0, 6))
+    tilted = rows["roll0_deg"].abs() >= 90
+    assert tilted.any() and (~tilted).any()
+    assert (rows.loc[tilted, "outcome"] == "invalid").all()
+    assert (rows.loc[~tilted, "outcome"] != "invalid").all()
+    with pytest.raises(CampaignError, match="the drawn conditions make no ride"):
+        cp.rerun(spec, int(rows.loc[tilted, "run_id"].iloc[0]))
 
 
 def test_sensor_and_motor_channels_reach_the_ride(tmp_path):

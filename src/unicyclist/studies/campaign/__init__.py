@@ -48,6 +48,7 @@ from unicyclist.studies.campaign.report import (
     write_report,
 )
 from unicyclist.studies.campaign.runs import (
+    _WORKER_SIMS,  # noqa: F401 (the worker's cache; benchmarks clear it between controllers)
     OUTCOMES,
     ROW_FIELDS,
     outcome_of,

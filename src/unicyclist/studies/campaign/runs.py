@@ -21,7 +21,8 @@ __all__ = ["OUTCOMES", "ROW_FIELDS", "outcome_of", "rerun", "ride", "run_chunk",
 OUTCOMES = ("ok", "fall_roll", "fall_pitch", "nonfinite", "tracking", "invalid")
 """Outcome of a run: rode and tracked; fell in roll or pitch (|angle| past the loop's
 limit); non-finite state; stayed up but missed a tracking tolerance; ``invalid``: the
-drawn robot parameters describe no physical robot (not run)."""
+drawn robot parameters describe no physical robot, or the drawn conditions no ride (an
+initial tilt past 90 degrees), so the run is not ridden."""
 
 ROW_FIELDS: tuple[str, ...] = (
     "outcome",
@@ -180,7 +181,7 @@ def _rows(out: Any, runs: list[Run], success: Success, sim: Any) -> dict[str, An
     status = np.nan_to_num(f["status"], nan=-1).astype(int)
     he = f["settled_heading_error"]
     se = f["settled_speed_error"]
-    final = np.array([r.conditions.final_speed for r in runs])
+    final = np.array([r.conditions.final_speed if r.conditions else np.nan for r in runs])
     missed = ~(he <= success.heading_error) | ~(se <= success.speed_tolerance(final))
     fell = status > 0
     names = sim.plant.input_names
@@ -231,8 +232,8 @@ def rerun(spec: CampaignSpec, run_id: int) -> Any:
     ):
         raise CampaignError(f"--rerun {run_id!r}: expected a run id in 0..{spec.runs - 1}")
     r = spec.run(int(run_id))
-    if r.robot is None:
-        raise CampaignError(f"run {run_id} drew a robot that is not physical: {r.values}")
+    if not r.valid:
+        raise CampaignError(f"run {run_id} is not ridden: {r.problem}")
     sim = ride(spec, r.robot, r.conditions, friction=r.friction(), seed=r.seed)
     sim.metadata["campaign_run"] = {"run_id": r.run_id, "values": r.values, "campaign": spec.key}
     return simulate(sim)

@@ -261,15 +261,18 @@ class Run:
     robot: Parameters | None
     """The simulated robot; None when the drawn parameters describe no physical robot."""
     conditions: Any
-    """:class:`unicyclist.sim.scenarios.ride.RideConditions`."""
+    """:class:`unicyclist.sim.scenarios.ride.RideConditions`; None when the draws make
+    no ride (an initial tilt past 90 degrees, say)."""
     kinematic: float
     """Kinematic yaw friction ridden, N m (the draw, at least 0)."""
     stiction: float
     """Breakaway yaw friction ridden, N m (kinematic times a ratio of at least 1)."""
+    problem: str = ""
+    """Why the run is not ridden (empty for a valid run)."""
 
     @property
     def valid(self) -> bool:
-        return self.robot is not None
+        return self.robot is not None and self.conditions is not None
 
     def friction(self) -> Any:
         """The run's :class:`unicyclist.sim.friction.YawFriction`."""
@@ -346,25 +349,33 @@ class CampaignSpec:
 
         values, seed = self.draw(run_id)
         v = lambda name: self.value(values, name)  # noqa: E731
-        conditions = RideConditions(
-            wheel_speed=v("wheel_speed"),
-            roll0_deg=v("roll0_deg"),
-            pitch0_deg=v("pitch0_deg"),
-            heading_step=v("heading_step"),
-            heading_time=v("heading_time"),
-            speed_step=v("speed_step"),
-            speed_time=v("speed_time"),
-        )
+        problem = ""
+        try:
+            conditions = RideConditions(
+                wheel_speed=v("wheel_speed"),
+                roll0_deg=v("roll0_deg"),
+                pitch0_deg=v("pitch0_deg"),
+                heading_step=v("heading_step"),
+                heading_time=v("heading_time"),
+                speed_step=v("speed_step"),
+                speed_time=v("speed_time"),
+            )
+        except UnicyclistError as exc:
+            conditions, problem = None, f"the drawn conditions make no ride ({exc})"
+        robot = self._robot(values)
+        if robot is None:
+            problem = f"the drawn robot is not physical ({values})"
         kinematic = max(v("friction"), 0.0)
         ratio = max(v("stiction_ratio"), 1.0)
         return Run(
             run_id=int(run_id),
             values=values,
             seed=seed,
-            robot=self._robot(values),
+            robot=robot,
             conditions=conditions,
             kinematic=kinematic,
             stiction=kinematic * ratio,
+            problem=problem,
         )
 
     def _robot(self, values: dict[str, float]) -> Parameters | None:
@@ -693,6 +704,10 @@ def _vary(source: str, data: dict[str, Any]) -> dict[str, Distribution]:
             f"vary.stiction_ratio = {vary['stiction_ratio'].to_toml()}: "
             "stiction ratios must be >= 1",
         )
+    for k in ("roll0_deg", "pitch0_deg"):
+        d = vary.get(k)
+        if d is not None and d.kind != "normal" and max(abs(x) for x in d.span(0.0)) >= 90.0:
+            raise _fail(source, f"vary.{k} = {d.to_toml()}: initial tilts must lie within ±90 deg")
     if "friction" in vary and vary["friction"].kind != "normal" and vary["friction"].span(0)[0] < 0:
         raise _fail(source, f"vary.friction = {vary['friction'].to_toml()}: friction must be >= 0")
     return vary
