@@ -23,11 +23,11 @@ from unicyclist.studies.campaign.spec import CampaignError, CampaignSpec
 
 __all__ = [
     "DEFAULT_WAIT",
-    "MAX_WORKERS",
     "check_scheduler",
     "check_workers",
     "dask_client",
     "execute",
+    "max_workers",
 ]
 
 DEFAULT_WAIT = 60.0
@@ -37,9 +37,6 @@ DEFAULT_WAIT = 60.0
 def max_workers() -> int:
     """Most local worker processes: four per core."""
     return 4 * (os.cpu_count() or 1)
-
-
-MAX_WORKERS = max_workers()
 
 
 def check_workers(workers: Any) -> int | None:

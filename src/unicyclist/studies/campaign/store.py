@@ -128,9 +128,10 @@ class CampaignStore:
                 p.unlink(missing_ok=True)
             for name in ("summary.json", "index.html"):
                 (self.out / name).unlink(missing_ok=True)
+        # the marker first: a folder interrupted here is still this command's own
+        atomic.write_text(self.out / atomic.MARKER, json.dumps({"kind": KIND}) + "\n")
         atomic.write_text(self.out / "spec.toml", spec.to_toml())
         atomic.write_text(self.out / "campaign.json", json.dumps(ident, indent=1, sort_keys=True))
-        atomic.write_text(self.out / atomic.MARKER, json.dumps({"kind": KIND}) + "\n")
 
     # -------------------------------------------------------------- parts
 
