@@ -542,3 +542,32 @@ def test_a_firmware_that_crashes_its_worker_is_named(tmp_path):
     last = r.stderr.strip().splitlines()[-1]
     assert "Traceback" not in r.stderr
     assert "chunk 0 (runs 0..1)" in last and str((tmp_path / "fw").resolve()) in last, last
+
+
+def test_force_writes_beside_a_users_files_and_then_resumes(spec_file, tmp_path):
+    """``--force``: the campaign replaces only its own names in the folder (the user's
+    other files stay); the folder is then this command's own and resumes without it."""
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / "notes.txt").write_text("keep me")
+    (user / "index.html").write_text("<p>old page</p>")
+    cmd = [
+        sys.executable,
+        "-m",
+        "unicyclist",
+        "campaign",
+        str(spec_file),
+        "--out",
+        str(user),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
+    r = subprocess.run([*cmd, "--force"], env=_env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert (user / "notes.txt").read_text() == "keep me"
+    assert "Campaign: fixed" in (user / "index.html").read_text()
+    r = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    assert info["chunks_run"] == 0 and info["runs"] == 6 and info["files_left_out"] == []
