@@ -288,32 +288,8 @@ def test_an_unreachable_scheduler_is_a_bounded_wait(spec_file, tmp_path, capsys)
 
 
 def test_a_scheduler_without_workers_is_a_bounded_wait(spec_file, tmp_path, capsys):
-    sched_file = tmp_path / "scheduler.json"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dask",
-            "scheduler",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            "0",
-            "--no-dashboard",
-            "--scheduler-file",
-            str(sched_file),
-        ],
-        env=_env(),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
+    proc, address = _scheduler(tmp_path)
     try:
-        t0 = time.monotonic()
-        while not sched_file.exists() or not sched_file.read_text().strip():
-            assert time.monotonic() - t0 < 120, "scheduler did not start"
-            time.sleep(0.2)
-        address = json.loads(sched_file.read_text())["address"]
         t0 = time.monotonic()
         status, _, err = _cli(
             capsys,
@@ -571,3 +547,98 @@ def test_force_writes_beside_a_users_files_and_then_resumes(spec_file, tmp_path)
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["chunks_run"] == 0 and info["runs"] == 6 and info["files_left_out"] == []
+
+
+def _scheduler(tmp_path: Path) -> tuple[subprocess.Popen, str]:
+    sched_file = tmp_path / "scheduler.json"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+        ],
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    t0 = time.monotonic()
+    while not sched_file.exists() or not sched_file.read_text().strip():
+        assert time.monotonic() - t0 < 120, "scheduler did not start"
+        time.sleep(0.2)
+    return proc, json.loads(sched_file.read_text())["address"]
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_loses_its_workers_is_a_bounded_wait(tmp_path):
+    sched, address = _scheduler(tmp_path)
+    worker = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "worker",
+            address,
+            "--nthreads",
+            "1",
+            "--host",
+            "127.0.0.1",
+            "--no-dashboard",
+            "--no-nanny",
+        ],
+        env=_env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        TINY.replace("chunk = 2", "chunk = 1").replace("duration = 1.0", "duration = 20.0")
+    )
+    out = tmp_path / "camp"
+    try:
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "unicyclist",
+                "campaign",
+                str(spec),
+                "--out",
+                str(out),
+                "--scheduler",
+                address,
+                "--wait",
+                "3",
+                "--no-progress",
+            ],
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        t0 = time.monotonic()
+        while not cp.CampaignStore(out).committed():
+            assert proc.poll() is None, proc.communicate()[1]
+            assert time.monotonic() - t0 < 300, "no chunk committed in time"
+            time.sleep(0.05)
+        os.killpg(worker.pid, signal.SIGKILL)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=120)
+        assert time.monotonic() - t0 < 60
+    finally:
+        for p in (worker, sched):
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert proc.returncode == 2, err
+    assert "has had no workers for 3 s" in err.strip().splitlines()[-1]
+    assert 1 <= len(cp.CampaignStore(out).committed()) < 6

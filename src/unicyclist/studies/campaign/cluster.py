@@ -7,7 +7,8 @@ Dask without the ``cryptography`` package has no cheap way to authenticate proce
 any local process could still reach it: loopback is the bound this module keeps. An
 existing scheduler (``--scheduler``) is reached over ``tcp://`` or ``tls://`` only; off
 this machine it needs Dask's TLS security unless ``insecure``; every wait for it (to
-connect, for a first worker) has a bound and says what it waits for.
+connect, for a first worker, for any worker while chunks wait) has a bound and says what
+it waits for.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import ipaddress
 import os
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -193,11 +195,47 @@ def _killed(spec: CampaignSpec, c: int) -> CampaignError:
     )
 
 
+_POLL = 5.0
+"""Seconds between looks at the scheduler's workers while no chunk completes."""
+
+
+def _still_served(client: Any, idle_since: float | None, wait: float) -> float | None:
+    """None while the scheduler has workers; else since when it has none, or an error
+    once that is longer than ``wait`` seconds."""
+    if client.scheduler_info().get("workers"):
+        return None
+    now = time.monotonic()
+    idle_since = now if idle_since is None else idle_since
+    if now - idle_since > wait:
+        raise CampaignError(
+            f"the Dask scheduler has had no workers for {wait:g} s while chunks wait to run; "
+            "the committed chunks are kept: start workers and rerun the command to resume"
+        )
+    return idle_since
+
+
+def _result(client: Any, fut: Any, wait: float) -> Any:
+    """A finished future's result; its data may sit on a worker that has just died, and
+    is then computed again: bounded like any wait for workers."""
+    idle: float | None = None
+    while True:
+        try:
+            return fut.result(timeout=_POLL)
+        except TimeoutError:
+            idle = _still_served(client, idle, wait)
+
+
 def execute(
-    client: Any, spec: CampaignSpec, todo: list[int], commit: Callable[[int, dict[str, Any]], None]
+    client: Any,
+    spec: CampaignSpec,
+    todo: list[int],
+    commit: Callable[[int, dict[str, Any]], None],
+    wait: float = DEFAULT_WAIT,
 ) -> None:
-    """Submit chunks with a bounded window and ``commit`` each as it completes."""
-    from distributed import KilledWorker, as_completed
+    """Submit chunks with a bounded window and ``commit`` each as it completes; a
+    scheduler left without workers for ``wait`` seconds ends the campaign (resumable)."""
+    from distributed import KilledWorker
+    from distributed import wait as first_done
 
     from unicyclist.studies.campaign.runs import run_chunk
 
@@ -214,14 +252,23 @@ def execute(
         chunk_of[fut.key] = c
         return fut
 
-    ac = as_completed([submit() for _ in range(min(window, len(pending)))])
-    for fut in ac:
-        c = chunk_of.pop(fut.key)
+    running = {submit() for _ in range(min(window, len(pending)))}
+    idle: float | None = None
+    while running:
         try:
-            cols = fut.result()
-        except KilledWorker:
-            raise _killed(spec, c) from None
-        fut.release()
-        commit(c, cols)
-        if pending:
-            ac.add(submit())
+            finished, _ = first_done(list(running), timeout=_POLL, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            idle = _still_served(client, idle, wait)
+            continue
+        idle = None
+        for fut in sorted(finished, key=lambda f: chunk_of[f.key]):
+            running.discard(fut)
+            c = chunk_of.pop(fut.key)
+            try:
+                cols = _result(client, fut, wait)
+            except KilledWorker:
+                raise _killed(spec, c) from None
+            fut.release()
+            commit(c, cols)
+            if pending:
+                running.add(submit())

@@ -103,7 +103,8 @@ def run_campaign(
     scheduler, workers, insecure, wait
         An existing Dask scheduler's address (default: a local cluster of ``workers``
         processes), whether one off this machine may be used without TLS, and the
-        seconds to wait for it and its first worker.
+        seconds to wait for it, for its first worker, and for any worker while chunks
+        wait to run.
     progress
         Show a progress bar (default: when standard error is a terminal).
     client
@@ -157,11 +158,11 @@ def run_campaign(
                             c, run_chunk(config, *spec.chunk_range(c), threads=os.cpu_count() or 1)
                         )
                 elif client is not None:
-                    execute(client, spec, list(todo), commit)
+                    execute(client, spec, list(todo), commit, wait)
                 else:
                     with dask_client(scheduler, workers, insecure, wait) as cl:
                         t1 = time.perf_counter()  # the cluster is up
-                        execute(cl, spec, list(todo), commit)
+                        execute(cl, spec, list(todo), commit, wait)
                 t_compute = time.perf_counter() - t1
         summary = summarise(store, spec)
         atomic.write_text(store.out / "summary.json", json.dumps(summary, indent=1))
