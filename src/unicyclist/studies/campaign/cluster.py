@@ -146,7 +146,9 @@ def dask_client(
     """A ``distributed.Client``: on the scheduler at ``scheduler`` (checked by
     :func:`check_scheduler`; connecting and waiting for a first worker bounded by
     ``wait`` seconds), or on a new local cluster of ``workers`` single-threaded worker
-    processes (default: one per core) on 127.0.0.1 without dashboard, closed on exit."""
+    processes (default: one per core) on 127.0.0.1 without dashboard, closed on exit. The
+    local cluster speaks TLS with certificates made for it alone, so that only its own
+    workers and client can reach its scheduler."""
     import logging
 
     import dask
@@ -163,12 +165,18 @@ def dask_client(
         "distributed.scheduler.http.routes": [],
         "distributed.worker.http.routes": [],
     }
+    # TLS with certificates made for this cluster alone (in memory, handed to its own
+    # workers and client): another process on this machine cannot talk to the scheduler
+    from distributed.security import Security
+
     with dask.config.set(config):
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
+            protocol="tls://",
+            security=Security.temporary(),
             dashboard_address=None,
             silence_logs=logging.CRITICAL,
             scheduler_port=0,
