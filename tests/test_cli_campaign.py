@@ -323,7 +323,7 @@ def test_the_local_cluster_serves_no_dashboard():
             with pytest.raises(urllib.error.HTTPError, match="404"):
                 urllib.request.urlopen(f"http://127.0.0.1:{port}/{page}", timeout=10)
         assert all(w["host"] == "127.0.0.1" for w in info["workers"].values())
-        assert info["address"].startswith("tcp://127.0.0.1:")
+        assert info["address"].startswith("tls://127.0.0.1:")  # its own certificates
 
 
 # ------------------------------------------------------------------ item 3: resume
