@@ -1,6 +1,7 @@
 """Speed, accuracy and memory of the sampled-data simulator.
 
-Run:  python benchmarks/simulate.py
+Run:  python benchmarks/simulate.py [--runs R] [--repeat N] [--no-python-control]
+(``--runs 2000 --repeat 2 --no-python-control`` is a quick check of a few seconds).
 Measures, for the thesis robot:
 
 - linear_ms: the linear lateral plant (4.2 with heading), 20 s at 100 Hz, stick-slip yaw
@@ -22,6 +23,7 @@ Ends with one JSON line.
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 import timeit
@@ -84,7 +86,16 @@ def python_control_run(sim: loop.Simulation) -> tuple[np.ndarray, float]:
     return np.array(out), time.perf_counter() - t0
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="speed, accuracy and memory of the simulator")
+    ap.add_argument("--runs", type=int, default=20000, help="runs of the batch (default 20000)")
+    ap.add_argument("--repeat", type=int, default=5, help="timing repeats (default 5)")
+    ap.add_argument(
+        "--no-python-control", action="store_true", help="skip the python-control comparison"
+    )
+    args = ap.parse_args(argv)
+    if args.runs < 10 or args.repeat < 1:
+        ap.error("--runs must be at least 10 and --repeat at least 1")
     warnings.simplefilter("ignore")
     p, s = preset(), thesis_spec()
     friction = YawFriction(kinematic=0.5, stiction=0.75)
@@ -95,10 +106,11 @@ def main() -> None:
     r_lin = loop.simulate(lin)
     r_full = loop.simulate(full)
     print(f"first calls (compile or load from cache): {time.perf_counter() - t:.1f} s")
-    linear_ms = 1e3 * best(lambda: loop.simulate(lin), 20)
-    full_ms = 1e3 * best(lambda: loop.simulate(full), 5)
+    rep = args.repeat
+    linear_ms = 1e3 * best(lambda: loop.simulate(lin), 20, rep)
+    full_ms = 1e3 * best(lambda: loop.simulate(full), 5, rep)
     rk4 = lin.with_(settings=loop.LoopSettings(integrator="rk4"))
-    rk4_ms = 1e3 * best(lambda: loop.simulate(rk4), 10)
+    rk4_ms = 1e3 * best(lambda: loop.simulate(rk4), 10, rep)
     print(
         f"linear lateral + LQG heading loop, stick-slip, 20 s: {linear_ms:.2f} ms/run "
         f"({len(r_lin.events)} friction events; {rk4_ms:.2f} ms with RK4 substeps)"
@@ -106,7 +118,7 @@ def main() -> None:
     print(f"full nonlinear, both LQG controllers, 20 s: {full_ms:.2f} ms/run")
 
     # batch over friction levels
-    R = 20000
+    R = args.runs
     kin = np.linspace(0.0, 1.0, R)
     batch.run_batch(lin, kinematic=kin[:10], stiction=1.5 * kin[:10], progress=False)
     t = time.perf_counter()
@@ -126,22 +138,24 @@ def main() -> None:
     )
 
     # python-control baseline
-    X_pc, t_pc = python_control_run(lin)
     ip, jr = lin.plant.index("psi"), lin.plant.index("phi")
-    agree = float(np.max(np.abs(X_pc[:, ip] - r_lin.states[:, ip])))
-    ratio = t_pc / (linear_ms / 1e3)
-    print(
-        f"python-control input_output_response, same loop: {t_pc:.2f} s, ratio {ratio:.0f}; "
-        f"heading agreement {agree:.2e} rad, roll {np.max(np.abs(X_pc[:, jr] - r_lin.states[:, jr])):.2e} rad"
-    )
-
-    smooth = lin.with_(friction=YawFriction())
-    X_s, _ = python_control_run(smooth)
-    agree_s = float(np.max(np.abs(X_s[:, ip] - loop.simulate(smooth).states[:, ip])))
-    print(
-        f"  without Coulomb friction the two agree to {agree_s:.2e} rad in heading (the "
-        "difference above is the Karnopp band against located stick-slip events)"
-    )
+    ratio = float("nan")
+    if not args.no_python_control:
+        X_pc, t_pc = python_control_run(lin)
+        agree = float(np.max(np.abs(X_pc[:, ip] - r_lin.states[:, ip])))
+        ratio = t_pc / (linear_ms / 1e3)
+        roll = float(np.max(np.abs(X_pc[:, jr] - r_lin.states[:, jr])))
+        print(
+            f"python-control input_output_response, same loop: {t_pc:.2f} s, ratio "
+            f"{ratio:.0f}; heading agreement {agree:.2e} rad, roll {roll:.2e} rad"
+        )
+        smooth = lin.with_(friction=YawFriction())
+        X_s, _ = python_control_run(smooth)
+        agree_s = float(np.max(np.abs(X_s[:, ip] - loop.simulate(smooth).states[:, ip])))
+        print(
+            f"  without Coulomb friction the two agree to {agree_s:.2e} rad in heading (the "
+            "difference above is the Karnopp band against located stick-slip events)"
+        )
 
     # accuracy against a tight reference
     errs = []
@@ -162,9 +176,10 @@ def main() -> None:
                 "linear_ms": round(linear_ms, 3),
                 "full_ms": round(full_ms, 3),
                 "batch_runs_per_s": round(runs_per_s, 1),
-                "python_control_ratio": round(ratio, 1),
+                "python_control_ratio": None if ratio != ratio else round(ratio, 1),
                 "accuracy_rad": max(errs),
                 "bytes_per_summary_run": round(per_summary, 1),
+                "batch_runs": R,
             }
         )
     )

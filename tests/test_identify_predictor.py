@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from unicyclist.params import preset
+from unicyclist.sim import hybrid
 from unicyclist.studies.identify import fit as idf
 from unicyclist.studies.identify import predictor as pr
 
@@ -49,8 +50,8 @@ def _one_period(rhs, p, x, yaw, T, Fk, veps, n_sub):
     mode = np.full(N, pr.SLIP, dtype=np.int64)
     sgn = np.ones(N)
     P = np.empty((N, 1))
-    pr.ahead(rhs, p, Xf, U, Y, hidx, np.ones(1), T, n_sub, mode, sgn, Fk, veps, yaw, 2, 1, 1,
-             0, P)  # fmt: skip
+    log = pr.LogArrays(U, Y, hidx, np.ones(1), mode, sgn, np.zeros(N, dtype=np.int64))
+    pr.ahead(rhs, p, Xf, log, T, n_sub, pr.contact(yaw, 2, Fk, veps), 1, 1, 0, P)
     return float(P[1, 0])
 
 
@@ -66,17 +67,17 @@ def test_a_rate_stopped_within_the_period_is_resolved():
     assert abs(fine) < veps  # the friction holds the rate at the ramp: near zero
     assert abs(got - fine) < 0.1 * veps
     # the step count: enough for the ramp where the rate can reach it, one elsewhere
-    ub, f0, f1 = np.empty(3), np.empty(x.size), np.empty(x.size)
+    W = hybrid.Work(np.zeros((4, x.size)), np.zeros((4, 3)), *(np.zeros(k) for k in (x.size, 3, 3)),
+                    *(np.zeros(x.size) for _ in range(3)))  # fmt: skip
     rate = -Fk * b
-    n_near = pr.substeps(rhs, p, x, np.zeros(3), pr.SLIP, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
-                         f1)  # fmt: skip
+    ct = pr.contact(yaw, 2, Fk, veps)
+    u0 = np.zeros(3)
+    n_near = pr.substeps(rhs, p, ct, pr.SLIP, x, u0, T, 1, rate, W)
     assert n_near == math.ceil(Fk * b / veps * T / pr.RAMP_STEP)
     far = x.copy()
     far[yaw] = 20.0 * x[yaw]
-    assert pr.substeps(rhs, p, far, np.zeros(3), pr.SLIP, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
-                       f1) == 1  # fmt: skip
-    assert pr.substeps(rhs, p, x, np.zeros(3), pr.STUCK, Fk, veps, yaw, 2, T, 1, rate, ub, f0,
-                       f1) == 1  # fmt: skip
+    assert pr.substeps(rhs, p, ct, pr.SLIP, far, u0, T, 1, rate, W) == 1
+    assert pr.substeps(rhs, p, ct, pr.STUCK, x, u0, T, 1, rate, W) == 1
 
 
 @pytest.mark.parametrize("seed", [5, 6])

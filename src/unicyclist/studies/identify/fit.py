@@ -321,8 +321,9 @@ def run_filter(
     E = np.empty((N, ny))
     Xf = np.empty((N, len(model.state_names)))
     yaw = model.state_names.index("psi_dot")
-    pr.innovations(rhs, p, d.x0, d.P0, d.U, d.Y, d.hidx, d.R, d.Qd, d.cidx,
-                   d.log.sample_period, n_sub, d.mode, d.sgn, d.reset, float(Fk), d.veps, yaw, 2, E, Xf)  # fmt: skip
+    pr.innovations(rhs, p, d.x0, pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset),
+                   pr.FilterSetup(d.P0, d.Qd, d.cidx), d.log.sample_period, n_sub,
+                   pr.contact(yaw, 2, Fk, d.veps), E, Xf)  # fmt: skip
     return E, Xf
 
 
@@ -709,8 +710,8 @@ def predict(
     hz = max(1, round(horizon / T))
     P = np.empty_like(d.Y)
     yaw = mdl.state_names.index("psi_dot")
-    ms = pr.ahead(rhs, p, Xf, d.U, d.Y, d.hidx, d.R, T, 1, d.mode, d.sgn, float(kinematic),
-                  d.veps, yaw, 2, hz, max(1, hz // 2), d.skip, P)  # fmt: skip
+    ms = pr.ahead(rhs, p, Xf, pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset), T, 1,
+                  pr.contact(yaw, 2, kinematic, d.veps), hz, max(1, hz // 2), d.skip, P)  # fmt: skip
     return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
 
 

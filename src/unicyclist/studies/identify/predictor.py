@@ -29,22 +29,44 @@ the extended Kalman filter as its nonlinear predictor). The estimator here:
   (diagonal measurement noise).
 
 :func:`innovations` returns the innovations, scaled by each sensor's noise deviation,
-and the filtered states. It is compiled with numba and takes the model's right-hand side
-as a first-class function (:data:`unicyclist.sim.engine.RHS_SIG`).
+and the filtered states; :func:`ahead` the open-loop predictions some samples ahead.
+They are compiled with numba and take the model's right-hand side as a first-class
+function (:data:`unicyclist.sim.engine.RHS_SIG`), the log as a :class:`LogArrays`, the
+filter's set-up as a :class:`FilterSetup` and the contact as a
+:class:`unicyclist.sim.hybrid.Contact` (:func:`contact`). The friction modes, the stuck
+constraint torque and the Runge-Kutta step are the simulator's own
+(:mod:`unicyclist.sim.hybrid`), here with the ramp through zero.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
+from numpy.typing import NDArray
 
-__all__ = ["FREE", "MAX_SUBSTEPS", "RAMP_STEP", "SLIP", "STUCK", "innovations", "substeps"]
+from unicyclist.sim import hybrid
 
-FREE = 0
-STUCK = 1
-SLIP = 2
+__all__ = [
+    "FREE",
+    "MAX_SUBSTEPS",
+    "RAMP_STEP",
+    "SLIP",
+    "STUCK",
+    "FilterSetup",
+    "LogArrays",
+    "ahead",
+    "contact",
+    "innovations",
+    "required_torque",
+    "substeps",
+]
+
+FREE = hybrid.FREE
+STUCK = hybrid.STUCK
+SLIP = hybrid.SLIP
 
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -55,62 +77,95 @@ change there."""
 MAX_SUBSTEPS = 64
 """Most substeps per sample period."""
 
+_F64 = NDArray[np.float64]
+_I64 = NDArray[np.int64]
+
+
+class LogArrays(NamedTuple):
+    """A log as the filter reads it (``N`` samples; float64 unless said)."""
+
+    U: NDArray[np.float64]
+    """(N, m) inputs held over each period (Gamma_w, Gamma_t, F)."""
+    Y: NDArray[np.float64]
+    """(N, ny) sensor readings."""
+    hidx: _I64
+    """(ny,) the state each sensor reads."""
+    R: _F64
+    """(ny,) measurement noise variances."""
+    mode: _I64
+    """(N,) friction mode over period k (FREE, STUCK, SLIP)."""
+    sgn: _F64
+    """(N,) slip direction."""
+    reset: _I64
+    """(N,) nonzero at friction events, where the measured states' covariance restarts."""
+
+
+class FilterSetup(NamedTuple):
+    """The filter's covariance set-up."""
+
+    P0: _F64
+    """(nc,) initial variances of the states ``cidx``."""
+    Qd: _F64
+    """(nc,) process noise variance per period."""
+    cidx: _I64
+    """(nc,) states carrying covariance (the others are integrated only)."""
+
+
+def contact(yaw: int, fidx: int, kinematic: float, ramp: float) -> hybrid.Contact:
+    """The contact of the predictor's model: yaw-rate state ``yaw``, contact-torque input
+    ``fidx``, kinematic friction ``kinematic`` (N m) ramping through zero within ``ramp``
+    rad/s of a zero rate (the stuck mode is read from the log: no breakaway level)."""
+    return hybrid.Contact(int(yaw), int(fidx), float(kinematic), 0.0, float(ramp))
+
+
+class _Work(NamedTuple):
+    hw: hybrid.Work
+    xo: _F64
+    ao: _F64
+    tau0: _F64
+    d0: _F64
+    dj: _F64
+    xt: _F64
+    A: NDArray[np.float64]
+    Ph: NDArray[np.float64]
+    M: NDArray[np.float64]
+    Kg: _F64
+    pr: _F64
+
 
 @_jit
-def _deriv(rhs, p, x, u, mode, s, Fk, veps, yaw, fidx, ub, f0, f1, dx):  # pragma: no cover
-    """dx/dt in the given friction mode (``s`` the slip direction)."""
-    for j in range(u.size):
-        ub[j] = u[j]
-    if mode == STUCK:
-        rhs(x, ub, p, f0)
-        ub[fidx] = u[fidx] + 1.0
-        rhs(x, ub, p, f1)
-        ub[fidx] = u[fidx]
-        Ff = -f0[yaw] / (f1[yaw] - f0[yaw])
-        for i in range(x.size):
-            dx[i] = f0[i] + Ff * (f1[i] - f0[i])
-        dx[yaw] = 0.0
-    else:
-        if mode == SLIP:
-            # 6.2: kinematic friction opposes the motion; the predicted rate gives its
-            # direction (a reversal flips it when it happens), the log's where it is zero.
-            # Within veps of zero the level ramps linearly through zero, so that the
-            # predictions depend smoothly on the parameters (a sign that flips with a
-            # parameter's last digit would make the Jacobian meaningless)
-            w = x[yaw]
-            if w == 0.0:
-                d = s
-            elif w >= veps:
-                d = 1.0
-            elif w <= -veps:
-                d = -1.0
-            else:
-                d = w / veps
-            ub[fidx] = u[fidx] - Fk * d
-        rhs(x, ub, p, dx)
+def _work(n, m, nc):  # pragma: no cover - compiled
+    return _Work(hybrid.work(n, m), np.empty(n), np.empty(m), np.zeros(m), np.empty(n),
+                 np.empty(n), np.empty(n), np.empty((nc, nc)), np.empty((nc, nc)),
+                 np.empty((nc, nc)), np.empty(nc), np.empty(nc))  # fmt: skip
 
 
 @_jit
-def substeps(rhs, p, x, u, mode, Fk, veps, yaw, fidx, T, n_sub, rate, ub, f0, f1):  # pragma: no cover
+def required_torque(rhs, p, x, u, yaw, fidx):  # pragma: no cover - compiled
+    """Contact torque that holds the yaw rate's derivative at zero (the stuck mode's)."""
+    W = hybrid.work(x.size, u.size)
+    return hybrid.required_torque(rhs, p, hybrid.Contact(yaw, fidx, 0.0, 0.0, 0.0), x, u, W)
+
+
+@_jit
+def substeps(rhs, p, ct, mode, x, u, T, n_sub, rate, W):  # pragma: no cover - compiled
     """Runge-Kutta substeps for one sample period from ``x``.
 
-    ``n_sub`` unless the period slips and the yaw rate may come within ``veps`` of zero
-    in it (``|psi_dot| < veps + 2 T |rate|``, ``rate`` the yaw acceleration at ``x``):
-    then enough substeps that each is at most :data:`RAMP_STEP` over the ramp's rate
-    ``Fk |b| / veps``, ``b`` the yaw acceleration per unit contact torque (at most
+    ``n_sub`` unless the period slips and the yaw rate may come within ``ct.ramp`` of
+    zero in it (``|psi_dot| < ramp + 2 T |rate|``, ``rate`` the yaw acceleration at
+    ``x``): then enough substeps that each is at most :data:`RAMP_STEP` over the ramp's
+    rate ``Fk |b| / ramp``, ``b`` the yaw acceleration per unit contact torque (at most
     :data:`MAX_SUBSTEPS`). Away from the ramp the model is smooth and the step length
     hardly matters; near it a single step of a 100 Hz period overshoots the zero.
+    ``W`` is a :class:`unicyclist.sim.hybrid.Work`.
     """
+    yaw, Fk, veps = ct.yaw, ct.kinematic, ct.ramp
     if mode != SLIP or yaw < 0 or veps <= 0.0 or Fk <= 0.0:
         return n_sub
     if abs(x[yaw]) > veps + 2.0 * T * abs(rate):
         return n_sub
-    for j in range(u.size):
-        ub[j] = u[j]
-    rhs(x, ub, p, f0)
-    ub[fidx] = u[fidx] + 1.0
-    rhs(x, ub, p, f1)
-    lam = Fk * abs(f1[yaw] - f0[yaw]) / veps
+    hybrid.required_torque(rhs, p, ct, x, u, W)
+    lam = Fk * abs(W.f1[yaw] - W.f0[yaw]) / veps
     m = math.ceil(lam * T / RAMP_STEP)
     if m > MAX_SUBSTEPS:
         m = MAX_SUBSTEPS
@@ -118,154 +173,170 @@ def substeps(rhs, p, x, u, mode, Fk, veps, yaw, fidx, T, n_sub, rate, ub, f0, f1
 
 
 @_jit
-def required_torque(rhs, p, x, u, yaw, fidx):  # pragma: no cover - compiled
-    """Contact torque that holds the yaw rate's derivative at zero (the stuck mode's)."""
-    n = x.size
-    f0 = np.empty(n)
-    f1 = np.empty(n)
-    ub = u.copy()
-    rhs(x, ub, p, f0)
-    ub[fidx] = u[fidx] + 1.0
-    rhs(x, ub, p, f1)
-    return -f0[yaw] / (f1[yaw] - f0[yaw])
+def _period(rhs, p, ct, mode, s, T, n_sub, rate, x, u, W):  # pragma: no cover - compiled
+    """Integrate ``x`` over one sample period with ``u`` held, in friction mode ``mode``
+    (:func:`substeps` Runge-Kutta steps; ``rate`` the yaw acceleration at ``x``)."""
+    ns = substeps(rhs, p, ct, mode, x, u, T, n_sub, rate, W.hw)
+    h = T / ns
+    drive = hybrid.Drive(u, W.tau0)
+    for _q in range(ns):
+        hybrid.rk4_step(rhs, p, ct, mode, s, h, x, u, drive, W.hw, W.xo, W.ao)
+        for i in range(x.size):
+            x[i] = W.xo[i]
 
 
 @_jit
-def innovations(
-    rhs, p, x0, P0, U, Y, hidx, R, Qd, cidx, T, n_sub, mode, sgn, reset, Fk, veps, yaw, fidx,
-    E, Xf,
-):  # fmt: skip  # pragma: no cover - compiled
+def _transition(rhs, p, ct, mode, s, x, u, T, cidx, W):  # pragma: no cover - compiled
+    """``W.Ph``: the linearised transition over the period, ``exp(A T)`` to third order
+    (``A`` by forward differences over the states ``cidx``); ``W.d0``: x' at ``x``."""
+    d0, dj, xt, A, M, Ph = W.d0, W.dj, W.xt, W.A, W.M, W.Ph
+    n = x.size
+    nc = cidx.size
+    hybrid.derivative(rhs, p, ct, mode, s, x, u, W.hw, d0)
+    for jj in range(nc):
+        j = cidx[jj]
+        dxj = 1e-6 * (1.0 + abs(x[j]))
+        for i in range(n):
+            xt[i] = x[i]
+        xt[j] += dxj
+        hybrid.derivative(rhs, p, ct, mode, s, xt, u, W.hw, dj)
+        for ii in range(nc):
+            A[ii, jj] = (dj[cidx[ii]] - d0[cidx[ii]]) / dxj * T
+    # Ph = I + A + A^2/2 + A^3/6  (A already times T)
+    for i in range(nc):
+        for j in range(nc):
+            acc = 0.0
+            for q in range(nc):
+                acc += A[i, q] * A[q, j]
+            M[i, j] = acc  # A^2
+    for i in range(nc):
+        for j in range(nc):
+            acc = 0.0
+            for q in range(nc):
+                acc += M[i, q] * A[q, j]
+            Ph[i, j] = A[i, j] + 0.5 * M[i, j] + acc / 6.0
+        Ph[i, i] += 1.0
+
+
+@_jit
+def _covariance(P, Ph, Qd, M, A):  # pragma: no cover - compiled
+    """``P = Ph P Ph' + Qd``, symmetrised (``M``, ``A`` work arrays)."""
+    nc = P.shape[0]
+    for i in range(nc):
+        for j in range(nc):
+            acc = 0.0
+            for q in range(nc):
+                acc += Ph[i, q] * P[q, j]
+            M[i, j] = acc
+    for i in range(nc):
+        for j in range(nc):
+            acc = 0.0
+            for q in range(nc):
+                acc += M[i, q] * Ph[j, q]
+            A[i, j] = acc
+    for i in range(nc):
+        for j in range(nc):
+            P[i, j] = 0.5 * (A[i, j] + A[j, i])
+        P[i, i] += Qd[i]
+
+
+@_jit
+def _restart(P, P0, ycov):  # pragma: no cover - compiled
+    """The measured states' covariance starts afresh from ``P0``, uncorrelated."""
+    for ii in range(ycov.size):
+        c = ycov[ii]
+        if c < 0:
+            continue
+        for j in range(P.shape[0]):
+            P[c, j] = 0.0
+            P[j, c] = 0.0
+        P[c, c] = P0[c]
+
+
+@_jit
+def _update(x, P, y, hidx, R, ycov, cidx, W, e_out):  # pragma: no cover - compiled
+    """Innovations of the prediction ``x`` against readings ``y`` (scaled, to
+    ``e_out``), then sequential scalar updates of ``x`` and ``P``."""
+    nc = cidx.size
+    Kg, pr = W.Kg, W.pr
+    for i in range(hidx.size):
+        e_out[i] = (y[i] - x[hidx[i]]) / np.sqrt(R[i])
+    for i in range(hidx.size):
+        c = ycov[i]
+        if c < 0:
+            continue
+        ei = y[i] - x[hidx[i]]
+        S = P[c, c] + R[i]
+        for j in range(nc):
+            Kg[j] = P[j, c] / S
+            pr[j] = P[c, j]
+        for j in range(nc):
+            x[cidx[j]] += Kg[j] * ei
+        for a in range(nc):
+            for b in range(nc):
+                P[a, b] -= Kg[a] * pr[b]
+
+
+@_jit
+def _positions(cidx, hidx, yaw):  # pragma: no cover - compiled
+    """Position in ``cidx`` of each measured state (-1: none) and of the yaw rate."""
+    ycov = np.empty(hidx.size, dtype=np.int64)
+    for i in range(hidx.size):
+        ycov[i] = -1
+        for j in range(cidx.size):
+            if cidx[j] == hidx[i]:
+                ycov[i] = j
+    ycy = -1
+    for j in range(cidx.size):
+        if cidx[j] == yaw:
+            ycy = j
+    return ycov, ycy
+
+
+@_jit
+def innovations(rhs, p, x0, log, filt, T, n_sub, ct, E, Xf):  # pragma: no cover - compiled
     """Run the filter over a log.
 
     Parameters (arrays are float64 unless said)
     ----------
     rhs, p : the model's right-hand side and parameter vector.
-    x0 : (n,) initial state. P0 : (nc,) initial variances of the states ``cidx``.
-    U : (N, m) inputs held over each period (Gamma_w, Gamma_t, F).
-    Y : (N, ny) sensor readings; ``hidx`` (int, ny) the state each reads.
-    R : (ny,) measurement noise variances. Qd : (nc,) process noise variance per period.
-    cidx : (int, nc) states carrying covariance (the others are integrated only).
+    x0 : (n,) initial state.
+    log : :class:`LogArrays` (inputs, readings, friction modes and events).
+    filt : :class:`FilterSetup` (initial and process covariances, the states carrying
+    covariance).
     T, n_sub : sample period and Runge-Kutta substeps per period.
-    mode : (int, N) friction mode over period k (FREE, STUCK, SLIP); ``sgn`` (N,) the
-    slip direction; ``reset`` (int, N) nonzero at friction events, where the measured
-    states' covariance restarts from ``P0``; ``Fk`` kinematic friction; ``veps`` the yaw rate, rad/s, below which
-    the friction level ramps through zero; ``yaw``, ``fidx`` the yaw-rate state and the
-    contact-torque input.
+    ct : the contact (:func:`contact`: yaw-rate state, contact-torque input, kinematic
+    friction, the yaw rate below which the friction level ramps through zero).
     E : (N, ny) out: innovations y_k - y_hat_k|k-1 over sqrt(R).
     Xf : (N, n) out: filtered states x_k|k.
     """
-    N = U.shape[0]
-    n = x0.size
-    m = U.shape[1]
+    U, mode, sgn, reset = log.U, log.mode, log.sgn, log.reset
+    P0, cidx = filt.P0, filt.cidx
+    yaw = ct.yaw
     nc = cidx.size
-    ny = hidx.size
     x = x0.copy()
     P = np.zeros((nc, nc))
     for i in range(nc):
         P[i, i] = P0[i]
-    ub = np.empty(m)
-    f0 = np.empty(n)
-    f1 = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
-    d0 = np.empty(n)
-    dj = np.empty(n)
-    A = np.empty((nc, nc))
-    Ph = np.empty((nc, nc))
-    M = np.empty((nc, nc))
-    Kg = np.empty(nc)
-    pr = np.empty(nc)
-    e = np.empty(ny)
-    ycov = np.empty(ny, dtype=np.int64)  # position of each measured state in cidx
-    for i in range(ny):
-        ycov[i] = -1
-        for j in range(nc):
-            if cidx[j] == hidx[i]:
-                ycov[i] = j
-    ycy = -1
-    for j in range(nc):
-        if cidx[j] == yaw:
-            ycy = j
-    for k in range(N):
+    W = _work(x.size, U.shape[1], nc)
+    ycov, ycy = _positions(cidx, log.hidx, yaw)
+    for k in range(U.shape[0]):
         if k > 0:
             u = U[k - 1]
             md = mode[k - 1]
             s = sgn[k - 1]
-            # ---- linearised transition over the period: Phi = exp(A T), series to 3rd order
-            _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, d0)
-            for jj in range(nc):
-                j = cidx[jj]
-                dxj = 1e-6 * (1.0 + abs(x[j]))
-                for i in range(n):
-                    xt[i] = x[i]
-                xt[j] += dxj
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, dj)
-                for ii in range(nc):
-                    A[ii, jj] = (dj[cidx[ii]] - d0[cidx[ii]]) / dxj * T
-            # Ph = I + A + A^2/2 + A^3/6  (A already times T)
-            for i in range(nc):
-                for j in range(nc):
-                    acc = 0.0
-                    for q in range(nc):
-                        acc += A[i, q] * A[q, j]
-                    M[i, j] = acc  # A^2
-            for i in range(nc):
-                for j in range(nc):
-                    acc = 0.0
-                    for q in range(nc):
-                        acc += M[i, q] * A[q, j]
-                    Ph[i, j] = A[i, j] + 0.5 * M[i, j] + acc / 6.0
-                Ph[i, i] += 1.0
+            _transition(rhs, p, ct, md, s, x, u, T, cidx, W)
             # ---- state: Runge-Kutta substeps in the period's friction mode
-            ns = substeps(rhs, p, x, u, md, Fk, veps, yaw, fidx, T, n_sub, d0[yaw], ub, f0, f1)
-            h = T / ns
-            for _q in range(ns):
-                _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
-                for i in range(n):
-                    xt[i] = x[i] + 0.5 * h * k1[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k2)
-                for i in range(n):
-                    xt[i] = x[i] + 0.5 * h * k2[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k3)
-                for i in range(n):
-                    xt[i] = x[i] + h * k3[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k4)
-                for i in range(n):
-                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            # ---- covariance: P = Ph P Ph' + Qd
-            for i in range(nc):
-                for j in range(nc):
-                    acc = 0.0
-                    for q in range(nc):
-                        acc += Ph[i, q] * P[q, j]
-                    M[i, j] = acc
-            for i in range(nc):
-                for j in range(nc):
-                    acc = 0.0
-                    for q in range(nc):
-                        acc += M[i, q] * Ph[j, q]
-                    A[i, j] = acc
-            for i in range(nc):
-                for j in range(nc):
-                    P[i, j] = 0.5 * (A[i, j] + A[j, i])
-                P[i, i] += Qd[i]
+            _period(rhs, p, ct, md, s, T, n_sub, W.d0[yaw], x, u, W)
+            _covariance(P, W.Ph, filt.Qd, W.M, W.A)
         if reset[k]:
-            # a friction event (or a rate so near zero that a short stick may hide there): its instant is known to a sample only, so the model's
-            # state is wrong by whatever the contact torque did meanwhile. The measured
-            # states start afresh (P0, no correlation) and take the next readings as
-            # they come, instead of carrying the error on (their innovations here are
-            # left out of the fit)
-            for ii in range(ny):
-                c = ycov[ii]
-                if c < 0:
-                    continue
-                for j in range(nc):
-                    P[c, j] = 0.0
-                    P[j, c] = 0.0
-                P[c, c] = P0[c]
+            # a friction event (or a rate so near zero that a short stick may hide
+            # there): its instant is known to a sample only, so the model's state is
+            # wrong by whatever the contact torque did meanwhile. The measured states
+            # start afresh (P0, no correlation) and take the next readings as they come,
+            # instead of carrying the error on (their innovations here are left out of
+            # the fit)
+            _restart(P, P0, ycov)
         if mode[k] == STUCK and yaw >= 0:
             # the log says the wheel does not yaw over this period: the rate is zero
             x[yaw] = 0.0
@@ -273,51 +344,27 @@ def innovations(
                 for j in range(nc):
                     P[ycy, j] = 0.0
                     P[j, ycy] = 0.0
-        # ---- innovations of the prediction, then sequential scalar updates
-        for i in range(ny):
-            e[i] = Y[k, i] - x[hidx[i]]
-            E[k, i] = e[i] / np.sqrt(R[i])
-        for i in range(ny):
-            c = ycov[i]
-            if c < 0:
-                continue
-            ei = Y[k, i] - x[hidx[i]]
-            S = P[c, c] + R[i]
-            for j in range(nc):
-                Kg[j] = P[j, c] / S
-                pr[j] = P[c, j]
-            for j in range(nc):
-                x[cidx[j]] += Kg[j] * ei
-            for a in range(nc):
-                for b in range(nc):
-                    P[a, b] -= Kg[a] * pr[b]
-        for i in range(n):
+        _update(x, P, log.Y[k], log.hidx, log.R, ycov, cidx, W, E[k])
+        for i in range(x.size):
             Xf[k, i] = x[i]
 
 
 @_jit
-def ahead(
-    rhs, p, Xf, U, Y, hidx, R, T, n_sub, mode, sgn, Fk, veps, yaw, fidx, horizon, stride, start, P,
-):  # fmt: skip  # pragma: no cover - compiled
+def ahead(rhs, p, Xf, log, T, n_sub, ct, horizon, stride, start, P):  # pragma: no cover
     """Predictions ``horizon`` samples ahead from the filtered states.
 
     From ``Xf[j]`` at every ``stride``-th sample from ``start`` on, the model is run open
-    loop over the logged torques and friction modes; ``P`` (N, ny) receives the predicted
-    readings at the end of each run (NaN elsewhere). Returns the mean squared prediction
-    error scaled by the sensor noise ``R``.
+    loop over the logged torques and friction modes of ``log`` (:class:`LogArrays`;
+    ``ct`` as for :func:`innovations`); ``P`` (N, ny) receives the predicted readings at
+    the end of each run (NaN elsewhere). Returns the mean squared prediction error
+    scaled by the sensor noise ``log.R``.
     """
+    U, Y, hidx, R, mode, sgn = log.U, log.Y, log.hidx, log.R, log.mode, log.sgn
     N = U.shape[0]
     n = Xf.shape[1]
     ny = hidx.size
-    m = U.shape[1]
-    ub = np.empty(m)
-    f0 = np.empty(n)
-    f1 = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    xt = np.empty(n)
+    yaw = ct.yaw
+    W = _work(n, U.shape[1], 0)
     x = np.empty(n)
     acc = 0.0
     cnt = 0
@@ -334,22 +381,8 @@ def ahead(
             s = sgn[kk]
             if md == STUCK and yaw >= 0:
                 x[yaw] = 0.0
-            _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
-            ns = substeps(rhs, p, x, u, md, Fk, veps, yaw, fidx, T, n_sub, k1[yaw], ub, f0, f1)
-            h = T / ns
-            for _q in range(ns):
-                _deriv(rhs, p, x, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k1)
-                for i in range(n):
-                    xt[i] = x[i] + 0.5 * h * k1[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k2)
-                for i in range(n):
-                    xt[i] = x[i] + 0.5 * h * k2[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k3)
-                for i in range(n):
-                    xt[i] = x[i] + h * k3[i]
-                _deriv(rhs, p, xt, u, md, s, Fk, veps, yaw, fidx, ub, f0, f1, k4)
-                for i in range(n):
-                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            hybrid.derivative(rhs, p, ct, md, s, x, u, W.hw, W.d0)
+            _period(rhs, p, ct, md, s, T, n_sub, W.d0[yaw], x, u, W)
         ke = j + horizon
         if mode[ke] == STUCK and yaw >= 0:
             x[yaw] = 0.0
