@@ -43,7 +43,9 @@ def test_every_choice_must_be_a_positive_number(name):
         v = (bad, default[1]) if pair else bad
         if name == "knots" and bad == 0:
             continue
-        with pytest.raises(DesignError, match=rf"auto design {name} = .* must be positive and"):
+        with pytest.raises(
+            DesignError, match=rf"auto design {name} = .* must be (positive|a finite number)$"
+        ):
             AutoChoices(**{name: v})
 
 
@@ -140,7 +142,7 @@ def test_scalar_dlqr_is_the_golden_ratio():
     P = (1 + math.sqrt(17)) / 2
     K = auto._dlqr(np.eye(1), np.eye(1), np.eye(1), 4 * np.eye(1))
     assert K[0, 0] == pytest.approx(P / (4 + P), rel=1e-12)
-    with pytest.raises(DesignError, match="discrete Riccati equation has no stabilising"):
+    with pytest.raises(DesignError, match="no stabilising solution of the discrete Riccati"):
         auto._dlqr(np.array([[2.0]]), np.array([[0.0]]), np.eye(1), np.eye(1))
 
 

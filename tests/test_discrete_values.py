@@ -21,7 +21,9 @@ def test_sample_period_rules():
     assert type(dd.check_sample_period(1)) is float
     assert dd.check_sample_period(np.float64(0.02)) == 0.02
     for bad in (0.0, -0.01, math.nan, math.inf):
-        with pytest.raises(DesignError, match=r"sample period T = .* s must be finite and"):
+        with pytest.raises(
+            DesignError, match=r"^sample period T = -?[0-9.naif]+ s must be (positive|a finite number)$"
+        ):
             dd.check_sample_period(bad)
     for bad in (True, "0.01", None):
         with pytest.raises(DesignTypeError, match=r"must be a number of seconds"):
@@ -300,3 +302,28 @@ def test_discrete_lqr_two_inputs():
     Phi, Gam = dd.zoh(A, B, 0.05)
     np.testing.assert_allclose(np.sort_complex(res.poles),
                                np.sort_complex(np.linalg.eigvals(Phi - Gam @ res.gain)))  # fmt: skip
+
+
+def test_the_one_zoh_and_dlqr_equal_python_control_to_1e_12():
+    """discrete.zoh (used by design.sampled and design.auto) is python-control's c2d
+    zero-order hold, and discrete.dlqr_gain (used by discrete_lqr and design.auto) its
+    dlqr, to 1e-12 (python-control 0.10, control.c2d and control.dlqr)."""
+    from unicyclist.design import auto, sampled
+    from unicyclist.design.discrete import dlqr_gain, zoh
+
+    A = np.array([[0.0, 1.0, 0.0], [10.9, -0.2, 0.3], [0.0, 0.0, -4.0]])
+    B = np.array([[0.0, 0.0], [1.0, 0.2], [0.0, 4.0]])
+    T = 0.01
+    d = zoh(A, B, T)
+    ref = control.c2d(control.ss(A, B, np.eye(3), np.zeros((3, 2))), T, method="zoh")
+    np.testing.assert_allclose(d.Phi, ref.A, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(d.Gamma, ref.B, rtol=1e-12, atol=1e-15)
+    for Phi, Gam in (sampled.zoh_pair(A, B, T), auto._zoh(A, B, T)):
+        np.testing.assert_array_equal(Phi, d.Phi)
+        np.testing.assert_array_equal(Gam, d.Gamma)
+    Q, R = np.diag([1.0, 0.1, 0.01]), np.diag([2.0, 0.5])
+    G, X = dlqr_gain(d.Phi, d.Gamma, Q, R)
+    K, S, _ = control.dlqr(d.Phi, d.Gamma, Q, R)
+    np.testing.assert_allclose(G, K, rtol=1e-12, atol=1e-12 * np.max(np.abs(K)))
+    np.testing.assert_allclose(X, S, rtol=1e-12, atol=1e-12 * np.max(np.abs(S)))
+    np.testing.assert_array_equal(auto._dlqr(d.Phi, d.Gamma, Q, R), G)

@@ -174,3 +174,64 @@ def test_stick_slip_invariants(kinematic, ratio, amplitude, frequency, viscous, 
         slip = (r.friction_mode >= 2) & (w != 0.0)
         assert np.allclose(r.friction_torque[slip], -fr.kinematic * np.sign(w[slip]))
     assert np.max(np.abs(runs[0].state("psi") - runs[1].state("psi"))) < 1e-6
+
+
+# ------------------------------------------------------------------ the hybrid kernel
+# unicyclist.sim.hybrid is the one kernel of the friction modes that the engine and the
+# identification predictor compile; checked here against the yaw body's closed forms.
+
+
+def _kernel_case(psi_dot: float = 0.0):
+    from unicyclist.sim import hybrid
+
+    plant = yaw_body()
+    x = np.array([psi_dot, 0.0, 0.2])  # psi_dot, psi, tau
+    u = np.array([0.3, 0.0, 1.0])  # Gamma, F, ramp
+    W = hybrid.Work(np.zeros((4, 3)), np.zeros((4, 3)), *(np.zeros(3) for _ in range(6)))
+    return hybrid, plant, x, u, W
+
+
+def test_kernel_stuck_torque_holds_the_yaw_rate():
+    """Stuck, the contact supplies -(tau + Gamma) = -0.5 N m; a Runge-Kutta step keeps the
+    yaw rate at zero while the drift tau grows by h times its rate."""
+    hybrid, plant, x, u, W = _kernel_case()
+    ct = hybrid.Contact(0, 1, 0.2, 0.6, 0.0)
+    assert hybrid.required_torque(plant.rhs, plant.p, ct, x, u, W) == pytest.approx(-0.5, abs=1e-12)
+    xo, ao = np.empty(3), np.empty(3)
+    drive = hybrid.Drive(u.copy(), np.zeros(3))
+    hybrid.rk4_step(plant.rhs, plant.p, ct, hybrid.STUCK, 0.0, 0.1, x, u, drive, W, xo, ao)
+    assert xo[0] == 0.0 and xo[1] == pytest.approx(0.0, abs=1e-15)
+    assert xo[2] == pytest.approx(0.2 + 0.1 * 1.0, abs=1e-12)
+    np.testing.assert_array_equal(ao, u)  # no lag: the inputs stay the command
+
+
+def test_kernel_slip_opposes_the_motion_and_the_lag_follows_the_command():
+    """Slipping forwards, psi_ddot = (tau + Gamma - Fk) / I; a motor lag of 0.05 s moves
+    the applied input towards the command as 1 - exp(-h / tau) (to RK4's order)."""
+    hybrid, plant, x, u, W = _kernel_case(psi_dot=1.0)
+    ct = hybrid.Contact(0, 1, 0.2, 0.6, 0.0)
+    xo, ao = np.empty(3), np.empty(3)
+    h = 0.01
+    drive = hybrid.Drive(u.copy(), np.zeros(3))
+    hybrid.rk4_step(plant.rhs, plant.p, ct, hybrid.SLIP, 1.0, h, x, u, drive, W, xo, ao)
+    # tau grows linearly over the step: the yaw rate gains the mean of tau + Gamma - Fk
+    want = 1.0 + h * (0.2 + 0.5 * h + 0.3 - 0.2) / I_YAW
+    assert xo[0] == pytest.approx(want, rel=1e-12)
+    a0 = np.zeros(3)
+    lag = hybrid.Drive(np.array([1.0, 0.0, 0.0]), np.array([0.05, 0.0, 0.0]))
+    hybrid.rk4_step(plant.rhs, plant.p, ct, hybrid.FREE, 0.0, h, x, a0, lag, W, xo, ao)
+    z = h / 0.05  # RK4 on a' = (1 - a) / tau: exp(-z) by its Taylor polynomial of degree 4
+    assert ao[0] == pytest.approx(1.0 - (1 - z + z**2 / 2 - z**3 / 6 + z**4 / 24), rel=1e-12)
+    assert ao[0] == pytest.approx(1.0 - math.exp(-z), rel=2e-5)
+
+
+def test_kernel_slip_direction_and_the_mode_at_rest():
+    from unicyclist.sim import hybrid
+
+    assert hybrid.slip_direction(-0.3, 1.0, 0.0) == 1.0  # no ramp: the mode's direction
+    assert hybrid.slip_direction(0.0, -1.0, 0.1) == -1.0
+    assert hybrid.slip_direction(0.05, 1.0, 0.1) == pytest.approx(0.5)
+    assert hybrid.slip_direction(-0.2, 1.0, 0.1) == -1.0
+    assert hybrid.new_mode_at_rest(0.5, 0.6) == (hybrid.STUCK, 0.0)
+    assert hybrid.new_mode_at_rest(0.7, 0.6) == (hybrid.SLIP, -1.0)  # driven backwards
+    assert hybrid.new_mode_at_rest(-0.7, 0.6) == (hybrid.SLIP, 1.0)

@@ -40,10 +40,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
-from unicyclist import linear, states
+from unicyclist import checks, linear, states
+from unicyclist.design.bangbang import STICTION_RATIO
+from unicyclist.design.discrete import dlqr_gain, zoh
 from unicyclist.errors import DesignError
 from unicyclist.params import MotorLimits, Parameters, friction_scale, motor_limits
 
@@ -153,7 +154,7 @@ class AutoChoices:
     pulled towards the rate gyro, s."""
     friction_gain: float = 0.05
     """Weight per sample of a new friction measurement in the kinematic estimate."""
-    stiction_prior: float = 1.5
+    stiction_prior: float = STICTION_RATIO
     """Breakaway torque assumed as this multiple of the kinematic estimate."""
     breakaway_fraction: float = 0.3
     """The breakaway torque is added only when the linear loop asks for at least this
@@ -239,8 +240,8 @@ class AutoChoices:
                 elif k == "dump_cap_fraction":
                     if not (math.isfinite(x) and 0 < x <= 1):
                         raise DesignError(f"auto design {k} = {v!r} must be in (0, 1]")
-                elif not (math.isfinite(x) and x > 0):
-                    raise DesignError(f"auto design {k} = {v!r} must be positive and finite")
+                else:
+                    checks.positive(f"auto design {k}", x, error=DesignError)
         if self.speed_range[0] >= self.speed_range[1]:
             raise DesignError(f"auto design speed_range = {self.speed_range!r} must increase")
         if self.recovery_roll[0] >= self.recovery_roll[1]:
@@ -355,25 +356,14 @@ def longitudinal_model(p: Parameters, tau_w: float) -> tuple[Matrix, Matrix]:
 
 
 def _zoh(A: Matrix, B: Matrix, T: float) -> tuple[Matrix, Matrix]:
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = scipy.linalg.expm(M * T)
-    return E[:n, :n], E[:n, n:]
+    """(Phi, Gamma): :func:`unicyclist.design.discrete.zoh`."""
+    d = zoh(A, B, T)
+    return d.Phi, d.Gamma
 
 
 def _dlqr(Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix) -> Matrix:
-    try:
-        P = scipy.linalg.solve_discrete_are(Phi, Gam, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignError(
-            f"discrete Riccati equation has no stabilising solution ({exc})"
-        ) from None
-    K = np.linalg.solve(R + Gam.T @ P @ Gam, Gam.T @ P @ Phi)
-    if not np.all(np.isfinite(K)):
-        raise DesignError("discrete LQ gain is not finite")
-    return K
+    """Discrete LQ gain: :func:`unicyclist.design.discrete.dlqr_gain`."""
+    return dlqr_gain(Phi, Gam, Q, R, what="automatic design")[0]
 
 
 def _yaw_row(p: Parameters, wheel_speed: float) -> Matrix:
@@ -440,7 +430,7 @@ def hop_momentum(
     friction : float
         Kinematic yaw friction at the contact, N m (> 0).
     stiction : float, optional
-        Breakaway friction, N m (default 1.5 x ``friction``).
+        Breakaway friction, N m (default :data:`STICTION_RATIO` x ``friction``).
 
     Returns
     -------
@@ -457,11 +447,9 @@ def hop_momentum(
     ----------
     Thesis 6.2 (yaw friction at the contact), A.14 (the turntable's reaction).
     """
-    if not (math.isfinite(friction) and friction > 0):
-        raise DesignError(f"friction = {friction!r} N m must be positive and finite")
-    fs = 1.5 * friction if stiction is None else stiction
-    if not (math.isfinite(fs) and fs >= friction):
-        raise DesignError(f"stiction = {fs!r} N m must be finite and at least the friction")
+    friction = checks.positive("friction", friction, error=DesignError, unit="N m")
+    fs = STICTION_RATIO * friction if stiction is None else stiction
+    fs = checks.at_least("stiction", fs, friction, error=DesignError, unit="N m")
     if not math.isfinite(motors.turntable_speed_max):
         return math.inf, math.inf, math.inf
     L = turntable_inertia(p) * motors.turntable_speed_max / p.n_t
@@ -670,7 +658,7 @@ def check_rideable(
     return the checks passed, one sentence each.
 
     ``friction`` is the kinematic yaw friction of the thesis robot's envelope (N m),
-    scaled to this robot by ``M g r_w`` (stiction 1.5 times it).
+    scaled to this robot by ``M g r_w`` (stiction :data:`STICTION_RATIO` times it).
     """
     notes = []
     T = choices.sample_period
@@ -692,7 +680,7 @@ def check_rideable(
         )
     notes.append(f"wheel torque {have:.3g} N m >= 1.2 x the {need:.3g} N m gravity moment "
                  f"at {math.degrees(max_lean):g} deg pitch")  # fmt: skip
-    Fs = 1.5 * friction * friction_scale(p)
+    Fs = STICTION_RATIO * friction * friction_scale(p)
     yr = _yaw_row(p, choices.speed_range[0] / p.r_w)
     contact = abs(yr[2] / yr[3]) * motors.turntable_peak  # motor torque seen at the contact
     if contact < 2.0 * Fs:

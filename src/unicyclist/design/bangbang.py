@@ -86,12 +86,14 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
+from unicyclist import checks
 from unicyclist.errors import DesignError, DesignTypeError
 from unicyclist.params import Parameters
 
 __all__ = [
     "MODES",
     "QUANTISATIONS",
+    "STICTION_RATIO",
     "BangBangSettings",
     "LimitCyclePrediction",
     "predict_limit_cycle",
@@ -104,6 +106,11 @@ Mode = Literal["thesis", "settle"]
 MODES: tuple[str, ...] = ("thesis", "settle")
 
 _TOL = 1e-9  # relative tolerance for "a whole number of samples"
+
+STICTION_RATIO = 1.5
+"""Breakaway (stiction) over kinematic yaw friction wherever no ratio is given: the
+value chapter 6 assumes (6.6). The one owner of that number outside the controllers;
+:mod:`unicyclist.sim.friction` re-exports it."""
 
 
 def yaw_inertia(p: Parameters) -> float:
@@ -183,8 +190,8 @@ class BangBangSettings:
     ``amplitude``."""
     breakaway_margin: float = 2.0
     """``"settle"`` mode: the smallest pulse amplitude, as a multiple of the estimated
-    kinematic friction (at the frame). Stiction is about 1.5 times the kinematic level
-    (6.6), so it must exceed 1.5; 2 leaves a third to accelerate with."""
+    kinematic friction (at the frame). Stiction is about :data:`STICTION_RATIO` times the
+    kinematic level (6.6), so it must exceed that; 2 leaves a third to accelerate with."""
     motor_lag: float = 0.0
     """``"settle"`` mode: time constant of the turntable motor's torque lag, s. The
     torque goes on acting after a pulse ends; the friction measurement takes off what
@@ -193,11 +200,7 @@ class BangBangSettings:
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "hold_interval", "sample_period"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise DesignError(f"bang-bang {name} = {v!r} must be a finite number")
-            if v <= 0:
-                raise DesignError(f"bang-bang {name} = {v!r} must be positive")
+            checks.positive(f"bang-bang {name}", getattr(self, name), error=DesignError)
         if isinstance(self.saturation, bool) or not isinstance(self.saturation, int | float):
             raise DesignTypeError(f"bang-bang saturation = {self.saturation!r} must be a number")
         if not self.saturation > 0:
@@ -242,11 +245,7 @@ class BangBangSettings:
         if isinstance(g, bool) or not isinstance(g, int | float) or not (0.0 < g <= 1.0):
             raise DesignError(f"bang-bang estimator_gain = {g!r} must be in (0, 1]")
         for name in ("rate_threshold", "initial_estimate"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise DesignError(f"bang-bang {name} = {v!r} must be a finite number")
-            if v < 0:
-                raise DesignError(f"bang-bang {name} = {v!r} must be zero or positive")
+            checks.nonnegative(f"bang-bang {name}", getattr(self, name), error=DesignError)
         m = self.max_estimate
         if m is not None and (
             isinstance(m, bool)

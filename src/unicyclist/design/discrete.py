@@ -55,7 +55,6 @@ noise model gives, and it is not defined for several inputs.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -65,7 +64,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from unicyclist import linear
+from unicyclist import checks, linear
 from unicyclist.design.longitudinal import lag_network
 from unicyclist.design.spec import LongitudinalSpec
 from unicyclist.errors import DesignError, DesignTypeError
@@ -104,10 +103,7 @@ def check_sample_period(T: float) -> float:
     """``T`` as a float; a clear :class:`DesignError` unless it is finite and positive."""
     if isinstance(T, bool) or not isinstance(T, int | float | np.floating):
         raise DesignTypeError(f"sample period T = {T!r} must be a number of seconds")
-    t = float(T)
-    if not math.isfinite(t) or t <= 0:
-        raise DesignError(f"sample period T = {t!r} s must be finite and positive")
-    return t
+    return checks.positive("sample period T", T, error=DesignError, unit="s")
 
 
 def _as_matrix(value: ArrayLike, name: str) -> Matrix:
@@ -144,7 +140,10 @@ def zoh(A: ArrayLike, B: ArrayLike, T: float) -> ZOH:
 
     ``Phi = expm(A T)`` and ``Gamma = int_0^T expm(A s) ds B``, both read off one
     exponential of the augmented matrix ``[[A, B], [0, 0]] T`` (Van Loan), which also
-    works when ``A`` is singular.
+    works when ``A`` is singular. The one zero-order hold of the project's matrix pairs
+    (:mod:`unicyclist.design.sampled` and :mod:`unicyclist.design.auto` use it); it
+    equals python-control's ``c2d(..., method="zoh")`` to 1e-12 (tested), which
+    :func:`discretise` uses for named systems.
     """
     t = check_sample_period(T)
     a = _as_matrix(A, "A")
@@ -342,6 +341,26 @@ def _dare(A: Matrix, B: Matrix, Q: Matrix, R: Matrix, what: str) -> Matrix:
     return np.asarray(X)
 
 
+def dlqr_gain(
+    Phi: ArrayLike, Gamma: ArrayLike, Q: ArrayLike, R: ArrayLike, *, what: str = "plant"
+) -> tuple[Matrix, Matrix]:
+    """Gain ``G`` and Riccati solution ``X`` of the discrete LQ regulator.
+
+    Minimises ``sum x' Q x + u' R u`` for ``x[k+1] = Phi x[k] + Gamma u[k]`` (the weights
+    already discrete) with ``u = -G x``, ``G = (R + Gamma' X Gamma)^-1 Gamma' X Phi``.
+    The one discrete LQR of the project: :func:`discrete_lqr` and
+    :mod:`unicyclist.design.auto` use it. It equals python-control's ``dlqr`` to 1e-12
+    (tested); this one says in one :class:`DesignError` line what failed.
+    """
+    phi, gam = np.asarray(Phi, dtype=float), np.asarray(Gamma, dtype=float)
+    q, r = np.asarray(Q, dtype=float), np.asarray(R, dtype=float)
+    X = _dare(phi, gam, q, r, what)
+    G = np.asarray(np.linalg.solve(r + gam.T @ X @ gam, gam.T @ X @ phi), dtype=float)
+    if not np.all(np.isfinite(G)):
+        raise DesignError(f"the discrete LQ gain of the {what} is not finite")
+    return G, X
+
+
 def _check_stabilising(poles: NDArray[np.complex128], what: str) -> None:
     rho = float(np.max(np.abs(poles)))
     if not rho < 1.0 - 1e-12:
@@ -363,10 +382,7 @@ def discrete_lqr(
     """
     d = zoh(A, B, T)
     w = discrete_weights(B, Q, R, d.T)
-    X = _dare(d.Phi, d.Gamma, w.Q, w.R, f"LQ regulator of the {what}")
-    G = np.asarray(
-        np.linalg.solve(w.R + d.Gamma.T @ X @ d.Gamma, d.Gamma.T @ X @ d.Phi), dtype=float
-    )
+    G, X = dlqr_gain(d.Phi, d.Gamma, w.Q, w.R, what=f"LQ regulator of the {what}")
     poles = np.linalg.eigvals(d.Phi - d.Gamma @ G).astype(complex)
     _check_stabilising(poles, f"LQ regulator of the {what}")
     return DiscreteLQR(gain=G, poles=poles, T=d.T, weights=w, cost=X)

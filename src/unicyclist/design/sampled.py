@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
+from unicyclist.design.discrete import zoh
 from unicyclist.errors import DesignError
 
 __all__ = ["SampledLoop", "sampled_closed_loop", "zoh_pair"]
@@ -43,14 +43,10 @@ Matrix = NDArray[np.float64]
 
 
 def zoh_pair(A: Matrix, B: Matrix, T: float) -> tuple[Matrix, Matrix]:
-    """Exact zero-order-hold equivalent (Phi, Gamma) of ``x' = A x + B u`` (3.12.1)."""
-    n = A.shape[0]
-    m = B.shape[1]
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = A
-    aug[:n, n:] = B
-    E = scipy.linalg.expm(aug * T)
-    return E[:n, :n], E[:n, n:]
+    """Exact zero-order-hold equivalent (Phi, Gamma) of ``x' = A x + B u`` (3.12.1):
+    :func:`unicyclist.design.discrete.zoh`."""
+    d = zoh(A, B, T)
+    return d.Phi, d.Gamma
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from numba.core.errors import NumbaExperimentalFeatureWarning
 from numpy.typing import ArrayLike, NDArray
 
 from unicyclist.errors import SimulationError
+from unicyclist.layout import Field, Layout
 from unicyclist.memory import check_history_memory
 from unicyclist.params import Parameters
 from unicyclist.seeds import check_seed, engine_seed
@@ -31,7 +32,18 @@ from unicyclist.sim import engine
 from unicyclist.sim.loop import Simulation
 from unicyclist.sim.plants import Plant, params_vector
 
-__all__ = ["BatchResult", "run_batch"]
+__all__ = ["BATCH_INPUTS", "BatchResult", "run_batch"]
+
+BATCH_INPUTS = Layout(
+    "batch_inputs",
+    [
+        Field("kinematic", unit="N m", doc="kinematic yaw friction of the run"),
+        Field("stiction", unit="N m", doc="breakaway yaw friction of the run"),
+        Field("seed", unit="-", doc="sensor-noise seed of the run (-1: none)"),
+    ],
+)
+"""What a batch keeps of each run's inputs beside its summary row
+(:data:`unicyclist.sim.engine.SUMMARY`): :attr:`BatchResult.inputs`."""
 
 
 @dataclass
@@ -83,6 +95,113 @@ def _broadcast(values: dict[str, ArrayLike | None], default_len: int) -> tuple[i
     return R, arrays
 
 
+def _count_runs(
+    sim: Simulation, R: int, runs: int, params: Sequence[Parameters] | None,
+    initial: ArrayLike | None,
+) -> tuple[int, NDArray[np.float64]]:  # fmt: skip
+    """The number of runs once parameter sets and initial states are counted, and the
+    initial-state rows."""
+    if params is not None:
+        if len(params) not in (1, R) and R != runs:
+            raise SimulationError(f"{len(params)} parameter sets for {R} runs")
+        R = len(params) if R in (1, runs) and len(params) > 1 else R
+    if initial is None:
+        return R, sim.x0[None, :]
+    X0 = np.atleast_2d(np.asarray(initial, float))
+    if X0.shape[1] != sim.plant.n:
+        raise SimulationError(
+            f"initial states have {X0.shape[1]} columns, the plant has {sim.plant.n}"
+        )
+    if X0.shape[0] not in (1, R):
+        if R in (1, runs):
+            R = X0.shape[0]
+        else:
+            raise SimulationError(f"{X0.shape[0]} initial states for {R} runs")
+    return R, X0
+
+
+def _reference_tables(refs: NDArray[np.float64], references: ArrayLike | None,
+                      R: int) -> NDArray[np.float64]:  # fmt: skip
+    """(1 or R, n_steps, n_references) reference tables."""
+    if references is None:
+        return refs[None]
+    REFS = np.ascontiguousarray(references, dtype=float)
+    if REFS.ndim != 3 or REFS.shape[1:] != refs.shape or REFS.shape[0] not in (1, R):
+        raise SimulationError(
+            f"reference tables have shape {REFS.shape}, expected ({R}, "
+            f"{refs.shape[0]}, {refs.shape[1]})"
+        )
+    return REFS
+
+
+def _seeds(sim: Simulation, raw: Any, R: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The runs' seeds as given (-1: none) and as the engine's generator takes them."""
+    if raw is None:
+        seeds = np.full(R, -1 if sim.seed is None else sim.seed, np.int64)
+        return seeds, np.full(R, engine_seed(sim.seed), np.int64)
+    given = [check_seed(s.item() if hasattr(s, "item") else s) for s in np.ravel(raw)]
+    seeds = np.broadcast_to(np.asarray(given, np.int64), (R,)).copy()
+    return seeds, np.array([engine_seed(int(s)) for s in seeds], np.int64)
+
+
+def _plant_rows(
+    sim: Simulation, params: Sequence[Parameters] | None,
+    plant_for: Callable[[Parameters], Plant] | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
+    """Parameter vectors and transition matrices per run (one row when shared)."""
+    PH0, GA0 = sim.transition_matrices()
+    if params is None:
+        return sim.plant.p[None, :], PH0[None], GA0[None]
+    plants_list: list[Plant] | None = None
+    if plant_for is not None:
+        plants_list = [plant_for(p) for p in params]
+        vecs = [pl.p for pl in plants_list]
+    elif sim.plant.kind in ("thesis", "full"):
+        vecs = [params_vector(p) for p in params]
+    else:
+        raise SimulationError("parameter batches on a linear plant need plant_for (how to build it)")
+    if plants_list is not None and sim.exact:
+        mats = [sim.transition_matrices(pl) for pl in plants_list]
+        return np.array(vecs), np.array([m[0] for m in mats]), np.array([m[1] for m in mats])
+    return np.array(vecs), PH0[None], GA0[None]
+
+
+def _in_chunks(go: Callable[[int, int], None], R: int, chunk: int, progress: bool | None) -> None:
+    """Run ``go(lo, hi)`` over all runs: the first to compile, a sample to time, then
+    chunks (with a progress bar when asked, or by default when they take over 3 s)."""
+    go(0, 1)  # compiles on first use
+    first = min(R, 257)
+    t1 = time.perf_counter()
+    if first > 1:
+        go(1, first)
+    per_run = (time.perf_counter() - t1) / max(first - 1, 1)
+    show = progress if progress is not None else per_run * (R - first) > 3.0
+    if not (show and R > first):
+        for lo in range(first, R, chunk):
+            go(lo, min(R, lo + chunk))
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("simulating"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} runs"),
+        TimeRemainingColumn(),
+    ) as bar:
+        task = bar.add_task("batch", total=R, completed=first)
+        for lo in range(first, R, chunk):
+            hi = min(R, lo + chunk)
+            go(lo, hi)
+            bar.update(task, completed=hi)
+
+
+def _rows(arr_: NDArray[Any], lo: int, hi: int) -> NDArray[Any]:
+    """Rows ``lo:hi`` of a per-run array (a shared single row repeated)."""
+    if arr_.shape[0] == 1:
+        return np.repeat(arr_, hi - lo, axis=0)
+    return np.ascontiguousarray(arr_[lo:hi])
+
+
 def run_batch(
     sim: Simulation,
     *,
@@ -110,32 +229,9 @@ def run_batch(
         {"kinematic": kinematic, "stiction": stiction, "seeds": seeds, "initial_row": None},
         runs,
     )
-    if params is not None:
-        if len(params) not in (1, R) and R != runs:
-            raise SimulationError(f"{len(params)} parameter sets for {R} runs")
-        R = len(params) if R in (1, runs) and len(params) > 1 else R
-    if initial is not None:
-        X0 = np.atleast_2d(np.asarray(initial, float))
-        if X0.shape[1] != sim.plant.n:
-            raise SimulationError(
-                f"initial states have {X0.shape[1]} columns, the plant has {sim.plant.n}"
-            )
-        if X0.shape[0] not in (1, R):
-            if R in (1, runs):
-                R = X0.shape[0]
-            else:
-                raise SimulationError(f"{X0.shape[0]} initial states for {R} runs")
-    else:
-        X0 = sim.x0[None, :]
+    R, X0_all = _count_runs(sim, R, runs, params, initial)
     plant, controller, loop, sensors, motors, _ = sim.engine_inputs()
-    REFS = loop.refs[None]
-    if references is not None:
-        REFS = np.ascontiguousarray(references, dtype=float)
-        if REFS.ndim != 3 or REFS.shape[1:] != loop.refs.shape or REFS.shape[0] not in (1, R):
-            raise SimulationError(
-                f"reference tables have shape {REFS.shape}, expected ({R}, "
-                f"{loop.refs.shape[0]}, {loop.refs.shape[1]})"
-            )
+    REFS = _reference_tables(loop.refs, references, R)
 
     def col(name: str, default: float) -> NDArray[np.float64]:
         v = arr.get(name)
@@ -145,45 +241,11 @@ def run_batch(
     FS = col("stiction", sim.friction.stiction)
     if np.any(FS < FK) or np.any(FK < 0):
         raise SimulationError("batch friction levels need 0 <= kinematic <= stiction")
-    check_history_memory(R, engine.N_SUMMARY + 3, what=f"a batch of {R} runs")
-    raw = arr.get("seeds")
-    if raw is None:
-        SEEDS = np.full(R, -1 if sim.seed is None else sim.seed, np.int64)
-        ENGINE_SEEDS = np.full(R, engine_seed(sim.seed), np.int64)
-    else:
-        given = [check_seed(s.item() if hasattr(s, "item") else s) for s in np.ravel(raw)]
-        SEEDS = np.broadcast_to(np.asarray(given, np.int64), (R,)).copy()
-        ENGINE_SEEDS = np.array([engine_seed(int(s)) for s in SEEDS], np.int64)
-    plants_list: list[Plant] | None = None
-    if params is not None:
-        if plant_for is not None:
-            plants_list = [plant_for(p) for p in params]
-            vecs = [pl.p for pl in plants_list]
-        elif sim.plant.kind in ("thesis", "full"):
-            vecs = [params_vector(p) for p in params]
-        else:
-            raise SimulationError(
-                "parameter batches on a linear plant need plant_for (how to build it)"
-            )
-        P_all = np.array(vecs)
-    else:
-        P_all = sim.plant.p[None, :]
-    PH0, GA0 = sim.transition_matrices()
-    if plants_list is not None and sim.exact:
-        mats = [sim.transition_matrices(pl) for pl in plants_list]
-        PH_all = np.array([m[0] for m in mats])
-        GA_all = np.array([m[1] for m in mats])
-    else:
-        PH_all, GA_all = PH0[None], GA0[None]
-    X0_all = X0
+    check_history_memory(R, engine.N_SUMMARY + BATCH_INPUTS.size, what=f"a batch of {R} runs")
+    SEEDS, ENGINE_SEEDS = _seeds(sim, arr.get("seeds"), R)
+    P_all, PH_all, GA_all = _plant_rows(sim, params, plant_for)
     CP_all = controller.c[None, :]
     out = np.zeros((R, engine.N_SUMMARY))
-
-    def rows(arr_: NDArray[Any], lo: int, hi: int) -> NDArray[Any]:
-        if arr_.shape[0] == 1:
-            return np.repeat(arr_, hi - lo, axis=0)
-        return np.ascontiguousarray(arr_[lo:hi])
-
     runner: Any = engine.run_batch
 
     def go(lo: int, hi: int) -> None:
@@ -191,14 +253,14 @@ def run_batch(
             # numba flags first-class functions inside prange as experimental
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
             batch_rows = engine.BatchRows(
-                P=rows(P_all, lo, hi),
-                CP=rows(CP_all, lo, hi),
-                X0=rows(X0_all, lo, hi),
+                P=_rows(P_all, lo, hi),
+                CP=_rows(CP_all, lo, hi),
+                X0=_rows(X0_all, lo, hi),
                 FK=FK[lo:hi],
                 FS=FS[lo:hi],
                 seeds=ENGINE_SEEDS[lo:hi],
-                PH=rows(PH_all, lo, hi),
-                GA=rows(GA_all, lo, hi),
+                PH=_rows(PH_all, lo, hi),
+                GA=_rows(GA_all, lo, hi),
                 refs=REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),
             )
             runner(
@@ -207,31 +269,8 @@ def run_batch(
             )  # fmt: skip
 
     t0 = time.perf_counter()
-    go(0, 1)  # compiles on first use
-    first = min(R, 257)
-    t1 = time.perf_counter()
-    if first > 1:
-        go(1, first)
-    per_run = (time.perf_counter() - t1) / max(first - 1, 1)
-    show = progress if progress is not None else per_run * (R - first) > 3.0
-    if show and R > first:
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-        with Progress(
-            TextColumn("simulating"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total} runs"),
-            TimeRemainingColumn(),
-        ) as bar:
-            task = bar.add_task("batch", total=R, completed=first)
-            for lo in range(first, R, chunk):
-                hi = min(R, lo + chunk)
-                go(lo, hi)
-                bar.update(task, completed=hi)
-    else:
-        for lo in range(first, R, chunk):
-            go(lo, min(R, lo + chunk))
-    inputs: dict[str, NDArray[Any]] = {"kinematic": FK, "stiction": FS, "seed": SEEDS}
+    _in_chunks(go, R, chunk, progress)
+    inputs: dict[str, NDArray[Any]] = dict(zip(BATCH_INPUTS.names, (FK, FS, SEEDS), strict=True))
     return BatchResult(
         summary=out,
         fields=engine.SUMMARY_FIELDS,

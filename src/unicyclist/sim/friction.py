@@ -21,9 +21,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from unicyclist import checks
+from unicyclist.design.bangbang import STICTION_RATIO
 from unicyclist.errors import SimulationError
 
-__all__ = ["YawFriction"]
+__all__ = ["STICTION_RATIO", "YawFriction"]
 
 
 @dataclass(frozen=True)
@@ -42,12 +44,10 @@ class YawFriction:
 
     def __post_init__(self) -> None:
         for name in ("kinematic", "stiction"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise SimulationError(f"friction {name} = {v!r} N m must be a finite number")
-            if v < 0:
-                raise SimulationError(f"friction {name} = {v!r} N m must be zero or positive")
-            object.__setattr__(self, name, float(v))
+            v = checks.nonnegative(
+                f"friction {name}", getattr(self, name), error=SimulationError, unit="N m"
+            )
+            object.__setattr__(self, name, v)
         if self.stiction < self.kinematic:
             raise SimulationError(
                 f"friction stiction = {self.stiction:g} N m is below the kinematic level "
@@ -56,7 +56,8 @@ class YawFriction:
 
     @classmethod
     def from_ratio(cls, kinematic: float, stiction_ratio: float) -> YawFriction:
-        """Kinematic level and the ratio stiction / kinematic (6.6 assumes about 1.5)."""
+        """Kinematic level and the ratio stiction / kinematic (6.6 assumes about
+        :data:`STICTION_RATIO`)."""
         if (
             isinstance(stiction_ratio, bool)
             or not isinstance(stiction_ratio, int | float)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from unicyclist import checks
 from unicyclist.controllers.interface import BoundController, Controller
 from unicyclist.design.discrete import zoh
 from unicyclist.errors import SimulationError, UnicyclistError
@@ -328,12 +329,7 @@ def prepare(
     """
     settings = settings or LoopSettings()
     T = settings.sample_period
-    if (
-        isinstance(duration, bool)
-        or not isinstance(duration, int | float)
-        or not (math.isfinite(duration) and duration > 0)
-    ):
-        raise SimulationError(f"duration = {duration!r} s must be a positive number")
+    checks.positive("duration", duration, error=SimulationError, unit="s")
     n_steps = max(1, round(duration / T))
     if seed is not None:
         try:

@@ -9,14 +9,13 @@ compiled controllers on the nonlinear plants run in :mod:`unicyclist.sim.loop`.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from unicyclist import states
+from unicyclist import checks, states
 from unicyclist.controllers.reference import ScheduledController
 from unicyclist.design.discrete import ZOH
 from unicyclist.design.schedule import lateral_discrete_model
@@ -100,11 +99,8 @@ def simulate_heading(
     ScheduleError
         When the schedule is asked for outside its domain.
     """
-    if isinstance(T, bool) or not isinstance(T, int | float) or not (math.isfinite(T) and T > 0):
-        raise SimulationError(f"sample period T = {T!r} s must be finite and positive")
-    t = float(T)
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise SimulationError(f"duration = {duration!r} s must be finite and positive")
+    t = checks.positive("sample period T", T, error=SimulationError, unit="s")
+    checks.positive("duration", duration, error=SimulationError, unit="s")
     steps = round(duration / t)
     Wf = wheel_speed if callable(wheel_speed) else (lambda _t, v=float(wheel_speed): v)
     Cf = heading_command if callable(heading_command) else (lambda _t, v=float(heading_command): v)

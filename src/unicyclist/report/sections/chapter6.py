@@ -12,7 +12,7 @@ import numpy as np
 
 from unicyclist.design.bangbang import BangBangSettings, yaw_inertia
 from unicyclist.report.build import ReportContext, Section
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.scenarios import bangbang as SB
 from unicyclist.sim.sensors import sensor_preset
@@ -170,7 +170,7 @@ def _fig_map(m: BS.FrictionMap) -> Any:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.suptitle("Chapter 6: where the bang-bang loop works (simulator batch runs, linear "
-                 "plant, stiction 1.5 x kinematic)", fontsize=10)  # fmt: skip
+                 f"plant, stiction {STICTION_RATIO:g} x kinematic)", fontsize=10)  # fmt: skip
     fig.tight_layout()
     return fig
 
@@ -360,7 +360,7 @@ def build(ctx: ReportContext) -> Section:
         vals = []
         for sub in (True, False):
             rr = SB.run_bang_bang(
-                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, 1.5),
+                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, STICTION_RATIO),
                 settings=s.with_(subtract_model=sub), duration=6.0, gains="fixed",
             )  # fmt: skip
             vals.append(float(np.mean(rr.estimate("friction_estimate")[rr.time >= 3.0])))

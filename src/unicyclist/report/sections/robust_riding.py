@@ -16,6 +16,7 @@ from typing import Any
 
 from unicyclist.errors import DesignError
 from unicyclist.report.build import ReportContext, Section
+from unicyclist.sim.friction import STICTION_RATIO
 
 __all__ = ["CONTROLLERS", "build", "causes_table", "envelope_campaign"]
 
@@ -122,7 +123,7 @@ def build(ctx: ReportContext) -> Section:
         ))  # fmt: skip
     intro = (
         "<p>The controllers ride the <b>full nonlinear plant</b> with stick-slip yaw "
-        "friction (stiction 1.5× the kinematic level, unknown to the controllers), the "
+        f"friction (stiction {STICTION_RATIO:g}× the kinematic level, unknown to the controllers), the "
         "chapter 2 sensor noise, the 2.2.1 motor lags and the motors' peak torques as "
         "limits; each ride steps the heading command by 0.5 rad at 2 s. A ride succeeds "
         "when it does not fall and, over its last 3 s, the mean heading error is at most "

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from unicyclist.report.build import ReportContext, Section
+from unicyclist.sim.friction import STICTION_RATIO
 
 __all__ = ["CONTROLLERS", "SPEC", "build", "campaign_spec_text"]
 
@@ -39,7 +40,7 @@ chunk = {chunk}
 [vary]
 wheel_speed = {{ uniform = [{w_lo}, {w_hi}] }}
 friction = {{ uniform = [0.0, {friction}] }}
-stiction_ratio = {{ values = [1.5] }}
+stiction_ratio = {{ values = [{stiction_ratio!r}] }}
 roll0_deg = {{ uniform = [-5.0, 5.0] }}
 pitch0_deg = {{ uniform = [-5.0, 5.0] }}
 heading_step = {{ values = [0.5] }}
@@ -66,7 +67,7 @@ def campaign_spec_text(ctx: ReportContext, controller: str, params_file: str,
     return SPEC.format(
         controller=controller, params=params_file, design=design_file, runs=runs,
         duration=8.0 if ctx.quick else 20.0, limit=MOTOR_LIMIT, chunk=12 if ctx.quick else 100,
-        w_lo=0.25 * W, w_hi=10.0 * W, friction=FRICTION_MAX,
+        w_lo=0.25 * W, w_hi=10.0 * W, friction=FRICTION_MAX, stiction_ratio=STICTION_RATIO,
     )  # fmt: skip
 
 
@@ -148,14 +149,14 @@ def build(ctx: ReportContext) -> Section:
                     "campaign."),
         ctx.savefig(_plot(summaries, "friction", "kinematic yaw friction (N m)"),
                     "robustness_friction", "Success rate per band of yaw friction",
-                    "Stiction is 1.5 x the kinematic level."),
+                    f"Stiction is {STICTION_RATIO:g} x the kinematic level."),
     ]  # fmt: skip
     W = ctx.spec.lateral.wheel_speed
     intro = (
         "<p>Each riding controller rides the <b>full nonlinear plant</b> "
         f"{spec0.runs} times for {spec0.duration:g} s, with the same draws per run: commanded "
         f"wheel speed uniform in {0.25 * W:g}–{10 * W:g} rad/s, kinematic yaw friction "
-        f"uniform in 0–{FRICTION_MAX:g} N m (stiction 1.5×), initial roll and pitch uniform "
+        f"uniform in 0–{FRICTION_MAX:g} N m (stiction {STICTION_RATIO:g}×), initial roll and pitch uniform "
         f"in ±5°, the chapter 2 sensor noise and motor lags, {MOTOR_LIMIT:g} N m motor "
         "limits and a 0.5 rad heading step at 2 s. A ride succeeds when it does not fall "
         "and, over its last 3 s, the mean heading error is at most 0.1 rad and the mean "
