@@ -203,37 +203,32 @@ def _transition(rhs, p, ct, mode, s, x, u, T, cidx, W):  # pragma: no cover - co
         for ii in range(nc):
             A[ii, jj] = (dj[cidx[ii]] - d0[cidx[ii]]) / dxj * T
     # Ph = I + A + A^2/2 + A^3/6  (A already times T)
+    _product(A, A, M, False)  # A^2
+    _product(M, A, Ph, False)  # A^3
     for i in range(nc):
         for j in range(nc):
-            acc = 0.0
-            for q in range(nc):
-                acc += A[i, q] * A[q, j]
-            M[i, j] = acc  # A^2
-    for i in range(nc):
-        for j in range(nc):
-            acc = 0.0
-            for q in range(nc):
-                acc += M[i, q] * A[q, j]
-            Ph[i, j] = A[i, j] + 0.5 * M[i, j] + acc / 6.0
+            Ph[i, j] = A[i, j] + 0.5 * M[i, j] + Ph[i, j] / 6.0
         Ph[i, i] += 1.0
+
+
+@_jit
+def _product(X, Y, out, transpose):  # pragma: no cover - compiled
+    """``out = X Y`` (``X Y'`` where ``transpose``), square matrices."""
+    n = out.shape[0]
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += X[i, q] * (Y[j, q] if transpose else Y[q, j])
+            out[i, j] = acc
 
 
 @_jit
 def _covariance(P, Ph, Qd, M, A):  # pragma: no cover - compiled
     """``P = Ph P Ph' + Qd``, symmetrised (``M``, ``A`` work arrays)."""
     nc = P.shape[0]
-    for i in range(nc):
-        for j in range(nc):
-            acc = 0.0
-            for q in range(nc):
-                acc += Ph[i, q] * P[q, j]
-            M[i, j] = acc
-    for i in range(nc):
-        for j in range(nc):
-            acc = 0.0
-            for q in range(nc):
-                acc += M[i, q] * Ph[j, q]
-            A[i, j] = acc
+    _product(Ph, P, M, False)
+    _product(M, Ph, A, True)
     for i in range(nc):
         for j in range(nc):
             P[i, j] = 0.5 * (A[i, j] + A[j, i])
