@@ -257,3 +257,27 @@ def test_control_lqr_built_compensator_runs_on_linear_full():
     assert r.completed
     assert abs(r.state("phi")[-1]) < 1e-3 and abs(r.state("theta")[-1]) < 1e-3
     assert scipy.linalg.norm(r.states[-1, :6]) < 1e-2
+
+
+def test_summary_row_is_the_declared_layout(lon):
+    """The engine's summary row is declared once (engine.SUMMARY, a unicyclist.layout
+    Layout); SUMMARY_FIELDS and N_SUMMARY are read off it, and a pitch fall writes its
+    fields where the layout says: status = the fall's event code, t_end its time, the
+    largest pitch beyond the limit, no heading state (NaN)."""
+    from unicyclist.sim import engine
+
+    assert engine.SUMMARY_FIELDS == engine.SUMMARY.names and len(engine.SUMMARY_FIELDS) == 17
+    assert engine.N_SUMMARY == engine.SUMMARY.size
+    assert engine.SUMMARY.at("status") == 0 and engine.SUMMARY.at("final_wheel_speed") == 16
+    c = ctl.zero_controller(["Gamma_w"], T)
+    settings = loop.LoopSettings(pitch_limit=math.radians(30))
+    sim = loop.prepare(plants.linear_longitudinal(P), c, 5.0, initial={"theta": 0.01},
+                       settings=settings)  # fmt: skip
+    r = loop.simulate(sim)
+    row = engine.SUMMARY.unpack([r.summary[f] for f in engine.SUMMARY_FIELDS])
+    assert row["status"] == engine.EV_PITCH
+    assert r.stop_event is not None and r.stop_event.time <= row["t_end"]
+    assert row["t_end"] == pytest.approx(r.time[-1], abs=1e-12)
+    assert row["max_abs_pitch"] > math.radians(30)
+    assert math.isnan(row["final_heading"]) and math.isnan(row["settled_heading_error"])
+    assert row["rms_command_0"] == 0.0 and row["stuck_fraction"] == 0.0

@@ -196,7 +196,9 @@ def test_kernel_stuck_torque_holds_the_yaw_rate():
     yaw rate at zero while the drift tau grows by h times its rate."""
     hybrid, plant, x, u, W = _kernel_case()
     ct = hybrid.Contact(0, 1, 0.2, 0.6, 0.0)
-    assert hybrid.required_torque(plant.rhs, plant.p, ct, x, u, W) == pytest.approx(-0.5, abs=1e-12)
+    assert hybrid.required_torque(plant.rhs, plant.p, ct, x, u, W.u, W.f0, W.f1) == pytest.approx(
+        -0.5, abs=1e-12
+    )
     xo, ao = np.empty(3), np.empty(3)
     drive = hybrid.Drive(u.copy(), np.zeros(3))
     hybrid.rk4_step(plant.rhs, plant.p, ct, hybrid.STUCK, 0.0, 0.1, x, u, drive, W, xo, ao)

@@ -28,6 +28,10 @@ reaches zero. Both events are located inside the substep (Illinois root finding 
 Runge-Kutta step length), the state is advanced exactly to the event and the remainder of
 the substep runs in the new mode: no chattering, and no step across a sticking event.
 
+The friction modes, the stuck constraint torque and the Runge-Kutta step are the hybrid
+kernel's (:mod:`unicyclist.sim.hybrid`), which the identification's predictor compiles
+too; the summary row is the declared layout :data:`SUMMARY`.
+
 Plants and controllers are passed as numba first-class functions (``cfunc`` objects with
 the signatures :data:`RHS_SIG` and :data:`CONTROLLER_SIG`), so one cached compilation of
 the loop serves every plant and every controller.
@@ -272,53 +276,25 @@ _S_HEADING_ERR = SUMMARY.at("settled_heading_error")
 _S_SPEED_ERR = SUMMARY.at("settled_speed_error")
 _S_WHEEL = SUMMARY.at("final_wheel_speed")
 
-_TALLY = Layout(
-    "tally",
-    [
-        Field("max_p", unit="rad", doc="largest abs(theta) so far"),
-        Field("max_r", unit="rad", doc="largest abs(phi) so far"),
-        Field("sum_c0", unit="N^2 m^2", doc="sum of the squared first command"),
-        Field("sum_c1", unit="N^2 m^2", doc="sum of the squared second command"),
-        Field("max_c", unit="N m", doc="largest abs(command) of the commanded inputs"),
-        Field("max_c0", unit="N m"),
-        Field("max_c1", unit="N m"),
-        Field("sum_he", unit="rad", doc="sum of the settled heading errors"),
-        Field("sum_se", unit="rad/s", doc="sum of the settled wheel-speed errors"),
-        Field("n_set", unit="-", doc="settled samples"),
-        Field("n_stuck", unit="-", doc="samples held stuck"),
-        Field("n_sat", unit="-", doc="samples with a saturated command"),
-    ],
-)
-"""Running statistics of one run, from which the summary is written."""
-_T_MAX_P = _TALLY.at("max_p")
-_T_MAX_R = _TALLY.at("max_r")
-_T_SUM_C0 = _TALLY.at("sum_c0")
-_T_SUM_C1 = _TALLY.at("sum_c1")
-_T_MAX_C = _TALLY.at("max_c")
-_T_MAX_C0 = _TALLY.at("max_c0")
-_T_MAX_C1 = _TALLY.at("max_c1")
-_T_SUM_HE = _TALLY.at("sum_he")
-_T_SUM_SE = _TALLY.at("sum_se")
-_T_N_SET = _TALLY.at("n_set")
-_T_N_STUCK = _TALLY.at("n_stuck")
-_T_N_SAT = _TALLY.at("n_sat")
-_N_TALLY = _TALLY.size
-
-
-class _Work(NamedTuple):
-    """Work arrays of one run: the hybrid kernel's and the step results."""
-
-    hw: hybrid.Work
-    xn: _F64
-    an: _F64
-    xs: _F64
-    as_: _F64
-
-
-# fast-math flags that keep NaN and infinity semantics (non-finite states are detected)
+# fast-math flags that keep NaN and infinity semantics (non-finite states are detected).
+# The sample loop is one function on purpose: split into compiled helpers that take the
+# run's structures (tried: a summary tally, one function per substep and per sample
+# period, inlined or not), it ran 2 to 4 times slower, from the reference counting of
+# the structures' arrays at every call. The hybrid kernel's small functions are inlined.
 _FAST = {"nsz", "arcp", "contract", "reassoc"}
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 _inline = nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
+
+
+@_inline
+def _event_value(rhs, p, ct, x, a, mode, s, Fs, u, f0, f1):
+    """Positive while the current friction mode holds; its zero is the mode change."""
+    if mode == SLIP:
+        return s * x[ct.yaw]
+    if mode == STUCK:
+        F = hybrid.required_torque(rhs, p, ct, x, a, u, f0, f1)
+        return Fs - abs(F)
+    return 1.0
 
 
 @_inline
@@ -360,71 +336,8 @@ def _mode_code(mode, s):
 
 
 @_inline
-def _hold(motors, p, x, ucmd, uff, cmd, a):
-    """Limit the commands ``ucmd + uff`` to the motors (``cmd``) and hold them on the
-    inputs without a lag (``a``); returns whether one was limited."""
-    limits, tau = motors.limits, motors.tau
-    speed_max, speed_gain, speed_ratio = motors.speed_max, motors.speed_gain, motors.speed_ratio
-    sat = False
-    for j in range(limits.size):
-        c = ucmd[j] + uff[j]
-        if c > limits[j]:
-            c = limits[j]
-            sat = True
-        elif c < -limits[j]:
-            c = -limits[j]
-            sat = True
-        if speed_max[j] < math.inf:
-            # torque-speed line of the motor at its shaft speed (see speed_limited)
-            w = 0.0
-            for i in range(x.size):
-                w += speed_gain[j, i] * x[i]
-            if speed_ratio[j] >= 0:
-                w *= p[speed_ratio[j]]
-            cl = speed_limited(c, limits[j], w, speed_max[j])
-            if cl != c:
-                c = cl
-                sat = True
-        cmd[j] = c
-        if tau[j] <= 0.0:
-            a[j] = c  # zero-order hold without lag
-    return sat
-
-
-@_inline
-def _log_event(out, n_ev, t, code):
-    """Event ``code`` at ``t`` as event number ``n_ev`` (kept while there is room)."""
-    if n_ev < out.ev_t.size:
-        out.ev_t[n_ev] = t
-        out.ev_code[n_ev] = code
-    return n_ev + 1
-
-
-@_inline
-def _instant_mode(rhs, p, ct, first, mode, s, x, a, hw):
-    """The friction mode at a sample instant, where the held torque changes: the start
-    mode at the first instant, else a breakaway check while stuck. Returns (mode, s,
-    whether the contact broke away)."""
-    yaw = ct.yaw
-    if first:
-        if x[yaw] == 0.0:
-            F_req = hybrid.required_torque(rhs, p, ct, x, a, hw)
-            mode, s = hybrid.new_mode_at_rest(F_req, ct.stiction)
-            return mode, s, mode == SLIP
-        return SLIP, (1.0 if x[yaw] > 0 else -1.0), False
-    if mode == STUCK:
-        F_req = hybrid.required_torque(rhs, p, ct, x, a, hw)
-        if abs(F_req) > ct.stiction:
-            mode, s = hybrid.new_mode_at_rest(F_req, ct.stiction)
-            return mode, s, True
-    return mode, s, False
-
-
-@_inline
-def _record_row(out, k, x, z, cmd, a, y, Ff, code, fidx):
-    """Write row ``k`` of the recorded history (``Ff`` the friction torque, added to the
-    applied contact torque)."""
-    X, Z, C, A, FF, MODE, Y = out.X, out.Z, out.C, out.A, out.FF, out.MODE, out.Y
+def _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, code):
+    """Write row ``k`` of the recorded history."""
     for i in range(x.size):
         X[k, i] = x[i]
     for i in range(z.size):
@@ -434,250 +347,6 @@ def _record_row(out, k, x, z, cmd, a, y, Ff, code, fidx):
         A[k, j] = a[j]
     FF[k] = Ff
     MODE[k] = code
-    if fidx >= 0:
-        A[k, fidx] = a[fidx] + Ff
-    for i in range(y.size):
-        Y[k, i] = y[i]
-
-
-@_inline
-def _track_lean(tally, x, plant, finite_only):
-    """Largest |pitch| and |roll| so far (``finite_only``: skip non-finite values)."""
-    if plant.pitch_idx >= 0 and (not finite_only or math.isfinite(x[plant.pitch_idx])):
-        tally[_T_MAX_P] = max(tally[_T_MAX_P], abs(x[plant.pitch_idx]))
-    if plant.roll_idx >= 0 and (not finite_only or math.isfinite(x[plant.roll_idx])):
-        tally[_T_MAX_R] = max(tally[_T_MAX_R], abs(x[plant.roll_idx]))
-
-
-@_inline
-def _tally_sample(tally, plant, loop, k, cmd, r, x, sat, stuck):
-    """Statistics of sample ``k``, whose commands ``cmd`` are held."""
-    m = cmd.size
-    if m > 0:
-        tally[_T_SUM_C0] += cmd[0] * cmd[0]
-    if m > 1:
-        tally[_T_SUM_C1] += cmd[1] * cmd[1]
-    for j in range(m):
-        if j != plant.fidx:
-            tally[_T_MAX_C] = max(tally[_T_MAX_C], abs(cmd[j]))
-    if m > 0:
-        tally[_T_MAX_C0] = max(tally[_T_MAX_C0], abs(cmd[0]))
-    if m > 1:
-        tally[_T_MAX_C1] = max(tally[_T_MAX_C1], abs(cmd[1]))
-    if k >= loop.settle_from:
-        tally[_T_N_SET] += 1.0
-        if loop.psi_ref >= 0 and plant.psi_idx >= 0:
-            tally[_T_SUM_HE] += abs(r[loop.psi_ref] - x[plant.psi_idx])
-        if loop.omega_ref >= 0 and plant.omega_idx >= 0:
-            tally[_T_SUM_SE] += abs(r[loop.omega_ref] - x[plant.omega_idx])
-    if sat:
-        tally[_T_N_SAT] += 1.0
-    if stuck:
-        tally[_T_N_STUCK] += 1.0
-
-
-@_inline
-def _write_summary(summary, tally, ns, status, t_end, n_trans, x, plant, loop):
-    """The :data:`SUMMARY` row from the run's tally over ``ns`` held samples."""
-    psi_idx, yaw, omega_idx = plant.psi_idx, plant.yaw, plant.omega_idx
-    n_set = tally[_T_N_SET]
-    summary[_S_STATUS] = status
-    summary[_S_T_END] = t_end
-    summary[_S_MAX_PITCH] = tally[_T_MAX_P]
-    summary[_S_MAX_ROLL] = tally[_T_MAX_R]
-    summary[_S_HEADING] = x[psi_idx] if psi_idx >= 0 else np.nan
-    summary[_S_YAW_RATE] = x[yaw] if yaw >= 0 else np.nan
-    summary[_S_RMS_0] = math.sqrt(tally[_T_SUM_C0] / ns)
-    summary[_S_RMS_1] = math.sqrt(tally[_T_SUM_C1] / ns)
-    summary[_S_MAX_C] = tally[_T_MAX_C]
-    summary[_S_EVENTS] = n_trans
-    summary[_S_STUCK] = tally[_T_N_STUCK] / ns
-    summary[_S_SAT] = tally[_T_N_SAT] / ns
-    summary[_S_MAX_C0] = tally[_T_MAX_C0]
-    summary[_S_MAX_C1] = tally[_T_MAX_C1]
-    ok_h = n_set > 0 and loop.psi_ref >= 0 and psi_idx >= 0
-    summary[_S_HEADING_ERR] = tally[_T_SUM_HE] / n_set if ok_h else np.nan
-    ok_w = n_set > 0 and loop.omega_ref >= 0 and omega_idx >= 0
-    summary[_S_SPEED_ERR] = tally[_T_SUM_SE] / n_set if ok_w else np.nan
-    summary[_S_WHEEL] = x[omega_idx] if omega_idx >= 0 else np.nan
-
-
-@_inline
-def _exact_step(plant, ct, mode, s, x, a, xn, an, ub):
-    """Exact zero-order-hold step of the linear plant in the current mode."""
-    PH, GA = plant.PH, plant.GA
-    n, m = x.size, a.size
-    ms = 1 if mode == STUCK else 0
-    for j in range(m):
-        ub[j] = a[j]
-    if mode == SLIP:
-        ub[ct.fidx] = a[ct.fidx] - ct.kinematic * s
-    for i in range(n):
-        acc = 0.0
-        for q in range(n):
-            acc += PH[ms, i, q] * x[q]
-        for q in range(m):
-            acc += GA[ms, i, q] * ub[q]
-        xn[i] = acc
-    if mode == STUCK:
-        xn[ct.yaw] = 0.0
-    for j in range(m):
-        an[j] = a[j]
-
-
-@_inline
-def _event_value(rhs, p, ct, mode, s, x, a, hw):
-    """Positive while the current friction mode holds; its zero is the mode change."""
-    if mode == SLIP:
-        return s * x[ct.yaw]
-    if mode == STUCK:
-        return ct.stiction - abs(hybrid.required_torque(rhs, p, ct, x, a, hw))
-    return 1.0
-
-
-@_inline
-def _locate(rhs, p, ct, mode, s, x, a, drive, remaining, g_end, tt, W):
-    """Step length to just past the mode change within ``remaining`` (where the event
-    value falls to ``g_end < 0``): Illinois iteration on the Runge-Kutta step length."""
-    hw, xs, as_ = W.hw, W.xs, W.as_
-    lo = 0.0
-    g_lo = _event_value(rhs, p, ct, mode, s, x, a, hw)
-    if g_lo < 0.0:
-        g_lo = 0.0
-    hi = remaining
-    g_hi = g_end
-    side = 0
-    for _it in range(100):
-        if hi - lo <= 1e-14 * (1.0 + tt):
-            break
-        den = g_lo - g_hi
-        tm = (lo * (-g_hi) + hi * g_lo) / den if den > 0.0 else 0.5 * (lo + hi)
-        if not (tm > lo and tm < hi):
-            tm = 0.5 * (lo + hi)
-        hybrid.rk4_step(rhs, p, ct, mode, s, tm, x, a, drive, hw, xs, as_)
-        gm = _event_value(rhs, p, ct, mode, s, xs, as_, hw)
-        if gm < 0.0:
-            hi = tm
-            g_hi = gm
-            if side == -1:
-                g_lo *= 0.5
-            side = -1
-        else:
-            lo = tm
-            g_lo = gm
-            if side == 1:
-                g_hi *= 0.5
-            side = 1
-        if gm == 0.0:
-            hi = tm
-            break
-    return hi
-
-
-@_inline
-def _switch(rhs, p, ct, mode, s, x, a, hw):
-    """The new mode at a located event; returns (mode, s, event code or 0)."""
-    F_req = hybrid.required_torque(rhs, p, ct, x, a, hw)
-    if mode == SLIP:
-        old_s = s
-        mode, s = hybrid.new_mode_at_rest(F_req, ct.stiction)
-        code = EV_STICK if mode == STUCK else EV_REVERSE
-        if mode == SLIP and s == old_s:
-            code = 0  # grazed zero and carried on: no change
-        return mode, s, code
-    # STUCK -> breakaway
-    return SLIP, (1.0 if F_req < 0.0 else -1.0), EV_BREAKAWAY
-
-
-@_inline
-def _substep(rhs, plant, ct, hyb, drive, h, tt, x, a, W, out):
-    """Advance ``x``, ``a`` by one substep ``h`` from time ``tt`` through any friction
-    events; ``hyb`` is (mode, s, events, transitions). Returns (hyb, time reached)."""
-    mode, s, n_ev, n_trans = hyb
-    p, friction = plant.p, ct.yaw >= 0 and ct.fidx >= 0 and ct.stiction > 0.0
-    hw, xn, an, xs, as_ = W.hw, W.xn, W.an, W.xs, W.as_
-    remaining = h
-    guard = 0
-    while remaining > 0.0:
-        if plant.exact and guard == 0:
-            _exact_step(plant, ct, mode, s, x, a, xn, an, hw.u)
-        else:
-            hybrid.rk4_step(rhs, p, ct, mode, s, remaining, x, a, drive, hw, xn, an)
-        g_end = 1.0
-        if friction and mode != FREE:
-            g_end = _event_value(rhs, p, ct, mode, s, xn, an, hw)
-        if g_end < 0.0 and guard < 16:
-            guard += 1
-            hi = _locate(rhs, p, ct, mode, s, x, a, drive, remaining, g_end, tt, W)
-            # advance to just past the event, in the old mode
-            hybrid.rk4_step(rhs, p, ct, mode, s, hi, x, a, drive, hw, xs, as_)
-            for i in range(x.size):
-                x[i] = xs[i]
-            for j in range(a.size):
-                a[j] = as_[j]
-            tt += hi
-            remaining -= hi
-            if mode == SLIP:
-                x[ct.yaw] = 0.0  # the yaw rate reached zero exactly
-            mode, s, code = _switch(rhs, p, ct, mode, s, x, a, hw)
-            if code != 0:
-                n_ev = _log_event(out, n_ev, tt, code)
-                n_trans += 1
-        else:
-            for i in range(x.size):
-                x[i] = xn[i]
-            for j in range(a.size):
-                a[j] = an[j]
-            tt += remaining
-            remaining = 0.0
-    return (mode, s, n_ev, n_trans), tt
-
-
-@_inline
-def _fall(plant, loop, x, tt, t_prev, p_prev, r_prev):
-    """A fall or a non-finite state after a substep from ``t_prev`` to ``tt``: returns
-    (event code or 0, time of the fall)."""
-    pitch_idx, roll_idx = plant.pitch_idx, plant.roll_idx
-    pitch_limit, roll_limit = loop.pitch_limit, loop.roll_limit
-    bad = 0
-    for i in range(x.size):
-        if not math.isfinite(x[i]):
-            bad = EV_NONFINITE
-    t_fall = tt
-    if bad == 0 and pitch_idx >= 0 and abs(x[pitch_idx]) > pitch_limit:
-        bad = EV_PITCH
-        # crossing time by linear interpolation within the substep (a state
-        # already beyond the limit when the substep began fell at its start)
-        t_fall = t_prev
-        if p_prev < pitch_limit:
-            t_fall += (tt - t_prev) * (pitch_limit - p_prev) / (abs(x[pitch_idx]) - p_prev)
-    if bad == 0 and roll_idx >= 0 and abs(x[roll_idx]) > roll_limit:
-        bad = EV_ROLL
-        t_fall = t_prev
-        if r_prev < roll_limit:
-            t_fall += (tt - t_prev) * (roll_limit - r_prev) / (abs(x[roll_idx]) - r_prev)
-    return bad, t_fall
-
-
-@_inline
-def _period(rhs, plant, loop, ct, hyb, drive, t, x, a, W, out):
-    """Integrate over the sample period from ``t`` (``loop.n_sub`` Runge-Kutta
-    substeps, one exact step for a linear plant), checking for falls after every
-    substep. Returns (hyb, status: 0 or the event code of a fall, time reached)."""
-    n_sub = 1 if plant.exact else loop.n_sub
-    h = loop.T / n_sub
-    tt = t
-    for _q in range(n_sub):
-        t_prev = tt
-        p_prev = abs(x[plant.pitch_idx]) if plant.pitch_idx >= 0 else 0.0
-        r_prev = abs(x[plant.roll_idx]) if plant.roll_idx >= 0 else 0.0
-        hyb, tt = _substep(rhs, plant, ct, hyb, drive, h, tt, x, a, W, out)
-        bad, t_fall = _fall(plant, loop, x, tt, t_prev, p_prev, r_prev)
-        if bad != 0:
-            mode, s, n_ev, n_trans = hyb
-            n_ev = _log_event(out, n_ev, t_fall, bad)
-            return (mode, s, n_ev, n_trans), bad, tt
-    return hyb, 0, tt
 
 
 @_jit
@@ -702,85 +371,338 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     ``Y`` receives the sensor readings the controller was given (noise and quantisation
     included; a fall's last row, which no sensor sampled, holds the true state).
     Events (friction transitions, falls) go to ``ev_t`` / ``ev_code`` up to their length;
-    ``summary`` receives the :data:`SUMMARY` row. Returns (rows, events).
+    ``summary`` receives the :data:`SUMMARY_FIELDS`. Returns (rows, events).
 
     Tracking: ``plant.omega_idx`` is the wheel-speed state, ``loop.psi_ref`` /
     ``loop.omega_ref`` the reference columns of the heading and wheel-speed commands
-    (-1: none); the settled errors are the means of |psi_c - psi| and |Omega_c - Omega|
-    over the sample instants from ``loop.settle_from`` on (NaN when the run stopped
-    before).
+    (-1: none); the settled
+    errors are the means of |psi_c - psi| and |Omega_c - Omega| over the sample instants
+    from ``loop.settle_from`` on (NaN when the run stopped before).
     """
-    p, yaw, fidx = plant.p, plant.yaw, plant.fidx
-    cp, refs, meas = controller.c, loop.refs, sensors.meas
-    ct = hybrid.Contact(yaw, fidx, friction.kinematic, friction.stiction, 0.0)
-    n, m, nz = plant.x0.size, motors.limits.size, controller.z0.size
-    W = _Work(hybrid.work(n, m), np.empty(n), np.empty(m), np.empty(n), np.empty(m))
-    x = plant.x0.copy()
+    p, x0, yaw, fidx = plant.p, plant.x0, plant.yaw, plant.fidx
+    pitch_idx, roll_idx, psi_idx = plant.pitch_idx, plant.roll_idx, plant.psi_idx
+    omega_idx = plant.omega_idx
+    exact, PH, GA = plant.exact, plant.PH, plant.GA
+    cp, z0 = controller.c, controller.z0
+    T, n_steps, n_sub = loop.T, loop.n_steps, loop.n_sub
+    pitch_limit, roll_limit, refs, uff = loop.pitch_limit, loop.roll_limit, loop.refs, loop.uff
+    psi_ref, omega_ref, settle_from = loop.psi_ref, loop.omega_ref, loop.settle_from
+    meas, noise_std, quant, seed = sensors.meas, sensors.noise_std, sensors.quant, sensors.seed
+    limits, tau = motors.limits, motors.tau
+    speed_max, speed_gain, speed_ratio = motors.speed_max, motors.speed_gain, motors.speed_ratio
+    Fk, Fs = friction.kinematic, friction.stiction
+    record, X, Z, C, A, FF, MODE = out.record, out.X, out.Z, out.C, out.A, out.FF, out.MODE
+    ev_t, ev_code, summary, Y = out.ev_t, out.ev_code, out.summary, out.Y
+    n = x0.size
+    m = limits.size
+    ny = meas.size
+    nz = z0.size
+    W = hybrid.work(n, m)
+    ct = hybrid.Contact(yaw, fidx, Fk, Fs, 0.0)
+    ub = np.zeros(m)
+    f0b = np.zeros(n)
+    f1b = np.zeros(n)
+    x = x0.copy()
     a = np.zeros(m)
-    z = controller.z0.copy()
+    z = z0.copy()
     zc = np.empty(nz)
-    y = np.empty(meas.size)
+    y = np.empty(ny)
     r = np.empty(refs.shape[1])
     ucmd = np.empty(m)
     cmd = np.zeros(m)
-    drive = hybrid.Drive(cmd, motors.tau)
-    tally = np.zeros(_N_TALLY)
-    if sensors.seed >= 0:
-        np.random.seed(sensors.seed)  # noqa: NPY002 - numba: per-thread generator, seeded per run
-    fric = yaw >= 0 and fidx >= 0 and friction.stiction > 0.0
-    hyb = (FREE, 0.0, 0, 0)  # friction mode, slip direction, events, mode changes
+    drive = hybrid.Drive(cmd, tau)
+    xn = np.empty(n)
+    an = np.empty(m)
+    xs = np.empty(n)
+    as_ = np.empty(m)
+    if seed >= 0:
+        np.random.seed(seed)  # noqa: NPY002 - numba: per-thread generator, seeded per run
+    friction = yaw >= 0 and fidx >= 0 and Fs > 0.0
+    if exact:
+        n_sub = 1
+    h = T / n_sub
+    n_ev = 0
+    n_trans = 0
+    n_stuck = 0
+    n_sat = 0
+    max_p = 0.0
+    max_r = 0.0
+    sum_c0 = 0.0
+    sum_c1 = 0.0
+    max_c = 0.0
+    max_c0 = 0.0
+    max_c1 = 0.0
+    sum_he = 0.0
+    sum_se = 0.0
+    n_set = 0
     status = 0
     t_end = 0.0
+    mode = FREE
+    s = 0.0
     rows = 0
+    for j in range(m):
+        a[j] = 0.0
     k = 0
     while True:
-        t = k * loop.T
+        t = k * T
         # ---- 1. sample the sensors
-        _sample(x, meas, sensors.noise_std, sensors.quant, y)
-        kk = min(k, loop.n_steps - 1)
+        _sample(x, meas, noise_std, quant, y)
+        kk = min(k, n_steps - 1)
         for i in range(r.size):
             r[i] = refs[kk, i]
         # ---- 2. controller (on a copy at the final instant: only the command is recorded)
         for i in range(nz):
             zc[i] = z[i]
         ctrl(t, zc, y, r, cp, ucmd)
-        sat = _hold(motors, p, x, ucmd, loop.uff[kk], cmd, a)
-        mode, s, n_ev, n_trans = hyb
-        if fric:
-            mode, s, brk = _instant_mode(rhs, p, ct, k == 0, mode, s, x, a, W.hw)
-            if brk:
-                n_ev = _log_event(out, n_ev, t, EV_BREAKAWAY)
+        sat = False
+        for j in range(m):
+            c = ucmd[j] + uff[kk, j]
+            if c > limits[j]:
+                c = limits[j]
+                sat = True
+            elif c < -limits[j]:
+                c = -limits[j]
+                sat = True
+            if speed_max[j] < math.inf:
+                # torque-speed line of the motor at its shaft speed (see speed_limited)
+                w = 0.0
+                for i in range(n):
+                    w += speed_gain[j, i] * x[i]
+                if speed_ratio[j] >= 0:
+                    w *= p[speed_ratio[j]]
+                cl = speed_limited(c, limits[j], w, speed_max[j])
+                if cl != c:
+                    c = cl
+                    sat = True
+            cmd[j] = c
+            if tau[j] <= 0.0:
+                a[j] = c  # zero-order hold without lag
+        if k == 0 and friction:
+            if x[yaw] == 0.0:
+                F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+                mode, s = hybrid.new_mode_at_rest(F_req, Fs)
+                if mode == SLIP:
+                    if n_ev < ev_t.size:
+                        ev_t[n_ev] = t
+                        ev_code[n_ev] = EV_BREAKAWAY
+                    n_ev += 1
+                    n_trans += 1
+            else:
+                mode, s = SLIP, (1.0 if x[yaw] > 0 else -1.0)
+        elif friction and mode == STUCK:
+            # the held torque changed at the sample instant: breakaway check
+            F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+            if abs(F_req) > Fs:
+                mode, s = hybrid.new_mode_at_rest(F_req, Fs)
+                if n_ev < ev_t.size:
+                    ev_t[n_ev] = t
+                    ev_code[n_ev] = EV_BREAKAWAY
+                n_ev += 1
                 n_trans += 1
-        hyb = (mode, s, n_ev, n_trans)
         # ---- record this instant
-        if out.record:
-            Ff = hybrid.friction_torque(rhs, p, ct, mode, s, x, a, W.hw) if fric else 0.0
-            _record_row(out, k, x, z, cmd, a, y, Ff, _mode_code(mode, s), fidx)
+        Ff = 0.0
+        if record and friction:
+            Ff = hybrid.friction_torque(rhs, p, ct, mode, s, x, a, ub, f0b, f1b)
+        if record:
+            _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, _mode_code(mode, s))
+            if fidx >= 0:
+                A[k, fidx] = a[fidx] + Ff
+            for i in range(ny):
+                Y[k, i] = y[i]
         rows = k + 1
-        _track_lean(tally, x, plant, False)
-        if k == loop.n_steps:
+        if pitch_idx >= 0:
+            max_p = max(max_p, abs(x[pitch_idx]))
+        if roll_idx >= 0:
+            max_r = max(max_r, abs(x[roll_idx]))
+        if k == n_steps:
             t_end = t
             break
-        _tally_sample(tally, plant, loop, k, cmd, r, x, sat, mode == STUCK)
+        # statistics over the held commands
+        if m > 0:
+            sum_c0 += cmd[0] * cmd[0]
+        if m > 1:
+            sum_c1 += cmd[1] * cmd[1]
+        for j in range(m):
+            if j != fidx:
+                max_c = max(max_c, abs(cmd[j]))
+        if m > 0:
+            max_c0 = max(max_c0, abs(cmd[0]))
+        if m > 1:
+            max_c1 = max(max_c1, abs(cmd[1]))
+        if k >= settle_from:
+            n_set += 1
+            if psi_ref >= 0 and psi_idx >= 0:
+                sum_he += abs(r[psi_ref] - x[psi_idx])
+            if omega_ref >= 0 and omega_idx >= 0:
+                sum_se += abs(r[omega_ref] - x[omega_idx])
+        if sat:
+            n_sat += 1
+        if mode == STUCK:
+            n_stuck += 1
         for i in range(nz):
             z[i] = zc[i]
         # ---- 3./4. integrate over the sample period
-        hyb, status, tt = _period(rhs, plant, loop, ct, hyb, drive, t, x, a, W, out)
-        if status != 0:
-            t_end = tt
-            if out.record:
+        tt = t
+        stop = False
+        for _q in range(n_sub):
+            remaining = h
+            guard = 0
+            t_prev = tt
+            p_prev = abs(x[pitch_idx]) if pitch_idx >= 0 else 0.0
+            r_prev = abs(x[roll_idx]) if roll_idx >= 0 else 0.0
+            while remaining > 0.0:
+                if exact and guard == 0:
+                    # exact zero-order-hold step of the linear plant in the current mode
+                    ms = 1 if mode == STUCK else 0
+                    for j in range(m):
+                        ub[j] = a[j]
+                    if mode == SLIP:
+                        ub[fidx] = a[fidx] - Fk * s
+                    for i in range(n):
+                        acc = 0.0
+                        for q in range(n):
+                            acc += PH[ms, i, q] * x[q]
+                        for q in range(m):
+                            acc += GA[ms, i, q] * ub[q]
+                        xn[i] = acc
+                    if mode == STUCK:
+                        xn[yaw] = 0.0
+                    for j in range(m):
+                        an[j] = a[j]
+                else:
+                    hybrid.rk4_step(rhs, p, ct, mode, s, remaining, x, a, drive, W, xn, an)
+                g_end = 1.0
+                if friction and mode != FREE:
+                    g_end = _event_value(rhs, p, ct, xn, an, mode, s, Fs, ub, f0b, f1b)
+                if g_end < 0.0 and guard < 16:
+                    guard += 1
+                    # locate the event: Illinois iteration on the step length
+                    lo = 0.0
+                    g_lo = _event_value(rhs, p, ct, x, a, mode, s, Fs, ub, f0b, f1b)
+                    if g_lo < 0.0:
+                        g_lo = 0.0
+                    hi = remaining
+                    g_hi = g_end
+                    side = 0
+                    for _it in range(100):
+                        if hi - lo <= 1e-14 * (1.0 + tt):
+                            break
+                        den = g_lo - g_hi
+                        tm = (lo * (-g_hi) + hi * g_lo) / den if den > 0.0 else 0.5 * (lo + hi)
+                        if not (tm > lo and tm < hi):
+                            tm = 0.5 * (lo + hi)
+                        hybrid.rk4_step(rhs, p, ct, mode, s, tm, x, a, drive, W, xs, as_)
+                        gm = _event_value(rhs, p, ct, xs, as_, mode, s, Fs, ub, f0b, f1b)
+                        if gm < 0.0:
+                            hi = tm
+                            g_hi = gm
+                            if side == -1:
+                                g_lo *= 0.5
+                            side = -1
+                        else:
+                            lo = tm
+                            g_lo = gm
+                            if side == 1:
+                                g_hi *= 0.5
+                            side = 1
+                        if gm == 0.0:
+                            hi = tm
+                            break
+                    # advance to just past the event, in the old mode
+                    hybrid.rk4_step(rhs, p, ct, mode, s, hi, x, a, drive, W, xs, as_)
+                    for i in range(n):
+                        x[i] = xs[i]
+                    for j in range(m):
+                        a[j] = as_[j]
+                    tt += hi
+                    remaining -= hi
+                    code = 0
+                    if mode == SLIP:
+                        x[yaw] = 0.0  # the yaw rate reached zero exactly
+                        F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+                        old_s = s
+                        mode, s = hybrid.new_mode_at_rest(F_req, Fs)
+                        code = EV_STICK if mode == STUCK else EV_REVERSE
+                        if mode == SLIP and s == old_s:
+                            code = 0  # grazed zero and carried on: no change
+                    else:  # STUCK -> breakaway
+                        F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+                        mode, s = SLIP, (1.0 if F_req < 0.0 else -1.0)
+                        code = EV_BREAKAWAY
+                    if code != 0:
+                        if n_ev < ev_t.size:
+                            ev_t[n_ev] = tt
+                            ev_code[n_ev] = code
+                        n_ev += 1
+                        n_trans += 1
+                else:
+                    for i in range(n):
+                        x[i] = xn[i]
+                    for j in range(m):
+                        a[j] = an[j]
+                    tt += remaining
+                    remaining = 0.0
+            # ---- falls and non-finite values, checked after every substep
+            bad = 0
+            for i in range(n):
+                if not math.isfinite(x[i]):
+                    bad = EV_NONFINITE
+            t_fall = tt
+            if bad == 0 and pitch_idx >= 0 and abs(x[pitch_idx]) > pitch_limit:
+                bad = EV_PITCH
+                # crossing time by linear interpolation within the substep (a state
+                # already beyond the limit when the substep began fell at its start)
+                t_fall = t_prev
+                if p_prev < pitch_limit:
+                    t_fall += (tt - t_prev) * (pitch_limit - p_prev) / (abs(x[pitch_idx]) - p_prev)
+            if bad == 0 and roll_idx >= 0 and abs(x[roll_idx]) > roll_limit:
+                bad = EV_ROLL
+                t_fall = t_prev
+                if r_prev < roll_limit:
+                    t_fall += (tt - t_prev) * (roll_limit - r_prev) / (abs(x[roll_idx]) - r_prev)
+            if bad != 0:
+                status = bad
+                t_end = tt
+                if n_ev < ev_t.size:
+                    ev_t[n_ev] = t_fall
+                    ev_code[n_ev] = bad
+                n_ev += 1
+                stop = True
+                break
+        if stop:
+            if record:
                 # the state at the fall, as the last row
-                for i in range(meas.size):
-                    y[i] = x[meas[i]]
-                _record_row(out, k + 1, x, z, cmd, a, y, 0.0, _mode_code(hyb[0], hyb[1]), fidx)
+                _record_row(X, Z, C, A, FF, MODE, k + 1, x, z, cmd, a, 0.0, _mode_code(mode, s))
+                for i in range(ny):
+                    Y[k + 1, i] = x[meas[i]]
             rows = k + 2
-            _track_lean(tally, x, plant, True)
+            if pitch_idx >= 0 and math.isfinite(x[pitch_idx]):
+                max_p = max(max_p, abs(x[pitch_idx]))
+            if roll_idx >= 0 and math.isfinite(x[roll_idx]):
+                max_r = max(max_r, abs(x[roll_idx]))
             break
         k += 1
     # samples whose commands were held: k of a complete run, k + 1 when sample k fell
     ns = max(k + 1 if status != 0 else k, 1)
-    _write_summary(out.summary, tally, ns, status, t_end, hyb[3], x, plant, loop)
-    return rows, hyb[2]
+    summary[_S_STATUS] = status
+    summary[_S_T_END] = t_end
+    summary[_S_MAX_PITCH] = max_p
+    summary[_S_MAX_ROLL] = max_r
+    summary[_S_HEADING] = x[psi_idx] if psi_idx >= 0 else np.nan
+    summary[_S_YAW_RATE] = x[yaw] if yaw >= 0 else np.nan
+    summary[_S_RMS_0] = math.sqrt(sum_c0 / ns)
+    summary[_S_RMS_1] = math.sqrt(sum_c1 / ns)
+    summary[_S_MAX_C] = max_c
+    summary[_S_EVENTS] = n_trans
+    summary[_S_STUCK] = n_stuck / ns
+    summary[_S_SAT] = n_sat / ns
+    summary[_S_MAX_C0] = max_c0
+    summary[_S_MAX_C1] = max_c1
+    summary[_S_HEADING_ERR] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    ok_w = n_set > 0 and omega_ref >= 0 and omega_idx >= 0
+    summary[_S_SPEED_ERR] = sum_se / n_set if ok_w else np.nan
+    summary[_S_WHEEL] = x[omega_idx] if omega_idx >= 0 else np.nan
+    return rows, n_ev
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
@@ -790,7 +712,7 @@ def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
     levels, seed, transition matrices, reference table) defines run ``i``; ``plant``
     gives the indices (its own arrays are not used), ``loop`` the timing and limits (its
     ``refs`` are replaced by the run's table), ``summaries[i]`` receives run ``i``'s
-    :data:`SUMMARY` row."""
+    summary."""
     R = rows.X0.shape[0]
     n = rows.X0.shape[1]
     m = motors.limits.size

@@ -113,12 +113,12 @@ def work(n, m):  # pragma: no cover - compiled
 
 
 @_inline
-def required_torque(rhs, p, ct, x, u, W):  # pragma: no cover - compiled
+def required_torque(rhs, p, ct, x, u, ub, f0, f1):  # pragma: no cover - compiled
     """Contact torque that would hold the yaw rate's derivative at zero.
 
-    Leaves ``W.f0 = f(x, u)`` and ``W.f1 = f(x, u + e_F)`` (so ``W.f1 - W.f0`` is the
-    state derivative per unit contact torque) and ``W.u = u``."""
-    ub, f0, f1 = W.u, W.f0, W.f1
+    Leaves ``f0 = f(x, u)`` and ``f1 = f(x, u + e_F)`` (so ``f1 - f0`` is the state
+    derivative per unit contact torque) and ``ub = u`` (work arrays, e.g. a
+    :class:`Work`'s ``u``, ``f0``, ``f1``)."""
     for j in range(u.size):
         ub[j] = u[j]
     rhs(x, ub, p, f0)
@@ -143,17 +143,15 @@ def slip_direction(w, s, ramp):  # pragma: no cover - compiled
 
 
 @_inline
-def derivative(rhs, p, ct, mode, s, x, u, W, dx):  # pragma: no cover - compiled
-    """``dx = x'`` in friction mode ``mode`` (slip direction ``s``); uses ``W``'s
-    ``u``, ``f0``, ``f1`` (``dx`` must be none of them)."""
+def derivative(rhs, p, ct, mode, s, x, u, ub, f0, f1, dx):  # pragma: no cover - compiled
+    """``dx = x'`` in friction mode ``mode`` (slip direction ``s``); ``ub``, ``f0``,
+    ``f1`` are work arrays (``dx`` must be none of them)."""
     if mode == STUCK:
-        Ff = required_torque(rhs, p, ct, x, u, W)
-        f0, f1 = W.f0, W.f1
+        Ff = required_torque(rhs, p, ct, x, u, ub, f0, f1)
         for i in range(x.size):
             dx[i] = f0[i] + Ff * (f1[i] - f0[i])
         dx[ct.yaw] = 0.0
         return
-    ub = W.u
     for j in range(u.size):
         ub[j] = u[j]
     if mode == SLIP:
@@ -163,11 +161,11 @@ def derivative(rhs, p, ct, mode, s, x, u, W, dx):  # pragma: no cover - compiled
 
 
 @_inline
-def friction_torque(rhs, p, ct, mode, s, x, u, W):  # pragma: no cover - compiled
+def friction_torque(rhs, p, ct, mode, s, x, u, ub, f0, f1):  # pragma: no cover - compiled
     """The Coulomb torque acting at the contact in mode ``mode`` (0 when free): the
     constraint torque while stuck, else the kinematic level against the motion."""
     if mode == STUCK:
-        return required_torque(rhs, p, ct, x, u, W)
+        return required_torque(rhs, p, ct, x, u, ub, f0, f1)
     if mode == SLIP:
         return -ct.kinematic * slip_direction(x[ct.yaw], s, ct.ramp)
     return 0.0
@@ -190,7 +188,7 @@ def rk4_step(rhs, p, ct, mode, s, h, x, a, drive, W, xo, ao):  # pragma: no cove
     ``x`` is the state and ``a`` the inputs at the start (lagged towards
     ``drive.cmd`` with ``drive.tau``); the results go to ``xo`` and ``ao`` (neither may
     be ``x`` or ``a``). While stuck the yaw rate ends at exactly zero."""
-    K, KA, xt, at, dx = W.K, W.KA, W.xt, W.at, W.dx
+    K, KA, xt, at, ub, f0, f1, dx = W
     cmd, tau = drive.cmd, drive.tau
     n = x.size
     m = a.size
@@ -206,7 +204,7 @@ def rk4_step(rhs, p, ct, mode, s, h, x, a, drive, W, xo, ao):  # pragma: no cove
                 xt[i] = x[i] + c * K[st - 1, i]
             for j in range(m):
                 at[j] = a[j] + c * KA[st - 1, j]
-        derivative(rhs, p, ct, mode, s, xt, at, W, dx)
+        derivative(rhs, p, ct, mode, s, xt, at, ub, f0, f1, dx)
         for i in range(n):
             K[st, i] = dx[i]
         for j in range(m):

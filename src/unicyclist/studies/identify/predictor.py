@@ -143,8 +143,9 @@ def _work(n, m, nc):  # pragma: no cover - compiled
 @_jit
 def required_torque(rhs, p, x, u, yaw, fidx):  # pragma: no cover - compiled
     """Contact torque that holds the yaw rate's derivative at zero (the stuck mode's)."""
-    W = hybrid.work(x.size, u.size)
-    return hybrid.required_torque(rhs, p, hybrid.Contact(yaw, fidx, 0.0, 0.0, 0.0), x, u, W)
+    n = x.size
+    ct = hybrid.Contact(yaw, fidx, 0.0, 0.0, 0.0)
+    return hybrid.required_torque(rhs, p, ct, x, u, np.empty(u.size), np.empty(n), np.empty(n))
 
 
 @_jit
@@ -164,7 +165,7 @@ def substeps(rhs, p, ct, mode, x, u, T, n_sub, rate, W):  # pragma: no cover - c
         return n_sub
     if abs(x[yaw]) > veps + 2.0 * T * abs(rate):
         return n_sub
-    hybrid.required_torque(rhs, p, ct, x, u, W)
+    hybrid.required_torque(rhs, p, ct, x, u, W.u, W.f0, W.f1)
     lam = Fk * abs(W.f1[yaw] - W.f0[yaw]) / veps
     m = math.ceil(lam * T / RAMP_STEP)
     if m > MAX_SUBSTEPS:
@@ -192,14 +193,15 @@ def _transition(rhs, p, ct, mode, s, x, u, T, cidx, W):  # pragma: no cover - co
     d0, dj, xt, A, M, Ph = W.d0, W.dj, W.xt, W.A, W.M, W.Ph
     n = x.size
     nc = cidx.size
-    hybrid.derivative(rhs, p, ct, mode, s, x, u, W.hw, d0)
+    hw = W.hw
+    hybrid.derivative(rhs, p, ct, mode, s, x, u, hw.u, hw.f0, hw.f1, d0)
     for jj in range(nc):
         j = cidx[jj]
         dxj = 1e-6 * (1.0 + abs(x[j]))
         for i in range(n):
             xt[i] = x[i]
         xt[j] += dxj
-        hybrid.derivative(rhs, p, ct, mode, s, xt, u, W.hw, dj)
+        hybrid.derivative(rhs, p, ct, mode, s, xt, u, hw.u, hw.f0, hw.f1, dj)
         for ii in range(nc):
             A[ii, jj] = (dj[cidx[ii]] - d0[cidx[ii]]) / dxj * T
     # Ph = I + A + A^2/2 + A^3/6  (A already times T)
@@ -360,6 +362,7 @@ def ahead(rhs, p, Xf, log, T, n_sub, ct, horizon, stride, start, P):  # pragma: 
     ny = hidx.size
     yaw = ct.yaw
     W = _work(n, U.shape[1], 0)
+    hw = W.hw
     x = np.empty(n)
     acc = 0.0
     cnt = 0
@@ -376,7 +379,7 @@ def ahead(rhs, p, Xf, log, T, n_sub, ct, horizon, stride, start, P):  # pragma: 
             s = sgn[kk]
             if md == STUCK and yaw >= 0:
                 x[yaw] = 0.0
-            hybrid.derivative(rhs, p, ct, md, s, x, u, W.hw, W.d0)
+            hybrid.derivative(rhs, p, ct, md, s, x, u, hw.u, hw.f0, hw.f1, W.d0)
             _period(rhs, p, ct, md, s, T, n_sub, W.d0[yaw], x, u, W)
         ke = j + horizon
         if mode[ke] == STUCK and yaw >= 0:
