@@ -100,6 +100,8 @@ class Work(NamedTuple):
     f0: _F64
     f1: _F64
     dx: _F64
+    """A derivative's result (free for the caller: :func:`rk4_step` writes its stages
+    into ``K``)."""
 
 
 _inline = nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -188,7 +190,7 @@ def rk4_step(rhs, p, ct, mode, s, h, x, a, drive, W, xo, ao):  # pragma: no cove
     ``x`` is the state and ``a`` the inputs at the start (lagged towards
     ``drive.cmd`` with ``drive.tau``); the results go to ``xo`` and ``ao`` (neither may
     be ``x`` or ``a``). While stuck the yaw rate ends at exactly zero."""
-    K, KA, xt, at, ub, f0, f1, dx = W
+    K, KA, xt, at, ub, f0, f1, _ = W
     cmd, tau = drive.cmd, drive.tau
     n = x.size
     m = a.size
@@ -204,9 +206,7 @@ def rk4_step(rhs, p, ct, mode, s, h, x, a, drive, W, xo, ao):  # pragma: no cove
                 xt[i] = x[i] + c * K[st - 1, i]
             for j in range(m):
                 at[j] = a[j] + c * KA[st - 1, j]
-        derivative(rhs, p, ct, mode, s, xt, at, ub, f0, f1, dx)
-        for i in range(n):
-            K[st, i] = dx[i]
+        derivative(rhs, p, ct, mode, s, xt, at, ub, f0, f1, K[st])
         for j in range(m):
             KA[st, j] = (cmd[j] - at[j]) / tau[j] if tau[j] > 0.0 else 0.0  # motor lag
     c6 = h / 6.0
