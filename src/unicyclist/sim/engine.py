@@ -28,6 +28,10 @@ reaches zero. Both events are located inside the substep (Illinois root finding 
 Runge-Kutta step length), the state is advanced exactly to the event and the remainder of
 the substep runs in the new mode: no chattering, and no step across a sticking event.
 
+The friction modes, the stuck constraint torque and the Runge-Kutta step are the hybrid
+kernel's (:mod:`unicyclist.sim.hybrid`), which the identification's predictor compiles
+too; the summary row is the declared layout :data:`SUMMARY`.
+
 Plants and controllers are passed as numba first-class functions (``cfunc`` objects with
 the signatures :data:`RHS_SIG` and :data:`CONTROLLER_SIG`), so one cached compilation of
 the loop serves every plant and every controller.
@@ -44,12 +48,16 @@ from numba import types
 from numpy.typing import NDArray
 
 from unicyclist.controllers.interface import CONTROLLER_SIG
+from unicyclist.layout import Field, Layout
+from unicyclist.sim import hybrid
 
 __all__ = [
     "CONTROLLER_SIG",
     "EVENT_NAMES",
     "MODE_NAMES",
+    "N_SUMMARY",
     "RHS_SIG",
+    "SUMMARY",
     "SUMMARY_FIELDS",
     "BatchRows",
     "ControllerData",
@@ -199,11 +207,11 @@ RHS_SIG = types.void(_V, _V, _V, _V)
 """Plant right-hand side ``rhs(x, u, p, xdot)``: writes ``xdot`` for state ``x``, input
 ``u`` (the plant's inputs, e.g. Gamma_w, Gamma_t, F) and parameter vector ``p``."""
 
-# friction modes
-FREE = 0
-STUCK = 1
-SLIP = 2
-MODE_NAMES = {FREE: "free", STUCK: "stuck", SLIP: "slipping"}
+# friction modes (the hybrid kernel's)
+FREE = hybrid.FREE
+STUCK = hybrid.STUCK
+SLIP = hybrid.SLIP
+MODE_NAMES = hybrid.MODE_NAMES
 
 # event codes (ints in the compiled loop, names in results)
 EV_STICK = 1
@@ -221,122 +229,72 @@ EVENT_NAMES = {
     EV_NONFINITE: "non_finite",
 }
 
-SUMMARY_FIELDS: tuple[str, ...] = (
-    "status",  # 0: ran to the end; otherwise the code of the event that stopped it
-    "t_end",  # time reached, s
-    "max_abs_pitch",  # rad
-    "max_abs_roll",  # rad
-    "final_heading",  # rad (NaN without a heading state)
-    "final_yaw_rate",  # rad/s (NaN without a yaw-rate state)
-    "rms_command_0",  # N m, first plant input
-    "rms_command_1",  # N m, second plant input
-    "max_abs_command",  # N m, over all commanded inputs
-    "stick_slip_events",  # number of friction mode changes
-    "stuck_fraction",  # fraction of samples spent stuck
-    "saturated_fraction",  # fraction of samples with a command at its limit
-    "max_abs_command_0",  # N m, largest |command| of the first plant input
-    "max_abs_command_1",  # N m, largest |command| of the second plant input
-    "settled_heading_error",  # rad, mean |psi_c - psi| from the settling sample on (NaN: none)
-    "settled_speed_error",  # rad/s, mean |Omega_c - Omega| from the settling sample on
-    "final_wheel_speed",  # rad/s, Omega at the end (NaN without a wheel-speed state)
-)
-N_SUMMARY = len(SUMMARY_FIELDS)
+SUMMARY = Layout(
+    "summary",
+    [
+        Field("status", unit="-", doc="0: ran to the end; else the code of the event that stopped it"),
+        Field("t_end", unit="s", doc="time reached"),
+        Field("max_abs_pitch", unit="rad", doc="largest abs(theta)"),
+        Field("max_abs_roll", unit="rad", doc="largest abs(phi)"),
+        Field("final_heading", unit="rad", doc="psi at the end (NaN without a heading state)"),
+        Field("final_yaw_rate", unit="rad/s", doc="psi_dot at the end (NaN without one)"),
+        Field("rms_command_0", unit="N m", doc="RMS command of the first plant input"),
+        Field("rms_command_1", unit="N m", doc="RMS command of the second plant input"),
+        Field("max_abs_command", unit="N m", doc="largest abs(command) over the commanded inputs"),
+        Field("stick_slip_events", unit="-", doc="number of friction mode changes"),
+        Field("stuck_fraction", unit="-", doc="share of the samples spent stuck"),
+        Field("saturated_fraction", unit="-", doc="share of the samples with a command at its limit"),
+        Field("max_abs_command_0", unit="N m", doc="largest abs(command) of the first plant input"),
+        Field("max_abs_command_1", unit="N m", doc="largest abs(command) of the second plant input"),
+        Field("settled_heading_error", unit="rad",
+              doc="mean abs(psi_c - psi) from the settling sample on (NaN: none)"),
+        Field("settled_speed_error", unit="rad/s",
+              doc="mean abs(Omega_c - Omega) from the settling sample on (NaN: none)"),
+        Field("final_wheel_speed", unit="rad/s", doc="Omega at the end (NaN without one)"),
+    ],
+)  # fmt: skip
+"""The summary row of one run (:func:`run_one` writes it; :mod:`unicyclist.sim.batch`
+keeps one per run)."""
+SUMMARY_FIELDS: tuple[str, ...] = SUMMARY.names
+N_SUMMARY = SUMMARY.size
 
-# fast-math flags that keep NaN and infinity semantics (non-finite states are detected)
+_S_STATUS = SUMMARY.at("status")
+_S_T_END = SUMMARY.at("t_end")
+_S_MAX_PITCH = SUMMARY.at("max_abs_pitch")
+_S_MAX_ROLL = SUMMARY.at("max_abs_roll")
+_S_HEADING = SUMMARY.at("final_heading")
+_S_YAW_RATE = SUMMARY.at("final_yaw_rate")
+_S_RMS_0 = SUMMARY.at("rms_command_0")
+_S_RMS_1 = SUMMARY.at("rms_command_1")
+_S_MAX_C = SUMMARY.at("max_abs_command")
+_S_EVENTS = SUMMARY.at("stick_slip_events")
+_S_STUCK = SUMMARY.at("stuck_fraction")
+_S_SAT = SUMMARY.at("saturated_fraction")
+_S_MAX_C0 = SUMMARY.at("max_abs_command_0")
+_S_MAX_C1 = SUMMARY.at("max_abs_command_1")
+_S_HEADING_ERR = SUMMARY.at("settled_heading_error")
+_S_SPEED_ERR = SUMMARY.at("settled_speed_error")
+_S_WHEEL = SUMMARY.at("final_wheel_speed")
+
+# fast-math flags that keep NaN and infinity semantics (non-finite states are detected).
+# The sample loop is one function on purpose: split into compiled helpers that take the
+# run's structures (tried: a summary tally, one function per substep and per sample
+# period, inlined or not), it ran 2 to 4 times slower, from the reference counting of
+# the structures' arrays at every call. The hybrid kernel's small functions are inlined.
 _FAST = {"nsz", "arcp", "contract", "reassoc"}
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 _inline = nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
 
 
 @_inline
-def _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1):
-    """Friction torque that would keep the yaw rate's derivative at zero."""
-    for j in range(a.size):
-        u[j] = a[j]
-    rhs(x, u, p, f0)
-    u[fidx] = a[fidx] + 1.0
-    rhs(x, u, p, f1)
-    u[fidx] = a[fidx]
-    return -f0[yaw] / (f1[yaw] - f0[yaw])
-
-
-@_inline
-def _friction_torque(rhs, p, x, a, mode, s, yaw, fidx, Fk, u, f0, f1):
-    """The yaw friction torque acting at the contact of a plant with friction, whose mode
-    is then stuck or slipping: the constraint torque while stuck, else kinematic friction
-    against the motion."""
-    if mode == STUCK:
-        return _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1)
-    return -Fk * s  # 6.2: kinematic friction opposes the motion
-
-
-@_inline
-def _rk4(rhs, p, x, a, h, cmd, tau, mode, s, yaw, fidx, Fk, W, xo, ao):
-    """One classical Runge-Kutta step of length ``h`` in a fixed friction mode.
-
-    ``W`` holds the work arrays: stage slopes ``K`` (4 x n), ``KA`` (4 x m), and 1-D
-    buffers ``xt``, ``at``, ``u``, ``f0``, ``f1``."""
-    K, KA, xt, at, u, f0, f1 = W
-    n = x.size
-    m = a.size
-    for st in range(4):
-        if st == 0:
-            for i in range(n):
-                xt[i] = x[i]
-            for j in range(m):
-                at[j] = a[j]
-        else:
-            c = 0.5 * h if st < 3 else h
-            for i in range(n):
-                xt[i] = x[i] + c * K[st - 1, i]
-            for j in range(m):
-                at[j] = a[j] + c * KA[st - 1, j]
-        for j in range(m):
-            u[j] = at[j]
-        if mode == STUCK:
-            # constraint torque keeping psi_ddot = 0 (f is affine in F)
-            rhs(xt, u, p, f0)
-            u[fidx] = at[fidx] + 1.0
-            rhs(xt, u, p, f1)
-            Ff = -f0[yaw] / (f1[yaw] - f0[yaw])
-            for i in range(n):
-                K[st, i] = f0[i] + Ff * (f1[i] - f0[i])
-            K[st, yaw] = 0.0
-        else:
-            if mode == SLIP:
-                u[fidx] = at[fidx] - Fk * s  # 6.2: kinematic friction opposes the motion
-            rhs(xt, u, p, f0)
-            for i in range(n):
-                K[st, i] = f0[i]
-        for j in range(m):
-            KA[st, j] = (cmd[j] - at[j]) / tau[j] if tau[j] > 0.0 else 0.0  # motor lag
-    c6 = h / 6.0
-    for i in range(n):
-        xo[i] = x[i] + c6 * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
-    for j in range(m):
-        ao[j] = a[j] + c6 * (KA[0, j] + 2.0 * KA[1, j] + 2.0 * KA[2, j] + KA[3, j])
-    if mode == STUCK:
-        xo[yaw] = 0.0
-
-
-@_inline
-def _event_value(rhs, p, x, a, mode, s, yaw, fidx, Fs, u, f0, f1):
+def _event_value(rhs, p, ct, x, a, mode, s, Fs, u, f0, f1):
     """Positive while the current friction mode holds; its zero is the mode change."""
     if mode == SLIP:
-        return s * x[yaw]
+        return s * x[ct.yaw]
     if mode == STUCK:
-        F = _required_torque(rhs, p, x, a, yaw, fidx, u, f0, f1)
+        F = hybrid.required_torque(rhs, p, ct, x, a, u, f0, f1)
         return Fs - abs(F)
     return 1.0
-
-
-@_inline
-def _new_mode_at_rest(F_req, Fs):
-    """Mode and slip direction of a body at rest whose constraint torque would be F_req."""
-    if abs(F_req) <= Fs:
-        return STUCK, 0.0
-    # slips towards the driving torque, which is -F_req
-    return SLIP, (1.0 if F_req < 0.0 else -1.0)
 
 
 @_inline
@@ -439,8 +397,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     m = limits.size
     ny = meas.size
     nz = z0.size
-    W = (np.zeros((4, n)), np.zeros((4, m)), np.zeros(n), np.zeros(m), np.zeros(m),
-         np.zeros(n), np.zeros(n))  # fmt: skip
+    W = hybrid.work(n, m)
+    ct = hybrid.Contact(yaw, fidx, Fk, Fs, 0.0)
     ub = np.zeros(m)
     f0b = np.zeros(n)
     f1b = np.zeros(n)
@@ -452,6 +410,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     r = np.empty(refs.shape[1])
     ucmd = np.empty(m)
     cmd = np.zeros(m)
+    drive = hybrid.Drive(cmd, tau)
     xn = np.empty(n)
     an = np.empty(m)
     xs = np.empty(n)
@@ -520,8 +479,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                 a[j] = c  # zero-order hold without lag
         if k == 0 and friction:
             if x[yaw] == 0.0:
-                F_req = _required_torque(rhs, p, x, a, yaw, fidx, ub, f0b, f1b)
-                mode, s = _new_mode_at_rest(F_req, Fs)
+                F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+                mode, s = hybrid.new_mode_at_rest(F_req, Fs)
                 if mode == SLIP:
                     if n_ev < ev_t.size:
                         ev_t[n_ev] = t
@@ -532,9 +491,9 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                 mode, s = SLIP, (1.0 if x[yaw] > 0 else -1.0)
         elif friction and mode == STUCK:
             # the held torque changed at the sample instant: breakaway check
-            F_req = _required_torque(rhs, p, x, a, yaw, fidx, ub, f0b, f1b)
+            F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
             if abs(F_req) > Fs:
-                mode, s = _new_mode_at_rest(F_req, Fs)
+                mode, s = hybrid.new_mode_at_rest(F_req, Fs)
                 if n_ev < ev_t.size:
                     ev_t[n_ev] = t
                     ev_code[n_ev] = EV_BREAKAWAY
@@ -543,7 +502,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         # ---- record this instant
         Ff = 0.0
         if record and friction:
-            Ff = _friction_torque(rhs, p, x, a, mode, s, yaw, fidx, Fk, ub, f0b, f1b)
+            Ff = hybrid.friction_torque(rhs, p, ct, mode, s, x, a, ub, f0b, f1b)
         if record:
             _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, _mode_code(mode, s))
             if fidx >= 0:
@@ -611,15 +570,15 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                     for j in range(m):
                         an[j] = a[j]
                 else:
-                    _rk4(rhs, p, x, a, remaining, cmd, tau, mode, s, yaw, fidx, Fk, W, xn, an)
+                    hybrid.rk4_step(rhs, p, ct, mode, s, remaining, x, a, drive, W, xn, an)
                 g_end = 1.0
                 if friction and mode != FREE:
-                    g_end = _event_value(rhs, p, xn, an, mode, s, yaw, fidx, Fs, ub, f0b, f1b)
+                    g_end = _event_value(rhs, p, ct, xn, an, mode, s, Fs, ub, f0b, f1b)
                 if g_end < 0.0 and guard < 16:
                     guard += 1
                     # locate the event: Illinois iteration on the step length
                     lo = 0.0
-                    g_lo = _event_value(rhs, p, x, a, mode, s, yaw, fidx, Fs, ub, f0b, f1b)
+                    g_lo = _event_value(rhs, p, ct, x, a, mode, s, Fs, ub, f0b, f1b)
                     if g_lo < 0.0:
                         g_lo = 0.0
                     hi = remaining
@@ -632,8 +591,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                         tm = (lo * (-g_hi) + hi * g_lo) / den if den > 0.0 else 0.5 * (lo + hi)
                         if not (tm > lo and tm < hi):
                             tm = 0.5 * (lo + hi)
-                        _rk4(rhs, p, x, a, tm, cmd, tau, mode, s, yaw, fidx, Fk, W, xs, as_)
-                        gm = _event_value(rhs, p, xs, as_, mode, s, yaw, fidx, Fs, ub, f0b, f1b)
+                        hybrid.rk4_step(rhs, p, ct, mode, s, tm, x, a, drive, W, xs, as_)
+                        gm = _event_value(rhs, p, ct, xs, as_, mode, s, Fs, ub, f0b, f1b)
                         if gm < 0.0:
                             hi = tm
                             g_hi = gm
@@ -650,7 +609,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                             hi = tm
                             break
                     # advance to just past the event, in the old mode
-                    _rk4(rhs, p, x, a, hi, cmd, tau, mode, s, yaw, fidx, Fk, W, xs, as_)
+                    hybrid.rk4_step(rhs, p, ct, mode, s, hi, x, a, drive, W, xs, as_)
                     for i in range(n):
                         x[i] = xs[i]
                     for j in range(m):
@@ -660,16 +619,14 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                     code = 0
                     if mode == SLIP:
                         x[yaw] = 0.0  # the yaw rate reached zero exactly
-                        F_req = _required_torque(rhs, p, x, a, yaw, fidx, ub, f0b,
-                                                 f1b)  # fmt: skip
+                        F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
                         old_s = s
-                        mode, s = _new_mode_at_rest(F_req, Fs)
+                        mode, s = hybrid.new_mode_at_rest(F_req, Fs)
                         code = EV_STICK if mode == STUCK else EV_REVERSE
                         if mode == SLIP and s == old_s:
                             code = 0  # grazed zero and carried on: no change
                     else:  # STUCK -> breakaway
-                        F_req = _required_torque(rhs, p, x, a, yaw, fidx, ub, f0b,
-                                                 f1b)  # fmt: skip
+                        F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
                         mode, s = SLIP, (1.0 if F_req < 0.0 else -1.0)
                         code = EV_BREAKAWAY
                     if code != 0:
@@ -727,24 +684,24 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         k += 1
     # samples whose commands were held: k of a complete run, k + 1 when sample k fell
     ns = max(k + 1 if status != 0 else k, 1)
-    summary[0] = status
-    summary[1] = t_end
-    summary[2] = max_p
-    summary[3] = max_r
-    summary[4] = x[psi_idx] if psi_idx >= 0 else np.nan
-    summary[5] = x[yaw] if yaw >= 0 else np.nan
-    summary[6] = math.sqrt(sum_c0 / ns)
-    summary[7] = math.sqrt(sum_c1 / ns)
-    summary[8] = max_c
-    summary[9] = n_trans
-    summary[10] = n_stuck / ns
-    summary[11] = n_sat / ns
-    summary[12] = max_c0
-    summary[13] = max_c1
-    summary[14] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    summary[_S_STATUS] = status
+    summary[_S_T_END] = t_end
+    summary[_S_MAX_PITCH] = max_p
+    summary[_S_MAX_ROLL] = max_r
+    summary[_S_HEADING] = x[psi_idx] if psi_idx >= 0 else np.nan
+    summary[_S_YAW_RATE] = x[yaw] if yaw >= 0 else np.nan
+    summary[_S_RMS_0] = math.sqrt(sum_c0 / ns)
+    summary[_S_RMS_1] = math.sqrt(sum_c1 / ns)
+    summary[_S_MAX_C] = max_c
+    summary[_S_EVENTS] = n_trans
+    summary[_S_STUCK] = n_stuck / ns
+    summary[_S_SAT] = n_sat / ns
+    summary[_S_MAX_C0] = max_c0
+    summary[_S_MAX_C1] = max_c1
+    summary[_S_HEADING_ERR] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
     ok_w = n_set > 0 and omega_ref >= 0 and omega_idx >= 0
-    summary[15] = sum_se / n_set if ok_w else np.nan
-    summary[16] = x[omega_idx] if omega_idx >= 0 else np.nan
+    summary[_S_SPEED_ERR] = sum_se / n_set if ok_w else np.nan
+    summary[_S_WHEEL] = x[omega_idx] if omega_idx >= 0 else np.nan
     return rows, n_ev
 
 
