@@ -568,7 +568,7 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
         The run; its estimates start with the firmware's record of each sample
         (:func:`vectors_from`).
     """
-    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.friction import STICTION_RATIO, YawFriction
     from unicyclist.sim.loop import LoopSettings, prepare, simulate
     from unicyclist.sim.rides import friction_scale
     from unicyclist.sim.sensors import sensor_preset
@@ -584,7 +584,7 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
             "psi_c": lambda t: 1.0 * (t >= 1.0),
             "Omega_c": lambda t: W + 0.5 * W * (t >= half),
         },
-        friction=YawFriction.from_ratio(0.5 * friction_scale(fw.params), 1.5),
+        friction=YawFriction.from_ratio(0.5 * friction_scale(fw.params), STICTION_RATIO),
         sensors=sensor_preset("thesis", fw.params),
         settings=LoopSettings(sample_period=fw.sample_period),
         seed=seed,

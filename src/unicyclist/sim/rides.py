@@ -31,7 +31,7 @@ from unicyclist.errors import SimulationError
 from unicyclist.params import FIELD_NAMES, MotorLimits, Parameters, friction_scale
 from unicyclist.sim import engine, plants
 from unicyclist.sim.actuators import ACTUATOR_PRESETS, ActuatorConfig
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.loop import LoopSettings, Simulation, prepare
 from unicyclist.sim.sensors import sensor_preset
 
@@ -56,7 +56,7 @@ class Envelope:
     """Forward speed r_w W, m/s."""
     friction: tuple[float, float]
     """Kinematic yaw friction at the reference robot's scale, N m."""
-    stiction_ratio: float = 1.5
+    stiction_ratio: float = STICTION_RATIO
     attitude: float = math.radians(2.0)
     """Largest |initial roll| and |initial pitch|, rad."""
     heading_step: float = 0.5
@@ -193,7 +193,7 @@ def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: 
         controller,
         env.duration,
         references=refs,
-        friction=YawFriction(1.0, 1.5),
+        friction=YawFriction(1.0, STICTION_RATIO),
         sensors=sensor_preset("thesis", p),
         actuators=ride_actuators(motors, top_speeds=top_speeds),
         settings=LoopSettings(sample_period=T),

@@ -19,7 +19,7 @@ from unicyclist.design.bangbang import BangBangSettings
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
 from unicyclist.sim.actuators import ActuatorConfig
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
 
 if TYPE_CHECKING:
@@ -48,7 +48,7 @@ thesis states no level. With the default stiction ratio the breakaway torque is 
 above the largest torque the linear heading loop exerts at the frame for a 1 rad step
 (|K_psi| x 1 rad x n_t = 2.16 N m, figure 4.8.2.5c), so the linear loop stalls, while one
 pulse (n_t Gamma_f = 36 N m) breaks free at once."""
-DEFAULT_STICTION_RATIO = 1.5
+DEFAULT_STICTION_RATIO = STICTION_RATIO
 """Stiction / kinematic friction when only the kinematic level is given (6.6 assumes
 about 1.5)."""
 

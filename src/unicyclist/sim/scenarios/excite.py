@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
 
 if TYPE_CHECKING:
@@ -214,7 +214,7 @@ def _build(ctx: ScenarioContext) -> Simulation:
     plant = plants.make_plant(ctx.plant, ctx.params, W)
     friction = ctx.friction
     if friction is None:
-        friction = YawFriction.from_ratio(float(ctx.option("kinematic", 0.5)), 1.5)
+        friction = YawFriction.from_ratio(float(ctx.option("kinematic", 0.5)), STICTION_RATIO)
     return prepare(
         plant,
         c,

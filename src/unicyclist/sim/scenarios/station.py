@@ -38,7 +38,7 @@ from unicyclist.mechanics.models import NONLINEAR_STATES
 from unicyclist.params import MotorLimits, Parameters, motor_limits
 from unicyclist.params import preset as thesis_preset
 from unicyclist.sim.actuators import ActuatorConfig, actuator_preset
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.loop import LoopSettings
 from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.sensors import SensorConfig, sensor_preset
@@ -69,7 +69,7 @@ STATION_PRESETS: dict[str, dict[str, float]] = {
         "Gamma_w_limit": 4.0,
         "Gamma_t_limit": 1.0,
         "kinematic_friction": 2.0,
-        "stiction_ratio": 1.5,
+        "stiction_ratio": STICTION_RATIO,
     },
 }
 """Torque limits (N m, motor side) and yaw friction (N m at the contact) per robot."""

@@ -16,7 +16,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from unicyclist.sim.friction import YawFriction
+from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.scenarios.registry import Option, Scenario, ScenarioContext, register
 
 if TYPE_CHECKING:
@@ -139,7 +139,7 @@ def _heading_friction(ctx: ScenarioContext) -> Simulation:
     sim = _lateral(_loop("lateral_lqg"), psi_step=float(ctx.option("heading_step", 1.0)))(ctx)
     if ctx.friction is None:
         k = float(ctx.option("kinematic", 0.5))
-        sim = sim.with_(friction=YawFriction.from_ratio(k, 1.5))
+        sim = sim.with_(friction=YawFriction.from_ratio(k, STICTION_RATIO))
     return sim
 
 
@@ -161,7 +161,7 @@ def _yaw_body(ctx: ScenarioContext) -> plants.Plant:
 def _friction_levels(ctx: ScenarioContext) -> YawFriction:
     if ctx.friction is not None:
         return ctx.friction
-    return YawFriction.from_ratio(float(ctx.option("kinematic", 0.5)), 1.5)
+    return YawFriction.from_ratio(float(ctx.option("kinematic", 0.5)), STICTION_RATIO)
 
 
 def _friction_case(kind: str) -> Callable[[ScenarioContext], Simulation]:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from unicyclist.design.bangbang import STICTION_RATIO
 from unicyclist.design.spec import DesignSpec, load_spec, thesis_spec
 from unicyclist.errors import UnicyclistError
 from unicyclist.memory import format_bytes, memory_budget
@@ -63,7 +64,7 @@ class CampaignError(UnicyclistError):
 QUANTITIES: dict[str, tuple[str, float | None, str]] = {
     "wheel_speed": ("rad/s", None, "commanded wheel speed (default: the lateral design speed)"),
     "friction": ("N m", 0.0, "kinematic Coulomb yaw friction at the contact"),
-    "stiction_ratio": ("", 1.5, "stiction / kinematic friction (>= 1)"),
+    "stiction_ratio": ("", STICTION_RATIO, "stiction / kinematic friction (>= 1)"),
     "roll0_deg": ("deg", 0.0, "initial roll"),
     "pitch0_deg": ("deg", 0.0, "initial pitch"),
     "heading_step": ("rad", 0.5, "heading command step"),

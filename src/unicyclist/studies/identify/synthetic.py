@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from unicyclist.design.bangbang import STICTION_RATIO
 from unicyclist.design.spec import DesignSpec, thesis_spec
 from unicyclist.params import Parameters
 from unicyclist.studies.identify.logs import Log, read_log
@@ -29,7 +30,7 @@ def friction_for(robot: Parameters, share: float = 0.15) -> tuple[float, float]:
     p = robot
     roll = (p.total_mass * p.r_w + p.m_f * p.r_f + p.m_t * p.l_t) * p.g
     k = share * roll * math.sin(math.radians(0.5))
-    return k, 1.5 * k
+    return k, STICTION_RATIO * k
 
 
 @dataclass(frozen=True)
