@@ -25,6 +25,7 @@ LAYERS: dict[str, int] = {
     "seeds": 1,
     "memory": 1,
     "layout": 1,
+    "checks": 1,
     "mechanics": 2,
     "linear": 3,
     "analysis": 4,

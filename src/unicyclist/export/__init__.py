@@ -22,8 +22,10 @@ _INTRO = """\
 # Flat array layouts
 
 Generated from the declared layouts (`unicyclist.layout.Layout`) of the runtime
-controllers (`unicyclist.controllers.layouts()`) and of the firmware step
-(`unicyclist.export.runtime`); do not edit: regenerate with
+controllers (`unicyclist.controllers.layouts()`), of the firmware step
+(`unicyclist.export.runtime`) and of the simulator's summary and batch rows
+(`unicyclist.sim.engine.SUMMARY`, `unicyclist.sim.batch.BATCH_INPUTS`); do not edit:
+regenerate with
 
     PYTHONPATH=src python -c "from unicyclist.export import write_layouts_page; write_layouts_page('docs/layouts.md')"
 
@@ -38,7 +40,8 @@ the offset the header names.
 
 
 def layouts_page() -> str:
-    """The Markdown page of every controller and firmware layout (``docs/layouts.md``).
+    """The Markdown page of every controller, firmware and simulator layout
+    (``docs/layouts.md``).
 
     Returns
     -------
@@ -46,8 +49,15 @@ def layouts_page() -> str:
     """
     from unicyclist.controllers import layouts
     from unicyclist.export import runtime
+    from unicyclist.sim.batch import BATCH_INPUTS
+    from unicyclist.sim.engine import SUMMARY
 
-    every = {**layouts(), **{lay.name: lay for lay in runtime.LAYOUTS}}
+    every = {
+        **layouts(),
+        **{lay.name: lay for lay in runtime.LAYOUTS},
+        SUMMARY.name: SUMMARY,
+        BATCH_INPUTS.name: BATCH_INPUTS,
+    }
     parts = [_INTRO]
     for name, lay in every.items():
         parts.append(f"\n## `{name}` ({lay.size} slots)\n\n{lay.markdown()}")
