@@ -210,3 +210,43 @@ def test_robust_ride_does_not_depend_on_the_speed_it_was_bound_at():
     a, b = simulate(own), simulate(moved)
     assert a.stop_event is None
     np.testing.assert_array_equal(np.asarray(a.states), np.asarray(b.states))
+
+
+@pytest.fixture(scope="module")
+def robust_tables():
+    from unicyclist.design import auto
+
+    return auto.design_tables(auto.auto_design(preset("hobby"), margins=False))
+
+
+@pytest.mark.parametrize(
+    ("change", "fragment"),
+    [
+        (lambda t: t["robust"].__setitem__("lateral_gainz", 1), "did you mean 'lateral_gains'"),
+        (lambda t: t["robust"].__setitem__("sample_period", "0.01"), "is not a number"),
+        (lambda t: t.__setitem__("robust", 3), "[robust] must be a table"),
+        (lambda t: t["robust"].pop("knots"), "knots = None: expected at least two"),
+    ],
+)
+def test_a_robust_design_file_checks_every_key(robust_tables, tmp_path, change, fragment):
+    """Issue 30.2: an unknown or mistyped key of a design file's [robust] table is one
+    line naming it, not a design silently read without it."""
+    import copy
+
+    import tomli_w
+
+    tables = copy.deepcopy(robust_tables)
+    change(tables)
+    path = tmp_path / "design.toml"
+    path.write_text(tomli_w.dumps(tables), encoding="utf-8")
+    with pytest.raises(UnicyclistError, match=__import__("re").escape(fragment)):
+        load_design(path)
+
+
+def test_a_design_file_that_is_a_fifo_is_refused_not_waited_on(tmp_path):
+    import os
+
+    path = tmp_path / "design.toml"
+    os.mkfifo(path)
+    with pytest.raises(UnicyclistError, match="not a regular file"):
+        load_design(path)

@@ -912,6 +912,29 @@ def _table_array(rb: dict[str, Any], key: str, shape: tuple[int, ...], source: s
     return a.reshape(shape)
 
 
+_ROBUST_KEYS = (
+    "sample_period",
+    "choices",
+    "knots",
+    "lateral_gains",
+    "recovery_gains",
+    "yaw_model",
+    "longitudinal_gain",
+    "time_constants",
+)
+"""The keys a design file's ``[robust]`` table may hold (what :func:`dumps_design` writes)."""
+
+
+def _check_robust_keys(rb: dict[str, Any], source: str) -> None:
+    import difflib
+
+    for k in rb:
+        if k not in _ROBUST_KEYS:
+            close = difflib.get_close_matches(k, _ROBUST_KEYS, n=1, cutoff=0.5)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise DesignError(f"{source}: unknown key robust.{k}{hint}")
+
+
 def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> AutoDesign:
     """The design held by the ``robust``, ``parameters`` and ``motors`` tables of a
     design file (margins are not stored: :func:`with_margins` computes them).
@@ -935,8 +958,11 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
     from unicyclist.params import loads_motor_limits
 
     rb = data.get("robust")
-    if not isinstance(rb, dict):
+    if rb is None:
         raise DesignError(f"{source}: no [robust] table (write one with `unicyclist design --auto`)")
+    if not isinstance(rb, dict):
+        raise DesignError(f"{source}: [robust] must be a table, not {type(rb).__name__}")
+    _check_robust_keys(rb, source)
     if "parameters" not in data:
         raise DesignError(f"{source}: no [parameters] table (the robot the design is for)")
     params = Parameters.from_dict(data["parameters"], source=source)
@@ -968,7 +994,10 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
                 raise DesignError(f"{source}: robust.choices.{k} = {ch[k]!r}: expected [lo, hi]")
             ch[k] = tuple(ch[k])
     if "sample_period" in rb:
-        ch.setdefault("sample_period", rb["sample_period"])
+        sp = rb["sample_period"]
+        if isinstance(sp, bool) or not isinstance(sp, int | float):
+            raise DesignError(f"{source}: robust.sample_period = {sp!r} is not a number, s")
+        ch.setdefault("sample_period", sp)
         if ch["sample_period"] != rb["sample_period"]:
             raise DesignError(
                 f"{source}: robust.sample_period = {rb['sample_period']!r} differs from "
@@ -1025,11 +1054,10 @@ def load_design(path: str | Path) -> AutoDesign:
     DesignError, ParameterError
         An unreadable or malformed file (one line naming the file and what is wrong).
     """
+    from unicyclist.params import read_input_text
+
     pth = Path(path)
-    try:
-        text = pth.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(f"cannot read design file {str(pth)!r}: {exc}") from None
+    text = read_input_text(pth, "design file", error=DesignError)
     return loads_design(text, source=str(pth))
 
 
