@@ -476,8 +476,8 @@ def test_ctrl_c_exits_130_and_the_campaign_resumes(tmp_path):
 
 @pytest.mark.slow
 def test_a_firmware_that_crashes_its_worker_is_named(tmp_path):
-    """A C controller that kills its worker process: one line naming the chunk's runs
-    and the firmware, not a KilledWorker traceback."""
+    """A C controller that kills its worker process: one line naming the run that does it
+    (found by bisecting its chunk) and the firmware, not a KilledWorker traceback."""
     from unicyclist.design.spec import thesis_spec
     from unicyclist.export.compiled import c_compiler
     from unicyclist.export.generate import build_firmware, write_firmware
@@ -517,7 +517,8 @@ def test_a_firmware_that_crashes_its_worker_is_named(tmp_path):
     assert r.returncode == 2, r.stderr
     last = r.stderr.strip().splitlines()[-1]
     assert "Traceback" not in r.stderr
-    assert "chunk 0 (runs 0..1)" in last and str((tmp_path / "fw").resolve()) in last, last
+    assert "run 0 (chunk 0, runs 0..1)" in last and "--rerun 0" in last, last
+    assert str((tmp_path / "fw").resolve()) in last, last
 
 
 def test_force_writes_beside_a_users_files_and_then_resumes(spec_file, tmp_path):

@@ -189,18 +189,52 @@ def dask_client(
         cluster.close()
 
 
-def _killed(spec: CampaignSpec, c: int) -> CampaignError:
+def _killed(spec: CampaignSpec, c: int, run: int | None) -> CampaignError:
     lo, hi = spec.chunk_range(c)
     what = (
         f"the C controller {spec.controller[2:]!r}"
         if spec.controller.startswith("c:")
         else (f"the controller {spec.controller!r}")
     )
-    return CampaignError(
-        f"chunk {c} (runs {lo}..{hi - 1}) ended the Dask worker that ran it, every time it "
-        f"was tried: {what} crashed the process; rerun one of those runs with --rerun to see "
-        "which (the committed chunks are kept)"
+    who = (
+        f"run {run} (chunk {c}, runs {lo}..{hi - 1})"
+        if run is not None
+        else f"chunk {c} (runs {lo}..{hi - 1})"
     )
+    see = f"--rerun {run} shows it" if run is not None else "--rerun one of those runs to see which"
+    return CampaignError(
+        f"{who} ended the Dask worker that ran it, every time it was tried: {what} crashed "
+        f"the process; {see} (the committed chunks are kept)"
+    )
+
+
+def _culprit(client: Any, config: dict[str, Any], lo: int, hi: int, wait: float) -> int | None:
+    """The run of ``lo..hi-1`` that ends its worker, found by bisection (each half ridden
+    as its own task; about log2 of the chunk's size more crashes), or None when no part
+    of the chunk crashes alone (then the crash needs the runs together)."""
+    from distributed import KilledWorker
+
+    from unicyclist.studies.campaign.runs import run_chunk
+
+    def crashes(a: int, b: int) -> bool:
+        fut = client.submit(run_chunk, config, a, b, pure=False)
+        try:
+            _result(client, fut, wait)
+        except KilledWorker:
+            return True
+        finally:
+            fut.release()
+        return False
+
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if crashes(lo, mid):
+            hi = mid
+        elif crashes(mid, hi):
+            lo = mid
+        else:
+            return None
+    return lo
 
 
 _POLL = 5.0
@@ -275,7 +309,8 @@ def execute(
             try:
                 cols = _result(client, fut, wait)
             except KilledWorker:
-                raise _killed(spec, c) from None
+                lo, hi = spec.chunk_range(c)
+                raise _killed(spec, c, _culprit(client, config, lo, hi, wait)) from None
             fut.release()
             commit(c, cols)
             if pending:
