@@ -391,7 +391,7 @@ def test_design_from_hand_tables():
     ("change", "match"),
     [
         (lambda t: t.pop("robust"), r"src: no \[robust\] table"),
-        (lambda t: t.update(robust=3), r"src: no \[robust\] table"),
+        (lambda t: t.update(robust=3), r"src: \[robust\] must be a table, not int"),
         (lambda t: t.pop("parameters"), r"src: no \[parameters\] table"),
         (lambda t: t["robust"].update(choices=3), r"src: \[robust.choices\] must be a table"),
         (
