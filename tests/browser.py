@@ -54,12 +54,21 @@ class Browser:
             os.dup2(from_chrome_w, 4)
 
         flags = [
-            "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--disable-default-apps", "--disable-extensions", "--mute-audio",
-            "--remote-debugging-pipe", f"--user-data-dir={self._profile}",
-            f"--window-size={width},{height}", "about:blank",
-        ]  # fmt: skip
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-default-apps",
+            "--disable-extensions",
+            "--mute-audio",
+            "--remote-debugging-pipe",
+            f"--user-data-dir={self._profile}",
+            f"--window-size={width},{height}",
+            "about:blank",
+        ]
         self._proc = subprocess.Popen(
             [CHROMIUM, *flags],
             pass_fds=(3, 4, to_chrome_r, from_chrome_w),
@@ -116,8 +125,9 @@ class Browser:
             self.log.exceptions.append(d.get("exception", {}).get("description", d["text"]))
         self._events.append(ev)
 
-    def _call(self, method: str, params: dict[str, Any] | None = None,
-              session: str | None = None) -> dict[str, Any]:  # fmt: skip
+    def _call(
+        self, method: str, params: dict[str, Any] | None = None, session: str | None = None
+    ) -> dict[str, Any]:
         self._id += 1
         msg: dict[str, Any] = {"id": self._id, "method": method, "params": params or {}}
         if session:

@@ -38,9 +38,13 @@ def subcli(*args: str, cwd: str | Path | None = None, timeout: float = 120) -> R
     could hang this process: a FIFO, an endless device)."""
     env = {**os.environ, "PYTHONPATH": SRC}
     r = subprocess.run(
-        [sys.executable, "-m", "unicyclist", *args], capture_output=True, text=True,
-        timeout=timeout, cwd=cwd, env=env,
-    )  # fmt: skip
+        [sys.executable, "-m", "unicyclist", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+        env=env,
+    )
     return Res(r.returncode, r.stdout, r.stderr)
 
 

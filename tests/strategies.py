@@ -30,12 +30,23 @@ def robots(draw, *, friction: bool = True) -> Parameters:  # type: ignore[no-unt
     i1f, i2f, i3f = _inertias(draw, 0.01, 1.0)
     i1t, i2t, i3t = _inertias(draw, 0.01, 0.5)
     return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=i1w, I2_W=i2w, I3_W=i3w,
-        m_f=draw(st.floats(1.0, 40.0)), r_f=draw(st.floats(0.05, 0.8)),
-        I1_F=i1f, I2_F=i2f, I3_F=i3f,
-        m_t=draw(st.floats(1.0, 40.0)), l_t=draw(st.floats(0.1, 1.2)),
-        I1_T=i1t, I2_T=i2t, I3_T=i3t,
+        m_w=m_w,
+        r_w=r_w,
+        I1_W=i1w,
+        I2_W=i2w,
+        I3_W=i3w,
+        m_f=draw(st.floats(1.0, 40.0)),
+        r_f=draw(st.floats(0.05, 0.8)),
+        I1_F=i1f,
+        I2_F=i2f,
+        I3_F=i3f,
+        m_t=draw(st.floats(1.0, 40.0)),
+        l_t=draw(st.floats(0.1, 1.2)),
+        I1_T=i1t,
+        I2_T=i2t,
+        I3_T=i3t,
         f_psi=draw(st.floats(0.005, 0.2)) if friction else 0.0,
-        n_w=draw(st.floats(1.0, 50.0)), n_t=draw(st.floats(1.0, 50.0)),
+        n_w=draw(st.floats(1.0, 50.0)),
+        n_t=draw(st.floats(1.0, 50.0)),
         g=draw(st.sampled_from([9.81, 3.71, 1.62])),
-    )  # fmt: skip
+    )

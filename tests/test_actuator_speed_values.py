@@ -26,8 +26,9 @@ def test_shaft_speed_rows_of_both_motors():
         "Gamma_w": ({"Omega": 1.0, "theta_dot": -1.0}, "n_w"),
         "Gamma_t": ({"eta_dot": -1.0}, "n_t"),
     }
-    a = ActuatorConfig(limits={"Gamma_w": 2.0, "Gamma_t": 3.0},
-                       speed_limits={"Gamma_w": 50.0, "Gamma_t": 70.0})  # fmt: skip
+    a = ActuatorConfig(
+        limits={"Gamma_w": 2.0, "Gamma_t": 3.0}, speed_limits={"Gamma_w": 50.0, "Gamma_t": 70.0}
+    )
     w, g, r = a.speed_arrays(INPUTS, STATES, RATIOS)
     assert w.tolist() == [math.inf, 70.0, 50.0]
     assert r.dtype == np.int64 and r.tolist() == [-1, 4, 11]
@@ -96,11 +97,17 @@ def test_top_speed_rules_each_alone():
 
 
 def test_recorded_dictionary_keeps_finite_top_speeds_only():
-    a = ActuatorConfig(limits={"Gamma_w": 2.0}, time_constants={"Gamma_w": 0.02},
-                       speed_limits={"Gamma_w": 50.0, "Gamma_t": math.inf})  # fmt: skip
+    a = ActuatorConfig(
+        limits={"Gamma_w": 2.0},
+        time_constants={"Gamma_w": 0.02},
+        speed_limits={"Gamma_w": 50.0, "Gamma_t": math.inf},
+    )
     d = a.to_dict()
-    assert d == {"limits": {"Gamma_w": 2.0}, "time_constants": {"Gamma_w": 0.02},
-                 "speed_limits": {"Gamma_w": 50.0}}  # fmt: skip
+    assert d == {
+        "limits": {"Gamma_w": 2.0},
+        "time_constants": {"Gamma_w": 0.02},
+        "speed_limits": {"Gamma_w": 50.0},
+    }
     b = ActuatorConfig.from_dict(d)
     assert b.speed_limits == {"Gamma_w": 50.0}
     assert b.speed_arrays(INPUTS, STATES, RATIOS)[0].tolist() == [math.inf, math.inf, 50.0]

@@ -95,9 +95,11 @@ def test_root_locus_closed_form():
     g = control.ss(control.tf([1.0], [1.0, 2.0, 0.0]))
     for k in (0.5, 1.0, 5.0):
         p = analysis.root_locus(g, [k])[0]
-        np.testing.assert_allclose(sorted(p, key=lambda z: (z.real, z.imag)),
-                                   sorted(np.roots([1, 2, k]), key=lambda z: (z.real, z.imag)),
-                                   atol=1e-10)  # fmt: skip
+        np.testing.assert_allclose(
+            sorted(p, key=lambda z: (z.real, z.imag)),
+            sorted(np.roots([1, 2, k]), key=lambda z: (z.real, z.imag)),
+            atol=1e-10,
+        )
 
 
 def test_bandwidth_and_margins_closed_form():

@@ -212,8 +212,9 @@ def test_siso_tf_relative_degree_two_and_integrator():
     assert tf.dc_gain == float("inf")
     back = tf.to_tf()
     np.testing.assert_allclose(back.num[0][0] / back.den[0][0][0], [6.0])
-    np.testing.assert_allclose(np.asarray(back.den[0][0]) / back.den[0][0][0], [1.0, 3.0, 0.0],
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        np.asarray(back.den[0][0]) / back.den[0][0][0], [1.0, 3.0, 0.0], atol=1e-12
+    )
     # -2 (s - 1)(s + 4) / ((s + 1)(s + 2)(s + 5)): signs of the gain and zeros kept
     num = -2.0 * np.poly([1.0, -4.0])
     den = np.poly([-1.0, -2.0, -5.0])
@@ -341,8 +342,9 @@ def test_eigenvector_phase_is_fixed_for_real_and_complex_modes():
 
 
 def test_modal_test_defaults_and_multi_input_naive_test():
-    m = analysis.ModalTest(eigenvalue=1.0, multiplicity=1, geometric_multiplicity=1, rank=2,
-                           controllable=True)  # fmt: skip
+    m = analysis.ModalTest(
+        eigenvalue=1.0, multiplicity=1, geometric_multiplicity=1, rank=2, controllable=True
+    )
     assert m.naive_input_coupling == 0.0
     A = np.diag([-1.0, 2.0])
     assert analysis.modal_controllability_naive(A, [[1.0, 0.0], [0.0, 1.0]])
@@ -385,8 +387,12 @@ def test_transmission_zeros_keeps_distinct_common_zeros_and_is_scale_free():
     # the "no common zero" tall system of test_analysis, scaled down a thousandfold
     A2 = np.array([[0.0, 1.0], [-1.0, -2.0]])
     for eps in (1e-4, 1.0, 1e4):
-        none = control.ss(eps * A2, eps * np.array([[0.0], [1.0]]),
-                          eps * np.array([[-2.0, 1.0], [5.0, 1.0]]), np.zeros((2, 1)))  # fmt: skip
+        none = control.ss(
+            eps * A2,
+            eps * np.array([[0.0], [1.0]]),
+            eps * np.array([[-2.0, 1.0], [5.0, 1.0]]),
+            np.zeros((2, 1)),
+        )
         assert analysis.transmission_zeros(none).size == 0
 
 

@@ -62,10 +62,26 @@ def test_mp4_real_time(run_dir, tmp_path):
     n, secs = imageio_ffmpeg.count_frames_and_secs(str(out))
     assert n == 61 and secs == pytest.approx(61 / 30, abs=0.05)  # 2 s at 30 frames/s
     raw = subprocess.run(  # the first and the last frame, decoded
-        [imageio_ffmpeg.get_ffmpeg_exe(), "-loglevel", "error", "-i", str(out), "-vf",
-         r"select=eq(n\,0)+eq(n\,60)", "-fps_mode", "passthrough", "-f", "rawvideo",
-         "-pix_fmt", "rgb24", "-"], capture_output=True, check=True, timeout=60,
-    ).stdout  # fmt: skip
+        [
+            imageio_ffmpeg.get_ffmpeg_exe(),
+            "-loglevel",
+            "error",
+            "-i",
+            str(out),
+            "-vf",
+            r"select=eq(n\,0)+eq(n\,60)",
+            "-fps_mode",
+            "passthrough",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-",
+        ],
+        capture_output=True,
+        check=True,
+        timeout=60,
+    ).stdout
     frames = np.frombuffer(raw, np.uint8).reshape(-1, 720, 1280, 3)
     assert len(frames) == 2 and np.mean(np.any(frames[0] != frames[1], axis=2)) > 0.002
 
@@ -81,12 +97,15 @@ def test_gif_frame_delays(run_dir, tmp_path):
         assert im.info["duration"] == 40
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["--out", "x.avi"], "expected a file name ending in .html, .mp4 or .gif"),
-    (["--out", "x.gif", "--fps", "30"], "gif frame rate fps = 30"),
-    (["--fps", "0"], "frame rate fps = 0"),
-    (["--speed", "-2"], "playback speed = -2"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "x.avi"], "expected a file name ending in .html, .mp4 or .gif"),
+        (["--out", "x.gif", "--fps", "30"], "gif frame rate fps = 30"),
+        (["--fps", "0"], "frame rate fps = 0"),
+        (["--speed", "-2"], "playback speed = -2"),
+    ],
+)
 def test_bad_options(run_dir, tmp_path, args, message):
     args = [a if not a.startswith("x.") else str(tmp_path / a) for a in args]
     res = _animate(str(run_dir), *args)
@@ -100,7 +119,12 @@ def test_missing_run(tmp_path):
 
 
 def test_error_exit_from_the_command_line(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "unicyclist", "animate", str(tmp_path / "nope")],
-                         capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
+    res = subprocess.run(
+        [sys.executable, "-m", "unicyclist", "animate", str(tmp_path / "nope")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert res.returncode == 2 and "does not exist" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr

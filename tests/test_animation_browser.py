@@ -53,8 +53,10 @@ def pages(tmp_path_factory, thesis, spec):
     import contextlib
 
     with contextlib.redirect_stdout(io.StringIO()):
-        assert main(["animate", str(run_dir), "--out", str(page), "--fps", "25",
-                     "--speed", "0.5"]) == 0  # fmt: skip
+        assert (
+            main(["animate", str(run_dir), "--out", str(page), "--fps", "25", "--speed", "0.5"])
+            == 0
+        )
     found = [(page, ride, 25.0, 0.5)]
     report = out / "report"
     build_report(report, thesis, spec, sections=["animations"], quick=True)
@@ -120,8 +122,9 @@ def test_page_offline_drawn_and_timed(browser, pages, which, thesis):
     track = next(t for t in drawn if t["name"] == "contact track")
     i = int(np.argmin(np.abs(run.time - tl.time[k])))
     np.testing.assert_allclose(run.time[i], tl.time[k], atol=1e-12)  # a sample instant
-    np.testing.assert_allclose([track["x"][-1], track["y"][-1]],
-                               [run.state("x")[i], run.state("y")[i]], atol=1e-9, rtol=0)  # fmt: skip
+    np.testing.assert_allclose(
+        [track["x"][-1], track["y"][-1]], [run.state("x")[i], run.state("y")[i]], atol=1e-9, rtol=0
+    )
 
     # nothing left file://, and the console stayed clean
     assert browser.log.requests and all(u.startswith("file://") for u in browser.log.requests), (
@@ -134,13 +137,17 @@ def test_playing_advances_in_real_time(browser, pages):
     path, _, fps, speed = pages[1]
     browser.open(path.as_uri())
     browser.wait_for("document.body.getAttribute('data-ready')")
-    t0 = browser.evaluate("window.unicyclistAnimation.seek(0).then(function(){"
-                          "window.unicyclistAnimation.play(); return performance.now();})")  # fmt: skip
+    t0 = browser.evaluate(
+        "window.unicyclistAnimation.seek(0).then(function(){"
+        "window.unicyclistAnimation.play(); return performance.now();})"
+    )
     import time
 
     time.sleep(2.0)
-    state = browser.evaluate("(function(){var a=window.unicyclistAnimation; a.pause();"
-                             "return {k:a.frame(), t:performance.now()}})()")  # fmt: skip
+    state = browser.evaluate(
+        "(function(){var a=window.unicyclistAnimation; a.pause();"
+        "return {k:a.frame(), t:performance.now()}})()"
+    )
     elapsed = (state["t"] - t0) / 1000
     # slow software rendering drops frames but never runs ahead of the clock
     assert 0 < state["k"] <= elapsed * fps / speed + 1

@@ -46,8 +46,16 @@ def test_rotations_match_the_kane_frames(thesis):
     mats = _sympy_frames()
     rng = np.random.default_rng(7)
     q = rng.uniform(-3.0, 3.0, size=(20, 5))  # theta, phi, psi, eta, chi
-    P = poses(thesis, theta=q[:, 0], phi=q[:, 1], psi=q[:, 2], eta=q[:, 3], chi=q[:, 4],
-              x=rng.normal(size=20), y=rng.normal(size=20))  # fmt: skip
+    P = poses(
+        thesis,
+        theta=q[:, 0],
+        phi=q[:, 1],
+        psi=q[:, 2],
+        eta=q[:, 3],
+        chi=q[:, 4],
+        x=rng.normal(size=20),
+        y=rng.normal(size=20),
+    )
     for i in range(20):
         ref = [np.array(m(*q[i]), float) for m in mats]
         for b in range(3):
@@ -93,8 +101,14 @@ def test_thesis_dimensions(thesis):
 @given(robots())
 def test_dimensions_of_any_robot_are_drawable(robot):
     d = dimensions(robot)
-    vals = [d.wheel_radius, d.wheel_width, *d.frame_box, d.turntable_radius,
-            d.turntable_thickness, d.height]  # fmt: skip
+    vals = [
+        d.wheel_radius,
+        d.wheel_width,
+        *d.frame_box,
+        d.turntable_radius,
+        d.turntable_thickness,
+        d.height,
+    ]
     assert all(math.isfinite(v) and v >= 0 for v in vals)
     assert d.wheel_width > 0 and d.turntable_thickness > 0 and d.height > d.wheel_radius
     for m in body_meshes(d).values():
@@ -106,8 +120,7 @@ def test_dimensions_of_any_robot_are_drawable(robot):
 
 def test_bad_states_are_refused(thesis):
     with pytest.raises(UnicyclistError, match="phi has shape"):
-        poses(thesis, theta=[0, 0], phi=[0], psi=[0, 0], chi=[0, 0], eta=[0, 0], x=[0, 0],
-              y=[0, 0])  # fmt: skip
+        poses(thesis, theta=[0, 0], phi=[0], psi=[0, 0], chi=[0, 0], eta=[0, 0], x=[0, 0], y=[0, 0])
     with pytest.raises(UnicyclistError, match="x holds a non-finite"):
         poses(thesis, theta=0, phi=0, psi=0, chi=0, eta=0, x=math.nan, y=0)
 

@@ -18,8 +18,10 @@ def lateral(thesis, spec):
     return scenarios.run("fig-4.8.2.5", thesis, spec, plant="linear", duration=4.0)
 
 
-@pytest.mark.parametrize(("fps", "speed", "expected"),
-                         [(25, 1, 101), (30, 1, 121), (25, 2, 51), (10, 0.25, 161), (24, 1.5, 65)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("fps", "speed", "expected"),
+    [(25, 1, 101), (30, 1, 121), (25, 2, 51), (10, 0.25, 161), (24, 1.5, 65)],
+)
 def test_frame_count_is_duration_times_rate(lateral, fps, speed, expected):
     tl = timeline(lateral, fps=fps, speed=speed)
     assert tl.frames == expected == frame_count(4.0, fps, speed)
@@ -51,16 +53,25 @@ def test_track_reaches_each_frame(lateral):
 
 def test_panels_show_the_run(lateral):
     ps = panels(timeline(lateral, fps=25))
-    assert [p.title for p in ps] == ["roll and pitch", "heading", "wheel and turntable speed",
-                                     "motor torques"]  # fmt: skip
+    assert [p.title for p in ps] == [
+        "roll and pitch",
+        "heading",
+        "wheel and turntable speed",
+        "motor torques",
+    ]
     roll = dict(ps[0].curves)["roll φ"]
     np.testing.assert_allclose(roll, np.degrees(lateral.state("phi")))
 
 
-@pytest.mark.parametrize(("kw", "match"), [
-    ({"fps": 0}, "frame rate fps = 0"), ({"fps": math.nan}, "frame rate"),
-    ({"speed": -1}, "playback speed = -1"), ({"speed": 1e6}, "playback speed"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"fps": 0}, "frame rate fps = 0"),
+        ({"fps": math.nan}, "frame rate"),
+        ({"speed": -1}, "playback speed = -1"),
+        ({"speed": 1e6}, "playback speed"),
+    ],
+)
 def test_bad_rates_are_refused(lateral, kw, match):
     with pytest.raises(UnicyclistError, match=match):
         timeline(lateral, **kw)

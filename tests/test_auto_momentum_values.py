@@ -31,8 +31,9 @@ M = motor_preset("thesis")
 W = 5.0
 
 
-def reference_momentum(p, wheel_speed, K, c, motors, tau_t, friction, horizon=8.0,
-                       integral_share_clip=True):  # fmt: skip
+def reference_momentum(
+    p, wheel_speed, K, c, motors, tau_t, friction, horizon=8.0, integral_share_clip=True
+):
     """Friction times the net slipping time of the clipped discrete loop's step answer.
 
     States [phi_dot, phi, psi_dot, e_psi, integral of e_psi, a_t]; the error fed back is
@@ -108,9 +109,18 @@ def _cases(K):
     }
 
 
-@pytest.mark.parametrize("case", ["default", "long integral time", "integral clip binds",
-                                  "no integral gain", "no heading gain", "slow turn",
-                                  "clip at the step"])  # fmt: skip
+@pytest.mark.parametrize(
+    "case",
+    [
+        "default",
+        "long integral time",
+        "integral clip binds",
+        "no integral gain",
+        "no heading gain",
+        "slow turn",
+        "clip at the step",
+    ],
+)
 def test_heading_momentum_against_the_loop_written_out(K, case):
     k, c = _cases(K)[case]
     got = auto.heading_momentum(P, W, k, c, M, TC[1], 1.7)
@@ -123,7 +133,8 @@ def test_the_cases_are_sensitive(K):
     cs = _cases(K)
     k, c = cs["slow turn"]
     assert reference_momentum(P, W, k, c, M, TC[1], 1.0) != pytest.approx(
-        reference_momentum(P, W, k, c, M, TC[1], 1.0, horizon=9.0), rel=1e-3)  # fmt: skip
+        reference_momentum(P, W, k, c, M, TC[1], 1.0, horizon=9.0), rel=1e-3
+    )
     k, c = cs["integral clip binds"]
     base = reference_momentum(P, W, k, c, M, TC[1], 1.0)
     other = replace(c, heading_integral_time=1.0 / c.heading_integral_time)
@@ -131,7 +142,8 @@ def test_the_cases_are_sensitive(K):
     k, c = cs["long integral time"]
     base = reference_momentum(P, W, k, c, M, TC[1], 1.0)
     assert base != pytest.approx(
-        reference_momentum(P, W, k, c, M, TC[1], 1.0, integral_share_clip=False), rel=1e-3)  # fmt: skip
+        reference_momentum(P, W, k, c, M, TC[1], 1.0, integral_share_clip=False), rel=1e-3
+    )
 
 
 def test_heading_momentum_starts_from_a_zero_integral(K):
@@ -146,9 +158,14 @@ def test_heading_momentum_starts_from_a_zero_integral(K):
 
 @pytest.mark.parametrize(
     "robot,top_speed,factor",
-    [("thesis", 1.0, 8.0), ("thesis", 1.6, 4.0), ("thesis", 3.0, 2.0), ("thesis", 6.0, 1.0),
-     ("heavy", 1.0, 8.0)],
-)  # fmt: skip
+    [
+        ("thesis", 1.0, 8.0),
+        ("thesis", 1.6, 4.0),
+        ("thesis", 3.0, 2.0),
+        ("thesis", 6.0, 1.0),
+        ("heavy", 1.0, 8.0),
+    ],
+)
 def test_heading_clips_chosen_by_the_first_doubling_that_fits(robot, top_speed, factor):
     # the clip and torque share are raised by 1, 2, 4, 8 until a heading step fits the
     # momentum budget (which grows with the turntable's top speed) at every knot, against
@@ -169,10 +186,14 @@ def test_heading_clips_chosen_by_the_first_doubling_that_fits(robot, top_speed, 
     assert f"(x{factor:g})" in note
 
     def cost(s):
-        t = replace(c, heading_error_clip=min(c.heading_error_clip * s, cap),
-                    heading_torque_share=c.heading_torque_share * s)  # fmt: skip
-        return max(auto.heading_momentum(p, w, k, t, m, TC[1], F)
-                   for w, k in zip(knots, Kl, strict=True))  # fmt: skip
+        t = replace(
+            c,
+            heading_error_clip=min(c.heading_error_clip * s, cap),
+            heading_torque_share=c.heading_torque_share * s,
+        )
+        return max(
+            auto.heading_momentum(p, w, k, t, m, TC[1], F) for w, k in zip(knots, Kl, strict=True)
+        )
 
     fits = cost(factor) <= budget
     assert ("does NOT fit" not in note) == fits
@@ -190,21 +211,29 @@ def designs():
         "top": auto.auto_design(P, M, time_constants=TC, margins=False),
         "no_top": auto.auto_design(P, free, time_constants=TC, margins=False),
         "top_off": auto.auto_design(P, M, choices=off, time_constants=TC, margins=False),
-        "top_slewed": auto.auto_design(P, M, choices=AutoChoices(heading_hop=0.0),
-                                       time_constants=TC, margins=False),
-    }  # fmt: skip
+        "top_slewed": auto.auto_design(
+            P, M, choices=AutoChoices(heading_hop=0.0), time_constants=TC, margins=False
+        ),
+    }
 
 
-NOTES = ("commands kept on the motors' torque-speed lines", "momentum dumps:",
-         "heading turns in hops of at most", "heading reference slewed at")  # fmt: skip
+NOTES = (
+    "commands kept on the motors' torque-speed lines",
+    "momentum dumps:",
+    "heading turns in hops of at most",
+    "heading reference slewed at",
+)
 
 
 def test_notes_of_the_top_speed_measures(designs):
     # each measure that needs a top speed is stated where it is used, and only there;
     # the heading turns in hops (with dumps) or, without hops, its reference is slewed
-    for key, want in (("top", (True, True, True, False)), ("no_top", (False,) * 4),
-                      ("top_off", (False,) * 4),
-                      ("top_slewed", (True, True, False, True))):  # fmt: skip
+    for key, want in (
+        ("top", (True, True, True, False)),
+        ("no_top", (False,) * 4),
+        ("top_off", (False,) * 4),
+        ("top_slewed", (True, True, False, True)),
+    ):
         notes = designs[key].notes
         got = tuple(any(n.startswith(s) for n in notes) for s in NOTES)
         assert got == want, key
@@ -269,8 +298,11 @@ def test_hop_note_states_the_scaled_design_friction():
 
     p = scaled_robot(1.5, 120.0)
     # its default motors (the thesis's torques scaled by M g r_w), with the thesis's top speeds
-    m = replace(motor_limits(p, None), wheel_speed_max=M.wheel_speed_max,
-                turntable_speed_max=M.turntable_speed_max)  # fmt: skip
+    m = replace(
+        motor_limits(p, None),
+        wheel_speed_max=M.wheel_speed_max,
+        turntable_speed_max=M.turntable_speed_max,
+    )
     d = auto.auto_design(p, m, time_constants=TC, margins=False)
     F = AutoChoices().design_friction * friction_scale(p)
     hop = next(n for n in d.notes if n.startswith("heading turns in hops"))

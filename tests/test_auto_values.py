@@ -23,8 +23,15 @@ from .robots import hobby_robot, scaled_robot
 
 # ------------------------------------------------------------------ choices
 
-NOT_POSITIVE = ("motor_speed_line", "momentum_dump", "heading_rate", "dump_held_torque",
-                "heading_hop", "hop_ready", "dump_cap_fraction")  # fmt: skip
+NOT_POSITIVE = (
+    "motor_speed_line",
+    "momentum_dump",
+    "heading_rate",
+    "dump_held_torque",
+    "heading_hop",
+    "hop_ready",
+    "dump_cap_fraction",
+)
 FIELDS = [f.name for f in dataclasses.fields(AutoChoices) if f.name not in NOT_POSITIVE]
 """The positive choices (``motor_speed_line`` and ``dump_held_torque`` are 0 or 1,
 ``momentum_dump``, ``heading_rate`` and ``heading_hop`` may be 0 = off, ``hop_ready`` and
@@ -103,8 +110,15 @@ def test_yaw_row_and_poles(thesis):
     A, B = np.asarray(f.A), np.asarray(f.B)
     S, U = list(f.state_labels), list(f.input_labels)
     k, j = S.index("psi_dot"), S.index("phi_dot")
-    want = [A[k, S.index("phi_dot")], A[k, k], B[k, U.index("Gamma_t")], B[k, U.index("F")],
-            A[j, S.index("phi")], A[j, k], B[j, U.index("Gamma_t")]]  # fmt: skip
+    want = [
+        A[k, S.index("phi_dot")],
+        A[k, k],
+        B[k, U.index("Gamma_t")],
+        B[k, U.index("F")],
+        A[j, S.index("phi")],
+        A[j, k],
+        B[j, U.index("Gamma_t")],
+    ]
     np.testing.assert_array_equal(auto._yaw_row(thesis, 2.5), want)
     lon = linear.longitudinal(thesis)
     assert auto._pitch_pole(thesis) == pytest.approx(max(np.linalg.eigvals(lon.A).real))
@@ -155,8 +169,9 @@ def test_peak_command_is_the_largest_command_of_the_free_response():
     u = [float((K @ np.linalg.matrix_power(Acl, k) @ x0)[0]) for k in range(400)]
     assert auto._peak_command(Phi, Gam, K, x0) == pytest.approx(max(abs(v) for v in u))
     # a command that grows: the largest of the first 400 samples
-    grow = auto._peak_command(np.array([[1.01]]), np.array([[1.0]]), np.array([[0.0]]) + 1e-3,
-                              np.array([1.0]))  # fmt: skip
+    grow = auto._peak_command(
+        np.array([[1.01]]), np.array([[1.0]]), np.array([[0.0]]) + 1e-3, np.array([1.0])
+    )
     assert grow == pytest.approx(1e-3 * (1.01 - 1e-3) ** 399, rel=1e-9)
 
 
@@ -200,8 +215,14 @@ def test_lateral_gain_bryson_weights(thesis):
     W, tau = 4.0, 0.01
     red = linear.lateral_reduced(thesis, W)
     grav, coupling = abs(red.A[0, 1]), abs(red.A[0, 2])
-    allow = [c.roll / c.roll_time, c.roll, grav * c.roll / coupling, c.heading,
-             c.heading * c.heading_integral_time, lim.turntable_continuous]  # fmt: skip
+    allow = [
+        c.roll / c.roll_time,
+        c.roll,
+        grav * c.roll / coupling,
+        c.heading,
+        c.heading * c.heading_integral_time,
+        lim.turntable_continuous,
+    ]
     Phi, Gam = auto._zoh(*auto.lateral_model(thesis, W, tau), 0.01)
     x0 = np.array([0.0, c.design_attitude, 0, 0, 0, 0])
     want = _bryson_gain(Phi, Gam, allow, 0.01, x0, lim.turntable_peak)
@@ -218,8 +239,7 @@ def test_longitudinal_gain_bryson_weights():
     c = AutoChoices(sample_period=0.005)
     lim = default_motor_limits(p)
     om = c.speed / p.r_w
-    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time,
-             lim.wheel_continuous]  # fmt: skip
+    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time, lim.wheel_continuous]
     Phi, Gam = auto._zoh(*auto.longitudinal_model(p, 0.0), 0.005)
     x0 = np.array([0.0, 0.0, c.pitch_design_attitude, 0.0, 0.0])
     want = _bryson_gain(Phi, Gam, allow, 0.005, x0, lim.wheel_peak)
@@ -269,8 +289,12 @@ def test_worst_margins_per_point():
     def lm(point, w, alpha):
         return LoopMargins(point, w, 0.5, 2.0, 40.0, alpha, (0.5, 2.0), 30.0)
 
-    ms = (lm("Gamma_t", 1.0, 0.8), lm("Gamma_t", 2.0, 0.6), lm("Gamma_t", 4.0, 0.7),
-          lm("Gamma_w", 0.0, 0.9))  # fmt: skip
+    ms = (
+        lm("Gamma_t", 1.0, 0.8),
+        lm("Gamma_t", 2.0, 0.6),
+        lm("Gamma_t", 4.0, 0.7),
+        lm("Gamma_w", 0.0, 0.9),
+    )
     d = _hand_design([1.0, 2.0, 4.0])
     worst = dataclasses.replace(d, margins=ms).worst_margins()
     assert worst["Gamma_t"].wheel_speed == 2.0 and worst["Gamma_w"].disk_alpha == 0.9
@@ -283,8 +307,9 @@ def test_worst_margins_per_point():
 
 @pytest.mark.parametrize("robot", ["thesis", "hobby", "small"])
 def test_sample_period_choice(robot):
-    p = {"thesis": preset("thesis"), "hobby": hobby_robot(),
-         "small": scaled_robot(0.05, 0.3)}[robot]  # fmt: skip
+    p = {"thesis": preset("thesis"), "hobby": hobby_robot(), "small": scaled_robot(0.05, 0.3)}[
+        robot
+    ]
     pp = max(np.linalg.eigvals(linear.longitudinal(p).A).real)
     want = next((T for T in (0.01, 0.005, 0.002, 0.001) if pp * T <= 0.1), 0.001)
     assert auto.choose_sample_period(p) == want
@@ -311,12 +336,16 @@ def test_rideable_thresholds(thesis):
     peak = need / thesis.n_w
     auto.check_rideable(thesis, dataclasses.replace(lim, wheel_peak=peak * 1.001), c)
     with pytest.raises(auto.UnrideableRobot, match=rf"needs {need:.3g} N m at the wheel"):
-        auto.check_rideable(thesis, dataclasses.replace(lim, wheel_peak=peak * 0.999,
-                                                        wheel_continuous=peak * 0.5), c)  # fmt: skip
+        auto.check_rideable(
+            thesis,
+            dataclasses.replace(lim, wheel_peak=peak * 0.999, wheel_continuous=peak * 0.5),
+            c,
+        )
     # a 10 degree lean needs more
     with pytest.raises(auto.UnrideableRobot, match="cannot recover a 10 deg pitch"):
-        auto.check_rideable(thesis, dataclasses.replace(lim, wheel_peak=peak * 1.5), c,
-                            max_lean=math.radians(10.0))  # fmt: skip
+        auto.check_rideable(
+            thesis, dataclasses.replace(lim, wheel_peak=peak * 1.5), c, max_lean=math.radians(10.0)
+        )
     # the turntable breaks stiction 1.5 x friction (scaled by M g r_w) twice over, at the
     # contact: the turntable torque reaches it b_t / b_f times
     yr = auto._yaw_row(thesis, c.speed_range[0] / thesis.r_w)
@@ -467,8 +496,7 @@ def test_zero_gains_are_an_unstable_implemented_loop():
 @pytest.fixture(scope="module")
 def small_design(thesis):
     c = AutoChoices(knots=2, speed_range=(0.4, 1.6))
-    return auto.auto_design(thesis, motor_preset("thesis"), time_constants=(0.01, 0.02),
-                            choices=c)  # fmt: skip
+    return auto.auto_design(thesis, motor_preset("thesis"), time_constants=(0.01, 0.02), choices=c)
 
 
 def test_auto_design_assembles_its_parts(thesis, small_design):
@@ -478,14 +506,16 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     # the recovery gains are designed with the heading clip as given (design --auto may
     # raise the clip afterwards for the turntable's momentum budget)
     given = AutoChoices(knots=2, speed_range=(0.4, 1.6))
-    rec = dataclasses.replace(given, design_attitude=given.recovery_attitude,
-                              heading=10.0 * given.heading_error_clip)  # fmt: skip
+    rec = dataclasses.replace(
+        given, design_attitude=given.recovery_attitude, heading=10.0 * given.heading_error_clip
+    )
     for i, W in enumerate(d.knots):
         np.testing.assert_allclose(
             d.lateral_gains[i], auto.lateral_gain(thesis, W, c, lim, 0.02)[0]
         )
-        np.testing.assert_allclose(d.recovery_gains[i],
-                                   auto.lateral_gain(thesis, W, rec, lim, 0.02)[0])  # fmt: skip
+        np.testing.assert_allclose(
+            d.recovery_gains[i], auto.lateral_gain(thesis, W, rec, lim, 0.02)[0]
+        )
         np.testing.assert_array_equal(d.yaw_model[i], auto._yaw_row(thesis, W))
     np.testing.assert_allclose(d.longitudinal_gain, auto.longitudinal_gain(thesis, c, lim, 0.01)[0])
     # margins at each knot (lateral) and of the longitudinal loop, on the lagged models
@@ -494,8 +524,9 @@ def test_auto_design_assembles_its_parts(thesis, small_design):
     want = auto.loop_margins(*auto._zoh(A, B, 0.01), d.lateral_gains[1], "Gamma_t", d.knots[1])
     assert d.margins[1] == want
     A, B = auto.longitudinal_model(thesis, 0.01)
-    assert d.margins[2] == auto.loop_margins(*auto._zoh(A, B, 0.01), d.longitudinal_gain,
-                                             "Gamma_w", 0.0)  # fmt: skip
+    assert d.margins[2] == auto.loop_margins(
+        *auto._zoh(A, B, 0.01), d.longitudinal_gain, "Gamma_w", 0.0
+    )
     assert any("2 geometric knots" in n for n in d.notes)
     text = auto.dumps_design(d)
     assert text.count("# margins at ") == 2 and "[robust.choices]" in text
@@ -588,8 +619,14 @@ def test_lateral_gain_heading_integral_allowance(thesis):
     lim = motor_preset("thesis")
     red = linear.lateral_reduced(thesis, 2.0)
     yaw = abs(red.A[0, 1]) * c.roll / abs(red.A[0, 2])
-    allow = [c.roll / c.roll_time, c.roll, yaw, c.heading, c.heading * 4.0,
-             lim.turntable_continuous]  # fmt: skip
+    allow = [
+        c.roll / c.roll_time,
+        c.roll,
+        yaw,
+        c.heading,
+        c.heading * 4.0,
+        lim.turntable_continuous,
+    ]
     Phi, Gam = auto._zoh(*auto.lateral_model(thesis, 2.0, 0.0), 0.01)
     x0 = np.array([0.0, c.design_attitude, 0, 0, 0, 0])
     want = _bryson_gain(Phi, Gam, allow, 0.01, x0, lim.turntable_peak)
@@ -654,8 +691,7 @@ def test_bryson_gains_of_strong_motors(thesis):
     want = _bryson_gain(Phi, Gam, allow, 0.01, np.zeros(6), np.inf)
     np.testing.assert_allclose(auto.lateral_gain(thesis, 3.0, c, lim, 0.0), want, rtol=1e-6)
     om = c.speed / thesis.r_w
-    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time,
-             lim.wheel_continuous]  # fmt: skip
+    allow = [om, c.pitch / c.pitch_time, c.pitch, om * c.speed_integral_time, lim.wheel_continuous]
     Phi, Gam = auto._zoh(*auto.longitudinal_model(thesis, 0.0), 0.01)
     want = _bryson_gain(Phi, Gam, allow, 0.01, np.zeros(5), np.inf)
     np.testing.assert_allclose(auto.longitudinal_gain(thesis, c, lim, 0.0), want, rtol=1e-6)

@@ -233,8 +233,19 @@ def _assert_same_state(k: Kernel, ref: BangBangReference) -> None:
     assert z[bb.Z_REST] == (1.0 if ref.from_rest else 0.0)
 
 
-def _closed_loop(ctrl, p, n, friction, noise, seed, wheel_speed=2.0, stiction=None, refs=None,
-                 step=0.5, clock=0.0):  # fmt: skip
+def _closed_loop(
+    ctrl,
+    p,
+    n,
+    friction,
+    noise,
+    seed,
+    wheel_speed=2.0,
+    stiction=None,
+    refs=None,
+    step=0.5,
+    clock=0.0,
+):
     """Run kernel and reference side by side on a sampled lateral model with Coulomb
     yaw friction (applied per sample); returns both torque and estimate histories, and
     checks that both keep the same state. With ``stiction`` (N m), a robot at rest stays
@@ -381,11 +392,13 @@ def test_compiled_matches_reference_settle_mode(thesis, spec, lag):
 
 
 @pytest.mark.parametrize("mode", ["settle", "thesis"])
-@pytest.mark.parametrize(("friction", "stiction", "noise", "seed"),
-                         [(0.5, 0.75, 1e-3, 4), (0.5, 4.0, 1e-3, 5), (2.0, 3.0, 3e-3, 6),
-                          (1.0, 9.0, 0.0, 7)])  # fmt: skip
-def test_compiled_matches_reference_through_stick_slip(thesis, spec, mode, friction, stiction,
-                                                       noise, seed):  # fmt: skip
+@pytest.mark.parametrize(
+    ("friction", "stiction", "noise", "seed"),
+    [(0.5, 0.75, 1e-3, 4), (0.5, 4.0, 1e-3, 5), (2.0, 3.0, 3e-3, 6), (1.0, 9.0, 0.0, 7)],
+)
+def test_compiled_matches_reference_through_stick_slip(
+    thesis, spec, mode, friction, stiction, noise, seed
+):
     """With static friction above the kinematic level, pulses from rest are left stuck and
     the robot breaks away only on larger ones: the compiled step and the reference still
     agree sample by sample through every stick, breakaway and stop."""
@@ -395,8 +408,9 @@ def test_compiled_matches_reference_through_stick_slip(thesis, spec, mode, frict
     g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
     ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
     refs: list[BangBangReference] = []
-    h = _closed_loop(ctrl, thesis, 600, friction=friction, noise=noise, seed=seed,
-                     stiction=stiction, refs=refs)  # fmt: skip
+    h = _closed_loop(
+        ctrl, thesis, 600, friction=friction, noise=noise, seed=seed, stiction=stiction, refs=refs
+    )
     np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
     np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
     assert np.count_nonzero(h[:, 0]) > 5
@@ -426,8 +440,9 @@ def test_compiled_matches_reference_exact_rest(thesis, spec, mode, compensate):
     assert ref.width == 0 and ref.level == 0.0
 
 
-@pytest.mark.parametrize(("mode", "quant"), [("settle", "carry"), ("thesis", "carry"),
-                                             ("thesis", "ceil")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("mode", "quant"), [("settle", "carry"), ("thesis", "carry"), ("thesis", "ceil")]
+)
 def test_compiled_matches_reference_saturated_pulses(thesis, spec, mode, quant):
     """A pulse level other than 1 N m (0.25) and a heading step large enough that pulses fill
     whole hold intervals (the carried residual then clipped at half a sample's impulse):
@@ -438,8 +453,9 @@ def test_compiled_matches_reference_saturated_pulses(thesis, spec, mode, quant):
     g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
     ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
     refs: list[BangBangReference] = []
-    h = _closed_loop(ctrl, thesis, 400, friction=1.0, noise=1e-3, seed=8, stiction=2.0,
-                     refs=refs, step=8.0)  # fmt: skip
+    h = _closed_loop(
+        ctrl, thesis, 400, friction=1.0, noise=1e-3, seed=8, stiction=2.0, refs=refs, step=8.0
+    )
     np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
     np.testing.assert_allclose(h[:, 2], h[:, 3], rtol=1e-9, atol=1e-12)
     assert np.max(np.abs(h[:, 0])) == pytest.approx(0.25)
@@ -487,8 +503,13 @@ def test_compiled_matches_reference_with_the_switches_off(thesis, spec, mode):
     pulses, estimates and states sample by sample."""
     from unicyclist.design.schedule import ScheduledGains, design_point
 
-    s = BangBangSettings(mode=mode, observer_friction=False, compensate=False,
-                         subtract_model=False, estimator_gain=1.0)  # fmt: skip
+    s = BangBangSettings(
+        mode=mode,
+        observer_friction=False,
+        compensate=False,
+        subtract_model=False,
+        estimator_gain=1.0,
+    )
     g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
     ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
     h = _closed_loop(ctrl, thesis, 400, friction=0.5, noise=1e-3, seed=12, stiction=0.75)
@@ -510,8 +531,9 @@ def test_compiled_matches_reference_stuck_under_full_pulses(thesis, spec, mode):
     g = ScheduledGains.from_design(design_point(thesis, 2.0, spec))
     ctrl = BangBangController(thesis, s, spec.lateral.heading_gain, gains=g)
     refs: list[BangBangReference] = []
-    h = _closed_loop(ctrl, thesis, 60, friction=1.0, noise=0.0, seed=13, stiction=1e9,
-                     refs=refs, step=8.0)  # fmt: skip
+    h = _closed_loop(
+        ctrl, thesis, 60, friction=1.0, noise=0.0, seed=13, stiction=1e9, refs=refs, step=8.0
+    )
     np.testing.assert_allclose(h[:, 0], h[:, 1], rtol=0, atol=1e-12)
     assert np.all(np.abs(h[20:, 0]) == pytest.approx(0.25))  # every sample a pulse
     assert refs[0].friction == 0.4  # stuck from the start of every segment: nothing learnt
@@ -558,10 +580,19 @@ def test_constant_vector_entries(thesis, spec, on):
     """The bang-bang entries of the constant vector (module docstring): switches as 0/1,
     mode and quantisation codes, the estimate bound n_t Gamma_f, I3 = I3_W + I3_F, and the
     motor lag's decay per sample exp(-T / lag) (0 without a lag)."""
-    kw = dict(compensate=on, observer_friction=on, subtract_model=on,
-              mode="settle" if on else "thesis", quantisation="ceil" if on else "nearest",
-              motor_lag=0.02 if on else 0.0, amplitude=0.8, estimator_gain=0.3,
-              rate_threshold=0.02, breakaway_margin=1.7, hold_interval=0.04)  # fmt: skip
+    kw = dict(
+        compensate=on,
+        observer_friction=on,
+        subtract_model=on,
+        mode="settle" if on else "thesis",
+        quantisation="ceil" if on else "nearest",
+        motor_lag=0.02 if on else 0.0,
+        amplitude=0.8,
+        estimator_gain=0.3,
+        rate_threshold=0.02,
+        breakaway_margin=1.7,
+        hold_interval=0.04,
+    )
     c, _ = _parts(thesis, spec, **kw)
     flag = 1.0 if on else 0.0
     assert (c[bb.C_COMP], c[bb.C_OBSF], c[bb.C_DRIFT], c[bb.C_MODE]) == (flag,) * 4
@@ -602,7 +633,12 @@ def test_segment_points_and_the_stop_at_the_threshold(thesis, spec):
         bb._segment_point(z, t, w, 0.25, a, c)
     assert z[bb.Z_UIMP] == 0.0
     assert (z[bb.Z_SN], z[bb.Z_SM], z[bb.Z_SSTATE], z[bb.Z_T0], z[bb.Z_W0]) == (
-        3.0, 3.0, 0.0, t0, 1.0)  # fmt: skip
+        3.0,
+        3.0,
+        0.0,
+        t0,
+        1.0,
+    )
     tt = [t - t0 for t, _, _ in pts]
     ww = [w for _, w, _ in pts]
     assert z[bb.Z_ST] == pytest.approx(sum(tt), rel=1e-12)
@@ -626,8 +662,7 @@ def test_segment_measurement_by_hand(thesis, spec):
     lower bound I3 (|w0| - threshold) / (t_stop - t0), and no measurement at all where the
     segment's times do not advance (no division by a zero time) or run before zero."""
     I3 = yaw_inertia(thesis)
-    c, z0 = _parts(thesis, spec, estimator_gain=1.0, subtract_model=False,
-                   initial_estimate=0.2)  # fmt: skip
+    c, z0 = _parts(thesis, spec, estimator_gain=1.0, subtract_model=False, initial_estimate=0.2)
 
     def finish(points, thr=0.01):
         z = z0.copy()
@@ -741,8 +776,9 @@ def test_observer_friction_above_the_threshold_only(thesis, spec):
         z[bb.Z_XP : bb.Z_XP + 3] = xh  # prediction = measurement: the estimate is exactly xh
         bb.bang_bang_kernel(0.0, z, np.array([0.0, 0.0, w, 0.0, 0.0]), np.zeros(1), c, u)
         um = u[0] - (math.copysign(F / thesis.n_t, w) if fed else 0.0)
-        np.testing.assert_allclose(z[bb.Z_XP : bb.Z_XP + 3], Pr @ xh + Gr * um, rtol=1e-12,
-                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            z[bb.Z_XP : bb.Z_XP + 3], Pr @ xh + Gr * um, rtol=1e-12, atol=1e-15
+        )
 
 
 def test_compensation_direction_at_the_threshold(thesis, spec):
@@ -790,7 +826,9 @@ def test_schedule_sample_period_must_be_the_settings(thesis, spec):
     ok = BangBangController(thesis, s, 0.5, schedule=SimpleNamespace(T=d, kalman_form="filter"))  # type: ignore[arg-type]
     assert ok.kalman_form == "filter"
     with pytest.raises(ControllerError, match="differs"):
-        BangBangController(thesis, s, 0.5, schedule=SimpleNamespace(T=0.5 * d, kalman_form="filter"))  # type: ignore[arg-type]
+        BangBangController(
+            thesis, s, 0.5, schedule=SimpleNamespace(T=0.5 * d, kalman_form="filter")
+        )  # type: ignore[arg-type]
 
 
 def test_description_carries_every_field(thesis, spec):

@@ -55,8 +55,11 @@ def test_saturation():
 def test_hold_interval_whole_samples():
     # a whole multiple of T to within 1e-9 relative (of the ratio), at least two samples
     assert BangBangSettings(hold_interval=0.05 * (1 + 1e-11)).samples_per_interval == 5
-    with pytest.raises(DesignError, match=r"Delta t_c = 0\.05 s is not a whole multiple .*"
-                                          r"T = 0\.01 s \(ratio 5\)"):  # fmt: skip
+    with pytest.raises(
+        DesignError,
+        match=r"Delta t_c = 0\.05 s is not a whole multiple .*"
+        r"T = 0\.01 s \(ratio 5\)",
+    ):
         BangBangSettings(hold_interval=0.05 * (1 + 1e-8))
     with pytest.raises(DesignError, match=r"not a whole multiple .* \(ratio 5\.5\)"):
         BangBangSettings(hold_interval=0.055)
@@ -149,8 +152,11 @@ def test_bound_limit_and_copies():
     assert s.with_(max_estimate=2.5).estimate_bound(p) == 2.5
     assert type(s.with_(max_estimate=2).estimate_bound(p)) is float
     assert yaw_inertia(p) == 0.75 and type(yaw_inertia(p)) is float
-    with pytest.raises(DesignError, match=r"Gamma_f = 1\.5 N m is at or above the turntable "
-                                          r"motor limit 1\.5 N m"):  # fmt: skip
+    with pytest.raises(
+        DesignError,
+        match=r"Gamma_f = 1\.5 N m is at or above the turntable "
+        r"motor limit 1\.5 N m",
+    ):
         s.check_limit(1.5)
     with pytest.raises(DesignError, match="turntable motor limit 1 N m"):
         s.check_limit(1.0)
@@ -205,8 +211,11 @@ def test_limit_cycle_bad_input():
         with pytest.raises(DesignError, match=r"friction = .* N m must be finite and >= 0"):
             predict_limit_cycle(ROBOT, SETTINGS, bad)
     for w in (0.0, -0.25, 0.5 + 1e-9, 1.0):
-        with pytest.raises(DesignError, match=r"pulse width = .* s must be in \(0, Delta t_c "
-                                              r"= 0\.5\] s"):  # fmt: skip
+        with pytest.raises(
+            DesignError,
+            match=r"pulse width = .* s must be in \(0, Delta t_c "
+            r"= 0\.5\] s",
+        ):
             predict_limit_cycle(ROBOT, SETTINGS, 1.0, width=w)
     assert predict_limit_cycle(ROBOT, SETTINGS, 1.0, width=1e-6).width == 1e-6
 

@@ -58,9 +58,14 @@ def _rides(controller: str) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize(
     "kw",
-    [{"mode": "fast"}, {"breakaway_margin": 0.5}, {"breakaway_margin": float("nan")},
-     {"motor_lag": -0.01}, {"motor_lag": True}],
-)  # fmt: skip
+    [
+        {"mode": "fast"},
+        {"breakaway_margin": 0.5},
+        {"breakaway_margin": float("nan")},
+        {"motor_lag": -0.01},
+        {"motor_lag": True},
+    ],
+)
 def test_bad_settings(kw):
     with pytest.raises(DesignError, match=next(iter(kw))):
         BangBangSettings(**kw)
@@ -93,8 +98,16 @@ def test_friction_estimate_allows_for_the_motor_lag():
     est = {}
     for mode in ("thesis", "settle"):
         s = BangBangSettings(mode=mode, motor_lag=lag if mode == "settle" else 0.0)
-        r = SB.run_bang_bang(p, spec, plant="full", friction=fr, settings=s, duration=6.0,
-                             actuators=act, heading_step=0.5)  # fmt: skip
+        r = SB.run_bang_bang(
+            p,
+            spec,
+            plant="full",
+            friction=fr,
+            settings=s,
+            duration=6.0,
+            actuators=act,
+            heading_step=0.5,
+        )
         assert not r.fell
         est[mode] = r.estimate("friction_estimate")[r.time > 3.0]
     assert np.quantile(est["settle"], [0.1, 0.9]) == pytest.approx([2.0, 2.0], rel=0.05)
@@ -112,9 +125,14 @@ def test_settle_mode_breaks_away_from_a_zero_estimate():
 
     p, spec = preset("thesis"), thesis_spec()
     sim = scenarios.build(
-        "ride", p, spec, plant="full", duration=20.0, friction=YawFriction.from_ratio(5.0, 1.5),
+        "ride",
+        p,
+        spec,
+        plant="full",
+        duration=20.0,
+        friction=YawFriction.from_ratio(5.0, 1.5),
         options={"controller": "bangbang-settle", "heading_step": 1.0, "actuators": "thesis"},
-    )  # fmt: skip
+    )
     r = simulate(sim)
     assert not r.fell
     assert any(e.kind == "breakaway" for e in r.events)

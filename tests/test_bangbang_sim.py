@@ -75,9 +75,14 @@ def test_noisy_gyros():
     estimate within a few percent."""
     fr = YawFriction.from_ratio(2.0, 1.5)
     r = SB.run_bang_bang(
-        P, SPEC, plant="linear", friction=fr, duration=10.0, sensors=sensor_preset("thesis", P),
+        P,
+        SPEC,
+        plant="linear",
+        friction=fr,
+        duration=10.0,
+        sensors=sensor_preset("thesis", P),
         seed=7,
-    )  # fmt: skip
+    )
     assert not r.fell
     assert np.mean(_final(r, "friction_estimate")) == pytest.approx(2.0, rel=0.1)
 
@@ -120,9 +125,26 @@ def test_closed_loop_limit_cycle_is_made_of_one_sample_pulses():
 
 def test_cli_runs_the_scenario(tmp_path, capsys):
     out = tmp_path / "bb"
-    rc = main(["simulate", "fig-6.6.1", "--plant", "linear", "--duration", "3",
-               "--friction", "1.0", "--stiction-ratio", "1.5", "--hold-interval", "0.1",
-               "--amplitude", "0.5", "--out", str(out)])  # fmt: skip
+    rc = main(
+        [
+            "simulate",
+            "fig-6.6.1",
+            "--plant",
+            "linear",
+            "--duration",
+            "3",
+            "--friction",
+            "1.0",
+            "--stiction-ratio",
+            "1.5",
+            "--hold-interval",
+            "0.1",
+            "--amplitude",
+            "0.5",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     info = json.loads(capsys.readouterr().out)
     assert info["status"] == "completed"
@@ -142,8 +164,18 @@ def test_cli_runs_the_scenario(tmp_path, capsys):
 
 
 def test_cli_bad_settings(tmp_path, capsys):
-    rc = main(["simulate", "fig-6.6.1", "--plant", "linear", "--hold-interval", "0.055",
-               "--out", str(tmp_path)])  # fmt: skip
+    rc = main(
+        [
+            "simulate",
+            "fig-6.6.1",
+            "--plant",
+            "linear",
+            "--hold-interval",
+            "0.055",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 2
     assert "not a whole multiple" in capsys.readouterr().err
 
@@ -200,9 +232,14 @@ def test_estimate_without_the_modelled_deceleration(friction):
 
     def estimate(sub: bool) -> float:
         r = SB.run_bang_bang(
-            P, SPEC, plant="linear", friction=fr, duration=8.0, gains="fixed",
+            P,
+            SPEC,
+            plant="linear",
+            friction=fr,
+            duration=8.0,
+            gains="fixed",
             settings=BangBangSettings(subtract_model=sub),
-        )  # fmt: skip
+        )
         assert not r.fell
         return float(np.mean(r.estimate("friction_estimate")[r.time >= 5.0]))
 

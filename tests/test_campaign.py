@@ -47,8 +47,12 @@ def _env() -> dict[str, str]:
 def _cli(*args: str, timeout: float = 600, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "unicyclist", "campaign", *args, "--no-progress"],
-        capture_output=True, text=True, timeout=timeout, env=_env(), **kw,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=_env(),
+        **kw,
+    )
 
 
 def _dataset(out: Path) -> pd.DataFrame:
@@ -76,22 +80,28 @@ def reference(spec_file, tmp_path_factory) -> Path:
 
 
 BAD = [
-    ('[campaign]\ncontroler = "fixed"\n', "unknown key campaign.'controler' (did you mean 'controller'?)"),
-    ('[vary]\nwheel_sped = { uniform = [1.0, 2.0] }\n', "did you mean 'wheel_speed'?"),
-    ('[vary]\nwheel_speed = { uniform = [5.0, 2.0] }\n', "lo 5.0 > hi 2.0"),
-    ('[vary]\nroll0_deg = { normal = [0.0, -1.0] }\n', "standard deviation -1.0 is negative"),
+    (
+        '[campaign]\ncontroler = "fixed"\n',
+        "unknown key campaign.'controler' (did you mean 'controller'?)",
+    ),
+    ("[vary]\nwheel_sped = { uniform = [1.0, 2.0] }\n", "did you mean 'wheel_speed'?"),
+    ("[vary]\nwheel_speed = { uniform = [5.0, 2.0] }\n", "lo 5.0 > hi 2.0"),
+    ("[vary]\nroll0_deg = { normal = [0.0, -1.0] }\n", "standard deviation -1.0 is negative"),
     ('[vary]\n"params.m_t" = { relative = -0.1 }\n', "expected a spread >= 0"),
     ('[vary]\n"params.m_x" = { relative = 0.1 }\n', "unknown key vary.'params.m_x'"),
-    ('[vary]\nfriction = { gaussian = [1.0, 0.1] }\n', "unknown key vary.friction.'gaussian'"),
-    ('[campaign]\ncontroller = "scheduld"\n', "unknown riding controller 'scheduld' (did you mean 'scheduled'?)"),
+    ("[vary]\nfriction = { gaussian = [1.0, 0.1] }\n", "unknown key vary.friction.'gaussian'"),
+    (
+        '[campaign]\ncontroller = "scheduld"\n',
+        "unknown riding controller 'scheduld' (did you mean 'scheduled'?)",
+    ),
     ('[campaign]\nscenario = "fig-3.6.7"\n', "campaigns run the 'ride' scenario"),
     ('[campaign]\nscenario = "nope"\n', "'nope' (no such scenario)"),
-    ('[campaign]\nruns = 0\n', "campaign.runs = 0: expected an integer >= 1"),
-    ('[campaign]\nduration = 2.0\n', "above success.settle_time"),
+    ("[campaign]\nruns = 0\n", "campaign.runs = 0: expected an integer >= 1"),
+    ("[campaign]\nduration = 2.0\n", "above success.settle_time"),
     ('[campaign]\nparams = "robot.toml"\n', "neither a preset"),
     ('[campaign]\nsensors = "noisy"\n', "unknown key campaign.sensors = 'noisy'"),
-    ('[success]\nheading_eror = 0.1\n', "did you mean 'heading_error'?"),
-    ('[vary]\nstiction_ratio = { values = [0.5] }\n', "stiction ratios must be >= 1"),
+    ("[success]\nheading_eror = 0.1\n", "did you mean 'heading_error'?"),
+    ("[vary]\nstiction_ratio = { values = [0.5] }\n", "stiction ratios must be >= 1"),
     ("[campaign\n", "not a valid TOML file"),
 ]
 
@@ -131,8 +141,14 @@ def test_off_machine_scheduler_needs_tls_or_insecure(tmp_path, spec_file):
     cp.check_scheduler("tcp://192.0.2.7:8786", insecure=True)  # explicit opt-out
     cp.check_scheduler("tcp://127.0.0.1:8786", insecure=False)
     cp.check_scheduler("tcp://localhost:8786", insecure=False)
-    r = _cli(str(spec_file), "--out", str(tmp_path / "o"), "--scheduler",
-             "tcp://192.0.2.7:8786", timeout=120)  # fmt: skip
+    r = _cli(
+        str(spec_file),
+        "--out",
+        str(tmp_path / "o"),
+        "--scheduler",
+        "tcp://192.0.2.7:8786",
+        timeout=120,
+    )
     assert r.returncode == 2 and "--insecure" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
@@ -172,8 +188,9 @@ def test_campaign_outputs(reference):
         assert col in df.columns
     fell = df["outcome"].isin(["fall_roll", "fall_pitch"])
     assert df.loc[fell, "t_fall"].notna().all() and df.loc[~fell, "t_fall"].isna().all()
-    assert (df.loc[fell, "max_abs_roll"].combine(df.loc[fell, "max_abs_pitch"], max)
-            > np.radians(44.9)).all()  # fmt: skip
+    assert (
+        df.loc[fell, "max_abs_roll"].combine(df.loc[fell, "max_abs_pitch"], max) > np.radians(44.9)
+    ).all()
     s = json.loads((reference / "summary.json").read_text())
     assert s["complete"] and s["runs_committed"] == 24
     assert sum(s["failure_causes"].values()) == 24
@@ -201,8 +218,9 @@ def test_inline_run_gives_the_dask_rows(reference, tmp_path):
     the comparison allows a few units in the last place."""
     spec = loads_campaign((reference / "spec.toml").read_text())
     cp.run_campaign(spec, tmp_path / "inline", inline=True, progress=False)
-    pd.testing.assert_frame_equal(_dataset(tmp_path / "inline"), _dataset(reference),
-                                  check_exact=False, rtol=1e-12, atol=0.0)  # fmt: skip
+    pd.testing.assert_frame_equal(
+        _dataset(tmp_path / "inline"), _dataset(reference), check_exact=False, rtol=1e-12, atol=0.0
+    )
 
 
 def test_rerun_reproduces_a_recorded_run(reference):
@@ -234,11 +252,23 @@ def _wait_for_parts(
 
 def _popen(spec_file: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "unicyclist", "campaign", str(spec_file), "--out", str(out),
-         "--no-progress", *extra],
-        env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-m",
+            "unicyclist",
+            "campaign",
+            str(spec_file),
+            "--out",
+            str(out),
+            "--no-progress",
+            *extra,
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
         start_new_session=True,
-    )  # fmt: skip
+    )
 
 
 @pytest.fixture(scope="module")
@@ -246,8 +276,9 @@ def long_spec_file(tmp_path_factory) -> Path:
     """Chunks of one run of 40 s: long enough that the workers are still busy when the
     first chunk is committed, even on a quiet machine."""
     p = tmp_path_factory.mktemp("long") / "spec.toml"
-    p.write_text(SPEC.replace("chunk = 4", "chunk = 1").replace("duration = 4.0",
-                                                                 "duration = 40.0"))  # fmt: skip
+    p.write_text(
+        SPEC.replace("chunk = 4", "chunk = 1").replace("duration = 4.0", "duration = 40.0")
+    )
     return p
 
 
@@ -290,9 +321,10 @@ def test_a_worker_killed_mid_run_costs_nothing(long_spec_file, long_reference, t
         # a worker process: named "dask worker" where setproctitle is installed, else a
         # multiprocessing child of a nanny
         workers = [
-            c for c in psutil.Process(proc.pid).children(recursive=True)
+            c
+            for c in psutil.Process(proc.pid).children(recursive=True)
             if any(k in " ".join(c.cmdline()) for k in ("dask worker", "spawn_main"))
-        ]  # fmt: skip
+        ]
         assert workers, "no local worker process found"
         workers[0].kill()
         _stdout, stderr = proc.communicate(timeout=600)
@@ -310,11 +342,27 @@ def test_a_worker_killed_mid_run_costs_nothing(long_spec_file, long_reference, t
 def test_distributed_run_matches_local(spec_file, reference, tmp_path):
     sched_file = tmp_path / "scheduler.json"
     env = _env()
-    procs = [subprocess.Popen(
-        [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-         "--no-dashboard", "--scheduler-file", str(sched_file)],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )]  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "dask",
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(sched_file),
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    ]
     try:
         t0 = time.monotonic()
         while not sched_file.exists() or not sched_file.read_text().strip():
@@ -322,12 +370,28 @@ def test_distributed_run_matches_local(spec_file, reference, tmp_path):
             time.sleep(0.2)
         address = json.loads(sched_file.read_text())["address"]
         for _ in range(2):
-            procs.append(subprocess.Popen(
-                [sys.executable, "-m", "dask", "worker", address, "--nthreads", "1",
-                 "--host", "127.0.0.1", "--no-dashboard", "--nworkers", "1"],
-                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                start_new_session=True,
-            ))  # fmt: skip
+            procs.append(
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "dask",
+                        "worker",
+                        address,
+                        "--nthreads",
+                        "1",
+                        "--host",
+                        "127.0.0.1",
+                        "--no-dashboard",
+                        "--nworkers",
+                        "1",
+                    ],
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
+            )
         out = tmp_path / "camp"
         r = _cli(str(spec_file), "--out", str(out), "--scheduler", address)
         assert r.returncode == 0, r.stderr
@@ -350,18 +414,29 @@ def test_firmware_rides_a_campaign(tmp_path):
         pytest.skip("no C compiler on this machine: the firmware cannot be built")
     # no clipping in the firmware (by default it clips at the motors' peak torques): the
     # plant limits the torques, for the C and the Python controller alike
-    fw = build_firmware(preset("thesis"), thesis_spec(), "fixed", torque_limits=(math.inf, math.inf))
+    fw = build_firmware(
+        preset("thesis"), thesis_spec(), "fixed", torque_limits=(math.inf, math.inf)
+    )
     write_firmware(fw, tmp_path / "fw")
-    small = SPEC.replace("runs = 24", "runs = 6").replace('"params.m_t" = { relative = 0.05 }\n', "")
-    (tmp_path / "c.toml").write_text(small.replace('controller = "scheduled"',
-                                                   'controller = "c:fw"'))  # fmt: skip
+    small = SPEC.replace("runs = 24", "runs = 6").replace(
+        '"params.m_t" = { relative = 0.05 }\n', ""
+    )
+    (tmp_path / "c.toml").write_text(
+        small.replace('controller = "scheduled"', 'controller = "c:fw"')
+    )
     c_spec = loads_campaign((tmp_path / "c.toml").read_text(), base=tmp_path)
     assert c_spec.controller == "c:" + str((tmp_path / "fw").resolve())
     py_spec = loads_campaign(small.replace('controller = "scheduled"', 'controller = "fixed"'))
     cp.run_campaign(c_spec, tmp_path / "c", inline=True, progress=False)
     cp.run_campaign(py_spec, tmp_path / "py", inline=True, progress=False)
-    pd.testing.assert_frame_equal(_dataset(tmp_path / "c"), _dataset(tmp_path / "py"),
-                                  check_exact=False, rtol=1e-9, atol=1e-12)  # fmt: skip
+    pd.testing.assert_frame_equal(
+        _dataset(tmp_path / "c"),
+        _dataset(tmp_path / "py"),
+        check_exact=False,
+        rtol=1e-9,
+        atol=1e-12,
+    )
     with pytest.raises(CampaignError, match="not a firmware folder"):
-        loads_campaign(small.replace('controller = "scheduled"', 'controller = "c:nowhere"'),
-                       base=tmp_path)  # fmt: skip
+        loads_campaign(
+            small.replace('controller = "scheduled"', 'controller = "c:nowhere"'), base=tmp_path
+        )

@@ -38,9 +38,14 @@ def test_campaign_rows_equal_their_reruns(name, tmp_path):
     assert len(df) == 3
     for i in range(3):
         res = cp.rerun(spec, i)
-        pairs = (("max_abs_roll", "max_abs_roll"), ("max_abs_pitch", "max_abs_pitch"),
-                 ("final_wheel_speed", "final_wheel_speed"), ("stuck_fraction", "stuck_fraction"),
-                 ("settled_heading_error", "heading_error"), ("settled_speed_error", "speed_error"))  # fmt: skip
+        pairs = (
+            ("max_abs_roll", "max_abs_roll"),
+            ("max_abs_pitch", "max_abs_pitch"),
+            ("final_wheel_speed", "final_wheel_speed"),
+            ("stuck_fraction", "stuck_fraction"),
+            ("settled_heading_error", "heading_error"),
+            ("settled_speed_error", "speed_error"),
+        )
         for field, col in pairs:
             a, b = float(res.summary[field]), float(df.loc[i, col])
             assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-9), (i, field)

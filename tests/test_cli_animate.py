@@ -48,8 +48,9 @@ def test_rates_are_refused_in_one_line(run_dir, tmp_path, suffix, option, value,
 
 @pytest.mark.parametrize("fps", ["30", "60", "7"])
 def test_gif_rates_it_cannot_store(run_dir, tmp_path, fps):
-    bad_input(cli("animate", str(run_dir), "--out", str(tmp_path / "a.gif"), "--fps", fps),
-              "divides 100")  # fmt: skip
+    bad_input(
+        cli("animate", str(run_dir), "--out", str(tmp_path / "a.gif"), "--fps", fps), "divides 100"
+    )
 
 
 # ------------------------------------------------------------- recorded attributes
@@ -110,8 +111,7 @@ def test_attributes_of_unexpected_types(run_dir, tmp_path, change):
     whose time was text was drawn as if the run had completed (exit 0)."""
     key, value = _ATTR_CHANGES[change]
     d = _rewritten(run_dir, tmp_path, {key: value})
-    bad_input(cli("animate", str(d), "--out", str(tmp_path / "a.html")),
-              "not a simulation result")  # fmt: skip
+    bad_input(cli("animate", str(d), "--out", str(tmp_path / "a.html")), "not a simulation result")
 
 
 @pytest.mark.parametrize("make", ["empty", "text", "missing"])
@@ -135,17 +135,30 @@ def test_frames_are_sized_before_memory_is_touched(run_dir, tmp_path, monkeypatc
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", str(10**6))
     monkeypatch.setattr(tlmod, "poses", lambda *a, **k: pytest.fail("poses computed"))
     line = bad_input(
-        cli("animate", str(run_dir), "--out", str(tmp_path / "a.html"), "--fps", "120",
-            "--speed", "0.01"),
-        "24001 frames", "more than the 977 KiB allowed", "lower --fps or raise --speed",
-    )  # fmt: skip
+        cli(
+            "animate",
+            str(run_dir),
+            "--out",
+            str(tmp_path / "a.html"),
+            "--fps",
+            "120",
+            "--speed",
+            "0.01",
+        ),
+        "24001 frames",
+        "more than the 977 KiB allowed",
+        "lower --fps or raise --speed",
+    )
     assert f"needs {tlmod.FRAME_BYTES * 24001 / 2**20:.3g} MiB" in line
 
 
 def test_the_run_is_sized_before_it_is_read(run_dir, tmp_path, monkeypatch):
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", "1000")
-    bad_input(cli("animate", str(run_dir), "--out", str(tmp_path / "a.html")),
-              "reading the run", "animate a shorter run")  # fmt: skip
+    bad_input(
+        cli("animate", str(run_dir), "--out", str(tmp_path / "a.html")),
+        "reading the run",
+        "animate a shorter run",
+    )
 
 
 # ------------------------------------------------------------- outputs
@@ -213,12 +226,24 @@ def test_ctrl_c_exits_130_and_writes_nothing(run_dir, tmp_path, monkeypatch):
         ("120", "0.01", "lower --fps or raise --speed", ""),
     ],
 )
-def test_advice_never_names_an_option_at_its_bound(run_dir, tmp_path, monkeypatch, fps, speed,
-                                                   advice, absent):  # fmt: skip
+def test_advice_never_names_an_option_at_its_bound(
+    run_dir, tmp_path, monkeypatch, fps, speed, advice, absent
+):
     """At --fps 1 (the least) the advice for fewer frames is --speed alone."""
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", "200000")
-    line = bad_input(cli("animate", str(run_dir), "--out", str(tmp_path / "a.html"),
-                         "--fps", fps, "--speed", speed), advice)  # fmt: skip
+    line = bad_input(
+        cli(
+            "animate",
+            str(run_dir),
+            "--out",
+            str(tmp_path / "a.html"),
+            "--fps",
+            fps,
+            "--speed",
+            speed,
+        ),
+        advice,
+    )
     if absent:
         assert absent not in line.split(";")[-1]
 

@@ -113,7 +113,9 @@ def test_sample_period_floor_follows_the_robot(capsys):
     with pytest.raises(DesignError, match="give at least 0.000615 s"):
         _sample_period("4e-4", AutoChoices(), thesis)
     assert _sample_period("4e-4", AutoChoices(), hobby).sample_period == 4e-4
-    assert "step through 25 times as many samples as at the default 0.01 s" in capsys.readouterr().err
+    assert (
+        "step through 25 times as many samples as at the default 0.01 s" in capsys.readouterr().err
+    )
     _sample_period("0.002", AutoChoices(), thesis)
     assert capsys.readouterr().err == ""
 
@@ -208,8 +210,10 @@ def test_every_key_of_a_design_file_is_checked(tmp_path, text, fragment):
 
 
 _BASE = dumps(preset("thesis"))
-_MOTORS = "[motors]\nwheel_continuous = 1\nwheel_peak = {wp}\nturntable_continuous = 1\n" \
-          "turntable_peak = 2\n"  # fmt: skip
+_MOTORS = (
+    "[motors]\nwheel_continuous = 1\nwheel_peak = {wp}\nturntable_continuous = 1\n"
+    "turntable_peak = 2\n"
+)
 
 PARAMETER_FILES = [
     (_BASE.replace("m_w =", "m_ww ="), "did you mean 'm_w'?"),
@@ -251,8 +255,11 @@ def test_inf_is_no_top_speed_where_documented():
 @pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
 def test_a_path_that_never_ends_is_refused(tmp_path, option, kind):
     """Before: a FIFO nobody writes blocked forever; /dev/zero read until memory ran out."""
-    path = {"fifo": lambda: str(fifo(tmp_path / "x.toml")), "device": lambda: "/dev/zero",
-            "folder": lambda: str(tmp_path)}[kind]()  # fmt: skip
+    path = {
+        "fifo": lambda: str(fifo(tmp_path / "x.toml")),
+        "device": lambda: "/dev/zero",
+        "folder": lambda: str(tmp_path),
+    }[kind]()
     r = subcli("design", option, path, timeout=60)
     bad_input(r, "not a regular file" if kind != "folder" else "is a folder")
 
@@ -272,6 +279,8 @@ def test_an_input_is_never_the_output_even_with_force(tmp_path, quick_auto):
     f = tmp_path / "robot.toml"
     f.write_text(_BASE)
     for extra in ((), ("--force",)):
-        bad_input(cli("design", "--auto", "--params", str(f), "--out", str(f), *extra),
-                  "would replace the --params file")  # fmt: skip
+        bad_input(
+            cli("design", "--auto", "--params", str(f), "--out", str(f), *extra),
+            "would replace the --params file",
+        )
     assert f.read_text() == _BASE

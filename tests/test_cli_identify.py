@@ -168,8 +168,7 @@ def test_wrong_type_and_non_finite_values(tmp_path, capsys, column, value, messa
 def test_text_is_refused_even_with_drop_nan(tmp_path, capsys):
     df = _frame().astype(object)
     df.loc[5, "theta_meas"] = "abc"
-    code, err = _run(capsys, _write(tmp_path, df), "--out", str(tmp_path / "f.toml"),
-                     "--drop-nan")  # fmt: skip
+    code, err = _run(capsys, _write(tmp_path, df), "--out", str(tmp_path / "f.toml"), "--drop-nan")
     assert code == 2 and "'abc' is not a number" in err
 
 
@@ -192,8 +191,9 @@ def test_a_huge_gap_to_resample_is_refused_before_memory(tmp_path, capsys, monke
     else:
         t[0], t[-1] = -1.5e308, 1.5e308
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", str(2**30))
-    code, err = _run(capsys, _write(tmp_path, _frame(time=t)), "--out", str(tmp_path / "f"),
-                     "--resample")  # fmt: skip
+    code, err = _run(
+        capsys, _write(tmp_path, _frame(time=t)), "--out", str(tmp_path / "f"), "--resample"
+    )
     assert code == 2 and _one_line(err) and "more than the 1 GiB allowed" in err
     assert "gap" in err
 
@@ -213,8 +213,11 @@ def test_a_fifo_or_a_device_is_never_read(tmp_path, kind):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "src")}
     r = subprocess.run(
         [sys.executable, "-m", "unicyclist", "identify", path, "--out", str(tmp_path / "f")],
-        capture_output=True, text=True, timeout=120, env=env,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert r.returncode == 2 and _one_line(r.stderr.strip()) and "not a regular file" in r.stderr
 
 
@@ -233,13 +236,25 @@ def test_an_all_zero_log_is_not_identified(tmp_path, capsys, fit):
     """A robot standing still with no torque says nothing about its parameters: exit 1
     naming what cannot be determined, nothing written (before issue 30: exit 0, every
     parameter "determined" on 0/0 standard errors)."""
-    zeros = pd.DataFrame({c: np.zeros(N) for c in ("Gamma_w", "Gamma_t", "theta_meas",
-                                                     "theta_dot_meas", "psi_dot_meas")})  # fmt: skip
+    zeros = pd.DataFrame(
+        {
+            c: np.zeros(N)
+            for c in ("Gamma_w", "Gamma_t", "theta_meas", "theta_dot_meas", "psi_dot_meas")
+        }
+    )
     zeros.insert(0, "time", np.arange(N) * T)
     save(preset("thesis"), tmp_path / "start.toml")
     out = tmp_path / "fitted.toml"
-    code, err = _run(capsys, _write(tmp_path, zeros), "--params", str(tmp_path / "start.toml"),
-                     "--fit", fit, "--out", str(out))  # fmt: skip
+    code, err = _run(
+        capsys,
+        _write(tmp_path, zeros),
+        "--params",
+        str(tmp_path / "start.toml"),
+        "--fit",
+        fit,
+        "--out",
+        str(out),
+    )
     assert code == 1 and _one_line(err), err
     assert "determine" in err and "nothing written" in err
     for name in ("m_t", "I3_T"):
@@ -253,11 +268,13 @@ def test_the_library_reports_undetermined_not_zero_errors(tmp_path):
     from unicyclist.studies.identify import identify
     from unicyclist.studies.identify.logs import read_log
 
-    zeros = pd.DataFrame({c: np.zeros(N) for c in ("Gamma_w", "Gamma_t", "theta_meas",
-                                                     "theta_dot_meas")})  # fmt: skip
+    zeros = pd.DataFrame(
+        {c: np.zeros(N) for c in ("Gamma_w", "Gamma_t", "theta_meas", "theta_dot_meas")}
+    )
     zeros.insert(0, "time", np.arange(N) * T)
-    res = identify([read_log(_write(tmp_path, zeros))], preset("thesis"), fit=["m_t", "l_t"],
-                   max_evaluations=2)  # fmt: skip
+    res = identify(
+        [read_log(_write(tmp_path, zeros))], preset("thesis"), fit=["m_t", "l_t"], max_evaluations=2
+    )
     assert res.determined_rank == 0 and res.refusal and "m_t" in res.refusal
     assert set(res.undetermined) == {"m_t", "l_t"}
     for k in ("m_t", "l_t"):
@@ -284,14 +301,31 @@ def test_writes_its_file_and_report_and_replaces_only_its_own(tmp_path, capsys):
 
     robot = preset("thesis")
     k, s = friction_for(robot)
-    r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=3.0, seed=4,
-                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", robot))  # fmt: skip
+    r = scenarios.run(
+        "excite",
+        robot,
+        thesis_spec(),
+        plant="full",
+        duration=3.0,
+        seed=4,
+        friction=YawFriction(k, s),
+        sensors=sensor_preset("thesis", robot),
+    )
     assert r.completed
     r.to_csv(tmp_path / "ride.csv")
     save(robot, tmp_path / "start.toml")
     out, rep = tmp_path / "fitted.toml", tmp_path / "rep"
-    argv = [str(tmp_path / "ride.csv"), "--params", str(tmp_path / "start.toml"),
-            "--fit", "I3_T,l_t,kinematic", "--out", str(out), "--report", str(rep)]  # fmt: skip
+    argv = [
+        str(tmp_path / "ride.csv"),
+        "--params",
+        str(tmp_path / "start.toml"),
+        "--fit",
+        "I3_T,l_t,kinematic",
+        "--out",
+        str(out),
+        "--report",
+        str(rep),
+    ]
     for _ in range(2):
         code = main(["identify", *argv])
         cap = capsys.readouterr()

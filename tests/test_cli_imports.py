@@ -27,7 +27,10 @@ print("LOADED:" + ",".join(m for m in {heavy!r} if m in sys.modules))
 def test_help_imports_no_heavy_library(argv):
     out = subprocess.run(
         [sys.executable, "-c", _PROBE.format(argv=argv, heavy=HEAVY)],
-        capture_output=True, text=True, check=True, timeout=120,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
     loaded = out.stdout.rsplit("LOADED:", 1)[1].strip()
     assert loaded == "", f"unicyclist {' '.join(argv)} imported {loaded}"

@@ -79,9 +79,13 @@ def test_ctrl_c_exits_130(monkeypatch):
 
 @pytest.mark.parametrize(
     "value, shown",
-    [("np.float64(7.0)", "7 s"), ("np.int64(3)", "3 s"), ("np.float32(0.25)", "0.25 s"),
-     ("np.True_", "True s")],
-)  # fmt: skip
+    [
+        ("np.float64(7.0)", "7 s"),
+        ("np.int64(3)", "3 s"),
+        ("np.float32(0.25)", "0.25 s"),
+        ("np.True_", "True s"),
+    ],
+)
 def test_no_numpy_reprs_in_error_lines(capsys, value, shown):
     """Whatever layer raised it, the command line prints numbers plainly: a message built
     with ``{x!r}`` from a numpy scalar (``np.float64(7.0) s``) reads ``7 s``."""

@@ -79,9 +79,12 @@ def test_out_that_is_no_folder(tmp_path, quick_build, make, fragment):
 
 @pytest.mark.parametrize(
     "value, fragment",
-    [("nope", "no report section 'nope'"), (",", "--sections is empty"),
-     ("chapter3,x", "no report section 'x'")],
-)  # fmt: skip
+    [
+        ("nope", "no report section 'nope'"),
+        (",", "--sections is empty"),
+        ("chapter3,x", "no report section 'x'"),
+    ],
+)
 def test_bad_sections(tmp_path, value, fragment):
     bad_input(cli("reproduce", "--out", str(tmp_path / "r"), "--sections", value), fragment)
     assert not (tmp_path / "r").exists()
@@ -118,6 +121,8 @@ def test_a_folder_holding_an_input_is_never_replaced(tmp_path, quick_build, opti
     f = d / "in.toml"
     text = dumps(preset("thesis")) if option == "--params" else "sample_period = 0.01\n"
     f.write_text(text)
-    bad_input(cli("reproduce", "--out", str(d), option, str(f), "--force"),
-              f"would replace the {option} file")  # fmt: skip
+    bad_input(
+        cli("reproduce", "--out", str(d), option, str(f), "--force"),
+        f"would replace the {option} file",
+    )
     assert f.read_text() == text

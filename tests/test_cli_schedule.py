@@ -58,8 +58,9 @@ def test_its_own_file_is_replaced_and_missing_folders_made(tmp_path, suffix):
     assert "written by `unicyclist schedule`" in f.read_text()
 
 
-@pytest.mark.parametrize("kind, fragment", [("folder", "is a folder"),
-                                            ("fifo", "not a regular file")])  # fmt: skip
+@pytest.mark.parametrize(
+    "kind, fragment", [("folder", "is a folder"), ("fifo", "not a regular file")]
+)
 def test_out_that_is_no_file(tmp_path, kind, fragment):
     target = tmp_path / "s.toml"
     target.mkdir() if kind == "folder" else fifo(target)
@@ -111,8 +112,11 @@ def robust_file(tmp_path_factory):
 )
 def test_options_a_robust_design_file_ignores_are_refused(robust_file, args, flag):
     """Before: the robust schedule was printed or written as if they had been honoured."""
-    bad_input(cli("schedule", "--design", str(robust_file), *args, "--eval", "3"), flag,
-              "robust design file")  # fmt: skip
+    bad_input(
+        cli("schedule", "--design", str(robust_file), *args, "--eval", "3"),
+        flag,
+        "robust design file",
+    )
     r = cli("schedule", "--design", str(robust_file), "--eval", "3")
     assert r.rc == 0, r.err
 
@@ -124,6 +128,8 @@ def test_an_input_is_never_the_output_even_with_force(tmp_path, option):
     f = tmp_path / "in.toml"
     f.write_text(dumps(preset("thesis")) if option == "--params" else "sample_period = 0.01\n")
     before = f.read_text()
-    bad_input(cli("schedule", *QUICK, option, str(f), "--out", str(f), "--force"),
-              f"would replace the {option} file")  # fmt: skip
+    bad_input(
+        cli("schedule", *QUICK, option, str(f), "--out", str(f), "--force"),
+        f"would replace the {option} file",
+    )
     assert f.read_text() == before

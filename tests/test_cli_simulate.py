@@ -170,8 +170,17 @@ def test_out_holding_the_input_is_refused(capsys, tmp_path):
     assert main(["simulate", "friction-stop", "--duration", "0.1", "--out", str(out)]) == 0
     robot = out / "robot.toml"
     robot.write_text(dumps(preset("thesis")))
-    line = _one_line(capsys, "friction-stop", "--duration", "0.1", "--params", str(robot),
-                     "--out", str(out), "--force")  # fmt: skip
+    line = _one_line(
+        capsys,
+        "friction-stop",
+        "--duration",
+        "0.1",
+        "--params",
+        str(robot),
+        "--out",
+        str(out),
+        "--force",
+    )
     assert "holds the input --params" in line
     assert robot.is_file()
 
@@ -201,13 +210,19 @@ def test_help_lists_the_scenarios_not_their_options(capsys):
 @pytest.mark.parametrize(
     ("scenario", "shown", "absent"),
     [
-        ("fig-6.6.1", ("--hold-interval", "(default: 0.05)", "--friction", "--design"),
-         ("--turn", "--radius")),
-        ("station-keeping", ("--radius", "(default: 0.5)", "--sensors", "(default: thesis)",
-                             "(default: 60)"), ("--design", "--controller", "--turn")),
+        (
+            "fig-6.6.1",
+            ("--hold-interval", "(default: 0.05)", "--friction", "--design"),
+            ("--turn", "--radius"),
+        ),
+        (
+            "station-keeping",
+            ("--radius", "(default: 0.5)", "--sensors", "(default: thesis)", "(default: 60)"),
+            ("--design", "--controller", "--turn"),
+        ),
         ("ride", ("--controller", "(default: robust)", "--top-speed"), ("--radius",)),
     ],
-)  # fmt: skip
+)
 def test_a_scenario_s_help_shows_the_common_options_it_takes_and_its_own(
     capsys, scenario, shown, absent
 ):
@@ -257,8 +272,7 @@ def test_a_station_run_that_falls_writes_its_folder_and_reports_the_fall(
 ):
     _still_controller(monkeypatch)
     out = tmp_path / "fall"
-    rc = main(["simulate", "station-keeping", "--duration", "2", "--seed", "1",
-               "--out", str(out)])  # fmt: skip
+    rc = main(["simulate", "station-keeping", "--duration", "2", "--seed", "1", "--out", str(out)])
     cap = capsys.readouterr()
     assert rc == 1
     assert "FELL: pitch past" in cap.err and "Traceback" not in cap.err
@@ -276,8 +290,20 @@ def test_a_station_run_that_falls_writes_its_folder_and_reports_the_fall(
 def test_station_sensors_are_what_the_option_says(tmp_path, capsys, monkeypatch, sensors, noisy):
     _still_controller(monkeypatch)
     out = tmp_path / sensors
-    main(["simulate", "station-keeping", "--duration", "0.2", "--seed", "2", "--sensors",
-          sensors, "--out", str(out)])  # fmt: skip
+    main(
+        [
+            "simulate",
+            "station-keeping",
+            "--duration",
+            "0.2",
+            "--seed",
+            "2",
+            "--sensors",
+            sensors,
+            "--out",
+            str(out),
+        ]
+    )
     capsys.readouterr()
     df = pd.read_csv(out / "data.csv")
     gap = float(np.max(np.abs(df["phi_meas"] - df["phi"])))
@@ -289,9 +315,28 @@ def test_a_station_rerun_records_what_the_run_recorded(tmp_path, capsys, monkeyp
 
     _still_controller(monkeypatch)
     a, b = tmp_path / "a", tmp_path / "b"
-    main(["simulate", "stop-and-hold", "--duration", "12.2", "--ride", "0.05",
-          "--decelerate", "0.05", "--accelerate", "0.05", "--ride-off", "0.05", "--seed", "3",
-          "--sensors", "ideal", "--out", str(a)])  # fmt: skip
+    main(
+        [
+            "simulate",
+            "stop-and-hold",
+            "--duration",
+            "12.2",
+            "--ride",
+            "0.05",
+            "--decelerate",
+            "0.05",
+            "--accelerate",
+            "0.05",
+            "--ride-off",
+            "0.05",
+            "--seed",
+            "3",
+            "--sensors",
+            "ideal",
+            "--out",
+            str(a),
+        ]
+    )
     main(["simulate", "--rerun", str(a), "--out", str(b)])
     capsys.readouterr()
     ma, mb = (load_netcdf(p / "data.nc").metadata for p in (a, b))
@@ -309,8 +354,20 @@ def test_a_station_run_of_another_robot_takes_its_motors(tmp_path, capsys, monke
     robot = tmp_path / "hobby.toml"
     robot.write_text(dumps(preset("hobby")))
     out = tmp_path / "hobby"
-    main(["simulate", "station-keeping", "--params", str(robot), "--duration", "0.1",
-          "--seed", "1", "--out", str(out)])  # fmt: skip
+    main(
+        [
+            "simulate",
+            "station-keeping",
+            "--params",
+            str(robot),
+            "--duration",
+            "0.1",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
     capsys.readouterr()
     meta = load_netcdf(out / "data.nc").metadata
     assert meta["scenario"]["options"]["preset"] == "robot"

@@ -77,8 +77,7 @@ def test_rerun_into_a_folder_replaces_it_whole(tmp_path):
     r = cli("simulate", "friction-breakaway", "--out", str(out))
     assert r.returncode == 0, r.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted([MARKER, "data.csv", "data.nc", "events.json",
-                            "friction-breakaway.png"])  # fmt: skip
+    assert names == sorted([MARKER, "data.csv", "data.nc", "events.json", "friction-breakaway.png"])
     leftovers = [p.name for p in tmp_path.iterdir() if p.name not in ("run",)]
     assert all(n.endswith(".unicyclist-lock") for n in leftovers), leftovers
 
@@ -110,10 +109,19 @@ def test_two_runs_into_one_folder_never_mix(tmp_path):
     out = tmp_path / "run"
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     cmds = [
-        [sys.executable, "-m", "unicyclist", "simulate", "friction-stop", "--duration", d,
-         "--out", str(out)]
+        [
+            sys.executable,
+            "-m",
+            "unicyclist",
+            "simulate",
+            "friction-stop",
+            "--duration",
+            d,
+            "--out",
+            str(out),
+        ]
         for d in ("2", "3")
-    ]  # fmt: skip
+    ]
     procs = [
         subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         for c in cmds
@@ -254,9 +262,10 @@ def test_stiction_ratio_variants(ratio, capsys):
 @pytest.mark.parametrize("ratio", ["nan", "0", "0.5"])
 def test_stiction_ratio_with_friction_is_checked(ratio, capsys):
     one_line_error(
-        inproc(capsys, "simulate", "heading-stick-slip", "--friction", "0.3",
-               "--stiction-ratio", ratio)
-    )  # fmt: skip
+        inproc(
+            capsys, "simulate", "heading-stick-slip", "--friction", "0.3", "--stiction-ratio", ratio
+        )
+    )
 
 
 def test_option_of_another_scenario_is_an_error():
@@ -335,10 +344,23 @@ def test_fall_exits_1_with_one_line(hobby, tmp_path):
 def test_closed_stdout_ends_quietly():
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     with subprocess.Popen(
-        [sys.executable, "-m", "unicyclist", "schedule", "--range", "1", "10", "--points",
-         "8", "--eval", "3"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-    ) as p:  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "unicyclist",
+            "schedule",
+            "--range",
+            "1",
+            "10",
+            "--points",
+            "8",
+            "--eval",
+            "3",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+    ) as p:
         assert p.stdout is not None and p.stderr is not None
         head = p.stdout.read(10)
         p.stdout.close()

@@ -33,8 +33,16 @@ def test_bound_controller_repr_is_short():
     )
     text = repr(bc)
     assert "demo" in text and "x1" in text and "psi_c" in text
-    for absent in ("step=", "constants=", "initial_state=", "description=", "0.123", "7.25",
-                   "Q = diag", "object at"):  # fmt: skip
+    for absent in (
+        "step=",
+        "constants=",
+        "initial_state=",
+        "description=",
+        "0.123",
+        "7.25",
+        "Q = diag",
+        "object at",
+    ):
         assert absent not in text
     assert bc.description == {"weights": "Q = diag(1, 10)"}
     assert BoundController("n", None, np.zeros(1), np.zeros(1), (), ()).description == {}

@@ -30,8 +30,15 @@ def _constants(sched: S.GainSchedule | None, gains: S.ScheduledGains | None) -> 
         wheel_speed = 2.0
 
     form = sched.kalman_form if sched is not None else gains.kalman_form  # type: ignore[union-attr]
-    _, parts = L.lateral_header(_Plant(), "test", heading_gain=-0.3, kalman_form=form,
-                                gains=gains, schedule=sched, longitudinal=None)  # fmt: skip
+    _, parts = L.lateral_header(
+        _Plant(),
+        "test",
+        heading_gain=-0.3,
+        kalman_form=form,
+        gains=gains,
+        schedule=sched,
+        longitudinal=None,
+    )
     return np.ascontiguousarray(np.concatenate(parts))
 
 
@@ -74,5 +81,6 @@ def test_kalman_pair_and_control_law_match_the_reference(schedule):
         assert u == pytest.approx(ref.lqg_command(gains, xh_ref, -0.3, psi_c, psi), rel=1e-11)
         xn = np.empty(3)
         L.kalman_predict(c, g, xh, inn, u, xn)
-        np.testing.assert_allclose(xn, ref.kalman_predict(gains, xh_ref, u, inn_ref),
-                                   rtol=1e-10, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            xn, ref.kalman_predict(gains, xh_ref, u, inn_ref), rtol=1e-10, atol=1e-12
+        )

@@ -23,8 +23,12 @@ T = SPEC.sample_period
 
 
 def _plant(kind: str, states: tuple[str, ...], wheel_speed: float = 2.0):
-    return SimpleNamespace(kind=kind, state_names=states, input_names=("F", "Gamma_w", "Gamma_t"),
-                           wheel_speed=wheel_speed)  # fmt: skip
+    return SimpleNamespace(
+        kind=kind,
+        state_names=states,
+        input_names=("F", "Gamma_w", "Gamma_t"),
+        wheel_speed=wheel_speed,
+    )
 
 
 # Omega neither first nor last; the lateral states out of their usual order
@@ -37,8 +41,14 @@ def gains():
 
 
 def _header(plant, gains, **kw):
-    kw = {"heading_gain": -0.3, "kalman_form": "filter", "gains": gains, "schedule": None,
-          "longitudinal": None, **kw}  # fmt: skip
+    kw = {
+        "heading_gain": -0.3,
+        "kalman_form": "filter",
+        "gains": gains,
+        "schedule": None,
+        "longitudinal": None,
+        **kw,
+    }
     return L.lateral_header(plant, "test", **kw)
 
 
@@ -48,7 +58,12 @@ def test_header_layout(gains):
     assert h.size == L.HEADER
     assert h[L.C_KPSI] == -0.3
     assert [h[L.C_IPD], h[L.C_IPHI], h[L.C_IYAW], h[L.C_IPSI], h[L.C_IOM]] == [
-        i("phi_dot"), i("phi"), i("psi_dot"), i("psi"), i("Omega")]  # fmt: skip
+        i("phi_dot"),
+        i("phi"),
+        i("psi_dot"),
+        i("psi"),
+        i("Omega"),
+    ]
     assert h[L.C_OMOFF] == 0.0  # a nonlinear plant measures the total wheel speed
     assert h[L.C_IGT] == 2 and h[L.C_NU] == 3
     assert h[L.C_SCHED] == 0.0 and h[L.C_FORM] == 0.0
@@ -69,10 +84,16 @@ def test_header_of_a_linear_plant_and_of_one_without_omega(gains):
 
 def test_header_with_a_packed_compensator(gains):
     lon = lti.LinearController(
-        name="lon", Phi=np.eye(2) * 0.5, Gamma=np.ones((2, 2)), C=np.ones((1, 2)),
-        D=np.ones((1, 2)), input_names=("theta", "Omega_c"), output_names=("Gamma_w",),
-        state_names=("q1", "q2"), sample_period=T,
-    )  # fmt: skip
+        name="lon",
+        Phi=np.eye(2) * 0.5,
+        Gamma=np.ones((2, 2)),
+        C=np.ones((1, 2)),
+        D=np.ones((1, 2)),
+        input_names=("theta", "Omega_c"),
+        output_names=("Gamma_w",),
+        state_names=("q1", "q2"),
+        sample_period=T,
+    )
     plant = _plant("full", _STATES)
     h, parts = _header(plant, gains, longitudinal=lon)
     assert h[L.C_LONG] == L.HEADER + L.NG
@@ -116,10 +137,16 @@ def test_bind_starts_at_the_operating_point(gains):
     """Before the first sample the recorded lookup speed is the plant's operating wheel
     speed; the packed compensator's state and reference follow the lateral ones."""
     lon = lti.LinearController(
-        name="lon", Phi=np.eye(1), Gamma=np.ones((1, 1)), C=np.ones((1, 1)),
-        D=np.ones((1, 1)), input_names=("Omega_c",), output_names=("Gamma_w",),
-        state_names=("q",), sample_period=T,
-    )  # fmt: skip
+        name="lon",
+        Phi=np.eye(1),
+        Gamma=np.ones((1, 1)),
+        C=np.ones((1, 1)),
+        D=np.ones((1, 1)),
+        input_names=("Omega_c",),
+        output_names=("Gamma_w",),
+        state_names=("q",),
+        sample_period=T,
+    )
     c = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains, longitudinal=lon)
     b = c.bind(_plant("full", _STATES, 4.5))
     expect = np.zeros(L.NS + 3)
@@ -146,8 +173,14 @@ def test_kernel_without_references_holds_a_zero_heading_command(gains):
 
 def test_to_dict_records_gains_knots_and_the_packed_compensator(gains):
     lon = lti.zero_controller(["Gamma_w"], T)
-    fixed = L.ScheduledLQG(heading_gain=-0.3, sample_period=T, gains=gains, longitudinal=lon,
-                           name="f", metadata={"gains": "fixed"}).to_dict()  # fmt: skip
+    fixed = L.ScheduledLQG(
+        heading_gain=-0.3,
+        sample_period=T,
+        gains=gains,
+        longitudinal=lon,
+        name="f",
+        metadata={"gains": "fixed"},
+    ).to_dict()
     assert fixed["name"] == "f" and fixed["heading_gain"] == -0.3 and fixed["gains"] == "fixed"
     assert fixed["kalman_form"] == gains.kalman_form
     assert fixed["lqr_gain"] == gains.lqr_gain.tolist()

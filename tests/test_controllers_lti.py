@@ -20,8 +20,9 @@ from unicyclist.sim import loop, plants
 T = 0.01
 
 
-def _lc(nz: int, inputs: tuple[str, ...], outputs: tuple[str, ...], seed: int = 3,
-        name: str = "k") -> lti.LinearController:  # fmt: skip
+def _lc(
+    nz: int, inputs: tuple[str, ...], outputs: tuple[str, ...], seed: int = 3, name: str = "k"
+) -> lti.LinearController:
     rng = np.random.default_rng(seed)
     nv, nw = len(inputs), len(outputs)
     return lti.LinearController(
@@ -37,8 +38,9 @@ def _lc(nz: int, inputs: tuple[str, ...], outputs: tuple[str, ...], seed: int = 
     )
 
 
-_STILL = plants.linear_plant(np.zeros((3, 3)), np.zeros((3, 3)), ("a", "b", "c"),
-                             ("u1", "u2", "u3"))  # fmt: skip
+_STILL = plants.linear_plant(
+    np.zeros((3, 3)), np.zeros((3, 3)), ("a", "b", "c"), ("u1", "u2", "u3")
+)
 _X0 = {"a": 0.3, "b": -0.2, "c": 0.5}
 
 
@@ -51,8 +53,7 @@ def test_compiled_step_is_the_numpy_recursion(nz, inputs):
     scattered to their own plant inputs (u2 undriven stays zero), state carried over;
     more inputs than states and fewer (the scratch space after the state)."""
     k = _lc(nz, inputs, ("u3", "u1"))
-    r = loop.simulate(loop.prepare(_STILL, k, 5 * T, initial=_X0,
-                                   references={"ref_c": 0.7}))  # fmt: skip
+    r = loop.simulate(loop.prepare(_STILL, k, 5 * T, initial=_X0, references={"ref_c": 0.7}))
     v = np.array([{**_X0, "ref_c": 0.7}[s] for s in inputs])
     z = np.zeros(nz)
     u_expect, z_expect = [], []
@@ -114,8 +115,16 @@ def test_from_continuous_first_order_closed_form():
     """x' = -a x + b1 v1 + b2 v2, w = c x + d v: Phi = exp(-a T),
     Gamma = b (1 - exp(-a T)) / a (3.12.1); C and D unchanged."""
     a, Ts = 3.0, 0.05
-    sys = control.ss([[-a]], [[2.0, -0.5]], [[1.5]], [[0.25, 4.0]], states=["x"],
-                     inputs=["v1", "v2_c"], outputs=["w"], name="first")  # fmt: skip
+    sys = control.ss(
+        [[-a]],
+        [[2.0, -0.5]],
+        [[1.5]],
+        [[0.25, 4.0]],
+        states=["x"],
+        inputs=["v1", "v2_c"],
+        outputs=["w"],
+        name="first",
+    )
     k = lti.LinearController.from_continuous(sys, Ts)
     e = math.exp(-a * Ts)
     np.testing.assert_allclose(k.Phi, [[e]], rtol=1e-13)
@@ -128,8 +137,15 @@ def test_from_continuous_first_order_closed_form():
 
 
 def test_from_continuous_static_gain():
-    sys = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[1.0, -2.0]],
-                     inputs=["v1", "v2"], outputs=["w"], name="static")  # fmt: skip
+    sys = control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 2)),
+        np.zeros((1, 0)),
+        [[1.0, -2.0]],
+        inputs=["v1", "v2"],
+        outputs=["w"],
+        name="static",
+    )
     k = lti.LinearController.from_continuous(sys, T)
     assert k.Phi.shape == (0, 0) and k.Gamma.shape == (0, 2) and k.C.shape == (1, 0)
     assert k.state_names == ()
@@ -154,8 +170,7 @@ def test_combine_is_block_diagonal():
     assert lti.combine(k1, k2, name="both").name == "both"
     Z = np.zeros
     np.testing.assert_array_equal(k.Phi, np.block([[k1.Phi, Z((1, 2))], [Z((2, 1)), k2.Phi]]))
-    np.testing.assert_array_equal(k.Gamma, np.block([[k1.Gamma, Z((1, 2))],
-                                                     [Z((2, 1)), k2.Gamma]]))  # fmt: skip
+    np.testing.assert_array_equal(k.Gamma, np.block([[k1.Gamma, Z((1, 2))], [Z((2, 1)), k2.Gamma]]))
     np.testing.assert_array_equal(k.C, np.block([[k1.C, Z((1, 2))], [Z((2, 1)), k2.C]]))
     np.testing.assert_array_equal(k.D, np.block([[k1.D, Z((1, 2))], [Z((2, 1)), k2.D]]))
     assert k.input_names == ("a", "b", "c") and k.output_names == ("u1", "u2", "u3")
@@ -212,8 +227,9 @@ def test_lqr_with_lag_outer_loop_closed_form():
     k = lti.longitudinal_lqr_outer(design, T)
     e = math.exp(-p * T)
     np.testing.assert_allclose(k.Phi, [[e]], rtol=1e-13)
-    np.testing.assert_allclose(k.Gamma, [[k0 * (1 - e) / p, -k0 * (1 - e) / p, 0.0, 0.0]],
-                               rtol=1e-12, atol=1e-300)  # fmt: skip
+    np.testing.assert_allclose(
+        k.Gamma, [[k0 * (1 - e) / p, -k0 * (1 - e) / p, 0.0, 0.0]], rtol=1e-12, atol=1e-300
+    )
     np.testing.assert_allclose(k.C, [[cc]])
     np.testing.assert_allclose(k.D, [[d * k0, -d * k0, -2.0, -3.0]], rtol=1e-15)
     assert k.input_names == ("Omega_c", "Omega", "theta_dot", "theta")
@@ -237,13 +253,16 @@ def test_observer_based_regulator(build, states, output):
     g = rng.uniform(-1, 1, (1, n))
     H = rng.uniform(0.5, 2, (n, n)) + 3 * np.eye(n)
     reduced = control.ss(A, B, np.eye(n), np.zeros((n, 1)), states=list(states))
-    k = build(_design(reduced_plant=reduced, lqr=SimpleNamespace(gain=g),
-                      kalman=SimpleNamespace(gain=H)), T)  # fmt: skip
+    k = build(
+        _design(reduced_plant=reduced, lqr=SimpleNamespace(gain=g), kalman=SimpleNamespace(gain=H)),
+        T,
+    )
     Ak = A - B @ g - H
     Phi = scipy.linalg.expm(Ak * T)
     np.testing.assert_allclose(k.Phi, Phi, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(k.Gamma, np.linalg.solve(Ak, (Phi - np.eye(n)) @ H),
-                               rtol=1e-9, atol=1e-13)  # fmt: skip
+    np.testing.assert_allclose(
+        k.Gamma, np.linalg.solve(Ak, (Phi - np.eye(n)) @ H), rtol=1e-9, atol=1e-13
+    )
     np.testing.assert_allclose(k.C, -g)
     np.testing.assert_array_equal(k.D, np.zeros((1, n)))
     assert k.input_names == states and k.output_names == (output,)
@@ -251,8 +270,16 @@ def test_observer_based_regulator(build, states, output):
 
 
 def test_complete_compensators_keep_the_design_and_are_named():
-    comp = control.ss([[-1.0]], [[1.0, 0.0]], [[2.0]], [[0.0, 0.5]], states=["q"],
-                      inputs=["Omega_c", "theta"], outputs=["Gamma_w"], name="x")  # fmt: skip
+    comp = control.ss(
+        [[-1.0]],
+        [[1.0, 0.0]],
+        [[2.0]],
+        [[0.0, 0.5]],
+        states=["q"],
+        inputs=["Omega_c", "theta"],
+        outputs=["Gamma_w"],
+        name="x",
+    )
     k = lti.longitudinal_lqg(_design(compensator=comp), T)
     assert k.name == "longitudinal_lqg"
     np.testing.assert_allclose(k.Phi, [[math.exp(-T)]], rtol=1e-13)

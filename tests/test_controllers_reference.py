@@ -20,8 +20,7 @@ SPEC = thesis_spec()
 
 
 def _settle(**kw) -> BangBangReference:
-    s = BangBangSettings(mode="settle", amplitude=1.0, sample_period=0.01, hold_interval=0.05,
-                         **kw)  # fmt: skip
+    s = BangBangSettings(mode="settle", amplitude=1.0, sample_period=0.01, hold_interval=0.05, **kw)
     return BangBangReference(BangBangController.fixed(P, SPEC, s))
 
 

@@ -32,8 +32,11 @@ def test_longitudinal_published(thesis, spec):
     _same_set(ref["lqr"]["poles"], d.lqr.poles, ref["lqr"]["poles_tol"])
     np.testing.assert_allclose(d.kalman.gain, ref["kalman"]["gain"], atol=ref["kalman"]["gain_tol"])
     _same_set(ref["kalman"]["poles"], d.kalman.poles, ref["kalman"]["poles_tol"])
-    _same_set(ref["outer_loop"]["closed_loop_poles"], d.outer_loop_poles,
-              ref["outer_loop"]["closed_loop_poles_tol"])  # fmt: skip
+    _same_set(
+        ref["outer_loop"]["closed_loop_poles"],
+        d.outer_loop_poles,
+        ref["outer_loop"]["closed_loop_poles_tol"],
+    )
     _same_set(ref["full_loop"]["poles"], d.closed_loop_poles, ref["full_loop"]["tol"])
     tf = analysis.siso_tf(d.closed_loop, "Omega_c", "Omega", cancel=False)
     _same_set(ref["full_loop"]["zeros"], tf.zeros, ref["full_loop"]["tol"])
@@ -50,8 +53,11 @@ def test_lateral_published(thesis, spec):
     H[2, 2] = 29.89  # reference note: the model gives 29.89 where 30.02 is printed
     np.testing.assert_allclose(d.kalman.gain, H, atol=ref["kalman"]["gain_tol"])
     _same_set(ref["kalman"]["poles"], d.kalman.poles, ref["kalman"]["poles_tol"])
-    _same_set(ref["heading_loop"]["closed_loop_poles"], d.heading_loop_poles,
-              ref["heading_loop"]["closed_loop_poles_tol"])  # fmt: skip
+    _same_set(
+        ref["heading_loop"]["closed_loop_poles"],
+        d.heading_loop_poles,
+        ref["heading_loop"]["closed_loop_poles_tol"],
+    )
     assert d.stable
 
 

@@ -139,14 +139,30 @@ def _plant():
     A = np.array([[0.0, 1.0], [-2.0, -3.0]])
     B = np.array([[0.0, 1.0], [1.0, 0.5]])
     C = np.array([[1.0, 0.0], [1.0, 1.0]])
-    return control.ss(A, B, C, np.zeros((2, 2)), states=["x1", "x2"], inputs=["u", "F"],
-                      outputs=["y1", "y2"], name="plant")  # fmt: skip
+    return control.ss(
+        A,
+        B,
+        C,
+        np.zeros((2, 2)),
+        states=["x1", "x2"],
+        inputs=["u", "F"],
+        outputs=["y1", "y2"],
+        name="plant",
+    )
 
 
 def test_close_loop_by_names_hand_computed():
     # compensator: xk' = -5 xk + 2 y2 + 3 r ; u = 7 xk + 11 y2 + 13 r
-    comp = control.ss([[-5.0]], [[2.0, 3.0]], [[7.0]], [[11.0, 13.0]], states=["xk"],
-                      inputs=["y2", "r"], outputs=["u"], name="comp")  # fmt: skip
+    comp = control.ss(
+        [[-5.0]],
+        [[2.0, 3.0]],
+        [[7.0]],
+        [[11.0, 13.0]],
+        states=["xk"],
+        inputs=["y2", "r"],
+        outputs=["u"],
+        name="comp",
+    )
     cl = loops.close_loop(_plant(), comp)
     # u = 7 xk + 11 (x1 + x2) + 13 r drives B[:, 0] = [0, 1]
     A = np.array([[0.0, 1.0, 0.0], [-2.0 + 11.0, -3.0 + 11.0, 7.0], [2.0, 2.0, -5.0]])
@@ -164,16 +180,30 @@ def test_close_loop_by_names_hand_computed():
 
 
 def test_close_loop_static_gain_and_errors():
-    gain = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-4.0]],
-                      inputs=["y1"], outputs=["u"], name="k")  # fmt: skip
+    gain = control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 1)),
+        np.zeros((1, 0)),
+        [[-4.0]],
+        inputs=["y1"],
+        outputs=["u"],
+        name="k",
+    )
     cl = loops.close_loop(_plant(), gain)
     np.testing.assert_allclose(cl.A, [[0.0, 1.0], [-6.0, -3.0]])
     np.testing.assert_allclose(cl.B, [[1.0], [0.5]])  # only F is left
     assert loops.poles(cl) == pytest.approx(np.sort(np.roots([1.0, 3.0, 6.0])))
     assert loops.is_stable(cl) and loops.is_stable(cl, margin=1.4)
     assert not loops.is_stable(cl, margin=1.5)  # real parts -1.5
-    bad = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]],
-                     inputs=["y1"], outputs=["Gamma"], name="k")  # fmt: skip
+    bad = control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 1)),
+        np.zeros((1, 0)),
+        [[1.0]],
+        inputs=["y1"],
+        outputs=["Gamma"],
+        name="k",
+    )
     with pytest.raises(DesignError, match=r"compensator output 'Gamma' is not a plant input"):
         loops.close_loop(_plant(), bad)
     p = _plant()
@@ -183,8 +213,12 @@ def test_close_loop_static_gain_and_errors():
 
 
 def test_poles_sorted_by_real_part_then_imaginary():
-    sys = control.ss(np.array([[0.0, -2.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
-                     np.zeros((3, 1)), np.eye(3), 0)  # fmt: skip
+    sys = control.ss(
+        np.array([[0.0, -2.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+        np.zeros((3, 1)),
+        np.eye(3),
+        0,
+    )
     np.testing.assert_allclose(loops.poles(sys), [-1.0, -2j, 2j], atol=1e-12)
     assert not loops.is_stable(sys)
 
@@ -196,12 +230,28 @@ def test_close_loop_mimo_against_its_equations():
     rng = np.random.default_rng(5)
     Ap, Bp = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
     Cp = rng.normal(size=(3, 2))
-    plant = control.ss(Ap, Bp, Cp, np.zeros((3, 3)), states=["x1", "x2"],
-                       inputs=["u1", "F", "u2"], outputs=["y1", "y2", "y3"], name="p")  # fmt: skip
+    plant = control.ss(
+        Ap,
+        Bp,
+        Cp,
+        np.zeros((3, 3)),
+        states=["x1", "x2"],
+        inputs=["u1", "F", "u2"],
+        outputs=["y1", "y2", "y3"],
+        name="p",
+    )
     Ak, Bk = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
     Ck, Dk = rng.normal(size=(2, 2)), rng.normal(size=(2, 3))
-    comp = control.ss(Ak, Bk, Ck, Dk, states=["k1", "k2"], inputs=["y3", "r", "y1"],
-                      outputs=["u2", "u1"], name="k")  # fmt: skip
+    comp = control.ss(
+        Ak,
+        Bk,
+        Ck,
+        Dk,
+        states=["k1", "k2"],
+        inputs=["y3", "r", "y1"],
+        outputs=["u2", "u1"],
+        name="k",
+    )
     cl = loops.close_loop(plant, comp)
     assert list(cl.input_labels) == ["r", "F"]
     assert list(cl.output_labels) == ["y1", "y2", "y3", "u2", "u1"]
@@ -243,8 +293,10 @@ def test_kalman_with_correlated_multi_input_noise():
     S = k.covariance
     resid = A @ S + S @ A.T + G @ Xi @ G.T - S @ C.T @ np.linalg.inv(V) @ C @ S
     np.testing.assert_allclose(resid, 0.0, atol=1e-9)
-    np.testing.assert_allclose(np.sort_complex(k.poles),
-                               np.sort_complex(np.linalg.eigvals(A - k.gain @ C)))  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(k.poles), np.sort_complex(np.linalg.eigvals(A - k.gain @ C))
+    )
     r = lqr_mod.lqr(A, G, np.eye(2), np.array([[1.0, 0.2], [0.2, 2.0]]))
-    np.testing.assert_allclose(np.sort_complex(r.poles),
-                               np.sort_complex(np.linalg.eigvals(A - G @ r.gain)))  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(r.poles), np.sort_complex(np.linalg.eigvals(A - G @ r.gain))
+    )

@@ -24,8 +24,11 @@ from unicyclist.studies.campaign_spec import loads_campaign
 def _cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "unicyclist", *args],
-        capture_output=True, text=True, timeout=timeout, cwd=cwd,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +36,7 @@ def design_dir(tmp_path_factory):
     """A folder holding hobby.toml and design.toml (``design --auto --json --out``)."""
     d = tmp_path_factory.mktemp("designs")
     save(preset("hobby"), d / "hobby.toml")
-    r = _cli("design", "--auto", "--params", "hobby.toml", "--out", "design.toml", "--json",
-             cwd=d)  # fmt: skip
+    r = _cli("design", "--auto", "--params", "hobby.toml", "--out", "design.toml", "--json", cwd=d)
     assert r.returncode == 0, r.stderr
     (d / "auto.json").write_text(r.stdout)
     return d
@@ -79,8 +81,22 @@ def test_schedule_command_gives_the_designed_gains(design_dir):
 
 
 def test_simulate_rides_the_design_on_its_robot_and_reruns_exactly(design_dir):
-    args = ("simulate", "ride", "--design", "design.toml", "--duration", "3", "--seed", "4",
-            "--sensors", "thesis", "--wheel-speed", "20", "--friction", "0.01")  # fmt: skip
+    args = (
+        "simulate",
+        "ride",
+        "--design",
+        "design.toml",
+        "--duration",
+        "3",
+        "--seed",
+        "4",
+        "--sensors",
+        "thesis",
+        "--wheel-speed",
+        "20",
+        "--friction",
+        "0.01",
+    )
     r = _cli(*args, "--out", "sim1", cwd=design_dir)
     assert r.returncode == 0, r.stderr
     import xarray as xr
@@ -121,8 +137,9 @@ def test_campaign_spec_takes_the_design_and_its_robot(design_dir):
 @pytest.mark.slow
 def test_campaign_command_rides_the_design(design_dir):
     (design_dir / "c.toml").write_text(CAMPAIGN)
-    r = _cli("campaign", "c.toml", "--out", "camp", "--workers", "1", "--no-progress",
-             cwd=design_dir)  # fmt: skip
+    r = _cli(
+        "campaign", "c.toml", "--out", "camp", "--workers", "1", "--no-progress", cwd=design_dir
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads((design_dir / "camp" / "summary.json").read_text())
     assert s["controller"] == "robust" and s["runs_committed"] == 2
@@ -130,8 +147,9 @@ def test_campaign_command_rides_the_design(design_dir):
 
 
 def test_export_firmware_of_the_design(design_dir):
-    r = _cli("export", "firmware", "--design", "design.toml", "--no-check", "--out", "fw",
-             cwd=design_dir)  # fmt: skip
+    r = _cli(
+        "export", "firmware", "--design", "design.toml", "--no-check", "--out", "fw", cwd=design_dir
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["controller"] == "robust"
     manifest = json.loads((design_dir / "fw" / "manifest.json").read_text())
@@ -151,10 +169,12 @@ def _malformed(text: str, drop: str | None = None, change: tuple[str, str] | Non
 BROKEN = {
     "not-toml": lambda t: t + "\n[robust\n",
     "no-knots": lambda t: _malformed(t, drop="knots ="),
-    "nan-gain": lambda t: _malformed(t, change=("lateral_gains = [\n  [", "lateral_gains = [\n  [nan, ")),
+    "nan-gain": lambda t: _malformed(
+        t, change=("lateral_gains = [\n  [", "lateral_gains = [\n  [nan, ")
+    ),
     "unknown-choice": lambda t: t.replace("[robust.choices]\n", "[robust.choices]\nrol = 0.1\n"),
     "no-robot": lambda t: t.split("[parameters]")[0],
-}  # fmt: skip
+}
 
 
 COMMANDS = {
@@ -198,8 +218,9 @@ def test_robust_ride_does_not_depend_on_the_speed_it_was_bound_at():
     P, spec = preset("hobby"), thesis_spec()
     ride = RideConditions(wheel_speed=50.0, roll0_deg=1.0, pitch0_deg=-1.0)
     own = build_ride(P, spec, ride, controller="robust", duration=1.0, seed=3)
-    nominal = build_ride(P, spec, RideConditions(wheel_speed=2.0), controller="robust",
-                         duration=1.0, seed=3)  # fmt: skip
+    nominal = build_ride(
+        P, spec, RideConditions(wheel_speed=2.0), controller="robust", duration=1.0, seed=3
+    )
     T = nominal.settings.sample_period
     moved = nominal.with_(
         x0=ride_initial_state(nominal.plant, ride),

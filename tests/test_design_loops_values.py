@@ -52,9 +52,12 @@ def lon(request, thesis, spec):
         return thesis, spec.longitudinal, design_longitudinal(thesis, spec.longitudinal)
     # another robot and a lag network, weights and gain that are not the thesis's
     s = LongitudinalSpec(
-        Q=np.diag([2.0, 5.0]), R=30.0, lag_numerator=(2.0, 7.0),
-        lag_denominator=(5.0, 4.0), outer_gain=-0.05,
-    )  # fmt: skip
+        Q=np.diag([2.0, 5.0]),
+        R=30.0,
+        lag_numerator=(2.0, 7.0),
+        lag_denominator=(5.0, 4.0),
+        outer_gain=-0.05,
+    )
     p = hobby_robot()
     return p, s, design_longitudinal(p, s)
 
@@ -161,9 +164,16 @@ def _care(A, B, Q, R):
 
 @pytest.mark.parametrize(
     ("kwargs", "xi", "v", "rho"),
-    [({}, 1.0, 1.0, 1e-6), ({"filter_intensity": 3.0, "sensor_intensity": 0.5,
-                            "recovery_weight": 1e-3}, 3.0, 0.5, 1e-3)],
-)  # fmt: skip
+    [
+        ({}, 1.0, 1.0, 1e-6),
+        (
+            {"filter_intensity": 3.0, "sensor_intensity": 0.5, "recovery_weight": 1e-3},
+            3.0,
+            0.5,
+            1e-3,
+        ),
+    ],
+)
 def test_ltr_design_against_riccati(thesis, kwargs, xi, v, rho):
     # 3.1: Kalman filter with process noise at the plant input and the tachometer as the
     # only sensor; cheap-control regulator Q = C'C, R = rho (the documented defaults:
@@ -195,9 +205,12 @@ def lat(request, thesis, spec):
     if request.param == "thesis":
         return thesis, design_lateral(thesis, spec.lateral)
     s = LateralSpec(
-        wheel_speed=3.5, Q=np.diag([1.0, 4.0, 2.0]), R=20.0,
-        sensor_covariance=np.diag([5.0, 2.0, 8.0]), heading_gain=-0.02,
-    )  # fmt: skip
+        wheel_speed=3.5,
+        Q=np.diag([1.0, 4.0, 2.0]),
+        R=20.0,
+        sensor_covariance=np.diag([5.0, 2.0, 8.0]),
+        heading_gain=-0.02,
+    )
     p = hobby_robot()
     return p, design_lateral(p, s)
 
@@ -267,8 +280,9 @@ def test_lateral_poles_leave_out_the_turntable_mode(lat):
     assert np.min(np.abs(every)) < 1e-9
     rest = list(every)
     rest.pop(int(np.argmin(np.abs(every))))
-    np.testing.assert_allclose(np.sort_complex(rest), np.sort_complex(d.closed_loop_poles),
-                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(rest), np.sort_complex(d.closed_loop_poles), atol=1e-9
+    )
     assert list(d.closed_loop_poles.real) == sorted(d.closed_loop_poles.real)
     h = d.heading_loop_poles
     assert h.size == 4
@@ -279,8 +293,9 @@ def test_lateral_poles_leave_out_the_turntable_mode(lat):
     Ah[:3, :3] = A_lr - B_lr @ d.lqr.gain.reshape(1, 3)
     Ah[:3, 3] = -B_lr[:, 0] * d.heading_gain
     Ah[3, 2] = 1.0
-    np.testing.assert_allclose(np.sort_complex(h), np.sort_complex(np.linalg.eigvals(Ah)),
-                               rtol=1e-6, atol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(h), np.sort_complex(np.linalg.eigvals(Ah)), rtol=1e-6, atol=1e-8
+    )
     for f in d.kalman.poles:
         assert np.min(np.abs(d.closed_loop_poles - f)) < 1e-6
     assert d.stable == bool(np.all(d.closed_loop_poles.real < 0))
@@ -296,8 +311,15 @@ def test_drop_turntable_mode_cases():
     A2 = A.copy()
     A2[:, 1] = 0.0
     A2[1, 1] = 0.0
-    sys2 = control.ss(A2, B, C, np.zeros((3, 1)), states=["a", "eta_dot", "b"],
-                      inputs=["u"], outputs=["y1", "y2", "y3"])  # fmt: skip
+    sys2 = control.ss(
+        A2,
+        B,
+        C,
+        np.zeros((3, 1)),
+        states=["a", "eta_dot", "b"],
+        inputs=["u"],
+        outputs=["y1", "y2", "y3"],
+    )
     out = drop_turntable_mode(sys2)
     np.testing.assert_array_equal(out.A, A2[np.ix_([0, 2], [0, 2])])
     np.testing.assert_array_equal(out.B, B[[0, 2]])

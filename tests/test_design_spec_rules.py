@@ -26,8 +26,9 @@ def test_thesis_choices_are_the_published_ones():
     np.testing.assert_array_equal(lon.Q, lookup("longitudinal.lqr.Q"))
     assert lon.R == lookup("longitudinal.lqr.R")
     assert lon.process_intensity == lookup("longitudinal.kalman.process_intensity")
-    np.testing.assert_array_equal(lon.sensor_covariance,
-                                  lookup("longitudinal.kalman.sensor_covariance"))  # fmt: skip
+    np.testing.assert_array_equal(
+        lon.sensor_covariance, lookup("longitudinal.kalman.sensor_covariance")
+    )
     assert list(lon.lag_numerator) == lookup("longitudinal.lag.numerator")
     assert list(lon.lag_denominator) == lookup("longitudinal.lag.denominator")
     assert lon.outer_gain == lookup("longitudinal.outer_loop.gain")
@@ -35,8 +36,7 @@ def test_thesis_choices_are_the_published_ones():
     np.testing.assert_array_equal(lat.Q, lookup("lateral.lqr.Q"))
     assert lat.R == lookup("lateral.lqr.R")
     assert lat.process_intensity == lookup("lateral.kalman.process_intensity")
-    np.testing.assert_array_equal(lat.sensor_covariance,
-                                  lookup("lateral.kalman.sensor_covariance"))  # fmt: skip
+    np.testing.assert_array_equal(lat.sensor_covariance, lookup("lateral.kalman.sensor_covariance"))
     assert lat.heading_gain == lookup("lateral.heading_loop.gain")
     assert s.sample_period == lookup("discrete.sample_period")
     assert loads_spec("").sample_period == lookup("discrete.sample_period")
@@ -47,9 +47,13 @@ def test_thesis_choices_are_the_published_ones():
 
 @pytest.mark.parametrize(
     ("cls", "name", "n"),
-    [(LongitudinalSpec, "Q", 2), (LongitudinalSpec, "sensor_covariance", 2),
-     (LateralSpec, "Q", 3), (LateralSpec, "sensor_covariance", 3)],
-)  # fmt: skip
+    [
+        (LongitudinalSpec, "Q", 2),
+        (LongitudinalSpec, "sensor_covariance", 2),
+        (LateralSpec, "Q", 3),
+        (LateralSpec, "sensor_covariance", 3),
+    ],
+)
 def test_matrix_forms(cls, name, n):
     # a number is that multiple of the identity, a vector of length n the diagonal, a full
     # matrix is kept as given (off-diagonal terms included); every form becomes float
@@ -69,9 +73,13 @@ def test_matrix_forms(cls, name, n):
 
 @pytest.mark.parametrize(
     ("cls", "name", "n"),
-    [(LongitudinalSpec, "Q", 2), (LongitudinalSpec, "sensor_covariance", 2),
-     (LateralSpec, "Q", 3), (LateralSpec, "sensor_covariance", 3)],
-)  # fmt: skip
+    [
+        (LongitudinalSpec, "Q", 2),
+        (LongitudinalSpec, "sensor_covariance", 2),
+        (LateralSpec, "Q", 3),
+        (LateralSpec, "sensor_covariance", 3),
+    ],
+)
 def test_matrix_bad_values(cls, name, n):
     with pytest.raises(DesignError, match=rf"{name} = 'abc' is not a numeric matrix"):
         cls(**{name: "abc"})
@@ -288,8 +296,11 @@ def test_tables_must_be_tables():
         loads_spec("foo = 1", source="f.toml")
     with pytest.raises(DesignError, match=r"unknown design key longitudinal\.zzz$"):
         loads_spec("[longitudinal]\nzzz = 1")
-    with pytest.raises(DesignError, match=r"unknown design key 'sample_perod' \(did you mean "
-                                          r"'sample_period'\?\)"):  # fmt: skip
+    with pytest.raises(
+        DesignError,
+        match=r"unknown design key 'sample_perod' \(did you mean "
+        r"'sample_period'\?\)",
+    ):
         loads_spec("sample_perod = 0.01")
 
 

@@ -279,23 +279,33 @@ def test_observer_compensator_matches_the_schedule_closed_loop():
     k = -0.06
     for form in ("filter", "predictor"):
         d = S.design_point(p, 3.0, form=form)
-        red = D.zoh(*(np.asarray(m) for m in (linear.lateral_reduced(p, 3.0).A,
-                                                linear.lateral_reduced(p, 3.0).B)), 0.01)  # fmt: skip
+        red = D.zoh(
+            *(
+                np.asarray(m)
+                for m in (linear.lateral_reduced(p, 3.0).A, linear.lateral_reduced(p, 3.0).B)
+            ),
+            0.01,
+        )
         inner = D.observer_compensator(
             red, d.lqr, d.kalman, measured=["phi_dot", "phi", "psi_dot"], output="Gamma_t"
         )
         # heading loop: v = k (psi_c - psi)
         A, B, C, Dm = (np.asarray(m) for m in (inner.A, inner.B, inner.C, inner.D))
         comp = control.ss(
-            A, np.hstack([B[:, :1] * k, B[:, 1:], -B[:, :1] * k]), C,
-            np.hstack([Dm[:, :1] * k, Dm[:, 1:], -Dm[:, :1] * k]), 0.01,
-            inputs=["psi_c", "phi_dot", "phi", "psi_dot", "psi"], outputs=["Gamma_t"],
+            A,
+            np.hstack([B[:, :1] * k, B[:, 1:], -B[:, :1] * k]),
+            C,
+            np.hstack([Dm[:, :1] * k, Dm[:, 1:], -Dm[:, :1] * k]),
+            0.01,
+            inputs=["psi_c", "phi_dot", "phi", "psi_dot", "psi"],
+            outputs=["Gamma_t"],
             states=list(inner.state_labels),
-        )  # fmt: skip
+        )
         plant = D.discretise(drop_turntable_mode(linear.lateral_heading(p, 3.0)), 0.01)
         cl = close_loop(plant, comp)
-        z = S.frozen_eigenvalues(S.lateral_discrete_model(p, 3.0, 0.01),
-                                 S.ScheduledGains.from_design(d), k)  # fmt: skip
+        z = S.frozen_eigenvalues(
+            S.lateral_discrete_model(p, 3.0, 0.01), S.ScheduledGains.from_design(d), k
+        )
         np.testing.assert_allclose(_sorted_poles(cl), np.sort_complex(z), atol=1e-10)
 
 

@@ -22,7 +22,8 @@ def test_sample_period_rules():
     assert dd.check_sample_period(np.float64(0.02)) == 0.02
     for bad in (0.0, -0.01, math.nan, math.inf):
         with pytest.raises(
-            DesignError, match=r"^sample period T = -?[0-9.naif]+ s must be (positive|a finite number)$"
+            DesignError,
+            match=r"^sample period T = -?[0-9.naif]+ s must be (positive|a finite number)$",
         ):
             dd.check_sample_period(bad)
     for bad in (True, "0.01", None):
@@ -57,8 +58,9 @@ def test_zoh_shape_errors():
 
 
 def test_discretise_keeps_names_and_refuses_discrete_systems():
-    sys = control.ss([[-2.0]], [[3.0]], [[1.0]], [[0.5]], inputs=["u"], outputs=["y"],
-                     states=["x"], name="g")  # fmt: skip
+    sys = control.ss(
+        [[-2.0]], [[3.0]], [[1.0]], [[0.5]], inputs=["u"], outputs=["y"], states=["x"], name="g"
+    )
     d = dd.discretise(sys, 0.1)
     assert d.dt == 0.1 and d.name == "g_zoh"
     assert list(d.input_labels) == ["u"] and list(d.state_labels) == ["x"]
@@ -127,8 +129,9 @@ def test_discrete_lqr_satisfies_its_riccati_equation():
     np.testing.assert_allclose(G, np.linalg.solve(w.R + Gam.T @ X @ Gam, Gam.T @ X @ Phi))
     resid = Phi.T @ X @ Phi - X + w.Q - Phi.T @ X @ Gam @ G
     np.testing.assert_allclose(resid, 0.0, atol=1e-9 * np.abs(X).max())
-    np.testing.assert_allclose(np.sort_complex(res.poles),
-                               np.sort_complex(np.linalg.eigvals(Phi - Gam @ G)))  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(res.poles), np.sort_complex(np.linalg.eigvals(Phi - Gam @ G))
+    )
     assert np.max(np.abs(res.poles)) < 1
     np.testing.assert_allclose(res.continuous_poles, np.log(res.poles) / T)
     assert res.T == T and np.array_equal(res.weights.R, w.R)
@@ -162,8 +165,9 @@ def test_discrete_kalman_satisfies_its_riccati_equation_in_both_forms():
     np.testing.assert_allclose(f.predictor_gain, Phi @ M, rtol=1e-10)
     np.testing.assert_allclose(p.gain, Phi @ M, rtol=1e-10)
     assert f.form == "filter" and p.form == "predictor"
-    np.testing.assert_allclose(np.sort_complex(f.poles),
-                               np.sort_complex(np.linalg.eigvals(Phi - Phi @ M @ C)))  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(f.poles), np.sort_complex(np.linalg.eigvals(Phi - Phi @ M @ C))
+    )
     np.testing.assert_allclose(np.sort_complex(p.poles), np.sort_complex(f.poles))
     np.testing.assert_allclose(f.continuous_poles, np.log(f.poles) / T)
     assert f.noise.reading == "dual" and f.T == T
@@ -288,10 +292,14 @@ def test_discrete_longitudinal_compensator_acts_on_the_speed_error(thesis):
     np.testing.assert_allclose(B[nc:, 2:], np.asarray(comp.B)[nc:, 2:])
     assert np.all(np.isfinite(inner_bv)) and np.any(inner_bv != 0)
     reg, kal = d.lqr, d.kalman
-    model = dd.zoh(np.asarray(linear.longitudinal_reduced(thesis).A),
-                   np.asarray(linear.longitudinal_reduced(thesis).B), 0.01)  # fmt: skip
-    inner = dd.observer_compensator(model, reg, kal, measured=["theta_dot", "theta"],
-                                    output="Gamma_w")  # fmt: skip
+    model = dd.zoh(
+        np.asarray(linear.longitudinal_reduced(thesis).A),
+        np.asarray(linear.longitudinal_reduced(thesis).B),
+        0.01,
+    )
+    inner = dd.observer_compensator(
+        model, reg, kal, measured=["theta_dot", "theta"], output="Gamma_w"
+    )
     np.testing.assert_allclose(inner_bv, np.asarray(inner.B)[:, 0], rtol=1e-12)
 
 
@@ -300,8 +308,9 @@ def test_discrete_lqr_two_inputs():
     B = np.array([[1.0, 0.0], [0.5, 2.0]])
     res = dd.discrete_lqr(A, B, np.eye(2), np.diag([1.0, 3.0]), 0.05)
     Phi, Gam = dd.zoh(A, B, 0.05)
-    np.testing.assert_allclose(np.sort_complex(res.poles),
-                               np.sort_complex(np.linalg.eigvals(Phi - Gam @ res.gain)))  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(res.poles), np.sort_complex(np.linalg.eigvals(Phi - Gam @ res.gain))
+    )
 
 
 def test_the_one_zoh_and_dlqr_equal_python_control_to_1e_12():

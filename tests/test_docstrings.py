@@ -86,7 +86,9 @@ def _parameters(f) -> list[str]:
 
 def _documented(doc: str) -> set[str] | None:
     """Names in the docstring's Parameters section, or None without one."""
-    m = re.search(r"^\s*Parameters\n\s*-{3,}\n(.*?)(?=^\s*\w[\w ]*\n\s*-{3,}\n|\Z)", doc, re.M | re.S)
+    m = re.search(
+        r"^\s*Parameters\n\s*-{3,}\n(.*?)(?=^\s*\w[\w ]*\n\s*-{3,}\n|\Z)", doc, re.M | re.S
+    )
     if not m:
         return None
     names: set[str] = set()

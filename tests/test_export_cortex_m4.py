@@ -63,8 +63,11 @@ def test_c_protocol_matches_the_host(tmp_path: Path):
     (tmp_path / "uc_protocol.h").write_text(cortex_m4.template_text("uc_protocol.h"))
     exe = tmp_path / "drv"
     flags = [f for f in STRICT_FLAGS if f != "-pedantic"]
-    subprocess.run([c_compiler(), *flags, str(src), str(tmp_path / "uc_protocol.c"), "-o",
-                    str(exe)], check=True, cwd=tmp_path)  # fmt: skip
+    subprocess.run(
+        [c_compiler(), *flags, str(src), str(tmp_path / "uc_protocol.c"), "-o", str(exe)],
+        check=True,
+        cwd=tmp_path,
+    )
     names = P.LAYOUTS["sensor"][1]
     good = P.encode("sensor", 9, **{n: 0.0 for n in names[:-1]}, psi_c=1.5)
     bad = bytearray(P.encode("sensor", 10, **{n: 0.0 for n in names}))
@@ -73,8 +76,9 @@ def test_c_protocol_matches_the_host(tmp_path: Path):
     out = subprocess.run([str(exe)], input=stream, capture_output=True, check=True).stdout
     lines = out.decode().splitlines()
     assert lines[0] == "29b1"
-    host = P.encode("command", 4242, Gamma_w=0.5, Gamma_t=-1.25, status=7, ticks=900,
-                    safety=1, reason=2)  # fmt: skip
+    host = P.encode(
+        "command", 4242, Gamma_w=0.5, Gamma_t=-1.25, status=7, ticks=900, safety=1, reason=2
+    )
     assert bytes.fromhex(lines[1]) == host
     assert lines[2:4] == ["frame 1 9 40 1.5", "frame 1 9 40 1.5"]
     # the same counts as the host's reader: garbage run into a partial frame, the flipped

@@ -106,8 +106,10 @@ def test_c_is_self_contained(exported, name):
     vals = np.array([float(v) for v in table.replace("\n", " ").split(",")])
     np.testing.assert_array_equal(vals, fw.constants)
     obj = d / "controller.o"
-    subprocess.run([c_compiler(), "-std=c99", "-O2", "-c", str(d / "unicyclist_controller.c"),
-                    "-o", str(obj)], check=True)  # fmt: skip
+    subprocess.run(
+        [c_compiler(), "-std=c99", "-O2", "-c", str(d / "unicyclist_controller.c"), "-o", str(obj)],
+        check=True,
+    )
     if shutil.which("size"):
         out = subprocess.run(["size", "-A", str(obj)], capture_output=True, text=True).stdout
         for ln in out.splitlines():
@@ -277,8 +279,9 @@ def test_nonfinite_torque_restarts_controller(thesis):
     np.testing.assert_array_equal(got[:, :2], 0.0)
     assert np.all(got[:, 2].astype(np.int64) >> runtime.ST_FAULT & 1)
     z = broken.initial_state.copy()
-    runtime.replay(broken.kernel, rows[:, 0].copy(), np.ascontiguousarray(rows[:, 1:]), c, z,
-                   np.zeros((3, 3)))  # fmt: skip
+    runtime.replay(
+        broken.kernel, rows[:, 0].copy(), np.ascontiguousarray(rows[:, 1:]), c, z, np.zeros((3, 3))
+    )
     n = runtime.S_INNER
     np.testing.assert_array_equal(z[n:], broken.initial_state[n:])  # restarted
 
@@ -315,9 +318,15 @@ def _scenario(scenario, p, spec, options):
     under stick-slip friction (kinematic 2 N m, stiction 3 N m, as fig-6.6.1)."""
     limits = dict(zip(runtime.OUTPUTS, LIMITS, strict=False))
     if options.get("controller") == "bangbang-settle":
-        sim = scenarios.build(scenario, p, spec, plant="full", duration=10.0,
-                              options={**options, "actuators": "thesis"},
-                              friction=YawFriction.from_ratio(2.0, 1.5))  # fmt: skip
+        sim = scenarios.build(
+            scenario,
+            p,
+            spec,
+            plant="full",
+            duration=10.0,
+            options={**options, "actuators": "thesis"},
+            friction=YawFriction.from_ratio(2.0, 1.5),
+        )
         return sim.with_(actuators=actuator_preset("thesis", limits=limits))
     sim = scenarios.build(scenario, p, spec, plant="full", options=options)
     return sim.with_(actuators=ActuatorConfig(limits=limits))
@@ -387,23 +396,41 @@ def test_generation_is_deterministic(exported):
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
-                          text=True, cwd=cwd)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "unicyclist", *args], capture_output=True, text=True, cwd=cwd
+    )
 
 
 @pytest.mark.slow
 def test_cli_export_and_simulate(tmp_path):
     d = tmp_path / "fw"
-    p = _cli("export", "firmware", "--controller", "fixed", "--torque-limit", "10", "5",
-             "--out", str(d))  # fmt: skip
+    p = _cli(
+        "export", "firmware", "--controller", "fixed", "--torque-limit", "10", "5", "--out", str(d)
+    )
     assert p.returncode == 0, p.stderr
     rep = json.loads(p.stdout)
     assert rep["max_abs_torque_diff"] <= 1e-9 and rep["status_equal"]
-    for f in ("unicyclist_controller.h", "unicyclist_controller.c", "harness.c",
-              "test_vectors.csv", "manifest.json", "README.md"):  # fmt: skip
+    for f in (
+        "unicyclist_controller.h",
+        "unicyclist_controller.c",
+        "harness.c",
+        "test_vectors.csv",
+        "manifest.json",
+        "README.md",
+    ):
         assert (d / f).is_file()
-    s = _cli("simulate", "fig-4.8.2.5", "--plant", "full", "--duration", "2", "--controller",
-             f"c:{d}", "--out", str(tmp_path / "sim"))  # fmt: skip
+    s = _cli(
+        "simulate",
+        "fig-4.8.2.5",
+        "--plant",
+        "full",
+        "--duration",
+        "2",
+        "--controller",
+        f"c:{d}",
+        "--out",
+        str(tmp_path / "sim"),
+    )
     assert s.returncode == 0, s.stderr
     assert json.loads(s.stdout)["status"] == "completed"
 
@@ -426,8 +453,9 @@ def test_other_robot_and_sample_period(tmp_path, precision):
     double precision, closely in single)."""
     p = preset("thesis").replace(m_t=20.0, r_w=0.25)
     spec = thesis_spec()
-    fw = build_firmware(p, spec, "fixed", precision=precision, sample_period=0.005,
-                        torque_limits=LIMITS)  # fmt: skip
+    fw = build_firmware(
+        p, spec, "fixed", precision=precision, sample_period=0.005, torque_limits=LIMITS
+    )
     write_firmware(fw, tmp_path)
     hdr = (tmp_path / "unicyclist_controller.h").read_text()
     T = re.search(r"#define UC_SAMPLE_PERIOD (\S+)", hdr).group(1)
@@ -444,8 +472,16 @@ def test_other_robot_and_sample_period(tmp_path, precision):
 def test_cli_design_that_falls_exits_1(tmp_path):
     """Too slow a sample period: the firmware is written and equals the Python step, but
     the test-vector ride falls, which is reported with exit status 1."""
-    p = _cli("export", "firmware", "--controller", "lqg", "--sample-period", "0.08",
-             "--out", str(tmp_path))  # fmt: skip
+    p = _cli(
+        "export",
+        "firmware",
+        "--controller",
+        "lqg",
+        "--sample-period",
+        "0.08",
+        "--out",
+        str(tmp_path),
+    )
     assert p.returncode == 1, p.stderr
     rep = json.loads(p.stdout)
     assert rep["test_vector_run"].startswith("stopped: fall")
@@ -484,15 +520,36 @@ def test_default_torque_limits_are_the_motors_peaks(tmp_path):
         "turntable_continuous = 0.5\nturntable_peak = 1.5\n"
     )
     out = tmp_path / "fw"
-    p = _cli("export", "firmware", "--params", str(pfile), "--controller", "fixed", "--no-check",
-             "--out", str(out))  # fmt: skip
+    p = _cli(
+        "export",
+        "firmware",
+        "--params",
+        str(pfile),
+        "--controller",
+        "fixed",
+        "--no-check",
+        "--out",
+        str(out),
+    )
     assert p.returncode == 0, p.stderr
     rep = json.loads(p.stdout)
     assert rep["torque_limits"] == {"Gamma_w": 2.5, "Gamma_t": 1.5}
     assert str(pfile) in rep["torque_limit_basis"]
     out2 = tmp_path / "fw2"
-    p = _cli("export", "firmware", "--params", str(pfile), "--controller", "fixed", "--no-check",
-             "--torque-limit", "4", "0.75", "--out", str(out2))  # fmt: skip
+    p = _cli(
+        "export",
+        "firmware",
+        "--params",
+        str(pfile),
+        "--controller",
+        "fixed",
+        "--no-check",
+        "--torque-limit",
+        "4",
+        "0.75",
+        "--out",
+        str(out2),
+    )
     assert p.returncode == 0, p.stderr
     m = json.loads((out2 / "manifest.json").read_text())
     assert m["torque_limits"] == {"Gamma_w": 4.0, "Gamma_t": 0.75}

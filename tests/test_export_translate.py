@@ -101,8 +101,16 @@ void entry(uc_real *x, uc_real *out) {{ (void)UC_C; {name}(x, out); }}
 """
     (tmp_path / "f.c").write_text(src)
     so = tmp_path / "f.so"
-    cmd = [c_compiler(), *STRICT_FLAGS, "-fPIC", "-shared", str(tmp_path / "f.c"), "-lm",
-           "-o", str(so)]  # fmt: skip
+    cmd = [
+        c_compiler(),
+        *STRICT_FLAGS,
+        "-fPIC",
+        "-shared",
+        str(tmp_path / "f.c"),
+        "-lm",
+        "-o",
+        str(so),
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr + src
     lib = ctypes.CDLL(str(so))
@@ -153,11 +161,13 @@ def _runtime_size(x, c, out):  # pragma: no cover - compiled
 def test_unsupported_construct_named():
     c = np.zeros(1)
     with pytest.raises(TranslationError, match=r"List in .*_uses_list \(.*test_export_trans"):
-        Translator().function(_uses_list, [DynArray("x", 2), StaticArray(c, 0, "C"),
-                                           DynArray("out", 1)])  # fmt: skip
+        Translator().function(
+            _uses_list, [DynArray("x", 2), StaticArray(c, 0, "C"), DynArray("out", 1)]
+        )
     with pytest.raises(TranslationError, match="size is known only at run time"):
-        Translator().function(_runtime_size, [DynArray("x", 2), StaticArray(c, 0, "C"),
-                                              DynArray("out", 1)])  # fmt: skip
+        Translator().function(
+            _runtime_size, [DynArray("x", 2), StaticArray(c, 0, "C"), DynArray("out", 1)]
+        )
 
 
 def test_literals_full_precision():

@@ -115,8 +115,16 @@ def test_open_loop_equals_engine_and_conserves_energy():
     zero = BoundController("zero", _zero, np.zeros(0), np.zeros(0), (), ())
     mot = env.robot.motors
     act = ActuatorConfig(limits={"Gamma_w": mot.wheel_peak, "Gamma_t": mot.turntable_peak})
-    res = simulate(prepare(plant, zero, 5.0, initial=x0, actuators=act,
-                           settings=LoopSettings(sample_period=0.01, substeps=2)))  # fmt: skip
+    res = simulate(
+        prepare(
+            plant,
+            zero,
+            5.0,
+            initial=x0,
+            actuators=act,
+            settings=LoopSettings(sample_period=0.01, substeps=2),
+        )
+    )
     assert res.summary["status"] != 0 and res.states.shape == X.shape
     np.testing.assert_allclose(X, res.states, rtol=0, atol=1e-9)
     model = plant.model
@@ -303,15 +311,18 @@ def test_any_robot_by_preset_file_or_parameters(tmp_path):
 
     hobby = preset("hobby")
     path = tmp_path / "hobby.toml"
-    path.write_text(dumps(hobby) + "\n[motors]\nwheel_continuous = 0.05\nwheel_peak = 0.1\n"
-                    "turntable_continuous = 0.02\nturntable_peak = 0.04\n")  # fmt: skip
+    path.write_text(
+        dumps(hobby) + "\n[motors]\nwheel_continuous = 0.05\nwheel_peak = 0.1\n"
+        "turntable_continuous = 0.02\nturntable_peak = 0.04\n"
+    )
     by_file = ug.RideEnv(path, **SHORT)
     assert by_file.robot.params == hobby
     np.testing.assert_array_equal(by_file.action_space.high, [0.1, 0.04])  # the file's motors
     by_name = ug.RideEnv("hobby", **SHORT)
     expected = motor_limits(hobby)  # no [motors] table: the scaled default
-    np.testing.assert_array_equal(by_name.action_space.high,
-                                  [expected.wheel_peak, expected.turntable_peak])  # fmt: skip
+    np.testing.assert_array_equal(
+        by_name.action_space.high, [expected.wheel_peak, expected.turntable_peak]
+    )
     obs, _ = ug.RideEnv(hobby, **SHORT).reset(seed=0)
     # E1's forward speeds 0.2-2 m/s on a 3 cm wheel
     assert 0.2 / 0.03 <= obs[ug.OBSERVATION_NAMES.index("Omega_c")] <= 2.0 / 0.03
@@ -338,7 +349,15 @@ def test_controller_policy_rides_as_the_engine_does():
         limits={"Gamma_w": mot.wheel_peak, "Gamma_t": mot.turntable_peak},
         speed_limits={"Gamma_w": mot.wheel_speed_max, "Gamma_t": mot.turntable_speed_max},
     )
-    res = simulate(prepare(plant, policy.controller, 1.0, initial=states[0],
-                           references={"psi_c": 0.0, "Omega_c": W}, actuators=act,
-                           settings=LoopSettings(sample_period=0.01)))  # fmt: skip
+    res = simulate(
+        prepare(
+            plant,
+            policy.controller,
+            1.0,
+            initial=states[0],
+            references={"psi_c": 0.0, "Omega_c": W},
+            actuators=act,
+            settings=LoopSettings(sample_period=0.01),
+        )
+    )
     np.testing.assert_allclose(np.array(states), res.states, rtol=0, atol=1e-9)

@@ -75,16 +75,28 @@ finite32 = st.floats(width=32, allow_nan=False)
 @settings(max_examples=60)
 @given(
     seq=st.integers(0, 2**32 - 1),
-    gw=finite32, gt=finite32,
-    status=st.integers(0, 2**32 - 1), ticks=st.integers(0, 2**32 - 1), safety=st.integers(0, 2), reason=st.integers(0, 255),
-)  # fmt: skip
+    gw=finite32,
+    gt=finite32,
+    status=st.integers(0, 2**32 - 1),
+    ticks=st.integers(0, 2**32 - 1),
+    safety=st.integers(0, 2),
+    reason=st.integers(0, 255),
+)
 def test_command_round_trip(seq, gw, gt, status, ticks, safety, reason):
-    wire = P.encode("command", seq, Gamma_w=gw, Gamma_t=gt, status=status, ticks=ticks, safety=safety,
-                    reason=reason)  # fmt: skip
+    wire = P.encode(
+        "command",
+        seq,
+        Gamma_w=gw,
+        Gamma_t=gt,
+        status=status,
+        ticks=ticks,
+        safety=safety,
+        reason=reason,
+    )
     assert wire.count(0) == 1 and wire.endswith(b"\x00")
     f = P.decode(wire)
     got = (f.seq, f["Gamma_w"], f["Gamma_t"], f["status"], f["ticks"], f["safety"], f["reason"])
-    assert got == (seq, gw, gt, status, ticks, safety, reason)  # fmt: skip
+    assert got == (seq, gw, gt, status, ticks, safety, reason)
 
 
 @pytest.mark.parametrize("kind", sorted(P.TYPES))
@@ -136,8 +148,9 @@ def test_reader_resynchronises_after_garbage():
 
 def test_reader_counts_crc_errors_and_truncation():
     r = P.FrameReader()
-    bad = bytearray(P.encode("command", 5, Gamma_w=0.5, Gamma_t=-0.5, status=0, ticks=0, safety=0,
-                             reason=0))  # fmt: skip
+    bad = bytearray(
+        P.encode("command", 5, Gamma_w=0.5, Gamma_t=-0.5, status=0, ticks=0, safety=0, reason=0)
+    )
     bad[10] = bad[10] ^ 0x01 or 0x02  # flip a bit, never into a zero
     trunc = P.encode("sensor", 6, **SENSOR)[:20] + b"\x00"
     ok = P.encode("stop", 7)

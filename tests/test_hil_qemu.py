@@ -34,8 +34,18 @@ HOLD = 3
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     out = tmp_path_factory.mktemp("m4") / "fw"
-    argv = ["export", "firmware", "--target", "cortex-m4f", "--controller", "robust",
-            "--hold-samples", str(HOLD), "--out", str(out)]  # fmt: skip
+    argv = [
+        "export",
+        "firmware",
+        "--target",
+        "cortex-m4f",
+        "--controller",
+        "robust",
+        "--hold-samples",
+        str(HOLD),
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     return out
 
@@ -69,8 +79,14 @@ def _ride(project, **kw):
     from unicyclist.params import preset
     from unicyclist.sim import scenarios
 
-    sim = scenarios.build("ride", preset("thesis"), thesis_spec(), plant="full",
-                          duration=kw.pop("duration", 1.0), seed=1)  # fmt: skip
+    sim = scenarios.build(
+        "ride",
+        preset("thesis"),
+        thesis_spec(),
+        plant="full",
+        duration=kw.pop("duration", 1.0),
+        seed=1,
+    )
     with QemuLink(project / "build" / "firmware-mps2_an386.elf") as q:
         res, stats = ride(sim, Channel(q), **kw)
     return sim, res, stats
@@ -86,8 +102,12 @@ def test_hil_ride_equals_the_in_process_firmware(project):
     assert res.states.shape == ref.states.shape
     # the same binary32 arithmetic on both sides; the export's float tolerance is far wider
     assert np.max(np.abs(res.state("psi") - ref.state("psi"))) <= 1e-6
-    assert np.max(np.abs(res.torque("Gamma_w", commanded=True)
-                         - ref.torque("Gamma_w", commanded=True))) <= 1e-5  # fmt: skip
+    assert (
+        np.max(
+            np.abs(res.torque("Gamma_w", commanded=True) - ref.torque("Gamma_w", commanded=True))
+        )
+        <= 1e-5
+    )
     fw = stats["firmware"]
     assert fw["accepted"] == res.states.shape[0]
     assert fw["crc_errors"] == fw["malformed"] == fw["dropped"] == fw["held"] == 0
@@ -157,8 +177,20 @@ def test_silent_host_is_held_then_cut(project):
 
 def test_hil_command_writes_a_result(project, tmp_path, capsys):
     out = tmp_path / "run"
-    argv = ["hil", "ride", "--qemu", str(project), "--duration", "0.3", "--deadline-ms",
-            "300", "--inject", "10:drop", "--out", str(out)]  # fmt: skip
+    argv = [
+        "hil",
+        "ride",
+        "--qemu",
+        str(project),
+        "--duration",
+        "0.3",
+        "--deadline-ms",
+        "300",
+        "--inject",
+        "10:drop",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     for name in ("data.csv", "data.nc", "events.json", "hil.json", "ride.png"):
         assert (out / name).is_file(), name
@@ -180,8 +212,18 @@ def test_hil_command_writes_a_result(project, tmp_path, capsys):
 
 
 def test_no_pyserial_or_no_port_is_one_line(tmp_path, capsys):
-    code = main(["hil", "ride", "--port", str(tmp_path / "ttyNONE"), "--duration", "0.1",
-                 "--out", str(tmp_path / "o")])  # fmt: skip
+    code = main(
+        [
+            "hil",
+            "ride",
+            "--port",
+            str(tmp_path / "ttyNONE"),
+            "--duration",
+            "0.1",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and ("pyserial" in err or "serial port" in err)
@@ -214,8 +256,9 @@ def test_every_riding_controller_rides_under_qemu(name, tmp_path):
     d = tmp_path / name
     cortex_m4.write_project(fw, d, vectors=False)
     elf = cortex_m4.build(d)
-    sim = scenarios.build("ride", p, spec, plant="full", duration=0.6, seed=1,
-                          options={"controller": name})  # fmt: skip
+    sim = scenarios.build(
+        "ride", p, spec, plant="full", duration=0.6, seed=1, options={"controller": name}
+    )
     with QemuLink(elf) as q:
         res, stats = ride(sim, Channel(q), deadline_ms=5000)
     ref = simulate(with_c_controller(sim, f"c:{d}"))

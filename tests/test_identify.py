@@ -59,8 +59,9 @@ def test_ideal_sensors_read_the_true_states(thesis, spec, tmp_path):
     r.to_netcdf(tmp_path / "r.nc")
     back = results.load_netcdf(tmp_path / "r.nc")
     assert back.measurement_names == states.MEASURED_STATES
-    assert np.array_equal(back.measurements, r.to_dataframe()[[f"{s}_meas" for s in
-                                                                 states.MEASURED_STATES]])
+    assert np.array_equal(
+        back.measurements, r.to_dataframe()[[f"{s}_meas" for s in states.MEASURED_STATES]]
+    )
 
 
 # ------------------------------------------------------------------ excite scenario
@@ -97,8 +98,9 @@ def test_excite_rides_and_shows_stick_and_slip(thesis, spec):
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
 
-    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=20.0,
-                      friction=YawFriction(0.5, 0.75))  # fmt: skip
+    r = scenarios.run(
+        "excite", thesis, spec, plant="thesis", duration=20.0, friction=YawFriction(0.5, 0.75)
+    )
     assert r.completed
     kinds = {e.kind for e in r.events}
     assert {"stick", "breakaway"} <= kinds
@@ -120,16 +122,18 @@ def test_excite_rides_and_shows_stick_and_slip(thesis, spec):
 def test_friction_modes_from_a_yaw_rate_log():
     T = 0.01
     rng = np.random.default_rng(0)
-    w = np.concatenate([np.zeros(50), 0.01 * np.arange(1, 101), 1.0 - 0.01 * np.arange(100),
-                        np.zeros(60)]) + rng.normal(0, 1e-4, 310)  # fmt: skip
+    w = np.concatenate(
+        [np.zeros(50), 0.01 * np.arange(1, 101), 1.0 - 0.01 * np.arange(100), np.zeros(60)]
+    ) + rng.normal(0, 1e-4, 310)
     mode, sgn, brk = idf.friction_modes(w, 1e-4, T)
     assert np.all(mode[:48] == pr.STUCK) and np.all(mode[60:140] == pr.SLIP)
     assert np.all(sgn[60:140] == 1.0) and np.all(mode[-50:] == pr.STUCK)
     assert len(brk) == 1 and 45 <= brk[0][1] <= 50
     # a reversal passing through zero is not a stick
     t = np.arange(300) * T
-    mode, _, brk = idf.friction_modes(np.sin(2 * np.pi * 0.5 * t) + rng.normal(0, 1e-4, 300),
-                                      1e-4, T)  # fmt: skip
+    mode, _, brk = idf.friction_modes(
+        np.sin(2 * np.pi * 0.5 * t) + rng.normal(0, 1e-4, 300), 1e-4, T
+    )
     assert np.all(mode == pr.SLIP) and not brk
 
 
@@ -143,8 +147,7 @@ def test_derived_quantities_agree_with_linear_and_analysis(robot):
     assert q["A[psi_dot,phi_dot]"] == pytest.approx(A[i("psi_dot"), i("phi_dot")], rel=1e-12)
     lon = np.linalg.eigvals(np.asarray(linear.longitudinal(robot).A))
     assert q["pitch_eigenvalue"] == pytest.approx(max(lon.real), rel=1e-9)
-    assert q["roll_critical_speed"] == pytest.approx(analysis.roll_critical_speed(robot),
-                                                     rel=1e-9)  # fmt: skip
+    assert q["roll_critical_speed"] == pytest.approx(analysis.roll_critical_speed(robot), rel=1e-9)
 
 
 @given(robots())
@@ -160,8 +163,9 @@ def test_perturbed_start_is_a_physical_robot(robot):
     ("model", "duration", "options"),
     [("thesis", 5.0, {"turn": 0.6}), ("full", 6.0, {"speed_period": 2.5})],
 )
-def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_path, model,
-                                                             duration, options):  # fmt: skip
+def test_predictor_is_exact_for_the_true_model_without_noise(
+    thesis, spec, tmp_path, model, duration, options
+):
     """With ideal sensors and no Coulomb friction the filter's one-step predictions at the
     true parameters match the readings to the integration error (the predictor
     integrates the same model the simulator does); on the full model through a change
@@ -172,8 +176,15 @@ def test_predictor_is_exact_for_the_true_model_without_noise(thesis, spec, tmp_p
     from unicyclist.sim.friction import YawFriction
     from unicyclist.studies.identify.logs import read_log
 
-    r = scenarios.run("excite", thesis, spec, plant=model, duration=duration,
-                      friction=YawFriction(), options=options)  # fmt: skip
+    r = scenarios.run(
+        "excite",
+        thesis,
+        spec,
+        plant=model,
+        duration=duration,
+        friction=YawFriction(),
+        options=options,
+    )
     r.to_csv(tmp_path / "l.csv")
     log = read_log(tmp_path / "l.csv")
     if "speed_period" in options:
@@ -190,9 +201,16 @@ def test_excite_alternates_two_wheel_speeds(thesis, spec):
     from unicyclist.sim import scenarios
     from unicyclist.sim.friction import YawFriction
 
-    r = scenarios.run("excite", thesis, spec, plant="thesis", duration=12.0, seed=3,
-                      friction=YawFriction(0.5, 0.75),
-                      options={"speed_ratio": 1.5, "speed_period": 4.0})  # fmt: skip
+    r = scenarios.run(
+        "excite",
+        thesis,
+        spec,
+        plant="thesis",
+        duration=12.0,
+        seed=3,
+        friction=YawFriction(0.5, 0.75),
+        options={"speed_ratio": 1.5, "speed_period": 4.0},
+    )
     assert r.completed
     om, t = r.state("Omega"), r.time
     W = spec.lateral.wheel_speed
@@ -200,8 +218,9 @@ def test_excite_alternates_two_wheel_speeds(thesis, spec):
         seg = om[(t >= lo) & (t < hi)]
         assert np.mean(seg) == pytest.approx(level, rel=0.1)
     with pytest.raises(SimulationError, match="speed ratio"):
-        scenarios.run("excite", thesis, spec, plant="thesis", duration=1.0,
-                      options={"speed_ratio": -1.0})  # fmt: skip
+        scenarios.run(
+            "excite", thesis, spec, plant="thesis", duration=1.0, options={"speed_ratio": -1.0}
+        )
 
 
 def test_predictor_shifts_are_the_alternative_predictors_estimates():
@@ -289,14 +308,26 @@ def test_friction_table_is_read_and_checked(tmp_path):
 
 
 def _cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "unicyclist", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
 
 
 def _log(tmp_path, **changes) -> str:
     t = np.arange(200) * 0.01
-    df = pd.DataFrame({"time": t, "Gamma_w": 0.1 * np.sin(t), "Gamma_t": 0.0 * t,
-                       "theta_meas": 0.01 * np.sin(t), "theta_dot_meas": 0.01 * np.cos(t)})
+    df = pd.DataFrame(
+        {
+            "time": t,
+            "Gamma_w": 0.1 * np.sin(t),
+            "Gamma_t": 0.0 * t,
+            "theta_meas": 0.01 * np.sin(t),
+            "theta_dot_meas": 0.01 * np.cos(t),
+        }
+    )
     for k, v in changes.items():
         df[k] = v
     path = tmp_path / "log.csv"
@@ -316,15 +347,25 @@ def test_cli_bad_logs_exit_2_in_one_line(tmp_path):
         assert r.returncode == 2 and msg in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = _cli("identify", _log(tmp_path, theta_meas=theta), "--out", out)
     assert r.returncode == 2 and "1 row(s) with a missing" in r.stderr
-    r = _cli("identify", _log(tmp_path, Gamma_w=np.full(200, 9.0)), "--out", out,
-             "--torque-limit", "Gamma_w=5")  # fmt: skip
+    r = _cli(
+        "identify",
+        _log(tmp_path, Gamma_w=np.full(200, 9.0)),
+        "--out",
+        out,
+        "--torque-limit",
+        "Gamma_w=5",
+    )
     assert r.returncode == 2 and "exceeds the motor limit 5" in r.stderr
     r = _cli("identify", _log(tmp_path), "--out", out, "--fit", "I2_FF")
     assert r.returncode == 2 and "did you mean 'I2_F'" in r.stderr
     r = _cli("identify", _log(tmp_path), "--out", out, "--torque-limit", "Gamma_q=5")
     assert r.returncode == 2 and "Gamma_w=NM" in r.stderr
-    for bad, msg in (("I2_W=0.01", "NAME=VALUE:REL"), ("I2_W=-1:0.03", "must be positive"),
-                     ("I2_W=0.01:2", "within (0, 1)"), ("I2_WW=0.01:0.03", "not a parameter")):
+    for bad, msg in (
+        ("I2_W=0.01", "NAME=VALUE:REL"),
+        ("I2_W=-1:0.03", "must be positive"),
+        ("I2_W=0.01:2", "within (0, 1)"),
+        ("I2_WW=0.01:0.03", "not a parameter"),
+    ):
         r = _cli("identify", _log(tmp_path), "--out", out, "--measured", bad)
         assert r.returncode == 2 and msg in r.stderr, (bad, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1
@@ -340,8 +381,9 @@ def _robot(seed: int) -> Parameters:
     numpy draw: each ride takes a minute, so no shrinking."""
     rng = np.random.default_rng(seed)
     p = perturbed(preset("thesis"), rng, 0.35)
-    return p.replace(n_w=p.n_w * float(rng.uniform(0.7, 1.3)),
-                     n_t=p.n_t * float(rng.uniform(0.7, 1.3)))  # fmt: skip
+    return p.replace(
+        n_w=p.n_w * float(rng.uniform(0.7, 1.3)), n_t=p.n_t * float(rng.uniform(0.7, 1.3))
+    )
 
 
 def test_a_measured_parameter_enters_as_a_measurement(tmp_path):
@@ -358,30 +400,46 @@ def test_a_measured_parameter_enters_as_a_measurement(tmp_path):
 
     robot = _robot(3)
     k, s = friction_for(robot)
-    r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=8.0, seed=3,
-                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", robot))  # fmt: skip
+    r = scenarios.run(
+        "excite",
+        robot,
+        thesis_spec(),
+        plant="full",
+        duration=8.0,
+        seed=3,
+        friction=YawFriction(k, s),
+        sensors=sensor_preset("thesis", robot),
+    )
     assert r.completed
     r.to_csv(tmp_path / "a.csv")
     log = read_log(tmp_path / "a.csv")
     start = perturbed(robot, np.random.default_rng(4))
     i2w = 1.01 * robot.I2_W
     # the rest at the truth: the log and the measurement alone set I2_W
-    res = idf.identify([log], robot, fit=["I2_W", "kinematic"], friction={"kinematic": k},
-                       measured={"I2_W": (i2w, 0.02)}, max_evaluations=6)  # fmt: skip
+    res = idf.identify(
+        [log],
+        robot,
+        fit=["I2_W", "kinematic"],
+        friction={"kinematic": k},
+        measured={"I2_W": (i2w, 0.02)},
+        max_evaluations=6,
+    )
     e = res.estimates["I2_W"]
     assert e.measured and e.fitted and e.determined and e.start == i2w
     assert e.value == pytest.approx(robot.I2_W, rel=0.04)
     assert e.stderr < 0.04 * e.value
     assert "measured" in res.toml().split("I2_W = ")[1].splitlines()[0]
-    kept = idf.identify([log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.02)},
-                        max_evaluations=2)  # fmt: skip
+    kept = idf.identify(
+        [log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.02)}, max_evaluations=2
+    )
     assert kept.values["I2_W"] == i2w and kept.estimates["I2_W"].measured
     with pytest.raises(idf.IdentificationError, match="relative standard deviation"):
         idf.identify([log], start, fit=["I3_F"], measured={"I2_W": (i2w, 0.0)})
 
 
-def test_a_fit_that_does_not_follow_the_logs_is_reported_failed(thesis, spec, tmp_path,
-                                                               monkeypatch, capsys):  # fmt: skip
+def test_a_fit_that_does_not_follow_the_logs_is_reported_failed(
+    thesis, spec, tmp_path, monkeypatch, capsys
+):
     """A fit left far from the robot (a turntable mass 80 % off, one evaluation per stage)
     predicts the log far worse than its sensors' noise: it is marked failed, with a note
     saying so, while a fit from the truth follows the log to about the noise level; the
@@ -393,33 +451,54 @@ def test_a_fit_that_does_not_follow_the_logs_is_reported_failed(thesis, spec, tm
     from unicyclist.studies.identify.logs import read_log
 
     k, s = friction_for(thesis)
-    r = scenarios.run("excite", thesis, spec, plant="full", duration=6.0, seed=2,
-                      friction=YawFriction(k, s), sensors=sensor_preset("thesis", thesis))  # fmt: skip
+    r = scenarios.run(
+        "excite",
+        thesis,
+        spec,
+        plant="full",
+        duration=6.0,
+        seed=2,
+        friction=YawFriction(k, s),
+        sensors=sensor_preset("thesis", thesis),
+    )
     assert r.completed
     r.to_csv(tmp_path / "a.csv")
     log = read_log(tmp_path / "a.csv")
     far = thesis.replace(m_t=1.8 * thesis.m_t)
-    bad = idf.identify([log], far, fit=["m_t", "kinematic"], friction={"kinematic": k},
-                       max_evaluations=1)  # fmt: skip
+    bad = idf.identify(
+        [log], far, fit=["m_t", "kinematic"], friction={"kinematic": k}, max_evaluations=1
+    )
     assert bad.failed and bad.innovation_rms > idf._FIT_RMS_LIMIT, bad.innovation_rms
     assert any(n.startswith("FIT FAILED") for n in bad.notes)
     assert bad.summary()["failed"] is True
-    good = idf.identify([log], thesis, fit=["m_t", "kinematic"], friction={"kinematic": k},
-                        max_evaluations=1)  # fmt: skip
+    good = idf.identify(
+        [log], thesis, fit=["m_t", "kinematic"], friction={"kinematic": k}, max_evaluations=1
+    )
     assert not good.failed and 0.7 < good.innovation_rms < 1.3, good.innovation_rms
     for q in good.quantities.values():  # the systematic part is within the standard error
         assert len(q.shifts) == len(idf._Q_ALTERNATIVES)
         assert 0.0 <= q.systematic <= q.stderr * (1 + 1e-9)
-        assert q.systematic == pytest.approx(math.sqrt(sum(x * x for x in q.shifts)),
-                                             rel=1e-6, abs=1e-15)  # fmt: skip
+        assert q.systematic == pytest.approx(
+            math.sqrt(sum(x * x for x in q.shifts)), rel=1e-6, abs=1e-15
+        )
     # the command line: a fit counted failed (limit lowered below any fit) writes nothing
     monkeypatch.setattr(idf, "_FIT_RMS_LIMIT", 0.0)
     from unicyclist.params import save
 
     save(thesis, tmp_path / "start.toml")
     out = tmp_path / "fitted.toml"
-    code = main(["identify", str(tmp_path / "a.csv"), "--params", str(tmp_path / "start.toml"),
-                 "--fit", "m_t", "--out", str(out)])  # fmt: skip
+    code = main(
+        [
+            "identify",
+            str(tmp_path / "a.csv"),
+            "--params",
+            str(tmp_path / "start.toml"),
+            "--fit",
+            "m_t",
+            "--out",
+            str(out),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1 and not out.exists()
     assert "did not follow the logs" in err and len(err.strip().splitlines()) == 1
@@ -441,13 +520,32 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     k, s = friction_for(robot)
     sens = sensor_preset("thesis", robot)
     for name, dur, seed in (("fit", 40.0, 1), ("val", 15.0, 2)):
-        r = scenarios.run("excite", robot, thesis_spec(), plant="full", duration=dur,
-                          seed=seed, friction=YawFriction(k, s), sensors=sens)  # fmt: skip
+        r = scenarios.run(
+            "excite",
+            robot,
+            thesis_spec(),
+            plant="full",
+            duration=dur,
+            seed=seed,
+            friction=YawFriction(k, s),
+            sensors=sens,
+        )
         assert r.completed
         r.to_csv(tmp_path / f"{name}.csv")
     save(perturbed(robot, np.random.default_rng(5)), tmp_path / "start.toml")
-    res = _cli("identify", "fit.csv", "--params", "start.toml", "--validate", "val.csv",
-               "--out", "fitted.toml", "--report", "rep", cwd=tmp_path)  # fmt: skip
+    res = _cli(
+        "identify",
+        "fit.csv",
+        "--params",
+        "start.toml",
+        "--validate",
+        "val.csv",
+        "--out",
+        "fitted.toml",
+        "--report",
+        "rep",
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     fitted = load(tmp_path / "fitted.toml")
@@ -470,8 +568,7 @@ def test_identifies_a_random_robot_through_the_command_line(tmp_path):
     assert p_fit.ahead_rms <= 1.2 * p_true.ahead_rms
     assert (tmp_path / "rep" / "index.html").exists()
     # the fitted file drives the simulator, friction included
-    sim = _cli("simulate", "friction-stop", "--params", "fitted.toml", "--out", "s",
-               cwd=tmp_path)  # fmt: skip
+    sim = _cli("simulate", "friction-stop", "--params", "fitted.toml", "--out", "s", cwd=tmp_path)
     assert sim.returncode == 0, sim.stderr
 
 

@@ -67,8 +67,12 @@ def test_a_rate_stopped_within_the_period_is_resolved():
     assert abs(fine) < veps  # the friction holds the rate at the ramp: near zero
     assert abs(got - fine) < 0.1 * veps
     # the step count: enough for the ramp where the rate can reach it, one elsewhere
-    W = hybrid.Work(np.zeros((4, x.size)), np.zeros((4, 3)), *(np.zeros(k) for k in (x.size, 3, 3)),
-                    *(np.zeros(x.size) for _ in range(3)))  # fmt: skip
+    W = hybrid.Work(
+        np.zeros((4, x.size)),
+        np.zeros((4, 3)),
+        *(np.zeros(k) for k in (x.size, 3, 3)),
+        *(np.zeros(x.size) for _ in range(3)),
+    )
     rate = -Fk * b
     ct = pr.contact(yaw, 2, Fk, veps)
     u0 = np.zeros(3)
@@ -111,14 +115,26 @@ def test_prediction_errors_at_the_truth_are_white_through_stick_slip(seed):
 # robot 2 of benchmarks/identify.py --seed 2 (a random robot of the thesis robot's size),
 # whose roll critical speed came out 8.7 % off (I2_W +20 %) with single steps over the ramp
 _ROBOT_2_2 = {
-    "m_w": 2.2957810669329515, "r_w": 0.2008852778855662, "I1_W": 0.019056831071267023,
-    "I2_W": 0.03811366214253405, "I3_W": 0.019056831071267023, "m_f": 30.79115986849731,
-    "r_f": 0.41586182242020825, "I1_F": 1.5099859471529218, "I2_F": 1.688947244593268,
-    "I3_F": 0.4026629192407791, "m_t": 27.075489014801704, "l_t": 0.624861439043255,
-    "I1_T": 0.28378478138672686, "I2_T": 0.28378478138672686, "I3_T": 0.5675695627734537,
-    "f_psi": 0.021858225414555225, "n_w": 14.81670774840417, "n_t": 41.952181157410095,
+    "m_w": 2.2957810669329515,
+    "r_w": 0.2008852778855662,
+    "I1_W": 0.019056831071267023,
+    "I2_W": 0.03811366214253405,
+    "I3_W": 0.019056831071267023,
+    "m_f": 30.79115986849731,
+    "r_f": 0.41586182242020825,
+    "I1_F": 1.5099859471529218,
+    "I2_F": 1.688947244593268,
+    "I3_F": 0.4026629192407791,
+    "m_t": 27.075489014801704,
+    "l_t": 0.624861439043255,
+    "I1_T": 0.28378478138672686,
+    "I2_T": 0.28378478138672686,
+    "I3_T": 0.5675695627734537,
+    "f_psi": 0.021858225414555225,
+    "n_w": 14.81670774840417,
+    "n_t": 41.952181157410095,
     "g": 9.81,
-}  # fmt: skip
+}
 
 
 @pytest.mark.slow

@@ -10,11 +10,26 @@ import pytest
 from unicyclist import Parameters, linear, states
 
 ROBOT = Parameters(
-    m_w=1.0, r_w=0.5, I1_W=0.1, I2_W=0.2, I3_W=0.15,
-    m_f=2.0, r_f=1.0, I1_F=0.3, I2_F=0.4, I3_F=0.5,
-    m_t=3.0, l_t=2.0, I1_T=0.6, I2_T=0.7, I3_T=0.8,
-    f_psi=0.05, n_w=10.0, n_t=20.0, g=10.0,
-)  # fmt: skip
+    m_w=1.0,
+    r_w=0.5,
+    I1_W=0.1,
+    I2_W=0.2,
+    I3_W=0.15,
+    m_f=2.0,
+    r_f=1.0,
+    I1_F=0.3,
+    I2_F=0.4,
+    I3_F=0.5,
+    m_t=3.0,
+    l_t=2.0,
+    I1_T=0.6,
+    I2_T=0.7,
+    I3_T=0.8,
+    f_psi=0.05,
+    n_w=10.0,
+    n_t=20.0,
+    g=10.0,
+)
 W, ETA = 3.0, 2.0
 
 # by hand from A.14 (with the corrections of linear.py's docstring):
@@ -77,15 +92,24 @@ def test_full_state_space_and_defaults():
 @pytest.mark.parametrize(
     ("fn", "speed", "st", "inp", "name"),
     [
-        (linear.longitudinal, None, states.LONGITUDINAL_STATES, states.LONGITUDINAL_INPUTS,
-         "longitudinal"),
-        (linear.longitudinal_reduced, None, states.LONGITUDINAL_REDUCED_STATES,
-         states.LONGITUDINAL_INPUTS, "longitudinal_reduced"),
+        (
+            linear.longitudinal,
+            None,
+            states.LONGITUDINAL_STATES,
+            states.LONGITUDINAL_INPUTS,
+            "longitudinal",
+        ),
+        (
+            linear.longitudinal_reduced,
+            None,
+            states.LONGITUDINAL_REDUCED_STATES,
+            states.LONGITUDINAL_INPUTS,
+            "longitudinal_reduced",
+        ),
         (linear.lateral, W, states.LATERAL_STATES, states.LATERAL_INPUTS, "lateral"),
-        (linear.lateral_reduced, W, states.LATERAL_REDUCED_STATES, ("Gamma_t",),
-         "lateral_reduced"),
+        (linear.lateral_reduced, W, states.LATERAL_REDUCED_STATES, ("Gamma_t",), "lateral_reduced"),
     ],
-)  # fmt: skip
+)
 def test_blocks_are_cut_from_the_full_model(fn, speed, st, inp, name):
     sys = fn(ROBOT) if speed is None else fn(ROBOT, speed)
     full = linear.full_matrices(ROBOT, 0.0 if speed is None else speed, 0.0)

@@ -74,14 +74,26 @@ def robots(draw, axisymmetric: bool = True) -> Parameters:
     I3_T = draw(f(0.2, 1.0)) * 2 * a_t
     I2_T = a_t if axisymmetric else draw(f(max(abs(I3_T - a_t), 0.3 * a_t), a_t + I3_T))
     return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=I1_W, I2_W=I2_W, I3_W=I3_W,
-        m_f=draw(f(0.5, 60.0)), r_f=draw(f(0.02, 1.5)),
-        I1_F=fr[0], I2_F=fr[1], I3_F=fr[2],
-        m_t=draw(f(0.5, 60.0)), l_t=draw(f(0.02, 2.0)),
-        I1_T=a_t, I2_T=I2_T, I3_T=I3_T,
-        f_psi=draw(f(0.0, 1.0)), n_w=draw(f(1.0, 50.0)), n_t=draw(f(1.0, 50.0)),
+        m_w=m_w,
+        r_w=r_w,
+        I1_W=I1_W,
+        I2_W=I2_W,
+        I3_W=I3_W,
+        m_f=draw(f(0.5, 60.0)),
+        r_f=draw(f(0.02, 1.5)),
+        I1_F=fr[0],
+        I2_F=fr[1],
+        I3_F=fr[2],
+        m_t=draw(f(0.5, 60.0)),
+        l_t=draw(f(0.02, 2.0)),
+        I1_T=a_t,
+        I2_T=I2_T,
+        I3_T=I3_T,
+        f_psi=draw(f(0.0, 1.0)),
+        n_w=draw(f(1.0, 50.0)),
+        n_t=draw(f(1.0, 50.0)),
         g=draw(f(1.0, 25.0)),
-    )  # fmt: skip
+    )
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -292,7 +304,9 @@ def test_source_digest_follows_the_code_not_its_formatting(tmp_path, monkeypatch
     monkeypatch.setattr(codegen, "SOURCES", (src,))
     src.write_text("def f(a, b):\n    return a + b  # sum\n", encoding="utf-8")
     first = codegen.source_digest()
-    src.write_text("def f(\n    a,\n    b,\n):\n    # the sum\n    return (a + b)\n", encoding="utf-8")
+    src.write_text(
+        "def f(\n    a,\n    b,\n):\n    # the sum\n    return (a + b)\n", encoding="utf-8"
+    )
     assert codegen.source_digest() == first
     src.write_text("def f(a, b):\n    return a - b\n", encoding="utf-8")
     assert codegen.source_digest() != first

@@ -98,8 +98,7 @@ def test_roll_critical_speed_thesis_robot():
     r_f=st.floats(0.1, 1.0),
 )
 def test_roll_instability_vanishes_at_closed_form_speed(scale, I2_W, r_f):
-    p = preset("thesis").replace(m_t=24.0 * scale, I2_W=I2_W, I1_W=I2_W / 2, I3_W=I2_W / 2,
-                                 r_f=r_f)  # fmt: skip
+    p = preset("thesis").replace(m_t=24.0 * scale, I2_W=I2_W, I1_W=I2_W / 2, I3_W=I2_W / 2, r_f=r_f)
     Wc = roll_critical_speed(p)
     for model in (FULL, TH):
         assert roll_growth(model, p, Wc) == pytest.approx(

@@ -21,8 +21,15 @@ def _json(capsys, *argv):
 def test_json_keys_and_values(capsys, model):
     out = _json(capsys, "--model", model, "--wheel-speed", "2", "--turntable-speed", "3")
     assert list(out) == [
-        "model", "wheel_speed", "turntable_speed", "states", "inputs", "A", "B", "eigenvalues"
-    ]  # fmt: skip
+        "model",
+        "wheel_speed",
+        "turntable_speed",
+        "states",
+        "inputs",
+        "A",
+        "B",
+        "eigenvalues",
+    ]
     assert out["model"] == model
     assert out["wheel_speed"] == 2.0 and out["turntable_speed"] == 3.0
     assert out["states"] == ["Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "eta_dot"]

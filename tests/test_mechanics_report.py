@@ -17,15 +17,25 @@ def test_appendix1_section(tmp_path):
     verdicts = {c.id: c.verdict for c in sec.comparisons}
     assert "differs" not in verdicts.values()
     # every misprint of the reference notes is listed with what the derivation gives
-    for cid in ("appendix1.M12", "appendix1.A13_pitch_turntable", "appendix1.A13_roll_turntable",
-                "appendix1.K22_33"):  # fmt: skip
+    for cid in (
+        "appendix1.M12",
+        "appendix1.A13_pitch_turntable",
+        "appendix1.A13_roll_turntable",
+        "appendix1.K22_33",
+    ):
         assert verdicts[cid] == "misprint"
     notes = lookup("appendix1.notes")
     text = rep.index.read_text(encoding="utf-8")
     for n in notes:
         assert n[:40].replace("'", "&#x27;") in text or n[:40] in text
-    for key in ("derived_vs_linear.M", "derived_vs_linear.K", "derived_vs_linear.B1",
-                "kane_longitudinal.A", "disc.critical_speed", "disc.fall_rate"):  # fmt: skip
+    for key in (
+        "derived_vs_linear.M",
+        "derived_vs_linear.K",
+        "derived_vs_linear.B1",
+        "kane_longitudinal.A",
+        "disc.critical_speed",
+        "disc.fall_rate",
+    ):
         assert verdicts[f"appendix1.{key}"] == "match"
     assert "\\dot{\\eta}_o" in text  # TeX of the derived matrices
     assert "K(6,6)" in text and "DIFFERS" in text  # the printed -f psi_dot entry

@@ -118,8 +118,9 @@ def test_a_ride_faster_than_the_wheel_motor_allows():
 
 def test_infinite_top_speed_is_bit_for_bit_no_limit():
     a = _ride(None)
-    act = ActuatorConfig(limits={"Gamma_w": 4.0, "Gamma_t": 4.0},
-                         speed_limits={"Gamma_w": math.inf})  # fmt: skip
+    act = ActuatorConfig(
+        limits={"Gamma_w": 4.0, "Gamma_t": 4.0}, speed_limits={"Gamma_w": math.inf}
+    )
     ride = RideConditions(wheel_speed=2.0, speed_step=4.0, speed_time=1.0)
     b = simulate(build_ride(P, SPEC, ride, controller="scheduled", duration=6.0, actuators=act))
     assert np.array_equal(a.states, b.states) and np.array_equal(a.commands, b.commands)
@@ -134,8 +135,9 @@ def test_recorded_top_speed_is_rerun(tmp_path):
     from unicyclist.sim import scenarios
     from unicyclist.sim.results import load_netcdf
 
-    act = ActuatorConfig(limits={"Gamma_w": 4.0, "Gamma_t": 4.0},
-                         speed_limits={"Gamma_w": 3.0 * P.n_w})  # fmt: skip
+    act = ActuatorConfig(
+        limits={"Gamma_w": 4.0, "Gamma_t": 4.0}, speed_limits={"Gamma_w": 3.0 * P.n_w}
+    )
     opts = {"controller": "scheduled", "wheel_speed": 2.0, "speed_step": 2.0, "speed_time": 0.5}
     a = scenarios.run("ride", P, SPEC, duration=2.0, actuators=act, options=opts)
     assert a.summary["saturated_fraction"] > 0  # the line binds
@@ -144,8 +146,9 @@ def test_recorded_top_speed_is_rerun(tmp_path):
     assert meta["actuators"]["speed_limits"] == {"Gamma_w": 3.0 * P.n_w}
     b = scenarios.rerun(meta)
     assert np.array_equal(a.states, b.states) and np.array_equal(a.commands, b.commands)
-    free = scenarios.run("ride", P, SPEC, duration=2.0, actuators=ActuatorConfig(
-        limits=act.limits), options=opts)  # fmt: skip
+    free = scenarios.run(
+        "ride", P, SPEC, duration=2.0, actuators=ActuatorConfig(limits=act.limits), options=opts
+    )
     assert not np.array_equal(a.commands, free.commands)
 
 
@@ -174,18 +177,39 @@ def _cli(*args):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "unicyclist", *args], capture_output=True,
-                          text=True, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "unicyclist", *args], capture_output=True, text=True, timeout=600
+    )
 
 
 def test_cli_ride_top_speed_recorded_and_rerun(tmp_path):
     from unicyclist.sim.results import load_netcdf
 
     a, b = tmp_path / "a", tmp_path / "b"
-    args = ("simulate", "ride", "--controller", "scheduled", "--plant", "full",
-            "--actuators", "thesis", "--motor-limit", "4", "--top-speed", "36",
-            "--wheel-speed", "2", "--speed-step", "2", "--speed-time", "0.5",
-            "--duration", "2", "--seed", "1")  # fmt: skip
+    args = (
+        "simulate",
+        "ride",
+        "--controller",
+        "scheduled",
+        "--plant",
+        "full",
+        "--actuators",
+        "thesis",
+        "--motor-limit",
+        "4",
+        "--top-speed",
+        "36",
+        "--wheel-speed",
+        "2",
+        "--speed-step",
+        "2",
+        "--speed-time",
+        "0.5",
+        "--duration",
+        "2",
+        "--seed",
+        "1",
+    )
     ra = _cli(*args, "--out", str(a))
     assert ra.returncode in (0, 1), ra.stderr  # 1: a fall, reported
     meta = load_netcdf(a / "data.nc").metadata

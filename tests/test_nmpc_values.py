@@ -71,9 +71,16 @@ def test_default_settings_are_the_documented_ones():
     assert (s.intervals, s.interval, s.substeps, s.friction_smoothing) == (30, 0.05, 2, 0.05)
     assert s.angle_bound == math.radians(40.0)
     assert s.state_weights == {
-        "Omega": 0.1, "theta_dot": 1.0, "theta": 10.0, "phi_dot": 1.0, "phi": 50.0,
-        "psi_dot": 0.1, "eta_dot": 0.01, "x": 1.0, "y": 1.0,
-    }  # fmt: skip
+        "Omega": 0.1,
+        "theta_dot": 1.0,
+        "theta": 10.0,
+        "phi_dot": 1.0,
+        "phi": 50.0,
+        "psi_dot": 0.1,
+        "eta_dot": 0.01,
+        "x": 1.0,
+        "y": 1.0,
+    }
     assert (s.input_weight, s.terminal_factor, s.max_iter) == (0.01, 100.0, 100)
     assert (s.rti_iterations, s.rti_tolerance, s.rti_damping, s.tol) == (4, 0.05, 0.7, 1e-5)
     assert s.compiled is False
@@ -90,11 +97,19 @@ def test_default_settings_are_the_documented_ones():
         ("max_iter", [0, -1, 1.5, 2.0, "3"], [1, 300]),
         # a negative input weight would make the quadratic programs non-convex; 0 is allowed
         ("input_weight", [-1e-9, -1.0, math.inf, math.nan, "1", None], [0, 0.0, 1e-9, 2.5]),
-        *[(k, [0, 0.0, -1.0, math.inf, -math.inf, math.nan, "1", None], [0.5, 1, 2.5])
-          for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor",
-                    "rti_tolerance", "tol")],
+        *[
+            (k, [0, 0.0, -1.0, math.inf, -math.inf, math.nan, "1", None], [0.5, 1, 2.5])
+            for k in (
+                "interval",
+                "friction_smoothing",
+                "angle_bound",
+                "terminal_factor",
+                "rti_tolerance",
+                "tol",
+            )
+        ],
     ],
-)  # fmt: skip
+)
 def test_each_setting_is_checked(field, bad, good):
     for v in bad:
         with pytest.raises(ControllerError, match=f"MPC {field} = "):
@@ -187,8 +202,16 @@ def test_ipopt_plan_is_an_optimum_of_the_documented_cost(thesis, capfd):
     """From a tilted, rolling, turning state towards a wheel speed and a hold point at
     half position weight: the plan starts at the estimate, follows the model from
     interval to interval, and no torque change lowers the cost written out here."""
-    s = MPCSettings(intervals=3, interval=0.05, substeps=1, friction_smoothing=0.1, tol=1e-10,
-                    max_iter=300, input_weight=0.05, terminal_factor=20.0)  # fmt: skip
+    s = MPCSettings(
+        intervals=3,
+        interval=0.05,
+        substeps=1,
+        friction_smoothing=0.1,
+        tol=1e-10,
+        max_iter=300,
+        input_weight=0.05,
+        terminal_factor=20.0,
+    )
     m = StationMPC(thesis, LIM, 1.0, s)
     x0 = np.zeros(12)
     x0[[I["Omega"], I["theta"], I["phi"], I["psi_dot"], I["x"]]] = [0.5, 0.01, 0.02, 0.2, 0.03]
@@ -213,8 +236,9 @@ def test_ipopt_plan_is_an_optimum_of_the_documented_cost(thesis, capfd):
         for idx in np.ndindex(U.shape):
             d = np.zeros(U.shape)
             d[idx] = 1e-5
-            g[idx] = (_cost(step, s, q, pw, x0, xr, U + d)[0]
-                      - _cost(step, s, q, pw, x0, xr, U - d)[0]) / 2e-5  # fmt: skip
+            g[idx] = (
+                _cost(step, s, q, pw, x0, xr, U + d)[0] - _cost(step, s, q, pw, x0, xr, U - d)[0]
+            ) / 2e-5
         return g
 
     g_ref = np.max(np.abs(grad(np.zeros(U.shape), 0.5)))
@@ -241,8 +265,11 @@ class _FakeSolver:
     def __call__(self, **kw):
         self.kw.append(kw)
         n = len(kw["lbg"])
-        return {"x": ca.DM(self.w), "lam_g": ca.DM(np.arange(n) + 0.5),
-                "lam_x": ca.DM(np.arange(self.w.size) - 0.5)}  # fmt: skip
+        return {
+            "x": ca.DM(self.w),
+            "lam_g": ca.DM(np.arange(n) + 0.5),
+            "lam_x": ca.DM(np.arange(self.w.size) - 0.5),
+        }
 
     def stats(self):
         return {"success": self.success, "return_status": self.status, "iter_count": 7}
@@ -336,8 +363,14 @@ def test_gauss_newton_step_is_the_bounded_least_squares_step(thesis):
     residuals of the documented cost at half position weight, and the torque limits give
     a bounded linear least-squares problem in the torque corrections, solved by scipy's
     BVLS; the step's plan is that solution, clipped, and the model's linear response."""
-    s = MPCSettings(intervals=3, interval=0.05, substeps=2, friction_smoothing=0.1,
-                    input_weight=0.02, terminal_factor=5.0)  # fmt: skip
+    s = MPCSettings(
+        intervals=3,
+        interval=0.05,
+        substeps=2,
+        friction_smoothing=0.1,
+        input_weight=0.02,
+        terminal_factor=5.0,
+    )
     lim = {"Gamma_w": 4.0, "Gamma_t": 0.05}
     r = RealTimeMPC(thesis, lim, 1.0, s)
     n, N, pw = 12, 3, 0.5
@@ -430,10 +463,15 @@ def test_iterations_are_damped_and_stop_at_the_tolerance(thesis, monkeypatch):
 
 
 def _sol(u, success=True):
-    return MPCSolution(command=np.array(u, float), states=np.full((4, 12), 0.5),
-                       inputs=np.tile(u, (3, 1)).astype(float), seconds=-1.0, success=success,
-                       status="Solve_Succeeded" if success else "Infeasible_Problem_Detected",
-                       iterations=9)  # fmt: skip
+    return MPCSolution(
+        command=np.array(u, float),
+        states=np.full((4, 12), 0.5),
+        inputs=np.tile(u, (3, 1)).astype(float),
+        seconds=-1.0,
+        success=success,
+        status="Solve_Succeeded" if success else "Infeasible_Problem_Detected",
+        iterations=9,
+    )
 
 
 class _FakeExact:
@@ -589,6 +627,5 @@ def test_linearisation_compiles_only_when_asked(thesis, monkeypatch):
     assert calls == []
     RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0124, compiled=True))
     assert calls == [True]
-    RealTimeMPC(thesis, LIM,
-                settings=MPCSettings(intervals=2, interval=0.0125, compiled="cached"))  # fmt: skip
+    RealTimeMPC(thesis, LIM, settings=MPCSettings(intervals=2, interval=0.0125, compiled="cached"))
     assert calls == [True, False]

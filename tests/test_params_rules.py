@@ -143,11 +143,26 @@ def test_hobby_preset_values():
 def test_thesis_preset_every_field(thesis):
     # thesis appendix 3, every quantity
     assert thesis.to_dict() == {
-        "m_w": 2.1, "r_w": 0.2, "I1_W": 0.02, "I2_W": 0.04, "I3_W": 0.02,
-        "m_f": 23.2, "r_f": 0.45, "I1_F": 1.35, "I2_F": 1.51, "I3_F": 0.36,
-        "m_t": 24.0, "l_t": 0.8, "I1_T": 0.3, "I2_T": 0.3, "I3_T": 0.6,
-        "f_psi": 0.0245, "n_w": 12.0, "n_t": 36.0, "g": 9.81,
-    }  # fmt: skip
+        "m_w": 2.1,
+        "r_w": 0.2,
+        "I1_W": 0.02,
+        "I2_W": 0.04,
+        "I3_W": 0.02,
+        "m_f": 23.2,
+        "r_f": 0.45,
+        "I1_F": 1.35,
+        "I2_F": 1.51,
+        "I3_F": 0.36,
+        "m_t": 24.0,
+        "l_t": 0.8,
+        "I1_T": 0.3,
+        "I2_T": 0.3,
+        "I3_T": 0.6,
+        "f_psi": 0.0245,
+        "n_w": 12.0,
+        "n_t": 36.0,
+        "g": 9.81,
+    }
 
 
 # ------------------------------------------------------------- mappings and names
@@ -241,8 +256,12 @@ def test_friction_table_rules():
 
 
 def _lim(**kw: float) -> MotorLimits:
-    d = {"wheel_continuous": 1.0, "wheel_peak": 3.0, "turntable_continuous": 0.5,
-         "turntable_peak": 1.5}  # fmt: skip
+    d = {
+        "wheel_continuous": 1.0,
+        "wheel_peak": 3.0,
+        "turntable_continuous": 0.5,
+        "turntable_peak": 1.5,
+    }
     d.update(kw)
     return MotorLimits(**d)
 
@@ -352,8 +371,10 @@ def test_load_friction_checks_the_parameters_too(thesis, tmp_path):
     bare.write_text(dumps(thesis))
     assert load_friction(bare) is None
     bad = tmp_path / "bad.toml"
-    bad.write_text(dumps(thesis.replace(g=1.0)).replace("g = 1.0", "g = -1.0") + "\n[friction]\n"
-                   "kinematic = 0.5\nstiction = 0.75\n")  # fmt: skip
+    bad.write_text(
+        dumps(thesis.replace(g=1.0)).replace("g = 1.0", "g = -1.0") + "\n[friction]\n"
+        "kinematic = 0.5\nstiction = 0.75\n"
+    )
     with pytest.raises(ParameterError, match=r"'g' = -1.0 must be positive"):
         load_friction(bad)
 

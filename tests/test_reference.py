@@ -36,7 +36,9 @@ EXPECTED_NOT_MATCH = {
 
 @pytest.fixture(scope="module")
 def rows(thesis, spec):
-    return {c.id: c for c in chapter3.comparisons(thesis, spec) + chapter4.comparisons(thesis, spec)}
+    return {
+        c.id: c for c in chapter3.comparisons(thesis, spec) + chapter4.comparisons(thesis, spec)
+    }
 
 
 def test_every_chapter_3_and_4_value_is_compared(rows):
@@ -44,13 +46,33 @@ def test_every_chapter_3_and_4_value_is_compared(rows):
 
     ref = published()
     expected = set()
-    skip = {"tol", "note", "gain_tol", "poles_tol", "eigenvector_tol", "zero_tol",
-            "inner_loop_tol", "closed_loop_poles_tol", "wheel_speed", "Q", "R",
-            "process_intensity", "sensor_covariance", "numerator", "denominator",
-            "margin_note", "sensitivity_note", "max_phase_lag_deg_tol",
-            "max_phase_lag_frequency_tol", "compensated_damping_tol",
-            "compensated_natural_frequency_tol", "oscillatory_damping_tol",
-            "real_pole_tol", "bandwidth_tol", "gain"}  # fmt: skip
+    skip = {
+        "tol",
+        "note",
+        "gain_tol",
+        "poles_tol",
+        "eigenvector_tol",
+        "zero_tol",
+        "inner_loop_tol",
+        "closed_loop_poles_tol",
+        "wheel_speed",
+        "Q",
+        "R",
+        "process_intensity",
+        "sensor_covariance",
+        "numerator",
+        "denominator",
+        "margin_note",
+        "sensitivity_note",
+        "max_phase_lag_deg_tol",
+        "max_phase_lag_frequency_tol",
+        "compensated_damping_tol",
+        "compensated_natural_frequency_tol",
+        "oscillatory_damping_tol",
+        "real_pole_tol",
+        "bandwidth_tol",
+        "gain",
+    }
     for chapter in ("longitudinal", "lateral"):
         for table, entries in ref[chapter].items():
             for key in entries:
@@ -65,8 +87,12 @@ def test_every_chapter_3_and_4_value_is_compared(rows):
 
 
 def test_gains_are_compared(rows):
-    for gid in ("longitudinal.lqr.gain", "longitudinal.kalman.gain", "lateral.lqr.gain",
-                "lateral.kalman.gain"):  # fmt: skip
+    for gid in (
+        "longitudinal.lqr.gain",
+        "longitudinal.kalman.gain",
+        "lateral.lqr.gain",
+        "lateral.kalman.gain",
+    ):
         assert gid in rows
 
 
@@ -78,6 +104,9 @@ def test_known_exceptions(rows, cid):
 
 
 def test_everything_else_matches(rows):
-    bad = {k: (r.published, r.computed) for k, r in rows.items()
-           if k not in EXPECTED_NOT_MATCH and r.verdict != "match"}  # fmt: skip
+    bad = {
+        k: (r.published, r.computed)
+        for k, r in rows.items()
+        if k not in EXPECTED_NOT_MATCH and r.verdict != "match"
+    }
     assert not bad

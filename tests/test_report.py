@@ -58,10 +58,17 @@ def _chromium(*args: str) -> subprocess.CompletedProcess[str]:
             pytest.fail("chromium is not installed; .ci/run installs Debian's chromium")
         pytest.skip("chromium not installed")
     flags = [
-        "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--allow-file-access-from-files", "--virtual-time-budget=5000",
-    ]  # fmt: skip
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--allow-file-access-from-files",
+        "--virtual-time-budget=5000",
+    ]
     return subprocess.run(
         [CHROMIUM, *flags, *args], capture_output=True, text=True, timeout=120, check=False
     )
@@ -82,6 +89,10 @@ def test_every_figure_loads(report_dir, tmp_path):
 @pytest.mark.browser
 def test_screenshot(report_dir, tmp_path):
     shot = tmp_path / "page.png"
-    _chromium(f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}",
-              "--window-size=1200,2400", (report_dir / "index.html").as_uri())  # fmt: skip
+    _chromium(
+        f"--user-data-dir={tmp_path / 'profile'}",
+        f"--screenshot={shot}",
+        "--window-size=1200,2400",
+        (report_dir / "index.html").as_uri(),
+    )
     assert shot.exists() and shot.stat().st_size > 20000

@@ -20,9 +20,14 @@ def test_friction_cases_match_closed_form(thesis, spec, kind, f_psi):
     r = scenarios.run(f"friction-{kind}", p, spec)
     fr = r.metadata["friction"]
     exact = friction_closed_form(
-        kind, r.time, p.I3_W + p.I3_F + p.I3_T, p.f_psi, fr["kinematic"], fr["stiction"],
+        kind,
+        r.time,
+        p.I3_W + p.I3_F + p.I3_T,
+        p.f_psi,
+        fr["kinematic"],
+        fr["stiction"],
         r.time[-1],
-    )  # fmt: skip
+    )
     assert np.all(np.isfinite(exact))
     np.testing.assert_allclose(r.state("psi_dot"), exact, atol=1e-6)
 

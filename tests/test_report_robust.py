@@ -20,8 +20,9 @@ pytestmark = pytest.mark.slow  # eight small campaigns, each with its own report
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust-report")
-    r = build_report(out, preset("thesis"), thesis_spec(),
-                     sections=["robust_riding", "your_robot"], quick=True)  # fmt: skip
+    r = build_report(
+        out, preset("thesis"), thesis_spec(), sections=["robust_riding", "your_robot"], quick=True
+    )
     return out, r
 
 
@@ -34,7 +35,9 @@ def test_side_by_side_maps_and_causes(report):
     table = s.blocks[0]
     for env in ("E1", "E2"):
         for c in ("robust", "scheduled", "bangbang"):
-            summary = json.loads((out / "robust_riding" / f"{env}-{c}" / "summary.json").read_text())
+            summary = json.loads(
+                (out / "robust_riding" / f"{env}-{c}" / "summary.json").read_text()
+            )
             assert summary["controller"] == c and summary["complete"]
             assert f"robust_riding/{env}-{c}/index.html" in table
     assert "fell in roll" in table

@@ -76,13 +76,18 @@ def test_parameter_file_with_and_without_motor_table():
     ("table", "message"),
     [
         ("wheel_continuous = 1\nwheel_peak = 2\nturntable_continuous = 1\n", "lacks"),
-        ("wheel_continuous = 1\nwheel_peak = 0.5\nturntable_continuous = 1\n"
-         "turntable_peak = 2\n", "below"),
-        ("wheel_continuous = -1\nwheel_peak = 2\nturntable_continuous = 1\n"
-         "turntable_peak = 2\n", "positive"),
+        (
+            "wheel_continuous = 1\nwheel_peak = 0.5\nturntable_continuous = 1\n"
+            "turntable_peak = 2\n",
+            "below",
+        ),
+        (
+            "wheel_continuous = -1\nwheel_peak = 2\nturntable_continuous = 1\nturntable_peak = 2\n",
+            "positive",
+        ),
         ("wheel_continous = 1\n", "did you mean"),
     ],
-)  # fmt: skip
+)
 def test_bad_motor_tables_are_one_line_errors(table, message):
     with pytest.raises(ParameterError, match=message) as exc:
         loads_motor_limits("[motors]\n" + table)

@@ -32,20 +32,59 @@ from unicyclist.sim import plants
 
 # measurements in a permuted order; slot 8 is no state (it holds a value that a wrong
 # index would read)
-Y = {"eta_dot": 0, "theta_dot": 1, "theta": 2, "Omega": 3, "phi": 4, "phi_dot": 5, "psi": 6,
-     "psi_dot": 7}  # fmt: skip
+Y = {
+    "eta_dot": 0,
+    "theta_dot": 1,
+    "theta": 2,
+    "Omega": 3,
+    "phi": 4,
+    "phi_dot": 5,
+    "psi": 6,
+    "psi_dot": 7,
+}
 SPARE = -7.0
 KNOTS = (0.1, 1.0, 10.0)
 BASE = {
-    "T": 0.01, "I_OM": Y["Omega"], "I_TD": Y["theta_dot"], "I_TH": Y["theta"],
-    "I_PD": Y["phi_dot"], "I_PHI": Y["phi"], "I_YAW": Y["psi_dot"], "I_PSI": Y["psi"],
-    "O_W": 2, "O_T": 0, "LIM_W": 2.0, "LIM_T": 1.0, "LAG_W": 0.5, "LAG_T": 0.25,
-    "EPSI_MAX": 0.3, "IPSI_MAX": 0.2, "EOM_MAX": 5.0, "IOM_MAX": 1.0, "WFILT": 0.5,
-    "THR": 0.1, "FGAIN": 0.5, "FS_RATIO": 1.5, "BRK_FRAC": 0.5, "REC_LO": 0.2, "REC_HI": 0.4,
-    "F_MAX": 3.0, "OM_OFF": 0.0, "L1": 0.5, "L2": 0.25, "FS_MIN": 0.05, "COMP": 1.0,
-    "ANG": 0.5, "KR": 0.5, "FS_UP": 3.0, "REC_REL": 0.1, "HEAD_SHARE": 0.5,
-    "I_ETA": Y["eta_dot"], "NW": 2.0, "NT": 2.5,
-}  # fmt: skip
+    "T": 0.01,
+    "I_OM": Y["Omega"],
+    "I_TD": Y["theta_dot"],
+    "I_TH": Y["theta"],
+    "I_PD": Y["phi_dot"],
+    "I_PHI": Y["phi"],
+    "I_YAW": Y["psi_dot"],
+    "I_PSI": Y["psi"],
+    "O_W": 2,
+    "O_T": 0,
+    "LIM_W": 2.0,
+    "LIM_T": 1.0,
+    "LAG_W": 0.5,
+    "LAG_T": 0.25,
+    "EPSI_MAX": 0.3,
+    "IPSI_MAX": 0.2,
+    "EOM_MAX": 5.0,
+    "IOM_MAX": 1.0,
+    "WFILT": 0.5,
+    "THR": 0.1,
+    "FGAIN": 0.5,
+    "FS_RATIO": 1.5,
+    "BRK_FRAC": 0.5,
+    "REC_LO": 0.2,
+    "REC_HI": 0.4,
+    "F_MAX": 3.0,
+    "OM_OFF": 0.0,
+    "L1": 0.5,
+    "L2": 0.25,
+    "FS_MIN": 0.05,
+    "COMP": 1.0,
+    "ANG": 0.5,
+    "KR": 0.5,
+    "FS_UP": 3.0,
+    "REC_REL": 0.1,
+    "HEAD_SHARE": 0.5,
+    "I_ETA": Y["eta_dot"],
+    "NW": 2.0,
+    "NT": 2.5,
+}
 # a yaw model with the yaw acceleration per contact torque b_f = -2 b_t (ratio -2)
 YM = (0.5, -0.2, 2.0, -4.0, 9.0, 0.3, -1.5)
 Z = {n: k for k, n in enumerate(STATE_NAMES)}
@@ -127,8 +166,14 @@ LON = (0.1, 0.2, 0.3, 0.4, 0.5)
 @pytest.mark.parametrize(("omega", "offset"), [(3.0, 0.0), (2.0, 1.0)])
 def test_longitudinal_loop_and_command_slots(omega, offset):
     c = consts(lon=LON, OM_OFF=offset)
-    z, u = step(c, r=(0.0, 1.0), Omega=omega, theta_dot=0.5, theta=0.2,
-                z={"theta_hat": 0.1, "int_e_Omega": 0.3, "a_w": 0.4, "wheel_speed_estimate": 1.0})  # fmt: skip
+    z, u = step(
+        c,
+        r=(0.0, 1.0),
+        Omega=omega,
+        theta_dot=0.5,
+        theta=0.2,
+        z={"theta_hat": 0.1, "int_e_Omega": 0.3, "a_w": 0.4, "wheel_speed_estimate": 1.0},
+    )
     th = 0.1 + 0.5 * (0.2 - 0.1)  # complementary filter: 0.15
     uw = -(0.1 * 2.0 + 0.2 * 0.5 + 0.3 * th + 0.4 * 0.3 + 0.5 * 0.4)
     assert u[2] == approx(uw)  # wheel command in its slot
@@ -203,8 +248,11 @@ REC = (
     (2.0, 1.0, 5.0, 9.0, 9.0, 1.0),
     (3.0, 3.0, 1.0, 9.0, 9.0, 2.0),
 )
-YMS = ((0.5, -0.2, 2.0, -4.0, 9.0, 0.3, -1.5), (1.0, -0.4, 3.0, -5.0, 7.0, 0.6, -2.5),
-       (0.2, -0.1, 1.0, -3.0, 5.0, 0.1, -0.5))  # fmt: skip
+YMS = (
+    (0.5, -0.2, 2.0, -4.0, 9.0, 0.3, -1.5),
+    (1.0, -0.4, 3.0, -5.0, 7.0, 0.6, -2.5),
+    (0.2, -0.1, 1.0, -3.0, 5.0, 0.1, -0.5),
+)
 
 
 def _interp(w, rows):
@@ -214,8 +262,9 @@ def _interp(w, rows):
     return np.array([np.interp(lw, np.log(KNOTS), a[:, j]) for j in range(a.shape[1])])
 
 
-@pytest.mark.parametrize("w", [0.05, math.sqrt(0.1), 0.5, 1.0, math.sqrt(10.0), 50.0,
-                               -math.sqrt(10.0), 0.0])  # fmt: skip
+@pytest.mark.parametrize(
+    "w", [0.05, math.sqrt(0.1), 0.5, 1.0, math.sqrt(10.0), 50.0, -math.sqrt(10.0), 0.0]
+)
 def test_gains_and_models_are_looked_up_at_the_estimated_wheel_speed(w):
     c = consts(lat=LAT, rec=REC, ym=YMS, COMP=0.0, LIM_T=100.0)
     z0 = {"wheel_speed_estimate": w, "psi_dot_hat": 0.0, "int_e_psi": 0.02, "a_t": 0.1}
@@ -249,9 +298,23 @@ def test_gains_and_models_are_looked_up_at_the_estimated_wheel_speed(w):
 
 def test_first_sample_starts_from_the_sensors():
     c = consts(HEAD_RATE=0.05)
-    z, _ = step(c, t=0.0, r=(1.0, 0.0), Omega=3.0, theta_dot=0.5, theta=0.2, phi=0.04,
-                phi_dot=0.3, z={"theta_hat": 0.9, "phi_hat": 0.9, "phi_dot_pred": 0.9,
-                                "wheel_speed_estimate": 9.0, "heading_reference": 0.2})  # fmt: skip
+    z, _ = step(
+        c,
+        t=0.0,
+        r=(1.0, 0.0),
+        Omega=3.0,
+        theta_dot=0.5,
+        theta=0.2,
+        phi=0.04,
+        phi_dot=0.3,
+        z={
+            "theta_hat": 0.9,
+            "phi_hat": 0.9,
+            "phi_dot_pred": 0.9,
+            "wheel_speed_estimate": 9.0,
+            "heading_reference": 0.2,
+        },
+    )
     assert z[Z["theta_hat"]] == approx(0.2 + 0.01 * 0.5)
     assert z[Z["phi_hat"]] == approx(0.04 + 0.01 * 0.3)
     assert z[Z["wheel_speed_estimate"]] == 3.0
@@ -260,8 +323,14 @@ def test_first_sample_starts_from_the_sensors():
 
 def test_roll_and_pitch_estimates_later_samples():
     c = consts()
-    z, _ = step(c, theta_dot=0.5, theta=0.2, phi=0.04, phi_dot=0.3,
-                z={"theta_hat": 0.1, "phi_hat": 0.02, "phi_dot_pred": 0.1})  # fmt: skip
+    z, _ = step(
+        c,
+        theta_dot=0.5,
+        theta=0.2,
+        phi=0.04,
+        phi_dot=0.3,
+        z={"theta_hat": 0.1, "phi_hat": 0.02, "phi_dot_pred": 0.1},
+    )
     assert z[Z["theta_hat"]] == approx(0.15 + 0.01 * 0.5)
     assert z[Z["phi_hat"]] == approx(0.03 + 0.01 * 0.2)
 
@@ -301,16 +370,18 @@ def test_yaw_observer_friction_estimate_and_slip_compensation(s):
 @pytest.mark.parametrize(("d", "want_fk"), [(20.0, 1.0 + 0.5 * (3.0 - 1.0)), (-20.0, 0.5)])
 def test_friction_level_is_bounded(d, want_fk):
     c = consts(ym=YM, LIM_T=10.0)
-    z, _ = step(c, z={"psi_dot_hat": 0.5, "yaw_disturbance": d, "kinematic_friction": 1.0},
-                psi_dot=0.5)  # fmt: skip
+    z, _ = step(
+        c, z={"psi_dot_hat": 0.5, "yaw_disturbance": d, "kinematic_friction": 1.0}, psi_dot=0.5
+    )
     assert z[Z["kinematic_friction"]] == approx(want_fk)  # level clipped to [0, 3]
 
 
 def test_friction_level_only_updates_well_above_the_threshold():
     # observed yaw rate exactly twice the threshold: slipping, but no update
     c = consts(ym=YM, LIM_T=10.0)
-    z, u = step(c, z={"psi_dot_hat": 0.2, "yaw_disturbance": 6.0, "kinematic_friction": 1.0},
-                psi_dot=0.2)  # fmt: skip
+    z, u = step(
+        c, z={"psi_dot_hat": 0.2, "yaw_disturbance": 6.0, "kinematic_friction": 1.0}, psi_dot=0.2
+    )
     assert z[Z["kinematic_friction"]] == 1.0
     assert u[0] == approx(-2.0)  # slipping: the level compensated
     # exactly at the threshold: still slipping (stuck is strictly below)
@@ -320,8 +391,9 @@ def test_friction_level_only_updates_well_above_the_threshold():
 
 def test_friction_level_updates_beyond_twice_the_threshold():
     c = consts(ym=YM, LIM_T=10.0)
-    z, _ = step(c, z={"psi_dot_hat": 0.25, "yaw_disturbance": 6.0, "kinematic_friction": 1.0},
-                psi_dot=0.25)  # fmt: skip
+    z, _ = step(
+        c, z={"psi_dot_hat": 0.25, "yaw_disturbance": 6.0, "kinematic_friction": 1.0}, psi_dot=0.25
+    )
     assert z[Z["kinematic_friction"]] == approx(1.0 + 0.5 * (1.5 - 1.0))
 
 
@@ -354,8 +426,9 @@ def test_friction_estimate_and_compensation_with_unit_model_entries():
 def test_no_friction_update_or_compensation_without_a_contact_model():
     ym = (0.5, -0.2, 2.0, 0.0, 9.0, 0.3, -1.5)  # b_f = 0
     c = consts(ym=ym, LIM_T=10.0)
-    z, u = step(c, z={"psi_dot_hat": 0.5, "yaw_disturbance": 6.0, "kinematic_friction": 1.0},
-                psi_dot=0.5)  # fmt: skip
+    z, u = step(
+        c, z={"psi_dot_hat": 0.5, "yaw_disturbance": 6.0, "kinematic_friction": 1.0}, psi_dot=0.5
+    )
     assert z[Z["kinematic_friction"]] == 1.0 and u[0] == 0.0
     ym = (0.5, -0.2, 0.0, -4.0, 9.0, 0.3, -1.5)  # b_t = 0: no ratio
     c = consts(ym=ym, lat=(1.0, 0, 0, 0, 0, 0), LIM_T=10.0)
@@ -481,13 +554,26 @@ KALL = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 KREC = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
-@pytest.mark.parametrize(("phi", "rec0", "want_rec"),
-                         [(0.6, 0.0, 0.5), (-0.6, 0.0, 0.5), (0.6, 0.8, 0.8 - 0.1 * 0.3),
-                          (0.0, 0.8, 0.72), (2.0, 0.3, 1.0)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("phi", "rec0", "want_rec"),
+    [
+        (0.6, 0.0, 0.5),
+        (-0.6, 0.0, 0.5),
+        (0.6, 0.8, 0.8 - 0.1 * 0.3),
+        (0.0, 0.8, 0.72),
+        (2.0, 0.3, 1.0),
+    ],
+)
 def test_recovery_mode_blends_the_gains(phi, rec0, want_rec):
     c = consts(lat=KALL, rec=KREC, COMP=0.0, LIM_T=100.0, HEAD_SHARE=100.0)
-    z, u = step(c, phi=phi, phi_dot=0.2, psi_dot=0.4, psi=0.1,
-                z={"int_e_psi": 0.05, "a_t": 0.1, "recovery": rec0})  # fmt: skip
+    z, u = step(
+        c,
+        phi=phi,
+        phi_dot=0.2,
+        psi_dot=0.4,
+        psi=0.1,
+        z={"int_e_psi": 0.05, "a_t": 0.1, "recovery": rec0},
+    )
     ph = 0.5 * phi
     x6 = np.array([0.1, ph, 0.4, 0.1, 0.05, 0.1])
     un = -np.dot(KALL, x6)
@@ -578,16 +664,30 @@ def test_turntable_without_a_speed_measurement_is_limited_by_its_peak_only():
 
 # ---------------------------------------------------------------- momentum dump
 
-DUMP = {"WMAX_T": 10.0, "DUMP_ON": 0.1, "DUMP_RATE": 0.05, "DUMP_CAP_UP": 0.01, "DUMP_SLIP_N": 2.0,
-        "DUMP_CAP_FRAC": 0.7, "DUMP_SLIP_RATE": 0.3, "DUMP_HELD": 1.0}  # fmt: skip
+DUMP = {
+    "WMAX_T": 10.0,
+    "DUMP_ON": 0.1,
+    "DUMP_RATE": 0.05,
+    "DUMP_CAP_UP": 0.01,
+    "DUMP_SLIP_N": 2.0,
+    "DUMP_CAP_FRAC": 0.7,
+    "DUMP_SLIP_RATE": 0.3,
+    "DUMP_HELD": 1.0,
+}
 
 
-def _dump(eta_dot=-2.0, gyro=0.0, yaw=0.0, lvl=0.2, cap=0.8, slip=0.0, a_t=0.0, lat=KPD,
-          psi=0.0, **h):  # fmt: skip
+def _dump(
+    eta_dot=-2.0, gyro=0.0, yaw=0.0, lvl=0.2, cap=0.8, slip=0.0, a_t=0.0, lat=KPD, psi=0.0, **h
+):
     """A stuck wheel (yaw rate as given), turntable shaft at -2.5 eta_dot (5 rad/s of 10)."""
     c = consts(ym=YM, lat=lat, **{**DUMP, **h})
-    z0 = {"dump_torque": lvl, "dump_cap": cap, "dump_slip_samples": slip, "a_t": a_t,
-          "psi_dot_hat": yaw}  # fmt: skip
+    z0 = {
+        "dump_torque": lvl,
+        "dump_cap": cap,
+        "dump_slip_samples": slip,
+        "a_t": a_t,
+        "psi_dot_hat": yaw,
+    }
     return step(c, z=z0, eta_dot=eta_dot, phi_dot=gyro, psi_dot=yaw, psi=psi)
 
 
@@ -627,9 +727,15 @@ def test_dump_drops_requests_that_drive_the_turntable():
     assert u[0] == approx(-0.25) and z[Z["friction_command"]] == 0.0
 
 
-@pytest.mark.parametrize(("cap", "held", "want_u"),
-                         [(0.8, 1.0, -0.3 - 0.1 - 0.25), (0.4, 1.0, -0.3 - 0.1 - 0.11),
-                          (0.2, 1.0, -0.3 - 0.1), (0.2, 0.0, -0.3 - 0.1 - 0.21)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("cap", "held", "want_u"),
+    [
+        (0.8, 1.0, -0.3 - 0.1 - 0.25),
+        (0.4, 1.0, -0.3 - 0.1 - 0.11),
+        (0.2, 1.0, -0.3 - 0.1),
+        (0.2, 0.0, -0.3 - 0.1 - 0.21),
+    ],
+)
 def test_dump_cap_bounds_the_whole_held_torque(cap, held, want_u):
     # the loop brakes 0.3 N m (and earns a 0.1 N m push): the dump adds up to cap - 0.3
     z, u = _dump(gyro=0.6, cap=cap, DUMP_HELD=held)
@@ -662,9 +768,15 @@ def test_dump_slip_test(yaw, lvl, slip, want_slip, want_lvl, want_cap):
     assert z[Z["dump_cap"]] == approx(want_cap)
 
 
-@pytest.mark.parametrize(("held", "lvl", "a_t", "want_cap"),
-                         [(1.0, 0.2, -0.5, 0.35), (0.0, 0.2, -0.5, 0.14), (1.0, 0.3, -0.1, 0.21),
-                          (1.0, 0.01, 0.0, 0.05)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("held", "lvl", "a_t", "want_cap"),
+    [
+        (1.0, 0.2, -0.5, 0.35),
+        (0.0, 0.2, -0.5, 0.14),
+        (1.0, 0.3, -0.1, 0.21),
+        (1.0, 0.01, 0.0, 0.05),
+    ],
+)
 def test_dump_cap_after_breaking_loose(held, lvl, a_t, want_cap):
     z, u = _dump(yaw=-0.2, lvl=lvl, slip=1.0, a_t=a_t, DUMP_HELD=held)
     assert z[Z["dump_cap"]] == approx(want_cap)  # never below one step of the dump
@@ -718,8 +830,16 @@ def test_constants_follow_the_design(design):
     h = _h(c)
     T = ch.sample_period
     assert h["T"] == T and h["NK"] == d.knots.size
-    for k, s in (("I_OM", "Omega"), ("I_TD", "theta_dot"), ("I_TH", "theta"), ("I_PD", "phi_dot"),
-                 ("I_PHI", "phi"), ("I_YAW", "psi_dot"), ("I_PSI", "psi"), ("I_ETA", "eta_dot")):  # fmt: skip
+    for k, s in (
+        ("I_OM", "Omega"),
+        ("I_TD", "theta_dot"),
+        ("I_TH", "theta"),
+        ("I_PD", "phi_dot"),
+        ("I_PHI", "phi"),
+        ("I_YAW", "psi_dot"),
+        ("I_PSI", "psi"),
+        ("I_ETA", "eta_dot"),
+    ):
         assert h[k] == STATES.index(s)
     assert (h["O_W"], h["O_T"]) == (2, 1)
     assert h["LIM_W"] == d.motors.wheel_peak and h["LIM_T"] == d.motors.turntable_peak
@@ -786,8 +906,11 @@ def test_constants_switches(design):
     h = _h(RobustController(replace(d, choices=replace(ch, momentum_dump=0.0))).constants(full))
     assert h["DUMP_ON"] == 0.0 and h["DUMP_RATE"] == 0.0 and h["HOP"] == 0.0
     assert h["HEAD_RATE"] > 0.0
-    h = _h(RobustController(replace(d, choices=replace(ch, heading_rate=0.0, heading_hop=0.0)))
-           .constants(full))  # fmt: skip
+    h = _h(
+        RobustController(
+            replace(d, choices=replace(ch, heading_rate=0.0, heading_hop=0.0))
+        ).constants(full)
+    )
     assert h["HEAD_RATE"] == 0.0 and h["DUMP_ON"] > 0.0
     assert (h["HOP"], h["HOP_DONE"], h["HOP_READY"]) == (0.0, 0.0, 0.0)
     free = replace(d.motors, wheel_speed_max=math.inf, turntable_speed_max=math.inf)

@@ -81,8 +81,9 @@ def test_momentum_budget_follows_the_top_speed():
     c = AutoChoices()
     b = momentum_budget(P, m, c)
     assert b == pytest.approx(P.I3_T * 0.5 * m.turntable_speed_max / P.n_t, rel=1e-9)
-    assert momentum_budget(P, replace(m, turntable_speed_max=2 * m.turntable_speed_max), c) \
-        == pytest.approx(2 * b)  # fmt: skip
+    assert momentum_budget(
+        P, replace(m, turntable_speed_max=2 * m.turntable_speed_max), c
+    ) == pytest.approx(2 * b)
     assert math.isinf(momentum_budget(P, motor_limits(preset("hobby")), c))
 
 
@@ -112,9 +113,15 @@ def designs():
 
 def test_design_heading_clips_react_to_the_top_speed(designs):
     c0 = AutoChoices()
-    top, fast, free = designs["top"].choices, designs["fast_motor"].choices, designs["no_top"].choices
+    top, fast, free = (
+        designs["top"].choices,
+        designs["fast_motor"].choices,
+        designs["no_top"].choices,
+    )
     assert (free.heading_error_clip, free.heading_torque_share) == (
-        c0.heading_error_clip, c0.heading_torque_share)  # fmt: skip
+        c0.heading_error_clip,
+        c0.heading_torque_share,
+    )
     assert top.heading_torque_share > fast.heading_torque_share >= c0.heading_torque_share
     assert top.heading_error_clip <= max(c0.heading_error_clip, c0.momentum_heading_step)
     assert any("fits its budget" in n for n in designs["top"].notes)
@@ -224,7 +231,9 @@ def test_stuck_robot_dumps_its_turntable_momentum_without_breaking_away(designs)
     last = r.time >= r.time[-1] - 1.0
     assert np.max(eta[last]) <= 0.3 * eta[0]
     assert np.max(np.abs(r.state("psi"))) <= 0.03
-    off = _stuck_with_spinning_turntable(replace(d, choices=replace(d.choices, momentum_dump=0.0)), 0.8)
+    off = _stuck_with_spinning_turntable(
+        replace(d, choices=replace(d.choices, momentum_dump=0.0)), 0.8
+    )
     assert np.min(np.abs(off.state("eta_dot"))[off.time >= off.time[-1] - 1.0]) >= 0.6 * eta[0]
 
 
@@ -237,19 +246,30 @@ def test_dumps_and_slewed_reference_only_with_a_turntable_top_speed(designs):
     pl = plants.make_plant("full", P, 5.0)
     top = RobustController(designs["top"]).constants(pl)
     assert top[C_DUMP_ON] == AutoChoices().momentum_dump > 0.0
-    assert top[C_HEAD_RATE] == pytest.approx(AutoChoices().heading_rate * designs["top"].sample_period)
+    assert top[C_HEAD_RATE] == pytest.approx(
+        AutoChoices().heading_rate * designs["top"].sample_period
+    )
     free = RobustController(designs["no_top"]).constants(pl)
     assert free[C_DUMP_ON] == 0.0 and free[C_HEAD_RATE] == 0.0
     text = dumps_design(designs["top"])
     assert "momentum_dump = 0.1" in text and "heading_rate = 1.0" in text
-    old = loads_design(text.replace("momentum_dump = 0.1\n", "").replace("heading_rate = 1.0\n", ""))
+    old = loads_design(
+        text.replace("momentum_dump = 0.1\n", "").replace("heading_rate = 1.0\n", "")
+    )
     assert (old.choices.momentum_dump, old.choices.heading_rate) == (0.0, 0.0)
     c = RobustController(old).constants(pl)
     assert c[C_DUMP_ON] == 0.0 and c[C_HEAD_RATE] == 0.0
 
 
-@pytest.mark.parametrize(("name", "bad"), [("momentum_dump", 1.0), ("momentum_dump", -0.1),
-                                           ("heading_rate", -1.0), ("heading_rate", math.inf)])
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [
+        ("momentum_dump", 1.0),
+        ("momentum_dump", -0.1),
+        ("heading_rate", -1.0),
+        ("heading_rate", math.inf),
+    ],
+)
 def test_dump_and_heading_rate_choices_are_checked(name, bad):
     from unicyclist.errors import DesignError
 
@@ -274,7 +294,8 @@ def test_hop_momentum_is_the_turntable_budget_over_the_friction():
     assert ts == pytest.approx((1.0 - c.hop_ready) * L / 10.0)
     assert td == pytest.approx(L / 15.0)  # stiction 1.5 x 10 N m, below n_t x peak = 69 N m
     assert hop_momentum(P, m, c, 10.0, stiction=100.0)[2] == pytest.approx(
-        L / (P.n_t * m.turntable_peak))  # fmt: skip
+        L / (P.n_t * m.turntable_peak)
+    )
     assert hop_momentum(P, m, c, 5.0)[1] == pytest.approx(2.0 * ts)
     assert all(math.isinf(v) for v in hop_momentum(P, motor_limits(preset("hobby")), c, 1.0))
     with pytest.raises(DesignError, match="friction = 0.0 N m must be positive"):
@@ -374,15 +395,28 @@ def test_hop_and_slip_test_choices_in_design_files(designs):
     pl = plants.make_plant("full", P, 5.0)
     c = RobustController(d).constants(pl)
     ch = d.choices
-    assert (c[C_HOP], c[C_HOP_DONE], c[C_HOP_READY]) == (ch.heading_hop, 0.5 * ch.heading_hop,
-                                                         ch.hop_ready)  # fmt: skip
+    assert (c[C_HOP], c[C_HOP_DONE], c[C_HOP_READY]) == (
+        ch.heading_hop,
+        0.5 * ch.heading_hop,
+        ch.hop_ready,
+    )
     assert c[C_DUMP_HELD] == 1.0
     text = dumps_design(d)
-    for k in ("heading_hop = 0.1", "hop_ready = 0.15", "dump_held_torque = 1.0",
-              "dump_cap_fraction = 0.7", "dump_slip_rate = 3.0"):  # fmt: skip
+    for k in (
+        "heading_hop = 0.1",
+        "hop_ready = 0.15",
+        "dump_held_torque = 1.0",
+        "dump_cap_fraction = 0.7",
+        "dump_slip_rate = 3.0",
+    ):
         assert k in text
-    for k in ("heading_hop", "hop_ready", "dump_held_torque", "dump_cap_fraction",
-              "dump_slip_rate"):  # fmt: skip
+    for k in (
+        "heading_hop",
+        "hop_ready",
+        "dump_held_torque",
+        "dump_cap_fraction",
+        "dump_slip_rate",
+    ):
         text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(f"{k} ="))
     old = loads_design(text)
     assert (old.choices.heading_hop, old.choices.dump_held_torque) == (0.0, 0.0)
@@ -394,12 +428,19 @@ def test_hop_and_slip_test_choices_in_design_files(designs):
     assert free[C_HOP] == 0.0  # no top speed: no hops
 
 
-@pytest.mark.parametrize(("name", "bad", "msg"), [
-    ("heading_hop", -0.1, ">= 0"), ("heading_hop", math.nan, ">= 0"),
-    ("hop_ready", 0.0, r"in \(0, 1\)"), ("hop_ready", 1.0, r"in \(0, 1\)"),
-    ("dump_cap_fraction", 0.0, r"in \(0, 1\]"), ("dump_cap_fraction", 1.5, r"in \(0, 1\]"),
-    ("dump_slip_rate", 0.0, "positive"), ("dump_held_torque", 0.5, "0 or 1"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("name", "bad", "msg"),
+    [
+        ("heading_hop", -0.1, ">= 0"),
+        ("heading_hop", math.nan, ">= 0"),
+        ("hop_ready", 0.0, r"in \(0, 1\)"),
+        ("hop_ready", 1.0, r"in \(0, 1\)"),
+        ("dump_cap_fraction", 0.0, r"in \(0, 1\]"),
+        ("dump_cap_fraction", 1.5, r"in \(0, 1\]"),
+        ("dump_slip_rate", 0.0, "positive"),
+        ("dump_held_torque", 0.5, "0 or 1"),
+    ],
+)
 def test_hop_and_slip_test_choices_are_checked(name, bad, msg):
     from unicyclist.errors import DesignError
 

@@ -18,14 +18,28 @@ def _plant():
     # x1' = x2, x2' = 2 x1 - 0.5 x2 + 3 u + F, psi' = x1 (drives nothing; dropped unless read)
     A = np.array([[0.0, 1.0, 0.0], [2.0, -0.5, 0.0], [1.0, 0.0, 0.0]])
     B = np.array([[0.0, 0.0], [3.0, 1.0], [0.0, 0.0]])
-    return control.ss(A, B, np.eye(3), np.zeros((3, 2)), states=["x1", "x2", "psi"],
-                      inputs=["u", "F"], outputs=["x1", "x2", "psi"])  # fmt: skip
+    return control.ss(
+        A,
+        B,
+        np.eye(3),
+        np.zeros((3, 2)),
+        states=["x1", "x2", "psi"],
+        inputs=["u", "F"],
+        outputs=["x1", "x2", "psi"],
+    )
 
 
 def _comp():
     # xc' = -4 xc + x1 - r ; u = -6 x1 - 2 x2 + 0.5 xc  (r, an unset reference, is zero)
-    return control.ss([[-4.0]], [[1.0, 0.0, -1.0]], [[0.5]], [[-6.0, -2.0, 0.0]],
-                      states=["xc"], inputs=["x1", "x2", "r"], outputs=["u"])  # fmt: skip
+    return control.ss(
+        [[-4.0]],
+        [[1.0, 0.0, -1.0]],
+        [[0.5]],
+        [[-6.0, -2.0, 0.0]],
+        states=["xc"],
+        inputs=["x1", "x2", "r"],
+        outputs=["u"],
+    )
 
 
 def _transition(T, tau):
@@ -77,8 +91,9 @@ def test_eigenvalues_match_the_integrated_transition(T, tau):
 def test_static_gain_scalar_closed_form():
     # x' = x + u, u = -3 x sampled at T: z = e^T - 3 (e^T - 1)
     plant = control.ss([[1.0]], [[1.0]], [[1.0]], 0, states=["x"], inputs=["u"], outputs=["x"])
-    gain = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-3.0]],
-                      inputs=["x"], outputs=["u"])  # fmt: skip
+    gain = control.ss(
+        np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[-3.0]], inputs=["x"], outputs=["u"]
+    )
     for T in (0.1, 0.5, 0.8):
         loop = sampled.sampled_closed_loop(plant, gain, T)
         z = math.exp(T) - 3 * (math.exp(T) - 1)
@@ -87,8 +102,14 @@ def test_static_gain_scalar_closed_form():
         assert loop.equivalent_poles[0] == pytest.approx(np.log(complex(z)) / T)
     # the heading read by the compensator is kept
     psi = _plant()
-    reads = control.ss(np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)),
-                       [[-6.0, -2.0, -0.1]], inputs=["x1", "x2", "psi"], outputs=["u"])  # fmt: skip
+    reads = control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 3)),
+        np.zeros((1, 0)),
+        [[-6.0, -2.0, -0.1]],
+        inputs=["x1", "x2", "psi"],
+        outputs=["u"],
+    )
     assert sampled.sampled_closed_loop(psi, reads, 0.01).state_names == ("x1", "x2", "psi")
 
 
@@ -132,12 +153,26 @@ def test_two_lagged_inputs_and_a_dynamic_two_output_compensator():
     A = np.array([[0.0, 1.0, 0.0], [1.5, -0.2, 0.3], [0.0, 0.0, -1.0]])
     B = np.array([[0.0, 0.0], [1.0, 0.5], [0.2, 1.0]])
     taus = {"u1": 0.02, "u2": 0.05}
-    plant = control.ss(A, B, np.eye(3), np.zeros((3, 2)), states=["x1", "x2", "x3"],
-                       inputs=["u1", "u2"], outputs=["x1", "x2", "x3"])  # fmt: skip
+    plant = control.ss(
+        A,
+        B,
+        np.eye(3),
+        np.zeros((3, 2)),
+        states=["x1", "x2", "x3"],
+        inputs=["u1", "u2"],
+        outputs=["x1", "x2", "x3"],
+    )
     Cc = np.array([[0.4], [-0.3]])
     Dc = np.array([[-5.0, -2.0, 0.1], [0.5, -0.2, -1.5]])
-    comp = control.ss([[-3.0]], [[0.0, 1.0, 0.0]], Cc, Dc, states=["xc"],
-                      inputs=["x1", "x2", "x3"], outputs=["u1", "u2"])  # fmt: skip
+    comp = control.ss(
+        [[-3.0]],
+        [[0.0, 1.0, 0.0]],
+        Cc,
+        Dc,
+        states=["xc"],
+        inputs=["x1", "x2", "x3"],
+        outputs=["u1", "u2"],
+    )
     T = 0.03
     loop = sampled.sampled_closed_loop(plant, comp, T, time_constants=taus)
     assert loop.state_names == ("x1", "x2", "x3", "lag_u1", "lag_u2", "xc")
@@ -155,17 +190,34 @@ def test_two_lagged_inputs_and_a_dynamic_two_output_compensator():
         return solve_ivp(f, (0.0, T), z0, rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
 
     M = np.column_stack([one_period(np.eye(6)[:, j]) for j in range(6)])
-    np.testing.assert_allclose(np.sort_complex(loop.eigenvalues),
-                               np.sort_complex(np.linalg.eigvals(M)), rtol=1e-8, atol=1e-10)  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(loop.eigenvalues),
+        np.sort_complex(np.linalg.eigvals(M)),
+        rtol=1e-8,
+        atol=1e-10,
+    )
 
 
 def test_an_unread_state_that_drives_others_is_kept():
     # psi is not read by the compensator, but it drives x2: it stays in the loop
     A = np.array([[0.0, 1.0, 0.0], [2.0, -0.5, 0.7], [1.0, 0.0, 0.0]])
     B = np.array([[0.0], [3.0], [0.0]])
-    plant = control.ss(A, B, np.eye(3), np.zeros((3, 1)), states=["x1", "x2", "psi"],
-                       inputs=["u"], outputs=["x1", "x2", "psi"])  # fmt: skip
-    gain = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[-6.0, -2.0]],
-                      inputs=["x1", "x2"], outputs=["u"])  # fmt: skip
+    plant = control.ss(
+        A,
+        B,
+        np.eye(3),
+        np.zeros((3, 1)),
+        states=["x1", "x2", "psi"],
+        inputs=["u"],
+        outputs=["x1", "x2", "psi"],
+    )
+    gain = control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 2)),
+        np.zeros((1, 0)),
+        [[-6.0, -2.0]],
+        inputs=["x1", "x2"],
+        outputs=["u"],
+    )
     loop = sampled.sampled_closed_loop(plant, gain, 0.01)
     assert loop.state_names == ("x1", "x2", "psi")

@@ -57,9 +57,19 @@ def test_5_2_2_varying_elements():
 
 @pytest.mark.parametrize(
     "name",
-    ["Phi_3_1", "Phi_4_1", "Phi_5_1", "Phi_3_2", "Phi_4_2", "Phi_5_2", "Phi_1_3", "Phi_2_3",
-     "Gamma_1_1", "Gamma_2_1"],
-)  # fmt: skip
+    [
+        "Phi_3_1",
+        "Phi_4_1",
+        "Phi_5_1",
+        "Phi_3_2",
+        "Phi_4_2",
+        "Phi_5_2",
+        "Phi_1_3",
+        "Phi_2_3",
+        "Gamma_1_1",
+        "Gamma_2_1",
+    ],
+)
 def test_5_2_2_slopes(name):
     """5.2.2: the linear elements' slopes, to the five printed digits."""
     pub = lookup(f"schedule.{name}")
@@ -222,10 +232,14 @@ def test_zero_wheel_speed_design_is_refused_clearly():
 def test_frozen_loops_stable_over_range_fixed_design_not(sched):
     fixed = S.ScheduledGains.from_design(S.design_point(P, 2.0))
     ws = np.geomspace(0.5, 20.0, 25)
-    rho_s = [np.max(np.abs(S.frozen_eigenvalues(S.lateral_discrete_model(P, w, 0.01),
-                                                sched(w), K_PSI))) for w in ws]  # fmt: skip
-    rho_f = [np.max(np.abs(S.frozen_eigenvalues(S.lateral_discrete_model(P, w, 0.01),
-                                                fixed, K_PSI))) for w in ws]  # fmt: skip
+    rho_s = [
+        np.max(np.abs(S.frozen_eigenvalues(S.lateral_discrete_model(P, w, 0.01), sched(w), K_PSI)))
+        for w in ws
+    ]
+    rho_f = [
+        np.max(np.abs(S.frozen_eigenvalues(S.lateral_discrete_model(P, w, 0.01), fixed, K_PSI)))
+        for w in ws
+    ]
     assert max(rho_s) < 1
     assert max(rho_f) > 1  # one design does not suffice over the range (4.10, 5.1)
 
@@ -246,9 +260,14 @@ def test_controller_steps_match_frozen_closed_loop(form):
     pl = S.lateral_discrete_model(P, 3.0, 0.01)
     x0 = np.array([0.0, 0.05, 0.0, 0.0, 0.0])
     run = simulate_heading(
-        P, ScheduledController(ScheduledController.fixed(d), K_PSI),
-        wheel_speed=3.0, heading_command=0.0, duration=0.5, T=0.01, initial_state=x0,
-    )  # fmt: skip
+        P,
+        ScheduledController(ScheduledController.fixed(d), K_PSI),
+        wheel_speed=3.0,
+        heading_command=0.0,
+        duration=0.5,
+        T=0.01,
+        initial_state=x0,
+    )
     A = S.frozen_closed_loop(pl, g, K_PSI)
     z = np.concatenate([x0, np.zeros(3)])
     for k in range(len(run.time)):
@@ -260,9 +279,13 @@ def test_heading_step_figure_5_3_3(sched):
     """Figure 5.3.3: the scheduled controller at 100 Hz turns the unicycle to the new
     heading with a small roll excursion and tiny motor torque."""
     run = simulate_heading(
-        P, ScheduledController(sched, K_PSI), wheel_speed=2.0, heading_command=1.0,
-        duration=10.0, T=0.01,
-    )  # fmt: skip
+        P,
+        ScheduledController(sched, K_PSI),
+        wheel_speed=2.0,
+        heading_command=1.0,
+        duration=10.0,
+        T=0.01,
+    )
     psi = run.states[:, states.LATERAL_HEADING_STATES.index("psi")]
     assert not run.diverged
     assert psi[-1] == pytest.approx(1.0, abs=0.02)
@@ -270,8 +293,7 @@ def test_heading_step_figure_5_3_3(sched):
     assert np.max(np.abs(run.torque)) < 0.1  # N m at the motor (figure 4.8.2.5c scale)
     # at the design speed the scheduled gains are the frozen ones: same run
     fixed = ScheduledController(ScheduledController.fixed(S.design_point(P, 2.0)), K_PSI)
-    run2 = simulate_heading(P, fixed, wheel_speed=2.0, heading_command=1.0,
-                              duration=10.0, T=0.01)  # fmt: skip
+    run2 = simulate_heading(P, fixed, wheel_speed=2.0, heading_command=1.0, duration=10.0, T=0.01)
     np.testing.assert_allclose(run.states, run2.states, atol=1e-6)
 
 
@@ -288,9 +310,13 @@ def test_wheel_speed_ramp_scheduled_holds_fixed_fails(sched):
         ("fixed", ScheduledController.fixed(S.design_point(P, 2.0))),
     ):
         runs[name] = simulate_heading(
-            P, ScheduledController(gains, K_PSI), wheel_speed=ramp,
-            heading_command=command, duration=50.0, T=0.01,
-        )  # fmt: skip
+            P,
+            ScheduledController(gains, K_PSI),
+            wheel_speed=ramp,
+            heading_command=command,
+            duration=50.0,
+            T=0.01,
+        )
     assert not runs["scheduled"].diverged
     assert runs["fixed"].diverged
 
@@ -300,8 +326,9 @@ def test_simulation_bad_input(sched):
     with pytest.raises(SimulationError, match="duration"):
         simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=-1, T=0.01)
     with pytest.raises(SimulationError, match="initial_state"):
-        simulate_heading(P, c, wheel_speed=2.0, heading_command=0.0, duration=1, T=0.01,
-                           initial_state=[0.0, 0.0])  # fmt: skip
+        simulate_heading(
+            P, c, wheel_speed=2.0, heading_command=0.0, duration=1, T=0.01, initial_state=[0.0, 0.0]
+        )
     with pytest.raises(ScheduleError, match="outside"):
         simulate_heading(P, c, wheel_speed=40.0, heading_command=0.0, duration=1, T=0.01)
 
@@ -312,13 +339,19 @@ def test_random_robots_schedule_through_designs_and_stable(scale):
     """For other robots the schedule passes through its designs and the frozen loops
     are stable at the knots."""
     t, w = scale[2], scale[3]  # scale each body's inertias together: still a rigid body
-    p = P.replace(m_t=P.m_t * scale[0], l_t=P.l_t * scale[1],
-                  I1_T=P.I1_T * t, I2_T=P.I2_T * t, I3_T=P.I3_T * t,
-                  I1_W=P.I1_W * w, I2_W=P.I2_W * w, I3_W=P.I3_W * w)  # fmt: skip
+    p = P.replace(
+        m_t=P.m_t * scale[0],
+        l_t=P.l_t * scale[1],
+        I1_T=P.I1_T * t,
+        I2_T=P.I2_T * t,
+        I3_T=P.I3_T * t,
+        I1_W=P.I1_W * w,
+        I2_W=P.I2_W * w,
+        I3_W=P.I3_W * w,
+    )
     sc = S.build_schedule(p, lo=1.0, hi=10.0, points=6, check=False)
     w = float(sc.knots[2])
-    np.testing.assert_allclose(sc.vector(w), S.design_point(p, w).vector(), rtol=1e-10,
-                               atol=1e-14)  # fmt: skip
+    np.testing.assert_allclose(sc.vector(w), S.design_point(p, w).vector(), rtol=1e-10, atol=1e-14)
     for w in sc.knots:
         pl = S.lateral_discrete_model(p, float(w), sc.T)
         assert np.max(np.abs(S.frozen_eigenvalues(pl, sc(float(w)), K_PSI))) < 1
@@ -330,8 +363,7 @@ def test_random_robots_schedule_through_designs_and_stable(scale):
 def test_cli_eval_json(capsys):
     assert main(["schedule", "--range", "1", "10", "--points", "12", "--eval", "3"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert list(out) == ["wheel_speed", "lqr_gain", "kalman_gain", "kalman_form", "Phi",
-                         "Gamma"]  # fmt: skip
+    assert list(out) == ["wheel_speed", "lqr_gain", "kalman_gain", "kalman_form", "Phi", "Gamma"]
     assert out["wheel_speed"] == 3.0
     assert len(out["lqr_gain"]) == 3
     assert np.shape(out["kalman_gain"]) == (3, 3)
@@ -343,8 +375,23 @@ def test_cli_eval_json(capsys):
 
 
 def test_cli_eval_predictor(capsys):
-    assert main(["schedule", "--range", "1", "10", "--points", "8", "--form", "predictor",
-                 "--eval", "2"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "schedule",
+                "--range",
+                "1",
+                "10",
+                "--points",
+                "8",
+                "--form",
+                "predictor",
+                "--eval",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["kalman_form"] == "predictor"
 
 

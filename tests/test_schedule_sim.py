@@ -46,8 +46,9 @@ def _one_step(c: ScheduledLQG, plant, y: np.ndarray, x_pred: np.ndarray, psi_c: 
     z = b.initial_state.copy()
     z[:3] = x_pred
     u = np.zeros(plant.m)
-    scheduled_lqg_kernel(0.0, z, y, np.array([psi_c, *([2.0] * (len(b.reference_names) - 1))]),
-                         b.constants, u)  # fmt: skip
+    scheduled_lqg_kernel(
+        0.0, z, y, np.array([psi_c, *([2.0] * (len(b.reference_names) - 1))]), b.constants, u
+    )
     return u, z
 
 
@@ -56,8 +57,11 @@ def test_compiled_step_equals_the_python_schedule(sched, form):
     """At wheel speeds on and between the knots (and beyond the domain, where the compiled
     step holds the end values) the torque and the new estimate are the plain-Python
     ScheduledController's, fed the same measurements."""
-    sc = sched if form == "filter" else S.build_schedule(P, SPEC, lo=0.5, hi=24.0, points=16,
-                                                         form="predictor", check=False)  # fmt: skip
+    sc = (
+        sched
+        if form == "filter"
+        else S.build_schedule(P, SPEC, lo=0.5, hi=24.0, points=16, form="predictor", check=False)
+    )
     c = ScheduledLQG.scheduled(SPEC, sc)
     plant = plants.make_plant("full", P, 2.0)
     rng = np.random.default_rng(5)
@@ -108,8 +112,9 @@ def test_packed_longitudinal_compensator_drives_the_wheel(sched):
     plant = plants.make_plant("full", P, 2.0)
     y = plant.initial_state({"theta": 0.03, "theta_dot": 0.1, "phi": 0.02})
     y[plant.index("Omega")] = 2.5
-    both, z = _one_step(ScheduledLQG.scheduled(SPEC, sched, longitudinal=lon), plant, y,
-                        np.zeros(3), 0.0)  # fmt: skip
+    both, z = _one_step(
+        ScheduledLQG.scheduled(SPEC, sched, longitudinal=lon), plant, y, np.zeros(3), 0.0
+    )
     alone, _ = _one_step(ScheduledLQG.scheduled(SPEC, sched), plant, y, np.zeros(3), 0.0)
     bl = lon.bind(plant)
     nz, nv = len(lon.state_names), len(lon.input_names)
@@ -165,8 +170,12 @@ def test_scenario_registered_and_cli_writes_files(tmp_path, capsys):
     assert {o.name for o in sc.options} >= {"gains", "top_ratio", "ramp_time"}
     out = tmp_path / "ramp"
     # a fall: exit status 1
-    assert main(["simulate", "schedule-ramp", "--plant", "full", "--gains", "fixed",
-                 "--out", str(out)]) == 1  # fmt: skip
+    assert (
+        main(
+            ["simulate", "schedule-ramp", "--plant", "full", "--gains", "fixed", "--out", str(out)]
+        )
+        == 1
+    )
     cap = capsys.readouterr()
     assert cap.err.startswith("FELL: ")
     rep = json.loads(cap.out)

@@ -216,8 +216,14 @@ def _cubic_schedule(out_of_range="refuse"):
         return ((cub[0] * x + cub[1]) * x + cub[2]) * x + cub[3]
 
     values = np.array([exact(w) for w in knots])
-    s = sc.GainSchedule(knots=knots, values=values, coefficients=sc._spline(knots, values),
-                        T=0.01, kalman_form="filter", out_of_range=out_of_range)  # fmt: skip
+    s = sc.GainSchedule(
+        knots=knots,
+        values=values,
+        coefficients=sc._spline(knots, values),
+        T=0.01,
+        kalman_form="filter",
+        out_of_range=out_of_range,
+    )
     return s, exact
 
 
@@ -227,8 +233,9 @@ def test_schedule_is_the_spline_everywhere_in_its_domain():
     for w in (0.5, 0.6, 1.0, 1.7, 2.5, 3.99, 4.0, 6.0, 9.0):
         np.testing.assert_allclose(s.vector(w), exact(w), rtol=1e-9, atol=1e-9)
     j = sc.ELEMENT_NAMES.index("h5")
-    np.testing.assert_allclose(s.element("h5", [0.7, 3.0]), [exact(0.7)[j], exact(3.0)[j]],
-                               rtol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        s.element("h5", [0.7, 3.0]), [exact(0.7)[j], exact(3.0)[j]], rtol=1e-9
+    )
     assert s.element("g2", 2.0).shape == (1,)
     with pytest.raises(ScheduleError, match="unknown scheduled element 'g4'"):
         s.element("g4", [1.0])
@@ -347,13 +354,17 @@ def test_frozen_closed_loop_is_one_sample_of_the_loop(form):
     assert A.shape == (8, 8)
     for _ in range(3):
         x, xh = rng.normal(size=5), rng.normal(size=3)
-        np.testing.assert_allclose(A @ np.r_[x, xh], _step(plant, gains, -0.06, x, xh),
-                                   rtol=1e-12, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            A @ np.r_[x, xh], _step(plant, gains, -0.06, x, xh), rtol=1e-12, atol=1e-12
+        )
     # frozen_eigenvalues leaves out the eta_dot row and column
     keep = [0, 1, 2, 4, 5, 6, 7]
-    np.testing.assert_allclose(np.sort_complex(sc.frozen_eigenvalues(plant, gains, -0.06)),
-                               np.sort_complex(np.linalg.eigvals(A[np.ix_(keep, keep)])),
-                               rtol=1e-10, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort_complex(sc.frozen_eigenvalues(plant, gains, -0.06)),
+        np.sort_complex(np.linalg.eigvals(A[np.ix_(keep, keep)])),
+        rtol=1e-10,
+        atol=1e-12,
+    )
 
 
 # ------------------------------------------------------------------ exact schedules
@@ -398,8 +409,15 @@ def test_small_schedule_knots_and_accuracy(thesis, spec, small):
 
 
 def test_schedule_options(thesis, spec):
-    s = sc.build_schedule(thesis, spec, grid=[1.0, 2.0, 3.0, 5.0], T=0.02, form="predictor",
-                          out_of_range="clamp", check=False)  # fmt: skip
+    s = sc.build_schedule(
+        thesis,
+        spec,
+        grid=[1.0, 2.0, 3.0, 5.0],
+        T=0.02,
+        form="predictor",
+        out_of_range="clamp",
+        check=False,
+    )
     assert s.accuracy is None and s.T == 0.02 and s.kalman_form == "predictor"
     assert s.out_of_range == "clamp" and s.knots.tolist() == [1.0, 2.0, 3.0, 5.0]
     d = sc.design_point(thesis, 3.0, spec, T=0.02, form="predictor")
@@ -418,8 +436,7 @@ def test_fit_polynomials_orders(thesis, spec):
     vals = np.array([sc.design_point(thesis, w, spec).vector() for w in grid])
     j = sc.ELEMENT_NAMES.index("g1")
     assert fits["g1"].order == 2
-    np.testing.assert_allclose(fits["g1"].coefficients, np.polyfit(grid, vals[:, j], 2),
-                               rtol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(fits["g1"].coefficients, np.polyfit(grid, vals[:, j], 2), rtol=1e-8)
     assert fits["h1"].order == 0
     assert fits["h1"].coefficients[0] == pytest.approx(vals[:, sc.ELEMENT_NAMES.index("h1")].mean())
     k = sc.ELEMENT_NAMES.index("g2")

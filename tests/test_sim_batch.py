@@ -38,8 +38,9 @@ def test_batch_matches_single_runs(heading_sim):
 def test_batch_over_seeds_and_parameters():
     from unicyclist.sim.sensors import sensor_preset
 
-    sim = scenarios.build("fig-4.8.2.5", P, SPEC, duration=3.0,
-                          sensors=sensor_preset("thesis", P), seed=1)  # fmt: skip
+    sim = scenarios.build(
+        "fig-4.8.2.5", P, SPEC, duration=3.0, sensors=sensor_preset("thesis", P), seed=1
+    )
     b = batch.run_batch(sim, seeds=[1, 1, 2], progress=False)
     assert b.column("final_heading")[0] == b.column("final_heading")[1]
     assert b.column("final_heading")[0] != b.column("final_heading")[2]
@@ -83,9 +84,13 @@ def test_stick_slip_on_nonlinear_plants(kind):
     acceleration, affine in F) holds psi_dot at exactly zero; the run agrees with the
     tight reference, events included."""
     sim = scenarios.build(
-        "heading-stick-slip", P, SPEC, plant=kind, duration=3.0,
+        "heading-stick-slip",
+        P,
+        SPEC,
+        plant=kind,
+        duration=3.0,
         friction=YawFriction.from_ratio(0.5, 1.5),
-    )  # fmt: skip
+    )
     r = loop.simulate(sim)
     stuck = r.friction_mode == 1
     assert stuck.any() and np.all(r.state("psi_dot")[stuck] == 0.0)

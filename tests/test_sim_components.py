@@ -120,12 +120,17 @@ def test_sensor_preset_values_hand_computed(thesis):
     s = sensor_preset("thesis", thesis)
     assert s.noise_std == pytest.approx(
         {
-            "theta_dot": 0.15 * deg, "phi_dot": 0.15 * deg, "psi_dot": 0.15 * deg,
-            "theta": 0.15 * deg, "phi": 0.15 * deg, "psi": 0.15 * deg,
-            "Omega": 0.16 / 12.0, "eta_dot": 0.16 / 36.0,
+            "theta_dot": 0.15 * deg,
+            "phi_dot": 0.15 * deg,
+            "psi_dot": 0.15 * deg,
+            "theta": 0.15 * deg,
+            "phi": 0.15 * deg,
+            "psi": 0.15 * deg,
+            "Omega": 0.16 / 12.0,
+            "eta_dot": 0.16 / 36.0,
         },
         rel=1e-15,
-    )  # fmt: skip
+    )
     assert s.resolution == {}
     q = sensor_preset("thesis", thesis, quantise=True)
     assert q.resolution == q.noise_std and q.resolution is not q.noise_std
@@ -279,9 +284,11 @@ def test_yaw_friction_from_ratio():
 
 I_YAW = 0.5  # kg m^2: binary-exact torques below
 YAW = plants.linear_plant(
-    [[0.0, 0.0], [1.0, 0.0]], [[1 / I_YAW, 1 / I_YAW], [0.0, 0.0]], ("psi_dot", "psi"),
+    [[0.0, 0.0], [1.0, 0.0]],
+    [[1 / I_YAW, 1 / I_YAW], [0.0, 0.0]],
+    ("psi_dot", "psi"),
     ("Gamma", "F"),
-)  # fmt: skip
+)
 
 
 def _yaw_run(torque, friction, duration=1.0, integrator="auto"):
@@ -392,9 +399,14 @@ def test_noise_is_the_seeded_standard_normal_stream_times_its_deviation():
     for names in (("a",), ("a", "b")):
         n = len(names)
         still = plants.linear_plant(np.zeros((n, n)), np.zeros((n, 1)), names, ("u",))
-        sim = loop.prepare(still, controllers.zero_controller(["u"], 0.01), 0.1,
-                           initial={"a": 1.0}, sensors=SensorConfig(noise_std={"a": 0.5}),
-                           seed=11)  # fmt: skip
+        sim = loop.prepare(
+            still,
+            controllers.zero_controller(["u"], 0.01),
+            0.1,
+            initial={"a": 1.0},
+            sensors=SensorConfig(noise_std={"a": 0.5}),
+            seed=11,
+        )
         r = loop.simulate(sim)
         assert r.measurements is not None
         z = np.random.RandomState(11).standard_normal(11)

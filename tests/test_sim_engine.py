@@ -176,9 +176,13 @@ def test_results_round_trip(tmp_path, lat):
     c = ctl.lateral_lqg(lat, T)
     plant = plants.linear_lateral(P, 2.0)
     sim = loop.prepare(
-        plant, c, 5.0, references={"psi_c": 1.0}, friction=YawFriction(0.5, 0.75),
+        plant,
+        c,
+        5.0,
+        references={"psi_c": 1.0},
+        friction=YawFriction(0.5, 0.75),
         metadata={"scenario": {"name": "test"}},
-    )  # fmt: skip
+    )
     r = loop.simulate(sim)
     df = r.to_dataframe()
     assert list(df.columns[:6]) == ["time", "phi_dot", "phi", "psi_dot", "psi", "eta_dot"]
@@ -209,11 +213,16 @@ def test_reproduce_from_metadata(lat):
     r = loop.simulate(loop.prepare(plant, c, 2.0, references={"psi_c": 1.0}))
     d = r.metadata["controller"]
     c2 = ctl.LinearController(
-        name=d["name"], Phi=np.array(d["Phi"]), Gamma=np.array(d["Gamma"]),
-        C=np.array(d["C"]), D=np.array(d["D"]), input_names=tuple(d["inputs"]),
-        output_names=tuple(d["outputs"]), state_names=tuple(d["states"]),
+        name=d["name"],
+        Phi=np.array(d["Phi"]),
+        Gamma=np.array(d["Gamma"]),
+        C=np.array(d["C"]),
+        D=np.array(d["D"]),
+        input_names=tuple(d["inputs"]),
+        output_names=tuple(d["outputs"]),
+        state_names=tuple(d["states"]),
         sample_period=d["sample_period"],
-    )  # fmt: skip
+    )
     r2 = loop.simulate(loop.prepare(plant, c2, 2.0, references={"psi_c": 1.0}))
     assert np.array_equal(r.states, r2.states)
 
@@ -249,10 +258,16 @@ def test_control_lqr_built_compensator_runs_on_linear_full():
     K, _, _ = control.lqr(A[np.ix_(keep, keep)], B[keep], np.eye(6), np.eye(2) * 10)
     names = tuple(np.array(sys.state_labels)[keep])
     c = ctl.LinearController(
-        name="lqr", Phi=np.zeros((0, 0)), Gamma=np.zeros((0, 6)), C=np.zeros((2, 0)),
-        D=-np.asarray(K), input_names=names, output_names=("Gamma_w", "Gamma_t"),
-        state_names=(), sample_period=T,
-    )  # fmt: skip
+        name="lqr",
+        Phi=np.zeros((0, 0)),
+        Gamma=np.zeros((0, 6)),
+        C=np.zeros((2, 0)),
+        D=-np.asarray(K),
+        input_names=names,
+        output_names=("Gamma_w", "Gamma_t"),
+        state_names=(),
+        sample_period=T,
+    )
     r = loop.simulate(loop.prepare(plant, c, 8.0, initial={"phi": 0.02, "theta": 0.02}))
     assert r.completed
     assert abs(r.state("phi")[-1]) < 1e-3 and abs(r.state("theta")[-1]) < 1e-3
@@ -271,8 +286,9 @@ def test_summary_row_is_the_declared_layout(lon):
     assert engine.SUMMARY.at("status") == 0 and engine.SUMMARY.at("final_wheel_speed") == 16
     c = ctl.zero_controller(["Gamma_w"], T)
     settings = loop.LoopSettings(pitch_limit=math.radians(30))
-    sim = loop.prepare(plants.linear_longitudinal(P), c, 5.0, initial={"theta": 0.01},
-                       settings=settings)  # fmt: skip
+    sim = loop.prepare(
+        plants.linear_longitudinal(P), c, 5.0, initial={"theta": 0.01}, settings=settings
+    )
     r = loop.simulate(sim)
     row = engine.SUMMARY.unpack([r.summary[f] for f in engine.SUMMARY_FIELDS])
     assert row["status"] == engine.EV_PITCH

@@ -41,8 +41,9 @@ def test_no_empty_or_blank_panels(ride, thesis, spec):
     assert path.rowspan.stop - path.rowspan.start == 2 and path.colspan.start == 2
     plt.close(fig)
     # the same run turned a quarter turn: a wide path takes the whole last row
-    wide = scenarios.run("ride-turn", thesis, spec, plant="full", duration=6.0,
-                         options={"turn": 0.3})  # fmt: skip
+    wide = scenarios.run(
+        "ride-turn", thesis, spec, plant="full", duration=6.0, options={"turn": 0.3}
+    )
     fig = plot_scenario(scenarios.get("ride-turn"), {"full": wide})
     last = fig.axes[-1].get_subplotspec()
     assert last.colspan.stop - last.colspan.start == 2 and fig.axes[-1].lines

@@ -37,8 +37,9 @@ def test_ride_holds_speed_and_turns_without_friction():
 
 
 def test_references_and_speed_span():
-    ride = RideConditions(wheel_speed=4.0, heading_step=0.3, heading_time=1.0, speed_step=2.0,
-                          speed_time=0.5)  # fmt: skip
+    ride = RideConditions(
+        wheel_speed=4.0, heading_step=0.3, heading_time=1.0, speed_step=2.0, speed_time=0.5
+    )
     R = ride_references(("psi_c", "Omega_c", "other"), ride, 200, 0.01)
     assert R[99, 0] == 0.0 and R[100, 0] == 0.3
     assert R[49, 1] == 4.0 and R[50, 1] == 6.0 and not R[:, 2].any()

@@ -32,12 +32,24 @@ def _ramp(order: tuple[str, ...], duration: float, refs=("psi_c", "Omega_c"), **
     b = np.array([[RATES[s], 0.0] for s in order])
     plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u", "w"))
     k = lti.LinearController(
-        name="reader", Phi=np.zeros((0, 0)), Gamma=np.zeros((0, 2)), C=np.zeros((1, 0)),
-        D=np.zeros((1, 2)), input_names=tuple(refs), output_names=("u",),
-        state_names=(), sample_period=T,
-    )  # fmt: skip
-    sim = loop.prepare(plant, k, duration, references={"psi_c": 0.5, "Omega_c": 2.0},
-                       feedforward={"u": 1.0, "w": -2.0}, settings=loop.LoopSettings(**settings))  # fmt: skip
+        name="reader",
+        Phi=np.zeros((0, 0)),
+        Gamma=np.zeros((0, 2)),
+        C=np.zeros((1, 0)),
+        D=np.zeros((1, 2)),
+        input_names=tuple(refs),
+        output_names=("u",),
+        state_names=(),
+        sample_period=T,
+    )
+    sim = loop.prepare(
+        plant,
+        k,
+        duration,
+        references={"psi_c": 0.5, "Omega_c": 2.0},
+        feedforward={"u": 1.0, "w": -2.0},
+        settings=loop.LoopSettings(**settings),
+    )
     return loop.simulate(sim)
 
 
@@ -61,10 +73,10 @@ def test_summary_of_ramps(order, refs):
     assert s["final_wheel_speed"] == pytest.approx(1.5, rel=1e-12)
     # the settled errors: samples 50 .. 99 (the last 0.5 s of commands held)
     k = np.arange(50, 100)
-    assert s["settled_heading_error"] == pytest.approx(np.mean(np.abs(0.5 - 0.4 * k * T)),
-                                                       rel=1e-12)  # fmt: skip
-    assert s["settled_speed_error"] == pytest.approx(np.mean(np.abs(2.0 - 1.5 * k * T)),
-                                                     rel=1e-12)  # fmt: skip
+    assert s["settled_heading_error"] == pytest.approx(
+        np.mean(np.abs(0.5 - 0.4 * k * T)), rel=1e-12
+    )
+    assert s["settled_speed_error"] == pytest.approx(np.mean(np.abs(2.0 - 1.5 * k * T)), rel=1e-12)
     assert s["rms_command_0"] == pytest.approx(1.0, rel=1e-12)
     assert s["rms_command_1"] == pytest.approx(2.0, rel=1e-12)
     assert s["max_abs_command_0"] == pytest.approx(1.0, rel=1e-12)
@@ -76,8 +88,9 @@ def test_summary_of_ramps(order, refs):
 def test_no_settled_errors_without_the_states():
     """Without a heading or wheel-speed reference the settled errors are NaN."""
     plant = plants.linear_plant(np.zeros((2, 2)), [[0.2], [0.4]], ("theta", "psi"), ("u",))
-    r = loop.simulate(loop.prepare(plant, lti.zero_controller(["u"], T), 0.2,
-                                   feedforward={"u": 1.0}))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(plant, lti.zero_controller(["u"], T), 0.2, feedforward={"u": 1.0})
+    )
     assert math.isnan(r.summary["settled_heading_error"])
     assert math.isnan(r.summary["settled_speed_error"])
     assert math.isnan(r.summary["final_wheel_speed"])
@@ -118,15 +131,18 @@ def test_stuck_fraction_counts_the_samples_held_by_stiction():
     body = plants.linear_plant(A, B, ("psi_dot", "psi"), ("Gamma", "F"))
     friction = YawFriction(0.3, 0.45)
     ctrl = lti.zero_controller(["Gamma"], T)
-    held = loop.simulate(loop.prepare(body, ctrl, 1.0, feedforward={"Gamma": 0.3},
-                                      friction=friction))  # fmt: skip
+    held = loop.simulate(
+        loop.prepare(body, ctrl, 1.0, feedforward={"Gamma": 0.3}, friction=friction)
+    )
     assert held.summary["stuck_fraction"] == 1.0 and held.summary["stick_slip_events"] == 0
-    stops = loop.simulate(loop.prepare(body, ctrl, 1.0, initial={"psi_dot": 0.3},
-                                       friction=friction))  # fmt: skip
+    stops = loop.simulate(
+        loop.prepare(body, ctrl, 1.0, initial={"psi_dot": 0.3}, friction=friction)
+    )
     assert stops.summary["stick_slip_events"] == 1
     # 0.5 N m from rest exceeds the stiction: one breakaway at the first sample instant
-    moves = loop.simulate(loop.prepare(body, ctrl, 0.2, feedforward={"Gamma": 0.5},
-                                       friction=friction))  # fmt: skip
+    moves = loop.simulate(
+        loop.prepare(body, ctrl, 0.2, feedforward={"Gamma": 0.5}, friction=friction)
+    )
     assert moves.summary["stick_slip_events"] == 1 and moves.summary["stuck_fraction"] == 0.0
     assert [e.kind for e in moves.events] == ["breakaway"] and moves.events[0].time == 0.0
     assert stops.summary["stuck_fraction"] == pytest.approx(0.6, abs=1e-12)
@@ -134,10 +150,14 @@ def test_stuck_fraction_counts_the_samples_held_by_stiction():
 
 def test_a_plant_without_inputs_has_zero_commands():
     plant = plants.linear_plant([[0.0]], np.zeros((1, 0)), ("theta",), ())
-    r = loop.simulate(loop.prepare(plant, lti.zero_controller([], T), 0.05,
-                                   initial={"theta": 0.1}))  # fmt: skip
-    for f in ("rms_command_0", "rms_command_1", "max_abs_command", "max_abs_command_0",
-              "max_abs_command_1"):  # fmt: skip
+    r = loop.simulate(loop.prepare(plant, lti.zero_controller([], T), 0.05, initial={"theta": 0.1}))
+    for f in (
+        "rms_command_0",
+        "rms_command_1",
+        "max_abs_command",
+        "max_abs_command_0",
+        "max_abs_command_1",
+    ):
         assert r.summary[f] == 0.0
     assert r.summary["max_abs_pitch"] == 0.1
 
@@ -145,12 +165,22 @@ def test_a_plant_without_inputs_has_zero_commands():
 def test_breakaway_at_a_later_sample_is_counted():
     """Stuck at rest until the held torque steps to 0.5 N m (above the stiction 0.45) at
     t = 0.1 s: one breakaway, at that sample instant; stuck for the 10 samples before."""
-    body = plants.linear_plant([[0.0, 0.0], [1.0, 0.0]], [[1 / 0.4, 1 / 0.4], [0.0, 0.0]],
-                               ("psi_dot", "psi"), ("Gamma", "F"))  # fmt: skip
+    body = plants.linear_plant(
+        [[0.0, 0.0], [1.0, 0.0]],
+        [[1 / 0.4, 1 / 0.4], [0.0, 0.0]],
+        ("psi_dot", "psi"),
+        ("Gamma", "F"),
+    )
     step = lambda t: np.where(t >= 0.1 - 1e-9, 0.5, 0.0)  # noqa: E731
-    r = loop.simulate(loop.prepare(body, lti.zero_controller(["Gamma"], T), 0.3,
-                                   feedforward={"Gamma": step},
-                                   friction=YawFriction(0.3, 0.45)))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(
+            body,
+            lti.zero_controller(["Gamma"], T),
+            0.3,
+            feedforward={"Gamma": step},
+            friction=YawFriction(0.3, 0.45),
+        )
+    )
     assert [e.kind for e in r.events] == ["breakaway"]
     assert r.events[0].time == pytest.approx(0.1, abs=1e-12)
     assert r.summary["stick_slip_events"] == 1
@@ -172,8 +202,9 @@ YAW_A = [[0.0, 0.0], [1.0, 0.0]]  # psi' = psi_dot
 
 def _yaw_body(inputs=("Gamma", "F")):
     """A yaw body I psi_ddot = Gamma + F, its inputs in the order given."""
-    return plants.linear_plant(YAW_A, [[1 / I_YAW] * len(inputs), [0.0] * len(inputs)],
-                               ("psi_dot", "psi"), inputs)  # fmt: skip
+    return plants.linear_plant(
+        YAW_A, [[1 / I_YAW] * len(inputs), [0.0] * len(inputs)], ("psi_dot", "psi"), inputs
+    )
 
 
 def _zero(names):
@@ -189,14 +220,29 @@ def _engine_run(sim, capacity=16, **parts):
     N = sim.n_steps + 2
     n, m, nz = sim.plant.n, sim.plant.m, sim.controller.initial_state.size
     out = engine.Recording(
-        True, np.full((N, n), np.nan), np.full((N, nz), np.nan), np.full((N, m), np.nan),
-        np.full((N, m), np.nan), np.full(N, np.nan), np.zeros(N, dtype=np.int8),
-        np.full(capacity, np.nan), np.zeros(capacity, dtype=np.int16),
-        np.full(engine.N_SUMMARY, np.nan), np.full((N, given["sensors"].meas.size), np.nan),
-    )  # fmt: skip
-    rows, n_ev = engine.run_one(sim.plant.rhs, sim.controller.step, given["plant"], ctrl,
-                                given["loop"], given["sensors"], given["motors"],
-                                given["friction"], out)  # fmt: skip
+        True,
+        np.full((N, n), np.nan),
+        np.full((N, nz), np.nan),
+        np.full((N, m), np.nan),
+        np.full((N, m), np.nan),
+        np.full(N, np.nan),
+        np.zeros(N, dtype=np.int8),
+        np.full(capacity, np.nan),
+        np.zeros(capacity, dtype=np.int16),
+        np.full(engine.N_SUMMARY, np.nan),
+        np.full((N, given["sensors"].meas.size), np.nan),
+    )
+    rows, n_ev = engine.run_one(
+        sim.plant.rhs,
+        sim.controller.step,
+        given["plant"],
+        ctrl,
+        given["loop"],
+        given["sensors"],
+        given["motors"],
+        given["friction"],
+        out,
+    )
     return rows, n_ev, out
 
 
@@ -204,8 +250,13 @@ def _engine_run(sim, capacity=16, **parts):
 def test_final_yaw_rate_of_a_body_spun_up(integrator):
     """0.25 N m on 0.5 kg m^2 without friction: psi_dot = 0.5 t, psi = 0.25 t^2 (the yaw
     rate is state 0: a state at index 0 is a state); a plant without a yaw rate gives NaN."""
-    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.5, feedforward={"Gamma": 0.25},
-                       settings=loop.LoopSettings(integrator=integrator))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(),
+        _zero(["Gamma"]),
+        0.5,
+        feedforward={"Gamma": 0.25},
+        settings=loop.LoopSettings(integrator=integrator),
+    )
     s = loop.simulate(sim).summary
     assert s["final_yaw_rate"] == pytest.approx(0.25, rel=1e-12)
     assert s["final_heading"] == pytest.approx(0.0625, rel=1e-12)
@@ -218,10 +269,14 @@ def test_contact_torque_is_added_to_the_applied_friction_input(inputs, integrato
     """Stuck under Gamma = 0.3125 N m plus an external 0.0625 N m on F (stiction 0.5): the
     contact supplies -(0.3125 + 0.0625) = -0.375 N m, so the F input applied is
     0.0625 - 0.375 = -0.3125 N m, and the body never turns (F first or second)."""
-    sim = loop.prepare(_yaw_body(inputs), _zero(["Gamma"]), 0.2,
-                       feedforward={"Gamma": 0.3125, "F": 0.0625},
-                       friction=YawFriction(0.25, 0.5),
-                       settings=loop.LoopSettings(integrator=integrator))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(inputs),
+        _zero(["Gamma"]),
+        0.2,
+        feedforward={"Gamma": 0.3125, "F": 0.0625},
+        friction=YawFriction(0.25, 0.5),
+        settings=loop.LoopSettings(integrator=integrator),
+    )
     r = loop.simulate(sim)
     assert not r.events and r.summary["stuck_fraction"] == 1.0
     np.testing.assert_array_equal(r.state("psi_dot"), 0.0)
@@ -257,10 +312,15 @@ def test_fractions_and_rms_of_a_ride_that_falls_count_the_sample_that_fell(limit
     """u = 1 clipped to 0.5 at every sample (theta = 0.1 t) while the yaw body is held by
     stiction: falling at t_fall, inside sample 50 (or the first one), every sample held
     was saturated and stuck, so both fractions are 1 and the RMS command is 0.5."""
-    sim = loop.prepare(PITCH_YAW, _zero(["u"]), 1.0, feedforward={"u": 1.0, "F": 0.125},
-                       friction=YawFriction(0.3, 0.45),
-                       actuators=ActuatorConfig(limits={"u": 0.5}),
-                       settings=loop.LoopSettings(pitch_limit=limit))  # fmt: skip
+    sim = loop.prepare(
+        PITCH_YAW,
+        _zero(["u"]),
+        1.0,
+        feedforward={"u": 1.0, "F": 0.125},
+        friction=YawFriction(0.3, 0.45),
+        actuators=ActuatorConfig(limits={"u": 0.5}),
+        settings=loop.LoopSettings(pitch_limit=limit),
+    )
     r = loop.simulate(sim)
     s = r.summary
     assert r.stop_event is not None and r.stop_event.kind == "fall_pitch"
@@ -285,13 +345,17 @@ def test_resting_exactly_at_the_fall_limits_is_no_fall(integrator):
     limits is not a fall; starting beyond one is a fall at t = 0."""
     still = plants.linear_plant(np.zeros((2, 2)), np.zeros((2, 1)), ("theta", "phi"), ("u",))
     limits = loop.LoopSettings(pitch_limit=0.25, roll_limit=0.5, integrator=integrator)
-    r = loop.simulate(loop.prepare(still, _zero(["u"]), 0.05, initial={"theta": -0.25,
-                                   "phi": 0.5}, settings=limits))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(
+            still, _zero(["u"]), 0.05, initial={"theta": -0.25, "phi": 0.5}, settings=limits
+        )
+    )
     assert r.completed and not r.events
     assert r.summary["max_abs_pitch"] == 0.25 and r.summary["max_abs_roll"] == 0.5
     for state, value, kind in (("theta", 0.3, "fall_pitch"), ("phi", -0.6, "fall_roll")):
-        r = loop.simulate(loop.prepare(still, _zero(["u"]), 0.05, initial={state: value},
-                                       settings=limits))  # fmt: skip
+        r = loop.simulate(
+            loop.prepare(still, _zero(["u"]), 0.05, initial={state: value}, settings=limits)
+        )
         assert [(e.kind, e.time) for e in r.events] == [(kind, 0.0)]
         assert r.summary["t_end"] == pytest.approx(T if integrator == "auto" else T / 2)
 
@@ -313,13 +377,15 @@ def test_a_fall_leaves_the_angle_a_plant_lacks_at_zero():
     roll = plants.linear_plant(np.zeros((2, 2)), [[-0.3], [0.4]], ("phi", "psi"), ("u",))
     pitch = plants.linear_plant(np.zeros((2, 2)), [[0.2], [1.5]], ("theta", "Omega"), ("u",))
     limits = loop.LoopSettings(pitch_limit=0.101, roll_limit=0.1515)
-    r = loop.simulate(loop.prepare(roll, _zero(["u"]), 1.0, feedforward={"u": 1.0},
-                                   settings=limits))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(roll, _zero(["u"]), 1.0, feedforward={"u": 1.0}, settings=limits)
+    )
     assert r.stop_event is not None and r.stop_event.kind == "fall_roll"
     assert r.summary["max_abs_pitch"] == 0.0
     assert r.summary["max_abs_roll"] == pytest.approx(0.3 * 0.51, rel=1e-12)
-    r = loop.simulate(loop.prepare(pitch, _zero(["u"]), 1.0, feedforward={"u": 1.0},
-                                   settings=limits))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(pitch, _zero(["u"]), 1.0, feedforward={"u": 1.0}, settings=limits)
+    )
     assert r.stop_event is not None and r.stop_event.kind == "fall_pitch"
     assert r.summary["max_abs_roll"] == 0.0
     assert r.summary["max_abs_pitch"] == pytest.approx(0.2 * 0.51, rel=1e-12)
@@ -334,15 +400,22 @@ def test_the_row_of_a_fall_holds_the_true_state_and_the_held_torques():
     order = ("theta", "phi", "psi", "Omega")
     b = np.array([[RATES[s], 0.0] for s in order])
     plant = plants.linear_plant(np.zeros((4, 4)), b, order, ("u", "w"))
-    sim = loop.prepare(plant, _zero(["u"]), 1.0, feedforward={"u": 1.0, "w": -2.0},
-                       sensors=SensorConfig(noise_std={"theta": 0.01}), seed=5,
-                       settings=loop.LoopSettings(pitch_limit=0.101))  # fmt: skip
+    sim = loop.prepare(
+        plant,
+        _zero(["u"]),
+        1.0,
+        feedforward={"u": 1.0, "w": -2.0},
+        sensors=SensorConfig(noise_std={"theta": 0.01}),
+        seed=5,
+        settings=loop.LoopSettings(pitch_limit=0.101),
+    )
     r = loop.simulate(sim)
     assert r.fell and r.measurements is not None and r.measurements.shape[0] == 52
     np.testing.assert_array_equal(r.measurements[-1], r.states[-1])
     z = np.random.RandomState(5).standard_normal(51)
-    np.testing.assert_allclose(r.measurements[:-1, 0], r.states[:-1, 0] + 0.01 * z,
-                               rtol=1e-12, atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        r.measurements[:-1, 0], r.states[:-1, 0] + 0.01 * z, rtol=1e-12, atol=1e-15
+    )
     np.testing.assert_array_equal(r.measurements[:-1, 1:], r.states[:-1, 1:])
     np.testing.assert_array_equal(r.applied[-1], [1.0, -2.0])
     np.testing.assert_array_equal(r.commands[-1], [1.0, -2.0])
@@ -353,11 +426,13 @@ def test_the_final_instant_repeats_the_last_samples_feedforward():
     """u = 1 + t per sample over five samples: the command at t_k is 1 + k T, and the
     final instant (t = 5 T, recorded only) repeats the last sample's 1 + 4 T."""
     still = plants.linear_plant([[0.0]], [[0.0]], ("x",), ("u",))
-    r = loop.simulate(loop.prepare(still, _zero(["u"]), 5 * T,
-                                   feedforward={"u": lambda t: 1.0 + t}))  # fmt: skip
+    r = loop.simulate(
+        loop.prepare(still, _zero(["u"]), 5 * T, feedforward={"u": lambda t: 1.0 + t})
+    )
     k = np.arange(6)
-    np.testing.assert_allclose(r.torque("u", commanded=True), 1.0 + T * np.minimum(k, 4),
-                               rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        r.torque("u", commanded=True), 1.0 + T * np.minimum(k, 4), rtol=1e-12
+    )
     assert r.summary["rms_command_0"] == pytest.approx(
         math.sqrt(np.mean((1.0 + T * np.arange(5)) ** 2)), rel=1e-12
     )
@@ -371,8 +446,14 @@ def test_seed_zero_reseeds_the_sensor_noise():
     still = plants.linear_plant([[0.0]], [[0.0]], ("a",), ("u",))
     runs = {}
     for seed in (1, 0):
-        sim = loop.prepare(still, _zero(["u"]), 0.1, initial={"a": 1.0},
-                           sensors=SensorConfig(noise_std={"a": 0.5}), seed=seed)  # fmt: skip
+        sim = loop.prepare(
+            still,
+            _zero(["u"]),
+            0.1,
+            initial={"a": 1.0},
+            sensors=SensorConfig(noise_std={"a": 0.5}),
+            seed=seed,
+        )
         runs[seed] = loop.simulate(sim).measurements[:, 0]
     z = np.random.RandomState(0).standard_normal(11)
     np.testing.assert_allclose(runs[0], 1.0 + 0.5 * z, rtol=1e-12)
@@ -393,12 +474,16 @@ def test_torque_speed_line_in_the_loop(command, ratio, held, saturated):
     p[ratio] (x_a + 3 x_b) with x = (0.5, 0.5) held still; the linear plant's parameter
     vector starts with its state count, p[0] = 2, used here as the gear ratio."""
     still = plants.linear_plant(np.zeros((2, 2)), np.zeros((2, 1)), ("a", "b"), ("u",))
-    sim = loop.prepare(still, _zero(["u"]), 5 * T, initial={"a": 0.5, "b": 0.5},
-                       feedforward={"u": command})  # fmt: skip
+    sim = loop.prepare(
+        still, _zero(["u"]), 5 * T, initial={"a": 0.5, "b": 0.5}, feedforward={"u": command}
+    )
     motors = engine.MotorData(
-        limits=np.array([2.0]), tau=np.array([0.0]), speed_max=np.array([10.0]),
-        speed_gain=np.array([[1.0, 3.0]]), speed_ratio=np.array([ratio], dtype=np.int64),
-    )  # fmt: skip
+        limits=np.array([2.0]),
+        tau=np.array([0.0]),
+        speed_max=np.array([10.0]),
+        speed_gain=np.array([[1.0, 3.0]]),
+        speed_ratio=np.array([ratio], dtype=np.int64),
+    )
     rows, _, out = _engine_run(sim, motors=motors)
     assert rows == 6
     np.testing.assert_allclose(out.C[:rows, 0], held, rtol=1e-12)
@@ -427,18 +512,25 @@ def test_lagged_breakaway_inside_a_sample_then_slip(sign):
     under the kinematic 0.25: psi_dot = sign (0.25 (t - t*) + 0.5 tau (exp(-t / tau) -
     exp(-t* / tau))) / I. The motor's lag carries on across the event."""
     tau = 0.05
-    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.2, feedforward={"Gamma": 0.5 * sign},
-                       friction=YawFriction(0.25, 0.375),
-                       actuators=ActuatorConfig(time_constants={"Gamma": tau}))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(),
+        _zero(["Gamma"]),
+        0.2,
+        feedforward={"Gamma": 0.5 * sign},
+        friction=YawFriction(0.25, 0.375),
+        actuators=ActuatorConfig(time_constants={"Gamma": tau}),
+    )
     r = loop.simulate(sim)
     ts = tau * math.log(4.0)
     assert [e.kind for e in r.events] == ["breakaway"]
     assert r.events[0].time == pytest.approx(ts, abs=1e-6)  # Runge-Kutta steps of tau / 10
     t = r.time
-    np.testing.assert_allclose(r.torque("Gamma"), 0.5 * sign * -np.expm1(-t / tau),
-                               rtol=0, atol=1e-6)  # fmt: skip
-    slip = np.where(t > ts, 0.25 * (t - ts) + 0.5 * tau * (np.exp(-t / tau) - np.exp(-ts / tau)),
-                    0.0)  # fmt: skip
+    np.testing.assert_allclose(
+        r.torque("Gamma"), 0.5 * sign * -np.expm1(-t / tau), rtol=0, atol=1e-6
+    )
+    slip = np.where(
+        t > ts, 0.25 * (t - ts) + 0.5 * tau * (np.exp(-t / tau) - np.exp(-ts / tau)), 0.0
+    )
     np.testing.assert_allclose(r.state("psi_dot"), sign * slip / I_YAW, rtol=0, atol=1e-6)
     moving = t > ts
     np.testing.assert_allclose(r.friction_torque[moving], -0.25 * sign, rtol=1e-12)
@@ -458,18 +550,23 @@ def _three_events(capacity):
     against 0.3 N m, psi_dot = 0.4 (t - 0.1) until 0.2 s, when Gamma ends; then it slows at
     0.6 rad/s^2 and sticks at 0.2 + 0.04 / 0.6 s; theta = 0.2 t falls past 0.101 at 0.505 s."""
     gamma = lambda t: np.where((t >= 0.1 - 1e-9) & (t < 0.2 - 1e-9), 0.5, 0.0)  # noqa: E731
-    sim = loop.prepare(YAW_PITCH_EVENTS, _zero(["u"]), 1.0,
-                       feedforward={"u": 1.0, "Gamma": gamma}, friction=YawFriction(0.3, 0.45),
-                       settings=loop.LoopSettings(pitch_limit=0.101,
-                                                  event_capacity=capacity))  # fmt: skip
+    sim = loop.prepare(
+        YAW_PITCH_EVENTS,
+        _zero(["u"]),
+        1.0,
+        feedforward={"u": 1.0, "Gamma": gamma},
+        friction=YawFriction(0.3, 0.45),
+        settings=loop.LoopSettings(pitch_limit=0.101, event_capacity=capacity),
+    )
     return loop.simulate(sim)
 
 
 def test_events_at_a_sample_inside_one_and_a_fall_are_timed_and_counted():
     r = _three_events(10)
     assert [e.kind for e in r.events] == ["breakaway", "stick", "fall_pitch"]
-    np.testing.assert_allclose([e.time for e in r.events], [0.1, 0.2 + 0.04 / 0.6, 0.505],
-                               rtol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        [e.time for e in r.events], [0.1, 0.2 + 0.04 / 0.6, 0.505], rtol=1e-9
+    )
     assert r.summary["stick_slip_events"] == 2
     for capacity, kept in ((0, 0), (1, 1), (2, 2)):
         c = _three_events(capacity)
@@ -480,8 +577,13 @@ def test_events_at_a_sample_inside_one_and_a_fall_are_timed_and_counted():
 def test_a_breakaway_at_the_first_instant_is_written_at_t_zero():
     """0.5 N m from the start against stiction 0.45: the breakaway is recorded at t = 0 in
     the engine's event buffer (NaN before the run), the only event."""
-    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.05, feedforward={"Gamma": 0.5},
-                       friction=YawFriction(0.3, 0.45))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(),
+        _zero(["Gamma"]),
+        0.05,
+        feedforward={"Gamma": 0.5},
+        friction=YawFriction(0.3, 0.45),
+    )
     _, n_ev, out = _engine_run(sim, capacity=4)
     assert n_ev == 1 and out.ev_t[0] == 0.0 and out.ev_code[0] == engine.EV_BREAKAWAY
     assert np.all(np.isnan(out.ev_t[1:]))
@@ -541,9 +643,15 @@ def test_breakaway_on_a_curved_torque_is_located_to_rounding(
     """The breakaway instant solves Gamma + w(t) = stiction, a quadratic: the located
     time agrees with its root to 1e-13 s (the Runge-Kutta steps are exact for these
     polynomials); then the body slips forwards."""
-    sim = loop.prepare(YAW_PUSHED, _zero(["Gamma"]), 2 * settings.sample_period,
-                       initial={"v": v0}, feedforward={"Gamma": gamma, "u": u},
-                       friction=YawFriction(0.25, stiction), settings=settings)  # fmt: skip
+    sim = loop.prepare(
+        YAW_PUSHED,
+        _zero(["Gamma"]),
+        2 * settings.sample_period,
+        initial={"v": v0},
+        feedforward={"Gamma": gamma, "u": u},
+        friction=YawFriction(0.25, stiction),
+        settings=settings,
+    )
     r = loop.simulate(sim)
     assert [e.kind for e in r.events] == ["breakaway"]
     assert r.events[0].time == pytest.approx(t_break, rel=0, abs=1e-13)
@@ -557,10 +665,14 @@ def test_a_slip_ending_on_a_sample_instant_sticks_there_with_zero_yaw_rate(integ
     the stick is located at the very end of the last substep; the exact step ends on zero,
     so the next sample starts slipping at rest and the stick is located at its start.
     Either way it is at 0.3 s, and every row recorded stuck holds psi_dot = 0 exactly."""
-    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.9, initial={"psi_dot": 0.3},
-                       friction=YawFriction(0.5, 0.75),
-                       settings=loop.LoopSettings(sample_period=0.3, substeps=3,
-                                                  integrator=integrator))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(),
+        _zero(["Gamma"]),
+        0.9,
+        initial={"psi_dot": 0.3},
+        friction=YawFriction(0.5, 0.75),
+        settings=loop.LoopSettings(sample_period=0.3, substeps=3, integrator=integrator),
+    )
     r = loop.simulate(sim)
     assert [e.kind for e in r.events] == ["stick"]
     assert r.events[0].time == pytest.approx(0.3, abs=1e-12)
@@ -573,8 +685,13 @@ def test_the_exact_stuck_step_holds_the_yaw_rate_at_zero_whatever_its_rounding()
     """The exact step while stuck resets psi_dot to zero: transition matrices whose
     yaw-rate row carries rounding (1 + 1e-15 and 1e-17 here, as an inexact matrix
     exponential could) leave it exactly zero, and the heading still."""
-    sim = loop.prepare(_yaw_body(), _zero(["Gamma"]), 0.1, feedforward={"Gamma": 0.3125},
-                       friction=YawFriction(0.25, 0.5))  # fmt: skip
+    sim = loop.prepare(
+        _yaw_body(),
+        _zero(["Gamma"]),
+        0.1,
+        feedforward={"Gamma": 0.3125},
+        friction=YawFriction(0.25, 0.5),
+    )
     plant = sim.engine_inputs()[0]
     assert plant.exact
     PH, GA = plant.PH.copy(), plant.GA.copy()
@@ -593,9 +710,13 @@ def test_batch_rows_are_the_single_runs_field_by_field():
     from unicyclist.sim import batch
 
     sim = loop.prepare(
-        YAW_PITCH_EVENTS, _zero(["u"]), 0.6, feedforward={"u": 1.0, "Gamma": 0.375},
-        friction=YawFriction(0.3, 0.45), settings=loop.LoopSettings(pitch_limit=0.101),
-    )  # fmt: skip
+        YAW_PITCH_EVENTS,
+        _zero(["u"]),
+        0.6,
+        feedforward={"u": 1.0, "Gamma": 0.375},
+        friction=YawFriction(0.3, 0.45),
+        settings=loop.LoopSettings(pitch_limit=0.101),
+    )
     kin = np.array([0.0, 0.1, 0.3, 0.35])
     X0 = np.zeros((4, 3))
     X0[:, 0] = [0.0, 0.02, -0.05, 0.0]
@@ -605,7 +726,8 @@ def test_batch_rows_are_the_single_runs_field_by_field():
     for i in range(4):
         one = loop.simulate(sim.with_(friction=YawFriction(kin[i], 1.5 * kin[i]), x0=X0[i]))
         for j, f in enumerate(engine.SUMMARY_FIELDS):
-            assert b.summary[i, j] == pytest.approx(one.summary[f], rel=1e-12, abs=1e-15,
-                                                    nan_ok=True), (i, f)  # fmt: skip
+            assert b.summary[i, j] == pytest.approx(
+                one.summary[f], rel=1e-12, abs=1e-15, nan_ok=True
+            ), (i, f)
         fell.append(one.fell)
     assert b.fell.tolist() == fell == [True, True, False, True]

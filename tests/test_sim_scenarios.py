@@ -19,9 +19,16 @@ from unicyclist.sim.friction import YawFriction
 P = preset("thesis")
 SPEC = thesis_spec()
 THESIS_FIGURES = [
-    "fig-3.5.2.2", "fig-3.6.7", "fig-3.6.8", "fig-3.7.2", "fig-3.8.4", "fig-3.9.2",
-    "fig-4.7.2.1.1", "fig-4.8.1.3", "fig-4.8.2.5",
-]  # fmt: skip
+    "fig-3.5.2.2",
+    "fig-3.6.7",
+    "fig-3.6.8",
+    "fig-3.7.2",
+    "fig-3.8.4",
+    "fig-3.9.2",
+    "fig-4.7.2.1.1",
+    "fig-4.8.1.3",
+    "fig-4.8.2.5",
+]
 
 
 def test_every_thesis_figure_has_a_scenario():
@@ -105,15 +112,44 @@ def test_cli_list(capsys):
 
 def test_cli_writes_figures_and_data(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["simulate", "fig-4.8.2.5", "--plant", "thesis", "--duration", "3",
-               "--seed", "4", "--sensors", "thesis", "--out", str(out)])  # fmt: skip
+    rc = main(
+        [
+            "simulate",
+            "fig-4.8.2.5",
+            "--plant",
+            "thesis",
+            "--duration",
+            "3",
+            "--seed",
+            "4",
+            "--sensors",
+            "thesis",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     info = json.loads(capsys.readouterr().out)
     assert info["status"] == "completed"
     assert (out / "fig-4.8.2.5.png").stat().st_size > 10_000
     df = pd.read_csv(out / "data.csv")
-    for col in ("time", "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi",
-                "eta_dot", "x", "y", "phi_hat", "Gamma_w", "Gamma_t", "F"):  # fmt: skip
+    for col in (
+        "time",
+        "Omega",
+        "theta_dot",
+        "theta",
+        "phi_dot",
+        "phi",
+        "psi_dot",
+        "psi",
+        "eta_dot",
+        "x",
+        "y",
+        "phi_hat",
+        "Gamma_w",
+        "Gamma_t",
+        "F",
+    ):
         assert col in df.columns
     assert df["time"].iloc[-1] == pytest.approx(3.0)
     assert (out / "data.nc").exists()
@@ -127,8 +163,10 @@ def test_cli_errors(capsys, tmp_path):
     assert exc.value.code == 2
     assert "unknown scenario" in capsys.readouterr().err
     assert main(["simulate", "ride-turn", "--plant", "linear"]) == 2
-    assert main(["simulate", "heading-stick-slip", "--friction", "0.5",
-                 "--stiction-ratio", "0.5"]) == 2  # fmt: skip
+    assert (
+        main(["simulate", "heading-stick-slip", "--friction", "0.5", "--stiction-ratio", "0.5"])
+        == 2
+    )
     assert "stiction ratio" in capsys.readouterr().err
 
 
@@ -137,10 +175,15 @@ def test_rerun_from_netcdf_reproduces_the_run(tmp_path):
     from unicyclist.sim.sensors import sensor_preset
 
     r = scenarios.run(
-        "heading-stick-slip", P.replace(m_t=22.0), SPEC.with_wheel_speed(2.5), plant="thesis",
-        duration=3.0, seed=7, sensors=sensor_preset("thesis", P),
+        "heading-stick-slip",
+        P.replace(m_t=22.0),
+        SPEC.with_wheel_speed(2.5),
+        plant="thesis",
+        duration=3.0,
+        seed=7,
+        sensors=sensor_preset("thesis", P),
         friction=YawFriction.from_ratio(0.4, 1.3),
-    )  # fmt: skip
+    )
     r.to_netcdf(tmp_path / "run.nc")
     back = load_netcdf(tmp_path / "run.nc")
     again = scenarios.rerun(back.metadata)

@@ -61,9 +61,15 @@ def test_roll_is_uncontrollable_at_rest_in_the_linear_model(thesis):
 def _compiled_reference(thesis, x0, torque, friction, duration):
     plant = nonlinear_plant("full", thesis)
     acts = actuator_preset("thesis")
-    sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), 0.01), duration,
-                  initial=x0, feedforward={"Gamma_w": torque[0], "Gamma_t": torque[1]},
-                  friction=friction, actuators=acts)  # fmt: skip
+    sim = prepare(
+        plant,
+        zero_controller(("Gamma_w", "Gamma_t"), 0.01),
+        duration,
+        initial=x0,
+        feedforward={"Gamma_w": torque[0], "Gamma_t": torque[1]},
+        friction=friction,
+        actuators=acts,
+    )
     return simulate(sim)
 
 
@@ -86,8 +92,9 @@ def test_python_loop_matches_the_compiled_engine(thesis, torque):
     x0 = np.zeros(12)
     x0[I["phi"]] = math.radians(0.2)
     ref = _compiled_reference(thesis, x0, torque, fr, 0.5)
-    run = run_python_loop(thesis, _Constant(torque), 0.5, x0, friction=fr,
-                          actuators=actuator_preset("thesis"))  # fmt: skip
+    run = run_python_loop(
+        thesis, _Constant(torque), 0.5, x0, friction=fr, actuators=actuator_preset("thesis")
+    )
     Xr = ref.states[: run.states.shape[0]]
     assert run.states.shape == Xr.shape
     assert np.max(np.abs(run.states - Xr)) < 1e-9
@@ -126,12 +133,17 @@ def test_mpc_recovers_a_roll_error_at_rest(thesis):
     model, through the EKF, rights the robot within 1.5 s and keeps the contact point
     within 0.2 m (ideal sensors, motor lags, limits of 4 and 1 N m, no Coulomb friction)."""
     lim = {"Gamma_w": 4.0, "Gamma_t": 1.0}
-    ctrl = StationKeeper(thesis, lim, SensorConfig(), 0.01,
-                         mpc=MPCSettings(intervals=24))  # fmt: skip
+    ctrl = StationKeeper(thesis, lim, SensorConfig(), 0.01, mpc=MPCSettings(intervals=24))
     x0 = np.zeros(12)
     x0[I["phi"]] = math.radians(1.0)
-    run = run_python_loop(thesis, ctrl, 2.0, x0, actuators=actuator_preset("thesis", limits=lim),
-                          controller_initial=x0)  # fmt: skip
+    run = run_python_loop(
+        thesis,
+        ctrl,
+        2.0,
+        x0,
+        actuators=actuator_preset("thesis", limits=lim),
+        controller_initial=x0,
+    )
     assert not run.fell
     assert abs(run.states[-1, I["phi"]]) < math.radians(0.2)
     assert run.drift().max() < 0.2
@@ -153,8 +165,16 @@ def test_station_setup_and_figure(thesis, tmp_path):
     x0 = np.zeros(12)
     x0[I["phi"]] = math.radians(0.5)
     run = run_python_loop(thesis, _Constant((0.0, 0.0)), 0.3, x0)
-    out = StationOutcome(success=True, fell=False, hold_time=0.3, max_drift=0.0,
-                         solve_ms_median=0.0, solve_ms_p95=0.0, cold_starts=0, run=run)  # fmt: skip
+    out = StationOutcome(
+        success=True,
+        fell=False,
+        hold_time=0.3,
+        max_drift=0.0,
+        solve_ms_median=0.0,
+        solve_ms_p95=0.0,
+        cold_starts=0,
+        run=run,
+    )
     path = tmp_path / "run.png"
     plot_station_run(out, path, "test")
     assert path.stat().st_size > 10_000
@@ -240,12 +260,19 @@ def test_a_run_converts_to_a_result_with_its_fall(thesis, tmp_path):
     x0 = np.zeros(12)
     x0[I["phi"]] = math.radians(3.0)
     fr = YawFriction.from_ratio(2.0, 1.5)
-    run = run_python_loop(thesis, _Constant((0.0, 0.0)), 4.0, x0, friction=fr,
-                          sensors=sensor_preset("thesis", thesis),
-                          actuators=actuator_preset("thesis"))  # fmt: skip
+    run = run_python_loop(
+        thesis,
+        _Constant((0.0, 0.0)),
+        4.0,
+        x0,
+        friction=fr,
+        sensors=sensor_preset("thesis", thesis),
+        actuators=actuator_preset("thesis"),
+    )
     assert run.fell and run.t_end < 4.0
-    res = run.to_result({"parameters": thesis.to_dict(), "plant": {"kind": "full"}},
-                        MEASURED_STATES)  # fmt: skip
+    res = run.to_result(
+        {"parameters": thesis.to_dict(), "plant": {"kind": "full"}}, MEASURED_STATES
+    )
     assert res.stop_event is not None and res.stop_event.kind == "fall_roll"
     assert res.time.size == res.states.shape[0] == res.applied.shape[0]
     df = res.to_dataframe()
@@ -274,8 +301,13 @@ def _cli(*args, cwd):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "unicyclist", "simulate", *args],
-                          capture_output=True, text=True, cwd=cwd, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "unicyclist", "simulate", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
 
 
 @pytest.mark.slow
@@ -310,8 +342,10 @@ def test_report_section_station(thesis, tmp_path):
 
     rep = build_report(tmp_path, thesis, thesis_spec(), sections=["station"], quick=True)
     sec = rep.sections[0]
-    assert [f.path for f in sec.figures] == ["figures/station-station-keeping.png",
-                                             "figures/station-stop-and-hold.png"]  # fmt: skip
+    assert [f.path for f in sec.figures] == [
+        "figures/station-station-keeping.png",
+        "figures/station-stop-and-hold.png",
+    ]
     for f in sec.figures:
         assert (tmp_path / f.path).stat().st_size > 10_000
     for name in ("station-keeping", "stop-and-hold"):
@@ -340,7 +374,8 @@ def test_another_robot_holds_at_rest():
     from unicyclist.params import preset
     from unicyclist.sim.scenarios.station import run_station_scenario
 
-    out, res = run_station_scenario("station-keeping", preset("hobby"), seed=1, duration=3.0,
-                                    preset="robot")  # fmt: skip
+    out, res = run_station_scenario(
+        "station-keeping", preset("hobby"), seed=1, duration=3.0, preset="robot"
+    )
     assert out.success, out.to_dict()
     assert res.metadata["actuators"]["limits"]["Gamma_w"] < 0.1  # the small robot's motors

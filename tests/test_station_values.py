@@ -61,10 +61,19 @@ def _jacobian(F, x, u, d=1e-6):
 def test_ekf_default_settings_are_the_documented_ones():
     s = EKFSettings()
     assert s.process_std == {
-        "Omega": 0.05, "theta_dot": 0.02, "theta": 1e-4, "phi_dot": 0.02, "phi": 1e-4,
-        "psi_dot": 0.05, "psi": 1e-4, "eta_dot": 0.05, "eta": 1e-4, "chi": 1e-4,
-        "x": 1e-5, "y": 1e-5,
-    }  # fmt: skip
+        "Omega": 0.05,
+        "theta_dot": 0.02,
+        "theta": 1e-4,
+        "phi_dot": 0.02,
+        "phi": 1e-4,
+        "psi_dot": 0.05,
+        "psi": 1e-4,
+        "eta_dot": 0.05,
+        "eta": 1e-4,
+        "chi": 1e-4,
+        "x": 1e-5,
+        "y": 1e-5,
+    }
     assert s.initial_std == 0.01
 
 
@@ -213,10 +222,23 @@ def test_stop_and_hold_plan_by_hand():
     """speed 2 rad/s: ride 1 s, decelerate 2 s, hold 3 s, accelerate 4 s (t1 = 1, t2 = 3,
     t3 = 6, back at speed at 10 s)."""
     p = stop_and_hold_plan(2.0, ride=1.0, decelerate=2.0, hold=3.0, accelerate=4.0)
-    cases = [(0.0, 2.0, False), (0.999, 2.0, False), (1.0, 2.0, False), (1.5, 1.5, False),
-             (2.0, 1.0, False), (2.5, 0.5, False), (3.0, 0.0, True), (4.5, 0.0, True),
-             (5.999, 0.0, True), (6.0, 0.0, False), (7.0, 0.5, False), (8.0, 1.0, False),
-             (9.0, 1.5, False), (10.0, 2.0, False), (30.0, 2.0, False)]  # fmt: skip
+    cases = [
+        (0.0, 2.0, False),
+        (0.999, 2.0, False),
+        (1.0, 2.0, False),
+        (1.5, 1.5, False),
+        (2.0, 1.0, False),
+        (2.5, 0.5, False),
+        (3.0, 0.0, True),
+        (4.5, 0.0, True),
+        (5.999, 0.0, True),
+        (6.0, 0.0, False),
+        (7.0, 0.5, False),
+        (8.0, 1.0, False),
+        (9.0, 1.5, False),
+        (10.0, 2.0, False),
+        (30.0, 2.0, False),
+    ]
     for t, w, held in cases:
         assert p.wheel_speed(t) == pytest.approx(w, rel=1e-12, abs=0), t
         assert p.hold(t) is held, t

@@ -44,8 +44,11 @@ def numeric_form(p):
     """A.14 of ``unicyclist.linear`` as a SymbolicLinearForm in Omega_o, eta_dot_o."""
     f0, fw, fe = (linear.full_matrices(p, w, e) for w, e in ((0, 0), (1, 0), (0, 1)))
     mats = {k: _affine(getattr(f0, k), getattr(fw, k), getattr(fe, k)) for k in ("M", "K", "B1")}
-    return derive.SymbolicLinearForm(**mats, states=[sp.Symbol(s) for s in states.FULL_STATES],
-                                     inputs=[sp.Symbol(u) for u in states.FULL_INPUTS])  # fmt: skip
+    return derive.SymbolicLinearForm(
+        **mats,
+        states=[sp.Symbol(s) for s in states.FULL_STATES],
+        inputs=[sp.Symbol(u) for u in states.FULL_INPUTS],
+    )
 
 
 @pytest.fixture(scope="module", params=["thesis", "hobby"])
@@ -59,17 +62,23 @@ def _by_id(rows):
 
 def closed_forms(p):
     """(printed, derived) of each misprint row, from A.13/A.14 and the reference notes."""
-    k_yaw = (p.m_w * p.r_w**2 + p.m_f * p.r_w * (p.r_w + p.r_f)
-             + p.m_t * p.r_w * (p.r_w + p.l_t) + p.I2_W)  # fmt: skip
+    k_yaw = (
+        p.m_w * p.r_w**2
+        + p.m_f * p.r_w * (p.r_w + p.r_f)
+        + p.m_t * p.r_w * (p.r_w + p.l_t)
+        + p.I2_W
+    )
     return {
-        "appendix1.M12": (-(p.m_w * p.r_f + p.m_t * p.l_t) * p.r_w,
-                          -(p.m_f * p.r_f + p.m_t * p.l_t) * p.r_w),
+        "appendix1.M12": (
+            -(p.m_w * p.r_f + p.m_t * p.l_t) * p.r_w,
+            -(p.m_f * p.r_f + p.m_t * p.l_t) * p.r_w,
+        ),
         "appendix1.A13_pitch_turntable": ([0.0, p.I3_T], [p.I3_T, 0.0]),
         "appendix1.A13_roll_turntable": ([-p.I3_W, 0.0], [0.0, -p.I3_T]),
         "appendix1.A13_roll_yaw_rate": ([k_yaw, 0.0], [0.0, k_yaw]),
         "appendix1.A13_yaw_gyro": ([0.0, -p.I2_W], [-p.I2_W, 0.0]),
         "appendix1.A13_turntable": ([-p.I3_T, 0.0], [0.0, -p.I3_T]),
-    }  # fmt: skip
+    }
 
 
 def _check_misprints(rows, p):
@@ -97,7 +106,8 @@ def test_symbolic_number_substitutes_parameters_and_operating_point(thesis):
     ps = derive.param_symbols()
     e = ps["m_w"] * ps["r_w"] ** 2 + 3 * W_ - E_ / 2
     assert appendix1.symbolic_number(e, thesis, Omega_o=2.0, eta_dot_o=5.0) == pytest.approx(
-        2.1 * 0.2**2 + 6.0 - 2.5, rel=1e-14)  # fmt: skip
+        2.1 * 0.2**2 + 6.0 - 2.5, rel=1e-14
+    )
 
 
 def test_derived_vs_linear_at_the_operating_point(robot):
@@ -115,8 +125,11 @@ def test_derived_vs_linear_shows_a_wrong_entry(thesis):
     lf = numeric_form(thesis)
     lf.K[5, 3] = lf.K[5, 3] + 1e-6  # a yaw-row entry off by a millionth
     v = {r.id: r.verdict for r in appendix1.derived_vs_linear(lf, thesis)}
-    assert v == {"appendix1.derived_vs_linear.M": "match", "appendix1.derived_vs_linear.K":
-                 "differs", "appendix1.derived_vs_linear.B1": "match"}  # fmt: skip
+    assert v == {
+        "appendix1.derived_vs_linear.M": "match",
+        "appendix1.derived_vs_linear.K": "differs",
+        "appendix1.derived_vs_linear.B1": "match",
+    }
 
 
 def test_published_models_against_the_kane_model(thesis):
@@ -131,9 +144,12 @@ def test_published_models_against_the_kane_model(thesis):
     inp = states.index(states.FULL_INPUTS, *states.LATERAL_INPUTS)
     np.testing.assert_allclose(rows["appendix1.kane_lateral.A"].computed, A2[np.ix_(lat, lat)])
     np.testing.assert_allclose(rows["appendix1.kane_lateral.B"].computed, B2[np.ix_(lat, inp)])
-    for cid, table in (("kane_longitudinal.A", "longitudinal.model.A"),
-                       ("kane_longitudinal.B", "longitudinal.model.B"),
-                       ("kane_lateral.A", "lateral.model.A"), ("kane_lateral.B", "lateral.model.B")):  # fmt: skip
+    for cid, table in (
+        ("kane_longitudinal.A", "longitudinal.model.A"),
+        ("kane_longitudinal.B", "longitudinal.model.B"),
+        ("kane_lateral.A", "lateral.model.A"),
+        ("kane_lateral.B", "lateral.model.B"),
+    ):
         r = rows[f"appendix1.{cid}"]
         assert r.published == lookup(table), cid
         assert r.tolerance == lookup(table.rsplit(".", 1)[0] + ".tol"), cid
@@ -158,7 +174,8 @@ def test_kane_lateral_misprint_needs_the_corrected_signs(thesis, monkeypatch):
 
     monkeypatch.setattr(appendix1, "lookup", fake)
     assert _by_id(appendix1.published_models(thesis))["appendix1.kane_lateral.A"].verdict == (
-        "differs")  # fmt: skip
+        "differs"
+    )
 
 
 @pytest.mark.parametrize("quick,n", [(True, 9), (False, 41)])
@@ -195,10 +212,16 @@ def test_disc_check_with_other_gravity():
 
 
 def _disc(crit, crit_model, fall, fall_model):
-    return appendix1.DiscCheck(mass=2.0, radius=0.3, critical_speed=crit,
-                               critical_speed_model=crit_model, fall_rate=fall,
-                               fall_rate_model=fall_model, spin_rates=np.zeros(0),
-                               roll_mode=np.zeros(0))  # fmt: skip
+    return appendix1.DiscCheck(
+        mass=2.0,
+        radius=0.3,
+        critical_speed=crit,
+        critical_speed_model=crit_model,
+        fall_rate=fall,
+        fall_rate_model=fall_model,
+        spin_rates=np.zeros(0),
+        roll_mode=np.zeros(0),
+    )
 
 
 def test_disc_rows_relative_tolerance():
@@ -222,14 +245,19 @@ def test_comparisons_use_what_is_given(thesis, spec, monkeypatch):
     monkeypatch.setattr(appendix1, "disc_check", refuse)
     lf, dc = numeric_form(thesis), _disc(4.0, 4.0, 8.0, 8.0)
     rows = appendix1.comparisons(thesis, spec, linear_form=lf, disc=dc)
-    want = (appendix1.misprints(lf, thesis) + appendix1.published_models(thesis)
-            + appendix1.derived_vs_linear(lf, thesis) + appendix1.disc_comparisons(dc))  # fmt: skip
+    want = (
+        appendix1.misprints(lf, thesis)
+        + appendix1.published_models(thesis)
+        + appendix1.derived_vs_linear(lf, thesis)
+        + appendix1.disc_comparisons(dc)
+    )
     assert [r.id for r in rows] == [r.id for r in want]
     assert len(rows) == 16
     for a, b in zip(rows, want, strict=True):
         assert a.verdict == b.verdict and a.note == b.note, a.id
-        np.testing.assert_array_equal(np.asarray(a.computed, dtype=object),
-                                      np.asarray(b.computed, dtype=object))  # fmt: skip
+        np.testing.assert_array_equal(
+            np.asarray(a.computed, dtype=object), np.asarray(b.computed, dtype=object)
+        )
 
 
 @pytest.mark.parametrize("quick", [False, True])
@@ -239,11 +267,13 @@ def test_comparisons_derive_when_not_given(thesis, spec, monkeypatch, quick):
     calls = []
     lf = numeric_form(thesis)
     monkeypatch.setattr(appendix1.derive, "derive", lambda exact=True: calls.append(exact) or "eq")
-    monkeypatch.setattr(appendix1.derive, "linear_form",
-                        lambda eq: calls.append(eq) or lf)  # fmt: skip
+    monkeypatch.setattr(appendix1.derive, "linear_form", lambda eq: calls.append(eq) or lf)
     real = appendix1.disc_check
-    monkeypatch.setattr(appendix1, "disc_check",
-                        lambda p, quick=False: calls.append(("disc", quick)) or real(p, quick=True))  # fmt: skip
+    monkeypatch.setattr(
+        appendix1,
+        "disc_check",
+        lambda p, quick=False: calls.append(("disc", quick)) or real(p, quick=True),
+    )
     kw = {"quick": True} if quick else {}
     rows = _by_id(appendix1.comparisons(thesis, spec, **kw))
     assert calls == [False, "eq", ("disc", quick)]

@@ -51,35 +51,51 @@ def _zeros_of(A, B, C):
 TABLE_ROWS = {
     "longitudinal.model.A": ("model.A", "model.tol"),
     "longitudinal.model.B": ("model.B", "model.tol"),
-    "longitudinal.open_loop.eigenvector_unstable": ("open_loop.eigenvector_unstable",
-                                                    "open_loop.eigenvector_tol"),
-    "longitudinal.open_loop.eigenvector_stable": ("open_loop.eigenvector_stable",
-                                                  "open_loop.eigenvector_tol"),
+    "longitudinal.open_loop.eigenvector_unstable": (
+        "open_loop.eigenvector_unstable",
+        "open_loop.eigenvector_tol",
+    ),
+    "longitudinal.open_loop.eigenvector_stable": (
+        "open_loop.eigenvector_stable",
+        "open_loop.eigenvector_tol",
+    ),
     "longitudinal.lqr.gain": ("lqr.gain", "lqr.gain_tol"),
     "longitudinal.lag.max_phase_lag_deg": ("lag.max_phase_lag_deg", "lag.max_phase_lag_deg_tol"),
-    "longitudinal.lag.max_phase_lag_frequency": ("lag.max_phase_lag_frequency",
-                                                 "lag.max_phase_lag_frequency_tol"),
-    "longitudinal.outer_loop.compensated_damping": ("outer_loop.compensated_damping",
-                                                    "outer_loop.compensated_damping_tol"),
+    "longitudinal.lag.max_phase_lag_frequency": (
+        "lag.max_phase_lag_frequency",
+        "lag.max_phase_lag_frequency_tol",
+    ),
+    "longitudinal.outer_loop.compensated_damping": (
+        "outer_loop.compensated_damping",
+        "outer_loop.compensated_damping_tol",
+    ),
     "longitudinal.outer_loop.compensated_natural_frequency": (
-        "outer_loop.compensated_natural_frequency", "outer_loop.compensated_natural_frequency_tol"),
+        "outer_loop.compensated_natural_frequency",
+        "outer_loop.compensated_natural_frequency_tol",
+    ),
     "longitudinal.kalman.gain": ("kalman.gain", "kalman.gain_tol"),
-    "longitudinal.full_loop.inner_loop_zero": ("full_loop.inner_loop_zero",
-                                               "full_loop.inner_loop_tol"),
-}  # fmt: skip
+    "longitudinal.full_loop.inner_loop_zero": (
+        "full_loop.inner_loop_zero",
+        "full_loop.inner_loop_tol",
+    ),
+}
 
 SET_ROWS = {
     "longitudinal.open_loop.eigenvalues": ("open_loop.eigenvalues", "open_loop.tol"),
     "longitudinal.transmission_zeros.zeros": ("transmission_zeros.zeros", "transmission_zeros.tol"),
     "longitudinal.lqr.poles": ("lqr.poles", "lqr.poles_tol"),
-    "longitudinal.outer_loop.closed_loop_poles": ("outer_loop.closed_loop_poles",
-                                                  "outer_loop.closed_loop_poles_tol"),
+    "longitudinal.outer_loop.closed_loop_poles": (
+        "outer_loop.closed_loop_poles",
+        "outer_loop.closed_loop_poles_tol",
+    ),
     "longitudinal.kalman.poles": ("kalman.poles", "kalman.poles_tol"),
     "longitudinal.full_loop.poles": ("full_loop.poles", "full_loop.tol"),
     "longitudinal.full_loop.zeros": ("full_loop.zeros", "full_loop.tol"),
-    "longitudinal.full_loop.inner_loop_poles": ("full_loop.inner_loop_poles",
-                                                "full_loop.inner_loop_tol"),
-}  # fmt: skip
+    "longitudinal.full_loop.inner_loop_poles": (
+        "full_loop.inner_loop_poles",
+        "full_loop.inner_loop_tol",
+    ),
+}
 
 # read off figures 3.6.2-3.6.5: (tolerance shown, band within which the value counts as read)
 PLOT_ROWS = {
@@ -95,7 +111,8 @@ def test_every_row_once(rows):
     ids = [c.id for c in chapter3.comparisons(*_thesis_and_spec())]
     assert len(ids) == len(set(ids)) == 25
     assert set(TABLE_ROWS) | set(SET_ROWS) | set(PLOT_ROWS) | {
-        "longitudinal.transmission_zeros.reduced_order_zeros"} == set(rows)  # fmt: skip
+        "longitudinal.transmission_zeros.reduced_order_zeros"
+    } == set(rows)
 
 
 def _thesis_and_spec():
@@ -123,14 +140,15 @@ def test_model_rows_are_the_decoupled_model(rows, thesis):
     # 3.2: A and B of the longitudinal model, B as a vector
     lon = linear.longitudinal(thesis)
     np.testing.assert_array_equal(rows["longitudinal.model.A"].computed, np.asarray(lon.A))
-    np.testing.assert_array_equal(rows["longitudinal.model.B"].computed,
-                                  np.asarray(lon.B).ravel())  # fmt: skip
+    np.testing.assert_array_equal(rows["longitudinal.model.B"].computed, np.asarray(lon.B).ravel())
 
 
 def test_open_loop_eigenvalues_and_unit_eigenvectors(rows, thesis):
     # 3.3: eigenvalues +-lambda, 0; unit eigenvectors of +lambda and -lambda, signed like print
     A = np.asarray(linear.longitudinal(thesis).A)
-    assert_same_set(computed(rows["longitudinal.open_loop.eigenvalues"].computed), np.linalg.eigvals(A))
+    assert_same_set(
+        computed(rows["longitudinal.open_loop.eigenvalues"].computed), np.linalg.eigvals(A)
+    )
     lam = np.max(np.linalg.eigvals(A).real)
     for key, val in (("eigenvector_unstable", lam), ("eigenvector_stable", -lam)):
         r = rows[f"longitudinal.open_loop.{key}"]
@@ -143,19 +161,24 @@ def test_open_loop_eigenvalues_and_unit_eigenvectors(rows, thesis):
 
 def test_up_to_sign_follows_the_published_sign():
     # a vector is flipped exactly when it points away from the printed one
-    np.testing.assert_array_equal(chapter3._up_to_sign([1.0, 0.0], np.array([0.5, 0.1])),
-                                  [0.5, 0.1])  # fmt: skip
-    np.testing.assert_array_equal(chapter3._up_to_sign([1.0, 0.0], np.array([-0.5, 0.1])),
-                                  [0.5, -0.1])  # fmt: skip
-    np.testing.assert_array_equal(chapter3._up_to_sign([1.0, 0.0], np.array([0.25 + 0.5j, 1])),
-                                  [0.25, 1.0])  # fmt: skip
+    np.testing.assert_array_equal(
+        chapter3._up_to_sign([1.0, 0.0], np.array([0.5, 0.1])), [0.5, 0.1]
+    )
+    np.testing.assert_array_equal(
+        chapter3._up_to_sign([1.0, 0.0], np.array([-0.5, 0.1])), [0.5, -0.1]
+    )
+    np.testing.assert_array_equal(
+        chapter3._up_to_sign([1.0, 0.0], np.array([0.25 + 0.5j, 1])), [0.25, 1.0]
+    )
 
 
 def test_transmission_zeros_are_numerator_roots(rows, design):
     # 3.4: zeros of Omega / Gamma_w; the reduced plant (two outputs, one input) has none
     A, B = np.asarray(design.plant.A), np.asarray(design.plant.B)
     C = np.array([[1.0, 0.0, 0.0]])
-    assert_same_set(computed(rows["longitudinal.transmission_zeros.zeros"].computed), _zeros_of(A, B, C))
+    assert_same_set(
+        computed(rows["longitudinal.transmission_zeros.zeros"].computed), _zeros_of(A, B, C)
+    )
     r = rows["longitudinal.transmission_zeros.reduced_order_zeros"]
     assert (r.published, r.computed, r.tolerance, r.verdict) == (0, 0, 0.0, "match")
 
@@ -167,8 +190,10 @@ def test_lqr_rows_from_the_riccati_equation(rows, design, spec):
     P = scipy.linalg.solve_continuous_are(A, B, Q, R)
     g = np.linalg.solve(R, B.T @ P).ravel()
     np.testing.assert_allclose(rows["longitudinal.lqr.gain"].computed, g, rtol=1e-8)
-    assert_same_set(computed(rows["longitudinal.lqr.poles"].computed),
-              np.linalg.eigvals(A - B @ g.reshape(1, 2)))  # fmt: skip
+    assert_same_set(
+        computed(rows["longitudinal.lqr.poles"].computed),
+        np.linalg.eigvals(A - B @ g.reshape(1, 2)),
+    )
 
 
 def test_lag_network_extreme_phase(rows, spec):
@@ -179,12 +204,14 @@ def test_lag_network_extreme_phase(rows, spec):
     def phase(w):
         return np.angle((b0 * 1j * w + b1) / (a0 * 1j * w + a1))
 
-    res = scipy.optimize.minimize_scalar(lambda lw: phase(10**lw), bounds=(-2, 3),
-                                         method="bounded", options={"xatol": 1e-10})  # fmt: skip
+    res = scipy.optimize.minimize_scalar(
+        lambda lw: phase(10**lw), bounds=(-2, 3), method="bounded", options={"xatol": 1e-10}
+    )
     w = 10**res.x
     assert rows["longitudinal.lag.max_phase_lag_frequency"].computed == pytest.approx(w, rel=1e-6)
     assert rows["longitudinal.lag.max_phase_lag_deg"].computed == pytest.approx(
-        -np.degrees(phase(w)), rel=1e-9)  # fmt: skip
+        -np.degrees(phase(w)), rel=1e-9
+    )
 
 
 def _poles_at_gain(sys, k):
@@ -201,9 +228,11 @@ def test_uncompensated_loop_at_the_printed_gain(rows, design):
     pair = p[p.imag > 1e-6][0]
     real = p[np.abs(p.imag) < 1e-6]
     assert rows["longitudinal.uncompensated_loop.oscillatory_damping"].computed == pytest.approx(
-        -pair.real / abs(pair), rel=1e-6)  # fmt: skip
+        -pair.real / abs(pair), rel=1e-6
+    )
     assert rows["longitudinal.uncompensated_loop.real_pole"].computed == pytest.approx(
-        real[np.argmin(np.abs(real))].real, rel=1e-6)  # fmt: skip
+        real[np.argmin(np.abs(real))].real, rel=1e-6
+    )
 
 
 def test_damping_of_a_pole():
@@ -218,9 +247,11 @@ def test_outer_loop_rows(rows, design):
     assert_same_set(computed(rows["longitudinal.outer_loop.closed_loop_poles"].computed), p)
     dom = min(p[p.imag > 0], key=abs)
     assert rows["longitudinal.outer_loop.compensated_damping"].computed == pytest.approx(
-        -dom.real / abs(dom), rel=1e-12)  # fmt: skip
+        -dom.real / abs(dom), rel=1e-12
+    )
     assert rows["longitudinal.outer_loop.compensated_natural_frequency"].computed == (
-        pytest.approx(abs(dom), rel=1e-12))  # fmt: skip
+        pytest.approx(abs(dom), rel=1e-12)
+    )
 
 
 @pytest.mark.parametrize("outer_gain", [-0.05, -0.15])
@@ -281,8 +312,10 @@ def test_kalman_rows(rows, design):
     # 3.7: the filter gain and the poles of A - H C with both reduced states measured
     np.testing.assert_array_equal(rows["longitudinal.kalman.gain"].computed, design.kalman.gain)
     A = np.asarray(design.reduced_plant.A)
-    assert_same_set(computed(rows["longitudinal.kalman.poles"].computed),
-              np.linalg.eigvals(A - design.kalman.gain))  # fmt: skip
+    assert_same_set(
+        computed(rows["longitudinal.kalman.poles"].computed),
+        np.linalg.eigvals(A - design.kalman.gain),
+    )
 
 
 def test_full_loop_poles_and_zeros_uncancelled(rows, design):
@@ -292,8 +325,12 @@ def test_full_loop_poles_and_zeros_uncancelled(rows, design):
     i = list(cl.input_labels).index("Omega_c")
     o = list(cl.output_labels).index("Omega")
     A, B, C = np.asarray(cl.A), np.asarray(cl.B)[:, [i]], np.asarray(cl.C)[[o], :]
-    assert_same_set(computed(rows["longitudinal.full_loop.poles"].computed), np.linalg.eigvals(A), tol=1e-6)
-    assert_same_set(computed(rows["longitudinal.full_loop.zeros"].computed), _zeros_of(A, B, C), tol=1e-5)
+    assert_same_set(
+        computed(rows["longitudinal.full_loop.poles"].computed), np.linalg.eigvals(A), tol=1e-6
+    )
+    assert_same_set(
+        computed(rows["longitudinal.full_loop.zeros"].computed), _zeros_of(A, B, C), tol=1e-5
+    )
 
 
 def _inner_zero(design, j):

@@ -96,8 +96,12 @@ def test_open_loop_eigenvectors(rows, robot):
     assert_same_set(computed(rows["lateral.open_loop.eigenvalues"].computed), ev)
     roll = ev.real.max()
     yaw = ev[np.argmin(np.abs(ev + 0.065))].real
-    for key, val in (("eigenvector_stable_roll", -roll), ("eigenvector_unstable_roll", roll),
-                     ("eigenvector_yaw", yaw), ("eigenvector_turntable", 0.0)):  # fmt: skip
+    for key, val in (
+        ("eigenvector_stable_roll", -roll),
+        ("eigenvector_unstable_roll", roll),
+        ("eigenvector_yaw", yaw),
+        ("eigenvector_turntable", 0.0),
+    ):
         r = rows[f"lateral.open_loop.{key}"]
         v = np.asarray(r.computed, float)
         lam = ev[np.argmin(np.abs(ev - val))].real
@@ -129,15 +133,19 @@ def test_controllability_demo(robot, spec):
 
 def test_controllability_rows(rows):
     c = lookup("lateral.controllability")
-    for key, pub in (("observable", 1.0), ("controllable_with_viscous_friction", 1.0),
-                     ("rank_without_friction", c["rank_without_friction"])):  # fmt: skip
+    for key, pub in (
+        ("observable", 1.0),
+        ("controllable_with_viscous_friction", 1.0),
+        ("rank_without_friction", c["rank_without_friction"]),
+    ):
         r = rows[f"lateral.controllability.{key}"]
         assert (r.published, r.computed, r.tolerance, r.verdict) == (pub, pub, 0.0, "match"), key
 
 
 @pytest.mark.parametrize("rank,observable,controllable", [(3, 0.0, 0.0), (4, 1.0, 1.0)])
-def test_controllability_rows_follow_the_ranks(thesis, spec, monkeypatch, rank, observable,
-                                               controllable):  # fmt: skip
+def test_controllability_rows_follow_the_ranks(
+    thesis, spec, monkeypatch, rank, observable, controllable
+):
     real = chapter4.controllability_demo
 
     def fake(params, spec_):
@@ -157,8 +165,11 @@ def test_transfer_functions_from_the_polynomials(rows, robot):
     lat = linear.lateral(robot, W)
     A, b = np.asarray(lat.A), np.asarray(lat.B)[:, :1]
     assert rows["lateral.transfer_functions.poles"].tolerance == lookup(
-        "lateral.transfer_functions.zero_tol")  # fmt: skip
-    assert_same_set(computed(rows["lateral.transfer_functions.poles"].computed), np.linalg.eigvals(A))
+        "lateral.transfer_functions.zero_tol"
+    )
+    assert_same_set(
+        computed(rows["lateral.transfer_functions.poles"].computed), np.linalg.eigvals(A)
+    )
     for key, k in (("roll_rate", 0), ("roll", 1), ("yaw_rate", 2), ("turntable_rate", 3)):
         C = np.eye(4)[[k]]
         gain, zeros = _tf(A, b, C)
@@ -196,14 +207,17 @@ def test_kalman_rows(rows, design):
     # 4.7.2.2: the filter gain and the poles of A - H (every reduced state measured)
     np.testing.assert_array_equal(rows["lateral.kalman.gain"].computed, design.kalman.gain)
     A = np.asarray(design.reduced_plant.A)
-    assert_same_set(computed(rows["lateral.kalman.poles"].computed), np.linalg.eigvals(A - design.kalman.gain))
+    assert_same_set(
+        computed(rows["lateral.kalman.poles"].computed), np.linalg.eigvals(A - design.kalman.gain)
+    )
 
 
 def test_heading_loop_rows(rows, design):
     # 4.8.2: the heading loop's poles, and the first frequency where psi / psi_c, with
     # T = L / (1 + L), falls 3 dB below its low-frequency level
-    assert_same_set(computed(rows["lateral.heading_loop.closed_loop_poles"].computed),
-              design.heading_loop_poles)  # fmt: skip
+    assert_same_set(
+        computed(rows["lateral.heading_loop.closed_loop_poles"].computed), design.heading_loop_poles
+    )
     L = design.heading_loop
 
     def T(w):
@@ -214,13 +228,16 @@ def test_heading_loop_rows(rows, design):
     lw = np.linspace(-6, 4, 4001)
     f = np.array([20 * np.log10(T(10**x)) - ref + 3.0 for x in lw])
     i = int(np.flatnonzero(f < 0)[0])
-    w3 = 10 ** scipy.optimize.brentq(lambda x: 20 * np.log10(T(10**x)) - ref + 3.0,
-                                     lw[i - 1], lw[i], xtol=1e-13)  # fmt: skip
+    w3 = 10 ** scipy.optimize.brentq(
+        lambda x: 20 * np.log10(T(10**x)) - ref + 3.0, lw[i - 1], lw[i], xtol=1e-13
+    )
     assert rows["lateral.heading_loop.bandwidth"].computed == pytest.approx(w3, rel=1e-6)
 
 
-@pytest.mark.parametrize("frac,verdict", [(0.95, "read-off-plot"), (-0.95, "read-off-plot"),
-                                          (1.05, "differs"), (-1.05, "differs")])  # fmt: skip
+@pytest.mark.parametrize(
+    "frac,verdict",
+    [(0.95, "read-off-plot"), (-0.95, "read-off-plot"), (1.05, "differs"), (-1.05, "differs")],
+)
 def test_bandwidth_read_off_the_figure(thesis, spec, monkeypatch, frac, verdict):
     # figure 4.8.2.4: a bandwidth read off the plot counts as read within its band
     base = {c.id: c for c in chapter4.comparisons(thesis, spec)}["lateral.heading_loop.bandwidth"]
@@ -294,8 +311,12 @@ def test_yaw_row_follows_the_yaw_mode_beyond_the_thesis_friction(thesis, spec, f
     p = thesis.replace(f_psi=f_psi)
     A = np.asarray(linear.lateral(p, W).A)
     ev, vecs = np.linalg.eig(A)
-    v = np.asarray({c.id: c for c in chapter4.comparisons(p, spec)}[
-        "lateral.open_loop.eigenvector_yaw"].computed, float)
+    v = np.asarray(
+        {c.id: c for c in chapter4.comparisons(p, spec)}[
+            "lateral.open_loop.eigenvector_yaw"
+        ].computed,
+        float,
+    )
     shares = np.abs(vecs) / np.linalg.norm(vecs, axis=0)
     led = [k for k in range(4) if ev[k].real < -1e-9 and shares[2, k] > shares[0, k]]
     assert len(led) == 1 and ev[led[0]].real < -1.0

@@ -109,10 +109,14 @@ class FakeSchedule:
     def fit_polynomials(self, params, grid, spec, *, form="filter", noise="dual", orders=None):
         self.fits.append((np.array(grid), form, noise, dict(orders)))
         return {
-            n: S.fit_polynomial(grid, [self.exact(n, w, self.table, noise, form) for w in grid],
-                                orders.get(n, 0), name=n)
+            n: S.fit_polynomial(
+                grid,
+                [self.exact(n, w, self.table, noise, form) for w in grid],
+                orders.get(n, 0),
+                name=n,
+            )
             for n in S.ELEMENT_NAMES
-        }  # fmt: skip
+        }
 
 
 def _run(monkeypatch, thesis, spec, overrides=(), fn=None):
@@ -128,8 +132,11 @@ def _run(monkeypatch, thesis, spec, overrides=(), fn=None):
     return fake, {c.id: c for c in chapter5.comparisons(thesis, spec)}
 
 
-BASE_VERDICTS = {"schedule.Phi_4_3": "misprint", "schedule.h6": "misprint",
-                 "schedule.h6.values": "misprint"}  # fmt: skip
+BASE_VERDICTS = {
+    "schedule.Phi_4_3": "misprint",
+    "schedule.h6": "misprint",
+    "schedule.h6.values": "misprint",
+}
 
 
 def _verdicts(rows, changes=None):
@@ -157,16 +164,22 @@ def test_the_fits_asked_for(monkeypatch, thesis, spec):
     orders = {k: len(THESIS[k]) - 1 for k in chapter5.GAINS}
     orders.update({k: max(len(THESIS[k]) - 1, 1) for k in chapter5.MODEL})
     assert orders["Phi_4_3"] == 2 and orders["Phi_3_1"] == 1 and orders["g1"] == 9
-    assert [(f[1], f[2]) for f in fake.fits] == [("filter", "dual"), ("predictor", "dual"),
-                                                 ("filter", "thesis-literal")]  # fmt: skip
+    assert [(f[1], f[2]) for f in fake.fits] == [
+        ("filter", "dual"),
+        ("predictor", "dual"),
+        ("filter", "thesis-literal"),
+    ]
     for grid, _, _, o in fake.fits:
         np.testing.assert_array_equal(grid, GRID)
         assert o == orders
     # exact designs on the grid and at 1-4 rad/s, in both readings
     pts = fake.points
-    assert pts == ([(w, "dual") for w in GRID] + [(w, "dual") for w in SPEEDS]
-                   + [(w, "thesis-literal") for w in GRID]
-                   + [(w, "thesis-literal") for w in SPEEDS])  # fmt: skip
+    assert pts == (
+        [(w, "dual") for w in GRID]
+        + [(w, "dual") for w in SPEEDS]
+        + [(w, "thesis-literal") for w in GRID]
+        + [(w, "thesis-literal") for w in SPEEDS]
+    )
 
 
 def test_sample_period_and_varying_elements(monkeypatch, thesis, spec):
@@ -218,10 +231,14 @@ def test_model_rows(monkeypatch, thesis, spec):
         # without the table's reading of the transposed digit the print differs; read at
         # another coefficient it does not explain the print either
         ({"misprint_readings": {}}, {"schedule.Phi_4_3": "differs"}),
-        ({"misprint_readings": {"Phi_4_3": {"index": 0, "read_as": 1.9646e-9}}},
-         {"schedule.Phi_4_3": "differs"}),
-        ({"misprint_readings": {"Phi_4_3": {"index": 1, "read_as": 1.9656e-9}}},
-         {"schedule.Phi_4_3": "differs"}),
+        (
+            {"misprint_readings": {"Phi_4_3": {"index": 0, "read_as": 1.9646e-9}}},
+            {"schedule.Phi_4_3": "differs"},
+        ),
+        (
+            {"misprint_readings": {"Phi_4_3": {"index": 1, "read_as": 1.9656e-9}}},
+            {"schedule.Phi_4_3": "differs"},
+        ),
         # a slope one unit of its last digit off (half a unit allowed)
         ({"Phi_3_1": [-1.0524e-3, 0.0]}, {"schedule.Phi_3_1": "differs"}),
         ({"Gamma_2_1": [3.5253e-6, 0.0]}, {"schedule.Gamma_2_1": "differs"}),
@@ -229,14 +246,18 @@ def test_model_rows(monkeypatch, thesis, spec):
         # its values differ in both cases (what rounding allows is half a unit), and stay
         # "differs" (there is no misprint to follow from)
         ({"g3": [3.794e-6, 1.737e-5, 0.17]}, {"schedule.g3.values": "differs"}),
-        ({"g3": [3.794e-6, 1.737e-5, 0.19]}, {"schedule.g3": "differs",
-                                              "schedule.g3.values": "differs"}),
+        (
+            {"g3": [3.794e-6, 1.737e-5, 0.19]},
+            {"schedule.g3": "differs", "schedule.g3.values": "differs"},
+        ),
         ({"g1": [*THESIS["g1"][:-1], 8.746]}, {"schedule.g1": "differs"}),
         # a Kalman gain one and a half units off: differs, and so do its values
-        ({"h9": [-8.123e-6, -4.843e-5, 0.2565]}, {"schedule.h9": "differs",
-                                                  "schedule.h9.values": "differs"}),
+        (
+            {"h9": [-8.123e-6, -4.843e-5, 0.2565]},
+            {"schedule.h9": "differs", "schedule.h9.values": "differs"},
+        ),
     ],
-)  # fmt: skip
+)
 def test_verdicts_when_a_printed_number_moves(monkeypatch, thesis, spec, overrides, changes):
     _, rows = _run(monkeypatch, thesis, spec, overrides)
     got, want = _verdicts(rows, changes)
@@ -252,11 +273,11 @@ def test_gain_rows(monkeypatch, thesis, spec):
         r = rows[f"schedule.{k}"]
         assert r.published == pub
         assert r.tolerance == pytest.approx(max(2 * _h(x) for x in pub), rel=1e-12)
-        want = (np.polyval(pub, GRID) if k != "h6"
-                else [_literal_h("h6", w, THESIS) for w in GRID])  # fmt: skip
+        want = np.polyval(pub, GRID) if k != "h6" else [_literal_h("h6", w, THESIS) for w in GRID]
         fitted = np.polyval(r.computed, GRID)
-        np.testing.assert_allclose(fitted, want if k != "h6" else np.mean(want),
-                                   rtol=1e-6, atol=1e-12, err_msg=k)  # fmt: skip
+        np.testing.assert_allclose(
+            fitted, want if k != "h6" else np.mean(want), rtol=1e-6, atol=1e-12, err_msg=k
+        )
 
 
 def test_value_rows(monkeypatch, thesis, spec):
@@ -270,14 +291,13 @@ def test_value_rows(monkeypatch, thesis, spec):
         noise = "dual" if k.startswith("g") else "thesis-literal"
         ex = [exact(k, w, THESIS, noise) for w in SPEEDS]
         if k == "h6":
-            np.testing.assert_allclose(r.computed, [np.mean([_literal_h("h6", w, THESIS)
-                                                             for w in GRID])] * 4, rtol=1e-9)  # fmt: skip
+            np.testing.assert_allclose(
+                r.computed, [np.mean([_literal_h("h6", w, THESIS) for w in GRID])] * 4, rtol=1e-9
+            )
         else:
             np.testing.assert_allclose(r.computed, ex, rtol=1e-6, atol=1e-12, err_msg=k)
-        bound = max(sum(_h(c) * w ** (len(pub) - 1 - i) for i, c in enumerate(pub))
-                    for w in SPEEDS)  # fmt: skip
-        assert r.tolerance == pytest.approx(max(bound, 1e-4 * max(abs(v) for v in ex)),
-                                            rel=1e-9), k  # fmt: skip
+        bound = max(sum(_h(c) * w ** (len(pub) - 1 - i) for i, c in enumerate(pub)) for w in SPEEDS)
+        assert r.tolerance == pytest.approx(max(bound, 1e-4 * max(abs(v) for v in ex)), rel=1e-9), k
 
 
 def test_h_values_judged_on_the_thesis_literal_reading(monkeypatch, thesis, spec):

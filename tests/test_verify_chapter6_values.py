@@ -19,23 +19,43 @@ from unicyclist.verify.reference import lookup
 
 
 def _run(friction, dtc, *, fell=False, err=0.05):
-    return SweepRow(friction=friction, hold_interval=dtc, fell=fell, heading_error=err,
-                    limit_cycle_amplitude=0.0, friction_estimate=friction,
-                    friction_estimate_error=0.0, stuck_fraction=0.0)  # fmt: skip
+    return SweepRow(
+        friction=friction,
+        hold_interval=dtc,
+        fell=fell,
+        heading_error=err,
+        limit_cycle_amplitude=0.0,
+        friction_estimate=friction,
+        friction_estimate_error=0.0,
+        stuck_fraction=0.0,
+    )
 
 
 def _cycle(amplitude, friction, train=19.0, measured=7.0):
-    return LimitCycleRow(amplitude=amplitude, friction=friction, predicted_frequency=20.0,
-                         predicted_alternating_frequency=10.0, measured_frequency=measured,
-                         predicted_rate=0.0, measured_rate=0.0, predicted_heading_amplitude=0.0,
-                         measured_heading_amplitude=0.0, pulse_fraction=0.5, typical_width=0.01,
-                         slides=True, train_frequency=train)  # fmt: skip
+    return LimitCycleRow(
+        amplitude=amplitude,
+        friction=friction,
+        predicted_frequency=20.0,
+        predicted_alternating_frequency=10.0,
+        measured_frequency=measured,
+        predicted_rate=0.0,
+        measured_rate=0.0,
+        predicted_heading_amplitude=0.0,
+        measured_heading_amplitude=0.0,
+        pulse_fraction=0.5,
+        typical_width=0.01,
+        slides=True,
+        train_frequency=train,
+    )
 
 
 def _ev(sweep, cycles=None, dtcs=(0.05, 0.1, 0.2)):
-    return chapter6.Evidence(frictions=sorted({r.friction for r in sweep}),
-                             hold_intervals=list(dtcs), sweep=sweep,
-                             limit_cycles=cycles or [_cycle(1.0, 0.05)])  # fmt: skip
+    return chapter6.Evidence(
+        frictions=sorted({r.friction for r in sweep}),
+        hold_intervals=list(dtcs),
+        sweep=sweep,
+        limit_cycles=cycles or [_cycle(1.0, 0.05)],
+    )
 
 
 GOOD = [_run(f, d) for f in (0.01, 1.0, 2.0) for d in (0.05, 0.1, 0.2)]
@@ -97,9 +117,11 @@ def test_settings_rows(thesis, spec, no_studies):
         "bang_bang.sample_period": (lookup("bang_bang.sample_period"), spec.sample_period),
         "bang_bang.hold_interval": (lookup("bang_bang.hold_interval"), s.hold_interval),
         "bang_bang.torque_amplitude": (lookup("bang_bang.torque_amplitude"), s.amplitude),
-        "bang_bang.stiction_over_kinematic": (lookup("bang_bang.stiction_over_kinematic"),
-                                              DEFAULT_STICTION_RATIO),
-    }  # fmt: skip
+        "bang_bang.stiction_over_kinematic": (
+            lookup("bang_bang.stiction_over_kinematic"),
+            DEFAULT_STICTION_RATIO,
+        ),
+    }
     for cid, (pub, com) in want.items():
         assert (r[cid].published, r[cid].computed, r[cid].tolerance) == (pub, com, 0.0), cid
         assert r[cid].verdict == "match", cid
@@ -107,8 +129,12 @@ def test_settings_rows(thesis, spec, no_studies):
 
 def test_limit_cycle_row_takes_the_1_Nm_0_05_Nm_cycle(thesis, spec, no_studies):
     # 6.6.1's cycle: pulses of 1 N m against 0.05 N m of friction; its open-loop train
-    cycles = [_cycle(0.5, 0.05, train=11.0), _cycle(1.0, 0.5, train=12.0),
-              _cycle(1.0, 0.05, train=19.5), _cycle(2.0, 0.05, train=13.0)]  # fmt: skip
+    cycles = [
+        _cycle(0.5, 0.05, train=11.0),
+        _cycle(1.0, 0.5, train=12.0),
+        _cycle(1.0, 0.05, train=19.5),
+        _cycle(2.0, 0.05, train=13.0),
+    ]
     row = _rows(thesis, spec, _ev(GOOD, cycles))["bang_bang.limit_cycle_frequency"]
     assert (row.published, row.computed) == (lookup("bang_bang.limit_cycle_frequency"), 19.5)
     assert row.tolerance == 1.0  # Hz
@@ -119,20 +145,31 @@ def test_limit_cycle_row_takes_the_1_Nm_0_05_Nm_cycle(thesis, spec, no_studies):
 
 
 def test_limit_cycle_row_without_that_cycle_takes_the_first(thesis, spec, no_studies):
-    cycles = [_cycle(0.5, 0.5, train=15.0), _cycle(1.0, 0.5, train=12.0),
-              _cycle(0.5, 0.05, train=11.0)]  # fmt: skip
+    cycles = [
+        _cycle(0.5, 0.5, train=15.0),
+        _cycle(1.0, 0.5, train=12.0),
+        _cycle(0.5, 0.05, train=11.0),
+    ]
     row = _rows(thesis, spec, _ev(GOOD, cycles))["bang_bang.limit_cycle_frequency"]
     assert row.computed == 15.0
 
 
-@pytest.mark.parametrize("sweep,largest", [(GOOD, 0.2), (_without(0.2, 1.0, fell=True), 0.1),
-                                           ([_run(1.0, d, fell=True) for d in (0.05, 0.1, 0.2)],
-                                            0.0)])  # fmt: skip
+@pytest.mark.parametrize(
+    "sweep,largest",
+    [
+        (GOOD, 0.2),
+        (_without(0.2, 1.0, fell=True), 0.1),
+        ([_run(1.0, d, fell=True) for d in (0.05, 0.1, 0.2)], 0.0),
+    ],
+)
 def test_largest_hold_interval_row(thesis, spec, no_studies, sweep, largest):
     # 6.6: "0.1 s also fine"; nothing good at all reads 0
     row = _rows(thesis, spec, _ev(sweep))["bang_bang.hold_interval_also_fine"]
     assert (row.published, row.computed, row.tolerance) == (
-        lookup("bang_bang.hold_interval_also_fine"), largest, 0.0)  # fmt: skip
+        lookup("bang_bang.hold_interval_also_fine"),
+        largest,
+        0.0,
+    )
     assert row.verdict == ("match" if largest == 0.1 else "differs")
 
 
@@ -163,10 +200,14 @@ def test_the_studies_the_report_runs(thesis, spec, recorder):
     # plant; limit cycles at 0.25-1 N m pulses, including 6.6.1's 1 N m at 0.05 N m
     ev = chapter6.evidence(thesis, spec)
     assert recorder.calls == [
-        ("sweep", [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0], [0.02, 0.05, 0.1, 0.2],
-         {"plant": "linear", "duration": 10.0}),
+        (
+            "sweep",
+            [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0],
+            [0.02, 0.05, 0.1, 0.2],
+            {"plant": "linear", "duration": 10.0},
+        ),
         ("table", [0.25, 0.5, 1.0], [0.02, 0.05, 0.2, 0.5, 1.0, 2.0], {"duration": 10.0}),
-    ]  # fmt: skip
+    ]
     assert ev.frictions == [0.01, 0.03, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0]
     assert ev.hold_intervals == [0.02, 0.05, 0.1, 0.2]
     assert len(ev.sweep) == 32 and len(ev.limit_cycles) == 18
@@ -177,7 +218,7 @@ def test_the_quick_studies(thesis, spec, recorder):
     assert recorder.calls == [
         ("sweep", [0.01, 0.1, 1.0, 5.0], [0.05, 0.1, 0.2], {"plant": "linear", "duration": 6.0}),
         ("table", [0.5, 1.0], [0.05, 0.5, 2.0], {"duration": 6.0}),
-    ]  # fmt: skip
+    ]
     assert ev.frictions == [0.01, 0.1, 1.0, 5.0] and ev.hold_intervals == [0.05, 0.1, 0.2]
 
 

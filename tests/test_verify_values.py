@@ -51,9 +51,14 @@ def test_compare_set_keeps_real_values_real_and_complex_ones_complex():
     # a pole pair of 4.4's kind beside a real pole: the published real value is written as a
     # number, the complex pair as {re, im}; a computed imaginary part below 1e-12 is rounding
     # and dropped, one of exactly 1e-12 is kept
-    r = values.compare_set("x.poles", "4.4", "poles", [-2.0, {"re": -1.0, "im": 0.5},
-                           {"re": -1.0, "im": -0.5}],
-                           [complex(-1.0, -0.5), complex(-2.0, 9e-13), complex(-1.0, 0.5)], 1e-9)  # fmt: skip
+    r = values.compare_set(
+        "x.poles",
+        "4.4",
+        "poles",
+        [-2.0, {"re": -1.0, "im": 0.5}, {"re": -1.0, "im": -0.5}],
+        [complex(-1.0, -0.5), complex(-2.0, 9e-13), complex(-1.0, 0.5)],
+        1e-9,
+    )
     assert r.published == [-2.0, {"re": -1.0, "im": 0.5}, {"re": -1.0, "im": -0.5}]
     assert r.computed == [-2.0, {"re": -1.0, "im": 0.5}, {"re": -1.0, "im": -0.5}]
     assert r.verdict == "match"

@@ -44,17 +44,22 @@ def _what(name: str, value: Any, unit: str) -> str:
     return f"{name} = {plain(value)}{' ' + unit if unit else ''}"
 
 
-def _real(name: str, value: Any, unit: str, error: type[Exception],
-          type_error: type[Exception] | None) -> float:  # fmt: skip
+def _real(
+    name: str, value: Any, unit: str, error: type[Exception], type_error: type[Exception] | None
+) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise (type_error or error)(f"{_what(name, value, unit)} must be a finite number")
     return float(value)
 
 
 def finite(
-    name: str, value: Any, *, error: type[Exception], unit: str = "",
+    name: str,
+    value: Any,
+    *,
+    error: type[Exception],
+    unit: str = "",
     type_error: type[Exception] | None = None,
-) -> float:  # fmt: skip
+) -> float:
     """``value`` as a float; ``error`` unless it is a finite real number."""
     v = _real(name, value, unit, error, type_error)
     if not math.isfinite(v):
@@ -63,9 +68,14 @@ def finite(
 
 
 def positive(
-    name: str, value: Any, *, error: type[Exception], unit: str = "",
-    type_error: type[Exception] | None = None, allow_inf: bool = False,
-) -> float:  # fmt: skip
+    name: str,
+    value: Any,
+    *,
+    error: type[Exception],
+    unit: str = "",
+    type_error: type[Exception] | None = None,
+    allow_inf: bool = False,
+) -> float:
     """``value`` as a float; ``error`` unless it is finite (or ``inf`` where
     ``allow_inf``) and above zero."""
     v = _real(name, value, unit, error, type_error)
@@ -81,9 +91,13 @@ def positive(
 
 
 def nonnegative(
-    name: str, value: Any, *, error: type[Exception], unit: str = "",
+    name: str,
+    value: Any,
+    *,
+    error: type[Exception],
+    unit: str = "",
     type_error: type[Exception] | None = None,
-) -> float:  # fmt: skip
+) -> float:
     """``value`` as a float; ``error`` unless it is finite and zero or above."""
     v = _real(name, value, unit, error, type_error)
     if not math.isfinite(v):
@@ -94,9 +108,14 @@ def nonnegative(
 
 
 def at_least(
-    name: str, value: Any, minimum: float, *, error: type[Exception], unit: str = "",
+    name: str,
+    value: Any,
+    minimum: float,
+    *,
+    error: type[Exception],
+    unit: str = "",
     type_error: type[Exception] | None = None,
-) -> float:  # fmt: skip
+) -> float:
     """``value`` as a float; ``error`` unless it is finite and at least ``minimum``."""
     v = _real(name, value, unit, error, type_error)
     if not math.isfinite(v):
@@ -107,9 +126,13 @@ def at_least(
 
 
 def integer_at_least(
-    name: str, value: Any, minimum: int, *, error: type[Exception],
+    name: str,
+    value: Any,
+    minimum: int,
+    *,
+    error: type[Exception],
     type_error: type[Exception] | None = None,
-) -> int:  # fmt: skip
+) -> int:
     """``value`` as an int; ``error`` unless it is a whole number of at least
     ``minimum`` (an integral float such as ``3.0`` counts; ``3.5`` does not)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):

@@ -128,6 +128,8 @@ class ControllerTypeError(ControllerError, UnicyclistTypeError):
 
 class SimulationTypeError(SimulationError, UnicyclistTypeError):
     """A simulation argument of the wrong type."""
+
+
 class SeedError(UnicyclistError):
     """A random seed that is not an integer from 0 to 2**63 - 1."""
 

@@ -190,9 +190,25 @@ _DOC: dict[str, str] = {
     "g": "gravitational acceleration, m/s^2",
 }
 _POSITIVE = (
-    "m_w", "r_w", "I1_W", "I2_W", "I3_W", "m_f", "r_f", "I1_F", "I2_F", "I3_F",
-    "m_t", "l_t", "I1_T", "I2_T", "I3_T", "n_w", "n_t", "g",
-)  # fmt: skip
+    "m_w",
+    "r_w",
+    "I1_W",
+    "I2_W",
+    "I3_W",
+    "m_f",
+    "r_f",
+    "I1_F",
+    "I2_F",
+    "I3_F",
+    "m_t",
+    "l_t",
+    "I1_T",
+    "I2_T",
+    "I3_T",
+    "n_w",
+    "n_t",
+    "g",
+)
 _NON_NEGATIVE = ("f_psi",)
 _BODIES = {"wheel": "W", "frame": "F", "turntable": "T"}
 _TABLES = ("parameters", "friction", "motors")
@@ -255,21 +271,51 @@ def _validate(p: Parameters) -> None:
 _PRESETS: dict[str, dict[str, float]] = {
     # Thesis appendix 3 (values of the Stanford study, reference [14] of the thesis).
     "thesis": {
-        "m_w": 2.1, "r_w": 0.2, "I1_W": 0.02, "I2_W": 0.04, "I3_W": 0.02,
-        "m_f": 23.2, "r_f": 0.45, "I1_F": 1.35, "I2_F": 1.51, "I3_F": 0.36,
-        "m_t": 24.0, "l_t": 0.8, "I1_T": 0.3, "I2_T": 0.3, "I3_T": 0.6,
-        "f_psi": 0.0245, "n_w": 12.0, "n_t": 36.0, "g": 9.81,
+        "m_w": 2.1,
+        "r_w": 0.2,
+        "I1_W": 0.02,
+        "I2_W": 0.04,
+        "I3_W": 0.02,
+        "m_f": 23.2,
+        "r_f": 0.45,
+        "I1_F": 1.35,
+        "I2_F": 1.51,
+        "I3_F": 0.36,
+        "m_t": 24.0,
+        "l_t": 0.8,
+        "I1_T": 0.3,
+        "I2_T": 0.3,
+        "I3_T": 0.6,
+        "f_psi": 0.0245,
+        "n_w": 12.0,
+        "n_t": 36.0,
+        "g": 9.81,
     },
     # A hobby-scale robot (not from the thesis): 6 cm wheel (r_w = 3 cm), 2.5 kg in all,
     # inertias of a disc wheel, a 10 x 5 x 20 cm frame box and a 16 cm disc turntable,
     # small gear motors; viscous yaw friction scaled from the thesis's by M g r_w.
     "hobby": {
-        "m_w": 0.15, "r_w": 0.03, "I1_W": 3.4e-5, "I2_W": 6.75e-5, "I3_W": 3.4e-5,
-        "m_f": 1.35, "r_f": 0.08, "I1_F": 4.8e-3, "I2_F": 5.6e-3, "I3_F": 1.4e-3,
-        "m_t": 1.0, "l_t": 0.15, "I1_T": 1.7e-3, "I2_T": 1.7e-3, "I3_T": 3.2e-3,
-        "f_psi": 1.9e-4, "n_w": 30.0, "n_t": 20.0, "g": 9.81,
+        "m_w": 0.15,
+        "r_w": 0.03,
+        "I1_W": 3.4e-5,
+        "I2_W": 6.75e-5,
+        "I3_W": 3.4e-5,
+        "m_f": 1.35,
+        "r_f": 0.08,
+        "I1_F": 4.8e-3,
+        "I2_F": 5.6e-3,
+        "I3_F": 1.4e-3,
+        "m_t": 1.0,
+        "l_t": 0.15,
+        "I1_T": 1.7e-3,
+        "I2_T": 1.7e-3,
+        "I3_T": 3.2e-3,
+        "f_psi": 1.9e-4,
+        "n_w": 30.0,
+        "n_t": 20.0,
+        "g": 9.81,
     },
-}  # fmt: skip
+}
 
 
 def preset_names() -> list[str]:

@@ -29,17 +29,33 @@ __all__ = [
 
 # Appendix 1, A.14: the seven perturbation states and three inputs of the linear model.
 FULL_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "eta_dot",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "eta_dot",
+)
 FULL_INPUTS: tuple[str, ...] = ("Gamma_w", "Gamma_t", "F")
 
 # Appendix 1, A.8-A.12: the state of the nonlinear models. Rates of the independent
 # speeds, their angles, the wheel's angle and the contact point; Omega and eta_dot are
 # total rates (not perturbations).
 NONLINEAR_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi",
-    "eta_dot", "eta", "chi", "x", "y",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "psi",
+    "eta_dot",
+    "eta",
+    "chi",
+    "x",
+    "y",
+)
 # The thesis's A.12 model carries its reference rates as two constant states.
 A12_STATES: tuple[str, ...] = (*NONLINEAR_STATES, "Omega_o", "eta_dot_o")
 
@@ -88,11 +104,27 @@ def index(names: tuple[str, ...], *wanted: str) -> list[int]:
 # Simulator: the order of state columns in result files; the full nonlinear
 # model adds the contact point's ground position x, y (m).
 SIMULATION_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot", "x", "y",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "psi",
+    "eta_dot",
+    "x",
+    "y",
+)
 
 # Sensors: the states a robot's instruments read (chapter 2: tachometers, rate gyros,
 # inclinometers, a heading reference). Logs name them ``<state>_meas``.
 MEASURED_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "psi",
+    "eta_dot",
+)

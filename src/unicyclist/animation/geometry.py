@@ -145,8 +145,9 @@ def rot_x(a: ArrayLike) -> Array:
     a = np.asarray(a, float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1),
-                     np.stack([z, s, c], -1)], -2)  # fmt: skip
+    return np.stack(
+        [np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2
+    )
 
 
 def rot_y(a: ArrayLike) -> Array:
@@ -154,8 +155,9 @@ def rot_y(a: ArrayLike) -> Array:
     a = np.asarray(a, float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                     np.stack([-s, z, c], -1)], -2)  # fmt: skip
+    return np.stack(
+        [np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2
+    )
 
 
 def rot_z(a: ArrayLike) -> Array:
@@ -163,8 +165,9 @@ def rot_z(a: ArrayLike) -> Array:
     a = np.asarray(a, float)
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)  # fmt: skip
+    return np.stack(
+        [np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2
+    )
 
 
 # ----------------------------------------------------------------------------- poses
@@ -307,8 +310,11 @@ def _cylinder(
             rings.append(np.stack([u, np.full(n, s), w], 1))
         else:  # turntable: circle in the x-y plane, axis z
             rings.append(np.stack([u, w, np.full(n, s)], 1))
-    centres = np.array([[0.0, -half, 0.0], [0.0, half, 0.0]] if axis == 1 else
-                       [[0.0, 0.0, -half], [0.0, 0.0, half]])  # fmt: skip
+    centres = np.array(
+        [[0.0, -half, 0.0], [0.0, half, 0.0]]
+        if axis == 1
+        else [[0.0, 0.0, -half], [0.0, 0.0, half]]
+    )
     verts = np.vstack([rings[0], rings[1], centres])
     c0, c1 = 2 * n, 2 * n + 1
     faces, cols = [], []
@@ -320,16 +326,30 @@ def _cylinder(
     return Mesh(vertices=verts, faces=np.array(faces, dtype=np.int64), colours=tuple(cols))
 
 
-def _box(sides: tuple[float, float, float], centre: tuple[float, float, float], colour: str,
-         opacity: float) -> Mesh:  # fmt: skip
+def _box(
+    sides: tuple[float, float, float],
+    centre: tuple[float, float, float],
+    colour: str,
+    opacity: float,
+) -> Mesh:
     a, b, c = (s / 2 for s in sides)
     cx, cy, cz = centre
-    v = np.array([[cx + sx * a, cy + sy * b, cz + sz * c]
-                  for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])  # fmt: skip
+    v = np.array(
+        [
+            [cx + sx * a, cy + sy * b, cz + sz * c]
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+            for sz in (-1, 1)
+        ]
+    )
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
     faces = [f for q in quads for f in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
-    return Mesh(vertices=v, faces=np.array(faces, dtype=np.int64),
-                colours=(colour,) * len(faces), opacity=opacity)  # fmt: skip
+    return Mesh(
+        vertices=v,
+        faces=np.array(faces, dtype=np.int64),
+        colours=(colour,) * len(faces),
+        opacity=opacity,
+    )
 
 
 WHEEL_COLOUR = "#3a3a3a"
@@ -349,8 +369,15 @@ def body_meshes(dims: Dimensions, *, sides: int = 24) -> dict[str, Mesh]:
     span = max(1, sides // 12)
     wheel = _cylinder(r, hw, 1, sides, WHEEL_COLOUR, MARK_COLOUR, span)
     box = _box(dims.frame_box, (0.0, 0.0, dims.frame_com), FRAME_COLOUR, 0.22)
-    table = _cylinder(dims.turntable_radius, dims.turntable_thickness / 2, 2, sides,
-                      TURNTABLE_COLOUR, MARK_COLOUR, max(2, sides // 8))  # fmt: skip
+    table = _cylinder(
+        dims.turntable_radius,
+        dims.turntable_thickness / 2,
+        2,
+        sides,
+        TURNTABLE_COLOUR,
+        MARK_COLOUR,
+        max(2, sides // 8),
+    )
     return {"wheel": wheel, "frame_box": box, "turntable": table}
 
 
@@ -366,10 +393,18 @@ def body_lines(dims: Dimensions) -> dict[str, Lines]:
     fy = hw + 0.25 * r
     fork = min(1.15 * r, dims.mast)  # the fork's crown, where the mast starts
     mast = [
-        [0.0, -fy, 0.0], [0.0, fy, 0.0], nan,                      # axle across the fork
-        [0.0, -fy, 0.0], [0.0, -fy, fork], [0.0, fy, fork], [0.0, fy, 0.0], nan,
-        [0.0, 0.0, fork], [0.0, 0.0, dims.mast], nan,              # mast to the turntable
-    ]  # fmt: skip
+        [0.0, -fy, 0.0],
+        [0.0, fy, 0.0],
+        nan,  # axle across the fork
+        [0.0, -fy, 0.0],
+        [0.0, -fy, fork],
+        [0.0, fy, fork],
+        [0.0, fy, 0.0],
+        nan,
+        [0.0, 0.0, fork],
+        [0.0, 0.0, dims.mast],
+        nan,  # mast to the turntable
+    ]
     return {
         "spokes": Lines(points=np.array(spokes, float), colour="#e8e8e8", width=3.0),
         "frame": Lines(points=np.array(mast, float), colour=FRAME_COLOUR, width=6.0),

@@ -74,8 +74,7 @@ def _check_rate(fps: float, speed: float) -> None:
         raise AnimationError(f"frame rate fps = {_show(fps)}: expected a number from 1 to 120")
     if not (isinstance(speed, int | float) and math.isfinite(speed) and 0.01 <= speed <= 100):
         raise AnimationError(
-            f"playback speed = {_show(speed)}: expected a factor from 0.01 to 100 (1 is real "
-            "time)"
+            f"playback speed = {_show(speed)}: expected a factor from 0.01 to 100 (1 is real time)"
         )
 
 
@@ -121,8 +120,9 @@ class Timeline:
     def title(self) -> str:
         meta = self.result.metadata
         sc = meta.get("scenario", {}) if isinstance(meta.get("scenario"), dict) else {}
-        plant = meta.get("plant", {}).get("kind", "?") if isinstance(meta.get("plant"), dict) \
-            else "?"  # fmt: skip
+        plant = (
+            meta.get("plant", {}).get("kind", "?") if isinstance(meta.get("plant"), dict) else "?"
+        )
         return f"{sc.get('name') or 'run'} on the {plant} plant"
 
     @property
@@ -156,9 +156,11 @@ def load_run(path: str | Path) -> SimulationResult:
 
     # the whole file is read into memory: sized first, by the same rule as a history
     check_memory(
-        2 * nc.stat().st_size, what=f"reading the run {str(nc)!r}",
-        advice="animate a shorter run", error=AnimationError,
-    )  # fmt: skip
+        2 * nc.stat().st_size,
+        what=f"reading the run {str(nc)!r}",
+        advice="animate a shorter run",
+        error=AnimationError,
+    )
     try:
         result = load_netcdf(nc)
     except (OSError, ValueError, KeyError, TypeError, AttributeError, IndexError) as exc:
@@ -319,9 +321,11 @@ def timeline(
     from unicyclist.memory import check_memory
 
     check_memory(
-        n * FRAME_BYTES, what=f"an animation of {n} frames", error=AnimationError,
+        n * FRAME_BYTES,
+        what=f"an animation of {n} frames",
+        error=AnimationError,
         advice=advice,
-    )  # fmt: skip
+    )
     tf = t[0] + np.arange(n) * (speed / fps)
     tf = np.minimum(tf, t[-1])
     coords = {k: np.interp(tf, t, v) for k, v in coords_s.items()}
@@ -369,9 +373,13 @@ def panels(tl: Timeline, *, most_points: int = 1500) -> list[Panel]:
     coords, _ = _coordinates(r, tl.params)
     deg = 180.0 / math.pi
     out = [
-        Panel("roll and pitch", "deg", (("roll φ", coords["phi"][idx] * deg),
-                                        ("pitch θ", coords["theta"][idx] * deg)), t),
-    ]  # fmt: skip
+        Panel(
+            "roll and pitch",
+            "deg",
+            (("roll φ", coords["phi"][idx] * deg), ("pitch θ", coords["theta"][idx] * deg)),
+            t,
+        ),
+    ]
     heading = [("heading ψ", coords["psi"][idx] * deg)]
     if "psi_c" in r.estimate_names:
         heading.append(("command ψ_c", r.estimates[idx, r.estimate_names.index("psi_c")] * deg))
@@ -387,8 +395,11 @@ def panels(tl: Timeline, *, most_points: int = 1500) -> list[Panel]:
     if "eta_dot" in r.state_names:
         rates.append(("turntable η̇", r.state("eta_dot")[idx]))
     out.append(Panel("wheel and turntable speed", "rad/s", tuple(rates), t))
-    torques = tuple((f"{'Γ_w' if u == 'Gamma_w' else 'Γ_t'}", r.torque(u)[idx])
-                    for u in ("Gamma_w", "Gamma_t") if u in r.input_names)  # fmt: skip
+    torques = tuple(
+        (f"{'Γ_w' if u == 'Gamma_w' else 'Γ_t'}", r.torque(u)[idx])
+        for u in ("Gamma_w", "Gamma_t")
+        if u in r.input_names
+    )
     if torques:
         out.append(Panel("motor torques", "N m", torques, t))
     return out

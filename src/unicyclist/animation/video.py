@@ -68,8 +68,11 @@ class _Scene:
         self.tl = tl
         self.dims = dims
         meshes = body_meshes(dims, sides=20)
-        body_of = {"wheel": BODIES.index("wheel"), "frame_box": BODIES.index("frame"),
-                   "turntable": BODIES.index("turntable")}  # fmt: skip
+        body_of = {
+            "wheel": BODIES.index("wheel"),
+            "frame_box": BODIES.index("frame"),
+            "turntable": BODIES.index("turntable"),
+        }
         self.parts = []
         for name, m in meshes.items():
             tri = m.vertices[m.faces]  # (f, 3, 3)
@@ -129,13 +132,21 @@ def frames(tl: Timeline, *, width: int = 1280, height: int = 720) -> Iterator[ND
     axg: Any = fig.add_axes((0.0, 0.27, 0.5, 0.68), projection="3d")
     axb: Any = fig.add_axes((0.5, 0.27, 0.5, 0.68), projection="3d")
     fig.text(0.01, 0.985, f"{tl.title}: {tl.status}", ha="left", va="top", fontsize=11)
-    clock = fig.text(0.99, 0.985, "", ha="right", va="top", fontsize=11, family="monospace",
-                     animated=True)  # fmt: skip
+    clock = fig.text(
+        0.99, 0.985, "", ha="right", va="top", fontsize=11, family="monospace", animated=True
+    )
     views = (
         (axg, False, half_g, 1.3 * H, step_g, f"ground view (grid {step_g:g} m)", (24, -128)),
-        (axb, True, half_b, 1.25 * H, step_b,
-         f"heading view, turning with the robot (grid {step_b:g} m)", (16, -145)),
-    )  # fmt: skip
+        (
+            axb,
+            True,
+            half_b,
+            1.25 * H,
+            step_b,
+            f"heading view, turning with the robot (grid {step_b:g} m)",
+            (16, -145),
+        ),
+    )
     for ax, _, half, top, _, name, (elev, azim) in views:
         ax.set_axis_off()
         ax.set_proj_type("persp", focal_length=0.5)
@@ -147,22 +158,24 @@ def frames(tl: Timeline, *, width: int = 1280, height: int = 720) -> Iterator[ND
         fig.text(ax.get_position().x0 + 0.25, 0.93, name, ha="center", va="top", fontsize=9)
 
     def grid_art() -> Any:
-        return Line3DCollection([np.zeros((2, 3))], colors="#b5b1a6", linewidths=0.6,
-                                animated=True)  # fmt: skip
+        return Line3DCollection([np.zeros((2, 3))], colors="#b5b1a6", linewidths=0.6, animated=True)
 
     arts: dict[bool, dict[str, Any]] = {}
     for ax, hv, *_ in views:
         tri, col = sc.faces(0, hv)
         d = {
             "grid": grid_art(),
-            "track": Line3DCollection([np.zeros((2, 3))], colors="#2ca02c", linewidths=1.8,
-                                      animated=True),
-            "polys": Poly3DCollection(tri, facecolors=col, edgecolors="none", linewidths=0,
-                                      animated=True),
-            "lines": [Line3DCollection(_pieces(pts), colors=colour, linewidths=lw * 0.45,
-                                       animated=True)
-                      for pts, colour, lw in sc.segments(0, hv)],
-        }  # fmt: skip
+            "track": Line3DCollection(
+                [np.zeros((2, 3))], colors="#2ca02c", linewidths=1.8, animated=True
+            ),
+            "polys": Poly3DCollection(
+                tri, facecolors=col, edgecolors="none", linewidths=0, animated=True
+            ),
+            "lines": [
+                Line3DCollection(_pieces(pts), colors=colour, linewidths=lw * 0.45, animated=True)
+                for pts, colour, lw in sc.segments(0, hv)
+            ],
+        }
         for art in (d["grid"], d["track"], d["polys"], *d["lines"]):
             ax.add_collection3d(art, autolim=False)
         arts[hv] = d
@@ -229,8 +242,9 @@ def _step(x: float) -> float:
     return 10.0**e
 
 
-def _clipped(tr: NDArray[np.float64], cx: float, cy: float, heading: bool,
-             half: float) -> list[NDArray[np.float64]]:  # fmt: skip
+def _clipped(
+    tr: NDArray[np.float64], cx: float, cy: float, heading: bool, half: float
+) -> list[NDArray[np.float64]]:
     """The track's points inside the view's square, as pieces."""
     centre = np.zeros(2) if heading else np.array([cx, cy])
     inside = np.all(np.abs(tr[:, :2] - centre) <= half, axis=1)
@@ -255,8 +269,14 @@ def _pieces(pts: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     return out
 
 
-def _grid(cx: float, cy: float, A: NDArray[np.float64], origin: NDArray[np.float64],
-          half: float, step: float) -> list[NDArray[np.float64]]:  # fmt: skip
+def _grid(
+    cx: float,
+    cy: float,
+    A: NDArray[np.float64],
+    origin: NDArray[np.float64],
+    half: float,
+    step: float,
+) -> list[NDArray[np.float64]]:
     """Ground grid lines (spacing ``step``) near (cx, cy), in the view's coordinates
     ``(p - origin) @ A``, clipped to the view's square of half-width ``half``."""
     R = 1.5 * half
@@ -310,17 +330,52 @@ def write_video(tl: Timeline, path: str | Path, *, width: int = 1280, height: in
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     tmp = p.with_name(p.name + ".part" + suffix)
     fps = f"{tl.fps:g}"
-    cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-           "-s", f"{width}x{height}", "-r", fps, "-i", "-"]  # fmt: skip
+    cmd = [
+        exe,
+        "-y",
+        "-loglevel",
+        "error",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-s",
+        f"{width}x{height}",
+        "-r",
+        fps,
+        "-i",
+        "-",
+    ]
     if suffix == ".mp4":
-        cmd += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "26", "-pix_fmt", "yuv420p",
-                "-r", fps, "-metadata", f"comment={SIGNATURE}", "-movflags", "+faststart",
-                str(tmp)]  # fmt: skip
+        cmd += [
+            "-c:v",
+            "libx264",
+            "-preset",
+            "veryfast",
+            "-crf",
+            "26",
+            "-pix_fmt",
+            "yuv420p",
+            "-r",
+            fps,
+            "-metadata",
+            f"comment={SIGNATURE}",
+            "-movflags",
+            "+faststart",
+            str(tmp),
+        ]
     else:
         gw = min(width, 800)
-        cmd += ["-vf", f"scale={gw}:-2:flags=lanczos,split[a][b];[a]palettegen=max_colors=128"
-                ":stats_mode=diff[pal];[b][pal]paletteuse=dither=bayer:bayer_scale=4",
-                "-r", fps, "-loop", "0", str(tmp)]  # fmt: skip
+        cmd += [
+            "-vf",
+            f"scale={gw}:-2:flags=lanczos,split[a][b];[a]palettegen=max_colors=128"
+            ":stats_mode=diff[pal];[b][pal]paletteuse=dither=bayer:bayer_scale=4",
+            "-r",
+            fps,
+            "-loop",
+            "0",
+            str(tmp),
+        ]
     with tempfile.TemporaryFile() as err:
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=err)
         assert proc.stdin is not None

@@ -22,9 +22,17 @@ __all__ = ["main"]
 
 # subcommand modules, in the order `unicyclist --help` lists them
 COMMANDS: tuple[str, ...] = (
-    "reproduce", "design", "model", "schedule", "simulate", "export", "animate",
-    "identify", "campaign", "hil",
-)  # fmt: skip
+    "reproduce",
+    "design",
+    "model",
+    "schedule",
+    "simulate",
+    "export",
+    "animate",
+    "identify",
+    "campaign",
+    "hil",
+)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -74,9 +74,11 @@ def run(args: argparse.Namespace) -> int:
         )
     check_not_input(out, {"--params": args.params, "RUN": str(src)})
     check_out_file(
-        str(out), "--out" if args.out else "the default output",
-        signature=SIGNATURE.encode("ascii"), force=args.force,
-    )  # fmt: skip
+        str(out),
+        "--out" if args.out else "the default output",
+        signature=SIGNATURE.encode("ascii"),
+        force=args.force,
+    )
     if suffix in (".mp4", ".gif"):
         from unicyclist.animation.video import check_video_rate
 

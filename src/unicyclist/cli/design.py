@@ -75,8 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 _AUTO_ONLY = (("out", "--out"), ("sample_period", "--sample-period"), ("force", "--force"))
-_NOT_AUTO = (("wheel_speed", "--wheel-speed"), ("actuators", "--actuators"),
-             ("design", "--design"))  # fmt: skip
+_NOT_AUTO = (("wheel_speed", "--wheel-speed"), ("actuators", "--actuators"), ("design", "--design"))
 
 
 def check_options(args: argparse.Namespace) -> None:

@@ -143,9 +143,11 @@ def run_auto(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_not_input(args.out, {"--params": path})
         target = check_out_file(
-            args.out, suffixes=(".toml",), signature=DESIGN_SIGNATURE,
+            args.out,
+            suffixes=(".toml",),
+            signature=DESIGN_SIGNATURE,
             force=bool(getattr(args, "force", False)),
-        )  # fmt: skip
+        )
     choices = _sample_period(getattr(args, "sample_period", None), AutoChoices(), params)
     try:
         d = auto_design(params, motors, time_constants=tc, choices=choices)
@@ -178,8 +180,10 @@ def run_design_file(args: argparse.Namespace, d: AutoDesign) -> int:
         print(f"UNSTABLE: {one_line(exc)}", file=sys.stderr)
         return 1
     out = auto_summary(dm)
-    out["notes"] = [f"design file {args.design}: the robust riding controller, gains as "
-                    "stored; margins recomputed from them"]  # fmt: skip
+    out["notes"] = [
+        f"design file {args.design}: the robust riding controller, gains as "
+        "stored; margins recomputed from them"
+    ]
     print_auto(dm, out, json=args.json)
     return 0
 

@@ -59,45 +59,64 @@ def register(sub: argparse._SubParsersAction) -> None:
         + "; ".join(f"{n}: {riding.get(n).summary}" for n in riding.names()),
     )
     f.add_argument(
-        "--target", choices=("portable", "cortex-m4f"), default="portable",
+        "--target",
+        choices=("portable", "cortex-m4f"),
+        default="portable",
         help="portable: C99 sources with a host harness (default); cortex-m4f: the same "
         "plus a Makefile project for a Cortex-M4F (QEMU mps2-an386 port and a template "
         "for an STM32-class board, the serial protocol, hold-then-cut safety)",
     )
     f.add_argument(
-        "--precision", choices=("double", "float"), default=None,
+        "--precision",
+        choices=("double", "float"),
+        default=None,
         help="C type of the reals (default double; float for --target cortex-m4f)",
     )
     f.add_argument(
-        "--hold-samples", type=int, default=None, metavar="N",
+        "--hold-samples",
+        type=int,
+        default=None,
+        metavar="N",
         help="cortex-m4f: samples the last safe command is held without a good sensor "
         "frame before the motors are cut (default 5)",
     )
     f.add_argument(
-        "--deadline-ms", type=int, default=None, metavar="MS",
+        "--deadline-ms",
+        type=int,
+        default=None,
+        metavar="MS",
         help="cortex-m4f: milliseconds without a sensor frame before a sample is held "
         "(default 100)",
     )
     f.add_argument(
-        "--board-sensors", action="store_true",
+        "--board-sensors",
+        action="store_true",
         help="cortex-m4f: read the board's own sensors at a fixed-rate tick "
         "(hal_read_sensors) instead of sensor frames over the link",
     )
     f.add_argument("--sample-period", type=float, metavar="T", help="s (default: the design's)")
     f.add_argument(
-        "--torque-limit", nargs=2, type=float, metavar=("GW", "GT"),
+        "--torque-limit",
+        nargs=2,
+        type=float,
+        metavar=("GW", "GT"),
         help="wheel and turntable motor torque limits, N m (default: the peak torques of "
         "the robot's motors: its [motors] table, the thesis robot's, or the default "
         "scaled to the robot)",
-    )  # fmt: skip
+    )
     f.add_argument(
-        "--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"), default=[],
+        "--range",
+        nargs=3,
+        action="append",
+        metavar=("NAME", "LO", "HI"),
+        default=[],
         help="valid range of an input channel (repeatable), e.g. --range psi_dot -20 20",
-    )  # fmt: skip
+    )
     f.add_argument("--no-check", action="store_true", help="do not compile and check")
     f.add_argument("--out", metavar="DIR", required=True, help="output folder")
     f.add_argument(
-        "--force", action="store_true",
+        "--force",
+        action="store_true",
         help="write into --out even if it holds files this command did not write",
     )
     f.set_defaults(func=run)
@@ -144,7 +163,9 @@ def run(args: argparse.Namespace) -> int:
             raise CommandLineError(f"--range {name} {lo} {hi}: LO and HI must be numbers") from None
     _check_options(args)
     if args.precision is None:
-        args.precision = "float" if getattr(args, "target", "portable") == "cortex-m4f" else "double"
+        args.precision = (
+            "float" if getattr(args, "target", "portable") == "cortex-m4f" else "double"
+        )
     force = bool(getattr(args, "force", False))
     out = check_out_folder(args.out, kind="firmware", force=force)
     with output_lock(out):
@@ -182,13 +203,16 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
             from unicyclist.export import cortex_m4
 
             manifest = cortex_m4.write_project(
-                fw, stage,
-                hold_samples=args.hold_samples if args.hold_samples is not None
+                fw,
+                stage,
+                hold_samples=args.hold_samples
+                if args.hold_samples is not None
                 else cortex_m4.DEFAULT_HOLD_SAMPLES,
-                deadline_ms=args.deadline_ms if args.deadline_ms is not None
+                deadline_ms=args.deadline_ms
+                if args.deadline_ms is not None
                 else cortex_m4.DEFAULT_DEADLINE_MS,
                 link_sensors=not args.board_sensors,
-            )  # fmt: skip
+            )
         else:
             manifest = write_firmware(fw, stage)
     report: dict[str, Any] = {
@@ -221,8 +245,9 @@ def _export(args: argparse.Namespace, out: Any, ranges: dict[str, tuple[float, f
                 exe = compile_firmware(args.out, Path(tmp) / "harness")
                 text = (Path(args.out) / "test_vectors.csv").read_text()
                 got = run_harness(exe, text)
-            ref = np.loadtxt(Path(args.out) / "test_vectors.csv", delimiter=",", skiprows=1,
-                             ndmin=2)  # fmt: skip
+            ref = np.loadtxt(
+                Path(args.out) / "test_vectors.csv", delimiter=",", skiprows=1, ndmin=2
+            )
             diff = float(np.max(np.abs(got[:, :2] - ref[:, -3:-1]))) if len(ref) else 0.0
             same_status = bool(np.all(got[:, 2] == ref[:, -1]))
             report["max_abs_torque_diff"] = diff

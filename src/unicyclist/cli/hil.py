@@ -37,27 +37,45 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="a scenario on the full plant, e.g. ride")
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--qemu", metavar="FIRMWARE_DIR",
-                       help="a --target cortex-m4f export: build it and run it under QEMU")  # fmt: skip
+    where.add_argument(
+        "--qemu",
+        metavar="FIRMWARE_DIR",
+        help="a --target cortex-m4f export: build it and run it under QEMU",
+    )
     where.add_argument("--port", metavar="DEVICE", help="a serial port with the board")
     p.add_argument("--baud", type=int, default=921600, help="serial baud rate (default 921600)")
     add_params_option(p)
     p.add_argument("--design", metavar="FILE", help="design choices as TOML (default: thesis)")
     p.add_argument("--duration", type=float, help="s (default: the scenario's)")
     p.add_argument("--seed", type=int, default=1, help="seed of the sensor noise (default 1)")
-    p.add_argument("--sensors", choices=("ideal", "thesis"), default="ideal",
-                   help="sensor noise (default ideal)")  # fmt: skip
-    p.add_argument("--deadline-ms", type=int, metavar="MS",
-                   help="set the firmware's deadline first (default: its own)")  # fmt: skip
     p.add_argument(
-        "--inject", action="append", default=[], metavar="K:FAULT",
+        "--sensors",
+        choices=("ideal", "thesis"),
+        default="ideal",
+        help="sensor noise (default ideal)",
+    )
+    p.add_argument(
+        "--deadline-ms",
+        type=int,
+        metavar="MS",
+        help="set the firmware's deadline first (default: its own)",
+    )
+    p.add_argument(
+        "--inject",
+        action="append",
+        default=[],
+        metavar="K:FAULT",
         help="inject a fault at sample K (repeatable): corrupt, drop or future",
-    )  # fmt: skip
-    p.add_argument("--timeout", type=float, default=2.0,
-                   help="s to wait for each command frame (default 2)")  # fmt: skip
+    )
+    p.add_argument(
+        "--timeout", type=float, default=2.0, help="s to wait for each command frame (default 2)"
+    )
     p.add_argument("--out", metavar="DIR", help="result folder (default hil-SCENARIO)")
-    p.add_argument("--force", action="store_true",
-                   help="write into --out even if it holds files this command did not write")  # fmt: skip
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into --out even if it holds files this command did not write",
+    )
     p.set_defaults(func=run)
 
 
@@ -95,8 +113,9 @@ def _simulation(args: argparse.Namespace) -> Any:
         from unicyclist.sim.sensors import sensor_preset
 
         sensors = sensor_preset(args.sensors, params)
-    sim = scenarios.build(sc.name, params, spec, plant="full", duration=args.duration,
-                          seed=args.seed, sensors=sensors)  # fmt: skip
+    sim = scenarios.build(
+        sc.name, params, spec, plant="full", duration=args.duration, seed=args.seed, sensors=sensors
+    )
     from unicyclist.hil.loop import check_references
 
     check_references(sim)  # before the emulator or the board is started
@@ -141,8 +160,13 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
     from unicyclist.hil.loop import ride
 
     with _open_link(args) as link:
-        result, stats = ride(sim, Channel(link), inject=inject, deadline_ms=args.deadline_ms,
-                             reply_timeout=args.timeout)  # fmt: skip
+        result, stats = ride(
+            sim,
+            Channel(link),
+            inject=inject,
+            deadline_ms=args.deadline_ms,
+            reply_timeout=args.timeout,
+        )
         stats["firmware_uart_log"] = link.log()
     stats["link"] = f"qemu:{args.qemu}" if args.qemu else f"serial:{args.port}"
     if args.qemu:
@@ -152,8 +176,11 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
         same = exported == json.loads(json.dumps(sim.metadata.get("parameters")))
         stats["firmware_robot"] = "same" if same else "differs"
         if not same:
-            print("unicyclist: note: the firmware was exported for other robot parameters "
-                  "than the plant of this ride", file=sys.stderr)  # fmt: skip
+            print(
+                "unicyclist: note: the firmware was exported for other robot parameters "
+                "than the plant of this ride",
+                file=sys.stderr,
+            )
     from unicyclist.report.scenario_figures import plot_scenario
 
     fig = plot_scenario(sc, {"full": result})
@@ -170,20 +197,33 @@ def _ride(args: argparse.Namespace, sc: Any, sim: Any, out: Path, inject: dict[i
     stop = result.stop_event
     status = "completed" if stop is None else f"stopped: {stop.kind} at t = {stop.time:.3f} s"
     host = stats["host"]
-    print(json.dumps({
-        "scenario": sc.name, "link": stats["link"], "status": status,
-        "events": len(result.events), "commands": host["commands"],
-        "no_answer": host["no_answer"], "firmware": stats["firmware"],
-        "files": [str(out / n) for n in names],
-    }, indent=1), file=sys.stdout)  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "scenario": sc.name,
+                "link": stats["link"],
+                "status": status,
+                "events": len(result.events),
+                "commands": host["commands"],
+                "no_answer": host["no_answer"],
+                "firmware": stats["firmware"],
+                "files": [str(out / n) for n in names],
+            },
+            indent=1,
+        ),
+        file=sys.stdout,
+    )
     code = 0
     line = anomalies(stats)
     if line:
         print(f"unicyclist: link anomalies: {line}", file=sys.stderr)
     if host["no_answer"]:
-        print(f"unicyclist: the firmware did not answer sample {host['first_no_answer_sample']} "
-              f"within {stats['reply_timeout_s']:g} s; the rest of the ride ran with zero "
-              "torque", file=sys.stderr)  # fmt: skip
+        print(
+            f"unicyclist: the firmware did not answer sample {host['first_no_answer_sample']} "
+            f"within {stats['reply_timeout_s']:g} s; the rest of the ride ran with zero "
+            "torque",
+            file=sys.stderr,
+        )
         code = 1
     if stop is not None:
         from unicyclist.cli.simulate import fall_message

@@ -204,8 +204,15 @@ def run(args: argparse.Namespace) -> int:
         head, tail = logs[-1].split(0.75)
         logs = [*logs[:-1], head]
         validation = [tail]
-    result = idf.identify(logs, start, fit=args.fit, model=args.model, friction=friction,
-                          tolerance=args.tolerance, measured=measured)  # fmt: skip
+    result = idf.identify(
+        logs,
+        start,
+        fit=args.fit,
+        model=args.model,
+        friction=friction,
+        tolerance=args.tolerance,
+        measured=measured,
+    )
     refused = _refusal(result)
     if refused:
         print(f"unicyclist: identify: {refused}; nothing written", file=sys.stderr)
@@ -213,19 +220,25 @@ def run(args: argparse.Namespace) -> int:
     preds = [
         (
             idf.predict(result.values, result.friction["kinematic"], v, model=args.model),
-            idf.predict(start.to_dict(), (friction or {}).get("kinematic", 0.0), v,
-                        model=args.model),
+            idf.predict(
+                start.to_dict(), (friction or {}).get("kinematic", 0.0), v, model=args.model
+            ),
         )
         for v in validation
-    ]  # fmt: skip
+    ]
     files = _write(result, preds, spec, out, report)
     summary = result.summary()
     summary["validation"] = [
-        {"log": a.log.path, "one_step_rms": a.one_step_rms, "ahead_rms": a.ahead_rms,
-         "start_one_step_rms": b.one_step_rms, "start_ahead_rms": b.ahead_rms,
-         "horizon_s": a.horizon}
+        {
+            "log": a.log.path,
+            "one_step_rms": a.one_step_rms,
+            "ahead_rms": a.ahead_rms,
+            "start_one_step_rms": b.one_step_rms,
+            "start_ahead_rms": b.ahead_rms,
+            "horizon_s": a.horizon,
+        }
         for a, b in preds
-    ]  # fmt: skip
+    ]
     summary["files"] = files
     print(json.dumps(summary, indent=1, allow_nan=False, default=str))
     return 0

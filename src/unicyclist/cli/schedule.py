@@ -91,8 +91,13 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-_SPLINE_ONLY = (("range", "--range"), ("points", "--points"), ("form", "--form"),
-                ("clamp", "--clamp"), ("tolerance", "--tolerance"))  # fmt: skip
+_SPLINE_ONLY = (
+    ("range", "--range"),
+    ("points", "--points"),
+    ("form", "--form"),
+    ("clamp", "--clamp"),
+    ("tolerance", "--tolerance"),
+)
 
 
 def _points_arg(text: str) -> int:
@@ -167,31 +172,48 @@ def _run_robust(args: argparse.Namespace, params: Any, spec: Any, out: Path | No
             raise ScheduleError(f"--eval {W!r}: the wheel speed must be positive, rad/s")
         x = float(np.clip(np.log(W), lw[0], lw[-1]))
         gains = [float(np.interp(x, lw, d.lateral_gains[:, j])) for j in range(len(LATERAL_STATES))]
-        print_json({"controller": "robust", "wheel_speed": W,
-                    "held_at_end": bool(x != np.log(W)),
-                    "lateral_gain": dict(zip(LATERAL_STATES, gains, strict=True)),
-                    "longitudinal_gain": dict(zip(LONGITUDINAL_STATES,
-                                                  d.longitudinal_gain.tolist(), strict=True))})  # fmt: skip
+        print_json(
+            {
+                "controller": "robust",
+                "wheel_speed": W,
+                "held_at_end": bool(x != np.log(W)),
+                "lateral_gain": dict(zip(LATERAL_STATES, gains, strict=True)),
+                "longitudinal_gain": dict(
+                    zip(LONGITUDINAL_STATES, d.longitudinal_gain.tolist(), strict=True)
+                ),
+            }
+        )
         return 0
-    table = {"robust_schedule": {
-        "sample_period": d.sample_period,
-        "domain": [float(d.knots[0]), float(d.knots[-1])],
-        "lateral_states": list(LATERAL_STATES),
-        "knots": d.knots.tolist(),
-        "lateral_gains": d.lateral_gains.tolist(),
-        "recovery_gains": d.recovery_gains.tolist(),
-        "longitudinal_states": list(LONGITUDINAL_STATES),
-        "longitudinal_gain": d.longitudinal_gain.tolist(),
-        "interpolation": "linear in ln(Omega) between the knots, held at the ends",
-    }}  # fmt: skip
+    table = {
+        "robust_schedule": {
+            "sample_period": d.sample_period,
+            "domain": [float(d.knots[0]), float(d.knots[-1])],
+            "lateral_states": list(LATERAL_STATES),
+            "knots": d.knots.tolist(),
+            "lateral_gains": d.lateral_gains.tolist(),
+            "recovery_gains": d.recovery_gains.tolist(),
+            "longitudinal_states": list(LONGITUDINAL_STATES),
+            "longitudinal_gain": d.longitudinal_gain.tolist(),
+            "interpolation": "linear in ln(Omega) between the knots, held at the ends",
+        }
+    }
     if out is None:
         t = table["robust_schedule"]
-        print_json({"controller": "robust", "domain": t["domain"], "knots": len(d.knots),
-                    "sample_period": d.sample_period, "interpolation": t["interpolation"]})  # fmt: skip
+        print_json(
+            {
+                "controller": "robust",
+                "domain": t["domain"],
+                "knots": len(d.knots),
+                "sample_period": d.sample_period,
+                "interpolation": t["interpolation"],
+            }
+        )
         return 0
     _write(out, _dumps(table, out.suffix.lower()))
-    print(f"wrote {args.out} (robust design: {len(d.knots)} knots, domain "
-          f"{d.knots[0]:.4g} to {d.knots[-1]:.4g} rad/s)")  # fmt: skip
+    print(
+        f"wrote {args.out} (robust design: {len(d.knots)} knots, domain "
+        f"{d.knots[0]:.4g} to {d.knots[-1]:.4g} rad/s)"
+    )
     return 0
 
 

@@ -93,10 +93,13 @@ def _simulate_parser(base: type) -> type:
                 if w.startswith("-") and _top_flag(w) not in _TOP:
                     flag = w.split("=", 1)[0]
                     if "--rerun" in (_top_flag(v) for v in words):
-                        self.error(f"--rerun repeats the recorded settings; {flag} cannot be "
-                                   "given with it")  # fmt: skip
-                    self.error(f"{flag} is an option of a scenario: name the scenario "
-                               f"('unicyclist simulate SCENARIO {flag} ...')")  # fmt: skip
+                        self.error(
+                            f"--rerun repeats the recorded settings; {flag} cannot be given with it"
+                        )
+                    self.error(
+                        f"{flag} is an option of a scenario: name the scenario "
+                        f"('unicyclist simulate SCENARIO {flag} ...')"
+                    )
             return words
 
     return SimulateParser
@@ -133,8 +136,9 @@ def _scenario_parser(base: type) -> type:
             if own:
                 g = self.add_argument_group(f"options of {sc.name}")
                 for opt in own:
-                    g.add_argument(opt.flag, dest=f"opt_{opt.name}", default=None,
-                                   **_option_kw(opt))  # fmt: skip
+                    g.add_argument(
+                        opt.flag, dest=f"opt_{opt.name}", default=None, **_option_kw(opt)
+                    )
 
         def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
             ns, extras = super().parse_known_args(args, namespace)
@@ -153,13 +157,14 @@ def _refusal(sc: Any, extras: list[str]) -> str:
     if flag is None:
         return f"unexpected argument {extras[0]!r} after scenario {sc.name!r}"
     if flag in ("--rerun", "--list"):
-        return (f"{flag} takes no scenario ('unicyclist simulate {flag}"
-                f"{' DIR' if flag == '--rerun' else ''}')")  # fmt: skip
+        return (
+            f"{flag} takes no scenario ('unicyclist simulate {flag}"
+            f"{' DIR' if flag == '--rerun' else ''}')"
+        )
     common = {"--" + n.replace("_", "-") for n in scenarios.COMMON_SETTINGS}
     if flag in common:
         return f"{flag} does not apply to scenario {sc.name!r}"
-    owners = [n for n in scenarios.names()
-              if any(o.flag == flag for o in scenarios.get(n).options)]  # fmt: skip
+    owners = [n for n in scenarios.names() if any(o.flag == flag for o in scenarios.get(n).options)]
     if owners:
         shown = ", ".join(owners[:6]) + (", ..." if len(owners) > 6 else "")
         return f"{flag} does not apply to scenario {sc.name!r} (it is an option of {shown})"
@@ -233,8 +238,13 @@ def _option_kw(opt: Any) -> dict[str, Any]:
     if opt.choices:
         kw["choices"] = opt.choices
         kw.pop("metavar")
-    shown = "" if opt.default is None else f" (default: {opt.default:g})" \
-        if isinstance(opt.default, float) else f" (default: {opt.default})"  # fmt: skip
+    shown = (
+        ""
+        if opt.default is None
+        else f" (default: {opt.default:g})"
+        if isinstance(opt.default, float)
+        else f" (default: {opt.default})"
+    )
     kw["help"] = (text + shown).replace("%", "%%")
     return kw
 
@@ -255,31 +265,53 @@ def _add_common(sp: argparse.ArgumentParser, sc: Any) -> None:
             f"{sc.default_plant})",
         )
     if "duration" in takes:
-        sp.add_argument("--duration", type=positive_arg, metavar="S",
-                        help=f"simulated time, s (default: {sc.duration:g})")  # fmt: skip
+        sp.add_argument(
+            "--duration",
+            type=positive_arg,
+            metavar="S",
+            help=f"simulated time, s (default: {sc.duration:g})",
+        )
     if "seed" in takes:
-        sp.add_argument("--seed", type=seed_arg, metavar="N",
-                        help="seed of the sensor noise, 0 <= N < 2**63 (default: drawn, "
-                        "printed and recorded, so that the run can be repeated)")  # fmt: skip
+        sp.add_argument(
+            "--seed",
+            type=seed_arg,
+            metavar="N",
+            help="seed of the sensor noise, 0 <= N < 2**63 (default: drawn, "
+            "printed and recorded, so that the run can be repeated)",
+        )
     if "sensors" in takes:
-        sp.add_argument("--sensors", choices=("ideal", "thesis"), default=None,
-                        help="sensor model: ideal, or the chapter 2 noise levels (default: "
-                        f"{sc.default_sensors})")  # fmt: skip
+        sp.add_argument(
+            "--sensors",
+            choices=("ideal", "thesis"),
+            default=None,
+            help="sensor model: ideal, or the chapter 2 noise levels (default: "
+            f"{sc.default_sensors})",
+        )
     if "friction" in takes:
-        sp.add_argument("--friction", type=nonnegative_arg, metavar="NM",
-                        help="kinematic (Coulomb) yaw friction at the contact, N m (default: "
-                        "the [friction] table of --params, else the scenario's)")  # fmt: skip
+        sp.add_argument(
+            "--friction",
+            type=nonnegative_arg,
+            metavar="NM",
+            help="kinematic (Coulomb) yaw friction at the contact, N m (default: "
+            "the [friction] table of --params, else the scenario's)",
+        )
     if "stiction_ratio" in takes:
-        sp.add_argument("--stiction-ratio", type=finite_arg, default=None, metavar="R",
-                        help="stiction / kinematic friction of --friction, >= 1 (default: "
-                        "1.5, as 6.6 assumes)")  # fmt: skip
+        sp.add_argument(
+            "--stiction-ratio",
+            type=finite_arg,
+            default=None,
+            metavar="R",
+            help="stiction / kinematic friction of --friction, >= 1 (default: 1.5, as 6.6 assumes)",
+        )
     if "controller" in takes:
         own = next((o for o in sc.options if o.name == "controller"), None)
         extra = f"; NAME: {own.help.partition(': ')[2]} (default: {own.default})" if own else ""
-        sp.add_argument("--controller", metavar="c:DIR" + ("|NAME" if own else ""),
-                        help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist "
-                        "export firmware') instead of the scenario's Python controller"
-                        + extra)  # fmt: skip
+        sp.add_argument(
+            "--controller",
+            metavar="c:DIR" + ("|NAME" if own else ""),
+            help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist "
+            "export firmware') instead of the scenario's Python controller" + extra,
+        )
 
 
 # ---------------------------------------------------------------- the settings
@@ -315,8 +347,9 @@ def _robot_conditions(args: argparse.Namespace, params: Any) -> tuple[Any, Any]:
         from unicyclist.sim.friction import YawFriction
         from unicyclist.sim.scenarios.bangbang import DEFAULT_STICTION_RATIO
 
-        friction = YawFriction.from_ratio(friction_nm, DEFAULT_STICTION_RATIO if ratio is None
-                                          else ratio)  # fmt: skip
+        friction = YawFriction.from_ratio(
+            friction_nm, DEFAULT_STICTION_RATIO if ratio is None else ratio
+        )
     if path:
         from unicyclist.params import load_friction, load_motor_limits, motor_limits
 
@@ -432,8 +465,13 @@ def _from_recording(args: argparse.Namespace) -> dict[str, Any]:
         scenarios.get(name)
     except UnicyclistError as exc:
         raise CommandLineError(f"{path}: {exc}") from None
-    return {"name": name, "params": params, "spec": spec, "kw": kw,
-            "inputs": [("--rerun", str(path))]}  # fmt: skip
+    return {
+        "name": name,
+        "params": params,
+        "spec": spec,
+        "kw": kw,
+        "inputs": [("--rerun", str(path))],
+    }
 
 
 def _check_inputs_outside(out: Path, inputs: list[tuple[str, Any]]) -> None:
@@ -497,8 +535,7 @@ def _engine_runs(sc: Any, setup: dict[str, Any]) -> tuple[dict[str, Any], Any]:
     runs = {kind: simulate(sim)}
     # the firmware rides the nonlinear plant only
     if not controller and kind != "linear" and sc.compare_linear and "linear" in sc.plants:
-        runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}),
-                **runs}  # fmt: skip
+        runs = {"linear": scenarios.run(sc.name, params, spec, **{**kw, "plant": "linear"}), **runs}
     return runs, sim.settings
 
 
@@ -544,9 +581,15 @@ def _simulate(sc: Any, setup: dict[str, Any], out: Path) -> int:
             (Path(stage) / "outcome.json").write_text(text, encoding="utf-8")
     stop = result.stop_event
     status = "completed" if stop is None else f"stopped: {stop.kind} at t = {stop.time:.3f} s"
-    summary = {"scenario": sc.name, "plant": kind, "seed": kw["seed"], "status": status,
-               "events": len(result.events), **fields,
-               "files": [str(out / n) for n in names]}  # fmt: skip
+    summary = {
+        "scenario": sc.name,
+        "plant": kind,
+        "seed": kw["seed"],
+        "status": status,
+        "events": len(result.events),
+        **fields,
+        "files": [str(out / n) for n in names],
+    }
     print(json.dumps(_json_ready(summary), indent=1, allow_nan=False), file=sys.stdout)
     if stop is not None:
         print(fall_message(stop, settings), file=sys.stderr)

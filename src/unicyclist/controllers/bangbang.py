@@ -145,13 +145,22 @@ STATE = LATERAL_STATE.extend(
         Field("seg_w0", unit="rad/s", doc="yaw rate of its first point"),
         Field("seg_t_stop", unit="s", doc="time of the first stuck point after motion (-1: none)"),
         Field("seg_state", unit="-", doc="0 open, 1 stuck from the start, 2 stopped after motion"),
-        Field("seg_sa", unit="rad/s^2", doc="sum over the moving points of the model's unforced "
-              "yaw acceleration"),
+        Field(
+            "seg_sa",
+            unit="rad/s^2",
+            doc="sum over the moving points of the model's unforced yaw acceleration",
+        ),
         Field("lag_torque", unit="N m", doc="settle mode: turntable torque after the motor lag"),
-        Field("lag_impulse", unit="N m s", doc="settle mode: its integral since the segment's "
-              "first point"),
-        Field("breakaway_level", unit="N m", doc="settle mode: amplitude floor learnt from pulses "
-              "that left the wheel stuck"),
+        Field(
+            "lag_impulse",
+            unit="N m s",
+            doc="settle mode: its integral since the segment's first point",
+        ),
+        Field(
+            "breakaway_level",
+            unit="N m",
+            doc="settle mode: amplitude floor learnt from pulses that left the wheel stuck",
+        ),
         Field("from_rest", unit="-", doc="1 when this interval's pulse started at rest"),
     ],
 )
@@ -417,8 +426,6 @@ def bang_bang_step(t, z, y, r, c, u):  # pragma: no cover - compiled
     bang_bang_kernel(t, z, y, r, c, u)
 
 
-
-
 # ----------------------------------------------------------------------- controller
 
 
@@ -602,5 +609,3 @@ class BangBangController(LateralBinding):
             **self.metadata,
         }
         return {**d, **self._gain_record(knots=False)}
-
-

@@ -41,11 +41,20 @@ class EKFSettings:
 
     process_std: dict[str, float] = field(
         default_factory=lambda: {
-            "Omega": 0.05, "theta_dot": 0.02, "theta": 1e-4, "phi_dot": 0.02, "phi": 1e-4,
-            "psi_dot": 0.05, "psi": 1e-4, "eta_dot": 0.05, "eta": 1e-4, "chi": 1e-4,
-            "x": 1e-5, "y": 1e-5,
+            "Omega": 0.05,
+            "theta_dot": 0.02,
+            "theta": 1e-4,
+            "phi_dot": 0.02,
+            "phi": 1e-4,
+            "psi_dot": 0.05,
+            "psi": 1e-4,
+            "eta_dot": 0.05,
+            "eta": 1e-4,
+            "chi": 1e-4,
+            "x": 1e-5,
+            "y": 1e-5,
         }
-    )  # fmt: skip
+    )
     """Per state, in the state's unit per sample; the yaw rate's is large because the
     filter's smoothed friction does not model stiction."""
     initial_std: float = 0.01
@@ -53,8 +62,9 @@ class EKFSettings:
 
     def __post_init__(self) -> None:
         v0 = self.initial_std
-        if isinstance(v0, bool) or not (isinstance(v0, int | float) and math.isfinite(v0)
-                                        and v0 >= 0):  # fmt: skip
+        if isinstance(v0, bool) or not (
+            isinstance(v0, int | float) and math.isfinite(v0) and v0 >= 0
+        ):
             raise ControllerError(f"EKF initial_std = {v0!r} must be a number >= 0")
         for k, v in self.process_std.items():
             if k not in NONLINEAR_STATES:

@@ -315,9 +315,7 @@ def gain_vector(g: ScheduledGains) -> Matrix:
     ndarray
     """
     Pr, Gr = reduced_model(g)
-    return GAIN_LAYOUT.pack(
-        {"PHI": Pr, "GAMMA": Gr, "LQR": g.lqr_gain, "H": g.kalman_gain}
-    )
+    return GAIN_LAYOUT.pack({"PHI": Pr, "GAMMA": Gr, "LQR": g.lqr_gain, "H": g.kalman_gain})
 
 
 def lateral_header(
@@ -525,8 +523,6 @@ class LateralBinding:
         if self.longitudinal is not None:
             d["longitudinal"] = self.longitudinal.to_dict()
         return d
-
-
 
 
 @dataclass(frozen=True)

@@ -356,8 +356,16 @@ def zero_controller(outputs: Sequence[str], T: float) -> LinearController:
 # ------------------------------------------------------------------ the thesis's loops
 
 
-def _ss(A: Any, B: Any, C: Any, D: Any, states: Sequence[str], inputs: Sequence[str],
-        outputs: Sequence[str], name: str) -> control.StateSpace:  # fmt: skip
+def _ss(
+    A: Any,
+    B: Any,
+    C: Any,
+    D: Any,
+    states: Sequence[str],
+    inputs: Sequence[str],
+    outputs: Sequence[str],
+    name: str,
+) -> control.StateSpace:
     A = np.asarray(A, float).reshape(len(states), len(states))
     return control.ss(
         A,

@@ -64,10 +64,17 @@ class MPCSettings:
     """Bound on |theta| and |phi| along the prediction, rad."""
     state_weights: dict[str, float] = field(
         default_factory=lambda: {
-            "Omega": 0.1, "theta_dot": 1.0, "theta": 10.0, "phi_dot": 1.0, "phi": 50.0,
-            "psi_dot": 0.1, "eta_dot": 0.01, "x": 1.0, "y": 1.0,
+            "Omega": 0.1,
+            "theta_dot": 1.0,
+            "theta": 10.0,
+            "phi_dot": 1.0,
+            "phi": 50.0,
+            "psi_dot": 0.1,
+            "eta_dot": 0.01,
+            "x": 1.0,
+            "y": 1.0,
         }
-    )  # fmt: skip
+    )
     """Q: diagonal weights per state name (absent: 0)."""
     input_weight: float = 0.01
     """R: weight of each motor torque, per (N m)^2."""
@@ -129,8 +136,14 @@ class MPCSettings:
             )
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ControllerError(f"MPC max_iter = {self.max_iter!r} must be a positive integer")
-        for k in ("interval", "friction_smoothing", "angle_bound", "terminal_factor",
-                  "rti_tolerance", "tol"):  # fmt: skip
+        for k in (
+            "interval",
+            "friction_smoothing",
+            "angle_bound",
+            "terminal_factor",
+            "rti_tolerance",
+            "tol",
+        ):
             v = getattr(self, k)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ControllerError(f"MPC {k} = {v!r} must be a positive number")
@@ -332,10 +345,14 @@ class StationMPC:
             kw = {"lam_g0": self._lam_g, "lam_x0": self._lam_x}
         t0 = time.perf_counter()
         r = self._solver(
-            x0=w0, p=np.concatenate([x_hat, np.asarray(x_ref, float), [position_weight]]),
+            x0=w0,
+            p=np.concatenate([x_hat, np.asarray(x_ref, float), [position_weight]]),
             lbx=self._lbw,
-            ubx=self._ubw, lbg=np.zeros(self._ng), ubg=np.zeros(self._ng), **kw,
-        )  # fmt: skip
+            ubx=self._ubw,
+            lbg=np.zeros(self._ng),
+            ubg=np.zeros(self._ng),
+            **kw,
+        )
         dt = time.perf_counter() - t0
         st = self._solver.stats()
         w = np.asarray(r["x"]).ravel()
@@ -426,9 +443,13 @@ class RealTimeMPC:
         n, N = len(NONLINEAR_STATES), s.intervals
         self.n, self.N = n, N
         self._lin = _linearisation(
-            params, s.interval, s.substeps, float(kinematic_friction), s.friction_smoothing,
+            params,
+            s.interval,
+            s.substeps,
+            float(kinematic_friction),
+            s.friction_smoothing,
             s.compiled,
-        ).map(N)  # fmt: skip
+        ).map(N)
         q = np.zeros(n)
         for k, v in s.state_weights.items():
             q[_I[k]] = v
@@ -438,10 +459,11 @@ class RealTimeMPC:
         self._r = s.interval * s.input_weight
         nu = 2 * N
         self._qp = ca.conic(
-            "station_qp", "daqp",
+            "station_qp",
+            "daqp",
             {"h": ca.Sparsity.dense(nu, nu), "a": ca.Sparsity(0, nu)},
             {"error_on_fail": False},
-        )  # fmt: skip
+        )
         self._lim = np.tile(self.limits, N)
         self._X: Array | None = None
         self._U: Array | None = None
@@ -495,19 +517,28 @@ class RealTimeMPC:
         H[np.diag_indices_from(H)] += self._r
         g = WG.T @ e.reshape(-1) + self._r * Uf
         lim = self._lim
-        r = self._qp(h=H, g=g, lbx=-lim - Uf, ubx=lim - Uf, a=np.zeros((0, 2 * N)),
-                     lba=np.zeros(0), uba=np.zeros(0))  # fmt: skip
+        r = self._qp(
+            h=H,
+            g=g,
+            lbx=-lim - Uf,
+            ubx=lim - Uf,
+            a=np.zeros((0, 2 * N)),
+            lba=np.zeros(0),
+            uba=np.zeros(0),
+        )
         dU = np.asarray(r["x"]).ravel()
         if not np.all(np.isfinite(dU)):
             return None
-        U = np.clip((Uf + dU).reshape((2, N), order="F"), -self.limits[:, None],
-                    self.limits[:, None])  # fmt: skip
+        U = np.clip(
+            (Uf + dU).reshape((2, N), order="F"), -self.limits[:, None], self.limits[:, None]
+        )
         dX = (Gf @ dU).reshape(N, n) + c
         X = np.concatenate([x_hat[:, None], Xb[:, 1:] + dX.T], axis=1)
         return X, U, float(np.max(np.abs(dU)))
 
-    def _iterate(self, x_hat: Array, xr: Array, pw: float, Xb: Array, Ub: Array,
-                 iterations: int) -> tuple[Array, Array, int, bool] | None:  # fmt: skip
+    def _iterate(
+        self, x_hat: Array, xr: Array, pw: float, Xb: Array, Ub: Array, iterations: int
+    ) -> tuple[Array, Array, int, bool] | None:
         tol = self.settings.rti_tolerance
         a = self.settings.rti_damping
         X, U = Xb, Ub
@@ -539,10 +570,14 @@ class RealTimeMPC:
             self._X, self._U = X, U
             self.iterations.append(it)
             return MPCSolution(
-                command=U[:, 0].copy(), states=X.T.copy(), inputs=U.T.copy(),
-                seconds=time.perf_counter() - t0, success=True,
-                status="Gauss-Newton converged", iterations=it,
-            )  # fmt: skip
+                command=U[:, 0].copy(),
+                states=X.T.copy(),
+                inputs=U.T.copy(),
+                seconds=time.perf_counter() - t0,
+                success=True,
+                status="Gauss-Newton converged",
+                iterations=it,
+            )
         self.ipopt_solves += 1
         sol = self.exact.solve(x_hat, x_ref, position_weight)
         sol.seconds = time.perf_counter() - t0
@@ -562,8 +597,9 @@ class RealTimeMPC:
         t0 = time.perf_counter()
         Xb = np.concatenate([self._X[:, 1:], self._X[:, -1:]], axis=1)  # shifted plan
         Ub = np.concatenate([self._U[:, 1:], self._U[:, -1:]], axis=1)
-        res = self._iterate(x_hat, xr, position_weight, Xb, Ub,
-                            max(1, self.settings.rti_iterations))  # fmt: skip
+        res = self._iterate(
+            x_hat, xr, position_weight, Xb, Ub, max(1, self.settings.rti_iterations)
+        )
         if res is None:
             self.reset()
             return self._cold(x_hat, xr, position_weight)
@@ -571,7 +607,11 @@ class RealTimeMPC:
         self._X, self._U = X, U
         self.iterations.append(it)
         return MPCSolution(
-            command=U[:, 0].copy(), states=X.T.copy(), inputs=U.T.copy(),
-            seconds=time.perf_counter() - t0, success=True, status="real-time iteration",
+            command=U[:, 0].copy(),
+            states=X.T.copy(),
+            inputs=U.T.copy(),
+            seconds=time.perf_counter() - t0,
+            success=True,
+            status="real-time iteration",
             iterations=it,
-        )  # fmt: skip
+        )

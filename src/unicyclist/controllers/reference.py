@@ -89,8 +89,9 @@ def kalman_correct(x_pred: Matrix, y: Matrix, g: ScheduledGains) -> tuple[Matrix
     return x_pred, innov
 
 
-def lqg_command(g: ScheduledGains, x_hat: Matrix, heading_gain: float, psi_c: float,
-                psi: float) -> float:  # fmt: skip
+def lqg_command(
+    g: ScheduledGains, x_hat: Matrix, heading_gain: float, psi_c: float, psi: float
+) -> float:
     """The turntable motor torque ``-g x_hat + K_psi (psi_c - psi)`` (4.8.2).
 
     Parameters
@@ -404,5 +405,3 @@ class BangBangReference:
         self.x_pred = kalman_predict(g, xh, um, innov)
         self.phase = (self.phase + 1) % self.N
         return u
-
-

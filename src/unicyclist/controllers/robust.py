@@ -749,8 +749,9 @@ class RobustController:
         h = np.zeros(HEADER)
         h[C_T] = T
         h[C_NK] = d.knots.size
-        for k, s in zip((C_I_OM, C_I_TD, C_I_TH, C_I_PD, C_I_PHI, C_I_YAW, C_I_PSI), need,
-                        strict=True):  # fmt: skip
+        for k, s in zip(
+            (C_I_OM, C_I_TD, C_I_TH, C_I_PD, C_I_PHI, C_I_YAW, C_I_PSI), need, strict=True
+        ):
             h[k] = names.index(s)
         h[C_O_W] = plant.input_names.index("Gamma_w")
         h[C_O_T] = plant.input_names.index("Gamma_t")
@@ -785,8 +786,10 @@ class RobustController:
         h[C_KR] = 1.0 - math.exp(-T / ch.roll_rate_filter)
         h[C_I_ETA] = names.index("eta_dot") if "eta_dot" in names else -1
         h[C_NW], h[C_NT] = p.n_w, p.n_t
-        for k, top in ((C_WMAX_W, d.motors.wheel_speed_max),
-                       (C_WMAX_T, d.motors.turntable_speed_max)):  # fmt: skip
+        for k, top in (
+            (C_WMAX_W, d.motors.wheel_speed_max),
+            (C_WMAX_T, d.motors.turntable_speed_max),
+        ):
             on = ch.motor_speed_line != 0.0 and math.isfinite(top)
             h[k] = top if on else 0.0
         if ch.momentum_dump > 0.0 and h[C_WMAX_T] > 0.0 and h[C_I_ETA] >= 0:

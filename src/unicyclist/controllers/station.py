@@ -36,8 +36,15 @@ __all__ = ["MEASURED_STATES", "HoldPlan", "StationKeeper", "hold_here", "stop_an
 Array = NDArray[np.float64]
 
 MEASURED_STATES: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "psi",
+    "eta_dot",
+)
 """States with a sensor in chapter 2 (tachometers, gyros, inclinometers, heading)."""
 
 _I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
@@ -65,8 +72,12 @@ def stop_and_hold_plan(
 ) -> HoldPlan:
     """Ride at ``speed`` for ``ride`` s, ramp to zero over ``decelerate`` s, hold the
     contact point for ``hold`` s, ramp back to ``speed`` over ``accelerate`` s."""
-    for k, v in (("ride", ride), ("decelerate", decelerate), ("hold", hold),
-                 ("accelerate", accelerate)):  # fmt: skip
+    for k, v in (
+        ("ride", ride),
+        ("decelerate", decelerate),
+        ("hold", hold),
+        ("accelerate", accelerate),
+    ):
         if not (math.isfinite(v) and v > 0):
             raise ControllerError(f"stop-and-hold {k} = {v!r} s must be positive")
     t1 = ride
@@ -131,8 +142,11 @@ class StationKeeper:
         ekf: EKFSettings | None = None,
     ) -> None:
         ms = mpc or MPCSettings()
-        if not (isinstance(sample_period, int | float) and math.isfinite(sample_period)
-                and sample_period > 0):  # fmt: skip
+        if not (
+            isinstance(sample_period, int | float)
+            and math.isfinite(sample_period)
+            and sample_period > 0
+        ):
             raise ControllerError(f"sample period = {sample_period!r} s must be positive")
         ratio = ms.interval / sample_period
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -149,8 +163,9 @@ class StationKeeper:
             raise ControllerError(f"MPC method {method!r}: expected 'rti' or 'ipopt'")
         self.method = method
         meas = {k: float(sensors.noise_std.get(k, 0.0)) for k in MEASURED_STATES}
-        self.ekf = StationEKF(params, sample_period, meas, kinematic_friction, ekf,
-                              compiled=ms.compiled)  # fmt: skip
+        self.ekf = StationEKF(
+            params, sample_period, meas, kinematic_friction, ekf, compiled=ms.compiled
+        )
         self.meas_idx = np.array([_I[k] for k in MEASURED_STATES])
         self.plan = plan or hold_here()
         self.T = sample_period

@@ -372,9 +372,16 @@ def _yaw_row(p: Parameters, wheel_speed: float) -> Matrix:
     k = _I["psi_dot"]
     j = _I["phi_dot"]
     return np.array(
-        [A0[k, _I["phi_dot"]], A0[k, _I["psi_dot"]], B0[k, _U["Gamma_t"]], B0[k, _U["F"]],
-         A0[j, _I["phi"]], A0[j, _I["psi_dot"]], B0[j, _U["Gamma_t"]]]
-    )  # fmt: skip
+        [
+            A0[k, _I["phi_dot"]],
+            A0[k, _I["psi_dot"]],
+            B0[k, _U["Gamma_t"]],
+            B0[k, _U["F"]],
+            A0[j, _I["phi"]],
+            A0[j, _I["psi_dot"]],
+            B0[j, _U["Gamma_t"]],
+        ]
+    )
 
 
 def turntable_inertia(p: Parameters) -> float:
@@ -396,9 +403,12 @@ def momentum_budget(p: Parameters, motors: MotorLimits, choices: AutoChoices) ->
 
 
 def hop_momentum(
-    p: Parameters, motors: MotorLimits, choices: AutoChoices, friction: float,
+    p: Parameters,
+    motors: MotorLimits,
+    choices: AutoChoices,
+    friction: float,
     stiction: float | None = None,
-) -> tuple[float, float, float]:  # fmt: skip
+) -> tuple[float, float, float]:
     """What one heading hop may cost at a kinematic yaw friction, and what a dump returns.
 
     Bookkeeping of the yaw angular momentum (6.2; the turntable motor's torque acts
@@ -457,9 +467,16 @@ def hop_momentum(
 
 
 def heading_momentum(
-    p: Parameters, wheel_speed: float, K: Matrix, choices: AutoChoices, motors: MotorLimits,
-    tau_t: float, friction: float, *, horizon: float = 8.0,
-) -> float:  # fmt: skip
+    p: Parameters,
+    wheel_speed: float,
+    K: Matrix,
+    choices: AutoChoices,
+    motors: MotorLimits,
+    tau_t: float,
+    friction: float,
+    *,
+    horizon: float = 8.0,
+) -> float:
     """Turntable angular momentum, N m s, that a heading step of ``momentum_heading_step``
     leaves at one wheel speed.
 
@@ -523,8 +540,14 @@ def lateral_gain(
     grav = abs(A[0, 1])
     yaw_rate = grav * c.roll / max(coupling, 1e-9)  # yaw rate that holds the roll allowance
     u = c.torque_fraction * motors.turntable_continuous
-    allow = [c.roll / c.roll_time, c.roll, yaw_rate, c.heading,
-             c.heading * c.heading_integral_time, u]  # fmt: skip
+    allow = [
+        c.roll / c.roll_time,
+        c.roll,
+        yaw_rate,
+        c.heading,
+        c.heading * c.heading_integral_time,
+        u,
+    ]
     Q = np.diag([1.0 / a**2 for a in allow]) * c.sample_period
     R = np.array([[c.sample_period / u**2]])
     x0 = np.zeros(6)
@@ -543,8 +566,9 @@ def _peak_command(Phi: Matrix, Gam: Matrix, K: Matrix, x0: Matrix, steps: int = 
     return peak
 
 
-def _saturation_aware(Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix, x0: Matrix,
-                      peak: float) -> Matrix:  # fmt: skip
+def _saturation_aware(
+    Phi: Matrix, Gam: Matrix, Q: Matrix, R: Matrix, x0: Matrix, peak: float
+) -> Matrix:
     """The LQ gain, its torque weight raised (x 2 at a time) until the linear closed loop
     recovers from ``x0`` within the motor's peak torque."""
     K = _dlqr(Phi, Gam, Q, R)
@@ -678,8 +702,10 @@ def check_rideable(
             f"the wheel) cannot recover a {math.degrees(max_lean):g} deg pitch, which needs "
             f"{1.2 * need:.3g} N m at the wheel"
         )
-    notes.append(f"wheel torque {have:.3g} N m >= 1.2 x the {need:.3g} N m gravity moment "
-                 f"at {math.degrees(max_lean):g} deg pitch")  # fmt: skip
+    notes.append(
+        f"wheel torque {have:.3g} N m >= 1.2 x the {need:.3g} N m gravity moment "
+        f"at {math.degrees(max_lean):g} deg pitch"
+    )
     Fs = STICTION_RATIO * friction * friction_scale(p)
     yr = _yaw_row(p, choices.speed_range[0] / p.r_w)
     contact = abs(yr[2] / yr[3]) * motors.turntable_peak  # motor torque seen at the contact
@@ -723,24 +749,34 @@ HEADING_SPEEDUPS = (1.0, 2.0, 4.0, 8.0)
 
 
 def _heading_for_momentum(
-    p: Parameters, knots: Matrix, Kl: Matrix, c: AutoChoices, motors: MotorLimits,
+    p: Parameters,
+    knots: Matrix,
+    Kl: Matrix,
+    c: AutoChoices,
+    motors: MotorLimits,
     tau_t: float,
-) -> tuple[AutoChoices, str]:  # fmt: skip
+) -> tuple[AutoChoices, str]:
     """``c`` with the heading error clip and torque share raised (by the first factor of
     :data:`HEADING_SPEEDUPS` that suffices) until a heading step of
     ``momentum_heading_step`` leaves at most :func:`momentum_budget` in the turntable at
     every knot, and the sentence that says what was chosen."""
     budget = momentum_budget(p, motors, c)
     if not math.isfinite(budget):
-        return c, ("heading loop clips kept (the turntable motor has no top speed, so its "
-                   "momentum is not bounded)")  # fmt: skip
+        return c, (
+            "heading loop clips kept (the turntable motor has no top speed, so its "
+            "momentum is not bounded)"
+        )
     F = c.design_friction * friction_scale(p)
     cap = max(c.heading_error_clip, c.momentum_heading_step)
     for s in HEADING_SPEEDUPS:
-        cs = replace(c, heading_error_clip=min(c.heading_error_clip * s, cap),
-                     heading_torque_share=c.heading_torque_share * s)  # fmt: skip
-        cost = max(heading_momentum(p, W, K, cs, motors, tau_t, F)
-                   for W, K in zip(knots, Kl, strict=True))  # fmt: skip
+        cs = replace(
+            c,
+            heading_error_clip=min(c.heading_error_clip * s, cap),
+            heading_torque_share=c.heading_torque_share * s,
+        )
+        cost = max(
+            heading_momentum(p, W, K, cs, motors, tau_t, F) for W, K in zip(knots, Kl, strict=True)
+        )
         if cost <= budget:
             break
     fits = "fits" if cost <= budget else "does NOT fit"
@@ -800,26 +836,37 @@ def auto_design(
     Kr = np.array([lateral_gain(p, W, cr, lim, tau_t)[0] for W in knots])
     c, note = _heading_for_momentum(p, knots, Kl, c, lim, tau_t)
     notes.append(note)
-    tops = [f"{n} {v:.4g} rad/s" for n, v in (("wheel", lim.wheel_speed_max),
-            ("turntable", lim.turntable_speed_max)) if math.isfinite(v)]  # fmt: skip
+    tops = [
+        f"{n} {v:.4g} rad/s"
+        for n, v in (("wheel", lim.wheel_speed_max), ("turntable", lim.turntable_speed_max))
+        if math.isfinite(v)
+    ]
     if tops and c.motor_speed_line:
-        notes.append("commands kept on the motors' torque-speed lines at the measured shaft "
-                     f"speeds (top speeds {', '.join(tops)} at the shafts)")  # fmt: skip
+        notes.append(
+            "commands kept on the motors' torque-speed lines at the measured shaft "
+            f"speeds (top speeds {', '.join(tops)} at the shafts)"
+        )
     if math.isfinite(lim.turntable_speed_max) and c.momentum_dump:
-        notes.append(f"momentum dumps: the turntable is braked while the yaw is stuck and it "
-                     f"spins above {c.momentum_dump:g} x its top speed")  # fmt: skip
+        notes.append(
+            f"momentum dumps: the turntable is braked while the yaw is stuck and it "
+            f"spins above {c.momentum_dump:g} x its top speed"
+        )
     if math.isfinite(lim.turntable_speed_max) and c.momentum_dump and c.heading_hop:
         F = c.design_friction * friction_scale(p)
         L, ts, _ = hop_momentum(p, lim, c, F)
         _, ts5, td5 = hop_momentum(p, lim, c, 5.0 * F)
-        notes.append(f"heading turns in hops of at most {c.heading_hop:g} rad, the next once "
-                     f"the turntable is below {c.hop_ready:g} x its top speed (it holds "
-                     f"{L:.3g} N m s: a hop may slip {ts:.3g} s at the design friction "
-                     f"{F:.3g} N m, {ts5:.3g} s at 5 x it, where a dump empties it in "
-                     f"{td5:.3g} s)")  # fmt: skip
+        notes.append(
+            f"heading turns in hops of at most {c.heading_hop:g} rad, the next once "
+            f"the turntable is below {c.hop_ready:g} x its top speed (it holds "
+            f"{L:.3g} N m s: a hop may slip {ts:.3g} s at the design friction "
+            f"{F:.3g} N m, {ts5:.3g} s at 5 x it, where a dump empties it in "
+            f"{td5:.3g} s)"
+        )
     elif math.isfinite(lim.turntable_speed_max) and c.heading_rate:
-        notes.append(f"heading reference slewed at {c.heading_rate:g} rad/s (a turn without "
-                     "the wrong-way kick of a step)")  # fmt: skip
+        notes.append(
+            f"heading reference slewed at {c.heading_rate:g} rad/s (a turn without "
+            "the wrong-way kick of a step)"
+        )
     Ym = np.array([_yaw_row(p, W) for W in knots])
     Kw = longitudinal_gain(p, c, lim, tau_w)[0]
     notes += [
@@ -870,8 +917,9 @@ def dumps_design(d: AutoDesign) -> str:
     lines.append(f"lateral_gains = {arr(d.lateral_gains)}  # {', '.join(LATERAL_STATES)}")
     lines.append(f"recovery_gains = {arr(d.recovery_gains)}")
     lines.append(f"yaw_model = {arr(d.yaw_model)}  # a_pd, a_yy, b_t, b_f, r_phi, r_yaw, r_t")
-    lines.append(f"longitudinal_gain = {arr(d.longitudinal_gain)}  # "
-                 f"{', '.join(LONGITUDINAL_STATES)}")  # fmt: skip
+    lines.append(
+        f"longitudinal_gain = {arr(d.longitudinal_gain)}  # {', '.join(LONGITUDINAL_STATES)}"
+    )
     lines.append("[robust.choices]")
     for k, v in asdict(c).items():
         lines.append(f"{k} = {arr(v) if isinstance(v, tuple) else repr(v)}")
@@ -896,8 +944,10 @@ def design_tables(d: AutoDesign) -> dict[str, Any]:
 
 def _table_array(rb: dict[str, Any], key: str, shape: tuple[int, ...], source: str) -> Matrix:
     if key not in rb:
-        raise DesignError(f"{source}: [robust] lacks {key!r} (write the file with "
-                          "`unicyclist design --auto --out`)")  # fmt: skip
+        raise DesignError(
+            f"{source}: [robust] lacks {key!r} (write the file with "
+            "`unicyclist design --auto --out`)"
+        )
     try:
         a = np.asarray(rb[key], float)
     except (TypeError, ValueError):
@@ -959,7 +1009,9 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
 
     rb = data.get("robust")
     if rb is None:
-        raise DesignError(f"{source}: no [robust] table (write one with `unicyclist design --auto`)")
+        raise DesignError(
+            f"{source}: no [robust] table (write one with `unicyclist design --auto`)"
+        )
     if not isinstance(rb, dict):
         raise DesignError(f"{source}: [robust] must be a table, not {type(rb).__name__}")
     _check_robust_keys(rb, source)
@@ -1010,8 +1062,9 @@ def design_from_tables(data: dict[str, Any], *, source: str = "<design>") -> Aut
     raw_knots = rb.get("knots")
     n = len(raw_knots) if isinstance(raw_knots, list) else 0
     if n < 2:
-        raise DesignError(f"{source}: [robust] knots = {raw_knots!r}: expected at least two "
-                          "wheel speeds, rad/s")  # fmt: skip
+        raise DesignError(
+            f"{source}: [robust] knots = {raw_knots!r}: expected at least two wheel speeds, rad/s"
+        )
     knots = _table_array(rb, "knots", (n,), source)
     if not (np.all(knots > 0) and np.all(np.diff(knots) > 0)):
         raise DesignError(f"{source}: [robust] knots must be positive and increasing, rad/s")
@@ -1079,6 +1132,7 @@ def with_margins(d: AutoDesign) -> AutoDesign:
     DesignError
         When a loop of the design is unstable on its own robot.
     """
-    mg = _margins(d.params, d.knots, d.lateral_gains, d.longitudinal_gain,
-                  d.time_constants, d.sample_period)  # fmt: skip
+    mg = _margins(
+        d.params, d.knots, d.lateral_gains, d.longitudinal_gain, d.time_constants, d.sample_period
+    )
     return replace(d, margins=tuple(mg))

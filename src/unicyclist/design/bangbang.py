@@ -229,16 +229,20 @@ class BangBangSettings:
         if self.mode not in MODES:
             raise DesignError(f"bang-bang mode = {self.mode!r} must be one of {MODES}")
         b = self.breakaway_margin
-        if isinstance(b, bool) or not isinstance(b, int | float) or not (
-            math.isfinite(b) and b >= 1.0
+        if (
+            isinstance(b, bool)
+            or not isinstance(b, int | float)
+            or not (math.isfinite(b) and b >= 1.0)
         ):
             raise DesignError(
                 f"bang-bang breakaway_margin = {b!r} must be a finite number >= 1 (the "
                 "smallest pulse as a multiple of the kinematic friction)"
             )
         lag = self.motor_lag
-        if isinstance(lag, bool) or not isinstance(lag, int | float) or not (
-            math.isfinite(lag) and lag >= 0.0
+        if (
+            isinstance(lag, bool)
+            or not isinstance(lag, int | float)
+            or not (math.isfinite(lag) and lag >= 0.0)
         ):
             raise DesignError(f"bang-bang motor_lag = {lag!r} s must be finite and >= 0")
         g = self.estimator_gain

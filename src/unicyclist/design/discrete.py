@@ -494,12 +494,16 @@ def observer_compensator(
         C = -G
         D = np.hstack([np.ones((1, 1)), np.zeros((1, n))])
     return control.ss(
-        A, B, C, D, model.T,
+        A,
+        B,
+        C,
+        D,
+        model.T,
         states=[f"{s}_hat" for s in measured],
         inputs=["v", *measured],
         outputs=[output],
         name=name,
-    )  # fmt: skip
+    )
 
 
 @dataclass(frozen=True)
@@ -534,12 +538,22 @@ def discrete_longitudinal(
     what = "reduced longitudinal plant"
     reg = discrete_lqr(A, B, spec.Q, spec.R, t, what=what)
     filt = discrete_kalman(
-        A, B, np.eye(2), spec.process_intensity, spec.sensor_covariance, t, form=form,
+        A,
+        B,
+        np.eye(2),
+        spec.process_intensity,
+        spec.sensor_covariance,
+        t,
+        form=form,
         what=what,
-    )  # fmt: skip
+    )
     inner = observer_compensator(
-        zoh(A, B, t), reg, filt, measured=list(red.state_labels), output="Gamma_w",
-    )  # fmt: skip
+        zoh(A, B, t),
+        reg,
+        filt,
+        measured=list(red.state_labels),
+        output="Gamma_w",
+    )
     lag = discretise(lag_network(spec), t)
     k0 = spec.outer_gain
     Pc, Gc, Cc, Dc = (np.asarray(m, float) for m in (lag.A, lag.B, lag.C, lag.D))
@@ -549,16 +563,19 @@ def discrete_longitudinal(
     # e = Omega_c - Omega drives the lag: x_c+ = Phi_c x_c + Gamma_c K0 e, v = C_c x_c + D_c K0 e
     Ak = np.block([[Pc, np.zeros((nc, ni))], [Bv @ Cc, Ai]])
     Bk = np.block(
-        [[Gc * k0, -Gc * k0, np.zeros((nc, By.shape[1]))],
-         [Bv @ Dc * k0, -Bv @ Dc * k0, By]]
-    )  # fmt: skip
+        [[Gc * k0, -Gc * k0, np.zeros((nc, By.shape[1]))], [Bv @ Dc * k0, -Bv @ Dc * k0, By]]
+    )
     Ck = np.hstack([Dv @ Cc, Ci])
     Dk = np.hstack([Dv @ Dc * k0, -Dv @ Dc * k0, Dy])
     comp = control.ss(
-        Ak, Bk, Ck, Dk, t,
+        Ak,
+        Bk,
+        Ck,
+        Dk,
+        t,
         states=list(lag.state_labels) + list(inner.state_labels),
         inputs=["Omega_c", "Omega", *red.state_labels],
         outputs=["Gamma_w"],
         name="longitudinal_compensator_dt",
-    )  # fmt: skip
+    )
     return DiscreteLongitudinal(lqr=reg, kalman=filt, lag=lag, compensator=comp, T=t)

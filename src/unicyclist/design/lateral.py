@@ -134,33 +134,57 @@ def design_lateral(p: Parameters, spec: LateralSpec | None = None) -> LateralDes
     Bk = np.hstack([B_lr * kpsi, H, -B_lr * kpsi])
     Dk = np.hstack([[[kpsi]], np.zeros((1, 3)), [[-kpsi]]])
     comp = control.ss(
-        A_f, Bk, -G, Dk,
+        A_f,
+        Bk,
+        -G,
+        Dk,
         states=[f"{s}_hat" for s in MEASURED],
         inputs=["psi_c", *MEASURED, "psi"],
         outputs=["Gamma_t"],
         name="lateral_compensator",
-    )  # fmt: skip
+    )
 
     # inner LQR loop alone (4.7.2.1, figure 4.7.2.1.2)
     inner_lqr = control.ss(
-        A_lr - B_lr @ G, B_lr, np.eye(3), np.zeros((3, 1)),
-        states=list(MEASURED), inputs=["u"], outputs=list(MEASURED), name="lateral_lqr",
-    )  # fmt: skip
+        A_lr - B_lr @ G,
+        B_lr,
+        np.eye(3),
+        np.zeros((3, 1)),
+        states=list(MEASURED),
+        inputs=["u"],
+        outputs=list(MEASURED),
+        name="lateral_lqr",
+    )
     # inner LQG loop with the turntable state (4.8.1): Gamma_t = u - G x_hat
     lat = linear.lateral(p, W)
     inner_comp = control.ss(
-        A_f, np.hstack([B_lr, H]), -G, np.hstack([[[1.0]], np.zeros((1, 3))]),
-        states=[f"{s}_hat" for s in MEASURED], inputs=["u", *MEASURED], outputs=["Gamma_t"],
-    )  # fmt: skip
+        A_f,
+        np.hstack([B_lr, H]),
+        -G,
+        np.hstack([[[1.0]], np.zeros((1, 3))]),
+        states=[f"{s}_hat" for s in MEASURED],
+        inputs=["u", *MEASURED],
+        outputs=["Gamma_t"],
+    )
     lat_t = control.ss(
-        lat.A, np.asarray(lat.B)[:, :1], lat.C, np.zeros((4, 1)),
-        states=list(lat.state_labels), inputs=["Gamma_t"], outputs=list(lat.output_labels),
-    )  # fmt: skip
+        lat.A,
+        np.asarray(lat.B)[:, :1],
+        lat.C,
+        np.zeros((4, 1)),
+        states=list(lat.state_labels),
+        inputs=["Gamma_t"],
+        outputs=list(lat.output_labels),
+    )
     inner_lqg = close_loop(lat_t, inner_comp)
     inner_lqg = control.ss(
-        inner_lqg.A, inner_lqg.B, np.asarray(inner_lqg.C)[:4], np.zeros((4, 1)),
-        states=list(inner_lqg.state_labels), inputs=["u"], outputs=list(lat.output_labels),
-    )  # fmt: skip
+        inner_lqg.A,
+        inner_lqg.B,
+        np.asarray(inner_lqg.C)[:4],
+        np.zeros((4, 1)),
+        states=list(inner_lqg.state_labels),
+        inputs=["u"],
+        outputs=list(lat.output_labels),
+    )
     return LateralDesign(
         wheel_speed=W,
         plant=plant,

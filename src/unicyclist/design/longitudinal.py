@@ -140,9 +140,13 @@ def design_longitudinal(p: Parameters, spec: LongitudinalSpec | None = None) -> 
     C_lr = np.eye(2)
     reg = lqr(A_lr, B_lr, spec.Q, spec.R, what="reduced longitudinal plant")  # 3.5.2
     filt = kalman(
-        A_lr, B_lr, C_lr, spec.process_intensity, spec.sensor_covariance,
+        A_lr,
+        B_lr,
+        C_lr,
+        spec.process_intensity,
+        spec.sensor_covariance,
         what="reduced longitudinal plant",
-    )  # 3.7  # fmt: skip
+    )  # 3.7
     g, H = reg.gain.reshape(1, 2), filt.gain
     lag = lag_network(spec)
     k0 = spec.outer_gain
@@ -162,21 +166,29 @@ def design_longitudinal(p: Parameters, spec: LongitudinalSpec | None = None) -> 
     Ck = np.hstack([Cc, -g])
     Dk = np.hstack([Dc * k0, -Dc * k0, np.zeros((1, 2))])
     comp = control.ss(
-        Ak, Bk, Ck, Dk,
+        Ak,
+        Bk,
+        Ck,
+        Dk,
         states=["x_c", "theta_dot_hat", "theta_hat"],
         inputs=["Omega_c", "Omega", "theta_dot", "theta"],
         outputs=["Gamma_w"],
         name="longitudinal_compensator",
-    )  # fmt: skip
+    )
 
     # 3.6: inner LQR loop closed on the full model, external torque u
     A, B = np.asarray(plant.A), np.asarray(plant.B)
     G_full = np.hstack([[[0.0]], g])  # g acts on [theta_dot, theta]
     inner = control.ss(
-        A - B @ G_full, B, np.eye(3), np.zeros((3, 1)),
-        states=list(plant.state_labels), inputs=["u"], outputs=list(plant.output_labels),
+        A - B @ G_full,
+        B,
+        np.eye(3),
+        np.zeros((3, 1)),
+        states=list(plant.state_labels),
+        inputs=["u"],
+        outputs=list(plant.output_labels),
         name="longitudinal_inner",
-    )  # fmt: skip
+    )
     return LongitudinalDesign(
         plant=plant,
         reduced_plant=red,
@@ -232,9 +244,14 @@ def design_ltr(
     # observer-based compensator on e = Omega_c - Omega (negative feedback):
     # x_hat' = (A - B G - H C) x_hat + H e,  Gamma = G x_hat   (K(s) = G (sI - A + BG + HC)^-1 H)
     comp = control.ss(
-        A - B @ G - H @ C, H, G, [[0.0]],
-        inputs=["e"], outputs=["Gamma_w"], name="ltr",
-    )  # fmt: skip
+        A - B @ G - H @ C,
+        H,
+        G,
+        [[0.0]],
+        inputs=["e"],
+        outputs=["Gamma_w"],
+        name="ltr",
+    )
     loop = control.series(comp, control.ss(A, B, C, [[0.0]]))
     cl = control.feedback(loop, 1.0)
     return LTRDesign(

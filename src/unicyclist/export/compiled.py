@@ -38,8 +38,18 @@ __all__ = [
 ]
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
-CORTEX_M4_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-mcpu=cortex-m4",
-                   "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-Os")  # fmt: skip
+CORTEX_M4_FLAGS = (
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+    "-pedantic",
+    "-mcpu=cortex-m4",
+    "-mthumb",
+    "-mfloat-abi=hard",
+    "-mfpu=fpv4-sp-d16",
+    "-Os",
+)
 SOURCES = ("unicyclist_controller.c", "harness.c")
 HEADER = "unicyclist_controller.h"
 
@@ -55,13 +65,16 @@ def c_compiler() -> str | None:
 def _run(cmd: list[str], cwd: Path) -> None:
     p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, check=False)
     if p.returncode != 0:
-        raise ExportError(
-            f"compiling the firmware failed ({' '.join(cmd)}):\n{p.stderr.strip()}"
-        )
+        raise ExportError(f"compiling the firmware failed ({' '.join(cmd)}):\n{p.stderr.strip()}")
 
 
-def compile_firmware(folder: str | Path, out: str | Path, *, library: bool = False,
-                     flags: tuple[str, ...] = STRICT_FLAGS) -> Path:  # fmt: skip
+def compile_firmware(
+    folder: str | Path,
+    out: str | Path,
+    *,
+    library: bool = False,
+    flags: tuple[str, ...] = STRICT_FLAGS,
+) -> Path:
     """Compile the firmware in ``folder`` into the harness program (or, with
     ``library``, a shared library) at ``out``.
 
@@ -84,8 +97,7 @@ def compile_firmware(folder: str | Path, out: str | Path, *, library: bool = Fal
 
 def run_harness(program: str | Path, csv_text: str) -> np.ndarray:
     """Run the harness on CSV input; returns rows of Gamma_w, Gamma_t, status."""
-    p = subprocess.run([str(program)], input=csv_text, capture_output=True, text=True,
-                       check=False)  # fmt: skip
+    p = subprocess.run([str(program)], input=csv_text, capture_output=True, text=True, check=False)
     if p.returncode != 0:
         raise ExportError(f"the harness failed: {p.stderr.strip()}")
     lines = p.stdout.strip().splitlines()[1:]
@@ -104,8 +116,10 @@ def cross_compile(folder: str | Path) -> dict[str, int] | None:
     folder = Path(folder).resolve()
     with tempfile.TemporaryDirectory() as tmp:
         obj = Path(tmp) / "unicyclist_controller.o"
-        _run([gcc, *CORTEX_M4_FLAGS, "-c", str(folder / "unicyclist_controller.c"), "-o",
-              str(obj)], folder)  # fmt: skip
+        _run(
+            [gcc, *CORTEX_M4_FLAGS, "-c", str(folder / "unicyclist_controller.c"), "-o", str(obj)],
+            folder,
+        )
         p = subprocess.run([size, "-A", str(obj)], capture_output=True, text=True, check=True)
     sec: dict[str, int] = {}
     for ln in p.stdout.splitlines():
@@ -193,8 +207,7 @@ class CFirmware:
         if key not in _STEPS:
             # the loaded library stays mapped after its file is removed
             with tempfile.TemporaryDirectory(prefix="unicyclist-fw-") as tmp:
-                so = compile_firmware(self.folder, Path(tmp) / "libunicyclist_fw.so",
-                                      library=True)  # fmt: skip
+                so = compile_firmware(self.folder, Path(tmp) / "libunicyclist_fw.so", library=True)
                 lib = ctypes.CDLL(str(so))
             f = lib.uc_host_step
             f.restype = None
@@ -231,8 +244,7 @@ class CFirmware:
             )
         z = np.zeros(runtime.NREC + self.state_reals())
         self._lib.uc_host_init(z[runtime.NREC :].ctypes.data)
-        a = runtime.adapter_constants(plant.state_names, tuple(reference_names),
-                                      plant.input_names)  # fmt: skip
+        a = runtime.adapter_constants(plant.state_names, tuple(reference_names), plant.input_names)
         names: tuple[str, ...] = ()
         if self.manifest.get("precision") == "double":  # the state struct holds doubles
             names = tuple(self.manifest.get("state_names", ()))[: self.state_reals()]

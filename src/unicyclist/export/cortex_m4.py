@@ -40,10 +40,18 @@ TARGET = "cortex-m4f"
 PORTS = ("mps2_an386", "board_template")
 """``make PORT=...``: QEMU's Cortex-M4 board, and the template for a real board."""
 TEMPLATE_FILES = (
-    "Makefile", "uc_main.c", "uc_hal.h", "uc_protocol.c", "uc_protocol.h",
-    "startup_cortex_m4.c", "port_mps2_an386.c", "port_board_template.c",
-    "cortex_m4_sections.ld", "mps2_an386.ld", "board_template.ld",
-)  # fmt: skip
+    "Makefile",
+    "uc_main.c",
+    "uc_hal.h",
+    "uc_protocol.c",
+    "uc_protocol.h",
+    "startup_cortex_m4.c",
+    "port_mps2_an386.c",
+    "port_board_template.c",
+    "cortex_m4_sections.ld",
+    "mps2_an386.ld",
+    "board_template.ld",
+)
 DEFAULT_HOLD_SAMPLES = 5
 """Samples the firmware keeps its last safe command without a good frame, then cuts."""
 DEFAULT_DEADLINE_MS = 100
@@ -158,8 +166,7 @@ def write_project(
     }
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
     readme = (out / "README.md").read_text(encoding="utf-8")
-    (out / "README.md").write_text(readme + _readme_m4(hold_samples, deadline_ms),
-                                   encoding="utf-8")  # fmt: skip
+    (out / "README.md").write_text(readme + _readme_m4(hold_samples, deadline_ms), encoding="utf-8")
     return manifest
 
 
@@ -196,8 +203,10 @@ def arm_toolchain() -> str | None:
     ``make`` are installed)."""
     for tool in ("arm-none-eabi-gcc", "make"):
         if shutil.which(tool) is None:
-            return f"{tool} is not installed (apt-get install gcc-arm-none-eabi " \
-                "libnewlib-arm-none-eabi make)"  # fmt: skip
+            return (
+                f"{tool} is not installed (apt-get install gcc-arm-none-eabi "
+                "libnewlib-arm-none-eabi make)"
+            )
     return None
 
 
@@ -243,9 +252,13 @@ def build(folder: str | Path, port: str = "mps2_an386", *, timeout: float = 300.
     read_project(folder)
     try:
         p = subprocess.run(
-            ["make", "-s", f"PORT={port}"], cwd=folder, capture_output=True, text=True,
-            timeout=timeout, check=False,
-        )  # fmt: skip
+            ["make", "-s", f"PORT={port}"],
+            cwd=folder,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=False,
+        )
     except subprocess.TimeoutExpired:
         raise ExportError(f"building {folder} took longer than {timeout:g} s") from None
     if p.returncode != 0:

@@ -69,8 +69,14 @@ replaced by the last one plus a sample period and flagged. Angles beyond +-90 de
 pitch or roll mean the robot lies on the ground; the rates are far beyond any a balancing
 robot reaches."""
 
-FILES = ("unicyclist_controller.h", "unicyclist_controller.c", "harness.c",
-         "test_vectors.csv", "manifest.json", "README.md")  # fmt: skip
+FILES = (
+    "unicyclist_controller.h",
+    "unicyclist_controller.c",
+    "harness.c",
+    "test_vectors.csv",
+    "manifest.json",
+    "README.md",
+)
 INPUT_COLUMNS = ("time", *tuple(f"{n}_meas" for n in runtime.MEASUREMENTS), *runtime.COMMANDS)
 OUTPUT_COLUMNS = ("Gamma_w", "Gamma_t", "status")
 
@@ -128,8 +134,8 @@ def default_torque_limits(
     from unicyclist.params import default_motor_limits, motor_preset, preset
 
     if motors is None:
-        motors = motor_preset("thesis") if params == preset("thesis") else default_motor_limits(
-            params
+        motors = (
+            motor_preset("thesis") if params == preset("thesis") else default_motor_limits(params)
         )
     basis = f"peak torques of the motors ({motors.basis})"
     return (motors.wheel_peak, motors.turntable_peak), basis
@@ -197,9 +203,10 @@ def build_firmware(
         raise ExportError(f"precision = {precision!r} must be one of {', '.join(PRECISIONS)}")
     if sample_period is not None:
         if isinstance(sample_period, bool) or not (
-            isinstance(sample_period, int | float) and math.isfinite(sample_period)
+            isinstance(sample_period, int | float)
+            and math.isfinite(sample_period)
             and sample_period > 0
-        ):  # fmt: skip
+        ):
             raise ExportError(f"sample period = {sample_period!r} s must be positive")
         spec = replace(spec, sample_period=float(sample_period))
     rc = riding.get(controller)
@@ -240,10 +247,19 @@ def build_firmware(
         time_range=rng["time"],
     )
     return Firmware(
-        controller=controller, params=params, spec=spec, plant=pl, bound=bound, constants=c,
-        initial_state=z0, precision=precision, torque_limits=limits, ranges=rng,
-        schedule=domain, torque_limit_basis=limit_basis,
-    )  # fmt: skip
+        controller=controller,
+        params=params,
+        spec=spec,
+        plant=pl,
+        bound=bound,
+        constants=c,
+        initial_state=z0,
+        precision=precision,
+        torque_limits=limits,
+        ranges=rng,
+        schedule=domain,
+        torque_limit_basis=limit_basis,
+    )
 
 
 # ------------------------------------------------------------------ C text

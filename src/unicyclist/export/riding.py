@@ -54,8 +54,13 @@ def _builder(name: str) -> Callable[[Parameters, DesignSpec, Plant], Any]:
         # the motors' lags of the thesis preset (2.2.1), which the robust design also
         # assumes; no torque limits (the firmware clips at its own)
         lags = ActuatorConfig(time_constants=actuator_preset("thesis").time_constants)
-        setup = RideSetup(params=params, spec=spec, plant=plant,
-                          speed_span=speed_span(spec, (W, W)), actuators=lags)  # fmt: skip
+        setup = RideSetup(
+            params=params,
+            spec=spec,
+            plant=plant,
+            speed_span=speed_span(spec, (W, W)),
+            actuators=lags,
+        )
         try:
             return build_rider(name, setup)
         except ExportError:

@@ -53,8 +53,15 @@ __all__ = [
 ]
 
 MEASUREMENTS: tuple[str, ...] = (
-    "Omega", "theta_dot", "theta", "phi_dot", "phi", "psi_dot", "psi", "eta_dot",
-)  # fmt: skip
+    "Omega",
+    "theta_dot",
+    "theta",
+    "phi_dot",
+    "phi",
+    "psi_dot",
+    "psi",
+    "eta_dot",
+)
 """Measured channels, in the firmware's order (absolute wheel speed Omega, rad/s)."""
 COMMANDS: tuple[str, ...] = ("Omega_c", "psi_c")
 """Commanded wheel speed (rad/s) and heading (rad)."""

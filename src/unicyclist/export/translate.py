@@ -198,28 +198,62 @@ def _join(a: str | None, b: str | None) -> str | None:
 
 
 _MATH_REAL = {
-    "log": "log", "exp": "exp", "sqrt": "sqrt", "sin": "sin", "cos": "cos", "tan": "tan",
-    "atan": "atan", "asin": "asin", "acos": "acos", "atan2": "atan2", "tanh": "tanh",
-    "fabs": "fabs", "hypot": "hypot", "copysign": "copysign", "log10": "log10",
-    "fmod": "fmod", "pow": "pow", "sinh": "sinh", "cosh": "cosh", "expm1": "expm1",
+    "log": "log",
+    "exp": "exp",
+    "sqrt": "sqrt",
+    "sin": "sin",
+    "cos": "cos",
+    "tan": "tan",
+    "atan": "atan",
+    "asin": "asin",
+    "acos": "acos",
+    "atan2": "atan2",
+    "tanh": "tanh",
+    "fabs": "fabs",
+    "hypot": "hypot",
+    "copysign": "copysign",
+    "log10": "log10",
+    "fmod": "fmod",
+    "pow": "pow",
+    "sinh": "sinh",
+    "cosh": "cosh",
+    "expm1": "expm1",
     "log1p": "log1p",
-}  # fmt: skip
+}
 _MATH_TEST = {"isnan": "isnan", "isinf": "isinf", "isfinite": "isfinite"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
-_BIN = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.BitOr: "|", ast.BitAnd: "&",
-        ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>"}  # fmt: skip
+_BIN = {
+    ast.Add: "+",
+    ast.Sub: "-",
+    ast.Mult: "*",
+    ast.BitOr: "|",
+    ast.BitAnd: "&",
+    ast.BitXor: "^",
+    ast.LShift: "<<",
+    ast.RShift: ">>",
+}
 _PYOP = {
-    ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
-    ast.Div: lambda a, b: a / b, ast.FloorDiv: lambda a, b: a // b,
-    ast.Mod: lambda a, b: a % b, ast.Pow: lambda a, b: a**b,
-    ast.BitOr: lambda a, b: a | b, ast.BitAnd: lambda a, b: a & b,
-    ast.BitXor: lambda a, b: a ^ b, ast.LShift: lambda a, b: a << b,
+    ast.Add: lambda a, b: a + b,
+    ast.Sub: lambda a, b: a - b,
+    ast.Mult: lambda a, b: a * b,
+    ast.Div: lambda a, b: a / b,
+    ast.FloorDiv: lambda a, b: a // b,
+    ast.Mod: lambda a, b: a % b,
+    ast.Pow: lambda a, b: a**b,
+    ast.BitOr: lambda a, b: a | b,
+    ast.BitAnd: lambda a, b: a & b,
+    ast.BitXor: lambda a, b: a ^ b,
+    ast.LShift: lambda a, b: a << b,
     ast.RShift: lambda a, b: a >> b,
-}  # fmt: skip
+}
 _PYCMP = {
-    ast.Lt: lambda a, b: a < b, ast.LtE: lambda a, b: a <= b, ast.Gt: lambda a, b: a > b,
-    ast.GtE: lambda a, b: a >= b, ast.Eq: lambda a, b: a == b, ast.NotEq: lambda a, b: a != b,
-}  # fmt: skip
+    ast.Lt: lambda a, b: a < b,
+    ast.LtE: lambda a, b: a <= b,
+    ast.Gt: lambda a, b: a > b,
+    ast.GtE: lambda a, b: a >= b,
+    ast.Eq: lambda a, b: a == b,
+    ast.NotEq: lambda a, b: a != b,
+}
 
 
 # ------------------------------------------------------------------ the program
@@ -381,9 +415,12 @@ class _FunctionTranslator:
         self.fdef = fdef
         self.globals = func.__globals__
         self.closure = dict(
-            zip(func.__code__.co_freevars, [c.cell_contents for c in func.__closure__ or ()],
-                strict=True)
-        )  # fmt: skip
+            zip(
+                func.__code__.co_freevars,
+                [c.cell_contents for c in func.__closure__ or ()],
+                strict=True,
+            )
+        )
         pnames = [a.arg for a in fdef.args.args]
         if len(pnames) != len(args):
             raise TranslationError(
@@ -562,8 +599,16 @@ class _FunctionTranslator:
                 continue  # docstring
             self._stmt(st, dynamic, indent)
 
-    def _assign_name(self, name: str, value_node: ast.expr | None, value: Any, dynamic: bool,
-                     indent: int, tail: str, node: ast.AST) -> None:  # fmt: skip
+    def _assign_name(
+        self,
+        name: str,
+        value_node: ast.expr | None,
+        value: Any,
+        dynamic: bool,
+        indent: int,
+        tail: str,
+        node: ast.AST,
+    ) -> None:
         if name in self.params and isinstance(self.params[name], DynArray | StaticArray):
             raise self.err(node, f"assignment to the array argument {name!r}")
         if isinstance(value, DynArray | StaticArray):
@@ -661,8 +706,9 @@ class _FunctionTranslator:
             return
         raise self.err(st, f"the statement {type(st).__name__}")
 
-    def _unpack(self, tgt: ast.Tuple, value: Any, dynamic: bool, indent: int, tail: str,
-                node: ast.stmt) -> None:  # fmt: skip
+    def _unpack(
+        self, tgt: ast.Tuple, value: Any, dynamic: bool, indent: int, tail: str, node: ast.stmt
+    ) -> None:
         """``a, b = x, y``: every value is taken before any name is assigned."""
         if not isinstance(value, _Tuple) or len(value.items) != len(tgt.elts):
             raise self.err(node, "unpacking anything but a tuple of the same length")
@@ -693,8 +739,9 @@ class _FunctionTranslator:
                 self.lines.append(f"    {arr.expr}[{i}] = {self._c(v)};")
         return arr
 
-    def _store(self, tgt: ast.expr, value: Any, dynamic: bool, indent: int, tail: str,
-               node: ast.AST) -> None:  # fmt: skip
+    def _store(
+        self, tgt: ast.expr, value: Any, dynamic: bool, indent: int, tail: str, node: ast.AST
+    ) -> None:
         if isinstance(tgt, ast.Name):
             self._assign_name(tgt.id, None, value, dynamic, indent, tail, node)
             return
@@ -873,11 +920,15 @@ class _FunctionTranslator:
             a, b = self._expr(node.body), self._expr(node.orelse)
             if isinstance(a, _Tuple) and isinstance(b, _Tuple) and len(a.items) == len(b.items):
                 cb = self._cbool(cond)  # element by element
-                return _Tuple(tuple(
-                    DynScalar(f"({cb} ? {self._c(x)} : {self._c(y)})",
-                              _join(self._type(x), self._type(y)) or REAL)
-                    for x, y in zip(a.items, b.items, strict=True)
-                ))  # fmt: skip
+                return _Tuple(
+                    tuple(
+                        DynScalar(
+                            f"({cb} ? {self._c(x)} : {self._c(y)})",
+                            _join(self._type(x), self._type(y)) or REAL,
+                        )
+                        for x, y in zip(a.items, b.items, strict=True)
+                    )
+                )
             t = _join(self._type(a), self._type(b))
             return DynScalar(f"({self._cbool(cond)} ? {self._c(a)} : {self._c(b)})", t or REAL)
         if isinstance(node, ast.Subscript):
@@ -1032,8 +1083,11 @@ class _FunctionTranslator:
         if self.mode == "types":
             return DynScalar("?", self.tr.return_type(target, bound) or INT)
         cname, ret = self.tr.function(target, bound)
-        cargs = [self._c(a) if isinstance(a, DynScalar) else a.expr
-                 for a in args if isinstance(a, DynScalar | DynArray)]  # fmt: skip
+        cargs = [
+            self._c(a) if isinstance(a, DynScalar) else a.expr
+            for a in args
+            if isinstance(a, DynScalar | DynArray)
+        ]
         return DynScalar(f"{cname}({', '.join(cargs)})", ret or INT)
 
     def _builtin(self, name: str, args: list[Any], node: ast.AST) -> Any:

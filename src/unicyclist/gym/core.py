@@ -170,8 +170,10 @@ def make_robot(
     plant = nonlinear_plant("full", params)
     sim = prepare(plant, _held_controller(plant.m), sample_period, actuators=act, settings=settings)
     pl, _ctrl, loop, _sensors, mot, _fr = sim.engine_inputs()
-    ci = np.array([pl.yaw, pl.fidx, pl.pitch_idx, pl.roll_idx, pl.psi_idx, pl.omega_idx,
-                   loop.n_sub], dtype=np.int64)  # fmt: skip
+    ci = np.array(
+        [pl.yaw, pl.fidx, pl.pitch_idx, pl.roll_idx, pl.psi_idx, pl.omega_idx, loop.n_sub],
+        dtype=np.int64,
+    )
     cf = np.array([loop.T, loop.pitch_limit, loop.roll_limit])
     return Robot(
         params=params,
@@ -216,9 +218,16 @@ def _advance_one(rhs, ctrl, p, x, cmd, fk, fs, ci, cf, motors, fixed, out):
     loop = engine.LoopData(cf[0], 1, ci[6], cf[1], cf[2], refs, uff, -1, -1, 0)
     sensors = engine.SensorData(meas, zeros, zeros, -1)
     rows, _ = engine.run_one(
-        rhs, ctrl, pl, engine.ControllerData(cmd, z0), loop, sensors, motors,
-        engine.FrictionData(fk, fs), out,
-    )  # fmt: skip
+        rhs,
+        ctrl,
+        pl,
+        engine.ControllerData(cmd, z0),
+        loop,
+        sensors,
+        motors,
+        engine.FrictionData(fk, fs),
+        out,
+    )
     X = out.X
     for i in range(x.size):
         x[i] = X[rows - 1, i]
@@ -232,13 +241,28 @@ def _step_range(rhs, ctrl, settings, P, X, U, F, active, out, lo, hi):
     n = X.shape[1]
     m = limits.size
     motors = engine.MotorData(limits, np.zeros(m), speed_max, speed_gain, speed_ratio)
-    fixed = (np.zeros((2, n, n)), np.zeros((2, n, m)), np.zeros((1, 0)), np.zeros((1, m)),
-             np.arange(n), np.zeros(n), np.zeros(0))  # fmt: skip
+    fixed = (
+        np.zeros((2, n, n)),
+        np.zeros((2, n, m)),
+        np.zeros((1, 0)),
+        np.zeros((1, m)),
+        np.arange(n),
+        np.zeros(n),
+        np.zeros(0),
+    )
     rec = engine.Recording(
-        True, np.zeros((3, n)), np.zeros((3, 0)), np.zeros((3, m)), np.zeros((3, m)),
-        np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(0), np.zeros(0, dtype=np.int16),
-        np.zeros(engine.N_SUMMARY), np.zeros((3, n)),
-    )  # fmt: skip
+        True,
+        np.zeros((3, n)),
+        np.zeros((3, 0)),
+        np.zeros((3, m)),
+        np.zeros((3, m)),
+        np.zeros(3),
+        np.zeros(3, dtype=np.int8),
+        np.zeros(0),
+        np.zeros(0, dtype=np.int16),
+        np.zeros(engine.N_SUMMARY),
+        np.zeros((3, n)),
+    )
     cmd = np.zeros(m)
     x = np.zeros(n)
     for i in range(lo, hi):
@@ -249,8 +273,9 @@ def _step_range(rhs, ctrl, settings, P, X, U, F, active, out, lo, hi):
             cmd[j] = c if math.isfinite(c) else 0.0  # the environments refuse non-finite
         for k in range(n):
             x[k] = X[i, k]
-        out[i, 0] = _advance_one(rhs, ctrl, P[i], x, cmd, F[i, 0], F[i, 1], ci, cf, motors,
-                                 fixed, rec)  # fmt: skip
+        out[i, 0] = _advance_one(
+            rhs, ctrl, P[i], x, cmd, F[i, 0], F[i, 1], ci, cf, motors, fixed, rec
+        )
         for k in range(n):
             X[i, k] = x[k]
         for j in range(out.shape[1] - 1):
@@ -318,8 +343,9 @@ class Stepper:
         self._fixed = (_Address(robot.plant.rhs), _Address(_held), robot.inputs)
         self._entry: Any = None
 
-    def __call__(self, P: _F64, X: _F64, U: _F64, F: _F64, active: NDArray[np.bool_],
-                 out: _F64) -> None:  # fmt: skip
+    def __call__(
+        self, P: _F64, X: _F64, U: _F64, F: _F64, active: NDArray[np.bool_], out: _F64
+    ) -> None:
         args: tuple[Any, ...] = (*self._fixed, P, X, U, F, active, out)
         fn: Any = step_batch
         if self.threads > 1:
@@ -334,8 +360,7 @@ class Stepper:
             self._entry = fn.overloads[sigs[0]].entry_point
 
 
-def check_actions(action: Any, low: _F64, high: _F64, *, clip: bool,
-                  what: str = "action") -> _F64:  # fmt: skip
+def check_actions(action: Any, low: _F64, high: _F64, *, clip: bool, what: str = "action") -> _F64:
     """``action`` as a float64 array of the bounds' shape, or one clear error.
 
     Refused: a non-numeric value, the wrong shape, NaN or infinity, and (unless

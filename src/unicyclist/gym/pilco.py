@@ -96,23 +96,43 @@ __all__ = [
 _F64 = NDArray[np.float64]
 
 OBSERVATION_NAMES: tuple[str, ...] = (
-    "dtheta", "dphi", "dpsiw", "dpsif", "dpsit", "xc", "yc", "theta", "phi", "psif",
-)  # fmt: skip
+    "dtheta",
+    "dphi",
+    "dpsiw",
+    "dpsif",
+    "dpsit",
+    "xc",
+    "yc",
+    "theta",
+    "phi",
+    "psif",
+)
 """PILCO's policy input, in PILCO's names (``settings_unicycle.m``: ``poli``)."""
 
 PILCO_SIGNS: dict[str, tuple[str, float]] = {
-    "dtheta": ("phi_dot", 1.0), "dphi": ("psi_dot", 1.0), "dpsiw": ("Omega", -1.0),
-    "dpsif": ("theta_dot", -1.0), "dpsit": ("eta_dot", 1.0), "xc": ("x_c", -1.0),
-    "yc": ("y_c", -1.0), "theta": ("phi", 1.0), "phi": ("psi", 1.0), "psif": ("theta", -1.0),
-    "V": ("Gamma_t", -1.0), "U": ("Gamma_w", -1.0),
-}  # fmt: skip
+    "dtheta": ("phi_dot", 1.0),
+    "dphi": ("psi_dot", 1.0),
+    "dpsiw": ("Omega", -1.0),
+    "dpsif": ("theta_dot", -1.0),
+    "dpsit": ("eta_dot", 1.0),
+    "xc": ("x_c", -1.0),
+    "yc": ("y_c", -1.0),
+    "theta": ("phi", 1.0),
+    "phi": ("psi", 1.0),
+    "psif": ("theta", -1.0),
+    "V": ("Gamma_t", -1.0),
+    "U": ("Gamma_w", -1.0),
+}
 """Each PILCO variable as (our variable, sign); ``x_c, y_c``: the origin seen from the
 contact point in our heading frame."""
 
 PILCO_MOTORS = MotorLimits(
-    wheel_continuous=50.0, wheel_peak=50.0, turntable_continuous=10.0, turntable_peak=10.0,
+    wheel_continuous=50.0,
+    wheel_peak=50.0,
+    turntable_continuous=10.0,
+    turntable_peak=10.0,
     basis="PILCO settings_unicycle.m: policy.maxU = [10 50] N m (turntable, wheel)",
-)  # fmt: skip
+)
 """PILCO's torque limits (no top speeds; the torques act directly, gear ratio 1)."""
 
 PILCO_COST: dict[str, float] = {"r_w": 0.22, "r": 0.81, "width": 1.0}
@@ -127,20 +147,44 @@ HORIZON = math.ceil(10.0 / DT)
 _START_STD = {"rate": 0.02, "angle": 0.02, "position": 0.1}
 _NOISE_STD = {"rate": 0.01, "angle": 0.003, "position": 0.003}
 _KIND = {
-    "Omega": "rate", "theta_dot": "rate", "phi_dot": "rate", "psi_dot": "rate",
-    "eta_dot": "rate", "theta": "angle", "phi": "angle", "psi": "angle", "eta": "angle",
-    "chi": "angle", "x": "position", "y": "position",
-}  # fmt: skip
+    "Omega": "rate",
+    "theta_dot": "rate",
+    "phi_dot": "rate",
+    "psi_dot": "rate",
+    "eta_dot": "rate",
+    "theta": "angle",
+    "phi": "angle",
+    "psi": "angle",
+    "eta": "angle",
+    "chi": "angle",
+    "x": "position",
+    "y": "position",
+}
 
 
 def pilco_params() -> Parameters:
     """PILCO's unicycle (``dynamics_unicycle.m``) as our :class:`Parameters`."""
     return Parameters(
-        m_w=1.0, r_w=0.225, I1_W=0.0242, I2_W=0.0484, I3_W=0.0242,
-        m_f=23.5, r_f=0.54, I1_F=0.4608, I2_F=0.8292, I3_F=0.4248,
-        m_t=10.0, l_t=0.54 + 0.27, I1_T=1.3, I2_T=1.3, I3_T=0.2,
-        f_psi=0.0, n_w=1.0, n_t=1.0, g=9.82,
-    )  # fmt: skip
+        m_w=1.0,
+        r_w=0.225,
+        I1_W=0.0242,
+        I2_W=0.0484,
+        I3_W=0.0242,
+        m_f=23.5,
+        r_f=0.54,
+        I1_F=0.4608,
+        I2_F=0.8292,
+        I3_F=0.4248,
+        m_t=10.0,
+        l_t=0.54 + 0.27,
+        I1_T=1.3,
+        I2_T=1.3,
+        I3_T=0.2,
+        f_psi=0.0,
+        n_w=1.0,
+        n_t=1.0,
+        g=9.82,
+    )
 
 
 def pilco_cost(X: _F64, names: tuple[str, ...]) -> _F64:
@@ -172,8 +216,14 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
 
-    def __init__(self, *, noise: bool = True, substeps: int = 15, clip_actions: bool = False,
-                 render_mode: str | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        *,
+        noise: bool = True,
+        substeps: int = 15,
+        clip_actions: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
         if render_mode is not None:
             raise SimulationTypeError(
                 f"render_mode = {render_mode!r}: this environment does not render"
@@ -181,8 +231,14 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
         for name, v in (("noise", noise), ("clip_actions", clip_actions)):
             if not isinstance(v, bool):
                 raise SimulationTypeError(f"{name} = {v!r} must be True or False")
-        self.robot = make_robot(pilco_params(), PILCO_MOTORS, sample_period=DT, substeps=substeps,
-                                fall_angle=math.pi / 2, top_speeds=False)  # fmt: skip
+        self.robot = make_robot(
+            pilco_params(),
+            PILCO_MOTORS,
+            sample_period=DT,
+            substeps=substeps,
+            fall_angle=math.pi / 2,
+            top_speeds=False,
+        )
         self.noise = noise
         self.clip_actions = clip_actions
         lim = np.array([PILCO_MOTORS.turntable_peak, PILCO_MOTORS.wheel_peak])
@@ -201,8 +257,9 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
         self._k = 0
         self._done = True
 
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[_F64, dict[str, Any]]:  # fmt: skip
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[_F64, dict[str, Any]]:
         """Draw the start from PILCO's initial distribution (``options={"state": x}``
         gives it instead, in :data:`unicyclist.states.NONLINEAR_STATES` order)."""
         super().reset(seed=seed)
@@ -249,8 +306,12 @@ class PilcoUnicycleEnv(gymnasium.Env[_F64, _F64]):
         truncated = not terminated and self._k >= HORIZON
         self._done = terminated or truncated
         reward = -float(HORIZON - self._k + 1) if terminated else -cost
-        info = {"state": self._X[0].copy(), "time": self._k * DT, "cost": cost,
-                "event": event_name(status)}  # fmt: skip
+        info = {
+            "state": self._X[0].copy(),
+            "time": self._k * DT,
+            "cost": cost,
+            "event": event_name(status),
+        }
         return self._observe(), reward, terminated, truncated, info
 
     def _observe(self) -> _F64:

@@ -80,9 +80,13 @@ class ControllerPolicy:
         if isinstance(controller, str):
             plant = nonlinear_plant("full", self.robot.params, max(env_speeds[1], 1e-3))
             lim = dict(zip(ACTION_NAMES, self.robot.limits.tolist(), strict=True))
-            setup = RideSetup(params=self.robot.params, spec=spec, plant=plant,
-                              speed_span=speed_span(spec, env_speeds),
-                              actuators=ActuatorConfig(limits=lim))  # fmt: skip
+            setup = RideSetup(
+                params=self.robot.params,
+                spec=spec,
+                plant=plant,
+                speed_span=speed_span(spec, env_speeds),
+                actuators=ActuatorConfig(limits=lim),
+            )
             controller = build_rider(controller, setup)
         if not callable(getattr(controller, "bind", None)):
             raise SimulationTypeError(f"controller = {controller!r} has no bind(plant)")
@@ -110,8 +114,10 @@ class ControllerPolicy:
         o = np.asarray(obs, dtype=float)
         y = np.zeros(self._n)
         y[self._meas] = o[: len(MEASURED_STATES)]
-        ref = {"Omega_c": o[OBSERVATION_NAMES.index("Omega_c")],
-               "psi_c": o[OBSERVATION_NAMES.index("psi_c")]}  # fmt: skip
+        ref = {
+            "Omega_c": o[OBSERVATION_NAMES.index("Omega_c")],
+            "psi_c": o[OBSERVATION_NAMES.index("psi_c")],
+        }
         r = np.array([ref.get(k, 0.0) for k in self._bound.reference_names], dtype=float)
         u = np.zeros(self._m)
         self._bound.step(self._t, self._z, y, r, np.ascontiguousarray(self._bound.constants), u)
@@ -141,8 +147,14 @@ class Evaluation:
         }
 
 
-def evaluate(env: gymnasium.Env[Any, Any], policy: Callable[[Any], Any], *, episodes: int = 10,
-             seed: int = 0, name: str = "") -> Evaluation:  # fmt: skip
+def evaluate(
+    env: gymnasium.Env[Any, Any],
+    policy: Callable[[Any], Any],
+    *,
+    episodes: int = 10,
+    seed: int = 0,
+    name: str = "",
+) -> Evaluation:
     """Run ``episodes`` episodes seeded ``seed, seed + 1, ...``; ``policy(obs)`` gives the
     action (a ``reset(obs)`` method, if it has one, is called at each start)."""
     import time

@@ -74,8 +74,14 @@ def build_task(
         if not isinstance(motors, MotorLimits):
             raise SimulationTypeError(f"motors = {motors!r}: expected a MotorLimits")
         m = motors
-    robot = make_robot(p, m, sample_period=sample_period, substeps=substeps,
-                       fall_angle=fall_angle, top_speeds=top_speeds)  # fmt: skip
+    robot = make_robot(
+        p,
+        m,
+        sample_period=sample_period,
+        substeps=substeps,
+        fall_angle=fall_angle,
+        top_speeds=top_speeds,
+    )
     return RideTask.make(robot, station=station, **task)
 
 
@@ -131,9 +137,14 @@ class RideEnv(gymnasium.Env[_F64, _F64]):
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
     station = False
 
-    def __init__(self, params: Parameters | str | Path | None = None, *,
-                 clip_actions: bool = False, render_mode: str | None = None,
-                 **settings: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        params: Parameters | str | Path | None = None,
+        *,
+        clip_actions: bool = False,
+        render_mode: str | None = None,
+        **settings: Any,
+    ) -> None:
         if render_mode is not None:
             raise SimulationTypeError(
                 f"render_mode = {render_mode!r}: these environments do not render"
@@ -159,8 +170,9 @@ class RideEnv(gymnasium.Env[_F64, _F64]):
 
     # ------------------------------------------------------------------ API
 
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[_F64, dict[str, Any]]:  # fmt: skip
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[_F64, dict[str, Any]]:
         """Start an episode: draw it from the envelope (``options`` fix draws by name,
         :data:`unicyclist.gym.task.RESET_OPTIONS`)."""
         super().reset(seed=seed)

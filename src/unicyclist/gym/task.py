@@ -148,8 +148,15 @@ def make_envelope(value: Envelope | dict[str, Any] | None, default: Envelope) ->
         if hi < lo:
             raise SimulationError(f"envelope {name} = {rng!r}: high is below low")
     _number(env.stiction_ratio, "envelope stiction_ratio", low=1.0)
-    for name in ("attitude", "heading_step", "step_time", "settle_window", "heading_tolerance",
-                 "speed_tolerance", "speed_fraction"):  # fmt: skip
+    for name in (
+        "attitude",
+        "heading_step",
+        "step_time",
+        "settle_window",
+        "heading_tolerance",
+        "speed_tolerance",
+        "speed_fraction",
+    ):
         _number(getattr(env, name), f"envelope {name}", low=0.0)
     if _number(env.duration, "envelope duration", low=0.0) <= 0:
         raise SimulationError(f"envelope duration = {env.duration!r} s must be positive")
@@ -181,8 +188,9 @@ class Episodes:
     @classmethod
     def empty(cls, n: int) -> Episodes:
         z = np.zeros(n)
-        return cls(z.copy(), z.copy(), np.zeros((n, 2)), z.copy(), z.copy(),
-                   np.zeros(n, dtype=np.int64))  # fmt: skip
+        return cls(
+            z.copy(), z.copy(), np.zeros((n, 2)), z.copy(), z.copy(), np.zeros(n, dtype=np.int64)
+        )
 
 
 @dataclass(frozen=True)
@@ -200,8 +208,17 @@ class RideTask:
     station: bool = False
 
     @classmethod
-    def make(cls, robot: Robot, *, station: bool, envelope: Any = None, friction: bool = True,
-             sensors: Any = None, reward: Any = None, duration: Any = None) -> RideTask:  # fmt: skip
+    def make(
+        cls,
+        robot: Robot,
+        *,
+        station: bool,
+        envelope: Any = None,
+        friction: bool = True,
+        sensors: Any = None,
+        reward: Any = None,
+        duration: Any = None,
+    ) -> RideTask:
         """Check and pack the task's settings (see :class:`unicyclist.gym.RideEnv`)."""
         env = make_envelope(envelope, STATION_ENVELOPE if station else E1)
         if not isinstance(friction, bool):
@@ -209,9 +226,15 @@ class RideTask:
         d = env.duration if duration is None else _number(duration, "duration", low=0.0)
         if d < robot.sample_period:
             raise SimulationError(f"duration = {d!r} s is shorter than one control interval")
-        return cls(robot, env, friction, _sensors(sensors, robot),
-                   RewardWeights.make(reward, station), max(1, round(d / robot.sample_period)),
-                   station)  # fmt: skip
+        return cls(
+            robot,
+            env,
+            friction,
+            _sensors(sensors, robot),
+            RewardWeights.make(reward, station),
+            max(1, round(d / robot.sample_period)),
+            station,
+        )
 
     @cached_property
     def _idx(self) -> dict[str, int]:
@@ -252,8 +275,9 @@ class RideTask:
         x0[self._idx["phi"]], x0[self._idx["theta"]], x0[self._idx["Omega"]] = roll, pitch, W
         return x0, np.array([W, h]), np.array([fk, fs])
 
-    def _options(self, options: dict[str, Any], W: float, h: float, fk: float, roll: float,
-                 pitch: float) -> tuple[float, ...]:  # fmt: skip
+    def _options(
+        self, options: dict[str, Any], W: float, h: float, fk: float, roll: float, pitch: float
+    ) -> tuple[float, ...]:
         """The draws with the reset options' values in place (checked)."""
         for k in options:
             if k not in RESET_OPTIONS:
@@ -305,9 +329,20 @@ class RideTask:
     def reward(self, X: _F64, applied: _F64, Wc: _F64, Pc: _F64) -> _F64:
         """The reward of each robot for reaching ``X`` with ``applied`` torques."""
         w, rb, i = self.weights, self.robot, self._idx
-        weights = np.array([w.alive, w.tilt, w.speed, w.heading, w.position, w.effort,
-                            rb.params.r_w / w.speed_scale, 1.0 / w.heading_scale,
-                            1.0 / w.position_scale, 1.0 / rb.fall_angle])  # fmt: skip
+        weights = np.array(
+            [
+                w.alive,
+                w.tilt,
+                w.speed,
+                w.heading,
+                w.position,
+                w.effort,
+                rb.params.r_w / w.speed_scale,
+                1.0 / w.heading_scale,
+                1.0 / w.position_scale,
+                1.0 / rb.fall_angle,
+            ]
+        )
         cols = np.array([i["theta"], i["phi"], i["Omega"], i["psi"], i["x"], i["y"]])
         out = np.empty(X.shape[0])
         _reward(X, applied, Wc, Pc, rb.limits, weights, cols, out)
@@ -353,8 +388,14 @@ def _reward(X, applied, Wc, Pc, limits, w, cols, out):  # pragma: no cover - com
         for j in range(limits.size):
             eff += (applied[k, j] / limits[j]) ** 2
         eff /= limits.size
-        out[k] = (w[0] - w[1] * (th * th + ph * ph) - w[2] * min(1.0, dv * dv)
-                  - w[3] * min(1.0, dpsi * dpsi) - w[4] * min(1.0, d2) - w[5] * eff)  # fmt: skip
+        out[k] = (
+            w[0]
+            - w[1] * (th * th + ph * ph)
+            - w[2] * min(1.0, dv * dv)
+            - w[3] * min(1.0, dpsi * dpsi)
+            - w[4] * min(1.0, d2)
+            - w[5] * eff
+        )
 
 
 def _wrap(a: _F64) -> _F64:

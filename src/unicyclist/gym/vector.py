@@ -46,9 +46,16 @@ class RideVectorEnv(VectorEnv):
     }
     station = False
 
-    def __init__(self, num_envs: int = 1, params: Parameters | str | Path | None = None, *,
-                 clip_actions: bool = False, render_mode: str | None = None, threads: int = 1,
-                 **settings: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_envs: int = 1,
+        params: Parameters | str | Path | None = None,
+        *,
+        clip_actions: bool = False,
+        render_mode: str | None = None,
+        threads: int = 1,
+        **settings: Any,
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise SimulationError(f"num_envs = {num_envs!r} must be a positive integer")
         if render_mode is not None:
@@ -83,8 +90,9 @@ class RideVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ API
 
-    def reset(self, *, seed: int | list[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[_F64, dict[str, Any]]:  # fmt: skip
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[_F64, dict[str, Any]]:
         """Start an episode on every robot (``seed + i`` seeds robot ``i``; ``options``
         as :meth:`unicyclist.gym.RideEnv.reset`, applied to all)."""
         N = self.num_envs
@@ -109,8 +117,9 @@ class RideVectorEnv(VectorEnv):
         self._autoreset[:] = False
         return obs, {"state": self._X.copy()}
 
-    def step(self, actions: Any) -> tuple[_F64, _F64, NDArray[np.bool_], NDArray[np.bool_],
-                                          dict[str, Any]]:  # fmt: skip
+    def step(
+        self, actions: Any
+    ) -> tuple[_F64, _F64, NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         """Hold each robot's motor torques (rows of ``actions``) for one interval."""
         if not self._started:
             raise ResetNeeded("step() needs reset() first")
@@ -156,8 +165,14 @@ class RideVectorEnv(VectorEnv):
         self._ep.wheel_speed[i], self._ep.heading_step[i] = wh
         self._ep.friction[i] = fr
         self._k[i] = 0
-        one = Episodes(self._ep.wheel_speed[i : i + 1], self._ep.heading_step[i : i + 1],
-                       fr[None], np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int64))  # fmt: skip
+        one = Episodes(
+            self._ep.wheel_speed[i : i + 1],
+            self._ep.heading_step[i : i + 1],
+            fr[None],
+            np.zeros(1),
+            np.zeros(1),
+            np.zeros(1, dtype=np.int64),
+        )
         Wc, Pc = self.task.commands(0, one)
         noise = rng.standard_normal((1, 8)) if self.task.noisy else None
         return self.task.observe(self._X[i : i + 1], Wc, Pc, noise)[0]

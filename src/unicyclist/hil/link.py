@@ -52,8 +52,9 @@ class QemuLink:
         Seconds to wait for QEMU to open its link.
     """
 
-    def __init__(self, elf: str | Path, *, icount: int | None = None,
-                 start_timeout: float = 20.0) -> None:  # fmt: skip
+    def __init__(
+        self, elf: str | Path, *, icount: int | None = None, start_timeout: float = 20.0
+    ) -> None:
         why = qemu_available()
         if why is not None:
             raise ExportError(f"cannot run the firmware under QEMU: {why}")
@@ -64,11 +65,25 @@ class QemuLink:
         sock_path = os.path.join(self._tmp.name, "link.sock")
         self.log_path = Path(self._tmp.name) / "uart1.log"
         cmd = [
-            QEMU, "-machine", "mps2-an386", "-cpu", "cortex-m4", "-display", "none",
-            "-monitor", "none", "-nodefaults", "-kernel", str(elf),
-            "-chardev", f"socket,id=link,path={sock_path},server=on,wait=on",
-            "-serial", "chardev:link", "-serial", f"file:{self.log_path}",
-        ]  # fmt: skip
+            QEMU,
+            "-machine",
+            "mps2-an386",
+            "-cpu",
+            "cortex-m4",
+            "-display",
+            "none",
+            "-monitor",
+            "none",
+            "-nodefaults",
+            "-kernel",
+            str(elf),
+            "-chardev",
+            f"socket,id=link,path={sock_path},server=on,wait=on",
+            "-serial",
+            "chardev:link",
+            "-serial",
+            f"file:{self.log_path}",
+        ]
         if icount is not None:
             cmd += ["-icount", f"shift={int(icount)},align=off,sleep=on"]
         self.command = cmd
@@ -236,8 +251,9 @@ class Channel:
                 return None
             self._fill(left)
 
-    def request(self, kind: str, seq: int, answer: str, *, timeout: float = 2.0,
-                **values: Any) -> P.Frame:  # fmt: skip
+    def request(
+        self, kind: str, seq: int, answer: str, *, timeout: float = 2.0, **values: Any
+    ) -> P.Frame:
         """Send a request and wait for its answer (a nack is an error)."""
         n = len(self.nacks)
         self.send(kind, seq, **values)

@@ -39,10 +39,15 @@ FAULTS = ("corrupt", "drop", "future")
 FUTURE_JUMP = 100000
 """How far ahead the ``future`` fault's sequence number is."""
 
-_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p,
-                          ctypes.c_void_p)  # fmt: skip
-_SIG = types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1],
-                  types.float64[::1], types.float64[::1])  # fmt: skip
+_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
+_SIG = types.void(
+    types.float64,
+    types.float64[::1],
+    types.float64[::1],
+    types.float64[::1],
+    types.float64[::1],
+    types.float64[::1],
+)
 EXTRA_STATES = ("safety", "reason")
 """Per-sample record beside the firmware's inputs and outputs: the command frame's
 safety byte (0 ok, 1 holding, 2 cut, 3 no answer) and reason byte."""

@@ -88,8 +88,12 @@ def compiled(fn: Any, flags: tuple[str, ...] = FLAGS, *, build: bool = True) -> 
             try:
                 folder.mkdir(parents=True, exist_ok=True)
                 part = folder / f".{lib.name}.{os.getpid()}.part"
-                p = subprocess.run([cc, *flags, str(src), "-lm", "-o", str(part)],
-                                   capture_output=True, text=True, check=False)  # fmt: skip
+                p = subprocess.run(
+                    [cc, *flags, str(src), "-lm", "-o", str(part)],
+                    capture_output=True,
+                    text=True,
+                    check=False,
+                )
                 if p.returncode != 0:
                     part.unlink(missing_ok=True)
                     return fn

@@ -67,8 +67,11 @@ def full_rhs_casadi() -> Any:
     x = ca.SX.sym("x", len(names))
     u = ca.SX.sym("u", len(INPUTS))
     p = ca.SX.sym("p", len(FIELD_NAMES))
-    vals = fn(*[x[i] for i in range(len(names))], *[u[i] for i in range(3)],
-              *[p[i] for i in range(len(FIELD_NAMES))])  # fmt: skip
+    vals = fn(
+        *[x[i] for i in range(len(names))],
+        *[u[i] for i in range(3)],
+        *[p[i] for i in range(len(FIELD_NAMES))],
+    )
     M = ca.reshape(ca.vertcat(*vals[: n * n]), n, n).T  # row-major list -> matrix
     f = ca.vertcat(*vals[n * n : n * n + n])
     acc = ca.solve(M, f)  # M u_dot = f (symmetric positive definite)

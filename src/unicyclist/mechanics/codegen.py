@@ -67,6 +67,7 @@ def is_current() -> bool:
         return False
     return recorded_digest(GENERATED.read_text(encoding="utf-8")) == source_digest()
 
+
 _PRINTER = NumPyPrinter({"fully_qualified_modules": False})
 
 

@@ -190,7 +190,9 @@ def derive(exact: bool = True) -> Equations:
     Mr, fr, dep = _reduced_dynamics(kane, constraints, q_ind, u_ind, u_dep)
     return _assemble(
         DerivedModel(ps, q_ind, u_ind, u_dep, [Gw, Gt, Fy], bodies, constraints, dep, Mr, fr),
-        N, (O, Wo, Fo, To), t0,
+        N,
+        (O, Wo, Fo, To),
+        t0,
     )
 
 
@@ -255,7 +257,14 @@ def _reduced_dynamics(
 def _assemble(m: DerivedModel, N: Any, points: tuple[Any, ...], t0: float) -> Equations:
     """Plain symbols, energy and kinematics of the reduced model, as :class:`Equations`."""
     P = sp.Symbol
-    ps, q_ind, u_ind, dep, bodies, constraints = m.ps, m.q_ind, m.u_ind, m.dep, m.bodies, m.constraints
+    ps, q_ind, u_ind, dep, bodies, constraints = (
+        m.ps,
+        m.q_ind,
+        m.u_ind,
+        m.dep,
+        m.bodies,
+        m.constraints,
+    )
     theta, phi, psi, eta, chi, x, y = q_ind
     w_O, w_th, w_ph, w_ps, w_et = u_ind
     u_x, u_y = m.u_dep

@@ -154,9 +154,7 @@ class NonlinearModel:
             )
         ua = np.zeros(3) if u is None else np.asarray(u, dtype=float)
         if ua.shape != (3,):
-            raise ModelError(
-                f"input must have 3 entries {self.input_names}, got shape {ua.shape}"
-            )
+            raise ModelError(f"input must have 3 entries {self.input_names}, got shape {ua.shape}")
         return np.ascontiguousarray(xa), np.ascontiguousarray(ua)
 
     def rhs(self, x: ArrayLike, u: ArrayLike | None, params: Parameters) -> Array:
@@ -215,9 +213,7 @@ class NonlinearModel:
             )
         else:
             if wheel_speed is None:
-                raise ModelError(
-                    "perturbation of the full model needs the reference wheel speed"
-                )
+                raise ModelError("perturbation of the full model needs the reference wheel speed")
             W, E = wheel_speed, 0.0 if turntable_speed is None else turntable_speed
         idx = [self.state_names.index(n) for n in states.FULL_STATES]
         d = xa[idx].copy()

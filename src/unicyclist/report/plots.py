@@ -48,8 +48,13 @@ def bode(
             wc = analysis.crossover_frequency(sys, lo, hi)
             if np.isfinite(wc):
                 ax1.axvline(wc, color="grey", ls=":", lw=1)
-                ax1.annotate(f"crossover {wc:.2f} rad/s", (wc, 0), textcoords="offset points",
-                             xytext=(5, 8), fontsize=8)  # fmt: skip
+                ax1.annotate(
+                    f"crossover {wc:.2f} rad/s",
+                    (wc, 0),
+                    textcoords="offset points",
+                    xytext=(5, 8),
+                    fontsize=8,
+                )
     ax1.axhline(0, color="k", lw=0.6)
     ax1.set_ylabel("magnitude (dB)")
     ax2.set_ylabel("phase (deg)" + (f", shifted {phase_offset_deg:+g}" if phase_offset_deg else ""))

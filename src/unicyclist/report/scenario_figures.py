@@ -79,8 +79,11 @@ def _path_is_tall(results: Mapping[str, SimulationResult]) -> bool:
 def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -> Figure:
     """The scenario's panels with every result overlaid (legend: plant label)."""
     # a panel none of the results can fill is left out rather than drawn empty
-    panels = [names for names in scenario.panels
-              if any(quantity(res, q) is not None for q in names for res in results.values())]  # fmt: skip
+    panels = [
+        names
+        for names in scenario.panels
+        if any(quantity(res, q) is not None for q in names for res in results.values())
+    ]
     has_path = scenario.ground_path and any(
         "x" in res.state_names and "y" in res.state_names for res in results.values()
     )
@@ -90,8 +93,10 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
         fig = plt.figure(figsize=(6.2 * 2 + 4.2, 2.6 * nrow + 0.6))
         gs = fig.add_gridspec(nrow, 3, width_ratios=(1, 1, 0.68))
         m = len(panels)
-        flat = [fig.add_subplot(gs[i // 2, :2] if (i == m - 1 and m % 2) else
-                                gs[i // 2, i % 2]) for i in range(m)]  # fmt: skip
+        flat = [
+            fig.add_subplot(gs[i // 2, :2] if (i == m - 1 and m % 2) else gs[i // 2, i % 2])
+            for i in range(m)
+        ]
         flat.append(fig.add_subplot(gs[:, 2]))
     else:  # two columns; a wide path (or the last of an odd count) takes a whole row
         n = len(panels) + (1 if has_path else 0)
@@ -99,8 +104,12 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
         nrow = int(np.ceil(n / ncol))
         fig = plt.figure(figsize=(6.2 * ncol, 2.6 * nrow + 0.6))
         gs = fig.add_gridspec(nrow, ncol)
-        flat = [fig.add_subplot(gs[i // ncol, :] if (i == n - 1 and n % ncol) else
-                                gs[i // ncol, i % ncol]) for i in range(n)]  # fmt: skip
+        flat = [
+            fig.add_subplot(
+                gs[i // ncol, :] if (i == n - 1 and n % ncol) else gs[i // ncol, i % ncol]
+            )
+            for i in range(n)
+        ]
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, names in zip(flat, panels, strict=False):
         units: list[str] = []
@@ -112,11 +121,18 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
                 v = quantity(res, q)
                 if v is None:
                     continue
-                ax.plot(res.time, v, _STYLES[ri % len(_STYLES)], color=colours[qi % 10],
-                        label=label_of(q) if ri == 0 else None, lw=1.4)  # fmt: skip
+                ax.plot(
+                    res.time,
+                    v,
+                    _STYLES[ri % len(_STYLES)],
+                    color=colours[qi % 10],
+                    label=label_of(q) if ri == 0 else None,
+                    lw=1.4,
+                )
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel(", ".join(label_of(q) for q in names) + (f" ({', '.join(units)})"
-                      if units else ""))  # fmt: skip
+        ax.set_ylabel(
+            ", ".join(label_of(q) for q in names) + (f" ({', '.join(units)})" if units else "")
+        )
         ax.grid(alpha=0.3)
         if ax.lines:
             ax.legend(fontsize=7, loc="best")
@@ -146,8 +162,14 @@ def plot_scenario(scenario: Scenario, results: Mapping[str, SimulationResult]) -
             Line2D([], [], color="k", ls=_STYLES[i % len(_STYLES)], label=f"{k} plant")
             for i, k in enumerate(results)
         ]
-        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
-                   bbox_to_anchor=(0.5, -0.02), frameon=False)  # fmt: skip
+        fig.legend(
+            handles=handles,
+            loc="lower center",
+            ncol=len(handles),
+            fontsize=8,
+            bbox_to_anchor=(0.5, -0.02),
+            frameon=False,
+        )
         fig.subplots_adjust(bottom=0.08 + 0.1 / nrow)
     return fig
 
@@ -171,8 +193,14 @@ def plot_ramp(
             if e.stops_run:
                 for a in axes:
                     a.axvline(e.time, color="r", lw=0.8, ls=":")
-                axes[2].annotate(e.kind.replace("_", " "), (e.time, 0.0), fontsize=8,
-                                 color="r", xytext=(-40, 20), textcoords="offset points")  # fmt: skip
+                axes[2].annotate(
+                    e.kind.replace("_", " "),
+                    (e.time, 0.0),
+                    fontsize=8,
+                    color="r",
+                    xytext=(-40, 20),
+                    textcoords="offset points",
+                )
     r0 = runs["scheduled"][0] if "scheduled" in runs else next(iter(runs.values()))[0]
     ramp = RampSettings(**r0.metadata["ramp"])
     W = float(r0.metadata["plant"]["wheel_speed"])
@@ -191,8 +219,11 @@ def plot_ramp(
     for a in axes:
         a.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(title or f"Wheel-speed ramp {W:g} to {top:g} rad/s with heading steps, "
-                 f"scheduled against fixed lateral gains ({plant} nonlinear plant)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        title
+        or f"Wheel-speed ramp {W:g} to {top:g} rad/s with heading steps, "
+        f"scheduled against fixed lateral gains ({plant} nonlinear plant)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig

@@ -96,9 +96,12 @@ def _broadcast(values: dict[str, ArrayLike | None], default_len: int) -> tuple[i
 
 
 def _count_runs(
-    sim: Simulation, R: int, runs: int, params: Sequence[Parameters] | None,
+    sim: Simulation,
+    R: int,
+    runs: int,
+    params: Sequence[Parameters] | None,
     initial: ArrayLike | None,
-) -> tuple[int, NDArray[np.float64]]:  # fmt: skip
+) -> tuple[int, NDArray[np.float64]]:
     """The number of runs once parameter sets and initial states are counted, and the
     initial-state rows."""
     if params is not None:
@@ -120,8 +123,9 @@ def _count_runs(
     return R, X0
 
 
-def _reference_tables(refs: NDArray[np.float64], references: ArrayLike | None,
-                      R: int) -> NDArray[np.float64]:  # fmt: skip
+def _reference_tables(
+    refs: NDArray[np.float64], references: ArrayLike | None, R: int
+) -> NDArray[np.float64]:
     """(1 or R, n_steps, n_references) reference tables."""
     if references is None:
         return refs[None]
@@ -145,9 +149,10 @@ def _seeds(sim: Simulation, raw: Any, R: int) -> tuple[NDArray[np.int64], NDArra
 
 
 def _plant_rows(
-    sim: Simulation, params: Sequence[Parameters] | None,
+    sim: Simulation,
+    params: Sequence[Parameters] | None,
     plant_for: Callable[[Parameters], Plant] | None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:  # fmt: skip
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Parameter vectors and transition matrices per run (one row when shared)."""
     PH0, GA0 = sim.transition_matrices()
     if params is None:
@@ -159,7 +164,9 @@ def _plant_rows(
     elif sim.plant.kind in ("thesis", "full"):
         vecs = [params_vector(p) for p in params]
     else:
-        raise SimulationError("parameter batches on a linear plant need plant_for (how to build it)")
+        raise SimulationError(
+            "parameter batches on a linear plant need plant_for (how to build it)"
+        )
     if plants_list is not None and sim.exact:
         mats = [sim.transition_matrices(pl) for pl in plants_list]
         return np.array(vecs), np.array([m[0] for m in mats]), np.array([m[1] for m in mats])
@@ -264,9 +271,16 @@ def run_batch(
                 refs=REFS if REFS.shape[0] == 1 else np.ascontiguousarray(REFS[lo:hi]),
             )
             runner(
-                sim.plant.rhs, sim.controller.step, plant, controller.z0, loop, sensors, motors,
-                batch_rows, out[lo:hi],
-            )  # fmt: skip
+                sim.plant.rhs,
+                sim.controller.step,
+                plant,
+                controller.z0,
+                loop,
+                sensors,
+                motors,
+                batch_rows,
+                out[lo:hi],
+            )
 
     t0 = time.perf_counter()
     _in_chunks(go, R, chunk, progress)

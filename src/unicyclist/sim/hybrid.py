@@ -110,8 +110,16 @@ _inline = nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 @_inline
 def work(n, m):  # pragma: no cover - compiled
     """Fresh :class:`Work` for ``n`` states and ``m`` inputs."""
-    return Work(np.zeros((4, n)), np.zeros((4, m)), np.zeros(n), np.zeros(m), np.zeros(m),
-                np.zeros(n), np.zeros(n), np.zeros(n))  # fmt: skip
+    return Work(
+        np.zeros((4, n)),
+        np.zeros((4, m)),
+        np.zeros(n),
+        np.zeros(m),
+        np.zeros(m),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+    )
 
 
 @_inline

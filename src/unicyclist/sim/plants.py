@@ -42,7 +42,6 @@ __all__ = [
 ]
 
 
-
 @nb.cfunc(RHS_SIG, cache=True)
 def linear_rhs(x, u, p, out):  # pragma: no cover - compiled
     """x' = A x + B u with p = [n, m, A (row major), B (row major)]."""

@@ -126,9 +126,14 @@ def reference_states(
             ev.terminal = True  # type: ignore[attr-defined]
             ev.direction = -1  # type: ignore[attr-defined]
             sol = solve_ivp(
-                rhs, (t, t1), x, method="DOP853", rtol=rtol, atol=atol,
+                rhs,
+                (t, t1),
+                x,
+                method="DOP853",
+                rtol=rtol,
+                atol=atol,
                 events=ev if friction and mode != "free" else None,
-            )  # fmt: skip
+            )
             if sol.status == 1 and sol.t_events[0].size:
                 t = float(sol.t_events[0][0])
                 x = sol.y_events[0][0].copy()

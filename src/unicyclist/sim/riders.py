@@ -160,8 +160,7 @@ def rider(name: str) -> Rider:
         close = difflib.get_close_matches(str(name), list(RIDERS), n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise SimulationError(
-            f"unknown riding controller {name!r}{hint}; expected one of "
-            f"{', '.join(RIDERS)}"
+            f"unknown riding controller {name!r}{hint}; expected one of {', '.join(RIDERS)}"
         ) from None
 
 
@@ -186,9 +185,14 @@ def _schedule(setup: RideSetup) -> Any:
 
     lo, hi = setup.speed_span
     return build_schedule(
-        setup.params, setup.spec, lo=lo, hi=hi, points=SCHEDULE_POINTS,
-        T=setup.sample_period, check=False,
-    )  # fmt: skip
+        setup.params,
+        setup.spec,
+        lo=lo,
+        hi=hi,
+        points=SCHEDULE_POINTS,
+        T=setup.sample_period,
+        check=False,
+    )
 
 
 def fixed_lqg(setup: RideSetup) -> Any:
@@ -292,8 +296,13 @@ def robust_design(params: Parameters, sample_period: float = 0.01) -> Any:
         lags = ACTUATOR_PRESETS["thesis"]
         tc = (lags["Gamma_w_time_constant"], lags["Gamma_t_time_constant"])
         motors = motor_preset("thesis") if params == preset("thesis") else motor_limits(params)
-        d = auto_design(params, motors, time_constants=tc,
-                        choices=AutoChoices(sample_period=float(sample_period)), margins=False)  # fmt: skip
+        d = auto_design(
+            params,
+            motors,
+            time_constants=tc,
+            choices=AutoChoices(sample_period=float(sample_period)),
+            margins=False,
+        )
         if len(_ROBUST_DESIGNS) >= 16:
             _ROBUST_DESIGNS.clear()
         _ROBUST_DESIGNS[key] = d
@@ -310,9 +319,19 @@ def robust(setup: RideSetup) -> Any:
 
 
 register_rider("fixed", fixed_lqg, "discrete LQG, gains fixed at the design wheel speed (ch. 5)")
-register_rider("scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)")  # fmt: skip
+register_rider(
+    "scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)"
+)
 register_rider("bangbang", bang_bang, "bang-bang heading control with friction estimation (ch. 6)")
-register_rider("bangbang-settle", bang_bang_settle, "bang-bang, pulse amplitude modulated with its width")  # fmt: skip
-register_rider("lqg", continuous_lqg, "continuous LQG designs of ch. 3-4, fixed at the design speed")
-register_rider("robust", robust, "robust riding controller (design --auto): scheduled discrete LQ "
-               "with integral action, yaw friction compensated every sample, recovery mode")  # fmt: skip
+register_rider(
+    "bangbang-settle", bang_bang_settle, "bang-bang, pulse amplitude modulated with its width"
+)
+register_rider(
+    "lqg", continuous_lqg, "continuous LQG designs of ch. 3-4, fixed at the design speed"
+)
+register_rider(
+    "robust",
+    robust,
+    "robust riding controller (design --auto): scheduled discrete LQ "
+    "with integral action, yaw friction compensated every sample, recovery mode",
+)

@@ -47,6 +47,7 @@ __all__ = [
     "sample_rides",
 ]
 
+
 @dataclass(frozen=True)
 class Envelope:
     """Ranges a campaign draws its rides from (uniformly)."""
@@ -92,12 +93,26 @@ def random_robot(seed: int) -> Parameters:
     i1f, i2f, i3f = inert(0.01, 0.8)
     i1t, i2t, i3t = inert(0.01, 0.4)
     return Parameters(
-        m_w=m_w, r_w=r_w, I1_W=i2w / 2, I2_W=i2w, I3_W=i2w / 2,
-        m_f=rng.uniform(2.0, 30.0), r_f=rng.uniform(0.1, 0.6), I1_F=i1f, I2_F=i2f, I3_F=i3f,
-        m_t=rng.uniform(2.0, 30.0), l_t=rng.uniform(0.2, 1.0), I1_T=i1t, I2_T=i2t, I3_T=i3t,
-        f_psi=rng.uniform(0.005, 0.05), n_w=rng.uniform(5.0, 40.0), n_t=rng.uniform(5.0, 40.0),
+        m_w=m_w,
+        r_w=r_w,
+        I1_W=i2w / 2,
+        I2_W=i2w,
+        I3_W=i2w / 2,
+        m_f=rng.uniform(2.0, 30.0),
+        r_f=rng.uniform(0.1, 0.6),
+        I1_F=i1f,
+        I2_F=i2f,
+        I3_F=i3f,
+        m_t=rng.uniform(2.0, 30.0),
+        l_t=rng.uniform(0.2, 1.0),
+        I1_T=i1t,
+        I2_T=i2t,
+        I3_T=i3t,
+        f_psi=rng.uniform(0.005, 0.05),
+        n_w=rng.uniform(5.0, 40.0),
+        n_t=rng.uniform(5.0, 40.0),
         g=9.81,
-    )  # fmt: skip
+    )
 
 
 @dataclass
@@ -179,8 +194,15 @@ def ride_actuators(motors: MotorLimits, *, top_speeds: bool = False) -> Actuator
     )
 
 
-def _prepare(p: Parameters, controller: BoundController, env: Envelope, motors: MotorLimits,
-             W: float, T: float, top_speeds: bool = False) -> Simulation:  # fmt: skip
+def _prepare(
+    p: Parameters,
+    controller: BoundController,
+    env: Envelope,
+    motors: MotorLimits,
+    W: float,
+    T: float,
+    top_speeds: bool = False,
+) -> Simulation:
     pl = plants.make_plant("full", p, W)
     refs: dict[str, Any] = {}
     for name in controller.reference_names:
@@ -221,8 +243,7 @@ def run_rides(
     """
     pl0 = plants.make_plant("full", p, float(rides.wheel_speed[0]))
     bound = make_controller(pl0)
-    sim0 = _prepare(p, bound, env, motors, float(rides.wheel_speed[0]), sample_period,
-                    top_speeds)  # fmt: skip
+    sim0 = _prepare(p, bound, env, motors, float(rides.wheel_speed[0]), sample_period, top_speeds)
     plant0, ctrl0, loop0, sensors0, motors0, _ = sim0.engine_inputs()
     names = pl0.state_names
     i_psi, i_om = names.index("psi"), names.index("Omega")
@@ -263,9 +284,16 @@ def run_rides(
         Y = np.zeros((N, sensors.meas.size))  # sensor readings (not used here)
         out = engine.Recording(True, X, Z, C, A, FF, MODE, ev_t, ev_c, summ, Y)
         rows, _ = run_one(
-            sim0.plant.rhs, sim0.controller.step, plant, ctrl0, loop, sensors, motors0,
-            friction, out,
-        )  # fmt: skip
+            sim0.plant.rhs,
+            sim0.controller.step,
+            plant,
+            ctrl0,
+            loop,
+            sensors,
+            motors0,
+            friction,
+            out,
+        )
         status[i] = summ[0]
         mroll[i] = summ[3]
         if summ[0] == 0:

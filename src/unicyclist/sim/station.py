@@ -140,8 +140,9 @@ class StationRun:
     def drift(self) -> Array:
         """Distance of the contact point from its start at each sample, m."""
         ix, iy = NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")
-        return np.hypot(self.states[:, ix] - self.states[0, ix],
-                        self.states[:, iy] - self.states[0, iy])  # fmt: skip
+        return np.hypot(
+            self.states[:, ix] - self.states[0, ix], self.states[:, iy] - self.states[0, iy]
+        )
 
     def to_result(
         self, metadata: dict[str, Any], measured: tuple[str, ...] = ()
@@ -181,16 +182,22 @@ class StationRun:
             events.append(Event(time=float(at), kind=name))
         if self.fell:
             ip, ir = NONLINEAR_STATES.index("theta"), NONLINEAR_STATES.index("phi")
-            kind = "fall_pitch" if abs(self.states[-1, ip]) >= abs(self.states[-1, ir]) \
-                else "fall_roll"  # fmt: skip
+            kind = (
+                "fall_pitch"
+                if abs(self.states[-1, ip]) >= abs(self.states[-1, ir])
+                else "fall_roll"
+            )
             if not np.all(np.isfinite(self.states[-1])):
                 kind = "non_finite"
             if not any(ev.stops_run for ev in events):
                 events.append(Event(time=self.t_end, kind=kind))
         idx = [NONLINEAR_STATES.index(n) for n in measured]
         d = self.drift()
-        summary = {"t_end": float(self.t_end), "fell": float(self.fell),
-                   "max_drift": float(d.max()) if d.size else 0.0}  # fmt: skip
+        summary = {
+            "t_end": float(self.t_end),
+            "fell": float(self.fell),
+            "max_drift": float(d.max()) if d.size else 0.0,
+        }
         return SimulationResult(
             time=self.time,
             states=self.states,
@@ -213,8 +220,13 @@ class StationRun:
 def _history(rows: int) -> tuple[Array, Array, Array, NDArray[np.int8], Array]:
     """Zeroed arrays of a run: states, commands, applied torques (the lagged motor torques
     and the friction torque), friction modes and measurements."""
-    return (np.zeros((rows, _NX)), np.zeros((rows, 2)), np.zeros((rows, 3)),
-            np.zeros(rows, dtype=np.int8), np.zeros((rows, _NX)))  # fmt: skip
+    return (
+        np.zeros((rows, _NX)),
+        np.zeros((rows, 2)),
+        np.zeros((rows, 3)),
+        np.zeros(rows, dtype=np.int8),
+        np.zeros((rows, _NX)),
+    )
 
 
 def _measure(x: Array, std: Array, q: Array, rng: np.random.Generator) -> Array:
@@ -232,17 +244,36 @@ def _sample_engine(
     and the recording buffers of one call."""
     T = st.sample_period
     # the lags live in the plant: the engine applies only the limits
-    sim = prepare(plant, zero_controller(("Gamma_w", "Gamma_t"), T), T, friction=friction,
-                  actuators=ActuatorConfig(limits=dict(act.limits)), settings=st)  # fmt: skip
+    sim = prepare(
+        plant,
+        zero_controller(("Gamma_w", "Gamma_t"), T),
+        T,
+        friction=friction,
+        actuators=ActuatorConfig(limits=dict(act.limits)),
+        settings=st,
+    )
     plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d = sim.engine_inputs()
-    n_sub = max(st.substeps, math.ceil(2.0 * T / act.min_time_constant())
-                if math.isfinite(act.min_time_constant()) else 1)  # fmt: skip
+    n_sub = max(
+        st.substeps,
+        math.ceil(2.0 * T / act.min_time_constant())
+        if math.isfinite(act.min_time_constant())
+        else 1,
+    )
     uff = np.zeros((1, 3))
     loop_d = loop_d._replace(n_sub=n_sub, n_steps=1, uff=uff, refs=np.zeros((1, 0)))
     sensors_d = sensors_d._replace(seed=-1, noise_std=np.zeros(plant.n), quant=np.zeros(plant.n))
-    buf: list[Any] = [np.zeros((3, plant.n)), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3)),
-           np.zeros(3), np.zeros(3, dtype=np.int8), np.zeros(64), np.zeros(64, dtype=np.int16),
-           np.zeros(engine.N_SUMMARY), np.zeros((3, sensors_d.meas.size))]  # fmt: skip
+    buf: list[Any] = [
+        np.zeros((3, plant.n)),
+        np.zeros((3, 0)),
+        np.zeros((3, 3)),
+        np.zeros((3, 3)),
+        np.zeros(3),
+        np.zeros(3, dtype=np.int8),
+        np.zeros(64),
+        np.zeros(64, dtype=np.int16),
+        np.zeros(engine.N_SUMMARY),
+        np.zeros((3, sensors_d.meas.size)),
+    ]
     return sim, (plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d), uff, buf
 
 
@@ -334,9 +365,16 @@ def run_python_loop(
         Cm[k] = cmd
         uff[0, 0], uff[0, 1] = cmd
         rows, n_ev = run_one(
-            sim.plant.rhs, sim.controller.step, plant_d._replace(x0=x), ctrl_d, loop_d,
-            sensors_d, motors_d, friction_d, engine.Recording(True, *buf),
-        )  # fmt: skip
+            sim.plant.rhs,
+            sim.controller.step,
+            plant_d._replace(x0=x),
+            ctrl_d,
+            loop_d,
+            sensors_d,
+            motors_d,
+            friction_d,
+            engine.Recording(True, *buf),
+        )
         Xr, summary = buf[0], buf[8]
         Ap[k, :2] = np.where(lagged, x[_NX:], cmd)
         Ap[k, 2] = buf[4][0]

@@ -199,9 +199,10 @@ def contrast(
         lin = ctl.combine(lon, lin)
         refs["Omega_c"] = W
     r_lin = simulate(
-        prepare(pl, lin, duration, references=refs, friction=fr,
-                settings=LoopSettings(sample_period=T))
-    )  # fmt: skip
+        prepare(
+            pl, lin, duration, references=refs, friction=fr, settings=LoopSettings(sample_period=T)
+        )
+    )
     r_bb = run_bang_bang(
         params, spec, plant=plant, friction=fr, duration=duration, heading_step=heading_step
     )
@@ -278,9 +279,15 @@ def sweep(
         s = BangBangSettings(hold_interval=float(dtc), sample_period=spec.sample_period)
         for F in frictions:
             r = run_bang_bang(
-                params, spec, plant=plant, friction=YawFriction.from_ratio(F, stiction_ratio),
-                settings=s, duration=duration, heading_step=heading_step, gains="fixed",
-            )  # fmt: skip
+                params,
+                spec,
+                plant=plant,
+                friction=YawFriction.from_ratio(F, stiction_ratio),
+                settings=s,
+                duration=duration,
+                heading_step=heading_step,
+                gains="fixed",
+            )
             fell = r.fell
             sel = _tail(r, window)
             psi = r.state("psi")[sel]
@@ -388,16 +395,26 @@ def limit_cycle_table(
         )
         for F in frictions:
             r = run_bang_bang(
-                params, spec, plant=plant, friction=YawFriction.from_ratio(F, stiction_ratio),
-                settings=s, duration=duration, heading_step=0.0, gains="fixed",
+                params,
+                spec,
+                plant=plant,
+                friction=YawFriction.from_ratio(F, stiction_ratio),
+                settings=s,
+                duration=duration,
+                heading_step=0.0,
+                gains="fixed",
                 initial={"phi": 0.02},
-            )  # fmt: skip
+            )
             if r.fell:
                 raise SimulationError(f"limit-cycle run fell (Gamma_f = {A:g}, F = {F:g})")
             m = measure_limit_cycle(
-                r.time, r.state("psi"), r.state("psi_dot"), r.torque("Gamma_t"), s,
+                r.time,
+                r.state("psi"),
+                r.state("psi_dot"),
+                r.torque("Gamma_t"),
+                s,
                 window=window,
-            )  # fmt: skip
+            )
             pr = predict_limit_cycle(params, s, F)
             tr = pulse_train(params, s, F, stiction_ratio=stiction_ratio)
             rows.append(
@@ -495,9 +512,14 @@ def friction_map(
     for j, dtc in enumerate(D):
         s = BangBangSettings(hold_interval=float(dtc), sample_period=spec.sample_period)
         sim = build_simulation(
-            params, spec, plant=plant, settings=s, duration=duration,
-            heading_step=heading_step, gains="fixed",
-        )  # fmt: skip
+            params,
+            spec,
+            plant=plant,
+            settings=s,
+            duration=duration,
+            heading_step=heading_step,
+            gains="fixed",
+        )
         fell[:, j], err[:, j], stuck[:, j] = metrics(sim)
     T = spec.sample_period
     W = spec.lateral.wheel_speed
@@ -509,9 +531,13 @@ def friction_map(
         lin = ctl.combine(lon, lin)
         refs["Omega_c"] = W
     sim_lin = prepare(
-        pl, lin, duration, references=refs, friction=YawFriction.from_ratio(1.0, 1.0),
+        pl,
+        lin,
+        duration,
+        references=refs,
+        friction=YawFriction.from_ratio(1.0, 1.0),
         settings=LoopSettings(sample_period=T),
-    )  # fmt: skip
+    )
     _, lerr, lstuck = metrics(sim_lin)
     return FrictionMap(
         frictions=F,
@@ -560,9 +586,12 @@ def pulse_train(
     I3 = yaw_inertia(params)
     nt = params.n_t
     pl = plants.linear_plant(
-        [[-params.f_psi / I3, 0.0], [1.0, 0.0]], [[nt / I3, 1.0 / I3], [0.0, 0.0]],
-        ("psi_dot", "psi"), ("Gamma_t", "F"), kind="yaw of wheel and frame",
-    )  # fmt: skip
+        [[-params.f_psi / I3, 0.0], [1.0, 0.0]],
+        [[nt / I3, 1.0 / I3], [0.0, 0.0]],
+        ("psi_dot", "psi"),
+        ("Gamma_t", "F"),
+        kind="yaw of wheel and frame",
+    )
     T = settings.sample_period
     N = settings.samples_per_interval
     A = settings.amplitude
@@ -575,13 +604,20 @@ def pulse_train(
 
     pred = predict_limit_cycle(params, settings, friction)
     sim = prepare(
-        pl, ctl.zero_controller(["Gamma_t"], T), intervals * settings.hold_interval,
-        initial={"psi_dot": -pred.rate_before_pulse}, feedforward={"Gamma_t": train},
+        pl,
+        ctl.zero_controller(["Gamma_t"], T),
+        intervals * settings.hold_interval,
+        initial={"psi_dot": -pred.rate_before_pulse},
+        feedforward={"Gamma_t": train},
         friction=YawFriction.from_ratio(friction, stiction_ratio),
         settings=LoopSettings(sample_period=T),
-    )  # fmt: skip
+    )
     r = simulate(sim)
     return measure_limit_cycle(
-        r.time, r.state("psi"), r.state("psi_dot"), r.torque("Gamma_t"), settings,
+        r.time,
+        r.state("psi"),
+        r.state("psi_dot"),
+        r.torque("Gamma_t"),
+        settings,
         window=0.5 * intervals * settings.hold_interval,
-    )  # fmt: skip
+    )

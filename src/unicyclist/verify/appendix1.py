@@ -83,66 +83,120 @@ def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
     printed = -(p.m_w * p.r_f + p.m_t * p.l_t) * p.r_w
     derived = symbolic_number(M[0, 1], p)
     out.append(
-        compare("appendix1.M12", "3.2, A.14", "M(1,2), kg m^2", printed, derived, 1e-9,
-                misprint=True, note=notes[0] + f" Derived: -(m_f r_f + m_t l_t) r_w = {derived:.4f}.")
-    )  # fmt: skip
+        compare(
+            "appendix1.M12",
+            "3.2, A.14",
+            "M(1,2), kg m^2",
+            printed,
+            derived,
+            1e-9,
+            misprint=True,
+            note=notes[0] + f" Derived: -(m_f r_f + m_t l_t) r_w = {derived:.4f}.",
+        )
+    )
     # A.13 pitch equation: the turntable coupling on psi_dot instead of phi_dot
-    row = [symbolic_number(K[i("theta_dot"), i("phi_dot")], p, eta_dot_o=1.0),
-           symbolic_number(K[i("theta_dot"), i("psi_dot")], p, eta_dot_o=1.0)]  # fmt: skip
+    row = [
+        symbolic_number(K[i("theta_dot"), i("phi_dot")], p, eta_dot_o=1.0),
+        symbolic_number(K[i("theta_dot"), i("psi_dot")], p, eta_dot_o=1.0),
+    ]
     out.append(
-        compare("appendix1.A13_pitch_turntable", "A.13",
-                "pitch equation: coefficients of [phi_dot, psi_dot] per unit eta_dot_o",
-                [0.0, p.I3_T], row, 1e-9, misprint=True,
-                note=notes[1] + " Derived: +I3_T eta_dot_o phi_dot, nothing on psi_dot.")
-    )  # fmt: skip
+        compare(
+            "appendix1.A13_pitch_turntable",
+            "A.13",
+            "pitch equation: coefficients of [phi_dot, psi_dot] per unit eta_dot_o",
+            [0.0, p.I3_T],
+            row,
+            1e-9,
+            misprint=True,
+            note=notes[1] + " Derived: +I3_T eta_dot_o phi_dot, nothing on psi_dot.",
+        )
+    )
     # A.13 roll equation: -I3_W eta_dot_o theta_ddot printed, -I3_T eta_dot_o theta_dot derived
-    row = [symbolic_number(M[i("phi_dot"), i("theta_dot")], p), symbolic_number(K[i("phi_dot"), i("theta_dot")], p,
-                                                          eta_dot_o=1.0)]  # fmt: skip
+    row = [
+        symbolic_number(M[i("phi_dot"), i("theta_dot")], p),
+        symbolic_number(K[i("phi_dot"), i("theta_dot")], p, eta_dot_o=1.0),
+    ]
     out.append(
-        compare("appendix1.A13_roll_turntable", "A.13",
-                "roll equation: coefficients of [theta_ddot, theta_dot] per unit eta_dot_o",
-                [-p.I3_W, 0.0], row, 1e-9, misprint=True,
-                note=notes[2] + " Derived: -I3_T eta_dot_o theta_dot, no theta_ddot term.")
-    )  # fmt: skip
+        compare(
+            "appendix1.A13_roll_turntable",
+            "A.13",
+            "roll equation: coefficients of [theta_ddot, theta_dot] per unit eta_dot_o",
+            [-p.I3_W, 0.0],
+            row,
+            1e-9,
+            misprint=True,
+            note=notes[2] + " Derived: -I3_T eta_dot_o theta_dot, no theta_ddot term.",
+        )
+    )
     # A.13 roll equation: the yaw-rate coupling printed on phi_dot
-    row = [symbolic_number(K[i("phi_dot"), i("phi_dot")], p, Omega_o=1.0),
-           symbolic_number(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)]  # fmt: skip
+    row = [
+        symbolic_number(K[i("phi_dot"), i("phi_dot")], p, Omega_o=1.0),
+        symbolic_number(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0),
+    ]
     printed_k = symbolic_number(K[i("phi_dot"), i("psi_dot")], p, Omega_o=1.0)
     out.append(
-        compare("appendix1.A13_roll_yaw_rate", "A.13",
-                "roll equation: coefficients of [phi_dot, psi_dot] per unit Omega_o",
-                [printed_k, 0.0], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) multiplies the centripetal-plus-gyroscopic "
-                "moment (m_w r_w^2 + m_f r_w (r_w + r_f) + m_t r_w (r_w + l_t) + I2_W) Omega_o "
-                "by phi_dot; A.12, A.14 (K22(1,3)) and the derivation put it on psi_dot.")
-    )  # fmt: skip
+        compare(
+            "appendix1.A13_roll_yaw_rate",
+            "A.13",
+            "roll equation: coefficients of [phi_dot, psi_dot] per unit Omega_o",
+            [printed_k, 0.0],
+            row,
+            1e-9,
+            misprint=True,
+            note="A.13 (as transcribed) multiplies the centripetal-plus-gyroscopic "
+            "moment (m_w r_w^2 + m_f r_w (r_w + r_f) + m_t r_w (r_w + l_t) + I2_W) Omega_o "
+            "by phi_dot; A.12, A.14 (K22(1,3)) and the derivation put it on psi_dot.",
+        )
+    )
     # A.13 yaw equation: -I2_W Omega_o psi_dot printed, on phi_dot derived
-    row = [symbolic_number(K[i("psi_dot"), i("phi_dot")], p, Omega_o=1.0),
-           symbolic_number(K[i("psi_dot"), i("psi_dot")] + ps["f_psi"], p, Omega_o=1.0)]  # fmt: skip
+    row = [
+        symbolic_number(K[i("psi_dot"), i("phi_dot")], p, Omega_o=1.0),
+        symbolic_number(K[i("psi_dot"), i("psi_dot")] + ps["f_psi"], p, Omega_o=1.0),
+    ]
     out.append(
-        compare("appendix1.A13_yaw_gyro", "A.13",
-                "yaw equation: coefficients of [phi_dot, psi_dot] per unit Omega_o "
-                "(friction aside)", [0.0, -p.I2_W], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) prints the wheel's gyroscopic yaw moment as "
-                "-I2_W Omega_o psi_dot; A.12, A.14 (K22(3,1)) and the derivation give "
-                "-I2_W Omega_o phi_dot.")
-    )  # fmt: skip
+        compare(
+            "appendix1.A13_yaw_gyro",
+            "A.13",
+            "yaw equation: coefficients of [phi_dot, psi_dot] per unit Omega_o (friction aside)",
+            [0.0, -p.I2_W],
+            row,
+            1e-9,
+            misprint=True,
+            note="A.13 (as transcribed) prints the wheel's gyroscopic yaw moment as "
+            "-I2_W Omega_o psi_dot; A.12, A.14 (K22(3,1)) and the derivation give "
+            "-I2_W Omega_o phi_dot.",
+        )
+    )
     # A.13 turntable equation: eta_ddot + phi_ddot printed
-    row = [symbolic_number(M[i("eta_dot"), i("phi_dot")], p), symbolic_number(M[i("eta_dot"), i("psi_dot")], p)]
+    row = [
+        symbolic_number(M[i("eta_dot"), i("phi_dot")], p),
+        symbolic_number(M[i("eta_dot"), i("psi_dot")], p),
+    ]
     out.append(
-        compare("appendix1.A13_turntable", "A.13",
-                "turntable equation: coefficients of [phi_ddot, psi_ddot]",
-                [-p.I3_T, 0.0], row, 1e-9, misprint=True,
-                note="A.13 (as transcribed) prints -I3_T (eta_ddot + phi_ddot); A.12, A.14 "
-                "(M22(4,3)) and the derivation give -I3_T (eta_ddot + psi_ddot).")
-    )  # fmt: skip
+        compare(
+            "appendix1.A13_turntable",
+            "A.13",
+            "turntable equation: coefficients of [phi_ddot, psi_ddot]",
+            [-p.I3_T, 0.0],
+            row,
+            1e-9,
+            misprint=True,
+            note="A.13 (as transcribed) prints -I3_T (eta_ddot + phi_ddot); A.12, A.14 "
+            "(M22(4,3)) and the derivation give -I3_T (eta_ddot + psi_ddot).",
+        )
+    )
     out.append(
         Comparison(
-            "appendix1.K22_33", "A.14", "K22(3,3), N m s/rad", "-f psi_dot",
-            symbolic_number(K[i("psi_dot"), i("psi_dot")], p), 0.0, "misprint",
+            "appendix1.K22_33",
+            "A.14",
+            "K22(3,3), N m s/rad",
+            "-f psi_dot",
+            symbolic_number(K[i("psi_dot"), i("psi_dot")], p),
+            0.0,
+            "misprint",
             notes[3] + " Derived: -f_psi, the coefficient of psi_dot in the yaw equation.",
         )
-    )  # fmt: skip
+    )
     return out
 
 
@@ -163,10 +217,26 @@ def published_models(p: Parameters) -> list[Comparison]:
     A, B = linearise(full_model(), p, 0.0, 0.0)
     lon = lookup("longitudinal.model")
     si = states.index(states.FULL_STATES, *states.LONGITUDINAL_STATES)
-    out.append(compare("appendix1.kane_longitudinal.A", "3.2", "A from the full Kane model",
-                       lon["A"], A[np.ix_(si, si)], lon["tol"]))  # fmt: skip
-    out.append(compare("appendix1.kane_longitudinal.B", "3.2", "B from the full Kane model",
-                       lon["B"], B[si, 0], lon["tol"]))  # fmt: skip
+    out.append(
+        compare(
+            "appendix1.kane_longitudinal.A",
+            "3.2",
+            "A from the full Kane model",
+            lon["A"],
+            A[np.ix_(si, si)],
+            lon["tol"],
+        )
+    )
+    out.append(
+        compare(
+            "appendix1.kane_longitudinal.B",
+            "3.2",
+            "B from the full Kane model",
+            lon["B"],
+            B[si, 0],
+            lon["tol"],
+        )
+    )
     lat = lookup("lateral.model")
     A, B = linearise(full_model(), p, float(lat["wheel_speed"]), 0.0)
     li = states.index(states.FULL_STATES, *states.LATERAL_STATES)
@@ -174,11 +244,29 @@ def published_models(p: Parameters) -> list[Comparison]:
     Al = A[np.ix_(li, li)]
     corrected = np.array(lat["A"], dtype=float)
     corrected[2, 2], corrected[3, 2] = -corrected[2, 2], -corrected[3, 2]
-    out.append(compare("appendix1.kane_lateral.A", "4.2", "A from the full Kane model",
-                       lat["A"], Al, lat["tol"], misprint=True, corrected=corrected,
-                       note=lat["note"]))  # fmt: skip
-    out.append(compare("appendix1.kane_lateral.B", "4.2", "B from the full Kane model",
-                       lat["B"], B[np.ix_(li, ii)], lat["tol"]))  # fmt: skip
+    out.append(
+        compare(
+            "appendix1.kane_lateral.A",
+            "4.2",
+            "A from the full Kane model",
+            lat["A"],
+            Al,
+            lat["tol"],
+            misprint=True,
+            corrected=corrected,
+            note=lat["note"],
+        )
+    )
+    out.append(
+        compare(
+            "appendix1.kane_lateral.B",
+            "4.2",
+            "B from the full Kane model",
+            lat["B"],
+            B[np.ix_(li, ii)],
+            lat["tol"],
+        )
+    )
     return out
 
 
@@ -201,14 +289,24 @@ def derived_vs_linear(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comp
     W, E = 2.0, 3.0
     ref = linear.full_matrices(p, W, E)
     for name, mat, num in (("M", lf.M, ref.M), ("K", lf.K, ref.K), ("B1", lf.B1, ref.B1)):
-        val = np.array([[symbolic_number(e, p, Omega_o=W, eta_dot_o=E) for e in mat.row(i)]
-                        for i in range(mat.rows)])  # fmt: skip
+        val = np.array(
+            [
+                [symbolic_number(e, p, Omega_o=W, eta_dot_o=E) for e in mat.row(i)]
+                for i in range(mat.rows)
+            ]
+        )
         out.append(
-            compare(f"appendix1.derived_vs_linear.{name}", "A.14",
-                    f"{name} derived vs unicyclist.linear (Omega_o = {W}, eta_dot_o = {E})",
-                    num, val, 1e-9, note="unicyclist.linear implements A.14 with the two "
-                    "corrections; the derivation reproduces it entry by entry.")
-        )  # fmt: skip
+            compare(
+                f"appendix1.derived_vs_linear.{name}",
+                "A.14",
+                f"{name} derived vs unicyclist.linear (Omega_o = {W}, eta_dot_o = {E})",
+                num,
+                val,
+                1e-9,
+                note="unicyclist.linear implements A.14 with the two "
+                "corrections; the derivation reproduces it entry by entry.",
+            )
+        )
     return out
 
 
@@ -282,14 +380,25 @@ def disc_comparisons(c: DiscCheck) -> list[Comparison]:
     list of Comparison
     """
     return [
-        compare("appendix1.disc.critical_speed", "A.1 check", "thin disc Omega_c (rad/s)",
-                c.critical_speed, c.critical_speed_model, 1e-6 * c.critical_speed,
-                note="Closed form g / (3 r) (McDonald 2000); frame and turntable 1e-9 of the "
-                "wheel."),
-        compare("appendix1.disc.fall_rate", "A.1 check", "thin disc fall rate (1/s)",
-                c.fall_rate, c.fall_rate_model, 1e-6 * c.fall_rate,
-                note="Closed form sqrt(4 g / (5 r))."),
-    ]  # fmt: skip
+        compare(
+            "appendix1.disc.critical_speed",
+            "A.1 check",
+            "thin disc Omega_c (rad/s)",
+            c.critical_speed,
+            c.critical_speed_model,
+            1e-6 * c.critical_speed,
+            note="Closed form g / (3 r) (McDonald 2000); frame and turntable 1e-9 of the wheel.",
+        ),
+        compare(
+            "appendix1.disc.fall_rate",
+            "A.1 check",
+            "thin disc fall rate (1/s)",
+            c.fall_rate,
+            c.fall_rate_model,
+            1e-6 * c.fall_rate,
+            note="Closed form sqrt(4 g / (5 r)).",
+        ),
+    ]
 
 
 def comparisons(

@@ -103,11 +103,26 @@ def thin_disc(
     A, C = mass * radius**2 / 4, mass * radius**2 / 2
     tiny_m, tiny_i = negligible * mass, negligible * A
     return Parameters(
-        m_w=mass, r_w=radius, I1_W=A, I2_W=C, I3_W=A,
-        m_f=tiny_m, r_f=radius, I1_F=tiny_i, I2_F=tiny_i, I3_F=tiny_i,
-        m_t=tiny_m, l_t=radius, I1_T=tiny_i, I2_T=tiny_i, I3_T=tiny_i,
-        f_psi=0.0, n_w=1.0, n_t=1.0, g=g,
-    )  # fmt: skip
+        m_w=mass,
+        r_w=radius,
+        I1_W=A,
+        I2_W=C,
+        I3_W=A,
+        m_f=tiny_m,
+        r_f=radius,
+        I1_F=tiny_i,
+        I2_F=tiny_i,
+        I3_F=tiny_i,
+        m_t=tiny_m,
+        l_t=radius,
+        I1_T=tiny_i,
+        I2_T=tiny_i,
+        I3_T=tiny_i,
+        f_psi=0.0,
+        n_w=1.0,
+        n_t=1.0,
+        g=g,
+    )
 
 
 def disc_critical_speed(mass: float, radius: float, A: float, C: float, g: float) -> float:

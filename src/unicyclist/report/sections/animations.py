@@ -25,19 +25,31 @@ FPS = 20.0
 """Frames per second of simulated time in the report's animations."""
 
 ANIMATIONS: tuple[tuple[str, str, str, str], ...] = (
-    ("ride-turn", "ride-turn", "full",
-     "Both LQG controllers riding the full nonlinear model: a heading command of 1.5 rad "
-     "at 2 s, then a wheel-speed command at half time. The robot leans into the turn "
-     "(roll) and pitches forward to speed up."),
-    ("bang-bang", "fig-6.6.1", "full",
-     "Figure 6.6.1's gain-scheduled bang-bang heading controller against stick-slip yaw "
-     "friction: short turntable torque pulses (the turntable's red sector jumps) break "
-     "the wheel free and walk the heading to the command."),
-    ("fall", "fig-4.7.2.1.1", "full",
-     "A fall: the linear roll/yaw LQR of figure 4.7.2.1.1 from a 10 degree roll error on "
-     "the full nonlinear model. The turntable's reaction spins the robot up in yaw, the "
-     "terms the linear design neglects take over, and the roll passes 45 degrees."),
-)  # fmt: skip
+    (
+        "ride-turn",
+        "ride-turn",
+        "full",
+        "Both LQG controllers riding the full nonlinear model: a heading command of 1.5 rad "
+        "at 2 s, then a wheel-speed command at half time. The robot leans into the turn "
+        "(roll) and pitches forward to speed up.",
+    ),
+    (
+        "bang-bang",
+        "fig-6.6.1",
+        "full",
+        "Figure 6.6.1's gain-scheduled bang-bang heading controller against stick-slip yaw "
+        "friction: short turntable torque pulses (the turntable's red sector jumps) break "
+        "the wheel free and walk the heading to the command.",
+    ),
+    (
+        "fall",
+        "fig-4.7.2.1.1",
+        "full",
+        "A fall: the linear roll/yaw LQR of figure 4.7.2.1.1 from a 10 degree roll error on "
+        "the full nonlinear model. The turntable's reaction spins the robot up in yaw, the "
+        "terms the linear design neglects take over, and the roll passes 45 degrees.",
+    ),
+)
 """(page name, scenario, plant, caption)."""
 
 

@@ -33,7 +33,6 @@ __all__ = ["build"]
 _S = sp.Symbol
 
 
-
 def _display() -> dict[sp.Symbol, sp.Symbol]:
     """Plain symbols -> TeX-named symbols for printing."""
     out: dict[sp.Symbol, sp.Symbol] = {}
@@ -163,12 +162,6 @@ def _a14_table(
         "<th>symbolic difference</th></tr>" + "".join(rows) + "</table>"
     )
     return table, differ
-
-
-
-
-
-
 
 
 def _energy_figure(ctx: ReportContext) -> tuple[Figure, float]:
@@ -314,8 +307,7 @@ def _critical(ctx: ReportContext) -> tuple[Figure, str]:
 def _thesis_tex(th: derive.Equations, disp: dict[sp.Symbol, sp.Symbol]) -> str:
     """The derived A.12 equations (first order except in yaw rate) as TeX source."""
     acc = {s.name: _S(_STATE_TEX[s.name][1]) for s in th.speeds}
-    sub = {_S(n): _S(_STATE_TEX[n][0]) for n in ("theta_dot", "theta", "phi_dot", "phi",
-                                                  "psi_dot")}  # fmt: skip
+    sub = {_S(n): _S(_STATE_TEX[n][0]) for n in ("theta_dot", "theta", "phi_dot", "phi", "psi_dot")}
     # the thesis writes Omega and eta_dot for the perturbations about the reference rates
     sub[_S("Omega")] = _S(r"\Omega_o") + _S(r"\Omega")
     sub[_S("eta_dot")] = _S(r"\dot{\eta}_o") + _S(r"\dot{\eta}")

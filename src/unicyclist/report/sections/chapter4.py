@@ -18,12 +18,6 @@ from unicyclist.verify.chapter4 import comparisons, controllability_demo
 __all__ = ["build"]
 
 
-
-
-
-
-
-
 def build(ctx: ReportContext) -> Section:
     spec = ctx.spec.lateral
     d = design_lateral(ctx.params, spec)
@@ -61,46 +55,91 @@ def build(ctx: ReportContext) -> Section:
     Wc = analysis.roll_critical_speed(ctx.params)
     Ws = _self_stable_speed(ctx, Wc)
     speeds = np.linspace(0.0, 1.6 * Wc, 25 if ctx.quick else 161)
-    figs.append(ctx.savefig(_wheel_speed_locus(ctx, speeds, Wc), "fig-4.5.1", "Figure 4.5.1",
-                            "Open-loop lateral poles as the wheel speed rises; the roll pair "
-                            "meets and leaves the real axis, the gyroscopic effect. Red: the "
-                            f"poles at the closed-form critical speed {Wc:.2f} rad/s "
-                            f"({Wc * ctx.params.r_w:.2f} m/s), where the frictionless roll "
-                            "modes become neutrally stable (see appendix 1). With the viscous "
-                            "yaw friction a slow real root is still unstable there"
-                            + (f"; it crosses into the left half plane at {Ws:.2f} rad/s."
-                               if np.isfinite(Ws) else
-                               " and stays so (ever slower) at every higher wheel speed "
-                               f"checked, up to {100 * Wc:.0f} rad/s: viscous yaw friction "
-                               "defeats the gyroscopic stabilisation.")))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            _wheel_speed_locus(ctx, speeds, Wc),
+            "fig-4.5.1",
+            "Figure 4.5.1",
+            "Open-loop lateral poles as the wheel speed rises; the roll pair "
+            "meets and leaves the real axis, the gyroscopic effect. Red: the "
+            f"poles at the closed-form critical speed {Wc:.2f} rad/s "
+            f"({Wc * ctx.params.r_w:.2f} m/s), where the frictionless roll "
+            "modes become neutrally stable (see appendix 1). With the viscous "
+            "yaw friction a slow real root is still unstable there"
+            + (
+                f"; it crosses into the left half plane at {Ws:.2f} rad/s."
+                if np.isfinite(Ws)
+                else " and stays so (ever slower) at every higher wheel speed "
+                f"checked, up to {100 * Wc:.0f} rad/s: viscous yaw friction "
+                "defeats the gyroscopic stabilisation."
+            ),
+        )
+    )
     Li = analysis.siso_system(d.inner_loop_lqr, "u", "psi_dot")
     Lg = analysis.siso_system(d.inner_loop_lqg, "u", "psi_dot")
-    figs.append(ctx.savefig(
-        plots.magnitude([Li], ["psi_dot/u, LQR closed"],
-                        "Figure 4.7.2.1.2: inner LQR loop, turntable torque to yaw rate"),
-        "fig-4.7.2.1.2", "Figure 4.7.2.1.2", "About 20 dB at low frequency (dc gain -10)."))  # fmt: skip
-    figs.append(ctx.savefig(
-        plots.magnitude([Li, Lg], ["LQR inner loop", "LQG inner loop (with Kalman filter)"],
-                        "Figure 4.8.1.2: inner LQG loop, turntable torque to yaw rate"),
-        "fig-4.8.1.2", "Figure 4.8.1.2", "The curves coincide: the filter cancels."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            plots.magnitude(
+                [Li],
+                ["psi_dot/u, LQR closed"],
+                "Figure 4.7.2.1.2: inner LQR loop, turntable torque to yaw rate",
+            ),
+            "fig-4.7.2.1.2",
+            "Figure 4.7.2.1.2",
+            "About 20 dB at low frequency (dc gain -10).",
+        )
+    )
+    figs.append(
+        ctx.savefig(
+            plots.magnitude(
+                [Li, Lg],
+                ["LQR inner loop", "LQG inner loop (with Kalman filter)"],
+                "Figure 4.8.1.2: inner LQG loop, turntable torque to yaw rate",
+            ),
+            "fig-4.8.1.2",
+            "Figure 4.8.1.2",
+            "The curves coincide: the filter cancels.",
+        )
+    )
     H = d.heading_loop
-    figs.append(ctx.savefig(
-        plots.bode([H], ["-K_psi psi/u"], "Figure 4.8.2.2: open heading loop",
-                   mark_crossover=True),
-        "fig-4.8.2.2", "Figure 4.8.2.2", "Loop transfer function of the heading loop."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            plots.bode(
+                [H], ["-K_psi psi/u"], "Figure 4.8.2.2: open heading loop", mark_crossover=True
+            ),
+            "fig-4.8.2.2",
+            "Figure 4.8.2.2",
+            "Loop transfer function of the heading loop.",
+        )
+    )
     Hu = control.ss(H.A, np.asarray(H.B) / d.heading_gain, H.C, H.D)
     Hu_min = analysis.siso_tf(Hu).to_tf()
-    figs.append(ctx.savefig(
-        plots.root_locus(control.ss(Hu_min), np.linspace(0, 4 * d.heading_gain, 600),
-                         "Figure 4.8.2.3: heading-loop root locus (negative gain)",
-                         marks=[(d.heading_gain, f"K_psi = {d.heading_gain:g}")],
-                         xlim=(-12, 5), ylim=(-6, 6)),
-        "fig-4.8.2.3", "Figure 4.8.2.3",
-        "Filter and turntable modes, which the heading loop cannot move, are removed."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            plots.root_locus(
+                control.ss(Hu_min),
+                np.linspace(0, 4 * d.heading_gain, 600),
+                "Figure 4.8.2.3: heading-loop root locus (negative gain)",
+                marks=[(d.heading_gain, f"K_psi = {d.heading_gain:g}")],
+                xlim=(-12, 5),
+                ylim=(-6, 6),
+            ),
+            "fig-4.8.2.3",
+            "Figure 4.8.2.3",
+            "Filter and turntable modes, which the heading loop cannot move, are removed.",
+        )
+    )
     T = control.feedback(H, 1.0)
-    figs.append(ctx.savefig(
-        plots.magnitude([T], ["psi/psi_c"], "Figure 4.8.2.4: closed heading loop", hline_db=-3.0),
-        "fig-4.8.2.4", "Figure 4.8.2.4", f"-3 dB bandwidth {analysis.bandwidth(T):.2f} rad/s."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            plots.magnitude(
+                [T], ["psi/psi_c"], "Figure 4.8.2.4: closed heading loop", hline_db=-3.0
+            ),
+            "fig-4.8.2.4",
+            "Figure 4.8.2.4",
+            f"-3 dB bandwidth {analysis.bandwidth(T):.2f} rad/s.",
+        )
+    )
     sec.blocks.append(state_space_block("4.9: compensator state-space form", d.compensator))
     return sec
 

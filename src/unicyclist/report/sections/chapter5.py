@@ -40,18 +40,7 @@ found by trying grids, and the match of 30 printed coefficients identifies it.""
 polynomials are still trustworthy (see the reference notes)."""
 
 
-
-
-
-
-
-
-
-
-
 """The reading of the 3.12.2 filter weights that reproduces the printed h1..h9."""
-
-
 
 
 def printed_schedule(ctx: ReportContext, T: float) -> Any:
@@ -61,13 +50,10 @@ def printed_schedule(ctx: ReportContext, T: float) -> Any:
     def gains(w: float) -> S.ScheduledGains:
         m = S.lateral_discrete_model(ctx.params, w, T)
         g = np.array([[np.polyval(coefs[f"g{j}"], w) for j in (1, 2, 3)]])
-        h = np.array([[np.polyval(coefs[f"h{3 * i + j}"], w) for j in (1, 2, 3)]
-                      for i in range(3)])  # fmt: skip
+        h = np.array([[np.polyval(coefs[f"h{3 * i + j}"], w) for j in (1, 2, 3)] for i in range(3)])
         return S.ScheduledGains(w, g, h, "filter", m.Phi, m.Gamma)
 
     return gains
-
-
 
 
 # ----------------------------------------------------------------------- figures
@@ -76,10 +62,12 @@ def printed_schedule(ctx: ReportContext, T: float) -> Any:
 def _fig_model(ctx: ReportContext) -> Any:
     ref = lookup("schedule")
     w = np.linspace(0.0, 20.0, 11 if ctx.quick else 41)
-    vals = np.array([S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Phi
-                     for x in w])  # fmt: skip
-    gam = np.array([S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Gamma
-                    for x in w])  # fmt: skip
+    vals = np.array(
+        [S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Phi for x in w]
+    )
+    gam = np.array(
+        [S.lateral_discrete_model(ctx.params, x, ctx.spec.sample_period).Gamma for x in w]
+    )
     fig, axes = plt.subplots(3, 4, figsize=(12, 7.5))
     for ax, k in zip(axes.ravel(), MODEL, strict=False):
         m, i, j = k.split("_")
@@ -92,9 +80,11 @@ def _fig_model(ctx: ReportContext) -> Any:
         ax.grid(alpha=0.3)
     axes.ravel()[-1].axis("off")
     axes.ravel()[0].legend(fontsize=7)
-    fig.suptitle("Section 5.2.2: time-varying elements of the discrete lateral model "
-                 f"(T = {ctx.spec.sample_period:g} s; Phi(i,j) in units of state i per unit "
-                 "of state j, Gamma(i,1) in units of state i per N m)")  # fmt: skip
+    fig.suptitle(
+        "Section 5.2.2: time-varying elements of the discrete lateral model "
+        f"(T = {ctx.spec.sample_period:g} s; Phi(i,j) in units of state i per unit "
+        "of state j, Gamma(i,1) in units of state i per N m)"
+    )
     fig.tight_layout()
     return fig
 
@@ -119,8 +109,11 @@ def _fig_531(ctx: ReportContext) -> Any:
     return fig
 
 
-_UNITS = {"g1": "N m per rad/s of roll rate", "g2": "N m per rad of roll",
-          "h3": "roll-rate estimate per yaw-rate residual, 1"}  # fmt: skip
+_UNITS = {
+    "g1": "N m per rad/s of roll rate",
+    "g2": "N m per rad of roll",
+    "h3": "roll-rate estimate per yaw-rate residual, 1",
+}
 
 
 def _fig_wide(ctx: ReportContext, sched: S.GainSchedule, fits: dict[str, Any]) -> Any:
@@ -136,8 +129,9 @@ def _fig_wide(ctx: ReportContext, sched: S.GainSchedule, fits: dict[str, Any]) -
         ax = axes[0, col]
         ax.plot(w, exact[:, j], "k-", lw=2, alpha=0.4, label="exact designs")
         ax.plot(w, sp, "b--", label="spline in ln(Omega) (this project)")
-        ax.plot(w, ft, "g:", label="9th-order refit over 1-20 rad/s" if k != "h3" else
-                "2nd-order refit")  # fmt: skip
+        ax.plot(
+            w, ft, "g:", label="9th-order refit over 1-20 rad/s" if k != "h3" else "2nd-order refit"
+        )
         ax.plot(w, pr, "r-", lw=0.8, label="thesis's printed polynomial")
         span = np.ptp(exact[:, j])
         ax.set_ylim(exact[:, j].min() - 0.3 * span, exact[:, j].max() + 0.3 * span)
@@ -156,8 +150,10 @@ def _fig_wide(ctx: ReportContext, sched: S.GainSchedule, fits: dict[str, Any]) -
         ax2.grid(alpha=0.3, which="both")
     axes[0, 0].legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
-    fig.suptitle("Beyond figure 5.3.1: schedule representations over "
-                 f"{lo:g}-{hi:g} rad/s against exact discrete designs")  # fmt: skip
+    fig.suptitle(
+        "Beyond figure 5.3.1: schedule representations over "
+        f"{lo:g}-{hi:g} rad/s against exact discrete designs"
+    )
     fig.tight_layout()
     return fig
 
@@ -228,8 +224,9 @@ def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
     for the lateral loop (at the design wheel speed) and the longitudinal one."""
     lat = ctx.spec.lateral
     W = lat.wheel_speed
-    Ts = np.unique(np.append(np.geomspace(1e-5, 0.25, 10 if ctx.quick else 45),
-                             ctx.spec.sample_period))  # fmt: skip
+    Ts = np.unique(
+        np.append(np.geomspace(1e-5, 0.25, 10 if ctx.quick else 45), ctx.spec.sample_period)
+    )
     dl = design_lateral(ctx.params, lat)
     lat_plant = drop_turntable_mode(dl.plant)
 
@@ -239,8 +236,7 @@ def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
 
     def lat2(T: float) -> np.ndarray:
         g = S.ScheduledGains.from_design(S.design_point(ctx.params, W, ctx.spec, T=T))
-        return S.frozen_eigenvalues(S.lateral_discrete_model(ctx.params, W, T), g,
-                                    lat.heading_gain)  # fmt: skip
+        return S.frozen_eigenvalues(S.lateral_discrete_model(ctx.params, W, T), g, lat.heading_gain)
 
     dg = design_longitudinal(ctx.params, ctx.spec.longitudinal)
 
@@ -264,8 +260,14 @@ def _fig_convergence(ctx: ReportContext) -> tuple[Any, dict[str, float]]:
         r = _convergence_series(cont, Ts, m1, m2)
         R = np.array(r["re2"])
         for i in range(R.shape[1]):
-            a1.semilogx(Ts, R[:, i], "b.-", ms=3, lw=0.8,
-                        label="discrete redesign (method 2)" if i == 0 else None)  # fmt: skip
+            a1.semilogx(
+                Ts,
+                R[:, i],
+                "b.-",
+                ms=3,
+                lw=0.8,
+                label="discrete redesign (method 2)" if i == 0 else None,
+            )
         for c in np.sort(cont.real):
             a1.axhline(c, color="k", ls=":", lw=0.8)
         a1.set_xlabel("sample period T (s)")
@@ -312,8 +314,14 @@ def _pole_distance(ref: np.ndarray, s: np.ndarray) -> float:
 def _fig_step(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, HeadingRun]:
     lat = ctx.spec.lateral
     ctrl = ScheduledController(sched, lat.heading_gain)
-    run = simulate_heading(ctx.params, ctrl, wheel_speed=lat.wheel_speed, heading_command=1.0,
-                             duration=6.0 if ctx.quick else 12.0, T=sched.T)  # fmt: skip
+    run = simulate_heading(
+        ctx.params,
+        ctrl,
+        wheel_speed=lat.wheel_speed,
+        heading_command=1.0,
+        duration=6.0 if ctx.quick else 12.0,
+        T=sched.T,
+    )
     ix = {n: states.LATERAL_HEADING_STATES.index(n) for n in states.LATERAL_HEADING_STATES}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     t = run.time
@@ -341,8 +349,10 @@ def _fig_step(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, HeadingRu
     for a in axes.ravel():
         a.grid(alpha=0.3)
         a.legend(fontsize=7)
-    fig.suptitle(f"Figure 5.3.3: heading step with the scheduled discrete controller "
-                 f"({1 / sched.T:g} Hz, Omega = {lat.wheel_speed:g} rad/s, linear ZOH plant)")  # fmt: skip
+    fig.suptitle(
+        f"Figure 5.3.3: heading step with the scheduled discrete controller "
+        f"({1 / sched.T:g} Hz, Omega = {lat.wheel_speed:g} rad/s, linear ZOH plant)"
+    )
     fig.tight_layout()
     return fig, run
 
@@ -360,11 +370,18 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
         return 0.5 if (t // 10) % 2 == 0 else -0.5
 
     runs = {}
-    for name, g in (("scheduled", sched),
-                    ("fixed", ScheduledController.fixed(S.design_point(ctx.params, W0, ctx.spec)))):  # fmt: skip
-        runs[name] = simulate_heading(ctx.params, ScheduledController(g, lat.heading_gain),
-                                        wheel_speed=speed, heading_command=command,
-                                        duration=dur, T=sched.T)  # fmt: skip
+    for name, g in (
+        ("scheduled", sched),
+        ("fixed", ScheduledController.fixed(S.design_point(ctx.params, W0, ctx.spec))),
+    ):
+        runs[name] = simulate_heading(
+            ctx.params,
+            ScheduledController(g, lat.heading_gain),
+            wheel_speed=speed,
+            heading_command=command,
+            duration=dur,
+            T=sched.T,
+        )
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     ip, ir = states.LATERAL_HEADING_STATES.index("psi"), states.LATERAL_HEADING_STATES.index("phi")
     r = runs["scheduled"]
@@ -385,15 +402,20 @@ def _fig_ramp(ctx: ReportContext, sched: S.GainSchedule) -> tuple[Any, dict[str,
         a.grid(alpha=0.3)
     axes[1].legend(fontsize=8)
     axes[2].set_ylim(-0.6, 0.6)
-    fig.suptitle(f"Wheel speed ramp {W0:g} to {top:g} rad/s with heading changes "
-                 "(linear-parameter-varying ZOH plant)")  # fmt: skip
+    fig.suptitle(
+        f"Wheel speed ramp {W0:g} to {top:g} rad/s with heading changes "
+        "(linear-parameter-varying ZOH plant)"
+    )
     fig.tight_layout()
     info = {
-        name: {"diverged": r.diverged, "t_end": float(r.time[-1]),
-               "W_end": float(r.wheel_speed[-1]),
-               "max_roll": float(np.max(np.abs(r.states[:, ir])))}
+        name: {
+            "diverged": r.diverged,
+            "t_end": float(r.time[-1]),
+            "W_end": float(r.wheel_speed[-1]),
+            "max_roll": float(np.max(np.abs(r.states[:, ir]))),
+        }
         for name, r in runs.items()
-    }  # fmt: skip
+    }
     return fig, info
 
 
@@ -407,8 +429,9 @@ def _fig_ramp_nonlinear(ctx: ReportContext) -> tuple[Any, dict[str, Any]]:
     fig = plot_ramp(runs, plant="full")
     out: dict[str, Any] = {"full": {g: o for g, (_, o) in runs.items()}}
     if not ctx.quick:
-        out["thesis"] = {g: o for g, (_, o) in RS.compare_ramp(ctx.params, ctx.spec,
-                                                                plant="thesis").items()}  # fmt: skip
+        out["thesis"] = {
+            g: o for g, (_, o) in RS.compare_ramp(ctx.params, ctx.spec, plant="thesis").items()
+        }
     return fig, out
 
 
@@ -426,8 +449,15 @@ def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict
     """The dual and thesis-literal filter weights side by side: gains, filter poles and
     the heading step of the two scheduled controllers."""
     lat = ctx.spec.lateral
-    lit_sched = S.build_schedule(ctx.params, ctx.spec, lo=sched.domain[0], hi=sched.domain[1],
-                                 grid=sched.knots, noise=LITERAL, check=False)  # fmt: skip
+    lit_sched = S.build_schedule(
+        ctx.params,
+        ctx.spec,
+        lo=sched.domain[0],
+        hi=sched.domain[1],
+        grid=sched.knots,
+        noise=LITERAL,
+        check=False,
+    )
     rows = []
     for w in READING_SPEEDS:
         if not sched.domain[0] <= w <= sched.domain[1]:
@@ -436,8 +466,10 @@ def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict
         t = S.design_point(ctx.params, w, ctx.spec, noise=LITERAL)
         pd = np.sort_complex(d.kalman.continuous_poles)
         pt = np.sort_complex(t.kalman.continuous_poles)
-        rows.append(f"<tr><td>{w:g}</td><td>{np.array2string(pd, precision=2)}</td>"
-                    f"<td>{np.array2string(pt, precision=2)}</td></tr>")  # fmt: skip
+        rows.append(
+            f"<tr><td>{w:g}</td><td>{np.array2string(pd, precision=2)}</td>"
+            f"<td>{np.array2string(pt, precision=2)}</td></tr>"
+        )
     W0 = lat.wheel_speed
     hd = S.design_point(ctx.params, W0, ctx.spec).kalman.gain
     ht = S.design_point(ctx.params, W0, ctx.spec, noise=LITERAL).kalman.gain
@@ -466,9 +498,15 @@ def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict
         runs = {}
         for name, sc in (("dual", sched), ("thesis-literal", lit_sched)):
             ctrl = ScheduledController(sc, lat.heading_gain)
-            runs[name] = simulate_heading(ctx.params, ctrl, wheel_speed=w, heading_command=1.0,
-                                            duration=duration, T=sc.T,
-                                            initial_state=x0.tolist())  # fmt: skip
+            runs[name] = simulate_heading(
+                ctx.params,
+                ctrl,
+                wheel_speed=w,
+                heading_command=1.0,
+                duration=duration,
+                T=sc.T,
+                initial_state=x0.tolist(),
+            )
         for name, run in runs.items():
             style = "-" if name == "dual" else "--"
             axes[r, 0].plot(run.time, run.states[:, ipsi], style, label=name)
@@ -489,16 +527,17 @@ def _readings(ctx: ReportContext, sched: S.GainSchedule) -> tuple[str, Any, dict
     if len(speeds) < 2:
         for a in axes[1]:
             a.set_visible(False)
-    fig.suptitle("Heading step of 1 rad from an initial roll unknown to the filters, scheduled "
-                 "discrete LQG: dual against thesis-literal filter weights (linear ZOH plant)")  # fmt: skip
+    fig.suptitle(
+        "Heading step of 1 rad from an initial roll unknown to the filters, scheduled "
+        "discrete LQG: dual against thesis-literal filter weights (linear ZOH plant)"
+    )
     fig.tight_layout()
     return table, fig, stats
 
 
 def build(ctx: ReportContext) -> Section:
     T = ctx.spec.sample_period
-    sched = S.build_schedule(ctx.params, ctx.spec, lo=0.5, hi=20.0,
-                             points=16 if ctx.quick else 40)  # fmt: skip
+    sched = S.build_schedule(ctx.params, ctx.spec, lo=0.5, hi=20.0, points=16 if ctx.quick else 40)
     acc = sched.accuracy
     assert acc is not None
     fits = polynomial_fits(ctx.params, ctx.spec, "filter")
@@ -602,73 +641,125 @@ def _schedule_block(sched: Any) -> str:
 def _add_figures(ctx: ReportContext, sec: Section, sched: Any, fits: dict[str, Any]) -> None:
     """The section's figures (and the closed-loop readings table) appended to ``sec``."""
     figs = sec.figures
-    figs.append(ctx.savefig(_fig_model(ctx), "fig-5.2.2", "Section 5.2.2",
-                            "Exact zero-order-hold elements against the thesis's fits."))  # fmt: skip
-    figs.append(ctx.savefig(_fig_531(ctx), "fig-5.3.1", "Figure 5.3.1",
-                            "Least-squares fits of g1 over the 1-20 rad/s grid; the thesis's "
-                            "printed polynomial leaves the data beyond about 5 rad/s because "
-                            "of coefficient rounding."))  # fmt: skip
-    figs.append(ctx.savefig(_fig_wide(ctx, sched, fits), "fig-5-wide-schedule",
-                            "Schedule representations over the wide range",
-                            "Top: gains; bottom: error relative to each gain's largest "
-                            "magnitude (log scale)."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            _fig_model(ctx),
+            "fig-5.2.2",
+            "Section 5.2.2",
+            "Exact zero-order-hold elements against the thesis's fits.",
+        )
+    )
+    figs.append(
+        ctx.savefig(
+            _fig_531(ctx),
+            "fig-5.3.1",
+            "Figure 5.3.1",
+            "Least-squares fits of g1 over the 1-20 rad/s grid; the thesis's "
+            "printed polynomial leaves the data beyond about 5 rad/s because "
+            "of coefficient rounding.",
+        )
+    )
+    figs.append(
+        ctx.savefig(
+            _fig_wide(ctx, sched, fits),
+            "fig-5-wide-schedule",
+            "Schedule representations over the wide range",
+            "Top: gains; bottom: error relative to each gain's largest magnitude (log scale).",
+        )
+    )
     fig, stab = _fig_stability(ctx, sched)
-    figs.append(ctx.savefig(fig, "fig-5-stability", "Frozen-time closed-loop stability",
-                            f"Scheduled: largest |z| = {stab['scheduled_max']:.5f} over the "
-                            "domain (turntable-rate mode at z = 1 excluded: nothing can move "
-                            f"it). Fixed {ctx.spec.lateral.wheel_speed:g} rad/s design: "
-                            f"unstable below {stab['fixed_unstable_below']:.3g} and above "
-                            f"{stab['fixed_unstable_above']:.3g} rad/s. Printed thesis "
-                            f"polynomials: unstable above {stab['printed_unstable_above']:.3g} "
-                            "rad/s."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-5-stability",
+            "Frozen-time closed-loop stability",
+            f"Scheduled: largest |z| = {stab['scheduled_max']:.5f} over the "
+            "domain (turntable-rate mode at z = 1 excluded: nothing can move "
+            f"it). Fixed {ctx.spec.lateral.wheel_speed:g} rad/s design: "
+            f"unstable below {stab['fixed_unstable_below']:.3g} and above "
+            f"{stab['fixed_unstable_above']:.3g} rad/s. Printed thesis "
+            f"polynomials: unstable above {stab['printed_unstable_above']:.3g} "
+            "rad/s.",
+        )
+    )
     fig, conv = _fig_convergence(ctx)
-    figs.append(ctx.savefig(fig, "fig-3.12-convergence", "Section 3.12: discrete against "
-                            "continuous closed loops",
-                            f"At T = {conv['T']:.3g} s the redesigned loops (method 2) are "
-                            f"within {conv['lat_method2']:.1%} (lateral) and "
-                            f"{conv['lon_method2']:.1%} (longitudinal) of the largest "
-                            "continuous pole; the zero-order-hold compensators (method 1) "
-                            f"{conv['lat_method1']:.0%} and {conv['lon_method1']:.0%}: they "
-                            "lose the fast filter poles first, and in the longitudinal loop, with "
-                            "its three real poles close together, they approach "
-                            "the continuous loop only below T = 1e-4 s. First unstable T, "
-                            "method 1 / "
-                            f"2: lateral {conv['lat_method1_first_unstable_T']:.3g} / "
-                            f"{conv['lat_method2_first_unstable_T']:.3g} s, longitudinal "
-                            f"{conv['lon_method1_first_unstable_T']:.3g} / "
-                            f"{conv['lon_method2_first_unstable_T']:.3g} s (nan: stable over "
-                            "the range)."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-3.12-convergence",
+            "Section 3.12: discrete against continuous closed loops",
+            f"At T = {conv['T']:.3g} s the redesigned loops (method 2) are "
+            f"within {conv['lat_method2']:.1%} (lateral) and "
+            f"{conv['lon_method2']:.1%} (longitudinal) of the largest "
+            "continuous pole; the zero-order-hold compensators (method 1) "
+            f"{conv['lat_method1']:.0%} and {conv['lon_method1']:.0%}: they "
+            "lose the fast filter poles first, and in the longitudinal loop, with "
+            "its three real poles close together, they approach "
+            "the continuous loop only below T = 1e-4 s. First unstable T, "
+            "method 1 / "
+            f"2: lateral {conv['lat_method1_first_unstable_T']:.3g} / "
+            f"{conv['lat_method2_first_unstable_T']:.3g} s, longitudinal "
+            f"{conv['lon_method1_first_unstable_T']:.3g} / "
+            f"{conv['lon_method2_first_unstable_T']:.3g} s (nan: stable over "
+            "the range).",
+        )
+    )
     fig, run = _fig_step(ctx, sched)
     ipsi = states.LATERAL_HEADING_STATES.index("psi")
-    figs.append(ctx.savefig(fig, "fig-5.3.3", "Figure 5.3.3",
-                            f"Heading after {run.time[-1]:g} s: {run.states[-1, ipsi]:.4f} rad "
-                            f"(command 1 rad); largest motor torque "
-                            f"{np.max(np.abs(run.torque)):.3f} N m; the steady turntable "
-                            "rate is the uncontrolled turntable mode (4.8.2.5b)."))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-5.3.3",
+            "Figure 5.3.3",
+            f"Heading after {run.time[-1]:g} s: {run.states[-1, ipsi]:.4f} rad "
+            f"(command 1 rad); largest motor torque "
+            f"{np.max(np.abs(run.torque)):.3f} N m; the steady turntable "
+            "rate is the uncontrolled turntable mode (4.8.2.5b).",
+        )
+    )
     table, fig, rd = _readings(ctx, sched)
     sec.blocks.append(table)
-    diffs = ", ".join(f"{v:.2g} rad at Omega = {k.split('_')[-1]} rad/s"
-                      for k, v in rd.items() if k.startswith("heading_diff"))  # fmt: skip
-    figs.append(ctx.savefig(fig, "fig-5-noise-readings", "Dual against thesis-literal filter "
-                            "weights in the closed loop",
-                            f"Heading step of 1 rad from an initial roll of {INITIAL_ROLL:g} "
-                            "rad that neither filter knows (perfect measurements: the initial "
-                            "estimation error is the only thing the filters treat differently). "
-                            f"Largest heading difference between the two controllers: {diffs}. "
-                            "Largest roll, dual / literal: " + "; ".join(
-                                f"{rd['roll_max_dual_' + w]:.3g} / "
-                                f"{rd['roll_max_literal_' + w]:.3g} rad at {w} rad/s"
-                                for w in [k.split('_')[-1] for k in rd
-                                          if k.startswith('heading_diff')]) + "."))  # fmt: skip
+    diffs = ", ".join(
+        f"{v:.2g} rad at Omega = {k.split('_')[-1]} rad/s"
+        for k, v in rd.items()
+        if k.startswith("heading_diff")
+    )
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-5-noise-readings",
+            "Dual against thesis-literal filter weights in the closed loop",
+            f"Heading step of 1 rad from an initial roll of {INITIAL_ROLL:g} "
+            "rad that neither filter knows (perfect measurements: the initial "
+            "estimation error is the only thing the filters treat differently). "
+            f"Largest heading difference between the two controllers: {diffs}. "
+            "Largest roll, dual / literal: "
+            + "; ".join(
+                f"{rd['roll_max_dual_' + w]:.3g} / "
+                f"{rd['roll_max_literal_' + w]:.3g} rad at {w} rad/s"
+                for w in [k.split("_")[-1] for k in rd if k.startswith("heading_diff")]
+            )
+            + ".",
+        )
+    )
     fig, ramp = _fig_ramp(ctx, sched)
     f = ramp["fixed"]
-    figs.append(ctx.savefig(fig, "fig-5-ramp", "Scheduled against fixed gains on a speed ramp",
-                            "Scheduled: largest roll "
-                            f"{ramp['scheduled']['max_roll']:.3f} rad, "
-                            f"{'diverged' if ramp['scheduled']['diverged'] else 'holds'}. "
-                            "Fixed: "
-                            + (f"diverges at t = {f['t_end']:.1f} s, Omega = {f['W_end']:.1f} "
-                               "rad/s." if f["diverged"] else "holds.")))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-5-ramp",
+            "Scheduled against fixed gains on a speed ramp",
+            "Scheduled: largest roll "
+            f"{ramp['scheduled']['max_roll']:.3f} rad, "
+            f"{'diverged' if ramp['scheduled']['diverged'] else 'holds'}. "
+            "Fixed: "
+            + (
+                f"diverges at t = {f['t_end']:.1f} s, Omega = {f['W_end']:.1f} rad/s."
+                if f["diverged"]
+                else "holds."
+            ),
+        )
+    )
     from unicyclist.studies.schedule_ramp import describe_outcome
 
     fig, nl = _fig_ramp_nonlinear(ctx)
@@ -677,9 +768,14 @@ def _add_figures(ctx: ReportContext, sec: Section, sched: Any, fits: dict[str, A
         f"{describe_outcome(o['fixed'])}."
         for plant, o in nl.items()
     )
-    figs.append(ctx.savefig(fig, "fig-5-ramp-nonlinear",
-                            "Scheduled against fixed gains on a speed ramp, nonlinear plant",
-                            "The same discrete lateral LQG looking its gains up at the "
-                            "measured wheel speed, or frozen at the design speed, with the "
-                            "longitudinal LQG riding the commanded ramp (scenario "
-                            "schedule-ramp). " + cap))  # fmt: skip
+    figs.append(
+        ctx.savefig(
+            fig,
+            "fig-5-ramp-nonlinear",
+            "Scheduled against fixed gains on a speed ramp, nonlinear plant",
+            "The same discrete lateral LQG looking its gains up at the "
+            "measured wheel speed, or frozen at the design speed, with the "
+            "longitudinal LQG riding the commanded ramp (scenario "
+            "schedule-ramp). " + cap,
+        )
+    )

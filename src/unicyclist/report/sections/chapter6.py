@@ -74,9 +74,15 @@ def _fig_contrast(runs: dict[str, SimulationResult], fr: YawFriction, n_t: float
     brk = fr.stiction / n_t
     for j, (label, r) in enumerate(runs.items()):
         a = axes[:, j]
-        a[0].plot(r.time, np.full_like(r.time, float(r.metadata.get("heading_step", 1.0)))
-                  if "psi_c" not in r.estimate_names else r.estimate("psi_c"),
-                  color="0.5", lw=1.0, label=r"$\psi_c$")  # fmt: skip
+        a[0].plot(
+            r.time,
+            np.full_like(r.time, float(r.metadata.get("heading_step", 1.0)))
+            if "psi_c" not in r.estimate_names
+            else r.estimate("psi_c"),
+            color="0.5",
+            lw=1.0,
+            label=r"$\psi_c$",
+        )
         a[0].plot(r.time, r.state("psi"), lw=1.2, label=r"$\psi$")
         a[0].set_ylabel("heading (rad)")
         a[0].legend(fontsize=7)
@@ -84,8 +90,9 @@ def _fig_contrast(runs: dict[str, SimulationResult], fr: YawFriction, n_t: float
         a[1].set_ylabel(r"yaw rate $\dot\psi$ (rad/s)")
         a[2].plot(r.time, r.torque("Gamma_t"), lw=0.8, label=r"$\Gamma_t$")
         for s in (1, -1):
-            a[2].axhline(s * brk, color="r", ls=":", lw=1.0,
-                         label="breakaway / $n_t$" if s == 1 else None)  # fmt: skip
+            a[2].axhline(
+                s * brk, color="r", ls=":", lw=1.0, label="breakaway / $n_t$" if s == 1 else None
+            )
         a[2].set_ylabel(r"turntable motor torque (N m)")
         a[2].legend(fontsize=7, loc="lower right")
         a[2].set_xlabel("time t (s)")
@@ -126,8 +133,11 @@ def _fig_sweep(rows: list[BS.SweepRow], frictions: list[float], dtcs: list[float
                 ax.plot(F[~ok], np.full((~ok).sum(), np.nan), "x")
                 top = ax.get_ylim()[1] if ax.lines else 1.0
                 ax.plot(F[~ok], np.full((~ok).sum(), top), "x", color=ln.get_color(), ms=7)
-    labels = ("mean heading error (rad)", "limit-cycle amplitude (rad)",
-              "|friction estimate error| (relative)")  # fmt: skip
+    labels = (
+        "mean heading error (rad)",
+        "limit-cycle amplitude (rad)",
+        "|friction estimate error| (relative)",
+    )
     for ax, lab in zip(axes, labels, strict=True):
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -135,8 +145,9 @@ def _fig_sweep(rows: list[BS.SweepRow], frictions: list[float], dtcs: list[float
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7)
-    fig.suptitle("Chapter 6: unknown friction levels and hold intervals (x: the robot fell)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        "Chapter 6: unknown friction levels and hold intervals (x: the robot fell)", fontsize=10
+    )
     fig.tight_layout()
     return fig
 
@@ -147,8 +158,14 @@ def _fig_map(m: BS.FrictionMap) -> Any:
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1.3, 1]})
     ax = axes[0]
     err = np.where(m.fell, np.nan, np.maximum(m.final_heading_error, 1e-3))
-    im = ax.pcolormesh(m.hold_intervals, m.frictions, err, shading="nearest",
-                       norm=LogNorm(1e-3, 10.0), cmap="viridis")  # fmt: skip
+    im = ax.pcolormesh(
+        m.hold_intervals,
+        m.frictions,
+        err,
+        shading="nearest",
+        norm=LogNorm(1e-3, 10.0),
+        cmap="viridis",
+    )
     fi, dj = np.nonzero(m.fell)
     ax.plot(m.hold_intervals[dj], m.frictions[fi], "rx", ms=7, label="fell")
     ax.set_yscale("log")
@@ -160,10 +177,20 @@ def _fig_map(m: BS.FrictionMap) -> Any:
         ax.legend(fontsize=7, loc="upper left")
     ax = axes[1]
     j = int(np.argmin(np.abs(m.hold_intervals - 0.05)))
-    ax.plot(m.frictions, np.maximum(m.linear_final_heading_error, 1e-4), "o-", ms=3,
-            label="linear heading loop (4.8.2)")  # fmt: skip
-    ax.plot(m.frictions, np.maximum(m.final_heading_error[:, j], 1e-4), "s-", ms=3,
-            label=rf"bang-bang, $\Delta t_c$ = {m.hold_intervals[j]:.2g} s")  # fmt: skip
+    ax.plot(
+        m.frictions,
+        np.maximum(m.linear_final_heading_error, 1e-4),
+        "o-",
+        ms=3,
+        label="linear heading loop (4.8.2)",
+    )
+    ax.plot(
+        m.frictions,
+        np.maximum(m.final_heading_error[:, j], 1e-4),
+        "s-",
+        ms=3,
+        label=rf"bang-bang, $\Delta t_c$ = {m.hold_intervals[j]:.2g} s",
+    )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("kinematic friction at the contact (N m)")
@@ -171,8 +198,11 @@ def _fig_map(m: BS.FrictionMap) -> Any:
     ax.set_title("1 rad heading step: linear loop against bang-bang", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.suptitle("Chapter 6: where the bang-bang loop works (simulator batch runs, linear "
-                 f"plant, stiction {STICTION_RATIO:g} x kinematic)", fontsize=10)  # fmt: skip
+    fig.suptitle(
+        "Chapter 6: where the bang-bang loop works (simulator batch runs, linear "
+        f"plant, stiction {STICTION_RATIO:g} x kinematic)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 
@@ -185,19 +215,44 @@ def _fig_limit_cycle(rows: list[BS.LimitCycleRow]) -> Any:
         F = [r.friction for r in sub]
         for ax, pk, mk, tk in (
             (axes[0], "predicted_rate", "measured_rate", "train_rate"),
-            (axes[1], "predicted_heading_amplitude", "measured_heading_amplitude",
-             "train_heading_amplitude"),
+            (
+                axes[1],
+                "predicted_heading_amplitude",
+                "measured_heading_amplitude",
+                "train_heading_amplitude",
+            ),
             (axes[2], "predicted_frequency", "measured_frequency", "train_frequency"),
-        ):  # fmt: skip
-            (ln,) = ax.plot(F, [getattr(r, mk) for r in sub], "o-", ms=4,
-                            label=rf"closed loop, $\Gamma_f$ = {A:g} N m")  # fmt: skip
-            ax.plot(F, [getattr(r, tk) for r in sub], "^", ms=6, mfc="none",
-                    color=ln.get_color(), label=rf"open-loop pulse train, $\Gamma_f$ = {A:g}")  # fmt: skip
-            ax.plot(F, [getattr(r, pk) for r in sub], "--", color=ln.get_color(),
-                    label=rf"6.6.1 predicted, $\Gamma_f$ = {A:g} N m")  # fmt: skip
-    axes[2].plot([rows[0].friction, rows[-1].friction],
-                 [rows[0].predicted_alternating_frequency] * 2, ":", color="k",
-                 label=r"$1 / (2 \Delta t_c)$")  # fmt: skip
+        ):
+            (ln,) = ax.plot(
+                F,
+                [getattr(r, mk) for r in sub],
+                "o-",
+                ms=4,
+                label=rf"closed loop, $\Gamma_f$ = {A:g} N m",
+            )
+            ax.plot(
+                F,
+                [getattr(r, tk) for r in sub],
+                "^",
+                ms=6,
+                mfc="none",
+                color=ln.get_color(),
+                label=rf"open-loop pulse train, $\Gamma_f$ = {A:g}",
+            )
+            ax.plot(
+                F,
+                [getattr(r, pk) for r in sub],
+                "--",
+                color=ln.get_color(),
+                label=rf"6.6.1 predicted, $\Gamma_f$ = {A:g} N m",
+            )
+    axes[2].plot(
+        [rows[0].friction, rows[-1].friction],
+        [rows[0].predicted_alternating_frequency] * 2,
+        ":",
+        color="k",
+        label=r"$1 / (2 \Delta t_c)$",
+    )
     axes[0].set_ylabel("|yaw rate| before a pulse (rad/s)")
     axes[1].set_ylabel("heading limit-cycle amplitude (rad)")
     axes[1].set_yscale("log")
@@ -208,10 +263,20 @@ def _fig_limit_cycle(rows: list[BS.LimitCycleRow]) -> Any:
         ax.grid(alpha=0.3, which="both")
     h0, l0 = axes[0].get_legend_handles_labels()
     h2, l2 = axes[2].get_legend_handles_labels()
-    fig.legend(h0 + h2[-1:], l0 + l2[-1:], loc="lower center", ncol=4, fontsize=7,
-               frameon=False, bbox_to_anchor=(0.5, -0.01))  # fmt: skip
-    fig.suptitle("6.6.1: limit cycle, impulse-balance prediction against simulation "
-                 r"(heading held, $\Delta t_c$ = 0.05 s)", fontsize=10)  # fmt: skip
+    fig.legend(
+        h0 + h2[-1:],
+        l0 + l2[-1:],
+        loc="lower center",
+        ncol=4,
+        fontsize=7,
+        frameon=False,
+        bbox_to_anchor=(0.5, -0.01),
+    )
+    fig.suptitle(
+        "6.6.1: limit cycle, impulse-balance prediction against simulation "
+        r"(heading held, $\Delta t_c$ = 0.05 s)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.subplots_adjust(bottom=0.24)
     return fig
@@ -261,52 +326,69 @@ def _step_and_contrast(
     p, spec, quick = ctx.params, ctx.spec, ctx.quick
     dur = 4.0 if quick else 10.0
     r = SB.run_bang_bang(p, spec, plant=plant, friction=fr, duration=dur)
-    sec.figures.append(ctx.savefig(
-        _fig_661(r, f"Figure 6.6.1 a-j: gain-scheduled bang-bang controller, 1 rad heading "
-                    f"step, {plant} plant, kinematic friction {fr.kinematic:g} N m"),
-        "fig-6.6.1", "Figure 6.6.1 a-j: heading step with the bang-bang controller",
-        f"Pulses of {s.amplitude:g} N m (motor) within hold intervals of "
-        f"{s.hold_interval:g} s at T = {s.sample_period:g} s. The heading moves in discrete "
-        "increments; the friction estimate (j) settles on the kinematic level within a "
-        "few intervals (the deceleration the linear model already predicts, viscous "
-        "friction and roll coupling, is subtracted; the thesis's lumped estimate "
-        "includes it, hence its steps in figure 6.6.1j).",
-    ))  # fmt: skip
+    sec.figures.append(
+        ctx.savefig(
+            _fig_661(
+                r,
+                f"Figure 6.6.1 a-j: gain-scheduled bang-bang controller, 1 rad heading "
+                f"step, {plant} plant, kinematic friction {fr.kinematic:g} N m",
+            ),
+            "fig-6.6.1",
+            "Figure 6.6.1 a-j: heading step with the bang-bang controller",
+            f"Pulses of {s.amplitude:g} N m (motor) within hold intervals of "
+            f"{s.hold_interval:g} s at T = {s.sample_period:g} s. The heading moves in discrete "
+            "increments; the friction estimate (j) settles on the kinematic level within a "
+            "few intervals (the deceleration the linear model already predicts, viscous "
+            "friction and roll coupling, is subtracted; the thesis's lumped estimate "
+            "includes it, hence its steps in figure 6.6.1j).",
+        )
+    )
     sel = r.time >= r.time[-1] - min(3.0, 0.3 * dur)
     est = float(np.mean(r.estimate("friction_estimate")[sel]))
-    rn = SB.run_bang_bang(p, spec, plant=plant, friction=fr, duration=dur,
-                          sensors=sensor_preset("thesis", p), seed=11)  # fmt: skip
+    rn = SB.run_bang_bang(
+        p, spec, plant=plant, friction=fr, duration=dur, sensors=sensor_preset("thesis", p), seed=11
+    )
     est_noisy = float(np.mean(rn.estimate("friction_estimate")[sel[: rn.time.size]]))
     err_noisy = float(np.mean(np.abs(1.0 - rn.state("psi")[sel[: rn.time.size]])))
     # ---- contrast with the linear loop
     runs = BS.contrast(p, spec, plant=plant, friction=fr, duration=dur + 5.0)
-    sec.figures.append(ctx.savefig(
-        _fig_contrast(runs, fr, p.n_t), "bang-bang-contrast",
-        "The linear heading loop stalls under friction; the bang-bang loop does not",
-        "Left: the complete lateral LQG controller of 4.8.2 (figure 4.8.2.5c). Its motor "
-        "torque stays below breakaway / n_t, the wheel never breaks free and the heading "
-        "does not move. Right: the bang-bang controller, same plant and friction.",
-    ))  # fmt: skip
+    sec.figures.append(
+        ctx.savefig(
+            _fig_contrast(runs, fr, p.n_t),
+            "bang-bang-contrast",
+            "The linear heading loop stalls under friction; the bang-bang loop does not",
+            "Left: the complete lateral LQG controller of 4.8.2 (figure 4.8.2.5c). Its motor "
+            "torque stays below breakaway / n_t, the wheel never breaks free and the heading "
+            "does not move. Right: the bang-bang controller, same plant and friction.",
+        )
+    )
     lin_err = abs(1.0 - float(runs["linear"].state("psi")[-1]))
     bb_err = abs(1.0 - float(runs["bang-bang"].state("psi")[-1]))
     return {
-        "est": est, "est_noisy": est_noisy, "err_noisy": err_noisy, "noisy_fell": rn.fell,
-        "lin_err": lin_err, "bb_err": bb_err,
+        "est": est,
+        "est_noisy": est_noisy,
+        "err_noisy": err_noisy,
+        "noisy_fell": rn.fell,
+        "lin_err": lin_err,
+        "bb_err": bb_err,
         "lin_torque": float(np.max(np.abs(runs["linear"].torque("Gamma_t")))),
-    }  # fmt: skip
+    }
 
 
 def _sweep(ctx: ReportContext, sec: Section, ev: Any, s: BangBangSettings) -> None:
     """The friction and hold-interval sweep (figure and table) and the batch map."""
     p, spec, quick = ctx.params, ctx.spec, ctx.quick
     frictions, dtcs, rows = ev.frictions, ev.hold_intervals, ev.sweep
-    sec.figures.append(ctx.savefig(
-        _fig_sweep(rows, frictions, dtcs), "bang-bang-sweep",
-        "Unknown friction and hold interval: heading error, limit cycle, estimate error",
-        "Linear lateral plant with stick-slip friction, 1 rad heading step, fixed gains; "
-        "measured over the last 3 s of 10 s. Estimate error relative to the kinematic "
-        "level.",
-    ))  # fmt: skip
+    sec.figures.append(
+        ctx.savefig(
+            _fig_sweep(rows, frictions, dtcs),
+            "bang-bang-sweep",
+            "Unknown friction and hold interval: heading error, limit cycle, estimate error",
+            "Linear lateral plant with stick-slip friction, 1 rad heading step, fixed gains; "
+            "measured over the last 3 s of 10 s. Estimate error relative to the kinematic "
+            "level.",
+        )
+    )
     trs = "".join(
         f"<tr><td>{r_.friction:g}</td><td>{r_.hold_interval:g}</td>"
         f"<td>{'yes' if r_.fell else 'no'}</td><td>{_fmt(r_.heading_error)}</td>"
@@ -323,32 +405,39 @@ def _sweep(ctx: ReportContext, sec: Section, ev: Any, s: BangBangSettings) -> No
     # "no degradation": no fall and a mean heading error below 0.2 rad at every friction
     # level up to 2 N m
     fm = BS.friction_map(
-        p, spec,
+        p,
+        spec,
         np.geomspace(0.01, 30.0, 8 if quick else 25),
         np.arange(0.02, 0.2001, 0.06 if quick else 0.01),
         duration=6.0 if quick else 10.0,
-    )  # fmt: skip
-    sec.figures.append(ctx.savefig(
-        _fig_map(fm), "bang-bang-map",
-        "Friction level by hold interval: final heading error and falls (batch runs)",
-        "Summary-only batch runs of the simulator (final state after 10 s). The pulses "
-        f"exert n_t Gamma_f = {p.n_t * s.amplitude:g} N m at the frame: with stiction "
-        f"{SB.DEFAULT_STICTION_RATIO:g} times the kinematic level the wheel cannot break "
-        f"free beyond a kinematic level of {p.n_t * s.amplitude / SB.DEFAULT_STICTION_RATIO:.3g} "
-        "N m. Right: the linear heading loop's error reaches the whole step once its "
-        "torques stay below breakaway.",
-    ))  # fmt: skip
+    )
+    sec.figures.append(
+        ctx.savefig(
+            _fig_map(fm),
+            "bang-bang-map",
+            "Friction level by hold interval: final heading error and falls (batch runs)",
+            "Summary-only batch runs of the simulator (final state after 10 s). The pulses "
+            f"exert n_t Gamma_f = {p.n_t * s.amplitude:g} N m at the frame: with stiction "
+            f"{SB.DEFAULT_STICTION_RATIO:g} times the kinematic level the wheel cannot break "
+            f"free beyond a kinematic level of {p.n_t * s.amplitude / SB.DEFAULT_STICTION_RATIO:.3g} "
+            "N m. Right: the linear heading loop's error reaches the whole step once its "
+            "torques stay below breakaway.",
+        )
+    )
 
 
 def _limit_cycle(ctx: ReportContext, sec: Section, lc: Any) -> None:
     """6.6.1: the predicted limit cycle against the pulse train and the closed loop."""
-    sec.figures.append(ctx.savefig(
-        _fig_limit_cycle(lc), "bang-bang-limit-cycle",
-        "6.6.1: limit cycle predicted from the impulse balance against simulation",
-        "Heading held at zero after a small roll error, linear plant, fixed gains, "
-        "measured over the last 4 s. Prediction: one-sample pulses reversing the yaw "
-        "rate every interval (6.6.1.1 with psi_dot_2 = -psi_dot_1).",
-    ))  # fmt: skip
+    sec.figures.append(
+        ctx.savefig(
+            _fig_limit_cycle(lc),
+            "bang-bang-limit-cycle",
+            "6.6.1: limit cycle predicted from the impulse balance against simulation",
+            "Heading held at zero after a small roll error, linear plant, fixed gains, "
+            "measured over the last 4 s. Prediction: one-sample pulses reversing the yaw "
+            "rate every interval (6.6.1.1 with psi_dot_2 = -psi_dot_1).",
+        )
+    )
     lrows = "".join(
         f"<tr><td>{x.amplitude:g}</td><td>{x.friction:g}</td>"
         f"<td>{x.predicted_frequency:g} / {x.predicted_alternating_frequency:g}</td>"
@@ -368,7 +457,8 @@ def _limit_cycle(ctx: ReportContext, sec: Section, lc: Any) -> None:
         "<th>train</th><th>closed loop</th><th>predicted heading amplitude (rad)</th>"
         "<th>train</th><th>closed loop</th><th>closed loop: intervals with a pulse</th>"
         "<th>pulse width (s)</th></tr>" + lrows + "</table>"
-        "<p>" + html.escape(
+        "<p>"
+        + html.escape(
             "The open-loop train (one-sample pulses of alternating sign every interval, "
             "started on the predicted cycle, stick-slip friction) is the cycle the impulse "
             "balance describes, and it reproduces the predicted yaw rate and heading "
@@ -380,8 +470,9 @@ def _limit_cycle(ctx: ReportContext, sec: Section, lc: Any) -> None:
             "amplitude several times larger; a pulse meets the yaw motion at rest, near the "
             "predicted b or near 2b, depending on the case: there is no single "
             "per-interval cycle."
-        ) + "</p>"
-    )  # fmt: skip
+        )
+        + "</p>"
+    )
 
 
 def _estimator_table(p: Parameters, spec: DesignSpec, s: BangBangSettings, quick: bool) -> str:
@@ -391,29 +482,38 @@ def _estimator_table(p: Parameters, spec: DesignSpec, s: BangBangSettings, quick
         vals = []
         for sub in (True, False):
             rr = SB.run_bang_bang(
-                p, spec, plant="linear", friction=YawFriction.from_ratio(Fk, STICTION_RATIO),
-                settings=s.with_(subtract_model=sub), duration=6.0, gains="fixed",
-            )  # fmt: skip
+                p,
+                spec,
+                plant="linear",
+                friction=YawFriction.from_ratio(Fk, STICTION_RATIO),
+                settings=s.with_(subtract_model=sub),
+                duration=6.0,
+                gains="fixed",
+            )
             vals.append(float(np.mean(rr.estimate("friction_estimate")[rr.time >= 3.0])))
         est_rows.append(f"<tr><td>{Fk:g}</td><td>{vals[0]:.4g}</td><td>{vals[1]:.4g}</td></tr>")
     return (
         "<h3>Friction estimate: model deceleration subtracted against lumped (6.5)</h3>"
         "<table><tr><th>kinematic friction (N m)</th><th>estimate, model subtracted "
         "(default)</th><th>estimate, lumped as in the thesis</th></tr>"
-        + "".join(est_rows) + "</table><p>" + html.escape(
+        + "".join(est_rows)
+        + "</table><p>"
+        + html.escape(
             "Linear plant, fixed gains, 1 rad heading step, mean over 3-6 s. The lumped "
             "estimate also holds the viscous friction f_psi |psi_dot| and the roll coupling "
             "that the linear model (and so the Kalman filter) already contains; at low "
             "friction levels these dominate it."
-        ) + "</p>"
-    )  # fmt: skip
+        )
+        + "</p>"
+    )
 
 
 def _implementation_notes(p: Parameters, spec: DesignSpec, s: BangBangSettings) -> str:
     """Units, signs and the quantisation of the pulse."""
     dead = s.amplitude * s.sample_period / (2 * s.hold_interval)
     return (
-        "<h3>Implementation notes</h3><p>" + html.escape(
+        "<h3>Implementation notes</h3><p>"
+        + html.escape(
             "Units and signs of 6.5: Gamma_c and Gamma_f are motor torques and the friction "
             "estimate is a torque at the contact, so the pulse is stretched by "
             f"F / n_t (n_t = {p.n_t:g}) in the direction of the yaw rate expected over the "
@@ -428,8 +528,9 @@ def _implementation_notes(p: Parameters, spec: DesignSpec, s: BangBangSettings) 
             "N m/rad): with it the robot never turns. The controller therefore carries "
             "the undelivered impulse to the next interval (quantisation='carry'); "
             "'nearest' and 'ceil' (at least one sample) are available for comparison."
-        ) + "</p>"
-    )  # fmt: skip
+        )
+        + "</p>"
+    )
 
 
 def _measured_table(p: Parameters, fr: YawFriction, m: dict[str, Any]) -> str:

@@ -26,9 +26,19 @@ RUNS = 40
 
 
 def envelope_campaign(
-    ctx: ReportContext, root: Path, name: str, env: Any, params: Any, motors: Any,
-    controller: str, *, params_source: str, design_source: str, runs: int, seed: int,
-) -> tuple[Any, dict[str, Any]]:  # fmt: skip
+    ctx: ReportContext,
+    root: Path,
+    name: str,
+    env: Any,
+    params: Any,
+    motors: Any,
+    controller: str,
+    *,
+    params_source: str,
+    design_source: str,
+    runs: int,
+    seed: int,
+) -> tuple[Any, dict[str, Any]]:
     """Write and run (in this process) one envelope campaign under ``root/name``;
     return its dataset and summary."""
     from unicyclist.studies.campaign import CampaignStore, run_campaign
@@ -36,10 +46,17 @@ def envelope_campaign(
     from unicyclist.studies.envelope_campaigns import envelope_spec
 
     text = envelope_spec(
-        env, params, motors, controller=controller, params_source=params_source,
-        design_source=design_source, runs=runs, seed=seed, chunk=max(1, runs // 2),
+        env,
+        params,
+        motors,
+        controller=controller,
+        params_source=params_source,
+        design_source=design_source,
+        runs=runs,
+        seed=seed,
+        chunk=max(1, runs // 2),
         duration=8.0 if ctx.quick else None,
-    )  # fmt: skip
+    )
     path = root / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     spec = loads_campaign(text, source=str(path), base=root)
@@ -95,8 +112,11 @@ def build(ctx: ReportContext) -> Section:
     (root / "robust-design.toml").write_text(dumps_design(d), encoding="utf-8")
     import tomli_w
 
-    thesis = {k: v for k, v in ctx.spec.to_dict().items() if k in ("sample_period",
-                                                                   "longitudinal", "lateral")}  # fmt: skip
+    thesis = {
+        k: v
+        for k, v in ctx.spec.to_dict().items()
+        if k in ("sample_period", "longitudinal", "lateral")
+    }
     (root / "thesis-design.toml").write_text(tomli_w.dumps(thesis), encoding="utf-8")
     runs = 6 if ctx.quick else RUNS
     rows: list[tuple[str, str, dict[str, Any]]] = []
@@ -105,22 +125,36 @@ def build(ctx: ReportContext) -> Section:
         frames = {}
         for c in CONTROLLERS:
             df, s = envelope_campaign(
-                ctx, root, f"{env.name}-{c}", env, p, motors, c, params_source="robot.toml",
+                ctx,
+                root,
+                f"{env.name}-{c}",
+                env,
+                p,
+                motors,
+                c,
+                params_source="robot.toml",
                 design_source="robust-design.toml" if c == "robust" else "thesis-design.toml",
-                runs=runs, seed=11 + i,
-            )  # fmt: skip
+                runs=runs,
+                seed=11 + i,
+            )
             frames[c] = df
             rows.append((env.name, c, s))
-        fig = success_maps(frames, bins=(4, 3), title=f"{env.name}: rides that succeed, "
-                           f"{runs} per controller (same draws)")  # fmt: skip
+        fig = success_maps(
+            frames,
+            bins=(4, 3),
+            title=f"{env.name}: rides that succeed, {runs} per controller (same draws)",
+        )
         lo, hi = (v / p.r_w for v in env.speed)
-        figs.append(ctx.savefig(
-            fig, f"robust_map_{env.name.lower()}",
-            f"Envelope {env.name}: success maps, thesis controllers beside the robust one",
-            f"W {lo:.3g}–{hi:.3g} rad/s ({env.speed[0]:g}–{env.speed[1]:g} m/s forward), "
-            f"friction up to {env.friction[1]:g} N m at the thesis robot's scale, initial "
-            f"roll and pitch within ±{env.attitude * 57.29578:.0f}°. Blank cells: no ride drawn.",
-        ))  # fmt: skip
+        figs.append(
+            ctx.savefig(
+                fig,
+                f"robust_map_{env.name.lower()}",
+                f"Envelope {env.name}: success maps, thesis controllers beside the robust one",
+                f"W {lo:.3g}–{hi:.3g} rad/s ({env.speed[0]:g}–{env.speed[1]:g} m/s forward), "
+                f"friction up to {env.friction[1]:g} N m at the thesis robot's scale, initial "
+                f"roll and pitch within ±{env.attitude * 57.29578:.0f}°. Blank cells: no ride drawn.",
+            )
+        )
     intro = (
         "<p>The controllers ride the <b>full nonlinear plant</b> with stick-slip yaw "
         f"friction (stiction {STICTION_RATIO:g}× the kinematic level, unknown to the controllers), the "

@@ -59,16 +59,25 @@ FRICTION_MAX = 10.0
 """Highest kinematic yaw friction drawn, N m at the contact."""
 
 
-def campaign_spec_text(ctx: ReportContext, controller: str, params_file: str,
-                       design_file: str) -> str:  # fmt: skip
+def campaign_spec_text(
+    ctx: ReportContext, controller: str, params_file: str, design_file: str
+) -> str:
     """The spec of one controller's campaign for the report's robot and design."""
     W = ctx.spec.lateral.wheel_speed
     runs = 24 if ctx.quick else 1000
     return SPEC.format(
-        controller=controller, params=params_file, design=design_file, runs=runs,
-        duration=8.0 if ctx.quick else 20.0, limit=MOTOR_LIMIT, chunk=12 if ctx.quick else 100,
-        w_lo=0.25 * W, w_hi=10.0 * W, friction=FRICTION_MAX, stiction_ratio=STICTION_RATIO,
-    )  # fmt: skip
+        controller=controller,
+        params=params_file,
+        design=design_file,
+        runs=runs,
+        duration=8.0 if ctx.quick else 20.0,
+        limit=MOTOR_LIMIT,
+        chunk=12 if ctx.quick else 100,
+        w_lo=0.25 * W,
+        w_hi=10.0 * W,
+        friction=FRICTION_MAX,
+        stiction_ratio=STICTION_RATIO,
+    )
 
 
 LOW_FRICTION = 1.0
@@ -106,8 +115,14 @@ def _plot(summaries: dict[str, dict[str, Any]], name: str, xlabel: str) -> Any:
         rate = np.array([np.nan if b["rate"] is None else b["rate"] for b in bands])
         ci = np.array([b["wilson95"] or [np.nan, np.nan] for b in bands])
         off = (i - 1) * 0.012 * (mid[-1] - mid[0] if mid.size > 1 else 1.0)
-        ax.errorbar(mid + off, 100 * rate, yerr=100 * np.abs(ci.T - rate), marker="os^"[i % 3],
-                    capsize=3, label=c)  # fmt: skip
+        ax.errorbar(
+            mid + off,
+            100 * rate,
+            yerr=100 * np.abs(ci.T - rate),
+            marker="os^"[i % 3],
+            capsize=3,
+            label=c,
+        )
     ax.set_xlabel(xlabel)
     ax.set_ylabel("rides that succeed (%)")
     ax.set_ylim(-3, 103)
@@ -140,17 +155,21 @@ def build(ctx: ReportContext) -> Section:
         s = run_campaign(spec, root / c, inline=True, progress=False).summary
         summaries[c] = s
         rows.append(_row(c, s, _low_friction(root / c)))
-    spec0 = loads_campaign(campaign_spec_text(ctx, "fixed", "robot.toml", "design.toml"),
-                           base=root)  # fmt: skip
+    spec0 = loads_campaign(campaign_spec_text(ctx, "fixed", "robot.toml", "design.toml"), base=root)
     figs = [
-        ctx.savefig(_plot(summaries, "wheel_speed", "commanded wheel speed W (rad/s)"),
-                    "robustness_speed", "Success rate per band of commanded wheel speed",
-                    "95 % Wilson intervals; every other quantity drawn as in the table's "
-                    "campaign."),
-        ctx.savefig(_plot(summaries, "friction", "kinematic yaw friction (N m)"),
-                    "robustness_friction", "Success rate per band of yaw friction",
-                    f"Stiction is {STICTION_RATIO:g} x the kinematic level."),
-    ]  # fmt: skip
+        ctx.savefig(
+            _plot(summaries, "wheel_speed", "commanded wheel speed W (rad/s)"),
+            "robustness_speed",
+            "Success rate per band of commanded wheel speed",
+            "95 % Wilson intervals; every other quantity drawn as in the table's campaign.",
+        ),
+        ctx.savefig(
+            _plot(summaries, "friction", "kinematic yaw friction (N m)"),
+            "robustness_friction",
+            "Success rate per band of yaw friction",
+            f"Stiction is {STICTION_RATIO:g} x the kinematic level.",
+        ),
+    ]
     W = ctx.spec.lateral.wheel_speed
     intro = (
         "<p>Each riding controller rides the <b>full nonlinear plant</b> "
@@ -173,7 +192,8 @@ def build(ctx: ReportContext) -> Section:
         "<table><tr><th>controller</th><th>runs</th><th>success</th><th>95 % Wilson</th>"
         f"<th>success with friction below {LOW_FRICTION:g} N m (95 % Wilson, runs)</th>"
         "<th>fell in roll</th><th>fell in pitch</th><th>rode, missed tracking</th></tr>"
-        + "".join(rows) + "</table>"
+        + "".join(rows)
+        + "</table>"
     )
     return Section(
         id="robustness",

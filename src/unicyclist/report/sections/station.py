@@ -73,16 +73,25 @@ def build(ctx: ReportContext) -> Section:
     for name, duration, quick in RUNS:
         T = quick if ctx.quick else duration
         out, result = run_station_scenario(
-            name, ctx.params, seed=SEED, duration=T, compiled="cached", preset=limits,
+            name,
+            ctx.params,
+            seed=SEED,
+            duration=T,
+            compiled="cached",
+            preset=limits,
             phases=(QUICK_PHASES if ctx.quick else PHASES) if name == "stop-and-hold" else None,
-        )  # fmt: skip
+        )
         title = result.metadata["scenario"]["title"]
         fig = station_figure(out, f"{title}, seed {SEED}, {T:g} s")
-        sec.figures.append(ctx.savefig(
-            fig, f"station-{name}", f"{title} ({T:g} s, seed {SEED})",
-            "Pitch and roll, the wheel, yaw and turntable rates, the motor commands (held "
-            "for each 0.05 s MPC interval) and the contact point's path on the ground.",
-        ))  # fmt: skip
+        sec.figures.append(
+            ctx.savefig(
+                fig,
+                f"station-{name}",
+                f"{title} ({T:g} s, seed {SEED})",
+                "Pitch and roll, the wheel, yaw and turntable rates, the motor commands (held "
+                "for each 0.05 s MPC interval) and the contact point's path on the ground.",
+            )
+        )
         tl = timeline(result, fps=20.0, params=ctx.params)
         page = f"station-{name}.html"
         write_html(tl, folder / page, script_src=js, title=title)
@@ -99,13 +108,17 @@ def build(ctx: ReportContext) -> Section:
             f"<iframe src='{src}' title='{html.escape(title)}' loading='lazy' "
             "style='width:100%;height:1160px;border:1px solid #ddd'></iframe>"
         )
-    sec.blocks.insert(0, (
-        "<table><tr><th>scenario</th><th>duration (s)</th><th>verdict</th>"
-        "<th>largest drift (m)</th><th>dead-reckoning error (cm)</th>"
-        "<th>MPC step, median (ms)</th><th>95th percentile (ms)</th></tr>"
-        + "".join(rows) + "</table><p>Drift: distance of the contact point from where the "
-        "hold began. The MPC step times are wall times on the machine that built this report "
-        "(with the model compiled to C where an earlier run left it in the cache, else "
-        "interpreted by CasADi, several times slower).</p>"
-    ))  # fmt: skip
+    sec.blocks.insert(
+        0,
+        (
+            "<table><tr><th>scenario</th><th>duration (s)</th><th>verdict</th>"
+            "<th>largest drift (m)</th><th>dead-reckoning error (cm)</th>"
+            "<th>MPC step, median (ms)</th><th>95th percentile (ms)</th></tr>"
+            + "".join(rows)
+            + "</table><p>Drift: distance of the contact point from where the "
+            "hold began. The MPC step times are wall times on the machine that built this report "
+            "(with the model compiled to C where an earlier run left it in the cache, else "
+            "interpreted by CasADi, several times slower).</p>"
+        ),
+    )
     return sec

@@ -26,9 +26,16 @@ from unicyclist.sim.results import SimulationResult
 __all__ = ["build", "friction_closed_form", "largest_recoverable_roll"]
 
 THESIS = [
-    "fig-3.5.2.2", "fig-3.6.7", "fig-3.6.8", "fig-3.7.2", "fig-3.8.4", "fig-3.9.2",
-    "fig-4.7.2.1.1", "fig-4.8.1.3", "fig-4.8.2.5",
-]  # fmt: skip
+    "fig-3.5.2.2",
+    "fig-3.6.7",
+    "fig-3.6.8",
+    "fig-3.7.2",
+    "fig-3.8.4",
+    "fig-3.9.2",
+    "fig-4.7.2.1.1",
+    "fig-4.8.1.3",
+    "fig-4.8.2.5",
+]
 PLANTS = ("linear", "thesis", "full")
 
 
@@ -57,9 +64,16 @@ def _phi2(x: np.ndarray) -> np.ndarray:
 
 
 def friction_closed_form(
-    kind: str, t: np.ndarray, inertia: float, viscous: float, Fk: float, Fs: float, d: float,
-    yaw_rate0: float = 1.0, release: float | None = None,
-) -> np.ndarray:  # fmt: skip
+    kind: str,
+    t: np.ndarray,
+    inertia: float,
+    viscous: float,
+    Fk: float,
+    Fs: float,
+    d: float,
+    yaw_rate0: float = 1.0,
+    release: float | None = None,
+) -> np.ndarray:
     """Yaw rate of the friction test cases in closed form (the scenarios' settings).
 
     A body of yaw inertia I with viscous friction f (a = f / I) under a net torque
@@ -116,12 +130,14 @@ def _friction_figure(ctx: ReportContext) -> tuple[Any, str]:
         ax2.set_ylabel("friction torque F (N m)", color="tab:red")
         for e in r.events:
             ax.axvline(e.time, color="grey", lw=0.8, ls=":")
-            ax.annotate(e.kind, (e.time, ax.get_ylim()[1]), fontsize=7, rotation=90,
-                        va="top", ha="right")  # fmt: skip
+            ax.annotate(
+                e.kind, (e.time, ax.get_ylim()[1]), fontsize=7, rotation=90, va="top", ha="right"
+            )
         ax.set_xlabel("time t (s)")
         ax.set_ylabel(r"yaw rate $\dot\psi$ (rad/s)")
-        ax.set_title(scenarios.get(f"friction-{kind}").title.removeprefix("Friction test: "),
-                     fontsize=9)  # fmt: skip
+        ax.set_title(
+            scenarios.get(f"friction-{kind}").title.removeprefix("Friction test: "), fontsize=9
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="center right")
     fig.suptitle(
@@ -224,8 +240,7 @@ def build(ctx: ReportContext) -> Section:
         "and the terms the linear model drops take over.</p>"
     )
     fig, caption = _friction_figure(ctx)
-    sec.figures.append(ctx.savefig(fig, "sim-friction-cases", "Friction model test cases",
-                                   caption))  # fmt: skip
+    sec.figures.append(ctx.savefig(fig, "sim-friction-cases", "Friction model test cases", caption))
 
     sc = scenarios.get("heading-stick-slip")
     r = scenarios.run(sc.name, ctx.params, ctx.spec, plant="linear")
@@ -246,8 +261,10 @@ def build(ctx: ReportContext) -> Section:
     )
     sc = scenarios.get("ride-turn")
     dur = 20.0 if ctx.quick else sc.duration
-    rides = {k: scenarios.run(sc.name, ctx.params, ctx.spec, plant=k, duration=dur)
-             for k in ("full", "thesis")}  # fmt: skip
+    rides = {
+        k: scenarios.run(sc.name, ctx.params, ctx.spec, plant=k, duration=dur)
+        for k in ("full", "thesis")
+    }
     sec.figures.append(
         ctx.savefig(
             plot_scenario(sc, rides),

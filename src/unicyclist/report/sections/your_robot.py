@@ -59,26 +59,37 @@ def build(ctx: ReportContext) -> Section:
     d = auto_design(p, None, time_constants=tc, choices=AutoChoices())
     (root / "design.toml").write_text(dumps_design(d), encoding="utf-8")
     W = 0.4 / p.r_w  # the thesis controller's design speed: 0.4 m/s, as 2 rad/s on 0.2 m
-    (root / "thesis-design.toml").write_text(f"[lateral]\nwheel_speed = {W!r}\n",
-                                             encoding="utf-8")  # fmt: skip
+    (root / "thesis-design.toml").write_text(f"[lateral]\nwheel_speed = {W!r}\n", encoding="utf-8")
     runs = 6 if ctx.quick else RUNS
     frames, rows = {}, []
     for c, n in (("robust", runs), ("scheduled", max(3, runs // 3))):
         df, s = envelope_campaign(
-            ctx, root, f"E1-{c}", E1, p, motors, c, params_source=f"{ROBOT}.toml",
+            ctx,
+            root,
+            f"E1-{c}",
+            E1,
+            p,
+            motors,
+            c,
+            params_source=f"{ROBOT}.toml",
             design_source="design.toml" if c == "robust" else "thesis-design.toml",
-            runs=n, seed=21,
-        )  # fmt: skip
+            runs=n,
+            seed=21,
+        )
         frames[c] = df
         rows.append(("E1", c, s))
     lo, hi = (v / p.r_w for v in E1.speed)
     fig = success_maps(frames, bins=(4, 3), title=f"the {ROBOT} robot on E1 (scaled)")
-    figs = [ctx.savefig(
-        fig, "your_robot_e1", f"The {ROBOT} robot on envelope E1, scaled to it",
-        f"W {lo:.3g}–{hi:.3g} rad/s (0.2–2 m/s on its {100 * p.r_w:g} cm wheel radius), "
-        f"kinematic friction 0–{2 * friction_scale(p):.3g} N m (2 N m × M g r_w over the "
-        "thesis robot's), initial roll and pitch within ±2°.",
-    )]  # fmt: skip
+    figs = [
+        ctx.savefig(
+            fig,
+            "your_robot_e1",
+            f"The {ROBOT} robot on envelope E1, scaled to it",
+            f"W {lo:.3g}–{hi:.3g} rad/s (0.2–2 m/s on its {100 * p.r_w:g} cm wheel radius), "
+            f"kinematic friction 0–{2 * friction_scale(p):.3g} N m (2 N m × M g r_w over the "
+            "thesis robot's), initial roll and pitch within ±2°.",
+        )
+    ]
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in d.notes)
     mot = motors.to_dict()
     intro = (
@@ -92,7 +103,7 @@ def build(ctx: ReportContext) -> Section:
         f"<pre>unicyclist design --auto --params {ROBOT}.toml --out design.toml\n"
         "unicyclist design --design design.toml          # what it holds, margins rechecked\n"
         "unicyclist simulate ride --design design.toml --sensors thesis --friction 0.005\n"
-        "unicyclist campaign E1-robust.toml --out E1-robust   # design = \"design.toml\"\n"
+        'unicyclist campaign E1-robust.toml --out E1-robust   # design = "design.toml"\n'
         "unicyclist export firmware --design design.toml --out firmware</pre>"
         "<p>Without a <code>[motors]</code> table the design assumes limits scaled from "
         f"the thesis robot's: wheel motor {mot['wheel_continuous']:.3g} N m continuous, "

@@ -22,18 +22,26 @@ if TYPE_CHECKING:
 __all__ = ["STATION_TAKES"]
 
 STATION_TAKES: tuple[str, ...] = (
-    "params", "plant", "duration", "seed", "sensors", "friction", "stiction_ratio",
-)  # fmt: skip
+    "params",
+    "plant",
+    "duration",
+    "seed",
+    "sensors",
+    "friction",
+    "stiction_ratio",
+)
 """The common settings the station scenarios take: no ``--design`` (no design enters
 them) and no ``--controller`` (their controller is the station-keeping MPC)."""
 
 _PRESET = Option(
-    "preset", str, "auto",
+    "preset",
+    str,
+    "auto",
     "torque limits and friction: thesis (4 and 1 N m, 2 N m at the contact), robot (the "
     "--params robot's [motors] and [friction] tables, else scaled from the thesis robot), "
     "auto (robot with --params, else thesis)",
     choices=("auto", "thesis", "robot"),
-)  # fmt: skip
+)
 _RADIUS = Option("radius", float, 0.5, "largest allowed drift of the contact point, m")
 
 
@@ -105,14 +113,18 @@ register(
         execute=_execute("station-keeping"),
         check=_check("station-keeping"),
         options=(
-            Option("initial_deg", float, 1.0,
-                   "bound of the seeded initial pitch and roll errors (each uniform), deg"),
+            Option(
+                "initial_deg",
+                float,
+                1.0,
+                "bound of the seeded initial pitch and roll errors (each uniform), deg",
+            ),
             _RADIUS,
             _PRESET,
         ),
         **_COMMON,
     )
-)  # fmt: skip
+)
 register(
     Scenario(
         "stop-and-hold",
@@ -136,4 +148,4 @@ register(
         ),
         **_COMMON,
     )
-)  # fmt: skip
+)

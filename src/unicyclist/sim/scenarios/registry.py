@@ -55,9 +55,16 @@ __all__ = [
 DEG = math.pi / 180.0
 
 COMMON_SETTINGS: tuple[str, ...] = (
-    "params", "design", "plant", "duration", "seed", "sensors", "friction",
-    "stiction_ratio", "controller",
-)  # fmt: skip
+    "params",
+    "design",
+    "plant",
+    "duration",
+    "seed",
+    "sensors",
+    "friction",
+    "stiction_ratio",
+    "controller",
+)
 """The settings every scenario may take (``--params``, ``--design``, ...); a scenario
 lists in :attr:`Scenario.takes` those it does."""
 
@@ -167,9 +174,7 @@ class Scenario:
     """Whether figures on a nonlinear plant show the linear plant's response beside."""
     loop: str = "engine"
     """One of :data:`LOOPS`."""
-    execute: Callable[[ScenarioContext], SimulationResult] | None = field(
-        default=None, repr=False
-    )
+    execute: Callable[[ScenarioContext], SimulationResult] | None = field(default=None, repr=False)
     """For ``loop="python"``: runs the scenario and returns its result, its metadata
     recording what :func:`recorded_arguments` needs to run it again."""
     takes: tuple[str, ...] = COMMON_SETTINGS
@@ -196,12 +201,16 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
-            raise SimulationError(f"scenario {self.name!r}: loop {self.loop!r} is not one of {LOOPS}")
+            raise SimulationError(
+                f"scenario {self.name!r}: loop {self.loop!r} is not one of {LOOPS}"
+            )
         if self.loop == "python" and self.execute is None:
             raise SimulationError(f"scenario {self.name!r} runs in Python but has no execute")
         unknown = set(self.takes) - set(COMMON_SETTINGS)
         if unknown:
-            raise SimulationError(f"scenario {self.name!r} takes unknown settings {sorted(unknown)}")
+            raise SimulationError(
+                f"scenario {self.name!r} takes unknown settings {sorted(unknown)}"
+            )
 
 
 SCENARIOS: dict[str, Scenario] = {}
@@ -304,10 +313,22 @@ def run(
     -------
     SimulationResult
     """
-    sc, ctx = _context(name, params, spec, dict(
-        plant=plant, duration=duration, seed=seed, friction=friction, sensors=sensors,
-        actuators=actuators, settings=settings, options=options, motors=motors,
-    ))  # fmt: skip
+    sc, ctx = _context(
+        name,
+        params,
+        spec,
+        dict(
+            plant=plant,
+            duration=duration,
+            seed=seed,
+            friction=friction,
+            sensors=sensors,
+            actuators=actuators,
+            settings=settings,
+            options=options,
+            motors=motors,
+        ),
+    )
     if sc.execute is not None and sc.loop == "python":
         result = sc.execute(ctx)
         result.metadata.update(_recorded(sc, ctx))
@@ -412,10 +433,22 @@ def build(
         On an unknown scenario or plant, or a scenario whose loop runs in Python (it has
         no compiled simulation: :func:`run` runs it).
     """
-    sc, ctx = _context(name, params, spec, dict(
-        plant=plant, duration=duration, seed=seed, friction=friction, sensors=sensors,
-        actuators=actuators, settings=settings, options=options, motors=motors,
-    ))  # fmt: skip
+    sc, ctx = _context(
+        name,
+        params,
+        spec,
+        dict(
+            plant=plant,
+            duration=duration,
+            seed=seed,
+            friction=friction,
+            sensors=sensors,
+            actuators=actuators,
+            settings=settings,
+            options=options,
+            motors=motors,
+        ),
+    )
     if sc.loop != "engine":
         raise SimulationError(
             f"scenario {name!r} runs sample by sample in Python (its controller cannot run "
@@ -456,11 +489,15 @@ def _context(
 def _recorded(sc: Scenario, ctx: ScenarioContext) -> dict[str, Any]:
     """What every result records of its scenario, robot and design."""
     return {
-        "scenario": {"name": sc.name, "title": sc.title, "plant": ctx.plant,
-                     "options": ctx.options},
+        "scenario": {
+            "name": sc.name,
+            "title": sc.title,
+            "plant": ctx.plant,
+            "options": ctx.options,
+        },
         "parameters": ctx.params.to_dict(),
         "design_spec": ctx.spec.to_dict(),
-    }  # fmt: skip
+    }
 
 
 def _built(sc: Scenario, ctx: ScenarioContext) -> Simulation:

@@ -140,9 +140,7 @@ def ride_references(
     if "psi_c" in names:
         out[:, names.index("psi_c")] = ride.heading_step * (t >= ride.heading_time)
     if "Omega_c" in names:
-        out[:, names.index("Omega_c")] = ride.wheel_speed + ride.speed_step * (
-            t >= ride.speed_time
-        )
+        out[:, names.index("Omega_c")] = ride.wheel_speed + ride.speed_step * (t >= ride.speed_time)
     return out
 
 
@@ -298,22 +296,39 @@ register(
         group="beyond",
         ground_path=True,
         options=(
-            Option("controller", str, "robust",
-                   "ride: riding controller (robust, fixed, scheduled, bangbang, lqg, ...)"),
-            Option("wheel_speed", float, None,
-                   "ride: commanded wheel speed W, rad/s (None: the lateral design speed)"),
+            Option(
+                "controller",
+                str,
+                "robust",
+                "ride: riding controller (robust, fixed, scheduled, bangbang, lqg, ...)",
+            ),
+            Option(
+                "wheel_speed",
+                float,
+                None,
+                "ride: commanded wheel speed W, rad/s (None: the lateral design speed)",
+            ),
             Option("roll0", float, 0.0, "ride: initial roll, deg"),
             Option("pitch0", float, 0.0, "ride: initial pitch, deg"),
             Option("heading_time", float, 2.0, "ride: time of the heading step, s"),
             Option("speed_step", float, 0.0, "ride: step of the wheel-speed command, rad/s"),
             Option("speed_time", float, None, "ride: time of the speed step, s (None: half time)"),
-            Option("actuators", str, "ideal", "ride: motor preset, ideal or thesis (lags)",
-                   choices=("ideal", "thesis")),
+            Option(
+                "actuators",
+                str,
+                "ideal",
+                "ride: motor preset, ideal or thesis (lags)",
+                choices=("ideal", "thesis"),
+            ),
             Option("motor_limit", float, 0.0, "ride: torque limit of both motors, N m (0: none)"),
-            Option("top_speed", float, 0.0,
-                   "ride: top speed of both motors, rad/s at the shaft (0: none)"),
+            Option(
+                "top_speed",
+                float,
+                0.0,
+                "ride: top speed of both motors, rad/s at the shaft (0: none)",
+            ),
             Option("heading_step", float, 0.5, "ride: heading command step, rad"),
         ),
         compare_linear=False,
     )
-)  # fmt: skip
+)

@@ -209,8 +209,13 @@ register(
         default_plant="full",
         group="beyond",
         options=(
-            Option("gains", str, "scheduled", "schedule-ramp: lateral gains, scheduled or fixed",
-                   choices=("scheduled", "fixed")),
+            Option(
+                "gains",
+                str,
+                "scheduled",
+                "schedule-ramp: lateral gains, scheduled or fixed",
+                choices=("scheduled", "fixed"),
+            ),
             Option(
                 "top_ratio", float, 8.0, "schedule-ramp: final wheel speed / lateral design speed"
             ),

@@ -101,9 +101,15 @@ class StationSetup:
         return dict(self.actuators.limits)
 
 
-def station_setup(params: Parameters, preset: str = "thesis", *, noise: bool = True,
-                  sample_period: float = 0.01, motors: MotorLimits | None = None,
-                  friction: YawFriction | None = None) -> StationSetup:  # fmt: skip
+def station_setup(
+    params: Parameters,
+    preset: str = "thesis",
+    *,
+    noise: bool = True,
+    sample_period: float = 0.01,
+    motors: MotorLimits | None = None,
+    friction: YawFriction | None = None,
+) -> StationSetup:
     """Sensors (chapter 2), motor lags (2.2.1), the preset's limits and friction.
 
     Parameters
@@ -241,15 +247,28 @@ def station_keeping(
     x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
     x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
     ctrl = StationKeeper(
-        setup.params, setup.limits, setup.sensors, setup.settings.sample_period,
-        kinematic_friction=setup.friction.kinematic, mpc=mpc, method=method, plan=hold_here(),
-    )  # fmt: skip
+        setup.params,
+        setup.limits,
+        setup.sensors,
+        setup.settings.sample_period,
+        kinematic_friction=setup.friction.kinematic,
+        mpc=mpc,
+        method=method,
+        plan=hold_here(),
+    )
     known = np.zeros_like(x0)  # the controller starts believing it is upright
     run = run_python_loop(
-        setup.params, ctrl, duration, x0, friction=setup.friction, sensors=setup.sensors,
-        actuators=setup.actuators, settings=setup.settings, seed=seed,
+        setup.params,
+        ctrl,
+        duration,
+        x0,
+        friction=setup.friction,
+        sensors=setup.sensors,
+        actuators=setup.actuators,
+        settings=setup.settings,
+        seed=seed,
         controller_initial=known,
-    )  # fmt: skip
+    )
     drift = float(run.drift().max())
     med, p95, cold = _timing(run)
     err, sat = _estimation(run, setup.limits)
@@ -289,13 +308,26 @@ def stop_and_hold(
     x0 = np.zeros(len(NONLINEAR_STATES))
     x0[_I["Omega"]] = speed
     ctrl = StationKeeper(
-        setup.params, setup.limits, setup.sensors, setup.settings.sample_period,
-        kinematic_friction=setup.friction.kinematic, mpc=mpc, method=method, plan=plan,
-    )  # fmt: skip
+        setup.params,
+        setup.limits,
+        setup.sensors,
+        setup.settings.sample_period,
+        kinematic_friction=setup.friction.kinematic,
+        mpc=mpc,
+        method=method,
+        plan=plan,
+    )
     run = run_python_loop(
-        setup.params, ctrl, duration, x0, friction=setup.friction, sensors=setup.sensors,
-        actuators=setup.actuators, settings=setup.settings, seed=seed,
-    )  # fmt: skip
+        setup.params,
+        ctrl,
+        duration,
+        x0,
+        friction=setup.friction,
+        sensors=setup.sensors,
+        actuators=setup.actuators,
+        settings=setup.settings,
+        seed=seed,
+    )
     t = run.time
     t_hold = ride + decelerate
     in_hold = (t >= t_hold) & (t < t_hold + hold)
@@ -339,8 +371,9 @@ def station_figure(outcome: StationOutcome, title: str) -> Any:
     contact point's path on the ground (a matplotlib figure)."""
     r = outcome.run
     verdict = "held" if outcome.success else ("fell" if outcome.fell else "drifted")
-    return _figure(r.states, r.time, r.commands, title,
-                   f"{verdict}, max drift {outcome.max_drift:.2f} m")  # fmt: skip
+    return _figure(
+        r.states, r.time, r.commands, title, f"{verdict}, max drift {outcome.max_drift:.2f} m"
+    )
 
 
 def _figure(X: Any, t: Any, commands: Any, title: str, verdict: str) -> Any:
@@ -446,26 +479,34 @@ def run_station_scenario(
     if not (math.isfinite(T) and T > 0):
         raise SimulationError(f"{name} duration = {_num(duration)} s must be positive")
     keeping = name == "station-keeping"
-    kw = (_keeping_options(options or {}) if keeping
-          else _stop_options(T, {**(options or {}), **(phases or {})}))  # fmt: skip
+    kw = (
+        _keeping_options(options or {})
+        if keeping
+        else _stop_options(T, {**(options or {}), **(phases or {})})
+    )
     if setup is None:
         setup = station_setup(params, preset, motors=motors, friction=friction)
     if mpc is None:
         mpc = MPCSettings.for_robot(params, setup.settings.sample_period, compiled=compiled)
     if keeping:
-        out = station_keeping(setup, seed, duration=T, mpc=mpc, initial_deg=kw["initial_deg"],
-                              radius=kw["radius"])  # fmt: skip
+        out = station_keeping(
+            setup, seed, duration=T, mpc=mpc, initial_deg=kw["initial_deg"], radius=kw["radius"]
+        )
     else:
         out = stop_and_hold(setup, seed, mpc=mpc, **kw)  # type: ignore[arg-type]
     from unicyclist.controllers.station import MEASURED_STATES
     from unicyclist.design.spec import thesis_spec
 
     meta = {
-        "plant": {"kind": "full", "description": "full nonlinear model with motor lags",
-                  "wheel_speed": 0.0, "states": list(NONLINEAR_STATES),
-                  "inputs": ["Gamma_w", "Gamma_t", "F"]},
+        "plant": {
+            "kind": "full",
+            "description": "full nonlinear model with motor lags",
+            "wheel_speed": 0.0,
+            "states": list(NONLINEAR_STATES),
+            "inputs": ["Gamma_w", "Gamma_t", "F"],
+        },
         "controller": "station keeper: EKF on the full model + nonlinear MPC (real-time "
-                      "Gauss-Newton)",
+        "Gauss-Newton)",
         "duration": T,
         "initial_state": dict(zip(NONLINEAR_STATES, out.run.states[0].tolist(), strict=True)),
         "friction": setup.friction.to_dict(),
@@ -473,13 +514,18 @@ def run_station_scenario(
         "actuators": setup.actuators.to_dict(),
         "settings": setup.settings.to_dict(),
         "seed": seed,
-        "scenario": {"name": name, "title": title, "plant": "full", "options": kw,
-                     "preset": preset},
+        "scenario": {
+            "name": name,
+            "title": title,
+            "plant": "full",
+            "options": kw,
+            "preset": preset,
+        },
         "parameters": params.to_dict(),
         # no design enters these runs; recorded so that generic readers find one
         "design_spec": thesis_spec().to_dict(),
         "outcome": out.to_dict(),
-    }  # fmt: skip
+    }
     return out, out.run.to_result(meta, MEASURED_STATES)
 
 
@@ -521,14 +567,16 @@ def _keeping_options(options: dict[str, Any]) -> dict[str, float]:
     known = {"initial_deg": 1.0, "radius": 0.5}
     extra = sorted(set(options) - set(known) - {"preset"})
     if extra:
-        raise SimulationError(f"station-keeping option {extra[0]!r}: expected one of "
-                              f"{', '.join(known)}")  # fmt: skip
+        raise SimulationError(
+            f"station-keeping option {extra[0]!r}: expected one of {', '.join(known)}"
+        )
     kw = {**known, **{k: v for k, v in options.items() if k in known}}
     return {
-        "initial_deg": _positive("station-keeping", "initial_deg", kw["initial_deg"], "deg",
-                                 zero=True),
+        "initial_deg": _positive(
+            "station-keeping", "initial_deg", kw["initial_deg"], "deg", zero=True
+        ),
         "radius": _positive("station-keeping", "radius", kw["radius"], "m"),
-    }  # fmt: skip
+    }
 
 
 def _stop_options(T: float, options: dict[str, Any]) -> dict[str, float]:
@@ -546,8 +594,9 @@ def _stop_options(T: float, options: dict[str, Any]) -> dict[str, float]:
         else:
             speed = float(v)
             if not (math.isfinite(speed) and speed != 0.0):
-                raise SimulationError(f"stop-and-hold speed = {_num(v)} rad/s must be finite, "
-                                      "nonzero")  # fmt: skip
+                raise SimulationError(
+                    f"stop-and-hold speed = {_num(v)} rad/s must be finite, nonzero"
+                )
             kw[k] = speed
     rest = sum(ph.values())
     if T <= rest:
@@ -591,25 +640,45 @@ def execute(name: str, ctx: Any) -> SimulationResult:
     if preset == "auto":
         preset = "robot" if ctx.motors is not None else "thesis"
     ctx.options["preset"] = preset  # recorded resolved: a rerun uses the same
-    setup = station_setup(ctx.params, preset, motors=ctx.motors, friction=ctx.friction,
-                          sample_period=ctx.settings.sample_period if ctx.settings else 0.01)  # fmt: skip
-    given = {k: v for k, v in (("sensors", ctx.sensors), ("actuators", ctx.actuators),
-                               ("settings", ctx.settings)) if v is not None}  # fmt: skip
+    setup = station_setup(
+        ctx.params,
+        preset,
+        motors=ctx.motors,
+        friction=ctx.friction,
+        sample_period=ctx.settings.sample_period if ctx.settings else 0.01,
+    )
+    given = {
+        k: v
+        for k, v in (
+            ("sensors", ctx.sensors),
+            ("actuators", ctx.actuators),
+            ("settings", ctx.settings),
+        )
+        if v is not None
+    }
     setup = replace(setup, **given)
     # the hold is what the other phases leave of the duration (a recording lists it)
     opts = {k: v for k, v in ctx.options.items() if k not in ("preset", "hold")}
     _, result = run_station_scenario(
-        name, ctx.params, seed=resolve_seed(ctx.seed), duration=ctx.duration, preset=preset,
-        compiled=compile_choice(ctx.duration), setup=setup, options=opts,
-    )  # fmt: skip
+        name,
+        ctx.params,
+        seed=resolve_seed(ctx.seed),
+        duration=ctx.duration,
+        preset=preset,
+        compiled=compile_choice(ctx.duration),
+        setup=setup,
+        options=opts,
+    )
     return result
 
 
 def compile_notice(duration: float) -> str | None:
     """What a command says before a run that compiles the MPC's model."""
     if compile_choice(duration) is True:
-        return ("unicyclist: the MPC's model is compiled to C if not yet cached (about a "
-                "minute, once per robot)")  # fmt: skip
+        return (
+            "unicyclist: the MPC's model is compiled to C if not yet cached (about a "
+            "minute, once per robot)"
+        )
     return None
 
 
@@ -621,19 +690,24 @@ def verdict(result: SimulationResult) -> tuple[dict[str, Any], str | None]:
     def rounded(v: Any, n: int) -> float | None:
         return round(float(v), n) if isinstance(v, int | float) and math.isfinite(v) else None
 
-    fields = {"success": bool(o.get("success", False)),
-              "max_drift_m": rounded(o.get("max_drift"), 4),
-              "solve_ms_median": rounded(o.get("solve_ms_median"), 2)}  # fmt: skip
+    fields = {
+        "success": bool(o.get("success", False)),
+        "max_drift_m": rounded(o.get("max_drift"), 4),
+        "solve_ms_median": rounded(o.get("solve_ms_median"), 2),
+    }
     if o.get("success", False) or o.get("fell", False):
         return fields, None
     radius = float(opts.get("radius", 0.5))
     drift = float(o.get("max_drift", math.nan))
     if not drift <= radius:
-        return fields, (f"FAILED: the contact point drifted {drift:.2f} m from its hold point "
-                        f"(more than {radius:g} m)")  # fmt: skip
+        return fields, (
+            f"FAILED: the contact point drifted {drift:.2f} m from its hold point "
+            f"(more than {radius:g} m)"
+        )
     speed = float(opts.get("speed", 0.0))
-    return fields, (f"FAILED: the wheel speed did not return to within 25 % of {speed:g} rad/s "
-                    "after the hold")  # fmt: skip
+    return fields, (
+        f"FAILED: the wheel speed did not return to within 25 % of {speed:g} rad/s after the hold"
+    )
 
 
 def result_figure(scenario: Any, runs: dict[str, SimulationResult]) -> Any:
@@ -645,5 +719,10 @@ def result_figure(scenario: Any, runs: dict[str, SimulationResult]) -> Any:
     r = next(iter(runs.values()))
     o = r.metadata.get("outcome", {})
     verdict = "held" if o.get("success") else ("fell" if o.get("fell") else "drifted")
-    return _figure(r.states, r.time, r.commands[:, :2], scenario.title,
-                   f"{verdict}, max drift {float(o.get('max_drift', math.nan)):.2f} m")  # fmt: skip
+    return _figure(
+        r.states,
+        r.time,
+        r.commands[:, :2],
+        scenario.title,
+        f"{verdict}, max drift {float(o.get('max_drift', math.nan)):.2f} m",
+    )

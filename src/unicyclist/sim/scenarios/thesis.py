@@ -153,9 +153,13 @@ def _yaw_body(ctx: ScenarioContext) -> plants.Plant:
     A = [[-p.f_psi / inertia, 0.0, 1.0 / inertia], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
     B = [[1.0 / inertia, 1.0 / inertia, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
     return plants.linear_plant(
-        A, B, ("psi_dot", "psi", "tau"), ("Gamma", "F", "ramp"), kind="yaw body",
+        A,
+        B,
+        ("psi_dot", "psi", "tau"),
+        ("Gamma", "F", "ramp"),
+        kind="yaw body",
         description=f"yaw of the whole robot, inertia {inertia:g} kg m^2 (6.2)",
-    )  # fmt: skip
+    )
 
 
 def _friction_levels(ctx: ScenarioContext) -> YawFriction:
@@ -204,9 +208,15 @@ def _friction_case(kind: str) -> Callable[[ScenarioContext], Simulation]:
             ff = {"ramp": ramp, "Gamma": release}
             init = {}
         return prepare(
-            plant, c, ctx.duration, initial=init, feedforward=ff, friction=fr,
-            settings=ctx.loop_settings(), seed=ctx.seed,
-        )  # fmt: skip
+            plant,
+            c,
+            ctx.duration,
+            initial=init,
+            feedforward=ff,
+            friction=fr,
+            settings=ctx.loop_settings(),
+            seed=ctx.seed,
+        )
 
     return build
 

@@ -277,8 +277,9 @@ def prepare(log: Log, model: Any) -> Prepared:
     U = np.zeros((N, 3))
     U[:, 0:2] = log.torques
     hidx = np.array([names.index(s) for s in log.names], dtype=np.int64)
-    noise = {s: max(_noise_floor(log.measurements[:, i]), _NOISE_FLOOR)
-             for i, s in enumerate(log.names)}  # fmt: skip
+    noise = {
+        s: max(_noise_floor(log.measurements[:, i]), _NOISE_FLOOR) for i, s in enumerate(log.names)
+    }
     R = np.array([noise[s] ** 2 for s in log.names])
     cov_states = [s for s in st.MEASURED_STATES if s in names]
     cidx = np.array([names.index(s) for s in cov_states], dtype=np.int64)
@@ -289,8 +290,8 @@ def prepare(log: Log, model: Any) -> Prepared:
     wheel = float(np.median(log.column("Omega"))) if "Omega" in log.names else 0.0
     x0 = np.asarray(model.upright(wheel, 0.0), dtype=float).copy()
     for i, s in enumerate(log.names):
-        x0[hidx[i]] = float(np.mean(log.measurements[:3, i])) if s != "psi" else float(
-            log.measurements[0, i]
+        x0[hidx[i]] = (
+            float(np.mean(log.measurements[:3, i])) if s != "psi" else float(log.measurements[0, i])
         )
     if "psi_dot" in log.names:
         mode, sgn, brk = friction_modes(log.column("psi_dot"), noise["psi_dot"], T)
@@ -310,8 +311,26 @@ def prepare(log: Log, model: Any) -> Prepared:
     for k in events:
         weight[max(0, k - _EVENT_GUARD[0]) : k + _EVENT_GUARD[1]] = 0.0
     veps = _VEPS_SHARE * noise.get("psi_dot", _NOISE_FLOOR)
-    return Prepared(log, U, np.ascontiguousarray(log.measurements), hidx, R, Qd, cidx, P0, x0,
-                    mode, sgn, reset, skip, noise, brk, qscale, veps, weight)  # fmt: skip
+    return Prepared(
+        log,
+        U,
+        np.ascontiguousarray(log.measurements),
+        hidx,
+        R,
+        Qd,
+        cidx,
+        P0,
+        x0,
+        mode,
+        sgn,
+        reset,
+        skip,
+        noise,
+        brk,
+        qscale,
+        veps,
+        weight,
+    )
 
 
 def _noise_floor(v: Array) -> float:
@@ -332,15 +351,22 @@ def run_filter(
     E = np.empty((N, ny))
     Xf = np.empty((N, len(model.state_names)))
     yaw = model.state_names.index("psi_dot")
-    pr.innovations(rhs, p, d.x0, pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset),
-                   pr.FilterSetup(d.P0, d.Qd, d.cidx), d.log.sample_period, n_sub,
-                   pr.contact(yaw, 2, Fk, d.veps), E, Xf)  # fmt: skip
+    pr.innovations(
+        rhs,
+        p,
+        d.x0,
+        pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset),
+        pr.FilterSetup(d.P0, d.Qd, d.cidx),
+        d.log.sample_period,
+        n_sub,
+        pr.contact(yaw, 2, Fk, d.veps),
+        E,
+        Xf,
+    )
     return E, Xf
 
 
-def prediction_errors(
-    rhs: Any, p: Array, Fk: float, data: list[Prepared], model: Any
-) -> Array:
+def prediction_errors(rhs: Any, p: Array, Fk: float, data: list[Prepared], model: Any) -> Array:
     """All logs' scaled innovations after the transient, one flat vector."""
     out = []
     for d in data:
@@ -427,9 +453,7 @@ def _rigid_triples(values: dict[str, float]) -> list[tuple[str, list[str]]]:
     return out
 
 
-def _make_rigid(
-    values: dict[str, float], names: list[str], H: Array, notes: list[str]
-) -> bool:
+def _make_rigid(values: dict[str, float], names: list[str], H: Array, notes: list[str]) -> bool:
     """Move the fitted values onto the rigid bodies' moments where the fit broke a
     triangle inequality; returns whether anything changed.
 
@@ -476,15 +500,22 @@ def _make_rigid(
     )
     moved = vals(res.x)
     if not res.success or _rigid_triples(moved):
-        notes.append("the fitted moments of inertia break a rigid body's triangle "
-                     f"inequality ({bad[0][0]}) and could not be moved back")  # fmt: skip
+        notes.append(
+            "the fitted moments of inertia break a rigid body's triangle "
+            f"inequality ({bad[0][0]}) and could not be moved back"
+        )
         return False
-    changes = [f"{k} {100 * (moved[k] / values[k] - 1):+.2g} %" for k in names
-               if abs(moved[k] / values[k] - 1) > 1e-4]  # fmt: skip
+    changes = [
+        f"{k} {100 * (moved[k] / values[k] - 1):+.2g} %"
+        for k in names
+        if abs(moved[k] / values[k] - 1) > 1e-4
+    ]
     values.update(moved)
-    notes.append(f"{bad[0][0]} came out above the sum of its body's other two moments; the "
-                 "fit was moved to the nearest rigid body along what the logs leave least "
-                 "determined: " + ", ".join(changes))  # fmt: skip
+    notes.append(
+        f"{bad[0][0]} came out above the sum of its body's other two moments; the "
+        "fit was moved to the nearest rigid body along what the logs leave least "
+        "determined: " + ", ".join(changes)
+    )
     return True
 
 
@@ -621,8 +652,10 @@ class Identification:
                 if e.measured:
                     note = f"measured {e.start:.6g} and {note}"
                 if not e.determined:
-                    note = (f"UNDETERMINED by the logs alone (s.e. {e.stderr:.3g}): "
-                            "changed only with the combinations they determine")  # fmt: skip
+                    note = (
+                        f"UNDETERMINED by the logs alone (s.e. {e.stderr:.3g}): "
+                        "changed only with the combinations they determine"
+                    )
             else:
                 note = "not determined by the logs: starting value kept"
                 if e.measured:
@@ -657,8 +690,14 @@ class Identification:
             "determined_rank": self.determined_rank,
             "candidates": list(self.candidates),
             "parameters": {
-                k: {"start": e.start, "value": e.value, "stderr": num(e.stderr),
-                    "fitted": e.fitted, "determined": e.determined, "measured": e.measured}
+                k: {
+                    "start": e.start,
+                    "value": e.value,
+                    "stderr": num(e.stderr),
+                    "fitted": e.fitted,
+                    "determined": e.determined,
+                    "measured": e.measured,
+                }
                 for k, e in self.estimates.items()
             },
             "friction": self.friction,
@@ -667,9 +706,13 @@ class Identification:
             "interval_quantile": self.interval_quantile,
             "covariance": self.covariance_method,
             "quantities": {
-                k: {"start": num(q.start), "value": num(q.value), "stderr": num(q.stderr),
+                k: {
+                    "start": num(q.start),
+                    "value": num(q.value),
+                    "stderr": num(q.stderr),
                     "interval": [num(q.interval[0]), num(q.interval[1])],
-                    "determined": q.determined}
+                    "determined": q.determined,
+                }
                 for k, q in self.quantities.items()
             },
             "singular_values": self.singular_values.tolist(),
@@ -703,9 +746,13 @@ class Prediction:
 
 
 def predict(
-    values: dict[str, float], kinematic: float, log: Log, *, model: str = "full",
+    values: dict[str, float],
+    kinematic: float,
+    log: Log,
+    *,
+    model: str = "full",
     horizon: float = 0.25,
-) -> Prediction:  # fmt: skip
+) -> Prediction:
     """Prediction errors of a parameter set on a log (typically one not used in the fit).
 
     Parameters
@@ -734,8 +781,19 @@ def predict(
     hz = max(1, round(horizon / T))
     P = np.empty_like(d.Y)
     yaw = mdl.state_names.index("psi_dot")
-    ms = pr.ahead(rhs, p, Xf, pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset), T, 1,
-                  pr.contact(yaw, 2, kinematic, d.veps), hz, max(1, hz // 2), d.skip, P)  # fmt: skip
+    ms = pr.ahead(
+        rhs,
+        p,
+        Xf,
+        pr.LogArrays(d.U, d.Y, d.hidx, d.R, d.mode, d.sgn, d.reset),
+        T,
+        1,
+        pr.contact(yaw, 2, kinematic, d.veps),
+        hz,
+        max(1, hz // 2),
+        d.skip,
+        P,
+    )
     return Prediction(log, one, float(math.sqrt(ms)), hz * T, P)
 
 
@@ -769,6 +827,7 @@ PRIOR_SPREAD: dict[str, float] = {"kinematic": 1.0, "f_psi": 1.0}
 known least); others :data:`PRIOR_DEFAULT`."""
 PRIOR_DEFAULT = 0.3
 """A builder's parameters are known to some tens of percent: 0.3 on ln p."""
+
 
 def segment_length(blocks: list[tuple[int, tuple[int, int]]], sample_period: float) -> int:
     """Samples per segment of the covariance: :data:`_SEGMENT_S`, shortened so that the
@@ -839,9 +898,7 @@ def _predictor_shifts(
     return np.array(out).reshape(len(_Q_ALTERNATIVES), z.size)
 
 
-def _candidates(
-    fit: str | list[str], has_yaw: bool, slips: int
-) -> tuple[list[str], bool]:
+def _candidates(fit: str | list[str], has_yaw: bool, slips: int) -> tuple[list[str], bool]:
     """The candidate parameters of a ``fit`` argument and whether it is ``"auto"``."""
     if isinstance(fit, str) and fit != "auto":
         fit = [s.strip() for s in fit.split(",") if s.strip()]
@@ -1071,8 +1128,7 @@ class _Fit:
                 res = scipy.optimize.least_squares(fun, res.x, **kw)
             if res.status <= 0:
                 self.notes.append(
-                    f"least squares (stage {stage + 1}) stopped before converging: "
-                    f"{res.message}"
+                    f"least squares (stage {stage + 1}) stopped before converging: {res.message}"
                 )
             z = res.x
         shifts = _predictor_shifts(dfun, z, z0, w_prior, self.data, self.workers)
@@ -1104,8 +1160,11 @@ class _Fit:
             )
         # measurements are data too: their rows join the logs' (in units of the
         # residuals' spread, as the logs' rows are scaled by it in the standard errors)
-        m_rows = [np.eye(len(cands))[i] * s_res / self.meas[k][1]
-                  for i, k in enumerate(cands) if k in self.meas]  # fmt: skip
+        m_rows = [
+            np.eye(len(cands))[i] * s_res / self.meas[k][1]
+            for i, k in enumerate(cands)
+            if k in self.meas
+        ]
         J_id = np.vstack([J_all, *m_rows]) if m_rows else J_all
         _u, sv, Vt = scipy.linalg.svd(J_id, full_matrices=False)
         # a direction the data do not move (a singular value of zero, or one too small
@@ -1141,8 +1200,9 @@ class _Fit:
                 f"transient, too few for two segments of {_MIN_SEGMENT_SAMPLES}: no "
                 "uncertainty can be estimated"
             )
-            return _Covariance(np.full((n, n), np.nan), cov_model, math.inf,
-                               "none (too few samples)", G)  # fmt: skip
+            return _Covariance(
+                np.full((n, n), np.nan), cov_model, math.inf, "none (too few samples)", G
+            )
         quantile = float(scipy.stats.t.ppf(0.975, G - 1))
         method = (
             f"cluster-robust (jackknife) sandwich over {G} segments of {seg * self.T:.3g} s; "
@@ -1175,8 +1235,9 @@ class _Fit:
         if self.auto:
             norm = np.linalg.norm(ident.J_all, axis=0)
             with np.errstate(divide="ignore"):
-                return np.where(norm > _SV_FLOOR, ident.s_res / np.where(norm > 0, norm, 1.0),
-                                np.inf)  # fmt: skip
+                return np.where(
+                    norm > _SV_FLOOR, ident.s_res / np.where(norm > 0, norm, 1.0), np.inf
+                )
         V2 = ident.Vt**2
         with np.errstate(invalid="ignore", over="ignore"):
             w = np.where(V2 > 1e-12, V2 * ident.sv_se[:, None] ** 2, 0.0)
@@ -1199,8 +1260,9 @@ class _Fit:
         out: dict[str, ParameterEstimate] = {}
         for k in FIELD_NAMES:
             if k not in fitted:
-                out[k] = ParameterEstimate(k, self.base[k], self.base[k], math.nan, False,
-                                           False, measured=k in self.meas)  # fmt: skip
+                out[k] = ParameterEstimate(
+                    k, self.base[k], self.base[k], math.nan, False, False, measured=k in self.meas
+                )
                 continue
             i = fitted.index(k)
             v = float(cv.cov_log[i, i])
@@ -1210,16 +1272,26 @@ class _Fit:
                 and info[self.cands.index(k)] < 1.0
                 and (self.w_prior[i] == 0 or k in self.meas or sd_log * self.w_prior[i] < 0.5)
             )
-            out[k] = ParameterEstimate(k, self.base[k], self.current[k], float(sd[i]), True,
-                                       bool(det), cv.quantile, k in self.meas)  # fmt: skip
+            out[k] = ParameterEstimate(
+                k,
+                self.base[k],
+                self.current[k],
+                float(sd[i]),
+                True,
+                bool(det),
+                cv.quantile,
+                k in self.meas,
+            )
         kin = None
         if "kinematic" in fitted:
             i = fitted.index("kinematic")
             level = self.current["kinematic"]
-            det = bool(sd[i] < tol * max(level, 1e-12)
-                       and info[self.cands.index("kinematic")] < 1.0)  # fmt: skip
-            kin = ParameterEstimate("kinematic", self.k_start, level, float(sd[i]), True,
-                                    det, cv.quantile)  # fmt: skip
+            det = bool(
+                sd[i] < tol * max(level, 1e-12) and info[self.cands.index("kinematic")] < 1.0
+            )
+            kin = ParameterEstimate(
+                "kinematic", self.k_start, level, float(sd[i]), True, det, cv.quantile
+            )
             if not kin.determined:
                 self.notes.append("kinematic friction poorly determined by the logs")
         elif "kinematic" in self.cands:
@@ -1254,9 +1326,16 @@ class _Fit:
             se = math.sqrt(max(var, 0.0)) if math.isfinite(var) else math.nan
             det = (nrm == 0.0 or resid < 0.02 * nrm) and se < self.tolerance * abs(q0[name])
             det = det and ident.rank > 0
-            out[name] = Quantity(name, q_start.get(name, math.nan), q0[name], se, bool(det),
-                                 cv.quantile, math.sqrt(max(sys_var, 0.0)),
-                                 tuple(float(gf @ sh) for sh in sol.shifts))  # fmt: skip
+            out[name] = Quantity(
+                name,
+                q_start.get(name, math.nan),
+                q0[name],
+                se,
+                bool(det),
+                cv.quantile,
+                math.sqrt(max(sys_var, 0.0)),
+                tuple(float(gf @ sh) for sh in sol.shifts),
+            )
         return out
 
     def stiction(self) -> tuple[float, float, int] | None:
@@ -1300,9 +1379,11 @@ class _Fit:
         return (med, se, int(c.size))
 
     def refusal(
-        self, ident: _Identifiability, estimates: dict[str, ParameterEstimate],
+        self,
+        ident: _Identifiability,
+        estimates: dict[str, ParameterEstimate],
         kin: ParameterEstimate | None,
-    ) -> str | None:  # fmt: skip
+    ) -> str | None:
         """Why the logs cannot give what was asked, or None: no combination determined
         (an uninformative log), or named parameters (``fit=[...]``) left undetermined."""
         if ident.rank == 0:
@@ -1318,7 +1399,8 @@ class _Fit:
             open_.append("kinematic")
         if open_:
             return (
-                "the logs cannot determine " + ", ".join(open_)
+                "the logs cannot determine "
+                + ", ".join(open_)
                 + f" (relative standard error not below {self.tolerance:g}); fit fewer "
                 "parameters, give longer or richer logs, or --measured values"
             )
@@ -1347,20 +1429,40 @@ class _Fit:
         except UnicyclistError as exc:
             fitted_params = None
             self.notes.append(f"the fitted values are not a physical robot: {exc}")
-        combos = [dict(zip(self.cands, ident.Vt[i].tolist(), strict=True))
-                  for i in range(ident.Vt.shape[0])]  # fmt: skip
+        combos = [
+            dict(zip(self.cands, ident.Vt[i].tolist(), strict=True))
+            for i in range(ident.Vt.shape[0])
+        ]
         return Identification(
-            start=self.start, params=fitted_params, values=values, estimates=estimates,
-            fitted=tuple(self.fitted), covariance=cov, correlation=corr,
-            singular_values=ident.sv, singular_stderr=ident.sv_se, combinations=combos,
-            candidates=tuple(self.cands), determined_rank=ident.rank, quantities=quantities,
-            kinematic=kin, stiction=stiction, model=self.model, wheel_speed=self.wheel,
-            residual_rms=ident.s_res, start_residual_rms=sigma0,
-            innovation_rms=ident.innovation_rms, data=self.data,
-            covariance_method=cv.method, interval_quantile=cv.quantile,
-            seconds=_time.perf_counter() - t0 + self.prepare_seconds, nfev=self.nfev,
-            tolerance=self.tolerance, notes=self.notes, refusal=refusal,
-        )  # fmt: skip
+            start=self.start,
+            params=fitted_params,
+            values=values,
+            estimates=estimates,
+            fitted=tuple(self.fitted),
+            covariance=cov,
+            correlation=corr,
+            singular_values=ident.sv,
+            singular_stderr=ident.sv_se,
+            combinations=combos,
+            candidates=tuple(self.cands),
+            determined_rank=ident.rank,
+            quantities=quantities,
+            kinematic=kin,
+            stiction=stiction,
+            model=self.model,
+            wheel_speed=self.wheel,
+            residual_rms=ident.s_res,
+            start_residual_rms=sigma0,
+            innovation_rms=ident.innovation_rms,
+            data=self.data,
+            covariance_method=cv.method,
+            interval_quantile=cv.quantile,
+            seconds=_time.perf_counter() - t0 + self.prepare_seconds,
+            nfev=self.nfev,
+            tolerance=self.tolerance,
+            notes=self.notes,
+            refusal=refusal,
+        )
 
 
 def identify(
@@ -1420,8 +1522,12 @@ def identify(
         Unknown parameter names, logs that disagree, nothing left to fit.
     """
     t0 = _time.perf_counter()
-    options = {"tolerance": tolerance, "max_evaluations": max_evaluations,
-               "workers": workers, "measured": measured}  # fmt: skip
+    options = {
+        "tolerance": tolerance,
+        "max_evaluations": max_evaluations,
+        "workers": workers,
+        "measured": measured,
+    }
     f = _Fit(logs, start, fit, model, friction, options)
     f.prepare_seconds = _time.perf_counter() - t0
     return f.run()

@@ -88,10 +88,16 @@ class Log:
         if k < 10 or self.time.size - k < 10:
             raise LogError(f"{self.path}: too short to split at {fraction:g}")
         mk = [
-            Log(self.path + part, self.time[s], self.torques[s], self.names,
-                self.measurements[s], self.notes)
+            Log(
+                self.path + part,
+                self.time[s],
+                self.torques[s],
+                self.names,
+                self.measurements[s],
+                self.notes,
+            )
             for part, s in ((" (first part)", slice(0, k)), (" (last part)", slice(k, None)))
-        ]  # fmt: skip
+        ]
         return mk[0], mk[1]
 
 

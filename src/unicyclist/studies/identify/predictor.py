@@ -135,9 +135,20 @@ class _Work(NamedTuple):
 
 @_jit
 def _work(n, m, nc):  # pragma: no cover - compiled
-    return _Work(hybrid.work(n, m), np.empty(n), np.empty(m), np.zeros(m), np.empty(n),
-                 np.empty(n), np.empty(n), np.empty((nc, nc)), np.empty((nc, nc)),
-                 np.empty((nc, nc)), np.empty(nc), np.empty(nc))  # fmt: skip
+    return _Work(
+        hybrid.work(n, m),
+        np.empty(n),
+        np.empty(m),
+        np.zeros(m),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((nc, nc)),
+        np.empty((nc, nc)),
+        np.empty((nc, nc)),
+        np.empty(nc),
+        np.empty(nc),
+    )
 
 
 @_jit

@@ -28,8 +28,16 @@ from unicyclist.studies.identify.fit import Identification, Prediction, _model, 
 
 __all__ = ["write_report"]
 
-_UNITS = {"Omega": "rad/s", "theta_dot": "rad/s", "theta": "rad", "phi_dot": "rad/s",
-          "phi": "rad", "psi_dot": "rad/s", "psi": "rad", "eta_dot": "rad/s"}  # fmt: skip
+_UNITS = {
+    "Omega": "rad/s",
+    "theta_dot": "rad/s",
+    "theta": "rad",
+    "phi_dot": "rad/s",
+    "phi": "rad",
+    "psi_dot": "rad/s",
+    "psi": "rad",
+    "eta_dot": "rad/s",
+}
 
 
 def _fmt(v: float, digits: int = 4) -> str:
@@ -44,8 +52,9 @@ def _residual_figure(res: Identification, path: Path) -> None:
     p_fit = np.array([res.values[k] for k in FIELD_NAMES])
     p_start = np.array([res.start.to_dict()[k] for k in FIELD_NAMES])
     E_fit, _ = run_filter(rhs, p_fit, res.friction["kinematic"], d, mdl)
-    E_start, _ = run_filter(rhs, p_start, 0.0 if res.kinematic is None else res.kinematic.start,
-                            d, mdl)  # fmt: skip
+    E_start, _ = run_filter(
+        rhs, p_start, 0.0 if res.kinematic is None else res.kinematic.start, d, mdl
+    )
     names = d.log.names
     fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.5 * len(names) + 1), sharex=True)
     axes = np.atleast_1d(axes)
@@ -59,8 +68,11 @@ def _residual_figure(res: Identification, path: Path) -> None:
         ax.axvspan(t[0], t[d.skip], color="0.92")
     axes[0].legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time, s")
-    fig.suptitle(f"One-step prediction errors on {Path(d.log.path).name} (grey band: "
-                 "filter transient, not fitted)", fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"One-step prediction errors on {Path(d.log.path).name} (grey band: "
+        "filter transient, not fitted)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -76,16 +88,31 @@ def _validation_figure(pred: Prediction, start: Prediction, path: Path) -> None:
         i = lg.names.index(s)
         ax.plot(t, lg.measurements[:, i], lw=0.6, color="k", label="measured")
         ok = np.isfinite(start.predicted[:, i])
-        ax.plot(t[ok], start.predicted[ok, i], ".", ms=2, color="C3",
-                label=f"starting values, {start.horizon:g} s ahead")  # fmt: skip
+        ax.plot(
+            t[ok],
+            start.predicted[ok, i],
+            ".",
+            ms=2,
+            color="C3",
+            label=f"starting values, {start.horizon:g} s ahead",
+        )
         ok = np.isfinite(pred.predicted[:, i])
-        ax.plot(t[ok], pred.predicted[ok, i], ".", ms=2, color="C0",
-                label=f"fitted, {pred.horizon:g} s ahead")  # fmt: skip
+        ax.plot(
+            t[ok],
+            pred.predicted[ok, i],
+            ".",
+            ms=2,
+            color="C0",
+            label=f"fitted, {pred.horizon:g} s ahead",
+        )
         ax.set_ylabel(f"{s}, {_UNITS[s]}", fontsize=8)
     axes[0].legend(loc="upper right", fontsize=8, ncol=3)
     axes[-1].set_xlabel("time, s")
-    fig.suptitle(f"Validation log {Path(lg.path).name}: readings predicted {pred.horizon:g} s "
-                 "ahead from the filtered state", fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"Validation log {Path(lg.path).name}: readings predicted {pred.horizon:g} s "
+        "ahead from the filtered state",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -138,8 +165,10 @@ def _designs(params: Parameters | None, start: Parameters, spec: DesignSpec) -> 
             lon = design_longitudinal(p, spec.longitudinal)
             lat = design_lateral(p, spec.lateral)
         except UnicyclistError as exc:
-            rows.append(f"<tr><td>{label}</td><td colspan=4>design failed: "
-                        f"{html.escape(str(exc))}</td></tr>")  # fmt: skip
+            rows.append(
+                f"<tr><td>{label}</td><td colspan=4>design failed: "
+                f"{html.escape(str(exc))}</td></tr>"
+            )
             continue
         k_lon = np.asarray(lon.lqr.gain).ravel()
         k_lat = np.asarray(lat.lqr.gain).ravel()
@@ -192,13 +221,19 @@ def _parameter_rows(res: Identification) -> list[str]:
         e = res.estimates[k]
         if e.fitted:
             lo, hi = e.interval
-            status = "determined" if e.determined else (
-                "undetermined alone: moved only with the determined combinations")
+            status = (
+                "determined"
+                if e.determined
+                else ("undetermined alone: moved only with the determined combinations")
+            )
             cls = "" if e.determined else " class=undet"
         else:
             lo = hi = math.nan
-            status = "held fixed (known)" if k in ("n_w", "n_t", "g") else (
-                "undetermined: starting value kept")
+            status = (
+                "held fixed (known)"
+                if k in ("n_w", "n_t", "g")
+                else ("undetermined: starting value kept")
+            )
             cls = " class=undet"
         if e.measured:
             status = "measured apart from the logs (start = measurement); " + status

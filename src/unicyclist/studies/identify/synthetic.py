@@ -72,9 +72,17 @@ def run_experiment(
     fell = False
     with tempfile.TemporaryDirectory() as tmp:
         for i, dur in enumerate((duration, validation_duration)):
-            r = scenarios.run("excite", robot, spec, plant=plant, duration=dur,
-                              seed=seed + i, friction=fr, sensors=sens,
-                              options=dict(options or {}))  # fmt: skip
+            r = scenarios.run(
+                "excite",
+                robot,
+                spec,
+                plant=plant,
+                duration=dur,
+                seed=seed + i,
+                friction=fr,
+                sensors=sens,
+                options=dict(options or {}),
+            )
             fell = fell or r.fell
             if r.fell:
                 return Experiment(robot, k, s, None, None, True)  # type: ignore[arg-type]
