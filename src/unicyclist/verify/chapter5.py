@@ -136,8 +136,8 @@ def polynomial_fits(
         params,
         THESIS_FIT_GRID,
         spec,
-        form=form,
-        noise=noise,  # type: ignore[arg-type]
+        form=form,  # type: ignore[arg-type]
+        noise=noise,
         orders=orders,
     )
 
