@@ -18,6 +18,9 @@ nav:
   - Tutorials:
       - Your robot, from parameters to firmware: tutorials/own_robot.py
       - Identifying a robot from its logs: tutorials/identify_from_logs.py
+      - Holding still, station keeping at rest: tutorials/station_keeping.py
+      - A campaign on a local Dask cluster: tutorials/campaign.py
+      - Learning with the Gymnasium environment: tutorials/learning.py
   - API reference:
       - Parameters and states: api/params.md
       - Models and analysis: api/models.md
