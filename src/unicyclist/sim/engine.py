@@ -232,7 +232,9 @@ EVENT_NAMES = {
 SUMMARY = Layout(
     "summary",
     [
-        Field("status", unit="-", doc="0: ran to the end; else the code of the event that stopped it"),
+        Field(
+            "status", unit="-", doc="0: ran to the end; else the code of the event that stopped it"
+        ),
         Field("t_end", unit="s", doc="time reached"),
         Field("max_abs_pitch", unit="rad", doc="largest abs(theta)"),
         Field("max_abs_roll", unit="rad", doc="largest abs(phi)"),
@@ -243,16 +245,26 @@ SUMMARY = Layout(
         Field("max_abs_command", unit="N m", doc="largest abs(command) over the commanded inputs"),
         Field("stick_slip_events", unit="-", doc="number of friction mode changes"),
         Field("stuck_fraction", unit="-", doc="share of the samples spent stuck"),
-        Field("saturated_fraction", unit="-", doc="share of the samples with a command at its limit"),
+        Field(
+            "saturated_fraction", unit="-", doc="share of the samples with a command at its limit"
+        ),
         Field("max_abs_command_0", unit="N m", doc="largest abs(command) of the first plant input"),
-        Field("max_abs_command_1", unit="N m", doc="largest abs(command) of the second plant input"),
-        Field("settled_heading_error", unit="rad",
-              doc="mean abs(psi_c - psi) from the settling sample on (NaN: none)"),
-        Field("settled_speed_error", unit="rad/s",
-              doc="mean abs(Omega_c - Omega) from the settling sample on (NaN: none)"),
+        Field(
+            "max_abs_command_1", unit="N m", doc="largest abs(command) of the second plant input"
+        ),
+        Field(
+            "settled_heading_error",
+            unit="rad",
+            doc="mean abs(psi_c - psi) from the settling sample on (NaN: none)",
+        ),
+        Field(
+            "settled_speed_error",
+            unit="rad/s",
+            doc="mean abs(Omega_c - Omega) from the settling sample on (NaN: none)",
+        ),
         Field("final_wheel_speed", unit="rad/s", doc="Omega at the end (NaN without one)"),
     ],
-)  # fmt: skip
+)
 """The summary row of one run (:func:`run_one` writes it; :mod:`unicyclist.sim.batch`
 keeps one per run)."""
 SUMMARY_FIELDS: tuple[str, ...] = SUMMARY.names
@@ -698,7 +710,9 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     summary[_S_SAT] = n_sat / ns
     summary[_S_MAX_C0] = max_c0
     summary[_S_MAX_C1] = max_c1
-    summary[_S_HEADING_ERR] = sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    summary[_S_HEADING_ERR] = (
+        sum_he / n_set if n_set > 0 and psi_ref >= 0 and psi_idx >= 0 else np.nan
+    )
     ok_w = n_set > 0 and omega_ref >= 0 and omega_idx >= 0
     summary[_S_SPEED_ERR] = sum_se / n_set if ok_w else np.nan
     summary[_S_WHEEL] = x[omega_idx] if omega_idx >= 0 else np.nan
@@ -720,20 +734,52 @@ def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
     n_tables = rows.refs.shape[0]  # 1: one table shared by all runs
     for i in nb.prange(R):
         out = Recording(
-            False, np.empty((0, n)), np.empty((0, nz)), np.empty((0, m)), np.empty((0, m)),
-            np.empty(0), np.empty(0, dtype=np.int8), np.empty(0), np.empty(0, dtype=np.int16),
-            summaries[i], np.empty((0, sensors.meas.size)),
-        )  # fmt: skip
+            False,
+            np.empty((0, n)),
+            np.empty((0, nz)),
+            np.empty((0, m)),
+            np.empty((0, m)),
+            np.empty(0),
+            np.empty(0, dtype=np.int8),
+            np.empty(0),
+            np.empty(0, dtype=np.int16),
+            summaries[i],
+            np.empty((0, sensors.meas.size)),
+        )
         pl = PlantData(
-            rows.P[i], rows.X0[i], plant.yaw, plant.fidx, plant.pitch_idx, plant.roll_idx,
-            plant.psi_idx, plant.omega_idx, plant.exact, rows.PH[i], rows.GA[i],
-        )  # fmt: skip
+            rows.P[i],
+            rows.X0[i],
+            plant.yaw,
+            plant.fidx,
+            plant.pitch_idx,
+            plant.roll_idx,
+            plant.psi_idx,
+            plant.omega_idx,
+            plant.exact,
+            rows.PH[i],
+            rows.GA[i],
+        )
         lp = LoopData(
-            loop.T, loop.n_steps, loop.n_sub, loop.pitch_limit, loop.roll_limit,
-            rows.refs[i % n_tables], loop.uff, loop.psi_ref, loop.omega_ref, loop.settle_from,
-        )  # fmt: skip
+            loop.T,
+            loop.n_steps,
+            loop.n_sub,
+            loop.pitch_limit,
+            loop.roll_limit,
+            rows.refs[i % n_tables],
+            loop.uff,
+            loop.psi_ref,
+            loop.omega_ref,
+            loop.settle_from,
+        )
         sens = SensorData(sensors.meas, sensors.noise_std, sensors.quant, rows.seeds[i])
         run_one(
-            rhs, ctrl, pl, ControllerData(rows.CP[i], z0), lp, sens, motors,
-            FrictionData(rows.FK[i], rows.FS[i]), out,
-        )  # fmt: skip
+            rhs,
+            ctrl,
+            pl,
+            ControllerData(rows.CP[i], z0),
+            lp,
+            sens,
+            motors,
+            FrictionData(rows.FK[i], rows.FS[i]),
+            out,
+        )
