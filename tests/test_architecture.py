@@ -97,3 +97,55 @@ def test_design_imports_neither_controllers_nor_sim():
     for path in (SRC / "design").rglob("*.py"):
         rooms = {_room(t) for _, t in _imports(path)}
         assert not rooms & {"controllers", "sim"}, path
+
+
+MAX_LINES = 120
+MAX_PARAMETERS = 12
+
+SIZE_EXEMPT = {"sim/engine.py": {"run_one", "_record_row"}}
+"""The compiled sample loop and its row writer: split into stages (ordinary or inlined
+numba functions, over the run's structures or over plain arrays) they stay bit-for-bit
+equal but run up to 2-4 times slower (numba counts the references of every array handed
+to a stage, each sample); measured with ``benchmarks/simulate.py``, issue 26."""
+
+
+def _functions(path: Path) -> list[tuple[str, int, int]]:
+    """(name, lines, parameters) of every function in ``path`` (``self``/``cls`` not counted)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            a = node.args
+            names = [x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)]
+            count = len(names) + (a.vararg is not None) + (a.kwarg is not None)
+            count -= bool(names) and names[0] in ("self", "cls")
+            out.append((node.name, node.end_lineno - node.lineno + 1, count))
+    return out
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SRC)))
+def test_functions_are_short_and_take_few_parameters(path):
+    """No function over 120 lines or with over 12 parameters outside generated code: a
+    kernel that needs many arrays takes a bundle described by a layout (issue 26.5)."""
+    exempt = SIZE_EXEMPT.get(str(path.relative_to(SRC)), set())
+    long = [
+        f"{name} ({lines} lines, {count} parameters)"
+        for name, lines, count in _functions(path)
+        if (lines > MAX_LINES or count > MAX_PARAMETERS) and name not in exempt
+    ]
+    assert not long, f"{path.relative_to(SRC)}: " + "; ".join(long)
+
+
+def test_the_size_rule_counts_what_it_says(tmp_path):
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_LINES))
+    args = ", ".join(f"a{i}" for i in range(MAX_PARAMETERS + 1))
+    src = tmp_path / "m.py"
+    src.write_text(
+        f"def long():\n{body}\n\ndef wide({args}):\n    pass\n\n"
+        "class C:\n    def ok(self, " + ", ".join(f"b{i}" for i in range(MAX_PARAMETERS)) + "):\n"
+        "        pass\n",
+        encoding="utf-8",
+    )
+    found = {name: (lines, count) for name, lines, count in _functions(src)}
+    assert found["long"] == (MAX_LINES + 1, 0)
+    assert found["wide"] == (2, MAX_PARAMETERS + 1)
+    assert found["ok"] == (2, MAX_PARAMETERS)

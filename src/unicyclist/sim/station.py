@@ -277,6 +277,27 @@ def _sample_engine(
     return sim, (plant_d, ctrl_d, loop_d, sensors_d, motors_d, friction_d), uff, buf
 
 
+def _checked_start(duration: Any, x0: Array) -> Array:
+    """``x0`` as a float array, after checking it and the duration (one line each)."""
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        shown = f"{float(duration):g}" if isinstance(duration, int | float) else repr(duration)
+        raise SimulationError(f"duration = {shown} s must be a positive number")
+    x = np.asarray(x0, float)
+    if x.shape != (_NX,) or not np.all(np.isfinite(x)):
+        raise SimulationError(f"initial state must be {_NX} finite values {NONLINEAR_STATES}")
+    return x
+
+
+def _told_start(x0: Array, controller_initial: Array | None) -> Array:
+    """What the controller is told of the start: by default ``x0`` with the position at
+    zero (it is not measured)."""
+    if controller_initial is not None:
+        return np.asarray(controller_initial, float)
+    told = x0.copy()
+    told[[NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")]] = 0.0
+    return told
+
+
 def run_python_loop(
     params: Parameters,
     controller: PythonController,
@@ -327,12 +348,7 @@ def run_python_loop(
     """
     from unicyclist.memory import check_history_memory
 
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        shown = f"{float(duration):g}" if isinstance(duration, int | float) else repr(duration)
-        raise SimulationError(f"duration = {shown} s must be a positive number")
-    x0 = np.asarray(x0, float)
-    if x0.shape != (_NX,) or not np.all(np.isfinite(x0)):
-        raise SimulationError(f"initial state must be {_NX} finite values {NONLINEAR_STATES}")
+    x0 = _checked_start(duration, x0)
     act = actuators or ActuatorConfig()
     sens = sensors or SensorConfig()
     plant = lagged_full_plant(params, act)
@@ -348,10 +364,7 @@ def run_python_loop(
     n_steps = max(1, round(duration / T))
     X, Cm, Ap, Md, Ym = _history(n_steps + 1)
     x = np.concatenate([x0, [0.0, 0.0]])
-    if controller_initial is None:  # the position is not measured: the controller starts at 0
-        controller_initial = x0.copy()
-        controller_initial[[NONLINEAR_STATES.index("x"), NONLINEAR_STATES.index("y")]] = 0.0
-    controller.reset(np.asarray(controller_initial, float))
+    controller.reset(_told_start(x0, controller_initial))
     events: list[str] = []
     fell = False
     k_end = n_steps

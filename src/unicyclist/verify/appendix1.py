@@ -75,7 +75,6 @@ def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
     list of Comparison
     """
     notes = lookup("appendix1.notes")
-    ps = derive.param_symbols()
     K, M = lf.K, lf.M
     i = states.FULL_STATES.index
     out: list[Comparison] = []
@@ -148,6 +147,17 @@ def misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
             "by phi_dot; A.12, A.14 (K22(1,3)) and the derivation put it on psi_dot.",
         )
     )
+    out.extend(_yaw_and_turntable_misprints(lf, p))
+    return out
+
+
+def _yaw_and_turntable_misprints(lf: derive.SymbolicLinearForm, p: Parameters) -> list[Comparison]:
+    """The misprints of A.13's yaw and turntable equations and of A.14's K22(3,3)."""
+    notes = lookup("appendix1.notes")
+    ps = derive.param_symbols()
+    K, M = lf.K, lf.M
+    i = states.FULL_STATES.index
+    out: list[Comparison] = []
     # A.13 yaw equation: -I2_W Omega_o psi_dot printed, on phi_dot derived
     row = [
         symbolic_number(K[i("psi_dot"), i("phi_dot")], p, Omega_o=1.0),

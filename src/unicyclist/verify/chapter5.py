@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from decimal import Decimal
+from typing import Any
 
 import numpy as np
 
@@ -293,6 +294,34 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                 note=note,
             )
             out.append(replace(row, verdict=verdict))
+    out.extend(_gain_rows(params, spec, ref, fits, pred))
+    g1 = values[:, S.ELEMENT_NAMES.index("g1")]
+    r7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7).residual_max
+    r9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9).residual_max
+    out.append(
+        compare(
+            "schedule.seventh_order_note",
+            "5.3",
+            "figure 5.3.1: 7th-order fit of g1 inadequate, 9th adequate (1 = yes)",
+            1.0,
+            1.0 if r7 > 3 * r9 else 0.0,
+            0.0,
+            note=f"largest residual over the grid: 7th order {r7:.3g}, 9th order "
+            f"{r9:.3g} (g1 from {g1.min():.3g} to {g1.max():.3g}). " + ref["seventh_order_note"],
+        )
+    )
+    return out
+
+
+def _gain_rows(
+    params: Parameters,
+    spec: DesignSpec,
+    ref: dict[str, Any],
+    fits: dict[str, Any],
+    pred: dict[str, Any],
+) -> list[Comparison]:
+    """5.3: each gain's printed polynomial (coefficients, then values at 1-4 rad/s)."""
+    out: list[Comparison] = []
     exact_at = {w: S.design_point(params, w, spec).vector() for w in VALUE_SPEEDS}
     lit = polynomial_fits(params, spec, "filter", LITERAL)
     lit_values = np.array(
@@ -357,19 +386,4 @@ def comparisons(params: Parameters, spec: DesignSpec, *, quick: bool = False) ->
                 note=vrow.note + f"; follows from the misprinted constant of {k}",
             )
         out.append(vrow)
-    g1 = values[:, S.ELEMENT_NAMES.index("g1")]
-    r7 = S.fit_polynomial(THESIS_FIT_GRID, g1, 7).residual_max
-    r9 = S.fit_polynomial(THESIS_FIT_GRID, g1, 9).residual_max
-    out.append(
-        compare(
-            "schedule.seventh_order_note",
-            "5.3",
-            "figure 5.3.1: 7th-order fit of g1 inadequate, 9th adequate (1 = yes)",
-            1.0,
-            1.0 if r7 > 3 * r9 else 0.0,
-            0.0,
-            note=f"largest residual over the grid: 7th order {r7:.3g}, 9th order "
-            f"{r9:.3g} (g1 from {g1.min():.3g} to {g1.max():.3g}). " + ref["seventh_order_note"],
-        )
-    )
     return out

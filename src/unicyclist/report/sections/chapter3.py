@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 
@@ -25,8 +27,17 @@ def build(ctx: ReportContext) -> Section:
         "positive-feedback wheel-speed loop, and the LQG/LTR design that 3.1 rejects.</p>",
         comparisons=comparisons(ctx.params, ctx.spec, quick=ctx.quick),
     )
-    figs = sec.figures
     ltr = design_ltr(ctx.params)
+    _inner_loop_figures(ctx, sec, d, ltr)
+    S, T = _wheel_speed_loop_figures(ctx, sec, d, ltr)
+    _filter_figures(ctx, sec, d, S, T)
+    sec.blocks.append(state_space_block("3.11: compensator state-space form", d.compensator))
+    return sec
+
+
+def _inner_loop_figures(ctx: ReportContext, sec: Section, d: Any, ltr: Any) -> None:
+    """3.1.1: the rejected LQG/LTR design; 3.5.2.1: the inner loop's LQR poles."""
+    figs = sec.figures
     figs.append(
         ctx.savefig(
             plots.magnitude(
@@ -71,6 +82,13 @@ def build(ctx: ReportContext) -> Section:
             "The expensive-control LQR mirrors the unstable pitch pole about the imaginary axis.",
         )
     )
+
+
+def _wheel_speed_loop_figures(
+    ctx: ReportContext, sec: Section, d: Any, ltr: Any
+) -> tuple[control.StateSpace, control.StateSpace]:
+    """3.6: the wheel-speed loop with and without the lag network; returns S and T."""
+    figs = sec.figures
     L0 = d.uncompensated_loop
     figs.append(
         ctx.savefig(
@@ -163,6 +181,14 @@ def build(ctx: ReportContext) -> Section:
             "Compare with figure 3.1.1.",
         )
     )
+    return S, T
+
+
+def _filter_figures(
+    ctx: ReportContext, sec: Section, d: Any, S: control.StateSpace, T: control.StateSpace
+) -> None:
+    """3.8: the same loop with the Kalman filter in the inner loop."""
+    figs = sec.figures
     # 3.8: with the Kalman filter in the inner loop
     cl = analysis.siso_system(d.closed_loop, "Omega_c", "Omega")
     figs.append(
@@ -205,8 +231,6 @@ def build(ctx: ReportContext) -> Section:
             "Omega/Omega_c.",
         )
     )
-    sec.blocks.append(state_space_block("3.11: compensator state-space form", d.compensator))
-    return sec
 
 
 def state_space_block(title: str, sys: control.StateSpace) -> str:

@@ -75,6 +75,14 @@ def build(ctx: ReportContext) -> Section:
             ),
         )
     )
+    _loop_figures(ctx, sec, d)
+    sec.blocks.append(state_space_block("4.9: compensator state-space form", d.compensator))
+    return sec
+
+
+def _loop_figures(ctx: ReportContext, sec: Section, d: Any) -> None:
+    """4.8: the inner yaw-rate loop with LQR and LQG, and the heading loop."""
+    figs = sec.figures
     Li = analysis.siso_system(d.inner_loop_lqr, "u", "psi_dot")
     Lg = analysis.siso_system(d.inner_loop_lqg, "u", "psi_dot")
     figs.append(
@@ -140,8 +148,6 @@ def build(ctx: ReportContext) -> Section:
             f"-3 dB bandwidth {analysis.bandwidth(T):.2f} rad/s.",
         )
     )
-    sec.blocks.append(state_space_block("4.9: compensator state-space form", d.compensator))
-    return sec
 
 
 def _self_stable_speed(ctx: ReportContext, critical: float) -> float:

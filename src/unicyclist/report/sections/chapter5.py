@@ -704,6 +704,12 @@ def _add_figures(ctx: ReportContext, sec: Section, sched: Any, fits: dict[str, A
             "the range).",
         )
     )
+    _add_run_figures(ctx, sec, sched)
+
+
+def _add_run_figures(ctx: ReportContext, sec: Section, sched: Any) -> None:
+    """The closed-loop runs: the heading step, the filter readings, the speed ramps."""
+    figs = sec.figures
     fig, run = _fig_step(ctx, sched)
     ipsi = states.LATERAL_HEADING_STATES.index("psi")
     figs.append(
