@@ -152,14 +152,189 @@ def _scopes(tree: ast.Module) -> dict[int, str]:
     return out
 
 
-def _changes(node: ast.AST) -> list[tuple[str, ast.AST]]:
-    """(operator name, mutated copy) for each single change of ``node`` itself."""
-    out: list[tuple[str, ast.AST]] = []
+_PARTITION_CALLS = {"int", "round", "range", "ceil", "floor", "math.ceil", "math.floor", "np.ceil",
+                    "np.floor", "numpy.ceil", "numpy.floor", "divmod"}  # fmt: skip
+_CEIL_FLOOR = {"ceil": "floor", "floor": "ceil"}
+_KEY_WORDS = ("key", "cache", "memo")
+
+
+def _dotted(node: ast.AST) -> str:
+    """``a.b.c`` for a name or attribute chain, else ``""``."""
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        head = _dotted(node.value)
+        return f"{head}.{node.attr}" if head else ""
+    return ""
+
+
+def _at_partition(node: ast.AST, parents: dict[int, ast.AST]) -> bool:
+    """Whether ``node`` is (within an arithmetic expression) an argument of a call that
+    makes a whole number of it: ``int``, ``round``, ``range``, ``ceil``, ``floor``."""
+    p = parents.get(id(node))
+    while isinstance(p, ast.BinOp | ast.UnaryOp):
+        p = parents.get(id(p))
+    return isinstance(p, ast.Call) and _dotted(p.func) in _PARTITION_CALLS
+
+
+def _is_key_tuple(node: ast.Tuple, parents: dict[int, ast.AST]) -> bool:
+    """A tuple used as a dictionary or cache key: a key of a dict display, the index of
+    a subscript of something named ``*cache*``/``*memo*``/``*key*``, or the value
+    assigned to a name with ``key`` in it."""
+    p = parents.get(id(node))
+    if isinstance(p, ast.Dict):
+        return any(k is node for k in p.keys)
+    if isinstance(p, ast.Subscript) and p.slice is node:
+        return any(w in _dotted(p.value).lower() for w in _KEY_WORDS)
+    if isinstance(p, ast.Assign) and p.value is node:
+        return any(isinstance(t, ast.Name) and "key" in t.id.lower() for t in p.targets)
+    return False
+
+
+def _is_constant_assign(stmt: ast.stmt) -> bool:
+    """``NAME = <number or string>`` with an upper-case name (a named constant)."""
+    return (
+        isinstance(stmt, ast.Assign)
+        and len(stmt.targets) == 1
+        and isinstance(stmt.targets[0], ast.Name)
+        and stmt.targets[0].id.isupper()
+        and isinstance(stmt.value, ast.Constant)
+        and isinstance(stmt.value.value, int | float | str)
+        and not isinstance(stmt.value.value, bool)
+    )
+
+
+def _swap_constants(node: ast.Module | ast.ClassDef) -> list[tuple[str, ast.AST, str, str, int]]:
+    """Two adjacent named constants of one body with their values swapped (the last
+    element: the first one's line)."""
+    out: list[tuple[str, ast.AST, str, str, int]] = []
+    body = node.body
+    for k in range(len(body) - 1):
+        a, b = body[k], body[k + 1]
+        if not (_is_constant_assign(a) and _is_constant_assign(b)):
+            continue
+        assert isinstance(a, ast.Assign) and isinstance(b, ast.Assign)
+        va, vb = a.value, b.value
+        assert isinstance(va, ast.Constant) and isinstance(vb, ast.Constant)
+        if type(va.value) is not type(vb.value) or va.value == vb.value:
+            continue
+        new = copy.copy(node)
+        new.body = list(body)
+        new.body[k] = ast.Assign(targets=a.targets, value=vb, lineno=a.lineno)
+        new.body[k + 1] = ast.Assign(targets=b.targets, value=va, lineno=b.lineno)
+        before = f"{ast.unparse(a)}; {ast.unparse(b)}"
+        after = f"{ast.unparse(new.body[k])}; {ast.unparse(new.body[k + 1])}"
+        out.append(("swapConstants", new, before, after, a.lineno))
+    return out
+
+
+def _simple_value(v: ast.expr) -> bool:
+    """A mapping's value that names or codes something: a name, an attribute, an
+    integer or a short word (not a float of a data table, nor a sentence)."""
+    if isinstance(v, ast.Name | ast.Attribute):
+        return True
+    if isinstance(v, ast.Constant) and not isinstance(v.value, bool | float):
+        return not isinstance(v.value, str) or (len(v.value) <= 40 and v.value.split() == [v.value])
+    return False
+
+
+def _swap_entries(node: ast.Dict) -> list[tuple[str, ast.AST, str, str]]:
+    """Two adjacent entries of a mapping display with their values swapped (a
+    code-to-name table read wrongly); values that name or code something only."""
+    out: list[tuple[str, ast.AST, str, str]] = []
+    for k in range(len(node.keys) - 1):
+        ka, kb = node.keys[k], node.keys[k + 1]
+        va, vb = node.values[k], node.values[k + 1]
+        if ka is None or kb is None:
+            continue  # a ``**other`` entry
+        if not (_simple_value(va) and _simple_value(vb)) or ast.dump(va) == ast.dump(vb):
+            continue
+        new = copy.copy(node)
+        new.values = list(node.values)
+        new.values[k], new.values[k + 1] = vb, va
+        ta, tb, sa, sb = (ast.unparse(x) for x in (ka, kb, va, vb))
+        out.append(
+            ("swapEntries", new, f"{{{ta}: {sa}, {tb}: {sb}}}", f"{{{ta}: {sb}, {tb}: {sa}}}")
+        )
+    return out
+
+
+def _changed_defaults(node: ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+    """A parameter's default set to ``None`` (numbers and booleans have their own
+    ``number+1`` and ``flipBool`` mutants; a ``None`` default is left alone)."""
+    out: list[tuple] = []
+    a = node.args
+    slots = [("defaults", k, d) for k, d in enumerate(a.defaults)]
+    slots += [("kw_defaults", k, d) for k, d in enumerate(a.kw_defaults) if d is not None]
+    for field, k, d in slots:
+        if isinstance(d, ast.Constant) and (
+            d.value is None or isinstance(d.value, bool | int | float)
+        ):
+            continue
+        new = copy.copy(node)
+        new.args = copy.copy(a)
+        vals = list(getattr(a, field))
+        vals[k] = ast.Constant(None)
+        setattr(new.args, field, vals)
+        pos = a.posonlyargs + a.args
+        name = (pos[len(pos) - len(a.defaults) + k] if field == "defaults" else a.kwonlyargs[k]).arg
+        out.append(("default->None", new, f"{name}={ast.unparse(d)}", f"{name}=None"))
+    return out
+
+
+def _call_changes(node: ast.Call) -> list[tuple[str, ast.AST]]:
+    """A keyword argument dropped (an option not passed on); ``ceil`` and ``floor``
+    swapped or dropped (a partition's rounding)."""
+    out: list[tuple] = []
+    for k, kw in enumerate(node.keywords):
+        if kw.arg is None:
+            continue  # ``**options``
+        new = copy.copy(node)
+        new.keywords = node.keywords[:k] + node.keywords[k + 1 :]
+        out.append(
+            ("dropKwarg", new, ast.unparse(node), f"(without {kw.arg}={ast.unparse(kw.value)})")
+        )
+    name = _dotted(node.func)
+    last = name.rsplit(".", 1)[-1]
+    if last in _CEIL_FLOOR and len(node.args) == 1 and not node.keywords:
+        new = copy.copy(node)
+        if isinstance(node.func, ast.Attribute):
+            new.func = ast.Attribute(value=node.func.value, attr=_CEIL_FLOOR[last], ctx=ast.Load())
+        else:
+            new.func = ast.Name(id=_CEIL_FLOOR[last], ctx=ast.Load())
+        out.append((f"{last}->{_CEIL_FLOOR[last]}", new))
+        out.append((f"drop{last.capitalize()}", node.args[0]))
+    return out
+
+
+def _is_ceil_div(node: ast.UnaryOp) -> bool:
+    """``-(-a // b)``: the ceiling of ``a / b`` in integers."""
+    v = node.operand
+    return (
+        isinstance(node.op, ast.USub)
+        and isinstance(v, ast.BinOp)
+        and isinstance(v.op, ast.FloorDiv)
+        and isinstance(v.left, ast.UnaryOp)
+        and isinstance(v.left.op, ast.USub)
+    )
+
+
+def _changes(node: ast.AST, parents: dict[int, ast.AST] | None = None) -> list[tuple]:
+    """(operator name, mutated copy) for each single change of ``node`` itself, or
+    (operator name, mutated copy, before, after) where the change's text is not the
+    node's (two statements of a body swapped, a parameter's default). ``parents`` maps
+    each node's id to its parent (the classes that look at the context need it)."""
+    parents = parents or {}
+    out: list[tuple] = []
     new: Any
     if isinstance(node, ast.BinOp) and type(node.op) in _BINOP:
         new = copy.copy(node)
         new.op = _BINOP[type(node.op)]()
         out.append((f"{type(node.op).__name__}->{type(new.op).__name__}", new))
+        if isinstance(node.op, ast.Div) and _at_partition(node, parents):
+            new = copy.copy(node)
+            new.op = ast.FloorDiv()
+            out.append(("Div->FloorDiv", new))
     elif isinstance(node, ast.AugAssign) and type(node.op) in _BINOP:
         new = copy.copy(node)
         new.op = _BINOP[type(node.op)]()
@@ -178,6 +353,27 @@ def _changes(node: ast.AST) -> list[tuple[str, ast.AST]]:
         out.append((f"{type(node.op).__name__}->{type(new.op).__name__}", new))
     elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not | ast.USub):
         out.append((f"drop{type(node.op).__name__}", node.operand))
+        if _is_ceil_div(node):  # -(-a // b) -> a // b: rounds down instead of up
+            assert isinstance(node.operand, ast.BinOp) and isinstance(
+                node.operand.left, ast.UnaryOp
+            )
+            floor = ast.BinOp(
+                left=node.operand.left.operand, op=ast.FloorDiv(), right=node.operand.right
+            )
+            out.append(("ceilDiv->floorDiv", floor))
+    elif isinstance(node, ast.Call):
+        out.extend(_call_changes(node))
+    elif isinstance(node, ast.Tuple) and len(node.elts) > 1 and _is_key_tuple(node, parents):
+        for k in range(len(node.elts)):  # a key that misses one of its inputs
+            new = copy.copy(node)
+            new.elts = node.elts[:k] + node.elts[k + 1 :]
+            out.append((f"dropKey{k}", new))
+    elif isinstance(node, ast.Dict):
+        out.extend(_swap_entries(node))
+    elif isinstance(node, ast.Module | ast.ClassDef):
+        out.extend(_swap_constants(node))
+    elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+        out.extend(_changed_defaults(node))
     elif isinstance(node, ast.Constant):
         v = node.value
         if isinstance(v, bool):
@@ -228,26 +424,31 @@ def mutants(
     skip = _skipped_nodes(tree, skip_functions)
     no_lines = _no_mutate_lines(text)
     scopes = _scopes(tree)
+    parents = {id(c): p for p in ast.walk(tree) for c in ast.iter_child_nodes(p)}
     seen: dict[str, int] = {}
     out: list[Mutant] = []
     for node in ast.walk(tree):
         if id(node) in skip or getattr(node, "lineno", None) in no_lines:
             continue
-        if only_functions is not None and scopes.get(id(node), "").split(".")[0] not in (
-            only_functions
-        ):
+        scope = scopes.get(id(node), "<module>")
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            scope = scopes.get(id(node.body[0]), scope)  # its defaults are its own
+        if only_functions is not None and scope.split(".")[0] not in only_functions:
             continue
-        for opname, new in _changes(node):
-            before = ast.unparse(node)
-            after = ast.unparse(new)
+        for change in _changes(node, parents):
+            opname, new = change[0], change[1]
+            before = change[2] if len(change) > 2 else ast.unparse(node)
+            after = change[3] if len(change) > 2 else ast.unparse(new)
+            line = change[4] if len(change) > 4 else getattr(node, "lineno", 0)
+            if line in no_lines:
+                continue
             h = hashlib.sha1(f"{before}|{after}".encode()).hexdigest()[:8]
-            base = f"{module}:{scopes.get(id(node), '<module>')}:{opname}:{h}"
+            base = f"{module}:{scope}:{opname}:{h}"
             seen[base] = seen.get(base, 0) + 1
             ident = base if seen[base] == 1 else f"{base}#{seen[base]}"
             mutated = _Replace(id(node), new).visit(tree)
             src = ast.unparse(mutated)
             _Replace(id(new), node).visit(tree)  # put the original node back
-            line = getattr(node, "lineno", 0)
             out.append(Mutant(ident, line, _short(before), _short(after), src))
     return out
 
@@ -374,9 +575,11 @@ def run_module(
     cached_only: bool = False,
     sample: int = 0,
     seed: int = 0,
+    deadline: float = math.inf,
 ):
     """Run every mutant of one configured module; returns its counts and survivors.
-    ``cached_only``: run nothing, count what the cache holds (``not_run``: the rest)."""
+    ``cached_only``: run nothing, count what the cache holds (``not_run``: the rest);
+    ``deadline`` (a ``time.time()``): start no mutant after it (the rest: ``not_run``)."""
     rel = cfg["path"]
     tests = [*cfg["tests"], *cfg.get("pytest_args", [])]
     env_extra = {k: str(v) for k, v in cfg.get("env", {}).items()}
@@ -419,7 +622,7 @@ def run_module(
             hit["tests"] == tdig or (keep_killed and hit["status"] != "survived")
         ):
             status = hit["status"]
-        elif cached_only:
+        elif cached_only or time.time() > deadline:
             counts["not_run"] += 1
             continue
         else:
@@ -512,6 +715,58 @@ def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
+_CI = {"changed": "HEAD~1", "sample": 8, "budget": 240.0, "fail_under": 0.9}
+"""What ``--ci`` means: the tables changed by the last commit, a seeded sample of each,
+four minutes in all, and a score of 0.9 at least (a small sample's score is coarse)."""
+
+
+def by_path(counts: dict[str, dict], paths: dict[str, str]) -> dict[str, dict]:
+    """The tables' counts summed per module path (two tables may split one module),
+    each with its score."""
+    out: dict[str, dict] = {}
+    for key, c in counts.items():
+        row = out.setdefault(
+            paths[key], dict.fromkeys(("mutants", "killed", "equivalent", "survived"), 0)
+        )
+        for f in ("mutants", "killed", "equivalent", "survived"):
+            row[f] += c[f]
+    for row in out.values():
+        row["score"] = round(_score(row), 4)
+    return out
+
+
+def tables_for(files: list[str], config: dict[str, dict]) -> list[str]:
+    """The tables (in config order) whose module or one of whose test files is among
+    ``files`` (paths relative to the repository root)."""
+    changed = set(files)
+    out = []
+    for key, cfg in config.items():
+        tests = {t.split("::")[0] for t in cfg["tests"]}
+        if cfg["path"] in changed or tests & changed:
+            out.append(key)
+    return out
+
+
+def _changed_files(rev: str) -> list[str] | None:
+    """Files that differ from ``rev`` (committed or not) and new untracked files; None
+    where git cannot tell."""
+    try:
+        diff = subprocess.run(
+            ["git", "diff", "--name-only", rev, "--"], cwd=ROOT, capture_output=True, text=True
+        )
+        new = subprocess.run(
+            ["git", "ls-files", "--others", "--exclude-standard"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
+    except OSError:
+        return None
+    if diff.returncode != 0:
+        return None
+    return diff.stdout.split() + new.stdout.split()
+
+
 def _score(c: dict) -> float:
     return (c["killed"] + c["equivalent"]) / c["mutants"] if c["mutants"] else 1.0
 
@@ -540,7 +795,37 @@ def main(argv: list[str] | None = None) -> int:
         help="a seeded random sample of N mutants per module (0: all)",
     )
     ap.add_argument("--seed", type=int, default=0, help="the seed of --sample")
+    ap.add_argument(
+        "--changed",
+        metavar="REV",
+        help="only the tables whose module or tests changed since the git revision REV",
+    )
+    ap.add_argument(
+        "--budget",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start no mutant after S seconds in all (the rest: not_run; 0: no limit)",
+    )
+    ap.add_argument(
+        "--fail-under",
+        type=float,
+        default=None,
+        metavar="SCORE",
+        help="exit 1 when the overall score of what ran is below SCORE",
+    )
+    ap.add_argument(
+        "--ci",
+        action="store_true",
+        help=f"the CI subset: --changed {_CI['changed']} --sample {_CI['sample']} "
+        f"--budget {_CI['budget']:g} --fail-under {_CI['fail_under']} unless given",
+    )
     args = ap.parse_args(argv)
+    if args.ci:
+        args.changed = args.changed or _CI["changed"]
+        args.sample = args.sample or _CI["sample"]
+        args.budget = args.budget or _CI["budget"]
+        args.fail_under = _CI["fail_under"] if args.fail_under is None else args.fail_under
     config = tomllib.loads(CONFIG.read_text())["modules"]
     equivalent = {
         k: v["reason"] for k, v in tomllib.loads(EQUIVALENT.read_text()).get("mutant", {}).items()
@@ -549,6 +834,14 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [k for k in keys if k not in config]
     if unknown:
         ap.error(f"unknown module {unknown[0]!r}; configured: {', '.join(config)}")
+    if args.changed:
+        files = _changed_files(args.changed)
+        if files is None:
+            ap.error(f"--changed: git cannot compare with {args.changed!r}")
+        picked = set(tables_for(files, config))
+        keys = [k for k in keys if k in picked]
+        print(f"changed since {args.changed}: {', '.join(keys) or 'no configured module'}")
+    deadline = time.time() + args.budget if args.budget > 0 else math.inf
     if args.list:
         for k in keys:
             for m in _mutants_of(k, config[k]):
@@ -557,6 +850,7 @@ def main(argv: list[str] | None = None) -> int:
     total = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
     not_run = 0
     per_module = {}
+    per_count: dict[str, dict] = {}
     sampled: dict[str, dict] = {}
     tmp = tempfile.TemporaryDirectory(prefix="unicyclist-mutation-")
     scratch = Path(tmp.name)
@@ -576,12 +870,14 @@ def main(argv: list[str] | None = None) -> int:
             cached_only=args.cached_only,
             sample=args.sample,
             seed=args.seed,
+            deadline=deadline,
         )
         if c.get("sampled_from"):
             lo, hi = wilson(c["killed"] + c["equivalent"], c["mutants"])
             sampled[k] = {"of": c["sampled_from"], "n": c["mutants"], "seed": args.seed,
                           "score_95": [round(lo, 4), round(hi, 4)]}  # fmt: skip
         per_module[k] = round(_score(c), 4)
+        per_count[k] = c
         for f in total:
             total[f] += c[f]
         not_run += c.get("not_run", 0)
@@ -589,7 +885,17 @@ def main(argv: list[str] | None = None) -> int:
     extra: dict[str, Any] = {"not_run": not_run} if not_run else {}
     if sampled:
         extra["sampled"] = sampled
-    print(json.dumps({**total, "score": round(_score(total), 4), **extra, "modules": per_module}))
+    paths = {k: config[k]["path"] for k in per_count}
+    score = round(_score(total), 4)
+    print(
+        json.dumps(
+            {**total, "score": score, **extra, "tables": per_module,
+             "modules": by_path(per_count, paths)}
+        )
+    )  # fmt: skip
+    if args.fail_under is not None and score < args.fail_under:
+        print(f"mutation score {score} is below {args.fail_under}", file=sys.stderr)
+        return 1
     return 0
 
 
