@@ -1,7 +1,14 @@
 """Mutation testing of the core modules: how many planted bugs the fast tests catch.
 
-Each mutant is a copy of one module with one small change (an operator, a comparison, a
-number, a boolean). The module's fast test selection (``benchmarks/mutation.toml``) runs
+Each mutant is a copy of one module with one small change: an operator, a comparison, a
+number, a boolean, a statement dropped; and the classes that find the bugs people plant by
+hand (issue 28): a keyword argument dropped at a call (an option not passed on), one
+element dropped from a tuple used as a dictionary or cache key, the values of two
+adjacent entries of a mapping (names or codes) or of two adjacent named constants
+swapped, ``ceil`` and ``floor`` swapped or dropped and ``/`` made ``//`` at a partition
+(inside ``int``, ``round``, ``range``, ``ceil``, ``floor``), ``-(-a // b)`` made
+``a // b``, and a parameter's default set to ``None`` (numbers and booleans have their
+``number+1`` and ``flipBool``). The module's fast test selection (``benchmarks/mutation.toml``) runs
 against it in a scratch copy of ``src/``; a mutant is *killed* when a test fails (or the
 run exceeds its time limit), *equivalent* when it survives and
 ``benchmarks/mutation_equivalent.toml`` explains why no test can tell it from the
@@ -26,6 +33,14 @@ Modules configured with ``NUMBA_DISABLE_JIT`` still load the compiled plant and 
 steps (``cfunc``) from numba's cache in ``src/``: in a fresh checkout, run their tests once
 with the JIT (``pytest tests/test_sim_batch.py``) before mutating them.
 
+``--changed REV`` keeps the tables whose module or test files differ from the git
+revision ``REV`` (committed or not); ``--budget S`` starts no mutant after S seconds
+(the rest are counted ``not_run``); ``--fail-under SCORE`` exits 1 below that overall
+score; ``--ci`` is the fast subset for CI (see ``_CI``: the last commit's tables, a
+seeded sample of each, four minutes)::
+
+    python benchmarks/mutation.py --ci
+
 ``--sample N`` runs a seeded random sample of N mutants of each module (``--seed``
 picks it; the same seed gives the same sample) and states the score with its 95 %
 Wilson interval, for a module too slow to run whole.
@@ -34,7 +49,9 @@ Results are cached in ``.mutation-cache/`` by mutant and test files, so a rerun 
 what changed (``--fresh`` ignores the cache; ``--keep-killed``, while tests are being
 added, keeps the kills found with older test files and reruns only the survivors). The last line printed is
 one line of JSON ``{"mutants", "killed", "equivalent", "survived", "score", ...}`` with
-``score = (killed + equivalent) / mutants``.
+``score = (killed + equivalent) / mutants``, ``tables`` (config key -> score) and
+``modules`` (module path -> its ``mutants``, ``killed``, ``equivalent``, ``survived``,
+``score``, summed over the tables that split one module).
 """
 
 from __future__ import annotations
@@ -715,9 +732,10 @@ def wilson(k: float, n: float, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
-_CI = {"changed": "HEAD~1", "sample": 8, "budget": 240.0, "fail_under": 0.9}
-"""What ``--ci`` means: the tables changed by the last commit, a seeded sample of each,
-four minutes in all, and a score of 0.9 at least (a small sample's score is coarse)."""
+_CI = {"changed": "HEAD~1", "sample": 10, "budget": 240.0, "fail_under": 0.8}
+"""What ``--ci`` means: the tables whose module or tests the last commit changed, a
+seeded sample of 10 mutants of each, four minutes in all, and a score of 0.8 at least
+(a sample of 10 from a module scoring 0.95 has three survivors about one time in 85)."""
 
 
 def by_path(counts: dict[str, dict], paths: dict[str, str]) -> dict[str, dict]:
@@ -836,6 +854,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown module {unknown[0]!r}; configured: {', '.join(config)}")
     if args.changed:
         files = _changed_files(args.changed)
+        if files is None and args.ci:  # a shallow clone without the last commit's parent
+            print(f"--ci: git cannot compare with {args.changed!r}; nothing to run")
+            return 0
         if files is None:
             ap.error(f"--changed: git cannot compare with {args.changed!r}")
         picked = set(tables_for(files, config))
