@@ -481,11 +481,24 @@ def _write(path: Path, text: str) -> None:
     os.utime(path, (_write.stamp, _write.stamp))  # type: ignore[attr-defined]
 
 
-def _mutants_of(key: str, cfg: dict) -> list[Mutant]:
+NEW_CLASSES = ("dropKwarg", "dropKey", "swapEntries", "swapConstants", "ceil->", "floor->",
+               "dropCeil", "dropFloor", "Div->FloorDiv", "ceilDiv->", "default->None")  # fmt: skip
+"""Operator names (prefixes) of the classes added for issue 28 (``--ops new``)."""
+
+
+def operator_of(ident: str) -> str:
+    """The operator part of a mutant's identifier ``module:function:operator:hash``."""
+    return ident.split(":")[2]
+
+
+def _mutants_of(key: str, cfg: dict, ops: tuple[str, ...] | None = None) -> list[Mutant]:
     only = cfg.get("only_functions")
-    return mutants(
+    ms = mutants(
         key, ROOT / cfg["path"], set(cfg.get("skip_functions", [])), set(only) if only else None
     )
+    if ops:
+        ms = [m for m in ms if operator_of(m.ident).startswith(ops)]
+    return ms
 
 
 def _digest(*paths: Path) -> str:
@@ -593,14 +606,16 @@ def run_module(
     sample: int = 0,
     seed: int = 0,
     deadline: float = math.inf,
+    ops: tuple[str, ...] | None = None,
 ):
     """Run every mutant of one configured module; returns its counts and survivors.
     ``cached_only``: run nothing, count what the cache holds (``not_run``: the rest);
-    ``deadline`` (a ``time.time()``): start no mutant after it (the rest: ``not_run``)."""
+    ``deadline`` (a ``time.time()``): start no mutant after it (the rest: ``not_run``);
+    ``ops``: only the mutants whose operator starts with one of these."""
     rel = cfg["path"]
     tests = [*cfg["tests"], *cfg.get("pytest_args", [])]
     env_extra = {k: str(v) for k, v in cfg.get("env", {}).items()}
-    ms = _mutants_of(key, cfg)
+    ms = _mutants_of(key, cfg, ops)
     of = len(ms)
     if 0 < sample < of:  # a seeded sample, in the module's order
         keep = set(random.Random(f"{seed}:{key}").sample(range(of), sample))
@@ -833,12 +848,21 @@ def main(argv: list[str] | None = None) -> int:
         help="exit 1 when the overall score of what ran is below SCORE",
     )
     ap.add_argument(
+        "--ops",
+        metavar="OP,...",
+        help="only mutants whose operator starts with one of these ('new': the issue-28 classes)",
+    )
+    ap.add_argument(
         "--ci",
         action="store_true",
         help=f"the CI subset: --changed {_CI['changed']} --sample {_CI['sample']} "
         f"--budget {_CI['budget']:g} --fail-under {_CI['fail_under']} unless given",
     )
     args = ap.parse_args(argv)
+    ops: tuple[str, ...] | None = None
+    if args.ops:
+        names = [o.strip() for o in args.ops.split(",") if o.strip()]
+        ops = tuple(x for o in names for x in (NEW_CLASSES if o == "new" else (o,)))
     if args.ci:
         args.changed = args.changed or _CI["changed"]
         args.sample = args.sample or _CI["sample"]
@@ -865,7 +889,7 @@ def main(argv: list[str] | None = None) -> int:
     deadline = time.time() + args.budget if args.budget > 0 else math.inf
     if args.list:
         for k in keys:
-            for m in _mutants_of(k, config[k]):
+            for m in _mutants_of(k, config[k], ops):
                 print(f"{m.ident}  L{m.line}: {m.before} -> {m.after}")
         return 0
     total = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
@@ -892,6 +916,7 @@ def main(argv: list[str] | None = None) -> int:
             sample=args.sample,
             seed=args.seed,
             deadline=deadline,
+            ops=ops,
         )
         if c.get("sampled_from"):
             lo, hi = wilson(c["killed"] + c["equivalent"], c["mutants"])

@@ -296,3 +296,28 @@ def test_changed_files_select_their_tables(changed, expected):
         "y-loop": {"path": "src/unicyclist/y.py", "tests": ["tests/test_y.py"]},
     }
     assert tool.tables_for(changed, config) == expected
+
+
+def test_new_classes_filter_keeps_only_the_issue_28_mutants(tmp_path):
+    src = """
+    import math
+    CODES = {0: "a", 1: "b"}
+    A = 1
+    B = 2
+    def f(x, n, mode="m"):
+        key = (x, n)
+        y = x + 1
+        return g(x, opt=1), math.ceil(n / 2), -(-n // 2)
+    """
+    ms = _mutants(tmp_path, src)
+    new = {
+        tool.operator_of(m.ident)
+        for m in ms
+        if tool.operator_of(m.ident).startswith(tool.NEW_CLASSES)
+    }
+    old = {tool.operator_of(m.ident) for m in ms} - new
+    assert new == {
+        "swapEntries", "swapConstants", "default->None", "dropKey0", "dropKey1", "dropKwarg",
+        "ceil->floor", "dropCeil", "Div->FloorDiv", "ceilDiv->floorDiv",
+    }  # fmt: skip
+    assert {"Add->Sub", "number+1", "FloorDiv->Div", "dropUSub"} <= old
