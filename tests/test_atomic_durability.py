@@ -22,20 +22,59 @@ def fsyncs(monkeypatch):
     real = os.fsync
 
     def record(fd):
-        calls.append(os.readlink(f"/proc/self/fd/{fd}") if sys.platform == "linux" else str(fd))
+        name = os.readlink(f"/proc/self/fd/{fd}") if sys.platform == "linux" else str(fd)
+        calls.append(name)
+        sizes[name] = os.fstat(fd).st_size  # what is on its way to the disk
         return real(fd)
 
+    sizes: dict[str, int] = {}
     monkeypatch.setattr(os, "fsync", record)
-    return calls
+    return calls, sizes
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/fd")
 def test_a_file_write_syncs_the_data_and_the_folder(tmp_path, fsyncs):
+    calls, sizes = fsyncs
     target = tmp_path / "out.txt"
     atomic.write_text(target, "hello")
     assert target.read_text() == "hello"
-    assert any(".unicyclist-tmp-" in c for c in fsyncs), fsyncs  # the data, before the rename
-    assert str(tmp_path) in fsyncs, fsyncs  # the folder entry, after it
+    tmp = [c for c in calls if ".unicyclist-tmp-" in c]
+    assert tmp and all(sizes[c] == 5 for c in tmp), sizes  # all the data, before the rename
+    assert str(tmp_path) in calls, calls  # the folder entry, after it
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/fd")
+def test_a_replaced_file_is_synced_before_its_rename(tmp_path, fsyncs):
+    calls, sizes = fsyncs
+    with atomic.replacing(tmp_path / "plot.txt") as tmp:
+        Path(tmp).write_text("abc")  # a writer that does not sync
+    assert [sizes[c] for c in calls if ".unicyclist-tmp-" in c] == [3]
+    assert str(tmp_path) in calls
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/fd")
+def test_a_result_folder_is_synced_file_by_file(tmp_path, fsyncs):
+    calls, _ = fsyncs
+    with atomic.staged_folder(tmp_path / "result", "report") as stage:
+        (stage / "sub").mkdir()
+        (stage / "sub" / "data.csv").write_text("1,2\n")
+    assert any(c.endswith("/sub/data.csv") for c in calls), calls
+    assert any(c.endswith("/sub") for c in calls), calls
+
+
+def test_a_failing_writer_leaves_no_temporary_file(tmp_path):
+    with pytest.raises(RuntimeError), atomic.replacing(tmp_path / "out.txt") as tmp:
+        Path(tmp).write_text("half")
+        raise RuntimeError("writer failed")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_replacing_a_result_leaves_only_the_result(tmp_path):
+    for text in ("old", "new"):
+        with atomic.staged_folder(tmp_path / "result", "report") as stage:
+            (stage / "f.txt").write_text(text)
+    assert [p.name for p in tmp_path.iterdir()] == ["result"]
+    assert (tmp_path / "result" / "f.txt").read_text() == "new"
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/fd")
