@@ -24,10 +24,10 @@ def fsyncs(monkeypatch):
     def record(fd):
         name = os.readlink(f"/proc/self/fd/{fd}") if sys.platform == "linux" else str(fd)
         calls.append(name)
-        sizes[name] = os.fstat(fd).st_size  # what is on its way to the disk
+        sizes.append((name, os.fstat(fd).st_size))  # what is on its way to the disk
         return real(fd)
 
-    sizes: dict[str, int] = {}
+    sizes: list[tuple[str, int]] = []
     monkeypatch.setattr(os, "fsync", record)
     return calls, sizes
 
@@ -38,8 +38,8 @@ def test_a_file_write_syncs_the_data_and_the_folder(tmp_path, fsyncs):
     target = tmp_path / "out.txt"
     atomic.write_text(target, "hello")
     assert target.read_text() == "hello"
-    tmp = [c for c in calls if ".unicyclist-tmp-" in c]
-    assert tmp and all(sizes[c] == 5 for c in tmp), sizes  # all the data, before the rename
+    tmp = [n for c, n in sizes if ".unicyclist-tmp-" in c]
+    assert tmp and all(n == 5 for n in tmp), sizes  # all the data, at every sync
     assert str(tmp_path) in calls, calls  # the folder entry, after it
 
 
@@ -48,7 +48,7 @@ def test_a_replaced_file_is_synced_before_its_rename(tmp_path, fsyncs):
     calls, sizes = fsyncs
     with atomic.replacing(tmp_path / "plot.txt") as tmp:
         Path(tmp).write_text("abc")  # a writer that does not sync
-    assert [sizes[c] for c in calls if ".unicyclist-tmp-" in c] == [3]
+    assert [n for c, n in sizes if ".unicyclist-tmp-" in c] == [3]
     assert str(tmp_path) in calls
 
 
@@ -69,7 +69,10 @@ def test_a_failing_writer_leaves_no_temporary_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_replacing_a_result_leaves_only_the_result(tmp_path):
+@pytest.mark.parametrize("exchange", [True, False])
+def test_replacing_a_result_leaves_only_the_result(tmp_path, monkeypatch, exchange):
+    if not exchange:  # a system or file system without the one-step swap
+        monkeypatch.setattr(atomic, "_exchange", lambda a, b: False)
     for text in ("old", "new"):
         with atomic.staged_folder(tmp_path / "result", "report") as stage:
             (stage / "f.txt").write_text(text)
@@ -118,3 +121,19 @@ def test_a_refusal_names_the_option_and_a_few_of_the_files(tmp_path):
         atomic.check_target(tmp_path)
     with pytest.raises(OutputError, match=r"^--report-dir "):
         atomic.check_target(tmp_path, "--report-dir")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc/self/fd")
+@pytest.mark.parametrize("exchange", [True, False])
+def test_the_folder_is_synced_after_each_rename_of_a_result(
+    tmp_path, fsyncs, monkeypatch, exchange
+):
+    if not exchange:
+        monkeypatch.setattr(atomic, "_exchange", lambda a, b: False)
+    calls, _ = fsyncs
+    with atomic.staged_folder(tmp_path / "result", "report") as stage:
+        (stage / "f.txt").write_text("old")
+    calls.clear()
+    with atomic.staged_folder(tmp_path / "result", "report") as stage:
+        (stage / "f.txt").write_text("new")
+    assert calls.count(str(tmp_path)) >= 2, calls  # staged -> ready, then the swap
