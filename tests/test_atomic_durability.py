@@ -137,3 +137,36 @@ def test_the_folder_is_synced_after_each_rename_of_a_result(
     with atomic.staged_folder(tmp_path / "result", "report") as stage:
         (stage / "f.txt").write_text("new")
     assert calls.count(str(tmp_path)) >= 2, calls  # staged -> ready, then the swap
+
+
+def _folder(path: Path, text: str) -> Path:
+    path.mkdir()
+    (path / "f.txt").write_text(text)
+    return path
+
+
+def test_after_a_kill_between_the_renames_the_old_result_comes_back(tmp_path):
+    target = tmp_path / "result"
+    _folder(tmp_path / ".result.unicyclist-old", "old")
+    assert atomic.recover(target) == "restored old"
+    assert (target / "f.txt").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["result"]
+
+
+def test_after_a_kill_before_the_swap_the_new_result_is_put_in_place(tmp_path):
+    target = tmp_path / "result"
+    _folder(tmp_path / ".result.unicyclist-ready", "new")
+    _folder(tmp_path / ".result.unicyclist-old", "old")
+    assert atomic.recover(target) == "restored new"
+    assert (target / "f.txt").read_text() == "new"
+    assert [p.name for p in tmp_path.iterdir()] == ["result"]
+
+
+def test_stale_staging_folders_and_temporary_files_are_removed(tmp_path):
+    target = _folder(tmp_path / "result", "kept")
+    _folder(tmp_path / ".result.unicyclist-staging-123-abcd", "half")
+    (tmp_path / ".result.unicyclist-tmp-123-abcd.csv").write_text("half")
+    (tmp_path / ".other.unicyclist-tmp-1.csv").write_text("another target's")
+    assert atomic.recover(target) is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".other.unicyclist-tmp-1.csv", "result"]
+    assert (target / "f.txt").read_text() == "kept"
