@@ -170,3 +170,18 @@ def test_stale_staging_folders_and_temporary_files_are_removed(tmp_path):
     assert atomic.recover(target) is None
     assert sorted(p.name for p in tmp_path.iterdir()) == [".other.unicyclist-tmp-1.csv", "result"]
     assert (target / "f.txt").read_text() == "kept"
+
+
+def test_a_refusal_lists_three_files_without_more(tmp_path):
+    for name in ("a.txt", "b.txt", "c.txt"):
+        (tmp_path / name).write_text("x")
+    with pytest.raises(OutputError, match=r"\(a\.txt, b\.txt, c\.txt\)"):
+        atomic.check_target(tmp_path)
+
+
+def test_a_result_folder_in_folders_not_made_yet(tmp_path):
+    target = tmp_path / "runs" / "today" / "result"
+    with atomic.staged_folder(target, "report") as stage:
+        (stage / "f.txt").write_text("x")
+    assert (target / "f.txt").read_text() == "x"
+    assert atomic.result_kind(target) == "report"
