@@ -199,3 +199,20 @@ def test_netcdf_written_before_dropped_events_were_counted(tmp_path):
         ds.attrs["events"] = json.dumps(ev)
         ds.to_netcdf(tmp_path / "old.nc", engine="h5netcdf")
     assert load_netcdf(tmp_path / "old.nc").events_dropped == 0
+
+
+def test_netcdf_of_a_run_without_inputs_reads_back(tmp_path):
+    """An unforced plant (no motor inputs) writes and reads its result like any other."""
+    import dataclasses
+
+    r = _result()
+    r = dataclasses.replace(
+        r,
+        commands=np.zeros((N, 0)),
+        applied=np.zeros((N, 0)),
+        input_names=(),
+    )
+    back = load_netcdf(r.to_netcdf(tmp_path / "free.nc"))
+    assert back.applied.shape == (N, 0) and back.commands.shape == (N, 0)
+    assert back.input_names == ()
+    np.testing.assert_array_equal(back.states, r.states)

@@ -228,7 +228,7 @@ def load_netcdf(path: str | Path) -> SimulationResult:
             estimates=np.column_stack([ds[s].values for s in en]) if en else np.zeros((n, 0)),
             estimate_names=en,
             commands=cmd,
-            applied=np.column_stack([ds[u].values for u in un]),
+            applied=np.column_stack([ds[u].values for u in un]) if un else np.zeros((n, 0)),
             input_names=un,
             friction_torque=ds["F"].values if "F" in un else np.zeros(n),
             friction_mode=ds["friction_mode"].values.astype(np.int8),
