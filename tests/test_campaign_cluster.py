@@ -19,7 +19,7 @@ def test_local_cluster_refuses_a_stranger():
         assert not client.dashboard_link or "8787" not in client.dashboard_link
         for stranger in (address, address.replace("tls://", "tcp://")):
             with pytest.raises(Exception):  # noqa: B017 - refused, whatever Dask's error type
-                Client(stranger, timeout=3)
+                Client(stranger, timeout=3, set_as_default=False)
 
 
 class _Fut:

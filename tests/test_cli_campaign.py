@@ -618,7 +618,7 @@ def test_a_scheduler_that_loses_its_workers_is_a_bounded_wait(tmp_path):
                 "--scheduler",
                 address,
                 "--wait",
-                "3",
+                "10",
                 "--no-progress",
             ],
             env=_env(),
@@ -641,5 +641,5 @@ def test_a_scheduler_that_loses_its_workers_is_a_bounded_wait(tmp_path):
                 os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert proc.returncode == 2, err
-    assert "has had no workers for 3 s" in err.strip().splitlines()[-1]
+    assert "has had no workers for 10 s" in err.strip().splitlines()[-1]
     assert 1 <= len(cp.CampaignStore(out).committed()) < 6
