@@ -115,7 +115,7 @@ def _remote(scheduler: str, insecure: bool, wait: float) -> Iterator[Any]:
     sec = check_scheduler(scheduler, insecure)
     _say(f"connecting to the Dask scheduler at {scheduler} (waiting up to {wait:g} s)")
     try:
-        client = Client(scheduler, security=sec, timeout=f"{wait}s", set_as_default=False)
+        client = Client(scheduler, security=sec, timeout=f"{wait}s")
     except (OSError, TimeoutError) as exc:
         raise CampaignError(
             f"--scheduler {scheduler!r}: no scheduler answered within "
@@ -183,7 +183,7 @@ def dask_client(
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         )
     try:
-        with Client(cluster, set_as_default=False) as client:
+        with Client(cluster) as client:
             yield client
     finally:
         cluster.close()
