@@ -642,4 +642,38 @@ def test_a_scheduler_that_loses_its_workers_is_a_bounded_wait(tmp_path):
             p.wait()
     assert proc.returncode == 2, err
     assert "has had no workers for 10 s" in err.strip().splitlines()[-1]
+    assert "Traceback" not in err
     assert 1 <= len(cp.CampaignStore(out).committed()) < 6
+
+
+def test_dask_s_abandoned_gathers_leave_no_traceback_after_the_error():
+    """A worker lost mid-gather leaves asyncio tasks that fail with Dask's AllExit when
+    collected, often after the campaign's error line (seen in CI): that record is
+    dropped, any other is kept."""
+    import logging
+
+    from distributed.client import AllExit
+
+    from unicyclist.studies.campaign import cluster
+
+    cluster._quiet_lost_workers()
+    cluster._quiet_lost_workers()
+    log = logging.getLogger("asyncio")
+    assert log.filters.count(cluster._NOISE) == 1
+
+    def record(exc: BaseException) -> logging.LogRecord:
+        return log.makeRecord(
+            "asyncio",
+            logging.ERROR,
+            __file__,
+            1,
+            "Task exception was never retrieved",
+            (),
+            (type(exc), exc, None),
+        )
+
+    assert not cluster._NOISE.filter(record(AllExit()))
+    assert cluster._NOISE.filter(record(RuntimeError("real")))
+    assert cluster._NOISE.filter(
+        log.makeRecord("asyncio", logging.ERROR, __file__, 1, "x", (), None)
+    )

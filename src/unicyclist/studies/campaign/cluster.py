@@ -2,10 +2,9 @@
 
 The local cluster (:func:`dask_client` without a scheduler) is one single-threaded worker
 process per core listening on 127.0.0.1 only, with no dashboard and no HTTP pages (its
-HTTP server listens on a free loopback port, so that a taken port 8787 costs nothing).
-Dask without the ``cryptography`` package has no cheap way to authenticate processes, so
-any local process could still reach it: loopback is the bound this module keeps. An
-existing scheduler (``--scheduler``) is reached over ``tcp://`` or ``tls://`` only; off
+HTTP server listens on a free loopback port, so that a taken port 8787 costs nothing),
+speaking TLS with certificates made for it alone, so that no other local process can
+reach its scheduler. An existing scheduler (``--scheduler``) is reached over ``tcp://`` or ``tls://`` only; off
 this machine it needs Dask's TLS security unless ``insecure``; every wait for it (to
 connect, for a first worker, for any worker while chunks wait) has a bound and says what
 it waits for.
@@ -14,6 +13,7 @@ it waits for.
 from __future__ import annotations
 
 import ipaddress
+import logging
 import os
 import sys
 import time
@@ -108,11 +108,32 @@ def _say(message: str) -> None:
     print(f"unicyclist: {message}", file=sys.stderr, flush=True)
 
 
+class _LostWorkerNoise(logging.Filter):
+    """Drops asyncio's "Task exception was never retrieved" for Dask's internal
+    ``AllExit``: when a worker dies while a result is gathered, the abandoned gather
+    tasks are collected later (often after the campaign's own error, at exit), and their
+    traceback would bury the one line that says what happened."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return type(exc).__name__ != "AllExit" or not type(exc).__module__.startswith("distributed")
+
+
+_NOISE = _LostWorkerNoise()
+
+
+def _quiet_lost_workers() -> None:
+    log = logging.getLogger("asyncio")
+    if _NOISE not in log.filters:
+        log.addFilter(_NOISE)
+
+
 @contextmanager
 def _remote(scheduler: str, insecure: bool, wait: float) -> Iterator[Any]:
     from distributed import Client
 
     sec = check_scheduler(scheduler, insecure)
+    _quiet_lost_workers()
     _say(f"connecting to the Dask scheduler at {scheduler} (waiting up to {wait:g} s)")
     try:
         client = Client(scheduler, security=sec, timeout=f"{wait}s")
@@ -149,11 +170,10 @@ def dask_client(
     processes (default: one per core) on 127.0.0.1 without dashboard, closed on exit. The
     local cluster speaks TLS with certificates made for it alone, so that only its own
     workers and client can reach its scheduler."""
-    import logging
-
     import dask
     from distributed import Client, LocalCluster
 
+    _quiet_lost_workers()
     if scheduler:
         with _remote(scheduler, insecure, wait) as client:
             yield client
