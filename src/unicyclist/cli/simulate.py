@@ -303,6 +303,15 @@ def _add_common(sp: argparse.ArgumentParser, sc: Any) -> None:
             metavar="R",
             help="stiction / kinematic friction of --friction, >= 1 (default: 1.5, as 6.6 assumes)",
         )
+    if "computation_delay" in takes:
+        sp.add_argument(
+            "--computation-delay",
+            type=nonnegative_arg,
+            default=None,
+            metavar="S",
+            help="time from each sample to the moment its command reaches the motors, "
+            "0 to one sample period, s (default: 0; the previous command stays until then)",
+        )
     if "controller" in takes:
         own = next((o for o in sc.options if o.name == "controller"), None)
         extra = f"; NAME: {own.help.partition(': ')[2]} (default: {own.default})" if own else ""
@@ -429,6 +438,7 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
             "sensors": _sensors(args, params),
             "options": options,
             "motors": motors,
+            "computation_delay": getattr(args, "computation_delay", None),
         },
     }
 

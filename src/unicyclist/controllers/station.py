@@ -5,8 +5,9 @@
 commanded and corrects with the new measurements; every ``interval / T`` samples the
 MPC of :mod:`unicyclist.controllers.nmpc` (damped real-time Gauss-Newton iterations
 from the previous plan, or IPOPT solves to convergence) plans from the estimate and its first torque is held until the
-next plan. The command is applied at the sample instant it was computed for (no
-computation delay is modelled; the solve times are recorded and reported instead).
+next plan. When its command reaches the motors is the loop's business
+(:attr:`unicyclist.sim.loop.LoopSettings.computation_delay`, zero by default); the
+solve times are recorded and reported.
 
 A :class:`HoldPlan` gives the MPC its reference over time: a wheel speed, and either a
 hold point for the contact point or none (riding: position unweighted).

@@ -215,7 +215,7 @@ def _advance_one(rhs, ctrl, p, x, cmd, fk, fs, ci, cf, motors, fixed, out):
     """
     PH, GA, refs, uff, meas, zeros, z0 = fixed
     pl = engine.PlantData(p, x, ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], False, PH, GA)
-    loop = engine.LoopData(cf[0], 1, ci[6], cf[1], cf[2], refs, uff, -1, -1, 0)
+    loop = engine.LoopData(cf[0], 1, ci[6], cf[1], cf[2], refs, uff, -1, -1, 0, 0.0, cmd)
     sensors = engine.SensorData(meas, zeros, zeros, -1)
     rows, _ = engine.run_one(
         rhs,

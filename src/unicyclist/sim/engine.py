@@ -9,8 +9,9 @@ plant ``x' = f(x, u)`` under a controller that is called once per sample period 
    its own state (one call of its step function);
 3. the commands, limited to the motors' ratings (peak torque and, where a top speed is
    given, the torque-speed line of :func:`speed_limited` at the motor shaft speed of
-   the sample instant), are held constant until ``t_{k+1}`` (zero-order hold),
-   optionally through a first-order motor lag;
+   the sample instant), reach the motors a computation delay ``d`` after the sample
+   (``0 <= d <= T``; until then the previous command stays) and are held constant
+   until they are replaced (zero-order hold), optionally through a first-order motor lag;
 4. the plant is integrated from ``t_k`` to ``t_{k+1}`` with a fixed number of classical
    fourth-order Runge-Kutta substeps, never with a variable-step solver that steps over
    a sample instant. A linear plant without motor lags is instead stepped exactly, by
@@ -132,6 +133,13 @@ class LoopData(NamedTuple):
     """Reference column of the wheel-speed command Omega_c (-1: none)."""
     settle_from: int
     """First sample counted in the settled tracking errors."""
+    delay: float
+    """Computation delay d, s (0 <= d <= T): the command computed at ``t_k`` reaches the
+    motors at ``t_k + d``; d = T is a delay of one whole sample."""
+    held0: _F64
+    """(n_inputs,) command at the motors before the first one computed arrives (used
+    only with a delay; e.g. the previous command of a loop stepped one sample at a
+    time)."""
 
 
 class SensorData(NamedTuple):
@@ -348,6 +356,30 @@ def _mode_code(mode, s):
 
 
 @_inline
+def _breakaway(rhs, p, ct, x, a, ub, f0b, f1b, Fs, mode, s):
+    """A stuck wheel whose held torque just changed: (mode, direction, whether it broke
+    away)."""
+    F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
+    if abs(F_req) > Fs:
+        mode, s = hybrid.new_mode_at_rest(F_req, Fs)
+        return mode, s, True
+    return mode, s, False
+
+
+@_inline
+def _substeps(T, n_sub, d):
+    """Substeps of a sample with a computation delay ``d``: (n1, h1, n2, h2), n1 of
+    length h1 before the command arrives, then n2 of length h2 (d = 0: n1 = 0 and n2 =
+    n_sub of T / n_sub, as without delay; d = T: n2 = 1 of length 0, the arrival at the
+    sample's end)."""
+    if d <= 0.0:
+        return 0, 0.0, n_sub, T / n_sub
+    n1 = max(1, math.ceil(n_sub * d / T - 1e-9))
+    n2 = max(1, math.ceil(n_sub * (T - d) / T - 1e-9))
+    return n1, d / n1, n2, max(T - d, 0.0) / n2
+
+
+@_inline
 def _record_row(X, Z, C, A, FF, MODE, k, x, z, cmd, a, Ff, code):
     """Write row ``k`` of the recorded history."""
     for i in range(x.size):
@@ -370,6 +402,11 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     structures :class:`PlantData`, :class:`ControllerData`, :class:`LoopData`,
     :class:`SensorData`, :class:`MotorData`, :class:`FrictionData` and
     :class:`Recording`.
+
+    ``loop.delay``: each command reaches the motors that long after its sample instant
+    (the command before it, ``loop.held0`` at first, stays until then); the recorded
+    command ``C`` of a row is the one computed at that instant, ``A`` the torque
+    applied.
 
     ``plant.exact``: the plant is linear and ``PH[0], GA[0]`` (free or slipping) and
     ``PH[1], GA[1]`` (stuck: yaw-rate row constrained) are its exact zero-order-hold
@@ -399,6 +436,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     T, n_steps, n_sub = loop.T, loop.n_steps, loop.n_sub
     pitch_limit, roll_limit, refs, uff = loop.pitch_limit, loop.roll_limit, loop.refs, loop.uff
     psi_ref, omega_ref, settle_from = loop.psi_ref, loop.omega_ref, loop.settle_from
+    delay = loop.delay
     meas, noise_std, quant, seed = sensors.meas, sensors.noise_std, sensors.quant, sensors.seed
     limits, tau = motors.limits, motors.tau
     speed_max, speed_gain, speed_ratio = motors.speed_max, motors.speed_gain, motors.speed_ratio
@@ -422,7 +460,8 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     r = np.empty(refs.shape[1])
     ucmd = np.empty(m)
     cmd = np.zeros(m)
-    drive = hybrid.Drive(cmd, tau)
+    held = np.zeros(m)  # the command at the motors (cmd, a computation delay later)
+    drive = hybrid.Drive(held, tau)
     xn = np.empty(n)
     an = np.empty(m)
     xs = np.empty(n)
@@ -432,7 +471,7 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     friction = yaw >= 0 and fidx >= 0 and Fs > 0.0
     if exact:
         n_sub = 1
-    h = T / n_sub
+    n1, h1, n2, h2 = _substeps(T, n_sub, delay)
     n_ev = 0
     n_trans = 0
     n_stuck = 0
@@ -454,6 +493,10 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
     rows = 0
     for j in range(m):
         a[j] = 0.0
+        if delay > 0.0:
+            held[j] = loop.held0[j]
+            if tau[j] <= 0.0:
+                a[j] = held[j]
     k = 0
     while True:
         t = k * T
@@ -487,8 +530,10 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                     c = cl
                     sat = True
             cmd[j] = c
-            if tau[j] <= 0.0:
-                a[j] = c  # zero-order hold without lag
+            if delay <= 0.0:
+                held[j] = c
+                if tau[j] <= 0.0:
+                    a[j] = c  # zero-order hold without lag
         if k == 0 and friction:
             if x[yaw] == 0.0:
                 F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
@@ -501,11 +546,10 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
                     n_trans += 1
             else:
                 mode, s = SLIP, (1.0 if x[yaw] > 0 else -1.0)
-        elif friction and mode == STUCK:
+        elif friction and mode == STUCK and delay <= 0.0:
             # the held torque changed at the sample instant: breakaway check
-            F_req = hybrid.required_torque(rhs, p, ct, x, a, ub, f0b, f1b)
-            if abs(F_req) > Fs:
-                mode, s = hybrid.new_mode_at_rest(F_req, Fs)
+            mode, s, broke = _breakaway(rhs, p, ct, x, a, ub, f0b, f1b, Fs, mode, s)
+            if broke:
                 if n_ev < ev_t.size:
                     ev_t[n_ev] = t
                     ev_code[n_ev] = EV_BREAKAWAY
@@ -556,14 +600,28 @@ def run_one(rhs, ctrl, plant, controller, loop, sensors, motors, friction, out):
         # ---- 3./4. integrate over the sample period
         tt = t
         stop = False
-        for _q in range(n_sub):
-            remaining = h
+        for q in range(n1 + n2):
+            if q == n1 and n1 > 0:
+                # the command computed at t reaches the motors (computation delay)
+                for j in range(m):
+                    held[j] = cmd[j]
+                    if tau[j] <= 0.0:
+                        a[j] = cmd[j]
+                if friction and mode == STUCK:
+                    mode, s, broke = _breakaway(rhs, p, ct, x, a, ub, f0b, f1b, Fs, mode, s)
+                    if broke:
+                        if n_ev < ev_t.size:
+                            ev_t[n_ev] = tt
+                            ev_code[n_ev] = EV_BREAKAWAY
+                        n_ev += 1
+                        n_trans += 1
+            remaining = h1 if q < n1 else h2
             guard = 0
             t_prev = tt
             p_prev = abs(x[pitch_idx]) if pitch_idx >= 0 else 0.0
             r_prev = abs(x[roll_idx]) if roll_idx >= 0 else 0.0
             while remaining > 0.0:
-                if exact and guard == 0:
+                if exact and guard == 0 and remaining == T:
                     # exact zero-order-hold step of the linear plant in the current mode
                     ms = 1 if mode == STUCK else 0
                     for j in range(m):
@@ -770,6 +828,8 @@ def run_batch(rhs, ctrl, plant, z0, loop, sensors, motors, rows, summaries):
             loop.psi_ref,
             loop.omega_ref,
             loop.settle_from,
+            loop.delay,
+            loop.held0,
         )
         sens = SensorData(sensors.meas, sensors.noise_std, sensors.quant, rows.seeds[i])
         run_one(

@@ -29,7 +29,7 @@ from unicyclist.sim.plants import Plant
 from unicyclist.sim.results import Event, SimulationResult
 from unicyclist.sim.sensors import SensorConfig
 
-__all__ = ["LoopSettings", "Signal", "Simulation", "prepare", "simulate"]
+__all__ = ["LoopSettings", "Signal", "Simulation", "check_delay", "prepare", "simulate"]
 
 Signal = float | Callable[[NDArray[np.float64]], Any]
 """A reference or feed-forward signal: a constant from t = 0, or a function of the sample
@@ -57,6 +57,9 @@ class LoopSettings:
     settle_time: float = 3.0
     """Final stretch of a run over which the summary's settled heading and wheel-speed
     errors are averaged, s."""
+    computation_delay: float = 0.0
+    """Time from a sample instant to the moment its command reaches the motors, s
+    (0 to one sample period; the previous command stays until then)."""
 
     def __post_init__(self) -> None:
         for name in ("sample_period", "pitch_limit", "roll_limit"):
@@ -77,6 +80,7 @@ class LoopSettings:
             raise SimulationError(f"settle_time = {st!r} s must be a number >= 0")
         if self.integrator not in ("auto", "rk4"):
             raise SimulationError(f"integrator = {self.integrator!r}: expected 'auto' or 'rk4'")
+        check_delay(self.computation_delay, self.sample_period)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -87,6 +91,7 @@ class LoopSettings:
             "event_capacity": self.event_capacity,
             "integrator": self.integrator,
             "settle_time": self.settle_time,
+            "computation_delay": self.computation_delay,
         }
 
     @classmethod
@@ -139,11 +144,15 @@ class Simulation:
 
     @property
     def exact(self) -> bool:
-        """Whether the engine steps this plant exactly (see LoopSettings.integrator)."""
+        """Whether the engine steps this plant exactly (see LoopSettings.integrator; a
+        computation delay inside the sample period splits each sample, which then runs
+        by Runge-Kutta substeps)."""
+        d, T = self.settings.computation_delay, self.settings.sample_period
         return (
             self.settings.integrator == "auto"
             and self.plant.is_linear
             and not math.isfinite(self.actuators.min_time_constant())
+            and (d == 0.0 or d == T)
         )
 
     def transition_matrices(
@@ -237,6 +246,8 @@ class Simulation:
                 psi_ref=_position(self.controller.reference_names, "psi_c"),
                 omega_ref=_position(self.controller.reference_names, "Omega_c"),
                 settle_from=max(0, self.n_steps - round(s.settle_time / s.sample_period)),
+                delay=float(s.computation_delay),
+                held0=np.zeros(p.m),
             ),
             engine.SensorData(
                 meas=np.arange(p.n, dtype=np.int64),
@@ -249,6 +260,23 @@ class Simulation:
             ),
             engine.FrictionData(kinematic=self.friction.kinematic, stiction=self.friction.stiction),
         )
+
+
+def check_delay(delay: Any, sample_period: float, what: str = "computation_delay") -> float:
+    """A computation delay as a float, checked: a number from 0 to the sample period.
+
+    Raises
+    ------
+    SimulationError
+        On anything else, naming ``what``.
+    """
+    if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay):
+        raise SimulationError(f"{what} = {delay!r} must be a number of seconds")
+    if not 0.0 <= delay <= sample_period * (1.0 + 1e-12):
+        raise SimulationError(
+            f"{what} = {delay:g} s must be from 0 to one sample period ({sample_period:g} s)"
+        )
+    return float(min(delay, sample_period))
 
 
 def _position(names: tuple[str, ...], name: str) -> int:

@@ -370,6 +370,7 @@ def run_python_loop(
     k_end = n_steps
     run_one: Any = engine.run_one
     lagged = np.array([act.time_constants.get(n, 0.0) > 0 for n in ("Gamma_w", "Gamma_t")])
+    held = loop_d.held0  # with a computation delay: the command at the motors when a call starts
     for k in range(n_steps):
         t = k * T
         X[k] = x[:_NX]
@@ -389,8 +390,9 @@ def run_python_loop(
             engine.Recording(True, *buf),
         )
         Xr, summary = buf[0], buf[8]
-        Ap[k, :2] = np.where(lagged, x[_NX:], cmd)
+        Ap[k, :2] = np.where(lagged, x[_NX:], held[:2] if st.computation_delay > 0 else cmd)
         Ap[k, 2] = buf[4][0]
+        held[:2] = cmd
         Md[k] = buf[5][0]
         for i in range(min(n_ev, 64)):
             events.append(f"{engine.EVENT_NAMES[int(buf[7][i])]}@{t + buf[6][i]:.3f}")

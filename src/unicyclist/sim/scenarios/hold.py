@@ -29,6 +29,7 @@ STATION_TAKES: tuple[str, ...] = (
     "sensors",
     "friction",
     "stiction_ratio",
+    "computation_delay",
 )
 """The common settings the station scenarios take: no ``--design`` (no design enters
 them) and no ``--controller`` (their controller is the station-keeping MPC)."""

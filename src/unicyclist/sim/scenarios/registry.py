@@ -64,6 +64,7 @@ COMMON_SETTINGS: tuple[str, ...] = (
     "friction",
     "stiction_ratio",
     "controller",
+    "computation_delay",
 )
 """The settings every scenario may take (``--params``, ``--design``, ...); a scenario
 lists in :attr:`Scenario.takes` those it does."""
@@ -113,6 +114,9 @@ class ScenarioContext:
     """The robot's own motors (a parameter file's ``[motors]`` table, or the default
     scaled from the thesis robot's), where the robot came from a file; None: the
     scenario's own. Only scenarios that model motor limits from the robot read it."""
+    computation_delay: float = 0.0
+    """Seconds from each sample to the moment its command reaches the motors (0 to one
+    sample period; :attr:`unicyclist.sim.loop.LoopSettings.computation_delay`)."""
 
     def option(self, name: str, default: Any = None) -> Any:
         """A scenario option's value.
@@ -137,7 +141,8 @@ class ScenarioContext:
     def loop_settings(self) -> LoopSettings:
         from unicyclist.sim.loop import LoopSettings
 
-        return self.settings or LoopSettings(sample_period=self.spec.sample_period)
+        st = self.settings or LoopSettings(sample_period=self.spec.sample_period)
+        return with_delay(st, self.computation_delay)
 
     def longitudinal(self) -> LongitudinalDesign:
         from unicyclist.design.longitudinal import design_longitudinal
@@ -279,6 +284,7 @@ def run(
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
     motors: MotorLimits | None = None,
+    computation_delay: float | None = None,
 ) -> SimulationResult:
     """Build and run a scenario in its loop; the result's metadata records everything used.
 
@@ -308,6 +314,9 @@ def run(
         Scenario-specific options by name.
     motors : MotorLimits, optional
         The robot's own motors (:attr:`ScenarioContext.motors`).
+    computation_delay : float, optional
+        Seconds from each sample to its command's arrival at the motors (default: that
+        of ``settings``, else 0).
 
     Returns
     -------
@@ -327,6 +336,7 @@ def run(
             settings=settings,
             options=options,
             motors=motors,
+            computation_delay=computation_delay,
         ),
     )
     if sc.execute is not None and sc.loop == "python":
@@ -424,6 +434,7 @@ def build(
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
     motors: MotorLimits | None = None,
+    computation_delay: float | None = None,
 ) -> Simulation:
     """The :class:`Simulation` of an ``engine`` scenario, not yet run.
 
@@ -447,6 +458,7 @@ def build(
             settings=settings,
             options=options,
             motors=motors,
+            computation_delay=computation_delay,
         ),
     )
     if sc.loop != "engine":
@@ -470,6 +482,9 @@ def _context(
     opts = {o.name: o.default for o in sc.options}
     opts.update(kw["options"] or {})
     duration = kw["duration"]
+    delay = kw.get("computation_delay")
+    if delay is None:
+        delay = kw["settings"].computation_delay if kw["settings"] is not None else 0.0
     ctx = ScenarioContext(
         params=params,
         spec=spec,
@@ -482,6 +497,7 @@ def _context(
         settings=kw["settings"],
         options=opts,
         motors=kw["motors"],
+        computation_delay=delay,
     )
     return sc, ctx
 
@@ -500,7 +516,20 @@ def _recorded(sc: Scenario, ctx: ScenarioContext) -> dict[str, Any]:
     }
 
 
+def with_delay(settings: LoopSettings, delay: float) -> LoopSettings:
+    """``settings`` with the computation delay ``delay`` (checked against its sample
+    period: :class:`SimulationError` naming both)."""
+    if settings.computation_delay == delay:
+        return settings
+    from dataclasses import replace
+
+    return replace(settings, computation_delay=delay)
+
+
 def _built(sc: Scenario, ctx: ScenarioContext) -> Simulation:
     sim = sc.build(ctx)
+    if sim.settings.computation_delay != ctx.computation_delay:
+        # a builder that makes its own loop settings: the delay asked for still applies
+        sim = sim.with_(settings=with_delay(sim.settings, ctx.computation_delay))
     sim.metadata.update(_recorded(sc, ctx))
     return sim

@@ -635,6 +635,7 @@ def execute(name: str, ctx: Any) -> SimulationResult:
     from dataclasses import replace
 
     from unicyclist.seeds import resolve_seed
+    from unicyclist.sim.scenarios.registry import with_delay
 
     preset = str(ctx.options.get("preset", "auto"))
     if preset == "auto":
@@ -657,6 +658,7 @@ def execute(name: str, ctx: Any) -> SimulationResult:
         if v is not None
     }
     setup = replace(setup, **given)
+    setup = replace(setup, settings=with_delay(setup.settings, ctx.computation_delay))
     # the hold is what the other phases leave of the duration (a recording lists it)
     opts = {k: v for k, v in ctx.options.items() if k not in ("preset", "hold")}
     _, result = run_station_scenario(

@@ -284,7 +284,8 @@ def write_report(store: Any, spec: CampaignSpec, summary: dict[str, Any]) -> Pat
 table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:2px 8px;
 font-size:90%}}figure{{display:inline-block;margin:.3em}}code{{font-size:85%}}</style></head><body>
 <h1>Campaign: {html.escape(spec.controller)} riding the {html.escape(spec.plant)} plant</h1>
-<p>{summary["runs_committed"]} of {spec.runs} runs of {spec.duration:g} s (seed {spec.seed}).
+<p>{summary["runs_committed"]} of {spec.runs} runs of {spec.duration:g} s (seed {spec.seed}),
+each command reaching the motors {spec.computation_delay * 1e3:g} ms after its sample.
 Success (no fall, settled heading error ≤ {spec.success.heading_error:g} rad and wheel-speed
 error ≤ max({spec.success.speed_error:g} rad/s, {spec.success.speed_error_relative:.0%} of the
 commanded speed) over the last {spec.success.settle_time:g} s):

@@ -40,7 +40,7 @@ from unicyclist.params import (
     preset_names,
 )
 from unicyclist.sim.actuators import ACTUATOR_PRESETS, ActuatorConfig, actuator_preset
-from unicyclist.sim.loop import LoopSettings
+from unicyclist.sim.loop import LoopSettings, check_delay
 from unicyclist.sim.sensors import SENSOR_PRESETS, SensorConfig, sensor_preset
 from unicyclist.states import MEASURED_STATES
 
@@ -87,6 +87,7 @@ _CAMPAIGN_KEYS = {
     "sensors": "thesis",
     "actuators": "thesis",
     "chunk": 250,
+    "computation_delay": 0.0,
 }
 _SUCCESS_KEYS = {
     "heading_error": 0.1,
@@ -130,6 +131,8 @@ actuators = { preset = "thesis", limits = { Gamma_w = 2.0, Gamma_t = 2.0 } }
                              # no limit; a motor without one takes the peak torque of the
                              # robot file's [motors] table, if it has one
 chunk = 250                  # runs per task, each committed atomically
+computation_delay = 0.001    # s from each sample to its command reaching the motors
+                             # (0 to one sample period; the previous command stays until then)
 
 [vary]                       # uniform = [lo, hi] | values = [...] | normal = [mean, sd]
 wheel_speed = { uniform = [0.5, 20.0] }     # rad/s
@@ -305,6 +308,8 @@ class CampaignSpec:
     actuators: ActuatorConfig = field(repr=False)
     firmware: str | None = None
     """SHA-256 of the firmware folder's files when the controller is ``c:DIR``."""
+    computation_delay: float = 0.0
+    """Seconds from each sample to the moment its command reaches the motors."""
 
     @property
     def chunks(self) -> int:
@@ -404,7 +409,9 @@ class CampaignSpec:
 
     def settings(self) -> LoopSettings:
         return LoopSettings(
-            sample_period=self.design.sample_period, settle_time=self.success.settle_time
+            sample_period=self.design.sample_period,
+            settle_time=self.success.settle_time,
+            computation_delay=self.computation_delay,
         )
 
     def identity(self) -> dict[str, Any]:
@@ -422,6 +429,7 @@ class CampaignSpec:
             "seed": self.seed,
             "duration": self.duration,
             "chunk": self.chunk,
+            "computation_delay": self.computation_delay,
             "params": self.params.to_dict(),
             "design": self.design.to_dict(),
             "sensors": self.sensors.to_dict(),
@@ -470,6 +478,7 @@ class CampaignSpec:
             sensors=SensorConfig.from_dict(config["sensors"]),
             actuators=ActuatorConfig.from_dict(config["actuators"]),
             firmware=config.get("firmware"),
+            computation_delay=float(config.get("computation_delay", 0.0)),
         )
 
     def to_toml(self) -> str:
@@ -488,6 +497,7 @@ class CampaignSpec:
             "sensors": self.sensors_source,
             "actuators": self.actuators_source,
             "chunk": self.chunk,
+            "computation_delay": self.computation_delay,
         }
         vary = {k: self.vary[k].to_toml() for k in self.varied}
         return tomli_w.dumps({"campaign": camp, "vary": vary, "success": self.success.to_dict()})
@@ -790,6 +800,10 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
             f"success.settle_time = {success.settle_time!r} s: expected at least "
             f"one sample period ({design.sample_period:g} s)",
         )
+    try:
+        delay = check_delay(c["computation_delay"], design.sample_period, "computation_delay")
+    except UnicyclistError as exc:
+        raise _fail(source, f"campaign.{exc}") from None
     spec = CampaignSpec(
         scenario=c["scenario"],
         controller=c["controller"],
@@ -809,6 +823,7 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
         sensors=sensors,
         actuators=actuators,
         firmware=firmware_digest(c["controller"]),
+        computation_delay=delay,
     )
     if spec.controller == "bangbang" and "Gamma_t" in actuators.limits:
         from unicyclist.design.bangbang import BangBangSettings

@@ -74,6 +74,7 @@ def summary_of(df: Any, spec: CampaignSpec) -> dict[str, Any]:
         "campaign": spec.key,
         "controller": spec.controller,
         "plant": spec.plant,
+        "computation_delay_s": spec.computation_delay,
         "runs_planned": spec.runs,
         "runs_committed": len(df),
         "complete": len(df) == spec.runs,
