@@ -265,6 +265,19 @@ class Simulation:
 def check_delay(delay: Any, sample_period: float, what: str = "computation_delay") -> float:
     """A computation delay as a float, checked: a number from 0 to the sample period.
 
+    Parameters
+    ----------
+    delay : float
+        Seconds from a sample to its command's arrival at the motors.
+    sample_period : float
+        The loop's sample period, s.
+    what : str
+        The setting's name in the message.
+
+    Returns
+    -------
+    float
+
     Raises
     ------
     SimulationError

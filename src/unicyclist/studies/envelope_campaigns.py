@@ -37,6 +37,7 @@ def envelope_spec(
     chunk: int = 100,
     duration: float | None = None,
     top_speeds: bool = False,
+    computation_delay: float = 0.0,
 ) -> str:
     """The campaign spec (TOML text) riding envelope ``env`` on robot ``params``.
 
@@ -61,6 +62,9 @@ def envelope_spec(
         Also enforce the motors' top speeds, where ``motors`` gives them, as their
         torque-speed lines (the spec's ``actuators.speed_limits``). The spec states the
         limits, so a campaign reruns as written.
+    computation_delay
+        Seconds from each sample to its command's arrival at the motors (the spec's
+        ``computation_delay``).
 
     Returns
     -------
@@ -92,6 +96,7 @@ def envelope_spec(
         f'actuators = {{ preset = "thesis", limits = {{ Gamma_w = {motors.wheel_peak!r}, '
         f"Gamma_t = {motors.turntable_peak!r} }}{_speed_limits(motors) if top_speeds else ''} }}",
         f"chunk = {chunk}",
+        f"computation_delay = {float(computation_delay)!r}",
         "",
         "[vary]",
         f"wheel_speed = {{ uniform = [{w_lo!r}, {w_hi!r}] }}",
