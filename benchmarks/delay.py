@@ -32,7 +32,7 @@ from unicyclist.studies.campaign_spec import loads_campaign
 from unicyclist.studies.envelope_campaigns import envelope_spec
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from robust import ROOT, robot_files  # noqa: E402  (the same robot and design files)
+from robust import ROOT, robot_files  # the same robot and design files
 
 
 def main() -> None:
