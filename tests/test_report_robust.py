@@ -41,6 +41,14 @@ def test_side_by_side_maps_and_causes(report):
             assert summary["controller"] == c and summary["complete"]
             assert f"robust_riding/{env}-{c}/index.html" in table
     assert "fell in roll" in table
+    for env in ("E1", "E2"):
+        for delay in ("1ms", "10ms"):
+            folder = out / "robust_riding" / f"{env}-robust-delay-{delay}"
+            summary = json.loads((folder / "summary.json").read_text())
+            late = load_campaign(out / "robust_riding" / f"{env}-robust-delay-{delay}.toml")
+            assert summary["complete"] and summary["computation_delay_s"] == late.computation_delay
+            assert late.computation_delay == pytest.approx(float(delay[:-2]) * 1e-3)
+            assert f"robust_riding/{env}-robust-delay-{delay}/index.html" in table
 
 
 def test_designing_for_your_robot(report):

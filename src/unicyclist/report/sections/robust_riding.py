@@ -38,6 +38,7 @@ def envelope_campaign(
     design_source: str,
     runs: int,
     seed: int,
+    computation_delay: float = 0.0,
 ) -> tuple[Any, dict[str, Any]]:
     """Write and run (in this process) one envelope campaign under ``root/name``;
     return its dataset and summary."""
@@ -56,6 +57,7 @@ def envelope_campaign(
         seed=seed,
         chunk=max(1, runs // 2),
         duration=8.0 if ctx.quick else None,
+        computation_delay=computation_delay,
     )
     path = root / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
@@ -139,6 +141,24 @@ def build(ctx: ReportContext) -> Section:
             )
             frames[c] = df
             rows.append((env.name, c, s))
+        # the same draws with every command late: 1 ms, and one whole sample
+        for delay in (0.001, ctx.spec.sample_period):
+            name = f"robust-delay-{delay * 1e3:g}ms"
+            _, s = envelope_campaign(
+                ctx,
+                root,
+                f"{env.name}-{name}",
+                env,
+                p,
+                motors,
+                "robust",
+                params_source="robot.toml",
+                design_source="robust-design.toml",
+                runs=runs,
+                seed=11 + i,
+                computation_delay=delay,
+            )
+            rows.append((env.name, name, s))
         fig = success_maps(
             frames,
             bins=(4, 3),
@@ -174,7 +194,11 @@ def build(ctx: ReportContext) -> Section:
         "for the picture; the success rates the project states come from "
         "<code>python benchmarks/robust.py</code> (thousands of rides per envelope). "
         "Rerun one larger with <code>unicyclist campaign robust_riding/E1-robust.toml "
-        "--out DIR</code> after raising its <code>runs</code>.</p>"
+        "--out DIR</code> after raising its <code>runs</code>. The rows <i>robust-delay-"
+        "…</i> ride the same draws with each command reaching the motors that long after "
+        "its sample (<code>computation_delay</code>; the thesis and the other rows apply "
+        "it at the sample instant); <code>python benchmarks/delay.py</code> measures the "
+        "same over thousands of rides.</p>"
     )
     return Section(
         id="robust_riding",
