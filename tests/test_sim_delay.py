@@ -100,10 +100,10 @@ def test_a_delay_in_a_batch_is_the_delay_of_the_single_runs():
     [
         (-0.001, "from 0 to one sample period"),
         (0.02, "from 0 to one sample period (0.01 s)"),
-        (math.nan, "must be a number of seconds"),
-        (math.inf, "must be a number of seconds"),
-        (True, "must be a number of seconds"),
-        ("1ms", "must be a number of seconds"),
+        (math.nan, "must be a finite number"),
+        (math.inf, "must be a finite number"),
+        (True, "must be a finite number"),
+        ("1ms", "must be a finite number"),
     ],
 )
 def test_a_delay_outside_the_sample_period_is_refused_by_name(delay, words):

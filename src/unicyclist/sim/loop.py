@@ -283,8 +283,7 @@ def check_delay(delay: Any, sample_period: float, what: str = "computation_delay
     SimulationError
         On anything else, naming ``what``.
     """
-    if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay):
-        raise SimulationError(f"{what} = {delay!r} must be a number of seconds")
+    delay = checks.finite(what, delay, error=SimulationError, unit="s")
     if not 0.0 <= delay <= sample_period * (1.0 + 1e-12):
         raise SimulationError(
             f"{what} = {delay:g} s must be from 0 to one sample period ({sample_period:g} s)"
