@@ -44,8 +44,9 @@ def _int_arg(text: str) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "campaign",
-        help="Monte Carlo campaign of rides on Dask: success rates and maps",
-        description="Run the rides of a campaign spec (see --example) on a local Dask "
+        help="Monte Carlo campaign of rides or holds on Dask: success rates and maps",
+        description="Run the rides (scenario ride) or holds at rest (scenario "
+        "station-keeping) of a campaign spec (see --example) on a local Dask "
         "cluster or an existing one, committing each chunk of runs to DIR/runs.parquet; "
         "rerunning the same command resumes. Writes DIR/summary.json and DIR/index.html.",
     )
@@ -116,7 +117,7 @@ def _check_options(args: argparse.Namespace) -> None:
         ):
             if given:
                 raise CampaignError(
-                    f"{flag} does not apply to --rerun, which runs one ride "
+                    f"{flag} does not apply to --rerun, which runs one run "
                     "in this process; drop it"
                 )
     if args.scheduler is None:
@@ -233,8 +234,13 @@ def _rerun(spec: Any, out: Path, run_id: int) -> int:
     result = rerun(spec, run_id)
     dest = out / f"rerun-{run_id}"
     dest.mkdir(parents=True, exist_ok=True)
-    fig = plot_scenario(scenarios.get("ride"), {spec.plant: result})
-    png = dest / "ride.png"
+    if spec.scenario == "ride":
+        fig = plot_scenario(scenarios.get("ride"), {spec.plant: result})
+    else:
+        from unicyclist.sim.scenarios.station import result_figure
+
+        fig = result_figure(scenarios.get(spec.scenario), {spec.plant: result})
+    png = dest / f"{spec.scenario}.png"
     with atomic.replacing(png) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     plt.close(fig)
@@ -244,8 +250,12 @@ def _rerun(spec: Any, out: Path, run_id: int) -> int:
         result.to_netcdf(tmp)
     with atomic.replacing(dest / "events.json") as tmp:
         result.write_events(tmp)
-    ride = result.metadata["ride"]
-    final = ride["wheel_speed"] + ride["speed_step"]
+    if spec.scenario == "ride":
+        ride = result.metadata["ride"]
+        final = ride["wheel_speed"] + ride["speed_step"]
+        outcome = outcome_of(result.summary, spec.success, final)
+    else:
+        outcome = result.metadata["campaign_run"]["outcome"]
     values = {
         k: _finite_or_none(float(v)) for k, v in result.metadata["campaign_run"]["values"].items()
     }
@@ -254,7 +264,7 @@ def _rerun(spec: Any, out: Path, run_id: int) -> int:
             {
                 "run_id": run_id,
                 "values": values,
-                "outcome": outcome_of(result.summary, spec.success, final),
+                "outcome": outcome,
                 "files": [
                     str(png),
                     str(dest / "data.csv"),

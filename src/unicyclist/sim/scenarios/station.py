@@ -224,6 +224,9 @@ def station_keeping(
     radius: float = 0.5,
     method: str = "rti",
     mpc: MPCSettings | None = None,
+    x0: Any = None,
+    model: Parameters | None = None,
+    model_friction: float | None = None,
 ) -> StationOutcome:
     """One seeded station-keeping run (see the module docstring).
 
@@ -241,17 +244,24 @@ def station_keeping(
         Largest allowed distance of the contact point from its start, m.
     method, mpc
         Of :class:`unicyclist.controllers.station.StationKeeper`.
+    x0
+        The initial state (12 entries), instead of the seeded pitch and roll.
+    model, model_friction
+        The robot and kinematic yaw friction the controller is made for (default: the
+        plant's, ``setup.params`` and ``setup.friction``): a campaign rides a drawn plant
+        with the nominal robot's controller.
     """
-    rng = np.random.default_rng(seed)
-    x0 = np.zeros(len(NONLINEAR_STATES))
-    x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
-    x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
+    if x0 is None:
+        rng = np.random.default_rng(seed)
+        x0 = np.zeros(len(NONLINEAR_STATES))
+        x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
+        x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
     ctrl = StationKeeper(
-        setup.params,
+        model or setup.params,
         setup.limits,
         setup.sensors,
         setup.settings.sample_period,
-        kinematic_friction=setup.friction.kinematic,
+        kinematic_friction=setup.friction.kinematic if model_friction is None else model_friction,
         mpc=mpc,
         method=method,
         plan=hold_here(),

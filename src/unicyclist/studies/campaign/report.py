@@ -199,7 +199,8 @@ def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int | None = 
     fig.colorbar(mesh, ax=ax, label="success rate")
     ax.set_xlabel(_label(spec, x))
     ax.set_ylabel(_label(spec, y))
-    ax.set_title(f"{spec.controller}: rides that succeed (runs per cell written in)", fontsize=9)
+    what = "rides" if spec.scenario == "ride" else "holds"
+    ax.set_title(f"{spec.controller}: {what} that succeed (runs per cell written in)", fontsize=9)
     return fig
 
 
@@ -225,7 +226,9 @@ def _worst_row(r: Any, spec: CampaignSpec, out: Path) -> str:
 def _worst(df: Any, count: int = 10) -> Any:
     bad = df[df["outcome"] != "ok"].copy()
     fell = bad["t_fall"].notna()
-    bad["_rank"] = np.where(fell, bad["t_fall"], 1e9 - bad["heading_error"].fillna(0))
+    # then the worst tracking (a ride) or the largest drift (a hold)
+    miss = bad["heading_error"].fillna(0) + bad["max_drift"].fillna(0)
+    bad["_rank"] = np.where(fell, bad["t_fall"], 1e9 - miss)
     return bad.sort_values(["_rank", "run_id"]).head(count)
 
 
@@ -272,6 +275,22 @@ def _sections(df: Any, spec: CampaignSpec, summary: dict[str, Any], out: Path) -
     }
 
 
+def _doing(spec: CampaignSpec) -> str:
+    return "riding" if spec.scenario == "ride" else "holding at rest on"
+
+
+def _criteria(spec: CampaignSpec) -> str:
+    """What a successful run is, in words."""
+    s = spec.success
+    if spec.scenario != "ride":
+        return f"no fall, and the contact point always within {s.drift:g} m of where the hold began"
+    return (
+        f"no fall, settled heading error ≤ {s.heading_error:g} rad and wheel-speed error ≤ "
+        f"max({s.speed_error:g} rad/s, {s.speed_error_relative:.0%} of the commanded speed) "
+        f"over the last {s.settle_time:g} s"
+    )
+
+
 def write_report(store: Any, spec: CampaignSpec, summary: dict[str, Any]) -> Path:
     """Write ``index.html``: overall rate, success maps, failure causes, worst cases."""
     df = store.read()
@@ -283,12 +302,10 @@ def write_report(store: Any, spec: CampaignSpec, summary: dict[str, Any]) -> Pat
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}}
 table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:2px 8px;
 font-size:90%}}figure{{display:inline-block;margin:.3em}}code{{font-size:85%}}</style></head><body>
-<h1>Campaign: {html.escape(spec.controller)} riding the {html.escape(spec.plant)} plant</h1>
+<h1>Campaign: {html.escape(spec.controller)} {_doing(spec)} the {html.escape(spec.plant)} plant</h1>
 <p>{summary["runs_committed"]} of {spec.runs} runs of {spec.duration:g} s (seed {spec.seed}),
 each command reaching the motors {spec.computation_delay * 1e3:g} ms after its sample.
-Success (no fall, settled heading error ≤ {spec.success.heading_error:g} rad and wheel-speed
-error ≤ max({spec.success.speed_error:g} rad/s, {spec.success.speed_error_relative:.0%} of the
-commanded speed) over the last {spec.success.settle_time:g} s):
+Success ({_criteria(spec)}):
 <b>{(s["rate"] or 0):.1%}</b> (95 % Wilson interval {ci[0]:.1%} – {ci[1]:.1%}).</p>
 <h2>Success maps</h2>{p["maps"]}
 <h2>Failure causes</h2><table><tr><th>outcome</th><th>runs</th><th>share</th></tr>{p["causes"]}</table>

@@ -18,9 +18,10 @@ from unicyclist.studies.campaign.spec import CampaignError, CampaignSpec, Run, S
 
 __all__ = ["OUTCOMES", "ROW_FIELDS", "outcome_of", "rerun", "ride", "run_chunk", "sim_fields"]
 
-OUTCOMES = ("ok", "fall_roll", "fall_pitch", "nonfinite", "tracking", "invalid")
-"""Outcome of a run: rode and tracked; fell in roll or pitch (|angle| past the loop's
-limit); non-finite state; stayed up but missed a tracking tolerance; ``invalid``: the
+OUTCOMES = ("ok", "fall_roll", "fall_pitch", "nonfinite", "tracking", "drift", "invalid")
+"""Outcome of a run: rode and tracked (held in place); fell in roll or pitch (|angle| past
+the loop's limit); non-finite state; stayed up but missed a tracking tolerance (a ride);
+stayed up but the contact point strayed past ``success.drift`` (a hold); ``invalid``: the
 drawn robot parameters describe no physical robot, or the drawn conditions no ride (an
 initial tilt past 90 degrees), so the run is not ridden."""
 
@@ -38,6 +39,8 @@ ROW_FIELDS: tuple[str, ...] = (
     "saturated_fraction",  # of samples with a command at its limit
     "stuck_fraction",  # of samples with the yaw friction stuck
     "stick_slip_events",  # friction mode changes
+    "max_drift",  # m, a hold's largest distance of the contact point from its start
+    #               (NaN for a ride)
 )
 """Columns of the dataset after ``run_id``, ``seed`` and the varied quantities."""
 
@@ -128,14 +131,15 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int, threads: int = 1) -> dic
     from unicyclist.sim.scenarios.ride import ride_initial_state, ride_references
 
     numba.set_num_threads(min(threads, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))))
+    if config["scenario"] != "ride":
+        from unicyclist.studies.campaign.holds import hold_rows
+
+        spec = CampaignSpec.from_config(config)
+        runs = [spec.run(i) for i in range(lo, hi)]
+        return {**_identity_columns(spec, runs, lo, hi), **hold_rows(spec, runs)}
     spec, sim = _worker_spec(config)
     runs = [spec.run(i) for i in range(lo, hi)]
-    cols: dict[str, Any] = {
-        "run_id": np.arange(lo, hi, dtype=np.int64),
-        "seed": np.array([r.seed for r in runs], dtype=np.int64),
-    }
-    for k in spec.varied:
-        cols[k] = np.array([r.values[k] for r in runs], dtype=float)
+    cols: dict[str, Any] = _identity_columns(spec, runs, lo, hi)
     valid = np.array([r.valid for r in runs], dtype=bool)
     out = np.full((len(runs), len(sim_fields())), np.nan)
     idx = np.flatnonzero(valid)
@@ -161,6 +165,17 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int, threads: int = 1) -> dic
         )
         out[idx] = b.summary
     cols.update(_rows(out, runs, spec.success, sim))
+    return cols
+
+
+def _identity_columns(spec: CampaignSpec, runs: list[Run], lo: int, hi: int) -> dict[str, Any]:
+    """``run_id``, ``seed`` and the drawn values of the runs ``lo..hi-1``."""
+    cols: dict[str, Any] = {
+        "run_id": np.arange(lo, hi, dtype=np.int64),
+        "seed": np.array([r.seed for r in runs], dtype=np.int64),
+    }
+    for k in spec.varied:
+        cols[k] = np.array([r.values[k] for r in runs], dtype=float)
     return cols
 
 
@@ -203,6 +218,7 @@ def _rows(out: Any, runs: list[Run], success: Success, sim: Any) -> dict[str, An
         "saturated_fraction": f["saturated_fraction"],
         "stuck_fraction": f["stuck_fraction"],
         "stick_slip_events": f["stick_slip_events"],
+        "max_drift": np.full(status.size, np.nan),
     }
 
 
@@ -234,6 +250,10 @@ def rerun(spec: CampaignSpec, run_id: int) -> Any:
     r = spec.run(int(run_id))
     if not r.valid:
         raise CampaignError(f"run {run_id} is not ridden: {r.problem}")
+    if spec.scenario != "ride":
+        from unicyclist.studies.campaign.holds import hold_result
+
+        return hold_result(spec, r)
     sim = ride(spec, r.robot, r.conditions, friction=r.friction(), seed=r.seed)
     sim.metadata["campaign_run"] = {"run_id": r.run_id, "values": r.values, "campaign": spec.key}
     return simulate(sim)

@@ -94,7 +94,21 @@ _SUCCESS_KEYS = {
     "speed_error": 0.1,
     "speed_error_relative": 0.05,
     "settle_time": 3.0,
+    "drift": 0.1,
 }
+SCENARIOS: dict[str, dict[str, Any]] = {
+    "ride": {"controller": "robust", "duration": 20.0},
+    "station-keeping": {
+        "controller": "nmpc",
+        "duration": 60.0,
+        "vary": ("friction", "stiction_ratio", "roll0_deg", "pitch0_deg"),
+    },
+}
+"""The scenarios a campaign runs, with their default controller and duration and (where
+not every quantity applies) the quantities they may vary besides robot parameters."""
+STATION_CONTROLLERS = ("nmpc",)
+"""The station-keeping controllers a campaign rides: ``nmpc``, the EKF and real-time
+nonlinear MPC of :class:`unicyclist.controllers.station.StationKeeper`."""
 _TOP_KEYS = ("campaign", "vary", "success")
 _DIST_KINDS = ("uniform", "values", "normal", "relative")
 MOTORS = ("Gamma_w", "Gamma_t")
@@ -103,7 +117,7 @@ MAX_SPEC_BYTES = 1 << 20
 """Largest campaign spec file read, bytes (a spec is a few lines)."""
 MAX_CHUNKS = 100_000
 """Most chunks (result files) a campaign may have."""
-_ROW_OVERHEAD = 8 * 14 + 64
+_ROW_OVERHEAD = 8 * 15 + 64
 """Driver memory per run of the dataset read for the summary, bytes, besides 8 per
 varied quantity: run id, seed, the row fields and the outcome string."""
 _REFERENCE_COLUMNS = 8
@@ -148,6 +162,8 @@ heading_error = 0.1          # rad, mean |psi_c - psi| over the last settle_time
 speed_error = 0.1            # rad/s, mean |Omega_c - Omega| over the last settle_time ...
 speed_error_relative = 0.05  # ... or this fraction of the commanded speed, whichever is larger
 settle_time = 3.0            # s
+# drift = 0.1                # m, scenario "station-keeping": the contact point's largest
+#                            # distance from where the hold began
 """
 
 
@@ -245,6 +261,9 @@ class Success:
     """... or this fraction of the commanded final speed, whichever is larger."""
     settle_time: float = 3.0
     """s."""
+    drift: float = 0.1
+    """Station keeping: largest distance of the contact point from where the hold
+    began, m."""
 
     def speed_tolerance(self, final_speed: Any) -> Any:
         return np.maximum(self.speed_error, self.speed_error_relative * np.abs(final_speed))
@@ -500,7 +519,8 @@ class CampaignSpec:
             "computation_delay": self.computation_delay,
         }
         vary = {k: self.vary[k].to_toml() for k in self.varied}
-        return tomli_w.dumps({"campaign": camp, "vary": vary, "success": self.success.to_dict()})
+        success = {k: v for k, v in self.success.to_dict().items() if judged(self.scenario, k)}
+        return tomli_w.dumps({"campaign": camp, "vary": vary, "success": success})
 
 
 def _resolve_file(source: str, base: Path, value: Any, what: str, presets: list[str]) -> str:
@@ -634,6 +654,8 @@ def _success(source: str, data: dict[str, Any]) -> Success:
     for k, v in s.items():
         if not _finite(v) or v < 0:
             raise _fail(source, f"success.{k} = {v!r}: expected a finite number >= 0")
+    if not s["drift"] > 0:
+        raise _fail(source, f"success.drift = {s['drift']!r} m: expected a distance > 0")
     if not s["settle_time"] > 0:
         raise _fail(
             source,
@@ -641,6 +663,22 @@ def _success(source: str, data: dict[str, Any]) -> Success:
             "(the window the tracking errors are averaged over)",
         )
     return Success(**{k: float(v) for k, v in s.items()})
+
+
+def judged(scenario: str, key: str) -> bool:
+    """Whether scenario ``scenario`` judges its runs by the success key ``key``: a ride by
+    its tracking, a hold by its drift."""
+    return (scenario == "ride") != (key in ("drift",))
+
+
+def _success_applies(source: str, data: dict[str, Any], scenario: str) -> None:
+    """A success key that the scenario does not judge is refused by name."""
+    for k in data.get("success", {}):
+        if not judged(scenario, k):
+            by = "the contact point's drift" if scenario != "ride" else "heading and speed tracking"
+            raise _fail(
+                source, f"success.{k} does not apply to scenario {scenario!r} (it judges {by})"
+            )
 
 
 def _campaign_table(source: str, base: Path, data: dict[str, Any]) -> dict[str, Any]:
@@ -651,16 +689,30 @@ def _campaign_table(source: str, base: Path, data: dict[str, Any]) -> dict[str, 
     for k in camp:
         if k not in _CAMPAIGN_KEYS:
             raise _unknown(source, "campaign.", k, list(_CAMPAIGN_KEYS))
-    c = {**_CAMPAIGN_KEYS, **camp, "_params_given": "params" in camp}
-    if c["scenario"] != "ride":
-        hint = "" if c["scenario"] in scenarios.names() else " (no such scenario)"
+    name = camp.get("scenario", "ride")
+    if not isinstance(name, str) or name not in SCENARIOS:
+        hint = "" if isinstance(name, str) and name in scenarios.names() else " (no such scenario)"
         raise _fail(
             source,
-            f"campaign.scenario = {c['scenario']!r}{hint}: campaigns run the 'ride' scenario",
+            f"campaign.scenario = {name!r}{hint}: campaigns run "
+            f"{' and '.join(repr(k) for k in SCENARIOS)}",
         )
+    c = {**_CAMPAIGN_KEYS, **SCENARIOS[name], **camp, "_params_given": "params" in camp}
+    c.pop("vary", None)
     if not isinstance(c["controller"], str):
         raise _fail(source, f"campaign.controller = {c['controller']!r}: expected a name")
-    if c["controller"].startswith("c:"):
+    if name != "ride":
+        if c["controller"] not in STATION_CONTROLLERS:
+            raise _fail(
+                source,
+                f"campaign.controller = {c['controller']!r}: scenario {name!r} rides "
+                f"{', '.join(STATION_CONTROLLERS)} (the default)",
+            )
+        if c["plant"] != "full":
+            raise _fail(
+                source, f"campaign.plant = {c['plant']!r}: scenario {name!r} runs the full plant"
+            )
+    elif c["controller"].startswith("c:"):
         c["controller"] = _firmware_folder(source, base, c["controller"])
     elif c["controller"] not in riders.RIDERS:
         try:
@@ -702,12 +754,19 @@ def _robot_and_design(source: str, base: Path, c: dict[str, Any]) -> tuple[Any, 
     return dsrc, design, psrc, load(psrc), load_motor_limits(psrc)
 
 
-def _vary(source: str, data: dict[str, Any]) -> dict[str, Distribution]:
+def _vary(source: str, data: dict[str, Any], scenario: str = "ride") -> dict[str, Distribution]:
     vary: dict[str, Distribution] = {}
     allowed = [*QUANTITIES, *(f"params.{f}" for f in FIELD_NAMES)]
+    applies = SCENARIOS[scenario].get("vary", tuple(QUANTITIES))
     for k, table in data.get("vary", {}).items():
         if k not in allowed:
             raise _unknown(source, "vary.", k, [*list(QUANTITIES), "params.NAME"])
+        if k in QUANTITIES and k not in applies:
+            raise _fail(
+                source,
+                f"vary.{k} does not apply to scenario {scenario!r}; it varies "
+                f"{', '.join(applies)} and params.NAME",
+            )
         vary[k] = _distribution(source, k, table, parameter=k.startswith("params."))
     if "stiction_ratio" in vary and vary["stiction_ratio"].span(0.0)[0] < 1.0:
         raise _fail(
@@ -779,8 +838,12 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
             raise _fail(source, f"[{k}] must be a table")
     c = _campaign_table(source, base, data)
     success = _success(source, data)
+    _success_applies(source, data, c["scenario"])
     d = c["duration"]
-    if not _finite(d) or d <= success.settle_time:
+    if c["scenario"] != "ride":
+        if not _finite(d) or d <= 0:
+            raise _fail(source, f"campaign.duration = {d!r} s: expected a finite number above 0")
+    elif not _finite(d) or d <= success.settle_time:
         raise _fail(
             source,
             f"campaign.duration = {d!r} s: expected a finite number above "
@@ -816,7 +879,7 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
         sensors_source=c["sensors"],
         actuators_source=c["actuators"],
         chunk=c["chunk"],
-        vary=_vary(source, data),
+        vary=_vary(source, data, c["scenario"]),
         success=success,
         params=params,
         design=design,
