@@ -65,6 +65,7 @@ def test_a_hold_takes_its_own_defaults_and_keys():
         ("[success]\ndrift = 0.0\n", "success.drift = 0.0 m: expected a distance > 0"),
         ("[success]\ndrift = -1.0\n", "success.drift"),
         ("[campaign]\nduration = -1.0\n", "campaign.duration = -1.0 s"),
+        ("[campaign]\nduration = 1e12\n", "each hold keeps"),
     ],
 )
 def test_what_does_not_apply_to_a_hold_is_refused_by_name(text, words):

@@ -805,6 +805,20 @@ def check_sizes(spec: CampaignSpec, source: str = "campaign", workers: int = 1) 
             "raise campaign.chunk",
         )
     steps = spec.duration / spec.design.sample_period + 2
+    if spec.scenario != "ride":
+        # a hold keeps its whole history (one run at a time per worker)
+        from unicyclist.sim.station import HISTORY_COLUMNS
+
+        need = steps * HISTORY_COLUMNS * 8 * max(1, workers)
+        if need > budget:
+            raise _fail(
+                source,
+                f"campaign.duration = {spec.duration:g} s: each hold keeps "
+                f"{format_bytes(need / max(1, workers))} of history, more than the "
+                f"{format_bytes(budget)} allowed over {max(1, workers)} worker(s) ({rule}); "
+                "hold for less",
+            )
+        return
     per_chunk = min(spec.chunk, spec.runs) * steps * _REFERENCE_COLUMNS * 8
     if per_chunk * max(1, workers) > budget:
         raise _fail(
