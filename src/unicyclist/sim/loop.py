@@ -303,9 +303,16 @@ def _signal_table(
         if k not in names:
             raise SimulationError(f"{what} {k!r} is not one of {', '.join(names) or '(none)'}")
         if callable(v):
-            col = np.asarray(v(t), dtype=float)
-            if col.shape != t.shape:
-                col = np.broadcast_to(col, t.shape)
+            try:
+                col = np.asarray(v(t), dtype=float)
+                if col.shape != t.shape:
+                    col = np.broadcast_to(col, t.shape)
+            except (TypeError, ValueError):
+                got = np.shape(v(t)) if not isinstance(v(t), str) else "text"
+                raise SimulationError(
+                    f"{what} {k!r} gives {got} values for {t.size} sample times; expected "
+                    "one number per sample time (or one for all)"
+                ) from None
         else:
             col = np.full(t.shape, float(v))
         if not np.all(np.isfinite(col)):
