@@ -262,3 +262,22 @@ def test_a_fall_ends_inside_its_substep_not_at_a_sample():
     # the last row is the end of the substep it fell in: after the fall, before the sample
     assert t_fall <= r.time[-1] <= t_fall + 0.01 / 8 + 1e-12
     assert r.time[-1] < r.time[-2] + 0.01 - 1e-9
+
+
+def test_the_motors_read_their_gear_ratios_from_a_nonlinear_robot_only():
+    """A motor's top speed is at its shaft: the engine scales the plant's rates by the gear
+    ratio read from the parameter vector of a nonlinear plant (FIELD_NAMES order), which
+    a linear plant lacks (it takes no top speeds)."""
+    from unicyclist.params import FIELD_NAMES, preset
+    from unicyclist.sim.plants import nonlinear_plant
+
+    act = ActuatorConfig(
+        limits={"Gamma_w": 4.0, "Gamma_t": 1.0}, speed_limits={"Gamma_w": 300.0, "Gamma_t": 200.0}
+    )
+    full = nonlinear_plant("full", preset("thesis"))
+    sim = prepare(full, zero_controller(full.input_names, 0.01), 0.1, actuators=act)
+    motors = sim.engine_inputs()[4]
+    names = full.input_names
+    assert motors.speed_ratio[names.index("Gamma_w")] == FIELD_NAMES.index("n_w")
+    assert motors.speed_ratio[names.index("Gamma_t")] == FIELD_NAMES.index("n_t")
+    assert motors.speed_max[names.index("Gamma_w")] == 300.0
