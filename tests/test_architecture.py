@@ -102,17 +102,11 @@ def test_design_imports_neither_controllers_nor_sim():
 MAX_LINES = 120
 MAX_PARAMETERS = 12
 
-SIZE_EXEMPT = {
-    "sim/engine.py": {"run_one", "_record_row"},
-    "sim/scenarios/registry.py": {"run", "build"},
-}
+SIZE_EXEMPT = {"sim/engine.py": {"run_one", "_record_row"}}
 """The compiled sample loop and its row writer: split into stages (ordinary or inlined
 numba functions, over the run's structures or over plain arrays) they stay bit-for-bit
 equal but run up to 2-4 times slower (numba counts the references of every array handed
-to a stage, each sample); measured with ``benchmarks/simulate.py``, issue 26. The
-scenario API's ``run`` and ``build``: a name, a robot, a design and one typed keyword per
-common setting (:data:`~unicyclist.sim.scenarios.registry.COMMON_SETTINGS`), all handed
-unchanged to the one function that checks them; bundling them would only move the list."""
+to a stage, each sample); measured with ``benchmarks/simulate.py``, issue 26."""
 
 
 def _functions(path: Path) -> list[tuple[str, int, int]]:

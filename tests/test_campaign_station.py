@@ -44,7 +44,7 @@ def test_a_hold_takes_its_own_defaults_and_keys():
     assert station_limits(s) == {"Gamma_w": m.wheel_peak, "Gamma_t": m.turntable_peak}
     given = loads_campaign(
         '[campaign]\nscenario = "station-keeping"\n'
-        "actuators = { preset = \"thesis\", limits = { Gamma_w = 3.0, Gamma_t = 0.5 } }\n"
+        'actuators = { preset = "thesis", limits = { Gamma_w = 3.0, Gamma_t = 0.5 } }\n'
     )
     assert station_limits(given) == {"Gamma_w": 3.0, "Gamma_t": 0.5}
     spec = loads_campaign(HOLD)

@@ -27,9 +27,8 @@ T = 0.01  # the thesis design's sample period (3.12)
 
 
 def _run(delay: float, plant: str = "linear", name: str = "fig-3.6.7", **kw):
-    sim = scenarios.build(
-        name, preset(), DesignSpec(), plant=plant, seed=1, computation_delay=delay, **kw
-    )
+    st = LoopSettings(computation_delay=delay)
+    sim = scenarios.build(name, preset(), DesignSpec(), plant=plant, seed=1, settings=st, **kw)
     return sim, simulate(sim)
 
 
@@ -115,14 +114,16 @@ def test_a_delay_outside_the_sample_period_is_refused_by_name(delay, words):
 
 
 def test_a_scenario_s_own_settings_still_take_the_delay_and_a_rerun_repeats_it():
-    sim = scenarios.build("fig-3.6.7", preset(), DesignSpec(), computation_delay=0.002)
+    late = LoopSettings(computation_delay=0.002)
+    sim = scenarios.build("fig-3.6.7", preset(), DesignSpec(), settings=late)
     assert sim.settings.computation_delay == 0.002
     r = simulate(sim)
     assert r.metadata["settings"]["computation_delay"] == 0.002
     again = scenarios.rerun(r.metadata)
     np.testing.assert_array_equal(again.states, r.states)
-    with pytest.raises(SimulationError, match="one sample period"):
-        scenarios.build("fig-3.6.7", preset(), DesignSpec(), computation_delay=0.5)
+    # a scenario that makes its own loop settings (bang-bang: its own sample period)
+    own = scenarios.build("fig-6.6.1", preset(), DesignSpec(), settings=late)
+    assert own.settings.computation_delay == 0.002
 
 
 def test_the_one_sample_loop_of_the_station_scenarios_delays_too():

@@ -117,8 +117,7 @@ def _check_options(args: argparse.Namespace) -> None:
         ):
             if given:
                 raise CampaignError(
-                    f"{flag} does not apply to --rerun, which runs one run "
-                    "in this process; drop it"
+                    f"{flag} does not apply to --rerun, which runs one run in this process; drop it"
                 )
     if args.scheduler is None:
         for flag, given in (("--insecure", args.insecure), ("--wait", args.wait is not None)):

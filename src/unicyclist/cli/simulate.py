@@ -438,9 +438,19 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
             "sensors": _sensors(args, params),
             "options": options,
             "motors": motors,
-            "computation_delay": getattr(args, "computation_delay", None),
+            "settings": _delay_settings(getattr(args, "computation_delay", None), spec),
         },
     }
+
+
+def _delay_settings(delay: float | None, spec: Any) -> Any:
+    """Loop settings carrying ``--computation-delay`` (None when it is not given: the
+    scenario's own settings)."""
+    if delay is None:
+        return None
+    from unicyclist.sim.loop import LoopSettings
+
+    return LoopSettings(sample_period=spec.sample_period, computation_delay=delay)
 
 
 def _check_history_memory(sc: Any, duration: float | None, sample_period: float) -> None:

@@ -284,7 +284,6 @@ def run(
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
     motors: MotorLimits | None = None,
-    computation_delay: float | None = None,
 ) -> SimulationResult:
     """Build and run a scenario in its loop; the result's metadata records everything used.
 
@@ -309,14 +308,12 @@ def run(
     actuators : ActuatorConfig, optional
         Motor limits and lags.
     settings : LoopSettings, optional
-        Loop settings.
+        Loop settings (their ``computation_delay`` applies to every scenario, also to one
+        that makes its own settings).
     options : dict, optional
         Scenario-specific options by name.
     motors : MotorLimits, optional
         The robot's own motors (:attr:`ScenarioContext.motors`).
-    computation_delay : float, optional
-        Seconds from each sample to its command's arrival at the motors (default: that
-        of ``settings``, else 0).
 
     Returns
     -------
@@ -336,7 +333,6 @@ def run(
             settings=settings,
             options=options,
             motors=motors,
-            computation_delay=computation_delay,
         ),
     )
     if sc.execute is not None and sc.loop == "python":
@@ -434,7 +430,6 @@ def build(
     settings: LoopSettings | None = None,
     options: dict[str, Any] | None = None,
     motors: MotorLimits | None = None,
-    computation_delay: float | None = None,
 ) -> Simulation:
     """The :class:`Simulation` of an ``engine`` scenario, not yet run.
 
@@ -458,7 +453,6 @@ def build(
             settings=settings,
             options=options,
             motors=motors,
-            computation_delay=computation_delay,
         ),
     )
     if sc.loop != "engine":
@@ -482,9 +476,7 @@ def _context(
     opts = {o.name: o.default for o in sc.options}
     opts.update(kw["options"] or {})
     duration = kw["duration"]
-    delay = kw.get("computation_delay")
-    if delay is None:
-        delay = kw["settings"].computation_delay if kw["settings"] is not None else 0.0
+    delay = kw["settings"].computation_delay if kw["settings"] is not None else 0.0
     ctx = ScenarioContext(
         params=params,
         spec=spec,
