@@ -18,7 +18,8 @@ teacher, then ``--rounds`` rounds of ``--rollouts`` rollouts in which the studen
 probability beta, the teacher) drives and the teacher labels every state visited (its
 EKF fed the torques actually applied), each round refitting on all the data. Every
 rollout is 10 s on the full plant (motor lags, stick-slip yaw friction drawn uniformly
-up to 2 N m kinematic, stiction 1.5 times it, the thesis preset's 4 and 1 N m limits), from
+up to 2 N m kinematic, stiction 1.5 times it, the teacher's models assuming 1 N m; the
+thesis preset's 4 and 1 N m limits), from
 a seeded roll and pitch within +-2 deg; the rollouts of a round run on a local Dask
 cluster. Evaluation: ``--eval`` held-out seeds of ``--eval-duration`` s, student alone and
 teacher alone on the same draws.
@@ -47,6 +48,8 @@ DURATION = 10.0
 """Length of each training rollout, s."""
 TILT_DEG = 2.0
 FRICTION_MAX = 2.0
+MODEL_FRICTION = 0.5 * FRICTION_MAX
+"""The kinematic friction in the teacher's models, N m (the middle of the drawn range)."""
 HIDDEN = (64, 64)
 
 _TEACHERS: dict[str, Any] = {}
@@ -160,9 +163,10 @@ def _teacher(setup: Any) -> Any:
 
         p, T = setup.params, setup.settings.sample_period
         ms = MPCSettings.for_robot(p, T, compiled=True)
-        mpc = RealTimeMPC(p, setup.limits, setup.friction.kinematic, ms)
+        # the teacher knows the middle of the friction range, not each rollout's level
+        mpc = RealTimeMPC(p, setup.limits, MODEL_FRICTION, ms)
         meas = {k: float(setup.sensors.noise_std.get(k, 0.0)) for k in MEASURED_STATES}
-        ekf = StationEKF(p, T, meas, setup.friction.kinematic, None, compiled=True)
+        ekf = StationEKF(p, T, meas, MODEL_FRICTION, None, compiled=True)
         _TEACHERS[key] = (mpc, ekf, round(ms.interval / T), p.r_w)
     return _TEACHERS[key]
 

@@ -22,12 +22,12 @@ from unicyclist.sim.friction import YawFriction
 from unicyclist.sim.loop import LoopSettings, prepare, simulate
 from unicyclist.sim.plants import linear_plant
 
-INERTIA = 0.25  # kg m^2 of the yaw body (B = 1 / I, not 1)
+INERTIA = 0.25  # kg m^2 of the yaw body (B = 1 / I)
 
 
-def _yaw_body(torque_first: bool = False):
+def _yaw_body(torque_first: bool = False, inertia: float = INERTIA):
     """psi_dot' = (F + Gamma) / I, psi' = psi_dot; F (the contact friction) first or last."""
-    b = 1.0 / INERTIA
+    b = 1.0 / inertia
     inputs = ("F", "Gamma") if not torque_first else ("Gamma", "F")
     return linear_plant([[0.0, 0.0], [1.0, 0.0]], [[b, b], [0.0, 0.0]], ("psi_dot", "psi"), inputs)
 
@@ -114,17 +114,21 @@ def test_fast_motor_lags_raise_the_substeps_to_two_per_time_constant(tau, given,
     assert sim.substeps == used
 
 
-@pytest.mark.parametrize("torque_first", [False, True])
-def test_a_stuck_yaw_body_steps_exactly_and_stays_stuck(torque_first):
+@pytest.mark.parametrize(
+    ("torque_first", "inertia"), [(False, INERTIA), (True, INERTIA), (False, 1.0)]
+)
+def test_a_stuck_yaw_body_steps_exactly_and_stays_stuck(torque_first, inertia):
     """Free mode: the exact ZOH of a double integrator (psi_dot += b u T, psi += psi_dot T
     + b u T^2 / 2); stuck mode: the friction torque cancels any torque, so the yaw rate
     stays exactly zero and the heading does not move."""
-    plant = _yaw_body(torque_first)
+    plant = _yaw_body(torque_first, inertia)
     T = 0.01
     sim = prepare(plant, zero_controller(plant.input_names, T), 1.0)
     PH, GA = sim.transition_matrices()
     assert PH.shape == (2, 2, 2) and GA.shape == (2, 2, 2)
-    b = 1.0 / INERTIA
+    rk4 = sim.with_(settings=LoopSettings(integrator="rk4")).transition_matrices()
+    assert rk4[0].shape == (2, 2, 2) and rk4[1].shape == (2, 2, 2)  # unused dummies
+    b = 1.0 / inertia
     np.testing.assert_allclose(PH[0], [[1.0, 0.0], [T, 1.0]], atol=1e-15)
     np.testing.assert_allclose(GA[0], [[b * T, b * T], [b * T**2 / 2, b * T**2 / 2]], rtol=1e-12)
     np.testing.assert_allclose(PH[1], PH[0], atol=1e-15)  # no yaw dynamics but the torques
@@ -173,8 +177,12 @@ def test_the_initial_state_is_checked_and_taken_as_floats():
 
 def test_a_signal_of_the_wrong_shape_is_refused():
     plant = _yaw_body()
-    for bad in (lambda t: np.zeros(t.size + 1), lambda t: "1 N m", lambda t: [[1.0, 2.0]]):
-        with pytest.raises(SimulationError, match="feed-forward input 'Gamma' gives"):
+    for bad, got in (
+        (lambda t: np.zeros(t.size + 1), r"\(101,\) values for 100 sample times"),
+        (lambda t: "1 N m", "text values"),
+        (lambda t: [[1.0, 2.0]], r"\(1, 2\) values"),
+    ):
+        with pytest.raises(SimulationError, match="feed-forward input 'Gamma' gives " + got):
             prepare(
                 plant, zero_controller(plant.input_names, 0.01), 1.0, feedforward={"Gamma": bad}
             )
@@ -182,6 +190,23 @@ def test_a_signal_of_the_wrong_shape_is_refused():
         plant, zero_controller(plant.input_names, 0.01), 1.0, feedforward={"Gamma": lambda t: 2.0}
     )
     assert np.all(ok.feedforward[:, 1] == 2.0)
+
+
+def _integrator():
+    """A controller with a state (it integrates the heading, and commands nothing)."""
+    from unicyclist.controllers.lti import LinearController
+
+    return LinearController(
+        name="integrator",
+        Phi=np.array([[1.0]]),
+        Gamma=np.array([[0.01]]),
+        C=np.array([[0.0]]),
+        D=np.array([[0.0]]),
+        input_names=("psi",),
+        output_names=("Gamma",),
+        state_names=("z",),
+        sample_period=0.01,
+    )
 
 
 def test_the_history_fits_the_memory_rule_exactly_at_its_boundary(monkeypatch):
@@ -199,8 +224,9 @@ def test_the_history_fits_the_memory_rule_exactly_at_its_boundary(monkeypatch):
     with pytest.raises(SimulationError, match="duration 1 s needs"):
         prepare(plant, ctrl, 1.0)
     monkeypatch.delenv("UNICYCLIST_MEMORY_LIMIT")
-    sim = prepare(plant, ctrl, 1.0)
+    sim = prepare(plant, _integrator(), 1.0)
     nz = sim.controller.initial_state.size
+    assert nz > 0
     run_need = (steps + 2) * (n + nz + 2 * m + 2) * 8
     monkeypatch.setenv("UNICYCLIST_MEMORY_LIMIT", str(run_need))
     simulate(sim)
@@ -223,7 +249,9 @@ def test_the_metadata_records_the_plant_and_start_as_they_are():
     sim = prepare(
         plant, zero_controller(plant.input_names, 0.01), 0.1, initial={"psi": 0.25}, metadata=given
     )
-    meta = simulate(sim).metadata
+    r = simulate(sim)
+    meta = r.metadata
+    assert r.events == [] and r.events_dropped == 0
     assert meta["note"] == "kept"
     given["note"] = "changed later"
     assert sim.metadata["note"] == "kept"  # a copy of the caller's mapping
