@@ -129,3 +129,17 @@ def test_a_hold_reruns_as_its_row_says(held):
     assert r.metadata["parameters"]["m_t"] == pytest.approx(cr["values"]["params.m_t"])
     assert np.isfinite(r.states).all()
     json.dumps(r.metadata["outcome"])
+
+
+def test_keys_a_campaign_does_not_use_leave_its_identity_as_it_was():
+    """A ride without a delay hashes as before these keys existed (its folder resumes);
+    a hold hashes its drift, a delayed ride its delay."""
+    ride = loads_campaign('[campaign]\ncontroller = "fixed"\nruns = 4\nduration = 5.0\n')
+    ident = ride.identity()
+    assert "computation_delay" not in ident and "drift" not in ident["success"]
+    late = loads_campaign(
+        '[campaign]\ncontroller = "fixed"\nruns = 4\nduration = 5.0\ncomputation_delay = 0.002\n'
+    )
+    assert late.identity()["computation_delay"] == 0.002
+    hold = loads_campaign(HOLD)
+    assert hold.identity()["success"] == {"drift": 0.04}

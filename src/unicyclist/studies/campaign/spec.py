@@ -448,13 +448,17 @@ class CampaignSpec:
             "seed": self.seed,
             "duration": self.duration,
             "chunk": self.chunk,
-            "computation_delay": self.computation_delay,
+            # recorded where it matters, so that a campaign begun before these keys
+            # existed keeps its identity (and resumes)
+            **({"computation_delay": self.computation_delay} if self.computation_delay else {}),
             "params": self.params.to_dict(),
             "design": self.design.to_dict(),
             "sensors": self.sensors.to_dict(),
             "actuators": self.actuators.to_dict(),
             "vary": {k: self.vary[k].to_toml() for k in self.varied},
-            "success": self.success.to_dict(),
+            "success": {
+                k: v for k, v in self.success.to_dict().items() if judged(self.scenario, k)
+            },
         }
 
     @property
@@ -809,12 +813,12 @@ def check_sizes(spec: CampaignSpec, source: str = "campaign", workers: int = 1) 
         # a hold keeps its whole history (one run at a time per worker)
         from unicyclist.sim.station import HISTORY_COLUMNS
 
-        need = steps * HISTORY_COLUMNS * 8 * max(1, workers)
-        if need > budget:
+        history = steps * HISTORY_COLUMNS * 8 * max(1, workers)
+        if history > budget:
             raise _fail(
                 source,
                 f"campaign.duration = {spec.duration:g} s: each hold keeps "
-                f"{format_bytes(need / max(1, workers))} of history, more than the "
+                f"{format_bytes(history / max(1, workers))} of history, more than the "
                 f"{format_bytes(budget)} allowed over {max(1, workers)} worker(s) ({rule}); "
                 "hold for less",
             )
