@@ -25,7 +25,8 @@ cluster. Evaluation: ``--eval`` held-out seeds of ``--eval-duration`` s, student
 teacher alone on the same draws.
 
 Run ``nice -n 10 python benchmarks/station_imitation.py [--noise thesis|ideal]
-[--expert 40] [--rounds 3] [--rollouts 30] [--eval 20] [--eval-duration 30]
+[--expert 40] [--rounds 3] [--rollouts 30] [--later-duration 10] [--eval 20]
+[--eval-duration 30]
 [--workers 2] [--out DIR]``: it writes ``results.json`` and ``station_imitation.png``
 into ``--out`` (default ``build/benchmarks/station_imitation``) and ends with one line of
 JSON. The first run compiles the MPC's model to C (about a minute, cached).
@@ -223,6 +224,10 @@ def main() -> None:
     ap.add_argument("--expert", type=int, default=40, help="teacher rollouts first")
     ap.add_argument("--rounds", type=int, default=3, help="DAgger rounds")
     ap.add_argument("--rollouts", type=int, default=30, help="rollouts per round")
+    ap.add_argument("--later-duration", type=float, default=DURATION,
+                    help="length of the rollouts of the rounds after the second, s (default "
+                         "10: a student that falls after the training length is trained "
+                         "on longer holds with more)")  # fmt: skip
     ap.add_argument("--eval", type=int, default=20, help="held-out evaluation seeds")
     ap.add_argument("--eval-duration", type=float, default=30.0)
     ap.add_argument("--workers", type=int, default=2)
@@ -252,7 +257,7 @@ def main() -> None:
         betas = [0.5, 0.2] + [0.0] * max(0, a.rounds - 2)
         for r in range(1, a.rounds + 1):
             seeds = [1000 * r + i for i in range(a.rollouts)]
-            data = batch(student, betas[r - 1], seeds, DURATION)
+            data = batch(student, betas[r - 1], seeds, DURATION if r <= 2 else a.later_duration)
             X = np.vstack([X, *[d["X"] for d in data]])
             U = np.vstack([U, *[d["U"] for d in data]])
             fell = sum(d["fell"] for d in data)
@@ -290,7 +295,8 @@ def main() -> None:
         "runs": a.eval, "eval_duration_s": a.eval_duration,
         "student_max_drift_m": s_st["max_drift_m"], "teacher_max_drift_m": s_te["max_drift_m"],
         "multiply_adds_per_call": macs, "tanh_per_call": sum(HIDDEN), "samples": len(X),
-        "noise": a.noise, "train_seconds": round(train_s, 1),
+        "noise": a.noise, "rounds": a.rounds, "later_duration_s": a.later_duration,
+        "train_seconds": round(train_s, 1),
         "seconds": round(time.perf_counter() - t0, 1),
     }))  # fmt: skip
 
