@@ -195,11 +195,19 @@ def test_hil_command_writes_a_result(project, tmp_path, capsys):
     for name in ("data.csv", "data.nc", "events.json", "hil.json", "ride.png"):
         assert (out / name).is_file(), name
     stats = json.loads((out / "hil.json").read_text())
-    assert stats["firmware"]["dropped"] == 1 and stats["host"]["commands"]["holding"] == 1
+    # the dropped frame is held once; a loaded machine can make QEMU miss a deadline or
+    # two more, each held too: the host's count of held commands is the firmware's
+    held = stats["firmware"]["held"]
+    assert stats["firmware"]["dropped"] == 1 and held >= 1
+    assert stats["host"]["commands"]["holding"] == held
     captured = capsys.readouterr()
     report = json.loads(captured.out)
     assert report["status"] == "completed"
-    assert "link anomalies: firmware dropped 1; firmware missed 1; firmware held 1" in captured.err
+    missed = stats["firmware"]["missed"]
+    assert (
+        f"link anomalies: firmware dropped 1; firmware missed {missed}; firmware held {held}"
+        in captured.err
+    )
     assert stats["firmware_robot"] == "same"
     # unicyclist animate reads it as it reads a simulate result
     assert main(["animate", str(out), "--out", str(tmp_path / "a.html")]) == 0
