@@ -1,204 +1,284 @@
-"""Station keeping on the full plant: success rate, drift and MPC solve time per sample.
+"""Station keeping on the robot's own computer: the learned policy, judged by campaign and by cost.
 
-Runs seeded ``station-keeping`` rides (and optionally ``stop-and-hold`` rides) of
-:mod:`unicyclist.sim.scenarios.station` with the real-time MPC, one after the other, and
-ends with one line of JSON::
+1. **Holds** (``unicyclist campaign``, scenario ``station-keeping``, controller
+   ``policy``: the policy that ships for the thesis robot, run compiled in the engine):
+   ``--runs`` holds of ``--duration`` s on the full plant with the chapter 2 sensor noise,
+   the 2.2.1 motor lags, the policy's torque limits, stick-slip yaw friction drawn
+   uniformly in 0-2 N m kinematic (stiction 1.5 times it), every mass and inertia of the
+   plant drawn uniformly and independently within +-10 % of the robot's (a draw that is
+   not a physical body, an inertia above the sum of the other two, is the campaign's
+   ``invalid`` and not held: the thesis's wheel and turntable are thin discs, I1 + I2 =
+   I3 to the digits given, so about three draws in four are), initial roll and pitch uniform
+   within +-2 deg, and a computation delay of ``--delay`` s (default 1 ms). Success: no
+   fall and the contact point within 0.1 m of where the hold began, throughout.
+2. **Cost of one step in C**: the policy's compiled step translated to C99
+   (:mod:`unicyclist.export.translate`, the translator of the firmware export), compiled
+   with ``gcc -O2`` and timed over 1e5 calls that each run the network (the worst case:
+   the policy calls it every fifth sample on the thesis robot and holds in between);
+   median of 100 batches of 1000 calls, in ns per call.
+3. **Cost on a Cortex-M4F**: a documented count of the network call's instructions
+   (float build), from its multiply-adds and tanh: see :func:`m4_count`. (The firmware
+   program of ``export firmware --target cortex-m4f`` does not yet carry the policy, so
+   it is not counted under QEMU as the riding controllers are.)
 
-    {"hold_success": ..., "max_drift_m": ..., "solve_ms_per_sample": ..., ...}
-
-``hold_success`` is the fraction of station-keeping runs without a fall and with the
-contact point within 0.5 m of its start; ``max_drift_m`` the largest drift over those
-runs; ``solve_ms_per_sample`` the median wall time of one MPC step (the first,
-converged, solve of each run excluded; it is reported apart). Each run also prints one
-JSON line as it ends. A 60 s run takes tens of seconds of one core; use ``--runs`` and
-``--duration`` to bound it, e.g.::
-
-    nice -n 10 python benchmarks/station.py --runs 10 --duration 60 --stop-runs 3
-
-The MPC's linearisation and the filter's step are compiled to C (cached after the first
-run, about a minute); ``--interpreted`` measures CasADi's virtual machine instead.
-``wall_s_per_run`` is the wall time of one station-keeping run (its whole Python loop:
-plant, filter, MPC); ``machine_load_1min`` the load average when the benchmark ended, to
-read the times against. ``--workers N`` (or ``--scheduler ADDR``) spreads the runs over
-a Dask cluster, one run per task; ``--summarise FILE ...`` prints the last line again
-from the per-run lines of earlier (or interrupted) benchmarks.
+Run ``nice -n 10 python benchmarks/station.py [--runs 9000] [--duration 60] [--delay
+0.001] [--workers 2] [--out DIR]``; it writes the campaign folder (an existing one
+resumes), ``results.json`` and ``station.png`` into ``--out`` (default
+``build/benchmarks/station``) and ends with one line of JSON holding ``hold_success``,
+``hold_ci``, ``max_drift_m``, ``mission_success`` (null: the mission supervisor is not
+built yet), ``e2_success`` (null unless ``--e2-runs``), ``step_ns_c``,
+``m4_instructions``, ``runs`` and ``computation_delay_s``.
 """
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads only add hand-offs
-
 import argparse
 import json
+import math
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from unicyclist.controllers.nmpc import MPCSettings
-from unicyclist.params import preset
-from unicyclist.sim.scenarios.station import (
-    plot_station_run,
-    station_keeping,
-    station_setup,
-    stop_and_hold,
-)
-from unicyclist.studies.campaign import wilson
+ROOT = Path(__file__).resolve().parent.parent
+ERROR = 0.10
+"""Relative error of each mass and inertia between the policy's robot and the plant."""
 
 
-def recovery(setup, roll_deg: float) -> dict:
-    """One converged MPC problem from rest at ``roll_deg`` of roll: does the optimal
-    manoeuvre right the robot within the limits, and with what torques and rates?"""
-    import math
+def hold_spec(runs: int, duration: float, delay: float, seed: int) -> str:
+    """The campaign spec of the holds (TOML text)."""
+    from unicyclist.params import preset
+    from unicyclist.studies.station_policy import MASSES_AND_INERTIAS
 
-    from unicyclist.controllers.nmpc import StationMPC
+    p = preset("thesis")
+    vary = "\n".join(
+        f'"params.{n}" = {{ uniform = [{getattr(p, n) * (1 - ERROR)!r}, '
+        f"{getattr(p, n) * (1 + ERROR)!r}] }}"
+        for n in MASSES_AND_INERTIAS
+    )
+    return f"""[campaign]
+scenario = "station-keeping"
+controller = "policy"
+runs = {runs}
+seed = {seed}
+duration = {duration}
+chunk = 100
+sensors = "thesis"
+actuators = "thesis"
+computation_delay = {delay}
+[vary]
+friction = {{ uniform = [0.0, 2.0] }}
+stiction_ratio = {{ values = [1.5] }}
+roll0_deg = {{ uniform = [-2.0, 2.0] }}
+pitch0_deg = {{ uniform = [-2.0, 2.0] }}
+{vary}
+[success]
+drift = 0.1
+"""
 
-    m = StationMPC(setup.params, setup.limits, setup.friction.kinematic, MPCSettings(max_iter=300))
-    x = np.zeros(12)
-    x[4] = math.radians(roll_deg)
-    sol = m.solve(x, np.zeros(12))
-    X, U = sol.states, sol.inputs
+
+def c_step_ns(policy: Any, work: Path, precision: str = "double") -> dict[str, Any]:
+    """Median ns per network call of the policy's step translated to C, gcc -O2."""
+    from unicyclist.controllers.policy import CONSTANTS, policy_kernel
+    from unicyclist.export.generate import _table
+    from unicyclist.export.translate import (
+        DynArray,
+        DynScalar,
+        StaticArray,
+        Translator,
+        helpers_for,
+    )
+    from unicyclist.params import preset
+    from unicyclist.sim.plants import nonlinear_plant
+
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return {"step_ns_c": None, "why": "no gcc"}
+    b = policy.bind(nonlinear_plant("full", preset("thesis")))
+    c = b.constants.copy()
+    c[CONSTANTS.at("every")] = 1.0  # every call runs the network: the worst case
+    tr = Translator(precision)
+    entry, _ = tr.function(
+        policy_kernel,
+        [
+            DynScalar("t", "real"),
+            DynArray("z", b.initial_state.size),
+            DynArray("y", 12),
+            StaticArray(c, 0, "UC_C"),
+            DynArray("u", 3),
+        ],
+    )
+    funcs = "\n\n".join(tr.program.functions)
+    real = "double" if precision == "double" else "float"
+    src = f"""#include <math.h>
+#include <stdio.h>
+#include <time.h>
+#include <stdlib.h>
+typedef {real} uc_real;
+{_table("UC_C", c, precision)}
+{chr(10).join(helpers_for(funcs))}
+{funcs}
+static double now(void) {{ struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1e9 + ts.tv_nsec; }}
+static int cmp(const void *a, const void *b) {{ double x = *(const double *)a,
+  y = *(const double *)b; return (x > y) - (x < y); }}
+int main(void) {{
+  uc_real z[{b.initial_state.size}] = {{0}}, y[12] = {{0}}, u[3];
+  double t[100], sink = 0.0;
+  for (int r = 0; r < 100; ++r) {{
+    double t0 = now();
+    for (int i = 0; i < 1000; ++i) {{
+      y[1] = (uc_real)(0.001 * (i % 7)); y[4] = (uc_real)(0.0005 * (i % 11));
+      {entry}(0, z, y, u);
+      sink += u[0];
+    }}
+    t[r] = (now() - t0) / 1000.0;
+  }}
+  qsort(t, 100, sizeof t[0], cmp);
+  printf("%.1f %g\\n", t[50], sink);
+  return 0;
+}}
+"""
+    d = work / f"policy_{precision}"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "bench.c").write_text(src, encoding="utf-8")
+    exe = d / "bench"
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L", str(d / "bench.c"), "-o", str(exe), "-lm"],
+        check=True,
+    )
+    text = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    size = subprocess.run(["size", str(exe)], capture_output=True, text=True).stdout
+    return {"step_ns_c": float(text.split()[0]), "precision": precision, "size": size.strip()}
+
+
+def m4_count(policy: Any) -> dict[str, Any]:
+    """A documented instruction count of one network call on a Cortex-M4F (float).
+
+    Per multiply-add of a layer's inner loop: two loads (a weight from flash, an
+    activation), one fused multiply-add (``vfma.f32``), the index update and the
+    compare-and-branch, 5 instructions. Per tanh: newlib's ``tanhf`` takes one ``expm1f``
+    and a division, about 60 instructions. Per unit: a bias load and a store, 6 with the
+    loop. The dead reckoning (``sinf``, ``cosf``: about 50 each) and the input scaling and
+    clipping add about 200. Flash and RAM follow from the layouts: constants in flash
+    (float), the state and scratch in RAM.
+    """
+    cost = policy.cost()
+    h1, h2 = policy.hidden
+    units = h1 + h2 + 2
+    count = 5 * cost["multiply_adds"] + 60 * cost["tanh"] + 6 * units + 2 * 50 + 200
     return {
-        "recovery_from_roll_deg": roll_deg,
-        "status": sol.status,
-        "final_roll_deg": math.degrees(X[-1, 4]),
-        "peak_Gamma_w": float(np.abs(U[:, 0]).max()),
-        "peak_Gamma_t": float(np.abs(U[:, 1]).max()),
-        "limits": [setup.limits["Gamma_w"], setup.limits["Gamma_t"]],
-        "peak_wheel_speed": float(np.abs(X[:, 0]).max()),
-        "peak_yaw_rate": float(np.abs(X[:, 5]).max()),
-        "solve_s": sol.seconds,
+        "m4_instructions": int(count),
+        "basis": "documented count (m4_count): 5 per multiply-add, 60 per tanhf, 6 per "
+        "unit, 100 for sinf and cosf, 200 for the inputs",
+        "flash_bytes_constants": 4 * cost["constants"],
+        "ram_bytes_state": 4 * (5 + h1 + h2),
     }
 
 
-def one_run(kind: str, seed: int, duration: float, method: str, compiled: bool,
-            position_weight: float, figure: str = "") -> dict:  # fmt: skip
-    """One seeded run of ``station-keeping`` or ``stop-and-hold`` as plain data (what a
-    Dask worker sends back)."""
-    setup = station_setup(preset("thesis"))
-    w = dict(MPCSettings().state_weights, x=position_weight, y=position_weight)
-    mpc = MPCSettings(compiled=compiled, state_weights=w)
-    t1 = time.perf_counter()
-    if kind == "station-keeping":
-        o = station_keeping(setup, seed, duration=duration, method=method, mpc=mpc)
-    else:
-        o = stop_and_hold(setup, seed, method=method, mpc=mpc)
-    wall = time.perf_counter() - t1
-    if figure:
-        plot_station_run(o, figure, f"{kind}, seed {seed}")
-    it = np.asarray(o.run.info.get("iterations", []))
-    return {"scenario": kind, "seed": seed, **o.to_dict(),
-            "iterations_per_call": float(it[1:].mean()) if it.size > 1 else None,
-            "wall_s": wall}  # fmt: skip
+def figure(rows: Any, path: Path, s: dict[str, Any]) -> None:
+    import matplotlib
 
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-def summarise(rows: list[dict], duration: float | None = None) -> dict:
-    """The benchmark's last line from the per-run lines."""
-    outs = [r for r in rows if r["scenario"] == "station-keeping"]
-    stops = [r for r in rows if r["scenario"] == "stop-and-hold"]
-    ok = int(sum(r["success"] for r in outs))
-    sok = int(sum(r["success"] for r in stops))
-    med = [r["solve_ms_median"] for r in rows]
-    p95 = [r["solve_ms_p95"] for r in rows]
-    iters = [r["iterations_per_call"] for r in rows if r.get("iterations_per_call")]
-    return {
-        "hold_success": ok / len(outs) if outs else None,
-        "max_drift_m": float(max(r["max_drift"] for r in outs)) if outs else None,
-        "solve_ms_per_sample": float(np.median(med)) if med else None,
-        "solve_ms_p95": float(np.max(p95)) if p95 else None,
-        "runs": len(outs),
-        "hold_successes": ok,
-        "hold_success_95ci": list(wilson(ok, len(outs))) if outs else None,
-        "falls": int(sum(r["fell"] for r in outs)),
-        "median_drift_m": float(np.median([r["max_drift"] for r in outs])) if outs else None,
-        "duration_s": duration,
-        "mean_hold_time_s": float(np.mean([r["hold_time"] for r in outs])) if outs else None,
-        "stop_and_hold_success": sok / len(stops) if stops else None,
-        "stop_runs": len(stops),
-        "stop_successes": sok,
-        "stop_success_95ci": list(wilson(sok, len(stops))) if stops else None,
-        "max_hold_drift_stop_m": float(max(r["max_drift"] for r in stops)) if stops else None,
-        "mean_iterations_per_call": float(np.mean(iters)) if iters else None,
-        "wall_s_per_run": float(np.mean([r["wall_s"] for r in outs])) if outs else None,
-        "mpc_interval_s": MPCSettings().interval,
-        "machine_load_1min": os.getloadavg()[0],
-    }
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    drift = np.asarray(rows["max_drift"], float)
+    fric = np.asarray(rows["friction"], float)
+    ok = np.asarray([o == "ok" for o in rows["outcome"]])
+    fell = np.asarray([o.startswith("fall") or o == "nonfinite" for o in rows["outcome"]])
+    a.hist(drift[~fell], bins=40, color="C0")
+    a.axvline(0.1, color="C3", lw=1, label="0.1 m")
+    a.set(xlabel="largest drift of the contact point (m)", ylabel="holds")
+    a.set_title(
+        f"{s['runs']} holds of {s['duration_s']:g} s: {100 * s['hold_success']:.1f} % within "
+        f"0.1 m ({int(fell.sum())} fell)",
+        fontsize=9,
+    )
+    a.legend()
+    b.scatter(fric[ok], drift[ok], s=4, color="C0", label="within 0.1 m")
+    b.scatter(fric[~ok & ~fell], drift[~ok & ~fell], s=8, color="C1", label="drifted")
+    b.scatter(fric[fell], np.full(fell.sum(), 0.0), s=12, marker="x", color="C3", label="fell")
+    b.set(xlabel="kinematic yaw friction (N m)", ylabel="largest drift (m)")
+    b.set_title("drift against the friction the policy does not know", fontsize=9)
+    b.legend(fontsize=8)
+    for x in (a, b):
+        x.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=3, help="station-keeping runs (seeds 0..)")
-    ap.add_argument("--duration", type=float, default=60.0, help="length of each run, s")
-    ap.add_argument("--stop-runs", type=int, default=0, help="stop-and-hold runs")
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--method", default="rti", choices=("rti", "ipopt"))
-    ap.add_argument(
-        "--recovery",
-        default="",
-        help="comma-separated initial rolls (deg): solve one open-loop problem from rest "
-        "for each and print the torques the recovery needs",
-    )
-    ap.add_argument("--position-weight", type=float, default=1.0, help="MPC weight of x and y")
-    ap.add_argument("--interpreted", action="store_true",
-                    help="evaluate the MPC's and filter's model in CasADi's virtual machine "
-                    "instead of compiling it to C (the default)")  # fmt: skip
-    ap.add_argument("--figures", default="", help="folder for a PNG of each scenario's first run")
-    ap.add_argument("--workers", type=int, default=0,
-                    help="run on a local Dask cluster of this many worker processes "
-                    "(default: one after the other in this process)")  # fmt: skip
-    ap.add_argument("--scheduler", default="", help="address of a Dask scheduler to run on")
-    ap.add_argument("--summarise", nargs="+", metavar="FILE", default=None,
-                    help="print the last line from the per-run lines of earlier runs "
-                    "(runs nothing)")  # fmt: skip
+    ap.add_argument("--runs", type=int, default=9000,
+                    help="holds drawn (about 1 in 4.4 is a physical body and is held)")  # fmt: skip
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--delay", type=float, default=0.001, help="computation delay, s")
+    ap.add_argument("--seed", type=int, default=2027)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "benchmarks" / "station")
     a = ap.parse_args()
-    if a.summarise:
-        by_run: dict[tuple[str, int], dict] = {}  # a seed run twice counts once (the later)
-        repeated = 0
-        for f in a.summarise:
-            for line in Path(f).read_text().splitlines():
-                if line.startswith('{"scenario"'):
-                    r = json.loads(line)
-                    repeated += (r["scenario"], r["seed"]) in by_run
-                    by_run[r["scenario"], r["seed"]] = r
-        rows = list(by_run.values())
-        durations = {r.get("hold_time") for r in rows if not r["fell"]}
-        print(json.dumps({**summarise(rows, max(durations) if durations else None),
-                          "repeated_runs": repeated, "summarised_from": a.summarise}))  # fmt: skip
-        return
-    setup = station_setup(preset("thesis"))
-    for deg in [float(v) for v in a.recovery.split(",") if v]:
-        print(json.dumps(recovery(setup, deg)), flush=True)
-    seeds = range(a.first_seed, a.first_seed + a.runs)
-    stop_seeds = range(a.first_seed, a.first_seed + a.stop_runs)
-    jobs = [("station-keeping", s) for s in seeds] + [("stop-and-hold", s) for s in stop_seeds]
-    args = (a.duration, a.method, not a.interpreted, a.position_weight)
+    out: Path = a.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    from unicyclist.controllers.policy import policy_for
+    from unicyclist.params import preset
+    from unicyclist.studies.campaign import CampaignStore, dask_client, run_campaign
+    from unicyclist.studies.campaign.summary import wilson
+    from unicyclist.studies.campaign_spec import loads_campaign
 
-    def figure(kind: str, s: int) -> str:
-        first = a.first_seed
-        return str(Path(a.figures) / f"{kind}.png") if a.figures and s == first else ""
-
-    rows = []
+    policy = policy_for(preset("thesis"))
     t0 = time.perf_counter()
-    if a.workers or a.scheduler:
-        from distributed import as_completed
-
-        from unicyclist.studies.campaign import dask_client
-
-        with dask_client(a.scheduler or None, a.workers or None) as client:
-            futs = [client.submit(one_run, k, s, *args, figure(k, s), pure=False)
-                    for k, s in jobs]  # fmt: skip
-            for f in as_completed(futs):
-                rows.append(f.result())
-                print(json.dumps(rows[-1]), flush=True)
-    else:
-        for k, s in jobs:
-            rows.append(one_run(k, s, *args, figure(k, s)))
-            print(json.dumps(rows[-1]), flush=True)
-    print(json.dumps({**summarise(rows, a.duration), "method": a.method,
-                      "compiled": not a.interpreted, "position_weight": a.position_weight,
-                      "workers": a.workers or None, "wall_s": time.perf_counter() - t0}))  # fmt: skip
+    spec_path = out / "holds.toml"
+    spec_path.write_text(hold_spec(a.runs, a.duration, a.delay, a.seed), encoding="utf-8")
+    spec = loads_campaign(spec_path.read_text(encoding="utf-8"), source=str(spec_path), base=out)
+    with dask_client(workers=a.workers) as client:
+        run_campaign(spec, out / "holds", client=client, progress=False)
+    rows = CampaignStore(out / "holds").read()
+    drawn = len(rows)
+    rows = rows[rows["outcome"] != "invalid"].reset_index(drop=True)  # not a physical body
+    outcomes = list(rows["outcome"])
+    n = len(outcomes)
+    k = sum(o == "ok" for o in outcomes)
+    lo, hi = wilson(k, n)
+    held = [d for d, o in zip(rows["max_drift"], outcomes, strict=True) if o in ("ok", "drift")]
+    hold_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        cd = c_step_ns(policy, Path(tmp), "double")
+        cf = c_step_ns(policy, Path(tmp), "float")
+    m4 = m4_count(policy)
+    s = {
+        "hold_success": k / n,
+        "hold_ci": [lo, hi],
+        "max_drift_m": float(max(held)) if held else math.nan,
+        "median_drift_m": float(np.median(held)) if held else math.nan,
+        "falls": sum(o.startswith("fall") or o == "nonfinite" for o in outcomes),
+        "drifted": sum(o == "drift" for o in outcomes),
+        "mission_success": None,
+        "e2_success": None,
+        "step_ns_c": cd["step_ns_c"],
+        "step_ns_c_float": cf["step_ns_c"],
+        "m4_instructions": m4["m4_instructions"],
+        "m4_basis": m4["basis"],
+        "flash_bytes_constants": m4["flash_bytes_constants"],
+        "ram_bytes_state": m4["ram_bytes_state"],
+        "runs": n,
+        "drawn": drawn,
+        "duration_s": a.duration,
+        "computation_delay_s": a.delay,
+        "policy": policy.summary(),
+        "hold_seconds": round(hold_s, 1),
+    }
+    (out / "results.json").write_text(json.dumps(s, indent=1), encoding="utf-8")
+    figure(rows, out / "station.png", s)
+    keep = ("hold_success", "hold_ci", "max_drift_m", "mission_success", "e2_success",
+            "step_ns_c", "step_ns_c_float", "m4_instructions", "runs", "computation_delay_s",
+            "falls", "drifted", "drawn", "hold_seconds")  # fmt: skip
+    print(json.dumps({k: s[k] for k in keep}))
 
 
 if __name__ == "__main__":

@@ -217,9 +217,19 @@ def test_help_lists_the_scenarios_not_their_options(capsys):
         ),
         (
             "station-keeping",
-            ("--radius", "(default: 0.5)", "--sensors", "(default: thesis)", "(default: 60)"),
-            ("--design", "--controller", "--turn"),
+            (
+                "--radius",
+                "(default: 0.5)",
+                "--sensors",
+                "(default: thesis)",
+                "(default: 60)",
+                "--controller NAME",
+                "policy:FILE",
+                "(default: nmpc)",
+            ),
+            ("--design", "c:DIR", "--turn"),
         ),
+        ("stop-and-hold", ("--speed", "--radius"), ("--controller", "--design")),
         ("ride", ("--controller", "(default: robust)", "--top-speed"), ("--radius",)),
     ],
 )

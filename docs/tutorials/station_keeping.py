@@ -161,5 +161,5 @@ print(json.dumps(outcome, indent=1))
 # %% [markdown]
 # The command and the Python call run the same scenario with the same seed, so their
 # drift agrees (the solve times differ from run to run: they are wall-clock times).
-# `benchmarks/station.py` repeats the hold over many seeds and reports the success count
+# `benchmarks/station_nmpc.py` repeats the hold over many seeds and reports the success count
 # with its Wilson interval.

@@ -71,10 +71,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --auto: controller sample period in s, or 'auto' (default 0.01); at "
         "least 0.005 / the robot's pitch instability (rad/s)",
     )
+    p.add_argument(
+        "--station-policy",
+        action="store_true",
+        help="with --auto --out: also train the learned station-keeping policy for this "
+        "robot (DAgger imitation of the MPC on Dask: minutes), check it on held-out holds "
+        "and write it beside the design file as STEM.station-policy.json; exit 1 when it "
+        "does not hold",
+    )
     p.set_defaults(func=run)
 
 
-_AUTO_ONLY = (("out", "--out"), ("sample_period", "--sample-period"), ("force", "--force"))
+_AUTO_ONLY = (
+    ("out", "--out"),
+    ("sample_period", "--sample-period"),
+    ("force", "--force"),
+    ("station_policy", "--station-policy"),
+)
 _NOT_AUTO = (("wheel_speed", "--wheel-speed"), ("actuators", "--actuators"), ("design", "--design"))
 
 

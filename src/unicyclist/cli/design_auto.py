@@ -129,7 +129,10 @@ def auto_summary(d: AutoDesign) -> dict[str, Any]:
 
 
 def run_auto(args: argparse.Namespace) -> int:
-    """Design, print what was chosen and the margins, write the design file."""
+    """Design, print what was chosen and the margins, write the design file (and, with
+    ``--station-policy``, the station policy beside it)."""
+    if getattr(args, "station_policy", False) and args.out is None:
+        raise DesignError("--station-policy writes beside the design file: give --out FILE")
     path = getattr(args, "params", None)
     if path:
         params = load(path)
@@ -161,11 +164,68 @@ def run_auto(args: argparse.Namespace) -> int:
         f"motor lags {tc[0]:g} s (wheel), {tc[1]:g} s (turntable) from chapter 2.2.1 "
         "are in the design model"
     )
+    text = dumps_design(d)
     if target is not None:
-        _write_design(target, dumps_design(d))
+        _write_design(target, text)
         out["written"] = str(args.out)
+    code = 0
+    if getattr(args, "station_policy", False) and target is not None:
+        code = _station_policy(params, target, text, out)
     print_auto(d, out, json=args.json)
-    return 0
+    if code:
+        print(f"unicyclist: {out['station_policy']['verdict']}", file=sys.stderr)
+    return code
+
+
+POLICY_HOLD = {"runs": 200, "duration": 60.0, "radius": 0.1, "success": 0.99}
+"""The held-out check of ``--station-policy``: holds, their length (s), the drift
+allowed (m) and the share that must stay within it."""
+
+
+def policy_path(design: Path) -> Path:
+    """Where ``--station-policy`` writes the policy of design file ``design``."""
+    return design.with_name(design.stem + ".station-policy.json")
+
+
+def _station_policy(params: Parameters, target: Path, design: str, out: dict[str, Any]) -> int:
+    """Train, check and write the station policy beside ``target``; 1 when it fails the
+    check of :data:`POLICY_HOLD` (the file is written all the same, its verdict in it)."""
+    import json as _json
+    from dataclasses import replace as _replace
+
+    from unicyclist.studies.station_policy import evaluate_policy, train_station_policy
+
+    def progress(r: dict[str, Any]) -> None:
+        print(f"unicyclist: station policy, {_json.dumps(r)}", file=sys.stderr, flush=True)
+
+    print(
+        "unicyclist: training the station policy (DAgger imitation of the MPC; minutes)",
+        file=sys.stderr,
+        flush=True,
+    )
+    pol = train_station_policy(params, progress=progress)
+    h = POLICY_HOLD
+    ev = evaluate_policy(
+        pol, params, runs=int(h["runs"]), duration=h["duration"], radius=h["radius"]
+    )
+    ok = ev["success"] >= h["success"]
+    ev["verdict"] = (
+        f"the station policy holds {ev['within']} of {ev['runs']} held-out {h['duration']:g} s "
+        f"holds within {h['radius']:g} m ({100 * ev['success']:.1f} %"
+        + (f", needs {100 * h['success']:g} %" if not ok else "")
+        + f"; {ev['held']} stay up"
+        + ("" if ev["max_drift_m"] is None else f", largest drift {ev['max_drift_m']:.3g} m")
+        + ")"
+    )
+    import hashlib
+
+    made_for = {"file": target.name, "sha256": hashlib.sha256(design.encode()).hexdigest()}
+    pol = _replace(pol, info={**pol.info, "check": ev, "design": made_for})
+    path = policy_path(target)
+    pol.save(path)
+    out["station_policy"] = {**ev, "written": str(path), "meets_check": ok}
+    out["notes"].append(ev["verdict"])
+    return 0 if ok else 1
 
 
 def run_design_file(args: argparse.Namespace, d: AutoDesign) -> int:

@@ -315,15 +315,28 @@ def _add_common(sp: argparse.ArgumentParser, sc: Any) -> None:
     if "controller" in takes:
         own = next((o for o in sc.options if o.name == "controller"), None)
         extra = f"; NAME: {own.help.partition(': ')[2]} (default: {own.default})" if own else ""
-        sp.add_argument(
-            "--controller",
-            metavar="c:DIR" + ("|NAME" if own else ""),
-            help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist "
-            "export firmware') instead of the scenario's Python controller" + extra,
-        )
+        if sc.loop == "python" and own:
+            sp.add_argument(
+                "--controller",
+                metavar="NAME",
+                help=f"{own.help} (default: {own.default})",
+            )
+        else:
+            sp.add_argument(
+                "--controller",
+                metavar="c:DIR" + ("|NAME" if own else ""),
+                help="c:DIR: ride the compiled C firmware in DIR (from 'unicyclist "
+                "export firmware') instead of the scenario's Python controller" + extra,
+            )
 
 
 # ---------------------------------------------------------------- the settings
+
+
+def _own_help(sc: Any) -> str:
+    """What a scenario's own ``controller`` option says of its choices."""
+    own = next((o for o in sc.options if o.name == "controller"), None)
+    return own.help.partition(": ")[2] if own else "none"
 
 
 def _scenario_options(args: argparse.Namespace, sc: Any) -> dict[str, Any]:
@@ -416,6 +429,11 @@ def _from_args(args: argparse.Namespace) -> dict[str, Any]:
                 "controller (use c:DIR for compiled firmware)"
             )
         options["controller"] = controller
+    if firmware and sc.loop == "python":
+        raise CommandLineError(
+            f"--controller {controller!r}: scenario {sc.name!r} has no firmware to ride "
+            "(its controllers: " + _own_help(sc) + ")"
+        )
     if firmware:
         from unicyclist.export.compiled import load_controller
 

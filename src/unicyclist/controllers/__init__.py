@@ -17,7 +17,9 @@ step ``step(t, z, y, r, c, u)`` over flat float64 arrays
   design (:mod:`unicyclist.design.auto`), gain-scheduled and anti-windup;
 * :mod:`~unicyclist.controllers.ekf` and :mod:`~unicyclist.controllers.nmpc`: an extended
   Kalman filter and a nonlinear model-predictive controller on the full model, combined
-  into the station keeper of :mod:`~unicyclist.controllers.station`.
+  into the station keeper of :mod:`~unicyclist.controllers.station`;
+* :mod:`~unicyclist.controllers.policy`: the learned station policy, a small network of
+  fixed cost per call trained to imitate that station keeper (step ``policy.policy_step``).
 
 The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrapped in a
 ``cfunc`` of :data:`~unicyclist.controllers.interface.CONTROLLER_SIG` for the engine):
@@ -58,9 +60,12 @@ def layouts() -> dict[str, Layout]:
         Layout name -> :class:`unicyclist.layout.Layout`: the shared lateral header, gains
         and state (:mod:`~unicyclist.controllers.header`), the scheduled LQG's and the
         bang-bang controller's extensions of them, the LTI compensator's header and the
-        robust controller's constants, state and working values.
+        robust controller's constants, state and working values, the learned station
+        policy's header and state (its network's numbers follow the header in
+        :func:`~unicyclist.controllers.policy.network_layout`'s order, sized by the
+        network).
     """
-    from unicyclist.controllers import bangbang, header, lateral, lti, robust
+    from unicyclist.controllers import bangbang, header, lateral, lti, policy, robust
 
     found = (
         header.LATERAL_CONSTANTS,
@@ -74,5 +79,7 @@ def layouts() -> dict[str, Layout]:
         robust.CONSTANTS,
         robust.STATE,
         robust.WORK,
+        policy.CONSTANTS,
+        policy.STATE,
     )
     return {lay.name: lay for lay in found}

@@ -48,6 +48,7 @@ __all__ = [
     "PythonController",
     "StationRun",
     "lagged_full_plant",
+    "run_compiled_loop",
     "run_python_loop",
 ]
 
@@ -417,4 +418,66 @@ def run_python_loop(
         t_end=k_end * T,
         events=events,
         info=info,
+    )
+
+
+def run_compiled_loop(
+    params: Parameters,
+    controller: Any,
+    duration: float,
+    x0: Array,
+    *,
+    friction: YawFriction | None = None,
+    sensors: SensorConfig | None = None,
+    actuators: ActuatorConfig | None = None,
+    settings: LoopSettings | None = None,
+    seed: int = 0,
+) -> StationRun:
+    """Run a compiled controller (one with a ``bind``, e.g. the learned station policy)
+    on the full plant in the compiled engine, whole, and return what
+    :func:`run_python_loop` returns.
+
+    The motor lags are the engine's own (not plant states), the sensors the engine's
+    (seeded per run by ``seed``), the computation delay that of ``settings``; otherwise
+    the physics is the same as :func:`run_python_loop`'s.
+
+    Raises
+    ------
+    SimulationError
+        As :func:`run_python_loop`.
+    """
+    from unicyclist.sim.loop import simulate
+    from unicyclist.sim.plants import nonlinear_plant
+
+    x0 = _checked_start(duration, x0)
+    plant = nonlinear_plant("full", params)
+    sim = prepare(
+        plant,
+        controller,
+        duration,
+        initial=x0,
+        friction=friction,
+        sensors=sensors,
+        actuators=actuators,
+        settings=settings,
+        seed=seed,
+    )
+    res = simulate(sim)
+    k = res.time.size
+    Y = np.array(res.states, copy=True)
+    if res.measurements is not None:
+        for j, name in enumerate(res.measurement_names):
+            Y[:, NONLINEAR_STATES.index(name)] = res.measurements[:, j]
+    applied = np.column_stack([res.applied[:, :2], res.friction_torque])
+    return StationRun(
+        time=np.arange(k, dtype=float) * sim.settings.sample_period,
+        states=res.states,
+        commands=res.commands[:, :2],
+        applied=applied,
+        friction_mode=res.friction_mode,
+        measurements=Y,
+        fell=res.fell,
+        t_end=float(res.summary["t_end"]),
+        events=[f"{e.kind}@{e.time:.3f}" for e in res.events],
+        info={"controller": res.metadata.get("controller", {})},
     )

@@ -7,7 +7,7 @@ model. The section runs one short seeded ``station-keeping`` ride and one
 ``stop-and-hold`` ride on the full plant (noise, motor lags, limits, stick-slip
 friction), shows their trajectories and animates both. The runs are short so that the
 report builds in about a minute with the interpreted model; the success rate over many
-60 s runs is what ``benchmarks/station.py`` measures.
+60 s runs is what ``benchmarks/station_nmpc.py`` measures.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def build(ctx: ReportContext) -> Section:
             "damped Gauss-Newton iterations from the previous plan. Both runs below ride "
             "the full plant with the chapter 2 sensor noise, motor lags, torque limits of "
             "4 and 1 N m and stick-slip yaw friction (2 N m, stiction 3 N m). They are "
-            "short, seeded runs; <code>python benchmarks/station.py</code> measures the "
+            "short, seeded runs; <code>python benchmarks/station_nmpc.py</code> measures the "
             "success rate over many 60 s runs, and <code>unicyclist simulate "
             "station-keeping</code> runs one.</p>"
         ),

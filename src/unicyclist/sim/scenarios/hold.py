@@ -30,9 +30,10 @@ STATION_TAKES: tuple[str, ...] = (
     "friction",
     "stiction_ratio",
     "computation_delay",
+    "controller",
 )
 """The common settings the station scenarios take: no ``--design`` (no design enters
-them) and no ``--controller`` (their controller is the station-keeping MPC)."""
+them); ``--controller`` chooses among their own station keepers (no firmware)."""
 
 _PRESET = Option(
     "preset",
@@ -122,6 +123,14 @@ register(
             ),
             _RADIUS,
             _PRESET,
+            Option(
+                "controller",
+                str,
+                "nmpc",
+                "the station keeper: nmpc (EKF + nonlinear MPC), policy (the learned "
+                "policy of fixed cost that ships for the robot), or policy:FILE (one made "
+                "by design --auto)",
+            ),
         ),
         **_COMMON,
     )
@@ -147,6 +156,6 @@ register(
             _RADIUS,
             _PRESET,
         ),
-        **_COMMON,
+        **{**_COMMON, "takes": STATION_TAKES[:-1]},  # one station keeper: no --controller
     )
 )

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,7 +42,10 @@ from unicyclist.sim.friction import STICTION_RATIO, YawFriction
 from unicyclist.sim.loop import LoopSettings
 from unicyclist.sim.results import SimulationResult
 from unicyclist.sim.sensors import SensorConfig, sensor_preset
-from unicyclist.sim.station import StationRun, run_python_loop
+from unicyclist.sim.station import StationRun, run_compiled_loop, run_python_loop
+
+if TYPE_CHECKING:
+    from unicyclist.controllers.policy import StationPolicy
 
 __all__ = [
     "COMPILE_FROM",
@@ -59,6 +62,7 @@ __all__ = [
     "run_station_scenario",
     "station_figure",
     "station_keeping",
+    "station_policy",
     "station_setup",
     "stop_and_hold",
     "verdict",
@@ -227,6 +231,7 @@ def station_keeping(
     x0: Any = None,
     model: Parameters | None = None,
     model_friction: float | None = None,
+    policy: StationPolicy | None = None,
 ) -> StationOutcome:
     """One seeded station-keeping run (see the module docstring).
 
@@ -250,12 +255,34 @@ def station_keeping(
         The robot and kinematic yaw friction the controller is made for (default: the
         plant's, ``setup.params`` and ``setup.friction``): a campaign rides a drawn plant
         with the nominal robot's controller.
+    policy
+        A learned station policy (:class:`unicyclist.controllers.policy.StationPolicy`,
+        made for ``model``) to hold with instead of the MPC: it runs compiled, in the
+        compiled engine (:func:`unicyclist.sim.station.run_compiled_loop`), and knows
+        nothing of the friction.
     """
     if x0 is None:
         rng = np.random.default_rng(seed)
         x0 = np.zeros(len(NONLINEAR_STATES))
         x0[_I["theta"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
         x0[_I["phi"]] = math.radians(rng.uniform(-initial_deg, initial_deg))
+    if policy is not None:
+        policy.check_robot(model or setup.params)
+        return _outcome(
+            run_compiled_loop(
+                setup.params,
+                policy,
+                duration,
+                x0,
+                friction=setup.friction,
+                sensors=setup.sensors,
+                actuators=setup.actuators,
+                settings=setup.settings,
+                seed=seed,
+            ),
+            setup,
+            radius,
+        )
     ctrl = StationKeeper(
         model or setup.params,
         setup.limits,
@@ -279,6 +306,11 @@ def station_keeping(
         seed=seed,
         controller_initial=known,
     )
+    return _outcome(run, setup, radius)
+
+
+def _outcome(run: StationRun, setup: StationSetup, radius: float) -> StationOutcome:
+    """The verdict and measures of a hold."""
     drift = float(run.drift().max())
     med, p95, cold = _timing(run)
     err, sat = _estimation(run, setup.limits)
@@ -466,7 +498,8 @@ def run_station_scenario(
         recorded them; default :func:`station_setup` of ``preset``, ``motors`` and
         ``friction`` with the chapter 2 sensor noise.
     options
-        ``station-keeping``: ``initial_deg`` and ``radius``; ``stop-and-hold``:
+        ``station-keeping``: ``initial_deg``, ``radius`` and ``controller`` (``nmpc``,
+        ``policy`` or ``policy:FILE``: :func:`station_policy`); ``stop-and-hold``:
         ``speed``, ``radius`` and the phases (as ``phases``, which override them).
 
     Returns
@@ -489,7 +522,7 @@ def run_station_scenario(
     if not (math.isfinite(T) and T > 0):
         raise SimulationError(f"{name} duration = {_num(duration)} s must be positive")
     keeping = name == "station-keeping"
-    kw = (
+    kw: dict[str, Any] = (
         _keeping_options(options or {})
         if keeping
         else _stop_options(T, {**(options or {}), **(phases or {})})
@@ -498,16 +531,39 @@ def run_station_scenario(
         setup = station_setup(params, preset, motors=motors, friction=friction)
     if mpc is None:
         mpc = MPCSettings.for_robot(params, setup.settings.sample_period, compiled=compiled)
+    policy = station_policy(params, str(kw["controller"])) if keeping else None
     if keeping:
         out = station_keeping(
-            setup, seed, duration=T, mpc=mpc, initial_deg=kw["initial_deg"], radius=kw["radius"]
+            setup,
+            seed,
+            duration=T,
+            mpc=mpc,
+            initial_deg=kw["initial_deg"],
+            radius=kw["radius"],
+            policy=policy,
         )
     else:
-        out = stop_and_hold(setup, seed, mpc=mpc, **kw)  # type: ignore[arg-type]
+        out = stop_and_hold(setup, seed, mpc=mpc, **kw)
     from unicyclist.controllers.station import MEASURED_STATES
+
+    scenario = {"name": name, "title": title, "plant": "full", "options": kw, "preset": preset}
+    meta = _metadata(out, setup, scenario, T, seed, params, policy)
+    return out, out.run.to_result(meta, MEASURED_STATES)
+
+
+def _metadata(
+    out: StationOutcome,
+    setup: StationSetup,
+    scenario: dict[str, Any],
+    duration: float,
+    seed: int,
+    params: Parameters,
+    policy: StationPolicy | None,
+) -> dict[str, Any]:
+    """What a station scenario's result records (enough to rerun it)."""
     from unicyclist.design.spec import thesis_spec
 
-    meta = {
+    return {
         "plant": {
             "kind": "full",
             "description": "full nonlinear model with motor lags",
@@ -515,28 +571,22 @@ def run_station_scenario(
             "states": list(NONLINEAR_STATES),
             "inputs": ["Gamma_w", "Gamma_t", "F"],
         },
-        "controller": "station keeper: EKF on the full model + nonlinear MPC (real-time "
-        "Gauss-Newton)",
-        "duration": T,
+        "controller": policy.summary()
+        if policy is not None
+        else "station keeper: EKF on the full model + nonlinear MPC (real-time Gauss-Newton)",
+        "duration": duration,
         "initial_state": dict(zip(NONLINEAR_STATES, out.run.states[0].tolist(), strict=True)),
         "friction": setup.friction.to_dict(),
         "sensors": setup.sensors.to_dict(),
         "actuators": setup.actuators.to_dict(),
         "settings": setup.settings.to_dict(),
         "seed": seed,
-        "scenario": {
-            "name": name,
-            "title": title,
-            "plant": "full",
-            "options": kw,
-            "preset": preset,
-        },
+        "scenario": scenario,
         "parameters": params.to_dict(),
         # no design enters these runs; recorded so that generic readers find one
         "design_spec": thesis_spec().to_dict(),
         "outcome": out.to_dict(),
     }
-    return out, out.run.to_result(meta, MEASURED_STATES)
 
 
 def check_options(name: str, duration: float | None, options: dict[str, Any]) -> None:
@@ -573,20 +623,42 @@ def _positive(where: str, key: str, v: Any, unit: str, *, zero: bool = False) ->
     return x
 
 
-def _keeping_options(options: dict[str, Any]) -> dict[str, float]:
-    known = {"initial_deg": 1.0, "radius": 0.5}
+def _keeping_options(options: dict[str, Any]) -> dict[str, Any]:
+    known: dict[str, Any] = {"initial_deg": 1.0, "radius": 0.5, "controller": "nmpc"}
     extra = sorted(set(options) - set(known) - {"preset"})
     if extra:
         raise SimulationError(
             f"station-keeping option {extra[0]!r}: expected one of {', '.join(known)}"
         )
     kw = {**known, **{k: v for k, v in options.items() if k in known}}
+    ctl = kw["controller"]
+    if not isinstance(ctl, str) or not (
+        ctl in ("nmpc", "policy") or (ctl.startswith("policy:") and len(ctl) > 7)
+    ):
+        raise SimulationError(
+            f"station-keeping controller = {ctl!r}: expected nmpc, policy (the one that "
+            "ships for the robot) or policy:FILE"
+        )
     return {
         "initial_deg": _positive(
             "station-keeping", "initial_deg", kw["initial_deg"], "deg", zero=True
         ),
         "radius": _positive("station-keeping", "radius", kw["radius"], "m"),
+        "controller": ctl,
     }
+
+
+def station_policy(params: Parameters, controller: str) -> StationPolicy | None:
+    """The learned policy a station ``controller`` option names (None for ``nmpc``):
+    ``policy``, the one that ships for the robot, or ``policy:FILE``; checked to be made
+    for ``params``."""
+    if not controller.startswith("policy"):
+        return None
+    from pathlib import Path
+
+    from unicyclist.controllers.policy import policy_for
+
+    return policy_for(params, Path(controller[7:]) if ":" in controller else None)
 
 
 def _stop_options(T: float, options: dict[str, Any]) -> dict[str, float]:

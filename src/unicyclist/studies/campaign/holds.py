@@ -3,11 +3,12 @@
 Each run holds the drawn robot (its parameters, yaw friction, initial roll and pitch, the
 spec's sensors, motor lags and limits and computation delay) upright at rest for the
 campaign's duration with the station-keeping controller made for the **nominal** robot
-(the spec's ``params``), which is told the middle of the drawn friction range, not the
-run's friction. Unlike a ride (many runs in one compiled batch) a hold steps the plant
-sample by sample around its Python controller
-(:func:`unicyclist.sim.scenarios.station.station_keeping`), so the runs of a chunk run
-one after the other on their worker.
+(the spec's ``params``): the MPC (``nmpc``), told the middle of the drawn friction
+range, not the run's friction, or the learned station policy (``policy``, ``policy:FILE``),
+which knows nothing of the friction. A hold of the MPC steps the plant sample by sample
+around its Python controller, one of the policy runs whole in the compiled engine
+(:func:`unicyclist.sim.scenarios.station.station_keeping`); the runs of a chunk run one
+after the other on their worker.
 
 A run succeeds when it does not fall and the contact point stays within
 ``success.drift`` of where the hold began; it is ``drift`` when it stays up but strays
@@ -37,14 +38,19 @@ def model_friction(spec: CampaignSpec) -> float:
 
 
 def station_limits(spec: CampaignSpec) -> dict[str, float]:
-    """The motor torque limits of the holds: the spec's, else the robot's motors' peak
-    torques (:func:`unicyclist.params.motor_limits`, the thesis robot's scaled)."""
+    """The motor torque limits of the holds: the spec's, else those the learned policy
+    was made for (``policy`` campaigns), else the robot's motors' peak torques
+    (:func:`unicyclist.params.motor_limits`, the thesis robot's scaled)."""
     from unicyclist.params import motor_limits
 
-    m = motor_limits(spec.params)
+    if spec.controller.startswith("policy"):
+        w, t = (float(v) for v in _policy(spec).limits)
+    else:
+        m = motor_limits(spec.params)
+        w, t = m.wheel_peak, m.turntable_peak
     return {
-        "Gamma_w": float(spec.actuators.limits.get("Gamma_w", m.wheel_peak)),
-        "Gamma_t": float(spec.actuators.limits.get("Gamma_t", m.turntable_peak)),
+        "Gamma_w": float(spec.actuators.limits.get("Gamma_w", w)),
+        "Gamma_t": float(spec.actuators.limits.get("Gamma_t", t)),
     }
 
 
@@ -78,6 +84,16 @@ def hold(spec: CampaignSpec, run: Run, *, compiled: bool | str | None = None) ->
     x0 = np.zeros(len(NONLINEAR_STATES))
     x0[NONLINEAR_STATES.index("theta")] = math.radians(run.conditions.pitch0_deg)
     x0[NONLINEAR_STATES.index("phi")] = math.radians(run.conditions.roll0_deg)
+    if spec.controller.startswith("policy"):
+        return station_keeping(
+            setup,
+            run.seed,
+            duration=spec.duration,
+            radius=spec.success.drift,
+            x0=x0,
+            model=spec.params,
+            policy=_policy(spec),
+        )
     use = compile_choice(spec.duration) if compiled is None else compiled
     mpc = MPCSettings.for_robot(spec.params, spec.design.sample_period, compiled=use)
     return station_keeping(
@@ -90,6 +106,22 @@ def hold(spec: CampaignSpec, run: Run, *, compiled: bool | str | None = None) ->
         model=spec.params,
         model_friction=model_friction(spec),
     )
+
+
+_POLICIES: dict[tuple[str, str | None], Any] = {}
+
+
+def _policy(spec: CampaignSpec) -> Any:
+    """The station policy a ``policy`` campaign rides, read once per worker process."""
+    from pathlib import Path
+
+    from unicyclist.controllers.policy import policy_for
+
+    key = (spec.controller, spec.firmware)
+    if key not in _POLICIES:
+        c = spec.controller
+        _POLICIES[key] = policy_for(spec.params, Path(c[7:]) if ":" in c else None)
+    return _POLICIES[key]
 
 
 def outcome(out: Any, spec: CampaignSpec) -> str:

@@ -106,9 +106,12 @@ SCENARIOS: dict[str, dict[str, Any]] = {
 }
 """The scenarios a campaign runs, with their default controller and duration and (where
 not every quantity applies) the quantities they may vary besides robot parameters."""
-STATION_CONTROLLERS = ("nmpc",)
+STATION_CONTROLLERS = ("nmpc", "policy")
 """The station-keeping controllers a campaign rides: ``nmpc``, the EKF and real-time
-nonlinear MPC of :class:`unicyclist.controllers.station.StationKeeper`."""
+nonlinear MPC of :class:`unicyclist.controllers.station.StationKeeper`; ``policy``, the
+learned station policy that ships for the robot
+(:func:`unicyclist.controllers.policy.policy_for`), or ``policy:FILE``, a policy file
+(relative to the spec) made by ``unicyclist design --auto``."""
 _TOP_KEYS = ("campaign", "vary", "success")
 _DIST_KINDS = ("uniform", "values", "normal", "relative")
 MOTORS = ("Gamma_w", "Gamma_t")
@@ -326,7 +329,8 @@ class CampaignSpec:
     sensors: SensorConfig = field(repr=False)
     actuators: ActuatorConfig = field(repr=False)
     firmware: str | None = None
-    """SHA-256 of the firmware folder's files when the controller is ``c:DIR``."""
+    """SHA-256 of the firmware folder's files when the controller is ``c:DIR``, of the
+    station policy file when it is ``policy`` or ``policy:FILE``."""
     computation_delay: float = 0.0
     """Seconds from each sample to the moment its command reaches the motors."""
 
@@ -559,6 +563,38 @@ def _firmware_folder(source: str, base: Path, value: str) -> str:
     return "c:" + str(p.resolve())
 
 
+def _policy_file(source: str, base: Path, value: str) -> str:
+    """``policy:FILE`` (relative to the spec) -> ``policy:/absolute/FILE``, checked to
+    exist."""
+    p = Path(value[len("policy:") :])
+    if not p.is_absolute():
+        p = base / p
+    if not value[len("policy:") :] or not p.is_file():
+        raise _fail(
+            source,
+            f"campaign.controller = {value!r}: {str(p)!r} is not a file (make a station "
+            "policy with 'unicyclist design --auto --params ROBOT --out FILE')",
+        )
+    return "policy:" + str(p.resolve())
+
+
+def policy_digest(source: str, controller: str, params: Parameters) -> str | None:
+    """SHA-256 of the bytes of the station policy a ``policy`` or ``policy:FILE``
+    controller rides (None for another), after checking it loads and was made for the
+    robot ``params`` (one-line :class:`CampaignError` otherwise)."""
+    if controller != "policy" and not controller.startswith("policy:"):
+        return None
+    from unicyclist.controllers.policy import policy_for, shipped_path
+
+    path = Path(controller[len("policy:") :]) if ":" in controller else shipped_path(params)
+    try:
+        policy_for(params, path)
+    except UnicyclistError as exc:
+        raise _fail(source, f"campaign.controller = {controller!r}: {exc}") from None
+    assert path is not None
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def firmware_digest(controller: str) -> str | None:
     """SHA-256 over the names and bytes of the files of a ``c:DIR`` firmware folder
     (None for a Python controller): a re-exported firmware is another campaign."""
@@ -706,11 +742,14 @@ def _campaign_table(source: str, base: Path, data: dict[str, Any]) -> dict[str, 
     if not isinstance(c["controller"], str):
         raise _fail(source, f"campaign.controller = {c['controller']!r}: expected a name")
     if name != "ride":
-        if c["controller"] not in STATION_CONTROLLERS:
+        if c["controller"].startswith("policy:"):
+            c["controller"] = _policy_file(source, base, c["controller"])
+        elif c["controller"] not in STATION_CONTROLLERS:
             raise _fail(
                 source,
                 f"campaign.controller = {c['controller']!r}: scenario {name!r} rides "
-                f"{', '.join(STATION_CONTROLLERS)} (the default)",
+                f"{', '.join(STATION_CONTROLLERS)} or policy:FILE "
+                f"({SCENARIOS[name]['controller']} is the default)",
             )
         if c["plant"] != "full":
             raise _fail(
@@ -903,7 +942,7 @@ def loads_campaign(text: str, *, source: str = "<spec>", base: Path | None = Non
         design=design,
         sensors=sensors,
         actuators=actuators,
-        firmware=firmware_digest(c["controller"]),
+        firmware=firmware_digest(c["controller"]) or policy_digest(source, c["controller"], params),
         computation_delay=delay,
     )
     if spec.controller == "bangbang" and "Gamma_t" in actuators.limits:
