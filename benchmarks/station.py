@@ -83,51 +83,23 @@ drift = 0.1
 
 def c_step_ns(policy: Any, work: Path, precision: str = "double") -> dict[str, Any]:
     """Median ns per network call of the policy's step translated to C, gcc -O2."""
-    from unicyclist.controllers.policy import CONSTANTS, policy_kernel
-    from unicyclist.export.generate import _table
-    from unicyclist.export.translate import (
-        DynArray,
-        DynScalar,
-        StaticArray,
-        Translator,
-        helpers_for,
-    )
-    from unicyclist.params import preset
-    from unicyclist.sim.plants import nonlinear_plant
-
     gcc = shutil.which("gcc")
     if gcc is None:
         return {"step_ns_c": None, "why": "no gcc"}
-    b = policy.bind(nonlinear_plant("full", preset("thesis")))
-    c = b.constants.copy()
-    c[CONSTANTS.at("every")] = 1.0  # every call runs the network: the worst case
-    tr = Translator(precision)
-    entry, _ = tr.function(
-        policy_kernel,
-        [
-            DynScalar("t", "real"),
-            DynArray("z", b.initial_state.size),
-            DynArray("y", 12),
-            StaticArray(c, 0, "UC_C"),
-            DynArray("u", 3),
-        ],
-    )
-    funcs = "\n\n".join(tr.program.functions)
+    entry, text, nz = _policy_c(policy, precision)
     real = "double" if precision == "double" else "float"
     src = f"""#include <math.h>
 #include <stdio.h>
 #include <time.h>
 #include <stdlib.h>
 typedef {real} uc_real;
-{_table("UC_C", c, precision)}
-{chr(10).join(helpers_for(funcs))}
-{funcs}
+{text}
 static double now(void) {{ struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts);
   return ts.tv_sec * 1e9 + ts.tv_nsec; }}
 static int cmp(const void *a, const void *b) {{ double x = *(const double *)a,
   y = *(const double *)b; return (x > y) - (x < y); }}
 int main(void) {{
-  uc_real z[{b.initial_state.size}] = {{0}}, y[12] = {{0}}, u[3];
+  uc_real z[{nz}] = {{0}}, y[12] = {{0}}, u[3];
   double t[100], sink = 0.0;
   for (int r = 0; r < 100; ++r) {{
     double t0 = now();
@@ -154,6 +126,135 @@ int main(void) {{
     text = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     size = subprocess.run(["size", str(exe)], capture_output=True, text=True).stdout
     return {"step_ns_c": float(text.split()[0]), "precision": precision, "size": size.strip()}
+
+
+def _policy_c(policy: Any, precision: str, every_call: bool = True) -> tuple[str, str, int]:
+    """The policy's step in C: (entry name, functions and table, state size)."""
+    from unicyclist.controllers.policy import CONSTANTS, policy_kernel
+    from unicyclist.export.generate import _table
+    from unicyclist.export.translate import (
+        DynArray,
+        DynScalar,
+        StaticArray,
+        Translator,
+        helpers_for,
+    )
+    from unicyclist.params import preset
+    from unicyclist.sim.plants import nonlinear_plant
+
+    b = policy.bind(nonlinear_plant("full", preset("thesis")))
+    c = b.constants.copy()
+    if every_call:
+        c[CONSTANTS.at("every")] = 1.0  # every call runs the network: the worst case
+    tr = Translator(precision)
+    entry, _ = tr.function(
+        policy_kernel,
+        [
+            DynScalar("t", "real"),
+            DynArray("z", b.initial_state.size),
+            DynArray("y", 12),
+            StaticArray(c, 0, "UC_C"),
+            DynArray("u", 3),
+        ],
+    )
+    funcs = "\n\n".join(tr.program.functions)
+    text = _table("UC_C", c, precision) + "\n" + "\n".join(helpers_for(funcs)) + "\n" + funcs
+    return entry, text, b.initial_state.size
+
+
+M4_MAIN = """#include <stdint.h>
+#include <math.h>
+#include "uc_hal.h"
+{text}
+static char *put(char *p, uint32_t v) {{
+  char b[12]; int n = 0;
+  do {{ b[n++] = (char)('0' + v % 10u); v /= 10u; }} while (v);
+  *p++ = ' ';
+  while (n) *p++ = b[--n];
+  return p;
+}}
+static uc_real z[{nz}], y[12], u[3];
+int main(void) {{
+  uint32_t d[64];
+  char line[96];
+  hal_init();
+  for (int r = 0; r < 64; ++r) {{
+    y[1] = (uc_real)(0.001f * (float)(r % 7)); y[4] = (uc_real)(0.0005f * (float)(r % 11));
+    uint64_t t0 = hal_ticks();
+    {entry}(0, z, y, u);
+    d[r] = (uint32_t)(hal_ticks() - t0);
+  }}
+  uint32_t lo = d[1], hi = d[1];
+  for (int r = 1; r < 64; ++r) {{ if (d[r] < lo) lo = d[r]; if (d[r] > hi) hi = d[r]; }}
+  char *p = line;
+  p[0] = 'U'; p[1] = 'C'; p[2] = 'M'; p[3] = '4'; p += 4;
+  p = put(put(put(p, lo), hi), d[32]);
+  *p = 0;
+  hal_log(line);
+  for (;;) {{ }}
+}}
+"""
+
+
+def m4_measure(policy: Any, work: Path) -> dict[str, Any] | None:
+    """Instructions of one network call of the float build on QEMU's Cortex-M4F
+    (mps2-an386, ``-icount shift=0``: one instruction per ns of virtual time; SysTick on
+    the 25 MHz core clock, so a count is a multiple of 40 instructions), with the
+    firmware program's startup code, port and linker script; None without the tools."""
+    from importlib import resources
+
+    from unicyclist.export.cortex_m4 import TEMPLATE_FILES
+
+    cc, qemu = shutil.which("arm-none-eabi-gcc"), shutil.which("qemu-system-arm")
+    if cc is None or qemu is None:
+        return None
+    d = work / "m4"
+    d.mkdir(parents=True, exist_ok=True)
+    tpl = resources.files("unicyclist.export") / "templates" / "cortex_m4"
+    for name in TEMPLATE_FILES:
+        if name.endswith((".ld", ".h")) or name in ("startup_cortex_m4.c", "port_mps2_an386.c"):
+            (d / name).write_text(tpl.joinpath(name).read_text(encoding="utf-8"), encoding="utf-8")
+    (d / "unicyclist_controller.h").write_text(
+        "typedef float uc_real;\ntypedef struct { float v[8]; } uc_inputs;\n", encoding="utf-8"
+    )
+    entry, text, nz = _policy_c(policy, "float")
+    (d / "main.c").write_text(M4_MAIN.format(text=text, nz=nz, entry=entry), encoding="utf-8")
+    arch = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
+    elf = d / "policy.elf"
+    built = subprocess.run(
+        [cc, "-std=c99", *arch, "-O2", "-ffp-contract=off", "-ffunction-sections",
+         "-fdata-sections", "-T", "mps2_an386.ld", "-nostartfiles", "--specs=nano.specs",
+         "--specs=nosys.specs", "-Wl,--gc-sections", "main.c", "startup_cortex_m4.c",
+         "port_mps2_an386.c", "-lm", "-o", str(elf)],
+        cwd=d, capture_output=True, text=True,
+    )  # fmt: skip
+    if built.returncode != 0:
+        raise RuntimeError(f"arm-none-eabi-gcc failed:\n{built.stderr}")
+    size = subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True)
+    cmd = [qemu, "-machine", "mps2-an386", "-cpu", "cortex-m4", "-display", "none",
+           "-monitor", "none", "-icount", "shift=0,align=off", "-kernel", str(elf),
+           "-serial", "null", "-serial", "stdio"]  # fmt: skip
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    try:
+        line = ""
+        t0 = time.time()
+        while "UCM4" not in line and time.time() - t0 < 60:
+            line = p.stdout.readline() if p.stdout else ""
+    finally:
+        p.kill()
+        p.wait()
+    parts = line.split()
+    if len(parts) < 4:
+        return None
+    lo, hi, mid = (40 * int(v) for v in parts[1:4])
+    fields = size.stdout.split("\n")[1].split() if size.returncode == 0 else []
+    return {
+        "m4_instructions": hi,
+        "m4_instructions_min": lo,
+        "m4_instructions_mid_run": mid,
+        "elf_text_bytes": int(fields[0]) if fields else None,
+        "elf_bss_bytes": int(fields[2]) if fields else None,
+    }
 
 
 def m4_count(policy: Any) -> dict[str, Any]:
@@ -222,20 +323,53 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2027)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "benchmarks" / "station")
+    ap.add_argument("--policy", type=Path, default=None,
+                    help="a policy file for the thesis robot (default: the one that ships)")  # fmt: skip
     a = ap.parse_args()
     out: Path = a.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     from unicyclist.controllers.policy import policy_for
     from unicyclist.params import preset
+
+    policy = policy_for(preset("thesis"), a.policy)
+    t0 = time.perf_counter()
+    s: dict[str, Any] = {"mission_success": None, "e2_success": None}
+    if a.runs > 0:
+        s.update(holds(a, out))
+        s["hold_seconds"] = round(time.perf_counter() - t0, 1)
+    with tempfile.TemporaryDirectory() as tmp:
+        cd = c_step_ns(policy, Path(tmp), "double")
+        cf = c_step_ns(policy, Path(tmp), "float")
+        m4 = m4_measure(policy, Path(tmp))
+    est = m4_count(policy)
+    s.update({
+        "step_ns_c": cd["step_ns_c"],
+        "step_ns_c_float": cf["step_ns_c"],
+        "m4_instructions": (m4 or est)["m4_instructions"],
+        "m4_measured": m4,
+        "m4_documented_count": est,
+        "computation_delay_s": a.delay,
+        "policy": policy.summary(),
+    })  # fmt: skip
+    (out / "results.json").write_text(json.dumps(s, indent=1), encoding="utf-8")
+    keep = ("hold_success", "hold_ci", "max_drift_m", "mission_success", "e2_success",
+            "step_ns_c", "step_ns_c_float", "m4_instructions", "runs", "computation_delay_s",
+            "falls", "drifted", "drawn", "hold_seconds")  # fmt: skip
+    print(json.dumps({k: s.get(k) for k in keep}))
+
+
+def holds(a: Any, out: Path) -> dict[str, Any]:
+    """The campaign of holds (module docstring, 1.) and its figure."""
     from unicyclist.studies.campaign import CampaignStore, dask_client, run_campaign
     from unicyclist.studies.campaign.summary import wilson
     from unicyclist.studies.campaign_spec import loads_campaign
 
-    policy = policy_for(preset("thesis"))
-    t0 = time.perf_counter()
     spec_path = out / "holds.toml"
-    spec_path.write_text(hold_spec(a.runs, a.duration, a.delay, a.seed), encoding="utf-8")
-    spec = loads_campaign(spec_path.read_text(encoding="utf-8"), source=str(spec_path), base=out)
+    text = hold_spec(a.runs, a.duration, a.delay, a.seed)
+    if a.policy is not None:
+        text = text.replace('controller = "policy"', f'controller = "policy:{a.policy.resolve()}"')
+    spec_path.write_text(text, encoding="utf-8")
+    spec = loads_campaign(text, source=str(spec_path), base=out)
     with dask_client(workers=a.workers) as client:
         run_campaign(spec, out / "holds", client=client, progress=False)
     rows = CampaignStore(out / "holds").read()
@@ -246,11 +380,6 @@ def main() -> None:
     k = sum(o == "ok" for o in outcomes)
     lo, hi = wilson(k, n)
     held = [d for d, o in zip(rows["max_drift"], outcomes, strict=True) if o in ("ok", "drift")]
-    hold_s = time.perf_counter() - t0
-    with tempfile.TemporaryDirectory() as tmp:
-        cd = c_step_ns(policy, Path(tmp), "double")
-        cf = c_step_ns(policy, Path(tmp), "float")
-    m4 = m4_count(policy)
     s = {
         "hold_success": k / n,
         "hold_ci": [lo, hi],
@@ -258,27 +387,12 @@ def main() -> None:
         "median_drift_m": float(np.median(held)) if held else math.nan,
         "falls": sum(o.startswith("fall") or o == "nonfinite" for o in outcomes),
         "drifted": sum(o == "drift" for o in outcomes),
-        "mission_success": None,
-        "e2_success": None,
-        "step_ns_c": cd["step_ns_c"],
-        "step_ns_c_float": cf["step_ns_c"],
-        "m4_instructions": m4["m4_instructions"],
-        "m4_basis": m4["basis"],
-        "flash_bytes_constants": m4["flash_bytes_constants"],
-        "ram_bytes_state": m4["ram_bytes_state"],
         "runs": n,
         "drawn": drawn,
         "duration_s": a.duration,
-        "computation_delay_s": a.delay,
-        "policy": policy.summary(),
-        "hold_seconds": round(hold_s, 1),
     }
-    (out / "results.json").write_text(json.dumps(s, indent=1), encoding="utf-8")
     figure(rows, out / "station.png", s)
-    keep = ("hold_success", "hold_ci", "max_drift_m", "mission_success", "e2_success",
-            "step_ns_c", "step_ns_c_float", "m4_instructions", "runs", "computation_delay_s",
-            "falls", "drifted", "drawn", "hold_seconds")  # fmt: skip
-    print(json.dumps({k: s[k] for k in keep}))
+    return s
 
 
 if __name__ == "__main__":

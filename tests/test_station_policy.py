@@ -361,3 +361,87 @@ def test_design_auto_station_policy_writes_the_policy_and_answers_honestly(
         assert "needs 99 %" in err and "Traceback" not in err
     assert main(["design", "--auto", "--station-policy"]) != 0  # needs --out
     assert "--out" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ training
+
+
+def test_training_settings_are_checked_in_one_line():
+    from unicyclist.errors import DesignError
+    from unicyclist.studies.station_policy import PolicyTraining
+
+    for bad, words in (
+        ({"expert": 0}, "expert"),
+        ({"rounds": -1}, "rounds"),
+        ({"rollouts": 2.5}, "rollouts"),
+        ({"duration": float("nan")}, "duration"),
+        ({"model_error": 0.6}, "model_error"),
+        ({"hidden": (8,)}, "hidden"),
+    ):
+        with pytest.raises(DesignError, match=words) as e:
+            PolicyTraining(**bad)
+        assert "\n" not in str(e.value)
+    assert PolicyTraining(rounds=0).beta(1) == 0.5 and PolicyTraining().beta(3) == 0.0
+
+
+def test_each_rollout_draws_a_physical_body_within_the_stated_errors():
+    from unicyclist.sim.scenarios.station import station_setup
+    from unicyclist.studies.station_policy import MASSES_AND_INERTIAS, _draw
+
+    p = preset("thesis")
+    setup = station_setup(p, "thesis")
+    seen = []
+    for seed in range(40):
+        q, fr, x0 = _draw(setup, seed, 2.0, 0.1)
+        f = np.array([getattr(q, n) / getattr(p, n) for n in MASSES_AND_INERTIAS])
+        assert np.all(np.abs(f - 1) <= 0.1 + 1e-12)
+        assert 0 <= fr.kinematic <= setup.friction.kinematic
+        assert fr.stiction == pytest.approx(1.5 * fr.kinematic)
+        assert abs(x0[I["theta"]]) <= math.radians(2.0) and abs(x0[I["phi"]]) <= math.radians(2.0)
+        assert q.r_w == p.r_w and q.l_t == p.l_t  # only masses and inertias are drawn
+        seen.append(f)
+    assert np.ptp(np.array(seen), axis=0).min() > 0.05  # every one of them is drawn
+    same, _, _ = _draw(setup, 3, 2.0, 0.0)
+    assert same.to_dict() == p.to_dict()
+    a, b = _draw(setup, 7, 2.0, 0.1), _draw(setup, 7, 2.0, 0.1)
+    assert a[0].to_dict() == b[0].to_dict() and np.array_equal(a[2], b[2])  # seeded
+
+
+def test_a_fit_reproduces_a_smooth_law_and_records_its_range():
+    from unicyclist.sim.scenarios.station import station_setup
+    from unicyclist.studies.station_policy import PolicyTraining, fit_policy
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(3000, 9)) * np.linspace(0.01, 1.0, 9)
+    A = rng.normal(size=(9, 2)) / np.linspace(0.01, 1.0, 9)[:, None] * 0.05
+    U = np.tanh(X @ A)
+    setup = station_setup(preset("thesis"), "thesis")
+    pol = fit_policy(X, U, setup, 5, PolicyTraining(hidden=(16, 16), max_iter=300), seed=1)
+    pred = np.array([pol.command(x) for x in X[:300]])
+    resid = np.mean((pred - U[:300]) ** 2) / np.var(U[:300])
+    assert resid < 0.05  # the network learns the law (R^2 > 0.95)
+    span = X.max(axis=0) - X.min(axis=0)
+    np.testing.assert_allclose(pol.x_lo, X.min(axis=0) - 0.1 * span)
+    np.testing.assert_allclose(pol.x_hi, X.max(axis=0) + 0.1 * span)
+    assert pol.limits.tolist() == [setup.limits["Gamma_w"], setup.limits["Gamma_t"]]
+    assert pol.every == 5 and pol.robot == robot_fingerprint(preset("thesis"))
+
+
+@pytest.mark.slow
+def test_dagger_runs_on_dask_and_is_reproducible_from_its_seed():
+    """A tiny training twice from one seed: the same weights (rollouts come back in seed
+    order whatever the workers), each round logged; the teacher's model is compiled (about
+    a minute the first time on a machine, then cached)."""
+    from unicyclist.studies.campaign import dask_client
+    from unicyclist.studies.station_policy import PolicyTraining, train_station_policy
+
+    tr = PolicyTraining(expert=2, rounds=1, rollouts=2, duration=0.5, later_duration=0.5,
+                        hidden=(8, 8), max_iter=50, seed=4)  # fmt: skip
+    p = preset("thesis")
+    with dask_client(workers=2) as client:
+        a = train_station_policy(p, training=tr, client=client)
+        b = train_station_policy(p, training=tr, client=client)
+    assert a.to_dict()["network"] == b.to_dict()["network"]
+    assert [r["round"] for r in a.info["rounds"]] == [1]
+    assert a.info["samples"] == (2 + 2) * 0.5 / 0.05  # one labelled call per MPC interval
+    assert a.info["conditions"]["computation_delay"] == 0.001

@@ -13,8 +13,8 @@
 #    DAgger rounds;
 # 4. compares the three over the same seeded episodes.
 #
-# Run it as a notebook, or as a plain script: `python docs/tutorials/learning.py`. It needs
-# scikit-learn (`pip install scikit-learn`). By default it trains for a few rounds on a
+# Run it as a notebook, or as a plain script: `python docs/tutorials/learning.py`. It uses
+# scikit-learn (a dependency of the package). By default it trains for a few rounds on a
 # few episodes, well under a minute of training; `UNICYCLIST_TUTORIAL_FULL=1` trains for
 # ten rounds and evaluates over 20 episodes, which is what
 # `python benchmarks/gym_learned.py --episodes 20 --rounds 10 --train-episodes 4` does.

@@ -7,7 +7,9 @@ model. The section runs one short seeded ``station-keeping`` ride and one
 ``stop-and-hold`` ride on the full plant (noise, motor lags, limits, stick-slip
 friction), shows their trajectories and animates both. The runs are short so that the
 report builds in about a minute with the interpreted model; the success rate over many
-60 s runs is what ``benchmarks/station_nmpc.py`` measures.
+60 s runs is what ``benchmarks/station_nmpc.py`` measures. Where a learned station policy
+ships for the robot (:mod:`unicyclist.controllers.policy`), the section holds it on the same
+start beside the MPC and says what a builder needs to know of it.
 """
 
 from __future__ import annotations
@@ -108,6 +110,9 @@ def build(ctx: ReportContext) -> Section:
             f"<iframe src='{src}' title='{html.escape(title)}' loading='lazy' "
             "style='width:100%;height:1160px;border:1px solid #ddd'></iframe>"
         )
+    onboard = _onboard(ctx, sec, limits)
+    if onboard:
+        rows.append(onboard)
     sec.blocks.insert(
         0,
         (
@@ -118,7 +123,75 @@ def build(ctx: ReportContext) -> Section:
             + "</table><p>Drift: distance of the contact point from where the "
             "hold began. The MPC step times are wall times on the machine that built this report "
             "(with the model compiled to C where an earlier run left it in the cache, else "
-            "interpreted by CasADi, several times slower).</p>"
+            "interpreted by CasADi, several times slower). The learned policy's step has a "
+            "fixed cost instead, stated in its row.</p>"
         ),
     )
     return sec
+
+
+def _onboard(ctx: ReportContext, sec: Section, limits: str) -> str | None:
+    """The learned station policy on the same hold, where one ships for the robot: its
+    figure, what a builder needs to know, and its row of the table (None without one)."""
+    from unicyclist.controllers.policy import shipped_path
+    from unicyclist.sim.scenarios.station import run_station_scenario, station_figure
+
+    if shipped_path(ctx.params) is None:
+        sec.blocks.append(
+            "<h3>On the robot's computer</h3><p>No learned station policy ships for this "
+            "robot. <code>unicyclist design --auto --params ROBOT --out FILE "
+            "--station-policy</code> trains one (DAgger imitation of the MPC above, on "
+            "Dask; minutes), checks it on 200 held-out 60 s holds and writes it beside the "
+            "design file, exiting 1 when it does not hold.</p>"
+        )
+        return None
+    name, duration, quick = RUNS[0]
+    T = quick if ctx.quick else duration
+    out, result = run_station_scenario(
+        name, ctx.params, seed=SEED, duration=T, preset=limits, options={"controller": "policy"}
+    )
+    pol = result.metadata["controller"]
+    sec.figures.append(
+        ctx.savefig(
+            station_figure(out, f"Learned station policy, seed {SEED}, {T:g} s"),
+            "station-policy",
+            f"The learned station policy on the same hold ({T:g} s, seed {SEED})",
+            "The same plant, seed and start as the MPC's hold above; the network is called "
+            f"every {pol['interval']:g} s and its command held in between.",
+        )
+    )
+    check = ""
+    from unicyclist.controllers.policy import policy_for
+
+    rec = policy_for(ctx.params).info.get("check")
+    if rec:
+        check = (
+            f" Checked when it was made on {rec['runs']} held-out {rec['duration_s']:g} s holds "
+            f"(friction up to 2 N m unknown to it, masses and inertias within 10 %, 1 ms "
+            f"computation delay): {rec['held']} stayed up, {rec['within']} within "
+            f"{rec['radius_m']:g} m, largest drift {rec['max_drift_m']:.2f} m."
+        )
+    h1, h2 = pol["hidden"]
+    sec.blocks.append(
+        "<h3>On the robot's computer: the learned station policy</h3><p>The MPC needs a "
+        "desktop. Beside it the toolkit trains a policy of fixed cost per call, a network "
+        f"of two tanh layers ({h1} and {h2} units) from what the robot measures and its own "
+        "dead-reckoned offset from the hold point to the two torques, by DAgger imitation "
+        "of the MPC over the hold envelope. Its step is a controller like the others "
+        "(compiled, run by the compiled engine, in campaigns as <code>controller = "
+        '"policy"</code>, translated to C by the firmware export\'s translator). Per call: '
+        f"{pol['multiply_adds']} multiply-adds and {pol['tanh']} tanh, no iteration; its "
+        f"{pol['constants']} constants fit in flash ({4 * pol['constants'] / 1024:.0f} KiB as "
+        "float). What a builder needs to know: it knows nothing of the yaw friction (it "
+        "was trained over 0 to 2 N m), it is made for one robot (its file records the "
+        "robot's fingerprint and is refused for another), and <code>python "
+        "benchmarks/station.py</code> measures it over thousands of holds, its C step "
+        "time and its instructions on a Cortex-M4F." + html.escape(check) + "</p>"
+    )
+    verdict = "held" if out.success else ("fell" if out.fell else "drifted")
+    return (
+        f"<tr><td>station-keeping, learned policy</td><td>{T:g}</td><td>{verdict}</td>"
+        f"<td>{out.max_drift:.3f}</td><td>–</td>"
+        f"<td colspan='2'>fixed: {pol['multiply_adds']} multiply-adds, {pol['tanh']} tanh "
+        "per call</td></tr>"
+    )
