@@ -128,38 +128,13 @@ int main(void) {{
     return {"step_ns_c": float(text.split()[0]), "precision": precision, "size": size.strip()}
 
 
-def _policy_c(policy: Any, precision: str, every_call: bool = True) -> tuple[str, str, int]:
-    """The policy's step in C: (entry name, functions and table, state size)."""
-    from unicyclist.controllers.policy import CONSTANTS, policy_kernel
-    from unicyclist.export.generate import _table
-    from unicyclist.export.translate import (
-        DynArray,
-        DynScalar,
-        StaticArray,
-        Translator,
-        helpers_for,
-    )
+def _policy_c(policy: Any, precision: str) -> tuple[str, str, int]:
+    """The policy's step in C with the network run at every call (the worst case)."""
+    from unicyclist.export.policy import policy_c
     from unicyclist.params import preset
     from unicyclist.sim.plants import nonlinear_plant
 
-    b = policy.bind(nonlinear_plant("full", preset("thesis")))
-    c = b.constants.copy()
-    if every_call:
-        c[CONSTANTS.at("every")] = 1.0  # every call runs the network: the worst case
-    tr = Translator(precision)
-    entry, _ = tr.function(
-        policy_kernel,
-        [
-            DynScalar("t", "real"),
-            DynArray("z", b.initial_state.size),
-            DynArray("y", 12),
-            StaticArray(c, 0, "UC_C"),
-            DynArray("u", 3),
-        ],
-    )
-    funcs = "\n\n".join(tr.program.functions)
-    text = _table("UC_C", c, precision) + "\n" + "\n".join(helpers_for(funcs)) + "\n" + funcs
-    return entry, text, b.initial_state.size
+    return policy_c(policy, nonlinear_plant("full", preset("thesis")), precision, every_call=True)
 
 
 M4_MAIN = """#include <stdint.h>

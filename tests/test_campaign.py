@@ -440,3 +440,26 @@ def test_firmware_rides_a_campaign(tmp_path):
         loads_campaign(
             small.replace('controller = "scheduled"', 'controller = "c:nowhere"'), base=tmp_path
         )
+
+
+def test_draws_of_no_physical_robot_are_counted_apart_not_as_failures(tmp_path):
+    """A turntable inertia drawn above the sum of the other two describes no body: such a
+    run is ``invalid``, not ridden, and the success rate is over the runs ridden (it was
+    over all of them, so that a wide parameter draw read as a poor controller)."""
+    text = SPEC.replace(
+        '"params.m_t" = { relative = 0.05 }', '"params.I3_T" = { uniform = [0.45, 0.75] }'
+    )
+    text = text.replace("runs = 24", "runs = 12").replace("duration = 4.0", "duration = 2.0")
+    spec = loads_campaign(text)
+    res = cp.run_campaign(spec, tmp_path / "c", inline=True, progress=False)
+    df = cp.CampaignStore(tmp_path / "c").read()
+    bad = int((df["outcome"] == "invalid").sum())
+    assert 0 < bad < len(df)  # the range straddles I1_T + I2_T = 0.6
+    assert (df.loc[df["outcome"] == "invalid", "params.I3_T"] > 0.6).all()
+    s = res.summary
+    assert s["runs_invalid"] == bad == s["failure_causes"]["invalid"]
+    assert s["success"]["runs"] == len(df) - bad
+    assert s["success"]["ok"] == int((df["outcome"] == "ok").sum())
+    assert sum(b["runs"] for b in s["bands"]["wheel_speed"]) == len(df) - bad
+    page = (tmp_path / "c" / "index.html").read_text()
+    assert f"{bad} drew no physical robot and were not ridden" in page

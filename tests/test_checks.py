@@ -73,3 +73,14 @@ def test_integer_at_least():
             checks.integer_at_least("n", bad, 1, error=DesignError)
     with pytest.raises(DesignError, match=r"^n = 0 must be at least 1$"):
         checks.integer_at_least("n", 0, 1, error=DesignError)
+
+
+def test_the_bounds_themselves():
+    """Each check's edge: the minimum itself is allowed; zero is not positive, with an
+    infinity allowed or not; a value below one is positive."""
+    assert checks.integer_at_least("n", 1, 1, error=DesignError) == 1
+    assert checks.integer_at_least("n", 1.0, 1, error=DesignError) == 1
+    for allow in (False, True):
+        assert checks.positive("T", 0.5, error=DesignError, allow_inf=allow) == 0.5
+        with pytest.raises(DesignError, match="^T = 0.0 must be positive$"):
+            checks.positive("T", 0.0, error=DesignError, allow_inf=allow)

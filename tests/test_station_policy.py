@@ -445,3 +445,42 @@ def test_dagger_runs_on_dask_and_is_reproducible_from_its_seed():
     assert [r["round"] for r in a.info["rounds"]] == [1]
     assert a.info["samples"] == (2 + 2) * 0.5 / 0.05  # one labelled call per MPC interval
     assert a.info["conditions"]["computation_delay"] == 0.001
+
+
+def test_the_policy_step_in_c_is_the_compiled_step_to_the_last_bit(tmp_path):
+    """The C the export's translator writes for the policy (double, no contracted
+    multiply-adds) against the numba step, call by call over a held command and the
+    network's calls."""
+    import ctypes
+    import shutil
+    import subprocess
+
+    from unicyclist.export.policy import policy_c
+
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        pytest.skip("no C compiler")
+    pol = random_policy(h=(7, 5), every=2, clip=0.05)
+    plant = nonlinear_plant("full", preset("thesis"))
+    entry, text, nz = policy_c(pol, plant, "double")
+    src = tmp_path / "p.c"
+    src.write_text(
+        "#include <math.h>\ntypedef double uc_real;\n" + text
+        + f"\nvoid step(double *z, double *y, double *u) {{ {entry}(0.0, z, y, u); }}\n"
+    )  # fmt: skip
+    so = tmp_path / "p.so"
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", str(src), "-o", str(so), "-lm"],
+        check=True,
+    )  # fmt: skip
+    lib = ctypes.CDLL(str(so))
+    lib.step.argtypes = [ctypes.c_void_p] * 3
+    rng = np.random.default_rng(9)
+    ys = np.ascontiguousarray(rng.normal(size=(30, 12)) * 0.05)
+    u_nb, _ = _drive(pol, ys)
+    z = np.zeros(nz)
+    for k, y in enumerate(ys):
+        u = np.zeros(3)
+        yk = np.ascontiguousarray(y)
+        lib.step(z.ctypes.data, yk.ctypes.data, u.ctypes.data)
+        assert u.tolist() == u_nb[k].tolist(), k

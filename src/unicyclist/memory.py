@@ -8,6 +8,7 @@ at once with the size it would need.
 
 from __future__ import annotations
 
+import math
 import os
 
 from unicyclist.errors import SimulationError, UnicyclistError
@@ -36,7 +37,9 @@ def memory_budget() -> int:
 
 
 def format_bytes(n: float) -> str:
-    """``1.5 GiB``-style size."""
+    """``1.5 GiB``-style size (``nan B`` or ``inf B`` for a size that is no number)."""
+    if not math.isfinite(n):
+        return f"{float(n)} B"
     for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"

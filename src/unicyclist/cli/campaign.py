@@ -194,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
                 "out": str(res.out),
                 "controller": spec.controller,
                 "runs": res.summary["runs_committed"],
+                "runs_invalid": res.summary.get("runs_invalid", 0),
                 "chunks_run": res.ran_chunks,
                 "chunks_skipped": res.skipped_chunks,
                 "chunks_recomputed": {str(c): why for c, why in res.recomputed.items()},

@@ -275,6 +275,17 @@ def _sections(df: Any, spec: CampaignSpec, summary: dict[str, Any], out: Path) -
     }
 
 
+def _invalid(summary: dict[str, Any]) -> str:
+    """What the page says of the draws that were no physical robot (not ridden)."""
+    n = int(summary.get("runs_invalid", 0))
+    if not n:
+        return ""
+    return (
+        f"; {n} drew no physical robot and were not ridden, so the success rate is over the "
+        f"other {summary['success']['runs']}"
+    )
+
+
 def _doing(spec: CampaignSpec) -> str:
     return "riding" if spec.scenario == "ride" else "holding at rest on"
 
@@ -304,7 +315,7 @@ table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padd
 font-size:90%}}figure{{display:inline-block;margin:.3em}}code{{font-size:85%}}</style></head><body>
 <h1>Campaign: {html.escape(spec.controller)} {_doing(spec)} the {html.escape(spec.plant)} plant</h1>
 <p>{summary["runs_committed"]} of {spec.runs} runs of {spec.duration:g} s (seed {spec.seed}),
-each command reaching the motors {spec.computation_delay * 1e3:g} ms after its sample.
+each command reaching the motors {spec.computation_delay * 1e3:g} ms after its sample{_invalid(summary)}.
 Success ({_criteria(spec)}):
 <b>{(s["rate"] or 0):.1%}</b> (95 % Wilson interval {ci[0]:.1%} – {ci[1]:.1%}).</p>
 <h2>Success maps</h2>{p["maps"]}

@@ -58,12 +58,18 @@ def _in_band(values: Any, band: tuple[float, float], last: bool) -> Any:
 
 
 def summary_of(df: Any, spec: CampaignSpec) -> dict[str, Any]:
-    """The summary of a dataset (``run_id``, ``outcome`` and the varied columns)."""
-    ok = (df["outcome"] == "ok").to_numpy()
+    """The summary of a dataset (``run_id``, ``outcome`` and the varied columns).
+
+    The success rates count the runs that were ridden: a draw that describes no physical
+    robot (outcome ``invalid``) is no failure of the controller; it is counted apart
+    (``runs_invalid``, and among ``failure_causes``).
+    """
     causes = {o: int((df["outcome"] == o).sum()) for o in OUTCOMES}
+    valid = (df["outcome"] != "invalid").to_numpy()
+    ok = (df["outcome"] == "ok").to_numpy()[valid]
     bands: dict[str, list[dict[str, Any]]] = {}
     for name in spec.varied:
-        v = df[name].to_numpy()
+        v = df[name].to_numpy()[valid]
         rows = []
         bs = _bands(spec, name, v)
         for i, b in enumerate(bs):
@@ -78,6 +84,7 @@ def summary_of(df: Any, spec: CampaignSpec) -> dict[str, Any]:
         "runs_planned": spec.runs,
         "runs_committed": len(df),
         "complete": len(df) == spec.runs,
+        "runs_invalid": causes["invalid"],
         "success": _rate(ok),
         "failure_causes": causes,
         "bands": bands,
