@@ -39,3 +39,11 @@ def test_the_reduced_and_heading_orders_are_the_models_own():
     assert states.LATERAL_REDUCED_STATES == states.LATERAL_STATES[:3]
     assert states.LATERAL_HEADING_STATES == (*states.LATERAL_STATES, "psi")
     assert states.MEASURED_STATES == states.SIMULATION_STATES[:-2]
+
+
+def test_the_reference_table_is_plain_ascii():
+    """The packaged published.toml reads the same in any locale."""
+    from importlib import resources
+
+    data = resources.files("unicyclist.verify").joinpath("data/published.toml").read_bytes()
+    assert max(data) < 128

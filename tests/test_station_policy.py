@@ -462,25 +462,37 @@ def test_the_policy_step_in_c_is_the_compiled_step_to_the_last_bit(tmp_path):
         pytest.skip("no C compiler")
     pol = random_policy(h=(7, 5), every=2, clip=0.05)
     plant = nonlinear_plant("full", preset("thesis"))
-    entry, text, nz = policy_c(pol, plant, "double")
-    src = tmp_path / "p.c"
-    src.write_text(
-        "#include <math.h>\ntypedef double uc_real;\n" + text
-        + f"\nvoid step(double *z, double *y, double *u) {{ {entry}(0.0, z, y, u); }}\n"
-    )  # fmt: skip
-    so = tmp_path / "p.so"
-    subprocess.run(
-        [gcc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", str(src), "-o", str(so), "-lm"],
-        check=True,
-    )  # fmt: skip
-    lib = ctypes.CDLL(str(so))
-    lib.step.argtypes = [ctypes.c_void_p] * 3
+    # double, the network every policy.every calls, by default
+    assert policy_c(pol, plant) == policy_c(pol, plant, "double", every_call=False)
+
+    def run_c(every_call: bool) -> np.ndarray:
+        entry, text, nz = policy_c(pol, plant, "double", every_call=every_call)
+        src = tmp_path / f"p{every_call}.c"
+        src.write_text(
+            "#include <math.h>\ntypedef double uc_real;\n" + text
+            + f"\nvoid step(double *z, double *y, double *u) {{ {entry}(0.0, z, y, u); }}\n"
+        )  # fmt: skip
+        so = tmp_path / f"p{every_call}.so"
+        subprocess.run(
+            [gcc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", str(src), "-o", str(so), "-lm"],
+            check=True,
+        )  # fmt: skip
+        lib = ctypes.CDLL(str(so))
+        lib.step.argtypes = [ctypes.c_void_p] * 3
+        z = np.zeros(nz)
+        out = []
+        for y in ys:
+            u = np.zeros(3)
+            yk = np.ascontiguousarray(y)
+            lib.step(z.ctypes.data, yk.ctypes.data, u.ctypes.data)
+            out.append(u)
+        return np.array(out)
+
     rng = np.random.default_rng(9)
     ys = np.ascontiguousarray(rng.normal(size=(30, 12)) * 0.05)
     u_nb, _ = _drive(pol, ys)
-    z = np.zeros(nz)
-    for k, y in enumerate(ys):
-        u = np.zeros(3)
-        yk = np.ascontiguousarray(y)
-        lib.step(z.ctypes.data, yk.ctypes.data, u.ctypes.data)
-        assert u.tolist() == u_nb[k].tolist(), k
+    assert run_c(False).tolist() == u_nb.tolist()
+    # the timing build runs the network at every call: each call's command is its own
+    u_every = run_c(True)
+    assert np.all(np.any(u_every[1:, :2] != u_every[:-1, :2], axis=1))
+    assert u_every[0].tolist() == u_nb[0].tolist()
