@@ -296,6 +296,16 @@ def test_simulate_station_keeping_with_a_policy_file(tmp_path, capsys):
     assert meta["controller"]["name"] == "station_policy"
     assert meta["scenario"]["options"]["controller"].startswith("policy:")
     assert meta["settings"]["computation_delay"] == 0.001
+    from unicyclist.params import dumps
+
+    hobby = tmp_path / "hobby.toml"
+    hobby.write_text(dumps(preset("hobby")))
+    code = main(
+        ["simulate", "station-keeping", "--params", str(hobby), "--controller",
+         f"policy:{tmp_path / 'p.json'}", "--duration", "1.0", "--out", str(tmp_path / "h")]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "made for robot" in err and "Traceback" not in err
     for bad, words in (("c:somewhere", "no firmware to ride"), ("mpc", "expected nmpc, policy")):
         assert (
             main(["simulate", "station-keeping", "--controller", bad, "--out", str(tmp_path / "x")])
