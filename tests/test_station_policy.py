@@ -145,6 +145,7 @@ def test_a_policy_file_round_trips_and_refuses_what_is_malformed(tmp_path):
         with pytest.raises(ControllerError, match=words) as e:
             StationPolicy.load(f)
         assert "\n" not in str(e.value)
+        assert str(e.value).startswith(f"station policy {f}: ")  # the file is named
     f.write_text("{not json")
     with pytest.raises(ControllerError, match="not JSON"):
         StationPolicy.load(f)
@@ -506,3 +507,48 @@ def test_the_policy_step_in_c_is_the_compiled_step_to_the_last_bit(tmp_path):
     u_every = run_c(True)
     assert np.all(np.any(u_every[1:, :2] != u_every[:-1, :2], axis=1))
     assert u_every[0].tolist() == u_nb[0].tolist()
+
+
+def test_a_policy_is_checked_when_it_is_made():
+    """What the constructor refuses, each in one line; the edges it accepts."""
+    good = random_policy().to_dict()
+    net = good["network"]
+
+    def make(**change):
+        d = {**good, "network": {**net, **change.pop("network", {})}, **change}
+        return StationPolicy.from_dict(d)
+
+    W1, W2, W3 = net["weights"]
+    cases = {
+        "three matrices": {"network": {"weights": [W1[0], W2, W3]}},
+        "three matrices ": {"network": {"weights": [W1, W2[0], W3]}},
+        "three each": {"network": {"weights": [W1, W2]}},
+        "W1 must be numbers": {"network": {"weights": [[["a"] * 6] * 9, W2, W3]}},
+        "u_mean must be 2": {"network": {"u_mean": [0.0]}},
+        "scales must be positive": {"network": {"u_scale": [0.0, 1.0]}},
+        "every = 0": {"every": 0},
+        "every = True": {"every": True},
+        "wheel_radius": {"wheel_radius": -0.1},
+    }
+    for words, change in cases.items():
+        with pytest.raises(ControllerError, match=words.strip()) as e:
+            make(**change)
+        assert "\n" not in str(e.value)
+    ok = make(every=1)  # one call per sample is allowed
+    assert ok.interval == pytest.approx(0.01) and ok.summary()["interval"] == ok.interval
+    assert random_policy(every=3).interval == pytest.approx(0.03)
+    ints = make(network={"u_scale": [1, 2]})
+    assert ints.u_scale.dtype == np.float64
+    assert isinstance(ints.to_dict()["network"]["u_scale"][0], float)
+    with pytest.raises(ControllerError, match="u_mean must be numbers"):
+        StationPolicy(**{**vars(random_policy()), "u_mean": ["a", "b"]})
+
+
+def test_every_field_of_the_policy_s_layouts_is_documented():
+    """The layouts are the policy's documentation (docs/layouts.md prints its header and
+    state); the network's too, each number with what it is and its unit where it has one."""
+    for lay in (CONSTANTS, STATE, network_layout(3, 2)):
+        for f in lay.fields:
+            assert f.doc, (lay.name, f.name)
+    units = {f.name: f.unit for f in network_layout(3, 2).fields}
+    assert units["u_mean"] == units["u_scale"] == "N m"

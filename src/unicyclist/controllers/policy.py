@@ -249,7 +249,10 @@ def features(y: Array, offset: Array, index: dict[str, int] | None = None) -> Ar
 
 
 def _matrix(name: str, v: Any, shape: tuple[int, ...]) -> Array:
-    a = np.asarray(v, dtype=float)
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ControllerError(f"station policy: {name} must be numbers") from None
     if a.shape != shape or not np.all(np.isfinite(a)):
         raise ControllerError(
             f"station policy: {name} must be {' x '.join(map(str, shape))} finite numbers, "
@@ -305,10 +308,12 @@ class StationPolicy:
     name: str = "station_policy"
 
     def __post_init__(self) -> None:
-        h1 = np.asarray(self.weights[0]).shape[-1] if np.ndim(self.weights[0]) == 2 else -1
-        h2 = np.asarray(self.weights[1]).shape[-1] if np.ndim(self.weights[1]) == 2 else -1
-        if h1 < 1 or h2 < 1:
+        if len(self.weights) != 3 or len(self.biases) != 3:
+            raise ControllerError("station policy: the weights and biases must be three each")
+        dims = [np.shape(w) for w in self.weights]
+        if any(len(d) != 2 for d in dims):
             raise ControllerError("station policy: the weights must be three matrices")
+        h1, h2 = dims[0][1], dims[1][1]
         shapes = {
             "W1": (N_IN, h1),
             "W2": (h1, h2),
