@@ -72,3 +72,30 @@ def test_numpy_reprs_read_as_plain_values(text, plain):
 def test_one_line_joins_the_lines_of_nested_messages():
     assert exits.one_line("first\n  second  \n\nthird") == "first; second; third"
     assert exits.one_line(ValueError(f"a = {np.float64(3.0)!r}")) == "a = 3"
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly_with_its_status():
+    """``unicyclist ... | head`` closes the pipe: the command's output fails to flush, it
+    ends with status 0 and no "Exception ignored" noise at the interpreter's exit."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import unicyclist
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(Path(unicyclist.__file__).resolve().parents[1])
+    env.pop("PYTHONUNBUFFERED", None)  # a pipe's output is buffered, as for a user
+    code = (
+        "import sys, time; from unicyclist.cli.exits import guarded; time.sleep(0.3); "
+        "sys.exit(guarded(lambda: print('x' * 100)))"
+    )
+    p = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env
+    )
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # the reader is gone before the command writes
+    with p.stderr:
+        err = p.stderr.read().decode()
+    assert p.wait() == 0 and err == ""
