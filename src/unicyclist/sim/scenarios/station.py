@@ -274,11 +274,7 @@ def station_keeping(
                 policy,
                 duration,
                 x0,
-                friction=setup.friction,
-                sensors=setup.sensors,
-                actuators=setup.actuators,
-                settings=setup.settings,
-                seed=seed,
+                **_plant_side(setup, seed),
             ),
             setup,
             radius,
@@ -299,14 +295,22 @@ def station_keeping(
         ctrl,
         duration,
         x0,
-        friction=setup.friction,
-        sensors=setup.sensors,
-        actuators=setup.actuators,
-        settings=setup.settings,
-        seed=seed,
+        **_plant_side(setup, seed),
         controller_initial=known,
     )
     return _outcome(run, setup, radius)
+
+
+def _plant_side(setup: StationSetup, seed: int) -> dict[str, Any]:
+    """The loop's keywords of a hold's plant side: friction, sensors, motors, settings and
+    the noise seed."""
+    return {
+        "friction": setup.friction,
+        "sensors": setup.sensors,
+        "actuators": setup.actuators,
+        "settings": setup.settings,
+        "seed": seed,
+    }
 
 
 def _outcome(run: StationRun, setup: StationSetup, radius: float) -> StationOutcome:
@@ -364,11 +368,7 @@ def stop_and_hold(
         ctrl,
         duration,
         x0,
-        friction=setup.friction,
-        sensors=setup.sensors,
-        actuators=setup.actuators,
-        settings=setup.settings,
-        seed=seed,
+        **_plant_side(setup, seed),
     )
     t = run.time
     t_hold = ride + decelerate
