@@ -99,3 +99,29 @@ def test_a_reader_that_stops_early_ends_the_command_quietly_with_its_status():
     with p.stderr:
         err = p.stderr.read().decode()
     assert p.wait() == 0 and err == ""
+
+
+def test_ctrl_c_that_a_library_turns_into_another_error_is_still_an_interrupt(capsys):
+    """Ctrl-C inside matplotlib's renderer comes out as "ValueError: Invalid bounding
+    box"; the command still ends as interrupted (130, one line, no traceback), and a bug
+    without a Ctrl-C is not hidden."""
+    import os
+    import signal
+
+    def draw():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10**6):  # the handler runs at the next bytecode
+                pass
+        except KeyboardInterrupt:
+            raise ValueError("Invalid bounding box") from None
+
+    assert exits.guarded(draw) == exits.INTERRUPTED
+    assert capsys.readouterr().err == "unicyclist: interrupted\n"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+    def bug():
+        raise ValueError("Invalid bounding box")
+
+    with pytest.raises(ValueError):
+        exits.guarded(bug)

@@ -336,7 +336,9 @@ def test_simulate_station_keeping_command(tmp_path):
 
 @pytest.mark.slow
 def test_report_section_station(thesis, tmp_path):
-    """The report's station section: both runs' figures, animations and the table."""
+    """The report's station section: both runs' figures, animations and the table, and the
+    learned policy that ships for the thesis robot beside the MPC (for a robot without
+    one, what makes one)."""
     from unicyclist.design.spec import thesis_spec
     from unicyclist.report.build import build_report
 
@@ -345,7 +347,12 @@ def test_report_section_station(thesis, tmp_path):
     assert [f.path for f in sec.figures] == [
         "figures/station-station-keeping.png",
         "figures/station-stop-and-hold.png",
+        "figures/station-policy.png",
     ]
+    page_text = " ".join(sec.blocks)
+    assert "station-keeping, learned policy" in page_text
+    assert "4800 multiply-adds, 128 tanh per call" in page_text
+    assert "it knows nothing of the yaw friction" in page_text
     for f in sec.figures:
         assert (tmp_path / f.path).stat().st_size > 10_000
     for name in ("station-keeping", "stop-and-hold"):

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import sys
 from collections.abc import Callable
+from typing import Any
 
 from unicyclist.errors import UnicyclistError
 
@@ -83,18 +85,51 @@ def _silence_stdout() -> None:
         pass
 
 
+class _Interrupt:
+    """The SIGINT handler while a command runs: it remembers the signal, then raises
+    ``KeyboardInterrupt`` as Python's own handler does. A library that turns the
+    interrupt into another exception on its way out (matplotlib's renderer reports
+    "Invalid bounding box" when Ctrl-C lands inside a draw) still ends the command as
+    interrupted."""
+
+    def __init__(self) -> None:
+        self.seen = False
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+
 def guarded(call: Callable[[], int | None]) -> int:
     """Run ``call`` and turn its outcome into an exit status (see the module's table)."""
+    interrupt = _Interrupt()
+    try:
+        previous = signal.signal(signal.SIGINT, interrupt)
+    except ValueError:  # not the main thread: Python's own handling stays
+        previous = None
     try:
         status = int(call() or 0)
         sys.stdout.flush()
         return status
     except UnicyclistError as exc:
+        if interrupt.seen:
+            return _interrupted()
         print(f"unicyclist: error: {one_line(exc)}", file=sys.stderr)
         return BAD_INPUT
     except KeyboardInterrupt:
-        print("unicyclist: interrupted", file=sys.stderr)
-        return INTERRUPTED
+        return _interrupted()
     except BrokenPipeError:
         _silence_stdout()
         return OK
+    except Exception:
+        if interrupt.seen:
+            return _interrupted()
+        raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _interrupted() -> int:
+    print("unicyclist: interrupted", file=sys.stderr)
+    return INTERRUPTED
