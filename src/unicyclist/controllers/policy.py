@@ -42,6 +42,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from unicyclist import checks
 from unicyclist.controllers.interface import CONTROLLER_SIG, BoundController
 from unicyclist.errors import ControllerError
 from unicyclist.layout import Field, Layout
@@ -343,11 +344,14 @@ class StationPolicy:
         if np.any(self.limits <= 0):
             raise ControllerError("station policy: the torque limits must be positive")
         for name in ("sample_period", "wheel_radius"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ControllerError(f"station policy: {name} = {v!r} must be a positive number")
-        if isinstance(self.every, bool) or not isinstance(self.every, int) or self.every < 1:
-            raise ControllerError(f"station policy: every = {self.every!r} must be an integer >= 1")
+            v = checks.positive(
+                f"station policy: {name}", getattr(self, name), error=ControllerError
+            )
+            object.__setattr__(self, name, v)
+        every = checks.integer_at_least(
+            "station policy: every", self.every, 1, error=ControllerError
+        )
+        object.__setattr__(self, "every", every)
 
     # ------------------------------------------------------------------ network
     @property

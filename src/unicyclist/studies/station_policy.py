@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from unicyclist import checks
 from unicyclist.controllers.policy import StationPolicy, features, robot_fingerprint
 from unicyclist.errors import DesignError, ParameterError
 from unicyclist.mechanics.models import NONLINEAR_STATES
@@ -87,17 +88,19 @@ class PolicyTraining:
 
     def __post_init__(self) -> None:
         for name in ("expert", "rounds", "rollouts", "max_iter"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name != "rounds" else 0):
-                raise DesignError(f"policy training: {name} = {v!r} must be a positive integer")
-        if not (isinstance(self.model_error, int | float) and 0 <= self.model_error < 0.5):
-            raise DesignError(
-                f"policy training: model_error = {self.model_error!r} must be in [0, 0.5)"
+            v = checks.integer_at_least(
+                f"policy training: {name}",
+                getattr(self, name),
+                0 if name == "rounds" else 1,
+                error=DesignError,
             )
+            object.__setattr__(self, name, v)
         for name in ("duration", "later_duration", "tilt_deg"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise DesignError(f"policy training: {name} = {v!r} must be a positive number")
+            x = checks.positive(f"policy training: {name}", getattr(self, name), error=DesignError)
+            object.__setattr__(self, name, x)
+        e = checks.nonnegative("policy training: model_error", self.model_error, error=DesignError)
+        if not e < 0.5:
+            raise DesignError(f"policy training: model_error = {e!r} must be below 0.5")
         if len(self.hidden) != 2 or any(int(h) < 1 for h in self.hidden):
             raise DesignError(f"policy training: hidden = {self.hidden!r} must be two sizes >= 1")
 
