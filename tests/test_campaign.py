@@ -94,7 +94,10 @@ BAD = [
         '[campaign]\ncontroller = "scheduld"\n',
         "unknown riding controller 'scheduld' (did you mean 'scheduled'?)",
     ),
-    ('[campaign]\nscenario = "fig-3.6.7"\n', "campaigns run 'ride' and 'station-keeping'"),
+    (
+        '[campaign]\nscenario = "fig-3.6.7"\n',
+        "campaigns run 'ride', 'station-keeping' and 'mission'",
+    ),
     ('[campaign]\nscenario = "nope"\n', "'nope' (no such scenario)"),
     ("[campaign]\nruns = 0\n", "campaign.runs = 0: expected an integer >= 1"),
     ("[campaign]\nduration = 2.0\n", "above success.settle_time"),

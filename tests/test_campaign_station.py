@@ -80,7 +80,9 @@ def test_what_does_not_apply_to_a_hold_is_refused_by_name(text, words):
 def test_drift_is_refused_for_a_ride_and_other_scenarios_by_name():
     with pytest.raises(CampaignError, match="success.drift does not apply to scenario 'ride'"):
         loads_campaign("[success]\ndrift = 0.1\n")
-    with pytest.raises(CampaignError, match="campaigns run 'ride' and 'station-keeping'"):
+    with pytest.raises(
+        CampaignError, match="campaigns run 'ride', 'station-keeping' and 'mission'"
+    ):
         loads_campaign('[campaign]\nscenario = "stop-and-hold"\n')
 
 

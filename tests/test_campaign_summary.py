@@ -89,7 +89,9 @@ def test_the_summary_of_a_dataset_by_hand():
     # a normal draw: bands over the values drawn (ridden)
     m = s["bands"]["params.m_t"]
     assert m[0]["lo"] == 21.0 and m[-1]["hi"] == 24.0 and sum(b["runs"] for b in m) == 9
-    assert s["criteria"] == spec.success.to_dict() and s["controller"] == "scheduled"
+    # a ride is judged by its tracking, not by a hold's drift
+    criteria = {k: v for k, v in spec.success.to_dict().items() if k != "drift"}
+    assert s["criteria"] == criteria and s["controller"] == "scheduled"
     assert s["plant"] == "full" and s["computation_delay_s"] == 0.0 and s["campaign"] == spec.key
 
 

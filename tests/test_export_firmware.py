@@ -367,14 +367,17 @@ def test_closed_loop_float(thesis, tmp_path, name, scenario, options):
 
 
 def test_cross_compile_cortex_m4(exported):
-    """Cortex-M4F object within 32 KiB of code and constants (skipped without the
-    compiler; .ci/run installs Debian's gcc-arm-none-eabi)."""
+    """Cortex-M4F object within 32 KiB of code and constants, 64 KiB for the mission
+    supervisor, whose station policy's network (about 4,900 weights, in double here) is
+    flash-resident (issue 25's bound); skipped without the compiler (.ci/run installs
+    Debian's gcc-arm-none-eabi)."""
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.skip("arm-none-eabi-gcc not installed")
     for name, (_fw, d, _exe) in exported.items():
         s = cross_compile(d)
         assert s is not None and s["data"] == 0
-        assert 0 < s["text"] + s["rodata"] <= 32 * 1024, (name, s)
+        bound = 64 if name == "mission" else 32
+        assert 0 < s["text"] + s["rodata"] <= bound * 1024, (name, s)
 
 
 def test_manifest(exported):

@@ -107,7 +107,7 @@ def test_cli_list(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == len(scenarios.names())  # the station scenarios are registered too
     assert lines[0].startswith("fig-3.5.2.2 ")
-    assert lines[-1].startswith("stop-and-hold ")
+    assert lines[-1].startswith("mission ")
 
 
 def test_cli_writes_figures_and_data(tmp_path, capsys):

@@ -19,7 +19,10 @@ step ``step(t, z, y, r, c, u)`` over flat float64 arrays
   Kalman filter and a nonlinear model-predictive controller on the full model, combined
   into the station keeper of :mod:`~unicyclist.controllers.station`;
 * :mod:`~unicyclist.controllers.policy`: the learned station policy, a small network of
-  fixed cost per call trained to imitate that station keeper (step ``policy.policy_step``).
+  fixed cost per call trained to imitate that station keeper (step ``policy.policy_step``);
+* :mod:`~unicyclist.controllers.mission`: the mission supervisor, the station policy and
+  the robust riding controller packed into one step that holds, starts, rides, stops and
+  holds again (step ``mission.mission_step``).
 
 The compiled steps (numba ``njit`` kernels over flat float64 arrays, each wrapped in a
 ``cfunc`` of :data:`~unicyclist.controllers.interface.CONTROLLER_SIG` for the engine):
@@ -63,9 +66,10 @@ def layouts() -> dict[str, Layout]:
         robust controller's constants, state and working values, the learned station
         policy's header and state (its network's numbers follow the header in
         :func:`~unicyclist.controllers.policy.network_layout`'s order, sized by the
-        network).
+        network), the mission supervisor's header and state (the packed controllers'
+        blocks follow).
     """
-    from unicyclist.controllers import bangbang, header, lateral, lti, policy, robust
+    from unicyclist.controllers import bangbang, header, lateral, lti, mission, policy, robust
 
     found = (
         header.LATERAL_CONSTANTS,
@@ -81,5 +85,7 @@ def layouts() -> dict[str, Layout]:
         robust.WORK,
         policy.CONSTANTS,
         policy.STATE,
+        mission.CONSTANTS,
+        mission.STATE,
     )
     return {lay.name: lay for lay in found}

@@ -100,6 +100,10 @@ class Firmware:
     schedule: tuple[float, float] | None
     torque_limit_basis: str = "given"
     """Where ``torque_limits`` come from (the motors' peak torques, or given)."""
+    exercise: dict[str, Any] | None = field(default=None, repr=False, compare=False)
+    """What the test-vector run rides instead of :func:`closed_loop_run`'s ride, for a
+    controller whose branches a ride does not reach (its ``exercise(W)``: references,
+    duration, initial state)."""
 
     @property
     def sample_period(self) -> float:
@@ -259,6 +263,7 @@ def build_firmware(
         ranges=rng,
         schedule=domain,
         torque_limit_basis=limit_basis,
+        exercise=ctrl.exercise(W) if hasattr(ctrl, "exercise") else None,
     )
 
 
@@ -568,6 +573,8 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
     half time, Coulomb yaw friction of 0.5 N m (stiction 0.75 N m, 6.2) at the thesis
     robot's scale (times ``M g r_w`` over the thesis robot's,
     :func:`unicyclist.sim.rides.friction_scale`), the chapter 2 sensor noise (2.3, seeded).
+    A controller with an ``exercise`` (``fw.exercise``: the mission supervisor's short
+    mission from rest, through every mode and back) rides that instead, for its duration.
 
     Parameters
     ----------
@@ -592,14 +599,19 @@ def closed_loop_run(fw: Firmware, *, duration: float = 12.0, seed: int = 1) -> A
     W = fw.spec.lateral.wheel_speed
     bound = python_bound(fw)
     half = 0.5 * duration
+    refs = {
+        "psi_c": lambda t: 1.0 * (t >= 1.0),
+        "Omega_c": lambda t: W + 0.5 * W * (t >= half),
+    }
+    initial = None
+    if fw.exercise is not None:
+        refs, duration, initial = (fw.exercise[k] for k in ("references", "duration", "initial"))
     sim = prepare(
         fw.plant,
         bound,
         duration,
-        references={
-            "psi_c": lambda t: 1.0 * (t >= 1.0),
-            "Omega_c": lambda t: W + 0.5 * W * (t >= half),
-        },
+        initial=initial,
+        references=refs,
         friction=YawFriction.from_ratio(0.5 * friction_scale(fw.params), STICTION_RATIO),
         sensors=sensor_preset("thesis", fw.params),
         settings=LoopSettings(sample_period=fw.sample_period),

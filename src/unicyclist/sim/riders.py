@@ -318,6 +318,19 @@ def robust(setup: RideSetup) -> Any:
     return RobustController(d)
 
 
+def mission(setup: RideSetup) -> Any:
+    """The mission supervisor (:class:`unicyclist.controllers.mission.MissionSupervisor`):
+    the robust riding controller of :func:`robust` and the station policy that ships for
+    the robot, which holds at rest whenever the speed command is zero. In a ride it rides
+    as the robust controller does, from the first sample."""
+    from unicyclist.controllers.mission import MissionSupervisor
+    from unicyclist.controllers.policy import policy_for
+
+    policy = policy_for(setup.params)
+    policy.check_robot(setup.params, "the mission's station policy")
+    return MissionSupervisor(robust(setup), policy)
+
+
 register_rider("fixed", fixed_lqg, "discrete LQG, gains fixed at the design wheel speed (ch. 5)")
 register_rider(
     "scheduled", scheduled_lqg, "discrete LQG scheduled on the measured wheel speed (ch. 5)"
@@ -334,4 +347,10 @@ register_rider(
     robust,
     "robust riding controller (design --auto): scheduled discrete LQ "
     "with integral action, yaw friction compensated every sample, recovery mode",
+)
+register_rider(
+    "mission",
+    mission,
+    "mission supervisor: the station policy at rest, the robust controller riding, "
+    "starts and stops between them",
 )

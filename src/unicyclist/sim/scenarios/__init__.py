@@ -15,7 +15,9 @@ reruns one; each family is one module that registers its scenarios when imported
 * :mod:`~unicyclist.sim.scenarios.hold`: ``station-keeping`` and ``stop-and-hold``, the
   nonlinear MPC at rest; their loop runs in Python (``loop="python"``), sample by sample
   through :mod:`unicyclist.sim.station`, as :mod:`~unicyclist.sim.scenarios.station`
-  implements (imported only when one runs).
+  implements (imported only when one runs);
+* :mod:`~unicyclist.sim.scenarios.mission`: ``mission``, the whole ride (hold, start,
+  ride, stop, hold) of the mission supervisor, in the compiled engine.
 
 Typical use::
 
@@ -33,6 +35,7 @@ from unicyclist.sim.scenarios import bangbang, schedule_ramp
 from unicyclist.sim.scenarios import ride, robust
 from unicyclist.sim.scenarios import excite
 from unicyclist.sim.scenarios import hold
+from unicyclist.sim.scenarios import mission
 
 # isort: on
 from unicyclist.sim.scenarios.registry import (
@@ -65,6 +68,7 @@ __all__ = [
     "excite",
     "get",
     "hold",
+    "mission",
     "names",
     "recorded_arguments",
     "register",

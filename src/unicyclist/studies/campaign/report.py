@@ -199,7 +199,7 @@ def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int | None = 
     fig.colorbar(mesh, ax=ax, label="success rate")
     ax.set_xlabel(_label(spec, x))
     ax.set_ylabel(_label(spec, y))
-    what = "rides" if spec.scenario == "ride" else "holds"
+    what = {"ride": "rides", "mission": "missions"}.get(spec.scenario, "holds")
     ax.set_title(f"{spec.controller}: {what} that succeed (runs per cell written in)", fontsize=9)
     return fig
 
@@ -287,12 +287,20 @@ def _invalid(summary: dict[str, Any]) -> str:
 
 
 def _doing(spec: CampaignSpec) -> str:
-    return "riding" if spec.scenario == "ride" else "holding at rest on"
+    return {"ride": "riding", "mission": "riding the whole mission on"}.get(
+        spec.scenario, "holding at rest on"
+    )
 
 
 def _criteria(spec: CampaignSpec) -> str:
     """What a successful run is, in words."""
     s = spec.success
+    if spec.scenario == "mission":
+        return (
+            f"no fall, the heading within {s.heading_error:g} rad of its command at the end "
+            f"of each leg after a change, back at rest in time, and the contact point within "
+            f"{s.drift:g} m of where each hold began"
+        )
     if spec.scenario != "ride":
         return f"no fall, and the contact point always within {s.drift:g} m of where the hold began"
     return (

@@ -44,7 +44,8 @@ ROW_FIELDS: tuple[str, ...] = (
 )
 """Columns of the dataset after ``run_id``, ``seed`` and the varied quantities."""
 
-_STATUS = {0: "ok", 10: "fall_pitch", 11: "fall_roll", 12: "nonfinite"}
+STATUS = {0: "ok", 10: "fall_pitch", 11: "fall_roll", 12: "nonfinite"}
+"""Outcome of the engine's end status codes (``status`` of its summary)."""
 
 
 def _base_rider(controller: str) -> str:
@@ -133,10 +134,12 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int, threads: int = 1) -> dic
     numba.set_num_threads(min(threads, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))))
     if config["scenario"] != "ride":
         from unicyclist.studies.campaign.holds import hold_rows
+        from unicyclist.studies.campaign.missions import mission_rows
 
         spec = CampaignSpec.from_config(config)
         runs = [spec.run(i) for i in range(lo, hi)]
-        return {**_identity_columns(spec, runs, lo, hi), **hold_rows(spec, runs)}
+        rows = mission_rows if spec.scenario == "mission" else hold_rows
+        return {**_identity_columns(spec, runs, lo, hi), **rows(spec, runs)}
     spec, sim = _worker_spec(config)
     runs = [spec.run(i) for i in range(lo, hi)]
     cols: dict[str, Any] = _identity_columns(spec, runs, lo, hi)
@@ -185,7 +188,7 @@ def _outcomes(status: Any, missed: Any, runs: list[Run]) -> list[str]:
         if not r.valid:
             outcome.append("invalid")
         elif status[i] != 0:
-            outcome.append(_STATUS.get(int(status[i]), "nonfinite"))
+            outcome.append(STATUS.get(int(status[i]), "nonfinite"))
         else:
             outcome.append("tracking" if missed[i] else "ok")
     return outcome
@@ -250,6 +253,10 @@ def rerun(spec: CampaignSpec, run_id: int) -> Any:
     r = spec.run(int(run_id))
     if not r.valid:
         raise CampaignError(f"run {run_id} is not ridden: {r.problem}")
+    if spec.scenario == "mission":
+        from unicyclist.studies.campaign.missions import mission_result
+
+        return mission_result(spec, r)
     if spec.scenario != "ride":
         from unicyclist.studies.campaign.holds import hold_result
 
@@ -263,7 +270,7 @@ def outcome_of(summary: dict[str, float], success: Success, final_speed: float) 
     """The outcome of one run from its summary metrics (as the campaign classifies it)."""
     status = int(summary["status"])
     if status != 0:
-        return _STATUS.get(status, "nonfinite")
+        return STATUS.get(status, "nonfinite")
     he, se = summary["settled_heading_error"], summary["settled_speed_error"]
     if he <= success.heading_error and se <= float(success.speed_tolerance(final_speed)):
         return "ok"

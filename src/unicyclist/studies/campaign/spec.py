@@ -103,9 +103,28 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "duration": 60.0,
         "vary": ("friction", "stiction_ratio", "roll0_deg", "pitch0_deg"),
     },
+    "mission": {
+        "controller": "policy",
+        "duration": 10.0,
+        "vary": (
+            "wheel_speed",
+            "heading_step",
+            "friction",
+            "stiction_ratio",
+            "roll0_deg",
+            "pitch0_deg",
+        ),
+    },
 }
 """The scenarios a campaign runs, with their default controller and duration and (where
-not every quantity applies) the quantities they may vary besides robot parameters."""
+not every quantity applies) the quantities they may vary besides robot parameters. A
+``mission``'s duration is the length of each of its two holds (its legs are 10 s each; the
+stop takes what the supervisor needs), its controller the station policy of the mission
+supervisor (:mod:`unicyclist.controllers.mission`), which rides with the robot's robust
+design."""
+MISSION_CONTROLLERS = ("policy",)
+"""The station parts a ``mission`` campaign's supervisor holds with: ``policy`` (the one
+that ships for the robot) or ``policy:FILE``."""
 STATION_CONTROLLERS = ("nmpc", "policy")
 """The station-keeping controllers a campaign rides: ``nmpc``, the EKF and real-time
 nonlinear MPC of :class:`unicyclist.controllers.station.StationKeeper`; ``policy``, the
@@ -707,15 +726,25 @@ def _success(source: str, data: dict[str, Any]) -> Success:
 
 def judged(scenario: str, key: str) -> bool:
     """Whether scenario ``scenario`` judges its runs by the success key ``key``: a ride by
-    its tracking, a hold by its drift."""
+    its tracking, a hold by its drift, a mission by its heading after each change and the
+    drift of its holds."""
+    if scenario == "mission":
+        return key in ("heading_error", "drift")
     return (scenario == "ride") != (key in ("drift",))
+
+
+_JUDGES = {
+    "ride": "heading and speed tracking",
+    "station-keeping": "the contact point's drift",
+    "mission": "the heading after each change and the drift of each hold",
+}
 
 
 def _success_applies(source: str, data: dict[str, Any], scenario: str) -> None:
     """A success key that the scenario does not judge is refused by name."""
     for k in data.get("success", {}):
         if not judged(scenario, k):
-            by = "the contact point's drift" if scenario != "ride" else "heading and speed tracking"
+            by = _JUDGES[scenario]
             raise _fail(
                 source, f"success.{k} does not apply to scenario {scenario!r} (it judges {by})"
             )
@@ -735,20 +764,21 @@ def _campaign_table(source: str, base: Path, data: dict[str, Any]) -> dict[str, 
         raise _fail(
             source,
             f"campaign.scenario = {name!r}{hint}: campaigns run "
-            f"{' and '.join(repr(k) for k in SCENARIOS)}",
+            f"{', '.join(repr(k) for k in list(SCENARIOS)[:-1])} and {list(SCENARIOS)[-1]!r}",
         )
     c = {**_CAMPAIGN_KEYS, **SCENARIOS[name], **camp, "_params_given": "params" in camp}
     c.pop("vary", None)
     if not isinstance(c["controller"], str):
         raise _fail(source, f"campaign.controller = {c['controller']!r}: expected a name")
     if name != "ride":
+        allowed = MISSION_CONTROLLERS if name == "mission" else STATION_CONTROLLERS
         if c["controller"].startswith("policy:"):
             c["controller"] = _policy_file(source, base, c["controller"])
-        elif c["controller"] not in STATION_CONTROLLERS:
+        elif c["controller"] not in allowed:
             raise _fail(
                 source,
                 f"campaign.controller = {c['controller']!r}: scenario {name!r} rides "
-                f"{', '.join(STATION_CONTROLLERS)} or policy:FILE "
+                f"{', '.join(allowed)} or policy:FILE "
                 f"({SCENARIOS[name]['controller']} is the default)",
             )
         if c["plant"] != "full":
@@ -849,10 +879,18 @@ def check_sizes(spec: CampaignSpec, source: str = "campaign", workers: int = 1) 
         )
     steps = spec.duration / spec.design.sample_period + 2
     if spec.scenario != "ride":
-        # a hold keeps its whole history (one run at a time per worker)
+        # a hold or a mission keeps its whole history (one run at a time per worker)
         from unicyclist.sim.station import HISTORY_COLUMNS
 
-        history = steps * HISTORY_COLUMNS * 8 * max(1, workers)
+        columns = HISTORY_COLUMNS
+        if spec.scenario == "mission":
+            from unicyclist.sim.plants import make_plant
+            from unicyclist.studies.campaign.missions import run_length, supervisor
+
+            steps = run_length(spec) / spec.design.sample_period + 2
+            bound = supervisor(spec).bind(make_plant("full", spec.params, 0.0))
+            columns += 2 * bound.initial_state.size  # its states, recorded and in the result
+        history = steps * columns * 8 * max(1, workers)
         if history > budget:
             raise _fail(
                 source,

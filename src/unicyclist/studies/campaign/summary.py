@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from unicyclist.studies.campaign.runs import OUTCOMES
-from unicyclist.studies.campaign.spec import CampaignSpec
+from unicyclist.studies.campaign.spec import CampaignSpec, judged
 
 __all__ = ["summarise", "summary_of", "wilson"]
 
@@ -88,7 +88,9 @@ def summary_of(df: Any, spec: CampaignSpec) -> dict[str, Any]:
         "success": _rate(ok),
         "failure_causes": causes,
         "bands": bands,
-        "criteria": spec.success.to_dict(),
+        "criteria": {  # what this scenario judges its runs by
+            k: v for k, v in spec.success.to_dict().items() if judged(spec.scenario, k)
+        },
     }
 
 

@@ -38,11 +38,14 @@ void hal_init(void)
 
 uint64_t hal_ticks(void)
 {
-    uint32_t w, v;
+    uint32_t w, v, pending;
     do {
         w = systick_wraps;
         v = *(volatile uint32_t *)0xE000E018u;
+        /* SysTick pending (ICSR.PENDSTSET): reloaded, the wrap not yet counted */
+        pending = *(volatile uint32_t *)0xE000ED04u & (1u << 26);
     } while (w != systick_wraps);
+    if (pending && v > 0x007FFFFFu) ++w; /* else the clock would step back one period */
     return ((uint64_t)w << 24) + (uint64_t)(0x00FFFFFFu - v);
 }
 

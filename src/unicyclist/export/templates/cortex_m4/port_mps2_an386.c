@@ -49,13 +49,22 @@ void hal_init(void)
     SYST_CSR = 0x7u; /* core clock, interrupt, enabled */
 }
 
+/* SysTick's interrupt pending bit: the counter has reloaded but SysTick_Handler has not
+   yet counted the wrap (another interrupt is running, or interrupts are masked). */
+#define SCB_ICSR (*(volatile uint32_t *)0xE000ED04u)
+#define ICSR_PENDSTSET (1u << 26)
+
 uint64_t hal_ticks(void)
 {
-    uint32_t w, v;
+    uint32_t w, v, pending;
     do {
         w = systick_wraps;
         v = SYST_CVR;
+        pending = SCB_ICSR & ICSR_PENDSTSET;
     } while (w != systick_wraps);
+    /* a reload not yet counted: without this the clock steps back one period, and a
+       deadline check reads the negative difference as a huge wait */
+    if (pending && v > SYST_PERIOD / 2u) ++w;
     return (uint64_t)w * SYST_PERIOD + (uint64_t)(SYST_PERIOD - 1u - v);
 }
 

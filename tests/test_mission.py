@@ -1,0 +1,357 @@
+"""The mission supervisor (issue 25, item 4): the whole ride in one compiled step.
+
+Its switches on measured inputs (what runs in each mode, what each switch resets), its
+speed reference (ramps, the start speed, the handover), a whole mission of the thesis
+robot on the full plant with sensor noise, motor lags and limits, stick-slip friction and
+a computation delay, its verdict, its campaign and its firmware.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from unicyclist.controllers import mission as M
+from unicyclist.controllers import policy as P
+from unicyclist.controllers import robust as R
+from unicyclist.controllers.mission import MissionSupervisor, mission_kernel
+from unicyclist.controllers.robust import RobustController
+from unicyclist.errors import ControllerError, SimulationError
+from unicyclist.mechanics.models import NONLINEAR_STATES
+from unicyclist.params import preset
+from unicyclist.sim.plants import make_plant
+from unicyclist.sim.riders import robust_design
+from unicyclist.sim.scenarios.mission import (
+    MissionPlan,
+    judge_mission,
+    mission_references,
+    mission_supervisor,
+)
+
+I = {n: i for i, n in enumerate(NONLINEAR_STATES)}
+
+
+@pytest.fixture(scope="module")
+def thesis_sup():
+    return mission_supervisor(preset("thesis"))
+
+
+@pytest.fixture(scope="module")
+def bound(thesis_sup):
+    return thesis_sup.bind(make_plant("full", preset("thesis"), 0.0))
+
+
+class Driver:
+    """The compiled kernel sample by sample on given measurements and references."""
+
+    def __init__(self, b):
+        self.c = b.constants
+        self.z = b.initial_state.copy()
+        self.k = 0
+        self.T = float(self.c[M.C_T])
+
+    def step(self, y, omega_c, psi_c=0.0):
+        u = np.zeros(3)
+        r = np.array([psi_c, omega_c])
+        mission_kernel(self.k * self.T, self.z, np.asarray(y, dtype=float), r, self.c, u)
+        self.k += 1
+        return u
+
+    @property
+    def mode(self):
+        return M.MODES[int(self.z[M.Z_MODE])]
+
+    @property
+    def ref(self):
+        return float(self.z[M.Z_REF])
+
+    def ride_state(self, name):
+        zr = int(self.c[M.C_Z_RIDE])
+        return float(self.z[zr + R.STATE.at(name)])
+
+    def hold_state(self, name, n=1):
+        zh = int(self.c[M.C_Z_HOLD]) + P.STATE.at(name)
+        return self.z[zh : zh + n]
+
+
+def measured(**v):
+    y = np.zeros(len(NONLINEAR_STATES))
+    for k, x in v.items():
+        y[I[k]] = x
+    return y
+
+
+def test_defaults_scale_with_the_riding_design(thesis_sup):
+    """Every threshold comes from the riding design's lowest scheduled speed, not from
+    the thesis robot (which is what makes them carry to another robot)."""
+    lo = float(np.min(thesis_sup.riding.design.knots))
+    hi = float(np.max(thesis_sup.riding.design.knots))
+    assert thesis_sup.start_speed == pytest.approx(min(6 * lo, hi))
+    assert thesis_sup.accel == pytest.approx(thesis_sup.start_speed)
+    assert thesis_sup.decel == pytest.approx(0.5 * lo)
+    assert thesis_sup.hand_speed == pytest.approx(2 * lo)
+    assert thesis_sup.rest == pytest.approx(0.01 * lo)
+    d = thesis_sup.to_dict()
+    assert d["riding"]["name"] == "robust" and d["station"]["name"] == "station_policy"
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"rest": -0.1}, "mission rest"),
+        ({"start_speed": 0.0}, "mission start_speed"),
+        ({"accel": math.nan}, "mission accel"),
+        ({"decel": -1.0}, "mission decel"),
+        ({"hand_speed": 0.0}, "mission hand_speed"),
+        ({"hand_roll": math.inf}, "mission hand_roll"),
+        ({"rest": 5.0, "start_speed": 4.0}, "must be below its start speed"),
+    ],
+)
+def test_bad_settings_are_refused_by_name(thesis_sup, kw, match):
+    with pytest.raises(ControllerError, match=match):
+        MissionSupervisor(thesis_sup.riding, thesis_sup.station, **kw)
+
+
+def test_policy_of_another_period_or_robot_is_refused(thesis_sup):
+    other = replace(thesis_sup.station, sample_period=0.02)
+    with pytest.raises(ControllerError, match="runs at 0.02 s, its riding controller at 0.01 s"):
+        MissionSupervisor(thesis_sup.riding, other)
+    hobby = preset("hobby")
+    sup = MissionSupervisor(RobustController(robust_design(hobby)), thesis_sup.station)
+    with pytest.raises(ControllerError, match="was made for robot .*not this one"):
+        sup.bind(make_plant("full", hobby, 0.0))
+
+
+def test_hold_runs_the_policy_alone(bound):
+    """At rest command the supervisor is the station policy, sample for sample."""
+    pol = P.policy_for(preset("thesis"))
+    pb = pol.bind(make_plant("full", preset("thesis"), 0.0))
+    d = Driver(bound)
+    zp = pb.initial_state.copy()
+    rng = np.random.default_rng(1)
+    for k in range(12):
+        y = measured(Omega=rng.normal(0, 0.3), phi=rng.normal(0, 0.01), theta=rng.normal(0, 0.01))
+        u = d.step(y, 0.0)
+        up = np.zeros(3)
+        P.policy_kernel(k * 0.01, zp, y, pb.constants, up)
+        np.testing.assert_array_equal(u, up)
+        assert d.mode == "hold"
+    assert int(d.z[M.Z_SWITCHES]) == 0
+
+
+def test_start_resets_the_riding_controller_from_the_measurements(bound, thesis_sup):
+    d = Driver(bound)
+    for _ in range(5):
+        d.step(measured(Omega=-0.3, phi=0.004), 0.0)
+    last = d.hold_state("command", 2).copy()
+    y = measured(Omega=-0.3, phi=0.004, theta=-0.002, psi=1.2)
+    d.step(y, 5.0, psi_c=0.0)
+    assert d.mode == "ride" and int(d.z[M.Z_SWITCHES]) == 1
+    # the wheel swings backwards in the hold: the reference starts from standstill and
+    # has taken one step of the start's acceleration
+    assert d.ref == pytest.approx(thesis_sup.accel * 0.01)
+    assert d.z[M.Z_ORIGIN] == pytest.approx(1.2)
+    # the modelled motor torques start at the policy's last commands (then one lag step)
+    lag_w = math.exp(-0.01 / thesis_sup.riding.design.time_constants[0])
+    a_w = d.ride_state("a_w")
+    peak = thesis_sup.riding.design.motors.wheel_peak
+    assert abs(a_w - lag_w * last[0]) <= (1 - lag_w) * peak + 1e-12
+    assert last[0] != 0.0
+    assert d.ride_state("heading_reference") == pytest.approx(1.2, abs=0.2)
+
+
+def test_start_heads_for_the_start_speed_then_the_command(bound, thesis_sup):
+    """A command below the start speed is reached from above: first the start speed,
+    then (under way) the command; the heading origin is set on getting under way."""
+    d = Driver(bound)
+    want = 0.5 * thesis_sup.start_speed
+    refs = []
+    for k in range(1000):  # 1 s up to the start speed, 6 s down to the command
+        # the measured wheel follows the reference with a lag
+        om = 0.0 if k == 0 else 0.9 * refs[-1]
+        d.step(measured(Omega=om, psi=0.1 * k * 0.01), want)
+        refs.append(d.ref)
+    refs = np.array(refs)
+    assert refs.max() == pytest.approx(thesis_sup.start_speed)
+    assert refs[-1] == pytest.approx(want, abs=1e-9)
+    assert d.z[M.Z_STARTED] == 1.0
+    # the origin is the heading when the wheel reached 0.9 of the command
+    assert 0.0 < d.z[M.Z_ORIGIN] < 0.1 * 4.0
+    steps = np.diff(refs)
+    assert steps.max() <= thesis_sup.accel * 0.01 + 1e-12
+    assert -steps.min() <= thesis_sup.decel * 0.01 + 1e-12
+
+
+def test_stop_ramps_down_and_hands_over_only_when_slow_and_upright(bound, thesis_sup):
+    d = Driver(bound)
+    d.step(measured(), 4.0)
+    for _ in range(300):
+        d.step(measured(Omega=4.0), 4.0)
+    assert d.mode == "ride" and d.ref == pytest.approx(4.0)
+    d.step(measured(Omega=4.0), 0.0)
+    assert d.mode == "stop"
+    r0 = d.ref
+    d.step(measured(Omega=4.0), 0.0)
+    assert r0 - d.ref == pytest.approx(thesis_sup.decel * 0.01)
+    # slow but rolled: no handover
+    hs = thesis_sup.hand_speed
+    d.step(measured(Omega=0.5 * hs, phi=2 * thesis_sup.hand_roll), 0.0)
+    assert d.mode == "stop"
+    # a ride command again before the handover rides again
+    d.step(measured(Omega=0.5 * hs), 3.0)
+    assert d.mode == "ride"
+    d.step(measured(Omega=0.5 * hs), 0.0)
+    assert d.mode == "stop"
+    d.step(measured(Omega=0.5 * hs, phi=0.5 * thesis_sup.hand_roll), 0.0)
+    assert d.mode == "hold" and d.ref == 0.0
+    assert np.all(d.hold_state("offset", 2) == 0.0)  # a new hold point
+    assert int(d.z[M.Z_SWITCHES]) == 5
+
+
+def test_the_stop_reference_never_reverses(bound, thesis_sup):
+    """Stopping from riding backwards ramps up towards zero, not past it."""
+    d = Driver(bound)
+    d.step(measured(), -4.0)
+    for _ in range(300):
+        d.step(measured(Omega=-4.0), -4.0)
+    assert d.ref == pytest.approx(-4.0)
+    refs = []
+    for _ in range(2000):
+        d.step(measured(Omega=-4.0), 0.0)
+        refs.append(d.ref)
+    assert max(refs) == 0.0 and np.all(np.diff(refs) >= 0)
+
+
+def test_in_a_ride_it_is_the_riding_controller():
+    """Bound to a plant rolling at its operating point, the supervisor starts under way
+    and commands, sample for sample, what the robust controller alone commands."""
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import LoopSettings, prepare, simulate
+    from unicyclist.sim.sensors import sensor_preset
+
+    p = preset("thesis")
+    sup = mission_supervisor(p)
+    runs = []
+    for ctrl in (sup, sup.riding):
+        plant = make_plant("full", p, 6.0)
+        sim = prepare(
+            plant,
+            ctrl,
+            4.0,
+            initial={"phi": 0.02},
+            references={"psi_c": lambda t: 0.4 * (t >= 1.0), "Omega_c": 6.0},
+            friction=YawFriction(kinematic=0.5, stiction=0.75),
+            sensors=sensor_preset("thesis", p),
+            settings=LoopSettings(sample_period=0.01),
+            seed=3,
+        )
+        runs.append(simulate(sim))
+    np.testing.assert_array_equal(runs[0].commands, runs[1].commands)
+    assert set(np.unique(runs[0].estimate("mode"))) == {1.0}
+
+
+def test_plan_checks_and_references():
+    for k, v in (("wheel_speed", 0.0), ("hold", -1.0), ("leg", math.nan), ("hold_radius", 0)):
+        with pytest.raises(SimulationError, match=f"mission {k}"):
+            MissionPlan(**{"wheel_speed": 5.0, k: v})
+    plan = MissionPlan(wheel_speed=5.0, heading_step=0.4, hold=2.0, leg=3.0)
+    refs = mission_references(plan)
+    t = np.array([0.0, 1.99, 2.0, 4.99, 5.0, 8.0, 10.99, 11.0, 20.0])
+    np.testing.assert_array_equal(refs["Omega_c"](t), [0, 0, 5, 5, 5, 5, 5, 0, 0])
+    np.testing.assert_array_equal(refs["psi_c"](t), [0, 0, 0, 0, 0.4, 0.0, 0.0, 0.0, 0.0])
+
+
+class _FakeResult:
+    """What judge_mission reads of a result."""
+
+    def __init__(self, t, states, estimates, status=0):
+        self.time = t
+        self._s = states
+        self._e = estimates
+        self.summary = {"status": status}
+
+    def state(self, name):
+        return self._s[name]
+
+    def estimate(self, name):
+        return self._e[name]
+
+
+def _fake(plan, *, drift=0.0, heading_miss=0.0, rest_at=None, status=0, end=None):
+    T = 0.01
+    t = np.arange(0.0, end or 40.0, T)
+    mode = np.where(t < plan.ride_start, 0, 1)
+    rest_at = plan.ride_end + 2.0 if rest_at is None else rest_at
+    mode = np.where(t >= rest_at, 0, mode)
+    psi = 0.3 + mission_references(plan)["psi_c"](t) + heading_miss
+    x = np.where(t >= rest_at, drift * np.clip(t - rest_at, 0, 1), 0.0)
+    return _FakeResult(
+        t,
+        {"psi": psi, "x": x, "y": np.zeros_like(t)},
+        {"mode": mode, "heading_origin": np.full_like(t, 0.3)},
+        status,
+    )
+
+
+def test_judge_names_what_failed():
+    plan = MissionPlan(wheel_speed=5.0, hold=5.0, leg=5.0)
+    assert judge_mission(_fake(plan, end=plan.ride_end + 8.0), plan).success
+    o = judge_mission(_fake(plan, heading_miss=0.08, end=plan.ride_end + 8.0), plan)
+    assert not o.success and "heading missed its command by 0.080 rad" in o.reason
+    o = judge_mission(_fake(plan, drift=0.25, end=plan.ride_end + 8.0), plan)
+    assert "drifted 0.250 m" in o.reason and o.hold_drifts[-1] == pytest.approx(0.25)
+    o = judge_mission(_fake(plan, rest_at=plan.ride_end + 6.0, end=plan.ride_end + 8.0), plan)
+    assert "did not come to rest" in o.reason
+    o = judge_mission(_fake(plan, status=11, end=12.0), plan)
+    assert o.fell and o.reason.startswith("fell at") and math.isnan(o.heading_errors[0])
+    d = o.to_dict()
+    assert d["heading_errors"] == [None, None] and d["success"] is False
+
+
+def test_whole_mission_on_the_full_plant():
+    """The thesis robot holds, starts, rides 1 m/s with two heading changes, stops and
+    holds again, with yaw friction (0.5 N m, stiction 1.5x), chapter 2 sensor noise, the
+    2.2.1 motor lags and peak torques and a 1 ms computation delay."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import LoopSettings
+
+    res = scenarios.run(
+        "mission",
+        preset("thesis"),
+        thesis_spec(),
+        seed=1,
+        friction=YawFriction(kinematic=0.5, stiction=0.75),
+        settings=LoopSettings(sample_period=0.01, computation_delay=0.001),
+    )
+    plan = MissionPlan(**res.metadata["mission"])
+    o = judge_mission(res, plan)
+    assert o.success, o.reason
+    assert max(o.heading_errors) < plan.heading_tolerance
+    assert len(o.hold_drifts) == 2 and max(o.hold_drifts) < plan.hold_radius
+    mode = res.estimate("mode")
+    assert set(np.unique(mode)) == {0.0, 1.0, 2.0}
+    # the robot rode: it went somewhere and came back to rest
+    x, y = res.state("x"), res.state("y")
+    assert math.hypot(x[-1] - x[0], y[-1] - y[0]) > 10.0
+    assert abs(res.state("Omega")[-200:]).mean() < 1.0
+    fields, failed = scenarios.get("mission").verdict(res)
+    assert fields["success"] and failed is None
+
+
+def test_mission_firmware_vectors_cover_every_mode():
+    """The firmware export's test vectors ride the supervisor's exercise: every mode."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.export.generate import build_firmware, closed_loop_run
+
+    fw = build_firmware(preset("thesis"), thesis_spec(), "mission")
+    assert fw.exercise is not None
+    res = closed_loop_run(fw)
+    names = list(res.estimate_names)
+    mode = res.estimates[:, names.index("mode")]
+    assert set(np.unique(mode)) == {0.0, 1.0, 2.0}
+    assert not res.fell
