@@ -168,9 +168,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for name in riding.names():
             per[name] = measure(name, Path(tmp), args.repeat)
-            per[name]["m4_instructions"] = (
-                None if args.no_m4 else m4_instructions(name, Path(tmp))
-            )
+            per[name]["m4_instructions"] = None if args.no_m4 else m4_instructions(name, Path(tmp))
             print(name, per[name], flush=True)
 
     def worst(key: str) -> object:

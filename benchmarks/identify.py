@@ -144,8 +144,12 @@ def main() -> None:
     ap.add_argument("--measured-wheel-inertia", type=float, default=0.0, metavar="REL",
                     help="relative error of the bench measurement of I2_W given to the fit "
                     "(0: none, the logs alone)")  # fmt: skip
-    ap.add_argument("--excite", default=None, metavar="JSON",
-                    help="options of the excite scenario, e.g. '{\"turn\": 1.0}'")
+    ap.add_argument(
+        "--excite",
+        default=None,
+        metavar="JSON",
+        help="options of the excite scenario, e.g. '{\"turn\": 1.0}'",
+    )
     a = ap.parse_args()
     options = json.loads(a.excite) if a.excite else None
     rng = np.random.default_rng(a.seed)
@@ -176,7 +180,8 @@ def main() -> None:
                 "max_rel_error_identifiable": max(r["max_rel_error"] for r in ok),
                 "coverage": hits / n if n else math.nan,
                 "coverage_without_systematic": sum(r["hits_random_only"] for r in ok) / n
-                if n else math.nan,
+                if n
+                else math.nan,
                 "fits_failed": sum(r["failed"] for r in ok),
                 "robots": len(ok),
                 "robots_that_fell": fell,
@@ -190,11 +195,10 @@ def main() -> None:
                 ),
                 "roll_critical_speed_coverage": sum(
                     r["roll_critical_speed_in_interval"] for r in ok
-                ) / len(ok),
+                )
+                / len(ok),
                 "measured_wheel_inertia": a.measured_wheel_inertia,
-                "max_pitch_eigenvalue_rel_error": max(
-                    r["pitch_eigenvalue_rel_error"] for r in ok
-                ),
+                "max_pitch_eigenvalue_rel_error": max(r["pitch_eigenvalue_rel_error"] for r in ok),
             }
         )
     )

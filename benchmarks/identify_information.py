@@ -116,8 +116,12 @@ def main() -> None:
                     help="'thesis', a random robot's seed, or S:I for robot I of "
                     "identify.py --seed S")  # fmt: skip
     ap.add_argument("--designs", default=None, help="JSON: name -> excite options")
-    ap.add_argument("--q", type=float, default=None,
-                    help="process noise share of the predictor (default: the fit's)")
+    ap.add_argument(
+        "--q",
+        type=float,
+        default=None,
+        help="process noise share of the predictor (default: the fit's)",
+    )
     a = ap.parse_args()
     if a.robot == "thesis":
         robot = preset("thesis")

@@ -16,23 +16,36 @@
    with ``gcc -O2`` and timed over 1e5 calls that each run the network (the worst case:
    the policy calls it every fifth sample on the thesis robot and holds in between);
    median of 100 batches of 1000 calls, in ns per call.
-3. **Cost on a Cortex-M4F**: a documented count of the network call's instructions
-   (float build), from its multiply-adds and tanh: see :func:`m4_count`. (The firmware
-   program of ``export firmware --target cortex-m4f`` does not yet carry the policy, so
-   it is not counted under QEMU as the riding controllers are.)
+3. **Cost on a Cortex-M4F**: the network call's instructions (float build) counted under
+   QEMU (:func:`m4_measure`), or a documented count from its multiply-adds and tanh
+   (:func:`m4_count`) without the tools.
+4. **Missions** (scenario ``mission``, controller ``policy``: the mission supervisor of
+   the thesis robot, :mod:`unicyclist.controllers.mission`): ``--mission-runs`` missions
+   (hold 10 s, three legs of 10 s at a wheel speed drawn in E2's 0.5-20 rad/s with the
+   heading changing by 0.5 rad and back, stop, hold 10 s) under the holds' conditions.
+   Success: no fall, the heading within 0.05 rad of its command at the end of each leg
+   after a change, back at rest in time, and every hold within 0.2 m.
+5. **Riding E2** (scenario ``ride``, controller ``mission``, which rides as the robust
+   controller does): ``--e2-runs`` 20 s rides of envelope E2 (W 0.5-20 rad/s, friction
+   0-10 N m at stiction 1.5x, |roll0|, |pitch0| <= 5 deg, 0.5 rad heading step at 2 s;
+   :data:`unicyclist.sim.rides.E2`) with the motors' peak torques and top speeds, the
+   masses and inertias within +-10 % and the computation delay. Success as the envelope
+   campaigns judge it (``benchmarks/robust.py``).
 
 Run ``nice -n 10 python benchmarks/station.py [--runs 9000] [--duration 60] [--delay
-0.001] [--workers 2] [--out DIR]``; it writes the campaign folder (an existing one
-resumes), ``results.json`` and ``station.png`` into ``--out`` (default
-``build/benchmarks/station``) and ends with one line of JSON holding ``hold_success``,
-``hold_ci``, ``max_drift_m``, ``mission_success`` (null: the mission supervisor is not
-built yet), ``e2_success`` (null unless ``--e2-runs``), ``step_ns_c``,
-``m4_instructions``, ``runs`` and ``computation_delay_s``.
+0.001] [--mission-runs 9000] [--e2-runs 9000] [--workers 2] [--out DIR]``; it writes the
+campaign folders (an existing one resumes), ``results.json``, ``station.png`` and
+``missions.png`` into ``--out`` (default ``build/benchmarks/station``) and ends with one
+line of JSON holding ``hold_success``, ``hold_ci``, ``max_drift_m``, ``mission_success``,
+``mission_ci``, ``e2_success``, ``e2_ci`` (null where a part ran no runs), ``step_ns_c``,
+``m4_instructions``, ``runs`` (holds) and ``computation_delay_s``. Every rate is over the
+draws that are physical bodies.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import shutil
@@ -81,6 +94,59 @@ drift = 0.1
 """
 
 
+def _masses_and_inertias(params: Any) -> str:
+    """``[vary]`` lines drawing every mass and inertia within +-ERROR of ``params``'s."""
+    from unicyclist.studies.station_policy import MASSES_AND_INERTIAS
+
+    return "\n".join(
+        f'"params.{n}" = {{ uniform = [{getattr(params, n) * (1 - ERROR)!r}, '
+        f"{getattr(params, n) * (1 + ERROR)!r}] }}"
+        for n in MASSES_AND_INERTIAS
+    )
+
+
+def mission_spec(runs: int, delay: float, seed: int) -> str:
+    """The campaign spec of the missions (module docstring, 4.)."""
+    from unicyclist.params import preset
+
+    return f"""[campaign]
+scenario = "mission"
+controller = "policy"
+runs = {runs}
+seed = {seed}
+duration = 10.0
+chunk = 100
+sensors = "thesis"
+actuators = "thesis"
+computation_delay = {delay}
+[vary]
+wheel_speed = {{ uniform = [0.5, 20.0] }}
+heading_step = {{ values = [0.5] }}
+friction = {{ uniform = [0.0, 2.0] }}
+stiction_ratio = {{ values = [1.5] }}
+roll0_deg = {{ uniform = [-2.0, 2.0] }}
+pitch0_deg = {{ uniform = [-2.0, 2.0] }}
+{_masses_and_inertias(preset("thesis"))}
+[success]
+heading_error = 0.05
+drift = 0.2
+"""
+
+
+def e2_spec(runs: int, delay: float, seed: int) -> str:
+    """The campaign spec of the E2 rides (module docstring, 5.)."""
+    from unicyclist.params import motor_preset, preset
+    from unicyclist.sim.rides import E2
+    from unicyclist.studies.envelope_campaigns import envelope_spec
+
+    p = preset("thesis")
+    text = envelope_spec(
+        E2, p, motor_preset("thesis"), controller="mission", params_source="thesis",
+        runs=runs, seed=seed, chunk=250, top_speeds=True, computation_delay=delay,
+    )  # fmt: skip
+    return text.replace("[vary]\n", "[vary]\n" + _masses_and_inertias(p) + "\n", 1)
+
+
 def c_step_ns(policy: Any, work: Path, precision: str = "double") -> dict[str, Any]:
     """Median ns per network call of the policy's step translated to C, gcc -O2."""
     gcc = shutil.which("gcc")
@@ -120,7 +186,16 @@ int main(void) {{
     (d / "bench.c").write_text(src, encoding="utf-8")
     exe = d / "bench"
     subprocess.run(
-        [gcc, "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L", str(d / "bench.c"), "-o", str(exe), "-lm"],
+        [
+            gcc,
+            "-std=c99",
+            "-O2",
+            "-D_POSIX_C_SOURCE=199309L",
+            str(d / "bench.c"),
+            "-o",
+            str(exe),
+            "-lm",
+        ],
         check=True,
     )
     text = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
@@ -300,6 +375,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "benchmarks" / "station")
     ap.add_argument("--policy", type=Path, default=None,
                     help="a policy file for the thesis robot (default: the one that ships)")  # fmt: skip
+    ap.add_argument("--mission-runs", type=int, default=9000, help="missions drawn")
+    ap.add_argument("--e2-runs", type=int, default=9000, help="E2 rides drawn")
     a = ap.parse_args()
     out: Path = a.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -312,6 +389,14 @@ def main() -> None:
     if a.runs > 0:
         s.update(holds(a, out))
         s["hold_seconds"] = round(time.perf_counter() - t0, 1)
+    if a.mission_runs > 0:
+        t1 = time.perf_counter()
+        s.update(missions(a, out))
+        s["mission_seconds"] = round(time.perf_counter() - t1, 1)
+    if a.e2_runs > 0:
+        t1 = time.perf_counter()
+        s.update(e2(a, out))
+        s["e2_seconds"] = round(time.perf_counter() - t1, 1)
     with tempfile.TemporaryDirectory() as tmp:
         cd = c_step_ns(policy, Path(tmp), "double")
         cf = c_step_ns(policy, Path(tmp), "float")
@@ -327,10 +412,98 @@ def main() -> None:
         "policy": policy.summary(),
     })  # fmt: skip
     (out / "results.json").write_text(json.dumps(s, indent=1), encoding="utf-8")
-    keep = ("hold_success", "hold_ci", "max_drift_m", "mission_success", "e2_success",
+    keep = ("hold_success", "hold_ci", "max_drift_m", "mission_success", "mission_ci",
+            "mission_runs", "mission_causes", "e2_success", "e2_ci", "e2_runs", "e2_causes",
             "step_ns_c", "step_ns_c_float", "m4_instructions", "runs", "computation_delay_s",
-            "falls", "drifted", "drawn", "hold_seconds")  # fmt: skip
+            "falls", "drifted", "drawn", "hold_seconds", "mission_seconds",
+            "e2_seconds")  # fmt: skip
     print(json.dumps({k: s.get(k) for k in keep}))
+
+
+def _campaign(a: Any, out: Path, name: str, text: str) -> Any:
+    """Run the campaign of spec ``text`` in ``out/name`` on a local Dask cluster; its
+    rows that were ridden (physical draws)."""
+    from unicyclist.studies.campaign import CampaignStore, dask_client, run_campaign
+    from unicyclist.studies.campaign_spec import loads_campaign
+
+    spec_path = out / f"{name}.toml"
+    spec_path.write_text(text, encoding="utf-8")
+    spec = loads_campaign(text, source=str(spec_path), base=out)
+    with dask_client(workers=a.workers) as client:
+        run_campaign(spec, out / name, client=client, progress=False)
+    rows = CampaignStore(out / name).read()
+    return rows[rows["outcome"] != "invalid"].reset_index(drop=True), len(rows)
+
+
+def _rate(rows: Any, prefix: str, drawn: int) -> dict[str, Any]:
+    from unicyclist.studies.campaign.summary import wilson
+
+    n = len(rows)
+    k = int((rows["outcome"] == "ok").sum())
+    lo, hi = wilson(k, n)
+    causes = {str(o): int(v) for o, v in rows["outcome"].value_counts().items()}
+    return {
+        f"{prefix}_success": k / n if n else math.nan,
+        f"{prefix}_ci": [lo, hi],
+        f"{prefix}_runs": n,
+        f"{prefix}_drawn": drawn,
+        f"{prefix}_causes": causes,
+    }
+
+
+def missions(a: Any, out: Path) -> dict[str, Any]:
+    """The campaign of missions (module docstring, 4.) and its figure."""
+    rows, drawn = _campaign(a, out, "missions", mission_spec(a.mission_runs, a.delay, a.seed))
+    s = _rate(rows, "mission", drawn)
+    mission_figure(rows, out / "missions.png", s)
+    return s
+
+
+def e2(a: Any, out: Path) -> dict[str, Any]:
+    """The campaign of E2 rides (module docstring, 5.)."""
+    rows, drawn = _campaign(a, out, "e2", e2_spec(a.e2_runs, a.delay, a.seed + 1))
+    s = _rate(rows, "e2", drawn)
+    low = rows["wheel_speed"] < 2.0
+    s["e2_success_below_2_rad_s"] = float((rows["outcome"][low] == "ok").mean())
+    s["e2_success_from_2_rad_s"] = float((rows["outcome"][~low] == "ok").mean())
+    return s
+
+
+def mission_figure(rows: Any, path: Path, s: dict[str, Any]) -> None:
+    """Missions that succeed against the wheel speed and the friction, by outcome."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    W = np.asarray(rows["wheel_speed"], float)
+    fric = np.asarray(rows["friction"], float)
+    out = np.asarray(rows["outcome"])
+    edges = np.linspace(0.5, 20.0, 14)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    for name, color in (("ok", "C0"), ("tracking", "C1"), ("drift", "C2")):
+        share = [np.mean(out[(W >= lo) & (W < hi)] == name) for lo, hi in itertools.pairwise(edges)]
+        a.plot(mid, share, "o-", color=color, label=name, ms=3)
+    fell = np.array([o.startswith("fall") or o == "nonfinite" for o in out])
+    share = [np.mean(fell[(W >= lo) & (W < hi)]) for lo, hi in itertools.pairwise(edges)]
+    a.plot(mid, share, "x-", color="C3", label="fell")
+    a.set(xlabel="commanded wheel speed W (rad/s)", ylabel="share of missions", ylim=(0, 1))
+    a.set_title(f"{s['mission_runs']} missions: {100 * s['mission_success']:.1f} % succeed",
+                fontsize=9)  # fmt: skip
+    a.legend(fontsize=8)
+    for name, color, m in (("ok", "C0", "."), ("tracking", "C1", "o"), ("drift", "C2", "s")):
+        k = out == name
+        b.scatter(W[k], fric[k], s=6 if name == "ok" else 12, color=color, marker=m, label=name)
+    b.scatter(W[fell], fric[fell], s=16, color="C3", marker="x", label="fell")
+    b.set(xlabel="commanded wheel speed W (rad/s)", ylabel="kinematic yaw friction (N m)")
+    b.set_title("outcome of each mission", fontsize=9)
+    b.legend(fontsize=8)
+    for x in (a, b):
+        x.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def holds(a: Any, out: Path) -> dict[str, Any]:

@@ -137,7 +137,10 @@ def figure(student: list, teacher: list, path: Path, s_st: dict, s_te: dict, set
                                                   lw=0.6, color=c)  # fmt: skip
             if who == "student":
                 ax[2].plot(np.arange(X.shape[0]) * T, np.degrees(X[:, ir]), lw=0.5, color=c)
-    for a, who, s in ((ax[0], "learned policy (compiled)", s_st), (ax[1], "teacher (EKF + MPC)", s_te)):
+    for a, who, s in (
+        (ax[0], "learned policy (compiled)", s_st),
+        (ax[1], "teacher (EKF + MPC)", s_te),
+    ):
         a.set(xlabel="x (m)", ylabel="y (m)")
         a.set_aspect("equal", adjustable="datalim")
         a.set_title(f"{who}: {s['held']}/{s['runs']} held, {s['within_0_1_m']} within 0.1 m",

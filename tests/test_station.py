@@ -348,8 +348,10 @@ def test_report_section_station(thesis, tmp_path):
         "figures/station-station-keeping.png",
         "figures/station-stop-and-hold.png",
         "figures/station-policy.png",
+        "figures/station-mission.png",
     ]
     page_text = " ".join(sec.blocks)
+    assert "mission, supervisor" in page_text and "The whole ride" in page_text
     assert "station-keeping, learned policy" in page_text
     assert "4800 multiply-adds, 128 tanh per call" in page_text
     assert "it knows nothing of the yaw friction" in page_text

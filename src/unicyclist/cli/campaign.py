@@ -44,9 +44,10 @@ def _int_arg(text: str) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "campaign",
-        help="Monte Carlo campaign of rides or holds on Dask: success rates and maps",
-        description="Run the rides (scenario ride) or holds at rest (scenario "
-        "station-keeping) of a campaign spec (see --example) on a local Dask "
+        help="Monte Carlo campaign of rides, holds or missions on Dask: success rates and maps",
+        description="Run the rides (scenario ride), holds at rest (scenario "
+        "station-keeping) or missions (scenario mission) of a campaign spec (see "
+        "--example) on a local Dask "
         "cluster or an existing one, committing each chunk of runs to DIR/runs.parquet; "
         "rerunning the same command resumes. Writes DIR/summary.json and DIR/index.html.",
     )

@@ -9,7 +9,9 @@ friction), shows their trajectories and animates both. The runs are short so tha
 report builds in about a minute with the interpreted model; the success rate over many
 60 s runs is what ``benchmarks/station_nmpc.py`` measures. Where a learned station policy
 ships for the robot (:mod:`unicyclist.controllers.policy`), the section holds it on the same
-start beside the MPC and says what a builder needs to know of it.
+start beside the MPC, says what a builder needs to know of it, and rides one whole mission
+of the mission supervisor (:mod:`unicyclist.controllers.mission`): hold, start, ride with
+two heading changes, stop, hold.
 """
 
 from __future__ import annotations
@@ -113,6 +115,7 @@ def build(ctx: ReportContext) -> Section:
     onboard = _onboard(ctx, sec, limits)
     if onboard:
         rows.append(onboard)
+        rows.append(_mission(ctx, sec))
     sec.blocks.insert(
         0,
         (
@@ -194,4 +197,66 @@ def _onboard(ctx: ReportContext, sec: Section, limits: str) -> str | None:
         f"<td>{out.max_drift:.3f}</td><td>–</td>"
         f"<td colspan='2'>fixed: {pol['multiply_adds']} multiply-adds, {pol['tanh']} tanh "
         "per call</td></tr>"
+    )
+
+
+def _mission(ctx: ReportContext, sec: Section) -> str:
+    """One whole mission of the mission supervisor (shorter in a quick build): its
+    figure, what it does, and its row of the table."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.friction import YawFriction
+    from unicyclist.sim.loop import LoopSettings
+    from unicyclist.sim.rides import friction_scale
+    from unicyclist.sim.scenarios.mission import MissionPlan, judge_mission, mission_figure
+
+    opts = {"hold": 3.0, "leg": 4.0} if ctx.quick else {}
+    sc = scenarios.get("mission")
+    res = scenarios.run(
+        "mission",
+        ctx.params,
+        thesis_spec(),
+        seed=SEED,
+        friction=YawFriction.from_ratio(0.5 * friction_scale(ctx.params), 1.5),
+        settings=LoopSettings(sample_period=0.01, computation_delay=0.001),
+        options=opts,
+    )
+    plan = MissionPlan(**res.metadata["mission"])
+    o = judge_mission(res, plan)
+    sup = res.metadata["supervisor"]
+    sec.figures.append(
+        ctx.savefig(
+            mission_figure(sc, {"full": res}),
+            "station-mission",
+            f"A whole mission ({res.time[-1]:.0f} s, seed {SEED}): hold, ride at "
+            f"{plan.wheel_speed:g} rad/s with two heading changes, stop, hold",
+            "The mission supervisor's speed reference against the mission's command and the "
+            "wheel, the heading from where the ride got under way, roll and pitch, and the "
+            "contact point's path with a circle of the hold radius at each hold point; "
+            "holds shaded. Full plant, chapter 2 noise, motor lags and peak torques, yaw "
+            "friction 0.5 N m (stiction 0.75 N m), 1 ms computation delay.",
+        )
+    )
+    sec.blocks.append(
+        "<h3>The whole ride: the mission supervisor</h3><p>A robot must also stand, "
+        "start, stop and stand again. The mission supervisor packs the learned station "
+        "policy and the robust riding controller into one compiled step with the riding "
+        "controller's references: at a zero speed command it holds with the policy; given "
+        f"a speed it starts, its speed reference rising at {sup['accel']:g} rad/s<sup>2</sup> "
+        f"first to at least {sup['start_speed']:g} rad/s (the riding controller has little "
+        "roll authority at walking pace), and rides; told to stop, it slows at "
+        f"{sup['decel']:g} rad/s<sup>2</sup> (the riding controller, designed upright, "
+        "loses the roll when braking hard pitches the body back) and hands over to the "
+        f"policy below {sup['hand_speed']:g} rad/s. Each switch starts the controller taking "
+        "over from the measurements. It is exported by <code>unicyclist export firmware "
+        "--controller mission</code> and rides campaigns as <code>scenario = "
+        '"mission"</code>; <code>python benchmarks/station.py</code> measures it over '
+        "thousands of missions. This run: " + html.escape(o.reason or "succeeded") + ".</p>"
+    )
+    verdict = "succeeded" if o.success else ("fell" if o.fell else "failed")
+    drift = max(o.hold_drifts, default=float("nan"))
+    return (
+        f"<tr><td>mission, supervisor</td><td>{res.time[-1]:.0f}</td><td>{verdict}</td>"
+        f"<td>{drift:.3f}</td><td>–</td><td colspan='2'>fixed: one step of the policy or "
+        "of the riding controller per sample</td></tr>"
     )

@@ -360,7 +360,7 @@ def mission_figure(scenario: Any, runs: dict[str, SimulationResult]) -> Any:
     riding = mode != 0
     head = np.where(riding, r.state("psi") - r.estimate("heading_origin"), np.nan)
     a.plot(t, np.where(riding, refs["psi_c"](t), np.nan), "k--", lw=0.8, label="command psi_c")
-    a.plot(t, head, lw=1.0, label="heading from the ride's start")
+    a.plot(t, head, lw=1.0, label="heading from where it got under way")
     a.set(xlabel="time (s)", ylabel="heading (rad)", title="Heading while riding")
     a.legend(fontsize=8)
     a = ax[1, 0]

@@ -148,7 +148,9 @@ _REFERENCE_COLUMNS = 8
 EXAMPLE = """\
 # unicyclist campaign spec: run it with  unicyclist campaign THIS.toml --out DIR
 [campaign]
-scenario = "ride"            # the scenario run (ride: both controllers on a nonlinear plant)
+scenario = "ride"            # the scenario run: ride (a riding controller on a nonlinear
+                             # plant), station-keeping (holds at rest) or mission (hold,
+                             # ride, stop, hold with the mission supervisor)
 controller = "robust"        # riding controller: robust, fixed, scheduled, bangbang, lqg, ...
 plant = "full"               # full or thesis nonlinear plant
 params = "thesis"            # a preset, a parameter TOML file relative to this spec, or
@@ -184,8 +186,8 @@ heading_error = 0.1          # rad, mean |psi_c - psi| over the last settle_time
 speed_error = 0.1            # rad/s, mean |Omega_c - Omega| over the last settle_time ...
 speed_error_relative = 0.05  # ... or this fraction of the commanded speed, whichever is larger
 settle_time = 3.0            # s
-# drift = 0.1                # m, scenario "station-keeping": the contact point's largest
-#                            # distance from where the hold began
+# drift = 0.1                # m, scenarios "station-keeping" and "mission": the contact
+#                            # point's largest distance from where a hold began
 """
 
 
