@@ -227,10 +227,10 @@ def test_the_stop_reference_never_reverses(bound, thesis_sup):
 
 def test_in_a_ride_it_is_the_riding_controller():
     """Bound to a plant rolling at its operating point, the supervisor starts under way
-    and commands, sample for sample, what the robust controller alone commands."""
+    and commands, sample for sample, what the robust controller alone commands (ideal
+    sensors: its speed reference starts at the measured wheel speed)."""
     from unicyclist.sim.friction import YawFriction
     from unicyclist.sim.loop import LoopSettings, prepare, simulate
-    from unicyclist.sim.sensors import sensor_preset
 
     p = preset("thesis")
     sup = mission_supervisor(p)
@@ -244,13 +244,50 @@ def test_in_a_ride_it_is_the_riding_controller():
             initial={"phi": 0.02},
             references={"psi_c": lambda t: 0.4 * (t >= 1.0), "Omega_c": 6.0},
             friction=YawFriction(kinematic=0.5, stiction=0.75),
-            sensors=sensor_preset("thesis", p),
             settings=LoopSettings(sample_period=0.01),
             seed=3,
         )
         runs.append(simulate(sim))
     np.testing.assert_array_equal(runs[0].commands, runs[1].commands)
     assert set(np.unique(runs[0].estimate("mode"))) == {1.0}
+
+
+def test_a_batch_of_rides_at_other_speeds_rides_like_the_riding_controller():
+    """Rides of one batch share the initial controller state bound at one speed; each
+    rides from its own (a campaign of rides with controller = "mission")."""
+    from unicyclist.sim.batch import run_batch
+    from unicyclist.sim.loop import LoopSettings, prepare
+    from unicyclist.sim.sensors import sensor_preset
+
+    p = preset("thesis")
+    sup = mission_supervisor(p)
+    W = np.array([1.5, 6.0, 15.0])
+    X0 = np.zeros((3, len(NONLINEAR_STATES)))
+    X0[:, I["Omega"]] = W
+    X0[:, I["phi"]] = 0.03
+    fell, pitch = [], []
+    for ctrl in (sup, sup.riding):
+        sim = prepare(
+            make_plant("full", p, 2.0),
+            ctrl,
+            8.0,
+            references={"psi_c": 0.0, "Omega_c": 1.0},
+            sensors=sensor_preset("thesis", p),
+            settings=LoopSettings(sample_period=0.01),
+        )
+        R = np.zeros((3, sim.n_steps, 2))
+        names = sim.controller.reference_names
+        R[:, :, names.index("Omega_c")] = W[:, None]
+        b = run_batch(sim, seeds=np.arange(3), initial=X0, references=R, progress=False)
+        status = b.summary[:, list(b.fields).index("status")]
+        final = b.summary[:, list(b.fields).index("final_wheel_speed")]
+        fell.append(status != 0)
+        np.testing.assert_allclose(final[status == 0], W[status == 0], rtol=0.05)
+        pitch.append(b.column("max_abs_pitch"))
+    np.testing.assert_array_equal(fell[0], fell[1])
+    # no speed reference dragged from the bound speed: the body pitches as the riding
+    # controller's does
+    np.testing.assert_allclose(pitch[0], pitch[1], rtol=0.1)
 
 
 def test_plan_checks_and_references():

@@ -114,6 +114,7 @@ STATE = Layout(
         Field("speed_reference", unit="rad/s", doc="the riding controller's Omega_c"),
         Field("started", unit="-", doc="1 once a start is under way (reached its start speed)"),
         Field("switches", unit="-", doc="mode changes so far"),
+        Field("primed", unit="-", doc="1 once the first sample has run"),
         Field(
             "heading_origin",
             unit="rad",
@@ -127,6 +128,7 @@ Z_REF = STATE.at("speed_reference")
 Z_STARTED = STATE.at("started")
 Z_SWITCHES = STATE.at("switches")
 Z_ORIGIN = STATE.at("heading_origin")
+Z_PRIMED = STATE.at("primed")
 # the packed controllers' entries the switches set (frozen for numba)
 _RZ_W = _robust.Z_W
 _RZ_PHI = _robust.Z_PHI
@@ -199,6 +201,12 @@ def mission_kernel(t, z, y, r, c, u):  # pragma: no cover - compiled
     """One sample of the supervisor (see the module docstring); writes ``u``, updates
     ``z``. References ``r``: ``psi_c``, ``Omega_c``."""
     mode = int(z[Z_MODE])
+    if z[Z_PRIMED] == 0.0:
+        # a run bound rolling (a ride) starts its speed reference at the measured wheel
+        # speed: a batch of rides shares one initial state, not one speed
+        z[Z_PRIMED] = 1.0
+        if mode == RIDE:
+            z[Z_REF] = y[int(c[C_I_OM])]
     want = r[1]
     rest = abs(want) <= c[C_REST]
     new = mode
@@ -360,7 +368,8 @@ class MissionSupervisor:
 
         A run starts in a hold on a plant at rest; on a plant rolling at its operating
         point (``plant.wheel_speed``, a ride) it starts under way, riding: then, while the
-        speed command holds, it commands what the riding controller alone would."""
+        speed command holds, it commands what the riding controller alone would (its
+        speed reference starts at the wheel speed measured at the first sample)."""
         self.station.check_robot(self.params, "the mission's station policy")
         c = self.constants(plant)
         ride = self.riding.bind(plant)
