@@ -28,18 +28,19 @@ __all__ = ["mission_plan", "mission_result", "mission_rows", "run_length", "supe
 LEG = 10.0
 """Seconds of each of a campaign mission's three legs."""
 
-_SUPERVISORS: dict[tuple[str, str | None, float], Any] = {}
+_SUPERVISORS: dict[str, Any] = {}
 
 
 def supervisor(spec: CampaignSpec) -> Any:
-    """The mission supervisor of the spec's nominal robot, built once per process."""
+    """The mission supervisor of the spec's nominal robot, built once per process (per
+    campaign: its key covers the robot, the design and the policy file's bytes)."""
     from pathlib import Path
 
     from unicyclist.controllers.policy import policy_for
     from unicyclist.sim.scenarios.mission import mission_supervisor
 
     T = float(spec.design.sample_period)
-    key = (spec.key, spec.controller, T)
+    key = spec.key
     if key not in _SUPERVISORS:
         c = spec.controller
         policy = policy_for(spec.params, Path(c[7:]) if ":" in c else None)
