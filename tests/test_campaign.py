@@ -96,7 +96,7 @@ BAD = [
     ),
     (
         '[campaign]\nscenario = "fig-3.6.7"\n',
-        "campaigns run 'ride', 'station-keeping' and 'mission'",
+        "campaigns run 'ride', 'station-keeping', 'stop-and-hold' and 'mission'",
     ),
     ('[campaign]\nscenario = "nope"\n', "'nope' (no such scenario)"),
     ("[campaign]\nruns = 0\n", "campaign.runs = 0: expected an integer >= 1"),

@@ -22,14 +22,14 @@ MISSION = """
 scenario = "mission"
 runs = 5
 chunk = 3
-seed = 7
+seed = 5
 duration = 2.0
 computation_delay = 0.001
 [vary]
 friction = { uniform = [0.3, 1.0] }
 wheel_speed = { uniform = [3.0, 4.0] }
 heading_step = { values = [0.3] }
-roll0_deg = { uniform = [-1.0, 1.0] }
+roll0_deg = { values = [-1.0, 0.5, 1.0, 40.0] }
 "params.I2_W" = { uniform = [0.038, 0.041] }
 [success]
 heading_error = 0.08
@@ -92,7 +92,8 @@ def test_a_mission_campaign_s_rows_follow_the_outcome_definitions(missions):
     # a wheel heavier about its axis than the other two moments allow is no body: such a
     # draw is not ridden, and the runs after it in its chunk are
     invalid = df["outcome"] == "invalid"
-    assert list(invalid) == [True, False, False, True, False]  # seed 7: one in each chunk
+    # seed 5: the first run no body, two of the others start rolled 40 deg and fall
+    assert list(invalid) == [True, False, False, False, False]
     assert (df["params.I2_W"][invalid] > 0.04).all()
     assert df.loc[invalid, "max_drift"].isna().all()
     for _, r in df[~invalid].iterrows():
@@ -106,6 +107,9 @@ def test_a_mission_campaign_s_rows_follow_the_outcome_definitions(missions):
         else:
             assert fell
         assert 0 <= r["stuck_fraction"] <= 1 and r["max_abs_roll"] >= 0
+        assert fell == (r["roll0_deg"] == 40.0)
+        if not fell:  # it rode its legs at the commanded speed
+            assert r["speed_error"] < 0.5
     s = res.summary
     assert s["computation_delay_s"] == 0.001
     assert s["criteria"] == {"heading_error": 0.08, "drift": 0.2}
@@ -124,9 +128,12 @@ def test_every_column_of_a_mission_s_row_is_what_its_rerun_shows(missions):
         assert cr["outcome"] == row["outcome"]
         assert r.metadata["mission"]["wheel_speed"] == pytest.approx(cr["values"]["wheel_speed"])
         assert r.metadata["mission"]["heading_step"] == 0.3
+        assert r.metadata["settings"]["computation_delay"] == 0.001
+        assert r.metadata["sensors"] == spec.sensors.to_dict()
         o = r.metadata["outcome"]
-        assert o["max_hold_drift"] == pytest.approx(row["max_drift"], rel=1e-12)
-        assert o["max_heading_error"] == pytest.approx(row["heading_error"], rel=1e-12)
+        for key, col in (("max_hold_drift", "max_drift"), ("max_heading_error", "heading_error")):
+            v = math.nan if o[key] is None else o[key]  # None: none measured (a fall)
+            assert v == pytest.approx(row[col], rel=1e-12, nan_ok=True)
         fell = bool(r.summary["status"] != 0)
         assert math.isnan(row["t_fall"]) != fell
         assert row["final_wheel_speed"] == pytest.approx(r.state("Omega")[-1], rel=1e-12)
@@ -137,6 +144,9 @@ def test_every_column_of_a_mission_s_row_is_what_its_rerun_shows(missions):
         assert row["saturated_fraction"] == pytest.approx(r.summary["saturated_fraction"])
         assert row["stuck_fraction"] == pytest.approx(np.mean(r.friction_mode == 1))
         assert row["stick_slip_events"] == r.summary["stick_slip_events"]
+        if fell:
+            assert row["t_fall"] == pytest.approx(r.time[-1]) and row["outcome"] == "fall_roll"
+            continue
         # the drawn friction is ridden: the wheel sticks and slips
         assert r.summary["stick_slip_events"] > 0 and np.any(r.friction_torque != 0)
         # the last second of the last leg, at its commanded speed
@@ -145,6 +155,29 @@ def test_every_column_of_a_mission_s_row_is_what_its_rerun_shows(missions):
         err = np.mean(np.abs(cr["values"]["wheel_speed"] - r.state("Omega")[m]))
         assert row["speed_error"] == pytest.approx(err, rel=1e-12)
         assert np.isfinite(r.states).all()
+
+
+def test_a_policy_file_and_its_sample_period_are_the_campaign_s(tmp_path):
+    """``controller = "policy:FILE"`` holds with that file's policy, and the riding design
+    is made at the design's sample period."""
+    from dataclasses import replace
+
+    from unicyclist.controllers.policy import policy_for
+    from unicyclist.params import preset
+
+    pol = policy_for(preset("thesis"))
+    other = replace(pol, every=pol.every + 1, sample_period=0.02)
+    other.save(tmp_path / "p.json")
+    (tmp_path / "d.toml").write_text("sample_period = 0.02\n", encoding="utf-8")
+    spec = loads_campaign(
+        MISSION.replace(
+            "[campaign]\n", '[campaign]\ncontroller = "policy:p.json"\ndesign = "d.toml"\n'
+        ),
+        base=tmp_path,
+    )
+    sup = supervisor(spec)
+    assert sup.station.every == pol.every + 1
+    assert sup.sample_period == 0.02 and sup.riding.design.sample_period == 0.02
 
 
 def test_a_second_campaign_in_a_process_rides_its_own_supervisor(tmp_path):
@@ -167,3 +200,54 @@ def test_a_second_campaign_in_a_process_rides_its_own_supervisor(tmp_path):
     assert second is not first
     assert second.riding.design.choices.heading_hop == pytest.approx(0.5 * d.choices.heading_hop)
     assert first.riding.design.choices.heading_hop == pytest.approx(d.choices.heading_hop)
+
+
+STOP = """
+[campaign]
+scenario = "stop-and-hold"
+runs = 3
+chunk = 2
+seed = 3
+duration = 4.0
+[vary]
+friction = { uniform = [0.3, 1.0] }
+wheel_speed = { uniform = [3.0, 6.0] }
+[success]
+drift = 0.2
+"""
+
+
+def test_a_stop_and_hold_campaign_stops_from_riding_and_holds(tmp_path):
+    """``scenario = "stop-and-hold"``: each run starts rolling at its drawn wheel speed,
+    rides one leg, stops and holds; judged by the hold's drift alone."""
+    spec = loads_campaign(STOP)
+    assert (spec.controller, spec.duration) == ("policy", 4.0)
+    plan = mission_plan(spec, spec.run(0))
+    assert plan.rolling and plan.ride_start == 0.0 and plan.ride_end == LEG
+    assert plan.changes() == []
+    with pytest.raises(CampaignError, match="success.heading_error does not apply"):
+        loads_campaign(STOP + "heading_error = 0.1\n")
+    with pytest.raises(CampaignError, match="vary.heading_step does not apply"):
+        loads_campaign(STOP.replace("[success]", "heading_step = { values = [0.2] }\n[success]"))
+    res = run_campaign(spec, tmp_path / "camp", inline=True, progress=False)
+    df = CampaignStore(tmp_path / "camp").read()
+    assert len(df) == 3 and res.summary["criteria"] == {"drift": 0.2}
+    for i, row in df.iterrows():
+        r = rerun(spec, int(i))
+        assert r.metadata["campaign_run"]["outcome"] == row["outcome"]
+        W = row["wheel_speed"]
+        assert r.state("Omega")[0] == pytest.approx(W)  # rolling from the start
+        mode = r.estimate("mode")
+        assert mode[0] == 1.0  # riding, not holding
+        if row["outcome"] in ("ok", "drift"):
+            assert mode[-1] == 0.0 and abs(r.state("Omega")[-100:]).mean() < 1.0
+            assert r.time[-1] == pytest.approx(run_length_of(spec, W), abs=0.02)
+    page = (tmp_path / "camp" / "index.html").read_text()
+    assert "stopping from riding" in page and "where the hold after the stop began" in page
+
+
+def run_length_of(spec, W):
+    from unicyclist.sim.scenarios.mission import MissionPlan
+
+    plan = MissionPlan(wheel_speed=W, hold=spec.duration, leg=LEG, rolling=True)
+    return plan.duration(supervisor(spec))

@@ -81,9 +81,13 @@ def test_drift_is_refused_for_a_ride_and_other_scenarios_by_name():
     with pytest.raises(CampaignError, match="success.drift does not apply to scenario 'ride'"):
         loads_campaign("[success]\ndrift = 0.1\n")
     with pytest.raises(
-        CampaignError, match="campaigns run 'ride', 'station-keeping' and 'mission'"
+        CampaignError,
+        match="'excite': campaigns run 'ride', 'station-keeping', 'stop-and-hold' and 'mission'",
     ):
-        loads_campaign('[campaign]\nscenario = "stop-and-hold"\n')
+        loads_campaign('[campaign]\nscenario = "excite"\n')
+    # a stop-and-hold campaign rides the mission supervisor, not the MPC of the scenario
+    with pytest.raises(CampaignError, match="scenario 'stop-and-hold' rides policy or policy:FILE"):
+        loads_campaign('[campaign]\nscenario = "stop-and-hold"\ncontroller = "nmpc"\n')
 
 
 @pytest.fixture(scope="module")

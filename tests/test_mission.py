@@ -58,6 +58,7 @@ class Driver:
         r = np.array([psi_c, omega_c])
         mission_kernel(self.k * self.T, self.z, np.asarray(y, dtype=float), r, self.c, u)
         self.k += 1
+        self.last_u = u
         return u
 
     @property
@@ -98,6 +99,36 @@ def test_defaults_scale_with_the_riding_design(thesis_sup):
     assert d["riding"]["name"] == "robust" and d["station"]["name"] == "station_policy"
 
 
+def test_a_backward_start_below_the_start_speed_heads_for_it_backwards(bound, thesis_sup):
+    d = Driver(bound)
+    refs = []
+    for k in range(200):
+        d.step(measured(Omega=0.0 if k == 0 else 0.9 * refs[-1]), -0.5)
+        refs.append(d.ref)
+    assert min(refs) == pytest.approx(-thesis_sup.start_speed)
+
+
+def test_the_record_and_the_exercise(thesis_sup, bound):
+    d = thesis_sup.to_dict()
+    for k in ("rest", "start_speed", "accel", "decel", "hand_speed", "hand_roll"):
+        assert d[k] == getattr(thesis_sup, k)
+    assert d["accel"] != d["decel"]
+    assert bound.description == d
+    sup = MissionSupervisor(thesis_sup.riding, thesis_sup.station, hand_speed=2.9)
+    for W in (1.0, 5.0):
+        ex = sup.exercise(W)
+        top = max(W, sup.start_speed)
+        assert ex["duration"] == pytest.approx(8.0 + (top - 2.9) / sup.decel + 4.0)
+        assert ex["initial"] == {"Omega": 0.0, "phi": 0.005}
+        t = np.array([0.0, 1.99, 2.0, 3.99, 4.0, 7.99, 8.0, 30.0])
+        np.testing.assert_array_equal(
+            ex["references"]["Omega_c"](t), [0, 0, top, top, top, top, 0, 0]
+        )
+        np.testing.assert_array_equal(
+            ex["references"]["psi_c"](t), [0, 0, 0, 0, 0.3, 0.3, 0.3, 0.3]
+        )
+
+
 @pytest.mark.parametrize(
     "kw, match",
     [
@@ -108,6 +139,7 @@ def test_defaults_scale_with_the_riding_design(thesis_sup):
         ({"hand_speed": 0.0}, "mission hand_speed"),
         ({"hand_roll": math.inf}, "mission hand_roll"),
         ({"rest": 5.0, "start_speed": 4.0}, "must be below its start speed"),
+        ({"rest": 4.0, "start_speed": 4.0}, "must be below its start speed"),
     ],
 )
 def test_bad_settings_are_refused_by_name(thesis_sup, kw, match):
@@ -154,13 +186,28 @@ def test_start_resets_the_riding_controller_from_the_measurements(bound, thesis_
     # has taken one step of the start's acceleration
     assert d.ref == pytest.approx(thesis_sup.accel * 0.01)
     assert d.z[M.Z_ORIGIN] == pytest.approx(1.2)
-    # the modelled motor torques start at the policy's last commands (then one lag step)
-    lag_w = math.exp(-0.01 / thesis_sup.riding.design.time_constants[0])
-    a_w = d.ride_state("a_w")
-    peak = thesis_sup.riding.design.motors.wheel_peak
-    assert abs(a_w - lag_w * last[0]) <= (1 - lag_w) * peak + 1e-12
-    assert last[0] != 0.0
+    # the modelled motor torques start at the policy's last commands, then take one lag
+    # step towards this sample's commands
+    u = d.last_u
+    for name, j in (("a_w", 0), ("a_t", 1)):
+        lag = math.exp(-0.01 / thesis_sup.riding.design.time_constants[j])
+        assert d.ride_state(name) == pytest.approx(lag * last[j] + (1 - lag) * u[j], abs=1e-12)
+        assert last[j] != 0.0
     assert d.ride_state("heading_reference") == pytest.approx(1.2, abs=0.2)
+    # the riding controller starts from what is measured, not where the hold left it
+    assert d.ride_state("phi_hat") == pytest.approx(0.004, abs=0.002)
+    assert d.ride_state("theta_hat") == pytest.approx(-0.002, abs=0.002)
+
+
+@pytest.mark.parametrize("om", [0.1, 0.6])
+def test_a_start_with_the_wheel_rolling_the_commanded_way_starts_from_its_speed(bound, om):
+    d = Driver(bound)
+    d.step(measured(), 0.0)
+    d.step(measured(Omega=om), 5.0)
+    assert d.mode == "ride"
+    assert d.ref == pytest.approx(om + float(bound.constants[M.C_ACCEL]) * 0.01)
+    # the wheel-speed estimate starts at the measured speed (then one filter step)
+    assert d.ride_state("wheel_speed_estimate") == pytest.approx(om, abs=0.01)
 
 
 def test_start_heads_for_the_start_speed_then_the_command(bound, thesis_sup):
@@ -187,6 +234,9 @@ def test_start_heads_for_the_start_speed_then_the_command(bound, thesis_sup):
 
 def test_stop_ramps_down_and_hands_over_only_when_slow_and_upright(bound, thesis_sup):
     d = Driver(bound)
+    for _ in range(30):  # a hold first: the policy dead-reckons an offset
+        d.step(measured(Omega=0.8, psi=0.3), 0.0)
+    assert np.all(d.hold_state("offset", 2) != 0.0)
     d.step(measured(), 4.0)
     for _ in range(300):
         d.step(measured(Omega=4.0), 4.0)
@@ -208,6 +258,7 @@ def test_stop_ramps_down_and_hands_over_only_when_slow_and_upright(bound, thesis
     d.step(measured(Omega=0.5 * hs, phi=0.5 * thesis_sup.hand_roll), 0.0)
     assert d.mode == "hold" and d.ref == 0.0
     assert np.all(d.hold_state("offset", 2) == 0.0)  # a new hold point
+    assert d.hold_state("k")[0] == 1.0  # its first call was this sample's
     assert int(d.z[M.Z_SWITCHES]) == 5
 
 

@@ -237,7 +237,7 @@ def _rerun(spec: Any, out: Path, run_id: int) -> int:
     dest.mkdir(parents=True, exist_ok=True)
     if spec.scenario == "ride":
         fig = plot_scenario(scenarios.get("ride"), {spec.plant: result})
-    elif spec.scenario == "mission":
+    elif spec.scenario in ("mission", "stop-and-hold"):
         from unicyclist.sim.scenarios.mission import mission_figure
 
         fig = mission_figure(scenarios.get("mission"), {spec.plant: result})

@@ -81,6 +81,9 @@ class MissionPlan:
         Largest heading error at the end of a leg after a change, rad.
     hold_radius
         Largest distance of the contact point from where a hold began, m.
+    rolling
+        A stop and hold instead: the robot rolls at ``wheel_speed`` from the start and the
+        plan is one leg at it, the stop and one hold (no first hold, no heading change).
     """
 
     wheel_speed: float
@@ -89,8 +92,11 @@ class MissionPlan:
     leg: float = 5.0
     heading_tolerance: float = 0.05
     hold_radius: float = 0.2
+    rolling: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.rolling, bool):
+            raise SimulationError(f"mission rolling = {self.rolling!r}: expected true or false")
         for k in ("wheel_speed", "heading_step", "hold", "leg", "heading_tolerance", "hold_radius"):
             v = getattr(self, k)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
@@ -104,15 +110,17 @@ class MissionPlan:
     @property
     def ride_start(self) -> float:
         """When the first leg is commanded, s."""
-        return self.hold
+        return 0.0 if self.rolling else self.hold
 
     @property
     def ride_end(self) -> float:
         """When rest is commanded, s."""
-        return self.hold + 3.0 * self.leg
+        return self.ride_start + (1.0 if self.rolling else 3.0) * self.leg
 
     def changes(self) -> list[tuple[float, float]]:
         """(time, heading command from then on) of each change, s and rad."""
+        if self.rolling:
+            return []
         return [
             (self.hold + self.leg, self.heading_step),
             (self.hold + 2.0 * self.leg, 0.0),
@@ -128,15 +136,15 @@ class MissionPlan:
         """The whole mission, s: hold, legs, stop, hold."""
         return self.ride_end + self.stop_time(supervisor) + self.hold
 
-    def to_dict(self) -> dict[str, float]:
-        return {k: float(v) for k, v in asdict(self).items()}
+    def to_dict(self) -> dict[str, Any]:
+        return {k: v if isinstance(v, bool) else float(v) for k, v in asdict(self).items()}
 
 
 def mission_references(plan: MissionPlan) -> dict[str, Any]:
     """The reference signals of ``plan`` (functions of time arrays): ``Omega_c`` the leg
     speed while riding and 0 otherwise, ``psi_c`` the heading command of each leg."""
     a, b = plan.ride_start, plan.ride_end
-    (t1, h1), (t2, h2) = plan.changes()
+    changes = plan.changes()
 
     def omega(t: Any) -> Any:
         t = np.asarray(t, dtype=float)
@@ -144,7 +152,10 @@ def mission_references(plan: MissionPlan) -> dict[str, Any]:
 
     def psi(t: Any) -> Any:
         t = np.asarray(t, dtype=float)
-        return np.where(t >= t2, h2, np.where(t >= t1, h1, 0.0))
+        out = np.zeros_like(t)
+        for tc, h in changes:
+            out = np.where(t >= tc, h, out)
+        return out
 
     return {"Omega_c": omega, "psi_c": psi}
 
@@ -209,7 +220,8 @@ def judge_mission(result: SimulationResult, plan: MissionPlan) -> MissionOutcome
     T = float(t[1] - t[0]) if t.size > 1 else 0.0
     errors = []
     changes = plan.changes()
-    ends = [tc for tc, _ in changes[1:]] + [plan.ride_end]  # each leg ends at the next change
+    # each leg ends at the next change, the last at the rest command
+    ends = [tc for tc, _ in changes[1:]] + ([plan.ride_end] if changes else [])
     for (_, h), t_check in zip(changes, ends, strict=True):
         k = int(np.searchsorted(t, t_check - T - 1e-9))
         if k >= t.size:
@@ -221,7 +233,7 @@ def judge_mission(result: SimulationResult, plan: MissionPlan) -> MissionOutcome
     rest = math.nan
     for a, b in _segments(mode):
         drifts.append(float(np.hypot(x[a:b] - x[a], y[a:b] - y[a]).max()))
-        if t[a] >= plan.ride_start and not math.isfinite(rest):
+        if t[a] >= plan.ride_end and not math.isfinite(rest):
             rest = float(t[a])
     reason = ""
     if fell:

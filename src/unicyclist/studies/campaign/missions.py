@@ -1,4 +1,4 @@
-"""The runs of a ``mission`` campaign: the whole ride, hold to hold, on the full plant.
+"""The runs of a ``mission`` or ``stop-and-hold`` campaign, on the full plant.
 
 Each run rides the drawn robot (its parameters, yaw friction, initial roll and pitch, the
 spec's sensors, motor lags and limits and computation delay) through the mission of
@@ -6,7 +6,9 @@ spec's sensors, motor lags and limits and computation delay) through the mission
 the drawn ``wheel_speed`` with the heading changing by the drawn ``heading_step`` and
 back, stop, hold again) with the mission supervisor made for the **nominal** robot (the
 spec's ``params``): its robust riding design and the station policy that ships for it or
-``policy:FILE``. Each run runs whole in the compiled engine.
+``policy:FILE``. Each run runs whole in the compiled engine. A ``stop-and-hold`` run is the
+end of a mission with the same supervisor: it starts rolling at the drawn wheel speed,
+rides one leg, stops and holds ``duration`` seconds.
 
 Outcomes: ``ok``; ``fall_roll``, ``fall_pitch``, ``nonfinite``; ``tracking`` when the
 heading at the end of a leg after a change missed its command by more than
@@ -66,6 +68,7 @@ def mission_plan(spec: CampaignSpec, run: Run) -> Any:
         leg=LEG,
         heading_tolerance=spec.success.heading_error,
         hold_radius=spec.success.drift,
+        rolling=spec.scenario == "stop-and-hold",
     )
 
 
@@ -76,7 +79,8 @@ def run_length(spec: CampaignSpec) -> float:
     lo, hi = spec.speeds()
     W = max(abs(lo), abs(hi)) or 1.0
     sup = supervisor(spec)
-    plan = MissionPlan(wheel_speed=W, hold=spec.duration, leg=LEG)
+    rolling = spec.scenario == "stop-and-hold"
+    plan = MissionPlan(wheel_speed=W, hold=spec.duration, leg=LEG, rolling=rolling)
     return float(plan.duration(sup))
 
 
@@ -102,7 +106,7 @@ def _ride(spec: CampaignSpec, run: Run) -> tuple[Any, Any]:
         ),
     }
     sim = prepare(
-        plants.make_plant("full", run.robot, 0.0),
+        plants.make_plant("full", run.robot, plan.wheel_speed if plan.rolling else 0.0),
         sup,
         plan.duration(sup),
         initial=x0,

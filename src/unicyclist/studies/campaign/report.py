@@ -199,7 +199,9 @@ def success_map(df: Any, spec: CampaignSpec, x: str, y: str, bins: int | None = 
     fig.colorbar(mesh, ax=ax, label="success rate")
     ax.set_xlabel(_label(spec, x))
     ax.set_ylabel(_label(spec, y))
-    what = {"ride": "rides", "mission": "missions"}.get(spec.scenario, "holds")
+    what = {"ride": "rides", "mission": "missions", "stop-and-hold": "stops"}.get(
+        spec.scenario, "holds"
+    )
     ax.set_title(f"{spec.controller}: {what} that succeed (runs per cell written in)", fontsize=9)
     return fig
 
@@ -287,9 +289,11 @@ def _invalid(summary: dict[str, Any]) -> str:
 
 
 def _doing(spec: CampaignSpec) -> str:
-    return {"ride": "riding", "mission": "riding the whole mission on"}.get(
-        spec.scenario, "holding at rest on"
-    )
+    return {
+        "ride": "riding",
+        "mission": "riding the whole mission on",
+        "stop-and-hold": "stopping from riding and holding on",
+    }.get(spec.scenario, "holding at rest on")
 
 
 def _criteria(spec: CampaignSpec) -> str:
@@ -300,6 +304,11 @@ def _criteria(spec: CampaignSpec) -> str:
             f"no fall, the heading within {s.heading_error:g} rad of its command at the end "
             f"of each leg after a change, back at rest in time, and the contact point within "
             f"{s.drift:g} m of where each hold began"
+        )
+    if spec.scenario == "stop-and-hold":
+        return (
+            f"no fall, back at rest in time, and the contact point within {s.drift:g} m "
+            "of where the hold after the stop began"
         )
     if spec.scenario != "ride":
         return f"no fall, and the contact point always within {s.drift:g} m of where the hold began"

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from unicyclist.studies.campaign.spec import CampaignError, CampaignSpec, Run, Success
+from unicyclist.studies.campaign.spec import SUPERVISED, CampaignError, CampaignSpec, Run, Success
 
 __all__ = ["OUTCOMES", "ROW_FIELDS", "outcome_of", "rerun", "ride", "run_chunk", "sim_fields"]
 
@@ -138,7 +138,7 @@ def run_chunk(config: dict[str, Any], lo: int, hi: int, threads: int = 1) -> dic
 
         spec = CampaignSpec.from_config(config)
         runs = [spec.run(i) for i in range(lo, hi)]
-        rows = mission_rows if spec.scenario == "mission" else hold_rows
+        rows = mission_rows if spec.scenario in SUPERVISED else hold_rows
         return {**_identity_columns(spec, runs, lo, hi), **rows(spec, runs)}
     spec, sim = _worker_spec(config)
     runs = [spec.run(i) for i in range(lo, hi)]
@@ -253,7 +253,7 @@ def rerun(spec: CampaignSpec, run_id: int) -> Any:
     r = spec.run(int(run_id))
     if not r.valid:
         raise CampaignError(f"run {run_id} is not ridden: {r.problem}")
-    if spec.scenario == "mission":
+    if spec.scenario in SUPERVISED:
         from unicyclist.studies.campaign.missions import mission_result
 
         return mission_result(spec, r)

@@ -103,6 +103,11 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "duration": 60.0,
         "vary": ("friction", "stiction_ratio", "roll0_deg", "pitch0_deg"),
     },
+    "stop-and-hold": {
+        "controller": "policy",
+        "duration": 10.0,
+        "vary": ("wheel_speed", "friction", "stiction_ratio", "roll0_deg", "pitch0_deg"),
+    },
     "mission": {
         "controller": "policy",
         "duration": 10.0,
@@ -121,10 +126,14 @@ not every quantity applies) the quantities they may vary besides robot parameter
 ``mission``'s duration is the length of each of its two holds (its legs are 10 s each; the
 stop takes what the supervisor needs), its controller the station policy of the mission
 supervisor (:mod:`unicyclist.controllers.mission`), which rides with the robot's robust
-design."""
+design; a ``stop-and-hold`` is the end of a mission with the same supervisor: rolling at
+the drawn wheel speed from the start, one 10 s leg, the stop, and a hold of ``duration``."""
 MISSION_CONTROLLERS = ("policy",)
-"""The station parts a ``mission`` campaign's supervisor holds with: ``policy`` (the one
-that ships for the robot) or ``policy:FILE``."""
+"""The station parts a ``mission`` or ``stop-and-hold`` campaign's supervisor holds with:
+``policy`` (the one that ships for the robot) or ``policy:FILE``."""
+SUPERVISED = ("mission", "stop-and-hold")
+"""The campaign scenarios the mission supervisor rides (:mod:`unicyclist.studies.campaign.
+missions`)."""
 STATION_CONTROLLERS = ("nmpc", "policy")
 """The station-keeping controllers a campaign rides: ``nmpc``, the EKF and real-time
 nonlinear MPC of :class:`unicyclist.controllers.station.StationKeeper`; ``policy``, the
@@ -732,6 +741,8 @@ def judged(scenario: str, key: str) -> bool:
     drift of its holds."""
     if scenario == "mission":
         return key in ("heading_error", "drift")
+    if scenario == "stop-and-hold":
+        return key == "drift"
     return (scenario == "ride") != (key in ("drift",))
 
 
@@ -739,6 +750,7 @@ _JUDGES = {
     "ride": "heading and speed tracking",
     "station-keeping": "the contact point's drift",
     "mission": "the heading after each change and the drift of each hold",
+    "stop-and-hold": "the drift of the hold after the stop",
 }
 
 
@@ -773,7 +785,7 @@ def _campaign_table(source: str, base: Path, data: dict[str, Any]) -> dict[str, 
     if not isinstance(c["controller"], str):
         raise _fail(source, f"campaign.controller = {c['controller']!r}: expected a name")
     if name != "ride":
-        allowed = MISSION_CONTROLLERS if name == "mission" else STATION_CONTROLLERS
+        allowed = MISSION_CONTROLLERS if name in SUPERVISED else STATION_CONTROLLERS
         if c["controller"].startswith("policy:"):
             c["controller"] = _policy_file(source, base, c["controller"])
         elif c["controller"] not in allowed:
@@ -885,7 +897,7 @@ def check_sizes(spec: CampaignSpec, source: str = "campaign", workers: int = 1) 
         from unicyclist.sim.station import HISTORY_COLUMNS
 
         columns = HISTORY_COLUMNS
-        if spec.scenario == "mission":
+        if spec.scenario in SUPERVISED:
             from unicyclist.sim.plants import make_plant
             from unicyclist.studies.campaign.missions import run_length, supervisor
 
