@@ -225,6 +225,8 @@ def test_a_stop_and_hold_campaign_stops_from_riding_and_holds(tmp_path):
     plan = mission_plan(spec, spec.run(0))
     assert plan.rolling and plan.ride_start == 0.0 and plan.ride_end == LEG
     assert plan.changes() == []
+    # the memory check's longest run is the fastest stop's, not a mission's
+    assert run_length(spec) == pytest.approx(run_length_of(spec, 6.0))
     with pytest.raises(CampaignError, match="success.heading_error does not apply"):
         loads_campaign(STOP + "heading_error = 0.1\n")
     with pytest.raises(CampaignError, match="vary.heading_step does not apply"):

@@ -369,17 +369,20 @@ class _FakeResult:
 
 
 def _fake(plan, *, drift=0.0, heading_miss=0.0, rest_at=None, status=0, end=None):
-    T = 0.01
+    """A made-up run: held until the ride, riding the heading commands exactly (plus
+    ``heading_miss``), at rest from ``rest_at``, drifting ``drift`` in the last hold.
+    Dyadic numbers throughout, so that a boundary case is exact."""
+    T = 0.0078125
     t = np.arange(0.0, end or 40.0, T)
     mode = np.where(t < plan.ride_start, 0, 1)
     rest_at = plan.ride_end + 2.0 if rest_at is None else rest_at
     mode = np.where(t >= rest_at, 0, mode)
-    psi = 0.3 + mission_references(plan)["psi_c"](t) + heading_miss
+    psi = 0.25 + mission_references(plan)["psi_c"](t) + heading_miss
     x = np.where(t >= rest_at, drift * np.clip(t - rest_at, 0, 1), 0.0)
     return _FakeResult(
         t,
         {"psi": psi, "x": x, "y": np.zeros_like(t)},
-        {"mode": mode, "heading_origin": np.full_like(t, 0.3)},
+        {"mode": mode, "heading_origin": np.full_like(t, 0.25)},
         status,
     )
 
@@ -397,6 +400,64 @@ def test_judge_names_what_failed():
     assert o.fell and o.reason.startswith("fell at") and math.isnan(o.heading_errors[0])
     d = o.to_dict()
     assert d["heading_errors"] == [None, None] and d["success"] is False
+    # never back at rest: no hold after the ride (the first hold does not count)
+    o = judge_mission(_fake(plan, rest_at=1e9, end=plan.ride_end + 8.0), plan)
+    assert "did not come to rest" in o.reason and math.isnan(o.rest_time)
+
+
+def test_judge_at_its_boundaries_and_a_full_turn():
+    """A heading error of exactly the tolerance passes, as does a drift of exactly the
+    radius; a heading a whole turn round is on its command."""
+    plan = MissionPlan(wheel_speed=5.0, heading_step=0.5, hold=5.0, leg=5.0,
+                       heading_tolerance=0.0625, hold_radius=0.25)  # fmt: skip
+    end = plan.ride_end + 8.0
+    assert judge_mission(_fake(plan, heading_miss=0.0625, end=end), plan).success
+    assert not judge_mission(_fake(plan, heading_miss=0.0703125, end=end), plan).success
+    assert judge_mission(_fake(plan, drift=0.25, end=end), plan).success
+    assert not judge_mission(_fake(plan, drift=0.2578125, end=end), plan).success
+    o = judge_mission(_fake(plan, heading_miss=2 * math.pi + 0.03125, end=end), plan)
+    assert o.success and o.heading_errors[0] == pytest.approx(0.03125)
+    o = judge_mission(_fake(plan, heading_miss=-2 * math.pi - 0.03125, end=end), plan)
+    assert o.success and o.heading_errors[0] == pytest.approx(0.03125)
+
+
+def test_the_scenario_s_speed_and_its_options():
+    """Its default speed is 1 m/s (within the design's speeds), an option sets it."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+
+    p = preset("thesis")
+    sim = scenarios.build("mission", p, thesis_spec(), seed=1)
+    assert sim.metadata["mission"]["wheel_speed"] == pytest.approx(1.0 / p.r_w)
+    assert sim.metadata["mission"]["leg"] == 5.0 and sim.metadata["mission"]["hold"] == 10.0
+    sim = scenarios.build(
+        "mission", p, thesis_spec(), seed=1, options={"wheel_speed": 7.0, "leg": 3.0}
+    )
+    plan = MissionPlan(**sim.metadata["mission"])
+    assert (plan.wheel_speed, plan.leg) == (7.0, 3.0)
+    sup = mission_supervisor(p)
+    assert sim.duration == pytest.approx(plan.duration(sup))
+    assert sim.settings.sample_period == sup.sample_period
+
+
+def test_the_scenario_rides_a_design_file_and_a_policy_file(tmp_path):
+    """``--design-file`` and ``--policy``: that design at its sample period and that
+    policy (here the thesis robot's, remade for 0.02 s), not the defaults."""
+    from dataclasses import replace
+
+    from unicyclist.design.auto import dumps_design
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+
+    p = preset("thesis")
+    (tmp_path / "d.toml").write_text(dumps_design(robust_design(p, 0.02)), encoding="utf-8")
+    pol = P.policy_for(p)
+    replace(pol, sample_period=0.02, every=3).save(tmp_path / "p.json")
+    opts = {"design_file": str(tmp_path / "d.toml"), "policy": str(tmp_path / "p.json")}
+    sim = scenarios.build("mission", p, thesis_spec(), seed=1, options=opts)
+    assert sim.settings.sample_period == 0.02
+    sup = sim.metadata["supervisor"]
+    assert sup["sample_period"] == 0.02 and sup["station"]["interval"] == pytest.approx(0.06)
 
 
 def test_whole_mission_on_the_full_plant():
@@ -443,3 +504,54 @@ def test_mission_firmware_vectors_cover_every_mode():
     mode = res.estimates[:, names.index("mode")]
     assert set(np.unique(mode)) == {0.0, 1.0, 2.0}
     assert not res.fell
+
+
+def test_the_mission_figure_shows_the_run():
+    """What the figure shows, read back from it: the verdict, each panel's axes, the
+    commands and the measured wheel speed, the holds shaded, a circle of the hold radius
+    at each hold point."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+    from unicyclist.sim.scenarios.mission import mission_figure
+
+    sc = scenarios.get("mission")
+    res = scenarios.run("mission", preset("thesis"), thesis_spec(), seed=2,
+                        options={"hold": 2.0, "leg": 2.0})  # fmt: skip
+    plan = MissionPlan(**res.metadata["mission"])
+    o = judge_mission(res, plan)
+    fig = mission_figure(sc, {"full": res})
+    try:
+        verdict = "succeeded" if o.success else o.reason
+        assert fig._suptitle.get_text() == f"{sc.title}: {verdict}"
+        ax = fig.axes
+        labels = [(a.get_xlabel(), a.get_ylabel(), a.get_title()) for a in ax[:4]]
+        assert labels == [
+            ("time (s)", "wheel speed (rad/s)", "Speed (holds shaded)"),
+            ("time (s)", "heading (rad)", "Heading while riding"),
+            ("time (s)", "angle (deg)", "Roll and pitch"),
+            ("x (m)", "y (m)", "Contact point on the ground"),
+        ]
+        t = res.time
+        lines = ax[0].get_lines()
+        np.testing.assert_array_equal(lines[0].get_ydata(), mission_references(plan)["Omega_c"](t))
+        np.testing.assert_array_equal(lines[1].get_ydata(), res.estimate("speed_reference"))
+        np.testing.assert_array_equal(lines[2].get_ydata(), res.state("Omega"))
+        roll = ax[2].get_lines()
+        np.testing.assert_allclose(roll[0].get_ydata(), np.degrees(res.state("phi")))
+        np.testing.assert_allclose(roll[1].get_ydata(), np.degrees(res.state("theta")))
+        holds = len(o.hold_drifts)
+        assert holds == 2
+        for a in ax[:3]:  # the holds shaded in each time panel
+            assert len([p for p in a.patches if not isinstance(p, Circle)]) == holds
+        circles = [p for p in ax[3].patches if isinstance(p, Circle)]
+        assert len(circles) == holds and {c.radius for c in circles} == {plan.hold_radius}
+        x, y = res.state("x"), res.state("y")
+        assert circles[0].center == pytest.approx((x[0], y[0]))
+    finally:
+        plt.close(fig)

@@ -303,8 +303,11 @@ def _supervisor(ctx: ScenarioContext) -> MissionSupervisor:
     from unicyclist.design.auto import load_design
 
     path = str(ctx.option("design_file", "") or "")
-    design = load_design(path) if path else ctx.spec.robust
-    params = design.params if design is not None and path else ctx.params
+    if path:  # the design file's robot
+        design = load_design(path)
+        params = design.params
+    else:
+        design, params = ctx.spec.robust, ctx.params
     pfile = str(ctx.option("policy", "") or "")
     policy = policy_for(params, pfile) if pfile else None
     return mission_supervisor(params, design=design, policy=policy, sample_period=ctx.sample_period)
