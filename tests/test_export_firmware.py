@@ -84,9 +84,18 @@ def test_harness_reproduces_test_vectors(exported, name):
     assert got.shape == (ref.shape[0], 3)
     np.testing.assert_allclose(got[:, :2], ref[:, -3:-1], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(got[:, 2], ref[:, -1])
-    # the run exercised the controller: both motors work, the heading turned
+    # the run exercised the controller: both motors work, the heading turned (the mission
+    # supervisor's exercise turns by 0.3 rad, from rest to rest)
     assert np.abs(ref[:, -3]).max() > 1e-3 and np.abs(ref[:, -2]).max() > 1e-3
-    assert ref[-1, INPUT_COLUMNS.index("psi_meas")] > 0.5
+    psi = ref[:, INPUT_COLUMNS.index("psi_meas")]
+    if name == "mission":  # held, rode, turned, stopped
+        om_c = ref[:, INPUT_COLUMNS.index("Omega_c")]
+        om = ref[:, INPUT_COLUMNS.index("Omega_meas")]
+        assert om_c[0] == 0.0 and om_c[-1] == 0.0 and om.max() > 2.5
+        assert ref[:, INPUT_COLUMNS.index("psi_c")].max() == pytest.approx(0.3)
+        assert np.ptp(psi[om_c > 0]) > 0.2 and abs(om[-50:]).mean() < 1.5
+    else:
+        assert psi[-1] > 0.5
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
