@@ -555,3 +555,51 @@ def test_the_mission_figure_shows_the_run():
         assert circles[0].center == pytest.approx((x[0], y[0]))
     finally:
         plt.close(fig)
+
+
+def test_judge_checks_each_leg_at_its_end_and_the_last_hold_to_its_length():
+    """The heading is judged at the last sample of each leg (a heading that arrives in
+    the leg's last second passes); the last hold must last the plan's hold, to within a
+    sample or two; a leg the run never reached does not hide a miss of another."""
+    plan = MissionPlan(wheel_speed=5.0, hold=5.0, leg=5.0)
+    end = plan.ride_end + 8.0
+    run = _fake(plan, end=end)
+    (t1, _), (t2, _) = plan.changes()
+    late = (run.time >= t1) & (run.time < t2 - 0.5)  # on its command 0.5 s before the end
+    run._s["psi"] = np.where(late, run._s["psi"] + 0.2, run._s["psi"])
+    assert judge_mission(run, plan).success
+    T = 0.0078125
+    rest_at = plan.ride_end + 2.0
+    short = _fake(plan, rest_at=rest_at, end=rest_at + plan.hold - T + 1e-9)
+    assert judge_mission(short, plan).success
+    shorter = _fake(plan, rest_at=rest_at, end=rest_at + plan.hold - 3 * T)
+    assert "did not come to rest" in judge_mission(shorter, plan).reason
+    cut = _fake(plan, heading_miss=0.08, end=t2 + 1.0)  # ends inside the last leg, upright
+    o = judge_mission(cut, plan)
+    assert math.isnan(o.heading_errors[1])
+    assert "missed its command by 0.080 rad" in o.reason
+
+
+def test_simulate_mission_on_the_command_line(tmp_path):
+    """``unicyclist simulate mission``: its options, the common settings it takes (the
+    friction here) and the one it refuses (``--controller``), one run, its verdict."""
+    import json
+
+    from unicyclist.cli import main
+
+    out = tmp_path / "m"
+    code = main(["simulate", "mission", "--hold", "2", "--leg", "2", "--friction", "0.5",
+                 "--seed", "4", "--out", str(out)])  # fmt: skip
+    assert code in (0, 1)
+    files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    assert files == ["data.csv", "data.nc", "events.json", "mission.png"]
+    with pytest.raises(SystemExit) as e:
+        main(["simulate", "mission", "--controller", "robust", "--out", str(tmp_path / "x")])
+    assert e.value.code == 2
+
+
+def test_a_mission_built_without_a_seed_rides_seed_0():
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+
+    assert scenarios.build("mission", preset("thesis"), thesis_spec()).seed == 0
