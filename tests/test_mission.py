@@ -583,7 +583,6 @@ def test_judge_checks_each_leg_at_its_end_and_the_last_hold_to_its_length():
 def test_simulate_mission_on_the_command_line(tmp_path):
     """``unicyclist simulate mission``: its options, the common settings it takes (the
     friction here) and the one it refuses (``--controller``), one run, its verdict."""
-    import json
 
     from unicyclist.cli import main
 
@@ -603,3 +602,49 @@ def test_a_mission_built_without_a_seed_rides_seed_0():
     from unicyclist.sim import scenarios
 
     assert scenarios.build("mission", preset("thesis"), thesis_spec()).seed == 0
+
+
+def test_the_policy_beside_a_design_file_is_the_mission_s(tmp_path):
+    """``design --auto --station-policy`` writes ``STEM.station-policy.json`` beside the
+    design file; the design file then brings its policy to the mission supervisor of
+    ``simulate mission`` (``--design`` or ``--design-file``) and of ``export firmware
+    --controller mission``."""
+    from dataclasses import replace
+
+    from unicyclist.design.auto import dumps_design
+    from unicyclist.design.spec import load_spec, policy_beside, thesis_spec
+    from unicyclist.export.generate import build_firmware
+    from unicyclist.sim import scenarios
+
+    p = preset("thesis")
+    design = tmp_path / "robot-design.toml"
+    design.write_text(dumps_design(robust_design(p)), encoding="utf-8")
+    assert load_spec(design).station_policy_file is None  # none beside it yet
+    pol = P.policy_for(p)
+    replace(pol, every=pol.every + 2).save(policy_beside(design))
+    assert policy_beside(design) == tmp_path / "robot-design.station-policy.json"
+    spec = load_spec(design)
+    assert spec.station_policy_file == str(policy_beside(design))
+    interval = (pol.every + 2) * pol.sample_period
+    for kw in ({"options": {"design_file": str(design)}}, {}):
+        sim = scenarios.build("mission", p, spec if not kw else thesis_spec(), seed=1, **kw)
+        assert sim.metadata["supervisor"]["station"]["interval"] == pytest.approx(interval)
+    fw = build_firmware(p, spec, "mission")
+    assert fw.bound.description["station"]["interval"] == pytest.approx(interval)
+    # a design file without a robust design brings none
+    plain = tmp_path / "plain.toml"
+    plain.write_text("sample_period = 0.01\n", encoding="utf-8")
+    policy_beside(plain).write_text("not a policy", encoding="utf-8")
+    assert load_spec(plain).station_policy_file is None
+
+
+def test_a_duration_given_is_the_run_s():
+    """A duration asked for is ridden as asked (0: the whole mission)."""
+    from unicyclist.design.spec import thesis_spec
+    from unicyclist.sim import scenarios
+
+    p = preset("thesis")
+    assert scenarios.build("mission", p, thesis_spec(), duration=0.5).duration == 0.5
+    whole = scenarios.build("mission", p, thesis_spec())
+    plan = MissionPlan(**whole.metadata["mission"])
+    assert whole.duration == pytest.approx(plan.duration(mission_supervisor(p)))

@@ -184,7 +184,9 @@ allowed (m) and the share that must stay within it."""
 
 def policy_path(design: Path) -> Path:
     """Where ``--station-policy`` writes the policy of design file ``design``."""
-    return design.with_name(design.stem + ".station-policy.json")
+    from unicyclist.design.spec import policy_beside
+
+    return policy_beside(design)
 
 
 def _station_policy(params: Parameters, target: Path, design: str, out: dict[str, Any]) -> int:

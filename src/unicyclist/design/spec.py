@@ -223,6 +223,10 @@ class DesignSpec:
     """The robust riding controller's design (``unicyclist design --auto``), when the
     design file holds one; the ``robust`` riding controller then rides it instead of
     designing one for the robot it is given."""
+    station_policy_file: str | None = field(default=None, compare=False, repr=False)
+    """The learned station policy beside the design file (:func:`policy_beside`, written
+    by ``unicyclist design --auto --station-policy``), when the file holds a robust design
+    and the policy is there; the mission supervisor holds with it."""
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -350,9 +354,23 @@ def loads_spec(text: str, *, source: str = "<string>") -> DesignSpec:
         raise DesignError(f"{source}: {exc}") from None
 
 
+def policy_beside(design: str | Path) -> Path:
+    """Where ``design --auto --station-policy`` writes the policy of design file
+    ``design``: ``STEM.station-policy.json`` beside it."""
+    p = Path(design)
+    return p.with_name(p.stem + ".station-policy.json")
+
+
 def load_spec(path: str | Path) -> DesignSpec:
-    """Read a design spec from a TOML file."""
+    """Read a design spec from a TOML file (with the station policy beside it, if the
+    file holds a robust design and there is one: :attr:`DesignSpec.station_policy_file`)."""
+    from dataclasses import replace
+
     from unicyclist.params import read_input_text
 
     text = read_input_text(path, "design file", error=DesignError)  # bounded: no FIFO waits
-    return loads_spec(text, source=str(Path(path)))
+    spec = loads_spec(text, source=str(Path(path)))
+    beside = policy_beside(path)
+    if spec.robust is not None and beside.is_file():
+        spec = replace(spec, station_policy_file=str(beside))
+    return spec

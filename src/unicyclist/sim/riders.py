@@ -321,12 +321,13 @@ def robust(setup: RideSetup) -> Any:
 def mission(setup: RideSetup) -> Any:
     """The mission supervisor (:class:`unicyclist.controllers.mission.MissionSupervisor`):
     the robust riding controller of :func:`robust` and the station policy that ships for
-    the robot, which holds at rest whenever the speed command is zero. In a ride it rides
-    as the robust controller does, from the first sample."""
+    the robot (or the one beside the design file, written by ``design --auto
+    --station-policy``), which holds at rest whenever the speed command is zero. In a
+    ride it rides as the robust controller does, from the first sample."""
     from unicyclist.controllers.mission import MissionSupervisor
     from unicyclist.controllers.policy import policy_for
 
-    policy = policy_for(setup.params)
+    policy = policy_for(setup.params, setup.spec.station_policy_file)
     policy.check_robot(setup.params, "the mission's station policy")
     return MissionSupervisor(robust(setup), policy)
 

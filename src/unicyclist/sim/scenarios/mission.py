@@ -37,6 +37,7 @@ from unicyclist.sim.scenarios.registry import (
 
 if TYPE_CHECKING:
     from unicyclist.controllers.mission import MissionSupervisor
+    from unicyclist.design.auto import AutoDesign
     from unicyclist.sim.loop import Simulation
     from unicyclist.sim.results import SimulationResult
 
@@ -301,14 +302,17 @@ def _plan(ctx: ScenarioContext, sup: MissionSupervisor) -> MissionPlan:
 def _supervisor(ctx: ScenarioContext) -> MissionSupervisor:
     from unicyclist.controllers.policy import policy_for
     from unicyclist.design.auto import load_design
+    from unicyclist.design.spec import policy_beside
 
     path = str(ctx.option("design_file", "") or "")
+    design: AutoDesign | None = ctx.spec.robust
+    params = ctx.params
     if path:  # the design file's robot
         design = load_design(path)
         params = design.params
-    else:
-        design, params = ctx.spec.robust, ctx.params
-    pfile = str(ctx.option("policy", "") or "")
+    pfile = str(ctx.option("policy", "") or "") or ctx.spec.station_policy_file
+    if not pfile and path and policy_beside(path).is_file():
+        pfile = str(policy_beside(path))  # design --auto --station-policy wrote it there
     policy = policy_for(params, pfile) if pfile else None
     return mission_supervisor(params, design=design, policy=policy, sample_period=ctx.sample_period)
 
