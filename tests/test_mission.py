@@ -99,6 +99,25 @@ def test_defaults_scale_with_the_riding_design(thesis_sup):
     assert d["riding"]["name"] == "robust" and d["station"]["name"] == "station_policy"
 
 
+def test_a_command_within_rest_holds_and_a_new_start_forgets_the_last_ride(bound, thesis_sup):
+    d = Driver(bound)
+    for _ in range(10):
+        d.step(measured(), 0.5 * thesis_sup.rest)  # within rest: a hold
+    assert d.mode == "hold"
+    # a ride whose heading stays off its command winds up the heading integral
+    for _ in range(400):
+        d.step(measured(Omega=4.0), 4.0, psi_c=0.05)
+    wound = d.ride_state("int_e_psi")
+    assert abs(wound) > 0.005  # at its clamp
+    d.step(measured(Omega=4.0), 0.0)
+    d.step(measured(Omega=0.5 * thesis_sup.hand_speed), 0.0)
+    assert d.mode == "hold"
+    d.step(measured(), 4.0, psi_c=0.05)  # a new start: the riding state from scratch
+    assert d.mode == "ride"
+    assert abs(d.ride_state("int_e_psi")) <= 0.01 * 0.05 + 1e-12  # one sample's worth
+    assert d.ride_state("dump_cap") == thesis_sup.riding.design.motors.turntable_peak
+
+
 def test_a_backward_start_below_the_start_speed_heads_for_it_backwards(bound, thesis_sup):
     d = Driver(bound)
     refs = []
@@ -179,7 +198,7 @@ def test_start_resets_the_riding_controller_from_the_measurements(bound, thesis_
     for _ in range(5):
         d.step(measured(Omega=-0.3, phi=0.004), 0.0)
     last = d.hold_state("command", 2).copy()
-    y = measured(Omega=-0.3, phi=0.004, theta=-0.002, psi=1.2)
+    y = measured(Omega=-0.3, phi=0.03, theta=-0.02, psi=1.2)
     d.step(y, 5.0, psi_c=0.0)
     assert d.mode == "ride" and int(d.z[M.Z_SWITCHES]) == 1
     # the wheel swings backwards in the hold: the reference starts from standstill and
@@ -195,8 +214,8 @@ def test_start_resets_the_riding_controller_from_the_measurements(bound, thesis_
         assert last[j] != 0.0
     assert d.ride_state("heading_reference") == pytest.approx(1.2, abs=0.2)
     # the riding controller starts from what is measured, not where the hold left it
-    assert d.ride_state("phi_hat") == pytest.approx(0.004, abs=0.002)
-    assert d.ride_state("theta_hat") == pytest.approx(-0.002, abs=0.002)
+    assert d.ride_state("phi_hat") == pytest.approx(0.03, abs=0.003)
+    assert d.ride_state("theta_hat") == pytest.approx(-0.02, abs=0.002)
 
 
 @pytest.mark.parametrize("om", [0.1, 0.6])
