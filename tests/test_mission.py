@@ -133,6 +133,7 @@ def test_the_record_and_the_exercise(thesis_sup, bound):
         assert d[k] == getattr(thesis_sup, k)
     assert d["accel"] != d["decel"]
     assert bound.description == d
+    assert bound.state_layout is M.STATE and bound.state_names == M.STATE.names
     sup = MissionSupervisor(thesis_sup.riding, thesis_sup.station, hand_speed=2.9)
     for W in (1.0, 5.0):
         ex = sup.exercise(W)
@@ -240,6 +241,15 @@ def test_start_heads_for_the_start_speed_then_the_command(bound, thesis_sup):
         om = 0.0 if k == 0 else 0.9 * refs[-1]
         d.step(measured(Omega=om, psi=0.1 * k * 0.01), want)
         refs.append(d.ref)
+        if d.z[M.Z_STARTED] == 1.0 and "under_way" not in locals():
+            under_way = k
+            # the heading loop starts afresh from here: its reference at the heading,
+            # its integral (wound by the start's yaw) from one sample's worth
+            assert d.ride_state("heading_reference") == pytest.approx(0.1 * k * 0.01)
+            assert abs(d.ride_state("int_e_psi")) < 1e-9
+        elif k == 50:
+            assert abs(d.ride_state("int_e_psi")) > 1e-4  # the start's yaw winds it
+    assert "under_way" in locals()
     refs = np.array(refs)
     assert refs.max() == pytest.approx(thesis_sup.start_speed)
     assert refs[-1] == pytest.approx(want, abs=1e-9)
