@@ -23,8 +23,6 @@ import math
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from unicyclist.errors import SimulationError
 from unicyclist.params import Parameters
 from unicyclist.sim.scenarios.registry import (
@@ -144,6 +142,8 @@ class MissionPlan:
 def mission_references(plan: MissionPlan) -> dict[str, Any]:
     """The reference signals of ``plan`` (functions of time arrays): ``Omega_c`` the leg
     speed while riding and 0 otherwise, ``psi_c`` the heading command of each leg."""
+    import numpy as np
+
     a, b = plan.ride_start, plan.ride_end
     changes = plan.changes()
 
@@ -196,6 +196,8 @@ class MissionOutcome:
 
 def _segments(mode: Any) -> list[tuple[int, int]]:
     """(first, last + 1) sample of each run of hold mode (code 0)."""
+    import numpy as np
+
     held = np.asarray(mode) == 0
     edges = np.flatnonzero(np.diff(np.concatenate([[0], held.astype(np.int8), [0]])))
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
@@ -212,6 +214,8 @@ def judge_mission(result: SimulationResult, plan: MissionPlan) -> MissionOutcome
     plan
         The mission it rode.
     """
+    import numpy as np
+
     t = result.time
     fell = bool(result.summary.get("status", 0) != 0) or bool(getattr(result, "fell", False))
     mode = result.estimate("mode")
@@ -283,6 +287,8 @@ def mission_supervisor(
 
 def default_speed(supervisor: MissionSupervisor) -> float:
     """1 m/s forward, held within the riding design's speeds and at least the start speed."""
+    import numpy as np
+
     knots = supervisor.riding.design.knots
     W = 1.0 / supervisor.params.r_w
     assert supervisor.start_speed is not None
@@ -358,6 +364,7 @@ def mission_figure(scenario: Any, runs: dict[str, SimulationResult]) -> Any:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     r = next(iter(runs.values()))
     plan = MissionPlan(**r.metadata["mission"])
