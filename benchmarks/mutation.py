@@ -20,7 +20,10 @@ The mutants are generated from the syntax tree (mutmut 2 style, one file rewritt
 place in a scratch copy) rather than by mutmut 3, whose trampolines numba's ``@njit``
 cannot compile. Not mutated: docstrings and other string literals (messages have their
 own tests), the arguments of ``raise`` (error messages), type annotations, ``__all__``,
-``if TYPE_CHECKING`` blocks, and lines marked ``# pragma: no mutate``.
+``if TYPE_CHECKING`` blocks, the style keywords of plotting calls (:data:`STYLE_KEYWORDS`:
+a line's width, a marker's size, a colour, a font size; they change how a figure looks,
+and a figure's tests read back what it shows, its data, labels and verdict), and lines
+marked ``# pragma: no mutate``.
 
 Usage (long: run it by hand, not in CI; run it niced on a shared machine)::
 
@@ -110,6 +113,13 @@ def _no_mutate_lines(text: str) -> set[int]:
     return {i + 1 for i, ln in enumerate(text.splitlines()) if "pragma: no mutate" in ln}
 
 
+STYLE_KEYWORDS = frozenset(
+    {"lw", "linewidth", "ls", "linestyle", "ms", "markersize", "color", "alpha", "fontsize",
+     "zorder", "figsize", "dpi"}
+)  # fmt: skip
+"""Keyword arguments of plotting calls that set only how a figure looks (not mutated)."""
+
+
 def _skipped_nodes(tree: ast.Module, skip_functions: set[str]) -> set[int]:
     """ids of nodes that are not mutated (see the module docstring)."""
     skip: set[int] = set()
@@ -124,6 +134,8 @@ def _skipped_nodes(tree: ast.Module, skip_functions: set[str]) -> set[int]:
             if isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
                 drop(body[0])  # docstring
         if isinstance(node, ast.Raise):
+            drop(node)
+        elif isinstance(node, ast.keyword) and node.arg in STYLE_KEYWORDS:
             drop(node)
         elif isinstance(node, ast.arg) and node.annotation is not None:
             drop(node.annotation)
@@ -304,8 +316,8 @@ def _call_changes(node: ast.Call) -> list[tuple[str, ast.AST]]:
     swapped or dropped (a partition's rounding)."""
     out: list[tuple] = []
     for k, kw in enumerate(node.keywords):
-        if kw.arg is None:
-            continue  # ``**options``
+        if kw.arg is None or kw.arg in STYLE_KEYWORDS:
+            continue  # ``**options``; a figure's style
         new = copy.copy(node)
         new.keywords = node.keywords[:k] + node.keywords[k + 1 :]
         out.append(

@@ -321,3 +321,28 @@ def test_new_classes_filter_keeps_only_the_issue_28_mutants(tmp_path):
         "ceil->floor", "dropCeil", "Div->FloorDiv", "ceilDiv->floorDiv",
     }  # fmt: skip
     assert {"Add->Sub", "number+1", "FloorDiv->Div", "dropUSub"} <= old
+
+
+def test_the_style_of_a_plot_is_not_mutated(tmp_path):
+    """A line's width, a marker's size, a colour, a font size: how a figure looks, not
+    what it shows; the data, the labels and the statements are mutated as ever."""
+    ms = _mutants(
+        tmp_path,
+        """
+        def draw(ax, t, y):
+            ax.plot(t, y, "k--", lw=0.8, color="C2", ms=4, label="y")
+            ax.legend(fontsize=8)
+            ax.set(xlabel="t", ylim=(0, 1))
+        """,
+    )
+    for m in ms:
+        _runs(m)
+    dropped = [m.after for m in ms if m.ident.split(":")[2] == "dropKwarg"]
+    assert not any(k in a for a in dropped for k in ("lw=", "color=", "ms=", "fontsize="))
+    numbers = sorted(m.before for m in ms if m.ident.split(":")[2] == "number+1")
+    assert numbers == ["0", "1"]  # the axis range's, not 0.8, 4 or 8
+    ops = {m.ident.split(":")[2] for m in ms}
+    assert "dropStatement" in ops  # the plot and the legend can still go
+    assert any(m.after == "(without label='y')" for m in ms)  # a label is not style
+    assert any(m.after == "(without ylim=(0, 1))" for m in ms)  # nor an axis range
+    assert tool.STYLE_KEYWORDS >= {"lw", "ms", "color", "fontsize"}

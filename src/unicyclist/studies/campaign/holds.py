@@ -144,29 +144,9 @@ def hold_rows(spec: CampaignSpec, runs: list[Run]) -> dict[str, Any]:
     """The dataset columns (:data:`~unicyclist.studies.campaign.runs.ROW_FIELDS`) of
     ``runs``, each held in turn; an invalid run gets ``invalid`` and NaN."""
     from unicyclist.mechanics.models import NONLINEAR_STATES
+    from unicyclist.studies.campaign.runs import unridden_rows
 
-    n = len(runs)
-    nan = np.full(n, np.nan)
-    cols: dict[str, Any] = {
-        "outcome": ["invalid"] * n,
-        **{
-            k: nan.copy()
-            for k in (
-                "t_fall",
-                "max_abs_roll",
-                "max_abs_pitch",
-                "heading_error",
-                "speed_error",
-                "final_wheel_speed",
-                "max_torque_wheel",
-                "max_torque_turntable",
-                "saturated_fraction",
-                "stuck_fraction",
-                "stick_slip_events",
-                "max_drift",
-            )
-        },
-    }
+    cols = unridden_rows(len(runs))
     ip, ir, iw = (NONLINEAR_STATES.index(k) for k in ("theta", "phi", "Omega"))
     for i, r in enumerate(runs):
         if not r.valid:

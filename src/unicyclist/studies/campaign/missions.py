@@ -141,28 +141,9 @@ def mission_rows(spec: CampaignSpec, runs: list[Run]) -> dict[str, Any]:
     ``heading_error`` is the largest heading error at the end of a leg after a change,
     ``speed_error`` the largest |Omega_c - Omega| over the last second of the last leg,
     ``max_drift`` the largest drift of any hold."""
-    n = len(runs)
-    nan = np.full(n, np.nan)
-    cols: dict[str, Any] = {
-        "outcome": ["invalid"] * n,
-        **{
-            k: nan.copy()
-            for k in (
-                "t_fall",
-                "max_abs_roll",
-                "max_abs_pitch",
-                "heading_error",
-                "speed_error",
-                "final_wheel_speed",
-                "max_torque_wheel",
-                "max_torque_turntable",
-                "saturated_fraction",
-                "stuck_fraction",
-                "stick_slip_events",
-                "max_drift",
-            )
-        },
-    }
+    from unicyclist.studies.campaign.runs import unridden_rows
+
+    cols = unridden_rows(len(runs))
     for i, r in enumerate(runs):
         if not r.valid:
             continue

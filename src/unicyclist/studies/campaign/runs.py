@@ -44,6 +44,13 @@ ROW_FIELDS: tuple[str, ...] = (
 )
 """Columns of the dataset after ``run_id``, ``seed`` and the varied quantities."""
 
+
+def unridden_rows(n: int) -> dict[str, Any]:
+    """The :data:`ROW_FIELDS` columns of ``n`` runs not ridden (yet): ``invalid`` and NaN
+    (the start of a chunk of holds or missions, each run filling its row)."""
+    return {"outcome": ["invalid"] * n, **{k: np.full(n, np.nan) for k in ROW_FIELDS[1:]}}
+
+
 STATUS = {0: "ok", 10: "fall_pitch", 11: "fall_roll", 12: "nonfinite"}
 """Outcome of the engine's end status codes (``status`` of its summary)."""
 
